@@ -1,0 +1,215 @@
+"""Robot model description: what the user gives, validated, nothing derived.
+
+A planar serial arm: n revolute joints about parallel z axes, D-H with alpha = 0 and
+d = 0 (paper eq. 6), fixed base. Every number is SI. The model is immutable and hashable;
+its digest stamps the generated files so a stale output can be recognised.
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# Above this, generation is refused unless the caller overrides the limit: the generated
+# mass matrix alone grows as n^2 and a typo such as LINKS=70000 must not hang the machine.
+MAX_LINKS = 200
+
+DEFAULT_LENGTH = 1.0
+DEFAULT_MASS = 2.0
+DEFAULT_GRAVITY = (0.0, -9.81, 0.0)
+
+C_KEYWORDS = frozenset("""
+auto break case char const continue default do double else enum extern float for goto if
+inline int long register restrict return short signed sizeof static struct switch typedef
+union unsigned void volatile while _Bool _Complex _Imaginary
+""".split())
+
+
+class ModelError(ValueError):
+    """A model that cannot be used; the message says what is wrong and how to fix it."""
+
+
+@dataclass(frozen=True)
+class Link:
+    length: float          # a_i: joint i to joint i+1, m
+    mass: float            # m_i, kg
+    com: float             # centre of mass, m from joint i along the link
+    inertia: float         # about the centre of mass, z axis, kg m^2
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    name: str
+    links: tuple[Link, ...]
+    gravity: tuple[float, float, float] = DEFAULT_GRAVITY
+    source: str = field(default="", compare=False)   # where it came from, for messages only
+
+    @property
+    def n(self) -> int:
+        return len(self.links)
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name,
+            "gravity": list(self.gravity),
+            "link": [
+                {"length": l.length, "mass": l.mass, "com": l.com, "inertia": l.inertia}
+                for l in self.links
+            ],
+        }
+
+    def digest(self) -> str:
+        """SHA-256 of the canonical model, so equal models stamp equal files."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def uniform_rod(length: float = DEFAULT_LENGTH, mass: float = DEFAULT_MASS) -> Link:
+    return Link(length=length, mass=mass, com=length / 2, inertia=mass * length**2 / 12)
+
+
+def uniform_model(n: int, *, name: str | None = None, length: float = DEFAULT_LENGTH,
+                  mass: float = DEFAULT_MASS, gravity=DEFAULT_GRAVITY,
+                  max_links: int = MAX_LINKS) -> RobotModel:
+    """The paper's arm: n identical uniform rods (default 1 m, 2 kg)."""
+    check_link_count(n, max_links)
+    return validate(RobotModel(name=name or f"planar{n}",
+                               links=tuple(uniform_rod(length, mass) for _ in range(n)),
+                               gravity=tuple(float(g) for g in gravity)))
+
+
+def check_link_count(n, max_links: int = MAX_LINKS) -> int:
+    if isinstance(n, bool) or not isinstance(n, int):
+        raise ModelError(f"the link count must be a whole number >= 1, got {n!r}")
+    if n < 1:
+        raise ModelError(f"the link count must be at least 1, got {n}")
+    if n > max_links:
+        raise ModelError(f"{n} links is above the limit of {max_links}; "
+                         f"raise the limit explicitly (--max-links) if you really mean it")
+    return n
+
+
+def parse_link_count(text: str, max_links: int = MAX_LINKS) -> int:
+    """LINKS as typed by a user: '7' is fine; '', '1.5', 'abc', '0', '-1' are refused."""
+    text = str(text).strip()
+    if not re.fullmatch(r"[+-]?\d+", text):
+        raise ModelError(f"LINKS must be a whole number >= 1, got {text!r}")
+    return check_link_count(int(text), max_links)
+
+
+def check_c_identifier(name) -> str:
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+        raise ModelError(f"name {name!r} is not a valid C identifier "
+                         "(letters, digits and '_', not starting with a digit)")
+    if name in C_KEYWORDS:
+        raise ModelError(f"name {name!r} is a C keyword; choose another, e.g. '{name}_arm'")
+    if name.startswith("_"):
+        raise ModelError(f"name {name!r} starts with '_', which C reserves; drop the underscore")
+    return name
+
+
+_TOP_KEYS = {"name", "gravity", "link"}
+_LINK_KEYS = {"length", "mass", "com", "inertia"}
+
+
+def _unknown_key(key: str, valid: set[str], where: str) -> ModelError:
+    close = difflib.get_close_matches(key, sorted(valid), n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else f"; valid keys: {', '.join(sorted(valid))}"
+    return ModelError(f"unknown key '{key}' {where}{hint}")
+
+
+def _number(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelError(f"{what} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ModelError(f"{what} must be finite, got {value!r}")
+    return value
+
+
+def validate(model: RobotModel) -> RobotModel:
+    """Physical sanity; raises ModelError naming the offending value."""
+    check_c_identifier(model.name)
+    if model.n < 1:
+        raise ModelError("a model needs at least one [[link]]")
+    if len(model.gravity) != 3:
+        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
+    for g in model.gravity:
+        _number(g, "every gravity component")
+    for i, link in enumerate(model.links, start=1):
+        where = f"link {i}"
+        if _number(link.length, f"{where} length") <= 0:
+            raise ModelError(f"{where} length must be > 0 m, got {link.length!r}")
+        if _number(link.mass, f"{where} mass") <= 0:
+            raise ModelError(f"{where} mass must be > 0 kg, got {link.mass!r}")
+        _number(link.com, f"{where} com")
+        if _number(link.inertia, f"{where} inertia") < 0:
+            raise ModelError(f"{where} inertia must be >= 0 kg m^2, got {link.inertia!r}")
+    return model
+
+
+def model_from_dict(data: dict, *, source: str = "", max_links: int = MAX_LINKS) -> RobotModel:
+    """Build and validate a model from parsed TOML (or any dict of the same shape)."""
+    if not isinstance(data, dict):
+        raise ModelError("a model must be a table of keys")
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise _unknown_key(key, _TOP_KEYS, "at the top level")
+    if "name" not in data:
+        raise ModelError("missing required key 'name' (the C prefix, e.g. name = \"arm3\")")
+    name = check_c_identifier(data["name"])
+    gravity = data.get("gravity", list(DEFAULT_GRAVITY))
+    if not isinstance(gravity, list) or len(gravity) != 3:
+        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
+    gravity = tuple(_number(g, "every gravity component") for g in gravity)
+    raw_links = data.get("link")
+    if raw_links is None:
+        raise ModelError("missing required [[link]] tables: give one per link, each with length and mass")
+    if not isinstance(raw_links, list) or not all(isinstance(l, dict) for l in raw_links):
+        raise ModelError("'link' must be an array of tables: write each link as [[link]]")
+    check_link_count(len(raw_links) if raw_links else 0, max_links)
+    links = []
+    for i, raw in enumerate(raw_links, start=1):
+        where = f"in link {i}"
+        for key in raw:
+            if key not in _LINK_KEYS:
+                raise _unknown_key(key, _LINK_KEYS, where)
+        for key in ("length", "mass"):
+            if key not in raw:
+                raise ModelError(f"missing required key '{key}' {where}")
+        length = _number(raw["length"], f"link {i} length")
+        mass = _number(raw["mass"], f"link {i} mass")
+        com = _number(raw.get("com", length / 2), f"link {i} com")
+        inertia = _number(raw.get("inertia", mass * length**2 / 12), f"link {i} inertia")
+        links.append(Link(length=length, mass=mass, com=com, inertia=inertia))
+    return validate(RobotModel(name=name, links=tuple(links), gravity=gravity, source=source))
+
+
+def load_model(path: str | Path, *, max_links: int = MAX_LINKS) -> RobotModel:
+    """Read a TOML model file; every failure is a ModelError with the file named."""
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ModelError(f"model file {str(path)!r} does not exist") from None
+    except IsADirectoryError:
+        raise ModelError(f"model file {str(path)!r} is a directory, not a TOML file") from None
+    except PermissionError:
+        raise ModelError(f"model file {str(path)!r} cannot be read (permission denied)") from None
+    except UnicodeDecodeError:
+        raise ModelError(f"model file {str(path)!r} is not UTF-8 text") from None
+    except OSError as exc:
+        raise ModelError(f"model file {str(path)!r} cannot be read: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
+    try:
+        return model_from_dict(data, source=str(path), max_links=max_links)
+    except ModelError as exc:
+        raise ModelError(f"{path}: {exc}") from None
