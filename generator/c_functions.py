@@ -1,0 +1,127 @@
+"""From derivation to C function bodies: the API's functions as printed statement lists.
+
+This is the code-generation layer's middle: it asks the derivation for each output on one
+shared tape, keeps the assignments each function needs, names its temporaries t0, t1, ...
+and prints them. Rendering into files is the templates' job (render.py).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .c_printer import DynamicsCPrinter, count_operations
+from .expression_graph import Tape
+from .ldlt import ldlt_solve
+from .model import RobotModel
+from .planar_dynamics import PlanarArm, numeric_parameters
+
+
+@dataclass(frozen=True)
+class Argument:
+    name: str
+    length: int        # array length
+    const: bool
+
+
+@dataclass(frozen=True)
+class Statement:
+    kind: str          # "temp": const real target = value; "store": target = value; "guard"
+    target: str
+    value: str
+
+
+@dataclass(frozen=True)
+class CFunction:
+    name: str          # without the model prefix
+    returns: str       # "void" or "int"
+    args: tuple[Argument, ...]
+    summary: str
+    statements: tuple[Statement, ...]
+    unused: tuple[str, ...]    # arguments the body never reads, cast to (void)
+    operations: int
+    trig_calls: int
+
+
+# Return codes of <prefix>_forward_dynamics and <prefix>_rk4_step; part of the C API.
+STATUS_OK = 0
+STATUS_NOT_FINITE = 1
+STATUS_NOT_POSITIVE_DEFINITE = 2
+
+
+def input_symbols(name: str, n: int):
+    return tuple(sp.Symbol(f"{name}[{i}]", real=True) for i in range(n))
+
+
+def _trig_calls(expr) -> int:
+    return sum(1 for f in expr.atoms(sp.Function) if isinstance(f, (sp.sin, sp.cos)))
+
+
+def _function(tape: Tape, printer_precision: str, name: str, returns: str, args, summary,
+              outputs, guards=()) -> CFunction:
+    """Print the program computing `outputs` [(C lvalue, expr)]; `guards` are pivots
+    that must be > 0, checked as soon as they are computed."""
+    program = tape.program_for([e for _, e in outputs])
+    names = {a.target: f"t{k}" for k, a in enumerate(program)}
+    printer = DynamicsCPrinter(printer_precision, names)
+    guard_set = set(guards)
+    statements, ops, trig, used = [], 0, 0, set()
+    for a in program:
+        statements.append(Statement("temp", names[a.target], printer.doprint(a.value)))
+        ops += count_operations(a.value)
+        trig += _trig_calls(a.value)
+        used |= a.value.free_symbols
+        if a.target in guard_set:
+            statements.append(Statement("guard", names[a.target], str(STATUS_NOT_POSITIVE_DEFINITE)))
+    for target, expr in outputs:
+        statements.append(Statement("store", target, printer.doprint(expr)))
+        ops += count_operations(expr)
+        used |= sp.sympify(expr).free_symbols
+    read = {s.name.split("[")[0] for s in used}
+    unused = tuple(a.name for a in args if a.const and a.name not in read)
+    return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig)
+
+
+def build_functions(model: RobotModel, precision: str = "double") -> list[CFunction]:
+    n = model.n
+    q, qd, qdd, tau = (input_symbols(s, n) for s in ("q", "qd", "qdd", "tau"))
+    tape = Tape()
+    arm = PlanarArm(tape, numeric_parameters(model), q)
+    H = arm.mass_matrix()
+    zeros = [0] * n
+
+    def fn(*args, **kw):
+        return _function(tape, precision, *args, **kw)
+
+    vec = lambda name, const=True: Argument(name, n, const)
+    mat = lambda name: Argument(name, n * n, False)
+    square = lambda out, M: [(f"{out}[{i * n + j}]", M[i][j]) for i in range(n) for j in range(n)]
+    column = lambda out, v: [(f"{out}[{i}]", v[i]) for i in range(n)]
+
+    functions = [
+        fn("mass_matrix", "void", [vec("q"), mat("H")],
+           "Joint-space mass matrix H(q), symmetric positive definite, kg m^2.", square("H", H)),
+        fn("coriolis_matrix", "void", [vec("q"), vec("qd"), mat("C")],
+           "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is skew-symmetric.",
+           square("C", arm.coriolis_matrix(qd))),
+        fn("coriolis", "void", [vec("q"), vec("qd"), vec("c", False)],
+           "Coriolis/centrifugal torques c = C(q, qd) qd, N m.",
+           column("c", arm.newton_euler(qd, zeros, gravity=False))),
+        fn("gravity", "void", [vec("q"), vec("G", False)],
+           "Gravity torques G(q) = dV/dq, N m.", column("G", arm.gravity())),
+        fn("inverse_dynamics", "void", [vec("q"), vec("qd"), vec("qdd"), vec("tau", False)],
+           "Joint torques tau = H(q) qdd + C(q, qd) qd + G(q), N m.",
+           column("tau", arm.newton_euler(qd, qdd))),
+    ]
+    bias = arm.newton_euler(qd, zeros)
+    qdd_solution, pivots = ldlt_solve(tape, H, [tau[i] - bias[i] for i in range(n)])
+    for pivot in pivots:
+        if pivot.is_Number and not pivot > 0:
+            raise ValueError(f"model {model.name!r} has a singular mass matrix for every q: "
+                             "give the last link a positive inertia or a non-zero com")
+    functions.append(
+        fn("forward_dynamics", "int", [vec("q"), vec("qd"), vec("tau"), vec("qdd", False)],
+           "Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, by an "
+           "unrolled LDL^T solve.", column("qdd", qdd_solution),
+           guards=[p for p in pivots if not p.is_Number]))
+    return functions

@@ -1,0 +1,102 @@
+"""Reference dynamics engines built directly from a RobotModel.
+
+Two independent rigid-body libraries model the same planar arm so that the generated C
+code (and each other) can be checked against them:
+
+* ``PinocchioArm`` (``generator.engines.pinocchio_engine``): a ``pin.Model`` assembled
+  joint by joint with ``JointModelRZ``; CRBA / RNEA / ABA, and a classical RK4 in Python.
+* ``MujocoArm`` (``generator.engines.mujoco_engine``): an MJCF string compiled by MuJoCo;
+  ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
+
+Both classes share one interface, every array numpy float64::
+
+    mass_matrix(q) -> (n, n)                 H(q)
+    coriolis(q, qd) -> (n,)                  C(q, qd) qd   (gravity excluded)
+    gravity(q) -> (n,)                       G(q)
+    inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G
+    forward_dynamics(q, qd, tau) -> (n,)     qdd
+    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
+
+Importing this package imports neither engine: ``ENGINES[name]``, ``PinocchioArm`` and
+``MujocoArm`` load their module on first use, so a missing optional dependency only fails
+when that engine is actually asked for.
+"""
+from __future__ import annotations
+
+import importlib
+from collections.abc import Iterator, Mapping
+
+__all__ = ["ENGINES", "PinocchioArm", "MujocoArm", "available_engines", "get_engine"]
+
+# engine name -> (module, class name)
+_SOURCES = {
+    "pinocchio": ("generator.engines.pinocchio_engine", "PinocchioArm"),
+    "mujoco": ("generator.engines.mujoco_engine", "MujocoArm"),
+}
+
+
+def get_engine(name: str) -> type:
+    """The engine class registered as ``name``; ImportError if its library is missing."""
+    try:
+        module_name, class_name = _SOURCES[name]
+    except KeyError:
+        raise KeyError(f"unknown engine {name!r}; known engines: {', '.join(_SOURCES)}") from None
+    return getattr(importlib.import_module(module_name), class_name)
+
+
+class _LazyEngines(Mapping):
+    """Read-only ``{"pinocchio": PinocchioArm, "mujoco": MujocoArm}``, imported on access."""
+
+    def __getitem__(self, name: str) -> type:
+        return get_engine(name)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_SOURCES)
+
+    def __len__(self) -> int:
+        return len(_SOURCES)
+
+    def __repr__(self) -> str:
+        return f"ENGINES({', '.join(_SOURCES)})"
+
+
+ENGINES: Mapping[str, type] = _LazyEngines()
+
+
+def available_engines() -> list[str]:
+    """Names of the engines whose library can be imported here."""
+    names = []
+    for name in _SOURCES:
+        try:
+            get_engine(name)
+        except ImportError:
+            continue
+        names.append(name)
+    return names
+
+
+def _vector(x, n: int, what: str) -> "numpy.ndarray":
+    """``x`` as a fresh contiguous float64 vector of length n (shared by both engines)."""
+    import numpy as np
+    v = np.array(x, dtype=np.float64).reshape(-1)
+    if v.shape != (n,):
+        raise ValueError(f"{what} must have {n} entries (one per joint), got shape {np.shape(x)}")
+    return v
+
+
+def _step_count(duration: float, step: float) -> int:
+    """round(duration / step), refusing non-positive steps and negative durations."""
+    import math
+    duration, step = float(duration), float(step)
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a positive number of seconds, got {step!r}")
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ValueError(f"duration must be >= 0 s, got {duration!r}")
+    return int(round(duration / step))
+
+
+def __getattr__(attr: str):
+    for module_name, class_name in _SOURCES.values():
+        if attr == class_name:
+            return getattr(importlib.import_module(module_name), class_name)
+    raise AttributeError(f"module {__name__!r} has no attribute {attr!r}")

@@ -1,0 +1,216 @@
+"""Recursive derivation of a planar serial arm's dynamics on a Tape (the default path).
+
+Everything is written in the base frame with absolute link angles phi_i = q_1 + ... + q_i,
+whose cos/sin come from the 2n single-angle trig calls by angle addition. Notation,
+0-based, link i runs from joint i (at o_i) to joint i+1 (o_{i+1} = o_i + r_i):
+
+  e_i = (cos phi_i, sin phi_i), r_i = a_i e_i, CoM p_i = o_i + com_i e_i
+  M_i = sum_{k>=i} m_k,  h_i = sum_{k>=i} m_k (p_k - o_i)   (first moment of links i..n-1 about o_i)
+  Iz_i = sum_{k>=i} I_k + m_k |p_k - o_i|^2                  (their inertia about o_i)
+
+Then (composite-rigid-body identities, each one step of a recursion):
+  h_i   = K_i e_i + h_{i+1},  K_i = m_i com_i + M_{i+1} a_i
+  H_ii  = Iz_i = I_i + m_i com_i^2 + M_{i+1} a_i^2 + Iz_{i+1} + 2 r_i . h_{i+1}
+  H_ij  = H_{i+1,j} + r_i . h_j                       (i < j)
+  G_i   = gx h_i,y - gy h_i,x                         (dV/dq_i, V = -sum m_k g . p_k)
+
+Coriolis: for planar links the angular Jacobian is constant, so the Christoffel-symbol
+matrix is C = sum_k m_k J_k^T Jdot_k over the CoM Jacobians, i.e.
+  C_ij = sum_{k>=max(i,j)} m_k (p_k - o_i) . (v_k - v_{o_j}),
+which obeys, with A_i = Hdot_ii / 2 and hdot_i = sum_{k>=i} m_k (v_k - v_{o_i}):
+  C_ii = A_i = A_{i+1} + w_i (r_i x h_{i+1}) + r_i . hdot_{i+1}
+  C_ij = C_{i+1,j} + r_i . hdot_j                     (i < j)
+  C_ij = C_{i,j+1} + w_j (r_j x h_i)                  (i > j)
+so C costs O(n^2) and Hdot - 2C = C^T - C is skew-symmetric by construction.
+C(q, qd) qd and the inverse dynamics come from an O(n) Newton-Euler recursion.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from .expression_graph import Tape
+from .model import RobotModel
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Per-link parameters as sympy values: exact numbers, or symbols for runtime use."""
+    length: tuple
+    mass: tuple
+    com: tuple
+    inertia: tuple
+    gravity: tuple   # (gx, gy): the in-plane part; gz is along the joint axes and does no work
+
+    @property
+    def n(self) -> int:
+        return len(self.length)
+
+
+def exact(value: float) -> sp.Rational:
+    """The double `value` as an exact rational: derived constants are then folded exactly."""
+    return sp.Rational(value)
+
+
+def numeric_parameters(model: RobotModel) -> Parameters:
+    return Parameters(
+        length=tuple(exact(l.length) for l in model.links),
+        mass=tuple(exact(l.mass) for l in model.links),
+        com=tuple(exact(l.com) for l in model.links),
+        inertia=tuple(exact(l.inertia) for l in model.links),
+        gravity=(exact(model.gravity[0]), exact(model.gravity[1])),
+    )
+
+
+def symbolic_parameters(n: int) -> Parameters:
+    pos = dict(positive=True)
+    return Parameters(
+        length=tuple(sp.Symbol(f"a{i + 1}", **pos) for i in range(n)),
+        mass=tuple(sp.Symbol(f"m{i + 1}", **pos) for i in range(n)),
+        com=tuple(sp.Symbol(f"c{i + 1}", real=True) for i in range(n)),
+        inertia=tuple(sp.Symbol(f"I{i + 1}", nonnegative=True) for i in range(n)),
+        gravity=(sp.Symbol("gx", real=True), sp.Symbol("gy", real=True)),
+    )
+
+
+def cross(u, v):
+    return u[0] * v[1] - u[1] * v[0]
+
+
+def dot(u, v):
+    return u[0] * v[0] + u[1] * v[1]
+
+
+class PlanarArm:
+    """Names the kinematic and composite-body intermediates of one arm on a tape.
+
+    q, qd, qdd are sequences of sympy symbols (the C inputs); every derived quantity is
+    requested lazily, so a function that needs only G never pays for C.
+    """
+
+    def __init__(self, tape: Tape, params: Parameters, q):
+        self.tape, self.p, self.q = tape, params, tuple(q)
+        n = self.n = params.n
+        d = tape.define
+        p = params
+        # Composite masses and the h-recursion gains are parameter-only constants.
+        self.M = [0] * (n + 1)
+        for i in reversed(range(n)):
+            self.M[i] = d(p.mass[i] + self.M[i + 1])
+        self.K = [d(p.mass[i] * p.com[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
+        self.mc = [d(p.mass[i] * p.com[i]) for i in range(n)]
+        # inertia of link i alone about its joint, and with the links beyond as point mass
+        self.J = [d(p.inertia[i] + p.mass[i] * p.com[i] ** 2) for i in range(n)]
+        self.Jc = [d(self.J[i] + self.M[i + 1] * p.length[i] ** 2) for i in range(n)]
+        # Absolute angles by angle addition from the 2n single-angle trig calls.
+        self.e = []
+        for i in range(n):
+            c, s = d(sp.cos(self.q[i])), d(sp.sin(self.q[i]))
+            if i == 0:
+                self.e.append((c, s))
+            else:
+                cp, sp_ = self.e[-1]
+                self.e.append((d(cp * c - sp_ * s), d(sp_ * c + cp * s)))
+        self.r = [(d(p.length[i] * ex), d(p.length[i] * ey)) for i, (ex, ey) in enumerate(self.e)]
+        self._h = None
+        self._H = None
+
+    # --- composite rigid bodies -------------------------------------------------------
+    def h(self):
+        """h_i = K_i e_i + h_{i+1}; also K_i e_i (needed by hdot)."""
+        if self._h is None:
+            d, n = self.tape.define, self.n
+            self._Ke = [(d(self.K[i] * self.e[i][0]), d(self.K[i] * self.e[i][1])) for i in range(n)]
+            h = [None] * (n + 1)
+            h[n] = (0, 0)
+            for i in reversed(range(n)):
+                h[i] = (d(self._Ke[i][0] + h[i + 1][0]), d(self._Ke[i][1] + h[i + 1][1]))
+            self._h = h
+        return self._h
+
+    def mass_matrix(self):
+        """n x n nested list of symbols (symmetric)."""
+        if self._H is None:
+            d, n, p = self.tape.define, self.n, self.p
+            h = self.h()
+            H = [[None] * n for _ in range(n)]
+            Iz_next = 0
+            for i in reversed(range(n)):
+                # r_i . h_{i+1} is both H_{i,i+1} - H_{i+1,i+1} and half the parallel-axis term.
+                rh = d(dot(self.r[i], h[i + 1])) if i + 1 < n else 0
+                H[i][i] = d(self.Jc[i] + Iz_next + 2 * rh)
+                Iz_next = H[i][i]
+                for j in range(i + 1, n):
+                    H[i][j] = H[j][i] = d(H[i + 1][j] + (rh if j == i + 1 else dot(self.r[i], h[j])))
+            self._H = H
+        return self._H
+
+    def gravity(self):
+        d, (gx, gy) = self.tape.define, self.p.gravity
+        h = self.h()
+        return [d(gx * h[i][1] - gy * h[i][0]) for i in range(self.n)]
+
+    # --- velocity terms ---------------------------------------------------------------
+    def angular_velocities(self, qd):
+        d, w, acc = self.tape.define, [], 0
+        for i in range(self.n):
+            acc = d(acc + qd[i])
+            w.append(acc)
+        return w
+
+    def coriolis_matrix(self, qd):
+        """Christoffel-symbol C(q, qd), n x n nested list, O(n^2) operations."""
+        d, n = self.tape.define, self.n
+        h = self.h()
+        Ke = self._Ke
+        w = self.angular_velocities(qd)
+        hdot = [None] * (n + 1)
+        hdot[n] = (0, 0)
+        for i in reversed(range(n)):
+            hdot[i] = (d(hdot[i + 1][0] - w[i] * Ke[i][1]), d(hdot[i + 1][1] + w[i] * Ke[i][0]))
+        C = [[None] * n for _ in range(n)]
+        A_next = 0
+        for i in reversed(range(n)):
+            C[i][i] = A_next = d(A_next + w[i] * cross(self.r[i], h[i + 1]) + dot(self.r[i], hdot[i + 1]))
+        for j in range(n):
+            for i in reversed(range(j)):
+                C[i][j] = d(C[i + 1][j] + dot(self.r[i], hdot[j]))
+        for i in range(n):
+            for j in reversed(range(i)):
+                C[i][j] = d(C[i][j + 1] + w[j] * cross(self.r[j], h[i]))
+        return C
+
+    def newton_euler(self, qd, qdd, gravity=True):
+        """Joint torques from the recursive Newton-Euler equations, O(n).
+
+        With qdd = 0 and gravity=False this is C(q, qd) qd. Forward pass: joint-origin
+        accelerations a_o (gravity enters as a base acceleration -g); backward pass: the
+        force F_i on links i..n-1 and its moment P_i about o_i, which is tau_i.
+        """
+        d, n, p = self.tape.define, self.n, self.p
+        w = self.angular_velocities(qd)
+        gx, gy = p.gravity if gravity else (0, 0)
+        ao = (-gx, -gy)
+        alpha, alphas = 0, []
+        acc = []                      # CoM accelerations
+        eao = []                      # e_i x a_o,i
+        for i in range(n):
+            ex, ey = self.e[i]
+            rx, ry = self.r[i]
+            alpha = d(alpha + qdd[i])
+            alphas.append(alpha)
+            w2 = d(w[i] * w[i])
+            eao.append(d(cross(self.e[i], ao)))
+            # CoM: a_o + alpha com z x e - w^2 com e
+            ac, wc = d(alpha * p.com[i]), d(w2 * p.com[i])
+            acc.append((d(ao[0] - ac * ey - wc * ex), d(ao[1] + ac * ex - wc * ey)))
+            ao = (d(ao[0] - alpha * ry - w2 * rx), d(ao[1] + alpha * rx - w2 * ry))
+        tau = [None] * n
+        F, P = (0, 0), 0
+        for i in reversed(range(n)):
+            # d_i x a_i = com_i (e_i x a_o,i) + alpha_i com_i^2, with the rotational inertia term
+            P = d(P + cross(self.r[i], F) + self.J[i] * alphas[i] + self.mc[i] * eao[i])
+            F = (d(F[0] + p.mass[i] * acc[i][0]), d(F[1] + p.mass[i] * acc[i][1]))
+            tau[i] = P
+        return tau

@@ -1,0 +1,83 @@
+"""Render the C files of a model through the Jinja templates and write them atomically."""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import jinja2
+
+from . import __version__
+from .c_functions import (STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK,
+                          CFunction, build_functions)
+from .c_printer import DynamicsCPrinter
+from .model import RobotModel
+
+TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
+
+
+@dataclass(frozen=True)
+class GeneratedFiles:
+    model: RobotModel
+    functions: list[CFunction]
+    files: dict[str, str]          # file name -> text
+
+    def write(self, out_dir: str | Path) -> list[Path]:
+        """Write every file or none: each goes to a temp file first, then is renamed."""
+        out_dir = Path(out_dir)
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OSError(f"cannot create output directory {str(out_dir)!r}: {exc.strerror}") from None
+        staged = []
+        try:
+            for name, text in self.files.items():
+                fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
+                staged.append((tmp, out_dir / name))
+                with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+                    fh.write(text)
+        except OSError as exc:
+            for tmp, _ in staged:
+                Path(tmp).unlink(missing_ok=True)
+            raise OSError(f"cannot write to output directory {str(out_dir)!r}: {exc.strerror}") from None
+        for tmp, final in staged:
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, final)
+        return [final for _, final in staged]
+
+
+def environment(precision: str) -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATE_DIR),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["literal"] = DynamicsCPrinter(precision).literal
+    return env
+
+
+def generate(model: RobotModel, precision: str = "double") -> GeneratedFiles:
+    functions = build_functions(model, precision)
+    env = environment(precision)
+    prefix = model.name
+    files = {
+        "header": (f"{prefix}.h", "header.h.j2", "dynamics API (firmware)"),
+        "source": (f"{prefix}.c", "source.c.j2", "dynamics implementation (firmware)"),
+        "sim": (f"{prefix}_sim.c", "sim.c.j2", "host-only RK4 simulation of the paper's case"),
+    }
+    context = dict(
+        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), version=__version__,
+        digest=model.digest(), precision=precision, real=precision, functions=functions,
+        gravity_text=", ".join(repr(g) for g in model.gravity),
+        status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
+        firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
+    )
+    rendered = {
+        filename: env.get_template(template).render(context, filename=filename, what=what)
+        for filename, template, what in files.values()
+    }
+    return GeneratedFiles(model, functions, rendered)
