@@ -150,6 +150,11 @@ def validate(model: RobotModel) -> RobotModel:
         _number(link.com, f"{where} com")
         if _number(link.inertia, f"{where} inertia") < 0:
             raise ModelError(f"{where} inertia must be >= 0 kg m^2, got {link.inertia!r}")
+    last = model.links[-1]
+    if last.inertia == 0 and last.com == 0:
+        # The last joint would then move nothing: H(q) is singular for every q.
+        raise ModelError(f"link {model.n} has com = 0 and inertia = 0, so its joint moves nothing "
+                         "and the mass matrix is singular; give it a positive inertia or a non-zero com")
     return model
 
 

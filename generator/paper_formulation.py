@@ -170,12 +170,16 @@ class _SympyBackend:
         if free & set(q):
             raise ValueError("model parameters must not depend on the joint angles")
         extra = sorted(free, key=lambda s: s.name)
-        try:
-            self.R, *_ = _poly_ring(trig + extra, sp.QQ)
-            for p in params:
-                self.R.from_expr(p)
-        except Exception:           # not polynomial in its symbols: exact but slower
-            self.R, *_ = _poly_ring(trig, sp.EX)
+        # Integer coefficients when the parameters allow (fastest: Python ints), else
+        # rationals, else (parameters not polynomial in their symbols) sympy's EX domain.
+        for gens, domain in ((trig + extra, sp.ZZ), (trig + extra, sp.QQ), (trig, sp.EX)):
+            self.R, *_ = _poly_ring(gens, domain)
+            try:
+                for p in params:
+                    self.R.from_expr(p)
+                break
+            except Exception:
+                continue
         self._trig = {}
         for qi in q:
             self._trig[(qi, "c")] = self.R.from_expr(sp.cos(qi))

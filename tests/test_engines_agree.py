@@ -13,9 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:             # run as plain `pytest` from anywhere
-    sys.path.insert(0, str(ROOT))
 
 from generator.engines import ENGINES, MujocoArm, PinocchioArm  # noqa: E402
 from generator.model import Link, RobotModel, uniform_model, validate  # noqa: E402
@@ -285,4 +282,4 @@ def test_importing_engines_loads_neither_library():
     code = ("import sys, generator.engines as e; "
             "assert 'pinocchio' not in sys.modules and 'mujoco' not in sys.modules; "
             "assert sorted(e.ENGINES) == ['mujoco', 'pinocchio']")
-    subprocess.run([sys.executable, "-c", code], cwd=ROOT, check=True)
+    subprocess.run([sys.executable, "-c", code], check=True)

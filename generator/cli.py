@@ -1,0 +1,123 @@
+"""Command line: planar-codegen {generate, simulate} (also `python -m generator`).
+
+Bad input is one sentence on stderr and exit status 2, with no output file touched.
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from . import __version__
+from .build import BuildError, compile_c
+from .c_printer import PRECISIONS
+from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
+from .render import generate
+
+EXIT_USAGE = 2
+
+
+class UsageError(Exception):
+    """Input the user can fix; reported as one sentence with exit status 2."""
+
+
+def _model_from_args(args):
+    try:
+        max_links = args.max_links
+        if args.model is not None:
+            if args.links is not None:
+                raise UsageError("give either --links or --model, not both")
+            model = load_model(args.model, max_links=max_links)
+        else:
+            n = parse_link_count(args.links if args.links is not None else "7", max_links)
+            model = uniform_model(n, max_links=max_links)
+        if args.name is not None:
+            model = replace(model, name=check_c_identifier(args.name))
+        return model
+    except ModelError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _generate(args):
+    model = _model_from_args(args)
+    start = time.perf_counter()
+    try:
+        generated = generate(model, args.precision)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    try:
+        paths = generated.write(args.out)
+    except OSError as exc:
+        raise UsageError(f"{exc}; choose a writable --out directory") from None
+    elapsed = time.perf_counter() - start
+    ops = sum(f.operations for f in generated.functions)
+    print(f"generated {', '.join(str(p) for p in paths)} "
+          f"({model.n} links, {ops} ops in all, {elapsed:.2f} s)", file=sys.stderr)
+    return model, paths
+
+
+def cmd_generate(args) -> int:
+    _generate(args)
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    model, paths = _generate(args)
+    build = Path(args.build)
+    sources = [p for p in paths if p.suffix == ".c"]
+    try:
+        exe = compile_c(sources, build / f"{model.name}_sim")
+    except BuildError as exc:
+        print(f"planar-codegen: {exc}", file=sys.stderr)
+        return 1
+    csv = args.csv or str(build / f"{model.name}_paper_case.csv")
+    cmd = [str(exe), "--amplitude", repr(args.amplitude), "--frequency", repr(args.frequency),
+           "--duration", repr(args.duration), "--step", repr(args.step), "--csv", csv]
+    return subprocess.run(cmd).returncode
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="planar-codegen", description=__doc__.splitlines()[0])
+    top.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = top.add_subparsers(dest="command", required=True)
+
+    def model_options(p):
+        p.add_argument("--links", help="number of links of the paper's uniform arm (default 7)")
+        p.add_argument("--model", help="TOML model file (instead of --links)")
+        p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
+        p.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
+        p.add_argument("--precision", choices=PRECISIONS, default="double",
+                       help="arithmetic of the generated C (default double)")
+        p.add_argument("--max-links", type=int, default=MAX_LINKS,
+                       help=f"refuse models above this many links (default {MAX_LINKS})")
+
+    g = sub.add_parser("generate", help="derive the dynamics and write the C files")
+    model_options(g)
+    g.set_defaults(run=cmd_generate)
+
+    s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
+    model_options(s)
+    s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
+    s.add_argument("--amplitude", type=float, default=20.0, help="torque amplitude, N m (default 20)")
+    s.add_argument("--frequency", type=float, default=1.0, help="torque frequency, Hz (default 1)")
+    s.add_argument("--duration", type=float, default=1.0, help="simulated time, s (default 1)")
+    s.add_argument("--step", type=float, default=0.001, help="RK4 step, s (default 0.001)")
+    s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
+    s.set_defaults(run=cmd_simulate)
+    return top
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except UsageError as exc:
+        print(f"planar-codegen: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,47 @@
+"""Shared fixtures: generated C compiled once per session and model, in a temp dir."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from generator.compiled import compile_model
+from generator.model import Link, RobotModel, validate
+
+
+def random_model(n: int, seed: int, name: str | None = None) -> RobotModel:
+    """A non-uniform arm: lengths, masses, CoMs (anywhere on the link) and inertias drawn at random."""
+    rng = np.random.default_rng(seed)
+    links = []
+    for _ in range(n):
+        length = float(rng.uniform(0.2, 2.0))
+        links.append(Link(length=length, mass=float(rng.uniform(0.1, 5.0)),
+                          com=float(rng.uniform(0.0, length)), inertia=float(rng.uniform(0.01, 0.5))))
+    angle = rng.uniform(0, 2 * np.pi)
+    gravity = (float(9.81 * np.cos(angle)), float(9.81 * np.sin(angle)), float(rng.uniform(-1, 1)))
+    return validate(RobotModel(name=name or f"rand{n}_{seed}", links=tuple(links), gravity=gravity))
+
+
+def random_states(n: int, count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield (rng.uniform(-np.pi, np.pi, n), rng.uniform(-3, 3, n), rng.uniform(-10, 10, n))
+
+
+@pytest.fixture(scope="session")
+def compiled(tmp_path_factory):
+    """compiled(model, precision="double") -> CompiledArm, built once per session."""
+    cache = {}
+
+    def build(model: RobotModel, precision: str = "double"):
+        key = (model, precision)
+        if key not in cache:
+            out = tmp_path_factory.mktemp(f"{model.name}_{precision}")
+            cache[key] = compile_model(model, out, precision)
+        return cache[key]
+
+    return build
+
+
+def rel_err(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
