@@ -32,7 +32,7 @@
  *   coriolis              184 ops, 14 trig
  *   gravity                66 ops, 14 trig
  *   inverse_dynamics      261 ops, 14 trig
- *   forward_dynamics      546 ops, 14 trig
+ *   forward_dynamics      509 ops, 14 trig
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -66,7 +66,7 @@ void planar7_gravity(const planar7_real q[7], planar7_real G[7]);
 /* Joint torques tau = H(q) qdd + C(q, qd) qd + G(q), N m. */
 void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real tau[7]);
 
-/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, by an unrolled LDL^T solve. */
+/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, by the unrolled articulated-body algorithm, O(n). */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */

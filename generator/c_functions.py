@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
+from .articulated_body import articulated_body_forward_dynamics
 from .c_printer import DynamicsCPrinter, count_operations
 from .expression_graph import Tape
 from .ldlt import ldlt_solve
@@ -26,7 +27,8 @@ class Argument:
 
 @dataclass(frozen=True)
 class Statement:
-    kind: str          # "temp": const real target = value; "store": target = value; "guard"
+    kind: str          # "temp": const real target = value; "store": target = value;
+                       # "guard": return not-positive-definite unless target > value
     target: str
     value: str
 
@@ -42,6 +44,10 @@ class CFunction:
     operations: int
     trig_calls: int
 
+
+# A pivot below this fraction of its bound (max_q H_ii) is reported as "not positive
+# definite": H is then singular to working precision and qdd would be noise.
+PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**20)}
 
 # Return codes of <prefix>_forward_dynamics and <prefix>_rk4_step; part of the C API.
 STATUS_OK = 0
@@ -59,20 +65,20 @@ def _trig_calls(expr) -> int:
 
 def _function(tape: Tape, printer_precision: str, name: str, returns: str, args, summary,
               outputs, guards=()) -> CFunction:
-    """Print the program computing `outputs` [(C lvalue, expr)]; `guards` are pivots
-    that must be > 0, checked as soon as they are computed."""
+    """Print the program computing `outputs` [(C lvalue, expr)]; `guards` are
+    (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
     program = tape.program_for([e for _, e in outputs])
     names = {a.target: f"t{k}" for k, a in enumerate(program)}
     printer = DynamicsCPrinter(printer_precision, names)
-    guard_set = set(guards)
+    threshold_of = dict(guards)
     statements, ops, trig, used = [], 0, 0, set()
     for a in program:
         statements.append(Statement("temp", names[a.target], printer.doprint(a.value)))
         ops += count_operations(a.value)
         trig += _trig_calls(a.value)
         used |= a.value.free_symbols
-        if a.target in guard_set:
-            statements.append(Statement("guard", names[a.target], str(STATUS_NOT_POSITIVE_DEFINITE)))
+        if a.target in threshold_of:
+            statements.append(Statement("guard", names[a.target], printer.doprint(threshold_of[a.target])))
     for target, expr in outputs:
         statements.append(Statement("store", target, printer.doprint(expr)))
         ops += count_operations(expr)
@@ -82,7 +88,22 @@ def _function(tape: Tape, printer_precision: str, name: str, returns: str, args,
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig)
 
 
-def build_functions(model: RobotModel, precision: str = "double") -> list[CFunction]:
+# How <prefix>_forward_dynamics solves for qdd: "auto" emits whichever takes fewer operations.
+# Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm always
+# wins (measured: ABA has fewer operations from n = 7 on), so auto stops trying it above this.
+FORWARD_DYNAMICS_METHODS = ("auto", "ldlt", "aba")
+AUTO_LDLT_MAX_LINKS = 12
+_FD_SUMMARY = {
+    "ldlt": "by an unrolled LDL^T solve of H",
+    "aba": "by the unrolled articulated-body algorithm, O(n)",
+}
+
+
+def build_functions(model: RobotModel, precision: str = "double",
+                    forward_dynamics: str = "auto") -> list[CFunction]:
+    if forward_dynamics not in FORWARD_DYNAMICS_METHODS:
+        raise ValueError(f"forward_dynamics must be one of {FORWARD_DYNAMICS_METHODS}, "
+                         f"got {forward_dynamics!r}")
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in ("q", "qd", "qdd", "tau"))
     tape = Tape()
@@ -114,14 +135,27 @@ def build_functions(model: RobotModel, precision: str = "double") -> list[CFunct
            column("tau", arm.newton_euler(qd, qdd))),
     ]
     bias = arm.newton_euler(qd, zeros)
-    qdd_solution, pivots = ldlt_solve(tape, H, [tau[i] - bias[i] for i in range(n)])
-    for pivot in pivots:
-        if pivot.is_Number and not pivot > 0:
-            raise ValueError(f"model {model.name!r} has a singular mass matrix for every q: "
-                             "give the last link a positive inertia or a non-zero com")
-    functions.append(
-        fn("forward_dynamics", "int", [vec("q"), vec("qd"), vec("tau"), vec("qdd", False)],
-           "Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, by an "
-           "unrolled LDL^T solve.", column("qdd", qdd_solution),
-           guards=[p for p in pivots if not p.is_Number]))
+    solvers = {
+        "ldlt": lambda: ldlt_solve(tape, H, [tau[i] - bias[i] for i in range(n)]),
+        "aba": lambda: articulated_body_forward_dynamics(arm, qd, tau),
+    }
+    candidates = []
+    if forward_dynamics != "auto":
+        methods = [forward_dynamics]
+    else:
+        methods = ["ldlt", "aba"] if n <= AUTO_LDLT_MAX_LINKS else ["aba"]
+    for method in methods:
+        solution, pivots = solvers[method]()
+        # pivots[i] belongs to joint i for both methods
+        thresholds = [PIVOT_TOLERANCE[precision] * arm.diagonal_bound(i) for i in range(n)]
+        for pivot, threshold in zip(pivots, thresholds):
+            if pivot.is_Number and not pivot > threshold:
+                raise ValueError(f"model {model.name!r} has a singular mass matrix for every q: "
+                                 "give the last link a positive inertia or a non-zero com")
+        candidates.append(fn(
+            "forward_dynamics", "int", [vec("q"), vec("qd"), vec("tau"), vec("qdd", False)],
+            "Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, "
+            f"{_FD_SUMMARY[method]}.", column("qdd", solution),
+            guards=[(p, t) for p, t in zip(pivots, thresholds) if not p.is_Number]))
+    functions.append(min(candidates, key=lambda f: f.operations))
     return functions

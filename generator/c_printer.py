@@ -24,7 +24,9 @@ class DynamicsCPrinter(C99CodePrinter):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         alias = float32 if precision == "float" else float64
-        super().__init__({"type_aliases": {real: alias}})
+        # order="none": print sums in sympy's stored (canonical, hash-independent) argument
+        # order instead of re-sorting every term, which dominated generation time.
+        super().__init__({"type_aliases": {real: alias}, "order": "none"})
         self.precision = precision
         self.names = names if names is not None else {}
 

@@ -146,6 +146,17 @@ class PlanarArm:
             self._H = H
         return self._H
 
+    def diagonal_bound(self, i):
+        """max over q of H_ii: links i.. stretched straight out (a parameter-only value).
+
+        Both LDL^T and articulated-body pivots D_i satisfy 0 < D_i <= H_ii, so D_i small
+        against this bound means H is singular to working precision."""
+        p, reach, total = self.p, 0, 0
+        for k in range(i, self.n):
+            total += p.inertia[k] + p.mass[k] * (reach + abs(p.com[k])) ** 2
+            reach += p.length[k]
+        return total
+
     def gravity(self):
         d, (gx, gy) = self.tape.define, self.p.gravity
         h = self.h()

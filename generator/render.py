@@ -60,8 +60,9 @@ def environment(precision: str) -> jinja2.Environment:
     return env
 
 
-def generate(model: RobotModel, precision: str = "double") -> GeneratedFiles:
-    functions = build_functions(model, precision)
+def generate(model: RobotModel, precision: str = "double",
+             forward_dynamics: str = "auto") -> GeneratedFiles:
+    functions = build_functions(model, precision, forward_dynamics)
     env = environment(precision)
     prefix = model.name
     files = {

@@ -48,11 +48,12 @@ def test_mass_matrix_is_symmetric_positive_definite(compiled, model):
 
 @pytest.mark.parametrize("model", [uniform_model(7), random_model(6, seed=5)], ids=lambda m: m.name)
 def test_hdot_minus_2c_is_skew_symmetric(compiled, model):
-    """dH/dt from a central difference of the generated H along qd (O(eps^2) error)."""
+    """dH/dt from a fourth-order central difference of the generated H along qd."""
     arm = compiled(model)
-    eps = 1e-5
+    eps = 1e-4
+    H = lambda k: arm.mass_matrix(q + k * eps * qd)
     for q, qd, _ in random_states(model.n, 30, seed=9):
-        Hdot = (arm.mass_matrix(q + eps * qd) - arm.mass_matrix(q - eps * qd)) / (2 * eps)
+        Hdot = (H(-2) - 8 * H(-1) + 8 * H(1) - H(2)) / (12 * eps)
         S = Hdot - 2 * arm.coriolis_matrix(q, qd)
         assert np.abs(S + S.T).max() <= 1e-9 * max(1.0, np.abs(Hdot).max())
         # and the exact reference dH/dt agrees with C + C^T
@@ -67,18 +68,25 @@ def test_coriolis_vector_is_coriolis_matrix_times_qd(compiled):
         assert rel_err(arm.coriolis(q, qd), arm.coriolis_matrix(q, qd) @ qd) <= TOL
 
 
+def _energy_drift(arm, model, q0, step):
+    """Largest |E(t) - E(0)| over 1 s with tau = 0, relative to the largest kinetic energy."""
+    _, qs, qds = arm.simulate(1.0, step, lambda t, q, qd: np.zeros(model.n), q0, np.zeros(model.n))
+    kinetic = np.array([ref.kinetic_energy(model, q, qd) for q, qd in zip(qs, qds)])
+    energy = kinetic + np.array([ref.potential_energy(model, q) for q in qs])
+    return np.abs(energy - energy[0]).max() / kinetic.max()
+
+
 @pytest.mark.parametrize("model", [uniform_model(7), random_model(4, seed=2)], ids=lambda m: m.name)
 def test_rk4_conserves_energy_without_torque(compiled, model):
     arm = compiled(model)
-    rng = np.random.default_rng(0)
-    q0, qd0 = rng.uniform(-1, 1, model.n), rng.uniform(-1, 1, model.n)
-    energy = lambda q, qd: ref.kinetic_energy(model, q, qd) + ref.potential_energy(model, q)
-    _, qs, qds = arm.simulate(1.0, 1e-3, lambda t, q, qd: np.zeros(model.n), q0, qd0)
-    e0 = energy(q0, qd0)
-    # relative to the energy scale of the motion (the zero of V is arbitrary)
-    scale = ref.kinetic_energy(model, q0, qd0) + abs(e0) + 1.0
-    drift = max(abs(energy(q, qd) - e0) for q, qd in zip(qs, qds)) / scale
-    assert drift < 1e-8, drift
+    # The paper's start (straight out, at rest), h = 1 ms.
+    assert _energy_drift(arm, model, np.zeros(model.n), 1e-3) < 1e-8
+    # A random pose whips the arm around (tens of rad/s): there the drift is RK4's own
+    # truncation error, so it must fall as h^4 and pass 1e-8 once h is small enough.
+    q0 = np.random.default_rng(0).uniform(-2, 2, model.n)
+    drifts = [_energy_drift(arm, model, q0, h) for h in (1e-3, 5e-4, 2.5e-4)]
+    assert 10 < drifts[0] / drifts[1] < 22 and 10 < drifts[1] / drifts[2] < 22, drifts
+    assert drifts[2] < 1e-8, drifts
 
 
 def test_forward_dynamics_rejects_non_finite_input(compiled):
@@ -93,8 +101,9 @@ def test_forward_dynamics_rejects_non_finite_input(compiled):
 
 
 def test_forward_dynamics_reports_singular_mass_matrix(compiled):
-    """Point masses with no rotational inertia: H is singular when the arm is straight."""
-    links = (Link(1.0, 1.0, 1.0, 0.0), Link(1.0, 1.0, 1.0, 0.0))
+    """Link 1 massless about its joint, link 2 a point mass at its tip: H is singular
+    when the arm is straight (q2 = 0), regular elsewhere."""
+    links = (Link(1.0, 1.0, 0.0, 0.0), Link(1.0, 1.0, 1.0, 0.0))
     model = validate(RobotModel("pointmass2", links))
     arm = compiled(model)
     _, status = arm.forward_dynamics_status(np.zeros(2), np.zeros(2), np.ones(2))
