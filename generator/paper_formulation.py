@@ -70,7 +70,8 @@ ndarray, G an (n,) ndarray. Cost is O(n^4) small 4x4 products; n = 15 takes well
 second at one state.
 
 ``backend="sympy"``: parameters may be sympy Symbols, exact numbers or polynomial
-expressions in symbols; q must be sympy symbols. Internally every scalar is a sparse
+expressions in symbols (a bare float is taken at its exact binary value, as
+``sympy.Rational(x)``); q must be sympy symbols. Internally every scalar is a sparse
 polynomial (sympy.polys.rings) in cos(q_i), sin(q_i) and the parameter symbols, which is
 exact and orders of magnitude faster than sympy.Expr arithmetic; results are returned as
 nested lists of *expanded* sympy expressions in cos(q_i), sin(q_i) -- no simplify, no
@@ -152,13 +153,20 @@ class _NumpyBackend:
         return np.array(H, dtype=float), np.array(D3, dtype=float), np.array(G, dtype=float)
 
 
+def _sym(x):
+    """A parameter as a sympy object; a bare float is taken at its exact binary value."""
+    if isinstance(x, (float, np.floating, sp.Float)):
+        return sp.Rational(float(x))
+    return sp.sympify(x)
+
+
 class _SympyBackend:
-    """Scalars are sparse polynomials over QQ (or EX) in cos q_i, sin q_i and the symbols."""
+    """Scalars are sparse polynomials over ZZ, QQ or EX in cos q_i, sin q_i and the symbols."""
 
     name = "sympy"
 
     def __init__(self, params: Sequence[Any], q: Sequence[Any]):
-        params = [sp.sympify(p) for p in params]
+        params = [_sym(p) for p in params]
         q = [sp.sympify(qi) for qi in q]
         for qi in q:
             if not isinstance(qi, sp.Symbol):
@@ -186,7 +194,7 @@ class _SympyBackend:
             self._trig[(qi, "s")] = self.R.from_expr(sp.sin(qi))
 
     def const(self, x):
-        return self.R.from_expr(sp.sympify(x)) if not isinstance(x, type(self.R.one)) else x
+        return x if isinstance(x, type(self.R.one)) else self.R.from_expr(_sym(x))
 
     def cos(self, q):
         return self._trig[(sp.sympify(q), "c")]

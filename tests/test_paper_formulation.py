@@ -117,12 +117,12 @@ def test_symbolic_D3_symmetric_in_last_two(n):
                 assert sp.expand(D3[i][k][m] - D3[i][m][k]) == 0
 
 
-@pytest.mark.parametrize("n", [1, 2, 3])
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_symbolic_D3_is_christoffel_of_H(n):
     _, q, H, D3, G, _ = cached_symbolic(n)
     for i in range(n):
         for k in range(n):
-            for m in range(n):
+            for m in range(k, n):       # D3 is mirrored in (k, m); so is Gamma
                 assert trig_identity_is_zero(D3[i][k][m] - christoffel(H, q, i, k, m), q), (i, k, m)
 
 
@@ -285,6 +285,49 @@ def test_numeric_n15_is_fast():
     assert time.perf_counter() - t0 < 2.0
     assert H.shape == (15, 15) and D3.shape == (15, 15, 15) and G.shape == (15,)
     assert relerr(H, ref.mass_matrix(model, q)) <= 1e-12
+
+
+def test_printed_eq2_is_not_symmetric():
+    """Paper eq. (2) as printed, sum tr(U_jk J_j U_jk^T), gives a non-symmetric 'H'."""
+    from generator.paper_formulation import _kinematics
+    model = uniform_model(3)
+    L = [l.length for l in model.links]
+    M = [l.mass for l in model.links]
+    C = [l.com for l in model.links]
+    I = [l.inertia for l in model.links]
+    kin = _kinematics(3, L, M, C, I, model.gravity, [0.4, -0.7, 1.1], "numpy")
+    printed = np.array([[sum(kin.be.frob(kin.U(j, k), kin.UJ(j, k)) for j in range(max(i, k), 4))
+                         for k in range(1, 4)] for i in range(1, 4)])
+    assert np.max(np.abs(printed - printed.T)) > 0.1
+    correct = np.array([[kin.D2(i, k) for k in range(1, 4)] for i in range(1, 4)])
+    assert np.allclose(correct, ref.mass_matrix(model, [0.4, -0.7, 1.1]), rtol=1e-13, atol=0)
+
+
+def test_sympy_backend_exact_and_irrational_parameters():
+    """Floats are taken exactly; non-polynomial parameters (sqrt, 1/x) still work (EX)."""
+    q = joint_symbols(2)
+    x = sp.Symbol("x", positive=True)
+    qv = [0.3, -0.8]
+    for lengths, masses in (([1.5, 0.25], [2, 3]), ([sp.sqrt(2), 1 / x], [sp.Rational(1, 3), x])):
+        H, D3, G = paper_terms(2, lengths, masses, [0.5, 0.1], [0, 0.2], (0.5, -9.81, 0), q)
+        for expr in (H[0][0], D3[0][1][1], G[0]):
+            assert not expr.atoms(sp.Float)
+        sub = {x: 1.7, q[0]: qv[0], q[1]: qv[1]}
+        num = [float(sp.sympify(v).subs(sub)) for v in lengths], [float(sp.sympify(v).subs(sub))
+                                                                   for v in masses]
+        Hn, D3n, Gn = paper_terms(2, num[0], num[1], [0.5, 0.1], [0, 0.2], (0.5, -9.81, 0), qv,
+                                  "numpy")
+        assert np.allclose([[float(v.subs(sub)) for v in r] for r in H], Hn, rtol=1e-13, atol=0)
+        assert np.allclose([float(v.subs(sub)) for v in G], Gn, rtol=1e-13, atol=1e-13)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError):
+        paper_terms(2, [1, 1], [1, 1], [0.5, 0.5], [0, 0], (0, -9.81, 0), [0.0, 0.0], "torch")
+    with pytest.raises(TypeError):
+        paper_terms(2, [1, 1], [1, 1], [0.5, 0.5], [0, 0], (0, -9.81, 0), [0.0, 0.0], "sympy")
+    with pytest.raises(ValueError):
+        paper_terms(2, [1], [1, 1], [0.5, 0.5], [0, 0], (0, -9.81, 0), [0.0, 0.0], "numpy")
 
 
 def test_numeric_gravity_perpendicular_to_plane_is_zero():
