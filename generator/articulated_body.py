@@ -53,28 +53,39 @@ def articulated_body_forward_dynamics(arm: PlanarArm, qd, tau):
     U, Dinv, u, pivots = [None] * n, [None] * n, [None] * n, []
     for i in reversed(range(n)):
         I00, I01, I02, I11, I12, I22 = IA[i]
-        pivots.append(I00)
+        D = d(I00 + p.armature[i])          # the rotor adds to the joint's pivot only
+        pivots.append(D)
         U[i] = (I00, I01, I02)
-        Dinv[i] = d(1 / I00)
+        Dinv[i] = d(1 / D)
         u[i] = d(tau[i] - pA[i][0])
         if i == 0:
             break
-        # I^a = I^A - U U^T / D: its first row and column vanish, leaving K.
+        # I^a = I^A - U U^T / D. Without a rotor (D = I00) its first row and column vanish
+        # and only the 2x2 block K is left; a rotor leaves a00 and a0 = (a01, a02) behind.
         U1s, U2s = d(I01 * Dinv[i]), d(I02 * Dinv[i])
         K = (d(I11 - I01 * U1s), d(I12 - I01 * U2s), d(I22 - I02 * U2s))
-        # p^a = p^A + I^a c + U u / D; its moment component is p^A_0 + u = tau_i exactly.
+        rigid = p.armature[i] == 0
+        if rigid:
+            a00, a01, a02 = 0, 0, 0
+        else:
+            U0s = d(I00 * Dinv[i])
+            a00, a01, a02 = d(I00 - I00 * U0s), d(I01 - I00 * U1s), d(I02 - I00 * U2s)
+        # p^a = p^A + I^a c + U u / D, with c = (0, cx, cy)
         cx, cy = cbias[i]
         uD = d(u[i] * Dinv[i])
-        pa0 = tau[i]
+        pa0 = tau[i] if rigid else d(pA[i][0] + a01 * cx + a02 * cy + I00 * uD)
         pa1 = d(pA[i][1] + K[0] * cx + K[1] * cy + I01 * uD)
         pa2 = d(pA[i][2] + K[1] * cx + K[2] * cy + I02 * uD)
         c, s = cs[i]
         a = parent_len[i]
-        Kp = _rotate_to_parent(d, K, c, s)                 # E^T K E in the parent frame
+        # X^T I^a X in the parent frame: with b = E^T a0 and K' = E^T K E,
+        # [[a00 + 2 a b_y + a^2 K'_yy, b_x + a K'_xy, b_y + a K'_yy], [., K'_xx, K'_xy], [., ., K'_yy]]
+        Kp = _rotate_to_parent(d, K, c, s)
+        bx, by = (0, 0) if rigid else (d(c * a01 - s * a02), d(s * a01 + c * a02))
         parent = IA[i - 1]
-        parent[0] = d(parent[0] + a * a * Kp[2])
-        parent[1] = d(parent[1] + a * Kp[1])
-        parent[2] = d(parent[2] + a * Kp[2])
+        parent[0] = d(parent[0] + a00 + 2 * a * by + a * a * Kp[2])
+        parent[1] = d(parent[1] + bx + a * Kp[1])
+        parent[2] = d(parent[2] + by + a * Kp[2])
         parent[3] = d(parent[3] + Kp[0])
         parent[4] = d(parent[4] + Kp[1])
         parent[5] = d(parent[5] + Kp[2])

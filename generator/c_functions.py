@@ -36,7 +36,7 @@ class Statement:
 @dataclass(frozen=True)
 class CFunction:
     name: str          # without the model prefix
-    returns: str       # "void" or "int"
+    returns: str       # "void", "int" (a status) or "real" (a scalar result)
     args: tuple[Argument, ...]
     summary: str
     statements: tuple[Statement, ...]
@@ -65,7 +65,7 @@ def _trig_calls(expr) -> int:
 
 def _function(tape: Tape, printer_precision: str, name: str, returns: str, args, summary,
               outputs, guards=()) -> CFunction:
-    """Print the program computing `outputs` [(C lvalue, expr)]; `guards` are
+    """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
     (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
     program = tape.program_for([e for _, e in outputs])
     names = {a.target: f"t{k}" for k, a in enumerate(program)}
@@ -80,9 +80,11 @@ def _function(tape: Tape, printer_precision: str, name: str, returns: str, args,
         if a.target in threshold_of:
             statements.append(Statement("guard", names[a.target], printer.doprint(threshold_of[a.target])))
     for target, expr in outputs:
-        statements.append(Statement("store", target, printer.doprint(expr)))
+        expr = sp.sympify(expr)
+        kind = "return" if target is None else "store"
+        statements.append(Statement(kind, target or "", printer.doprint(expr)))
         ops += count_operations(expr)
-        used |= sp.sympify(expr).free_symbols
+        used |= expr.free_symbols
     read = {s.name.split("[")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig)
@@ -109,6 +111,7 @@ def build_functions(model: RobotModel, precision: str = "double",
     tape = Tape()
     arm = PlanarArm(tape, numeric_parameters(model), q)
     H = arm.mass_matrix()
+    points, jac = arm.joint_positions(), arm.tip_jacobian()
     zeros = [0] * n
 
     def fn(*args, **kw):
@@ -119,9 +122,12 @@ def build_functions(model: RobotModel, precision: str = "double",
     square = lambda out, M: [(f"{out}[{i * n + j}]", M[i][j]) for i in range(n) for j in range(n)]
     column = lambda out, v: [(f"{out}[{i}]", v[i]) for i in range(n)]
 
+    friction = arm.friction(qd)
+    rigid_body_tau = arm.newton_euler(qd, qdd)
     functions = [
         fn("mass_matrix", "void", [vec("q"), mat("H")],
-           "Joint-space mass matrix H(q), symmetric positive definite, kg m^2.", square("H", H)),
+           "Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
+           "(reflected rotor inertias included).", square("H", H)),
         fn("coriolis_matrix", "void", [vec("q"), vec("qd"), mat("C")],
            "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is skew-symmetric.",
            square("C", arm.coriolis_matrix(qd))),
@@ -130,14 +136,33 @@ def build_functions(model: RobotModel, precision: str = "double",
            column("c", arm.newton_euler(qd, zeros, gravity=False))),
         fn("gravity", "void", [vec("q"), vec("G", False)],
            "Gravity torques G(q) = dV/dq, N m.", column("G", arm.gravity())),
+        fn("friction", "void", [vec("qd"), vec("F", False)],
+           "Joint friction torques F(qd) = b qd + fc sign(qd) (tanh(qd/eps) where smoothed), N m.",
+           column("F", friction)),
         fn("inverse_dynamics", "void", [vec("q"), vec("qd"), vec("qdd"), vec("tau", False)],
-           "Joint torques tau = H(q) qdd + C(q, qd) qd + G(q), N m.",
-           column("tau", arm.newton_euler(qd, qdd))),
+           "Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m.",
+           column("tau", [tape.define(rigid_body_tau[i] + friction[i]) for i in range(n)])),
+        fn("kinetic_energy", "real", [vec("q"), vec("qd")],
+           "Kinetic energy of links and rotors, J.", [(None, arm.kinetic_energy(qd))]),
+        fn("potential_energy", "real", [vec("q")],
+           "Gravitational potential energy, J, zero with every centre of mass at the base.",
+           [(None, arm.potential_energy())]),
+        fn("forward_kinematics", "void", [vec("q"), Argument("joints", 2 * n, False),
+                                         Argument("tip_pose", 3, False)],
+           "Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
+           "base origin), m; tip_pose = (x, y, angle of the last link), m and rad.",
+           [(f"joints[{2 * i + k}]", o[k]) for i, o in enumerate(points[:n]) for k in (0, 1)]
+           + [("tip_pose[0]", points[n][0]), ("tip_pose[1]", points[n][1]),
+              ("tip_pose[2]", tape.define(sp.Add(*q)))]),
+        fn("tip_jacobian", "void", [vec("q"), Argument("J", 3 * n, False)],
+           "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd.",
+           [(f"J[{row * n + i}]", jac[row][i]) for row in range(3) for i in range(n)]),
     ]
     bias = arm.newton_euler(qd, zeros)
+    drive = [tape.define(tau[i] - friction[i]) for i in range(n)]   # torque left after friction
     solvers = {
-        "ldlt": lambda: ldlt_solve(tape, H, [tau[i] - bias[i] for i in range(n)]),
-        "aba": lambda: articulated_body_forward_dynamics(arm, qd, tau),
+        "ldlt": lambda: ldlt_solve(tape, H, [drive[i] - bias[i] for i in range(n)]),
+        "aba": lambda: articulated_body_forward_dynamics(arm, qd, drive),
     }
     candidates = []
     if forward_dynamics != "auto":
@@ -154,7 +179,7 @@ def build_functions(model: RobotModel, precision: str = "double",
                                  "give the last link a positive inertia or a non-zero com")
         candidates.append(fn(
             "forward_dynamics", "int", [vec("q"), vec("qd"), vec("tau"), vec("qdd", False)],
-            "Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q)), rad/s^2, "
+            "Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, "
             f"{_FD_SUMMARY[method]}.", column("qdd", solution),
             guards=[(p, t) for p, t in zip(pivots, thresholds) if not p.is_Number]))
     functions.append(min(candidates, key=lambda f: f.operations))

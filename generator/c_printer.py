@@ -58,6 +58,13 @@ class DynamicsCPrinter(C99CodePrinter):
             return f"{sign}{self.literal(abs(coeff))}*{self.parenthesize(rest, PRECEDENCE['Mul'], strict=True)}"
         return super()._print_Mul(expr)
 
+    def _print_sign(self, expr):
+        # sign(0) = 0 as in sympy, in the real type: (x > 0) - (x < 0) would be an int,
+        # which -Wconversion rejects in float builds.
+        x = self._print(expr.args[0])
+        one, zero = self.literal(1), self.literal(0)
+        return f"(({x}) > {zero} ? {one} : (({x}) < {zero} ? -{one} : {zero}))"
+
     def _print_Pow(self, expr):
         base, exp = expr.args
         b = self.parenthesize(base, PRECEDENCE["Mul"])

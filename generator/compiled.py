@@ -34,9 +34,12 @@ class CompiledArm:
         self.lib = ctypes.CDLL(str(library))
         p = model.name
         self._fn = {name: getattr(self.lib, f"{p}_{name}") for name in (
-            "mass_matrix", "coriolis_matrix", "coriolis", "gravity", "inverse_dynamics",
-            "forward_dynamics", "rk4_step")}
+            "mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
+            "inverse_dynamics", "forward_dynamics", "rk4_step", "kinetic_energy",
+            "potential_energy", "forward_kinematics", "tip_jacobian")}
         self._fn["forward_dynamics"].restype = ctypes.c_int
+        self._fn["kinetic_energy"].restype = self._c
+        self._fn["potential_energy"].restype = self._c
         self._fn["rk4_step"].restype = ctypes.c_int
         self._fn["rk4_step"].argtypes = [self._c, self._c, ctypes.c_void_p, ctypes.c_void_p,
                                          TORQUE_FN[precision], ctypes.c_void_p]
@@ -47,11 +50,11 @@ class CompiledArm:
             raise ValueError(f"expected a vector of {self.n}, got shape {x.shape}")
         return x
 
-    def _call(self, name, inputs, out_shape):
-        out = np.zeros(out_shape, dtype=self._np)
+    def _call(self, name, inputs, *out_shapes):
+        outs = [np.zeros(shape, dtype=self._np) for shape in out_shapes]
         args = [self._in(x).ctypes.data_as(ctypes.c_void_p) for x in inputs]
-        status = self._fn[name](*args, out.ctypes.data_as(ctypes.c_void_p))
-        return out.astype(np.float64), status
+        status = self._fn[name](*args, *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
+        return (*(o.astype(np.float64) for o in outs), status)
 
     def mass_matrix(self, q):
         return self._call("mass_matrix", [q], (self.n, self.n))[0]
@@ -64,6 +67,23 @@ class CompiledArm:
 
     def gravity(self, q):
         return self._call("gravity", [q], self.n)[0]
+
+    def friction(self, qd):
+        return self._call("friction", [qd], self.n)[0]
+
+    def kinetic_energy(self, q, qd):
+        return float(self._call("kinetic_energy", [q, qd])[0])
+
+    def potential_energy(self, q):
+        return float(self._call("potential_energy", [q])[0])
+
+    def forward_kinematics(self, q):
+        """(joints (n, 2), tip_pose (x, y, angle))."""
+        joints, tip, _ = self._call("forward_kinematics", [q], 2 * self.n, 3)
+        return joints.reshape(self.n, 2), tip
+
+    def tip_jacobian(self, q):
+        return self._call("tip_jacobian", [q], (3, self.n))[0]
 
     def inverse_dynamics(self, q, qd, qdd):
         return self._call("inverse_dynamics", [q, qd, qdd], self.n)[0]

@@ -6,6 +6,7 @@ its digest stamps the generated files so a stale output can be recognised.
 """
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import hashlib
 import json
@@ -36,10 +37,21 @@ class ModelError(ValueError):
 
 @dataclass(frozen=True)
 class Link:
-    length: float          # a_i: joint i to joint i+1, m
-    mass: float            # m_i, kg
-    com: float             # centre of mass, m from joint i along the link
-    inertia: float         # about the centre of mass, z axis, kg m^2
+    """Link i and the joint that drives it (joint i, at the link's proximal end)."""
+    length: float                  # a_i: joint i to joint i+1, m
+    mass: float                    # m_i, kg
+    com: float                     # centre of mass, m from joint i along the link
+    inertia: float                 # about the centre of mass, z axis, kg m^2
+    rotor_inertia: float = 0.0     # motor rotor inertia on the motor side, kg m^2
+    gear_ratio: float = 1.0        # motor turns per joint turn; reflected inertia N^2 I_m
+    viscous_friction: float = 0.0  # b: friction torque b qd, N m s/rad
+    coulomb_friction: float = 0.0  # fc: friction torque fc sign(qd), N m
+    coulomb_smoothing: float = 0.0 # eps > 0 replaces sign(qd) by tanh(qd / eps), rad/s
+
+    @property
+    def armature(self) -> float:
+        """Reflected rotor inertia N^2 I_m, added to H's diagonal (Pinocchio's 'armature')."""
+        return self.gear_ratio ** 2 * self.rotor_inertia
 
 
 @dataclass(frozen=True)
@@ -57,10 +69,7 @@ class RobotModel:
         return {
             "name": self.name,
             "gravity": list(self.gravity),
-            "link": [
-                {"length": l.length, "mass": l.mass, "com": l.com, "inertia": l.inertia}
-                for l in self.links
-            ],
+            "link": [dataclasses.asdict(l) for l in self.links],
         }
 
     def digest(self) -> str:
@@ -114,7 +123,7 @@ def check_c_identifier(name) -> str:
 
 
 _TOP_KEYS = {"name", "gravity", "link"}
-_LINK_KEYS = {"length", "mass", "com", "inertia"}
+_LINK_KEYS = {f.name for f in dataclasses.fields(Link)}
 
 
 def _unknown_key(key: str, valid: set[str], where: str) -> ModelError:
@@ -148,8 +157,12 @@ def validate(model: RobotModel) -> RobotModel:
         if _number(link.mass, f"{where} mass") <= 0:
             raise ModelError(f"{where} mass must be > 0 kg, got {link.mass!r}")
         _number(link.com, f"{where} com")
-        if _number(link.inertia, f"{where} inertia") < 0:
-            raise ModelError(f"{where} inertia must be >= 0 kg m^2, got {link.inertia!r}")
+        for key in ("inertia", "rotor_inertia", "viscous_friction", "coulomb_friction",
+                    "coulomb_smoothing"):
+            if _number(getattr(link, key), f"{where} {key}") < 0:
+                raise ModelError(f"{where} {key} must be >= 0, got {getattr(link, key)!r}")
+        if _number(link.gear_ratio, f"{where} gear_ratio") == 0:
+            raise ModelError(f"{where} gear_ratio must be non-zero, got {link.gear_ratio!r}")
     last = model.links[-1]
     if last.inertia == 0 and last.com == 0:
         # The last joint would then move nothing: H(q) is singular for every q.
@@ -189,9 +202,10 @@ def model_from_dict(data: dict, *, source: str = "", max_links: int = MAX_LINKS)
                 raise ModelError(f"missing required key '{key}' {where}")
         length = _number(raw["length"], f"link {i} length")
         mass = _number(raw["mass"], f"link {i} mass")
-        com = _number(raw.get("com", length / 2), f"link {i} com")
-        inertia = _number(raw.get("inertia", mass * length**2 / 12), f"link {i} inertia")
-        links.append(Link(length=length, mass=mass, com=com, inertia=inertia))
+        values = {key: _number(raw[key], f"link {i} {key}") for key in raw}
+        values.setdefault("com", length / 2)
+        values.setdefault("inertia", mass * length**2 / 12)
+        links.append(Link(**values))
     return validate(RobotModel(name=name, links=tuple(links), gravity=gravity, source=source))
 
 

@@ -42,6 +42,15 @@ class Parameters:
     com: tuple
     inertia: tuple
     gravity: tuple   # (gx, gy): the in-plane part; gz is along the joint axes and does no work
+    armature: tuple = ()          # reflected rotor inertia N^2 I_m per joint
+    viscous: tuple = ()           # b per joint
+    coulomb: tuple = ()           # fc per joint
+    smoothing: tuple = ()         # eps per joint; 0 means the exact sign(qd)
+
+    def __post_init__(self):
+        for name in ("armature", "viscous", "coulomb", "smoothing"):
+            if not getattr(self, name):
+                object.__setattr__(self, name, (0,) * len(self.length))
 
     @property
     def n(self) -> int:
@@ -60,6 +69,10 @@ def numeric_parameters(model: RobotModel) -> Parameters:
         com=tuple(exact(l.com) for l in model.links),
         inertia=tuple(exact(l.inertia) for l in model.links),
         gravity=(exact(model.gravity[0]), exact(model.gravity[1])),
+        armature=tuple(exact(l.armature) for l in model.links),
+        viscous=tuple(exact(l.viscous_friction) for l in model.links),
+        coulomb=tuple(exact(l.coulomb_friction) for l in model.links),
+        smoothing=tuple(exact(l.coulomb_smoothing) for l in model.links),
     )
 
 
@@ -135,14 +148,17 @@ class PlanarArm:
             d, n, p = self.tape.define, self.n, self.p
             h = self.h()
             H = [[None] * n for _ in range(n)]
+            Iz = [None] * n
             Iz_next = 0
             for i in reversed(range(n)):
                 # r_i . h_{i+1} is both H_{i,i+1} - H_{i+1,i+1} and half the parallel-axis term.
                 rh = d(dot(self.r[i], h[i + 1])) if i + 1 < n else 0
-                H[i][i] = d(self.Jc[i] + Iz_next + 2 * rh)
-                Iz_next = H[i][i]
+                Iz[i] = Iz_next = d(self.Jc[i] + Iz_next + 2 * rh)
+                # the rotor spins with joint i alone: its inertia joins the diagonal only
+                H[i][i] = d(Iz_next + self.p.armature[i])
                 for j in range(i + 1, n):
-                    H[i][j] = H[j][i] = d(H[i + 1][j] + (rh if j == i + 1 else dot(self.r[i], h[j])))
+                    below = Iz[j] if i + 1 == j else H[i + 1][j]
+                    H[i][j] = H[j][i] = d(below + (rh if j == i + 1 else dot(self.r[i], h[j])))
             self._H = H
         return self._H
 
@@ -151,7 +167,7 @@ class PlanarArm:
 
         Both LDL^T and articulated-body pivots D_i satisfy 0 < D_i <= H_ii, so D_i small
         against this bound means H is singular to working precision."""
-        p, reach, total = self.p, 0, 0
+        p, reach, total = self.p, 0, self.p.armature[i]
         for k in range(i, self.n):
             total += p.inertia[k] + p.mass[k] * (reach + abs(p.com[k])) ** 2
             reach += p.length[k]
@@ -223,5 +239,50 @@ class PlanarArm:
             # d_i x a_i = com_i (e_i x a_o,i) + alpha_i com_i^2, with the rotational inertia term
             P = d(P + cross(self.r[i], F) + self.J[i] * alphas[i] + self.mc[i] * eao[i])
             F = (d(F[0] + p.mass[i] * acc[i][0]), d(F[1] + p.mass[i] * acc[i][1]))
-            tau[i] = P
+            tau[i] = d(P + p.armature[i] * qdd[i])
         return tau
+
+    def friction(self, qd):
+        """Joint friction torques b qd + fc sign(qd), or fc tanh(qd / eps) where eps > 0."""
+        d, p, out = self.tape.define, self.p, []
+        for i in range(self.n):
+            eps = p.smoothing[i]
+            coulomb = sp.sign(qd[i]) if eps == 0 else sp.tanh(qd[i] / eps)
+            out.append(d(p.viscous[i] * qd[i] + p.coulomb[i] * coulomb))
+        return out
+
+    # --- energies and kinematics ------------------------------------------------------
+    def joint_positions(self):
+        """o_0 = 0, o_1, ..., o_n (o_n is the tip)."""
+        d, o = self.tape.define, [(0, 0)]
+        for rx, ry in self.r:
+            o.append((d(o[-1][0] + rx), d(o[-1][1] + ry)))
+        return o
+
+    def kinetic_energy(self, qd):
+        """sum 1/2 m |v_com|^2 + 1/2 I w^2 + 1/2 N^2 I_m qd^2, by an O(n) velocity pass."""
+        d, p = self.tape.define, self.p
+        w = self.angular_velocities(qd)
+        vo, terms = (0, 0), []
+        for i in range(self.n):
+            ex, ey = self.e[i]
+            wc = d(w[i] * p.com[i])
+            vc = (d(vo[0] - wc * ey), d(vo[1] + wc * ex))
+            terms.append(p.mass[i] * dot(vc, vc) + p.inertia[i] * w[i] ** 2
+                         + p.armature[i] * qd[i] ** 2)
+            vo = (d(vo[0] - w[i] * self.r[i][1]), d(vo[1] + w[i] * self.r[i][0]))
+        return d(sp.Add(*[d(t) for t in terms]) / 2)
+
+    def potential_energy(self):
+        """V = -g . sum m_k p_k = -g . h_0 (zero with every CoM at the base height)."""
+        (gx, gy), h0 = self.p.gravity, self.h()[0]
+        return self.tape.define(-(gx * h0[0] + gy * h0[1]))
+
+    def tip_jacobian(self):
+        """3 x n rows (x, y, phi): column i is (z x (tip - o_i), 1)."""
+        d, n = self.tape.define, self.n
+        tail, cols = (0, 0), [None] * n          # tail = tip - o_i, summed from the tip
+        for i in reversed(range(n)):
+            tail = (d(tail[0] + self.r[i][0]), d(tail[1] + self.r[i][1]))
+            cols[i] = (d(-tail[1]), tail[0], 1)
+        return [[cols[i][row] for i in range(n)] for row in range(3)]

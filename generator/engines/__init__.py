@@ -13,8 +13,11 @@ Both classes share one interface, every array numpy float64::
     mass_matrix(q) -> (n, n)                 H(q)
     coriolis(q, qd) -> (n,)                  C(q, qd) qd   (gravity excluded)
     gravity(q) -> (n,)                       G(q)
-    inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G
+    inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G + F(qd)
     forward_dynamics(q, qd, tau) -> (n,)     qdd
+
+H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
+``friction_torque`` is added to the engines' rigid-body torques.
     simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
 
 Importing this package imports neither engine: ``ENGINES[name]``, ``PinocchioArm`` and
@@ -73,6 +76,22 @@ def available_engines() -> list[str]:
             continue
         names.append(name)
     return names
+
+
+def friction_torque(robot, qd) -> "numpy.ndarray":
+    """The model's joint friction b qd + fc sign(qd) (fc tanh(qd / eps) where eps > 0).
+
+    Neither engine has this friction law (MuJoCo's frictionloss is a constraint, Pinocchio
+    has none in its algorithms), so both add it to their rigid-body results themselves.
+    """
+    import numpy as np
+    qd = np.asarray(qd, dtype=np.float64)
+    out = np.empty_like(qd)
+    for i, link in enumerate(robot.links):
+        eps = link.coulomb_smoothing
+        coulomb = np.tanh(qd[i] / eps) if eps > 0 else np.sign(qd[i])
+        out[i] = link.viscous_friction * qd[i] + link.coulomb_friction * coulomb
+    return out
 
 
 def _vector(x, n: int, what: str) -> "numpy.ndarray":

@@ -7,7 +7,7 @@ diaginertia="ixx iyy izz"/>``. No geoms, so nothing can collide, and nothing els
 equations of motion:
 
 * ``<flag contact="disable" constraint="disable" spring="disable" damper="disable"/>``,
-  no joint limits, damping, stiffness, armature or frictionloss, no actuators, no fluid
+  no joint limits, damping, stiffness or frictionloss, no actuators, no fluid
   (density = viscosity = wind = 0), no gravcomp.
 * ``actuation`` stays enabled: MuJoCo only calls ``mjcb_control`` when it is.
 
@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 import mujoco
 
-from generator.engines import _step_count, _vector
+from generator.engines import _step_count, _vector, friction_torque
 from generator.model import RobotModel
 
 UNUSED_AXIS_INERTIA = 1e-9     # added to ixx, iyy; they never enter planar dynamics
@@ -57,7 +57,8 @@ def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
         lines += [
             f'{indent}<body name="link{i}" pos="{_num(pos)} 0 0">',
             f'{indent}  <joint name="joint{i}" type="hinge" axis="0 0 1" pos="0 0 0" '
-            f'limited="false" damping="0" stiffness="0" armature="0" frictionloss="0"/>',
+            f'limited="false" damping="0" stiffness="0" armature="{_num(link.armature)}" '
+            f'frictionloss="0"/>',
             f'{indent}  <inertial pos="{_num(link.com)} 0 0" mass="{_num(link.mass)}" '
             f'diaginertia="{_num(side)} {_num(side)} {_num(izz)}"/>',
         ]
@@ -139,7 +140,7 @@ class MujocoArm:
         d.qvel[:] = qd
         d.qacc[:] = qdd
         mujoco.mj_inverse(m, d)
-        return d.qfrc_inverse.copy()
+        return d.qfrc_inverse + friction_torque(self.robot, qd)
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """qdd with ``qfrc_applied = tau`` (no constraints, so qacc = qacc_smooth)."""
@@ -147,7 +148,7 @@ class MujocoArm:
                       _vector(tau, self.n, "tau"))
         m, d = self.model, self.data
         self._set_state(m, d, q, qd)
-        d.qfrc_applied[:] = tau
+        d.qfrc_applied[:] = tau - friction_torque(self.robot, qd)
         mujoco.mj_fwdActuation(m, d)
         mujoco.mj_fwdAcceleration(m, d)
         mujoco.mj_fwdConstraint(m, d)
@@ -197,7 +198,8 @@ class MujocoArm:
                 return
             try:
                 tau = torque_fn(float(cb_d.time), cb_d.qpos.copy(), cb_d.qvel.copy())
-                cb_d.qfrc_applied[:] = _vector(tau, n, "torque_fn(t, q, qd)")
+                cb_d.qfrc_applied[:] = (_vector(tau, n, "torque_fn(t, q, qd)")
+                                        - friction_torque(self.robot, cb_d.qvel))
             except BaseException as exc:       # re-raised outside the C call
                 errors.append(exc)
                 cb_d.qfrc_applied[:] = 0.0

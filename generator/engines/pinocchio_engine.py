@@ -9,14 +9,16 @@ match what the MuJoCo engine has to give (MuJoCo rejects zero principal inertias
 two models are the same rigid bodies in 3-D as well.
 
 Gravity is ``model.gravity = Motion(linear=gravity, angular=0)`` in the base frame.
-Armature, damping and friction are zero.
+Armature is the model's reflected rotor inertia N^2 I_m per joint (Pinocchio adds it to the
+diagonal of H in crba, aba and rnea). Joint friction is not modelled by the engine: callers
+add the model's friction torques to its results (friction_torque in generator.engines).
 """
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
-from generator.engines import _step_count, _vector
+from generator.engines import _step_count, _vector, friction_torque
 from generator.model import RobotModel
 
 # Extra principal inertia on the two axes that never enter planar dynamics (see mujoco_engine).
@@ -47,7 +49,7 @@ def build_model(robot: RobotModel) -> pin.Model:
         placement = pin.SE3(np.eye(3), np.array([float(link.length), 0.0, 0.0]))
         parent = joint
     model.gravity = pin.Motion(np.array(robot.gravity, dtype=np.float64), np.zeros(3))
-    model.armature = np.zeros(model.nv)
+    model.armature = np.array([float(link.armature) for link in robot.links])
     model.damping = np.zeros(model.nv)
     model.friction = np.zeros(model.nv)
     return model
@@ -92,13 +94,13 @@ class PinocchioArm:
         """tau = H qdd + C qd + G (RNEA)."""
         q, qd, qdd = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
                       _vector(qdd, self.n, "qdd"))
-        return pin.rnea(self.model, self.data, q, qd, qdd).copy()
+        return pin.rnea(self.model, self.data, q, qd, qdd) + friction_torque(self.robot, qd)
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """qdd = H^-1 (tau - C qd - G) (ABA)."""
         q, qd, tau = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
                       _vector(tau, self.n, "tau"))
-        return pin.aba(self.model, self.data, q, qd, tau).copy()
+        return pin.aba(self.model, self.data, q, qd, tau - friction_torque(self.robot, qd)).copy()
 
     # -- simulation ----------------------------------------------------------------------
 
@@ -125,7 +127,7 @@ class PinocchioArm:
 
         def accel(t, qi, vi):
             tau = _vector(torque_fn(t, qi.copy(), vi.copy()), n, "torque_fn(t, q, qd)")
-            return pin.aba(self.model, self.data, qi, vi, tau).copy()
+            return pin.aba(self.model, self.data, qi, vi, tau - friction_torque(self.robot, vi)).copy()
 
         t = 0.0
         for k in range(1, steps + 1):
