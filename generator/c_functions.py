@@ -15,14 +15,19 @@ from .c_printer import DynamicsCPrinter, count_operations
 from .expression_graph import Tape
 from .ldlt import ldlt_solve
 from .model import RobotModel
-from .planar_dynamics import PlanarArm, numeric_parameters
+from .planar_dynamics import PlanarArm, numeric_parameters, runtime_parameters
 
 
 @dataclass(frozen=True)
 class Argument:
     name: str
-    length: int        # array length
+    length: int        # array length (0 for the params pointer)
     const: bool
+    is_params: bool = False   # `const <prefix>_params *p` in runtime-parameter mode
+
+
+PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
+PARAMETER_MODES = ("baked", "runtime")
 
 
 @dataclass(frozen=True)
@@ -67,25 +72,31 @@ def _function(tape: Tape, printer_precision: str, name: str, returns: str, args,
               outputs, guards=()) -> CFunction:
     """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
     (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
-    program = tape.program_for([e for _, e in outputs])
+    program = tape.program_for([e for _, e in outputs] + [t for _, t in guards])
     names = {a.target: f"t{k}" for k, a in enumerate(program)}
     printer = DynamicsCPrinter(printer_precision, names)
-    threshold_of = dict(guards)
-    statements, ops, trig, used = [], 0, 0, set()
-    for a in program:
+    # a guard goes right after the later of its pivot and threshold (both are needed,
+    # and everything that divides by the pivot comes after both)
+    position = {a.target: k for k, a in enumerate(program)}
+    guards_after: dict[int, list] = {}
+    for pivot, threshold in guards:
+        at = max(position.get(pivot, -1), position.get(threshold, -1))
+        guards_after.setdefault(at, []).append(
+            Statement("guard", printer.doprint(pivot), printer.doprint(threshold)))
+    statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
+    for k, a in enumerate(program):
         statements.append(Statement("temp", names[a.target], printer.doprint(a.value)))
         ops += count_operations(a.value)
         trig += _trig_calls(a.value)
         used |= a.value.free_symbols
-        if a.target in threshold_of:
-            statements.append(Statement("guard", names[a.target], printer.doprint(threshold_of[a.target])))
+        statements.extend(guards_after.get(k, []))
     for target, expr in outputs:
         expr = sp.sympify(expr)
         kind = "return" if target is None else "store"
         statements.append(Statement(kind, target or "", printer.doprint(expr)))
         ops += count_operations(expr)
         used |= expr.free_symbols
-    read = {s.name.split("[")[0] for s in used}
+    read = {s.name.split("[")[0].split("->")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig)
 
@@ -102,20 +113,26 @@ _FD_SUMMARY = {
 
 
 def build_functions(model: RobotModel, precision: str = "double",
-                    forward_dynamics: str = "auto") -> list[CFunction]:
+                    forward_dynamics: str = "auto", params: str = "baked") -> list[CFunction]:
+    """The API's functions. params="baked" folds the model's numbers into the code;
+    "runtime" reads them from `const <prefix>_params *p`, the first argument of each."""
     if forward_dynamics not in FORWARD_DYNAMICS_METHODS:
         raise ValueError(f"forward_dynamics must be one of {FORWARD_DYNAMICS_METHODS}, "
                          f"got {forward_dynamics!r}")
+    if params not in PARAMETER_MODES:
+        raise ValueError(f"params must be one of {PARAMETER_MODES}, got {params!r}")
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in ("q", "qd", "qdd", "tau"))
     tape = Tape()
-    arm = PlanarArm(tape, numeric_parameters(model), q)
+    runtime = params == "runtime"
+    arm = PlanarArm(tape, runtime_parameters(n) if runtime else numeric_parameters(model), q)
     H = arm.mass_matrix()
     points, jac = arm.joint_positions(), arm.tip_jacobian()
     zeros = [0] * n
 
-    def fn(*args, **kw):
-        return _function(tape, precision, *args, **kw)
+    def fn(name, returns, args, *rest, **kw):
+        args = [PARAMS_ARGUMENT, *args] if runtime else args
+        return _function(tape, precision, name, returns, args, *rest, **kw)
 
     vec = lambda name, const=True: Argument(name, n, const)
     mat = lambda name: Argument(name, n * n, False)
@@ -160,6 +177,8 @@ def build_functions(model: RobotModel, precision: str = "double",
     ]
     bias = arm.newton_euler(qd, zeros)
     drive = [tape.define(tau[i] - friction[i]) for i in range(n)]   # torque left after friction
+    # parameter-only, so defined ahead of the pivots they are checked against
+    thresholds = [tape.define(PIVOT_TOLERANCE[precision] * b) for b in arm.diagonal_bounds()]
     solvers = {
         "ldlt": lambda: ldlt_solve(tape, H, [drive[i] - bias[i] for i in range(n)]),
         "aba": lambda: articulated_body_forward_dynamics(arm, qd, drive),
@@ -170,9 +189,7 @@ def build_functions(model: RobotModel, precision: str = "double",
     else:
         methods = ["ldlt", "aba"] if n <= AUTO_LDLT_MAX_LINKS else ["aba"]
     for method in methods:
-        solution, pivots = solvers[method]()
-        # pivots[i] belongs to joint i for both methods
-        thresholds = [PIVOT_TOLERANCE[precision] * arm.diagonal_bound(i) for i in range(n)]
+        solution, pivots = solvers[method]()     # pivots[i] belongs to joint i for both
         for pivot, threshold in zip(pivots, thresholds):
             if pivot.is_Number and not pivot > threshold:
                 raise ValueError(f"model {model.name!r} has a singular mass matrix for every q: "

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from . import __version__
 from .build import BuildError, compile_c
+from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES
 from .c_printer import PRECISIONS
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
 from .render import generate
@@ -45,7 +46,7 @@ def _generate(args):
     model = _model_from_args(args)
     start = time.perf_counter()
     try:
-        generated = generate(model, args.precision)
+        generated = generate(model, args.precision, args.forward_dynamics, args.params)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     try:
@@ -91,6 +92,13 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
         p.add_argument("--precision", choices=PRECISIONS, default="double",
                        help="arithmetic of the generated C (default double)")
+        p.add_argument("--params", choices=PARAMETER_MODES, default="baked",
+                       help="baked: fold the model's numbers into the code (default); runtime: "
+                            "functions take const <name>_params *p, so a calibrated robot needs "
+                            "no regeneration")
+        p.add_argument("--forward-dynamics", choices=FORWARD_DYNAMICS_METHODS, default="auto",
+                       help="ldlt (factorise H), aba (articulated-body, O(n)) or auto: the one "
+                            "with fewer operations (default)")
         p.add_argument("--max-links", type=int, default=MAX_LINKS,
                        help=f"refuse models above this many links (default {MAX_LINKS})")
 

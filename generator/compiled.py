@@ -12,7 +12,7 @@ import numpy as np
 
 from .build import compile_c
 from .model import RobotModel
-from .render import generate
+from .render import default_params, generate
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -28,11 +28,20 @@ class ForwardDynamicsError(RuntimeError):
 
 
 class CompiledArm:
-    def __init__(self, model: RobotModel, library: str | Path, precision: str = "double"):
+    """The generated library of `model`; with params="runtime", set_parameters() swaps
+    in another robot of the same link count without regenerating."""
+
+    def __init__(self, model: RobotModel, library: str | Path, precision: str = "double",
+                 params: str = "baked"):
         self.model, self.n, self.precision = model, model.n, precision
         self._c, self._np = _CTYPES[precision]
         self.lib = ctypes.CDLL(str(library))
         p = model.name
+        self._params = None
+        if params == "runtime":
+            fields = [(name, self._c * len(values)) for name, values in default_params(model)]
+            self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
+            self.set_parameters(model)
         self._fn = {name: getattr(self.lib, f"{p}_{name}") for name in (
             "mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
             "inverse_dynamics", "forward_dynamics", "rk4_step", "kinetic_energy",
@@ -41,8 +50,21 @@ class CompiledArm:
         self._fn["kinetic_energy"].restype = self._c
         self._fn["potential_energy"].restype = self._c
         self._fn["rk4_step"].restype = ctypes.c_int
-        self._fn["rk4_step"].argtypes = [self._c, self._c, ctypes.c_void_p, ctypes.c_void_p,
-                                         TORQUE_FN[precision], ctypes.c_void_p]
+        self._fn["rk4_step"].argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
+            self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[precision], ctypes.c_void_p]
+
+    def set_parameters(self, model: RobotModel):
+        """Runtime-parameter builds only: evaluate the dynamics of `model` from now on."""
+        if self._params is None:
+            raise ValueError("parameters are baked into this build; generate with params='runtime'")
+        if model.n != self.n:
+            raise ValueError(f"this build has {self.n} links, the model has {model.n}")
+        for name, values in default_params(model):
+            getattr(self._params, name)[:] = values
+        self.model = model
+
+    def _leading(self):
+        return [ctypes.byref(self._params)] if self._params is not None else []
 
     def _in(self, x):
         x = np.ascontiguousarray(x, dtype=self._np)
@@ -53,7 +75,8 @@ class CompiledArm:
     def _call(self, name, inputs, *out_shapes):
         outs = [np.zeros(shape, dtype=self._np) for shape in out_shapes]
         args = [self._in(x).ctypes.data_as(ctypes.c_void_p) for x in inputs]
-        status = self._fn[name](*args, *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
+        status = self._fn[name](*self._leading(), *args,
+                                *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
         return (*(o.astype(np.float64) for o in outs), status)
 
     def mass_matrix(self, q):
@@ -114,7 +137,7 @@ class CompiledArm:
         callback = TORQUE_FN[self.precision](torque)
         qs, qds = [q.copy()], [qd.copy()]
         for k in range(steps):
-            status = self._fn["rk4_step"](k * step, step, q.ctypes.data_as(ctypes.c_void_p),
+            status = self._fn["rk4_step"](*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
                                           qd.ctypes.data_as(ctypes.c_void_p), callback, None)
             if errors:
                 raise errors[0]
@@ -127,11 +150,11 @@ class CompiledArm:
 
 
 def compile_model(model: RobotModel, build_dir: str | Path, precision: str = "double",
-                  extra_flags=()) -> CompiledArm:
+                  extra_flags=(), params: str = "baked", forward_dynamics: str = "auto") -> CompiledArm:
     """Generate, compile with warnings as errors into build_dir, and load."""
     build_dir = Path(build_dir)
-    paths = generate(model, precision).write(build_dir)
+    paths = generate(model, precision, forward_dynamics, params).write(build_dir)
     source = next(p for p in paths if p.name == f"{model.name}.c")
     library = compile_c([source], build_dir / f"lib{model.name}.so", shared=True,
                         extra_flags=extra_flags)
-    return CompiledArm(model, library, precision)
+    return CompiledArm(model, library, precision, params)

@@ -87,6 +87,18 @@ def symbolic_parameters(n: int) -> Parameters:
     )
 
 
+def runtime_parameters(n: int) -> Parameters:
+    """Parameters read at run time from the C struct behind `const <prefix>_params *p`."""
+    field = lambda name, i: sp.Symbol(f"p->{name}[{i}]", real=True)
+    per_joint = lambda name: tuple(field(name, i) for i in range(n))
+    return Parameters(
+        length=per_joint("length"), mass=per_joint("mass"), com=per_joint("com"),
+        inertia=per_joint("inertia"), gravity=(field("gravity", 0), field("gravity", 1)),
+        armature=per_joint("armature"), viscous=per_joint("viscous_friction"),
+        coulomb=per_joint("coulomb_friction"), smoothing=per_joint("coulomb_smoothing"),
+    )
+
+
 def cross(u, v):
     return u[0] * v[1] - u[1] * v[0]
 
@@ -162,16 +174,26 @@ class PlanarArm:
             self._H = H
         return self._H
 
-    def diagonal_bound(self, i):
-        """max over q of H_ii: links i.. stretched straight out (a parameter-only value).
+    def diagonal_bounds(self):
+        """max over q of each H_ii: links i.. stretched straight out (parameters only).
 
         Both LDL^T and articulated-body pivots D_i satisfy 0 < D_i <= H_ii, so D_i small
-        against this bound means H is singular to working precision."""
-        p, reach, total = self.p, 0, self.p.armature[i]
-        for k in range(i, self.n):
-            total += p.inertia[k] + p.mass[k] * (reach + abs(p.com[k])) ** 2
-            reach += p.length[k]
-        return total
+        against this bound means H is singular to working precision. With R_i the reach
+        of joint i and A_k = R_k + |com_k|, the bound is armature_i + sum_{k>=i} I_k +
+        m_k (A_k - R_i)^2, expanded into suffix sums so that it costs O(n) in all."""
+        d, p, n = self.tape.define, self.p, self.n
+        reach = [0] * n
+        for i in range(1, n):
+            reach[i] = d(reach[i - 1] + p.length[i - 1])
+        bounds = [None] * n
+        s0 = s1 = s2 = 0
+        for i in reversed(range(n)):
+            A = d(reach[i] + abs(p.com[i]))
+            s0 = d(s0 + p.mass[i])
+            s1 = d(s1 + p.mass[i] * A)
+            s2 = d(s2 + p.inertia[i] + p.mass[i] * A * A)
+            bounds[i] = d(p.armature[i] + s2 - 2 * reach[i] * s1 + reach[i] ** 2 * s0)
+        return bounds
 
     def gravity(self):
         d, (gx, gy) = self.tape.define, self.p.gravity
@@ -246,8 +268,11 @@ class PlanarArm:
         """Joint friction torques b qd + fc sign(qd), or fc tanh(qd / eps) where eps > 0."""
         d, p, out = self.tape.define, self.p, []
         for i in range(self.n):
-            eps = p.smoothing[i]
-            coulomb = sp.sign(qd[i]) if eps == 0 else sp.tanh(qd[i] / eps)
+            eps = sp.sympify(p.smoothing[i])
+            if eps.is_Number:
+                coulomb = sp.sign(qd[i]) if eps == 0 else sp.tanh(qd[i] / eps)
+            else:     # chosen at run time: the smoothing is a parameter
+                coulomb = sp.Piecewise((sp.tanh(qd[i] / eps), eps > 0), (sp.sign(qd[i]), True))
             out.append(d(p.viscous[i] * qd[i] + p.coulomb[i] * coulomb))
         return out
 

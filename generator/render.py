@@ -60,9 +60,17 @@ def environment(precision: str) -> jinja2.Environment:
     return env
 
 
-def generate(model: RobotModel, precision: str = "double",
-             forward_dynamics: str = "auto") -> GeneratedFiles:
-    functions = build_functions(model, precision, forward_dynamics)
+def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
+    """The <prefix>_params fields in struct order, with the model's values."""
+    per_link = ["length", "mass", "com", "inertia", "armature", "viscous_friction",
+                "coulomb_friction", "coulomb_smoothing"]
+    fields = [(name, [getattr(link, name) for link in model.links]) for name in per_link]
+    return fields + [("gravity", list(model.gravity))]
+
+
+def generate(model: RobotModel, precision: str = "double", forward_dynamics: str = "auto",
+             params: str = "baked") -> GeneratedFiles:
+    functions = build_functions(model, precision, forward_dynamics, params)
     env = environment(precision)
     prefix = model.name
     files = {
@@ -76,6 +84,7 @@ def generate(model: RobotModel, precision: str = "double",
         gravity_text=", ".join(repr(g) for g in model.gravity),
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
+        runtime_params=params == "runtime", default_params=default_params(model),
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)

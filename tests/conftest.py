@@ -1,6 +1,8 @@
 """Shared fixtures: generated C compiled once per session and model, in a temp dir."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -21,6 +23,17 @@ def random_model(n: int, seed: int, name: str | None = None) -> RobotModel:
     return validate(RobotModel(name=name or f"rand{n}_{seed}", links=tuple(links), gravity=gravity))
 
 
+def with_joint_models(model: RobotModel, seed: int, smoothing: bool) -> RobotModel:
+    """`model` with a geared rotor and viscous + Coulomb friction on every joint."""
+    rng = np.random.default_rng(seed)
+    links = tuple(dataclasses.replace(
+        link, rotor_inertia=float(rng.uniform(1e-5, 1e-3)), gear_ratio=float(rng.uniform(5, 100)),
+        viscous_friction=float(rng.uniform(0, 2)), coulomb_friction=float(rng.uniform(0, 3)),
+        coulomb_smoothing=float(rng.uniform(0.01, 0.1)) if smoothing else 0.0)
+        for link in model.links)
+    return validate(dataclasses.replace(model, name=f"{model.name}_jm{int(smoothing)}", links=links))
+
+
 def random_states(n: int, count: int, seed: int):
     rng = np.random.default_rng(seed)
     for _ in range(count):
@@ -29,14 +42,14 @@ def random_states(n: int, count: int, seed: int):
 
 @pytest.fixture(scope="session")
 def compiled(tmp_path_factory):
-    """compiled(model, precision="double") -> CompiledArm, built once per session."""
+    """compiled(model, precision="double", params="baked") -> CompiledArm, built once per session."""
     cache = {}
 
-    def build(model: RobotModel, precision: str = "double"):
-        key = (model, precision)
+    def build(model: RobotModel, precision: str = "double", params: str = "baked"):
+        key = (model, precision, params)
         if key not in cache:
-            out = tmp_path_factory.mktemp(f"{model.name}_{precision}")
-            cache[key] = compile_model(model, out, precision)
+            out = tmp_path_factory.mktemp(f"{model.name}_{precision}_{params}")
+            cache[key] = compile_model(model, out, precision, params=params)
         return cache[key]
 
     return build

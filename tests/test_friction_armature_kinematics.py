@@ -2,28 +2,16 @@
 Jacobian of the generated C, against Pinocchio, MuJoCo and closed forms."""
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import random_model, random_states, rel_err
+from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
 from generator.engines.pinocchio_engine import build_model
 from generator.model import Link, RobotModel, validate
-
-
-def with_joint_models(model: RobotModel, seed: int, smoothing: bool) -> RobotModel:
-    """Give every joint a geared rotor and viscous + Coulomb friction."""
-    rng = np.random.default_rng(seed)
-    links = tuple(dataclasses.replace(
-        link, rotor_inertia=float(rng.uniform(1e-5, 1e-3)), gear_ratio=float(rng.uniform(5, 100)),
-        viscous_friction=float(rng.uniform(0, 2)), coulomb_friction=float(rng.uniform(0, 3)),
-        coulomb_smoothing=float(rng.uniform(0.01, 0.1)) if smoothing else 0.0)
-        for link in model.links)
-    return validate(dataclasses.replace(model, name=f"{model.name}_jm{int(smoothing)}", links=links))
 
 
 MODELS = [with_joint_models(random_model(n, seed=n), seed=n, smoothing=s)
