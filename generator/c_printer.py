@@ -36,7 +36,13 @@ class DynamicsCPrinter(C99CodePrinter):
 
     def literal(self, value) -> str:
         """Shortest literal that reads back as the nearest value of the target type."""
-        text = str(np.float32(float(value))) if self.precision == "float" else repr(float(value))
+        number = float(value)
+        if self.precision == "float":
+            number = float(np.float32(number))
+        if not np.isfinite(number):
+            raise ValueError(f"a constant of the model ({float(value):.3g}) overflows {self.precision}; "
+                             "check the model's magnitudes")
+        text = str(np.float32(number)) if self.precision == "float" else repr(number)
         if not any(ch in text for ch in ".e"):
             text += ".0"
         return text + ("F" if self.precision == "float" else "")

@@ -5,6 +5,7 @@ Bad input is one sentence on stderr and exit status 2, with no output file touch
 from __future__ import annotations
 
 import argparse
+import math
 import subprocess
 import sys
 import time
@@ -65,7 +66,21 @@ def cmd_generate(args) -> int:
     return 0
 
 
+def _check_simulation_options(args):
+    for option, value, ok, need in (
+            ("--step", args.step, lambda v: v > 0, "> 0"),
+            ("--duration", args.duration, lambda v: v >= 0, ">= 0"),
+            ("--amplitude", args.amplitude, lambda v: True, "finite"),
+            ("--frequency", args.frequency, lambda v: True, "finite")):
+        if not math.isfinite(value) or not ok(value):
+            raise UsageError(f"{option} must be a finite number {need}, got {value!r}")
+    if args.duration / args.step > 1e8:
+        raise UsageError(f"--duration / --step is {args.duration / args.step:.3g} steps; "
+                         "more than 1e8 steps would run for hours: use a larger --step")
+
+
 def cmd_simulate(args) -> int:
+    _check_simulation_options(args)
     model, paths = _generate(args)
     build = Path(args.build)
     sources = [p for p in paths if p.suffix == ".c"]

@@ -20,6 +20,10 @@ from pathlib import Path
 # mass matrix alone grows as n^2 and a typo such as LINKS=70000 must not hang the machine.
 MAX_LINKS = 200
 
+# Every number in a model must lie within +-MAX_MAGNITUDE (SI units): far beyond any robot,
+# and small enough that no derived constant overflows even single precision at MAX_LINKS.
+MAX_MAGNITUDE = 1e9
+
 DEFAULT_LENGTH = 1.0
 DEFAULT_MASS = 2.0
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)
@@ -96,7 +100,7 @@ def check_link_count(n, max_links: int = MAX_LINKS) -> int:
     if isinstance(n, bool) or not isinstance(n, int):
         raise ModelError(f"the link count must be a whole number >= 1, got {n!r}")
     if n < 1:
-        raise ModelError(f"the link count must be at least 1, got {n}")
+        raise ModelError(f"the link count must be at least 1 (e.g. LINKS=7), got {n}")
     if n > max_links:
         raise ModelError(f"{n} links is above the limit of {max_links}; "
                          f"raise the limit explicitly (--max-links) if you really mean it")
@@ -107,7 +111,10 @@ def parse_link_count(text: str, max_links: int = MAX_LINKS) -> int:
     """LINKS as typed by a user: '7' is fine; '', '1.5', 'abc', '0', '-1' are refused."""
     text = str(text).strip()
     if not re.fullmatch(r"[+-]?\d+", text):
-        raise ModelError(f"LINKS must be a whole number >= 1, got {text!r}")
+        raise ModelError(f"LINKS must be a whole number >= 1 (e.g. LINKS=7), got {text!r}")
+    if len(text.lstrip("+-")) > 9:      # int() of a huge digit string is itself refused
+        raise ModelError(f"LINKS={text} is above the limit of {max_links}; "
+                         "raise the limit explicitly (--max-links) if you really mean it")
     return check_link_count(int(text), max_links)
 
 
@@ -137,7 +144,9 @@ def _number(value, what: str) -> float:
         raise ModelError(f"{what} must be a number, got {value!r}")
     value = float(value)
     if not math.isfinite(value):
-        raise ModelError(f"{what} must be finite, got {value!r}")
+        raise ModelError(f"{what} must be a finite number, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise ModelError(f"{what} = {value!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units (m, kg, s)")
     return value
 
 

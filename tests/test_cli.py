@@ -1,0 +1,175 @@
+"""The command line refuses bad input with one sentence, exit status 2 and no output written."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from generator.cli import main
+from generator.model import ModelError, RobotModel, load_model, model_from_dict
+
+GOOD_LINK = "[[link]]\nlength = 1.0\nmass = 2.0\n"
+
+
+def model_file(tmp_path, text, name="m.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return str(path)
+
+
+def bytes_file(tmp_path, data):
+    path = tmp_path / "m.toml"
+    path.write_bytes(data)
+    return str(path)
+
+
+# (case, argv builder, fragment the message must contain)
+BAD_INPUTS = [
+    ("LINKS=0", lambda t: ["--links", "0"], "at least 1"),
+    ("LINKS=-1", lambda t: ["--links", "-1"], "at least 1"),
+    ("LINKS=1.5", lambda t: ["--links", "1.5"], "whole number"),
+    ("LINKS=abc", lambda t: ["--links", "abc"], "whole number"),
+    ("LINKS empty", lambda t: ["--links", ""], "whole number"),
+    ("LINKS huge", lambda t: ["--links", "100000"], "above the limit"),
+    ("LINKS 30 digits", lambda t: ["--links", "9" * 30], "above the limit"),
+    ("links and model", lambda t: ["--links", "3", "--model", model_file(t, 'name="a"\n' + GOOD_LINK)], "not both"),
+    ("model missing", lambda t: ["--model", str(t / "nope.toml")], "does not exist"),
+    ("model is a directory", lambda t: ["--model", str(t)], "is a directory"),
+    ("model not UTF-8", lambda t: ["--model", bytes_file(t, b"name = '\xff'")], "not UTF-8"),
+    ("model not TOML", lambda t: ["--model", model_file(t, "name = [unclosed\n")], "not valid TOML"),
+    ("unknown top key", lambda t: ["--model", model_file(t, 'name="a"\ngravty=[0,-9.81,0]\n' + GOOD_LINK)], "did you mean 'gravity'"),
+    ("unknown link key", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "lenght = 2\n")], "did you mean 'length'"),
+    ("missing name", lambda t: ["--model", model_file(t, GOOD_LINK)], "missing required key 'name'"),
+    ("missing links", lambda t: ["--model", model_file(t, 'name = "a"\n')], "[[link]]"),
+    ("missing mass", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1.0\n')], "'mass'"),
+    ("length not a number", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = "1"\nmass = 1\n')], "must be a number"),
+    ("gravity wrong shape", lambda t: ["--model", model_file(t, 'name="a"\ngravity = [0, 1]\n' + GOOD_LINK)], "3 numbers"),
+    ("link not a table", lambda t: ["--model", model_file(t, 'name="a"\nlink = 3\n')], "array of tables"),
+    ("zero length", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 0.0\nmass = 1\n')], "length must be > 0"),
+    ("negative length", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = -1.0\nmass = 1\n')], "length must be > 0"),
+    ("zero mass", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1.0\nmass = 0\n')], "mass must be > 0"),
+    ("negative inertia", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "inertia = -0.1\n")], "inertia must be >= 0"),
+    ("NaN mass", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1.0\nmass = nan\n')], "finite"),
+    ("inf com", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "com = inf\n")], "finite"),
+    ("NaN gravity", lambda t: ["--model", model_file(t, 'name="a"\ngravity = [0, nan, 0]\n' + GOOD_LINK)], "finite"),
+    ("absurd magnitude", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1e30\nmass = 1\n')], "beyond"),
+    ("singular last link", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "com = 0\ninertia = 0\n")], "singular"),
+    ("name not identifier", lambda t: ["--model", model_file(t, 'name="my arm"\n' + GOOD_LINK)], "not a valid C identifier"),
+    ("name C keyword", lambda t: ["--model", model_file(t, 'name="double"\n' + GOOD_LINK)], "C keyword"),
+    ("--name keyword", lambda t: ["--links", "2", "--name", "while"], "C keyword"),
+    ("out not writable", lambda t: ["--links", "2", "--out", "/proc/version/x"], "output directory"),
+    ("negative gear", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "gear_ratio = 0\n")], "gear_ratio"),
+]
+
+
+@pytest.mark.parametrize("case,argv,fragment", BAD_INPUTS, ids=[c[0] for c in BAD_INPUTS])
+def test_bad_input_is_refused_cleanly(tmp_path, capsys, case, argv, fragment):
+    out = tmp_path / "out"
+    out.mkdir()
+    sentinel = out / "keep.h"
+    sentinel.write_text("untouched")
+    args = argv(tmp_path)
+    if "--out" not in args:
+        args += ["--out", str(out)]
+    assert main(["generate", *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("planar-codegen: error: ") and "\n" not in err, err
+    assert fragment in err, err
+    assert sorted(p.name for p in out.iterdir()) == ["keep.h"] and sentinel.read_text() == "untouched"
+
+
+@pytest.mark.parametrize("option", ["--step=0", "--step=-1e-3", "--duration=nan", "--amplitude=inf",
+                                    "--step=1e-12"])
+def test_simulate_refuses_bad_numbers_before_generating(tmp_path, capsys, option):
+    out = tmp_path / "out"
+    assert main(["simulate", "--links", "2", "--out", str(out), "--build", str(tmp_path), option]) == 2
+    assert "planar-codegen: error: " in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_max_links_override_is_explicit(tmp_path):
+    assert main(["generate", "--links", "3", "--max-links", "2", "--out", str(tmp_path)]) == 2
+    assert main(["generate", "--links", "3", "--max-links", "3", "--out", str(tmp_path)]) == 0
+
+
+def test_console_script_and_module_agree(tmp_path):
+    for cmd in ([sys.executable, "-m", "generator"], [str(Path(sys.executable).parent / "planar-codegen")]):
+        r = subprocess.run([*cmd, "generate", "--links", "abc", "--out", str(tmp_path)],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and "whole number" in r.stderr
+        r = subprocess.run([*cmd, "generate", "--help"], capture_output=True, text=True)
+        assert r.returncode == 0 and "--precision" in r.stdout and "--params" in r.stdout
+
+
+def test_every_model_key_is_accepted(tmp_path):
+    text = '''name = "full"
+gravity = [0.5, -9.81, 0.0]
+[[link]]
+length = 1.0
+mass = 2.0
+com = 0.4
+inertia = 0.2
+rotor_inertia = 1e-4
+gear_ratio = 100
+viscous_friction = 0.1
+coulomb_friction = 0.5
+coulomb_smoothing = 0.01
+'''
+    model = load_model(model_file(tmp_path, text))
+    link = model.links[0]
+    assert (link.com, link.inertia, link.armature) == (0.4, 0.2, pytest.approx(1.0))
+    assert model.gravity == (0.5, -9.81, 0.0)
+
+
+def test_defaults_are_uniform_rods(tmp_path):
+    model = load_model(model_file(tmp_path, 'name = "rods"\n' + GOOD_LINK + GOOD_LINK))
+    assert model.links[1].com == 0.5 and model.links[1].inertia == pytest.approx(2.0 / 12)
+
+
+# --- property-based: the loader either loads or raises ModelError, never anything else ---
+
+scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**6, 10**6),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8))
+values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=4),
+                                                       st.dictionaries(st.text(max_size=6), inner, max_size=4)),
+                      max_leaves=12)
+link_tables = st.dictionaries(
+    st.sampled_from(["length", "mass", "com", "inertia", "rotor_inertia", "gear_ratio",
+                     "viscous_friction", "coulomb_friction", "coulomb_smoothing", "lenght", "x"]),
+    st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5), values), max_size=6)
+model_dicts = st.fixed_dictionaries(
+    {}, optional={"name": st.one_of(st.sampled_from(["arm", "int", "_x", "a b", "ok_1"]), values),
+                  "gravity": st.one_of(st.lists(st.floats(allow_nan=True), max_size=4), values),
+                  "link": st.one_of(st.lists(link_tables, max_size=4), values),
+                  "extra": values})
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(model_dicts)
+def test_loader_loads_or_raises_model_error(data):
+    try:
+        model = model_from_dict(data)
+    except ModelError as exc:
+        assert str(exc)
+    else:
+        assert isinstance(model, RobotModel) and model.n >= 1
+        assert all(math.isfinite(v) for link in model.links for v in vars(link).values())
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(max_size=200) | st.text(max_size=200).map(str.encode))
+def test_loader_on_arbitrary_file_bytes(tmp_path, blob):
+    path = tmp_path / "random.toml"
+    path.write_bytes(blob)
+    try:
+        load_model(path)
+    except ModelError:
+        pass
+    else:
+        tomllib.loads(blob.decode())      # it only loads what is valid TOML
