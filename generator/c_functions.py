@@ -68,13 +68,30 @@ def _trig_calls(expr) -> int:
     return sum(1 for f in expr.atoms(sp.Function) if isinstance(f, (sp.sin, sp.cos)))
 
 
-def _function(tape: Tape, printer_precision: str, name: str, returns: str, args, summary,
+class _PrintedTape:
+    """Each assignment printed and counted once, however many functions need it
+    (temporaries keep their tape names, so the text is the same in every function)."""
+
+    def __init__(self, tape: Tape, precision: str):
+        self.tape, self.printer = tape, DynamicsCPrinter(precision)
+        self._cache: dict = {}
+
+    def doprint(self, expr) -> str:
+        return self.printer.print_expression(sp.sympify(expr))
+
+    def assignment(self, a):
+        entry = self._cache.get(a.target)
+        if entry is None:
+            entry = self._cache[a.target] = (self.doprint(a.value), count_operations(a.value),
+                                             _trig_calls(a.value), a.value.free_symbols)
+        return entry
+
+
+def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
               outputs, guards=()) -> CFunction:
     """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
     (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
-    program = tape.program_for([e for _, e in outputs] + [t for _, t in guards])
-    names = {a.target: f"t{k}" for k, a in enumerate(program)}
-    printer = DynamicsCPrinter(printer_precision, names)
+    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards])
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
     position = {a.target: k for k, a in enumerate(program)}
@@ -82,18 +99,19 @@ def _function(tape: Tape, printer_precision: str, name: str, returns: str, args,
     for pivot, threshold in guards:
         at = max(position.get(pivot, -1), position.get(threshold, -1))
         guards_after.setdefault(at, []).append(
-            Statement("guard", printer.doprint(pivot), printer.doprint(threshold)))
+            Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
     for k, a in enumerate(program):
-        statements.append(Statement("temp", names[a.target], printer.doprint(a.value)))
-        ops += count_operations(a.value)
-        trig += _trig_calls(a.value)
-        used |= a.value.free_symbols
+        text, a_ops, a_trig, a_symbols = printed.assignment(a)
+        statements.append(Statement("temp", a.target.name, text))
+        ops += a_ops
+        trig += a_trig
+        used |= a_symbols
         statements.extend(guards_after.get(k, []))
     for target, expr in outputs:
         expr = sp.sympify(expr)
         kind = "return" if target is None else "store"
-        statements.append(Statement(kind, target or "", printer.doprint(expr)))
+        statements.append(Statement(kind, target or "", printed.doprint(expr)))
         ops += count_operations(expr)
         used |= expr.free_symbols
     read = {s.name.split("[")[0].split("->")[0] for s in used}
@@ -130,9 +148,11 @@ def build_functions(model: RobotModel, precision: str = "double",
     points, jac = arm.joint_positions(), arm.tip_jacobian()
     zeros = [0] * n
 
+    printed = _PrintedTape(tape, precision)
+
     def fn(name, returns, args, *rest, **kw):
         args = [PARAMS_ARGUMENT, *args] if runtime else args
-        return _function(tape, precision, name, returns, args, *rest, **kw)
+        return _function(printed, name, returns, args, *rest, **kw)
 
     vec = lambda name, const=True: Argument(name, n, const)
     mat = lambda name: Argument(name, n * n, False)

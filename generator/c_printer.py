@@ -1,7 +1,9 @@
 """C99 expression printer for generated dynamics code, double or single precision."""
 from __future__ import annotations
 
-import numpy as np
+import math
+import struct
+
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
@@ -10,17 +12,34 @@ from sympy.printing.precedence import PRECEDENCE
 PRECISIONS = ("double", "float")
 
 
+def _to_float32(x: float) -> float:
+    try:
+        return struct.unpack("f", struct.pack("f", x))[0]
+    except OverflowError:
+        return math.copysign(math.inf, x)
+
+
+def _shortest_float32(x: float) -> str:
+    """Fewest significant digits that read back as the same single-precision value."""
+    for digits in range(1, 10):
+        text = f"{x:.{digits}g}"
+        if _to_float32(float(text)) == x:
+            return text
+    return f"{x:.9g}"
+
+
 class DynamicsCPrinter(C99CodePrinter):
     """sympy's C99 printer with the conventions of the generated files.
 
     - Small integer powers become products (x*x): exact in IEEE arithmetic and faster than pow().
     - In float mode every literal carries F and every call is the float variant (sinf), so no
       double arithmetic is left for a single-precision FPU (sympy's type-alias mechanism).
-    - Symbols can be renamed at print time (`names`), so a function's temporaries read t0, t1, ...
-      without rebuilding expressions.
+    - Sums and products of the derivation's small expressions print on a fast path that
+      builds no new sympy objects (sympy's general Mul printer splits numerator and
+      denominator by arithmetic, which dominated generation time at 100 links).
     """
 
-    def __init__(self, precision: str = "double", names: dict | None = None):
+    def __init__(self, precision: str = "double"):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         alias = float32 if precision == "float" else float64
@@ -28,21 +47,16 @@ class DynamicsCPrinter(C99CodePrinter):
         # order instead of re-sorting every term, which dominated generation time.
         super().__init__({"type_aliases": {real: alias}, "order": "none"})
         self.precision = precision
-        self.names = names if names is not None else {}
-
-    def _print_Symbol(self, expr):
-        name = self.names.get(expr)
-        return name if name is not None else super()._print_Symbol(expr)
 
     def literal(self, value) -> str:
         """Shortest literal that reads back as the nearest value of the target type."""
         number = float(value)
         if self.precision == "float":
-            number = float(np.float32(number))
-        if not np.isfinite(number):
+            number = _to_float32(number)
+        if not math.isfinite(number):
             raise ValueError(f"a constant of the model ({float(value):.3g}) overflows {self.precision}; "
                              "check the model's magnitudes")
-        text = str(np.float32(number)) if self.precision == "float" else repr(number)
+        text = _shortest_float32(number) if self.precision == "float" else repr(number)
         if not any(ch in text for ch in ".e"):
             text += ".0"
         return text + ("F" if self.precision == "float" else "")
@@ -57,12 +71,33 @@ class DynamicsCPrinter(C99CodePrinter):
     def _print_Integer(self, expr):
         return str(int(expr)) if abs(int(expr)) <= 2**24 else self.literal(expr)
 
+    def print_expression(self, expr) -> str:
+        """doprint for a plain expression, without doprint's whole-tree preprocessing."""
+        return self._print(expr)
+
+    def _print_Add(self, expr):
+        out = []
+        for k, term in enumerate(expr.args):
+            text = self._print(term)
+            if text.startswith("-"):
+                out.append((" - " if k else "-") + text[1:])
+            else:
+                out.append((" + " if k else "") + text)
+        return "".join(out)
+
     def _print_Mul(self, expr):
-        coeff, rest = expr.as_coeff_Mul()
-        if coeff.is_Rational and not coeff.is_Integer:
-            sign = "-" if coeff < 0 else ""
-            return f"{sign}{self.literal(abs(coeff))}*{self.parenthesize(rest, PRECEDENCE['Mul'], strict=True)}"
-        return super()._print_Mul(expr)
+        args = expr.args
+        coeff = args[0] if args[0].is_Number else sp.S.One
+        factors = args[1:] if args[0].is_Number else args
+        if any(f.is_Pow and f.exp.is_negative for f in factors):   # a quotient: sympy's way
+            return super()._print_Mul(expr)
+        body = "*".join(f"({self._print(f)})" if f.is_Add else self._print(f) for f in factors)
+        if coeff == 1:
+            return body
+        if coeff == -1:
+            return "-" + body
+        sign = "-" if coeff < 0 else ""
+        return f"{sign}{self._print(abs(coeff))}*{body}"
 
     def _print_sign(self, expr):
         # sign(0) = 0 as in sympy, in the real type: (x > 0) - (x < 0) would be an int,
