@@ -130,10 +130,11 @@ _FD_SUMMARY = {
 }
 
 
-def build_functions(model: RobotModel, precision: str = "double",
-                    forward_dynamics: str = "auto", params: str = "baked") -> list[CFunction]:
+def build_functions(model: RobotModel, precision: str = "double", forward_dynamics: str = "auto",
+                    params: str = "baked", progress=None) -> list[CFunction]:
     """The API's functions. params="baked" folds the model's numbers into the code;
-    "runtime" reads them from `const <prefix>_params *p`, the first argument of each."""
+    "runtime" reads them from `const <prefix>_params *p`, the first argument of each.
+    progress(message), if given, hears of each function as it is finished."""
     if forward_dynamics not in FORWARD_DYNAMICS_METHODS:
         raise ValueError(f"forward_dynamics must be one of {FORWARD_DYNAMICS_METHODS}, "
                          f"got {forward_dynamics!r}")
@@ -152,7 +153,10 @@ def build_functions(model: RobotModel, precision: str = "double",
 
     def fn(name, returns, args, *rest, **kw):
         args = [PARAMS_ARGUMENT, *args] if runtime else args
-        return _function(printed, name, returns, args, *rest, **kw)
+        function = _function(printed, name, returns, args, *rest, **kw)
+        if progress is not None:
+            progress(f"{n} links: {name} derived and printed, {function.operations} ops")
+        return function
 
     vec = lambda name, const=True: Argument(name, n, const)
     mat = lambda name: Argument(name, n * n, False)

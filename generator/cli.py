@@ -22,6 +22,14 @@ from .render import generate
 EXIT_USAGE = 2
 
 
+# Generations from this size on take seconds: say what stage they are at, on stderr.
+PROGRESS_FROM_LINKS = 20
+
+
+def _progress(message: str):
+    print(f"planar-codegen: {message}", file=sys.stderr, flush=True)
+
+
 class UsageError(Exception):
     """Input the user can fix; reported as one sentence with exit status 2."""
 
@@ -47,7 +55,8 @@ def _generate(args):
     model = _model_from_args(args)
     start = time.perf_counter()
     try:
-        generated = generate(model, args.precision, args.forward_dynamics, args.params)
+        generated = generate(model, args.precision, args.forward_dynamics, args.params,
+                             progress=_progress if model.n >= PROGRESS_FROM_LINKS else None)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     try:
@@ -130,7 +139,103 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--step", type=float, default=0.001, help="RK4 step, s (default 0.001)")
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
     s.set_defaults(run=cmd_simulate)
+    add_analysis_commands(sub)
     return top
+
+
+# -- compare and plots (issue 3) ---------------------------------------------------------------
+
+def _analysis_model_options(p):
+    p.add_argument("--links", help="number of links of the paper's uniform arm (default 7)")
+    p.add_argument("--model", help="TOML model file (instead of --links)")
+    p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
+    p.add_argument("--precision", choices=PRECISIONS, default="double",
+                   help="arithmetic of the generated C (default double)")
+    p.add_argument("--max-links", type=int, default=MAX_LINKS,
+                   help=f"refuse models above this many links (default {MAX_LINKS})")
+    p.add_argument("--build", default="build", help="directory for binaries and outputs (default build)")
+
+
+def cmd_compare(args) -> int:
+    from .compare import compare
+    model = _model_from_args(args)
+    if args.states < 1:
+        raise UsageError(f"--states must be at least 1, got {args.states}")
+    for option, value in (("--rtol", args.rtol), ("--traj-tol", args.traj_tol),
+                          ("--traj-qd-tol", args.traj_qd_tol), ("--fd-cond-factor", args.fd_cond_factor)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise UsageError(f"{option} must be a finite number > 0, got {value!r}")
+    engines = [e.strip() for e in args.engines.split(",") if e.strip()]
+    for e in engines:
+        if e not in ("pinocchio", "mujoco"):
+            raise UsageError(f"unknown engine {e!r} in --engines; choose from pinocchio, mujoco")
+    try:
+        report = compare(model, states=args.states, seed=args.seed, precision=args.precision,
+                         build_dir=Path(args.build) / f"compare_{model.name}",
+                         trajectory=not args.no_trajectory, engines=engines, rtol=args.rtol,
+                         traj_tol=args.traj_tol, traj_qd_tol=args.traj_qd_tol,
+                         fd_cond_factor=args.fd_cond_factor)
+    except ImportError as exc:
+        raise UsageError(f"compare needs the reference engines ({exc.name} is missing): "
+                         "install them with pip install -e \".[test]\" (or use make compare)") from None
+    except BuildError as exc:
+        print(f"planar-codegen: {exc}", file=sys.stderr)
+        return 1
+    print(report.table())
+    path = report.write_json(args.json or Path(args.build) / f"{model.name}_compare.json")
+    print(f"JSON: {path}")
+    return 0 if report.ok else 1
+
+
+def cmd_plots(args) -> int:
+    from .compare import run_harness
+    from .plots import PlotError, _matplotlib, plot_paper_figures
+    model = _model_from_args(args)
+    build = Path(args.build)
+    try:
+        _matplotlib()
+        if args.csv is not None:
+            csv = Path(args.csv)
+        else:
+            paths = generate(model, args.precision).write(build / f"plots_{model.name}")
+            try:
+                exe = compile_c([p for p in paths if p.suffix == ".c"], build / f"{model.name}_sim")
+            except BuildError as exc:
+                print(f"planar-codegen: {exc}", file=sys.stderr)
+                return 1
+            csv = build / f"{model.name}_paper_case.csv"
+            run_harness(exe, csv, model.n)
+        pngs = plot_paper_figures(csv, model, args.png_dir or build)
+    except PlotError as exc:
+        raise UsageError(str(exc)) from None
+    print(f"figures from {csv}: {', '.join(str(p) for p in pngs)}")
+    return 0
+
+
+def add_analysis_commands(sub) -> None:
+    c = sub.add_parser("compare", help="compare the generated C with Pinocchio and MuJoCo")
+    _analysis_model_options(c)
+    c.add_argument("--states", type=int, default=1000, help="random states (default 1000)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
+    c.add_argument("--engines", default="pinocchio,mujoco",
+                   help="comma-separated reference engines (default pinocchio,mujoco)")
+    c.add_argument("--rtol", type=float, help="relative tolerance per state "
+                   "(default 1e-12 double, 1e-5 float)")
+    c.add_argument("--fd-cond-factor", type=float, default=10.0,
+                   help="forward dynamics tolerance is max(rtol, factor eps cond(H)) (default 10)")
+    c.add_argument("--traj-tol", type=float, help="trajectory tolerance on q, rad "
+                   "(default 1e-10 double, 1e-4 float)")
+    c.add_argument("--traj-qd-tol", type=float, help="trajectory tolerance on qd, rad/s "
+                   "(default 1e-9 double, 1e-3 float)")
+    c.add_argument("--no-trajectory", action="store_true", help="skip the paper-case trajectory")
+    c.add_argument("--json", help="JSON output (default <build>/<name>_compare.json)")
+    c.set_defaults(run=cmd_compare)
+
+    p = sub.add_parser("plots", help="draw the paper's figures (PNG) from the harness CSV")
+    _analysis_model_options(p)
+    p.add_argument("--csv", help="plot this harness CSV instead of running the paper case")
+    p.add_argument("--png-dir", help="directory for the PNG files (default --build)")
+    p.set_defaults(run=cmd_plots)
 
 
 def main(argv=None) -> int:

@@ -69,8 +69,8 @@ def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
 
 
 def generate(model: RobotModel, precision: str = "double", forward_dynamics: str = "auto",
-             params: str = "baked") -> GeneratedFiles:
-    functions = build_functions(model, precision, forward_dynamics, params)
+             params: str = "baked", progress=None) -> GeneratedFiles:
+    functions = build_functions(model, precision, forward_dynamics, params, progress)
     env = environment(precision)
     prefix = model.name
     files = {
