@@ -1,0 +1,474 @@
+"""Compare the generated C with the reference engines (``planar-codegen compare``, ``make compare``).
+
+For N seeded random states (q, qd, qdd, tau) the generated C (loaded through ctypes) and
+each reference engine (Pinocchio, MuJoCo) evaluate
+
+    H(q), C(q, qd) qd (the Newton-Euler ``coriolis`` and the Christoffel matrix times qd),
+    G(q), inverse dynamics tau(q, qd, qdd), forward dynamics qdd(q, qd, tau),
+
+and the paper's case is run three ways: the generated harness binary (``<name>_sim``), Pinocchio's
+ABA driving a classical RK4 of the same scheme, and MuJoCo's own RK4 integrator (torque set at
+every stage). The result is a table quantity x engine -> max absolute and max relative error,
+printed, written as JSON, and a pass/fail verdict against tolerances.
+
+Error definitions (stated in the table header too)
+--------------------------------------------------
+Absolute error of one state: max_i |x_i - ref_i| (max over vector or matrix entries).
+Relative error of one state:
+
+    max_i |x_i - ref_i| / max(max_i |ref_i|, s)
+
+where s is the quantity's natural scale at that state -- the size of the terms it is a sum of,
+so that an entry or a whole vector that happens to be near zero (G of a link pointing along
+gravity, C qd of a one-link arm, which is identically 0) is judged against the magnitude its
+rounding errors are made of rather than against itself:
+
+    H:      s = 0 (H is positive definite, never near zero)
+    C qd:   s = |H|inf |qd|inf^2
+    G:      s = |g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|)   (the largest |G_1| over all q)
+    ID:     s = |H|inf |qdd|inf + s_Cqd + s_G
+    FD:     s = (|tau|inf + s_Cqd + s_G) / |H|inf
+
+with |.|inf the infinity (max row sum) norm and H the reference engine's own H. For FD the
+scale never exceeds |qdd| unless tau - C qd - G nearly cancels (|b| <= |H| |qdd| for b = H qdd),
+so it does not hide the conditioning of H: that is what the cond(H)-scaled tolerance is for.
+The reported numbers are maxima over all states.
+
+Tolerances
+----------
+Per-state quantities: ``rtol`` (default 1e-12 in double, 1e-5 in float). Forward dynamics
+solves with H, so its rounding error grows with cond(H) for ANY correct solver (the engines
+too); its tolerance at a state is max(rtol, fd_cond_factor * eps * cond_2(H(q))) with eps the
+precision's machine epsilon and fd_cond_factor = 10 by default. Measured with 300 states per
+model, n = 1, 2, 3, 5, 7, 10, 15, 20, uniform and random arms: the C's forward dynamics differs
+from Pinocchio by at most 0.13 eps cond(H) and from MuJoCo by at most 0.5 eps cond(H) (MuJoCo
+passes 1e-12 up to n = 10 and reaches 5e-12 at n = 20, cond(H) ~ 4e5), so the factor 10 leaves
+a margin of ~20 over the worst engine while still failing a solver that loses precision
+faster than the conditioning explains.
+
+Trajectory: max over all samples and joints of |q_C(t) - q_ref(t)| <= ``traj_tol`` (default
+1e-10 rad in double, 1e-4 in float) and |qd_C(t) - qd_ref(t)| <= ``traj_qd_tol`` (default
+1e-9 rad/s in double, 1e-3 in float; the velocities are ~10x larger than the angles over the
+paper's 1 s). The torque is a function of
+time evaluated at every RK4 stage time t, t+h/2, t+h/2, t+h (holding it over a step changes
+q(1 s) by ~1e-2 rad, far above the tolerance, so the scheme is part of what is compared).
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .build import compile_c
+from .compiled import CompiledArm
+from .model import RobotModel
+from .render import generate
+
+ENGINE_NAMES = ("pinocchio", "mujoco")
+
+# (key, label) in table order
+QUANTITIES = (
+    ("H", "H(q)"),
+    ("Cqd", "C(q,qd)*qd"),
+    ("Cmat_qd", "[C(q,qd)]*qd"),
+    ("G", "G(q)"),
+    ("ID", "inverse dyn"),
+    ("FD", "forward dyn"),
+)
+
+# float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative, 6e-6 rad, 1.1e-4 rad/s
+DEFAULT_RTOL = {"double": 1e-12, "float": 1e-5}
+DEFAULT_TRAJ_TOL = {"double": 1e-10, "float": 1e-4}
+DEFAULT_TRAJ_QD_TOL = {"double": 1e-9, "float": 1e-3}
+DEFAULT_FD_COND_FACTOR = 10.0
+EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
+
+# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4.
+PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
+
+ERROR_DEFINITION = (
+    "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
+    "scale: H 0; C*qd |H|inf |qd|inf^2; G |g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|); "
+    "ID |H|inf |qdd|inf + s_C + s_G; FD (|tau|inf + s_C + s_G)/|H|inf; max over states"
+)
+
+
+# --------------------------------------------------------------------------------------------
+# states and error metric
+# --------------------------------------------------------------------------------------------
+
+def random_states(n: int, count: int, seed: int):
+    """``count`` states (q, qd, qdd, tau) as arrays of shape (count, n), reproducible from seed.
+
+    q ~ U(-pi, pi) rad, qd ~ U(-3, 3) rad/s, qdd ~ U(-10, 10) rad/s^2, tau ~ U(-50, 50) N m.
+    """
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-math.pi, math.pi, (count, n))
+    qd = rng.uniform(-3.0, 3.0, (count, n))
+    qdd = rng.uniform(-10.0, 10.0, (count, n))
+    tau = rng.uniform(-50.0, 50.0, (count, n))
+    return q, qd, qdd, tau
+
+
+def gravity_scale(model: RobotModel) -> float:
+    """|g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|): a bound on |G_1(q)| over all q."""
+    reach, total = 0.0, 0.0
+    for link in model.links:
+        total += link.mass * (reach + abs(link.com))
+        reach += link.length
+    return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
+
+
+def natural_scales(model: RobotModel, H, qd, qdd, tau) -> dict[str, float]:
+    """The per-state scales s of the relative error (see the module docstring)."""
+    H = np.asarray(H, dtype=float)
+    h_inf = float(np.abs(H).sum(axis=1).max())
+    s_c = h_inf * float(np.max(np.abs(qd))) ** 2
+    s_g = gravity_scale(model)
+    return {
+        "H": 0.0,
+        "Cqd": s_c,
+        "Cmat_qd": s_c,
+        "G": s_g,
+        "ID": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g,
+        "FD": (float(np.max(np.abs(tau))) + s_c + s_g) / h_inf,
+    }
+
+
+def errors(got, ref, scale: float = 0.0) -> tuple[float, float]:
+    """(absolute, relative) error of one state: max |got - ref| and that over max(|ref|max, scale)."""
+    got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
+    if got.shape != ref.shape:
+        raise ValueError(f"shape mismatch: {got.shape} vs {ref.shape}")
+    if not np.all(np.isfinite(got)):
+        return math.inf, math.inf
+    diff = float(np.max(np.abs(got - ref))) if got.size else 0.0
+    denom = max(float(np.max(np.abs(ref))) if ref.size else 0.0, float(scale))
+    if denom == 0.0:
+        return diff, (0.0 if diff == 0.0 else math.inf)
+    return diff, diff / denom
+
+
+def fd_tolerance(rtol: float, cond: float, precision: str = "double",
+                 factor: float = DEFAULT_FD_COND_FACTOR) -> float:
+    """Forward-dynamics tolerance at a state: max(rtol, factor * eps * cond_2(H))."""
+    return max(float(rtol), float(factor) * EPS[precision] * float(cond))
+
+
+# --------------------------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class Row:
+    quantity: str            # key, e.g. "H", "FD", "traj_q"
+    label: str
+    engine: str
+    max_abs: float
+    max_rel: float | None    # None for the trajectory (absolute tolerance)
+    tol_min: float
+    tol_max: float
+    worst_ratio: float       # max over states of err / tol; the row passes iff <= 1
+    unit: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.worst_ratio <= 1.0)
+
+
+@dataclass
+class Report:
+    model: str
+    n: int
+    digest: str
+    precision: str
+    states: int
+    seed: int
+    rtol: float
+    traj_tol: float
+    traj_qd_tol: float
+    fd_cond_factor: float
+    engines: list[str]
+    rows: list[Row] = field(default_factory=list)
+    max_cond_H: float = 0.0
+    engine_agreement: dict[str, float] = field(default_factory=dict)   # informational
+    seconds: float = 0.0
+    versions: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return all(r.ok for r in self.rows)
+
+    def failures(self) -> list[Row]:
+        return [r for r in self.rows if not r.ok]
+
+    def row(self, quantity: str, engine: str) -> Row:
+        for r in self.rows:
+            if r.quantity == quantity and r.engine == engine:
+                return r
+        raise KeyError((quantity, engine))
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["rows"] = [dict(asdict(r), ok=r.ok) for r in self.rows]
+        d["ok"] = self.ok
+        d["error_definition"] = ERROR_DEFINITION
+        d["fd_tolerance"] = "max(rtol, fd_cond_factor * eps * cond_2(H(q))) per state"
+        return _finite_json(d)
+
+    def write_json(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n", encoding="utf-8")
+        return path
+
+    def table(self) -> str:
+        head = (f"compare {self.model} (n = {self.n}, {self.precision}): generated C vs "
+                f"{', '.join(self.engines)}; {self.states} random states, seed {self.seed}")
+        lines = [head,
+                 "  error per state: " + ERROR_DEFINITION,
+                 f"  tolerance: rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
+                 f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
+                 f"trajectory abs {self.traj_tol:.0e} rad (q), {self.traj_qd_tol:.0e} rad/s (qd)",
+                 ""]
+        cols = f"{'quantity':<16}{'engine':<11}{'max abs err':>13}{'max rel err':>13}" \
+               f"{'tolerance':>22}{'err/tol':>10}  ok"
+        lines += [cols, "-" * len(cols)]
+        for r in self.rows:
+            rel = "-" if r.max_rel is None else f"{r.max_rel:.2e}"
+            if r.tol_min == r.tol_max:
+                tol = f"{r.tol_max:.1e}"
+            else:
+                tol = f"{r.tol_min:.1e}..{r.tol_max:.1e}"
+            if r.max_rel is None:
+                tol += f" {r.unit}"
+            lines.append(f"{r.label:<16}{r.engine:<11}{r.max_abs:>13.2e}{rel:>13}{tol:>22}"
+                         f"{r.worst_ratio:>10.2e}  {'yes' if r.ok else 'NO'}")
+        if self.engine_agreement:
+            lines.append("")
+            lines.append("  engines with each other (informational): " + ", ".join(
+                f"{k} {v:.1e}" for k, v in self.engine_agreement.items()))
+        verdict = "every error within tolerance" if self.ok else \
+            f"{len(self.failures())} row(s) OVER TOLERANCE"
+        lines.append(f"  {verdict} ({self.seconds:.1f} s)")
+        return "\n".join(lines)
+
+
+def _finite_json(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {k: _finite_json(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite_json(v) for v in x]
+    return x
+
+
+# --------------------------------------------------------------------------------------------
+# building the code under test
+# --------------------------------------------------------------------------------------------
+
+@dataclass
+class Built:
+    arm: CompiledArm
+    harness: Path
+
+
+def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Built:
+    """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
+    build_dir = Path(build_dir)
+    paths = generate(model, precision).write(build_dir / "src")
+    sources = [p for p in paths if p.suffix == ".c"]
+    source = next(p for p in sources if p.name == f"{model.name}.c")
+    lib = compile_c([source], build_dir / f"lib{model.name}.so", shared=True)
+    exe = compile_c(sources, build_dir / f"{model.name}_sim")
+    return Built(CompiledArm(model, lib, precision), exe)
+
+
+def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Path:
+    """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
+    build_dir = Path(build_dir)
+    paths = generate(model, precision).write(build_dir / "src")
+    return compile_c([p for p in paths if p.suffix == ".c"], build_dir / f"{model.name}_sim")
+
+
+def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CASE["amplitude"],
+                frequency=PAPER_CASE["frequency"], duration=PAPER_CASE["duration"],
+                step=PAPER_CASE["step"]):
+    """Run the generated harness binary; returns (t, q, qd) read back from its CSV."""
+    cmd = [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
+           "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]
+    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return read_trajectory_csv(csv, n)
+
+
+def read_trajectory_csv(path: str | Path, n: int | None = None):
+    """(t, q, qd) from a CSV with columns t, q1..qn, qd1..qdn ('#' lines are comments)."""
+    data = np.loadtxt(path, delimiter=",", skiprows=0, comments="#", dtype=str)
+    header, rows = list(data[0]), data[1:].astype(float)
+    if rows.ndim == 1:
+        rows = rows[None, :]
+    if n is None:
+        n = (len(header) - 1) // 2
+    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    if header != expected:
+        raise ValueError(f"{path}: expected columns {','.join(expected)}, got {','.join(header)}")
+    return rows[:, 0], rows[:, 1:n + 1], rows[:, n + 1:2 * n + 1]
+
+
+def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
+                frequency: float = PAPER_CASE["frequency"]):
+    """tau_i(t) = A sin(2 pi f t) on every joint (the harness's torque)."""
+    def torque(t, q, qd):
+        return np.full(n, amplitude * math.sin(2.0 * math.pi * frequency * t))
+    return torque
+
+
+def _engines(model: RobotModel, names):
+    from .engines import get_engine
+    return {name: get_engine(name)(model) for name in names}
+
+
+def _versions(names) -> dict[str, str]:
+    out = {"numpy": np.__version__}
+    for name in names:
+        try:
+            mod = __import__({"pinocchio": "pinocchio", "mujoco": "mujoco"}[name])
+            out[name] = str(getattr(mod, "__version__", "?"))
+        except ImportError:
+            out[name] = "missing"
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# the comparison
+# --------------------------------------------------------------------------------------------
+
+def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: str = "double",
+            build_dir: str | Path | None = None, arm: CompiledArm | None = None,
+            harness: str | Path | None = None, trajectory: bool = True,
+            engines=ENGINE_NAMES, rtol: float | None = None, traj_tol: float | None = None,
+            traj_qd_tol: float | None = None,
+            fd_cond_factor: float = DEFAULT_FD_COND_FACTOR) -> Report:
+    """Compare the generated C for ``model`` with the engines; see the module docstring.
+
+    ``arm`` / ``harness`` may be given pre-built (tests share one build per session);
+    otherwise the C is generated and compiled into ``build_dir`` (a temporary directory when
+    None). ``trajectory=False`` skips the paper case.
+    """
+    start = time.perf_counter()
+    engines = list(engines)
+    rtol = DEFAULT_RTOL[precision] if rtol is None else float(rtol)
+    traj_tol = DEFAULT_TRAJ_TOL[precision] if traj_tol is None else float(traj_tol)
+    traj_qd_tol = DEFAULT_TRAJ_QD_TOL[precision] if traj_qd_tol is None else float(traj_qd_tol)
+    report = Report(model=model.name, n=model.n, digest=model.digest(), precision=precision,
+                    states=int(states), seed=int(seed), rtol=rtol, traj_tol=traj_tol,
+                    traj_qd_tol=traj_qd_tol, fd_cond_factor=float(fd_cond_factor),
+                    engines=engines, versions=_versions(engines))
+    tmp = None
+    if build_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix=f"compare_{model.name}_")
+        build_dir = tmp.name
+    if arm is None or (trajectory and harness is None):
+        built = build(model, build_dir, precision)
+        arm = arm or built.arm
+        harness = harness or built.harness
+    if arm.precision != precision:
+        raise ValueError(f"the compiled arm is {arm.precision}, the comparison {precision}")
+    try:
+        refs = _engines(model, engines)
+        _compare_states(report, model, arm, refs, states, seed, precision, rtol, fd_cond_factor)
+        if trajectory:
+            _compare_trajectory(report, model, harness, refs,
+                                Path(build_dir) / f"{model.name}_compare_case.csv",
+                                traj_tol, traj_qd_tol)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    report.seconds = time.perf_counter() - start
+    return report
+
+
+def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
+    n = model.n
+    Q, QD, QDD, TAU = random_states(n, count, seed)
+    # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
+    acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
+    agree = {}
+    max_cond = 0.0
+    for s in range(count):
+        q, qd, qdd, tau = Q[s], QD[s], QDD[s], TAU[s]
+        ours = {
+            "H": arm.mass_matrix(q),
+            "Cqd": arm.coriolis(q, qd),
+            "Cmat_qd": arm.coriolis_matrix(q, qd) @ qd,
+            "G": arm.gravity(q),
+            "ID": arm.inverse_dynamics(q, qd, qdd),
+        }
+        fd, status = arm.forward_dynamics_status(q, qd, tau)
+        ours["FD"] = fd if status == 0 else np.full(n, np.nan)
+        theirs_all = {}
+        for name, eng in refs.items():
+            H = eng.mass_matrix(q)
+            c = eng.coriolis(q, qd)
+            theirs = {"H": H, "Cqd": c, "Cmat_qd": c, "G": eng.gravity(q),
+                      "ID": eng.inverse_dynamics(q, qd, qdd),
+                      "FD": eng.forward_dynamics(q, qd, tau)}
+            theirs_all[name] = theirs
+            scales = natural_scales(model, H, qd, qdd, tau)
+            cond = float(np.linalg.cond(H))
+            max_cond = max(max_cond, cond)
+            for key, _ in QUANTITIES:
+                a, r = errors(ours[key], theirs[key], scales[key])
+                tol = fd_tolerance(rtol, cond, precision, fd_factor) if key == "FD" else rtol
+                slot = acc[(key, name)]
+                slot[0] = max(slot[0], a)
+                slot[1] = max(slot[1], r)
+                slot[2] = max(slot[2], r / tol)
+                slot[3] = min(slot[3], tol)
+                slot[4] = max(slot[4], tol)
+        names = list(theirs_all)
+        for i in range(len(names)):
+            for j in range(i + 1, len(names)):
+                A, B = theirs_all[names[i]], theirs_all[names[j]]
+                scales = natural_scales(model, B["H"], qd, qdd, tau)
+                for key in ("H", "Cqd", "G", "ID", "FD"):
+                    label = f"{key} {names[i]}-{names[j]}"
+                    agree[label] = max(agree.get(label, 0.0), errors(A[key], B[key], scales[key])[1])
+    report.max_cond_H = max_cond
+    for key, label in QUANTITIES:
+        for name in refs:
+            a, r, ratio, tmin, tmax = acc[(key, name)]
+            if count == 0:
+                tmin = tmax = rtol
+            report.rows.append(Row(key, label, name, a, r, tmin, tmax, ratio))
+    report.engine_agreement.update({k: v for k, v in agree.items()})
+
+
+def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
+    n, case = model.n, PAPER_CASE
+    t_c, q_c, qd_c = run_harness(harness, csv_path, n, **case)
+    torque = sine_torque(n, case["amplitude"], case["frequency"])
+    z = np.zeros(n)
+    sims = {}
+    for name, eng in refs.items():
+        t, q, qd = eng.simulate(case["duration"], case["step"], torque, z, z)
+        if t.shape != t_c.shape or np.max(np.abs(t - t_c)) > 1e-9:
+            raise RuntimeError(f"{name} sampled times differ from the harness's")
+        sims[name] = (q, qd)
+        dq = float(np.max(np.abs(q_c - q)))
+        dv = float(np.max(np.abs(qd_c - qd)))
+        report.rows.append(Row("traj_q", "paper case q", name, dq, None, tol_q, tol_q, dq / tol_q, "rad"))
+        report.rows.append(Row("traj_qd", "paper case qd", name, dv, None, tol_qd, tol_qd, dv / tol_qd,
+                               "rad/s"))
+    names = list(sims)
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            report.engine_agreement[f"traj q {names[i]}-{names[j]} (rad)"] = float(
+                np.max(np.abs(sims[names[i]][0] - sims[names[j]][0])))

@@ -1,0 +1,141 @@
+"""The paper's Figures 2-4 as PNG files, drawn from the harness CSV (``planar-codegen plots``).
+
+* ``<name>_joint_angles.png``      joint angles q_i(t), rad       (paper Fig. 2)
+* ``<name>_joint_velocities.png``  joint velocities qd_i(t), rad/s (paper Fig. 3)
+* ``<name>_poses.png``             the arm at five equally spaced instants, t = 0 .. T (Fig. 4)
+
+The CSV is the one the generated harness writes (columns t, q1..qn, qd1..qdn; lines starting
+with '#' are skipped, so the stored references in tests/data plot too). matplotlib is
+an optional dependency (``pip install -e ".[plots]"``); it is used through its object API with
+the Agg canvas, so no display and no global pyplot state are involved.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .model import RobotModel
+
+FIGURES = ("joint_angles", "joint_velocities", "poses")
+POSE_INSTANTS = 5
+DPI = 100
+
+
+class PlotError(RuntimeError):
+    """matplotlib is missing or the CSV does not fit the model."""
+
+
+def _matplotlib():
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise PlotError("plots need matplotlib: install the optional dependency with "
+                        "pip install -e \".[plots]\" (or make plots)") from None
+    return Figure, FigureCanvasAgg
+
+
+def read_csv(path: str | Path, n: int):
+    """(t, q, qd) from the harness CSV, checking its header against the model's n."""
+    path = Path(path)
+    try:
+        lines = [l for l in path.read_text(encoding="utf-8").splitlines()
+                 if l.strip() and not l.startswith("#")]
+    except FileNotFoundError:
+        raise PlotError(f"CSV {str(path)!r} does not exist; run the harness first "
+                        "(planar-codegen simulate)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise PlotError(f"CSV {str(path)!r} cannot be read: {exc}") from None
+    header = lines[0].strip().split(",") if lines else []
+    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    if header != expected:
+        raise PlotError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
+                        f"(expected {','.join(expected)})")
+    try:
+        data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
+    except ValueError:
+        raise PlotError(f"{path}: every row must be {len(expected)} numbers") from None
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
+        raise PlotError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]
+
+
+def joint_positions(model: RobotModel, q) -> np.ndarray:
+    """Base and joint/tip positions, shape (n+1, 2): p_0 = 0, p_k = p_(k-1) + a_k e(theta_k)."""
+    theta = np.cumsum(np.asarray(q, dtype=float))
+    a = np.array([l.length for l in model.links])
+    steps = a[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+
+def pose_indices(count: int, instants: int = POSE_INSTANTS) -> list[int]:
+    """``instants`` equally spaced sample indices from the first to the last sample."""
+    return [int(round(x)) for x in np.linspace(0, count - 1, instants)]
+
+
+def _time_series(Figure, t, y, ylabel, title, symbol):
+    fig = Figure(figsize=(8, 5), dpi=DPI)
+    ax = fig.add_subplot()
+    for i in range(y.shape[1]):
+        ax.plot(t, y[:, i], label=f"${symbol}_{{{i + 1}}}$", linewidth=1.5)
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", ncol=2 if y.shape[1] > 5 else 1, fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def _poses(Figure, model, t, q):
+    fig = Figure(figsize=(7, 7), dpi=DPI)
+    ax = fig.add_subplot()
+    reach = sum(l.length for l in model.links)
+    idx = pose_indices(len(t))
+    colours = [(0.1 + 0.8 * k / max(1, len(idx) - 1), 0.2, 0.9 - 0.8 * k / max(1, len(idx) - 1))
+               for k in range(len(idx))]
+    for k, colour in zip(idx, colours):
+        p = joint_positions(model, q[k])
+        ax.plot(p[:, 0], p[:, 1], "-o", color=colour, markersize=3, linewidth=2,
+                label=f"t = {t[k]:.2f} s")
+    ax.plot([0], [0], "ks", markersize=8)
+    g = np.array(model.gravity[:2], dtype=float)
+    if np.linalg.norm(g) > 0:
+        d = 0.15 * reach * g / np.linalg.norm(g)
+        ax.annotate("g", xy=(0.85 * reach + d[0], 0.85 * reach + d[1]),
+                    xytext=(0.85 * reach, 0.85 * reach),
+                    arrowprops=dict(arrowstyle="->", color="grey"), color="grey")
+    ax.set_xlim(-1.1 * reach, 1.1 * reach)
+    ax.set_ylim(-1.1 * reach, 1.1 * reach)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{model.name}: pose at {len(idx)} equally spaced instants")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="lower left", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
+def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) -> list[Path]:
+    """Draw the three figures from ``csv`` into ``out_dir``; returns the PNG paths."""
+    Figure, FigureCanvasAgg = _matplotlib()
+    t, q, qd = read_csv(csv, model.n)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures = {
+        "joint_angles": _time_series(Figure, t, q, "joint angle (rad)",
+                                     f"{model.name}: joint angles", "q"),
+        "joint_velocities": _time_series(Figure, t, qd, "joint velocity (rad/s)",
+                                         f"{model.name}: joint velocities", r"\dot q"),
+        "poses": _poses(Figure, model, t, q),
+    }
+    paths = []
+    for name in FIGURES:
+        fig = figures[name]
+        FigureCanvasAgg(fig)
+        path = out_dir / f"{model.name}_{name}.png"
+        fig.savefig(path, dpi=DPI, metadata={"Software": None})
+        paths.append(path)
+    return paths
