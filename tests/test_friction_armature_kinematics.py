@@ -80,3 +80,15 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
         assert arm.kinetic_energy(q, qd) == pytest.approx(0.5 * qd @ H @ qd, rel=1e-12)
         assert arm.potential_energy(q) == pytest.approx(pin.computePotentialEnergy(pm, pd, q),
                                                         rel=1e-12, abs=1e-12)
+
+
+def test_example_model_files_match_pinocchio(compiled):
+    from pathlib import Path
+    from generator.model import load_model
+    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
+    assert files
+    for path in files:
+        model = load_model(path)
+        arm, ref = compiled(model), PinocchioArm(model)
+        for q, qd, qdd in random_states(model.n, 20, seed=1):
+            assert rel_err(arm.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(q, qd, qdd)) <= 1e-12
