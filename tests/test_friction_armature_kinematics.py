@@ -3,6 +3,7 @@ Jacobian of the generated C, against Pinocchio, MuJoCo and closed forms."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -11,7 +12,7 @@ import pytest
 from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
 from generator.engines.pinocchio_engine import build_model
-from generator.model import Link, RobotModel, validate
+from generator.model import Link, RobotModel, load_model, validate
 
 
 MODELS = [with_joint_models(random_model(n, seed=n), seed=n, smoothing=s)
@@ -83,8 +84,6 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    from pathlib import Path
-    from generator.model import load_model
     files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
     assert files
     for path in files:
