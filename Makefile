@@ -33,3 +33,27 @@ test: $(BIN)/.installed-test
 
 clean:
 	rm -rf build
+
+# --- Compare, reference data and the paper's figures (issue 3) ---
+# `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on
+# COMPARE_STATES seeded random states, and the paper case three ways; prints the table, writes
+# build/<name>_compare.json, and fails when any error is over its tolerance. COMPARE_ARGS go to
+# `planar-codegen compare` (e.g. "--seed 3", "--precision float", "--no-trajectory").
+# `make plots LINKS=7`: the paper's Figures 2-4 as build/<name>_*.png (matplotlib, the `plots` extra).
+# `make reference-data`: rewrite tests/data from the engines (never from the generated code).
+.PHONY: compare plots reference-data
+COMPARE_STATES ?= 1000
+COMPARE_ARGS ?=
+
+$(BIN)/.installed-plots: $(BIN)/.installed pyproject.toml
+	$(BIN)/pip install --quiet -e ".[plots]"
+	touch $@
+
+compare: $(BIN)/.installed-test
+	$(BIN)/planar-codegen compare $(MODEL_ARGS) --states $(COMPARE_STATES) --build build $(COMPARE_ARGS)
+
+plots: $(BIN)/.installed-plots
+	$(BIN)/planar-codegen plots $(MODEL_ARGS) --build build
+
+reference-data: $(BIN)/.installed-test
+	$(BIN)/python -m generator.reference_data --out tests/data

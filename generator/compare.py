@@ -59,6 +59,7 @@ import json
 import math
 import subprocess
 import tempfile
+import textwrap
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -231,11 +232,14 @@ class Report:
     def table(self) -> str:
         head = (f"compare {self.model} (n = {self.n}, {self.precision}): generated C vs "
                 f"{', '.join(self.engines)}; {self.states} random states, seed {self.seed}")
+        tolerance = (f"rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
+                     f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
+                     f"trajectory abs {self.traj_tol:.0e} rad (q), {self.traj_qd_tol:.0e} rad/s (qd)")
         lines = [head,
-                 "  error per state: " + ERROR_DEFINITION,
-                 f"  tolerance: rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
-                 f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
-                 f"trajectory abs {self.traj_tol:.0e} rad (q), {self.traj_qd_tol:.0e} rad/s (qd)",
+                 textwrap.fill(ERROR_DEFINITION, 100, initial_indent="  error per state: ",
+                               subsequent_indent="    ", break_long_words=False),
+                 textwrap.fill(tolerance, 100, initial_indent="  tolerance: ",
+                               subsequent_indent="    ", break_long_words=False),
                  ""]
         cols = f"{'quantity':<16}{'engine':<11}{'max abs err':>13}{'max rel err':>13}" \
                f"{'tolerance':>22}{'err/tol':>10}  ok"
@@ -310,10 +314,12 @@ def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CA
 
 def read_trajectory_csv(path: str | Path, n: int | None = None):
     """(t, q, qd) from a CSV with columns t, q1..qn, qd1..qdn ('#' lines are comments)."""
-    data = np.loadtxt(path, delimiter=",", skiprows=0, comments="#", dtype=str)
-    header, rows = list(data[0]), data[1:].astype(float)
-    if rows.ndim == 1:
-        rows = rows[None, :]
+    lines = [l for l in Path(path).read_text(encoding="utf-8").splitlines()
+             if l.strip() and not l.startswith("#")]
+    header = lines[0].strip().split(",") if lines else []
+    rows = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
+    if rows.ndim != 2:
+        raise ValueError(f"{path}: no rows of numbers")
     if n is None:
         n = (len(header) - 1) // 2
     expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]

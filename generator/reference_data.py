@@ -199,7 +199,9 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
     buf = io.BytesIO()
     with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
         for key in sorted(arrays):
-            arr = np.ascontiguousarray(arrays[key])
+            arr = np.asarray(arrays[key])
+            if not arr.flags.c_contiguous:
+                arr = arr.copy(order="C")
             info = zipfile.ZipInfo(f"{key}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             info.compress_type = zipfile.ZIP_DEFLATED
             info.external_attr = 0o644 << 16

@@ -1,0 +1,207 @@
+"""generator.compare: the generated C against Pinocchio and MuJoCo for n = 1 .. 20, uniform and
+random non-uniform arms, 200 states each, the paper-case trajectory three ways, the CLI
+(table, JSON, exit status) and the error metric itself.
+
+The worst errors over every model are printed at the end (pytest -s).
+"""
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import random_model
+from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report,
+                               build_harness, compare, errors, fd_tolerance, gravity_scale,
+                               natural_scales, random_states, read_trajectory_csv)
+from generator.model import Link, RobotModel, uniform_model
+
+SIZES = (1, 2, 3, 5, 7, 10, 15, 20)
+STATES = 200
+MODELS = [uniform_model(n) for n in SIZES] + [random_model(n, seed=300 + n) for n in SIZES]
+
+# (model name) -> {quantity: (worst rel err, engine)}, printed at the end
+WORST: dict[str, dict[str, tuple[float, str]]] = {}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_worst():
+    yield
+    if not WORST:
+        return
+    print("\nworst relative error, generated C vs engines (trajectory: abs, rad):")
+    for name, per in WORST.items():
+        print(f"  {name:>12}: " + ", ".join(f"{k} {v:.1e} ({e})" for k, (v, e) in per.items()))
+
+
+def _record(report: Report):
+    per = WORST.setdefault(report.model, {})
+    for r in report.rows:
+        value = r.max_abs if r.max_rel is None else r.max_rel
+        if value >= per.get(r.quantity, (-1.0, ""))[0]:
+            per[r.quantity] = (value, r.engine)
+
+
+@pytest.fixture(scope="session")
+def harness(tmp_path_factory):
+    """harness(model) -> path of the compiled <name>_sim, built once per session."""
+    cache = {}
+
+    def get(model, precision="double"):
+        key = (model, precision)
+        if key not in cache:
+            cache[key] = build_harness(model, tmp_path_factory.mktemp(f"sim_{model.name}"), precision)
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
+def test_generated_c_matches_both_engines(compiled, model):
+    report = compare(model, states=STATES, seed=model.n, arm=compiled(model), trajectory=False)
+    _record(report)
+    assert report.engines == ["pinocchio", "mujoco"]
+    assert len(report.rows) == len(QUANTITIES) * 2
+    assert report.ok, "\n" + report.table()
+    # forward dynamics is the only row whose tolerance may exceed rtol, and only by cond(H)
+    for r in report.rows:
+        if r.quantity != "FD":
+            assert r.tol_min == r.tol_max == 1e-12
+        else:
+            assert r.tol_max <= max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
+
+
+@pytest.mark.parametrize("model", [uniform_model(7), uniform_model(2), random_model(20, seed=320)],
+                         ids=lambda m: m.name)
+def test_paper_case_trajectory_three_ways(compiled, harness, model):
+    """The generated harness, Pinocchio ABA + RK4 and MuJoCo's RK4 agree to 1e-10 rad."""
+    report = compare(model, states=20, seed=1, arm=compiled(model), harness=harness(model))
+    _record(report)
+    assert report.ok, "\n" + report.table()
+    for engine in ("pinocchio", "mujoco"):
+        q, qd = report.row("traj_q", engine), report.row("traj_qd", engine)
+        assert q.max_abs <= 1e-10 and qd.max_abs <= 1e-9
+        assert q.unit == "rad" and qd.unit == "rad/s"
+    assert report.engine_agreement["traj q pinocchio-mujoco (rad)"] <= 1e-10
+
+
+def test_float_build_within_float_tolerances(compiled, harness):
+    model = uniform_model(7)
+    report = compare(model, states=100, precision="float", arm=compiled(model, "float"),
+                     harness=harness(model, "float"))
+    assert report.rtol == 1e-5 and report.traj_tol == 1e-4
+    assert report.ok, "\n" + report.table()
+    # and float really is float: errors far above double's
+    assert report.row("H", "pinocchio").max_rel > 1e-9
+
+
+def test_a_wrong_model_is_caught(compiled):
+    """C for one arm against engines of an arm with one mass changed by 1 part in 1e9."""
+    model = uniform_model(5)
+    links = list(model.links)
+    links[3] = replace(links[3], mass=links[3].mass * (1 + 1e-9))
+    other = replace(model, links=tuple(links))
+    report = compare(other, states=50, arm=compiled(model), trajectory=False)
+    assert not report.ok
+    failed = {r.quantity for r in report.failures()}
+    assert {"H", "G", "ID"} <= failed
+
+
+def test_too_strict_a_tolerance_fails(compiled):
+    model = uniform_model(3)
+    report = compare(model, states=20, arm=compiled(model), trajectory=False, rtol=1e-30)
+    assert not report.ok and "OVER TOLERANCE" in report.table()
+
+
+# -- the error metric ------------------------------------------------------------------------
+
+def test_errors_near_zero_and_scale():
+    assert errors([1.0, 2.0], [1.0, 2.0]) == (0.0, 0.0)
+    a, r = errors([1.0 + 1e-12, 2.0], [1.0, 2.0])
+    assert a == pytest.approx(1e-12, rel=1e-3) and r == pytest.approx(0.5e-12, rel=1e-3)
+    # a near-zero reference is judged against the scale, not against itself
+    assert errors([1e-17], [0.0], scale=10.0)[1] == pytest.approx(1e-18)
+    assert errors([1e-17], [0.0])[1] == math.inf
+    assert errors([0.0], [0.0]) == (0.0, 0.0)
+    assert errors([np.nan], [1.0]) == (math.inf, math.inf)
+    with pytest.raises(ValueError):
+        errors([1.0, 2.0], [1.0])
+
+
+def test_natural_scales():
+    model = RobotModel(name="two", links=(Link(1.0, 2.0, 0.5, 0.1), Link(0.5, 1.0, -0.2, 0.0)),
+                       gravity=(3.0, -4.0, 7.0))
+    # |g_xy| = 5; m1 |c1| + m2 (a1 + |c2|) = 1 + 1.2
+    assert gravity_scale(model) == pytest.approx(5 * 2.2)
+    H = np.array([[2.0, 1.0], [1.0, 3.0]])
+    s = natural_scales(model, H, qd=[1.0, -2.0], qdd=[0.5, 0.0], tau=[1.0, -6.0])
+    assert s["H"] == 0.0
+    assert s["Cqd"] == pytest.approx(4.0 * 4.0)
+    assert s["ID"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
+    assert s["FD"] == pytest.approx((6.0 + 16.0 + 11.0) / 4.0)
+
+
+def test_fd_tolerance_scales_with_conditioning_only_when_needed():
+    assert fd_tolerance(1e-12, 1.0) == 1e-12
+    assert fd_tolerance(1e-12, 1e6) == pytest.approx(10 * EPS["double"] * 1e6)
+    assert fd_tolerance(1e-5, 1e3, "float") == pytest.approx(max(1e-5, 10 * EPS["float"] * 1e3))
+
+
+def test_random_states_are_reproducible():
+    a, b = random_states(4, 10, 7), random_states(4, 10, 7)
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y) and x.shape == (10, 4)
+    assert not np.array_equal(random_states(4, 10, 8)[0], a[0])
+
+
+# -- the command line ------------------------------------------------------------------------
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "generator", *args], capture_output=True, text=True)
+
+
+def test_cli_prints_table_writes_json_and_passes(tmp_path):
+    out = tmp_path / "result.json"
+    r = _cli("compare", "--links", "3", "--states", "60", "--build", str(tmp_path), "--json", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "max abs err" in r.stdout and "max rel err" in r.stdout
+    assert "every error within tolerance" in r.stdout and f"JSON: {out}" in r.stdout
+    # the error definition is in the header
+    assert " ".join(r.stdout.split()).count(" ".join(ERROR_DEFINITION.split())) == 1
+    data = json.loads(out.read_text())
+    assert data["ok"] is True and data["n"] == 3 and data["states"] == 60
+    rows = {(row["quantity"], row["engine"]) for row in data["rows"]}
+    for key, _ in QUANTITIES:
+        assert (key, "pinocchio") in rows and (key, "mujoco") in rows
+    assert ("traj_q", "mujoco") in rows and ("traj_qd", "pinocchio") in rows
+    assert all(row["ok"] for row in data["rows"])
+    assert data["versions"]["pinocchio"] and data["versions"]["mujoco"]
+    # the harness ran: its CSV is in the build directory
+    t, q, qd = read_trajectory_csv(tmp_path / "compare_planar3" / "planar3_compare_case.csv", 3)
+    assert t.shape == (1001,) and q.shape == qd.shape == (1001, 3)
+
+
+def test_cli_exits_non_zero_over_tolerance(tmp_path):
+    r = _cli("compare", "--links", "2", "--states", "10", "--no-trajectory", "--rtol", "1e-30",
+             "--build", str(tmp_path))
+    assert r.returncode == 1
+    assert "OVER TOLERANCE" in r.stdout
+    data = json.loads((tmp_path / "planar2_compare.json").read_text())
+    assert data["ok"] is False
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--states", "0"], "--states"),
+    (["--rtol", "-1"], "--rtol"),
+    (["--engines", "drake"], "unknown engine"),
+    (["--links", "0"], "at least 1"),
+])
+def test_cli_refuses_bad_options(tmp_path, args, message):
+    r = _cli("compare", "--links", "2", *args, "--build", str(tmp_path))
+    assert r.returncode == 2 and message in r.stderr
+    assert not list(tmp_path.iterdir())             # nothing built, nothing written
