@@ -169,6 +169,8 @@ def cmd_compare(args) -> int:
     for e in engines:
         if e not in ("pinocchio", "mujoco"):
             raise UsageError(f"unknown engine {e!r} in --engines; choose from pinocchio, mujoco")
+    if not engines:
+        raise UsageError("--engines needs at least one of pinocchio, mujoco")
     try:
         report = compare(model, states=args.states, seed=args.seed, precision=args.precision,
                          build_dir=Path(args.build) / f"compare_{model.name}",

@@ -199,6 +199,7 @@ def test_cli_exits_non_zero_over_tolerance(tmp_path):
     (["--states", "0"], "--states"),
     (["--rtol", "-1"], "--rtol"),
     (["--engines", "drake"], "unknown engine"),
+    (["--engines", ","], "at least one"),
     (["--links", "0"], "at least 1"),
 ])
 def test_cli_refuses_bad_options(tmp_path, args, message):
