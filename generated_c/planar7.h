@@ -21,10 +21,15 @@
  * Units: q rad, qd rad/s, qdd rad/s^2, tau N m, H kg m^2. n x n arrays are row-major:
  * element (i, j) is at [i * PLANAR7_NDOF + j].
  *
- * Embedded contract: C99, needs only <math.h>; no malloc, no global or static mutable
- * state (every function is reentrant and thread-safe), no recursion, no variable-length
- * arrays. Arithmetic is double precision throughout.
- * Firmware files: planar7.h, planar7.c. Host-only: planar7_sim.c.
+ * Embedded contract: C99, needs only <math.h>; no malloc, no printf or other I/O, no global
+ * or static mutable state (only static const tables; every function is reentrant and
+ * thread-safe), no recursion, no variable-length arrays, so the stack use of every function
+ * is fixed at compile time (Cortex-M4F sizes and stack: `make firmware`, docs/firmware.md).
+ * Every external symbol starts with planar7_ (macros with PLANAR7_), so several models
+ * link into one image. Arithmetic is double precision throughout, chosen at generation
+ * time (planar-codegen generate --precision double|float).
+ * Firmware files: planar7.h, planar7.c; optional self-test planar7_selftest.h,
+ * planar7_selftest.c (generator.selftest). Host-only: planar7_sim.c.
  *
  * Cost per call (floating-point operations, sin/cos calls):
  *   mass_matrix           171 ops, 14 trig

@@ -48,6 +48,18 @@ class CFunction:
     unused: tuple[str, ...]    # arguments the body never reads, cast to (void)
     operations: int
     trig_calls: int
+    local_arrays: tuple[tuple[str, int], ...] = ()   # (name, length), filled by the statements
+    kernel: str | None = None  # a loop from templates/kernels.j2 that finishes the outputs
+
+
+# Up to this size H and C are unrolled straight-line code. Beyond it their O(n^2) entries
+# come from a loop over O(n) per-link vectors: the same recurrences and arithmetic, but
+# gcc -O2 needs seconds instead of minutes (n = 100 unrolled: 350 s and 3 GB) for them.
+UNROLLED_MATRIX_MAX_LINKS = 20
+KERNEL_OPERATIONS = {
+    "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
+    "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
+}
 
 
 # A pivot below this fraction of its bound (max_q H_ii) is reported as "not positive
@@ -88,7 +100,7 @@ class _PrintedTape:
 
 
 def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
-              outputs, guards=()) -> CFunction:
+              outputs, guards=(), local_arrays=(), kernel=None) -> CFunction:
     """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
     (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
     program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards])
@@ -116,7 +128,28 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         used |= expr.free_symbols
     read = {s.name.split("[")[0].split("->")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
-    return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig)
+    if kernel is not None:
+        ops += KERNEL_OPERATIONS[kernel](local_arrays[0][1])   # its vectors are n long
+    return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
+                     tuple(local_arrays), kernel)
+
+
+def mass_matrix_vectors(arm: PlanarArm):
+    """The per-link vectors templates/kernels.j2's mass_matrix loop combines into H."""
+    h = arm.h()
+    return [("r_x", [r[0] for r in arm.r]), ("r_y", [r[1] for r in arm.r]),
+            ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
+            ("Iz", arm.composite_inertias()), ("Hd", arm.mass_matrix_diagonal())]
+
+
+def coriolis_matrix_vectors(arm: PlanarArm, qd):
+    """The per-link vectors templates/kernels.j2's coriolis_matrix loop combines into C."""
+    h = arm.h()
+    w, hdot, A = arm.coriolis_vectors(qd)
+    return [("r_x", [r[0] for r in arm.r]), ("r_y", [r[1] for r in arm.r]),
+            ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
+            ("hd_x", [v[0] for v in hdot[:-1]]), ("hd_y", [v[1] for v in hdot[:-1]]),
+            ("w", w), ("A", A)]
 
 
 # How <prefix>_forward_dynamics solves for qdd: "auto" emits whichever takes fewer operations.
@@ -145,7 +178,6 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     tape = Tape()
     runtime = params == "runtime"
     arm = PlanarArm(tape, runtime_parameters(n) if runtime else numeric_parameters(model), q)
-    H = arm.mass_matrix()
     points, jac = arm.joint_positions(), arm.tip_jacobian()
     zeros = [0] * n
 
@@ -158,6 +190,15 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
             progress(f"{n} links: {name} derived and printed, {function.operations} ops")
         return function
 
+    def matrix_function(name, args, summary, out, unrolled, vectors):
+        """An O(n^2) output: unrolled, or its per-link vectors plus the kernel's loop."""
+        if n <= UNROLLED_MATRIX_MAX_LINKS:
+            return fn(name, "void", args, summary, square(out, unrolled()))
+        arrays = vectors()
+        stores = [(f"{array}[{i}]", v) for array, values in arrays for i, v in enumerate(values)]
+        return fn(name, "void", args, summary, stores,
+                  local_arrays=[(array, n) for array, _ in arrays], kernel=name)
+
     vec = lambda name, const=True: Argument(name, n, const)
     mat = lambda name: Argument(name, n * n, False)
     square = lambda out, M: [(f"{out}[{i * n + j}]", M[i][j]) for i in range(n) for j in range(n)]
@@ -166,12 +207,14 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     friction = arm.friction(qd)
     rigid_body_tau = arm.newton_euler(qd, qdd)
     functions = [
-        fn("mass_matrix", "void", [vec("q"), mat("H")],
-           "Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
-           "(reflected rotor inertias included).", square("H", H)),
-        fn("coriolis_matrix", "void", [vec("q"), vec("qd"), mat("C")],
-           "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is skew-symmetric.",
-           square("C", arm.coriolis_matrix(qd))),
+        matrix_function("mass_matrix", [vec("q"), mat("H")],
+                        "Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
+                        "(reflected rotor inertias included).", "H", arm.mass_matrix,
+                        lambda: mass_matrix_vectors(arm)),
+        matrix_function("coriolis_matrix", [vec("q"), vec("qd"), mat("C")],
+                        "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
+                        "skew-symmetric.", "C", lambda: arm.coriolis_matrix(qd),
+                        lambda: coriolis_matrix_vectors(arm, qd)),
         fn("coriolis", "void", [vec("q"), vec("qd"), vec("c", False)],
            "Coriolis/centrifugal torques c = C(q, qd) qd, N m.",
            column("c", arm.newton_euler(qd, zeros, gravity=False))),
@@ -204,7 +247,7 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     # parameter-only, so defined ahead of the pivots they are checked against
     thresholds = [tape.define(PIVOT_TOLERANCE[precision] * b) for b in arm.diagonal_bounds()]
     solvers = {
-        "ldlt": lambda: ldlt_solve(tape, H, [drive[i] - bias[i] for i in range(n)]),
+        "ldlt": lambda: ldlt_solve(tape, arm.mass_matrix(), [drive[i] - bias[i] for i in range(n)]),
         "aba": lambda: articulated_body_forward_dynamics(arm, qd, drive),
     }
     candidates = []

@@ -139,6 +139,7 @@ class PlanarArm:
                 self.e.append((d(cp * c - sp_ * s), d(sp_ * c + cp * s)))
         self.r = [(d(p.length[i] * ex), d(p.length[i] * ey)) for i, (ex, ey) in enumerate(self.e)]
         self._h = None
+        self._Iz = None
         self._H = None
 
     # --- composite rigid bodies -------------------------------------------------------
@@ -154,23 +155,34 @@ class PlanarArm:
             self._h = h
         return self._h
 
-    def mass_matrix(self):
-        """n x n nested list of symbols (symmetric)."""
-        if self._H is None:
-            d, n, p = self.tape.define, self.n, self.p
-            h = self.h()
-            H = [[None] * n for _ in range(n)]
-            Iz = [None] * n
-            Iz_next = 0
+    def composite_inertias(self):
+        """Iz_i, the inertia of links i..n-1 about joint i (rotors excluded), O(n)."""
+        if self._Iz is None:
+            d, n, h = self.tape.define, self.n, self.h()
+            Iz, Iz_next = [None] * n, 0
             for i in reversed(range(n)):
-                # r_i . h_{i+1} is both H_{i,i+1} - H_{i+1,i+1} and half the parallel-axis term.
-                rh = d(dot(self.r[i], h[i + 1])) if i + 1 < n else 0
-                Iz[i] = Iz_next = d(self.Jc[i] + Iz_next + 2 * rh)
-                # the rotor spins with joint i alone: its inertia joins the diagonal only
-                H[i][i] = d(Iz_next + self.p.armature[i])
-                for j in range(i + 1, n):
-                    below = Iz[j] if i + 1 == j else H[i + 1][j]
-                    H[i][j] = H[j][i] = d(below + (rh if j == i + 1 else dot(self.r[i], h[j])))
+                Iz[i] = Iz_next = d(self.Jc[i] + Iz_next + 2 * self.r_dot_h_next(i))
+            self._Iz = Iz
+        return self._Iz
+
+    def r_dot_h_next(self, i):
+        """r_i . h_{i+1}: both H_{i,i+1} - Iz_{i+1} and half Iz's parallel-axis term."""
+        return self.tape.define(dot(self.r[i], self.h()[i + 1])) if i + 1 < self.n else 0
+
+    def mass_matrix_diagonal(self):
+        """H_ii = Iz_i + the joint's reflected rotor inertia (the rotor turns with q_i alone)."""
+        return [self.tape.define(Iz + a) for Iz, a in zip(self.composite_inertias(), self.p.armature)]
+
+    def mass_matrix(self):
+        """n x n nested list of symbols (symmetric): H_ij = H_{i+1,j} + r_i . h_j, i < j."""
+        if self._H is None:
+            d, n, h, Iz = self.tape.define, self.n, self.h(), self.composite_inertias()
+            H = [[None] * n for _ in range(n)]
+            for j, Hjj in enumerate(self.mass_matrix_diagonal()):
+                H[j][j], below = Hjj, Iz[j]
+                for i in reversed(range(j)):
+                    step = self.r_dot_h_next(i) if i + 1 == j else dot(self.r[i], h[j])
+                    H[i][j] = H[j][i] = below = d(below + step)
             self._H = H
         return self._H
 
@@ -208,20 +220,28 @@ class PlanarArm:
             w.append(acc)
         return w
 
-    def coriolis_matrix(self, qd):
-        """Christoffel-symbol C(q, qd), n x n nested list, O(n^2) operations."""
+    def coriolis_vectors(self, qd):
+        """(w, hdot, A): link angular velocities, hdot_i = d/dt h_i and the diagonal
+        A_i = C_ii = Hdot_ii / 2, from which every C_ij follows in O(1)."""
         d, n = self.tape.define, self.n
-        h = self.h()
-        Ke = self._Ke
+        h, Ke = self.h(), self._Ke
         w = self.angular_velocities(qd)
         hdot = [None] * (n + 1)
         hdot[n] = (0, 0)
         for i in reversed(range(n)):
             hdot[i] = (d(hdot[i + 1][0] - w[i] * Ke[i][1]), d(hdot[i + 1][1] + w[i] * Ke[i][0]))
-        C = [[None] * n for _ in range(n)]
-        A_next = 0
+        A, A_next = [None] * n, 0
         for i in reversed(range(n)):
-            C[i][i] = A_next = d(A_next + w[i] * cross(self.r[i], h[i + 1]) + dot(self.r[i], hdot[i + 1]))
+            A[i] = A_next = d(A_next + w[i] * cross(self.r[i], h[i + 1]) + dot(self.r[i], hdot[i + 1]))
+        return w, hdot, A
+
+    def coriolis_matrix(self, qd):
+        """Christoffel-symbol C(q, qd), n x n nested list, O(n^2) operations."""
+        d, n, h = self.tape.define, self.n, self.h()
+        w, hdot, A = self.coriolis_vectors(qd)
+        C = [[None] * n for _ in range(n)]
+        for i in range(n):
+            C[i][i] = A[i]
         for j in range(n):
             for i in reversed(range(j)):
                 C[i][j] = d(C[i + 1][j] + dot(self.r[i], hdot[j]))

@@ -8,7 +8,9 @@ import pytest
 
 import numpy_reference as ref
 from conftest import random_model, random_states, rel_err
+from generator.c_functions import UNROLLED_MATRIX_MAX_LINKS
 from generator.compiled import ForwardDynamicsError
+from generator.engines import PinocchioArm
 from generator.model import Link, RobotModel, uniform_model, validate
 
 TOL = 1e-12
@@ -112,3 +114,18 @@ def test_forward_dynamics_reports_singular_mass_matrix(compiled):
     assert rel_err(qdd, ref.forward_dynamics(model, np.array([0.0, 0.5]), np.zeros(2), np.ones(2))) < 1e-12
     with pytest.raises(ForwardDynamicsError):
         arm.simulate(0.01, 1e-3, lambda t, q, qd: np.ones(2), np.zeros(2), np.zeros(2))
+
+
+@pytest.mark.parametrize("model", [uniform_model(21), random_model(30, seed=30)], ids=lambda m: m.name)
+def test_large_models_match_pinocchio(compiled, model):
+    """Beyond UNROLLED_MATRIX_MAX_LINKS, H and C come from loops over per-link vectors."""
+    assert model.n > UNROLLED_MATRIX_MAX_LINKS
+    arm, pin_arm = compiled(model), PinocchioArm(model)
+    for q, qd, qdd in random_states(model.n, 20, seed=1):
+        assert rel_err(arm.mass_matrix(q), pin_arm.mass_matrix(q)) <= TOL
+        assert rel_err(arm.coriolis_matrix(q, qd), ref.coriolis_matrix(model, q, qd)) <= TOL
+        assert rel_err(arm.coriolis_matrix(q, qd) @ qd, pin_arm.coriolis(q, qd)) <= TOL
+        tau = pin_arm.inverse_dynamics(q, qd, qdd)
+        assert rel_err(arm.inverse_dynamics(q, qd, qdd), tau) <= TOL
+        cond = np.linalg.cond(pin_arm.mass_matrix(q))
+        assert rel_err(arm.forward_dynamics(q, qd, tau), qdd) <= TOL * cond

@@ -116,3 +116,16 @@ def test_generation_scales_as_n_squared_in_operations():
 def test_trig_calls_are_two_per_joint():
     for f in generate(uniform_model(7)).functions:
         assert f.trig_calls <= 14, (f.name, f.trig_calls)
+
+
+@pytest.mark.parametrize("n,params", [(7, "runtime"), (22, "baked"), (22, "runtime")])
+def test_float_builds_have_no_double_arithmetic(tmp_path, n, params):
+    """Single precision, unrolled and loop-shaped, baked and runtime parameters."""
+    generate(uniform_model(n), "float", params=params).write(tmp_path)
+    subprocess.run([*compiler(), *STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion", "-Wfloat-conversion",
+                    "-O1", "-c", str(tmp_path / f"planar{n}.c"), "-o", str(tmp_path / "f.o")], check=True)
+    code = re.sub(r"/\*.*?\*/", "", (tmp_path / f"planar{n}.c").read_text(), flags=re.S)
+    assert "typedef float" in (tmp_path / f"planar{n}.h").read_text()
+    assert not re.search(r"\b(sin|cos|tanh|sqrt|fabs)\(", code)
+    literals = re.findall(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?F?", code)
+    assert literals and all(lit.endswith("F") for lit in literals), [l for l in literals if not l.endswith("F")][:5]
