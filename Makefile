@@ -28,11 +28,41 @@ run: $(BIN)/.installed
 generate: $(BIN)/.installed
 	$(BIN)/planar-codegen generate $(MODEL_ARGS) --out generated_c
 
-test: $(BIN)/.installed-test
+test: $(BIN)/.installed-test firmware-deps
 	$(BIN)/python -m pytest -q
 
 clean:
 	rm -rf build
+
+# --- Firmware (issue 4): Cortex-M4F cross-build and the on-target self-test under QEMU ---
+# The toolchain is Debian's; firmware-deps installs whatever is missing (idempotent: it does
+# nothing when arm-none-eabi-gcc with newlib's hard-float libm, qemu-system-arm and clang
+# are all there). `make test` depends on it, so CI on a fresh machine gets them too.
+.PHONY: firmware firmware-test firmware-deps
+SUDO := $(if $(filter 0,$(shell id -u)),,sudo)
+FIRMWARE_OUT ?= build/firmware
+FIRMWARE_PACKAGES := gcc-arm-none-eabi binutils-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm clang
+FIRMWARE_CPU := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+
+firmware-deps:
+	@if command -v arm-none-eabi-gcc >/dev/null 2>&1 && command -v qemu-system-arm >/dev/null 2>&1 \
+	    && command -v clang >/dev/null 2>&1 \
+	    && [ -f "$$(arm-none-eabi-gcc $(FIRMWARE_CPU) -print-file-name=libm.a)" ]; then \
+	  echo "firmware-deps: arm-none-eabi-gcc, newlib, qemu-system-arm and clang are installed"; \
+	else \
+	  $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
+	    apt-get install -y --no-install-recommends $(FIRMWARE_PACKAGES); \
+	fi
+
+# Cross-compile the float firmware set at -O2 and -Os; print sizes and stack; check symbols,
+# static data and the size targets.
+firmware: $(BIN)/.installed firmware-deps
+	$(BIN)/python -m generator.firmware build $(MODEL_ARGS) --out $(FIRMWARE_OUT)
+
+# Link the firmware set and <prefix>_selftest.c into an mps2-an386 image and run it on
+# qemu-system-arm with semihosting; fails unless the self-test returns 0.
+firmware-test: $(BIN)/.installed-test firmware-deps
+	$(BIN)/python -m generator.firmware test $(MODEL_ARGS) --opt O2 Os --out $(FIRMWARE_OUT)
 
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on

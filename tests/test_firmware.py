@@ -1,0 +1,292 @@
+"""Issue 4: the firmware set on a Cortex-M4F and the on-target self-test.
+
+Cross-builds with arm-none-eabi-gcc, runs images on qemu-system-arm -M mps2-an386, and
+compiles with gcc and clang at the contract's flags. `make test` installs the toolchain
+(make firmware-deps); under CI a missing tool fails these tests instead of skipping them.
+"""
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from generator import firmware as fw
+from generator.build import STRICT_FLAGS
+from generator.model import Link, RobotModel, uniform_model, validate
+from generator.render import generate
+from generator.selftest import TOLERANCE, generate_selftest
+
+FLOAT_FLAGS = [*STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion"]
+
+
+def need(*tools):
+    missing = [t for t in tools if shutil.which(t) is None]
+    if missing:
+        message = f"{', '.join(missing)} missing: run `make firmware-deps`"
+        if os.environ.get("CI"):
+            pytest.fail(message + " (CI must run these tests)")
+        pytest.skip(message)
+
+
+def arm():
+    need("arm-none-eabi-gcc", "arm-none-eabi-readelf")
+
+
+def friction_model() -> RobotModel:
+    """A non-uniform arm with rotor inertia and (smoothed and sharp) Coulomb friction."""
+    links = (Link(0.8, 3.0, 0.35, 0.2), Link(0.6, 1.5, 0.3, 0.05), Link(0.4, 0.7, 0.25, 0.01))
+    links = tuple(replace(l, rotor_inertia=2e-4 * (i + 1), gear_ratio=50.0 - 10 * i,
+                          viscous_friction=0.3, coulomb_friction=0.5,
+                          coulomb_smoothing=0.05 if i else 0.0) for i, l in enumerate(links))
+    return validate(RobotModel("fric3", links, gravity=(0.0, -9.81, 0.0)))
+
+
+# -- the firmware set on Cortex-M4F ----------------------------------------------------------
+
+def test_planar7_float_firmware_set_meets_contract_and_targets(tmp_path):
+    arm()
+    build = fw.build_model(uniform_model(7), tmp_path)
+    for opt, report in build.reports.items():
+        assert report.problems == [], (opt, report.problems)
+        # only libm's float functions (and, at -Os, GCC's freestanding memset)
+        assert set(report.undefined) <= {"sinf", "cosf", "memset"}, report.undefined
+        assert {"sinf", "cosf"} <= set(report.undefined)
+        for f in report.functions.values():
+            assert f.name.startswith("planar7_")
+            assert f.data == f.bss == 0 and f.stack_kind == "static"
+            assert f.stack <= fw.TARGET_STACK, (opt, f.name, f.stack)
+        # the only static data: rk4_step's two static const RK4 tables
+        assert {f.name: f.rodata for f in report.functions.values() if f.rodata} == {
+            "planar7_rk4_step": 32}
+        pair = sum(build.function(opt, f).text for f in fw.TARGET_FUNCTIONS)
+        assert pair <= fw.TARGET_TEXT, (opt, pair)
+        assert report.chain("planar7_rk4_step") == (build.function(opt, "rk4_step").stack
+                                                    + build.function(opt, "forward_dynamics").stack)
+    assert build.target_problems() == []
+    table = fw.format_table(build)
+    assert "forward_dynamics + rk4_step" in table and "-Os" in table
+
+
+def _compile_snippet(tmp_path, name, code, extra=()):
+    src = tmp_path / f"{name}.c"
+    src.write_text(code)
+    obj = tmp_path / f"{name}.o"
+    su = fw.compile_object(src, obj, "O2", contract=False, extra_flags=["-Wno-error", *extra])
+    return fw.analyse_object(obj, su)
+
+
+@pytest.mark.parametrize("name, code, expected", [
+    ("double_math", "float f(float x) { return (float)((double)x * 1.1); }",
+     "__aeabi_dmul: a double-precision helper"),
+    ("malloc", "#include <stdlib.h>\nvoid *f(void) { return malloc(4); }", "malloc: heap allocation"),
+    ("printf", "#include <stdio.h>\nvoid f(void) { printf(\"%d\", 1); }", "I/O"),
+    ("counter", "static int n; int f(void) { return ++n; }", "writable static data"),
+    ("table", "int t[4] = {1, 2, 3, 4}; int f(int i) { return t[i]; }", "writable static data"),
+    ("vla", "float f(int n, const float *x) { float t[n]; int i; float s = 0;"
+            " for (i = 0; i < n; ++i) t[i] = x[i] * x[i]; for (i = 0; i < n; ++i) s += t[i];"
+            " return s; }", "dynamic"),
+])
+def test_check_refuses_what_the_contract_forbids(tmp_path, name, code, expected):
+    arm()
+    report = _compile_snippet(tmp_path, name, code)
+    assert any(expected in p for p in report.problems), report.problems
+
+
+def test_check_accepts_float_libm_and_const_tables(tmp_path):
+    arm()
+    report = _compile_snippet(tmp_path, "ok", "#include <math.h>\n"
+                              "static const float w[4] = {1.0F, 2.0F, 2.0F, 1.0F};\n"
+                              "float f(float x, int i) { return sinf(x) * w[i & 3] + sqrtf(x); }\n")
+    assert report.problems == []
+    assert report.functions["f"].rodata == 16
+
+
+def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
+    arm()
+    report = _compile_snippet(tmp_path, "zero", "void f(float *x) { int i;"
+                              " for (i = 0; i < 64; ++i) x[i] = 0.0F; }")
+    assert "memset" in report.undefined and report.problems == []
+    strict = fw.analyse_object(tmp_path / "zero.o", tmp_path / "zero.su",
+                               allowed_undefined=fw.LIBM_FLOAT)
+    assert any("memset" in p for p in strict.problems)
+
+
+def test_firmware_build_cli_prints_the_table(tmp_path):
+    arm()
+    result = subprocess.run([sys.executable, "-m", "generator.firmware", "build", "--links", "3",
+                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
+    assert result.returncode == 0, result.stderr
+    assert "| rk4_step" in result.stdout and "stack -Os" in result.stdout
+    assert "planar3 -O2: undefined symbols: cosf, sinf" in result.stdout
+
+
+# -- host compilers at the contract's flags --------------------------------------------------
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+@pytest.mark.parametrize("params", ["baked", "runtime"])
+def test_float_build_is_warning_clean_with_gcc_and_clang(tmp_path, cc, params):
+    need(cc)
+    for model in (uniform_model(1), uniform_model(7), friction_model()):
+        generated = generate(model, "float", params=params)
+        generated.write(tmp_path)
+        generate_selftest(model, "float", generated.functions).write(tmp_path)
+        for name in (f"{model.name}.c", f"{model.name}_selftest.c", f"{model.name}_sim.c"):
+            subprocess.run([cc, *FLOAT_FLAGS, "-O2", "-c", str(tmp_path / name),
+                            "-o", str(tmp_path / "x.o")], check=True)
+
+
+@pytest.mark.parametrize("cc", ["gcc", "clang"])
+def test_double_selftest_is_warning_clean(tmp_path, cc):
+    need(cc)
+    model = uniform_model(3)
+    generated = generate(model, "double")
+    generated.write(tmp_path)
+    generate_selftest(model, "double", generated.functions).write(tmp_path)
+    subprocess.run([cc, *STRICT_FLAGS, "-Wconversion", "-O2", "-c",
+                    str(tmp_path / "planar3_selftest.c"), "-o", str(tmp_path / "x.o")], check=True)
+
+
+def test_clang_cross_compiles_the_float_set_for_cortex_m4f(tmp_path):
+    """The other compiler for the target, against newlib's headers."""
+    arm()
+    need("clang")
+    sysroot = Path("/usr/lib/arm-none-eabi/include")
+    if not sysroot.exists():
+        pytest.skip("newlib headers not at /usr/lib/arm-none-eabi/include")
+    model = uniform_model(7)
+    generated = generate(model, "float")
+    generated.write(tmp_path)
+    generate_selftest(model, "float", generated.functions).write(tmp_path)
+    for name in ("planar7.c", "planar7_selftest.c"):
+        obj = tmp_path / Path(name).with_suffix(".o")
+        subprocess.run(["clang", "--target=thumbv7em-none-eabihf", *fw.CPU_FLAGS, "-isystem",
+                        str(sysroot), *FLOAT_FLAGS, "-O2", "-ffunction-sections",
+                        "-fdata-sections", "-c", str(tmp_path / name), "-o", str(obj)], check=True)
+        report = fw.analyse_object(obj, None, allowed_prefixes=("planar7_",))
+        assert report.problems == [], report.problems
+
+
+def test_two_models_link_into_one_host_program(tmp_path):
+    need("gcc")
+    for n in (3, 7):
+        generate(uniform_model(n), "float").write(tmp_path)
+    (tmp_path / "main.c").write_text(
+        '#include "planar3.h"\n#include "planar7.h"\n'
+        "int main(void) { planar3_real q3[3] = {0}, g3[3]; planar7_real q7[7] = {0}, g7[7];\n"
+        "  planar3_gravity(q3, g3); planar7_gravity(q7, g7);\n"
+        "  return (g3[0] > 0.0F && g7[0] > 0.0F) ? 0 : 1; }\n")
+    exe = tmp_path / "both"
+    subprocess.run(["gcc", *FLOAT_FLAGS, "-O2", str(tmp_path / "main.c"), str(tmp_path / "planar3.c"),
+                    str(tmp_path / "planar7.c"), "-lm", "-o", str(exe)], check=True)
+    subprocess.run([str(exe)], check=True)
+
+
+# -- the self-test -----------------------------------------------------------------------------
+
+def _host_selftest(tmp_path, model, precision, params="baked", selftest_model=None):
+    """Compile <prefix>.c (of `model`) with a self-test generated for `selftest_model`."""
+    generated = generate(model, precision, params=params)
+    generated.write(tmp_path)
+    selftest = generate_selftest(selftest_model or model, precision,
+                                 generate(selftest_model or model, precision, params=params).functions)
+    selftest.write(tmp_path)
+    p = model.name
+    (tmp_path / "main.c").write_text(
+        f'#include <stdio.h>\n#include "{p}_selftest.h"\n'
+        f"int main(void) {{ {p}_real w; int r = {p}_selftest_worst(&w);\n"
+        f'  printf("%d %.9g\\n", r, (double)w); return 0; }}\n')
+    exe = tmp_path / "selftest"
+    subprocess.run(["gcc", "-O2", str(tmp_path / "main.c"), str(tmp_path / f"{p}_selftest.c"),
+                    str(tmp_path / f"{p}.c"), "-lm", "-o", str(exe)], check=True)
+    code, worst = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout.split()
+    return int(code), float(worst), selftest
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+@pytest.mark.parametrize("params", ["baked", "runtime"])
+def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
+    need("gcc")
+    for model in (uniform_model(7), friction_model()):
+        code, worst, selftest = _host_selftest(tmp_path / model.name, model, precision, params)
+        assert code == 0
+        # every output is far inside its bound: the tolerance is not what makes it pass
+        assert worst < 0.1, worst
+        assert selftest.skipped == ()
+        assert selftest.checks_per_state == 12 and selftest.states == 4
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_selftest_catches_a_wrong_parameter(tmp_path, precision):
+    """Code generated for a mass off by 10 tolerances fails check 1 (mass matrix, state 0)."""
+    need("gcc")
+    model = uniform_model(3)
+    wrong = uniform_model(3, mass=2.0 * (1 + 10 * TOLERANCE[precision]))
+    code, worst, selftest = _host_selftest(tmp_path, wrong, precision, selftest_model=model)
+    assert code == 1, code
+    assert worst > 1
+
+
+def test_selftest_files_follow_the_contract_and_are_deterministic():
+    model = uniform_model(3)
+    functions = generate(model, "float").functions
+    a = generate_selftest(model, "float", functions)
+    b = generate_selftest(model, "float", functions)
+    assert a.files == b.files
+    source = a.files["planar3_selftest.c"]
+    assert set(re.findall(r'#include\s*[<"]([^>"]+)', source)) == {"planar3_selftest.h", "stddef.h"}
+    assert not re.search(r"\b(malloc|calloc|free|printf|double)\b", source)
+    assert not re.search(r"^\s*static(?!\s+const|\s+int|\s+void)", source, re.M)
+    header = a.files["planar3_selftest.h"]
+    assert "int planar3_selftest(void);" in header and '#ifdef __cplusplus\nextern "C" {' in header
+
+
+# -- on the emulated Cortex-M4F ----------------------------------------------------------------
+
+def test_two_models_in_one_image_pass_their_selftests_on_qemu_mps2_an386(tmp_path):
+    arm()
+    need("qemu-system-arm")
+    models = [uniform_model(3), uniform_model(7)]
+    elf = fw.build_image(models, tmp_path, "O2")
+    nm = subprocess.run(["arm-none-eabi-nm", "--defined-only", str(elf)], capture_output=True,
+                        text=True, check=True).stdout
+    for p in ("planar3", "planar7"):
+        for f in ("mass_matrix", "forward_dynamics", "rk4_step", "selftest_worst"):
+            assert re.search(rf"\s[Tt] {p}_{f}$", nm, re.M), (p, f)
+    run = fw.run_qemu(elf)
+    assert run.passed, run.output
+    assert set(run.results) == {"planar3", "planar7"}
+    for p, r in run.results.items():
+        assert r["selftest"] == 0 and r["checks"] == 48
+        assert r["worst_ppm"] < 100_000, (p, r)           # < 10 % of the bound
+        assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, (p, r)
+        assert r["stack_rk4_step"] <= r["stack_rk4_step_large_angles"]
+
+
+def test_a_failing_selftest_fails_the_qemu_run(tmp_path):
+    """Reference data for another mass: the image must report FAIL and exit non-zero."""
+    arm()
+    need("qemu-system-arm")
+    model = uniform_model(3)
+    other = uniform_model(3, mass=2.5)
+    planted = generate_selftest(other, "float", generate(other, "float").functions)
+    elf = fw.build_image([model], tmp_path, "Os", selftests={"planar3": planted})
+    run = fw.run_qemu(elf)
+    assert not run.passed
+    assert run.returncode == 1
+    assert run.results["planar3"]["selftest"] == 1 and not run.results["planar3"]["pass"]
+    assert "RESULT FAIL" in run.output
+
+
+def test_firmware_test_cli_runs_on_qemu(tmp_path):
+    arm()
+    need("qemu-system-arm")
+    result = subprocess.run([sys.executable, "-m", "generator.firmware", "test", "--links", "2",
+                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "planar2 selftest=0" in result.stdout and "RESULT PASS" in result.stdout

@@ -1,0 +1,103 @@
+"""Issue 4: the single-precision build against the double build.
+
+The float code must be float throughout (F literals, sinf/cosf, no double anywhere) and as
+accurate as the header says: about 1e-6 relative for every output at ordinary states, a few
+1e-6 at worst, qdd up to ~1e-7 cond(H); the paper's 1 s RK4 run stays within 1e-5 rad.
+Run with -s to see the measured figures.
+"""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from conftest import random_model, random_states
+from generator.model import uniform_model
+from generator.render import generate
+from test_firmware import friction_model
+
+OUTPUT_BOUND = 1e-5           # norm-wise relative, every output but qdd
+QDD_BOUND_PER_COND = 1e-7     # qdd: max(OUTPUT_BOUND, this * cond(H))
+PAPER_Q_BOUND = 1e-5          # rad, |q_float(1 s) - q_double(1 s)|
+
+MODELS = [uniform_model(3), uniform_model(7), uniform_model(15), random_model(7, 11),
+          friction_model()]
+
+
+def rel(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    scale = np.linalg.norm(b)
+    return float(np.linalg.norm(a - b) / scale) if scale > 0 else float(np.linalg.norm(a))
+
+
+def float_inputs(n, count, seed):
+    """Random states already representable in float, so both builds see the same numbers."""
+    for q, qd, tau in random_states(n, count, seed):
+        yield tuple(x.astype(np.float32).astype(float) for x in (q, qd, 2 * tau))
+
+
+@pytest.mark.parametrize("params", ["baked", "runtime"])
+def test_float_source_has_no_double_left(params):
+    for model in (uniform_model(7), friction_model()):
+        files = generate(model, "float", params=params).files
+        for name in (f"{model.name}.c", f"{model.name}.h"):
+            code = re.sub(r"/\*.*?\*/", "", files[name], flags=re.S)
+            assert "double" not in code, name
+            # every floating literal carries F
+            literals = re.findall(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(F?)", code)
+            assert all(suffix == "F" for _, suffix in literals), name
+            if name.endswith(".c"):
+                assert literals, name
+            # every math call is the float variant
+            calls = set(re.findall(r"\b(sin|cos|tan|sqrt|tanh|exp|log|pow|fabs|atan2)f?\s*\(", code))
+            plain = re.findall(r"\b(sin|cos|tan|sqrt|tanh|exp|log|pow|fabs|atan2)\s*\(", code)
+            assert plain == [], (name, plain)
+            if name.endswith(".c"):
+                assert {"sin", "cos"} <= calls
+
+
+def test_header_documents_the_float_accuracy():
+    header = generate(uniform_model(3), "float").files["planar3.h"]
+    assert "Expected accuracy against the double build" in header
+    assert "typedef float planar3_real;" in header
+    assert "Expected accuracy" not in generate(uniform_model(3), "double").files["planar3.h"]
+
+
+@pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
+def test_float_matches_double_on_random_states(compiled, model):
+    f32, f64 = compiled(model, "float"), compiled(model, "double")
+    worst = {}
+    for q, qd, tau in float_inputs(model.n, 60, 7):
+        qdd = f64.forward_dynamics(q, qd, tau)
+        qdd_in = (tau / 4).astype(np.float32).astype(float)      # any acceleration, +-10 rad/s^2
+        errors = {
+            "H": rel(f32.mass_matrix(q), f64.mass_matrix(q)),
+            "C": rel(f32.coriolis_matrix(q, qd), f64.coriolis_matrix(q, qd)),
+            "c": rel(f32.coriolis(q, qd), f64.coriolis(q, qd)),
+            "G": rel(f32.gravity(q), f64.gravity(q)),
+            "tau": rel(f32.inverse_dynamics(q, qd, qdd_in), f64.inverse_dynamics(q, qd, qdd_in)),
+        }
+        for key, e in errors.items():
+            assert e <= OUTPUT_BOUND, (key, e, q, qd)
+            worst[key] = max(worst.get(key, 0.0), e)
+        e = rel(f32.forward_dynamics(q, qd, tau), qdd)
+        cond = float(np.linalg.cond(f64.mass_matrix(q)))
+        assert e <= max(OUTPUT_BOUND, QDD_BOUND_PER_COND * cond), (e, cond)
+        worst["qdd"] = max(worst.get("qdd", 0.0), e)
+    print(f"\n{model.name} float vs double, worst relative error over 60 random states: "
+          + ", ".join(f"{k} {v:.1e}" for k, v in worst.items()))
+
+
+@pytest.mark.parametrize("n", [3, 7, 15])
+def test_float_matches_double_on_the_paper_case(compiled, n):
+    """n rods of 1 m, 2 kg, tau = 20 sin(2 pi t), RK4 at 1 ms for 1 s, from rest."""
+    model = uniform_model(n)
+    torque = lambda t, q, qd: np.full(n, 20.0 * np.sin(2 * np.pi * t))
+    zero = np.zeros(n)
+    _, q32, qd32 = compiled(model, "float").simulate(1.0, 1e-3, torque, zero, zero)
+    _, q64, qd64 = compiled(model, "double").simulate(1.0, 1e-3, torque, zero, zero)
+    dq = float(np.max(np.abs(q32 - q64)))
+    assert dq <= PAPER_Q_BOUND, dq
+    print(f"\nplanar{n} paper case, float vs double: max |dq| over the run {dq:.1e} rad, "
+          f"q(1 s) relative {rel(q32[-1], q64[-1]):.1e}, qd(1 s) relative {rel(qd32[-1], qd64[-1]):.1e}")
