@@ -6,8 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import matplotlib  # noqa: F401  (a test dependency: the figures are part of the suite)
 import numpy as np
-import pytest
 
 from generator.model import uniform_model
 
@@ -34,7 +34,6 @@ def _check_figures(out: Path, name: str):
 
 
 def test_plots_from_the_harness(tmp_path):
-    pytest.importorskip("matplotlib")
     r = _cli("plots", "--links", "3", "--build", str(tmp_path))
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "planar3_paper_case.csv").exists()       # the harness ran
@@ -44,7 +43,6 @@ def test_plots_from_the_harness(tmp_path):
 
 def test_plots_from_the_stored_paper_case_csv(tmp_path):
     """The stored engine reference (with '#' comment lines) plots as the paper's Figures 2-4."""
-    pytest.importorskip("matplotlib")
     from generator.plots import plot_paper_figures
     paths = plot_paper_figures(DATA / "paper_case_pinocchio.csv", uniform_model(7), tmp_path)
     assert [p.name for p in paths] == [f"planar7_{f}.png" for f in EXPECTED]
@@ -66,7 +64,6 @@ def test_pose_geometry_and_instants():
 
 
 def test_plots_refuses_a_csv_of_another_arm(tmp_path):
-    pytest.importorskip("matplotlib")
     r = _cli("plots", "--links", "3", "--csv", str(DATA / "paper_case_pinocchio.csv"),
              "--build", str(tmp_path))
     assert r.returncode == 2 and "do not match a 3-link arm" in r.stderr
