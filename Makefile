@@ -64,6 +64,22 @@ firmware: $(BIN)/.installed firmware-deps
 firmware-test: $(BIN)/.installed-test firmware-deps
 	$(BIN)/python -m generator.firmware test $(MODEL_ARGS) --opt O2 Os --out $(FIRMWARE_OUT)
 
+# --- Benchmark (issue 6): generated C vs Pinocchio's C++ RNEA/ABA/CRBA and MuJoCo's C RK4 ---
+# Not a test: prints markdown tables and writes build/bench/results.{md,json} (bench/README.md).
+# BENCH_CFLAGS go to the generated C and to Pinocchio alike (e.g. "-O3 -march=native");
+# BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns ''").
+# The `bench` extra brings the Eigen headers that Pinocchio's C++ API needs (cmeel-eigen).
+.PHONY: bench
+BENCH_CFLAGS ?= -O2
+BENCH_ARGS ?=
+
+$(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
+	$(BIN)/pip install --quiet -e ".[test,bench]"
+	touch $@
+
+bench: $(BIN)/.installed-bench
+	$(BIN)/python bench/run_bench.py --out build/bench --cflags="$(BENCH_CFLAGS)" $(BENCH_ARGS)
+
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on
 # COMPARE_STATES seeded random states, and the paper case three ways; prints the table, writes

@@ -1,0 +1,212 @@
+/*
+ * bench_common.h: the timing loop, state generator and output format shared by the three
+ * benchmark programs (generated_bench.c, pinocchio_bench.cpp, mujoco_bench.c), so every
+ * engine is measured the same way. C99 and C++ compatible, header-only.
+ *
+ * Method: a "body" runs `count` back-to-back calls of one function, cycling through a pool
+ * of BENCH_POOL pre-generated random states. bench_measure() first doubles `count` until one
+ * body run takes at least `target_ns` (and runs the body once more as warm-up), then times
+ * `reps` body runs and reports the median, min and quartiles of (run time / count) in ns per
+ * call. Results are printed as one JSON object per line on stdout.
+ */
+#ifndef BENCH_COMMON_H
+#define BENCH_COMMON_H
+
+#if !defined(_POSIX_C_SOURCE) && !defined(__cplusplus)
+#define _POSIX_C_SOURCE 200809L   /* clock_gettime under -std=c99 */
+#endif
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define BENCH_POOL 256   /* states per pool; a power of two so (k & BENCH_MASK) cycles */
+#define BENCH_MASK (BENCH_POOL - 1)
+#define BENCH_MAX_REPS 1001
+#define BENCH_PI 3.14159265358979323846
+
+/* The paper's case: tau_i = 20 sin(2 pi t), q0 = qd0 = 0, h = 1 ms, 1000 steps. */
+#define PAPER_AMPLITUDE 20.0
+#define PAPER_FREQUENCY 1.0
+#define PAPER_STEP 1e-3
+#define PAPER_STEPS 1000
+
+static inline double bench_now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+/* xorshift64*: the same seed gives the same states in every program. */
+typedef struct { uint64_t s; } bench_rng;
+
+static inline double bench_uniform(bench_rng *r, double lo, double hi)
+{
+    r->s ^= r->s >> 12;
+    r->s ^= r->s << 25;
+    r->s ^= r->s >> 27;
+    uint64_t x = r->s * 2685821657736338717ULL;
+    return lo + (hi - lo) * ((double)(x >> 11) * (1.0 / 9007199254740992.0));
+}
+
+/* Pools of BENCH_POOL states, row-major [k * n + i]: q in [-pi, pi], qd in [-2, 2] rad/s,
+ * qdd in [-5, 5] rad/s^2, tau in [-20, 20] N m. Caller frees with free(). */
+typedef struct { int n; double *q, *qd, *qdd, *tau; } bench_states;
+
+static inline bench_states bench_make_states(int n)
+{
+    bench_states s;
+    bench_rng r;
+    int k;
+    r.s = 0x9E3779B97F4A7C15ULL;
+    s.n = n;
+    s.q = (double *)malloc(sizeof(double) * BENCH_POOL * n);
+    s.qd = (double *)malloc(sizeof(double) * BENCH_POOL * n);
+    s.qdd = (double *)malloc(sizeof(double) * BENCH_POOL * n);
+    s.tau = (double *)malloc(sizeof(double) * BENCH_POOL * n);
+    if (!s.q || !s.qd || !s.qdd || !s.tau) {
+        fprintf(stderr, "bench: out of memory\n");
+        exit(1);
+    }
+    for (k = 0; k < BENCH_POOL * n; ++k) {
+        s.q[k] = bench_uniform(&r, -BENCH_PI, BENCH_PI);
+        s.qd[k] = bench_uniform(&r, -2.0, 2.0);
+        s.qdd[k] = bench_uniform(&r, -5.0, 5.0);
+        s.tau[k] = bench_uniform(&r, -20.0, 20.0);
+    }
+    return s;
+}
+
+static inline void bench_free_states(bench_states *s)
+{
+    free(s->q); free(s->qd); free(s->qdd); free(s->tau);
+}
+
+/* Sink for one output value per call, so no call can be optimised away; the same cost is
+ * paid by every engine. */
+static volatile double bench_sink;
+
+typedef void (*bench_body)(void *ctx, long count);
+
+typedef struct {
+    double median, min, p25, p75;   /* ns per call */
+    long count;                     /* calls per repetition */
+    int reps;
+} bench_result;
+
+static int bench_cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+static inline double bench_quantile(const double *sorted, int m, double p)
+{
+    double pos = p * (m - 1);
+    int lo = (int)pos;
+    int hi = lo + 1 < m ? lo + 1 : lo;
+    return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
+}
+
+static inline bench_result bench_measure(bench_body body, void *ctx, int reps, double target_ns)
+{
+    static double per_call[BENCH_MAX_REPS];
+    bench_result res;
+    long count = 1;
+    int r;
+    if (reps > BENCH_MAX_REPS) reps = BENCH_MAX_REPS;
+    if (reps < 1) reps = 1;
+    double best = 1e300;
+    for (;;) {   /* calibrate: grow count to ~1/8 of the target, then size it from the fastest of 3 runs */
+        double t0 = bench_now_ns();
+        body(ctx, count);
+        if (bench_now_ns() - t0 >= target_ns / 8 || count >= (1L << 27)) break;
+        count *= 2;
+    }
+    for (r = 0; r < 3; ++r) {
+        double t0 = bench_now_ns();
+        body(ctx, count);
+        double per = (bench_now_ns() - t0) / (double)count;
+        if (per < best) best = per;
+    }
+    count = (long)(target_ns / (best > 0 ? best : 1.0));
+    if (count < 1) count = 1;
+    body(ctx, count);   /* warm-up at the final count */
+    for (r = 0; r < reps; ++r) {
+        double t0 = bench_now_ns();
+        body(ctx, count);
+        per_call[r] = (bench_now_ns() - t0) / (double)count;
+    }
+    qsort(per_call, (size_t)reps, sizeof(double), bench_cmp_double);
+    res.median = bench_quantile(per_call, reps, 0.5);
+    res.p25 = bench_quantile(per_call, reps, 0.25);
+    res.p75 = bench_quantile(per_call, reps, 0.75);
+    res.min = per_call[0];
+    res.count = count;
+    res.reps = reps;
+    return res;
+}
+
+static inline void bench_print(const char *engine, int n, const char *fn, bench_result r)
+{
+    printf("{\"type\": \"time\", \"engine\": \"%s\", \"n\": %d, \"fn\": \"%s\", "
+           "\"median_ns\": %.3f, \"min_ns\": %.3f, \"p25_ns\": %.3f, \"p75_ns\": %.3f, "
+           "\"calls_per_rep\": %ld, \"reps\": %d}\n",
+           engine, n, fn, r.median, r.min, r.p25, r.p75, r.count, r.reps);
+    fflush(stdout);
+}
+
+/* One output vector (for the cross-engine agreement check in the driver). */
+static inline void bench_print_vector(const char *engine, int n, const char *what,
+                                      const double *v, int len)
+{
+    int i;
+    printf("{\"type\": \"value\", \"engine\": \"%s\", \"n\": %d, \"what\": \"%s\", \"v\": [",
+           engine, n, what);
+    for (i = 0; i < len; ++i) printf("%s%.17g", i ? ", " : "", v[i]);
+    printf("]}\n");
+    fflush(stdout);
+}
+
+/* Command line shared by all three programs: --reps R --target-us T --paper --only fd. */
+typedef struct {
+    int reps;
+    double target_ns;
+    int paper;        /* also time the paper case */
+    int only_fd;      /* time forward dynamics only (generated shapes table) */
+    const char *path; /* first positional argument, if any */
+} bench_options;
+
+static inline bench_options bench_parse(int argc, char **argv)
+{
+    bench_options o;
+    int i;
+    o.reps = 51;
+    o.target_ns = 2e6;
+    o.paper = 0;
+    o.only_fd = 0;
+    o.path = NULL;
+    for (i = 1; i < argc; ++i) {
+        if (!strcmp(argv[i], "--reps") && i + 1 < argc) o.reps = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--target-us") && i + 1 < argc) o.target_ns = 1e3 * atof(argv[++i]);
+        else if (!strcmp(argv[i], "--paper")) o.paper = 1;
+        else if (!strcmp(argv[i], "--only-fd")) o.only_fd = 1;
+        else if (argv[i][0] != '-' && !o.path) o.path = argv[i];
+        else {
+            fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--only-fd]\n", argv[0]);
+            exit(2);
+        }
+    }
+    return o;
+}
+
+static inline double paper_torque(double t)
+{
+    return PAPER_AMPLITUDE * sin(2.0 * BENCH_PI * PAPER_FREQUENCY * t);
+}
+
+#endif /* BENCH_COMMON_H */

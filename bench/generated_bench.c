@@ -1,0 +1,184 @@
+/*
+ * generated_bench.c: times the generated C of one model. Compiled once per model with
+ *
+ *   -DBENCH_PREFIX=planar7 -DBENCH_HEADER='"planar7.h"' -DBENCH_NDOF=PLANAR7_NDOF
+ *
+ * and linked with the generated planar7.c (a separate translation unit, as firmware would
+ * use it: no cross-file inlining). Usage: generated_bench [--reps R] [--target-us T]
+ * [--paper] [--only-fd]. Prints JSON lines (see bench_common.h).
+ */
+#include "bench_common.h"
+#include BENCH_HEADER
+
+#define BENCH_CAT_(a, b) a##b
+#define BENCH_CAT(a, b) BENCH_CAT_(a, b)
+#define F(name) BENCH_CAT(BENCH_PREFIX, BENCH_CAT(_, name))
+#define N BENCH_NDOF
+#define STR_(x) #x
+#define STR(x) STR_(x)
+
+static bench_states S;
+
+static void body_mass_matrix(void *ctx, long count)
+{
+    double H[N * N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        F(mass_matrix)(S.q + (k & BENCH_MASK) * N, H);
+        acc += H[N - 1];
+    }
+    bench_sink = acc;
+}
+
+static void body_coriolis(void *ctx, long count)
+{
+    double c[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = (k & BENCH_MASK) * N;
+        F(coriolis)(S.q + s, S.qd + s, c);
+        acc += c[0];
+    }
+    bench_sink = acc;
+}
+
+static void body_gravity(void *ctx, long count)
+{
+    double G[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        F(gravity)(S.q + (k & BENCH_MASK) * N, G);
+        acc += G[0];
+    }
+    bench_sink = acc;
+}
+
+static void body_inverse_dynamics(void *ctx, long count)
+{
+    double tau[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = (k & BENCH_MASK) * N;
+        F(inverse_dynamics)(S.q + s, S.qd + s, S.qdd + s, tau);
+        acc += tau[0];
+    }
+    bench_sink = acc;
+}
+
+static void body_forward_dynamics(void *ctx, long count)
+{
+    double qdd[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = (k & BENCH_MASK) * N;
+        acc += F(forward_dynamics)(S.q + s, S.qd + s, S.tau + s, qdd);
+        acc += qdd[N - 1];
+    }
+    bench_sink = acc;
+}
+
+static void paper_torque_fn(double t, const double q[N], const double qd[N], void *ctx, double tau[N])
+{
+    const double u = paper_torque(t);
+    int i;
+    (void)q; (void)qd; (void)ctx;
+    for (i = 0; i < N; ++i) tau[i] = u;
+}
+
+static void body_rk4_step(void *ctx, long count)
+{
+    double q[N], qd[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = (k & BENCH_MASK);
+        memcpy(q, S.q + s * N, sizeof q);
+        memcpy(qd, S.qd + s * N, sizeof qd);
+        acc += F(rk4_step)((double)s * PAPER_STEP, PAPER_STEP, q, qd, paper_torque_fn, NULL);
+        acc += q[N - 1];
+    }
+    bench_sink = acc;
+}
+
+/* The paper's case: 1000 RK4 steps from rest, one "call" = the whole run. */
+static void paper_run(double q[N], double qd[N])
+{
+    int i, step;
+    for (i = 0; i < N; ++i) q[i] = qd[i] = 0.0;
+    for (step = 0; step < PAPER_STEPS; ++step) {
+        if (F(rk4_step)((double)step * PAPER_STEP, PAPER_STEP, q, qd, paper_torque_fn, NULL)) {
+            fprintf(stderr, "generated_bench: rk4_step failed at step %d\n", step);
+            exit(1);
+        }
+    }
+}
+
+static void body_paper(void *ctx, long count)
+{
+    double q[N], qd[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        paper_run(q, qd);
+        acc += q[N - 1];
+    }
+    bench_sink = acc;
+}
+
+static void print_values(const char *engine)
+{
+    double H[N * N], v[N], q[N], qd[N], x[2 * N];
+    F(mass_matrix)(S.q, H);
+    bench_print_vector(engine, N, "mass_matrix", H, N * N);
+    F(coriolis)(S.q, S.qd, v);
+    bench_print_vector(engine, N, "coriolis", v, N);
+    F(gravity)(S.q, v);
+    bench_print_vector(engine, N, "gravity", v, N);
+    F(inverse_dynamics)(S.q, S.qd, S.qdd, v);
+    bench_print_vector(engine, N, "inverse_dynamics", v, N);
+    if (F(forward_dynamics)(S.q, S.qd, S.tau, v)) {
+        fprintf(stderr, "generated_bench: forward_dynamics failed on state 0\n");
+        exit(1);
+    }
+    bench_print_vector(engine, N, "forward_dynamics", v, N);
+    memcpy(q, S.q, sizeof q);
+    memcpy(qd, S.qd, sizeof qd);
+    F(rk4_step)(0.0, PAPER_STEP, q, qd, paper_torque_fn, NULL);
+    memcpy(x, q, sizeof q);
+    memcpy(x + N, qd, sizeof qd);
+    bench_print_vector(engine, N, "rk4_step", x, 2 * N);
+}
+
+int main(int argc, char **argv)
+{
+    bench_options o = bench_parse(argc, argv);
+    const char *engine = "generated";
+    S = bench_make_states(N);
+    if (o.only_fd) {
+        bench_print(engine, N, "forward_dynamics", bench_measure(body_forward_dynamics, NULL, o.reps, o.target_ns));
+        bench_free_states(&S);
+        return 0;
+    }
+    print_values(engine);
+    bench_print(engine, N, "mass_matrix", bench_measure(body_mass_matrix, NULL, o.reps, o.target_ns));
+    bench_print(engine, N, "coriolis", bench_measure(body_coriolis, NULL, o.reps, o.target_ns));
+    bench_print(engine, N, "gravity", bench_measure(body_gravity, NULL, o.reps, o.target_ns));
+    bench_print(engine, N, "inverse_dynamics", bench_measure(body_inverse_dynamics, NULL, o.reps, o.target_ns));
+    bench_print(engine, N, "forward_dynamics", bench_measure(body_forward_dynamics, NULL, o.reps, o.target_ns));
+    bench_print(engine, N, "rk4_step", bench_measure(body_rk4_step, NULL, o.reps, o.target_ns));
+    if (o.paper) {
+        double q[N], qd[N], x[2 * N];
+        paper_run(q, qd);
+        memcpy(x, q, sizeof q);
+        memcpy(x + N, qd, sizeof qd);
+        bench_print_vector(engine, N, "paper_final", x, 2 * N);
+        bench_print(engine, N, "paper_case", bench_measure(body_paper, NULL, o.reps, o.target_ns));
+    }
+    bench_free_states(&S);
+    return 0;
+}
