@@ -1127,20 +1127,24 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
 int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_real qd[7],
                      planar7_torque_fn torque, void *ctx)
 {
-    /* Stage s starts from the state advanced by offset[s] * h along the previous slope. */
+    /* Stage s starts from the state advanced by offset[s] * h along the previous stage's
+     * slope: dq/dt is that stage's velocity (still in stage_qd), dqd/dt is slope_qd. Six
+     * n-vectors in all, so the step and forward dynamics stay within a small MCU stack. */
     static const planar7_real offset[4] = { 0.0, 0.5, 0.5, 1.0 };
     static const planar7_real weight[4] = { 1.0, 2.0, 2.0, 1.0 };
-    planar7_real slope_q[7], slope_qd[7], sum_q[7], sum_qd[7];
+    planar7_real slope_qd[7], sum_q[7], sum_qd[7];
     planar7_real stage_q[7], stage_qd[7], tau[7];
     int s, i;
-    for (i = 0; i < PLANAR7_NDOF; ++i) {
-        slope_q[i] = slope_qd[i] = sum_q[i] = sum_qd[i] = 0.0;
-    }
     for (s = 0; s < 4; ++s) {
         int status;
         for (i = 0; i < PLANAR7_NDOF; ++i) {
-            stage_q[i] = q[i] + offset[s] * h * slope_q[i];
-            stage_qd[i] = qd[i] + offset[s] * h * slope_qd[i];
+            if (s == 0) {
+                stage_q[i] = q[i];
+                stage_qd[i] = qd[i];
+            } else {
+                stage_q[i] = q[i] + offset[s] * h * stage_qd[i];
+                stage_qd[i] = qd[i] + offset[s] * h * slope_qd[i];
+            }
             tau[i] = 0.0;
         }
         if (torque != NULL) {
@@ -1151,9 +1155,8 @@ int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_
             return status;
         }
         for (i = 0; i < PLANAR7_NDOF; ++i) {
-            slope_q[i] = stage_qd[i];
-            sum_q[i] += weight[s] * slope_q[i];
-            sum_qd[i] += weight[s] * slope_qd[i];
+            sum_q[i] = (s == 0 ? 0.0 : sum_q[i]) + weight[s] * stage_qd[i];
+            sum_qd[i] = (s == 0 ? 0.0 : sum_qd[i]) + weight[s] * slope_qd[i];
         }
     }
     for (i = 0; i < PLANAR7_NDOF; ++i) {

@@ -14,8 +14,8 @@ function. It fails when an object
   free, printf, memcpy, ... are all refused),
 * has writable static data (.data, .bss or COMMON), or code that addresses any,
 * has a function whose stack is not static (a VLA or alloca), or
-* misses the size targets (n <= 7: forward_dynamics + rk4_step .text <= 8 KiB, every
-  function's own frame <= 512 B); ``--no-targets`` reports without enforcing.
+* misses the size targets (n <= 7: forward_dynamics + rk4_step .text <= 8 KiB, the
+  rk4_step -> forward_dynamics stack <= 512 B); ``--no-targets`` reports without enforcing.
 
 ``test`` also generates each model's <prefix>_selftest.c (generator.selftest, references by
 Pinocchio), links every model given into one image for QEMU's mps2-an386 (Cortex-M4 with
@@ -53,7 +53,7 @@ QEMU_TIMEOUT = 120
 # Targets of issue 4, for n <= 7 in single precision.
 TARGET_MAX_LINKS = 7
 TARGET_TEXT = 8 * 1024          # forward_dynamics + rk4_step .text, bytes
-TARGET_STACK = 512              # every function's own frame (-fstack-usage), bytes
+TARGET_STACK = 512              # rk4_step -> forward_dynamics call chain (-fstack-usage), bytes
 TARGET_FUNCTIONS = ("forward_dynamics", "rk4_step")
 
 # What an object of the firmware set may leave undefined: libm's single-precision functions.
@@ -341,10 +341,10 @@ class ModelBuild:
             if text > TARGET_TEXT:
                 problems.append(f"{self.model.name} -{opt}: forward_dynamics + rk4_step .text is "
                                 f"{text} B, above the {TARGET_TEXT} B target")
-            for f in report.functions.values():
-                if f.stack > TARGET_STACK:
-                    problems.append(f"{self.model.name} -{opt}: {f.name} uses {f.stack} B of "
-                                    f"stack, above the {TARGET_STACK} B target")
+            chain = report.chain(f"{self.model.name}_rk4_step")
+            if chain > TARGET_STACK:
+                problems.append(f"{self.model.name} -{opt}: rk4_step -> forward_dynamics uses "
+                                f"{chain} B of stack, above the {TARGET_STACK} B target")
         return problems
 
 
