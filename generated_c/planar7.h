@@ -32,13 +32,13 @@
  * planar7_selftest.c (generator.selftest). Host-only: planar7_sim.c.
  *
  * Cost per call (floating-point operations, sin/cos calls):
- *   mass_matrix           171 ops, 14 trig
- *   coriolis_matrix       338 ops, 14 trig
- *   coriolis              184 ops, 14 trig
+ *   mass_matrix           143 ops, 12 trig
+ *   coriolis_matrix       284 ops, 12 trig
+ *   coriolis              163 ops, 12 trig
  *   gravity                66 ops, 14 trig
  *   friction                0 ops, 0 trig
- *   inverse_dynamics      261 ops, 14 trig
- *   kinetic_energy        180 ops, 14 trig
+ *   inverse_dynamics      242 ops, 14 trig
+ *   kinetic_energy        163 ops, 12 trig
  *   potential_energy       60 ops, 14 trig
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig

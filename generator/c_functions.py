@@ -177,7 +177,12 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     q, qd, qdd, tau = (input_symbols(s, n) for s in ("q", "qd", "qdd", "tau"))
     tape = Tape()
     runtime = params == "runtime"
-    arm = PlanarArm(tape, runtime_parameters(n) if runtime else numeric_parameters(model), q)
+    parameters = runtime_parameters(n) if runtime else numeric_parameters(model)
+    # Quantities invariant under a base rotation come cheaper in link 1's frame (measured at
+    # n = 7: H 171 -> 143 ops, C 338 -> 284, C qd 184 -> 163, tau 261 -> 242, one sin/cos
+    # pair fewer); G, V and the kinematics are cheaper, or only meaningful, in the base frame.
+    arm = PlanarArm(tape, parameters, q)
+    body = PlanarArm(tape, parameters, q, frame="link1")
     points, jac = arm.joint_positions(), arm.tip_jacobian()
     zeros = [0] * n
 
@@ -205,19 +210,19 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     column = lambda out, v: [(f"{out}[{i}]", v[i]) for i in range(n)]
 
     friction = arm.friction(qd)
-    rigid_body_tau = arm.newton_euler(qd, qdd)
+    rigid_body_tau = body.newton_euler(qd, qdd)
     functions = [
         matrix_function("mass_matrix", [vec("q"), mat("H")],
                         "Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
-                        "(reflected rotor inertias included).", "H", arm.mass_matrix,
-                        lambda: mass_matrix_vectors(arm)),
+                        "(reflected rotor inertias included).", "H", body.mass_matrix,
+                        lambda: mass_matrix_vectors(body)),
         matrix_function("coriolis_matrix", [vec("q"), vec("qd"), mat("C")],
                         "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
-                        "skew-symmetric.", "C", lambda: arm.coriolis_matrix(qd),
-                        lambda: coriolis_matrix_vectors(arm, qd)),
+                        "skew-symmetric.", "C", lambda: body.coriolis_matrix(qd),
+                        lambda: coriolis_matrix_vectors(body, qd)),
         fn("coriolis", "void", [vec("q"), vec("qd"), vec("c", False)],
            "Coriolis/centrifugal torques c = C(q, qd) qd, N m.",
-           column("c", arm.newton_euler(qd, zeros, gravity=False))),
+           column("c", body.newton_euler(qd, zeros, gravity=False))),
         fn("gravity", "void", [vec("q"), vec("G", False)],
            "Gravity torques G(q) = dV/dq, N m.", column("G", arm.gravity())),
         fn("friction", "void", [vec("qd"), vec("F", False)],
@@ -227,7 +232,7 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
            "Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m.",
            column("tau", [tape.define(rigid_body_tau[i] + friction[i]) for i in range(n)])),
         fn("kinetic_energy", "real", [vec("q"), vec("qd")],
-           "Kinetic energy of links and rotors, J.", [(None, arm.kinetic_energy(qd))]),
+           "Kinetic energy of links and rotors, J.", [(None, body.kinetic_energy(qd))]),
         fn("potential_energy", "real", [vec("q")],
            "Gravitational potential energy, J, zero with every centre of mass at the base.",
            [(None, arm.potential_energy())]),
@@ -242,12 +247,12 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
            "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd.",
            [(f"J[{row * n + i}]", jac[row][i]) for row in range(3) for i in range(n)]),
     ]
-    bias = arm.newton_euler(qd, zeros)
+    bias = body.newton_euler(qd, zeros)
     drive = [tape.define(tau[i] - friction[i]) for i in range(n)]   # torque left after friction
     # parameter-only, so defined ahead of the pivots they are checked against
     thresholds = [tape.define(PIVOT_TOLERANCE[precision] * b) for b in arm.diagonal_bounds()]
     solvers = {
-        "ldlt": lambda: ldlt_solve(tape, arm.mass_matrix(), [drive[i] - bias[i] for i in range(n)]),
+        "ldlt": lambda: ldlt_solve(tape, body.mass_matrix(), [drive[i] - bias[i] for i in range(n)]),
         "aba": lambda: articulated_body_forward_dynamics(arm, qd, drive),
     }
     candidates = []

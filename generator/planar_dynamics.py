@@ -112,9 +112,16 @@ class PlanarArm:
 
     q, qd, qdd are sequences of sympy symbols (the C inputs); every derived quantity is
     requested lazily, so a function that needs only G never pays for C.
+
+    frame="base" writes vectors in the base frame. frame="link1" writes them in link 1's
+    frame instead (angles measured from link 1, gravity turned by -q_1): quantities that do
+    not depend on the base rotation (H, C, C qd, kinetic energy) then never touch q_1's
+    trig, one sin/cos pair and the first angle addition fewer.
     """
 
-    def __init__(self, tape: Tape, params: Parameters, q):
+    def __init__(self, tape: Tape, params: Parameters, q, frame: str = "base"):
+        if frame not in ("base", "link1"):
+            raise ValueError(f"frame must be 'base' or 'link1', got {frame!r}")
         self.tape, self.p, self.q = tape, params, tuple(q)
         n = self.n = params.n
         d = tape.define
@@ -128,9 +135,13 @@ class PlanarArm:
         # inertia of link i alone about its joint, and with the links beyond as point mass
         self.J = [d(p.inertia[i] + p.mass[i] * p.com[i] ** 2) for i in range(n)]
         self.Jc = [d(self.J[i] + self.M[i + 1] * p.length[i] ** 2) for i in range(n)]
-        # Absolute angles by angle addition from the 2n single-angle trig calls.
+        # Link directions by angle addition from the 2n single-angle trig calls.
         self.e = []
+        self.frame = frame
         for i in range(n):
+            if i == 0 and frame == "link1":
+                self.e.append((1, 0))
+                continue
             c, s = d(sp.cos(self.q[i])), d(sp.sin(self.q[i]))
             if i == 0:
                 self.e.append((c, s))
@@ -141,6 +152,16 @@ class PlanarArm:
         self._h = None
         self._Iz = None
         self._H = None
+
+    @property
+    def g(self):
+        """In-plane gravity (gx, gy) in this arm's frame."""
+        gx, gy = self.p.gravity
+        if self.frame == "base":
+            return gx, gy
+        d, q = self.tape.define, self.q[0]
+        c, s = d(sp.cos(q)), d(sp.sin(q))
+        return d(c * gx + s * gy), d(c * gy - s * gx)
 
     # --- composite rigid bodies -------------------------------------------------------
     def h(self):
@@ -208,7 +229,7 @@ class PlanarArm:
         return bounds
 
     def gravity(self):
-        d, (gx, gy) = self.tape.define, self.p.gravity
+        d, (gx, gy) = self.tape.define, self.g
         h = self.h()
         return [d(gx * h[i][1] - gy * h[i][0]) for i in range(self.n)]
 
@@ -259,7 +280,7 @@ class PlanarArm:
         """
         d, n, p = self.tape.define, self.n, self.p
         w = self.angular_velocities(qd)
-        gx, gy = p.gravity if gravity else (0, 0)
+        gx, gy = self.g if gravity else (0, 0)
         ao = (-gx, -gy)
         alpha, alphas = 0, []
         acc = []                      # CoM accelerations
@@ -320,7 +341,7 @@ class PlanarArm:
 
     def potential_energy(self):
         """V = -g . sum m_k p_k = -g . h_0 (zero with every CoM at the base height)."""
-        (gx, gy), h0 = self.p.gravity, self.h()[0]
+        (gx, gy), h0 = self.g, self.h()[0]
         return self.tape.define(-(gx * h0[0] + gy * h0[1]))
 
     def tip_jacobian(self):

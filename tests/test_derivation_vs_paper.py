@@ -22,14 +22,16 @@ def symbols(name, n):
     return sp.symbols(f"{name}1:{n + 1}", real=True)
 
 
-@pytest.mark.parametrize("n", [1, 2, 3, 4])
-def test_default_path_equals_paper_symbolically(n):
+@pytest.mark.parametrize("n,frame", [(1, "base"), (2, "base"), (3, "base"), (4, "base"),
+                                     (2, "link1"), (3, "link1"), (4, "link1")])
+def test_default_path_equals_paper_symbolically(n, frame):
+    """In either frame of the derivation: every output is frame-independent."""
     q, qd, qdd = symbols("q", n), symbols("qd", n), symbols("qdd", n)
     P = symbolic_parameters(n)
     gz = sp.Symbol("gz", real=True)
     H_p, D3, G_p = paper_terms(n, P.length, P.mass, P.com, P.inertia, (*P.gravity, gz), q, "sympy")
     tape = Tape()
-    arm = PlanarArm(tape, P, q)
+    arm = PlanarArm(tape, P, q, frame)
     x = tape.expand
     ours = {
         "H": [[x(e) for e in row] for row in arm.mass_matrix()],
