@@ -10,20 +10,57 @@
 #include <math.h>
 #include <stddef.h>
 
+/* sin and cos: Cody-Waite reduction modulo pi/2 with pi/2 in three parts (each product
+ * k * part exact), then minimax polynomials on [-pi/4, pi/4] (Cephes). Within about 1 ulp
+ * of libm for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
+ * One call gives both, so each joint angle costs one reduction; it is always inlined
+ * (where the compiler allows), so it adds no call and no stack frame even at -Os. */
+#if defined(__GNUC__)
+#define PLANAR7_ALWAYS_INLINE static inline __attribute__((always_inline))
+#else
+#define PLANAR7_ALWAYS_INLINE static inline
+#endif
+PLANAR7_ALWAYS_INLINE void planar7_sincos(planar7_real x, planar7_real *s, planar7_real *c)
+{
+    if (fabs(x) < 1e5) {
+        const long k = (long)(x * 0.63661977236758134308 + copysign(0.5, x));
+        const double kf = (double)k;
+        const double r = ((x - kf * 1.57079632673412561417e+00) - kf * 6.07710050630396597660e-11)
+                         - kf * 2.02226624871116645580e-21;
+        const double z = r * r;
+        const double sr = r + r * z * (-1.66666666666666307295e-1 + z * (8.33333333332211858878e-3
+                          + z * (-1.98412698295895385996e-4 + z * (2.75573136213857245213e-6
+                          + z * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10)))));
+        const double cr = 1.0 - 0.5 * z + z * z * (4.16666666666665929218e-2
+                          + z * (-1.38888888888730564116e-3 + z * (2.48015872888517045348e-5
+                          + z * (-2.75573141792967388112e-7 + z * (2.08757008419747316778e-9
+                          + z * -1.13585365213876817300e-11)))));
+        switch ((int)(k & 3)) {          /* x = k pi/2 + r */
+        case 0: *s = sr; *c = cr; break;
+        case 1: *s = cr; *c = -sr; break;
+        case 2: *s = -sr; *c = -cr; break;
+        default: *s = -cr; *c = sr; break;
+        }
+    } else {
+        *s = sin(x);
+        *c = cos(x);
+    }
+}
+
 void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 {
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -137,18 +174,18 @@ void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 
 void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], planar7_real C[49])
 {
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -295,18 +332,18 @@ void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], 
 
 void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7_real c[7])
 {
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -391,30 +428,30 @@ void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7
 
 void planar7_gravity(const planar7_real q[7], planar7_real G[7])
 {
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t313 = 13*t0;
     const planar7_real t315 = 11*t4;
@@ -458,20 +495,20 @@ void planar7_friction(const planar7_real qd[7], planar7_real F[7])
 
 void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real tau[7])
 {
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -573,18 +610,18 @@ void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7],
 
 planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real qd[7])
 {
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -643,30 +680,30 @@ planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real 
 
 planar7_real planar7_potential_energy(const planar7_real q[7])
 {
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t314 = 13*t1;
     const planar7_real t316 = 11*t5;
@@ -686,30 +723,30 @@ planar7_real planar7_potential_energy(const planar7_real q[7])
 
 void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14], planar7_real tip_pose[3])
 {
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t36 = t0 + t4;
@@ -746,30 +783,30 @@ void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14]
 
 void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21])
 {
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t48 = t20 + t24;
@@ -815,20 +852,20 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
             return PLANAR7_ERR_NOT_FINITE;
         }
     }
-    const planar7_real t0 = cos(q[0]);
-    const planar7_real t1 = sin(q[0]);
-    const planar7_real t2 = cos(q[1]);
-    const planar7_real t3 = sin(q[1]);
-    const planar7_real t6 = cos(q[2]);
-    const planar7_real t7 = sin(q[2]);
-    const planar7_real t10 = cos(q[3]);
-    const planar7_real t11 = sin(q[3]);
-    const planar7_real t14 = cos(q[4]);
-    const planar7_real t15 = sin(q[4]);
-    const planar7_real t18 = cos(q[5]);
-    const planar7_real t19 = sin(q[5]);
-    const planar7_real t22 = cos(q[6]);
-    const planar7_real t23 = sin(q[6]);
+    planar7_real t1, t0;
+    planar7_sincos(q[0], &t1, &t0);
+    planar7_real t3, t2;
+    planar7_sincos(q[1], &t3, &t2);
+    planar7_real t7, t6;
+    planar7_sincos(q[2], &t7, &t6);
+    planar7_real t11, t10;
+    planar7_sincos(q[3], &t11, &t10);
+    planar7_real t15, t14;
+    planar7_sincos(q[4], &t15, &t14);
+    planar7_real t19, t18;
+    planar7_sincos(q[5], &t19, &t18);
+    planar7_real t23, t22;
+    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;

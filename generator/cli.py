@@ -15,7 +15,7 @@ from pathlib import Path
 
 from . import __version__
 from .build import BuildError, compile_c
-from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES
+from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, TRIG_MODES
 from .c_printer import PRECISIONS
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
 from .render import generate
@@ -57,7 +57,8 @@ def _generate(args):
     start = time.perf_counter()
     try:
         generated = generate(model, args.precision, args.forward_dynamics, args.params,
-                             progress=_progress if model.n >= PROGRESS_FROM_LINKS else None)
+                             progress=_progress if model.n >= PROGRESS_FROM_LINKS else None,
+                             trig=args.trig)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     try:
@@ -121,6 +122,9 @@ def parser() -> argparse.ArgumentParser:
                        help="baked: fold the model's numbers into the code (default); runtime: "
                             "functions take const <name>_params *p, so a calibrated robot needs "
                             "no regeneration")
+        p.add_argument("--trig", choices=TRIG_MODES, default="inline",
+                       help="sin/cos of the joint angles: inline (shared range reduction and "
+                            "polynomials, the default) or libm (the C library's)")
         p.add_argument("--forward-dynamics", choices=FORWARD_DYNAMICS_METHODS, default="auto",
                        help="ldlt (factorise H), aba (articulated-body, O(n)) or auto: the one "
                             "with fewer operations (default)")

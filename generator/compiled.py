@@ -150,10 +150,11 @@ class CompiledArm:
 
 
 def compile_model(model: RobotModel, build_dir: str | Path, precision: str = "double",
-                  extra_flags=(), params: str = "baked", forward_dynamics: str = "auto") -> CompiledArm:
+                  extra_flags=(), params: str = "baked", forward_dynamics: str = "auto",
+                  trig: str = "inline") -> CompiledArm:
     """Generate, compile with warnings as errors into build_dir, and load."""
     build_dir = Path(build_dir)
-    paths = generate(model, precision, forward_dynamics, params).write(build_dir)
+    paths = generate(model, precision, forward_dynamics, params, trig=trig).write(build_dir)
     source = next(p for p in paths if p.name == f"{model.name}.c")
     library = compile_c([source], build_dir / f"lib{model.name}.so", shared=True,
                         extra_flags=extra_flags)

@@ -69,8 +69,8 @@ def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
 
 
 def generate(model: RobotModel, precision: str = "double", forward_dynamics: str = "auto",
-             params: str = "baked", progress=None) -> GeneratedFiles:
-    functions = build_functions(model, precision, forward_dynamics, params, progress)
+             params: str = "baked", progress=None, trig: str = "inline") -> GeneratedFiles:
+    functions = build_functions(model, precision, forward_dynamics, params, progress, trig)
     env = environment(precision)
     prefix = model.name
     files = {
@@ -84,7 +84,7 @@ def generate(model: RobotModel, precision: str = "double", forward_dynamics: str
         gravity_text=", ".join(repr(g) for g in model.gravity),
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
-        runtime_params=params == "runtime", default_params=default_params(model),
+        runtime_params=params == "runtime", default_params=default_params(model), trig=trig,
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)

@@ -1,0 +1,67 @@
+"""The generated inline sin/cos (--trig inline, the default) against the C library and
+against exact values: within 2 ulp in double and float, libm's answers outside its range."""
+from __future__ import annotations
+
+import math
+import re
+import subprocess
+from pathlib import Path
+
+import mpmath
+import numpy as np
+import pytest
+
+from generator.build import compile_c
+from generator.model import uniform_model
+from generator.render import generate
+
+DRIVER = Path(__file__).parent / "c" / "sincos_driver.c"
+
+
+def sincos(tmp_path, precision, xs):
+    generate(uniform_model(1), precision).write(tmp_path)
+    exe = compile_c([DRIVER], tmp_path / "sincos", optimise="-O2",
+                    extra_flags=("-DPREFIX=planar1", '-DSOURCE="planar1.c"', f"-I{tmp_path}"))
+    out = subprocess.run([str(exe)], input="".join(f"{float(x).hex()}\n" for x in xs),
+                         capture_output=True, text=True, check=True).stdout.split()
+    values = np.array([float.fromhex(v) for v in out]).reshape(-1, 2)
+    return values[:, 0], values[:, 1]
+
+
+def angles(limit):
+    rng = np.random.default_rng(0)
+    near_quadrants = np.arange(-200, 201) * (np.pi / 2)
+    return np.concatenate([rng.uniform(-4, 4, 4000), rng.uniform(-limit, limit, 4000),
+                           near_quadrants, np.nextafter(near_quadrants, np.inf),
+                           near_quadrants * (1 + 1e-12), [0.0, -0.0, 1e-300, -1e-30]])
+
+
+@pytest.mark.parametrize("precision,limit,ulp", [("double", 1e5, 2.0 ** -53), ("float", 8192.0, 2.0 ** -24)])
+def test_inline_sincos_is_within_two_ulp(tmp_path, precision, limit, ulp):
+    xs = angles(limit)
+    if precision == "float":
+        xs = xs.astype(np.float32).astype(float)
+    s, c = sincos(tmp_path, precision, xs)
+    mpmath.mp.prec = 120
+    exact_s = np.array([float(mpmath.sin(mpmath.mpf(x))) for x in xs])
+    exact_c = np.array([float(mpmath.cos(mpmath.mpf(x))) for x in xs])
+    # absolute error in units of the last place of 1: what the dynamics see
+    assert np.abs(s - exact_s).max() <= 2 * ulp, np.abs(s - exact_s).max() / ulp
+    assert np.abs(c - exact_c).max() <= 2 * ulp, np.abs(c - exact_c).max() / ulp
+
+
+def test_inline_sincos_falls_back_to_libm_outside_its_range(tmp_path):
+    xs = [1e5, -2e5, 1e12, math.inf, -math.inf, math.nan]
+    s, c = sincos(tmp_path, "double", xs)
+    for x, si, ci in zip(xs, s, c):
+        if math.isfinite(x):
+            assert si == math.sin(x) and ci == math.cos(x)
+        else:
+            assert math.isnan(si) and math.isnan(ci)
+
+
+def test_libm_mode_calls_the_c_library(tmp_path):
+    text = generate(uniform_model(3), trig="libm").files["planar3.c"]
+    assert "sincos" not in text and "cos(q[1])" in text
+    text = generate(uniform_model(3)).files["planar3.c"]
+    assert "planar3_sincos(q[1], " in text and not re.search(r"\b(sin|cos)\(q\[", text)
