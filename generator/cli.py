@@ -18,7 +18,7 @@ from .build import BuildError, compile_c
 from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, TRIG_MODES
 from .c_printer import PRECISIONS
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
-from .render import generate
+from .render import generate, write_files
 
 EXIT_USAGE = 2
 
@@ -61,8 +61,16 @@ def _generate(args):
                              trig=args.trig)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    files = dict(generated.files)
+    if getattr(args, "selftest", False):
+        try:
+            from .selftest import generate_selftest
+            files.update(generate_selftest(model, args.precision, generated.functions).files)
+        except ImportError as exc:
+            raise UsageError(f"--selftest needs the reference engines ({exc.name} is missing): "
+                             "pip install the package's [test] extra") from None
     try:
-        paths = generated.write(args.out)
+        paths = write_files(files, args.out)
     except OSError as exc:
         raise UsageError(f"{exc}; choose a writable --out directory") from None
     elapsed = time.perf_counter() - start
@@ -133,6 +141,9 @@ def parser() -> argparse.ArgumentParser:
 
     g = sub.add_parser("generate", help="derive the dynamics and write the C files")
     model_options(g)
+    g.add_argument("--selftest", action="store_true",
+                   help="also write <name>_selftest.{h,c}: <name>_selftest() checks every function "
+                        "on the target against reference outputs computed now by Pinocchio")
     g.set_defaults(run=cmd_generate)
 
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")

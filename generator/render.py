@@ -24,27 +24,31 @@ class GeneratedFiles:
     files: dict[str, str]          # file name -> text
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        """Write every file or none: each goes to a temp file first, then is renamed."""
-        out_dir = Path(out_dir)
-        try:
-            out_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OSError(f"cannot create output directory {str(out_dir)!r}: {exc.strerror}") from None
-        staged = []
-        try:
-            for name, text in self.files.items():
-                fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
-                staged.append((tmp, out_dir / name))
-                with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                    fh.write(text)
-        except OSError as exc:
-            for tmp, _ in staged:
-                Path(tmp).unlink(missing_ok=True)
-            raise OSError(f"cannot write to output directory {str(out_dir)!r}: {exc.strerror}") from None
-        for tmp, final in staged:
-            os.chmod(tmp, 0o644)
-            os.replace(tmp, final)
-        return [final for _, final in staged]
+        return write_files(self.files, out_dir)
+
+
+def write_files(files: dict[str, str], out_dir: str | Path) -> list[Path]:
+    """Write every file or none: each goes to a temp file first, then all are renamed."""
+    out_dir = Path(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(f"cannot create output directory {str(out_dir)!r}: {exc.strerror}") from None
+    staged = []
+    try:
+        for name, text in files.items():
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
+            staged.append((tmp, out_dir / name))
+            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
+                fh.write(text)
+    except OSError as exc:
+        for tmp, _ in staged:
+            Path(tmp).unlink(missing_ok=True)
+        raise OSError(f"cannot write to output directory {str(out_dir)!r}: {exc.strerror}") from None
+    for tmp, final in staged:
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, final)
+    return [final for _, final in staged]
 
 
 def environment(precision: str) -> jinja2.Environment:

@@ -230,16 +230,8 @@ class SelftestFiles:
     skipped: tuple            # functions with no reference (not checked)
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        paths = []
-        for name, text in self.files.items():
-            path = out_dir / name
-            tmp = path.with_name(f".{name}.tmp")
-            tmp.write_text(text, encoding="utf-8", newline="\n")
-            tmp.replace(path)
-            paths.append(path)
-        return paths
+        from .render import write_files
+        return write_files(self.files, out_dir)
 
 
 def generate_selftest(model: RobotModel, precision: str = "double", functions=None, *,

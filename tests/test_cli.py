@@ -11,6 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from generator.build import compile_c
 from generator.cli import main
 from generator.model import ModelError, RobotModel, load_model, model_from_dict
 
@@ -173,3 +174,13 @@ def test_loader_on_arbitrary_file_bytes(tmp_path, blob):
         pass
     else:
         tomllib.loads(blob.decode())      # it only loads what is valid TOML
+
+
+@pytest.mark.parametrize("extra", [[], ["--params", "runtime"], ["--precision", "float"]])
+def test_generate_selftest_runs_on_the_host(tmp_path, extra):
+    """generate --selftest: the self-test files, built with the model, pass on the host."""
+    assert main(["generate", "--links", "3", "--selftest", "--out", str(tmp_path), *extra]) == 0
+    main_c = tmp_path / "main.c"
+    main_c.write_text('#include "planar3_selftest.h"\nint main(void) { return planar3_selftest(); }\n')
+    exe = compile_c([tmp_path / "planar3.c", tmp_path / "planar3_selftest.c", main_c], tmp_path / "st")
+    assert subprocess.run([str(exe)]).returncode == 0
