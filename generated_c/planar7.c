@@ -1132,12 +1132,13 @@ int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_
                      planar7_torque_fn torque, void *ctx)
 {
     /* Stage s starts from the state advanced by offset[s] * h along the previous stage's
-     * slope: dq/dt is that stage's velocity (still in stage_qd), dqd/dt is slope_qd. Six
-     * n-vectors in all, so the step and forward dynamics stay within a small MCU stack. */
+     * slope: dq/dt is that stage's velocity (still in stage_qd), dqd/dt is slope_qd, which
+     * also carries the stage's torque into forward dynamics (generated functions read every
+     * input before they store an output). Five n-vectors, for a small MCU stack. */
     static const planar7_real offset[4] = { 0.0, 0.5, 0.5, 1.0 };
     static const planar7_real weight[4] = { 1.0, 2.0, 2.0, 1.0 };
     planar7_real slope_qd[7], sum_q[7], sum_qd[7];
-    planar7_real stage_q[7], stage_qd[7], tau[7];
+    planar7_real stage_q[7], stage_qd[7];
     int s, i;
     for (s = 0; s < 4; ++s) {
         int status;
@@ -1149,12 +1150,12 @@ int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_
                 stage_q[i] = q[i] + offset[s] * h * stage_qd[i];
                 stage_qd[i] = qd[i] + offset[s] * h * slope_qd[i];
             }
-            tau[i] = 0.0;
+            slope_qd[i] = 0.0;
         }
         if (torque != NULL) {
-            torque(t + offset[s] * h, stage_q, stage_qd, ctx, tau);
+            torque(t + offset[s] * h, stage_q, stage_qd, ctx, slope_qd);
         }
-        status = planar7_forward_dynamics(stage_q, stage_qd, tau, slope_qd);
+        status = planar7_forward_dynamics(stage_q, stage_qd, slope_qd, slope_qd);
         if (status != PLANAR7_OK) {
             return status;
         }
