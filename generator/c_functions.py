@@ -10,12 +10,19 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .articulated_body import articulated_body_forward_dynamics
 from .c_printer import DynamicsCPrinter, count_operations
+from .derivation.arm import PlanarArm
+from .derivation.articulated_body import articulated_body_forward_dynamics
+from .derivation.coriolis import coriolis_matrix, coriolis_vectors
+from .derivation.energy import gravity, kinetic_energy, potential_energy
+from .derivation.friction import friction as joint_friction
+from .derivation.kinematics import joint_positions, tip_jacobian
+from .derivation.ldlt import ldlt_solve
+from .derivation.mass_matrix import mass_matrix, mass_matrix_diagonal
+from .derivation.newton_euler import newton_euler
+from .derivation.parameters import numeric_parameters, runtime_parameters
 from .expression_graph import Tape
-from .ldlt import ldlt_solve
 from .model import RobotModel
-from .planar_dynamics import PlanarArm, numeric_parameters, runtime_parameters
 
 
 @dataclass(frozen=True)
@@ -167,13 +174,13 @@ def mass_matrix_vectors(arm: PlanarArm):
     h = arm.h()
     return [("r_x", [r[0] for r in arm.r]), ("r_y", [r[1] for r in arm.r]),
             ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
-            ("Iz", arm.composite_inertias()), ("Hd", arm.mass_matrix_diagonal())]
+            ("Iz", arm.composite_inertias()), ("Hd", mass_matrix_diagonal(arm))]
 
 
 def coriolis_matrix_vectors(arm: PlanarArm, qd):
     """The per-link vectors templates/kernels.j2's coriolis_matrix loop combines into C."""
     h = arm.h()
-    w, hdot, A = arm.coriolis_vectors(qd)
+    w, hdot, A = coriolis_vectors(arm, qd)
     return [("r_x", [r[0] for r in arm.r]), ("r_y", [r[1] for r in arm.r]),
             ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
             ("hd_x", [v[0] for v in hdot[:-1]]), ("hd_y", [v[1] for v in hdot[:-1]]),
@@ -213,7 +220,7 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     # pair fewer); G, V and the kinematics are cheaper, or only meaningful, in the base frame.
     arm = PlanarArm(tape, parameters, q)
     body = PlanarArm(tape, parameters, q, frame="link1")
-    points, jac = arm.joint_positions(), arm.tip_jacobian()
+    points, jac = joint_positions(arm), tip_jacobian(arm)
     zeros = [0] * n
 
     printed = _PrintedTape(tape, precision, inline_trig=trig == "inline")
@@ -239,22 +246,22 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
     square = lambda out, M: [(f"{out}[{i * n + j}]", M[i][j]) for i in range(n) for j in range(n)]
     column = lambda out, v: [(f"{out}[{i}]", v[i]) for i in range(n)]
 
-    friction = arm.friction(qd)
-    rigid_body_tau = body.newton_euler(qd, qdd)
+    friction = joint_friction(arm, qd)
+    rigid_body_tau = newton_euler(body, qd, qdd)
     functions = [
         matrix_function("mass_matrix", [vec("q"), mat("H")],
                         "Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
-                        "(reflected rotor inertias included).", "H", body.mass_matrix,
+                        "(reflected rotor inertias included).", "H", lambda: mass_matrix(body),
                         lambda: mass_matrix_vectors(body)),
         matrix_function("coriolis_matrix", [vec("q"), vec("qd"), mat("C")],
                         "Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
-                        "skew-symmetric.", "C", lambda: body.coriolis_matrix(qd),
+                        "skew-symmetric.", "C", lambda: coriolis_matrix(body, qd),
                         lambda: coriolis_matrix_vectors(body, qd)),
         fn("coriolis", "void", [vec("q"), vec("qd"), vec("c", False)],
            "Coriolis/centrifugal torques c = C(q, qd) qd, N m.",
-           column("c", body.newton_euler(qd, zeros, gravity=False))),
+           column("c", newton_euler(body, qd, zeros, gravity=False))),
         fn("gravity", "void", [vec("q"), vec("G", False)],
-           "Gravity torques G(q) = dV/dq, N m.", column("G", arm.gravity())),
+           "Gravity torques G(q) = dV/dq, N m.", column("G", gravity(arm))),
         fn("friction", "void", [vec("qd"), vec("F", False)],
            "Joint friction torques F(qd) = b qd + fc sign(qd) (tanh(qd/eps) where smoothed), N m.",
            column("F", friction)),
@@ -262,10 +269,10 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
            "Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m.",
            column("tau", [tape.define(rigid_body_tau[i] + friction[i]) for i in range(n)])),
         fn("kinetic_energy", "real", [vec("q"), vec("qd")],
-           "Kinetic energy of links and rotors, J.", [(None, body.kinetic_energy(qd))]),
+           "Kinetic energy of links and rotors, J.", [(None, kinetic_energy(body, qd))]),
         fn("potential_energy", "real", [vec("q")],
            "Gravitational potential energy, J, zero with every centre of mass at the base.",
-           [(None, arm.potential_energy())]),
+           [(None, potential_energy(arm))]),
         fn("forward_kinematics", "void", [vec("q"), Argument("joints", 2 * n, False),
                                          Argument("tip_pose", 3, False)],
            "Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
@@ -277,12 +284,12 @@ def build_functions(model: RobotModel, precision: str = "double", forward_dynami
            "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd.",
            [(f"J[{row * n + i}]", jac[row][i]) for row in range(3) for i in range(n)]),
     ]
-    bias = body.newton_euler(qd, zeros)
+    bias = newton_euler(body, qd, zeros)
     drive = [tape.define(tau[i] - friction[i]) for i in range(n)]   # torque left after friction
     # parameter-only, so defined ahead of the pivots they are checked against
     thresholds = [tape.define(PIVOT_TOLERANCE[precision] * b) for b in arm.diagonal_bounds()]
     solvers = {
-        "ldlt": lambda: ldlt_solve(tape, body.mass_matrix(), [drive[i] - bias[i] for i in range(n)]),
+        "ldlt": lambda: ldlt_solve(tape, mass_matrix(body), [drive[i] - bias[i] for i in range(n)]),
         "aba": lambda: articulated_body_forward_dynamics(arm, qd, drive),
     }
     candidates = []

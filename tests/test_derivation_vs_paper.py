@@ -12,9 +12,14 @@ import sympy as sp
 import numpy_reference as ref
 from conftest import random_model, random_states, rel_err
 from generator.expression_graph import Tape
-from generator.paper_formulation import (paper_coriolis, paper_coriolis_matrix, paper_terms,
-                                         paper_terms_for_model)
-from generator.planar_dynamics import PlanarArm, numeric_parameters, symbolic_parameters
+from generator.derivation.paper_formulation import (paper_coriolis, paper_coriolis_matrix, paper_terms,
+                                                    paper_terms_for_model)
+from generator.derivation.arm import PlanarArm
+from generator.derivation.coriolis import coriolis_matrix
+from generator.derivation.energy import gravity
+from generator.derivation.mass_matrix import mass_matrix
+from generator.derivation.newton_euler import newton_euler
+from generator.derivation.parameters import numeric_parameters, symbolic_parameters
 from trig_identity import trig_identity_is_zero
 
 
@@ -34,11 +39,11 @@ def test_default_path_equals_paper_symbolically(n, frame):
     arm = PlanarArm(tape, P, q, frame)
     x = tape.expand
     ours = {
-        "H": [[x(e) for e in row] for row in arm.mass_matrix()],
-        "C": [[x(e) for e in row] for row in arm.coriolis_matrix(qd)],
-        "G": [x(e) for e in arm.gravity()],
-        "c": [x(e) for e in arm.newton_euler(qd, [0] * n, gravity=False)],
-        "tau": [x(e) for e in arm.newton_euler(qd, qdd)],
+        "H": [[x(e) for e in row] for row in mass_matrix(arm)],
+        "C": [[x(e) for e in row] for row in coriolis_matrix(arm, qd)],
+        "G": [x(e) for e in gravity(arm)],
+        "c": [x(e) for e in newton_euler(arm, qd, [0] * n, gravity=False)],
+        "tau": [x(e) for e in newton_euler(arm, qd, qdd)],
     }
     c_p = paper_coriolis(D3, qd)
     theirs = {
@@ -84,7 +89,7 @@ def test_two_link_textbook_closed_form_symbolically():
     p2 = (l1 * sp.cos(q[0]) + c2 * sp.cos(q[0] + q[1]), l1 * sp.sin(q[0]) + c2 * sp.sin(q[0] + q[1]))
     V = -m1 * (gx * p1[0] + gy * p1[1]) - m2 * (gx * p2[0] + gy * p2[1])
     G = [sp.diff(V, qi) for qi in q]
-    ours_H, ours_C, ours_G = arm.mass_matrix(), arm.coriolis_matrix(qd), arm.gravity()
+    ours_H, ours_C, ours_G = mass_matrix(arm), coriolis_matrix(arm, qd), gravity(arm)
     for i in range(2):
         assert trig_identity_is_zero(sp.expand(tape.expand(ours_G[i]) - G[i]), q)
         for j in range(2):
@@ -101,6 +106,6 @@ def test_numeric_parameters_fold_exactly():
     q = np.array([0.3, -0.2, 1.1])
     tape = Tape()
     qs = symbols("q", 3)
-    H = PlanarArm(tape, P, qs).mass_matrix()
+    H = mass_matrix(PlanarArm(tape, P, qs))
     value = float(tape.expand(H[0][0]).subs(dict(zip(qs, q))))
     assert abs(value - ref.mass_matrix(model, q)[0, 0]) <= 1e-13 * abs(value)

@@ -1,8 +1,8 @@
 """The paper's printed 7-link coefficients, checked; its 2- and 3-link claim, checked.
 
-Every true value is derived twice -- by the default derivation (generator.planar_dynamics on a
+Every true value is derived twice -- by the default derivation (generator.derivation on a
 Tape, expanded with Tape.expand) and by the paper's own U-matrix/trace formulation
-(generator.paper_formulation) -- and both must agree exactly with the expressions written in
+(generator.derivation.paper_formulation) -- and both must agree exactly with the expressions written in
 docs/paper_errata.md, which this module generates:
 
     python tests/test_paper_coefficients.py           # print the generated doc blocks
@@ -36,9 +36,14 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from generator import paper_formulation as pf                       # noqa: E402
+from generator.derivation import paper_formulation as pf            # noqa: E402
 from generator.expression_graph import Tape                          # noqa: E402
-from generator.planar_dynamics import PlanarArm, symbolic_parameters  # noqa: E402
+from generator.derivation.arm import PlanarArm                       # noqa: E402
+from generator.derivation.coriolis import coriolis_matrix            # noqa: E402
+from generator.derivation.energy import gravity                      # noqa: E402
+from generator.derivation.mass_matrix import mass_matrix             # noqa: E402
+from generator.derivation.newton_euler import newton_euler           # noqa: E402
+from generator.derivation.parameters import symbolic_parameters      # noqa: E402
 
 DOC = ROOT / "docs" / "paper_errata.md"
 N = 7
@@ -219,7 +224,7 @@ def default_arm(n: int):
     q, qd = pf.joint_symbols(n), pf.joint_symbols(n, "qd")
     tape = Tape()
     arm = PlanarArm(tape, uniform, q)
-    return tape, arm.mass_matrix(), arm.coriolis_matrix(qd)
+    return tape, mass_matrix(arm), coriolis_matrix(arm, qd)
 
 
 def default_H(i: int, k: int) -> dict:
@@ -457,10 +462,10 @@ def test_textbook_equations_for_two_and_three_links(n):
     params = replace(p, length=a, mass=m, com=c, inertia=I, gravity=(0, -g))
     tape = Tape()
     arm = PlanarArm(tape, params, q)
-    H = arm.mass_matrix()
-    Cm = arm.coriolis_matrix(qd)
-    ne = arm.newton_euler(qd, [0] * n, gravity=False)
-    G = arm.gravity()
+    H = mass_matrix(arm)
+    Cm = coriolis_matrix(arm, qd)
+    ne = newton_euler(arm, qd, [0] * n, gravity=False)
+    G = gravity(arm)
     for i in range(n):
         assert F(tape.expand(G[i])) == F(G_tb[i]), f"G_{i + 1}"
         assert F(tape.expand(ne[i])) == F(C_tb[i]), f"(C qd)_{i + 1} (Newton-Euler)"

@@ -1,4 +1,4 @@
-"""The paper's Uicker/Kahn formulation (generator.paper_formulation) against textbook
+"""The paper's Uicker/Kahn formulation (generator.derivation.paper_formulation) against textbook
 closed forms (symbolic), an independent numpy reference (numeric), the Christoffel /
 skew-symmetry properties, and the paper's printed 7-link H_53.
 """
@@ -20,7 +20,7 @@ for _p in (str(_HERE.parent), str(_HERE)):
 import numpy_reference as ref                                   # noqa: E402
 from trig_identity import trig_identity_is_zero, trig_normal_form  # noqa: E402
 from generator.model import Link, RobotModel, uniform_model     # noqa: E402
-from generator.paper_formulation import (                       # noqa: E402
+from generator.derivation.paper_formulation import (            # noqa: E402
     joint_symbols, paper_coriolis, paper_coriolis_matrix, paper_mass_matrix, paper_terms,
     paper_terms_for_model, symbolic_link_parameters, symbolic_parameters,
 )
@@ -289,7 +289,7 @@ def test_numeric_n15_is_fast():
 
 def test_printed_eq2_is_not_symmetric():
     """Paper eq. (2) as printed, sum tr(U_jk J_j U_jk^T), gives a non-symmetric 'H'."""
-    from generator.paper_formulation import _kinematics
+    from generator.derivation.paper_formulation import _kinematics
     model = uniform_model(3)
     L = [l.length for l in model.links]
     M = [l.mass for l in model.links]

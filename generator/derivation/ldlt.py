@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .expression_graph import Tape
+from ..expression_graph import Tape
 
 
 def ldlt_solve(tape: Tape, H, b):

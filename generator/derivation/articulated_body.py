@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .planar_dynamics import PlanarArm
+from .arm import PlanarArm
 
 
 def _rotate_to_parent(d, K, c, s):

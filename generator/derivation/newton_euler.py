@@ -1,0 +1,40 @@
+"""Joint torques by the recursive Newton-Euler equations, O(n): inverse dynamics, and
+C(q, qd) qd with qdd = 0 and no gravity."""
+from __future__ import annotations
+
+from .arm import PlanarArm, cross
+
+
+def newton_euler(arm: PlanarArm, qd, qdd, gravity=True):
+    """Joint torques from the recursive Newton-Euler equations, O(n).
+
+    With qdd = 0 and gravity=False this is C(q, qd) qd. Forward pass: joint-origin
+    accelerations a_o (gravity enters as a base acceleration -g); backward pass: the
+    force F_i on links i..n-1 and its moment P_i about o_i, which is tau_i.
+    """
+    d, n, p = arm.tape.define, arm.n, arm.p
+    w = arm.angular_velocities(qd)
+    gx, gy = arm.g if gravity else (0, 0)
+    ao = (-gx, -gy)
+    alpha, alphas = 0, []
+    acc = []                      # CoM accelerations
+    eao = []                      # e_i x a_o,i
+    for i in range(n):
+        ex, ey = arm.e[i]
+        rx, ry = arm.r[i]
+        alpha = d(alpha + qdd[i])
+        alphas.append(alpha)
+        w2 = d(w[i] * w[i])
+        eao.append(d(cross(arm.e[i], ao)))
+        # CoM: a_o + alpha com z x e - w^2 com e
+        ac, wc = d(alpha * p.com[i]), d(w2 * p.com[i])
+        acc.append((d(ao[0] - ac * ey - wc * ex), d(ao[1] + ac * ex - wc * ey)))
+        ao = (d(ao[0] - alpha * ry - w2 * rx), d(ao[1] + alpha * rx - w2 * ry))
+    tau = [None] * n
+    F, P = (0, 0), 0
+    for i in reversed(range(n)):
+        # d_i x a_i = com_i (e_i x a_o,i) + alpha_i com_i^2, with the rotational inertia term
+        P = d(P + cross(arm.r[i], F) + arm.J[i] * alphas[i] + arm.mc[i] * eao[i])
+        F = (d(F[0] + p.mass[i] * acc[i][0]), d(F[1] + p.mass[i] * acc[i][1]))
+        tau[i] = d(P + p.armature[i] * qdd[i])
+    return tau

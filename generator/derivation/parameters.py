@@ -1,0 +1,73 @@
+"""Parameter sets for the derivation: the model's exact numbers, symbols, or C struct fields."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ..model import RobotModel
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Per-link parameters as sympy values: exact numbers, or symbols for runtime use."""
+    length: tuple
+    mass: tuple
+    com: tuple
+    inertia: tuple
+    gravity: tuple   # (gx, gy): the in-plane part; gz is along the joint axes and does no work
+    armature: tuple = ()          # reflected rotor inertia N^2 I_m per joint
+    viscous: tuple = ()           # b per joint
+    coulomb: tuple = ()           # fc per joint
+    smoothing: tuple = ()         # eps per joint; 0 means the exact sign(qd)
+
+    def __post_init__(self):
+        for name in ("armature", "viscous", "coulomb", "smoothing"):
+            if not getattr(self, name):
+                object.__setattr__(self, name, (0,) * len(self.length))
+
+    @property
+    def n(self) -> int:
+        return len(self.length)
+
+
+def exact(value: float) -> sp.Rational:
+    """The double `value` as an exact rational: derived constants are then folded exactly."""
+    return sp.Rational(value)
+
+
+def numeric_parameters(model: RobotModel) -> Parameters:
+    return Parameters(
+        length=tuple(exact(l.length) for l in model.links),
+        mass=tuple(exact(l.mass) for l in model.links),
+        com=tuple(exact(l.com) for l in model.links),
+        inertia=tuple(exact(l.inertia) for l in model.links),
+        gravity=(exact(model.gravity[0]), exact(model.gravity[1])),
+        armature=tuple(exact(l.armature) for l in model.links),
+        viscous=tuple(exact(l.viscous_friction) for l in model.links),
+        coulomb=tuple(exact(l.coulomb_friction) for l in model.links),
+        smoothing=tuple(exact(l.coulomb_smoothing) for l in model.links),
+    )
+
+
+def symbolic_parameters(n: int) -> Parameters:
+    pos = dict(positive=True)
+    return Parameters(
+        length=tuple(sp.Symbol(f"a{i + 1}", **pos) for i in range(n)),
+        mass=tuple(sp.Symbol(f"m{i + 1}", **pos) for i in range(n)),
+        com=tuple(sp.Symbol(f"c{i + 1}", real=True) for i in range(n)),
+        inertia=tuple(sp.Symbol(f"I{i + 1}", nonnegative=True) for i in range(n)),
+        gravity=(sp.Symbol("gx", real=True), sp.Symbol("gy", real=True)),
+    )
+
+
+def runtime_parameters(n: int) -> Parameters:
+    """Parameters read at run time from the C struct behind `const <prefix>_params *p`."""
+    field = lambda name, i: sp.Symbol(f"p->{name}[{i}]", real=True)
+    per_joint = lambda name: tuple(field(name, i) for i in range(n))
+    return Parameters(
+        length=per_joint("length"), mass=per_joint("mass"), com=per_joint("com"),
+        inertia=per_joint("inertia"), gravity=(field("gravity", 0), field("gravity", 1)),
+        armature=per_joint("armature"), viscous=per_joint("viscous_friction"),
+        coulomb=per_joint("coulomb_friction"), smoothing=per_joint("coulomb_smoothing"),
+    )
