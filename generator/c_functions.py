@@ -43,6 +43,7 @@ TRIG_MODES = ("inline", "libm")
 @dataclass(frozen=True)
 class Statement:
     kind: str          # "temp": const real target = value; "store": target = value;
+                       # "return": return value; "sincos": target "s,c" = sin, cos of value;
                        # "guard": return not-positive-definite unless target > value
     target: str
     value: str
