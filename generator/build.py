@@ -31,3 +31,16 @@ def compile_c(sources, output: str | Path, *, shared: bool = False, optimise: st
     if result.returncode != 0:
         raise BuildError(f"compilation failed: {' '.join(cmd)}\n{result.stderr}")
     return output
+
+
+def compile_harness(generated_paths, build_dir: str | Path, name: str) -> Path:
+    """The host harness <build_dir>/<name>_sim from the generated .c files of one model."""
+    sources = [Path(p) for p in generated_paths if Path(p).suffix == ".c"]
+    return compile_c(sources, Path(build_dir) / f"{name}_sim")
+
+
+def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,
+                    duration: float, step: float) -> list[str]:
+    """The harness's command line for one run of the paper's case (templates/sim.c.j2)."""
+    return [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
+            "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]

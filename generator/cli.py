@@ -14,7 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
-from .build import BuildError, compile_c
+from .build import BuildError, compile_harness, harness_command
 from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, TRIG_MODES
 from .c_printer import PRECISIONS
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
@@ -102,16 +102,14 @@ def cmd_simulate(args) -> int:
     _check_simulation_options(args)
     model, paths = _generate(args)
     build = Path(args.build)
-    sources = [p for p in paths if p.suffix == ".c"]
     try:
-        exe = compile_c(sources, build / f"{model.name}_sim")
+        exe = compile_harness(paths, build, model.name)
     except BuildError as exc:
         print(f"planar-codegen: {exc}", file=sys.stderr)
         return 1
     csv = args.csv or str(build / f"{model.name}_paper_case.csv")
-    cmd = [str(exe), "--amplitude", repr(args.amplitude), "--frequency", repr(args.frequency),
-           "--duration", repr(args.duration), "--step", repr(args.step), "--csv", csv]
-    return subprocess.run(cmd).returncode
+    return subprocess.run(harness_command(exe, csv, amplitude=args.amplitude, frequency=args.frequency,
+                                          duration=args.duration, step=args.step)).returncode
 
 
 def parser() -> argparse.ArgumentParser:
@@ -217,7 +215,7 @@ def cmd_plots(args) -> int:
         else:
             paths = generate(model, args.precision).write(build / f"plots_{model.name}")
             try:
-                exe = compile_c([p for p in paths if p.suffix == ".c"], build / f"{model.name}_sim")
+                exe = compile_harness(paths, build, model.name)
             except BuildError as exc:
                 print(f"planar-codegen: {exc}", file=sys.stderr)
                 return 1

@@ -66,7 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import compile_c
+from .build import compile_c, compile_harness, harness_command
 from .compiled import CompiledArm
 from .model import RobotModel
 from .render import generate
@@ -288,26 +288,24 @@ def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -
     """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
     build_dir = Path(build_dir)
     paths = generate(model, precision).write(build_dir / "src")
-    sources = [p for p in paths if p.suffix == ".c"]
-    source = next(p for p in sources if p.name == f"{model.name}.c")
+    source = next(p for p in paths if p.name == f"{model.name}.c")
     lib = compile_c([source], build_dir / f"lib{model.name}.so", shared=True)
-    exe = compile_c(sources, build_dir / f"{model.name}_sim")
-    return Built(CompiledArm(model, lib, precision), exe)
+    return Built(CompiledArm(model, lib, precision), compile_harness(paths, build_dir, model.name))
 
 
 def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Path:
     """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
     build_dir = Path(build_dir)
     paths = generate(model, precision).write(build_dir / "src")
-    return compile_c([p for p in paths if p.suffix == ".c"], build_dir / f"{model.name}_sim")
+    return compile_harness(paths, build_dir, model.name)
 
 
 def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CASE["amplitude"],
                 frequency=PAPER_CASE["frequency"], duration=PAPER_CASE["duration"],
                 step=PAPER_CASE["step"]):
     """Run the generated harness binary; returns (t, q, qd) read back from its CSV."""
-    cmd = [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
-           "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]
+    cmd = harness_command(harness, csv, amplitude=amplitude, frequency=frequency, duration=duration,
+                          step=step)
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return read_trajectory_csv(csv, n)
 
