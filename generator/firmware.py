@@ -37,13 +37,13 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .build import STRICT_FLAGS
 from .model import ModelError, load_model, parse_link_count, uniform_model
 
 ROOT = Path(__file__).resolve().parent.parent
 FIRMWARE_DIR = ROOT / "firmware"
 CROSS_PREFIX = os.environ.get("CROSS_COMPILE", "arm-none-eabi-")
 CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
-CONTRACT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 FLOAT_FLAGS = ("-Wdouble-promotion", "-Wconversion")
 SECTION_FLAGS = ("-ffunction-sections", "-fdata-sections", "-fstack-usage")
 OPT_LEVELS = ("O2", "Os")
@@ -352,7 +352,7 @@ def compile_object(source: Path, obj: Path, opt: str, include_dirs=(), extra_fla
                    contract: bool = True) -> Path:
     """Cross-compile one file; returns the .su path (stack usage)."""
     obj.parent.mkdir(parents=True, exist_ok=True)
-    flags = [*CONTRACT_FLAGS, *FLOAT_FLAGS] if contract else ["-std=gnu99", "-Wall", "-Wextra", "-Werror"]
+    flags = [*STRICT_FLAGS, *FLOAT_FLAGS] if contract else ["-std=gnu99", "-Wall", "-Wextra", "-Werror"]
     cmd = [cross("gcc"), *CPU_FLAGS, *flags, *SECTION_FLAGS, f"-{opt}",
            *(f"-I{d}" for d in include_dirs), *extra_flags, "-c", source, "-o", obj]
     _run(cmd, f"arm-none-eabi-gcc -{opt} {source.name}")
