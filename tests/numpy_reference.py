@@ -57,26 +57,26 @@ def _velocities(model, q, qd):
     return w, vp, vr
 
 
-def _com_jacobians(model, q):
-    """Jac[k] = d r_k / dq (2 x n): column j (j <= k, 0-based) is z x (r_k - p_j)."""
-    theta, e, p, r = _kinematics(model, q)
-    n = len(theta)
-    Jac = np.zeros((n, 2, n))
+def _lever_columns(points, joints):
+    """J[k] (2 x n): column j (j <= k, 0-based) is z x (points_k - joints_j), 0 beyond k."""
+    n = len(points)
+    J = np.zeros((n, 2, n))
     for k in range(n):
         for j in range(k + 1):
-            Jac[k, :, j] = _cross_z(r[k] - p[j])
-    return Jac
+            J[k, :, j] = _cross_z(points[k] - joints[j])
+    return J
+
+
+def _com_jacobians(model, q):
+    """Jac[k] = d r_k / dq: column j is z x (r_k - p_j)."""
+    _, _, p, r = _kinematics(model, q)
+    return _lever_columns(r, p)
 
 
 def _com_jacobian_rates(model, q, qd):
-    """dJac[k]/dt: column j (j <= k) is z x (v_r_k - v_p_j), the exact time derivative."""
-    w, vp, vr = _velocities(model, q, qd)
-    n = len(w)
-    dJac = np.zeros((n, 2, n))
-    for k in range(n):
-        for j in range(k + 1):
-            dJac[k, :, j] = _cross_z(vr[k] - vp[j])
-    return dJac
+    """dJac[k]/dt: column j is z x (v_r_k - v_p_j), the exact time derivative."""
+    _, vp, vr = _velocities(model, q, qd)
+    return _lever_columns(vr, vp)
 
 
 def _angular_jacobians(n):
