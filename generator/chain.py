@@ -1,0 +1,201 @@
+"""Spatial serial chains: what a URDF or DH file describes, validated, nothing derived.
+
+A fixed-base chain of moving joints, base to tip. Each joint carries the rigid body it
+moves (its child link with every body fixed to it merged in), so a ChainModel has exactly
+one body per degree of freedom. Frames follow URDF: joint i's frame sits at `origin` in
+the frame of body i-1 (the base for i = 0) at q = 0; body i's frame is joint i's frame
+moved by q_i (turned about `axis` by q_i rad, or slid along it by q_i m). Every number is
+SI; the model is immutable and hashable, and its digest stamps the generated files.
+
+Loaders (generator.urdf, generator.dh) build these; a planar RobotModel converts with
+`chain_from_planar`, so the reference engines and the spatial derivation see one form.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+
+from .model import MAX_MAGNITUDE, ModelError, RobotModel, check_c_identifier
+
+JOINT_TYPES = ("revolute", "prismatic")
+
+# Rotation entries this close to 0 or +-1 are snapped to them (rpy = +-pi/2 leaves 6e-17
+# where 0 is meant; an exact 0 or 1 costs nothing in the generated code).
+SNAP_TOLERANCE = 1e-12
+
+IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+DEFAULT_SPATIAL_GRAVITY = (0.0, 0.0, -9.81)
+
+
+def snap(x: float) -> float:
+    """x with values within SNAP_TOLERANCE of 0, +1 or -1 replaced by them."""
+    for exact in (0.0, 1.0, -1.0):
+        if abs(x - exact) <= SNAP_TOLERANCE:
+            return exact
+    return float(x)
+
+
+@dataclass(frozen=True)
+class Transform:
+    """A rigid placement: x_parent = rotation @ x_child + translation (rotation row-major)."""
+    rotation: tuple[float, ...] = IDENTITY_ROTATION
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def matrix(self):
+        r = self.rotation
+        return [[r[0], r[1], r[2]], [r[3], r[4], r[5]], [r[6], r[7], r[8]]]
+
+    def compose(self, other: "Transform") -> "Transform":
+        """self followed by other: the placement of other's child in self's parent."""
+        a, b = self.matrix(), other.matrix()
+        rot = tuple(snap(sum(a[i][k] * b[k][j] for k in range(3))) for i in range(3) for j in range(3))
+        t = tuple(sum(a[i][k] * other.translation[k] for k in range(3)) + self.translation[i]
+                  for i in range(3))
+        return Transform(rot, t)
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """Mass, centre of mass and rotational inertia about the centre of mass, in the body's frame.
+
+    inertia = (ixx, ixy, ixz, iyy, iyz, izz), URDF's order, kg m^2."""
+    mass: float
+    com: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    inertia: tuple[float, float, float, float, float, float] = (0.0,) * 6
+
+    def inertia_matrix(self):
+        xx, xy, xz, yy, yz, zz = self.inertia
+        return [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+
+
+@dataclass(frozen=True)
+class ChainJoint:
+    """One moving joint and the body it moves."""
+    name: str
+    type: str                                  # "revolute" or "prismatic"
+    origin: Transform                          # joint frame in the previous body's frame, q = 0
+    axis: tuple[float, float, float]           # unit vector, joint frame
+    body: RigidBody                            # child body (fixed descendants merged), body frame
+    continuous: bool = False                   # URDF "continuous": a revolute joint without limits
+    lower: float | None = None                 # position limits, rad or m (None: unbounded)
+    upper: float | None = None
+    velocity_limit: float | None = None        # rad/s or m/s
+    effort_limit: float | None = None          # N m or N
+    rotor_inertia: float = 0.0                 # kg m^2, motor side
+    gear_ratio: float = 1.0                    # reflected inertia gear_ratio^2 rotor_inertia
+    viscous_friction: float = 0.0              # N m s/rad (N s/m)
+    coulomb_friction: float = 0.0              # N m (N)
+    coulomb_smoothing: float = 0.0             # eps > 0: tanh(qd / eps) in place of sign(qd)
+
+    @property
+    def armature(self) -> float:
+        return self.gear_ratio ** 2 * self.rotor_inertia
+
+
+@dataclass(frozen=True)
+class ChainModel:
+    name: str
+    joints: tuple[ChainJoint, ...]
+    tip: Transform = Transform()               # tip frame in the last body's frame
+    gravity: tuple[float, float, float] = DEFAULT_SPATIAL_GRAVITY   # base frame, m/s^2
+    base_link: str = "base"
+    tip_link: str = "tip"
+    notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
+    source: str = field(default="", compare=False)
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self) | {"source": None}
+
+    def digest(self) -> str:
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _finite(value, what: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ModelError(f"{what} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ModelError(f"{what} must be a finite number, got {value!r}")
+    if abs(value) > MAX_MAGNITUDE:
+        raise ModelError(f"{what} = {value!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units (m, kg, s)")
+    return value
+
+
+def check_body(body: RigidBody, where: str, *, moving: bool = True) -> RigidBody:
+    """Physical validity: positive mass (moving bodies), inertia positive semi-definite about
+    the CoM with the triangle inequality on its principal moments."""
+    mass = _finite(body.mass, f"{where} mass")
+    if mass < 0 or (moving and mass == 0):
+        raise ModelError(f"{where} mass must be > 0 kg, got {body.mass!r}")
+    for k, c in enumerate(body.com):
+        _finite(c, f"{where} centre of mass [{k}]")
+    for k, v in enumerate(body.inertia):
+        _finite(v, f"{where} inertia [{k}]")
+    import numpy as np
+    eig = np.linalg.eigvalsh(np.array(body.inertia_matrix(), dtype=float))
+    scale = max(1e-300, float(np.max(np.abs(eig))))
+    if eig[0] < -1e-12 * scale:
+        raise ModelError(f"{where} inertia is not positive semi-definite (principal moments "
+                         f"{', '.join(f'{e:.6g}' for e in eig)} kg m^2)")
+    a, b, c = sorted(float(e) for e in eig)
+    if a + b < c - 1e-9 * scale:
+        raise ModelError(f"{where} inertia violates the triangle inequality (principal moments "
+                         f"{a:.6g} + {b:.6g} < {c:.6g} kg m^2): no rigid body has it")
+    return body
+
+
+def validate_chain(model: ChainModel) -> ChainModel:
+    """Raises ModelError naming the offending value; returns the model unchanged."""
+    check_c_identifier(model.name)
+    if model.n < 1:
+        raise ModelError("the chain has no moving joint between its base and its tip")
+    if len(model.gravity) != 3:
+        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
+    for g in model.gravity:
+        _finite(g, "every gravity component")
+    for j in model.joints:
+        where = f"joint '{j.name}'"
+        if j.type not in JOINT_TYPES:
+            raise ModelError(f"{where} has type {j.type!r}; supported moving joints: {', '.join(JOINT_TYPES)}")
+        norm = math.sqrt(sum(_finite(a, f"{where} axis") ** 2 for a in j.axis))
+        if abs(norm - 1) > 1e-12:
+            raise ModelError(f"{where} axis must be a unit vector, got {list(j.axis)!r}")
+        for v in (*j.origin.rotation, *j.origin.translation):
+            _finite(v, f"{where} origin")
+        check_body(j.body, f"body of {where}")
+        for key in ("rotor_inertia", "viscous_friction", "coulomb_friction", "coulomb_smoothing"):
+            if _finite(getattr(j, key), f"{where} {key}") < 0:
+                raise ModelError(f"{where} {key} must be >= 0, got {getattr(j, key)!r}")
+        if _finite(j.gear_ratio, f"{where} gear_ratio") == 0:
+            raise ModelError(f"{where} gear_ratio must be non-zero, got {j.gear_ratio!r}")
+    return model
+
+
+def chain_from_planar(model: RobotModel) -> ChainModel:
+    """The planar arm as a spatial chain: z axes, joint i+1 at (a_i, 0, 0) in link i's frame.
+
+    The inertia about x and y never enters planar dynamics; ixx = iyy = izz / 2 makes the
+    body physically valid (triangle inequality met with equality)."""
+    joints, previous_length = [], 0.0
+    for i, link in enumerate(model.links, start=1):
+        half = link.inertia / 2
+        joints.append(ChainJoint(
+            name=f"joint{i}", type="revolute", origin=Transform(translation=(previous_length, 0.0, 0.0)),
+            axis=(0.0, 0.0, 1.0), continuous=True,
+            body=RigidBody(link.mass, (link.com, 0.0, 0.0), (half, 0.0, 0.0, half, 0.0, link.inertia)),
+            rotor_inertia=link.rotor_inertia, gear_ratio=link.gear_ratio,
+            viscous_friction=link.viscous_friction, coulomb_friction=link.coulomb_friction,
+            coulomb_smoothing=link.coulomb_smoothing))
+        previous_length = link.length
+    return ChainModel(name=model.name, joints=tuple(joints),
+                      tip=Transform(translation=(previous_length, 0.0, 0.0)),
+                      gravity=tuple(model.gravity), base_link="base", tip_link="tip",
+                      source=model.source)
