@@ -50,6 +50,7 @@ sys.path.insert(0, str(ROOT))
 
 from generator.engines.mujoco_engine import mjcf  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
+from generator.options import GenerationOptions  # noqa: E402
 from generator.render import generate  # noqa: E402
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
@@ -356,7 +357,7 @@ def main(argv=None) -> int:
         for variant in ("auto", "ldlt", "aba"):
             name = f"planar{n}" if variant == "auto" else f"planar{n}_{variant}"
             t0 = time.perf_counter()
-            g = generate(replace(robot, name=name), forward_dynamics=variant)
+            g = generate(replace(robot, name=name), GenerationOptions(forward_dynamics=variant))
             vdir = gen_dir / name
             g.write(vdir)
             ops[n][variant] = {f.name: {"ops": f.operations, "trig": f.trig_calls} for f in g.functions}

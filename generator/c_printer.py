@@ -9,7 +9,7 @@ from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
-PRECISIONS = ("double", "float")
+from .options import PRECISIONS
 
 
 def _to_float32(x: float) -> float:

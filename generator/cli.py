@@ -15,8 +15,8 @@ from pathlib import Path
 
 from . import __version__
 from .build import BuildError, compile_harness, harness_command
-from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, TRIG_MODES
-from .c_printer import PRECISIONS
+from .options import (FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES,
+                      GenerationOptions)
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
 from .render import generate, write_files
 
@@ -52,20 +52,24 @@ def _model_from_args(args):
         raise UsageError(str(exc)) from None
 
 
+def _options_from_args(args) -> GenerationOptions:
+    return GenerationOptions(precision=args.precision, params=args.params, trig=args.trig,
+                             forward_dynamics=args.forward_dynamics)
+
+
 def _generate(args):
     model = _model_from_args(args)
     start = time.perf_counter()
     try:
-        generated = generate(model, args.precision, args.forward_dynamics, args.params,
-                             progress=_progress if model.n >= PROGRESS_FROM_LINKS else None,
-                             trig=args.trig)
+        generated = generate(model, _options_from_args(args),
+                             progress=_progress if model.n >= PROGRESS_FROM_LINKS else None)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     files = dict(generated.files)
     if getattr(args, "selftest", False):
         try:
             from .selftest import generate_selftest
-            files.update(generate_selftest(model, args.precision, generated.functions).files)
+            files.update(generate_selftest(model, generated.options, generated.functions).files)
         except ImportError as exc:
             raise UsageError(f"--selftest needs the reference engines ({exc.name} is missing): "
                              "pip install the package's [test] extra") from None
@@ -213,7 +217,8 @@ def cmd_plots(args) -> int:
         if args.csv is not None:
             csv = Path(args.csv)
         else:
-            paths = generate(model, args.precision).write(build / f"plots_{model.name}")
+            paths = generate(model, GenerationOptions(precision=args.precision)).write(
+                build / f"plots_{model.name}")
             try:
                 exe = compile_harness(paths, build, model.name)
             except BuildError as exc:

@@ -66,9 +66,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import compile_c, compile_harness, harness_command
-from .compiled import CompiledArm
+from .build import compile_harness, harness_command
+from .compiled import CompiledArm, load_library
 from .model import RobotModel
+from .options import GenerationOptions
 from .render import generate
 
 ENGINE_NAMES = ("pinocchio", "mujoco")
@@ -287,16 +288,15 @@ class Built:
 def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Built:
     """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
     build_dir = Path(build_dir)
-    paths = generate(model, precision).write(build_dir / "src")
-    source = next(p for p in paths if p.name == f"{model.name}.c")
-    lib = compile_c([source], build_dir / f"lib{model.name}.so", shared=True)
-    return Built(CompiledArm(model, lib, precision), compile_harness(paths, build_dir, model.name))
+    generated = generate(model, GenerationOptions(precision=precision))
+    paths = generated.write(build_dir / "src")
+    return Built(load_library(generated, paths, build_dir), compile_harness(paths, build_dir, model.name))
 
 
 def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Path:
     """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
     build_dir = Path(build_dir)
-    paths = generate(model, precision).write(build_dir / "src")
+    paths = generate(model, GenerationOptions(precision=precision)).write(build_dir / "src")
     return compile_harness(paths, build_dir, model.name)
 
 

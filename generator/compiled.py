@@ -12,6 +12,7 @@ import numpy as np
 
 from .build import compile_c
 from .model import RobotModel
+from .options import GenerationOptions
 from .render import default_params, generate
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
@@ -21,37 +22,76 @@ TORQUE_FN = {prec: ctypes.CFUNCTYPE(None, c, ctypes.POINTER(c), ctypes.POINTER(c
              for prec, (c, _) in _CTYPES.items()}
 
 
-class ForwardDynamicsError(RuntimeError):
-    def __init__(self, status: int):
-        super().__init__(f"forward dynamics failed with status {status}")
-        self.status = status
+class StatusError(RuntimeError):
+    """A status-returning generated function did not return <PREFIX>_OK."""
+
+    def __init__(self, function: str, status: int):
+        super().__init__(f"{function} failed with status {status}")
+        self.function, self.status = function, status
+
+
+# The historical name: forward dynamics is the status function most callers meet.
+ForwardDynamicsError = StatusError
 
 
 class CompiledArm:
-    """The generated library of `model`; with params="runtime", set_parameters() swaps
-    in another robot of the same link count without regenerating."""
+    """The generated library of `model`, one Python method per generated function (the
+    registry's, generator/api.py): inputs are vectors of n, outputs come back as float64
+    arrays of the registry's shapes (a tuple when there are several, a float for a scalar
+    result). A status-returning function `f` raises StatusError unless it returns OK;
+    `f_status` returns its outputs and the status instead. With params="runtime",
+    set_parameters() swaps in another robot of the same link count without regenerating."""
 
-    def __init__(self, model: RobotModel, library: str | Path, precision: str = "double",
-                 params: str = "baked"):
-        self.model, self.n, self.precision = model, model.n, precision
-        self._c, self._np = _CTYPES[precision]
+    def __init__(self, model: RobotModel, library: str | Path, functions,
+                 options: GenerationOptions = GenerationOptions()):
+        self.model, self.n, self.options = model, model.n, options
+        self.precision = options.precision
+        self._c, self._np = _CTYPES[self.precision]
         self.lib = ctypes.CDLL(str(library))
         p = model.name
         self._params = None
-        if params == "runtime":
+        if options.runtime_params:
             fields = [(name, self._c * len(values)) for name, values in default_params(model)]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
             self.set_parameters(model)
-        self._fn = {name: getattr(self.lib, f"{p}_{name}") for name in (
-            "mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
-            "inverse_dynamics", "forward_dynamics", "rk4_step", "kinetic_energy",
-            "potential_energy", "forward_kinematics", "tip_jacobian")}
-        self._fn["forward_dynamics"].restype = ctypes.c_int
-        self._fn["kinetic_energy"].restype = self._c
-        self._fn["potential_energy"].restype = self._c
-        self._fn["rk4_step"].restype = ctypes.c_int
-        self._fn["rk4_step"].argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
-            self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[precision], ctypes.c_void_p]
+        for f in functions:
+            self._bind(f, getattr(self.lib, f"{p}_{f.name}"))
+        self._rk4 = self.lib[f"{p}_rk4_step"]
+        self._rk4.restype = ctypes.c_int
+        self._rk4.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
+            self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[self.precision], ctypes.c_void_p]
+
+    def _bind(self, f, c_function):
+        c_function.restype = {"int": ctypes.c_int, "real": self._c, "void": None}[f.returns]
+        inputs = [a for a in f.args if a.const and not a.is_params]
+        outputs = [a for a in f.args if not a.const]
+
+        def call(*values):
+            if len(values) != len(inputs):
+                raise TypeError(f"{f.name} takes {', '.join(a.name for a in inputs)}")
+            ins = [self._in(v) for v in values]
+            outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
+            result = c_function(*self._leading(), *(x.ctypes.data_as(ctypes.c_void_p) for x in ins),
+                                *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
+            arrays = tuple(o.astype(np.float64).reshape(a.shape) for o, a in zip(outs, outputs))
+            return arrays, result
+
+        def method(*values):
+            arrays, result = call(*values)
+            if f.returns == "int" and result != 0:
+                raise StatusError(f.name, result)
+            if f.returns == "real":
+                return float(result)
+            return arrays[0] if len(arrays) == 1 else arrays
+
+        def with_status(*values):
+            arrays, result = call(*values)
+            return (*arrays, result)
+
+        method.__name__, method.__doc__ = f.name, f.summary
+        setattr(self, f.name, method)
+        if f.returns == "int":
+            setattr(self, f"{f.name}_status", with_status)
 
     def set_parameters(self, model: RobotModel):
         """Runtime-parameter builds only: evaluate the dynamics of `model` from now on."""
@@ -72,54 +112,6 @@ class CompiledArm:
             raise ValueError(f"expected a vector of {self.n}, got shape {x.shape}")
         return x
 
-    def _call(self, name, inputs, *out_shapes):
-        outs = [np.zeros(shape, dtype=self._np) for shape in out_shapes]
-        args = [self._in(x).ctypes.data_as(ctypes.c_void_p) for x in inputs]
-        status = self._fn[name](*self._leading(), *args,
-                                *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
-        return (*(o.astype(np.float64) for o in outs), status)
-
-    def mass_matrix(self, q):
-        return self._call("mass_matrix", [q], (self.n, self.n))[0]
-
-    def coriolis_matrix(self, q, qd):
-        return self._call("coriolis_matrix", [q, qd], (self.n, self.n))[0]
-
-    def coriolis(self, q, qd):
-        return self._call("coriolis", [q, qd], self.n)[0]
-
-    def gravity(self, q):
-        return self._call("gravity", [q], self.n)[0]
-
-    def friction(self, qd):
-        return self._call("friction", [qd], self.n)[0]
-
-    def kinetic_energy(self, q, qd):
-        return float(self._call("kinetic_energy", [q, qd])[0])
-
-    def potential_energy(self, q):
-        return float(self._call("potential_energy", [q])[0])
-
-    def forward_kinematics(self, q):
-        """(joints (n, 2), tip_pose (x, y, angle))."""
-        joints, tip, _ = self._call("forward_kinematics", [q], 2 * self.n, 3)
-        return joints.reshape(self.n, 2), tip
-
-    def tip_jacobian(self, q):
-        return self._call("tip_jacobian", [q], (3, self.n))[0]
-
-    def inverse_dynamics(self, q, qd, qdd):
-        return self._call("inverse_dynamics", [q, qd, qdd], self.n)[0]
-
-    def forward_dynamics_status(self, q, qd, tau):
-        return self._call("forward_dynamics", [q, qd, tau], self.n)
-
-    def forward_dynamics(self, q, qd, tau):
-        qdd, status = self.forward_dynamics_status(q, qd, tau)
-        if status != 0:
-            raise ForwardDynamicsError(status)
-        return qdd
-
     def simulate(self, duration, step, torque_fn, q0, qd0):
         """RK4 with <prefix>_rk4_step; same contract as the engines' simulate."""
         n, steps = self.n, int(round(duration / step))
@@ -137,25 +129,30 @@ class CompiledArm:
         callback = TORQUE_FN[self.precision](torque)
         qs, qds = [q.copy()], [qd.copy()]
         for k in range(steps):
-            status = self._fn["rk4_step"](*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
+            status = self._rk4(*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
                                           qd.ctypes.data_as(ctypes.c_void_p), callback, None)
             if errors:
                 raise errors[0]
             if status != 0:
-                raise ForwardDynamicsError(status)
+                raise StatusError("rk4_step", status)
             qs.append(q.copy())
             qds.append(qd.copy())
         t = np.arange(steps + 1) * step
         return t, np.array(qs, dtype=float), np.array(qds, dtype=float)
 
 
-def compile_model(model: RobotModel, build_dir: str | Path, precision: str = "double",
-                  extra_flags=(), params: str = "baked", forward_dynamics: str = "auto",
-                  trig: str = "inline") -> CompiledArm:
+def compile_model(model: RobotModel, build_dir: str | Path,
+                  options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
     """Generate, compile with warnings as errors into build_dir, and load."""
     build_dir = Path(build_dir)
-    paths = generate(model, precision, forward_dynamics, params, trig=trig).write(build_dir)
-    source = next(p for p in paths if p.name == f"{model.name}.c")
-    library = compile_c([source], build_dir / f"lib{model.name}.so", shared=True,
-                        extra_flags=extra_flags)
-    return CompiledArm(model, library, precision, params)
+    generated = generate(model, options)
+    paths = generated.write(build_dir)
+    return load_library(generated, paths, build_dir, extra_flags)
+
+
+def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> CompiledArm:
+    """Compile the written files of `generated` into a shared library in build_dir and load it."""
+    name = generated.model.name
+    source = next(p for p in paths if p.name == f"{name}.c")
+    library = compile_c([source], Path(build_dir) / f"lib{name}.so", shared=True, extra_flags=extra_flags)
+    return CompiledArm(generated.model, library, generated.functions, generated.options)

@@ -39,6 +39,7 @@ from pathlib import Path
 
 from .build import STRICT_FLAGS
 from .model import ModelError, load_model, parse_link_count, uniform_model
+from .options import GenerationOptions
 
 ROOT = Path(__file__).resolve().parent.parent
 FIRMWARE_DIR = ROOT / "firmware"
@@ -366,7 +367,7 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, params: str = "baked",
     from .render import generate
     prefix = model.name
     src = out_dir / prefix / "src"
-    generated = generate(model, "float", params=params)
+    generated = generate(model, GenerationOptions(precision="float", params=params))
     generated.write(src)
     (src / f"{prefix}_sim.c").unlink(missing_ok=True)      # host-only, not built
     reports = {}
@@ -454,11 +455,11 @@ def build_image(models, out_dir: Path, opt: str = "O2", params: str = "baked",
     src.mkdir(parents=True, exist_ok=True)
     objects = []
     for model in models:
-        generated = generate(model, "float", params=params)
+        generated = generate(model, GenerationOptions(precision="float", params=params))
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
         selftest = (selftests or {}).get(model.name) or generate_selftest(
-            model, "float", generated.functions)
+            model, generated.options, generated.functions)
         selftest.write(src)
         for name in (f"{model.name}.c", f"{model.name}_selftest.c"):
             obj = objs_dir / Path(name).with_suffix(".o")

@@ -9,10 +9,11 @@ from pathlib import Path
 import jinja2
 
 from . import __version__
-from .c_functions import (STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK,
-                          CFunction, build_functions)
+from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .c_functions import CFunction, build_functions
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
+from .options import GenerationOptions
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -20,6 +21,7 @@ TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 @dataclass(frozen=True)
 class GeneratedFiles:
     model: RobotModel
+    options: GenerationOptions
     functions: list[CFunction]
     files: dict[str, str]          # file name -> text
 
@@ -72,9 +74,10 @@ def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
     return fields + [("gravity", list(model.gravity))]
 
 
-def generate(model: RobotModel, precision: str = "double", forward_dynamics: str = "auto",
-             params: str = "baked", progress=None, trig: str = "inline") -> GeneratedFiles:
-    functions = build_functions(model, precision, forward_dynamics, params, progress, trig)
+def generate(model: RobotModel, options: GenerationOptions = GenerationOptions(),
+             progress=None) -> GeneratedFiles:
+    functions = build_functions(model, options, progress)
+    precision = options.precision
     env = environment(precision)
     prefix = model.name
     files = {
@@ -88,10 +91,10 @@ def generate(model: RobotModel, precision: str = "double", forward_dynamics: str
         gravity_text=", ".join(repr(g) for g in model.gravity),
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
-        runtime_params=params == "runtime", default_params=default_params(model), trig=trig,
+        runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)
         for filename, template, what in files.values()
     }
-    return GeneratedFiles(model, functions, rendered)
+    return GeneratedFiles(model, options, functions, rendered)

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import RobotModel
+from .options import GenerationOptions
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -234,23 +235,23 @@ class SelftestFiles:
         return write_files(self.files, out_dir)
 
 
-def generate_selftest(model: RobotModel, precision: str = "double", functions=None, *,
-                      params: str | None = None, random_states: int = DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED,
+def generate_selftest(model: RobotModel, options: GenerationOptions = GenerationOptions(),
+                      functions=None, *, random_states: int = DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED,
                       extra_arguments: dict | None = None, extra_definitions: str = "",
                       rk4_arguments: list | None = None, engine=None) -> SelftestFiles:
     """Render <prefix>_selftest.h/.c for `model`.
 
-    functions: ``generate(model, precision, params=...).functions`` (generated here if None);
-    params: "baked" or "runtime", detected from the functions' arguments when None.
+    functions: ``generate(model, options).functions`` (generated here if None).
     """
     from . import __version__
     from .render import environment, generate
 
+    precision = options.precision
     if functions is None:
-        functions = generate(model, precision, params=params or "baked").functions
+        functions = generate(model, options).functions
     runtime = any(getattr(a, "is_params", False) for f in functions for a in f.args)
-    if params is not None and (params == "runtime") != runtime:
-        raise ValueError(f"params={params!r} does not match the functions given")
+    if runtime != options.runtime_params:
+        raise ValueError(f"params={options.params!r} does not match the functions given")
     if engine is None:
         from .engines import PinocchioArm
         engine = PinocchioArm(model)
@@ -351,8 +352,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="generated_c")
     args = p.parse_args(argv)
     model = load_model(args.model) if args.model else uniform_model(parse_link_count(args.links or "7"))
-    functions = generate(model, args.precision, params=args.params).functions
-    selftest = generate_selftest(model, args.precision, functions)
+    options = GenerationOptions(precision=args.precision, params=args.params)
+    selftest = generate_selftest(model, options, generate(model, options).functions)
     paths = selftest.write(args.out)
     print(f"generated {', '.join(map(str, paths))} ({selftest.states} states x "
           f"{selftest.checks_per_state} checks)", file=sys.stderr)

@@ -6,6 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from generator.options import GenerationOptions
 from generator.compiled import compile_model
 from generator.model import Link, RobotModel, validate
 
@@ -49,7 +50,7 @@ def compiled(tmp_path_factory):
         key = (model, precision, params)
         if key not in cache:
             out = tmp_path_factory.mktemp(f"{model.name}_{precision}_{params}")
-            cache[key] = compile_model(model, out, precision, params=params)
+            cache[key] = compile_model(model, out, GenerationOptions(precision=precision, params=params))
         return cache[key]
 
     return build

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from generator.options import GenerationOptions
 from generator import firmware as fw
 from generator.build import STRICT_FLAGS
 from generator.model import Link, RobotModel, uniform_model, validate
@@ -133,9 +134,9 @@ def test_firmware_build_cli_prints_the_table(tmp_path):
 def test_float_build_is_warning_clean_with_gcc_and_clang(tmp_path, cc, params):
     need(cc)
     for model in (uniform_model(1), uniform_model(7), friction_model()):
-        generated = generate(model, "float", params=params)
+        generated = generate(model, GenerationOptions(precision="float", params=params))
         generated.write(tmp_path)
-        generate_selftest(model, "float", generated.functions).write(tmp_path)
+        generate_selftest(model, generated.options, generated.functions).write(tmp_path)
         for name in (f"{model.name}.c", f"{model.name}_selftest.c", f"{model.name}_sim.c"):
             subprocess.run([cc, *FLOAT_FLAGS, "-O2", "-c", str(tmp_path / name),
                             "-o", str(tmp_path / "x.o")], check=True)
@@ -145,9 +146,9 @@ def test_float_build_is_warning_clean_with_gcc_and_clang(tmp_path, cc, params):
 def test_double_selftest_is_warning_clean(tmp_path, cc):
     need(cc)
     model = uniform_model(3)
-    generated = generate(model, "double")
+    generated = generate(model, GenerationOptions(precision="double"))
     generated.write(tmp_path)
-    generate_selftest(model, "double", generated.functions).write(tmp_path)
+    generate_selftest(model, generated.options, generated.functions).write(tmp_path)
     subprocess.run([cc, *STRICT_FLAGS, "-Wconversion", "-O2", "-c",
                     str(tmp_path / "planar3_selftest.c"), "-o", str(tmp_path / "x.o")], check=True)
 
@@ -160,9 +161,9 @@ def test_clang_cross_compiles_the_float_set_for_cortex_m4f(tmp_path):
     if not sysroot.exists():
         pytest.skip("newlib headers not at /usr/lib/arm-none-eabi/include")
     model = uniform_model(7)
-    generated = generate(model, "float")
+    generated = generate(model, GenerationOptions(precision="float"))
     generated.write(tmp_path)
-    generate_selftest(model, "float", generated.functions).write(tmp_path)
+    generate_selftest(model, generated.options, generated.functions).write(tmp_path)
     for name in ("planar7.c", "planar7_selftest.c"):
         obj = tmp_path / Path(name).with_suffix(".o")
         subprocess.run(["clang", "--target=thumbv7em-none-eabihf", *fw.CPU_FLAGS, "-isystem",
@@ -175,7 +176,7 @@ def test_clang_cross_compiles_the_float_set_for_cortex_m4f(tmp_path):
 def test_two_models_link_into_one_host_program(tmp_path):
     need("gcc")
     for n in (3, 7):
-        generate(uniform_model(n), "float").write(tmp_path)
+        generate(uniform_model(n), GenerationOptions(precision="float")).write(tmp_path)
     (tmp_path / "main.c").write_text(
         '#include "planar3.h"\n#include "planar7.h"\n'
         "int main(void) { planar3_real q3[3] = {0}, g3[3]; planar7_real q7[7] = {0}, g7[7];\n"
@@ -191,10 +192,10 @@ def test_two_models_link_into_one_host_program(tmp_path):
 
 def _host_selftest(tmp_path, model, precision, params="baked", selftest_model=None):
     """Compile <prefix>.c (of `model`) with a self-test generated for `selftest_model`."""
-    generated = generate(model, precision, params=params)
+    generated = generate(model, GenerationOptions(precision=precision, params=params))
     generated.write(tmp_path)
-    selftest = generate_selftest(selftest_model or model, precision,
-                                 generate(selftest_model or model, precision, params=params).functions)
+    selftest = generate_selftest(selftest_model or model, generated.options,
+                                 generate(selftest_model or model, generated.options).functions)
     selftest.write(tmp_path)
     p = model.name
     (tmp_path / "main.c").write_text(
@@ -234,9 +235,9 @@ def test_selftest_catches_a_wrong_parameter(tmp_path, precision):
 
 def test_selftest_files_follow_the_contract_and_are_deterministic():
     model = uniform_model(3)
-    functions = generate(model, "float").functions
-    a = generate_selftest(model, "float", functions)
-    b = generate_selftest(model, "float", functions)
+    functions = generate(model, GenerationOptions(precision="float")).functions
+    a = generate_selftest(model, GenerationOptions(precision="float"), functions)
+    b = generate_selftest(model, GenerationOptions(precision="float"), functions)
     assert a.files == b.files
     source = a.files["planar3_selftest.c"]
     assert set(re.findall(r'#include\s*[<"]([^>"]+)', source)) == {"planar3_selftest.h", "stddef.h"}
@@ -274,7 +275,7 @@ def test_a_failing_selftest_fails_the_qemu_run(tmp_path):
     need("qemu-system-arm")
     model = uniform_model(3)
     other = uniform_model(3, mass=2.5)
-    planted = generate_selftest(other, "float", generate(other, "float").functions)
+    planted = generate_selftest(other, GenerationOptions(precision="float"), generate(other, GenerationOptions(precision="float")).functions)
     elf = fw.build_image([model], tmp_path, "Os", selftests={"planar3": planted})
     run = fw.run_qemu(elf)
     assert not run.passed

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import random_model, random_states
+from generator.options import GenerationOptions
 from generator.model import uniform_model
 from generator.render import generate
 from test_firmware import friction_model
@@ -43,7 +44,7 @@ def float_inputs(n, count, seed):
 @pytest.mark.parametrize("params", ["baked", "runtime"])
 def test_float_source_has_no_double_left(params):
     for model in (uniform_model(7), friction_model()):
-        files = generate(model, "float", params=params).files
+        files = generate(model, GenerationOptions(precision="float", params=params)).files
         for name in (f"{model.name}.c", f"{model.name}.h"):
             code = re.sub(r"/\*.*?\*/", "", files[name], flags=re.S)
             assert "double" not in code, name
@@ -61,10 +62,10 @@ def test_float_source_has_no_double_left(params):
 
 
 def test_header_documents_the_float_accuracy():
-    header = generate(uniform_model(3), "float").files["planar3.h"]
+    header = generate(uniform_model(3), GenerationOptions(precision="float")).files["planar3.h"]
     assert "Expected accuracy against the double build" in header
     assert "typedef float planar3_real;" in header
-    assert "Expected accuracy" not in generate(uniform_model(3), "double").files["planar3.h"]
+    assert "Expected accuracy" not in generate(uniform_model(3), GenerationOptions(precision="double")).files["planar3.h"]
 
 
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)

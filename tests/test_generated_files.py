@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from generator.options import GenerationOptions
 from generator import __version__
 from generator.build import STRICT_FLAGS, compiler
 from generator.model import uniform_model
@@ -121,7 +122,7 @@ def test_trig_calls_are_two_per_joint():
 @pytest.mark.parametrize("n,params", [(7, "runtime"), (22, "baked"), (22, "runtime")])
 def test_float_builds_have_no_double_arithmetic(tmp_path, n, params):
     """Single precision, unrolled and loop-shaped, baked and runtime parameters."""
-    generate(uniform_model(n), "float", params=params).write(tmp_path)
+    generate(uniform_model(n), GenerationOptions(precision="float", params=params)).write(tmp_path)
     subprocess.run([*compiler(), *STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion", "-Wfloat-conversion",
                     "-O1", "-c", str(tmp_path / f"planar{n}.c"), "-o", str(tmp_path / "f.o")], check=True)
     code = re.sub(r"/\*.*?\*/", "", (tmp_path / f"planar{n}.c").read_text(), flags=re.S)

@@ -11,6 +11,7 @@ import mpmath
 import numpy as np
 import pytest
 
+from generator.options import GenerationOptions
 from generator.build import compile_c
 from generator.model import uniform_model
 from generator.render import generate
@@ -19,7 +20,7 @@ DRIVER = Path(__file__).parent / "c" / "sincos_driver.c"
 
 
 def sincos(tmp_path, precision, xs):
-    generate(uniform_model(1), precision).write(tmp_path)
+    generate(uniform_model(1), GenerationOptions(precision=precision)).write(tmp_path)
     exe = compile_c([DRIVER], tmp_path / "sincos", optimise="-O2",
                     extra_flags=("-DPREFIX=planar1", '-DSOURCE="planar1.c"', f"-I{tmp_path}"))
     out = subprocess.run([str(exe)], input="".join(f"{float(x).hex()}\n" for x in xs),
@@ -61,7 +62,7 @@ def test_inline_sincos_falls_back_to_libm_outside_its_range(tmp_path):
 
 
 def test_libm_mode_calls_the_c_library(tmp_path):
-    text = generate(uniform_model(3), trig="libm").files["planar3.c"]
+    text = generate(uniform_model(3), GenerationOptions(trig="libm")).files["planar3.c"]
     assert "sincos" not in text and "cos(q[1])" in text
     text = generate(uniform_model(3)).files["planar3.c"]
     assert "planar3_sincos(q[1], " in text and not re.search(r"\b(sin|cos)\(q\[", text)

@@ -1,0 +1,172 @@
+"""The generated C API: one registry of the tape-derived functions.
+
+Each entry says what a function is called, what it reads and writes (names, shapes), what
+it computes (a method of the dynamics: derivation/planar.py or derivation/spatial) and
+how big its outputs naturally are (for the self-test's tolerances). The code builder
+(c_functions.py), the compiled ctypes wrapper (compiled.py) and the self-test
+(selftest.py) all iterate this registry, so a new function is added here and in the
+dynamics that compute it, nowhere else. `<prefix>_rk4_step` and `<prefix>_default_params`
+are written by the templates (templates/source.c.j2), not derived.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import sympy as sp
+
+# Return codes of the status-returning functions; part of the C API.
+STATUS_OK = 0
+STATUS_NOT_FINITE = 1
+STATUS_NOT_POSITIVE_DEFINITE = 2
+
+# A pivot below this fraction of its bound (max_q H_ii) is reported as "not positive
+# definite": H is then singular to working precision and qdd would be noise.
+PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**20)}
+
+STATE_INPUTS = ("q", "qd", "qdd", "tau")
+
+
+@dataclass(frozen=True)
+class Derived:
+    """What the dynamics give for one function (one variant of it)."""
+    values: dict                       # output name -> flat row-major list of tape expressions
+    guards: tuple = ()                 # (pivot, threshold): status NOT_POSITIVE_DEFINITE unless pivot > threshold
+    note: str = ""                     # appended to the summary (which variant this is)
+    vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
+    kernel: str | None = None          # that loop's name
+
+
+@dataclass(frozen=True)
+class Context:
+    """The symbols and choices a derivation needs besides the dynamics."""
+    tau: tuple
+    precision: str
+    forward_dynamics: str
+    unrolled_max_dof: int
+
+
+@dataclass(frozen=True)
+class ApiFunction:
+    name: str
+    returns: str                               # "void", "int" (a status) or "real" (a scalar)
+    inputs: tuple[str, ...]                    # state inputs read, in argument order
+    outputs: Callable                          # dynamics -> ((name, shape), ...)
+    summary: Callable                          # dynamics -> one sentence for the header
+    derive: Callable                           # (dynamics, Context) -> [Derived, ...] (variants)
+    scale: str                                 # the self-test's magnitude kind for the outputs
+    kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
+
+
+def _flat(matrix):
+    return [v for row in matrix for v in row]
+
+
+def _square(name):
+    return lambda d: ((name, (d.n, d.n)),)
+
+
+def _vector(name):
+    return lambda d: ((name, (d.n,)),)
+
+
+def _matrix(method: str, output: str, kernel: str):
+    """An O(n^2) output: unrolled, or (beyond unrolled_max_dof) per-link vectors + a loop."""
+    def derive(d, ctx):
+        if d.n <= ctx.unrolled_max_dof:
+            return [Derived({output: _flat(getattr(d, method)())})]
+        return [Derived({}, vectors=tuple(getattr(d, f"{method}_vectors")()), kernel=kernel)]
+    return derive
+
+
+def _forward_dynamics(d, ctx):
+    if ctx.forward_dynamics != "auto":
+        methods = [ctx.forward_dynamics]
+    elif d.n <= d.auto_ldlt_max_dof:
+        methods = list(d.forward_dynamics_methods)
+    else:
+        methods = [d.forward_dynamics_methods[-1]]
+    variants = []
+    for method, (qdd, pivots, thresholds) in zip(
+            methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
+        for pivot, threshold in zip(pivots, thresholds):
+            if pivot.is_Number and not pivot > threshold:
+                raise ValueError("the model's mass matrix is singular for every q: give the last "
+                                 "body a positive inertia or a centre of mass off its joint axis")
+        variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
+                                guards=tuple((p, t) for p, t in zip(pivots, thresholds) if not p.is_Number)))
+    return variants
+
+
+FORWARD_DYNAMICS_NOTES = {
+    "ldlt": "by an unrolled LDL^T solve of H",
+    "aba": "by the unrolled articulated-body algorithm, O(n)",
+}
+
+
+def _kinematics_outputs(d):
+    if d.kind == "planar":
+        return (("joints", (d.n, 2)), ("tip_pose", (3,)))
+    return (("joints", (d.n, 3)), ("tip_pose", (3, 4)))
+
+
+def _kinematics_summary(d):
+    if d.kind == "planar":
+        return ("Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
+                "base origin), m; tip_pose = (x, y, angle of the last link), m and rad.")
+    return ("Joint frame origins joints[3i..3i+2] = (x, y, z) of joint i+1 in the base frame, m; "
+            "tip_pose = the tip frame as a 3 x 4 row-major [R | p] (R its rotation, p its origin, base frame).")
+
+
+def _jacobian_summary(d):
+    if d.kind == "planar":
+        return "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd."
+    return ("Tip Jacobian, 6 x n row-major, linear rows first, at the tip frame's origin in base-frame "
+            "axes (Pinocchio's LOCAL_WORLD_ALIGNED): (v, omega) = J qd.")
+
+
+def _const(text):
+    return lambda d: text
+
+
+FUNCTIONS: tuple[ApiFunction, ...] = (
+    ApiFunction("mass_matrix", "void", ("q",), _square("H"),
+                _const("Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
+                       "(reflected rotor inertias included)."),
+                _matrix("mass_matrix", "H", "mass_matrix"), "inertia"),
+    ApiFunction("coriolis_matrix", "void", ("q", "qd"), _square("C"),
+                _const("Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
+                       "skew-symmetric."),
+                _matrix("coriolis_matrix", "C", "coriolis_matrix"), "coriolis_matrix"),
+    ApiFunction("coriolis", "void", ("q", "qd"), _vector("c"),
+                _const("Coriolis/centrifugal torques c = C(q, qd) qd, N m."),
+                lambda d, ctx: [Derived({"c": d.coriolis()})], "velocity"),
+    ApiFunction("gravity", "void", ("q",), _vector("G"),
+                _const("Gravity torques G(q) = dV/dq, N m."),
+                lambda d, ctx: [Derived({"G": d.gravity()})], "gravity"),
+    ApiFunction("friction", "void", ("qd",), _vector("F"),
+                _const("Joint friction torques F(qd) = b qd + fc sign(qd) (tanh(qd/eps) where smoothed), N m."),
+                lambda d, ctx: [Derived({"F": d.friction()})], "friction"),
+    ApiFunction("inverse_dynamics", "void", ("q", "qd", "qdd"), _vector("tau"),
+                _const("Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m."),
+                lambda d, ctx: [Derived({"tau": d.inverse_dynamics()})], "torque"),
+    ApiFunction("kinetic_energy", "real", ("q", "qd"), lambda d: (("return", ()),),
+                _const("Kinetic energy of links and rotors, J."),
+                lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy"),
+    ApiFunction("potential_energy", "real", ("q",), lambda d: (("return", ()),),
+                _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
+                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity"),
+    ApiFunction("forward_kinematics", "void", ("q",), _kinematics_outputs, _kinematics_summary,
+                lambda d, ctx: [Derived(d.forward_kinematics())], "length"),
+    ApiFunction("tip_jacobian", "void", ("q",), lambda d: (("J", (3 if d.kind == "planar" else 6, d.n)),),
+                _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length"),
+    ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
+                _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
+                _forward_dynamics, "forward"),
+)
+
+BY_NAME = {f.name: f for f in FUNCTIONS}
+
+
+def functions_for(dynamics) -> list[ApiFunction]:
+    return [f for f in FUNCTIONS if dynamics.kind in f.kinds]

@@ -1,0 +1,107 @@
+"""The planar arm's dynamics behind the API's one interface (see generator/api.py).
+
+A specialised fast path: vectors in the plane, link angles by angle addition, and the
+base-rotation-invariant quantities (H, C, C qd, tau, T) in link 1's frame. The spatial
+chain (derivation/spatial) implements the same methods.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..expression_graph import Tape
+from .arm import PlanarArm
+from .articulated_body import articulated_body_forward_dynamics
+from .coriolis import coriolis_matrix, coriolis_vectors
+from .energy import gravity, kinetic_energy, potential_energy
+from .friction import friction as joint_friction
+from .kinematics import joint_positions, tip_jacobian
+from .ldlt import ldlt_solve
+from .mass_matrix import mass_matrix, mass_matrix_diagonal
+from .newton_euler import newton_euler
+from .parameters import Parameters
+
+
+class PlanarDynamics:
+    kind = "planar"
+    forward_dynamics_methods = ("ldlt", "aba")
+    # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
+    # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
+    auto_ldlt_max_dof = 12
+
+    def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd):
+        self.tape, self.n = tape, parameters.n
+        self.q, self.qd, self.qdd = q, qd, qdd
+        # Quantities invariant under a base rotation come cheaper in link 1's frame (measured at
+        # n = 7: H 171 -> 143 ops, C 338 -> 284, C qd 184 -> 163, tau 261 -> 242, one sin/cos
+        # pair fewer); G, V and the kinematics are cheaper, or only meaningful, in the base frame.
+        self.arm = PlanarArm(tape, parameters, q)
+        self.body = PlanarArm(tape, parameters, q, frame="link1")
+        self._points, self._jacobian = joint_positions(self.arm), tip_jacobian(self.arm)
+        self._friction = joint_friction(self.arm, qd)
+        self._rigid_body_tau = newton_euler(self.body, qd, qdd)
+
+    # -- the API's quantities, each a list (matrices row-major, nested) of tape expressions --
+
+    def mass_matrix(self):
+        return mass_matrix(self.body)
+
+    def mass_matrix_vectors(self):
+        """The per-link vectors templates/kernels.j2's mass_matrix loop combines into H."""
+        body, h = self.body, self.body.h()
+        return [("r_x", [r[0] for r in body.r]), ("r_y", [r[1] for r in body.r]),
+                ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
+                ("Iz", body.composite_inertias()), ("Hd", mass_matrix_diagonal(body))]
+
+    def coriolis_matrix(self):
+        return coriolis_matrix(self.body, self.qd)
+
+    def coriolis_matrix_vectors(self):
+        """The per-link vectors templates/kernels.j2's coriolis_matrix loop combines into C."""
+        body, h = self.body, self.body.h()
+        w, hdot, A = coriolis_vectors(body, self.qd)
+        return [("r_x", [r[0] for r in body.r]), ("r_y", [r[1] for r in body.r]),
+                ("h_x", [v[0] for v in h[:-1]]), ("h_y", [v[1] for v in h[:-1]]),
+                ("hd_x", [v[0] for v in hdot[:-1]]), ("hd_y", [v[1] for v in hdot[:-1]]),
+                ("w", w), ("A", A)]
+
+    def coriolis(self):
+        return newton_euler(self.body, self.qd, [0] * self.n, gravity=False)
+
+    def gravity(self):
+        return gravity(self.arm)
+
+    def friction(self):
+        return self._friction
+
+    def inverse_dynamics(self):
+        return [self.tape.define(t + f) for t, f in zip(self._rigid_body_tau, self._friction)]
+
+    def kinetic_energy(self):
+        return kinetic_energy(self.body, self.qd)
+
+    def potential_energy(self):
+        return potential_energy(self.arm)
+
+    def forward_kinematics(self):
+        """joints: (x, y) of joints 1..n; tip_pose: (x, y, angle of the last link)."""
+        points = self._points
+        return {"joints": [c for o in points[:self.n] for c in o],
+                "tip_pose": [points[self.n][0], points[self.n][1], self.tape.define(sp.Add(*self.q))]}
+
+    def tip_jacobian(self):
+        return [v for row in self._jacobian for v in row]
+
+    def forward_dynamics(self, tau, methods, tolerance):
+        """[(qdd, pivots, thresholds)] per method: pivot i belongs to joint i and must exceed
+        threshold i (tolerance times the largest H_ii over q, a parameter-only bound)."""
+        n, d = self.n, self.tape.define
+        bias = newton_euler(self.body, self.qd, [0] * n)
+        drive = [d(tau[i] - self._friction[i]) for i in range(n)]   # torque left after friction
+        # parameter-only, so defined ahead of the pivots they are checked against
+        thresholds = [d(tolerance * b) for b in self.arm.diagonal_bounds()]
+        solvers = {
+            "ldlt": lambda: ldlt_solve(self.tape, mass_matrix(self.body),
+                                       [drive[i] - bias[i] for i in range(n)]),
+            "aba": lambda: articulated_body_forward_dynamics(self.arm, self.qd, drive),
+        }
+        return [(*solvers[m](), thresholds) for m in methods]
