@@ -14,7 +14,9 @@ import sympy as sp
 from .api import STATE_INPUTS, Context, functions_for
 from .c_printer import DynamicsCPrinter, count_operations
 from .derivation.parameters import numeric_parameters, runtime_parameters
+from .chain import ChainModel
 from .derivation.planar import PlanarDynamics
+from .derivation.spatial.dynamics import SpatialDynamics
 from .expression_graph import Tape
 from .model import RobotModel
 from .options import GenerationOptions
@@ -158,6 +160,8 @@ def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
     if isinstance(model, RobotModel):
         parameters = runtime_parameters(n) if options.runtime_params else numeric_parameters(model)
         return PlanarDynamics(tape, parameters, q, qd, qdd)
+    if isinstance(model, ChainModel):
+        return SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
     raise TypeError(f"no dynamics for {type(model).__name__}")
 
 

@@ -6,6 +6,7 @@ generated code and each engine can be compared call for call.
 from __future__ import annotations
 
 import ctypes
+import math
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ import numpy as np
 from .build import compile_c
 from .model import RobotModel
 from .options import GenerationOptions
-from .render import default_params, generate
+from .render import generate, parameter_layout
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -51,7 +52,7 @@ class CompiledArm:
         p = model.name
         self._params = None
         if options.runtime_params:
-            fields = [(name, self._c * len(values)) for name, values in default_params(model)]
+            fields = [(name, self._c * math.prod(shape)) for name, shape, _, _ in parameter_layout(model)]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
             self.set_parameters(model)
         for f in functions:
@@ -99,7 +100,7 @@ class CompiledArm:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
-        for name, values in default_params(model):
+        for name, _, values, _ in parameter_layout(model):
             getattr(self._params, name)[:] = values
         self.model = model
 

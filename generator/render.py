@@ -13,6 +13,8 @@ from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .c_functions import CFunction, build_functions
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
+from .derivation.parameters import runtime_layout as planar_layout
+from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
@@ -66,12 +68,29 @@ def environment(precision: str) -> jinja2.Environment:
     return env
 
 
-def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
-    """The <prefix>_params fields in struct order, with the model's values."""
-    per_link = ["length", "mass", "com", "inertia", "armature", "viscous_friction",
-                "coulomb_friction", "coulomb_smoothing"]
-    fields = [(name, [getattr(link, name) for link in model.links]) for name in per_link]
-    return fields + [("gravity", list(model.gravity))]
+def parameter_layout(model):
+    """The <prefix>_params fields: (name, shape, flat values with the model's numbers, comment)."""
+    if isinstance(model, RobotModel):
+        return planar_layout(model)
+    return spatial_layout(model)
+
+
+def default_params(model) -> list[tuple[str, float]]:
+    """(lvalue after p->, value) for <prefix>_default_params, in struct order."""
+    out = []
+    for name, shape, values, _ in parameter_layout(model):
+        for k, v in enumerate(values):
+            index = f"[{k}]" if len(shape) == 1 else f"[{k // shape[1]}][{k % shape[1]}]"
+            out.append((name + index, v))
+    return out
+
+
+def params_struct(model, prefix: str) -> list[tuple[str, str]]:
+    """(declaration, comment) of each <prefix>_params field, declarations padded to one width."""
+    decls = [(f"{prefix}_real {name}" + "".join(f"[{d}]" for d in shape) + ";", comment)
+             for name, shape, _, comment in parameter_layout(model)]
+    width = max(len(d) for d, _ in decls)
+    return [(d.ljust(width), c) for d, c in decls]
 
 
 def generate(model: RobotModel, options: GenerationOptions = GenerationOptions(),
@@ -92,6 +111,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
+        params_struct=params_struct(model, prefix), kind="planar" if isinstance(model, RobotModel) else "spatial",
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)

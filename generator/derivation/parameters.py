@@ -71,3 +71,15 @@ def runtime_parameters(n: int) -> Parameters:
         armature=per_joint("armature"), viscous=per_joint("viscous_friction"),
         coulomb=per_joint("coulomb_friction"), smoothing=per_joint("coulomb_smoothing"),
     )
+
+
+def runtime_layout(model: RobotModel):
+    """The <prefix>_params fields in struct order: (name, shape, flat values, comment); the
+    names are runtime_parameters' symbols."""
+    n = model.n
+    per_link = [("length", "m, joint i to joint i+1"), ("mass", "kg"), ("com", "m from joint i along the link"),
+                ("inertia", "kg m^2 about the com"), ("armature", "kg m^2, reflected rotor inertia N^2 I_m"),
+                ("viscous_friction", "N m s/rad"), ("coulomb_friction", "N m"),
+                ("coulomb_smoothing", "rad/s; > 0: tanh(qd/eps) for sign(qd)")]
+    fields = [(name, (n,), [getattr(link, name) for link in model.links], comment) for name, comment in per_link]
+    return fields + [("gravity", (3,), list(model.gravity), "m/s^2, base frame (gravity[2] does no work)")]

@@ -37,7 +37,7 @@ class PlanarDynamics:
         self.arm = PlanarArm(tape, parameters, q)
         self.body = PlanarArm(tape, parameters, q, frame="link1")
         self._points, self._jacobian = joint_positions(self.arm), tip_jacobian(self.arm)
-        self._friction = joint_friction(self.arm, qd)
+        self._friction = joint_friction(tape, parameters, qd)
         self._rigid_body_tau = newton_euler(self.body, qd, qdd)
 
     # -- the API's quantities, each a list (matrices row-major, nested) of tape expressions --

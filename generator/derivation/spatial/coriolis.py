@@ -1,0 +1,48 @@
+"""The Christoffel-symbol Coriolis matrix of a spatial chain, O(n^2).
+
+With p(q, qd) = H(q) qd the joint-space momentum (an O(n) recursion) and P = dp/dq at
+fixed qd, the Christoffel symbols sum to
+
+  C = (Hdot + P - P^T) / 2,   Hdot = sum_k dH/dq_k qd_k,
+
+so Hdot - 2C = P^T - P is skew-symmetric by construction. Hdot is one forward-mode
+tangent of the mass-matrix program along q' = qd, P is n tangents of the momentum program
+(derivation/forward_mode.py): O(n^2) operations in all.
+"""
+from __future__ import annotations
+
+from ..forward_mode import ForwardMode
+from .energy import link_velocities
+from .frames import SpatialChain, add, cross, scale, symmetric_times
+
+
+def momentum(chain: SpatialChain, qd):
+    """p = H(q) qd: each joint's share of the momentum of the bodies beyond it."""
+    d, p, n = chain.tape.define, chain.params, chain.n
+    velocities = link_velocities(chain, qd)
+    out = [None] * n
+    L_next = P_next = None
+    for i in reversed(range(n)):
+        w, v = velocities[i]
+        m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
+        L = add(symmetric_times(I, w), cross(h, v))        # angular momentum about o_i
+        P = add(scale(m, v), cross(w, h))                   # linear momentum
+        if L_next is not None:
+            Pc = chain.to_parent(i + 1, P_next)
+            L = add(L, chain.to_parent(i + 1, L_next), cross(chain.offset(i + 1), Pc))
+            P = add(P, Pc)
+        L, P = chain.define(L), chain.define(P)
+        along = L[2] if chain.joints[i].kind == "revolute" else P[2]
+        out[i] = d(along + p.armature[i] * qd[i])
+        L_next, P_next = L, P
+    return out
+
+
+def coriolis_matrix(chain: SpatialChain, H, qd):
+    d, n, q = chain.tape.define, chain.n, chain.q
+    forward = ForwardMode(chain.tape)
+    flat = [H[i][j] for i in range(n) for j in range(n)]
+    Hdot = forward.tangents(flat, {q[k]: qd[k] for k in range(n)}, key="dt")
+    p = momentum(chain, qd)
+    P = [forward.tangents(p, {q[j]: 1}, key=("dq", j)) for j in range(n)]    # P[j][i] = dp_i/dq_j
+    return [[d((Hdot[i * n + j] + P[j][i] - P[i][j]) / 2) for j in range(n)] for i in range(n)]

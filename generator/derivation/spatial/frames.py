@@ -1,0 +1,235 @@
+"""A spatial chain on the tape: z-aligned joint frames, constant placements, parameters.
+
+Frames. The file's joint frame i has its axis a_i anywhere; the derivation uses instead
+frame i turned by a constant rotation A_i with A_i z = a_i (a signed permutation when a_i
+is a coordinate axis, so exact), so every joint moves about or along its own z:
+
+  x_(i-1) = E_i J_i(q_i) x_i + p_i,   E_i = R_origin,i A_i (in frame i-1's aligned axes),
+
+J_i = Rz(q_i) for a revolute joint; a prismatic one adds q_i z to the offset. A body's
+centre of mass and inertia, given in the file's frame, are turned by A_i^T, and so is the
+next joint's placement, which makes every frame's origin the file's joint origin.
+
+Parameters follow Khalil and Kleinfinger's link-frame Newton-Euler: per body the mass m,
+the first moment h = m c and the inertia I about the frame origin, so no CoM transform
+appears in the recursions, and the dynamics are linear in them (the regressor's set).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from ...chain import ChainModel
+from ...expression_graph import Tape
+from ..parameters import exact
+from .joints import JOINT_MODELS
+
+# A rotation entry this close to 0 or +-1 is taken as exact: double rounding of
+# cos(pi/2) leaves 6e-17; a value like cos(1.57079632679) = 4.9e-12 is kept as it is.
+EXACT_ENTRY_TOLERANCE = 1e-15
+
+
+def _exact_entry(x: float):
+    for value in (0, 1, -1):
+        if abs(x - value) <= EXACT_ENTRY_TOLERANCE:
+            return sp.Integer(value)
+    return exact(x)
+
+
+def axis_alignment(axis) -> np.ndarray:
+    """A rotation A with A z = axis: a signed permutation for a coordinate axis, otherwise
+    the shortest rotation taking z to the axis."""
+    a = np.asarray(axis, dtype=float)
+    k = int(np.argmax(np.abs(a)))
+    if np.count_nonzero(np.abs(a) > EXACT_ENTRY_TOLERANCE) == 1:
+        sign = 1.0 if a[k] > 0 else -1.0
+        # z -> sign e_k, completed cyclically: (x, y, z) -> (e_{k+1}, e_{k+2}, e_k)
+        A = np.zeros((3, 3))
+        A[(k + 1) % 3, 0] = 1.0
+        A[(k + 2) % 3, 1] = sign
+        A[k, 2] = sign
+        return A
+    z = np.array([0.0, 0.0, 1.0])
+    v, c = np.cross(z, a), float(np.dot(z, a))
+    if c < -1 + 1e-12:          # opposite: half a turn about x
+        return np.diag([1.0, -1.0, -1.0])
+    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
+    return np.eye(3) + vx + vx @ vx / (1 + c)
+
+
+@dataclass(frozen=True)
+class SpatialParameters:
+    """Per body, in its aligned frame: mass, first moment m c and the inertia about the frame
+    origin (xx, xy, xz, yy, yz, zz); per joint the armature and friction; base-frame gravity."""
+    mass: tuple
+    first_moment: tuple
+    inertia: tuple
+    gravity: tuple
+    armature: tuple
+    viscous: tuple
+    coulomb: tuple
+    smoothing: tuple
+
+    @property
+    def n(self) -> int:
+        return len(self.mass)
+
+
+def _shifted_inertia(m, c, Ic):
+    """Inertia about the frame origin from the one about the CoM c (parallel axes)."""
+    (xx, xy, xz, yy, yz, zz), (x, y, z) = Ic, c
+    return (xx + m * (y * y + z * z), xy - m * x * y, xz - m * x * z,
+            yy + m * (x * x + z * z), yz - m * y * z, zz + m * (x * x + y * y))
+
+
+def _turned_body(A, m, com, inertia):
+    """(first moment, inertia about the origin) in the aligned frame: c -> A^T c, I -> A^T I A."""
+    At = A.T
+    c = [sp.Add(*(At[i, k] * com[k] for k in range(3))) for i in range(3)]
+    xx, xy, xz, yy, yz, zz = inertia
+    Im = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+    It = At * Im * A
+    Ic = (It[0, 0], It[0, 1], It[0, 2], It[1, 1], It[1, 2], It[2, 2])
+    return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
+
+
+class SpatialChain:
+    """The chain's constant placements (exact), joint models and parameters on a tape."""
+
+    def __init__(self, tape: Tape, model: ChainModel, q, runtime: bool = False):
+        self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
+        self.alignment = [axis_alignment(j.axis) for j in model.joints]
+        self.E, self.p = [], []          # placement of aligned frame i in aligned frame i-1
+        previous = np.eye(3)             # A_(i-1): the base frame is not turned
+        for j, A in zip(model.joints, self.alignment):
+            R = previous.T @ np.array(j.origin.matrix(), dtype=float) @ A
+            t = previous.T @ np.array(j.origin.translation, dtype=float)
+            self.E.append(sp.Matrix(3, 3, [_exact_entry(x) for x in R.reshape(-1)]))
+            self.p.append(tuple(_exact_entry(x) for x in t))
+            previous = A
+        tip = model.tip
+        self.tip_E = sp.Matrix(3, 3, [_exact_entry(x) for x in
+                                      (previous.T @ np.array(tip.matrix(), dtype=float)).reshape(-1)])
+        self.tip_p = tuple(_exact_entry(x) for x in previous.T @ np.array(tip.translation, dtype=float))
+        self.joints = [JOINT_MODELS[j.type](tape, qi) for j, qi in zip(model.joints, self.q)]
+        self.params = runtime_parameters(self) if runtime else numeric_parameters(self)
+
+    def A_exact(self, i):
+        return sp.Matrix(3, 3, [_exact_entry(x) for x in self.alignment[i].reshape(-1)])
+
+    # -- vectors between frames (tuples of tape symbols) --
+
+    def define(self, v):
+        return tuple(self.tape.define(x) for x in v)
+
+    def to_child(self, i, v):
+        """A free vector given in frame i-1, in frame i."""
+        E = self.E[i]
+        w = [sp.Add(*(E[k, r] * v[k] for k in range(3))) for r in range(3)]    # E^T v
+        return self.define(self.joints[i].to_child(w))
+
+    def to_parent(self, i, v):
+        """A free vector given in frame i, in frame i-1."""
+        w = self.joints[i].to_parent(v)
+        E = self.E[i]
+        return self.define(sp.Add(*(E[r, k] * w[k] for k in range(3))) for r in range(3))
+
+    def offset(self, i):
+        """Frame i's origin in frame i-1 (q-dependent for a prismatic joint)."""
+        slide = self.joints[i].slide()
+        if slide == (0, 0, 0):
+            return self.p[i]
+        E = self.E[i]
+        return self.define(self.p[i][r] + E[r, 2] * slide[2] for r in range(3))
+
+    def symmetric_to_parent(self, i, S):
+        """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i."""
+        T = self.joints[i].symmetric_to_parent(S)
+        xx, xy, xz, yy, yz, zz = T
+        M = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        E = self.E[i]
+        R = E * M * E.T
+        return self.define((R[0, 0], R[0, 1], R[0, 2], R[1, 1], R[1, 2], R[2, 2]))
+
+
+def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
+    """The model's numbers as exact rationals, turned into the aligned frames."""
+    masses, moments, inertias = [], [], []
+    for i, j in enumerate(chain.model.joints):
+        m = exact(j.body.mass)
+        h, I = _turned_body(chain.A_exact(i), m, [exact(c) for c in j.body.com],
+                            [exact(v) for v in j.body.inertia])
+        masses.append(m)
+        moments.append(tuple(h))
+        inertias.append(I)
+    joints = chain.model.joints
+    return SpatialParameters(
+        mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
+        gravity=tuple(exact(g) for g in chain.model.gravity),
+        armature=tuple(exact(j.armature) for j in joints),
+        viscous=tuple(exact(j.viscous_friction) for j in joints),
+        coulomb=tuple(exact(j.coulomb_friction) for j in joints),
+        smoothing=tuple(exact(j.coulomb_smoothing) for j in joints))
+
+
+def runtime_layout(model: ChainModel):
+    """The <prefix>_params fields in struct order: (name, shape, flat values, comment)."""
+    joints, n = model.joints, model.n
+    per_joint = lambda key: [getattr(j, key) for j in joints]
+    return [
+        ("mass", (n,), [j.body.mass for j in joints], "kg"),
+        ("com", (n, 3), [c for j in joints for c in j.body.com], "m, centre of mass in the body's frame (the file's link frame)"),
+        ("inertia", (n, 6), [v for j in joints for v in j.body.inertia],
+         "kg m^2 about the centre of mass, body frame axes: ixx, ixy, ixz, iyy, iyz, izz"),
+        ("armature", (n,), per_joint("armature"), "kg m^2 (kg), reflected rotor inertia N^2 I_m"),
+        ("viscous_friction", (n,), per_joint("viscous_friction"), "N m s/rad (N s/m)"),
+        ("coulomb_friction", (n,), per_joint("coulomb_friction"), "N m (N)"),
+        ("coulomb_smoothing", (n,), per_joint("coulomb_smoothing"), "rad/s (m/s); > 0: tanh(qd/eps) for sign(qd)"),
+        ("gravity", (3,), list(model.gravity), "m/s^2, base frame"),
+    ]
+
+
+def runtime_parameters(chain: SpatialChain) -> SpatialParameters:
+    """Parameters read at run time from `const <prefix>_params *p`: per body the mass, the
+    CoM and the inertia about it in the file's body frame (as in the URDF), turned and
+    shifted here on the tape (parameter-only work, a few dozen operations per body)."""
+    d, n = chain.tape.define, chain.n
+    field = lambda name, *index: sp.Symbol(f"p->{name}" + "".join(f"[{k}]" for k in index), real=True)
+    masses, moments, inertias = [], [], []
+    for i in range(n):
+        m = field("mass", i)
+        h, I = _turned_body(chain.A_exact(i), m, [field("com", i, k) for k in range(3)],
+                            [field("inertia", i, k) for k in range(6)])
+        masses.append(m)
+        moments.append(tuple(d(x) for x in h))
+        inertias.append(tuple(d(x) for x in I))
+    per_joint = lambda name: tuple(field(name, i) for i in range(n))
+    return SpatialParameters(
+        mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
+        gravity=tuple(field("gravity", k) for k in range(3)), armature=per_joint("armature"),
+        viscous=per_joint("viscous_friction"), coulomb=per_joint("coulomb_friction"),
+        smoothing=per_joint("coulomb_smoothing"))
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def add(*vectors):
+    return tuple(sp.Add(*(v[k] for v in vectors)) for k in range(3))
+
+
+def scale(s, v):
+    return tuple(s * x for x in v)
+
+
+def symmetric_times(S, v):
+    xx, xy, xz, yy, yz, zz = S
+    return (xx * v[0] + xy * v[1] + xz * v[2], xy * v[0] + yy * v[1] + yz * v[2],
+            xz * v[0] + yz * v[1] + zz * v[2])

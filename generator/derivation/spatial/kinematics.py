@@ -1,0 +1,53 @@
+"""Forward kinematics (joint frame origins, the tip frame) and the tip Jacobian, base frame.
+
+R_i = R_(i-1) E_i J_i(q_i), o_i = o_(i-1) + R_(i-1) p_i (+ the prismatic slide); the tip is
+(R_(n-1) E_tip, o_(n-1) + R_(n-1) p_tip). Jacobian column i at the tip, base axes
+(Pinocchio's LOCAL_WORLD_ALIGNED): z_i = R_i e_z, (z_i x (p_tip - o_i), z_i) for a revolute
+joint, (z_i, 0) for a prismatic one.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from .frames import SpatialChain, cross
+
+
+def frames(chain: SpatialChain):
+    """[(R_i rows, o_i)] for every body frame, then the tip's."""
+    d = chain.tape.define
+    R = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+    o = (0, 0, 0)
+    out = []
+    for i, joint in enumerate(chain.joints):
+        t = chain.offset(i)
+        o = tuple(d(o[r] + sum((R[r][k] * t[k] for k in range(3)), 0)) for r in range(3))
+        E = chain.E[i]
+        RE = [[sp.Add(*(R[r][k] * E[k, c] for k in range(3))) for c in range(3)] for r in range(3)]
+        # rows of R E J: each row v^T J = (J^T v)^T
+        R = tuple(tuple(d(x) for x in joint.to_child(row)) for row in RE)
+        out.append((R, o))
+    E, t = chain.tip_E, chain.tip_p
+    tip_o = tuple(d(o[r] + sum((R[r][k] * t[k] for k in range(3)), 0)) for r in range(3))
+    tip_R = tuple(tuple(d(sum((R[r][k] * E[k, c] for k in range(3)), 0)) for c in range(3)) for r in range(3))
+    return out, (tip_R, tip_o)
+
+
+def forward_kinematics(chain: SpatialChain):
+    bodies, (tip_R, tip_o) = frames(chain)
+    return {"joints": [c for _, o in bodies for c in o],
+            "tip_pose": [v for r in range(3) for v in (*tip_R[r], tip_o[r])]}
+
+
+def tip_jacobian(chain: SpatialChain):
+    """6 x n, row-major, linear rows first."""
+    d, n = chain.tape.define, chain.n
+    bodies, (_, tip) = frames(chain)
+    columns = []
+    for (R, o), joint in zip(bodies, chain.joints):
+        z = (R[0][2], R[1][2], R[2][2])
+        if joint.kind == "revolute":
+            lever = tuple(d(tip[k] - o[k]) for k in range(3))
+            columns.append(tuple(d(x) for x in cross(z, lever)) + z)
+        else:
+            columns.append(z + (0, 0, 0))
+    return [columns[i][row] for row in range(6) for i in range(n)]

@@ -1,0 +1,64 @@
+"""The mass matrix by the composite-rigid-body algorithm in link frames, O(n^2).
+
+Composite body i (bodies i..n-1) has mass M_i, first moment hc_i and inertia Ic_i about
+frame i's origin; moving a composite from frame i+1 into frame i (x_i = R x_(i+1) + t):
+
+  hc' = R hc + M t,   Ic' = R Ic R^T + M (|t|^2 1 - t t^T) + 2 (t . R hc) 1 - t (R hc)^T - (R hc) t^T
+
+Column i: the force F = Ic_i S_i (revolute about z: moment I z, force z x hc; prismatic:
+moment hc x z, force M z) gives H_ii = S_i . F, then travels to each ancestor j as a
+force (f' = R f, n' = R n + t x f') with H_ji = S_j . F there.
+"""
+from __future__ import annotations
+
+from .frames import SpatialChain, add, cross, dot, scale
+
+
+def composite_bodies(chain: SpatialChain):
+    """[(M_i, hc_i, Ic_i)] in frame i, tip to base."""
+    d, p, n = chain.tape.define, chain.params, chain.n
+    out = [None] * n
+    M_next = None
+    for i in reversed(range(n)):
+        M, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
+        if M_next is not None:
+            t = chain.offset(i + 1)
+            hr = chain.to_parent(i + 1, hc_next)
+            Ir = chain.symmetric_to_parent(i + 1, Ic_next)
+            th = d(dot(t, hr))
+            tt = (t[0] * t[0], t[0] * t[1], t[0] * t[2], t[1] * t[1], t[1] * t[2], t[2] * t[2])
+            rows = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+            shift = []
+            for k, (r, c) in enumerate(rows):
+                diagonal = r == c
+                shift.append(M_next * ((t[0] ** 2 + t[1] ** 2 + t[2] ** 2 if diagonal else 0) - tt[k])
+                             + (2 * th if diagonal else 0) - t[r] * hr[c] - hr[r] * t[c])
+            I = tuple(d(I[k] + Ir[k] + shift[k]) for k in range(6))
+            h = chain.define(add(h, hr, scale(M_next, t)))
+            M = d(M + M_next)
+        out[i] = (M, h, I)
+        M_next, hc_next, Ic_next = M, h, I
+    return out
+
+
+def joint_force(kind, M, h, I):
+    """(moment, force) of S_i applied to a composite (M, h, I) in the joint's frame."""
+    if kind == "revolute":
+        return (I[2], I[4], I[5]), (-h[1], h[0], 0)
+    return cross(h, (0, 0, 1)), (0, 0, M)
+
+
+def mass_matrix(chain: SpatialChain):
+    """n x n nested list (symmetric), reflected rotor inertias on the diagonal."""
+    d, n = chain.tape.define, chain.n
+    composite = composite_bodies(chain)
+    H = [[None] * n for _ in range(n)]
+    for i in range(n):
+        kind = chain.joints[i].kind
+        moment, force = joint_force(kind, *composite[i])
+        H[i][i] = d((moment[2] if kind == "revolute" else force[2]) + chain.params.armature[i])
+        for j in reversed(range(i)):
+            force = chain.to_parent(j + 1, force)
+            moment = chain.define(add(chain.to_parent(j + 1, moment), cross(chain.offset(j + 1), force)))
+            H[i][j] = H[j][i] = moment[2] if chain.joints[j].kind == "revolute" else force[2]
+    return H

@@ -1,0 +1,78 @@
+"""Joint torques by the recursive Newton-Euler equations in link frames, O(n).
+
+Khalil and Kleinfinger's form: with first moments h = m c and inertias I about each frame's
+origin, no centre-of-mass transform appears. Forward pass, frame by frame (gravity enters
+as the base acceleration -g):
+
+  w_i  = J^T E^T w_(i-1) (+ qd_i z),   wd_i = J^T E^T wd_(i-1) (+ qdd_i z + (J^T E^T w_(i-1)) x qd_i z)
+  a_i  = J^T E^T (a_(i-1) + U_(i-1) p_i)   (+ 2 w_i x qd_i z + qdd_i z for a prismatic joint)
+  U_i  = [wd_i x] + [w_i x]^2
+  F_i  = m_i a_i + U_i h_i,   N_i = I_i wd_i + w_i x (I_i w_i) + h_i x a_i
+
+backward pass: f_i = F_i + E J f_(i+1), n_i = N_i + E J n_(i+1) + p_(i+1) x (E J f_(i+1)),
+tau_i = z . n_i (revolute) or z . f_i (prismatic), plus the rotor's armature qdd_i.
+"""
+from __future__ import annotations
+
+from .frames import SpatialChain, add, cross, scale, symmetric_times
+
+
+def _U(d, w, wd):
+    """[wd x] + [w x]^2 as a row-major 3 x 3 (zero for a body at rest)."""
+    wx, wy, wz = w
+    xy, xz, yz = d(wx * wy), d(wx * wz), d(wy * wz)
+    xx, yy, zz = d(wx * wx), d(wy * wy), d(wz * wz)
+    return ((d(-(yy + zz)), d(xy - wd[2]), d(xz + wd[1])),
+            (d(xy + wd[2]), d(-(xx + zz)), d(yz - wd[0])),
+            (d(xz - wd[1]), d(yz + wd[0]), d(-(xx + yy))))
+
+
+def _times(U, v):
+    return tuple(sum((U[r][k] * v[k] for k in range(3)), 0) for r in range(3))
+
+
+def link_accelerations(chain: SpatialChain, qd, qdd, gravity=True):
+    """Per link (w, wd, a, U): angular velocity and acceleration, origin acceleration."""
+    d, p = chain.tape.define, chain.params
+    zero = (0, 0, 0)
+    w_p, wd_p = zero, zero
+    a_p = tuple(-g for g in p.gravity) if gravity else zero
+    U_p = None
+    out = []
+    for i, joint in enumerate(chain.joints):
+        t = chain.offset(i)
+        a_at = a_p if U_p is None else add(a_p, _times(U_p, t))
+        a = chain.to_child(i, chain.define(a_at))
+        w_in, wd_in = chain.to_child(i, w_p), chain.to_child(i, wd_p)
+        if joint.kind == "revolute":
+            w = (w_in[0], w_in[1], d(w_in[2] + qd[i]))
+            wd = (d(wd_in[0] + w_in[1] * qd[i]), d(wd_in[1] - w_in[0] * qd[i]), d(wd_in[2] + qdd[i]))
+        else:
+            w, wd = w_in, wd_in
+            a = (d(a[0] + 2 * w[1] * qd[i]), d(a[1] - 2 * w[0] * qd[i]), d(a[2] + qdd[i]))
+        U = _U(d, w, wd)
+        out.append((w, wd, a, U))
+        w_p, wd_p, a_p, U_p = w, wd, a, U
+    return out
+
+
+def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
+    """tau = H qdd + C qd (+ G with gravity), rotor armature included, O(n)."""
+    d, p, n = chain.tape.define, chain.params, chain.n
+    motion = link_accelerations(chain, qd, qdd, gravity)
+    tau = [None] * n
+    f_next = n_next = None
+    for i in reversed(range(n)):
+        w, wd, a, U = motion[i]
+        m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
+        f = add(scale(m, a), _times(U, h))
+        nn = add(symmetric_times(I, wd), cross(w, chain.define(symmetric_times(I, w))), cross(h, a))
+        if f_next is not None:
+            fc = chain.to_parent(i + 1, f_next)
+            f = add(f, fc)
+            nn = add(nn, chain.to_parent(i + 1, n_next), cross(chain.offset(i + 1), fc))
+        f, nn = chain.define(f), chain.define(nn)
+        along = nn[2] if chain.joints[i].kind == "revolute" else f[2]
+        tau[i] = d(along + p.armature[i] * qdd[i])
+        f_next, n_next = f, nn
+    return tau
