@@ -56,6 +56,33 @@ class Transform:
                   for i in range(3))
         return Transform(rot, t)
 
+    def inverse(self) -> "Transform":
+        """The placement of the parent in the child: x_child = R^T (x_parent - t)."""
+        r = self.matrix()
+        rot = tuple(r[j][i] for i in range(3) for j in range(3))
+        t = tuple(-sum(r[k][i] * self.translation[k] for k in range(3)) for i in range(3))
+        return Transform(rot, t)
+
+    def apply(self, point) -> tuple[float, float, float]:
+        """x_parent of a point given in the child frame."""
+        r = self.matrix()
+        return tuple(sum(r[i][k] * point[k] for k in range(3)) + self.translation[i] for i in range(3))
+
+
+def transform_from(rotation, translation=(0.0, 0.0, 0.0)) -> Transform:
+    """A Transform from a 3x3 rotation (nested rows or array) and a translation, entries snapped."""
+    return Transform(tuple(snap(float(rotation[i][j])) for i in range(3) for j in range(3)),
+                     tuple(float(c) for c in translation))
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
+    """URDF's fixed-axis roll-pitch-yaw, R = Rz(yaw) Ry(pitch) Rx(roll), row-major, snapped."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return tuple(snap(v) for v in (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+                                   sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+                                   -sp, cp * sr, cp * cr))
+
 
 @dataclass(frozen=True)
 class RigidBody:
@@ -69,6 +96,44 @@ class RigidBody:
     def inertia_matrix(self):
         xx, xy, xz, yy, yz, zz = self.inertia
         return [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]
+
+    def is_empty(self) -> bool:
+        """No mass and no inertia: merging it changes nothing (URDF's massless frames)."""
+        return self.mass == 0 and not any(self.inertia)
+
+    def expressed_in(self, placement: Transform) -> "RigidBody":
+        """This body, given in a frame placed at `placement` in another frame, in that other
+        frame: com' = R com + t, I' = R I R^T (still about the CoM)."""
+        if placement.rotation == IDENTITY_ROTATION:
+            inertia = self.inertia       # exact: no rounding for the common unrotated case
+        else:
+            r, i3 = placement.matrix(), self.inertia_matrix()
+            ri = [[sum(r[a][k] * i3[k][b] for k in range(3)) for b in range(3)] for a in range(3)]
+            full = [[sum(ri[a][k] * r[b][k] for k in range(3)) for b in range(3)] for a in range(3)]
+            inertia = (full[0][0], full[0][1], full[0][2], full[1][1], full[1][2], full[2][2])
+        return RigidBody(self.mass, placement.apply(self.com), inertia)
+
+
+def combine_bodies(a: RigidBody, b: RigidBody) -> RigidBody:
+    """Two bodies given in the same frame as one rigid body: masses add, the CoM is the mass
+    average, each inertia moves to the common CoM by the parallel-axis theorem. An empty body
+    (no mass, no inertia) leaves the other one exactly as it was."""
+    if b.is_empty():
+        return a
+    if a.is_empty():
+        return b
+    mass = a.mass + b.mass
+    if mass > 0:
+        com = tuple((a.mass * ca + b.mass * cb) / mass for ca, cb in zip(a.com, b.com))
+    else:                                # massless inertias: the CoM does not matter
+        com = a.com
+    total = [0.0] * 6
+    for body in (a, b):
+        d = [c - c0 for c, c0 in zip(body.com, com)]
+        dd = d[0] ** 2 + d[1] ** 2 + d[2] ** 2
+        shift = (dd - d[0] * d[0], -d[0] * d[1], -d[0] * d[2], dd - d[1] * d[1], -d[1] * d[2], dd - d[2] * d[2])
+        total = [t + i + body.mass * s for t, i, s in zip(total, body.inertia, shift)]
+    return RigidBody(mass, com, tuple(total))
 
 
 @dataclass(frozen=True)

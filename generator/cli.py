@@ -17,7 +17,7 @@ from . import __version__
 from .build import BuildError, compile_harness, harness_command
 from .c_functions import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, TRIG_MODES
 from .c_printer import PRECISIONS
-from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
 from .render import generate, write_files
 
 EXIT_USAGE = 2
@@ -41,7 +41,7 @@ def _model_from_args(args):
         if args.model is not None:
             if args.links is not None:
                 raise UsageError("give either --links or --model, not both")
-            model = load_model(args.model, max_links=max_links)
+            model = load_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes)
         else:
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
             model = uniform_model(n, max_links=max_links)
@@ -136,6 +136,8 @@ def parser() -> argparse.ArgumentParser:
                             "with fewer operations (default)")
         p.add_argument("--max-links", type=int, default=MAX_LINKS,
                        help=f"refuse models above this many links (default {MAX_LINKS})")
+        p.add_argument("--max-file-bytes", type=int, default=MAX_FILE_BYTES,
+                       help=f"refuse model files larger than this (default {MAX_FILE_BYTES})")
 
     g = sub.add_parser("generate", help="derive the dynamics and write the C files")
     model_options(g)
@@ -167,6 +169,8 @@ def _analysis_model_options(p):
                    help="arithmetic of the generated C (default double)")
     p.add_argument("--max-links", type=int, default=MAX_LINKS,
                    help=f"refuse models above this many links (default {MAX_LINKS})")
+    p.add_argument("--max-file-bytes", type=int, default=MAX_FILE_BYTES,
+                   help=f"refuse model files larger than this (default {MAX_FILE_BYTES})")
     p.add_argument("--build", default="build", help="directory for binaries and outputs (default build)")
 
 

@@ -24,6 +24,10 @@ MAX_LINKS = 200
 # and small enough that no derived constant overflows even single precision at MAX_LINKS.
 MAX_MAGNITUDE = 1e9
 
+# Model files above this size are refused unless the caller raises it (max_bytes,
+# --max-file-bytes): real descriptions are kilobytes, and a wrong path must not read gigabytes.
+MAX_FILE_BYTES = 1 << 20
+
 DEFAULT_LENGTH = 1.0
 DEFAULT_MASS = 2.0
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)
@@ -218,21 +222,14 @@ def model_from_dict(data: dict, *, source: str = "", max_links: int = MAX_LINKS)
     return validate(RobotModel(name=name, links=tuple(links), gravity=gravity, source=source))
 
 
-def load_model(path: str | Path, *, max_links: int = MAX_LINKS) -> RobotModel:
-    """Read a TOML model file; every failure is a ModelError with the file named."""
+def load_model(path: str | Path, *, max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> RobotModel:
+    """Read a TOML model file; every failure is a ModelError with the file named.
+
+    The file is read by generator.source_file (a regular file of at most `max_bytes`, UTF-8
+    with an optional byte order mark)."""
+    from .source_file import read_text      # source_file imports this module
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8")
-    except FileNotFoundError:
-        raise ModelError(f"model file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
-        raise ModelError(f"model file {str(path)!r} is a directory, not a TOML file") from None
-    except PermissionError:
-        raise ModelError(f"model file {str(path)!r} cannot be read (permission denied)") from None
-    except UnicodeDecodeError:
-        raise ModelError(f"model file {str(path)!r} is not UTF-8 text") from None
-    except OSError as exc:
-        raise ModelError(f"model file {str(path)!r} cannot be read: {exc.strerror}") from None
+    text = read_text(path, max_bytes=max_bytes)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
