@@ -1,0 +1,456 @@
+"""URDF files as ChainModels.
+
+    load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None) -> ChainModel
+
+**Parsing.** The file is read by generator.source_file (regular file, size cap, UTF-8), then
+checked by defusedxml with DTDs forbidden: a URDF needs no `<!DOCTYPE>`, and refusing it
+refuses every entity expansion ("billion laughs") and external reference before anything is
+expanded. The subset of URDF this loader uses is checked on that tree (names, joint types,
+`<parent>`/`<child>`, every number finite and within +-1e9), then the same bytes are parsed
+by yourdfpy with no scene graph and no meshes: `package://` and other mesh filenames stay
+unresolved strings and no file but the URDF is opened.
+
+**The chain.** `base` (default: the root link) and `tip` (default: the only leaf below the
+base) select a path of joints. Its revolute, continuous and prismatic joints are the chain's
+moving joints, in order; its fixed joints compose into the next moving joint's origin (or
+into the tip transform after the last one). Floating and planar joints and mimic joints on
+the path are refused. Everything else is welded at q = 0:
+
+* links fixed to a moving link (fixed joints on the path, and whole side branches, whatever
+  their joints' types, including everything below the tip) are merged into its body: masses
+  add, inertias move to the common centre of mass (rotation, then the parallel-axis theorem);
+* links welded to the base, above it or beside it never move and are dropped.
+
+ChainModel.notes records each weld, one line each, e.g.
+"locked at 0 and merged into panda_hand: panda_finger_joint1, panda_finger_joint2".
+
+**Frames.** The base frame is the base link's frame; gravity is given in it (default
+(0, 0, -9.81)). ChainJoint.origin is the joint frame in the previous body's frame at q = 0
+(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll), entries within 1e-12 of 0/+-1
+snapped); the axis is normalised. Body i's frame is its moving link's frame; its inertia is
+about its centre of mass in that frame (`<inertial><origin>` places the CoM and rotates the
+tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
+A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
+
+**Overlay** (`overlay=`): the motor and friction data URDF cannot carry, as parsed from an
+overlay file (generator.overlay): {"defaults": {key: value}, "joint": {name: {key: value}}}
+with keys rotor_inertia, gear_ratio, viscous_friction, coulomb_friction, coulomb_smoothing.
+"""
+from __future__ import annotations
+
+import dataclasses
+import io
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
+                    check_body, combine_bodies, transform_from, validate_chain)
+from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key, check_c_identifier
+from .source_file import read_bytes
+
+MOVING_TYPES = ("revolute", "continuous", "prismatic")
+URDF_JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
+JOINT_SETTINGS = ("rotor_inertia", "gear_ratio", "viscous_friction", "coulomb_friction",
+                  "coulomb_smoothing")
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+# Numeric attributes this loader reads: (element path below <robot>, attribute, count, required).
+_NUMBERS = (
+    ("joint/origin", "xyz", 3, False), ("joint/origin", "rpy", 3, False),
+    ("joint/axis", "xyz", 3, False),
+    *(("joint/limit", key, 1, False) for key in ("lower", "upper", "effort", "velocity")),
+    ("link/inertial/origin", "xyz", 3, False), ("link/inertial/origin", "rpy", 3, False),
+    ("link/inertial/mass", "value", 1, True),
+    *(("link/inertial/inertia", key, 1, True) for key in INERTIA_KEYS),
+)
+
+
+def _fail(path, message: str) -> ModelError:
+    return ModelError(f"{path}: {message}")
+
+
+# -- reading and checking the XML -------------------------------------------------------------
+
+def _safe_tree(data: bytes, path):
+    """The XML tree, or a ModelError: no DTD (so no entities), well-formed, declared UTF-8."""
+    import defusedxml.ElementTree as safe_et
+    from defusedxml import DefusedXmlException
+    from xml.etree.ElementTree import ParseError
+
+    declared = re.match(rb"\s*<\?xml[^>]*encoding\s*=\s*[\"']([A-Za-z0-9._-]+)", data)
+    if declared and declared.group(1).lower() not in (b"utf-8", b"utf8", b"us-ascii", b"ascii"):
+        raise _fail(path, f"the XML declares encoding {declared.group(1).decode()!r}; "
+                          "save the URDF as UTF-8")
+    try:
+        root = safe_et.fromstring(data, forbid_dtd=True)
+    except DefusedXmlException:
+        raise _fail(path, "the XML has a <!DOCTYPE> (DTD) or entity declarations, which URDF does not "
+                          "use and which are refused for safety (entity expansion, external files)") from None
+    except ParseError as exc:
+        raise _fail(path, f"is not well-formed XML ({exc})") from None
+    if root.tag != "robot":
+        raise _fail(path, f"the root element is <{root.tag}>, not <robot>: this is not a URDF file")
+    return root
+
+
+def _number_list(text: str, count: int, where: str, path) -> list[float]:
+    parts = text.split()
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise _fail(path, f"{where} = {text!r} is not {'a number' if count == 1 else f'{count} numbers'}") from None
+    if len(values) != count:
+        raise _fail(path, f"{where} = {text!r} must have {count} number{'s' * (count > 1)}")
+    for v in values:
+        if not math.isfinite(v):
+            raise _fail(path, f"{where} = {text!r} is not finite")
+        if abs(v) > MAX_MAGNITUDE:
+            raise _fail(path, f"{where} = {text!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units")
+    return values
+
+
+def _check_elements(root, path) -> None:
+    """What yourdfpy would take silently or fail on obscurely, checked with a clear message."""
+    if not root.get("name"):
+        raise _fail(path, "the <robot> element has no name attribute")
+    for tag in ("link", "joint"):
+        for k, element in enumerate(root.findall(tag), start=1):
+            if not element.get("name"):
+                raise _fail(path, f"<{tag}> number {k} has no name attribute")
+    for joint in root.findall("joint"):
+        where = f"joint '{joint.get('name')}'"
+        kind = joint.get("type")
+        if kind not in URDF_JOINT_TYPES:
+            raise _fail(path, f"{where} has unknown type {kind!r}; URDF joint types are "
+                              f"{', '.join(URDF_JOINT_TYPES)}")
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            if element is None or not element.get("link"):
+                raise _fail(path, f"{where} has no <{end} link=\"...\"/>")
+    for element_path, attribute, count, required in _NUMBERS:
+        owner_tag, _, rest = element_path.partition("/")
+        for owner in root.findall(owner_tag):
+            for element in owner.findall(rest):
+                where = f"{owner_tag} '{owner.get('name')}' <{rest.rsplit('/', 1)[-1]} {attribute}>"
+                text = element.get(attribute)
+                if text is not None:
+                    _number_list(text, count, where, path)
+                elif required:
+                    raise _fail(path, f"{where} is missing")
+    for link in root.findall("link"):
+        for inertial in link.findall("inertial"):
+            for needed in ("mass", "inertia"):
+                if inertial.find(needed) is None:
+                    raise _fail(path, f"link '{link.get('name')}' has an <inertial> without <{needed}>")
+
+
+def _parse(data: bytes, path):
+    """yourdfpy's Robot (links and joints) of already checked bytes."""
+    import yourdfpy
+    urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False,
+                              build_collision_scene_graph=False, load_collision_meshes=False)
+    return urdf.robot
+
+
+# -- the kinematic tree ------------------------------------------------------------------------
+
+@dataclass
+class _Tree:
+    links: dict                      # name -> yourdfpy Link
+    joints: dict                     # name -> yourdfpy Joint
+    parent_joint: dict               # child link name -> Joint
+    children: dict = field(default_factory=dict)   # link name -> [Joint]
+    roots: tuple = ()
+
+
+def _tree(robot, path) -> _Tree:
+    links, joints = {}, {}
+    for link in robot.links:
+        if link.name in links:
+            raise _fail(path, f"link '{link.name}' is defined twice")
+        links[link.name] = link
+    parent_joint, children = {}, {name: [] for name in links}
+    for joint in robot.joints:
+        if joint.name in joints:
+            raise _fail(path, f"joint '{joint.name}' is defined twice")
+        joints[joint.name] = joint
+        for end in (joint.parent, joint.child):
+            if end not in links:
+                raise _fail(path, f"joint '{joint.name}' refers to link '{end}', which is not defined")
+        if joint.child in parent_joint:
+            raise _fail(path, f"link '{joint.child}' has two parents (joints '{parent_joint[joint.child].name}' "
+                              f"and '{joint.name}'): a URDF must be a tree")
+        parent_joint[joint.child] = joint
+        children[joint.parent].append(joint)
+    roots = tuple(name for name in links if name not in parent_joint)
+    reached, stack = set(), list(roots)
+    while stack:
+        name = stack.pop()
+        reached.add(name)
+        stack += [j.child for j in children[name]]
+    if len(reached) < len(links):
+        loop = sorted(set(links) - reached)
+        raise _fail(path, f"the joints form a loop through links {', '.join(loop)}: a URDF must be a tree")
+    if len(roots) > 1:
+        raise _fail(path, f"the links form {len(roots)} separate trees (roots {', '.join(roots)}); "
+                          "connect them with joints or remove the extra links")
+    if not roots:
+        raise _fail(path, "the file defines no link")
+    return _Tree(links, joints, parent_joint, children, roots)
+
+
+def _subtree(tree: _Tree, link: str, skip=()):
+    """(joint, link) pairs below `link`, depth first, not entering the joints in `skip`."""
+    for joint in tree.children[link]:
+        if joint.name not in skip:
+            yield joint
+            yield from _subtree(tree, joint.child, skip)
+
+
+def _select(tree: _Tree, base, tip, path) -> list:
+    """The joints from base to tip."""
+    base = tree.roots[0] if base is None else base
+    for role, name in (("base", base), ("tip", tip)):
+        if name is not None and name not in tree.links:
+            close = _close(name, tree.links)
+            raise _fail(path, f"the {role} link '{name}' is not defined in the file{close}")
+    if tip is None:
+        leaves = [name for name in [base, *(j.child for j in _subtree(tree, base))] if not tree.children[name]]
+        if len(leaves) != 1:
+            raise _fail(path, f"the tree below '{base}' has {len(leaves)} leaves ({', '.join(leaves)}); "
+                              "choose the tip link (tip=..., or tip = \"...\" in an overlay)")
+        tip = leaves[0]
+    chain, link = [], tip
+    while link != base:
+        joint = tree.parent_joint.get(link)
+        if joint is None:
+            raise _fail(path, f"the tip link '{tip}' is not below the base link '{base}'")
+        chain.append(joint)
+        link = joint.parent
+    return base, tip, chain[::-1]
+
+
+def _close(name: str, names) -> str:
+    import difflib
+    close = difflib.get_close_matches(name, sorted(names), n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+# -- bodies ------------------------------------------------------------------------------------
+
+def _origin(matrix) -> Transform:
+    """A yourdfpy 4x4 origin (identity when absent) as a snapped Transform."""
+    if matrix is None:
+        return Transform()
+    return transform_from(matrix[:3, :3], matrix[:3, 3])
+
+
+def _link_body(link) -> RigidBody:
+    """The link's own inertial, in the link frame (massless when it has none)."""
+    inertial = link.inertial
+    if inertial is None:
+        return RigidBody(0.0)
+    i = inertial.inertia
+    own = RigidBody(float(inertial.mass), (0.0, 0.0, 0.0),
+                    (float(i[0, 0]), float(i[0, 1]), float(i[0, 2]), float(i[1, 1]), float(i[1, 2]), float(i[2, 2])))
+    return own.expressed_in(_origin(inertial.origin))
+
+
+class _Body:
+    """A body being assembled: links welded to it, placed in its frame. The base's (joint
+    None) only records what is welded to the world: those links never move."""
+
+    def __init__(self, joint, path):
+        self.joint, self.path = joint, path
+        self.body = RigidBody(0.0)
+        self.welded: dict[str, list[str]] = {}          # link it hangs from -> welded joints
+
+    def add(self, link, placement: Transform) -> None:
+        if self.joint is None:
+            return
+        own = _link_body(link)
+        check_body(own, f"{self.path}: link '{link.name}'", moving=False)
+        self.body = combine_bodies(self.body, own.expressed_in(placement))
+
+
+def _weld_branches(tree: _Tree, body: _Body, link: str, placement: Transform, on_path: set) -> None:
+    """Everything hanging off `link` but not on the chain, locked at q = 0, into `body`."""
+    for joint in tree.children[link]:
+        if joint.name not in on_path:
+            _weld(tree, body, joint, placement, body.welded.setdefault(link, []))
+
+
+def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) -> None:
+    """joint's child and its whole subtree, at q = 0, into `body` (`placement`: the joint's
+    parent link in the body frame); the welded joints' names are appended to `names`."""
+    names.append(joint.name)
+    child_placement = placement.compose(_origin(joint.origin))
+    body.add(tree.links[joint.child], child_placement)
+    for deeper in tree.children[joint.child]:
+        _weld(tree, body, deeper, child_placement, names)
+
+
+def _check_path_joint(joint, tree: _Tree, path) -> None:
+    if joint.type in ("floating", "planar"):
+        raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
+                          "supported (serial chains of revolute, continuous and prismatic joints only)")
+    if joint.mimic is not None:
+        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic.joint}', which "
+                          "is not supported (every chain joint must be an independent degree of freedom)")
+    if joint.type in MOVING_TYPES and tree.links[joint.child].inertial is None:
+        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>")
+
+
+def _unit_axis(joint, path) -> tuple[float, float, float]:
+    axis = [float(a) for a in joint.axis]
+    norm = math.sqrt(sum(a * a for a in axis))
+    if norm == 0:
+        raise _fail(path, f"joint '{joint.name}' has a zero <axis>; give the direction it moves along")
+    if norm == 1:
+        return tuple(axis)
+    return tuple(a / norm for a in axis)
+
+
+def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
+    limit = joint.limit
+    bounded = joint.type != "continuous" and limit is not None
+    lower = limit.lower if bounded else None
+    upper = limit.upper if bounded else None
+    where = f"the body moved by joint '{joint.name}' ({', '.join([joint.child, *body.welded])})"
+    if not body.body.mass > 0:
+        raise _fail(path, f"{where} has mass {body.body.mass!r} kg after merging; moving bodies need a mass > 0")
+    check_body(body.body, f"{path}: {where}")
+    return ChainJoint(
+        name=joint.name, type="prismatic" if joint.type == "prismatic" else "revolute",
+        origin=origin, axis=_unit_axis(joint, path), body=body.body,
+        continuous=joint.type == "continuous", lower=lower, upper=upper,
+        velocity_limit=limit.velocity if limit is not None else None,
+        effort_limit=limit.effort if limit is not None else None)
+
+
+def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list[str]) -> tuple[str, ...]:
+    notes = []
+    if composed:
+        notes.append(f"fixed joints on the chain, composed: {', '.join(composed)}")
+    for body in bodies:
+        for link, names in body.welded.items():
+            notes.append(f"locked at 0 and merged into {link}: {', '.join(names)}")
+    if base_welds:
+        notes.append(f"fixed to the world with {base}, ignored: {', '.join(base_welds)}")
+    return tuple(notes)
+
+
+def _build_chain(tree: _Tree, base: str, chain: list, path):
+    """(ChainJoints, tip Transform, notes) of the selected path."""
+    on_path = {j.name for j in chain}
+    for joint in chain:
+        _check_path_joint(joint, tree, path)
+    bodies, origins, composed = [], [], []
+    placement = Transform()                 # current link in the current body's (or base) frame
+    current = None                          # the body being assembled (None: the base)
+    base_body = _Body(None, path)           # collects what is welded to the world, to note it
+    for link_before, joint in zip([base] + [j.child for j in chain], chain):
+        target = current or base_body
+        _weld_branches(tree, target, link_before, placement, on_path)
+        placement = placement.compose(_origin(joint.origin))
+        if joint.type in MOVING_TYPES:
+            origins.append(placement)
+            current = _Body(joint, path)
+            bodies.append(current)
+            placement = Transform()
+        else:
+            composed.append(joint.name)
+        if current is not None:
+            current.add(tree.links[joint.child], placement)
+    if current is None:
+        raise _fail(path, f"there is no moving joint between the base link '{base}' and the tip link "
+                          f"'{chain[-1].child if chain else base}'")
+    _weld_branches(tree, current, chain[-1].child, placement, on_path)     # all below the tip
+    base_welds = [name for names in base_body.welded.values() for name in names]
+    above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, base)]
+    joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
+    return joints, placement, _notes(bodies, base_welds + above, base, composed)
+
+
+def _below(tree: _Tree, link: str, base: str) -> bool:
+    while link != base:
+        joint = tree.parent_joint.get(link)
+        if joint is None:
+            return False
+        link = joint.parent
+    return True
+
+
+# -- overlay -----------------------------------------------------------------------------------
+
+def apply_overlay(joints: list[ChainJoint], overlay: Mapping | None, path, all_joints=()) -> list[ChainJoint]:
+    """ChainJoints with the overlay's per-joint settings ([defaults] first, then [joint.NAME])."""
+    if not overlay:
+        return joints
+    valid = set(JOINT_SETTINGS)
+    for key in overlay:
+        if key not in ("defaults", "joint"):
+            raise _fail(path, str(_unknown_key(key, {"defaults", "joint"}, "in the overlay")))
+    defaults = dict(overlay.get("defaults", {}))
+    per_joint = dict(overlay.get("joint", {}))
+    for table, where in [(defaults, "in [defaults]")] + [(v, f"in [joint.{k}]") for k, v in per_joint.items()]:
+        if not isinstance(table, Mapping):
+            raise _fail(path, f"{where.removeprefix('in ')} must be a table of settings")
+        for key in table:
+            if key not in valid:
+                raise _fail(path, str(_unknown_key(key, valid, where)))
+    names = [j.name for j in joints]
+    for name in per_joint:
+        if name not in names:
+            hint = (f"it is not a moving joint between the base and the tip ({', '.join(names)})"
+                    if name in all_joints else f"the chain's joints are {', '.join(names)}{_close(name, names)}")
+            raise _fail(path, f"the overlay sets joint '{name}', but {hint}")
+    return [dataclasses.replace(j, **{k: _as_float(v) for k, v in (defaults | dict(per_joint.get(j.name, {}))).items()})
+            for j in joints]
+
+
+def _as_float(value):
+    """TOML integers as floats (1 and 1.0 must give the same model digest); the rest as given,
+    for validate_chain to refuse with its message."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+
+
+# -- entry point -------------------------------------------------------------------------------
+
+def default_name(robot_name: str) -> str:
+    """A C identifier from a URDF robot name ("ur5-robot" -> "ur5_robot")."""
+    name = re.sub(r"\W", "_", robot_name.strip()) or "robot"
+    return f"r{name}" if name[0].isdigit() or name[0] == "_" else name
+
+
+def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
+              gravity=None, overlay: Mapping | None = None, max_links: int = MAX_LINKS,
+              max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc."""
+    path = Path(path)
+    data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ModelError(f"URDF file {str(path)!r} is not UTF-8 text") from None
+    root = _safe_tree(data, path)
+    _check_elements(root, path)
+    tree = _tree(_parse(data, path), path)
+    base, tip, chain = _select(tree, base, tip, path)
+    joints, tip_transform, notes = _build_chain(tree, base, chain, path)
+    if len(joints) > max_links:
+        raise _fail(path, f"the chain has {len(joints)} moving joints, above the limit of {max_links}; "
+                          "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
+    joints = apply_overlay(joints, overlay, path, tree.joints)
+    model = ChainModel(
+        name=name if name is not None else default_name(root.get("name")),
+        joints=tuple(joints), tip=tip_transform,
+        gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
+        base_link=base, tip_link=tip, notes=notes, source=str(path))
+    try:
+        return validate_chain(model)
+    except ModelError as exc:
+        raise _fail(path, str(exc)) from None
