@@ -87,11 +87,17 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
     out = np.empty_like(qd)
-    for i, link in enumerate(robot.links):
+    for i, link in enumerate(joint_settings(robot)):
         eps = link.coulomb_smoothing
         coulomb = np.tanh(qd[i] / eps) if eps > 0 else np.sign(qd[i])
         out[i] = link.viscous_friction * qd[i] + link.coulomb_friction * coulomb
     return out
+
+
+def joint_settings(robot):
+    """Per joint, the object carrying rotor_inertia, gear_ratio, armature and the friction
+    constants: a RobotModel's Links or a ChainModel's ChainJoints (same attribute names)."""
+    return robot.links if hasattr(robot, "links") else robot.joints
 
 
 def _vector(x, n: int, what: str) -> "numpy.ndarray":

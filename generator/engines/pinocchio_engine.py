@@ -1,17 +1,32 @@
-"""Pinocchio reference engine for the planar arm.
+"""Pinocchio reference engine for planar arms (RobotModel) and spatial chains (ChainModel).
 
-The ``pin.Model`` is assembled programmatically (no URDF): joint i is a ``JointModelRZ``
-placed at the end of link i-1 (translation ``(length_{i-1}, 0, 0)``, no rotation; joint 1 at
-the origin), and link i's inertia is ``pin.Inertia(mass, lever=(com, 0, 0), I3)`` with
-``I3 = diag(ixx, iyy, inertia)`` about the centre of mass. Only the zz entry enters
+**Planar arm.** The ``pin.Model`` is assembled programmatically (no URDF): joint i is a
+``JointModelRZ`` placed at the end of link i-1 (translation ``(length_{i-1}, 0, 0)``, no
+rotation; joint 1 at the origin), and link i's inertia is ``pin.Inertia(mass, lever=(com, 0, 0), I3)``
+with ``I3 = diag(ixx, iyy, inertia)`` about the centre of mass. Only the zz entry enters
 joint-space quantities of a planar arm about z; ixx = iyy = inertia/2 + 1e-9 are chosen to
 match what the MuJoCo engine has to give (MuJoCo rejects zero principal inertias), so the
-two models are the same rigid bodies in 3-D as well.
+two models are the same rigid bodies in 3-D as well. A frame "tip" sits at the end of the
+last link.
+
+**Chain.** ``PinocchioArm(chain)`` assembles the ChainModel the same way: one joint per
+ChainJoint at its ``origin``, ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
++z exactly, ``JointModelRevoluteUnaligned`` (``PrismaticUnaligned``) otherwise, the body's
+inertia about its CoM, and the frame "tip" at ``chain.tip``. Continuous joints are plain
+revolute joints here (q is the angle). ``PinocchioArm.from_urdf(path, chain)`` instead lets
+Pinocchio parse the URDF itself (``buildModelFromUrdf``) and locks every joint that is not one
+of the chain's moving joints at its neutral configuration (``buildReducedModel``), so the
+URDF loader's reading of the file is checked by an independent parser; only the selection
+(base, tip, joint names), gravity, rotor inertia and friction come from the ChainModel.
+Pinocchio's continuous joints (``JointModelRUBZ``...) have nq = 2: q (the angle) is
+converted to (cos q, sin q). When the base link is not the URDF's root, gravity is rotated
+into Pinocchio's world frame and kinematic results are brought back into the base frame.
 
 Gravity is ``model.gravity = Motion(linear=gravity, angular=0)`` in the base frame.
 Armature is the model's reflected rotor inertia N^2 I_m per joint (Pinocchio adds it to the
-diagonal of H in crba, aba and rnea). Joint friction is not modelled by the engine: callers
-add the model's friction torques to its results (friction_torque in generator.engines).
+diagonal of H in crba, aba and rnea, and includes it in the kinetic energy). Joint friction
+is not modelled by the engine: callers add the model's friction torques to its results
+(friction_torque in generator.engines).
 """
 from __future__ import annotations
 
@@ -19,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from generator.engines import _step_count, _vector, friction_torque
+from generator.chain import SNAP_TOLERANCE, ChainModel
 from generator.model import RobotModel
 
 # Extra principal inertia on the two axes that never enter planar dynamics (see mujoco_engine).
@@ -48,6 +64,7 @@ def build_model(robot: RobotModel) -> pin.Model:
         model.appendBodyToJoint(joint, link_inertia(link), pin.SE3.Identity())
         placement = pin.SE3(np.eye(3), np.array([float(link.length), 0.0, 0.0]))
         parent = joint
+    model.addFrame(pin.Frame("tip", parent, placement, pin.FrameType.OP_FRAME))
     model.gravity = pin.Motion(np.array(robot.gravity, dtype=np.float64), np.zeros(3))
     model.armature = np.array([float(link.armature) for link in robot.links])
     model.damping = np.zeros(model.nv)
@@ -55,52 +72,202 @@ def build_model(robot: RobotModel) -> pin.Model:
     return model
 
 
-class PinocchioArm:
-    """The planar arm in Pinocchio.
+def se3(transform) -> pin.SE3:
+    """A ChainModel Transform as a pin.SE3."""
+    return pin.SE3(np.array(transform.rotation, dtype=np.float64).reshape(3, 3),
+                   np.array(transform.translation, dtype=np.float64))
 
-    Attributes: ``robot`` (the RobotModel), ``n``, ``model`` / ``data`` (with gravity) and
+
+_ALIGNED = {
+    ("revolute", (1.0, 0.0, 0.0)): pin.JointModelRX, ("revolute", (0.0, 1.0, 0.0)): pin.JointModelRY,
+    ("revolute", (0.0, 0.0, 1.0)): pin.JointModelRZ, ("prismatic", (1.0, 0.0, 0.0)): pin.JointModelPX,
+    ("prismatic", (0.0, 1.0, 0.0)): pin.JointModelPY, ("prismatic", (0.0, 0.0, 1.0)): pin.JointModelPZ,
+}
+
+
+def joint_model(joint):
+    """Pinocchio's joint for a ChainJoint: aligned when the axis is a unit axis, else unaligned."""
+    aligned = _ALIGNED.get((joint.type, tuple(joint.axis)))
+    if aligned is not None:
+        return aligned()
+    axis = np.array(joint.axis, dtype=np.float64)
+    if joint.type == "revolute":
+        return pin.JointModelRevoluteUnaligned(axis)
+    return pin.JointModelPrismaticUnaligned(axis)
+
+
+def body_inertia(body) -> pin.Inertia:
+    return pin.Inertia(float(body.mass), np.array(body.com, dtype=np.float64),
+                       np.array(body.inertia_matrix(), dtype=np.float64))
+
+
+def build_chain_model(chain: ChainModel) -> pin.Model:
+    """A ``pin.Model`` of the ChainModel, joint by joint, with the frame "tip"."""
+    model = pin.Model()
+    model.name = chain.name
+    parent = 0
+    for joint in chain.joints:
+        parent = model.addJoint(parent, joint_model(joint), se3(joint.origin), joint.name)
+        model.appendBodyToJoint(parent, body_inertia(joint.body), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", parent, se3(chain.tip), pin.FrameType.OP_FRAME))
+    _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
+    return model
+
+
+def _set_joint_data(model: pin.Model, chain: ChainModel, gravity) -> None:
+    model.gravity = pin.Motion(gravity, np.zeros(3))
+    model.armature = np.array([float(j.armature) for j in chain.joints])
+    model.damping = np.zeros(model.nv)
+    model.friction = np.zeros(model.nv)
+
+
+def _snapped(placement: pin.SE3) -> pin.SE3:
+    """The placement with rotation entries within SNAP_TOLERANCE of 0 or +-1 set to them."""
+    r = placement.rotation.copy()
+    near = np.round(r)
+    r[np.abs(r - near) <= SNAP_TOLERANCE] = near[np.abs(r - near) <= SNAP_TOLERANCE]
+    return pin.SE3(r, placement.translation.copy())
+
+
+def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
+    """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
+    chain's moving joints locked at its neutral configuration (0; (1, 0) for continuous).
+
+    `snap` rounds the rotation entries of the joint and frame placements as the loaders do
+    (chain.SNAP_TOLERANCE), so that a file's 3.14159265359 for pi, read literally by Pinocchio,
+    does not count as a disagreement of the parse."""
+    full = pin.buildModelFromUrdf(str(path))
+    if snap:
+        for i in range(1, full.njoints):
+            full.jointPlacements[i] = _snapped(full.jointPlacements[i])
+        for i in range(len(full.frames)):
+            frame = full.frames[i]
+            frame.placement = _snapped(frame.placement)
+            full.frames[i] = frame
+    keep = {j.name for j in chain.joints}
+    missing = keep - set(full.names)
+    if missing:
+        raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(missing))}")
+    lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    if [model.names[i] for i in range(1, model.njoints)] != [j.name for j in chain.joints]:
+        raise ValueError(f"Pinocchio orders the joints of {path} differently from the chain")
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    base = data.oMf[model.getFrameId(chain.base_link)].copy()
+    _set_joint_data(model, chain, base.rotation @ np.array(chain.gravity, dtype=np.float64))
+    return model, base
+
+
+class PinocchioArm:
+    """A RobotModel's planar arm or a ChainModel's chain in Pinocchio.
+
+    Attributes: ``robot`` (the model), ``n``, ``model`` / ``data`` (with gravity) and
     ``model_nograv`` / ``data_nograv`` (same bodies, zero gravity, used for the velocity
     product term so that it is not obtained by cancelling G out of C qd + G).
     """
 
-    def __init__(self, model: RobotModel):
+    def __init__(self, model: RobotModel | ChainModel, *, _pin_model=None, _base=None, _tip="tip"):
         self.robot = model
         self.n = model.n
-        self.model = build_model(model)
+        if _pin_model is not None:
+            self.model = _pin_model
+        elif isinstance(model, RobotModel):
+            self.model = build_model(model)
+        else:
+            self.model = build_chain_model(model)
+        self.base = pin.SE3.Identity() if _base is None else _base      # base frame in pin's world
         self.data = self.model.createData()
         self.model_nograv = self.model.copy()
         self.model_nograv.gravity = pin.Motion.Zero()
         self.data_nograv = self.model_nograv.createData()
+        self.tip_frame = self.model.getFrameId(_tip)
+        # Joints with nq = 2 (Pinocchio's continuous joints) take (cos q, sin q).
+        idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
+        two = [self.model.joints[i].nq == 2 for i in range(1, self.model.njoints)]
+        self._unit_circle = (np.flatnonzero(two), np.array(idx_q)[two]) if any(two) else None
+        self._plain = (np.flatnonzero(np.logical_not(two)), np.array(idx_q)[np.logical_not(two)])
+
+    @classmethod
+    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
+        """Pinocchio's own parse of the URDF `chain` was loaded from (see the module doc and
+        reduced_urdf_model for `snap`)."""
+        model, base = reduced_urdf_model(path, chain, snap=snap)
+        return cls(chain, _pin_model=model, _base=base, _tip=chain.tip_link)
+
+    def _q(self, q) -> np.ndarray:
+        """Pinocchio's configuration for joint angles/displacements q (n,)."""
+        q = _vector(q, self.n, "q")
+        if self._unit_circle is None:
+            return q
+        out = np.empty(self.model.nq)
+        out[self._plain[1]] = q[self._plain[0]]
+        joints, at = self._unit_circle
+        out[at], out[at + 1] = np.cos(q[joints]), np.sin(q[joints])
+        return out
 
     # -- joint-space quantities ----------------------------------------------------------
 
     def mass_matrix(self, q) -> np.ndarray:
         """H(q), (n, n), symmetric (CRBA fills only the upper triangle)."""
-        q = _vector(q, self.n, "q")
-        upper = np.triu(pin.crba(self.model, self.data, q))
+        upper = np.triu(pin.crba(self.model, self.data, self._q(q)))
         return upper + np.triu(upper, 1).T
 
     def coriolis(self, q, qd) -> np.ndarray:
         """C(q, qd) qd: RNEA with zero acceleration on the zero-gravity model."""
-        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
-        return pin.rnea(self.model_nograv, self.data_nograv, q, qd, np.zeros(self.n)).copy()
+        qd = _vector(qd, self.n, "qd")
+        return pin.rnea(self.model_nograv, self.data_nograv, self._q(q), qd, np.zeros(self.n)).copy()
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """The Christoffel C(q, qd) (dH/dt - 2C skew-symmetric): ``computeCoriolisMatrix``."""
+        qd = _vector(qd, self.n, "qd")
+        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).copy()
 
     def gravity(self, q) -> np.ndarray:
         """G(q)."""
-        q = _vector(q, self.n, "q")
-        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """tau = H qdd + C qd + G (RNEA)."""
-        q, qd, qdd = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
-                      _vector(qdd, self.n, "qdd"))
-        return pin.rnea(self.model, self.data, q, qd, qdd) + friction_torque(self.robot, qd)
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        return pin.rnea(self.model, self.data, self._q(q), qd, qdd) + friction_torque(self.robot, qd)
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """qdd = H^-1 (tau - C qd - G) (ABA)."""
-        q, qd, tau = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
-                      _vector(tau, self.n, "tau"))
-        return pin.aba(self.model, self.data, q, qd, tau - friction_torque(self.robot, qd)).copy()
+        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        return pin.aba(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd)).copy()
+
+    # -- energies and kinematics ---------------------------------------------------------
+
+    def kinetic_energy(self, q, qd) -> float:
+        """1/2 qd^T H qd, rotors included (``computeKineticEnergy``)."""
+        qd = _vector(qd, self.n, "qd")
+        return float(pin.computeKineticEnergy(self.model, self.data, self._q(q), qd))
+
+    def potential_energy(self, q) -> float:
+        """V = -sum m g . p_com, zero with every CoM at the base frame's origin."""
+        world = float(pin.computePotentialEnergy(self.model, self.data, self._q(q)))
+        # Pinocchio measures heights from its world origin; the base frame may sit elsewhere.
+        total_mass = sum(inertia.mass for inertia in self.model.inertias[1:])
+        return world + total_mass * float(self.model.gravity.linear @ self.base.translation)
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """The tip frame's pose in the base frame, a 4x4 homogeneous matrix."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return (self.base.actInv(self.data.oMf[self.tip_frame])).homogeneous.copy()
+
+    def joint_origins(self, q) -> np.ndarray:
+        """(n, 3): the origin of each body's frame (joint i's frame moved by q_i) in the base frame."""
+        pin.forwardKinematics(self.model, self.data, self._q(q))
+        return np.array([self.base.actInv(self.data.oMi[i]).translation for i in range(1, self.model.njoints)])
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """(6, n): linear rows first, at the tip frame's origin, axes of the base frame."""
+        pin.computeJointJacobians(self.model, self.data, self._q(q))
+        pin.updateFramePlacements(self.model, self.data)
+        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.LOCAL_WORLD_ALIGNED)
+        rt = self.base.rotation.T
+        return np.vstack([rt @ J[:3], rt @ J[3:]])
 
     # -- simulation ----------------------------------------------------------------------
 
@@ -127,7 +294,8 @@ class PinocchioArm:
 
         def accel(t, qi, vi):
             tau = _vector(torque_fn(t, qi.copy(), vi.copy()), n, "torque_fn(t, q, qd)")
-            return pin.aba(self.model, self.data, qi, vi, tau - friction_torque(self.robot, vi)).copy()
+            return pin.aba(self.model, self.data, self._q(qi), vi,
+                           tau - friction_torque(self.robot, vi)).copy()
 
         t = 0.0
         for k in range(1, steps + 1):
