@@ -1,25 +1,42 @@
-"""MuJoCo reference engine for the planar arm.
+"""MuJoCo reference engine for planar arms (RobotModel) and spatial chains (ChainModel).
 
-The arm is written as an MJCF string (``mjcf(robot)``) and compiled by MuJoCo: a chain of
-bodies, body i at the end of link i-1 (``pos="length_{i-1} 0 0"``, body 1 at the origin),
-each with one hinge about z at its origin and an ``<inertial pos="com 0 0" mass=...
-diaginertia="ixx iyy izz"/>``. No geoms, so nothing can collide, and nothing else enters the
-equations of motion:
+Each model is written as an MJCF string and compiled by MuJoCo. No geoms, so nothing can
+collide, and nothing else enters the equations of motion:
 
 * ``<flag contact="disable" constraint="disable" spring="disable" damper="disable"/>``,
   no joint limits, damping, stiffness or frictionloss, no actuators, no fluid
   (density = viscosity = wind = 0), no gravcomp.
 * ``actuation`` stays enabled: MuJoCo only calls ``mjcb_control`` when it is.
 
-Inertia: MuJoCo refuses a body whose principal inertias are not all >= mjMINVAL (1e-15),
-and checks the triangle inequality. The two axes that never enter planar joint-space
-dynamics get ``ixx = iyy = izz/2 + 1e-9``; ``izz`` is the link's inertia exactly, except that
-a link inertia below ``MIN_INERTIA`` (1e-12 kg m^2, e.g. a point mass with inertia 0) is
-raised to it. That is the only place this model can differ from the RobotModel, by at most
-1e-12 kg m^2 per link in H.
+A site "tip" marks the tip frame (it has no mass and changes no dynamics).
+
+**Planar arm** (``mjcf``): a chain of bodies, body i at the end of link i-1
+(``pos="length_{i-1} 0 0"``, body 1 at the origin), each with one hinge about z at its origin
+and an ``<inertial pos="com 0 0" mass=... diaginertia="ixx iyy izz"/>``. MuJoCo refuses a
+body whose principal inertias are not all >= mjMINVAL (1e-15), and checks the triangle
+inequality. The two axes that never enter planar joint-space dynamics get
+``ixx = iyy = izz/2 + 1e-9``; ``izz`` is the link's inertia exactly, except that a link
+inertia below ``MIN_INERTIA`` (1e-12 kg m^2, e.g. a point mass with inertia 0) is raised to
+it. That is the only place this model can differ from the RobotModel, by at most 1e-12
+kg m^2 per link in H.
+
+**Chain** (``mjcf_chain``): written from the ChainModel, not from the URDF through MuJoCo's
+own URDF compiler: the chain's base/tip selection, the welded side branches, the overlay's
+rotor inertia and the DH files have no URDF to compile, and the URDF's own reading is
+already checked independently by Pinocchio's parser (PinocchioArm.from_urdf). Body i sits at
+joint i's origin (``pos``, and ``quat`` from the rotation by ``mju_mat2Quat``) in body i-1,
+with a ``hinge`` (revolute) or ``slide`` (prismatic) joint at its origin along the axis,
+``armature`` = the reflected rotor inertia, and ``<inertial pos=com mass fullinertia>``.
+MuJoCo diagonalises the inertia and refuses principal moments below 1e-15 or a violated
+triangle inequality (A + B >= C, checked after its own rounding). A body whose smallest
+principal moment is below ``INERTIA_FLOOR`` (1e-13 kg m^2), or whose triangle margin
+A + B - C is below ``TRIANGLE_MARGIN`` (1e-13) times C (thin rods, point masses, the
+planar arm as a chain), gets delta = 1e-13 kg m^2 + 1e-13 C added to all three principal
+moments (delta times the identity added to its inertia): every entry of H then differs from
+the ChainModel's by at most delta per such body; no other body is changed.
 
 Numbers are written with ``repr`` (shortest round-trip form), so the compiled model holds
-exactly the RobotModel's doubles.
+exactly the model's doubles (quaternions are MuJoCo's own conversion of the rotations).
 """
 from __future__ import annotations
 
@@ -27,28 +44,42 @@ import numpy as np
 import mujoco
 
 from generator.engines import _step_count, _vector, friction_torque
+from generator.chain import ChainModel
 from generator.model import RobotModel
 
 UNUSED_AXIS_INERTIA = 1e-9     # added to ixx, iyy; they never enter planar dynamics
 MIN_INERTIA = 1e-12            # floor for izz; MuJoCo rejects principal inertias < 1e-15
+INERTIA_FLOOR = 1e-13          # chain bodies: smallest principal moment MuJoCo is given, kg m^2
+TRIANGLE_MARGIN = 1e-13        # chain bodies: least (A + B - C) / C left to MuJoCo's rounding
 
 
 def _num(x: float) -> str:
     return repr(float(x))
 
 
-def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
-    """The MJCF text of the arm. ``gravity`` overrides the model's (used for G-free copies)."""
-    g = robot.gravity if gravity is None else gravity
-    lines = [
-        f'<mujoco model="{robot.name}">',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>',
+def _nums(xs) -> str:
+    return " ".join(_num(x) for x in xs)
+
+
+def _header(name: str, gravity, timestep: float) -> list[str]:
+    return [
+        f'<mujoco model="{name}">',
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true" balanceinertia="false"/>',
         f'  <option timestep="{_num(timestep)}" integrator="RK4" '
-        f'gravity="{" ".join(_num(c) for c in g)}" density="0" viscosity="0" wind="0 0 0">',
+        f'gravity="{_nums(gravity)}" density="0" viscosity="0" wind="0 0 0">',
         '    <flag contact="disable" constraint="disable" spring="disable" damper="disable"/>',
         '  </option>',
         '  <worldbody>',
     ]
+
+
+def _footer(n: int) -> list[str]:
+    return [f"{'  ' * (k + 2)}</body>" for k in reversed(range(n))] + ["  </worldbody>", "</mujoco>", ""]
+
+
+def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
+    """The MJCF text of the arm. ``gravity`` overrides the model's (used for G-free copies)."""
+    lines = _header(robot.name, robot.gravity if gravity is None else gravity, timestep)
     pos = 0.0
     indent = "    "
     for i, link in enumerate(robot.links, start=1):
@@ -64,15 +95,51 @@ def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
         ]
         pos = float(link.length)
         indent += "  "
-    for _ in robot.links:
-        indent = indent[:-2]
-        lines.append(f"{indent}</body>")
-    lines += ["  </worldbody>", "</mujoco>", ""]
-    return "\n".join(lines)
+    lines.append(f'{indent}<site name="tip" pos="{_num(pos)} 0 0"/>')
+    return "\n".join(lines + _footer(robot.n))
+
+
+def mujoco_inertia(body) -> np.ndarray:
+    """The 3x3 inertia MuJoCo is given for a chain body (see the module doc for the floor)."""
+    inertia = np.array(body.inertia_matrix(), dtype=np.float64)
+    a, b, c = np.linalg.eigvalsh(inertia)
+    if a < INERTIA_FLOOR or a + b - c < TRIANGLE_MARGIN * c:
+        inertia += (INERTIA_FLOOR + TRIANGLE_MARGIN * c) * np.eye(3)
+    return inertia
+
+
+def _quat(transform) -> np.ndarray:
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.array(transform.rotation, dtype=np.float64))
+    return quat
+
+
+def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> str:
+    """The MJCF text of a ChainModel (module doc); ``gravity`` overrides the model's."""
+    lines = _header(chain.name, chain.gravity if gravity is None else gravity, timestep)
+    indent = "    "
+    for joint in chain.joints:
+        i3 = mujoco_inertia(joint.body)
+        kind = "hinge" if joint.type == "revolute" else "slide"
+        lines += [
+            f'{indent}<body name="{joint.name}" pos="{_nums(joint.origin.translation)}" '
+            f'quat="{_nums(_quat(joint.origin))}">',
+            f'{indent}  <joint name="{joint.name}" type="{kind}" axis="{_nums(joint.axis)}" pos="0 0 0" '
+            f'limited="false" damping="0" stiffness="0" armature="{_num(joint.armature)}" frictionloss="0"/>',
+            f'{indent}  <inertial pos="{_nums(joint.body.com)}" mass="{_num(joint.body.mass)}" '
+            f'fullinertia="{_nums([i3[0, 0], i3[1, 1], i3[2, 2], i3[0, 1], i3[0, 2], i3[1, 2]])}"/>',
+        ]
+        indent += "  "
+    lines.append(f'{indent}<site name="tip" pos="{_nums(chain.tip.translation)}" quat="{_nums(_quat(chain.tip))}"/>')
+    return "\n".join(lines + _footer(chain.n))
+
+
+def model_xml(model: RobotModel | ChainModel, **options) -> str:
+    return (mjcf if isinstance(model, RobotModel) else mjcf_chain)(model, **options)
 
 
 class MujocoArm:
-    """The planar arm in MuJoCo.
+    """A RobotModel's planar arm or a ChainModel's chain in MuJoCo.
 
     Attributes: ``robot``, ``n``, ``xml`` (the MJCF), ``model`` / ``data`` (with gravity) and
     ``model_nograv`` / ``data_nograv`` (gravity zero, for the velocity-product term, so
@@ -87,13 +154,14 @@ class MujocoArm:
     def __init__(self, model: RobotModel):
         self.robot = model
         self.n = model.n
-        self.xml = mjcf(model)
+        self.xml = model_xml(model)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
-        self.model_nograv = mujoco.MjModel.from_xml_string(mjcf(model, gravity=(0.0, 0.0, 0.0)))
+        self.model_nograv = mujoco.MjModel.from_xml_string(model_xml(model, gravity=(0.0, 0.0, 0.0)))
         self.data_nograv = mujoco.MjData(self.model_nograv)
         if self.model.nv != self.n or self.model.nq != self.n:
             raise RuntimeError(f"MuJoCo compiled {self.model.nv} dofs for a {self.n}-link arm")
+        self.tip_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tip")
 
     # -- helpers -------------------------------------------------------------------------
 
@@ -153,6 +221,66 @@ class MujocoArm:
         mujoco.mj_fwdAcceleration(m, d)
         mujoco.mj_fwdConstraint(m, d)
         return d.qacc.copy()
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """The Christoffel C(q, qd), recovered from MuJoCo's velocity product alone.
+
+        c(v) = C(q, v) v = sum_jk Gamma_ijk v_j v_k is a quadratic form whose coefficients,
+        the Christoffel symbols, are symmetric in j, k; polarisation gives each one from
+        ``qfrc_bias`` (zero gravity) at v = e_j and v = e_j + e_k:
+        Gamma_.jk = (c(e_j + e_k) - c(e_j) - c(e_k)) / 2, then C_ij = sum_k Gamma_ijk qd_k."""
+        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
+        m, d, n = self.model_nograv, self.data_nograv, self.n
+        self._set_state(m, d, q, np.zeros(n))
+
+        def bias(v):
+            d.qvel[:] = v
+            mujoco.mj_fwdVelocity(m, d)
+            return d.qfrc_bias.copy()
+
+        eye = np.eye(n)
+        single = [bias(eye[j]) for j in range(n)]
+        gamma = np.empty((n, n, n))
+        for j in range(n):
+            gamma[:, j, j] = single[j]
+            for k in range(j + 1, n):
+                gamma[:, j, k] = gamma[:, k, j] = (bias(eye[j] + eye[k]) - single[j] - single[k]) / 2
+        return gamma @ qd
+
+    # -- energies and kinematics ---------------------------------------------------------
+
+    def kinetic_energy(self, q, qd) -> float:
+        """1/2 qd^T M qd with armature (``mj_energyVel``)."""
+        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
+        self._set_state(self.model, self.data, q, qd)
+        mujoco.mj_energyVel(self.model, self.data)
+        return float(self.data.energy[1])
+
+    def potential_energy(self, q) -> float:
+        """-sum m g . p_com (``mj_energyPos``; springs are disabled)."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        mujoco.mj_energyPos(self.model, self.data)
+        return float(self.data.energy[0])
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """The tip frame's pose in the base (world) frame, 4x4 homogeneous."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[self.tip_site].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[self.tip_site]
+        return pose
+
+    def joint_origins(self, q) -> np.ndarray:
+        """(n, 3): each body frame's origin (joint i's frame moved by q_i) in the base frame."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        return self.data.xpos[1:].copy()
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """(6, n): linear rows first, at the tip's origin, world axes (``mj_jacSite``)."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        jacp, jacr = np.zeros((3, self.n)), np.zeros((3, self.n))
+        mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self.tip_site)
+        return np.vstack([jacp, jacr])
 
     # -- simulation ----------------------------------------------------------------------
 
