@@ -24,7 +24,7 @@ into Pinocchio's world frame and kinematic results are brought back into the bas
 
 Gravity is ``model.gravity = Motion(linear=gravity, angular=0)`` in the base frame.
 Armature is the model's reflected rotor inertia N^2 I_m per joint (Pinocchio adds it to the
-diagonal of H in crba, aba and rnea, and includes it in the kinetic energy). Joint friction
+diagonal of H in crba, aba and rnea; kinetic_energy adds it too). Joint friction
 is not modelled by the engine: callers add the model's friction torques to its results
 (friction_torque in generator.engines).
 """
@@ -221,7 +221,7 @@ class PinocchioArm:
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """The Christoffel C(q, qd) (dH/dt - 2C skew-symmetric): ``computeCoriolisMatrix``."""
         qd = _vector(qd, self.n, "qd")
-        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).copy()
+        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).reshape(self.n, self.n).copy()
 
     def gravity(self, q) -> np.ndarray:
         """G(q)."""
@@ -240,9 +240,13 @@ class PinocchioArm:
     # -- energies and kinematics ---------------------------------------------------------
 
     def kinetic_energy(self, q, qd) -> float:
-        """1/2 qd^T H qd, rotors included (``computeKineticEnergy``)."""
+        """1/2 qd^T H qd: the bodies' 1/2 v^T I v at their spatial velocities (forward
+        kinematics), plus the rotors' 1/2 armature qd^2. (Pinocchio 4.1's computeKineticEnergy
+        leaves the armature out for JointModelRevoluteUnaligned only, so it is not used.)"""
         qd = _vector(qd, self.n, "qd")
-        return float(pin.computeKineticEnergy(self.model, self.data, self._q(q), qd))
+        pin.forwardKinematics(self.model, self.data, self._q(q), qd)
+        bodies = sum(self.model.inertias[i].vtiv(self.data.v[i]) for i in range(1, self.model.njoints))
+        return float(bodies / 2 + self.model.armature @ qd ** 2 / 2)
 
     def potential_energy(self, q) -> float:
         """V = -sum m g . p_com, zero with every CoM at the base frame's origin."""
@@ -265,7 +269,8 @@ class PinocchioArm:
         """(6, n): linear rows first, at the tip frame's origin, axes of the base frame."""
         pin.computeJointJacobians(self.model, self.data, self._q(q))
         pin.updateFramePlacements(self.model, self.data)
-        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.LOCAL_WORLD_ALIGNED)
+        # (a 6 x 1 Jacobian comes back from Pinocchio as a flat vector)
+        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.n)
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
 

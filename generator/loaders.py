@@ -1,0 +1,54 @@
+"""One entry point for every model file: load_any_model(path, **overrides).
+
+    .urdf / .xml, or text starting with '<'    -> generator.urdf.load_urdf      (ChainModel)
+    TOML with a top-level `urdf` key           -> generator.overlay             (ChainModel)
+    TOML with a top-level `convention` key     -> generator.dh                  (ChainModel)
+    any other TOML ([[link]] tables)           -> generator.model.load_model    (RobotModel, unchanged)
+
+Every file is read through generator.source_file (regular file, size cap, UTF-8 with an
+optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
+and for URDF files `base`, `tip`, `gravity`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+
+from .chain import ChainModel
+from .dh import dh_from_parsed
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model
+from .overlay import overlay_from_parsed
+from .source_file import read_text
+from .urdf import load_urdf
+
+URDF_SUFFIXES = (".urdf", ".xml")
+
+
+def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
+                   max_bytes: int = MAX_FILE_BYTES, **urdf_options) -> RobotModel | ChainModel:
+    """The model a file describes, whichever of the four kinds it is (module doc)."""
+    path = Path(path)
+    if path.suffix.lower() in URDF_SUFFIXES:
+        return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
+    text = read_text(path, max_bytes=max_bytes)
+    if text.lstrip().startswith("<"):
+        return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
+    if urdf_options and "urdf" not in data:
+        raise ModelError(f"{', '.join(sorted(urdf_options))} only apply to URDF files and overlays, "
+                         f"and {path} is neither")
+    if "urdf" in data:
+        if urdf_options:
+            raise ModelError(f"{path} is an overlay: set {', '.join(sorted(urdf_options))} in it, not as options")
+        return overlay_from_parsed(data, path, name=name, max_links=max_links, max_bytes=max_bytes)
+    if "convention" in data:
+        model = dh_from_parsed(data, path, max_links=max_links)
+    else:
+        model = load_model(path, max_links=max_links, max_bytes=max_bytes)
+    if name is None:
+        return model
+    return dataclasses.replace(model, name=check_c_identifier(name))

@@ -1,0 +1,51 @@
+"""URDF overlay files: what a URDF cannot carry, next to the URDF it applies to.
+
+An overlay is TOML with a top-level `urdf` key::
+
+    urdf = "erd:panda_description/urdf/panda.urdf"   # required: erd:<path inside example-robot-data>,
+                                                     # or a path relative to this file
+    name = "panda"                 # C prefix (default: the URDF's robot name, made an identifier)
+    base = "panda_link0"           # base link (default: the URDF's root link)
+    tip = "panda_hand"             # tip link (default: the only leaf below the base)
+    gravity = [0.0, 0.0, -9.81]    # m/s^2 in the base link's frame (default)
+
+    [defaults]                     # every chain joint, unless its own table says otherwise
+    gear_ratio = 100.0
+
+    [joint.panda_joint1]           # one table per joint to set, by URDF joint name
+    rotor_inertia = 1.2e-4         # kg m^2, motor side (default 0)
+    viscous_friction = 0.5         # also coulomb_friction, coulomb_smoothing (as in the planar TOML)
+
+Unknown keys and joints that are not moving joints of the selected chain are refused with
+a did-you-mean hint.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .chain import ChainModel
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _unknown_key
+from .robots import resolve
+from .urdf import load_urdf
+
+_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "defaults", "joint"}
+
+
+def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links: int = MAX_LINKS,
+                        max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The ChainModel an already parsed overlay file at `path` describes; `name` overrides its name."""
+    path = Path(path)
+    for key in data:
+        if key not in _TOP_KEYS:
+            raise ModelError(f"{path}: {_unknown_key(key, _TOP_KEYS, 'at the top level')}")
+    for key in ("urdf", "name", "base", "tip"):
+        if key in data and not isinstance(data[key], str):
+            raise ModelError(f"{path}: {key} must be a string, got {data[key]!r}")
+    gravity = data.get("gravity")
+    if gravity is not None and (not isinstance(gravity, list) or len(gravity) != 3):
+        raise ModelError(f"{path}: gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
+    urdf = resolve(data["urdf"], path.parent)
+    overlay = {key: data[key] for key in ("defaults", "joint") if key in data}
+    return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
+                     name=name if name is not None else data.get("name"), gravity=gravity,
+                     overlay=overlay, max_links=max_links, max_bytes=max_bytes)

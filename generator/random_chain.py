@@ -1,0 +1,143 @@
+"""Random serial chains as URDF text plus an overlay, for tests that need many robots.
+
+    chain = random_chain(n, seed)     # n = 1..20 moving joints
+    chain.urdf                        # URDF text
+    chain.overlay_toml("chain.urdf")  # overlay file text: base, tip, gravity, rotor, friction
+
+Each chain mixes revolute, continuous and prismatic joints about random unit axes (some
++-x/y/z, some oblique, some written unnormalised), with random origins whose rpy are
+often exact multiples of pi/2; fixed joints sit between moving ones; side branches (fixed
+and moving, so they get locked) hang off random links; a fixed tool is the tip and a further
+link hangs below it; every other seed mounts the base on a "world" link through a revolute
+joint (locked at 0 by choosing base = "base_link"). Inertias are random rotations of random
+principal moments that satisfy the triangle inequality, with random <inertial> rpy.
+Gravity is oblique; rotor inertia, gear ratio and friction come from the overlay.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class RandomChain:
+    urdf: str
+    base: str
+    tip: str
+    gravity: tuple[float, float, float]
+    settings: dict           # joint name -> {overlay key: value}
+
+    def overlay_toml(self, urdf_file: str, name: str = "random_chain") -> str:
+        lines = [f'urdf = "{urdf_file}"', f'name = "{name}"', f'base = "{self.base}"',
+                 f'tip = "{self.tip}"', f"gravity = [{', '.join(repr(g) for g in self.gravity)}]",
+                 "", "[defaults]", "gear_ratio = 1.0"]
+        for joint, values in self.settings.items():
+            lines += ["", f"[joint.{joint}]"] + [f"{k} = {v!r}" for k, v in values.items()]
+        return "\n".join(lines) + "\n"
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+class _Writer:
+    def __init__(self, rng: np.random.Generator):
+        self.rng = rng
+        self.parts: list[str] = []
+
+    def angle(self) -> float:
+        """Half the time an exact multiple of pi/2 (the case snapping is for)."""
+        if self.rng.random() < 0.5:
+            return float(self.rng.integers(-2, 3)) * math.pi / 2
+        return float(self.rng.uniform(-math.pi, math.pi))
+
+    def origin(self, scale: float = 0.4) -> str:
+        xyz = self.rng.uniform(-scale, scale, 3)
+        rpy = [self.angle() for _ in range(3)]
+        return f'<origin xyz="{" ".join(map(_f, xyz))}" rpy="{" ".join(map(_f, rpy))}"/>'
+
+    def inertial(self) -> str:
+        rng = self.rng
+        a, b = rng.uniform(0.005, 0.3, 2)
+        c = rng.uniform(abs(a - b), a + b)                     # triangle inequality holds
+        q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+        rot = q * np.sign(np.diag(r))
+        if np.linalg.det(rot) < 0:
+            rot[:, 0] = -rot[:, 0]
+        i = rot @ np.diag([a, b, c]) @ rot.T
+        return (f'<inertial>{self.origin(0.2)}<mass value="{_f(rng.uniform(0.1, 5.0))}"/>'
+                f'<inertia ixx="{_f(i[0, 0])}" ixy="{_f(i[0, 1])}" ixz="{_f(i[0, 2])}" '
+                f'iyy="{_f(i[1, 1])}" iyz="{_f(i[1, 2])}" izz="{_f(i[2, 2])}"/></inertial>')
+
+    def axis(self) -> str:
+        rng = self.rng
+        pick = rng.random()
+        if pick < 0.4:
+            v = np.zeros(3)
+            v[rng.integers(3)] = rng.choice([-1.0, 1.0])
+        else:
+            v = rng.normal(size=3)
+            v = v / np.linalg.norm(v) if pick < 0.7 else v * 2.5      # some unnormalised
+        return f'<axis xyz="{" ".join(map(_f, v))}"/>'
+
+    def link(self, name: str, massive: bool = True) -> None:
+        self.parts.append(f'<link name="{name}">{self.inertial() if massive else ""}</link>')
+
+    def joint(self, name: str, kind: str, parent: str, child: str) -> None:
+        body = f'<parent link="{parent}"/><child link="{child}"/>{self.origin()}'
+        if kind != "fixed":
+            body += self.axis()
+        if kind == "revolute":
+            body += '<limit lower="-3.0" upper="3.0" effort="50" velocity="2"/>'
+        elif kind == "prismatic":
+            body += '<limit lower="-0.5" upper="0.5" effort="100" velocity="1"/>'
+        self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
+
+
+def random_chain(n: int, seed: int) -> RandomChain:
+    """A random n-joint chain (module doc), reproducible from the seed."""
+    if not 1 <= n <= 20:
+        raise ValueError(f"random chains have 1 to 20 moving joints, got {n}")
+    rng = np.random.default_rng(seed)
+    w = _Writer(rng)
+    w.link("base_link")
+    if seed % 2:
+        w.link("world", massive=False)
+        w.joint("mount", "revolute", "world", "base_link")
+    previous, moving, side = "base_link", [], 0
+    for k in range(1, n + 1):
+        if rng.random() < 0.3:                                  # a fixed link in between
+            w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
+            w.joint(f"spacer_joint{k}", "fixed", previous, f"spacer{k}")
+            previous = f"spacer{k}"
+        kind = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
+        w.link(f"link{k}")
+        w.joint(f"joint{k}", str(kind), previous, f"link{k}")
+        moving.append(f"joint{k}")
+        previous = f"link{k}"
+        if rng.random() < 0.3:                                  # a side branch, locked
+            side += 1
+            w.link(f"side{side}", massive=True)
+            w.joint(f"side_joint{side}", str(rng.choice(["fixed", "revolute", "prismatic"])),
+                    previous, f"side{side}")
+            if rng.random() < 0.5:
+                w.link(f"side{side}_end")
+                w.joint(f"side_joint{side}_end", "continuous", f"side{side}", f"side{side}_end")
+    w.link("tool", massive=bool(rng.random() < 0.5))
+    w.joint("tool_joint", "fixed", previous, "tool")
+    w.link("tool_tcp", massive=False)
+    w.joint("tcp_joint", "fixed", "tool", "tool_tcp")
+    direction = rng.normal(size=3)
+    gravity = tuple(float(g) for g in 9.81 * direction / np.linalg.norm(direction))
+    settings = {}
+    for name in moving:
+        if rng.random() < 0.7:
+            settings[name] = {"rotor_inertia": float(rng.uniform(1e-5, 1e-3)),
+                              "gear_ratio": float(rng.uniform(5, 100)),
+                              "viscous_friction": float(rng.uniform(0, 2)),
+                              "coulomb_friction": float(rng.uniform(0, 3)),
+                              "coulomb_smoothing": float(rng.uniform(0.01, 0.1))}
+    urdf = f'<?xml version="1.0"?>\n<robot name="random{n}_{seed}">\n' + "\n".join(w.parts) + "\n</robot>\n"
+    return RandomChain(urdf=urdf, base="base_link", tip="tool", gravity=gravity, settings=settings)

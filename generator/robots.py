@@ -1,0 +1,43 @@
+"""Where model files named in other model files are: plain paths and example-robot-data.
+
+A path in an overlay file (``urdf = "..."``) is either
+
+* ``erd:<path>``: a file inside the robots directory of the example-robot-data package
+  (PyPI ``example-robot-data``, a cmeel wheel, part of the [test] extra), e.g.
+  ``erd:panda_description/urdf/panda.urdf``; or
+* a plain path, absolute or relative to the directory of the file that names it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .model import ModelError
+
+ERD_PREFIX = "erd:"
+_ERD_ROBOTS = "cmeel.prefix/share/example-robot-data/robots"
+
+
+def erd_robots_dir() -> Path:
+    """The installed example-robot-data robots directory (a ModelError if it is missing)."""
+    from importlib.metadata import PackageNotFoundError, distribution
+    try:
+        robots = Path(distribution("example-robot-data").locate_file(_ERD_ROBOTS))
+    except PackageNotFoundError:
+        raise ModelError("example-robot-data is not installed; pip install example-robot-data "
+                         "(it is in this package's [test] extra) to use erd: paths") from None
+    if not robots.is_dir():
+        raise ModelError(f"example-robot-data is installed but has no robots directory at {robots}")
+    return robots
+
+
+def erd_path(relative: str) -> Path:
+    """A file inside example-robot-data's robots directory, e.g. "ur_description/urdf/ur5_robot.urdf"."""
+    return erd_robots_dir() / relative
+
+
+def resolve(text: str, relative_to: Path) -> Path:
+    """A path as written in a model file found in directory `relative_to` (module doc)."""
+    if text.startswith(ERD_PREFIX):
+        return erd_path(text[len(ERD_PREFIX):])
+    path = Path(text).expanduser()
+    return path if path.is_absolute() else relative_to / path
