@@ -1,0 +1,184 @@
+"""Spatial chains from URDF: three independent models of each robot agree.
+
+* Pinocchio built from the ChainModel that generator.urdf made of the file,
+* Pinocchio's own URDF parser on the same file (buildReducedModel locking what the loader
+  welded; continuous joints as (cos, sin)),
+* MuJoCo compiled from the MJCF the engine writes from the ChainModel.
+
+Robots: example-robot-data's Panda (tip panda_hand, fingers locked), UR5 (tip tool0) and
+Kinova (continuous joints), 200 random states each; random chains of 1-20 joints
+(generator.random_chain) with an overlay's oblique gravity, rotors and friction.
+Agreement: ||a - b|| <= 1e-12 max(1, ||b||); forward dynamics max(1e-12, 10 eps cond H).
+Each engine is also checked against properties that do not need another engine.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from generator.engines import MujocoArm, PinocchioArm
+from generator.loaders import load_any_model
+from generator.random_chain import random_chain
+from generator.robots import erd_path
+from generator.urdf import load_urdf
+
+RTOL = 1e-12
+EPS = np.finfo(float).eps
+
+ROBOTS = {
+    "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
+    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+    "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+}
+
+QUANTITIES = {
+    "H": lambda e, q, qd, qdd, tau: e.mass_matrix(q),
+    "C qd": lambda e, q, qd, qdd, tau: e.coriolis(q, qd),
+    "C": lambda e, q, qd, qdd, tau: e.coriolis_matrix(q, qd),
+    "G": lambda e, q, qd, qdd, tau: e.gravity(q),
+    "ID": lambda e, q, qd, qdd, tau: e.inverse_dynamics(q, qd, qdd),
+    "FD": lambda e, q, qd, qdd, tau: e.forward_dynamics(q, qd, tau),
+    "T": lambda e, q, qd, qdd, tau: e.kinetic_energy(q, qd),
+    "V": lambda e, q, qd, qdd, tau: e.potential_energy(q),
+    "tip pose": lambda e, q, qd, qdd, tau: e.forward_kinematics(q),
+    "joint origins": lambda e, q, qd, qdd, tau: e.joint_origins(q),
+    "J": lambda e, q, qd, qdd, tau: e.tip_jacobian(q),
+}
+
+WORST: dict[str, float] = {}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report_worst():
+    yield
+    for key, value in sorted(WORST.items()):
+        print(f"\n  worst relative disagreement {key}: {value:.1e}", end="")
+
+
+def rel_err(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
+
+
+def states(n: int, count: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield (rng.uniform(-np.pi, np.pi, n), rng.uniform(-3, 3, n), rng.uniform(-10, 10, n),
+               rng.uniform(-20, 20, n))
+
+
+def assert_engines_agree(reference, others: dict, n: int, count: int, seed: int, label: str):
+    for q, qd, qdd, tau in states(n, count, seed):
+        cond = np.linalg.cond(reference.mass_matrix(q))
+        for what, f in QUANTITIES.items():
+            expected = f(reference, q, qd, qdd, tau)
+            tol = max(RTOL, 10 * EPS * cond) if what == "FD" else RTOL
+            for name, engine in others.items():
+                err = rel_err(f(engine, q, qd, qdd, tau), expected)
+                key = f"{label} {name} {what}"
+                WORST[key] = max(WORST.get(key, 0.0), err)
+                assert err <= tol, f"{key}: {err:.2e} > {tol:.1e} at q={q!r}"
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request):
+    relative, tip = ROBOTS[request.param]
+    path = erd_path(relative)
+    chain = load_urdf(path, tip=tip)
+    return request.param, path, chain
+
+
+def test_example_robots_three_engines_agree(robot):
+    name, path, chain = robot
+    reference = PinocchioArm(chain)
+    others = {"pin-urdf": PinocchioArm.from_urdf(path, chain), "mujoco": MujocoArm(chain)}
+    assert_engines_agree(reference, others, chain.n, 200, 1, name)
+
+
+def test_example_robots_chain_shape():
+    """What the files say, read off by hand from them."""
+    panda = load_urdf(erd_path(ROBOTS["panda"][0]), tip="panda_hand")
+    assert [j.name for j in panda.joints] == [f"panda_joint{i}" for i in range(1, 8)]
+    assert any("panda_finger_joint1" in note and "panda_finger_joint2" in note for note in panda.notes)
+    # hand 0.73 kg and two 0.015 kg fingers welded to link 7 (0.735522 kg)
+    assert panda.joints[-1].body.mass == pytest.approx(0.735522 + 0.73 + 0.03, rel=1e-15)
+    ur5 = load_urdf(erd_path(ROBOTS["ur5"][0]), tip="tool0")
+    assert ur5.n == 6 and ur5.base_link == "world" and ur5.tip_link == "tool0"
+    kinova = load_urdf(erd_path(ROBOTS["kinova"][0]), tip="j2s6s200_end_effector")
+    assert [j.continuous for j in kinova.joints] == [True, False, False, True, False, True]
+    assert all(j.lower is None for j in kinova.joints if j.continuous)
+
+
+def test_panda_tip_pose_at_zero_by_hand():
+    """At q = 0 the Panda's hand is 0.088 m forward and 0.333 + 0.316 + 0.384 - 0.107 m up,
+    turned -pi/4 about the downward z (the URDF's origins added up by hand)."""
+    chain = load_urdf(erd_path(ROBOTS["panda"][0]), tip="panda_hand")
+    for engine in (PinocchioArm(chain), MujocoArm(chain)):
+        pose = engine.forward_kinematics(np.zeros(7))
+        assert np.allclose(pose[:3, 3], [0.088, 0.0, 0.333 + 0.316 + 0.384 - 0.107], atol=1e-15)
+        c = np.sqrt(0.5)
+        assert np.allclose(pose[:3, :3], [[c, c, 0], [c, -c, 0], [0, 0, -1]], atol=1e-15)
+
+
+RANDOM_CASES = [(1, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (6, 7), (7, 8), (9, 9), (12, 10),
+                (15, 11), (20, 12), (20, 13)]
+
+
+@pytest.mark.parametrize("n,seed", RANDOM_CASES, ids=[f"n{n}-s{s}" for n, s in RANDOM_CASES])
+def test_random_chains_three_engines_agree(tmp_path, n, seed):
+    spec = random_chain(n, seed)
+    (tmp_path / "chain.urdf").write_text(spec.urdf)
+    (tmp_path / "chain.toml").write_text(spec.overlay_toml("chain.urdf"))
+    chain = load_any_model(tmp_path / "chain.toml")
+    assert chain.n == n and chain.gravity == spec.gravity
+    assert any(j.armature > 0 for j in chain.joints) == bool(spec.settings)
+    reference = PinocchioArm(chain)
+    others = {"pin-urdf": PinocchioArm.from_urdf(tmp_path / "chain.urdf", chain), "mujoco": MujocoArm(chain)}
+    assert_engines_agree(reference, others, n, 20, seed, "random")
+
+
+def _properties(engine, n: int, seed: int):
+    """Checks of one engine against calculus, not against another engine."""
+    h = 1e-6
+    for q, qd, qdd, tau in states(n, 5, seed):
+        H = engine.mass_matrix(q)
+        assert np.array_equal(H, H.T) and np.all(np.linalg.eigvalsh(H) > 0)
+        C = engine.coriolis_matrix(q, qd)
+        assert rel_err(C @ qd, engine.coriolis(q, qd)) <= 1e-12
+        # dH/dt - 2C is skew-symmetric; dH/dt by central differences along qd
+        Hdot = (engine.mass_matrix(q + h * qd) - engine.mass_matrix(q - h * qd)) / (2 * h)
+        N = Hdot - 2 * C
+        assert np.abs(N + N.T).max() <= 1e-6 * max(1.0, np.abs(Hdot).max())
+        assert engine.kinetic_energy(q, qd) == pytest.approx(qd @ H @ qd / 2, rel=1e-12)
+        # G = dV/dq and the Jacobian's linear rows = d(tip position)/dq, by central differences
+        eye = np.eye(n)
+        dV = [(engine.potential_energy(q + h * e) - engine.potential_energy(q - h * e)) / (2 * h) for e in eye]
+        assert rel_err(dV, engine.gravity(q)) <= 1e-7
+        dp = np.array([(engine.forward_kinematics(q + h * e)[:3, 3] - engine.forward_kinematics(q - h * e)[:3, 3])
+                       / (2 * h) for e in eye]).T
+        assert rel_err(dp, engine.tip_jacobian(q)[:3]) <= 1e-7
+        assert rel_err(engine.inverse_dynamics(q, qd, engine.forward_dynamics(q, qd, tau)), tau) <= 1e-10
+
+
+@pytest.mark.parametrize("engine_class", [PinocchioArm, MujocoArm], ids=["pinocchio", "mujoco"])
+def test_engine_properties_on_random_chains(tmp_path, engine_class):
+    for n, seed in ((3, 21), (7, 22)):
+        spec = random_chain(n, seed)
+        (tmp_path / "c.urdf").write_text(spec.urdf)
+        chain = load_urdf(tmp_path / "c.urdf", base=spec.base, tip=spec.tip, gravity=spec.gravity)
+        _properties(engine_class(chain), n, seed)
+
+
+def test_planar_arm_as_chain_matches_planar_engines():
+    """chain_from_planar(model) in both engines gives the planar engines' numbers."""
+    from generator.chain import chain_from_planar
+    from generator.model import Link, RobotModel, validate
+    model = validate(RobotModel(name="p3", links=(Link(1.0, 2.0, 0.4, 0.1), Link(0.7, 1.0, 0.3, 0.05),
+                                                  Link(0.5, 0.5, 0.5, 0.0)), gravity=(3.0, -9.0, 0.0)))
+    chain = chain_from_planar(model)
+    for cls in (PinocchioArm, MujocoArm):
+        planar, spatial = cls(model), cls(chain)
+        for q, qd, qdd, tau in states(3, 10, 5):
+            assert rel_err(spatial.mass_matrix(q), planar.mass_matrix(q)) <= 1e-11
+            assert rel_err(spatial.inverse_dynamics(q, qd, qdd), planar.inverse_dynamics(q, qd, qdd)) <= 1e-11
+            assert rel_err(spatial.forward_kinematics(q), planar.forward_kinematics(q)) <= 1e-14
