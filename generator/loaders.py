@@ -2,7 +2,7 @@
 
     .urdf / .xml, or text starting with '<'    -> generator.urdf.load_urdf      (ChainModel)
     TOML with a top-level `urdf` key           -> generator.overlay             (ChainModel)
-    TOML with a top-level `convention` key     -> generator.dh                  (ChainModel)
+    TOML with `convention` or [[joint]] rows   -> generator.dh                  (ChainModel)
     any other TOML ([[link]] tables)           -> generator.model.load_model    (RobotModel, unchanged)
 
 Every file is read through generator.source_file (regular file, size cap, UTF-8 with an
@@ -45,7 +45,7 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
         if urdf_options:
             raise ModelError(f"{path} is an overlay: set {', '.join(sorted(urdf_options))} in it, not as options")
         return overlay_from_parsed(data, path, name=name, max_links=max_links, max_bytes=max_bytes)
-    if "convention" in data:
+    if "convention" in data or "joint" in data:        # [[joint]] rows without a convention: ask for it
         model = dh_from_parsed(data, path, max_links=max_links)
     else:
         model = load_model(path, max_links=max_links, max_bytes=max_bytes)

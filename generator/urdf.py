@@ -301,7 +301,8 @@ def _check_path_joint(joint, tree: _Tree, path) -> None:
         raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic.joint}', which "
                           "is not supported (every chain joint must be an independent degree of freedom)")
     if joint.type in MOVING_TYPES and tree.links[joint.child].inertial is None:
-        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>")
+        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>; give it "
+                          "one (with mass 0 if its mass is all in links fixed to it)")
 
 
 def _unit_axis(joint, path) -> tuple[float, float, float]:
