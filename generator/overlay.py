@@ -17,7 +17,7 @@ An overlay is TOML with a top-level `urdf` key::
     viscous_friction = 0.5         # also coulomb_friction, coulomb_smoothing (as in the planar TOML)
 
 Unknown keys and joints that are not moving joints of the selected chain are refused with
-a did-you-mean hint.
+a did-you-mean hint; every message names the overlay (and the URDF, when it is about it).
 """
 from __future__ import annotations
 
@@ -46,6 +46,9 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links:
         raise ModelError(f"{path}: gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
     urdf = resolve(data["urdf"], path.parent)
     overlay = {key: data[key] for key in ("defaults", "joint") if key in data}
-    return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
-                     name=name if name is not None else data.get("name"), gravity=gravity,
-                     overlay=overlay, max_links=max_links, max_bytes=max_bytes)
+    try:
+        return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
+                         name=name if name is not None else data.get("name"), gravity=gravity,
+                         overlay=overlay, max_links=max_links, max_bytes=max_bytes)
+    except ModelError as exc:            # name the overlay too: the problem may be in either file
+        raise ModelError(f"{path}: {exc}") from None
