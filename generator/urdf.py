@@ -48,7 +48,7 @@ from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
                     check_body, combine_bodies, transform_from, validate_chain)
-from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key, check_c_identifier
+from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key
 from .source_file import read_bytes
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")

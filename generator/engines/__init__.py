@@ -1,24 +1,33 @@
-"""Reference dynamics engines built directly from a RobotModel.
+"""Reference dynamics engines built directly from a RobotModel (planar) or a ChainModel (spatial).
 
-Two independent rigid-body libraries model the same planar arm so that the generated C
+Two independent rigid-body libraries model the same robot so that the generated C
 code (and each other) can be checked against them:
 
 * ``PinocchioArm`` (``generator.engines.pinocchio_engine``): a ``pin.Model`` assembled
-  joint by joint with ``JointModelRZ``; CRBA / RNEA / ABA, and a classical RK4 in Python.
+  joint by joint (``JointModelRZ`` for planar arms; aligned or unaligned revolute/prismatic
+  joints for chains), or ``PinocchioArm.from_urdf(path, chain)`` from Pinocchio's own URDF
+  parser; CRBA / RNEA / ABA, and a classical RK4 in Python.
 * ``MujocoArm`` (``generator.engines.mujoco_engine``): an MJCF string compiled by MuJoCo;
   ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
 
-Both classes share one interface, every array numpy float64::
+Both classes share one interface, every array numpy float64, q one angle (rad) or
+displacement (m) per joint, continuous joints included::
 
     mass_matrix(q) -> (n, n)                 H(q)
     coriolis(q, qd) -> (n,)                  C(q, qd) qd   (gravity excluded)
+    coriolis_matrix(q, qd) -> (n, n)         the Christoffel C (dH/dt - 2C skew-symmetric)
     gravity(q) -> (n,)                       G(q)
     inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G + F(qd)
     forward_dynamics(q, qd, tau) -> (n,)     qdd
+    kinetic_energy(q, qd) -> float           1/2 qd^T H qd (rotors included)
+    potential_energy(q) -> float             -sum m g . p_com (0 with every CoM at the base origin)
+    forward_kinematics(q) -> (4, 4)          the tip frame's pose in the base frame
+    joint_origins(q) -> (n, 3)               body i's frame origin (joint i's frame moved by q_i)
+    tip_jacobian(q) -> (6, n)                linear rows first, at the tip origin, base-frame axes
+    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
 
 H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
 ``friction_torque`` is added to the engines' rigid-body torques.
-    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
 
 Importing this package imports neither engine: ``ENGINES[name]``, ``PinocchioArm`` and
 ``MujocoArm`` load their module on first use, so a missing optional dependency only fails
