@@ -150,8 +150,13 @@ def _check_elements(root, path) -> None:
 def _parse(data: bytes, path):
     """yourdfpy's Robot (links and joints) of already checked bytes."""
     import yourdfpy
-    urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False,
-                              build_collision_scene_graph=False, load_collision_meshes=False)
+    try:
+        urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False,
+                                  build_collision_scene_graph=False, load_collision_meshes=False)
+    except (ValueError, TypeError, KeyError, AttributeError, IndexError) as exc:
+        # elements this loader does not use (visuals, collisions, materials) but yourdfpy reads
+        raise _fail(path, f"yourdfpy cannot read an element ({type(exc).__name__}: {exc}); "
+                          "check the numbers in <visual>, <collision> and <material>") from None
     return urdf.robot
 
 

@@ -12,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from generator.chain import ChainModel
 from generator.loaders import load_any_model
@@ -198,6 +200,9 @@ BAD_URDFS = [
     ("no mass element", lambda: urdf().replace('<mass value="1.0"/>', "", 1), {}, "link 'l1' has an <inertial> without <mass>"),
     ("no ixx", lambda: urdf().replace('ixx="0.1" ', "", 1), {}, "<inertia ixx> is missing"),
     ("no parent", lambda: urdf().replace('<parent link="l1"/>', ""), {}, "joint 'j2' has no <parent"),
+    ("unused element broken", lambda: urdf(links='<link name="v"><visual><geometry><box size="a b c"/></geometry></visual></link>',
+                                           joints='<joint name="jv" type="fixed"><parent link="l2"/><child link="v"/></joint>'),
+     {}, "yourdfpy cannot read an element"),
     ("latin-1 declared", lambda: urdf().replace('<?xml version="1.0"?>', '<?xml version="1.0" encoding="ISO-8859-1"?>'),
      {}, "declares encoding 'ISO-8859-1'"),
 ]
@@ -207,6 +212,18 @@ BAD_URDFS = [
 def test_bad_urdf_is_refused(tmp_path, case, text, options, fragment):
     path = write(tmp_path, text())
     refused(lambda: load_urdf(path, **options), fragment, path)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(max_size=300) | st.text(max_size=300).map(str.encode)
+       | st.integers(0, 2000).flatmap(lambda k: st.just(urdf().encode()[:k])))
+def test_arbitrary_bytes_load_or_raise_model_error(tmp_path, blob):
+    path = tmp_path / "fuzz.urdf"
+    path.write_bytes(blob)
+    try:
+        load_urdf(path)
+    except ModelError as exc:
+        assert "\n" not in str(exc)
 
 
 def test_off_chain_oddities_are_welded_not_refused(tmp_path):
