@@ -51,11 +51,25 @@ class ApiFunction:
     name: str
     returns: str                               # "void", "int" (a status) or "real" (a scalar)
     inputs: tuple[str, ...]                    # state inputs read, in argument order
-    outputs: Callable                          # dynamics -> ((name, shape), ...)
+    outputs: tuple                             # ((name, dynamics -> shape), ...); "return": the scalar result
     summary: Callable                          # dynamics -> one sentence for the header
     derive: Callable                           # (dynamics, Context) -> [Derived, ...] (variants)
-    scale: str                                 # the self-test's magnitude kind for the outputs
+    scale: str                                 # the magnitude kind of the outputs (self-test, compare)
+    symbol: str = ""                           # short name in tables (compare)
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
+    reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
+                                               # the engine's method of the same name gives the one output
+
+    def shapes(self, dynamics) -> tuple:
+        """((output name, shape), ...) for this chain."""
+        return tuple((name, shape(dynamics)) for name, shape in self.outputs)
+
+    def reference_outputs(self, engine, kind: str, *inputs) -> dict:
+        """What a reference engine (generator/engines) says this function returns."""
+        if self.reference is not None:
+            return self.reference(engine, kind, *inputs)
+        (name, _), = self.outputs
+        return {name: getattr(engine, self.name)(*inputs)}
 
 
 def _flat(matrix):
@@ -63,11 +77,14 @@ def _flat(matrix):
 
 
 def _square(name):
-    return lambda d: ((name, (d.n, d.n)),)
+    return ((name, lambda d: (d.n, d.n)),)
 
 
 def _vector(name):
-    return lambda d: ((name, (d.n,)),)
+    return ((name, lambda d: (d.n,)),)
+
+
+SCALAR = (("return", lambda d: ()),)
 
 
 def _matrix(method: str, output: str, kernel: str):
@@ -104,10 +121,9 @@ FORWARD_DYNAMICS_NOTES = {
 }
 
 
-def _kinematics_outputs(d):
-    if d.kind == "planar":
-        return (("joints", (d.n, 2)), ("tip_pose", (3,)))
-    return (("joints", (d.n, 3)), ("tip_pose", (3, 4)))
+KINEMATICS_OUTPUTS = (("joints", lambda d: (d.n, 2 if d.kind == "planar" else 3)),
+                      ("tip_pose", lambda d: (3,) if d.kind == "planar" else (3, 4)))
+JACOBIAN_OUTPUTS = (("J", lambda d: (3 if d.kind == "planar" else 6, d.n)),)
 
 
 def _kinematics_summary(d):
@@ -125,6 +141,23 @@ def _jacobian_summary(d):
             "axes (Pinocchio's LOCAL_WORLD_ALIGNED): (v, omega) = J qd.")
 
 
+def _kinematics_reference(engine, kind, q):
+    T, joints = engine.forward_kinematics(q), engine.joint_origins(q)
+    if kind == "planar":
+        return {"joints": joints[:, :2], "tip_pose": [T[0, 3], T[1, 3], float(sum(q))]}
+    return {"joints": joints, "tip_pose": T[:3, :]}
+
+
+def _jacobian_reference(engine, kind, q):
+    J = engine.tip_jacobian(q)
+    return {"J": J[[0, 1, 5]] if kind == "planar" else J}
+
+
+def _friction_reference(engine, kind, qd):
+    from .engines import friction_torque       # the engines add friction to their results alike
+    return {"F": friction_torque(engine.robot, qd)}
+
+
 def _const(text):
     return lambda d: text
 
@@ -133,36 +166,38 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("mass_matrix", "void", ("q",), _square("H"),
                 _const("Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
                        "(reflected rotor inertias included)."),
-                _matrix("mass_matrix", "H", "mass_matrix"), "inertia"),
+                _matrix("mass_matrix", "H", "mass_matrix"), "inertia", symbol="H"),
     ApiFunction("coriolis_matrix", "void", ("q", "qd"), _square("C"),
                 _const("Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
                        "skew-symmetric."),
-                _matrix("coriolis_matrix", "C", "coriolis_matrix"), "coriolis_matrix"),
+                _matrix("coriolis_matrix", "C", "coriolis_matrix"), "coriolis_matrix", symbol="C"),
     ApiFunction("coriolis", "void", ("q", "qd"), _vector("c"),
                 _const("Coriolis/centrifugal torques c = C(q, qd) qd, N m."),
-                lambda d, ctx: [Derived({"c": d.coriolis()})], "velocity"),
+                lambda d, ctx: [Derived({"c": d.coriolis()})], "velocity", symbol="Cqd"),
     ApiFunction("gravity", "void", ("q",), _vector("G"),
                 _const("Gravity torques G(q) = dV/dq, N m."),
-                lambda d, ctx: [Derived({"G": d.gravity()})], "gravity"),
+                lambda d, ctx: [Derived({"G": d.gravity()})], "gravity", symbol="G"),
     ApiFunction("friction", "void", ("qd",), _vector("F"),
                 _const("Joint friction torques F(qd) = b qd + fc sign(qd) (tanh(qd/eps) where smoothed), N m."),
-                lambda d, ctx: [Derived({"F": d.friction()})], "friction"),
+                lambda d, ctx: [Derived({"F": d.friction()})], "friction", symbol="F",
+                reference=_friction_reference),
     ApiFunction("inverse_dynamics", "void", ("q", "qd", "qdd"), _vector("tau"),
                 _const("Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m."),
-                lambda d, ctx: [Derived({"tau": d.inverse_dynamics()})], "torque"),
-    ApiFunction("kinetic_energy", "real", ("q", "qd"), lambda d: (("return", ()),),
+                lambda d, ctx: [Derived({"tau": d.inverse_dynamics()})], "torque", symbol="ID"),
+    ApiFunction("kinetic_energy", "real", ("q", "qd"), SCALAR,
                 _const("Kinetic energy of links and rotors, J."),
-                lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy"),
-    ApiFunction("potential_energy", "real", ("q",), lambda d: (("return", ()),),
+                lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
+    ApiFunction("potential_energy", "real", ("q",), SCALAR,
                 _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
-                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity"),
-    ApiFunction("forward_kinematics", "void", ("q",), _kinematics_outputs, _kinematics_summary,
-                lambda d, ctx: [Derived(d.forward_kinematics())], "length"),
-    ApiFunction("tip_jacobian", "void", ("q",), lambda d: (("J", (3 if d.kind == "planar" else 6, d.n)),),
-                _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length"),
+                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V"),
+    ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
+                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
+    ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
+                _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length",
+                reference=_jacobian_reference, symbol="J"),
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
-                _forward_dynamics, "forward"),
+                _forward_dynamics, "forward", symbol="FD"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

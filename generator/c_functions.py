@@ -179,7 +179,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
     functions = []
     for api in functions_for(dynamics):
-        outputs = api.outputs(dynamics)
+        outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]

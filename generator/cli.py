@@ -17,7 +17,10 @@ from . import __version__
 from .build import BuildError, compile_harness, harness_command
 from .options import (FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES,
                       GenerationOptions)
-from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
+from .chain import ChainModel, validate_chain
+from .loaders import load_any_model
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, parse_link_count,
+                    uniform_model, validate)
 from .render import generate, write_files
 
 EXIT_USAGE = 2
@@ -41,15 +44,32 @@ def _model_from_args(args):
         if args.model is not None:
             if args.links is not None:
                 raise UsageError("give either --links or --model, not both")
-            model = load_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes)
+            chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
+            model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
+                                   **chain_options)
         else:
+            if args.base is not None or args.tip is not None:
+                raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
             model = uniform_model(n, max_links=max_links)
         if args.name is not None:
             model = replace(model, name=check_c_identifier(args.name))
-        return model
+        if args.gravity is not None:
+            model = replace(model, gravity=_gravity(args.gravity))
+        return validate_chain(model) if isinstance(model, ChainModel) else validate(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None
+
+
+def _gravity(text: str) -> tuple[float, float, float]:
+    parts = text.replace(",", " ").split()
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"--gravity needs three finite numbers gx,gy,gz in m/s^2 (base frame), got {text!r}")
+    return values
 
 
 def _options_from_args(args) -> GenerationOptions:
@@ -95,7 +115,7 @@ def _check_simulation_options(args):
             ("--duration", args.duration, lambda v: v >= 0, ">= 0"),
             ("--amplitude", args.amplitude, lambda v: True, "finite"),
             ("--frequency", args.frequency, lambda v: True, "finite")):
-        if not math.isfinite(value) or not ok(value):
+        if value is not None and (not math.isfinite(value) or not ok(value)):
             raise UsageError(f"{option} must be a finite number {need}, got {value!r}")
     if args.duration / args.step > 1e8:
         raise UsageError(f"--duration / --step is {args.duration / args.step:.3g} steps; "
@@ -105,13 +125,17 @@ def _check_simulation_options(args):
 def cmd_simulate(args) -> int:
     _check_simulation_options(args)
     model, paths = _generate(args)
+    planar = not isinstance(model, ChainModel)
+    if args.amplitude is None:
+        from .compare import default_case
+        args.amplitude = default_case(model)["amplitude"]
     build = Path(args.build)
     try:
         exe = compile_harness(paths, build, model.name)
     except BuildError as exc:
         print(f"planar-codegen: {exc}", file=sys.stderr)
         return 1
-    csv = args.csv or str(build / f"{model.name}_paper_case.csv")
+    csv = args.csv or str(build / f"{model.name}_{'paper_case' if planar else 'simulation'}.csv")
     return subprocess.run(harness_command(exe, csv, amplitude=args.amplitude, frequency=args.frequency,
                                           duration=args.duration, step=args.step)).returncode
 
@@ -123,7 +147,9 @@ def parser() -> argparse.ArgumentParser:
 
     def model_options(p):
         p.add_argument("--links", help="number of links of the paper's uniform arm (default 7)")
-        p.add_argument("--model", help="TOML model file (instead of --links)")
+        p.add_argument("--model", help="model file: a planar or DH TOML file, a URDF, or a URDF overlay "
+                                       "(instead of --links)")
+        _chain_options(p)
         p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
         p.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
         p.add_argument("--precision", choices=PRECISIONS, default="double",
@@ -153,11 +179,13 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
     model_options(s)
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
-    s.add_argument("--amplitude", type=float, default=20.0, help="torque amplitude, N m (default 20)")
+    s.add_argument("--amplitude", type=float, help="torque amplitude, N m (default 20 for the planar "
+                   "arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
     s.add_argument("--frequency", type=float, default=1.0, help="torque frequency, Hz (default 1)")
     s.add_argument("--duration", type=float, default=1.0, help="simulated time, s (default 1)")
     s.add_argument("--step", type=float, default=0.001, help="RK4 step, s (default 0.001)")
-    s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
+    s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv, or "
+                                 "<build>/<name>_simulation.csv for a spatial chain)")
     s.set_defaults(run=cmd_simulate)
     add_analysis_commands(sub)
     return top
@@ -165,9 +193,18 @@ def parser() -> argparse.ArgumentParser:
 
 # -- compare and plots (issue 3) ---------------------------------------------------------------
 
+def _chain_options(p):
+    p.add_argument("--base", help="URDF: the link the chain starts from (default: the root)")
+    p.add_argument("--tip", help="URDF: the link the chain ends at (default: the only leaf)")
+    p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
+                                     "(0, 0, -9.81) for URDF and DH models)")
+
+
 def _analysis_model_options(p):
     p.add_argument("--links", help="number of links of the paper's uniform arm (default 7)")
-    p.add_argument("--model", help="TOML model file (instead of --links)")
+    p.add_argument("--model", help="model file: a planar or DH TOML file, a URDF, or a URDF overlay "
+                                   "(instead of --links)")
+    _chain_options(p)
     p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
     p.add_argument("--precision", choices=PRECISIONS, default="double",
                    help="arithmetic of the generated C (default double)")

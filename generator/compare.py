@@ -67,6 +67,8 @@ from pathlib import Path
 import numpy as np
 
 from .build import compile_harness, harness_command
+from .api import FUNCTIONS, STATE_INPUTS
+from .chain import ChainModel
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
 from .options import GenerationOptions
@@ -74,15 +76,10 @@ from .render import generate
 
 ENGINE_NAMES = ("pinocchio", "mujoco")
 
-# (key, label) in table order
-QUANTITIES = (
-    ("H", "H(q)"),
-    ("Cqd", "C(q,qd)*qd"),
-    ("Cmat_qd", "[C(q,qd)]*qd"),
-    ("G", "G(q)"),
-    ("ID", "inverse dyn"),
-    ("FD", "forward dyn"),
-)
+# Every registry function evaluated on a random state, plus C(q, qd) qd from the matrix:
+# (key, label) in table order.
+COMPARED = tuple(f for f in FUNCTIONS if set(f.inputs) <= set(STATE_INPUTS))
+QUANTITIES = tuple((f.symbol, f.name) for f in COMPARED) + (("Cmat_qd", "[C]*qd"),)
 
 # float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative, 6e-6 rad, 1.1e-4 rad/s
 DEFAULT_RTOL = {"double": 1e-12, "float": 1e-5}
@@ -93,11 +90,20 @@ EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.flo
 
 # The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4.
 PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
+# A spatial chain's default run: released brakes, zero torque from rest under gravity.
+RELEASED_BRAKES = dict(PAPER_CASE, amplitude=0.0)
+
+
+def default_case(model) -> dict:
+    """The simulation `simulate` and `compare` run by default for `model`."""
+    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER_CASE
+
 
 ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
-    "scale: H 0; C*qd |H|inf |qd|inf^2; G |g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|); "
-    "ID |H|inf |qdd|inf + s_C + s_G; FD (|tau|inf + s_C + s_G)/|H|inf; max over states"
+    "scale: H 0; C |H|inf |qd|inf; C*qd and T |H|inf |qd|inf^2; G and V |g| sum_j m_j r_j (r_j: reach "
+    "of CoM j); F sum b|qd| + fc; ID |H|inf |qdd|inf + s_C + s_G + s_F; FD (|tau|inf + s_C + s_G + s_F)/|H|inf; "
+    "FK and J the chain's reach; max over states"
 )
 
 
@@ -118,8 +124,15 @@ def random_states(n: int, count: int, seed: int):
     return q, qd, qdd, tau
 
 
-def gravity_scale(model: RobotModel) -> float:
-    """|g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|): a bound on |G_1(q)| over all q."""
+def gravity_scale(model, q=None) -> float:
+    """A bound on |G_1(q)|: |g| (in-plane for the planar arm) times sum_j m_j r_j, r_j a bound on
+    body j's CoM distance from the base (the offsets to it, prismatic travel |q| at the state)."""
+    if isinstance(model, ChainModel):
+        reach, total = 0.0, 0.0
+        for i, j in enumerate(model.joints):
+            reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+            total += j.body.mass * (reach + math.hypot(*j.body.com))
+        return float(math.hypot(*model.gravity) * total)
     reach, total = 0.0, 0.0
     for link in model.links:
         total += link.mass * (reach + abs(link.com))
@@ -127,19 +140,40 @@ def gravity_scale(model: RobotModel) -> float:
     return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
 
 
-def natural_scales(model: RobotModel, H, qd, qdd, tau) -> dict[str, float]:
-    """The per-state scales s of the relative error (see the module docstring)."""
+def reach_scale(model, q) -> float:
+    """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
+    if isinstance(model, ChainModel):
+        total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+                    for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
+    else:
+        total = sum(link.length for link in model.links)
+    return max(1.0, total)
+
+
+def friction_scale(model, qd) -> float:
+    joints = model.joints if isinstance(model, ChainModel) else model.links
+    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(joints, qd)))
+
+
+def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
+    """The per-state scale s of the relative error of each magnitude kind (module docstring)."""
     H = np.asarray(H, dtype=float)
     h_inf = float(np.abs(H).sum(axis=1).max())
-    s_c = h_inf * float(np.max(np.abs(qd))) ** 2
-    s_g = gravity_scale(model)
+    qd_inf = float(np.max(np.abs(qd)))
+    q = np.zeros(len(qd)) if q is None else q
+    s_c = h_inf * qd_inf ** 2
+    s_g = gravity_scale(model, q)
+    s_f = friction_scale(model, qd)
     return {
-        "H": 0.0,
-        "Cqd": s_c,
-        "Cmat_qd": s_c,
-        "G": s_g,
-        "ID": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g,
-        "FD": (float(np.max(np.abs(tau))) + s_c + s_g) / h_inf,
+        "inertia": 0.0,
+        "coriolis_matrix": h_inf * qd_inf,
+        "velocity": s_c,
+        "gravity": s_g,
+        "friction": s_f,
+        "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
+        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
+        "energy": s_c,
+        "length": reach_scale(model, q),
     }
 
 
@@ -242,7 +276,7 @@ class Report:
                  textwrap.fill(tolerance, 100, initial_indent="  tolerance: ",
                                subsequent_indent="    ", break_long_words=False),
                  ""]
-        cols = f"{'quantity':<16}{'engine':<11}{'max abs err':>13}{'max rel err':>13}" \
+        cols = f"{'quantity':<19}{'engine':<11}{'max abs err':>13}{'max rel err':>13}" \
                f"{'tolerance':>22}{'err/tol':>10}  ok"
         lines += [cols, "-" * len(cols)]
         for r in self.rows:
@@ -253,7 +287,7 @@ class Report:
                 tol = f"{r.tol_min:.1e}..{r.tol_max:.1e}"
             if r.max_rel is None:
                 tol += f" {r.unit}"
-            lines.append(f"{r.label:<16}{r.engine:<11}{r.max_abs:>13.2e}{rel:>13}{tol:>22}"
+            lines.append(f"{r.label:<19}{r.engine:<11}{r.max_abs:>13.2e}{rel:>13}{tol:>22}"
                          f"{r.worst_ratio:>10.2e}  {'yes' if r.ok else 'NO'}")
         if self.engine_agreement:
             lines.append("")
@@ -334,9 +368,19 @@ def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
     return torque
 
 
-def _engines(model: RobotModel, names):
+def _engines(model, names):
+    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself, so that
+    this project's URDF reading is checked too."""
     from .engines import get_engine
-    return {name: get_engine(name)(model) for name in names}
+    out = {}
+    for name in names:
+        engine = get_engine(name)
+        if name == "pinocchio" and isinstance(model, ChainModel) and \
+                Path(model.source).suffix.lower() in (".urdf", ".xml"):
+            out[name] = engine.from_urdf(model.source, model)
+        else:
+            out[name] = engine(model)
+    return out
 
 
 def _versions(names) -> dict[str, str]:
@@ -399,52 +443,68 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
     return report
 
 
+def _ours(arm, f, inputs) -> dict:
+    """The generated function's outputs by name (NaN for a failed status)."""
+    args = [inputs[k] for k in f.inputs]
+    if f.returns == "int":
+        *outs, status = getattr(arm, f"{f.name}_status")(*args)
+        if status != 0:
+            outs = [np.full(o.shape, np.nan) for o in outs]
+    else:
+        outs = getattr(arm, f.name)(*args)
+        outs = [outs] if not isinstance(outs, tuple) else list(outs)
+    names = [name for name, _ in f.outputs]
+    return {name: np.asarray(o, dtype=float) for name, o in zip(names, outs)}
+
+
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
+    kind = "spatial" if isinstance(model, ChainModel) else "planar"
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
     agree = {}
     max_cond = 0.0
+
+    def record(key, engine, got, want, scale, tol):
+        a, r = 0.0, 0.0
+        for name in want:
+            ea, er = errors(got[name], want[name], scale)
+            a, r = max(a, ea), max(r, er)
+        slot = acc[(key, engine)]
+        slot[0], slot[1], slot[2] = max(slot[0], a), max(slot[1], r), max(slot[2], r / tol)
+        slot[3], slot[4] = min(slot[3], tol), max(slot[4], tol)
+        return r
+
     for s in range(count):
-        q, qd, qdd, tau = Q[s], QD[s], QDD[s], TAU[s]
-        ours = {
-            "H": arm.mass_matrix(q),
-            "Cqd": arm.coriolis(q, qd),
-            "Cmat_qd": arm.coriolis_matrix(q, qd) @ qd,
-            "G": arm.gravity(q),
-            "ID": arm.inverse_dynamics(q, qd, qdd),
-        }
-        fd, status = arm.forward_dynamics_status(q, qd, tau)
-        ours["FD"] = fd if status == 0 else np.full(n, np.nan)
+        inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
+        ours = {f.symbol: _ours(arm, f, inputs) for f in COMPARED}
+        ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
         for name, eng in refs.items():
-            H = eng.mass_matrix(q)
-            c = eng.coriolis(q, qd)
-            theirs = {"H": H, "Cqd": c, "Cmat_qd": c, "G": eng.gravity(q),
-                      "ID": eng.inverse_dynamics(q, qd, qdd),
-                      "FD": eng.forward_dynamics(q, qd, tau)}
+            theirs = {f.symbol: {k: np.asarray(v, dtype=float) for k, v in
+                                 f.reference_outputs(eng, kind, *(inputs[k] for k in f.inputs)).items()}
+                      for f in COMPARED}
+            theirs["Cmat_qd"] = theirs["Cqd"]
             theirs_all[name] = theirs
-            scales = natural_scales(model, H, qd, qdd, tau)
+            H = theirs["H"]["H"]
+            scales = natural_scales(model, H, inputs["qd"], inputs["qdd"], inputs["tau"], inputs["q"])
             cond = float(np.linalg.cond(H))
             max_cond = max(max_cond, cond)
-            for key, _ in QUANTITIES:
-                a, r = errors(ours[key], theirs[key], scales[key])
-                tol = fd_tolerance(rtol, cond, precision, fd_factor) if key == "FD" else rtol
-                slot = acc[(key, name)]
-                slot[0] = max(slot[0], a)
-                slot[1] = max(slot[1], r)
-                slot[2] = max(slot[2], r / tol)
-                slot[3] = min(slot[3], tol)
-                slot[4] = max(slot[4], tol)
+            for f in COMPARED:
+                tol = fd_tolerance(rtol, cond, precision, fd_factor) if f.symbol == "FD" else rtol
+                record(f.symbol, name, ours[f.symbol], theirs[f.symbol], scales[f.scale], tol)
+            record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], scales["velocity"], rtol)
         names = list(theirs_all)
         for i in range(len(names)):
             for j in range(i + 1, len(names)):
                 A, B = theirs_all[names[i]], theirs_all[names[j]]
-                scales = natural_scales(model, B["H"], qd, qdd, tau)
-                for key in ("H", "Cqd", "G", "ID", "FD"):
-                    label = f"{key} {names[i]}-{names[j]}"
-                    agree[label] = max(agree.get(label, 0.0), errors(A[key], B[key], scales[key])[1])
+                scales = natural_scales(model, B["H"]["H"], inputs["qd"], inputs["qdd"], inputs["tau"],
+                                        inputs["q"])
+                for f in COMPARED:
+                    label = f"{f.symbol} {names[i]}-{names[j]}"
+                    worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale])[1] for k in A[f.symbol])
+                    agree[label] = max(agree.get(label, 0.0), worst)
     report.max_cond_H = max_cond
     for key, label in QUANTITIES:
         for name in refs:
@@ -456,7 +516,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
 
 def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
-    n, case = model.n, PAPER_CASE
+    n, case = model.n, default_case(model)
     t_c, q_c, qd_c = run_harness(harness, csv_path, n, **case)
     torque = sine_torque(n, case["amplitude"], case["frequency"])
     z = np.zeros(n)
@@ -468,8 +528,9 @@ def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
         sims[name] = (q, qd)
         dq = float(np.max(np.abs(q_c - q)))
         dv = float(np.max(np.abs(qd_c - qd)))
-        report.rows.append(Row("traj_q", "paper case q", name, dq, None, tol_q, tol_q, dq / tol_q, "rad"))
-        report.rows.append(Row("traj_qd", "paper case qd", name, dv, None, tol_qd, tol_qd, dv / tol_qd,
+        label = "paper case" if case is PAPER_CASE else "released brakes"
+        report.rows.append(Row("traj_q", f"{label} q", name, dq, None, tol_q, tol_q, dq / tol_q, "rad"))
+        report.rows.append(Row("traj_qd", f"{label} qd", name, dv, None, tol_qd, tol_qd, dv / tol_qd,
                                "rad/s"))
     names = list(sims)
     for i in range(len(names)):

@@ -85,6 +85,13 @@ def default_params(model) -> list[tuple[str, float]]:
     return out
 
 
+def q_unit(model) -> str:
+    """How the harness labels q: rad, unless the chain has prismatic joints."""
+    if isinstance(model, RobotModel) or all(j.type == "revolute" for j in model.joints):
+        return "rad"
+    return "(rad for revolute, m for prismatic joints)"
+
+
 def params_struct(model, prefix: str) -> list[tuple[str, str]]:
     """(declaration, comment) of each <prefix>_params field, declarations padded to one width."""
     decls = [(f"{prefix}_real {name}" + "".join(f"[{d}]" for d in shape) + ";", comment)
@@ -112,6 +119,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
         params_struct=params_struct(model, prefix), kind="planar" if isinstance(model, RobotModel) else "spatial",
+        q_unit=q_unit(model),
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)

@@ -140,10 +140,22 @@ def test_natural_scales():
     assert gravity_scale(model) == pytest.approx(5 * 2.2)
     H = np.array([[2.0, 1.0], [1.0, 3.0]])
     s = natural_scales(model, H, qd=[1.0, -2.0], qdd=[0.5, 0.0], tau=[1.0, -6.0])
-    assert s["H"] == 0.0
-    assert s["Cqd"] == pytest.approx(4.0 * 4.0)
-    assert s["ID"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
-    assert s["FD"] == pytest.approx((6.0 + 16.0 + 11.0) / 4.0)
+    assert s["inertia"] == 0.0
+    assert s["velocity"] == pytest.approx(4.0 * 4.0)
+    assert s["coriolis_matrix"] == pytest.approx(4.0 * 2.0)
+    assert s["torque"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
+    assert s["forward"] == pytest.approx((6.0 + 16.0 + 11.0) / 4.0)
+    assert s["length"] == pytest.approx(1.5)
+
+
+def test_natural_scales_of_a_chain_count_prismatic_travel():
+    from generator.chain import ChainJoint, ChainModel, RigidBody, Transform
+    body = RigidBody(2.0, (0.0, 0.3, 0.4), (0.1, 0, 0, 0.1, 0, 0.1))
+    joints = (ChainJoint("a", "revolute", Transform(translation=(0.0, 0.0, 1.0)), (0, 0, 1), body),
+              ChainJoint("b", "prismatic", Transform(translation=(3.0, 4.0, 0.0)), (1, 0, 0), body))
+    chain = ChainModel("c", joints, gravity=(0.0, 0.0, -2.0))
+    # reach to CoM 1: 1 + 0.5; to CoM 2: 1 + 5 + |q_2| = 2 + 0.5
+    assert gravity_scale(chain, [0.0, 2.0]) == pytest.approx(2.0 * (2.0 * 1.5 + 2.0 * 8.5))
 
 
 def test_fd_tolerance_scales_with_conditioning_only_when_needed():
