@@ -19,9 +19,9 @@ def gravity_frames(chain: SpatialChain):
     return out
 
 
-def subtree_moments(chain: SpatialChain):
+def subtree_moments(chain: SpatialChain, params=None):
     """[(Ms_i, hs_i)]: mass and first moment about o_i (frame i) of bodies i..n-1."""
-    d, p, n = chain.tape.define, chain.params, chain.n
+    d, p, n = chain.tape.define, params or chain.params, chain.n
     out = [None] * n
     for i in reversed(range(n)):
         M, h = p.mass[i], p.first_moment[i]
@@ -44,7 +44,7 @@ def gravity(chain: SpatialChain):
 
 
 def potential_energy(chain: SpatialChain):
-    M, h = subtree_moments(chain)[0]
+    M, h = subtree_moments(chain, chain.physical_params)[0]
     g, p0 = chain.params.gravity, chain.offset(0)
     return chain.tape.define(-M * dot(g, p0) + dot(gravity_frames(chain)[0], h))
 

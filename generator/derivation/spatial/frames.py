@@ -16,6 +16,7 @@ appears in the recursions, and the dynamics are linear in them (the regressor's 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,29 +96,94 @@ def _turned_body(A, m, com, inertia):
     return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
 
 
+def _rz(angle: float) -> np.ndarray:
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _is_signed_permutation(M: np.ndarray) -> bool:
+    return all(min(abs(x), abs(abs(x) - 1)) <= EXACT_ENTRY_TOLERANCE for x in M.reshape(-1))
+
+
+def _zxz(M: np.ndarray) -> tuple[float, float]:
+    """(a, c) with M = Rz(a) Rx(b) Rz(c), the smaller of the two such pairs (c = 0 where b is
+    0 or pi); (0, 0) for a signed permutation, which costs nothing as it is."""
+    if _is_signed_permutation(M):
+        return 0.0, 0.0
+    sb = math.hypot(M[0, 2], M[1, 2])
+    if sb <= EXACT_ENTRY_TOLERANCE:
+        return math.atan2(M[1, 0], M[0, 0]), 0.0
+    a, c = math.atan2(M[0, 2], -M[1, 2]), math.atan2(M[2, 0], M[2, 1])
+    flip = lambda x: x - math.copysign(math.pi, x)      # Rz(a + pi) Rx(-b) Rz(c + pi) is M too
+    return min((a, c), (flip(a), flip(c)), key=lambda ac: abs(ac[0]) + abs(ac[1]))
+
+
+def reduced_frames(model: ChainModel):
+    """The derivation's frames: (E_i, p_i, F_i, offset_i) per joint and the tip's (E, p).
+
+    Frame i is the file's joint frame turned by F_i = A_i Rz(beta_i): A_i puts the axis on z,
+    beta_i (a free turn about the axis) and the revolute joint's angle offset are chosen, base
+    to tip, so that each placement E_i = Rz(a) Rx(b) Rz(c) loses its Rz factors: Rz(c) goes
+    into joint i's angle (q_i + offset_i), Rz(a) into the previous frame's beta. Then E_i is
+    Rx(b) alone (modified-DH form: a signed permutation for right angles, free at run time);
+    a prismatic joint, which has no angle to take Rz(c), keeps Rz(a) there instead."""
+    joints = model.joints
+    A = [axis_alignment(j.axis) for j in joints]
+    E = [None] * len(joints)
+    p = [None] * len(joints)
+    previous = np.eye(3)
+    for i, j in enumerate(joints):        # placements between aligned frames
+        E[i] = previous.T @ np.array(j.origin.matrix(), dtype=float) @ A[i]
+        p[i] = previous.T @ np.array(j.origin.translation, dtype=float)
+        previous = A[i]
+    beta = [0.0] * len(joints)
+    gamma = [0.0] * len(joints)           # the turn taken out of E_i on its child side
+    free = [j.type == "revolute" for j in joints]   # frame i's beta is absorbed by its joint angle
+    for i, j in enumerate(joints):
+        a, c = _zxz(E[i])
+        if i > 0 and free[i - 1]:
+            beta[i - 1] = a
+        if j.type == "revolute":
+            gamma[i] = -c
+        else:
+            beta[i] = gamma[i] = -c
+    frames = []
+    for i, j in enumerate(joints):
+        before = beta[i - 1] if i > 0 else 0.0
+        Ei = _rz(-before) @ E[i] @ _rz(gamma[i])
+        pi = _rz(-before) @ p[i]
+        offset = beta[i] - gamma[i] if j.type == "revolute" else 0.0
+        frames.append((Ei, pi, A[i] @ _rz(beta[i]), offset))
+    last = A[-1] @ _rz(beta[-1])
+    tip = model.tip
+    return frames, (last.T @ np.array(tip.matrix(), dtype=float), last.T @ np.array(tip.translation, dtype=float))
+
+
+def _exact_matrix(M):
+    return sp.Matrix(3, 3, [_exact_entry(x) for x in np.asarray(M).reshape(-1)])
+
+
 class SpatialChain:
     """The chain's constant placements (exact), joint models and parameters on a tape."""
 
     def __init__(self, tape: Tape, model: ChainModel, q, runtime: bool = False):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
-        self.alignment = [axis_alignment(j.axis) for j in model.joints]
-        self.E, self.p = [], []          # placement of aligned frame i in aligned frame i-1
-        previous = np.eye(3)             # A_(i-1): the base frame is not turned
-        for j, A in zip(model.joints, self.alignment):
-            R = previous.T @ np.array(j.origin.matrix(), dtype=float) @ A
-            t = previous.T @ np.array(j.origin.translation, dtype=float)
-            self.E.append(sp.Matrix(3, 3, [_exact_entry(x) for x in R.reshape(-1)]))
-            self.p.append(tuple(_exact_entry(x) for x in t))
-            previous = A
-        tip = model.tip
-        self.tip_E = sp.Matrix(3, 3, [_exact_entry(x) for x in
-                                      (previous.T @ np.array(tip.matrix(), dtype=float)).reshape(-1)])
-        self.tip_p = tuple(_exact_entry(x) for x in previous.T @ np.array(tip.translation, dtype=float))
-        self.joints = [JOINT_MODELS[j.type](tape, qi) for j, qi in zip(model.joints, self.q)]
-        self.params = runtime_parameters(self) if runtime else numeric_parameters(self)
+        frames, (tip_E, tip_p) = reduced_frames(model)
+        self.E = [_exact_matrix(E) for E, _, _, _ in frames]
+        self.p = [tuple(_exact_entry(x) for x in t) for _, t, _, _ in frames]
+        self.turn = [F for _, _, F, _ in frames]          # file body frame -> derivation frame
+        self.tip_E = _exact_matrix(tip_E)
+        self.tip_p = tuple(_exact_entry(x) for x in tip_p)
+        self.joints = [JOINT_MODELS[j.type](tape, qi, exact(offset)) for j, qi, (_, _, _, offset)
+                       in zip(model.joints, self.q, frames)]
+        if runtime:
+            self.physical_params = self.params = runtime_parameters(self)
+        else:
+            self.physical_params = numeric_parameters(self)
+            self.params = regrouped(self, self.physical_params)
 
-    def A_exact(self, i):
-        return sp.Matrix(3, 3, [_exact_entry(x) for x in self.alignment[i].reshape(-1)])
+    def turn_exact(self, i):
+        return _exact_matrix(self.turn[i])
 
     # -- vectors between frames (tuples of tape symbols) --
 
@@ -145,13 +211,14 @@ class SpatialChain:
         return self.define(self.p[i][r] + E[r, 2] * slide[2] for r in range(3))
 
     def symmetric_to_parent(self, i, S):
-        """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i."""
+        """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i, as
+        expressions (the caller names the sums it builds from them)."""
         T = self.joints[i].symmetric_to_parent(S)
         xx, xy, xz, yy, yz, zz = T
         M = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         E = self.E[i]
         R = E * M * E.T
-        return self.define((R[0, 0], R[0, 1], R[0, 2], R[1, 1], R[1, 2], R[2, 2]))
+        return (R[0, 0], R[0, 1], R[0, 2], R[1, 1], R[1, 2], R[2, 2])
 
 
 def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
@@ -159,7 +226,7 @@ def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
     masses, moments, inertias = [], [], []
     for i, j in enumerate(chain.model.joints):
         m = exact(j.body.mass)
-        h, I = _turned_body(chain.A_exact(i), m, [exact(c) for c in j.body.com],
+        h, I = _turned_body(chain.turn_exact(i), m, [exact(c) for c in j.body.com],
                             [exact(v) for v in j.body.inertia])
         masses.append(m)
         moments.append(tuple(h))
@@ -172,6 +239,50 @@ def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
         viscous=tuple(exact(j.viscous_friction) for j in joints),
         coulomb=tuple(exact(j.coulomb_friction) for j in joints),
         smoothing=tuple(exact(j.coulomb_smoothing) for j in joints))
+
+
+def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParameters:
+    """Parameters with the same joint-space dynamics (H, C, G, tau, T) and more zeros.
+
+    What a joint cannot move relative to its parent can ride on the parent instead: for a
+    revolute joint, the part of the body symmetric about its axis (the mass at the origin, the
+    first moment along z and the inertia yy (1 - z z^T)), since T and V of that part do not
+    depend on q_i; for a prismatic joint, the whole inertia about the (sliding) origin, since
+    the body does not turn relative to its parent. Moved tip to base, each body loses up to
+    five parameters (Khalil and Gautier's regrouping, in general frames); what reaches the
+    fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
+    physical parameters."""
+    n = chain.n
+    mass, moment, inertia = list(params.mass), [list(h) for h in params.first_moment], \
+        [list(I) for I in params.inertia]
+    for j in reversed(range(n)):
+        m, (hx, hy, hz), (xx, xy, xz, yy, yz, zz) = mass[j], moment[j], inertia[j]
+        if chain.joints[j].kind == "revolute":
+            moved_m, moved_h, moved_I = m, (0, 0, hz), (yy, 0, 0, yy, 0, 0)
+            mass[j], moment[j], inertia[j] = 0, [hx, hy, 0], [xx - yy, xy, xz, 0, yz, zz]
+        else:
+            moved_m, moved_h, moved_I = 0, (0, 0, 0), (xx, xy, xz, yy, yz, zz)
+            inertia[j] = [0] * 6
+        if j == 0:
+            continue
+        E, t = chain.E[j], chain.p[j]
+        hr = tuple(sp.Add(*(E[r, k] * moved_h[k] for k in range(3))) for r in range(3))
+        S = sp.Matrix([[moved_I[0], moved_I[1], moved_I[2]], [moved_I[1], moved_I[3], moved_I[4]],
+                       [moved_I[2], moved_I[4], moved_I[5]]])
+        R = E * S * E.T
+        tt = sum(x * x for x in t)
+        th = sum(a * b for a, b in zip(t, hr))
+        for k, (r, c) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+            diagonal = 1 if r == c else 0
+            inertia[j - 1][k] += (R[r, c] + moved_m * (tt * diagonal - t[r] * t[c])
+                                  + 2 * th * diagonal - t[r] * hr[c] - hr[r] * t[c])
+        for k in range(3):
+            moment[j - 1][k] += hr[k] + moved_m * t[k]
+        mass[j - 1] += moved_m
+    return SpatialParameters(
+        mass=tuple(mass), first_moment=tuple(tuple(h) for h in moment),
+        inertia=tuple(tuple(I) for I in inertia), gravity=params.gravity, armature=params.armature,
+        viscous=params.viscous, coulomb=params.coulomb, smoothing=params.smoothing)
 
 
 def runtime_layout(model: ChainModel):
@@ -200,7 +311,7 @@ def runtime_parameters(chain: SpatialChain) -> SpatialParameters:
     masses, moments, inertias = [], [], []
     for i in range(n):
         m = field("mass", i)
-        h, I = _turned_body(chain.A_exact(i), m, [field("com", i, k) for k in range(3)],
+        h, I = _turned_body(chain.turn_exact(i), m, [field("com", i, k) for k in range(3)],
                             [field("inertia", i, k) for k in range(6)])
         masses.append(m)
         moments.append(tuple(d(x) for x in h))

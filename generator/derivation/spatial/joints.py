@@ -13,13 +13,14 @@ from ...expression_graph import Tape
 
 
 class RevoluteZ:
-    """q turns the child frame about z: x_parent = Rz(q) x_child."""
+    """q turns the child frame about z: x_parent = Rz(q + offset) x_child (the offset is a
+    constant turn the frame choice moved into the joint, see frames.py)."""
     kind = "revolute"
 
-    def __init__(self, tape: Tape, q):
+    def __init__(self, tape: Tape, q, offset=0):
         self.q = q
-        self.c, self.s = tape.define(sp.cos(q)), tape.define(sp.sin(q))
-        self._double = None
+        angle = q + offset
+        self.c, self.s = tape.define(sp.cos(angle)), tape.define(sp.sin(angle))
         self._tape = tape
 
     def to_parent(self, v):
@@ -30,23 +31,15 @@ class RevoluteZ:
         c, s = self.c, self.s
         return (c * v[0] + s * v[1], c * v[1] - s * v[0], v[2])
 
-    def double_angle(self):
-        """(cos 2q, sin 2q), for turning symmetric tensors with 4 products instead of 8."""
-        if self._double is None:
-            d, c, s = self._tape.define, self.c, self.s
-            self._double = (d(c * c - s * s), d(2 * s * c))
-        return self._double
-
     def symmetric_to_parent(self, S):
-        """Rz S Rz^T for S = (xx, xy, xz, yy, yz, zz)."""
+        """Rz S Rz^T for S = (xx, xy, xz, yy, yz, zz), written as corrections to S so that it
+        needs neither cos 2q nor sin 2q: 13 operations for the xy block instead of 18."""
         xx, xy, xz, yy, yz, zz = S
-        c, s = self.c, self.s
-        c2, s2 = self.double_angle()
-        d = self._tape.define
-        half_sum, half_diff = d((xx + yy) / 2), d((xx - yy) / 2)
-        u = d(half_diff * c2 - xy * s2)
-        return (half_sum + u, half_diff * s2 + xy * c2, c * xz - s * yz,
-                half_sum - u, s * xz + c * yz, zz)
+        c, s, d = self.c, self.s, self._tape.define
+        diff, xy2 = d(xx - yy), d(2 * xy)
+        w = d(-s * (diff * s + xy2 * c))            # xx' - xx = yy - yy'
+        return (xx + w, xy + s * (diff * c - xy2 * s), c * xz - s * yz,
+                yy - w, s * xz + c * yz, zz)
 
     def slide(self):
         """The joint's own displacement of the child origin, in the joint frame."""
@@ -57,7 +50,7 @@ class PrismaticZ:
     """q slides the child frame along z: x_parent = x_child + (0, 0, q)."""
     kind = "prismatic"
 
-    def __init__(self, tape: Tape, q):
+    def __init__(self, tape: Tape, q, offset=0):
         self.q = q
 
     def to_parent(self, v):

@@ -25,13 +25,14 @@ def composite_bodies(chain: SpatialChain):
             t = chain.offset(i + 1)
             hr = chain.to_parent(i + 1, hc_next)
             Ir = chain.symmetric_to_parent(i + 1, Ic_next)
-            th = d(dot(t, hr))
-            tt = (t[0] * t[0], t[0] * t[1], t[0] * t[2], t[1] * t[1], t[1] * t[2], t[2] * t[2])
-            rows = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+            # written out per entry (not through a named t . hr) so that the terms that cancel
+            # for a sparse t, as 2 t_x hr_x - 2 t_x hr_x on the diagonal, do so here
+            th = dot(t, hr)
+            tt = t[0] ** 2 + t[1] ** 2 + t[2] ** 2
             shift = []
-            for k, (r, c) in enumerate(rows):
+            for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
                 diagonal = r == c
-                shift.append(M_next * ((t[0] ** 2 + t[1] ** 2 + t[2] ** 2 if diagonal else 0) - tt[k])
+                shift.append(M_next * ((tt if diagonal else 0) - t[r] * t[c])
                              + (2 * th if diagonal else 0) - t[r] * hr[c] - hr[r] * t[c])
             I = tuple(d(I[k] + Ir[k] + shift[k]) for k in range(6))
             h = chain.define(add(h, hr, scale(M_next, t)))
