@@ -35,17 +35,19 @@
  * planar7_selftest.c (generator.selftest). Host-only: planar7_sim.c.
  *
  * Cost per call (floating-point operations; sin and cos values of joint angles):
- *   mass_matrix           143 ops, 12 trig
- *   coriolis_matrix       284 ops, 12 trig
- *   coriolis              163 ops, 12 trig
- *   gravity                66 ops, 14 trig
- *   friction                0 ops, 0 trig
- *   inverse_dynamics      242 ops, 14 trig
- *   kinetic_energy        163 ops, 12 trig
- *   potential_energy       60 ops, 14 trig
- *   forward_kinematics     68 ops, 14 trig
- *   tip_jacobian           62 ops, 14 trig
- *   forward_dynamics      509 ops, 14 trig
+ *   mass_matrix                     143 ops, 12 trig
+ *   coriolis_matrix                 284 ops, 12 trig
+ *   coriolis                        163 ops, 12 trig
+ *   gravity                          66 ops, 14 trig
+ *   friction                          0 ops, 0 trig
+ *   inverse_dynamics                242 ops, 14 trig
+ *   kinetic_energy                  163 ops, 12 trig
+ *   potential_energy                 60 ops, 14 trig
+ *   forward_kinematics               68 ops, 14 trig
+ *   tip_jacobian                     62 ops, 14 trig
+ *   forward_dynamics                509 ops, 14 trig
+ *   inverse_dynamics_derivatives    982 ops, 14 trig
+ *   forward_dynamics_derivatives   2857 ops, 14 trig
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -56,7 +58,7 @@ extern "C" {
 
 #define PLANAR7_NDOF 7
 
-/* Return codes of planar7_forward_dynamics and planar7_rk4_step. */
+/* Return codes of the int functions (planar7_forward_dynamics, the derivatives, the RK4 steps). */
 #define PLANAR7_OK 0
 #define PLANAR7_ERR_NOT_FINITE 1              /* an input is NaN or infinite */
 #define PLANAR7_ERR_NOT_POSITIVE_DEFINITE 2   /* H(q) is singular here */
@@ -97,6 +99,12 @@ void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21]);
 /* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by the unrolled articulated-body algorithm, O(n). */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
 
+/* Derivatives of the inverse dynamics at (q, qd, qdd), n x n row-major: dtau_dq[i*n+j] = dtau_i/dq_j, dtau_dqd[i*n+j] = dtau_i/dqd_j (dtau/dqdd is H); friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact sign(qd) Coulomb friction contributes 0, its derivative away from qd = 0, also taken at qd = 0 */
+int planar7_inverse_dynamics_derivatives(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real dtau_dq[49], planar7_real dtau_dqd[49]);
+
+/* Forward dynamics qdd and its derivatives, n x n row-major: dqdd_dq = -H^-1 dtau/dq, dqdd_dqd = -H^-1 dtau/dqd, dqdd_dtau = H^-1, all from one LDL^T factorisation of H; friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact sign(qd) Coulomb friction contributes 0, its derivative away from qd = 0, also taken at qd = 0 */
+int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7], planar7_real dqdd_dq[49], planar7_real dqdd_dqd[49], planar7_real dqdd_dtau[49]);
+
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */
 typedef void (*planar7_torque_fn)(planar7_real t, const planar7_real q[7],
                                   const planar7_real qd[7], void *ctx, planar7_real tau[7]);
@@ -106,6 +114,17 @@ typedef void (*planar7_torque_fn)(planar7_real t, const planar7_real q[7],
  * tau = 0. Returns PLANAR7_OK, or a forward-dynamics error with q and qd unchanged. */
 int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_real qd[7],
                      planar7_torque_fn torque, void *ctx);
+
+/* One RK4 step of length h from (q, qd) with tau held constant over it (zero-order hold, what a
+ * discrete controller applies), linearised: q_next, qd_next as planar7_rk4_step would give
+ * them, and the derivatives of that map, row-major with x = (q, qd): A = dx_next/dx
+ * (2n x 2n), B = dx_next/dtau (2n x n), by the chain rule through the four stages of
+ * planar7_forward_dynamics_derivatives. t is not used (tau does not depend on it). Returns
+ * PLANAR7_OK, or a forward-dynamics error; q_next and qd_next are written only on OK, and
+ * A and B hold no meaning unless OK. */
+int planar7_rk4_step_linearized(planar7_real t, planar7_real h, const planar7_real q[7],
+                                const planar7_real qd[7], const planar7_real tau[7], planar7_real q_next[7],
+                                planar7_real qd_next[7], planar7_real A[196], planar7_real B[98]);
 
 #ifdef __cplusplus
 }

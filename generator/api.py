@@ -96,6 +96,15 @@ def _matrix(method: str, output: str, kernel: str):
     return derive
 
 
+def _checked_guards(pivots, thresholds):
+    """(pivot, threshold) guards for the C; a pivot that is a number must clear its bound."""
+    for pivot, threshold in zip(pivots, thresholds):
+        if pivot.is_Number and not pivot > threshold:
+            raise ValueError("the model's mass matrix is singular for every q: give the last "
+                             "body a positive inertia or a centre of mass off its joint axis")
+    return tuple((p, t) for p, t in zip(pivots, thresholds) if not p.is_Number)
+
+
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
         methods = [ctx.forward_dynamics]
@@ -106,13 +115,25 @@ def _forward_dynamics(d, ctx):
     variants = []
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
-        for pivot, threshold in zip(pivots, thresholds):
-            if pivot.is_Number and not pivot > threshold:
-                raise ValueError("the model's mass matrix is singular for every q: give the last "
-                                 "body a positive inertia or a centre of mass off its joint axis")
         variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
-                                guards=tuple((p, t) for p, t in zip(pivots, thresholds) if not p.is_Number)))
+                                guards=_checked_guards(pivots, thresholds)))
     return variants
+
+
+def _inverse_dynamics_derivatives(d, ctx):
+    dq, dqd = d.inverse_dynamics_derivatives()
+    return [Derived({"dtau_dq": _flat(dq), "dtau_dqd": _flat(dqd)})]
+
+
+def _forward_dynamics_derivatives(d, ctx):
+    r, thresholds = d.forward_dynamics_derivatives(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
+    return [Derived({"qdd": list(r.qdd), "dqdd_dq": _flat(r.dq), "dqdd_dqd": _flat(r.dqd),
+                     "dqdd_dtau": _flat(r.dtau)}, guards=_checked_guards(r.pivots, thresholds))]
+
+
+FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "
+                       "sign(qd) Coulomb friction contributes 0, its derivative away from qd = 0, "
+                       "also taken at qd = 0")
 
 
 FORWARD_DYNAMICS_NOTES = {
@@ -162,6 +183,16 @@ def _const(text):
     return lambda d: text
 
 
+def _derivatives_reference(name):
+    """The engine's analytic derivatives, by the same outputs; None where it has none."""
+    def reference(engine, kind, *inputs):
+        method = getattr(engine, name, None)
+        if method is None:
+            return None
+        return dict(zip((o for o, _ in BY_NAME[name].outputs), method(*inputs)))
+    return reference
+
+
 FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("mass_matrix", "void", ("q",), _square("H"),
                 _const("Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
@@ -198,6 +229,20 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),
+    ApiFunction("inverse_dynamics_derivatives", "int", ("q", "qd", "qdd"),
+                _square("dtau_dq") + _square("dtau_dqd"),
+                _const("Derivatives of the inverse dynamics at (q, qd, qdd), n x n row-major: "
+                       "dtau_dq[i*n+j] = dtau_i/dq_j, dtau_dqd[i*n+j] = dtau_i/dqd_j (dtau/dqdd is H); "
+                       f"{FRICTION_DERIVATIVE}"),
+                _inverse_dynamics_derivatives, "derivative", symbol="dID",
+                reference=_derivatives_reference("inverse_dynamics_derivatives")),
+    ApiFunction("forward_dynamics_derivatives", "int", ("q", "qd", "tau"),
+                _vector("qdd") + _square("dqdd_dq") + _square("dqdd_dqd") + _square("dqdd_dtau"),
+                _const("Forward dynamics qdd and its derivatives, n x n row-major: dqdd_dq = "
+                       "-H^-1 dtau/dq, dqdd_dqd = -H^-1 dtau/dqd, dqdd_dtau = H^-1, all from one "
+                       f"LDL^T factorisation of H; {FRICTION_DERIVATIVE}"),
+                _forward_dynamics_derivatives, "derivative", symbol="dFD",
+                reference=_derivatives_reference("forward_dynamics_derivatives")),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

@@ -61,6 +61,10 @@ class CompiledArm:
         self._rk4.restype = ctypes.c_int
         self._rk4.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
             self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[self.precision], ctypes.c_void_p]
+        self._rk4_linearized = self.lib[f"{p}_rk4_step_linearized"]
+        self._rk4_linearized.restype = ctypes.c_int
+        self._rk4_linearized.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
+            self._c, self._c] + [ctypes.c_void_p] * 7
 
     def _bind(self, f, c_function):
         c_function.restype = {"int": ctypes.c_int, "real": self._c, "void": None}[f.returns]
@@ -93,6 +97,23 @@ class CompiledArm:
         setattr(self, f.name, method)
         if f.returns == "int":
             setattr(self, f"{f.name}_status", with_status)
+
+    def rk4_step_linearized_status(self, t, h, q, qd, tau):
+        """<prefix>_rk4_step_linearized: (q_next, qd_next, A (2n x 2n), B (2n x n), status)."""
+        n = self.n
+        ins = [self._in(v) for v in (q, qd, tau)]
+        outs = [np.zeros(k, dtype=self._np) for k in (n, n, 4 * n * n, 2 * n * n)]
+        status = self._rk4_linearized(*self._leading(), t, h, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins + outs))
+        q_next, qd_next, A, B = (o.astype(np.float64) for o in outs)
+        return q_next, qd_next, A.reshape(2 * n, 2 * n), B.reshape(2 * n, n), status
+
+    def rk4_step_linearized(self, t, h, q, qd, tau):
+        """One RK4 step with tau held over it and its linearisation: (q_next, qd_next, A, B)
+        with A = dx_next/dx, B = dx_next/dtau, x = (q, qd); StatusError unless OK."""
+        *outputs, status = self.rk4_step_linearized_status(t, h, q, qd, tau)
+        if status != 0:
+            raise StatusError("rk4_step_linearized", status)
+        return tuple(outputs)
 
     def set_parameters(self, model: RobotModel):
         """Runtime-parameter builds only: evaluate the dynamics of `model` from now on."""

@@ -19,6 +19,8 @@ from .ldlt import ldlt_solve
 from .mass_matrix import mass_matrix, mass_matrix_diagonal
 from .newton_euler import newton_euler
 from .parameters import Parameters
+from .spatial.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
+from .spatial.frames import SpatialChain
 
 
 class PlanarDynamics:
@@ -39,6 +41,15 @@ class PlanarDynamics:
         self._points, self._jacobian = joint_positions(self.arm), tip_jacobian(self.arm)
         self._friction = joint_friction(tape, parameters, qd)
         self._rigid_body_tau = newton_euler(self.body, qd, qdd)
+        self._parameters = parameters
+        self._chain = None
+
+    @property
+    def chain(self) -> SpatialChain:
+        """The arm as a chain of link frames, for the derivatives (written once for chains)."""
+        if self._chain is None:
+            self._chain = SpatialChain.planar(self.tape, self._parameters, self.q)
+        return self._chain
 
     # -- the API's quantities, each a list (matrices row-major, nested) of tape expressions --
 
@@ -105,3 +116,12 @@ class PlanarDynamics:
             "aba": lambda: articulated_body_forward_dynamics(self.arm, self.qd, drive),
         }
         return [(*solvers[m](), thresholds) for m in methods]
+
+    def inverse_dynamics_derivatives(self):
+        """(dtau/dq, dtau/dqd), n x n nested, by the chain recursions (spatial/derivatives.py)."""
+        return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+
+    def forward_dynamics_derivatives(self, tau, tolerance):
+        """(ForwardDynamicsDerivatives, thresholds), the pivots bounded as in forward_dynamics."""
+        r = forward_dynamics_derivatives(self.chain, self.qd, tau, self._friction)
+        return r, [self.tape.define(tolerance * b) for b in self.arm.diagonal_bounds()]

@@ -6,6 +6,7 @@ from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
 from .coriolis import coriolis_matrix
+from .derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain
 from .kinematics import forward_kinematics, tip_jacobian
@@ -68,3 +69,12 @@ class SpatialDynamics:
         thresholds = [d(tolerance * H[i][i]) for i in range(n)]
         qdd, pivots = ldlt_solve(self.tape, H, rhs)
         return [(qdd, pivots, thresholds) for _ in methods]
+
+    def inverse_dynamics_derivatives(self):
+        """(dtau/dq, dtau/dqd), n x n nested (derivation/spatial/derivatives.py)."""
+        return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+
+    def forward_dynamics_derivatives(self, tau, tolerance):
+        """(ForwardDynamicsDerivatives, thresholds): the LDL^T pivots checked as forward_dynamics'."""
+        r = forward_dynamics_derivatives(self.chain, self.qd, tau, self._friction)
+        return r, [self.tape.define(tolerance * r.H[i][i]) for i in range(self.n)]

@@ -26,6 +26,7 @@ from ...chain import ChainModel
 from ...expression_graph import Tape
 from ..parameters import exact
 from .joints import JOINT_MODELS
+from .vectors import add, cross, dot, mul, scale, symmetric_times, total  # noqa: F401 (the chain's vector algebra)
 
 # A rotation entry this close to 0 or +-1 is taken as exact: double rounding of
 # cos(pi/2) leaves 6e-17; a value like cos(1.57079632679) = 4.9e-12 is kept as it is.
@@ -182,6 +183,27 @@ class SpatialChain:
             self.physical_params = numeric_parameters(self)
             self.params = regrouped(self, self.physical_params)
 
+    @classmethod
+    def planar(cls, tape: Tape, params, q) -> "SpatialChain":
+        """A planar arm (derivation/parameters.Parameters: numbers or run-time fields) as a
+        chain, for the algorithms written once for chains: frame i at joint i with x along link
+        i, so E_i = 1 and p_i = (a_(i-1), 0, 0); only the inertia about z moves in the plane.
+        It has no tip frame or file frames (not for kinematics)."""
+        chain = cls.__new__(cls)
+        d, n = tape.define, params.n
+        chain.tape, chain.model, chain.n, chain.q = tape, None, n, tuple(q)
+        chain.E = [sp.eye(3)] * n
+        chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
+        chain.joints = [JOINT_MODELS["revolute"](tape, qi) for qi in chain.q]
+        chain.params = chain.physical_params = SpatialParameters(
+            mass=tuple(params.mass),
+            first_moment=tuple((d(m * c), 0, 0) for m, c in zip(params.mass, params.com)),
+            inertia=tuple((0, 0, 0, 0, 0, d(I + m * c ** 2))
+                          for m, c, I in zip(params.mass, params.com, params.inertia)),
+            gravity=(*params.gravity, 0), armature=params.armature, viscous=params.viscous,
+            coulomb=params.coulomb, smoothing=params.smoothing)
+        return chain
+
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
 
@@ -193,14 +215,14 @@ class SpatialChain:
     def to_child(self, i, v):
         """A free vector given in frame i-1, in frame i."""
         E = self.E[i]
-        w = [sp.Add(*(E[k, r] * v[k] for k in range(3))) for r in range(3)]    # E^T v
+        w = [total(*(mul(E[k, r], v[k]) for k in range(3))) for r in range(3)]    # E^T v
         return self.define(self.joints[i].to_child(w))
 
     def to_parent(self, i, v):
         """A free vector given in frame i, in frame i-1."""
         w = self.joints[i].to_parent(v)
         E = self.E[i]
-        return self.define(sp.Add(*(E[r, k] * w[k] for k in range(3))) for r in range(3))
+        return self.define(total(*(mul(E[r, k], w[k]) for k in range(3))) for r in range(3))
 
     def offset(self, i):
         """Frame i's origin in frame i-1 (q-dependent for a prismatic joint)."""
@@ -215,10 +237,10 @@ class SpatialChain:
         expressions (the caller names the sums it builds from them)."""
         T = self.joints[i].symmetric_to_parent(S)
         xx, xy, xz, yy, yz, zz = T
-        M = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+        M = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
         E = self.E[i]
-        R = E * M * E.T
-        return (R[0, 0], R[0, 1], R[0, 2], R[1, 1], R[1, 2], R[2, 2])
+        return tuple(total(*(mul(mul(E[r, k], E[c, l]), M[k][l]) for k in range(3) for l in range(3)))
+                     for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
 
 
 def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
@@ -322,25 +344,3 @@ def runtime_parameters(chain: SpatialChain) -> SpatialParameters:
         gravity=tuple(field("gravity", k) for k in range(3)), armature=per_joint("armature"),
         viscous=per_joint("viscous_friction"), coulomb=per_joint("coulomb_friction"),
         smoothing=per_joint("coulomb_smoothing"))
-
-
-def cross(a, b):
-    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-
-
-def dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def add(*vectors):
-    return tuple(sp.Add(*(v[k] for v in vectors)) for k in range(3))
-
-
-def scale(s, v):
-    return tuple(s * x for x in v)
-
-
-def symmetric_times(S, v):
-    xx, xy, xz, yy, yz, zz = S
-    return (xx * v[0] + xy * v[1] + xz * v[2], xy * v[0] + yy * v[1] + yz * v[2],
-            xz * v[0] + yz * v[1] + zz * v[2])

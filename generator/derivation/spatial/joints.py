@@ -10,6 +10,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ...expression_graph import Tape
+from .vectors import mul, total
 
 
 class RevoluteZ:
@@ -25,11 +26,11 @@ class RevoluteZ:
 
     def to_parent(self, v):
         c, s = self.c, self.s
-        return (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+        return (total(mul(c, v[0]), -mul(s, v[1])), total(mul(s, v[0]), mul(c, v[1])), v[2])
 
     def to_child(self, v):
         c, s = self.c, self.s
-        return (c * v[0] + s * v[1], c * v[1] - s * v[0], v[2])
+        return (total(mul(c, v[0]), mul(s, v[1])), total(mul(c, v[1]), -mul(s, v[0])), v[2])
 
     def symmetric_to_parent(self, S):
         """Rz S Rz^T for S = (xx, xy, xz, yy, yz, zz), written as corrections to S so that it

@@ -56,11 +56,11 @@ def link_accelerations(chain: SpatialChain, qd, qdd, gravity=True):
     return out
 
 
-def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
-    """tau = H qdd + C qd (+ G with gravity), rotor armature included, O(n)."""
-    d, p, n = chain.tape.define, chain.params, chain.n
+def composite_forces(chain: SpatialChain, qd, qdd, gravity=True):
+    """Per link (n_i, f_i): the wrench bodies i.. need, about o_i in frame i (backward pass)."""
+    p, n = chain.params, chain.n
     motion = link_accelerations(chain, qd, qdd, gravity)
-    tau = [None] * n
+    out = [None] * n
     f_next = n_next = None
     for i in reversed(range(n)):
         w, wd, a, U = motion[i]
@@ -72,7 +72,16 @@ def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
             f = add(f, fc)
             nn = add(nn, chain.to_parent(i + 1, n_next), cross(chain.offset(i + 1), fc))
         f, nn = chain.define(f), chain.define(nn)
-        along = nn[2] if chain.joints[i].kind == "revolute" else f[2]
-        tau[i] = d(along + p.armature[i] * qdd[i])
+        out[i] = (nn, f)
         f_next, n_next = f, nn
+    return out
+
+
+def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
+    """tau = H qdd + C qd (+ G with gravity), rotor armature included, O(n)."""
+    d, p = chain.tape.define, chain.params
+    tau = []
+    for i, (nn, f) in enumerate(composite_forces(chain, qd, qdd, gravity)):
+        along = nn[2] if chain.joints[i].kind == "revolute" else f[2]
+        tau.append(d(along + p.armature[i] * qdd[i]))
     return tau

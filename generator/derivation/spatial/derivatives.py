@@ -1,0 +1,236 @@
+"""Analytic first derivatives of the inverse dynamics of a serial chain, O(n^2).
+
+The derivative recursions of Carpentier and Mansard (RSS 2018, "Analytical derivatives of
+rigid body dynamics algorithms"), in link frames and with their composite Coriolis matrix
+B^C replaced by two quantities that cost O(1) per link to carry down the chain:
+
+  2 B_i^C x = Ydot_i x + x x* m_i,        (2 B_i^C)^T y = Ydot_i y - y x* m_i,
+
+Ydot_i the rate of the composite inertia Y_i of bodies i.. (a zero-mass spatial inertia:
+(Jdot, P), P the composite linear momentum) and m_i = (L, P) their composite momentum.
+With S_j joint j's motion subspace, Psid_j = v_in,j x S_j and Psidd_j = a_in,j x S_j +
+v_in,j x Psid_j (v_in, a_in: the parent's spatial velocity and acceleration, gravity as
+the base acceleration -g), u_i = Y_i S_i, b_i = Ydot_i S_i - S_i x* m_i and F_i the
+composite force of the Newton-Euler backward pass:
+
+  dtau_i/dq_j  = u_i . Psidd_j + b_i . Psid_j        (i >= j)
+               = S_i . (S_j x* F_j + Y_j Psidd_j + Ydot_j Psid_j + Psid_j x* m_j)   (i < j)
+  dtau_i/dqd_j = b_i . S_j + 2 u_i . Psid_j           (i >= j)
+               = S_i . (Ydot_j S_j + S_j x* m_j + 2 Y_j Psid_j)                     (i < j)
+
+The per-link terms are O(n); each entry is a few dot products after the forces u, b (and
+the two column forces of the upper triangle) have been carried one frame down, as the
+composite-rigid-body algorithm carries Y_j S_j for H: O(n^2) in all. Spatial vectors are
+pairs of 3-tuples, (angular, linear) for motions and (moment, force) for forces.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from ..forward_mode import ForwardMode
+from ..ldlt import inverse_factored, ldlt_factor, solve_factored
+from .frames import SpatialChain, add, cross, dot, scale, symmetric_times
+from .mass_matrix import composite_bodies, mass_matrix
+from .newton_euler import newton_euler
+
+ZERO = (0, 0, 0)
+Z = (0, 0, 1)
+
+
+def motion_subspace(kind):
+    return (Z, ZERO) if kind == "revolute" else (ZERO, Z)
+
+
+def motion_to_child(chain: SpatialChain, i, m):
+    """A motion (w, v at o_(i-1)) of frame i-1, in frame i (v moved to o_i)."""
+    w, v = m
+    return chain.to_child(i, w), chain.to_child(i, chain.define(add(v, cross(w, chain.offset(i)))))
+
+
+def force_to_parent(chain: SpatialChain, i, f):
+    """A force (n about o_i, f) of frame i, in frame i-1 (n about o_(i-1))."""
+    n, force = f
+    force = chain.to_parent(i, force)
+    return chain.define(add(chain.to_parent(i, n), cross(chain.offset(i), force))), force
+
+
+def cross_motion(m1, m2):
+    (w1, v1), (w2, v2) = m1, m2
+    return cross(w1, w2), add(cross(w1, v2), cross(v1, w2))
+
+
+def cross_force(m, f):
+    (w, v), (n, force) = m, f
+    return add(cross(w, n), cross(v, force)), cross(w, force)
+
+
+def inertia_times(Y, m):
+    """Y m for a spatial inertia Y = (mass, first moment h, inertia I about the origin)."""
+    M, h, I = Y
+    w, v = m
+    return add(symmetric_times(I, w), cross(h, v)), add(scale(M, v), cross(w, h))
+
+
+def inertia_rate_times(Yd, m):
+    """Ydot m for a zero-mass spatial inertia Ydot = (Jdot, P): (Jdot w + P x v, w x P)."""
+    Jd, P = Yd
+    w, v = m
+    return add(symmetric_times(Jd, w), cross(P, v)), cross(w, P)
+
+
+def spatial_dot(m, f):
+    return dot(m[0], f[0]) + dot(m[1], f[1])
+
+
+def spatial_add(*vectors):
+    return add(*(x[0] for x in vectors)), add(*(x[1] for x in vectors))
+
+
+def spatial_scale(s, x):
+    return scale(s, x[0]), scale(s, x[1])
+
+
+def named(chain, x):
+    return chain.define(x[0]), chain.define(x[1])
+
+
+def _symmetric_outer(a, b):
+    """a b^T + b a^T as (xx, xy, xz, yy, yz, zz)."""
+    return tuple(a[r] * b[c] + b[r] * a[c] for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+
+
+def _commutator(w, J):
+    """[w x] J - J [w x] for a symmetric J, as (xx, xy, xz, yy, yz, zz)."""
+    xx, xy, xz, yy, yz, zz = J
+    Jm = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
+    wx = ((0, -w[2], w[1]), (w[2], 0, -w[0]), (-w[1], w[0], 0))
+    WJ = [[sp.Add(*(wx[r][k] * Jm[k][c] for k in range(3))) for c in range(3)] for r in range(3)]
+    # J [w x] = -(([w x] J)^T), so the commutator is WJ + WJ^T
+    return tuple(WJ[r][c] + WJ[c][r] for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+
+
+class Recursions:
+    """The O(n) per-link quantities of the derivative formulas (module doc), frame by frame."""
+
+    def __init__(self, chain: SpatialChain, qd, qdd):
+        d, p, n = chain.tape.define, chain.params, chain.n
+        self.chain, self.n = chain, n
+        self.S = [motion_subspace(j.kind) for j in chain.joints]
+        v_p = (ZERO, ZERO)
+        a_p = (ZERO, tuple(-g for g in p.gravity))
+        self.psid, self.psidd, self.v, self.a = [], [], [], []
+        for i in range(n):
+            v_in = motion_to_child(chain, i, v_p) if i else (ZERO, ZERO)
+            a_in = motion_to_child(chain, i, a_p)
+            S = self.S[i]
+            psid = named(chain, cross_motion(v_in, S))
+            psidd = named(chain, spatial_add(cross_motion(a_in, S), cross_motion(v_in, psid)))
+            v = named(chain, spatial_add(v_in, spatial_scale(qd[i], S)))
+            a = named(chain, spatial_add(a_in, spatial_scale(qdd[i], S), spatial_scale(qd[i], psid)))
+            self.psid.append(psid)
+            self.psidd.append(psidd)
+            self.v.append(v)
+            self.a.append(a)
+            v_p, a_p = v, a
+        # bodies and composites, tip to base
+        self.Y = composite_bodies(chain)
+        self.F, self.m, self.Jd = [None] * n, [None] * n, [None] * n
+        for i in reversed(range(n)):
+            Y = (p.mass[i], p.first_moment[i], p.inertia[i])
+            mom = named(chain, inertia_times(Y, self.v[i]))
+            f = spatial_add(inertia_times(Y, self.a[i]), cross_force(self.v[i], mom))
+            w, nu = self.v[i]
+            h = p.first_moment[i]
+            hn = 2 * dot(h, nu)
+            Jd = tuple(c - o + (hn if k in (0, 3, 5) else 0) for k, (c, o) in
+                       enumerate(zip(_commutator(w, p.inertia[i]), _symmetric_outer(h, nu))))
+            if i + 1 < n:
+                f = spatial_add(f, force_to_parent(chain, i + 1, self.F[i + 1]))
+                mom = spatial_add(mom, force_to_parent(chain, i + 1, self.m[i + 1]))
+                P_child = chain.to_parent(i + 1, self.m[i + 1][1])
+                t = chain.offset(i + 1)
+                tP = 2 * dot(t, P_child)
+                shift = [(tP if k in (0, 3, 5) else 0) - o for k, o in enumerate(_symmetric_outer(t, P_child))]
+                rotated = chain.symmetric_to_parent(i + 1, self.Jd[i + 1])
+                Jd = tuple(Jd[k] + rotated[k] + shift[k] for k in range(6))
+            self.F[i] = named(chain, f)
+            self.m[i] = named(chain, mom)
+            self.Jd[i] = tuple(d(x) for x in Jd)
+        self.u, self.b, self.wq, self.wqd = [], [], [], []
+        for i in range(n):
+            M, h, I = self.Y[i]
+            S, kind = self.S[i], chain.joints[i].kind
+            Yd = (self.Jd[i], self.m[i][1])
+            u = inertia_times(self.Y[i], S)
+            YdS = inertia_rate_times(Yd, S)
+            Sm = cross_force(S, self.m[i])
+            b = named(chain, (add(YdS[0], scale(-1, Sm[0])), add(YdS[1], scale(-1, Sm[1]))))
+            wq = spatial_add(cross_force(S, self.F[i]), inertia_times(self.Y[i], self.psidd[i]),
+                             inertia_rate_times(Yd, self.psid[i]), cross_force(self.psid[i], self.m[i]))
+            wqd = spatial_add(YdS, Sm, spatial_scale(2, inertia_times(self.Y[i], self.psid[i])))
+            self.u.append(named(chain, u))
+            self.b.append(b)
+            self.wq.append(named(chain, wq))
+            self.wqd.append(named(chain, wqd))
+
+
+def _along(S, f):
+    """S . f for a joint's own S (one component in its frame)."""
+    return f[0][2] if S[0] == Z else f[1][2]
+
+
+def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
+    """(dtau/dq, dtau/dqd) as n x n nested lists of tape expressions; `friction` is the
+    joint friction torques (their qd-derivative is added on the diagonal)."""
+    d, n = chain.tape.define, chain.n
+    r = Recursions(chain, qd, qdd)
+    dq = [[None] * n for _ in range(n)]
+    dqd = [[None] * n for _ in range(n)]
+    forward = ForwardMode(chain.tape)
+    dF = [forward.tangents([friction[i]], {qd[i]: 1}, key=("friction", i))[0] for i in range(n)]
+    for k in range(n):
+        u, b, wq, wqd = r.u[k], r.b[k], r.wq[k], r.wqd[k]
+        for l in reversed(range(k + 1)):
+            if l < k:
+                u, b, wq, wqd = (force_to_parent(chain, l + 1, x) for x in (u, b, wq, wqd))
+            S, psid, psidd = r.S[l], r.psid[l], r.psidd[l]
+            dq[k][l] = d(spatial_dot(psidd, u) + spatial_dot(psid, b))
+            dqd[k][l] = d(_along(S, b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
+            if l < k:
+                dq[l][k] = d(_along(S, wq))
+                dqd[l][k] = d(_along(S, wqd))
+    return dq, dqd
+
+
+@dataclass(frozen=True)
+class ForwardDynamicsDerivatives:
+    qdd: list
+    dq: list          # n x n nested: dqdd_i/dq_j
+    dqd: list
+    dtau: list        # H^-1
+    H: list
+    pivots: list      # LDL^T pivots of H, which must be positive
+
+
+def forward_dynamics_derivatives(chain: SpatialChain, qd, tau, friction) -> ForwardDynamicsDerivatives:
+    """qdd = H^-1 (tau - C qd - G - F) by LDL^T, and its derivatives from the same factors:
+    dqdd/dq = -H^-1 dtau/dq and dqdd/dqd = -H^-1 dtau/dqd (the inverse dynamics derivatives
+    at that qdd), dqdd/dtau = H^-1."""
+    d, n = chain.tape.define, chain.n
+    H = mass_matrix(chain)
+    bias = newton_euler(chain, qd, [0] * n)
+    factors = ldlt_factor(chain.tape, H)
+    qdd = solve_factored(chain.tape, factors, [d(tau[i] - friction[i] - bias[i]) for i in range(n)])
+    dtau_dq, dtau_dqd = inverse_dynamics_derivatives(chain, qd, qdd, friction)
+    Hinv = inverse_factored(chain.tape, factors)
+    negated = [[-x for x in row] for row in Hinv]
+    return ForwardDynamicsDerivatives(qdd, _times(d, negated, dtau_dq), _times(d, negated, dtau_dqd),
+                                      Hinv, H, factors.D)
+
+
+def _times(d, A, B):
+    """A B for n x n nested lists of tape expressions, each entry one named sum."""
+    n = len(A)
+    return [[d(sp.Add(*(A[i][k] * B[k][j] for k in range(n)))) for j in range(n)] for i in range(n)]
