@@ -28,13 +28,20 @@ STATE_INPUTS = ("q", "qd", "qdd", "tau")
 
 
 @dataclass(frozen=True)
+class Phase:
+    """Tape values stored into arrays, then a templates/kernels.j2 loop that reads them."""
+    stores: tuple                      # (array, values): an output, or a local array of the function;
+                                       # a value None is not stored
+    kernel: str | None = None
+
+
+@dataclass(frozen=True)
 class Derived:
     """What the dynamics give for one function (one variant of it)."""
     values: dict                       # output name -> flat row-major list of tape expressions
     guards: tuple = ()                 # (pivot, threshold): status NOT_POSITIVE_DEFINITE unless pivot > threshold
     note: str = ""                     # appended to the summary (which variant this is)
-    vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
-    kernel: str | None = None          # that loop's name
+    phases: tuple = ()                 # Phases before `values` are stored (loops for large outputs)
 
 
 @dataclass(frozen=True)
@@ -92,7 +99,7 @@ def _matrix(method: str, output: str, kernel: str):
     def derive(d, ctx):
         if d.n <= ctx.unrolled_max_dof:
             return [Derived({output: _flat(getattr(d, method)())})]
-        return [Derived({}, vectors=tuple(getattr(d, f"{method}_vectors")()), kernel=kernel)]
+        return [Derived({}, phases=(Phase(tuple(getattr(d, f"{method}_vectors")()), kernel),))]
     return derive
 
 
@@ -127,8 +134,11 @@ def _inverse_dynamics_derivatives(d, ctx):
 
 def _forward_dynamics_derivatives(d, ctx):
     r, thresholds = d.forward_dynamics_derivatives(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
-    return [Derived({"qdd": list(r.qdd), "dqdd_dq": _flat(r.dq), "dqdd_dqd": _flat(r.dqd),
-                     "dqdd_dtau": _flat(r.dtau)}, guards=_checked_guards(r.pivots, thresholds))]
+    n = d.n
+    factors = [r.L[i][j] if j < i else None for i in range(n) for j in range(n)]   # the kernel reads j < i
+    stores = (("Lf", factors), ("Dinv", r.Dinv), ("dqdd_dq", _flat(r.dtau_dq)), ("dqdd_dqd", _flat(r.dtau_dqd)))
+    return [Derived({"qdd": list(r.qdd)}, guards=_checked_guards(r.pivots, thresholds),
+                    phases=(Phase(stores, "forward_dynamics_derivatives"),))]
 
 
 FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "

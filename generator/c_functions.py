@@ -38,7 +38,8 @@ PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
 class Statement:
     kind: str          # "temp": const real target = value; "store": target = value;
                        # "return": return value; "sincos": target "s,c" = sin, cos of value;
-                       # "guard": return not-positive-definite unless target > value
+                       # "guard": return not-positive-definite unless target > value;
+                       # "kernel": the loop `target` of templates/kernels.j2
     target: str
     value: str
 
@@ -54,16 +55,24 @@ class CFunction:
     operations: int
     trig_calls: int
     local_arrays: tuple[tuple[str, int], ...] = ()   # (name, length), filled by the statements
-    kernel: str | None = None  # a loop from templates/kernels.j2 that finishes the outputs
 
 
 # Up to this size H and C are unrolled straight-line code. Beyond it their O(n^2) entries
 # come from a loop over O(n) per-link vectors: the same recurrences and arithmetic, but
 # gcc -O2 needs seconds instead of minutes (n = 100 unrolled: 350 s and 3 GB) for them.
 UNROLLED_MATRIX_MAX_LINKS = 20
+def _dense_tail_operations(n: int) -> int:
+    """templates/kernels.j2 forward_dynamics_derivatives: L^-1, H^-1, two products."""
+    inverse = sum(2 * (i - j - 1) for j in range(n) for i in range(j + 1, n))
+    scaled = n * (n - 1) // 2
+    hinv = sum(2 * (n - j - 1) for i in range(n) for j in range(i, n))
+    return inverse + scaled + hinv + 2 * n * n * (2 * n - 1)
+
+
 KERNEL_OPERATIONS = {
     "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
+    "forward_dynamics_derivatives": _dense_tail_operations,
 }
 
 
@@ -113,45 +122,58 @@ class _PrintedTape:
         return entry
 
 
-def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
-              outputs, guards=(), local_arrays=(), kernel=None) -> CFunction:
-    """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
-    (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
-    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards])
+def _function(printed: _PrintedTape, name: str, returns: str, args, summary, phases, n: int,
+              guards=(), local_arrays=()) -> CFunction:
+    """Print the program of `phases` [(stores [(C lvalue or None to return it, expr)], kernel)]:
+    per phase the assignments its stores need that no earlier phase printed, the stores, then
+    its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
+    `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
+    is computed."""
+    emitted, blocks = set(), []
+    for index, (stores, kernel) in enumerate(phases):
+        wanted = [e for _, e in stores] + ([t for _, t in guards] if index == 0 else [])
+        program = [a for a in printed.tape.program_for(wanted) if a.target not in emitted]
+        emitted.update(a.target for a in program)
+        blocks.append((program, stores, kernel))
+    whole = [a for program, _, _ in blocks for a in program]
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
-    position = {a.target: k for k, a in enumerate(program)}
+    position = {a.target: k for k, a in enumerate(whole)}
     guards_after: dict[int, list] = {}
     for pivot, threshold in guards:
         at = max(position.get(pivot, -1), position.get(threshold, -1))
         guards_after.setdefault(at, []).append(
             Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
-    trig_pairs = _sin_cos_pairs(program) if printed.inline_trig else {}
-    for k, a in enumerate(program):
-        text, a_ops, a_trig, a_symbols = printed.assignment(a)
-        pair = trig_pairs.get(a.target)
-        if pair is None:
-            statements.append(Statement("temp", a.target.name, text))
-        elif pair[0] == k:      # the first of sin(x), cos(x): one <prefix>_sincos for both
-            statements.append(Statement("sincos", f"{pair[1]},{pair[2]}",
-                                        printed.doprint(a.value.args[0])))
-        ops += a_ops
-        trig += a_trig
-        used |= a_symbols
-        statements.extend(guards_after.get(k, []))
-    for target, expr in outputs:
-        expr = sp.sympify(expr)
-        kind = "return" if target is None else "store"
-        statements.append(Statement(kind, target or "", printed.doprint(expr)))
-        ops += count_operations(expr)
-        used |= expr.free_symbols
+    trig_pairs = _sin_cos_pairs(whole) if printed.inline_trig else {}
+    k = 0
+    for program, stores, kernel in blocks:
+        for a in program:
+            text, a_ops, a_trig, a_symbols = printed.assignment(a)
+            pair = trig_pairs.get(a.target)
+            if pair is None:
+                statements.append(Statement("temp", a.target.name, text))
+            elif pair[0] == k:      # the first of sin(x), cos(x): one <prefix>_sincos for both
+                statements.append(Statement("sincos", f"{pair[1]},{pair[2]}",
+                                            printed.doprint(a.value.args[0])))
+            ops += a_ops
+            trig += a_trig
+            used |= a_symbols
+            statements.extend(guards_after.get(k, []))
+            k += 1
+        for target, expr in stores:
+            expr = sp.sympify(expr)
+            kind = "return" if target is None else "store"
+            statements.append(Statement(kind, target or "", printed.doprint(expr)))
+            ops += count_operations(expr)
+            used |= expr.free_symbols
+        if kernel is not None:
+            statements.append(Statement("kernel", kernel, ""))
+            ops += KERNEL_OPERATIONS[kernel](n)
     read = {s.name.split("[")[0].split("->")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
-    if kernel is not None:
-        ops += KERNEL_OPERATIONS[kernel](local_arrays[0][1])   # its vectors are n long
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
-                     tuple(local_arrays), kernel)
+                     tuple(local_arrays))
 
 
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
@@ -190,17 +212,16 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
             summary = api.summary(dynamics)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
-            if derived.kernel is not None:
-                stores = [(f"{array}[{i}]", v) for array, values in derived.vectors
-                          for i, v in enumerate(values)]
-                arrays = [(array, len(values)) for array, values in derived.vectors]
-            else:
-                stores = [(None if name == "return" else f"{name}[{i}]", v)
-                          for name, _ in outputs for i, v in enumerate(derived.values[name])]
-                arrays = []
-            candidates.append(_function(printed, api.name, api.returns, args, summary, stores,
-                                        guards=derived.guards, local_arrays=arrays,
-                                        kernel=derived.kernel))
+            outputs_ = {name for name, _ in outputs}
+            phases = [([(f"{array}[{i}]", v) for array, values in phase.stores
+                        for i, v in enumerate(values) if v is not None],
+                       phase.kernel) for phase in derived.phases]
+            arrays = [(array, len(values)) for phase in derived.phases for array, values in phase.stores
+                      if array not in outputs_]
+            phases.append(([(None if name == "return" else f"{name}[{i}]", v)
+                            for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
+            candidates.append(_function(printed, api.name, api.returns, args, summary, phases, n,
+                                        guards=derived.guards, local_arrays=arrays))
         function = min(candidates, key=lambda f: f.operations)
         if progress is not None:
             progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..forward_mode import ForwardMode
-from ..ldlt import inverse_factored, ldlt_factor, solve_factored
+from ..ldlt import ldlt_factor, solve_factored
 from .frames import SpatialChain, add, cross, dot, scale, symmetric_times
 from .mass_matrix import composite_bodies, mass_matrix
 from .newton_euler import newton_euler
@@ -206,31 +206,25 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
 
 @dataclass(frozen=True)
 class ForwardDynamicsDerivatives:
+    """qdd and what the dense tail (templates/kernels.j2 forward_dynamics_derivatives) needs:
+    the LDL^T factors of H and dtau/dq, dtau/dqd at qdd; it makes H^-1 = dqdd/dtau and
+    dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd from them in loops (O(n^3): unrolled,
+    that much straight-line code takes gcc minutes)."""
     qdd: list
-    dq: list          # n x n nested: dqdd_i/dq_j
-    dqd: list
-    dtau: list        # H^-1
+    dtau_dq: list      # n x n nested
+    dtau_dqd: list
+    L: list            # L[i][j] for j < i, unit diagonal
+    Dinv: list
     H: list
-    pivots: list      # LDL^T pivots of H, which must be positive
+    pivots: list       # LDL^T pivots of H, which must be positive
 
 
 def forward_dynamics_derivatives(chain: SpatialChain, qd, tau, friction) -> ForwardDynamicsDerivatives:
-    """qdd = H^-1 (tau - C qd - G - F) by LDL^T, and its derivatives from the same factors:
-    dqdd/dq = -H^-1 dtau/dq and dqdd/dqd = -H^-1 dtau/dqd (the inverse dynamics derivatives
-    at that qdd), dqdd/dtau = H^-1."""
+    """qdd = H^-1 (tau - C qd - G - F) by LDL^T, and the inverse dynamics derivatives at it."""
     d, n = chain.tape.define, chain.n
     H = mass_matrix(chain)
     bias = newton_euler(chain, qd, [0] * n)
     factors = ldlt_factor(chain.tape, H)
     qdd = solve_factored(chain.tape, factors, [d(tau[i] - friction[i] - bias[i]) for i in range(n)])
     dtau_dq, dtau_dqd = inverse_dynamics_derivatives(chain, qd, qdd, friction)
-    Hinv = inverse_factored(chain.tape, factors)
-    negated = [[-x for x in row] for row in Hinv]
-    return ForwardDynamicsDerivatives(qdd, _times(d, negated, dtau_dq), _times(d, negated, dtau_dqd),
-                                      Hinv, H, factors.D)
-
-
-def _times(d, A, B):
-    """A B for n x n nested lists of tape expressions, each entry one named sum."""
-    n = len(A)
-    return [[d(sp.Add(*(A[i][k] * B[k][j] for k in range(n)))) for j in range(n)] for i in range(n)]
+    return ForwardDynamicsDerivatives(qdd, dtau_dq, dtau_dqd, factors.L, factors.Dinv, H, factors.D)
