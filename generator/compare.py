@@ -70,6 +70,7 @@ from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
 from .chain import ChainModel
 from .compiled import CompiledArm, load_library
+from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from .model import RobotModel
 from .options import GenerationOptions
 from .render import generate
@@ -122,59 +123,6 @@ def random_states(n: int, count: int, seed: int):
     qdd = rng.uniform(-10.0, 10.0, (count, n))
     tau = rng.uniform(-50.0, 50.0, (count, n))
     return q, qd, qdd, tau
-
-
-def gravity_scale(model, q=None) -> float:
-    """A bound on |G_1(q)|: |g| (in-plane for the planar arm) times sum_j m_j r_j, r_j a bound on
-    body j's CoM distance from the base (the offsets to it, prismatic travel |q| at the state)."""
-    if isinstance(model, ChainModel):
-        reach, total = 0.0, 0.0
-        for i, j in enumerate(model.joints):
-            reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-            total += j.body.mass * (reach + math.hypot(*j.body.com))
-        return float(math.hypot(*model.gravity) * total)
-    reach, total = 0.0, 0.0
-    for link in model.links:
-        total += link.mass * (reach + abs(link.com))
-        reach += link.length
-    return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
-
-
-def reach_scale(model, q) -> float:
-    """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
-    if isinstance(model, ChainModel):
-        total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-                    for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
-    else:
-        total = sum(link.length for link in model.links)
-    return max(1.0, total)
-
-
-def friction_scale(model, qd) -> float:
-    joints = model.joints if isinstance(model, ChainModel) else model.links
-    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(joints, qd)))
-
-
-def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
-    """The per-state scale s of the relative error of each magnitude kind (module docstring)."""
-    H = np.asarray(H, dtype=float)
-    h_inf = float(np.abs(H).sum(axis=1).max())
-    qd_inf = float(np.max(np.abs(qd)))
-    q = np.zeros(len(qd)) if q is None else q
-    s_c = h_inf * qd_inf ** 2
-    s_g = gravity_scale(model, q)
-    s_f = friction_scale(model, qd)
-    return {
-        "inertia": 0.0,
-        "coriolis_matrix": h_inf * qd_inf,
-        "velocity": s_c,
-        "gravity": s_g,
-        "friction": s_f,
-        "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
-        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
-        "energy": s_c,
-        "length": reach_scale(model, q),
-    }
 
 
 def errors(got, ref, scale: float = 0.0) -> tuple[float, float]:
@@ -369,8 +317,9 @@ def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
 
 
 def _engines(model, names):
-    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself, so that
-    this project's URDF reading is checked too."""
+    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source),
+    so that this project's URDF reading is checked too: a chain changed in Python after
+    loading must drop its source."""
     from .engines import get_engine
     out = {}
     for name in names:

@@ -8,17 +8,19 @@ generated .c file). It is firmware code under the same contract as <prefix>.c: C
 libm calls of its own, no static mutable data (the tables are ``static const``), no malloc,
 reentrant. It needs the reference engines (the ``test`` extra) only when it is generated.
 
-Reference states (``reference_states``): the paper's initial state (q = qd = 0, tau = 20 N m),
-the paper's trajectory at t = 0.25 s (tau = 20 sin(2 pi t) = 20 N m, RK4 at 1 ms by
-Pinocchio), and random states from a fixed seed. Every input is first rounded to the
-target precision, so the reference is computed for exactly the numbers the C code sees.
+Reference states (``reference_states``): rest (q = qd = 0; for the planar arm with the
+paper's tau = 20 N m), the default simulation's state at t = 0.25 s (the paper's case for the
+planar arm, released brakes for a spatial chain; RK4 at 1 ms by Pinocchio), and random states
+from a fixed seed. Every input is first rounded to the target precision, so the reference is
+computed for exactly the numbers the C code sees. The references come from the API
+registry's adapters (generator/api.py), so every registered function is checked.
 
 Tolerance: each output is checked element-wise as |got - want| <= TOLERANCE[precision] * S,
-where S is a natural magnitude of that computation, independent of cancellation (see
-``_Reference``): for H the largest possible H_11 = sum m_i r_i^2 + I_i + N_i^2 I_mi (r_i the
-reach of com i from the base), for torques that scale times the velocity/acceleration
-norms plus the largest possible gravity torque, for qdd ||H^-1||_2 times the torque scale.
-Measured errors stay below 3 % of the bound in both precisions (tests/test_firmware.py).
+where S is the larger of the reference's own magnitude and the state's natural magnitude of
+the function's kind (generator/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
+gravity torque, the chain's reach, ...), independent of cancellation; for qdd it is
+||H^-1||_2 times the torques that enter it (see ``_Reference``). Measured errors stay far
+below the bound in both precisions (tests/test_firmware.py).
 
 Runtime parameters (--params runtime): the params argument of every call (and of the RK4
 step) is ``&params``, a local ``<prefix>_params`` filled by ``<prefix>_default_params`` with
@@ -35,6 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .api import BY_NAME
+from .chain import ChainModel
+from .magnitudes import natural_scales
 from .model import RobotModel
 from .options import GenerationOptions
 
@@ -44,9 +49,7 @@ TOLERANCE = {"float": 1e-5, "double": 1e-12}
 RK4_STEP = 0.01
 DEFAULT_RANDOM_STATES = 2
 DEFAULT_SEED = 2021
-PAPER_AMPLITUDE = 20.0            # N m, the paper's torque amplitude
-PAPER_FREQUENCY = 1.0             # Hz, this project's default
-PAPER_STATE_TIME = 0.25           # s: tau = 20 sin(2 pi 0.25) = 20 N m there
+PAPER_STATE_TIME = 0.25           # s: in the paper's case tau = 20 sin(2 pi 0.25) = 20 N m there
 INPUTS = ("q", "qd", "qdd", "tau")
 _SCALE_FLOOR = 1e-12
 
@@ -68,21 +71,25 @@ class State:
         return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "tau": self.tau}
 
 
-def reference_states(model: RobotModel, precision: str, engine, random_states: int =
+def reference_states(model, precision: str, engine, random_states: int =
                      DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED) -> list[State]:
+    """Rest (q = qd = 0), the default simulation's state at PAPER_STATE_TIME, random states."""
+    from .compare import PAPER_CASE, default_case
     n = model.n
-    states = []
-    paper_tau = np.full(n, PAPER_AMPLITUDE * np.sin(2 * np.pi * PAPER_FREQUENCY * PAPER_STATE_TIME))
+    case = default_case(model)
+    paper = case is PAPER_CASE
+    tau0 = case["amplitude"] * np.sin(2 * np.pi * case["frequency"] * PAPER_STATE_TIME)
     rng = np.random.default_rng(seed)
-    qdd0 = rng.uniform(-5, 5, n)
-    states.append(State("paper initial state q = qd = 0, tau = 20 N m",
-                        np.zeros(n), np.zeros(n), _round(qdd0, precision), _round(paper_tau, precision)))
-    h = 1e-3
-    torque = lambda t, q, qd: np.full(n, PAPER_AMPLITUDE * np.sin(2 * np.pi * PAPER_FREQUENCY * t))
-    _, qs, qds = engine.simulate(PAPER_STATE_TIME, h, torque, np.zeros(n), np.zeros(n))
-    states.append(State(f"paper trajectory at t = {PAPER_STATE_TIME} s (RK4, 1 ms)",
+    stage_tau = np.full(n, tau0) if paper else rng.uniform(-20, 20, n)
+    states = [State("paper initial state q = qd = 0, tau = 20 N m" if paper else "rest q = qd = 0",
+                    np.zeros(n), np.zeros(n), _round(rng.uniform(-5, 5, n), precision),
+                    _round(stage_tau, precision))]
+    torque = lambda t, q, qd: np.full(n, case["amplitude"] * np.sin(2 * np.pi * case["frequency"] * t))
+    _, qs, qds = engine.simulate(PAPER_STATE_TIME, case["step"], torque, np.zeros(n), np.zeros(n))
+    label = "paper trajectory" if paper else "released brakes"
+    states.append(State(f"{label} at t = {PAPER_STATE_TIME} s (RK4, {case['step'] * 1e3:g} ms)",
                         _round(qs[-1], precision), _round(qds[-1], precision),
-                        _round(rng.uniform(-5, 5, n), precision), _round(paper_tau, precision)))
+                        _round(rng.uniform(-5, 5, n), precision), _round(stage_tau, precision)))
     for k in range(random_states):
         states.append(State(f"random state {k + 1} (seed {seed})",
                             _round(rng.uniform(-np.pi, np.pi, n), precision),
@@ -95,110 +102,36 @@ def reference_states(model: RobotModel, precision: str, engine, random_states: i
 # -- reference values -------------------------------------------------------------------
 
 class _Reference:
-    """Reference outputs and natural scales of each generated function, from Pinocchio."""
+    """Reference outputs of each registry function from the engine (its reference adapter),
+    with the natural scale of each: the largest of the reference's own magnitude and the
+    state's magnitude of the function's kind (generator/magnitudes.py); for forward dynamics
+    ||H^-1||_2 times the torques that enter it, so that conditioning does not fail the test."""
 
-    def __init__(self, model: RobotModel, engine):
+    def __init__(self, model, engine):
         self.model, self.engine, self.n = model, engine, model.n
-        reach, start = [], 0.0
-        for link in model.links:
-            reach.append(start + abs(link.com))
-            start += link.length
-        self.length = start               # the arm's full reach, m
-        g = float(np.linalg.norm(model.gravity))
-        armature = [float(getattr(l, "armature", 0.0)) for l in model.links]
-        self.H_scale = sum(l.mass * r * r + l.inertia + a
-                           for l, r, a in zip(model.links, reach, armature))
-        self.G_scale = g * sum(l.mass * r for l, r in zip(model.links, reach))
+        self.kind = "spatial" if isinstance(model, ChainModel) else "planar"
 
-    def friction(self, qd):
-        from . import engines
-        fn = getattr(engines, "friction_torque", None)
-        return np.zeros(self.n) if fn is None else np.asarray(fn(self.model, qd), dtype=float)
-
-    def friction_scale(self, qd):
-        return max((float(getattr(l, "viscous_friction", 0.0)) * abs(v)
-                    + float(getattr(l, "coulomb_friction", 0.0))
-                    for l, v in zip(self.model.links, qd)), default=0.0)
-
-    def velocity_scale(self, qd):
-        return self.H_scale * float(np.sum(np.abs(qd))) ** 2
-
-    def torque_scale(self, s: State):
-        return (self.H_scale * float(np.sum(np.abs(s.qdd))) + self.velocity_scale(s.qd)
-                + self.G_scale + self.friction_scale(s.qd))
-
-    def forward_scale(self, s: State, qdd):
+    def scales(self, s: State) -> dict:
         H = self.engine.mass_matrix(s.q)
-        inv_norm = 1.0 / float(np.linalg.eigvalsh(H)[0])
-        bias = (float(np.max(np.abs(s.tau))) + self.velocity_scale(s.qd) + self.G_scale
-                + self.friction_scale(s.qd) + self.H_scale * float(np.sum(np.abs(qdd))))
-        return inv_norm * bias + float(np.max(np.abs(qdd)))
-
-    def kinematics(self, q):
-        import pinocchio as pin
-        m, d = self.engine.model, self.engine.data
-        pin.forwardKinematics(m, d, np.asarray(q, dtype=float))
-        joints = np.array([d.oMi[j].translation[:2] for j in range(1, self.n + 1)])
-        tip = d.oMi[self.n].act(np.array([float(self.model.links[-1].length), 0.0, 0.0]))[:2]
-        return joints, tip
-
-    # Each returns {argument name or "return": (values, scale)}.
-    def mass_matrix(self, s):
-        return {"H": (self.engine.mass_matrix(s.q), self.H_scale)}
-
-    def coriolis_matrix(self, s):
-        import pinocchio as pin
-        C = pin.computeCoriolisMatrix(self.engine.model, self.engine.data, s.q, s.qd).copy()
-        return {"C": (C, self.H_scale * float(np.sum(np.abs(s.qd))))}
-
-    def coriolis(self, s):
-        return {"c": (self.engine.coriolis(s.q, s.qd), self.velocity_scale(s.qd))}
-
-    def gravity(self, s):
-        return {"G": (self.engine.gravity(s.q), self.G_scale)}
-
-    def friction_(self, s):
-        return {"F": (self.friction(s.qd), self.friction_scale(s.qd))}
-
-    def inverse_dynamics(self, s):
-        return {"tau": (self.engine.inverse_dynamics(s.q, s.qd, s.qdd), self.torque_scale(s))}
-
-    def forward_dynamics(self, s):
+        out = natural_scales(self.model, H, s.qd, s.qdd, s.tau, s.q)
         qdd = self.engine.forward_dynamics(s.q, s.qd, s.tau)
-        return {"qdd": (qdd, self.forward_scale(s, qdd))}
+        bias = (float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"]
+                + float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd))))
+        out["forward"] = bias / float(np.linalg.eigvalsh(H)[0]) + float(np.max(np.abs(qdd)))
+        return out
 
-    def kinetic_energy(self, s):
-        H = self.engine.mass_matrix(s.q)
-        return {"return": (np.array([0.5 * s.qd @ H @ s.qd]), 0.5 * self.velocity_scale(s.qd))}
-
-    def potential_energy(self, s):
-        import pinocchio as pin
-        V = pin.computePotentialEnergy(self.engine.model, self.engine.data, s.q)
-        return {"return": (np.array([V]), self.G_scale)}
-
-    def forward_kinematics(self, s):
-        joints, tip = self.kinematics(s.q)
-        scale = self.length + float(np.sum(np.abs(s.q)))
-        return {"joints": (joints.reshape(-1), self.length),
-                "tip_pose": (np.array([tip[0], tip[1], float(np.sum(s.q))]), scale)}
-
-    def tip_jacobian(self, s):
-        joints, tip = self.kinematics(s.q)
-        J = np.empty((3, self.n))
-        J[0] = -(tip[1] - joints[:, 1])
-        J[1] = tip[0] - joints[:, 0]
-        J[2] = 1.0
-        return {"J": (J, self.length)}
+    def outputs(self, api, s: State) -> dict:
+        """{output name: (values, scale)} for one registry function at state s."""
+        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs))
+        natural = self.scales(s)[api.scale]
+        return {name: (np.asarray(v, dtype=float), max(natural, float(np.max(np.abs(v))) if np.size(v) else 0.0))
+                for name, v in values.items()}
 
     def rk4_step(self, s, h):
         _, qs, qds = self.engine.simulate(h, h, lambda t, q, qd: s.tau, s.q, s.qd)
-        qdd = self.engine.forward_dynamics(s.q, s.qd, s.tau)
-        fd = self.forward_scale(s, qdd)
+        fd = self.scales(s)["forward"]
         return {"q": (qs[1], float(np.max(np.abs(s.q))) + h * float(np.max(np.abs(s.qd))) + h * h * fd),
                 "qd": (qds[1], float(np.max(np.abs(s.qd))) + h * fd)}
-
-    def get(self, name):
-        return getattr(self, "friction_" if name == "friction" else name, None)
 
 
 # -- the checks the template prints ---------------------------------------------------------
@@ -268,9 +201,9 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     checks, skipped, buffer_sizes = [], [], []
     for f in functions:
-        reference = ref.get(f.name)
+        api = BY_NAME.get(f.name)
         inputs_ok = all(a.name in INPUTS or a.name in extra_arguments for a in f.args if a.const)
-        if reference is None or not inputs_ok or f.returns not in ("void", "int", "real"):
+        if api is None or not inputs_ok or f.returns not in ("void", "int", "real"):
             skipped.append(f.name)
             continue
         call_args, outputs = [], []
@@ -289,7 +222,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
             outputs.append(Output("return", 1, f"out{slot}", f"want_{f.name}_return",
                                   f"bound_{f.name}_return"))
             slot += 1
-        per_state = [reference(s) for s in states]
+        per_state = [ref.outputs(api, s) for s in states]
         for out in outputs:
             for values in per_state:
                 v, scale = values[out.name]

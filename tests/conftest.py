@@ -46,11 +46,12 @@ def compiled(tmp_path_factory):
     """compiled(model, precision="double", params="baked") -> CompiledArm, built once per session."""
     cache = {}
 
-    def build(model: RobotModel, precision: str = "double", params: str = "baked"):
-        key = (model, precision, params)
+    def build(model, precision: str = "double", params: str = "baked", extra_flags=()):
+        key = (model, precision, params, tuple(extra_flags))
         if key not in cache:
             out = tmp_path_factory.mktemp(f"{model.name}_{precision}_{params}")
-            cache[key] = compile_model(model, out, GenerationOptions(precision=precision, params=params))
+            cache[key] = compile_model(model, out, GenerationOptions(precision=precision, params=params),
+                                       extra_flags=extra_flags)
         return cache[key]
 
     return build

@@ -44,8 +44,9 @@ def test_generated_c_matches_stored_states(compiled, kind, n):
         scales = natural_scales(model, H, qd, qdd, tau)
         ours = {"H": arm.mass_matrix(q), "Cqd": arm.coriolis(q, qd), "G": arm.gravity(q),
                 "ID": arm.inverse_dynamics(q, qd, qdd), "FD": arm.forward_dynamics(q, qd, tau)}
+        kinds = {"H": "inertia", "Cqd": "velocity", "G": "gravity", "ID": "torque", "FD": "forward"}
         for key, value in ours.items():
-            rel = errors(value, data[key][s], scales[key])[1]
+            rel = errors(value, data[key][s], scales[kinds[key]])[1]
             tol = fd_tolerance(RTOL, np.linalg.cond(H), "double", DEFAULT_FD_COND_FACTOR) \
                 if key == "FD" else RTOL
             worst[key] = max(worst.get(key, 0.0), rel / tol)

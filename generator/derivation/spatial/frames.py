@@ -87,13 +87,9 @@ def _shifted_inertia(m, c, Ic):
 
 def _turned_body(A, m, com, inertia):
     """(first moment, inertia about the origin) in the aligned frame: c -> A^T c, I -> A^T I A."""
-    At = A.T
-    c = [sp.Add(*(At[i, k] * com[k] for k in range(3))) for i in range(3)]
-    xx, xy, xz, yy, yz, zz = inertia
-    Im = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    It = At * Im * A
-    Ic = (It[0, 0], It[0, 1], It[0, 2], It[1, 1], It[1, 2], It[2, 2])
-    return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
+    At = tuple(zip(*A))
+    c = matvec(At, com)
+    return tuple(m * ci for ci in c), _shifted_inertia(m, c, congruence(At, inertia))
 
 
 def _rz(angle: float) -> np.ndarray:
@@ -160,7 +156,43 @@ def reduced_frames(model: ChainModel):
 
 
 def _exact_matrix(M):
-    return sp.Matrix(3, 3, [_exact_entry(x) for x in np.asarray(M).reshape(-1)])
+    """A constant 3 x 3 as a tuple of rows of exact numbers."""
+    M = np.asarray(M)
+    return tuple(tuple(_exact_entry(x) for x in row) for row in M)
+
+
+def lin(coefficients, values):
+    """sum c_k v_k for constant c_k, skipping zeros and folding +-1 (no sympy object is made
+    for a product that vanishes: most constant entries are 0 or +-1)."""
+    terms = []
+    for c, v in zip(coefficients, values):
+        if c == 0 or v == 0:
+            continue
+        terms.append(v if c == 1 else -v if c == -1 else c * v)
+    return sp.Add(*terms) if terms else sp.S.Zero
+
+
+def matvec(M, v):
+    return tuple(lin(row, v) for row in M)
+
+
+def transposed_matvec(M, v):
+    return tuple(lin((M[0][c], M[1][c], M[2][c]), v) for c in range(3))
+
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def symmetric_entry(S, k, l):
+    """Entry (k, l) of the symmetric (xx, xy, xz, yy, yz, zz)."""
+    return S[_PAIRS.index((min(k, l), max(k, l)))]
+
+
+def congruence(M, S):
+    """M S M^T for a constant M and a symmetric S = (xx, xy, xz, yy, yz, zz)."""
+    full = [[symmetric_entry(S, k, l) for l in range(3)] for k in range(3)]
+    MS = [[lin(M[r], [full[k][l] for k in range(3)]) for l in range(3)] for r in range(3)]
+    return tuple(lin(M[c], MS[r]) for r, c in _PAIRS)
 
 
 class SpatialChain:
@@ -170,6 +202,7 @@ class SpatialChain:
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
+        self.permutes = [all(x in (0, 1, -1) for row in E for x in row) for E in self.E]
         self.p = [tuple(_exact_entry(x) for x in t) for _, t, _, _ in frames]
         self.turn = [F for _, _, F, _ in frames]          # file body frame -> derivation frame
         self.tip_E = _exact_matrix(tip_E)
@@ -192,15 +225,18 @@ class SpatialChain:
 
     def to_child(self, i, v):
         """A free vector given in frame i-1, in frame i."""
-        E = self.E[i]
-        w = [sp.Add(*(E[k, r] * v[k] for k in range(3))) for r in range(3)]    # E^T v
+        w = transposed_matvec(self.E[i], v)
+        if not self.permutes[i]:
+            w = self.define(w)
         return self.define(self.joints[i].to_child(w))
 
     def to_parent(self, i, v):
-        """A free vector given in frame i, in frame i-1."""
+        """A free vector given in frame i, in frame i-1 (the joint's turn is named first, so
+        that a general E multiplies names, not sums sympy would distribute it over)."""
         w = self.joints[i].to_parent(v)
-        E = self.E[i]
-        return self.define(sp.Add(*(E[r, k] * w[k] for k in range(3))) for r in range(3))
+        if not self.permutes[i]:
+            w = self.define(w)
+        return self.define(matvec(self.E[i], w))
 
     def offset(self, i):
         """Frame i's origin in frame i-1 (q-dependent for a prismatic joint)."""
@@ -208,17 +244,12 @@ class SpatialChain:
         if slide == (0, 0, 0):
             return self.p[i]
         E = self.E[i]
-        return self.define(self.p[i][r] + E[r, 2] * slide[2] for r in range(3))
+        return self.define(self.p[i][r] + E[r][2] * slide[2] for r in range(3))
 
     def symmetric_to_parent(self, i, S):
         """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i, as
         expressions (the caller names the sums it builds from them)."""
-        T = self.joints[i].symmetric_to_parent(S)
-        xx, xy, xz, yy, yz, zz = T
-        M = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-        E = self.E[i]
-        R = E * M * E.T
-        return (R[0, 0], R[0, 1], R[0, 2], R[1, 1], R[1, 2], R[2, 2])
+        return congruence(self.E[i], self.joints[i].symmetric_to_parent(S))
 
 
 def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
@@ -266,15 +297,13 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
         if j == 0:
             continue
         E, t = chain.E[j], chain.p[j]
-        hr = tuple(sp.Add(*(E[r, k] * moved_h[k] for k in range(3))) for r in range(3))
-        S = sp.Matrix([[moved_I[0], moved_I[1], moved_I[2]], [moved_I[1], moved_I[3], moved_I[4]],
-                       [moved_I[2], moved_I[4], moved_I[5]]])
-        R = E * S * E.T
+        hr = matvec(E, moved_h)
+        R = congruence(E, moved_I)
         tt = sum(x * x for x in t)
         th = sum(a * b for a, b in zip(t, hr))
-        for k, (r, c) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        for k, (r, c) in enumerate(_PAIRS):
             diagonal = 1 if r == c else 0
-            inertia[j - 1][k] += (R[r, c] + moved_m * (tt * diagonal - t[r] * t[c])
+            inertia[j - 1][k] += (R[k] + moved_m * (tt * diagonal - t[r] * t[c])
                                   + 2 * th * diagonal - t[r] * hr[c] - hr[r] * t[c])
         for k in range(3):
             moment[j - 1][k] += hr[k] + moved_m * t[k]

@@ -7,9 +7,7 @@ joint, (z_i, 0) for a prismatic one.
 """
 from __future__ import annotations
 
-import sympy as sp
-
-from .frames import SpatialChain, cross
+from .frames import SpatialChain, cross, transposed_matvec
 
 
 def frames(chain: SpatialChain):
@@ -22,13 +20,13 @@ def frames(chain: SpatialChain):
         t = chain.offset(i)
         o = tuple(d(o[r] + sum((R[r][k] * t[k] for k in range(3)), 0)) for r in range(3))
         E = chain.E[i]
-        RE = [[sp.Add(*(R[r][k] * E[k, c] for k in range(3))) for c in range(3)] for r in range(3)]
+        RE = [transposed_matvec(E, R[r]) for r in range(3)]      # rows of R E
         # rows of R E J: each row v^T J = (J^T v)^T
         R = tuple(tuple(d(x) for x in joint.to_child(row)) for row in RE)
         out.append((R, o))
     E, t = chain.tip_E, chain.tip_p
     tip_o = tuple(d(o[r] + sum((R[r][k] * t[k] for k in range(3)), 0)) for r in range(3))
-    tip_R = tuple(tuple(d(sum((R[r][k] * E[k, c] for k in range(3)), 0)) for c in range(3)) for r in range(3))
+    tip_R = tuple(tuple(d(x) for x in transposed_matvec(E, R[r])) for r in range(3))
     return out, (tip_R, tip_o)
 
 
