@@ -37,11 +37,11 @@
  * Cost per call (floating-point operations; sin and cos values of joint angles):
  *   mass_matrix           143 ops, 12 trig
  *   coriolis_matrix       284 ops, 12 trig
- *   coriolis              163 ops, 12 trig
+ *   coriolis              114 ops, 12 trig
  *   gravity                66 ops, 14 trig
  *   friction                0 ops, 0 trig
- *   inverse_dynamics      242 ops, 14 trig
- *   kinetic_energy        163 ops, 12 trig
+ *   inverse_dynamics      165 ops, 14 trig
+ *   kinetic_energy         97 ops, 12 trig
  *   potential_energy       60 ops, 14 trig
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig

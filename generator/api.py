@@ -59,6 +59,9 @@ class ApiFunction:
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
     reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
                                                # the engine's method of the same name gives the one output
+    form_free: bool = True                     # outputs mean the same from either derivation (planar or
+                                               # spatial), so both may offer variants (not the kinematics'
+                                               # layouts, not V's reference height)
 
     def shapes(self, dynamics) -> tuple:
         """((output name, shape), ...) for this chain."""
@@ -98,11 +101,13 @@ def _matrix(method: str, output: str, kernel: str):
 
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
-        methods = [ctx.forward_dynamics]
+        methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
     elif d.n <= d.auto_ldlt_max_dof:
         methods = list(d.forward_dynamics_methods)
     else:
         methods = [d.forward_dynamics_methods[-1]]
+    if not methods:
+        return []
     variants = []
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
@@ -189,12 +194,14 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
     ApiFunction("potential_energy", "real", ("q",), SCALAR,
                 _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
-                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V"),
+                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V",
+                form_free=False),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
-                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
+                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference,
+                symbol="FK", form_free=False),
     ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
                 _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length",
-                reference=_jacobian_reference, symbol="J"),
+                reference=_jacobian_reference, symbol="J", form_free=False),
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),

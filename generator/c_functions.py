@@ -14,7 +14,7 @@ import sympy as sp
 from .api import STATE_INPUTS, Context, functions_for
 from .c_printer import DynamicsCPrinter, count_operations
 from .derivation.parameters import numeric_parameters, runtime_parameters
-from .chain import ChainModel
+from .chain import ChainModel, chain_from_planar, planar_from_chain
 from .derivation.planar import PlanarDynamics
 from .derivation.spatial.dynamics import SpatialDynamics
 from .expression_graph import Tape
@@ -154,14 +154,34 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
                      tuple(local_arrays), kernel)
 
 
-def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
-    """The dynamics object behind the API for `model`: the planar fast path or a spatial chain."""
+# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler.
+# (Its CRBA + LDL^T forward dynamics loses to the planar articulated-body algorithm too.)
+SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
+                                       "kinetic_energy"})
+
+
+def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
+    """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
+    its alternatives: the other derivation of the same robot, whose variants of the functions
+    both can give (ApiFunction.form_free) compete on operation count. The planar arm's
+    link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
+    URDF that is the planar arm gets the planar H and C. Baked parameters only (the two
+    parameter structs differ), and only while the matrices are unrolled."""
     n = model.n
+    compete = not options.runtime_params and n <= UNROLLED_MATRIX_MAX_LINKS
     if isinstance(model, RobotModel):
         parameters = runtime_parameters(n) if options.runtime_params else numeric_parameters(model)
-        return PlanarDynamics(tape, parameters, q, qd, qdd)
+        primary = PlanarDynamics(tape, parameters, q, qd, qdd)
+        if not compete:
+            return [primary]
+        spatial = SpatialDynamics(tape, chain_from_planar(model), q, qd, qdd)
+        # the planar closed forms of H and C always win; not offering them saves deriving them
+        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+        return [primary, spatial]
     if isinstance(model, ChainModel):
-        return SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
+        primary = SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
+        planar = planar_from_chain(model) if compete else None
+        return [primary] + ([PlanarDynamics(tape, numeric_parameters(planar), q, qd, qdd)] if planar else [])
     raise TypeError(f"no dynamics for {type(model).__name__}")
 
 
@@ -173,7 +193,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
-    dynamics = make_dynamics(model, tape, options, q, qd, qdd)
+    dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
@@ -186,7 +206,9 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
         if options.runtime_params:
             args.insert(0, PARAMS_ARGUMENT)
         candidates = []
-        for derived in api.derive(dynamics, ctx):
+        sources = [dynamics] + [alt for alt in alternatives if api.form_free and
+                                (alt.offers is None or api.name in alt.offers)]
+        for derived in (variant for source in sources for variant in api.derive(source, ctx)):
             summary = api.summary(dynamics)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
@@ -201,6 +223,9 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
             candidates.append(_function(printed, api.name, api.returns, args, summary, stores,
                                         guards=derived.guards, local_arrays=arrays,
                                         kernel=derived.kernel))
+        if not candidates:
+            raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
+                             f"this model; use auto or ldlt")
         function = min(candidates, key=lambda f: f.operations)
         if progress is not None:
             progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")

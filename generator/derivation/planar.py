@@ -26,6 +26,7 @@ class PlanarDynamics:
     forward_dynamics_methods = ("ldlt", "aba")
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
+    offers = None            # as an alternative derivation: the functions it competes on (None: all)
     auto_ldlt_max_dof = 12
 
     def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd):

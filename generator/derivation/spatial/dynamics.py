@@ -16,6 +16,7 @@ from .newton_euler import newton_euler
 class SpatialDynamics:
     kind = "spatial"
     forward_dynamics_methods = ("ldlt",)
+    offers = None            # as an alternative derivation: the functions it competes on (None: all)
     auto_ldlt_max_dof = 10**9
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, runtime: bool = False):
