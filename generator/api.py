@@ -35,6 +35,17 @@ class Derived:
     note: str = ""                     # appended to the summary (which variant this is)
     vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
     kernel: str | None = None          # that loop's name
+    columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
+
+
+@dataclass(frozen=True)
+class ColumnLoop:
+    """An n x n output as a loop over its columns j: the program reads u = e_j through the
+    symbols `seeds` (u[k]), and column j is `column` (one expression per row). What does not
+    depend on u is computed once, before the loop: O(n) code for O(n^2) work."""
+    output: str
+    seeds: tuple
+    column: tuple
 
 
 @dataclass(frozen=True)
@@ -91,11 +102,15 @@ SCALAR = (("return", lambda d: ()),)
 
 
 def _matrix(method: str, output: str, kernel: str):
-    """An O(n^2) output: unrolled, or (beyond unrolled_max_dof) per-link vectors + a loop."""
+    """An O(n^2) output: unrolled, or beyond the dynamics' unrolled limit, its loop form: per-link
+    vectors finished by a kernels.j2 loop, or a column loop."""
     def derive(d, ctx):
-        if d.n <= ctx.unrolled_max_dof:
+        if d.n <= min(ctx.unrolled_max_dof, d.unrolled_limit.get(method, ctx.unrolled_max_dof)):
             return [Derived({output: _flat(getattr(d, method)())})]
-        return [Derived({}, vectors=tuple(getattr(d, f"{method}_vectors")()), kernel=kernel)]
+        loop = getattr(d, f"{method}_loop")()
+        if isinstance(loop, ColumnLoop):
+            return [Derived({}, columns=loop)]
+        return [Derived({}, vectors=tuple(loop), kernel=kernel)]
     return derive
 
 

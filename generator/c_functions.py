@@ -38,7 +38,8 @@ PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
 class Statement:
     kind: str          # "temp": const real target = value; "store": target = value;
                        # "return": return value; "sincos": target "s,c" = sin, cos of value;
-                       # "guard": return not-positive-definite unless target > value
+                       # "guard": return not-positive-definite unless target > value;
+                       # "loop": for target = 0 .. value-1 with u = e_target, until "end"
     target: str
     value: str
 
@@ -113,11 +114,28 @@ class _PrintedTape:
         return entry
 
 
+def _split_by_seeds(program, seeds):
+    """(what does not depend on the seeds, what does), each in program order."""
+    dependent, before, inside = set(seeds), [], []
+    for a in program:
+        if a.value.free_symbols & dependent:
+            dependent.add(a.target)
+            inside.append(a)
+        else:
+            before.append(a)
+    return before, inside
+
+
 def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
-              outputs, guards=(), local_arrays=(), kernel=None) -> CFunction:
+              outputs, guards=(), local_arrays=(), kernel=None, columns=None) -> CFunction:
     """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
-    (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
-    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards])
+    (pivot, threshold) pairs, each checked as soon as its pivot is computed; `columns` (an
+    api.ColumnLoop) adds a loop over the columns of one n x n output."""
+    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards]
+                                       + (list(columns.column) if columns else []))
+    body = []
+    if columns is not None:
+        program, body = _split_by_seeds(program, columns.seeds)
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
     position = {a.target: k for k, a in enumerate(program)}
@@ -140,6 +158,20 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         trig += a_trig
         used |= a_symbols
         statements.extend(guards_after.get(k, []))
+    if columns is not None:
+        n = len(columns.seeds)
+        statements.append(Statement("loop", "j", str(n)))
+        loop_ops = 0
+        for a in body:
+            text, a_ops, _, a_symbols = printed.assignment(a)
+            statements.append(Statement("temp", a.target.name, text))
+            loop_ops += a_ops
+            used |= a_symbols
+        for i, expr in enumerate(columns.column):
+            statements.append(Statement("store", f"{columns.output}[{i * n} + j]", printed.doprint(expr)))
+        statements.append(Statement("end", "", ""))
+        ops += n * loop_ops
+        used -= set(columns.seeds)
     for target, expr in outputs:
         expr = sp.sympify(expr)
         kind = "return" if target is None else "store"
@@ -218,11 +250,11 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
                 arrays = [(array, len(values)) for array, values in derived.vectors]
             else:
                 stores = [(None if name == "return" else f"{name}[{i}]", v)
-                          for name, _ in outputs for i, v in enumerate(derived.values[name])]
+                          for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))]
                 arrays = []
             candidates.append(_function(printed, api.name, api.returns, args, summary, stores,
                                         guards=derived.guards, local_arrays=arrays,
-                                        kernel=derived.kernel))
+                                        kernel=derived.kernel, columns=derived.columns))
         if not candidates:
             raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
                              f"this model; use auto or ldlt")

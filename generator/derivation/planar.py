@@ -27,6 +27,7 @@ class PlanarDynamics:
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
+    unrolled_limit: dict = {}  # function -> largest n still unrolled (default: the generator's)
     auto_ldlt_max_dof = 12
 
     def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd):
@@ -46,7 +47,7 @@ class PlanarDynamics:
     def mass_matrix(self):
         return mass_matrix(self.body)
 
-    def mass_matrix_vectors(self):
+    def mass_matrix_loop(self):
         """The per-link vectors templates/kernels.j2's mass_matrix loop combines into H."""
         body, h = self.body, self.body.h()
         return [("r_x", [r[0] for r in body.r]), ("r_y", [r[1] for r in body.r]),
@@ -56,7 +57,7 @@ class PlanarDynamics:
     def coriolis_matrix(self):
         return coriolis_matrix(self.body, self.qd)
 
-    def coriolis_matrix_vectors(self):
+    def coriolis_matrix_loop(self):
         """The per-link vectors templates/kernels.j2's coriolis_matrix loop combines into C."""
         body, h = self.body, self.body.h()
         w, hdot, A = coriolis_vectors(body, self.qd)

@@ -1,5 +1,10 @@
 """The Christoffel-symbol Coriolis matrix of a spatial chain, O(n^2).
 
+Unrolled (coriolis_matrix), and as a column loop for long chains (coriolis_columns):
+c(q, qd) = C qd is quadratic in qd with Christoffel symbols symmetric in their last two
+indices, so dc/dqd = 2 C and column j of C is half the tangent of the Newton-Euler c along
+qd' = e_j: an O(n) program per column, repeated n times at run time.
+
 With p(q, qd) = H(q) qd the joint-space momentum (an O(n) recursion) and P = dp/dq at
 fixed qd, the Christoffel symbols sum to
 
@@ -11,9 +16,12 @@ tangent of the mass-matrix program along q' = qd, P is n tangents of the momentu
 """
 from __future__ import annotations
 
+import sympy as sp
+
 from ..forward_mode import ForwardMode
 from .energy import link_velocities
 from .frames import SpatialChain, add, cross, scale, symmetric_times
+from .newton_euler import newton_euler
 
 
 def momentum(chain: SpatialChain, qd):
@@ -46,3 +54,12 @@ def coriolis_matrix(chain: SpatialChain, H, qd):
     p = momentum(chain, qd)
     P = [forward.tangents(p, {q[j]: 1}, key=("dq", j)) for j in range(n)]    # P[j][i] = dp_i/dq_j
     return [[d((Hdot[i * n + j] + P[j][i] - P[i][j]) / 2) for j in range(n)] for i in range(n)]
+
+
+def coriolis_columns(chain: SpatialChain, qd):
+    from ...api import ColumnLoop
+    n = chain.n
+    u = tuple(sp.Symbol(f"u[{k}]", real=True) for k in range(n))
+    c = newton_euler(chain, qd, [0] * n, gravity=False)
+    tangent = ForwardMode(chain.tape).tangents(c, {qd[k]: u[k] for k in range(n)}, key="u")
+    return ColumnLoop("C", u, tuple(chain.tape.define(t / 2) for t in tangent))

@@ -5,7 +5,7 @@ from ...chain import ChainModel
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
-from .coriolis import coriolis_matrix
+from .coriolis import coriolis_columns, coriolis_matrix
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain
 from .kinematics import forward_kinematics, tip_jacobian
@@ -17,6 +17,9 @@ class SpatialDynamics:
     kind = "spatial"
     forward_dynamics_methods = ("ldlt",)
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
+    # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
+    # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2.
+    unrolled_limit = {"coriolis_matrix": 10}
     auto_ldlt_max_dof = 10**9
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, runtime: bool = False):
@@ -33,6 +36,9 @@ class SpatialDynamics:
 
     def coriolis_matrix(self):
         return coriolis_matrix(self.chain, self.mass_matrix(), self.qd)
+
+    def coriolis_matrix_loop(self):
+        return coriolis_columns(self.chain, self.qd)
 
     def coriolis(self):
         return newton_euler(self.chain, self.qd, [0] * self.n, gravity=False)
