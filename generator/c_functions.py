@@ -7,12 +7,13 @@ and prints them. Rendering into files is the templates' job (render.py).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 
 import sympy as sp
 
 from .api import STATE_INPUTS, Context, functions_for
-from .c_printer import DynamicsCPrinter, count_operations
+from .c_printer import DynamicsCPrinter, count_operations, operation_counts
 from .derivation.parameters import numeric_parameters, runtime_parameters
 from .chain import ChainModel, chain_from_planar, planar_from_chain
 from .derivation.planar import PlanarDynamics
@@ -56,6 +57,8 @@ class CFunction:
     trig_calls: int
     local_arrays: tuple[tuple[str, int], ...] = ()   # (name, length), filled by the statements
     kernel: str | None = None  # a loop from templates/kernels.j2 that finishes the outputs
+    operation_kinds: dict = field(default_factory=dict)   # {"add": .., "mul": .., ...}: operations
+                               # by kind (the kernel's loop, counted in `operations`, is not split)
 
 
 # Up to this size H and C are unrolled straight-line code. Beyond it their O(n^2) entries
@@ -109,8 +112,9 @@ class _PrintedTape:
     def assignment(self, a):
         entry = self._cache.get(a.target)
         if entry is None:
-            entry = self._cache[a.target] = (self.doprint(a.value), count_operations(a.value),
-                                             _trig_calls(a.value), a.value.free_symbols)
+            kinds = operation_counts(a.value)
+            entry = self._cache[a.target] = (self.doprint(a.value), sum(kinds.values()),
+                                             _trig_calls(a.value), a.value.free_symbols, kinds)
         return entry
 
 
@@ -145,9 +149,11 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         guards_after.setdefault(at, []).append(
             Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
+    kinds = Counter()
     trig_pairs = _sin_cos_pairs(program) if printed.inline_trig else {}
     for k, a in enumerate(program):
-        text, a_ops, a_trig, a_symbols = printed.assignment(a)
+        text, a_ops, a_trig, a_symbols, a_kinds = printed.assignment(a)
+        kinds += a_kinds
         pair = trig_pairs.get(a.target)
         if pair is None:
             statements.append(Statement("temp", a.target.name, text))
@@ -161,9 +167,10 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
     if columns is not None:
         n = len(columns.seeds)
         statements.append(Statement("loop", "j", str(n)))
-        loop_ops = 0
+        loop_ops, loop_kinds = 0, Counter()
         for a in body:
-            text, a_ops, _, a_symbols = printed.assignment(a)
+            text, a_ops, _, a_symbols, a_kinds = printed.assignment(a)
+            loop_kinds += a_kinds
             statements.append(Statement("temp", a.target.name, text))
             loop_ops += a_ops
             used |= a_symbols
@@ -171,11 +178,13 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
             statements.append(Statement("store", f"{columns.output}[{i * n} + j]", printed.doprint(expr)))
         statements.append(Statement("end", "", ""))
         ops += n * loop_ops
+        kinds.update({k: n * v for k, v in loop_kinds.items()})
         used -= set(columns.seeds)
     for target, expr in outputs:
         expr = sp.sympify(expr)
         kind = "return" if target is None else "store"
         statements.append(Statement(kind, target or "", printed.doprint(expr)))
+        kinds += operation_counts(expr)
         ops += count_operations(expr)
         used |= expr.free_symbols
     read = {s.name.split("[")[0].split("->")[0] for s in used}
@@ -183,7 +192,7 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
     if kernel is not None:
         ops += KERNEL_OPERATIONS[kernel](local_arrays[0][1])   # its vectors are n long
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
-                     tuple(local_arrays), kernel)
+                     tuple(local_arrays), kernel, dict(kinds))
 
 
 # What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler.

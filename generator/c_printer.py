@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections import Counter
 
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
@@ -116,18 +117,33 @@ class DynamicsCPrinter(C99CodePrinter):
         return super()._print_Pow(expr)
 
 
+def operation_counts(expr) -> Counter:
+    """Floating-point operations as the printed C performs them, by kind: "add" (also
+    subtractions), "mul", "div" and "call" (numbers are free)."""
+    counts = Counter()
+    stack = [expr]
+    while stack:
+        e = stack.pop()
+        if e.is_Atom:
+            continue
+        args = e.args
+        stack.extend(args)
+        if e.is_Add:
+            counts["add"] += len(args) - 1
+        elif e.is_Mul:
+            # a -1 factor is a subtraction in the enclosing sum, not a multiply
+            counts["mul"] += len(args) - 1 - (1 if args[0] == -1 else 0)
+        elif e.is_Pow:
+            exp = args[1]
+            if exp.is_Integer and exp > 1:
+                counts["mul"] += int(exp) - 1
+            else:
+                counts["div" if exp == -1 else "call"] += 1
+        else:
+            counts["call"] += 1
+    return counts
+
+
 def count_operations(expr) -> int:
     """Floating-point operations as the printed C performs them (numbers are free)."""
-    if expr.is_Atom:
-        return 0
-    args = expr.args
-    inner = sum(count_operations(a) for a in args)
-    if expr.is_Add:
-        return inner + len(args) - 1
-    if expr.is_Mul:
-        # a -1 factor is a subtraction in the enclosing sum, not a multiply
-        return inner + len(args) - 1 - (1 if args[0] == -1 else 0)
-    if expr.is_Pow:
-        exp = args[1]
-        return inner + (int(exp) - 1 if exp.is_Integer and exp > 1 else 1)
-    return inner + 1              # a function call
+    return sum(operation_counts(expr).values())
