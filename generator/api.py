@@ -117,10 +117,10 @@ def _matrix(method: str, output: str, kernel: str):
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
         methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
-    elif d.n <= d.auto_ldlt_max_dof:
+    elif d.n <= d.auto_ldlt_max_dof or "aba" not in d.forward_dynamics_methods:
         methods = list(d.forward_dynamics_methods)
     else:
-        methods = [d.forward_dynamics_methods[-1]]
+        methods = ["aba"]
     if not methods:
         return []
     variants = []

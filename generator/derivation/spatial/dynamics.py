@@ -5,6 +5,7 @@ from ...chain import ChainModel
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
+from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain
@@ -15,12 +16,12 @@ from .newton_euler import newton_euler
 
 class SpatialDynamics:
     kind = "spatial"
-    forward_dynamics_methods = ("ldlt",)
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
     # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2.
     unrolled_limit = {"coriolis_matrix": 10}
-    auto_ldlt_max_dof = 10**9
+    # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
+    auto_ldlt_max_dof = 20
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, runtime: bool = False):
         self.tape, self.n = tape, model.n
@@ -65,13 +66,25 @@ class SpatialDynamics:
     def tip_jacobian(self):
         return tip_jacobian(self.chain)
 
+    @property
+    def forward_dynamics_methods(self):
+        # the articulated-body pivots are checked against a parameter-only bound on H_ii, which
+        # a prismatic joint below a revolute one (unbounded lever) does not have
+        return ("ldlt", "aba") if self.chain.diagonal_bounds() is not None else ("ldlt",)
+
     def forward_dynamics(self, tau, methods, tolerance):
-        """[(qdd, pivots, thresholds)]: LDL^T of H; pivot i must exceed tolerance H_ii(q)
-        (a prismatic joint's travel is unbounded, so no parameter-only bound on H_ii exists)."""
+        """[(qdd, pivots, thresholds)] per method. LDL^T of H: pivot i must exceed tolerance
+        H_ii(q); articulated-body: tolerance times the largest H_ii over q."""
         n, d = self.n, self.tape.define
-        bias = newton_euler(self.chain, self.qd, [0] * n)
-        H = self.mass_matrix()
-        rhs = [d(tau[i] - self._friction[i] - bias[i]) for i in range(n)]
-        thresholds = [d(tolerance * H[i][i]) for i in range(n)]
-        qdd, pivots = ldlt_solve(self.tape, H, rhs)
-        return [(qdd, pivots, thresholds) for _ in methods]
+        drive = [d(tau[i] - self._friction[i]) for i in range(n)]
+        out = []
+        for method in methods:
+            if method == "ldlt":
+                bias = newton_euler(self.chain, self.qd, [0] * n)
+                H = self.mass_matrix()
+                qdd, pivots = ldlt_solve(self.tape, H, [d(drive[i] - bias[i]) for i in range(n)])
+                out.append((qdd, pivots, [d(tolerance * H[i][i]) for i in range(n)]))
+            else:
+                qdd, pivots = articulated_body(self.chain, self.qd, drive)
+                out.append((qdd, pivots, [d(tolerance * b) for b in self.chain.diagonal_bounds()]))
+        return out

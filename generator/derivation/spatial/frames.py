@@ -215,6 +215,30 @@ class SpatialChain:
             self.physical_params = numeric_parameters(self)
             self.params = regrouped(self, self.physical_params)
 
+    def diagonal_bounds(self):
+        """max over q of each H_ii (physical parameters, exact rationals), or None when some
+        revolute joint carries a prismatic one (its lever is unbounded). A prismatic joint's
+        H_ii is the mass it moves; a revolute one's is at most sum over the bodies k it moves of
+        trace(I_c,k) + m_k r_k^2, r_k bounded by the 1-norms of the offsets and the CoM."""
+        joints, n = self.model.joints, self.n
+        bounds = [None] * n
+        for i in range(n):
+            below = joints[i:]
+            if joints[i].type == "prismatic":
+                bounds[i] = sum(exact(j.body.mass) for j in below) + exact(joints[i].armature)
+                continue
+            if any(j.type == "prismatic" for j in below[1:]):
+                return None
+            total, reach = exact(joints[i].armature), sp.S.Zero
+            for k, j in enumerate(below):
+                if k:
+                    reach += sum(abs(exact(x)) for x in j.origin.translation)
+                r = reach + sum(abs(exact(x)) for x in j.body.com)
+                xx, _, _, yy, _, zz = j.body.inertia
+                total += exact(xx) + exact(yy) + exact(zz) + exact(j.body.mass) * r * r
+            bounds[i] = total
+        return bounds
+
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
 

@@ -1,0 +1,158 @@
+"""Forward dynamics of a spatial chain by the articulated-body algorithm (Featherstone), O(n).
+
+Link frames and parameters as in newton_euler.py. A spatial motion is (w, v) (v at the
+frame's origin), a force (n, f) (n about the origin), an articulated inertia the 6 x 6
+symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as n = K w + L v, f = L^T w + M v;
+a rigid body's is K = I, L = [h x], M = m 1. With the frames' joint axis on z the motion
+subspace S is a unit column (w_z for a revolute joint, v_z for a prismatic one), so U = IA S
+is one column of IA and D = S^T U one entry; U U^T / D removes that row and column exactly
+when the joint has no rotor (sympy cancels U_z U_k / U_z), so the parent inherits only the
+rest. Moving an inertia to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
+
+  K' = K - L T + T L^T - T M T,   L' = L + T M,   M' = M.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from .frames import SpatialChain, cross, symmetric_entry
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def _full(S):
+    return [[symmetric_entry(S, r, c) for c in range(3)] for r in range(3)]
+
+
+def _skew(t):
+    return ((0, -t[2], t[1]), (t[2], 0, -t[0]), (-t[1], t[0], 0))
+
+
+def _mat(A, B):
+    return [[sp.Add(*(A[r][k] * B[k][c] for k in range(3) if A[r][k] != 0 and B[k][c] != 0))
+             for c in range(3)] for r in range(3)]
+
+
+def _rigid(m, h, I):
+    return _full(I), [list(row) for row in _skew(h)], [[m if r == c else 0 for c in range(3)] for r in range(3)]
+
+
+class _Articulated:
+    """IA and pA of one body while the tip-to-base pass folds its children in."""
+
+    def __init__(self, K, L, M, n, f):
+        self.K, self.L, self.M, self.n, self.f = K, L, M, list(n), list(f)
+
+    def times(self, w, v):
+        """IA (w, v) = (K w + L v, L^T w + M v)."""
+        Lt = [[self.L[c][r] for c in range(3)] for r in range(3)]
+        return (tuple(sp.Add(*(self.K[r][k] * w[k] + self.L[r][k] * v[k] for k in range(3))) for r in range(3)),
+                tuple(sp.Add(*(Lt[r][k] * w[k] + self.M[r][k] * v[k] for k in range(3))) for r in range(3)))
+
+
+def _turned_symmetric(chain: SpatialChain, i, A):
+    """R A R^T for a symmetric 3 x 3 A of frame i, R = E_i J_i."""
+    S = tuple(A[r][c] for r, c in _PAIRS)
+    return _full(chain.define(chain.symmetric_to_parent(i, S)))
+
+
+def _turned(chain: SpatialChain, i, A):
+    """R A R^T for the 3 x 3 A of frame i, R = E_i J_i: joint turn first, then E."""
+    joint, E = chain.joints[i], chain.E[i]
+    if joint.kind == "revolute":
+        c, s = joint.c, joint.s
+        # Rz A Rz^T: rows, then columns, turned by (c, s)
+        rows = [[c * A[0][k] - s * A[1][k] for k in range(3)], [s * A[0][k] + c * A[1][k] for k in range(3)], list(A[2])]
+        rows = [[chain.tape.define(x) for x in r] for r in rows]
+        A = [[c * r[0] - s * r[1], s * r[0] + c * r[1], r[2]] for r in rows]
+    EA = _mat(E, A)
+    Et = [[E[c][r] for c in range(3)] for r in range(3)]
+    return [[chain.tape.define(x) for x in row] for row in _mat(EA, Et)]
+
+
+def articulated_body(chain: SpatialChain, qd, tau):
+    """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G); pivots D_i must be > 0."""
+    d, p, n = chain.tape.define, chain.params, chain.n
+    kinds = [j.kind for j in chain.joints]
+    axis = [2 if k == "revolute" else 5 for k in kinds]       # S as an index into (w, v)
+
+    # Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
+    v_all, c_all, bodies = [], [], []
+    w_p = v_p = (0, 0, 0)
+    for i in range(n):
+        t = chain.offset(i)
+        v_at = tuple(v_p[k] - cross(t, w_p)[k] for k in range(3)) if i else v_p
+        w, v = chain.to_child(i, w_p), chain.to_child(i, chain.define(v_at))
+        z_qd = (0, 0, qd[i])
+        if kinds[i] == "revolute":
+            w = (w[0], w[1], d(w[2] + qd[i]))
+            c = (cross(w, z_qd), cross(v, z_qd))            # v x S qd
+        else:
+            v = (v[0], v[1], d(v[2] + qd[i]))
+            c = ((0, 0, 0), cross(w, z_qd))
+        c = (chain.define(c[0]), chain.define(c[1]))
+        m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
+        K, L, M = _rigid(m, h, I)
+        body = _Articulated(K, L, M, (0, 0, 0), (0, 0, 0))
+        Lm, Pm = (chain.define(x) for x in body.times(w, v))   # momentum
+        body.n = [d(x) for x in (cross(w, Lm)[k] + cross(v, Pm)[k] for k in range(3))]
+        body.f = [d(x) for x in cross(w, Pm)]
+        v_all.append((w, v))
+        c_all.append(c)
+        bodies.append(body)
+        w_p, v_p = w, v
+
+    # Pass 2: articulated inertias and bias forces, tip to base.
+    U, Dinv, u, pivots = [None] * n, [None] * n, [None] * n, [None] * n
+    for i in reversed(range(n)):
+        B = bodies[i]
+        cols = [list(B.K[r]) + list(B.L[r]) for r in range(3)] + \
+               [[B.L[c][r] for c in range(3)] + list(B.M[r]) for r in range(3)]
+        k = axis[i]
+        Ui = [d(cols[r][k]) for r in range(6)]                  # IA S: column k
+        D = d(Ui[k] + p.armature[i])
+        pivots[i], U[i] = D, Ui
+        Dinv[i] = d(1 / D)
+        u[i] = d(tau[i] - (B.n + B.f)[k])
+        if i == 0:
+            break
+        Ud = [d(x * Dinv[i]) for x in Ui]
+        Ia = [[d(cols[r][s] - Ui[r] * Ud[s]) for s in range(6)] for r in range(6)]
+        K = [row[:3] for row in Ia[:3]]
+        L = [row[3:] for row in Ia[:3]]
+        M = [row[3:] for row in Ia[3:]]
+        cw, cv = c_all[i]
+        uD = d(u[i] * Dinv[i])
+        pa = [d(sp.Add(*(Ia[r][s] * (cw + cv)[s] for s in range(6))) + (B.n + B.f)[r] + Ui[r] * uD)
+              for r in range(6)]
+        # to the parent: turn the blocks and the force, then shift by t
+        t = chain.offset(i)
+        T = _skew(t)
+        Kr, Lr, Mr = _turned_symmetric(chain, i, K), _turned(chain, i, L), _turned_symmetric(chain, i, M)
+        f_p = chain.to_parent(i, pa[3:])
+        n_p = [a + b for a, b in zip(chain.to_parent(i, pa[:3]), cross(t, f_p))]
+        TM = _mat(T, Mr)
+        LT, TLt = _mat(Lr, T), _mat(T, [[Lr[c][r] for c in range(3)] for r in range(3)])
+        TMT = _mat(TM, T)
+        parent = bodies[i - 1]
+        parent.K = [[d(parent.K[r][c] + Kr[r][c] - LT[r][c] + TLt[r][c] - TMT[r][c]) for c in range(3)] for r in range(3)]
+        parent.L = [[d(parent.L[r][c] + Lr[r][c] + TM[r][c]) for c in range(3)] for r in range(3)]
+        parent.M = [[d(parent.M[r][c] + Mr[r][c]) for c in range(3)] for r in range(3)]
+        parent.n = [d(parent.n[k] + n_p[k]) for k in range(3)]
+        parent.f = [d(parent.f[k] + f_p[k]) for k in range(3)]
+
+    # Pass 3: accelerations, base to tip; gravity enters as the base acceleration -g.
+    qdd = []
+    aw_p, av_p = (0, 0, 0), tuple(-g for g in p.gravity)
+    for i in range(n):
+        t = chain.offset(i)
+        av_at = tuple(av_p[k] - cross(t, aw_p)[k] for k in range(3)) if i else av_p
+        aw = tuple(x + y for x, y in zip(chain.to_child(i, aw_p), c_all[i][0]))
+        av = tuple(x + y for x, y in zip(chain.to_child(i, chain.define(av_at)), c_all[i][1]))
+        a = chain.define(aw + av)
+        qdd_i = d((u[i] - sp.Add(*(U[i][r] * a[r] for r in range(6)))) * Dinv[i])
+        qdd.append(qdd_i)
+        a = list(a)
+        a[axis[i]] = d(a[axis[i]] + qdd_i)
+        aw_p, av_p = tuple(a[:3]), tuple(a[3:])
+    return qdd, pivots
