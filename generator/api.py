@@ -105,7 +105,7 @@ def _matrix(method: str, output: str, kernel: str):
     """An O(n^2) output: unrolled, or beyond the dynamics' unrolled limit, its loop form: per-link
     vectors finished by a kernels.j2 loop, or a column loop."""
     def derive(d, ctx):
-        if d.n <= min(ctx.unrolled_max_dof, d.unrolled_limit.get(method, ctx.unrolled_max_dof)):
+        if d.n <= d.unrolled_limit.get(method, ctx.unrolled_max_dof):
             return [Derived({output: _flat(getattr(d, method)())})]
         loop = getattr(d, f"{method}_loop")()
         if isinstance(loop, ColumnLoop):

@@ -1,6 +1,6 @@
 """Random serial chains as URDF text plus an overlay, for tests that need many robots.
 
-    chain = random_chain(n, seed)     # n = 1..20 moving joints
+    chain = random_chain(n, seed)     # n = 1..60 moving joints
     chain.urdf                        # URDF text
     chain.overlay_toml("chain.urdf")  # overlay file text: base, tip, gravity, rotor, friction
 
@@ -98,8 +98,8 @@ class _Writer:
 
 def random_chain(n: int, seed: int) -> RandomChain:
     """A random n-joint chain (module doc), reproducible from the seed."""
-    if not 1 <= n <= 20:
-        raise ValueError(f"random chains have 1 to 20 moving joints, got {n}")
+    if not 1 <= n <= 60:
+        raise ValueError(f"random chains have 1 to 60 moving joints, got {n}")
     rng = np.random.default_rng(seed)
     w = _Writer(rng)
     w.link("base_link")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from ...chain import ChainModel
+from ...model import MAX_LINKS
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
@@ -18,8 +19,9 @@ class SpatialDynamics:
     kind = "spatial"
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
-    # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2.
-    unrolled_limit = {"coriolis_matrix": 10}
+    # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2. H stays unrolled
+    # (about 25 operations per entry).
+    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": MAX_LINKS}
     # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
