@@ -7,14 +7,15 @@ and prints them. Rendering into files is the templates' job (render.py).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 
 import sympy as sp
 
 from .api import STATE_INPUTS, Context, functions_for
-from .c_printer import DynamicsCPrinter, count_operations
+from .c_printer import DynamicsCPrinter, count_operations, operation_counts
 from .derivation.parameters import numeric_parameters, runtime_parameters
-from .chain import ChainModel
+from .chain import ChainModel, chain_from_planar, planar_from_chain
 from .derivation.planar import PlanarDynamics
 from .derivation.spatial.dynamics import SpatialDynamics
 from .expression_graph import Tape
@@ -39,6 +40,7 @@ class Statement:
     kind: str          # "temp": const real target = value; "store": target = value;
                        # "return": return value; "sincos": target "s,c" = sin, cos of value;
                        # "guard": return not-positive-definite unless target > value;
+                       # "loop": for target = 0 .. value-1 with u = e_target, until "end"
                        # "kernel": the loop `target` of templates/kernels.j2
     target: str
     value: str
@@ -55,12 +57,16 @@ class CFunction:
     operations: int
     trig_calls: int
     local_arrays: tuple[tuple[str, int], ...] = ()   # (name, length), filled by the statements
+    operation_kinds: dict = field(default_factory=dict)   # {"add": .., "mul": .., ...}: operations
+                               # by kind (kernels' loops, counted in `operations`, are not split)
 
 
 # Up to this size H and C are unrolled straight-line code. Beyond it their O(n^2) entries
 # come from a loop over O(n) per-link vectors: the same recurrences and arithmetic, but
 # gcc -O2 needs seconds instead of minutes (n = 100 unrolled: 350 s and 3 GB) for them.
 UNROLLED_MATRIX_MAX_LINKS = 20
+
+
 def _dense_tail_operations(n: int) -> int:
     """templates/kernels.j2 forward_dynamics_derivatives: L^-1, H^-1, two products."""
     inverse = sum(2 * (i - j - 1) for j in range(n) for i in range(j + 1, n))
@@ -117,25 +123,44 @@ class _PrintedTape:
     def assignment(self, a):
         entry = self._cache.get(a.target)
         if entry is None:
-            entry = self._cache[a.target] = (self.doprint(a.value), count_operations(a.value),
-                                             _trig_calls(a.value), a.value.free_symbols)
+            kinds = operation_counts(a.value)
+            entry = self._cache[a.target] = (self.doprint(a.value), sum(kinds.values()),
+                                             _trig_calls(a.value), a.value.free_symbols, kinds)
         return entry
 
 
+def _split_by_seeds(program, seeds):
+    """(what does not depend on the seeds, what does), each in program order."""
+    dependent, before, inside = set(seeds), [], []
+    for a in program:
+        if a.value.free_symbols & dependent:
+            dependent.add(a.target)
+            inside.append(a)
+        else:
+            before.append(a)
+    return before, inside
+
+
 def _function(printed: _PrintedTape, name: str, returns: str, args, summary, phases, n: int,
-              guards=(), local_arrays=()) -> CFunction:
+              guards=(), local_arrays=(), columns=None) -> CFunction:
     """Print the program of `phases` [(stores [(C lvalue or None to return it, expr)], kernel)]:
     per phase the assignments its stores need that no earlier phase printed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
-    is computed."""
+    is computed; `columns` (an api.ColumnLoop) adds a loop over the columns of one n x n
+    output to the last phase, before its stores."""
     emitted, blocks = set(), []
     for index, (stores, kernel) in enumerate(phases):
-        wanted = [e for _, e in stores] + ([t for _, t in guards] if index == 0 else [])
+        looped = columns is not None and index == len(phases) - 1
+        wanted = ([e for _, e in stores] + ([t for _, t in guards] if index == 0 else [])
+                  + (list(columns.column) if looped else []))
         program = [a for a in printed.tape.program_for(wanted) if a.target not in emitted]
-        emitted.update(a.target for a in program)
-        blocks.append((program, stores, kernel))
-    whole = [a for program, _, _ in blocks for a in program]
+        body = []
+        if looped:
+            program, body = _split_by_seeds(program, columns.seeds)
+        emitted.update(a.target for a in program + body)
+        blocks.append((program, body if looped else None, stores, kernel))
+    whole = [a for program, _, _, _ in blocks for a in program]
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
     position = {a.target: k for k, a in enumerate(whole)}
@@ -145,11 +170,13 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
         guards_after.setdefault(at, []).append(
             Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
+    kinds = Counter()
     trig_pairs = _sin_cos_pairs(whole) if printed.inline_trig else {}
     k = 0
-    for program, stores, kernel in blocks:
+    for program, body, stores, kernel in blocks:
         for a in program:
-            text, a_ops, a_trig, a_symbols = printed.assignment(a)
+            text, a_ops, a_trig, a_symbols, a_kinds = printed.assignment(a)
+            kinds += a_kinds
             pair = trig_pairs.get(a.target)
             if pair is None:
                 statements.append(Statement("temp", a.target.name, text))
@@ -161,10 +188,27 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
             used |= a_symbols
             statements.extend(guards_after.get(k, []))
             k += 1
+        if body is not None:
+            size = len(columns.seeds)
+            statements.append(Statement("loop", "j", str(size)))
+            loop_ops, loop_kinds = 0, Counter()
+            for a in body:
+                text, a_ops, _, a_symbols, a_kinds = printed.assignment(a)
+                loop_kinds += a_kinds
+                statements.append(Statement("temp", a.target.name, text))
+                loop_ops += a_ops
+                used |= a_symbols
+            for i, expr in enumerate(columns.column):
+                statements.append(Statement("store", f"{columns.output}[{i * size} + j]", printed.doprint(expr)))
+            statements.append(Statement("end", "", ""))
+            ops += size * loop_ops
+            kinds.update({kind: size * v for kind, v in loop_kinds.items()})
+            used -= set(columns.seeds)
         for target, expr in stores:
             expr = sp.sympify(expr)
             kind = "return" if target is None else "store"
             statements.append(Statement(kind, target or "", printed.doprint(expr)))
+            kinds += operation_counts(expr)
             ops += count_operations(expr)
             used |= expr.free_symbols
         if kernel is not None:
@@ -173,17 +217,39 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
     read = {s.name.split("[")[0].split("->")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
-                     tuple(local_arrays))
+                     tuple(local_arrays), dict(kinds))
 
 
-def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
-    """The dynamics object behind the API for `model`: the planar fast path or a spatial chain."""
+# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler, and
+# the derivatives with those parameters. (Its CRBA + LDL^T forward dynamics loses to the
+# planar articulated-body algorithm too.)
+SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
+                                       "kinetic_energy", "inverse_dynamics_derivatives",
+                                       "forward_dynamics_derivatives"})
+
+
+def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
+    """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
+    its alternatives: the other derivation of the same robot, whose variants of the functions
+    both can give (ApiFunction.form_free) compete on operation count. The planar arm's
+    link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
+    URDF that is the planar arm gets the planar H and C. Baked parameters only (the two
+    parameter structs differ), and only while the matrices are unrolled."""
     n = model.n
+    compete = not options.runtime_params and n <= UNROLLED_MATRIX_MAX_LINKS
     if isinstance(model, RobotModel):
         parameters = runtime_parameters(n) if options.runtime_params else numeric_parameters(model)
-        return PlanarDynamics(tape, parameters, q, qd, qdd)
+        primary = PlanarDynamics(tape, parameters, q, qd, qdd)
+        if not compete:
+            return [primary]
+        spatial = SpatialDynamics(tape, chain_from_planar(model), q, qd, qdd)
+        # the planar closed forms of H and C always win; not offering them saves deriving them
+        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+        return [primary, spatial]
     if isinstance(model, ChainModel):
-        return SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
+        primary = SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
+        planar = planar_from_chain(model) if compete else None
+        return [primary] + ([PlanarDynamics(tape, numeric_parameters(planar), q, qd, qdd)] if planar else [])
     raise TypeError(f"no dynamics for {type(model).__name__}")
 
 
@@ -195,7 +261,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
-    dynamics = make_dynamics(model, tape, options, q, qd, qdd)
+    dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
@@ -208,7 +274,9 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
         if options.runtime_params:
             args.insert(0, PARAMS_ARGUMENT)
         candidates = []
-        for derived in api.derive(dynamics, ctx):
+        sources = [dynamics] + [alt for alt in alternatives if api.form_free and
+                                (alt.offers is None or api.name in alt.offers)]
+        for derived in (variant for source in sources for variant in api.derive(source, ctx)):
             summary = api.summary(dynamics)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
@@ -221,7 +289,11 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
             phases.append(([(None if name == "return" else f"{name}[{i}]", v)
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
             candidates.append(_function(printed, api.name, api.returns, args, summary, phases, n,
-                                        guards=derived.guards, local_arrays=arrays))
+                                        guards=derived.guards, local_arrays=arrays,
+                                        columns=derived.columns))
+        if not candidates:
+            raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
+                             f"this model; use auto or ldlt")
         function = min(candidates, key=lambda f: f.operations)
         if progress is not None:
             progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")

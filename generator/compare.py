@@ -70,6 +70,7 @@ from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
 from .chain import ChainModel
 from .compiled import CompiledArm, load_library
+from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from .model import RobotModel
 from .options import GenerationOptions
 from .render import generate
@@ -103,7 +104,8 @@ ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
     "scale: H 0; C |H|inf |qd|inf; C*qd and T |H|inf |qd|inf^2; G and V |g| sum_j m_j r_j (r_j: reach "
     "of CoM j); F sum b|qd| + fc; ID |H|inf |qdd|inf + s_C + s_G + s_F; FD (|tau|inf + s_C + s_G + s_F)/|H|inf; "
-    "FK and J the chain's reach; max over states"
+    "FK and J the chain's reach; dID, dFD 0 (each matrix against its largest entry; dFD with FD's "
+    "tolerance); max over states"
 )
 
 
@@ -122,59 +124,6 @@ def random_states(n: int, count: int, seed: int):
     qdd = rng.uniform(-10.0, 10.0, (count, n))
     tau = rng.uniform(-50.0, 50.0, (count, n))
     return q, qd, qdd, tau
-
-
-def gravity_scale(model, q=None) -> float:
-    """A bound on |G_1(q)|: |g| (in-plane for the planar arm) times sum_j m_j r_j, r_j a bound on
-    body j's CoM distance from the base (the offsets to it, prismatic travel |q| at the state)."""
-    if isinstance(model, ChainModel):
-        reach, total = 0.0, 0.0
-        for i, j in enumerate(model.joints):
-            reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-            total += j.body.mass * (reach + math.hypot(*j.body.com))
-        return float(math.hypot(*model.gravity) * total)
-    reach, total = 0.0, 0.0
-    for link in model.links:
-        total += link.mass * (reach + abs(link.com))
-        reach += link.length
-    return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
-
-
-def reach_scale(model, q) -> float:
-    """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
-    if isinstance(model, ChainModel):
-        total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-                    for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
-    else:
-        total = sum(link.length for link in model.links)
-    return max(1.0, total)
-
-
-def friction_scale(model, qd) -> float:
-    joints = model.joints if isinstance(model, ChainModel) else model.links
-    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(joints, qd)))
-
-
-def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
-    """The per-state scale s of the relative error of each magnitude kind (module docstring)."""
-    H = np.asarray(H, dtype=float)
-    h_inf = float(np.abs(H).sum(axis=1).max())
-    qd_inf = float(np.max(np.abs(qd)))
-    q = np.zeros(len(qd)) if q is None else q
-    s_c = h_inf * qd_inf ** 2
-    s_g = gravity_scale(model, q)
-    s_f = friction_scale(model, qd)
-    return {
-        "inertia": 0.0,
-        "coriolis_matrix": h_inf * qd_inf,
-        "velocity": s_c,
-        "gravity": s_g,
-        "friction": s_f,
-        "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
-        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
-        "energy": s_c,
-        "length": reach_scale(model, q),
-    }
 
 
 def errors(got, ref, scale: float = 0.0) -> tuple[float, float]:
@@ -369,8 +318,9 @@ def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
 
 
 def _engines(model, names):
-    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself, so that
-    this project's URDF reading is checked too."""
+    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source),
+    so that this project's URDF reading is checked too: a chain changed in Python after
+    loading must drop its source."""
     from .engines import get_engine
     out = {}
     for name in names:
@@ -465,6 +415,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
     agree = {}
     max_cond = 0.0
+    present = set()            # (quantity, engine) pairs the engine has a reference for
 
     def record(key, engine, got, want, scale, tol):
         a, r = 0.0, 0.0
@@ -482,9 +433,12 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
         for name, eng in refs.items():
-            theirs = {f.symbol: {k: np.asarray(v, dtype=float) for k, v in
-                                 f.reference_outputs(eng, kind, *(inputs[k] for k in f.inputs)).items()}
-                      for f in COMPARED}
+            theirs = {}
+            for f in COMPARED:
+                outputs = f.reference_outputs(eng, kind, *(inputs[k] for k in f.inputs))
+                if outputs is not None:      # an engine without f (MuJoCo's derivatives)
+                    theirs[f.symbol] = {k: np.asarray(v, dtype=float) for k, v in outputs.items()}
+                    present.add((f.symbol, name))
             theirs["Cmat_qd"] = theirs["Cqd"]
             theirs_all[name] = theirs
             H = theirs["H"]["H"]
@@ -492,7 +446,11 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
             cond = float(np.linalg.cond(H))
             max_cond = max(max_cond, cond)
             for f in COMPARED:
-                tol = fd_tolerance(rtol, cond, precision, fd_factor) if f.symbol == "FD" else rtol
+                if f.symbol not in theirs:
+                    continue
+                # what goes through H^-1 loses precision with cond(H) in any solver
+                solved = f.symbol in ("FD", "dFD")
+                tol = fd_tolerance(rtol, cond, precision, fd_factor) if solved else rtol
                 record(f.symbol, name, ours[f.symbol], theirs[f.symbol], scales[f.scale], tol)
             record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], scales["velocity"], rtol)
         names = list(theirs_all)
@@ -502,12 +460,16 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                 scales = natural_scales(model, B["H"]["H"], inputs["qd"], inputs["qdd"], inputs["tau"],
                                         inputs["q"])
                 for f in COMPARED:
+                    if f.symbol not in A or f.symbol not in B:
+                        continue
                     label = f"{f.symbol} {names[i]}-{names[j]}"
                     worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale])[1] for k in A[f.symbol])
                     agree[label] = max(agree.get(label, 0.0), worst)
     report.max_cond_H = max_cond
     for key, label in QUANTITIES:
         for name in refs:
+            if (key, name) not in present and key != "Cmat_qd":
+                continue
             a, r, ratio, tmin, tmax = acc[(key, name)]
             if count == 0:
                 tmin = tmax = rtol

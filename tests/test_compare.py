@@ -66,11 +66,15 @@ def test_generated_c_matches_both_engines(compiled, model):
     report = compare(model, states=STATES, seed=model.n, arm=compiled(model), trajectory=False)
     _record(report)
     assert report.engines == ["pinocchio", "mujoco"]
-    assert len(report.rows) == len(QUANTITIES) * 2
+    # every quantity against both engines but the derivatives, which MuJoCo has only by
+    # finite differences: those against Pinocchio's analytic ones
+    assert {(r.quantity, r.engine) for r in report.rows} == {
+        (k, e) for k, _ in QUANTITIES for e in ("pinocchio", "mujoco") if e == "pinocchio" or k not in ("dID", "dFD")}
     assert report.ok, "\n" + report.table()
-    # forward dynamics is the only row whose tolerance may exceed rtol, and only by cond(H)
+    # forward dynamics (and its derivatives) are the only rows whose tolerance may exceed rtol,
+    # and only by cond(H)
     for r in report.rows:
-        if r.quantity != "FD":
+        if r.quantity not in ("FD", "dFD"):
             assert r.tol_min == r.tol_max == 1e-12
         else:
             assert r.tol_max <= max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
@@ -189,7 +193,7 @@ def test_cli_prints_table_writes_json_and_passes(tmp_path):
     assert data["ok"] is True and data["n"] == 3 and data["states"] == 60
     rows = {(row["quantity"], row["engine"]) for row in data["rows"]}
     for key, _ in QUANTITIES:
-        assert (key, "pinocchio") in rows and (key, "mujoco") in rows
+        assert (key, "pinocchio") in rows and ((key, "mujoco") in rows) == (key not in ("dID", "dFD"))
     assert ("traj_q", "mujoco") in rows and ("traj_qd", "pinocchio") in rows
     assert all(row["ok"] for row in data["rows"])
     assert data["versions"]["pinocchio"] and data["versions"]["mujoco"]

@@ -27,7 +27,11 @@ displacement (m) per joint, continuous joints included::
     simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
 
 H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
-``friction_torque`` is added to the engines' rigid-body torques.
+``friction_torque`` is added to the engines' rigid-body torques. PinocchioArm also has the
+analytic derivatives (MuJoCo has only finite-difference ones)::
+
+    inverse_dynamics_derivatives(q, qd, qdd) -> (dtau/dq, dtau/dqd)      (n, n) each
+    forward_dynamics_derivatives(q, qd, tau) -> (qdd, dqdd/dq, dqdd/dqd, H^-1)
 
 Importing this package imports neither engine: ``ENGINES[name]``, ``PinocchioArm`` and
 ``MujocoArm`` load their module on first use, so a missing optional dependency only fails
@@ -100,6 +104,19 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
         eps = link.coulomb_smoothing
         coulomb = np.tanh(qd[i] / eps) if eps > 0 else np.sign(qd[i])
         out[i] = link.viscous_friction * qd[i] + link.coulomb_friction * coulomb
+    return out
+
+
+def friction_derivative(robot, qd) -> "numpy.ndarray":
+    """d(friction_torque)/dqd per joint (the Jacobian is diagonal): b + fc / eps (1 - tanh^2(qd /
+    eps)) where smoothed, b for the exact sign(qd) (its derivative away from 0, taken at 0 too)."""
+    import numpy as np
+    qd = np.asarray(qd, dtype=np.float64)
+    out = np.empty_like(qd)
+    for i, link in enumerate(joint_settings(robot)):
+        eps = link.coulomb_smoothing
+        smooth = link.coulomb_friction / eps * (1 - np.tanh(qd[i] / eps) ** 2) if eps > 0 else 0.0
+        out[i] = link.viscous_friction + smooth
     return out
 
 

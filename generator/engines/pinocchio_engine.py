@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from generator.engines import _step_count, _vector, friction_torque
+from generator.engines import _step_count, _vector, friction_derivative, friction_torque
 from generator.chain import SNAP_TOLERANCE, ChainModel
 from generator.model import RobotModel
 
@@ -236,6 +236,25 @@ class PinocchioArm:
         """qdd = H^-1 (tau - C qd - G) (ABA)."""
         qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
         return pin.aba(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd)).copy()
+
+    # -- derivatives (Carpentier and Mansard's analytic algorithms) ------------------------
+
+    def inverse_dynamics_derivatives(self, q, qd, qdd):
+        """(dtau/dq, dtau/dqd), (n, n) each: computeRNEADerivatives, plus the friction's
+        derivative on the diagonal of dtau/dqd (the armature term does not depend on q, qd)."""
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        pin.computeRNEADerivatives(self.model, self.data, self._q(q), qd, qdd)
+        return (self.data.dtau_dq.copy(),
+                self.data.dtau_dv + np.diag(friction_derivative(self.robot, qd)))
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """(qdd, dqdd/dq, dqdd/dqd, H^-1): computeABADerivatives at the torque left after
+        friction, whose qd-dependence adds -H^-1 dF/dqd to dqdd/dqd."""
+        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        pin.computeABADerivatives(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd))
+        Minv = np.triu(self.data.Minv) + np.triu(self.data.Minv, 1).T
+        return (self.data.ddq.copy(), self.data.ddq_dq.copy(),
+                self.data.ddq_dv - Minv * friction_derivative(self.robot, qd), Minv)
 
     # -- energies and kinematics ---------------------------------------------------------
 

@@ -88,13 +88,9 @@ def _shifted_inertia(m, c, Ic):
 
 def _turned_body(A, m, com, inertia):
     """(first moment, inertia about the origin) in the aligned frame: c -> A^T c, I -> A^T I A."""
-    At = A.T
-    c = [sp.Add(*(At[i, k] * com[k] for k in range(3))) for i in range(3)]
-    xx, xy, xz, yy, yz, zz = inertia
-    Im = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    It = At * Im * A
-    Ic = (It[0, 0], It[0, 1], It[0, 2], It[1, 1], It[1, 2], It[2, 2])
-    return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
+    At = tuple(zip(*A))
+    c = matvec(At, com)
+    return tuple(m * ci for ci in c), _shifted_inertia(m, c, congruence(At, inertia))
 
 
 def _rz(angle: float) -> np.ndarray:
@@ -161,7 +157,43 @@ def reduced_frames(model: ChainModel):
 
 
 def _exact_matrix(M):
-    return sp.Matrix(3, 3, [_exact_entry(x) for x in np.asarray(M).reshape(-1)])
+    """A constant 3 x 3 as a tuple of rows of exact numbers."""
+    M = np.asarray(M)
+    return tuple(tuple(_exact_entry(x) for x in row) for row in M)
+
+
+def lin(coefficients, values):
+    """sum c_k v_k for constant c_k, skipping zeros and folding +-1 (no sympy object is made
+    for a product that vanishes: most constant entries are 0 or +-1)."""
+    terms = []
+    for c, v in zip(coefficients, values):
+        if c == 0 or v == 0:
+            continue
+        terms.append(v if c == 1 else -v if c == -1 else c * v)
+    return sp.Add(*terms) if terms else sp.S.Zero
+
+
+def matvec(M, v):
+    return tuple(lin(row, v) for row in M)
+
+
+def transposed_matvec(M, v):
+    return tuple(lin((M[0][c], M[1][c], M[2][c]), v) for c in range(3))
+
+
+_PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+
+
+def symmetric_entry(S, k, l):
+    """Entry (k, l) of the symmetric (xx, xy, xz, yy, yz, zz)."""
+    return S[_PAIRS.index((min(k, l), max(k, l)))]
+
+
+def congruence(M, S):
+    """M S M^T for a constant M and a symmetric S = (xx, xy, xz, yy, yz, zz)."""
+    full = [[symmetric_entry(S, k, l) for l in range(3)] for k in range(3)]
+    MS = [[lin(M[r], [full[k][l] for k in range(3)]) for l in range(3)] for r in range(3)]
+    return tuple(lin(M[c], MS[r]) for r, c in _PAIRS)
 
 
 class SpatialChain:
@@ -171,6 +203,7 @@ class SpatialChain:
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
+        self.permutes = [all(x in (0, 1, -1) for row in E for x in row) for E in self.E]
         self.p = [tuple(_exact_entry(x) for x in t) for _, t, _, _ in frames]
         self.turn = [F for _, _, F, _ in frames]          # file body frame -> derivation frame
         self.tip_E = _exact_matrix(tip_E)
@@ -192,7 +225,8 @@ class SpatialChain:
         chain = cls.__new__(cls)
         d, n = tape.define, params.n
         chain.tape, chain.model, chain.n, chain.q = tape, None, n, tuple(q)
-        chain.E = [sp.eye(3)] * n
+        chain.E = [((1, 0, 0), (0, 1, 0), (0, 0, 1))] * n
+        chain.permutes = [True] * n
         chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
         chain.joints = [JOINT_MODELS["revolute"](tape, qi) for qi in chain.q]
         chain.params = chain.physical_params = SpatialParameters(
@@ -204,6 +238,30 @@ class SpatialChain:
             coulomb=params.coulomb, smoothing=params.smoothing)
         return chain
 
+    def diagonal_bounds(self):
+        """max over q of each H_ii (physical parameters, exact rationals), or None when some
+        revolute joint carries a prismatic one (its lever is unbounded). A prismatic joint's
+        H_ii is the mass it moves; a revolute one's is at most sum over the bodies k it moves of
+        trace(I_c,k) + m_k r_k^2, r_k bounded by the 1-norms of the offsets and the CoM."""
+        joints, n = self.model.joints, self.n
+        bounds = [None] * n
+        for i in range(n):
+            below = joints[i:]
+            if joints[i].type == "prismatic":
+                bounds[i] = sum(exact(j.body.mass) for j in below) + exact(joints[i].armature)
+                continue
+            if any(j.type == "prismatic" for j in below[1:]):
+                return None
+            total, reach = exact(joints[i].armature), sp.S.Zero
+            for k, j in enumerate(below):
+                if k:
+                    reach += sum(abs(exact(x)) for x in j.origin.translation)
+                r = reach + sum(abs(exact(x)) for x in j.body.com)
+                xx, _, _, yy, _, zz = j.body.inertia
+                total += exact(xx) + exact(yy) + exact(zz) + exact(j.body.mass) * r * r
+            bounds[i] = total
+        return bounds
+
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
 
@@ -214,15 +272,18 @@ class SpatialChain:
 
     def to_child(self, i, v):
         """A free vector given in frame i-1, in frame i."""
-        E = self.E[i]
-        w = [total(*(mul(E[k, r], v[k]) for k in range(3))) for r in range(3)]    # E^T v
+        w = transposed_matvec(self.E[i], v)
+        if not self.permutes[i]:
+            w = self.define(w)
         return self.define(self.joints[i].to_child(w))
 
     def to_parent(self, i, v):
-        """A free vector given in frame i, in frame i-1."""
+        """A free vector given in frame i, in frame i-1 (the joint's turn is named first, so
+        that a general E multiplies names, not sums sympy would distribute it over)."""
         w = self.joints[i].to_parent(v)
-        E = self.E[i]
-        return self.define(total(*(mul(E[r, k], w[k]) for k in range(3))) for r in range(3))
+        if not self.permutes[i]:
+            w = self.define(w)
+        return self.define(matvec(self.E[i], w))
 
     def offset(self, i):
         """Frame i's origin in frame i-1 (q-dependent for a prismatic joint)."""
@@ -230,17 +291,12 @@ class SpatialChain:
         if slide == (0, 0, 0):
             return self.p[i]
         E = self.E[i]
-        return self.define(self.p[i][r] + E[r, 2] * slide[2] for r in range(3))
+        return self.define(self.p[i][r] + E[r][2] * slide[2] for r in range(3))
 
     def symmetric_to_parent(self, i, S):
         """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i, as
         expressions (the caller names the sums it builds from them)."""
-        T = self.joints[i].symmetric_to_parent(S)
-        xx, xy, xz, yy, yz, zz = T
-        M = ((xx, xy, xz), (xy, yy, yz), (xz, yz, zz))
-        E = self.E[i]
-        return tuple(total(*(mul(mul(E[r, k], E[c, l]), M[k][l]) for k in range(3) for l in range(3)))
-                     for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+        return congruence(self.E[i], self.joints[i].symmetric_to_parent(S))
 
 
 def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
@@ -288,15 +344,13 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
         if j == 0:
             continue
         E, t = chain.E[j], chain.p[j]
-        hr = tuple(sp.Add(*(E[r, k] * moved_h[k] for k in range(3))) for r in range(3))
-        S = sp.Matrix([[moved_I[0], moved_I[1], moved_I[2]], [moved_I[1], moved_I[3], moved_I[4]],
-                       [moved_I[2], moved_I[4], moved_I[5]]])
-        R = E * S * E.T
+        hr = matvec(E, moved_h)
+        R = congruence(E, moved_I)
         tt = sum(x * x for x in t)
         th = sum(a * b for a, b in zip(t, hr))
-        for k, (r, c) in enumerate(((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))):
+        for k, (r, c) in enumerate(_PAIRS):
             diagonal = 1 if r == c else 0
-            inertia[j - 1][k] += (R[r, c] + moved_m * (tt * diagonal - t[r] * t[c])
+            inertia[j - 1][k] += (R[k] + moved_m * (tt * diagonal - t[r] * t[c])
                                   + 2 * th * diagonal - t[r] * hr[c] - hr[r] * t[c])
         for k in range(3):
             moment[j - 1][k] += hr[k] + moved_m * t[k]
