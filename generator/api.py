@@ -33,6 +33,7 @@ class Phase:
     stores: tuple                      # (array, values): an output, or a local array of the function;
                                        # a value None is not stored
     kernel: str | None = None
+    kernel_args: tuple = ()            # the loop macro's arguments (C names)
 
 
 @dataclass(frozen=True)
@@ -147,18 +148,40 @@ def _forward_dynamics(d, ctx):
     return variants
 
 
+def _derivatives_looped(d, ctx) -> bool:
+    """Whether the O(n^2) derivative matrices come from per-link vectors and a loop
+    (templates/kernels.j2 derivative_pairs) rather than unrolled code."""
+    return d.n > d.unrolled_limit.get("derivatives", ctx.unrolled_max_dof)
+
+
 def _inverse_dynamics_derivatives(d, ctx):
+    if _derivatives_looped(d, ctx):
+        return [Derived({}, phases=(Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dtau_dq", "dtau_dqd")),))]
     dq, dqd = d.inverse_dynamics_derivatives()
     return [Derived({"dtau_dq": _flat(dq), "dtau_dqd": _flat(dqd)})]
 
 
 def _forward_dynamics_derivatives(d, ctx):
-    r, thresholds = d.forward_dynamics_derivatives(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
+    """Phases: H and tau - C qd - G - F from the tape, a loop factorising H = L D L^T (pivots
+    checked as forward_dynamics') and solving for qdd in its output array; dtau/dq and
+    dtau/dqd at those accelerations (the inverse dynamics derivatives' own expressions, which
+    read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop making H^-1 = dqdd/dtau from the same
+    factors and dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd. The O(n^3) parts are loops:
+    unrolled, that much straight-line code takes gcc minutes."""
     n = d.n
-    factors = [r.L[i][j] if j < i else None for i in range(n) for j in range(n)]   # the kernel reads j < i
-    stores = (("Lf", factors), ("Dinv", r.Dinv), ("dqdd_dq", _flat(r.dtau_dq)), ("dqdd_dqd", _flat(r.dtau_dqd)))
-    return [Derived({"qdd": list(r.qdd)}, guards=_checked_guards(r.pivots, thresholds),
-                    phases=(Phase(stores, "forward_dynamics_derivatives"),))]
+    rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
+    # Dinv: 1/D, which the solve leaves for the tail (no values from the tape)
+    solve = (("rhs", rhs), ("bound", thresholds), ("Dinv", (None,) * n))
+    if _derivatives_looped(d, ctx):
+        phases = (Phase((("H", (None,) * n * n),) + tuple(d.mass_matrix_loop()), "mass_matrix"),
+                  Phase(solve, "forward_dynamics_solve"),
+                  Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")))
+    else:
+        H, (dq, dqd) = d.mass_matrix(), d.inverse_dynamics_derivatives()
+        lower = [H[i][j] if j <= i else None for i in range(n) for j in range(n)]   # what the loop reads
+        phases = (Phase((("H", lower),) + solve, "forward_dynamics_solve"),
+                  Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd)))))
+    return [Derived({}, phases=phases + (Phase((), "forward_dynamics_tail"),))]
 
 
 FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "

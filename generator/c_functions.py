@@ -41,7 +41,7 @@ class Statement:
                        # "return": return value; "sincos": target "s,c" = sin, cos of value;
                        # "guard": return not-positive-definite unless target > value;
                        # "loop": for target = 0 .. value-1 with u = e_target, until "end"
-                       # "kernel": the loop `target` of templates/kernels.j2
+                       # "kernel": the loop `target` of templates/kernels.j2 (arguments: value)
     target: str
     value: str
 
@@ -67,18 +67,27 @@ class CFunction:
 UNROLLED_MATRIX_MAX_LINKS = 20
 
 
-def _dense_tail_operations(n: int) -> int:
-    """templates/kernels.j2 forward_dynamics_derivatives: L^-1, H^-1, two products."""
+def _solve_operations(n: int) -> int:
+    """templates/kernels.j2 forward_dynamics_solve: LDL^T in place and one solve."""
+    factor = sum(3 * j + 1 + (n - j - 1) * (2 * j + 1) for j in range(n))
+    return factor + 2 * n * (n - 1) + n
+
+
+def _tail_operations(n: int) -> int:
+    """templates/kernels.j2 forward_dynamics_tail: two n x n substitutions, L^-1, H^-1."""
+    solves = 2 * (2 * n * n * (n - 1) + n * n)
     inverse = sum(2 * (i - j - 1) for j in range(n) for i in range(j + 1, n))
-    scaled = n * (n - 1) // 2
-    hinv = sum(2 * (n - j - 1) for i in range(n) for j in range(i, n))
-    return inverse + scaled + hinv + 2 * n * n * (2 * n - 1)
+    hinv = n * (n - 1) // 2 + sum(2 * (n - j - 1) for i in range(n) for j in range(i, n))
+    return solves + inverse + hinv
 
 
 KERNEL_OPERATIONS = {
     "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
-    "forward_dynamics_derivatives": _dense_tail_operations,
+    "forward_dynamics_solve": _solve_operations,
+    "forward_dynamics_tail": _tail_operations,
+    # per pair: 4 forces turned and levered (8 ops each), 2 + 2 dot products
+    "derivative_pairs": lambda n: 14 * n + 50 * n * (n - 1) // 2,
 }
 
 
@@ -143,7 +152,8 @@ def _split_by_seeds(program, seeds):
 
 def _function(printed: _PrintedTape, name: str, returns: str, args, summary, phases, n: int,
               guards=(), local_arrays=(), columns=None) -> CFunction:
-    """Print the program of `phases` [(stores [(C lvalue or None to return it, expr)], kernel)]:
+    """Print the program of `phases` [(stores [(C lvalue or None to return it, expr)], kernel
+    (name, *arguments) or None)]:
     per phase the assignments its stores need that no earlier phase printed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
@@ -212,7 +222,8 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
             ops += count_operations(expr)
             used |= expr.free_symbols
         if kernel is not None:
-            statements.append(Statement("kernel", kernel, ""))
+            kernel, *kernel_args = kernel
+            statements.append(Statement("kernel", kernel, ",".join(kernel_args)))
             ops += KERNEL_OPERATIONS[kernel](n)
     read = {s.name.split("[")[0].split("->")[0] for s in used}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
@@ -223,9 +234,9 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
 # What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler, and
 # the derivatives with those parameters. (Its CRBA + LDL^T forward dynamics loses to the
 # planar articulated-body algorithm too.)
+DERIVATIVES = frozenset({"inverse_dynamics_derivatives", "forward_dynamics_derivatives"})
 SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
-                                       "kinetic_energy", "inverse_dynamics_derivatives",
-                                       "forward_dynamics_derivatives"})
+                                       "kinetic_energy"}) | DERIVATIVES
 
 
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
@@ -243,8 +254,11 @@ def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> 
         if not compete:
             return [primary]
         spatial = SpatialDynamics(tape, chain_from_planar(model), q, qd, qdd)
-        # the planar closed forms of H and C always win; not offering them saves deriving them
+        # the planar closed forms of H and C always win; not offering them saves deriving them;
+        # nor the derivatives where the planar arm has them as loops (compile time)
         spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+        if n > primary.unrolled_limit.get("derivatives", UNROLLED_MATRIX_MAX_LINKS):
+            spatial.offers -= DERIVATIVES
         return [primary, spatial]
     if isinstance(model, ChainModel):
         primary = SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
@@ -283,7 +297,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
             outputs_ = {name for name, _ in outputs}
             phases = [([(f"{array}[{i}]", v) for array, values in phase.stores
                         for i, v in enumerate(values) if v is not None],
-                       phase.kernel) for phase in derived.phases]
+                       phase.kernel and (phase.kernel, *phase.kernel_args)) for phase in derived.phases]
             arrays = [(array, len(values)) for phase in derived.phases for array, values in phase.stores
                       if array not in outputs_]
             phases.append(([(None if name == "return" else f"{name}[{i}]", v)

@@ -19,7 +19,7 @@ from .ldlt import ldlt_solve
 from .mass_matrix import mass_matrix, mass_matrix_diagonal
 from .newton_euler import newton_euler
 from .parameters import Parameters
-from .spatial.derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
+from .spatial.derivatives import inverse_dynamics_derivatives, planar_pair_vectors
 from .spatial.frames import SpatialChain
 
 
@@ -29,7 +29,10 @@ class PlanarDynamics:
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
-    unrolled_limit: dict = {}  # function -> largest n still unrolled (default: the generator's)
+    # function -> largest n still unrolled (default: the generator's). The derivatives' loop
+    # (templates/kernels.j2 derivative_pairs) takes about twice the time of straight-line code
+    # but compiles in a fraction: gcc -O2 on planar15 8 s instead of 12, planar20 11 s against 30.
+    unrolled_limit: dict = {"derivatives": 12}
     auto_ldlt_max_dof = 12
 
     def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd):
@@ -123,7 +126,14 @@ class PlanarDynamics:
         """(dtau/dq, dtau/dqd), n x n nested, by the chain recursions (spatial/derivatives.py)."""
         return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
 
-    def forward_dynamics_derivatives(self, tau, tolerance):
-        """(ForwardDynamicsDerivatives, thresholds), the pivots bounded as in forward_dynamics."""
-        r = forward_dynamics_derivatives(self.chain, self.qd, tau, self._friction)
-        return r, [self.tape.define(tolerance * b) for b in self.arm.diagonal_bounds()]
+    def derivatives_loop(self):
+        """The per-link vectors templates/kernels.j2's derivative_pairs loop finishes the
+        derivatives from (accelerations qdd[i]: the input, or forward dynamics' output)."""
+        return planar_pair_vectors(self.chain, self.qd, self.qdd, self._friction)
+
+    def forward_dynamics_rhs(self, tau, tolerance):
+        """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
+        d, n = self.tape.define, self.n
+        bias = newton_euler(self.body, self.qd, [0] * n)
+        return ([d(tau[i] - self._friction[i] - bias[i]) for i in range(n)],
+                [d(tolerance * b) for b in self.arm.diagonal_bounds()])

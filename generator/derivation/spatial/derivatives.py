@@ -25,15 +25,11 @@ pairs of 3-tuples, (angular, linear) for motions and (moment, force) for forces.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import sympy as sp
 
 from ..forward_mode import ForwardMode
-from ..ldlt import ldlt_factor, solve_factored
 from .frames import SpatialChain, add, cross, dot, scale, symmetric_times
-from .mass_matrix import composite_bodies, mass_matrix
-from .newton_euler import newton_euler
+from .mass_matrix import composite_bodies
 
 ZERO = (0, 0, 0)
 Z = (0, 0, 1)
@@ -176,6 +172,12 @@ class Recursions:
             self.wqd.append(named(chain, wqd))
 
 
+def friction_derivatives(tape, qd, friction):
+    """dF_i/dqd_i (friction is per joint, its Jacobian diagonal), by forward mode."""
+    forward = ForwardMode(tape)
+    return [forward.tangents([f], {v: 1}, key=("friction", i))[0] for i, (f, v) in enumerate(zip(friction, qd))]
+
+
 def _along(S, f):
     """S . f for a joint's own S (one component in its frame)."""
     return f[0][2] if S[0] == Z else f[1][2]
@@ -188,8 +190,7 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
     r = Recursions(chain, qd, qdd)
     dq = [[None] * n for _ in range(n)]
     dqd = [[None] * n for _ in range(n)]
-    forward = ForwardMode(chain.tape)
-    dF = [forward.tangents([friction[i]], {qd[i]: 1}, key=("friction", i))[0] for i in range(n)]
+    dF = friction_derivatives(chain.tape, qd, friction)
     for k in range(n):
         u, b, wq, wqd = r.u[k], r.b[k], r.wq[k], r.wqd[k]
         for l in reversed(range(k + 1)):
@@ -204,27 +205,29 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
     return dq, dqd
 
 
-@dataclass(frozen=True)
-class ForwardDynamicsDerivatives:
-    """qdd and what the dense tail (templates/kernels.j2 forward_dynamics_derivatives) needs:
-    the LDL^T factors of H and dtau/dq, dtau/dqd at qdd; it makes H^-1 = dqdd/dtau and
-    dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd from them in loops (O(n^3): unrolled,
-    that much straight-line code takes gcc minutes)."""
-    qdd: list
-    dtau_dq: list      # n x n nested
-    dtau_dqd: list
-    L: list            # L[i][j] for j < i, unit diagonal
-    Dinv: list
-    H: list
-    pivots: list       # LDL^T pivots of H, which must be positive
-
-
-def forward_dynamics_derivatives(chain: SpatialChain, qd, tau, friction) -> ForwardDynamicsDerivatives:
-    """qdd = H^-1 (tau - C qd - G - F) by LDL^T, and the inverse dynamics derivatives at it."""
+def planar_pair_vectors(chain: SpatialChain, qd, qdd, friction):
+    """The per-link vectors templates/kernels.j2's derivative_pairs loop forms dtau/dq and
+    dtau/dqd from, for a chain whose motion is planar (joints about parallel z axes, offsets
+    and centres of mass in the plane, as SpatialChain.planar): every force then has only its
+    moment about z and its force in x, y, every Psi only its linear x, y, and carrying a
+    force down one frame is a turn by q_l and a lever along x."""
     d, n = chain.tape.define, chain.n
-    H = mass_matrix(chain)
-    bias = newton_euler(chain, qd, [0] * n)
-    factors = ldlt_factor(chain.tape, H)
-    qdd = solve_factored(chain.tape, factors, [d(tau[i] - friction[i] - bias[i]) for i in range(n)])
-    dtau_dq, dtau_dqd = inverse_dynamics_derivatives(chain, qd, qdd, friction)
-    return ForwardDynamicsDerivatives(qdd, dtau_dq, dtau_dqd, factors.L, factors.Dinv, H, factors.D)
+    r = Recursions(chain, qd, qdd)
+    out = []
+    for name, forces in (("u", r.u), ("b", r.b), ("wq", r.wq), ("wqd", r.wqd)):
+        for part, (side, k) in zip("nxy", ((0, 2), (1, 0), (1, 1))):
+            out.append((f"{name}_{part}", [f[side][k] for f in forces]))
+        _assert_zero([x for f in forces for x in (*f[0][:2], f[1][2])], name)
+    for name, motions in (("psid", r.psid), ("psidd", r.psidd)):
+        out += [(f"{name}_x", [m[1][0] for m in motions]), (f"{name}_y", [m[1][1] for m in motions])]
+        _assert_zero([x for m in motions for x in (*m[0], m[1][2])], name)
+    out.append(("dF", friction_derivatives(chain.tape, qd, friction)))
+    out += [("turn_c", [j.c for j in chain.joints]), ("turn_s", [j.s for j in chain.joints]),
+            ("lever", [d(chain.p[i][0]) for i in range(n)])]
+    _assert_zero([x for i in range(n) for x in chain.p[i][1:]], "offsets")
+    return out
+
+
+def _assert_zero(values, what):
+    if any(v != 0 for v in values):
+        raise ValueError(f"{what} leaves the plane: the planar derivative loop does not apply")

@@ -8,7 +8,7 @@ from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
 from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
-from .derivatives import forward_dynamics_derivatives, inverse_dynamics_derivatives
+from .derivatives import inverse_dynamics_derivatives
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain
 from .kinematics import forward_kinematics, tip_jacobian
@@ -96,7 +96,9 @@ class SpatialDynamics:
         """(dtau/dq, dtau/dqd), n x n nested (derivation/spatial/derivatives.py)."""
         return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
 
-    def forward_dynamics_derivatives(self, tau, tolerance):
-        """(ForwardDynamicsDerivatives, thresholds): the LDL^T pivots checked as forward_dynamics'."""
-        r = forward_dynamics_derivatives(self.chain, self.qd, tau, self._friction)
-        return r, [self.tape.define(tolerance * r.H[i][i]) for i in range(self.n)]
+    def forward_dynamics_rhs(self, tau, tolerance):
+        """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
+        d, n = self.tape.define, self.n
+        bias, H = newton_euler(self.chain, self.qd, [0] * n), self.mass_matrix()
+        return ([d(tau[i] - self._friction[i] - bias[i]) for i in range(n)],
+                [d(tolerance * H[i][i]) for i in range(n)])
