@@ -33,10 +33,10 @@ def compile_c(sources, output: str | Path, *, shared: bool = False, optimise: st
     return output
 
 
-def compile_harness(generated_paths, build_dir: str | Path, name: str) -> Path:
+def compile_harness(generated_paths, build_dir: str | Path, name: str, extra_flags=()) -> Path:
     """The host harness <build_dir>/<name>_sim from the generated .c files of one model."""
     sources = [Path(p) for p in generated_paths if Path(p).suffix == ".c"]
-    return compile_c(sources, Path(build_dir) / f"{name}_sim")
+    return compile_c(sources, Path(build_dir) / f"{name}_sim", extra_flags=extra_flags)
 
 
 def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,

@@ -267,19 +267,21 @@ class Built:
     harness: Path
 
 
-def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Built:
+def build(model: RobotModel, build_dir: str | Path, precision: str = "double", extra_flags=()) -> Built:
     """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
     build_dir = Path(build_dir)
     generated = generate(model, GenerationOptions(precision=precision))
     paths = generated.write(build_dir / "src")
-    return Built(load_library(generated, paths, build_dir), compile_harness(paths, build_dir, model.name))
+    return Built(load_library(generated, paths, build_dir, extra_flags),
+                 compile_harness(paths, build_dir, model.name, extra_flags))
 
 
-def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Path:
+def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double",
+                  extra_flags=()) -> Path:
     """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
     build_dir = Path(build_dir)
     paths = generate(model, GenerationOptions(precision=precision)).write(build_dir / "src")
-    return compile_harness(paths, build_dir, model.name)
+    return compile_harness(paths, build_dir, model.name, extra_flags)
 
 
 def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CASE["amplitude"],
@@ -352,12 +354,12 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
             harness: str | Path | None = None, trajectory: bool = True,
             engines=ENGINE_NAMES, rtol: float | None = None, traj_tol: float | None = None,
             traj_qd_tol: float | None = None,
-            fd_cond_factor: float = DEFAULT_FD_COND_FACTOR) -> Report:
+            fd_cond_factor: float = DEFAULT_FD_COND_FACTOR, extra_flags=()) -> Report:
     """Compare the generated C for ``model`` with the engines; see the module docstring.
 
     ``arm`` / ``harness`` may be given pre-built (tests share one build per session);
     otherwise the C is generated and compiled into ``build_dir`` (a temporary directory when
-    None). ``trajectory=False`` skips the paper case.
+    None), with ``extra_flags`` after the default -O2. ``trajectory=False`` skips the paper case.
     """
     start = time.perf_counter()
     engines = list(engines)
@@ -372,10 +374,12 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
     if build_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix=f"compare_{model.name}_")
         build_dir = tmp.name
-    if arm is None or (trajectory and harness is None):
-        built = build(model, build_dir, precision)
-        arm = arm or built.arm
-        harness = harness or built.harness
+    if arm is None:
+        built = build(model, build_dir, precision, extra_flags)
+        arm, harness = built.arm, harness or built.harness
+    elif trajectory and harness is None:
+        harness = (compile_harness(arm.sources, build_dir, model.name, extra_flags) if arm.sources
+                   else build_harness(model, build_dir, precision, extra_flags))
     if arm.precision != precision:
         raise ValueError(f"the compiled arm is {arm.precision}, the comparison {precision}")
     try:

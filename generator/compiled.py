@@ -44,8 +44,9 @@ class CompiledArm:
     set_parameters() swaps in another robot of the same link count without regenerating."""
 
     def __init__(self, model: RobotModel, library: str | Path, functions,
-                 options: GenerationOptions = GenerationOptions()):
+                 options: GenerationOptions = GenerationOptions(), sources=()):
         self.model, self.n, self.options = model, model.n, options
+        self.sources = tuple(sources)       # the generated files it was compiled from
         self.precision = options.precision
         self._c, self._np = _CTYPES[self.precision]
         self.lib = ctypes.CDLL(str(library))
@@ -156,4 +157,4 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> Com
     name = generated.model.name
     source = next(p for p in paths if p.name == f"{name}.c")
     library = compile_c([source], Path(build_dir) / f"lib{name}.so", shared=True, extra_flags=extra_flags)
-    return CompiledArm(generated.model, library, generated.functions, generated.options)
+    return CompiledArm(generated.model, library, generated.functions, generated.options, paths)

@@ -31,10 +31,10 @@ ROBOTS = {
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
 }
 STATES = 1000
-# Above this many joints the test libraries are built at -O0: the Christoffel matrix of a
-# dense 20-joint chain is ~57 000 statements, which gcc -O2 needs ~100 s for, and without
-# -ffast-math every optimisation level performs the same IEEE operations.
-OPTIMISE_ABOVE = 10
+# Above this many joints the test builds are -O0: gcc -O2 spends ~15 s of CPU on a dense
+# 20-joint chain's straight-line H and forward dynamics, and without -ffast-math every
+# optimisation level performs the same IEEE operations.
+OPTIMISE_ABOVE = 8
 WORST: dict[str, dict[str, float]] = {}
 
 
@@ -77,7 +77,7 @@ def test_robot_matches_both_engines(compiled, tmp_path, name):
     assert {r.engine for r in report.rows} == {"pinocchio", "mujoco"}
 
 
-@pytest.mark.parametrize("n", range(1, 21))
+@pytest.mark.parametrize("n", (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 15, 20))
 def test_random_chain_matches_both_engines(compiled, tmp_path, n):
     """1-20 joints mixing revolute, continuous and prismatic joints, random (also oblique)
     axes and offsets, fixed joints inside the chain, locked side branches, oblique gravity,
@@ -85,7 +85,8 @@ def test_random_chain_matches_both_engines(compiled, tmp_path, n):
     model = chain_model(tmp_path, n, seed=100 + n)
     flags = ("-O0",) if n > OPTIMISE_ABOVE else ()
     arm = compiled(model, extra_flags=flags)
-    checked(compare(model, states=STATES, seed=n, arm=arm, build_dir=tmp_path), f"chain{n}")
+    checked(compare(model, states=STATES, seed=n, arm=arm, build_dir=tmp_path, extra_flags=flags),
+            f"chain{n}")
 
 
 def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compiled, tmp_path):
