@@ -288,6 +288,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cflags", default=os.environ.get("BENCH_CFLAGS", "-O2"),
                     help="optimisation flags for BOTH the generated C and Pinocchio (default -O2)")
     ap.add_argument("--cpu", default="auto", help="core to pin timing runs to ('auto', a number, or 'none')")
+    ap.add_argument("--no-derivatives", action="store_true",
+                    help="skip the derivatives' rows (bench/derivatives.py)")
     args = ap.parse_args(argv)
 
     out = Path(args.out).resolve()
@@ -391,6 +393,12 @@ def main(argv=None) -> int:
         records += run_json([str(pin_ho_exe), str(models), *timing, *paper], cpu)
         records += run_json([str(pin_so_exe), str(models), *timing, *paper], cpu)
         records += run_json([str(mj_exe), str(model_dir / f"planar{n}.xml"), *timing, *paper], cpu)
+    derivative_md, derivative_data = "", {}
+    if not args.no_derivatives:
+        import derivatives
+        derivative_md, derivative_data = derivatives.run(
+            ns, out, opt, cc, cxx, [f"-I{HERE}", f"-I{prefix / 'include'}", f"-I{eigen}", *PIN_DEFINES],
+            bin_dir, cpu, timing, CachedBuild=CachedBuild, run_checked=run_checked, run_json=run_json, log=log)
     bench_s = time.perf_counter() - started
 
     # 4. generation time / memory (nothing else running now)
@@ -551,6 +559,7 @@ def main(argv=None) -> int:
     for n, limit in ((7, 1.0), (30, 3.0), (100, 30.0)):
         rec = gen_by_n.get(n)
         add(f"generation LINKS={n}, wall s end to end", None if rec is None else rec["wall_s"], limit)
+    md.append(derivative_md)
     md.append("## Targets\n")
     md.append("Ratios at n = 7 are judged by the worse of gen/pin and gen/pin.so.\n")
     md.append(table(["target", "measured", "limit", "status"], tgt) + "\n")
@@ -560,7 +569,7 @@ def main(argv=None) -> int:
     (out / "results.md").write_text(text)
     (out / "results.json").write_text(json.dumps({
         "environment": env, "ns": ns, "records": records, "ops": ops, "fd_auto_shape": shapes,
-        "generation": generation, "targets": tgt,
+        "generation": generation, "targets": tgt, "derivatives": derivative_data,
     }, indent=1))
     print(text)
     log(f"wrote {out / 'results.md'} and {out / 'results.json'}")

@@ -170,16 +170,17 @@ def _forward_dynamics_derivatives(d, ctx):
     unrolled, that much straight-line code takes gcc minutes."""
     n = d.n
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
-    # Dinv: 1/D, which the solve leaves for the tail (no values from the tape)
-    solve = (("rhs", rhs), ("bound", thresholds), ("Dinv", (None,) * n))
+    # The loops work in the outputs: H and its factors in dqdd_dtau, the torque solved for qdd
+    # in place; Dinv (1/D) is what the solve leaves for the tail, no values from the tape.
+    solve = (("qdd", rhs), ("bound", thresholds), ("Dinv", (None,) * n))
     if _derivatives_looped(d, ctx):
-        phases = (Phase((("H", (None,) * n * n),) + tuple(d.mass_matrix_loop()), "mass_matrix"),
+        phases = (Phase(tuple(d.mass_matrix_loop()), "mass_matrix", ("dqdd_dtau",)),
                   Phase(solve, "forward_dynamics_solve"),
                   Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")))
     else:
         H, (dq, dqd) = d.mass_matrix(), d.inverse_dynamics_derivatives()
         lower = [H[i][j] if j <= i else None for i in range(n) for j in range(n)]   # what the loop reads
-        phases = (Phase((("H", lower),) + solve, "forward_dynamics_solve"),
+        phases = (Phase((("dqdd_dtau", lower),) + solve, "forward_dynamics_solve"),
                   Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd)))))
     return [Derived({}, phases=phases + (Phase((), "forward_dynamics_tail"),))]
 

@@ -1,0 +1,226 @@
+// derivatives_pinocchio_bench.cpp: times Pinocchio's analytic derivatives (Carpentier and
+// Mansard 2018) on the chain read from MODEL, header-only with the flags the generated C gets:
+//
+//   computeRNEADerivatives     vs <prefix>_inverse_dynamics_derivatives
+//   computeABADerivatives      vs <prefix>_forward_dynamics_derivatives (M^-1 made symmetric,
+//                                 as the generated dqdd_dtau is full)
+//   4 x computeABADerivatives + the chain rule of one RK4 step in Eigen
+//                              vs <prefix>_rk4_step_linearized (h = 1 ms, tau held)
+//
+// MODEL (written by bench/derivatives.py from the ChainModel, planar arms through
+// chain_from_planar): "n gx gy gz", then per joint "type ax ay az R(9, row-major) t(3) mass
+// com(3) inertia(6: xx xy xz yy yz zz about the com)", type 0/1/2 = RX/RY/RZ (the axis is
+// +x/+y/+z), 3 = RevoluteUnaligned, 4/5/6 = PX/PY/PZ, 7 = PrismaticUnaligned; the same joint
+// models as generator/engines/pinocchio_engine.py builds. Data is preallocated, states come
+// from bench_common.h, and each algorithm runs back to back; JSON lines on stdout.
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "pinocchio/multibody.hpp"
+#include "pinocchio/algorithm/aba-derivatives.hpp"
+#include "pinocchio/algorithm/rnea-derivatives.hpp"
+
+#include "bench_common.h"
+
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+static const char *ENGINE = "pinocchio";
+
+static pinocchio::Model read_model(const char *path)
+{
+    FILE *f = std::fopen(path, "r");
+    if (!f) {
+        std::fprintf(stderr, "derivatives_pinocchio_bench: cannot open %s\n", path);
+        std::exit(2);
+    }
+    int n = 0;
+    double g[3];
+    if (std::fscanf(f, "%d %lf %lf %lf", &n, &g[0], &g[1], &g[2]) != 4 || n < 1) {
+        std::fprintf(stderr, "derivatives_pinocchio_bench: bad header in %s\n", path);
+        std::exit(2);
+    }
+    pinocchio::Model model;
+    pinocchio::JointIndex parent = 0;
+    for (int i = 0; i < n; ++i) {
+        int type;
+        double v[26];
+        bool ok = std::fscanf(f, "%d", &type) == 1;
+        for (int k = 0; k < 26 && ok; ++k) ok = std::fscanf(f, "%lf", &v[k]) == 1;
+        if (!ok) {
+            std::fprintf(stderr, "derivatives_pinocchio_bench: bad joint %d in %s\n", i + 1, path);
+            std::exit(2);
+        }
+        const Eigen::Vector3d axis(v[0], v[1], v[2]);
+        Eigen::Matrix3d R;
+        R << v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11];
+        const pinocchio::SE3 placement(R, Eigen::Vector3d(v[12], v[13], v[14]));
+        const std::string name = "joint" + std::to_string(i + 1);
+        switch (type) {
+        case 0: parent = model.addJoint(parent, pinocchio::JointModelRX(), placement, name); break;
+        case 1: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
+        case 2: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
+        case 3: parent = model.addJoint(parent, pinocchio::JointModelRevoluteUnaligned(axis), placement, name); break;
+        case 4: parent = model.addJoint(parent, pinocchio::JointModelPX(), placement, name); break;
+        case 5: parent = model.addJoint(parent, pinocchio::JointModelPY(), placement, name); break;
+        case 6: parent = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name); break;
+        default: parent = model.addJoint(parent, pinocchio::JointModelPrismaticUnaligned(axis), placement, name); break;
+        }
+        Eigen::Matrix3d I;
+        I << v[19], v[20], v[21], v[20], v[22], v[23], v[21], v[23], v[24];
+        model.appendBodyToJoint(parent, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
+                                pinocchio::SE3::Identity());
+        (void)v[25];   // the joint's armature: 0 in the benchmark models
+    }
+    std::fclose(f);
+    model.gravity = pinocchio::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
+    model.armature = VectorXd::Zero(model.nv);
+    return model;
+}
+
+template <class F> static void trampoline(void *ctx, long count) { (*static_cast<F *>(ctx))(count); }
+
+template <class F> static bench_result measure(F &f, const bench_options &o)
+{
+    return bench_measure(&trampoline<F>, &f, o.reps, o.target_ns);
+}
+
+// ABA derivatives with M^-1 made symmetric (Pinocchio fills its upper triangle).
+static void aba_derivatives(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &q,
+                            const VectorXd &v, const VectorXd &tau)
+{
+    pinocchio::computeABADerivatives(model, data, q, v, tau);
+    data.Minv.triangularView<Eigen::StrictlyLower>() = data.Minv.transpose().triangularView<Eigen::StrictlyLower>();
+}
+
+// One RK4 step with tau held and its linearisation, the chain rule of the generated
+// <prefix>_rk4_step_linearized in Eigen: K = dk_s/d(q, qd, tau) (2n x 3n), dqd_s/dz =
+// (0, 1, 0) + a dqdd_(s-1)/dz, dqdd_s/dz = (Fq, Fqd, Ftau) + a (Fq dqd_(s-1)/dz + Fqd dqdd_(s-1)/dz).
+struct Rk4Linearized {
+    const pinocchio::Model &model;
+    pinocchio::Data &data;
+    int n;
+    VectorXd stage_q, stage_qd, qdd, sum_q, sum_qd, q_next, qd_next;
+    MatrixXd K, bottom, AB, F;
+
+    Rk4Linearized(const pinocchio::Model &m, pinocchio::Data &d)
+        : model(m), data(d), n(m.nv), stage_q(n), stage_qd(n), qdd(n), sum_q(n), sum_qd(n),
+          q_next(n), qd_next(n), K(2 * n, 3 * n), bottom(n, 3 * n), AB(2 * n, 3 * n), F(n, 3 * n) {}
+
+    void step(double h, const VectorXd &q, const VectorXd &qd, const VectorXd &tau)
+    {
+        static const double offset[4] = {0.0, 0.5, 0.5, 1.0};
+        static const double weight[4] = {1.0, 2.0, 2.0, 1.0};
+        K.setZero();
+        for (int s = 0; s < 4; ++s) {
+            const double a = offset[s] * h, wh = weight[s] * h / 6.0;
+            if (s == 0) {
+                stage_q = q;
+                stage_qd = qd;
+            } else {
+                stage_q = q + a * stage_qd;
+                stage_qd = qd + a * qdd;
+            }
+            aba_derivatives(model, data, stage_q, stage_qd, tau);
+            qdd = data.ddq;
+            sum_q = (s == 0 ? VectorXd::Zero(n) : sum_q) + weight[s] * stage_qd;
+            sum_qd = (s == 0 ? VectorXd::Zero(n) : sum_qd) + weight[s] * qdd;
+            F << data.ddq_dq, data.ddq_dv, data.Minv;
+            if (s == 0) {
+                bottom = F;
+            } else {
+                bottom.noalias() = data.ddq_dq * K.topRows(n);
+                bottom.noalias() += data.ddq_dv * K.bottomRows(n);
+                bottom = F + a * bottom;
+            }
+            K.topRows(n) = a * K.bottomRows(n);
+            K.block(0, n, n, n).diagonal().array() += 1.0;
+            K.bottomRows(n) = bottom;
+            if (s == 0) {
+                AB.setZero();
+                AB.block(0, 0, 2 * n, 2 * n).setIdentity();
+            }
+            AB += wh * K;
+        }
+        q_next = q + h / 6.0 * sum_q;
+        qd_next = qd + h / 6.0 * sum_qd;
+    }
+};
+
+int main(int argc, char **argv)
+{
+    bench_options o = bench_parse(argc, argv);
+    if (!o.path) {
+        std::fprintf(stderr, "usage: derivatives_pinocchio_bench MODEL [--reps R] [--target-us T]\n");
+        return 2;
+    }
+    const pinocchio::Model model = read_model(o.path);
+    pinocchio::Data data(model);
+    const int n = model.nv;
+    bench_states S = bench_make_states(n);
+    std::vector<VectorXd> Q(BENCH_POOL), QD(BENCH_POOL), QDD(BENCH_POOL), TAU(BENCH_POOL);
+    for (int k = 0; k < BENCH_POOL; ++k) {
+        Q[k] = Eigen::Map<VectorXd>(S.q + k * n, n);
+        QD[k] = Eigen::Map<VectorXd>(S.qd + k * n, n);
+        QDD[k] = Eigen::Map<VectorXd>(S.qdd + k * n, n);
+        TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
+    }
+    Rk4Linearized rk4(model, data);
+
+    {   // values on state 0, row-major like the generated outputs
+        typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> RowMajor;
+        pinocchio::computeRNEADerivatives(model, data, Q[0], QD[0], QDD[0]);
+        RowMajor a = data.dtau_dq, b = data.dtau_dv;
+        std::vector<double> all(a.data(), a.data() + n * n);
+        all.insert(all.end(), b.data(), b.data() + n * n);
+        bench_print_vector(ENGINE, n, "inverse_dynamics_derivatives", all.data(), (int)all.size());
+        aba_derivatives(model, data, Q[0], QD[0], TAU[0]);
+        RowMajor c = data.ddq_dq, d = data.ddq_dv, e = data.Minv;
+        all.assign(data.ddq.data(), data.ddq.data() + n);
+        for (const RowMajor *m : {&c, &d, &e}) all.insert(all.end(), m->data(), m->data() + n * n);
+        bench_print_vector(ENGINE, n, "forward_dynamics_derivatives", all.data(), (int)all.size());
+        rk4.step(PAPER_STEP, Q[0], QD[0], TAU[0]);
+        RowMajor A = rk4.AB.leftCols(2 * n), B = rk4.AB.rightCols(n);
+        all.assign(rk4.q_next.data(), rk4.q_next.data() + n);
+        all.insert(all.end(), rk4.qd_next.data(), rk4.qd_next.data() + n);
+        all.insert(all.end(), A.data(), A.data() + 4 * n * n);
+        all.insert(all.end(), B.data(), B.data() + 2 * n * n);
+        bench_print_vector(ENGINE, n, "rk4_step_linearized", all.data(), (int)all.size());
+    }
+
+    auto rnea_derivatives = [&](long count) {
+        double acc = 0;
+        for (long k = 0; k < count; ++k) {
+            const long s = k & BENCH_MASK;
+            pinocchio::computeRNEADerivatives(model, data, Q[s], QD[s], QDD[s]);
+            acc += data.dtau_dq(n - 1, 0);
+        }
+        bench_sink = acc;
+    };
+    auto aba_derivs = [&](long count) {
+        double acc = 0;
+        for (long k = 0; k < count; ++k) {
+            const long s = k & BENCH_MASK;
+            aba_derivatives(model, data, Q[s], QD[s], TAU[s]);
+            acc += data.ddq_dq(n - 1, 0);
+        }
+        bench_sink = acc;
+    };
+    auto rk4_linearized = [&](long count) {
+        double acc = 0;
+        for (long k = 0; k < count; ++k) {
+            const long s = k & BENCH_MASK;
+            rk4.step(PAPER_STEP, Q[s], QD[s], TAU[s]);
+            acc += rk4.AB(2 * n - 1, 0);
+        }
+        bench_sink = acc;
+    };
+    // names match the generated function each one is compared with
+    bench_print(ENGINE, n, "inverse_dynamics_derivatives", measure(rnea_derivatives, o));
+    bench_print(ENGINE, n, "forward_dynamics_derivatives", measure(aba_derivs, o));
+    bench_print(ENGINE, n, "rk4_step_linearized", measure(rk4_linearized, o));
+    bench_free_states(&S);
+    return 0;
+}
