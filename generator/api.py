@@ -297,7 +297,7 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 _const("Forward dynamics qdd and its derivatives, n x n row-major: dqdd_dq = "
                        "-H^-1 dtau/dq, dqdd_dqd = -H^-1 dtau/dqd, dqdd_dtau = H^-1, all from one "
                        f"LDL^T factorisation of H; {FRICTION_DERIVATIVE}"),
-                _forward_dynamics_derivatives, "derivative", symbol="dFD",
+                _forward_dynamics_derivatives, "forward_derivative", symbol="dFD",
                 reference=_derivatives_reference("forward_dynamics_derivatives")),
 )
 

@@ -15,7 +15,9 @@ function. It fails when an object
 * has writable static data (.data, .bss or COMMON), or code that addresses any,
 * has a function whose stack is not static (a VLA or alloca), or
 * misses the size targets (n <= 7: forward_dynamics + rk4_step .text <= 8 KiB, the
-  rk4_step -> forward_dynamics stack <= 512 B); ``--no-targets`` reports without enforcing.
+  rk4_step -> forward_dynamics stack <= 512 B, rk4_step_linearized +
+  forward_dynamics_derivatives .text <= 24 KiB); ``--no-targets`` reports without enforcing.
+  The linearised step's stack is reported against its 2 KiB target, not enforced.
 
 ``test`` also generates each model's <prefix>_selftest.c (generator.selftest, references by
 Pinocchio), links every model given into one image for QEMU's mps2-an386 (Cortex-M4 with
@@ -56,6 +58,13 @@ TARGET_MAX_LINKS = 7
 TARGET_TEXT = 8 * 1024          # forward_dynamics + rk4_step .text, bytes
 TARGET_STACK = 512              # rk4_step -> forward_dynamics call chain (-fstack-usage), bytes
 TARGET_FUNCTIONS = ("forward_dynamics", "rk4_step")
+# The derivatives issue's targets, n <= 7 in single precision: rk4_step_linearized with the
+# forward_dynamics_derivatives it calls. The .text one is enforced; the stack one is reported:
+# K = dk/d(q, qd, tau) and the stage's three n x n derivatives are 9 n^2 floats (1.7 KiB at
+# n = 7) before any callee frame, so the 2 KiB asked for does not fit this scheme.
+DERIVATIVE_TARGET_TEXT = 24 * 1024
+DERIVATIVE_TARGET_STACK = 2 * 1024
+DERIVATIVE_FUNCTIONS = ("forward_dynamics_derivatives", "rk4_step_linearized")
 
 # What an object of the firmware set may leave undefined: libm's single-precision functions.
 LIBM_FLOAT = frozenset("""
@@ -346,7 +355,24 @@ class ModelBuild:
             if chain > TARGET_STACK:
                 problems.append(f"{self.model.name} -{opt}: rk4_step -> forward_dynamics uses "
                                 f"{chain} B of stack, above the {TARGET_STACK} B target")
+            text = sum(self.function(opt, f).text for f in DERIVATIVE_FUNCTIONS)
+            if text > DERIVATIVE_TARGET_TEXT:
+                problems.append(f"{self.model.name} -{opt}: rk4_step_linearized + forward_dynamics_derivatives "
+                                f".text is {text} B, above the {DERIVATIVE_TARGET_TEXT} B target")
         return problems
+
+    def derivative_targets(self) -> list[str]:
+        """The linearised RK4 step's .text and stack against the derivatives' targets (n <= 7)."""
+        lines = []
+        for opt, report in self.reports.items():
+            text = sum(self.function(opt, f).text for f in DERIVATIVE_FUNCTIONS)
+            chain = report.chain(f"{self.model.name}_rk4_step_linearized")
+            verdict = lambda value, limit: "met" if value <= limit else "not met"
+            lines.append(f"{self.model.name} -{opt}: rk4_step_linearized + forward_dynamics_derivatives "
+                         f".text {text} B (target <= {DERIVATIVE_TARGET_TEXT}: {verdict(text, DERIVATIVE_TARGET_TEXT)}), "
+                         f"stack chain {chain} B (target <= {DERIVATIVE_TARGET_STACK}: "
+                         f"{verdict(chain, DERIVATIVE_TARGET_STACK)})")
+        return lines
 
 
 def compile_object(source: Path, obj: Path, opt: str, include_dirs=(), extra_flags=(),
@@ -400,6 +426,10 @@ def format_table(build: ModelBuild) -> str:
                 + [str(sum(r.functions[prefix + f].text for f in TARGET_FUNCTIONS)) for r in pair]
                 + [str(sum(pair[0].functions[prefix + f].rodata for f in TARGET_FUNCTIONS)), "0"]
                 + [f"{r.chain(prefix + 'rk4_step')} (chain)" for r in pair])
+    rows.append(["forward_dynamics_derivatives + rk4_step_linearized"]
+                + [str(sum(r.functions[prefix + f].text for f in DERIVATIVE_FUNCTIONS)) for r in pair]
+                + [str(sum(pair[0].functions[prefix + f].rodata for f in DERIVATIVE_FUNCTIONS)), "0"]
+                + [f"{r.chain(prefix + 'rk4_step_linearized')} (chain)" for r in pair])
     rows.append(["all functions"] + [str(sum(f.text for f in r.functions.values())) for r in pair]
                 + [str(sum(f.rodata for f in pair[0].functions.values())), "0"]
                 + [str(max(f.stack for f in r.functions.values())) + " (max)" for r in pair])
@@ -409,7 +439,8 @@ def format_table(build: ModelBuild) -> str:
     sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
     title = (f"{build.model.name} ({build.model.n} links, float, Cortex-M4F, arm-none-eabi-gcc): "
              "bytes; stack = own frame (-fstack-usage, static), chain = rk4_step -> "
-             "forward_dynamics without libm and the torque callback")
+             "forward_dynamics (rk4_step_linearized -> forward_dynamics_derivatives) without libm "
+             "and the torque callback")
     return "\n".join([title, line(head), sep] + [line(r) for r in rows])
 
 
@@ -529,6 +560,8 @@ def cmd_build(args) -> int:
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
         if not args.no_targets:
             failures += build.target_problems()
+        if model.n <= TARGET_MAX_LINKS:
+            print("\n".join(build.derivative_targets()))
         print()
     if failures:
         for f in failures:

@@ -65,4 +65,5 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "energy": s_c,
         "length": reach_scale(model, q),
         "derivative": 0.0,     # each derivative matrix against its own largest entry
+        "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
     }

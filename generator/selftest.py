@@ -124,7 +124,9 @@ class _Reference:
         """{output name: (values, scale)} for one registry function at state s."""
         values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs))
         natural = self.scales(s)[api.scale]
-        return {name: (np.asarray(v, dtype=float), max(natural, float(np.max(np.abs(v))) if np.size(v) else 0.0))
+        # what comes through H^-1 carries rounding amplified by its conditioning
+        grow = float(np.linalg.cond(self.engine.mass_matrix(s.q))) if api.scale == "forward_derivative" else 1.0
+        return {name: (np.asarray(v, dtype=float), max(natural, grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
                 for name, v in values.items()}
 
     def rk4_step(self, s, h):

@@ -61,17 +61,27 @@ def test_planar7_float_firmware_set_meets_contract_and_targets(tmp_path):
         for f in report.functions.values():
             assert f.name.startswith("planar7_")
             assert f.data == f.bss == 0 and f.stack_kind == "static"
-            assert f.stack <= fw.TARGET_STACK, (opt, f.name, f.stack)
-        # the only static data: rk4_step's two static const RK4 tables
+            if f.name.removeprefix("planar7_") not in fw.DERIVATIVE_FUNCTIONS:
+                assert f.stack <= fw.TARGET_STACK, (opt, f.name, f.stack)
+        # the only static data: the two RK4 steps' static const tables
         assert {f.name: f.rodata for f in report.functions.values() if f.rodata} == {
-            "planar7_rk4_step": 32}
+            "planar7_rk4_step": 32, "planar7_rk4_step_linearized": 32}
         pair = sum(build.function(opt, f).text for f in fw.TARGET_FUNCTIONS)
         assert pair <= fw.TARGET_TEXT, (opt, pair)
         assert report.chain("planar7_rk4_step") == (build.function(opt, "rk4_step").stack
                                                     + build.function(opt, "forward_dynamics").stack)
+        # the linearised step: within its .text target; its stack is its own frame (the 9 n^2
+        # floats of K and the stage's derivatives, and a little more) plus the derivatives'
+        linearized = sum(build.function(opt, f).text for f in fw.DERIVATIVE_FUNCTIONS)
+        assert linearized <= fw.DERIVATIVE_TARGET_TEXT, (opt, linearized)
+        own = build.function(opt, "rk4_step_linearized").stack
+        assert 9 * 49 * 4 <= own <= 9 * 49 * 4 + 512, (opt, own)
+        assert report.chain("planar7_rk4_step_linearized") == own + build.function(opt, "forward_dynamics_derivatives").stack
     assert build.target_problems() == []
     table = fw.format_table(build)
     assert "forward_dynamics + rk4_step" in table and "-Os" in table
+    assert "forward_dynamics_derivatives + rk4_step_linearized" in table
+    assert all("stack chain" in line for line in build.derivative_targets())
 
 
 def _compile_snippet(tmp_path, name, code, extra=()):
@@ -219,7 +229,7 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # every output is far inside its bound: the tolerance is not what makes it pass
         assert worst < 0.1, worst
         assert selftest.skipped == ()
-        assert selftest.checks_per_state == 12 and selftest.states == 4
+        assert selftest.checks_per_state == 14 and selftest.states == 4
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
