@@ -1544,8 +1544,6 @@ int planar7_inverse_dynamics_derivatives(const planar7_real q[7], const planar7_
 
 int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7], planar7_real dqdd_dq[49], planar7_real dqdd_dqd[49], planar7_real dqdd_dtau[49])
 {
-    planar7_real H[49];
-    planar7_real rhs[7];
     planar7_real bound[7];
     planar7_real Dinv[7];
     int i;
@@ -1705,41 +1703,41 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
     const planar7_real t1686 = 9.094947017729282e-13*t932;
     const planar7_real t1687 = 9.094947017729282e-13*t925;
     const planar7_real t1688 = 9.094947017729282e-13*t920;
-    H[0] = t953;
-    H[7] = t1128;
-    H[8] = t946;
-    H[14] = t1148;
-    H[15] = t1137;
-    H[16] = t939;
-    H[21] = t1179;
-    H[22] = t1168;
-    H[23] = t1157;
-    H[24] = t932;
-    H[28] = t1221;
-    H[29] = t1210;
-    H[30] = t1199;
-    H[31] = t1188;
-    H[32] = t925;
-    H[35] = t1274;
-    H[36] = t1263;
-    H[37] = t1252;
-    H[38] = t1241;
-    H[39] = t1230;
-    H[40] = t920;
-    H[42] = t1337;
-    H[43] = t1326;
-    H[44] = t1315;
-    H[45] = t1304;
-    H[46] = t1293;
-    H[47] = t1282;
-    H[48] = 0.6666666666666666;
-    rhs[0] = t1676;
-    rhs[1] = t1677;
-    rhs[2] = t1678;
-    rhs[3] = t1679;
-    rhs[4] = t1680;
-    rhs[5] = t1681;
-    rhs[6] = t1682;
+    dqdd_dtau[0] = t953;
+    dqdd_dtau[7] = t1128;
+    dqdd_dtau[8] = t946;
+    dqdd_dtau[14] = t1148;
+    dqdd_dtau[15] = t1137;
+    dqdd_dtau[16] = t939;
+    dqdd_dtau[21] = t1179;
+    dqdd_dtau[22] = t1168;
+    dqdd_dtau[23] = t1157;
+    dqdd_dtau[24] = t932;
+    dqdd_dtau[28] = t1221;
+    dqdd_dtau[29] = t1210;
+    dqdd_dtau[30] = t1199;
+    dqdd_dtau[31] = t1188;
+    dqdd_dtau[32] = t925;
+    dqdd_dtau[35] = t1274;
+    dqdd_dtau[36] = t1263;
+    dqdd_dtau[37] = t1252;
+    dqdd_dtau[38] = t1241;
+    dqdd_dtau[39] = t1230;
+    dqdd_dtau[40] = t920;
+    dqdd_dtau[42] = t1337;
+    dqdd_dtau[43] = t1326;
+    dqdd_dtau[44] = t1315;
+    dqdd_dtau[45] = t1304;
+    dqdd_dtau[46] = t1293;
+    dqdd_dtau[47] = t1282;
+    dqdd_dtau[48] = 0.6666666666666666;
+    qdd[0] = t1676;
+    qdd[1] = t1677;
+    qdd[2] = t1678;
+    qdd[3] = t1679;
+    qdd[4] = t1680;
+    qdd[5] = t1681;
+    qdd[6] = t1682;
     bound[0] = t1683;
     bound[1] = t1684;
     bound[2] = t1685;
@@ -1748,8 +1746,10 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
     bound[5] = t1688;
     bound[6] = 6.063298011819521e-13;
     {
-        /* H = L D L^T in place (L below the diagonal, D on it, 1/D in Dinv), each pivot checked
-         * against its bound as in forward_dynamics; then qdd = H^-1 rhs */
+        /* H (left in dqdd_dtau, lower triangle) = L D L^T in place, L below the diagonal and
+         * 1/D in Dinv, each pivot checked against its bound as in forward_dynamics; then
+         * qdd = H^-1 (the torque the statements left in qdd) by substitution in place */
+        planar7_real *const H = dqdd_dtau;
         planar7_real w[PLANAR7_NDOF];
         int i, j, k;
         for (j = 0; j < PLANAR7_NDOF; ++j) {
@@ -1771,19 +1771,16 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
                 H[i * PLANAR7_NDOF + j] = acc * Dinv[j];
             }
         }
-        for (i = 0; i < PLANAR7_NDOF; ++i) {
-            planar7_real acc = rhs[i];
+        for (i = 1; i < PLANAR7_NDOF; ++i) {
             for (k = 0; k < i; ++k) {
-                acc -= H[i * PLANAR7_NDOF + k] * w[k];
+                qdd[i] -= H[i * PLANAR7_NDOF + k] * qdd[k];
             }
-            w[i] = acc;
         }
         for (i = PLANAR7_NDOF - 1; i >= 0; --i) {
-            planar7_real acc = w[i] * Dinv[i];
+            qdd[i] *= Dinv[i];
             for (k = i + 1; k < PLANAR7_NDOF; ++k) {
-                acc -= H[k * PLANAR7_NDOF + i] * qdd[k];
+                qdd[i] -= H[k * PLANAR7_NDOF + i] * qdd[k];
             }
-            qdd[i] = acc;
         }
     }
     const planar7_real t75 = qdd[0] + qdd[1];
@@ -2171,66 +2168,96 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
     dqdd_dqd[47] = t1290;
     dqdd_dqd[48] = t1124;
     {
-        /* From the factors forward_dynamics_solve left in H: dqdd/dq = -H^-1 dtau/dq and
+        /* From the factors forward_dynamics_solve left in dqdd_dtau: dqdd/dq = -H^-1 dtau/dq and
          * dqdd/dqd = -H^-1 dtau/dqd by substitution in place, a row at a time (the statements
          * above left dtau/dq and dtau/dqd in dqdd_dq and dqdd_dqd; rows, so that the inner
-         * loops are independent multiply-adds, not one chain of sums), then L inverted in place
-         * and H^-1 = L^-T D^-1 L^-1 into dqdd_dtau, each entry of its upper triangle once. */
+         * loops are independent multiply-adds, not one chain of sums); then L inverted in place
+         * and H^-1 = L^-T D^-1 L^-1, each entry of the upper triangle once (L^-1 is below it),
+         * mirrored at the end. */
         planar7_real *const X[2] = { dqdd_dq, dqdd_dqd };
+        planar7_real *const L = dqdd_dtau;
         planar7_real w[PLANAR7_NDOF];
         int i, j, k, m;
         for (m = 0; m < 2; ++m) {
             planar7_real *const Y = X[m];
             for (i = 1; i < PLANAR7_NDOF; ++i) {          /* L Y = dtau */
-                for (j = 0; j < PLANAR7_NDOF; ++j) {
-                    w[j] = Y[i * PLANAR7_NDOF + j];
-                }
+                w[0] = Y[i * PLANAR7_NDOF + 0];
+                w[1] = Y[i * PLANAR7_NDOF + 1];
+                w[2] = Y[i * PLANAR7_NDOF + 2];
+                w[3] = Y[i * PLANAR7_NDOF + 3];
+                w[4] = Y[i * PLANAR7_NDOF + 4];
+                w[5] = Y[i * PLANAR7_NDOF + 5];
+                w[6] = Y[i * PLANAR7_NDOF + 6];
                 for (k = 0; k < i; ++k) {
-                    const planar7_real l = H[i * PLANAR7_NDOF + k];
-                    for (j = 0; j < PLANAR7_NDOF; ++j) {
-                        w[j] -= l * Y[k * PLANAR7_NDOF + j];
-                    }
+                    const planar7_real l = L[i * PLANAR7_NDOF + k];
+                    w[0] -= l * Y[k * PLANAR7_NDOF + 0];
+                    w[1] -= l * Y[k * PLANAR7_NDOF + 1];
+                    w[2] -= l * Y[k * PLANAR7_NDOF + 2];
+                    w[3] -= l * Y[k * PLANAR7_NDOF + 3];
+                    w[4] -= l * Y[k * PLANAR7_NDOF + 4];
+                    w[5] -= l * Y[k * PLANAR7_NDOF + 5];
+                    w[6] -= l * Y[k * PLANAR7_NDOF + 6];
                 }
-                for (j = 0; j < PLANAR7_NDOF; ++j) {
-                    Y[i * PLANAR7_NDOF + j] = w[j];
-                }
+                Y[i * PLANAR7_NDOF + 0] = w[0];
+                Y[i * PLANAR7_NDOF + 1] = w[1];
+                Y[i * PLANAR7_NDOF + 2] = w[2];
+                Y[i * PLANAR7_NDOF + 3] = w[3];
+                Y[i * PLANAR7_NDOF + 4] = w[4];
+                Y[i * PLANAR7_NDOF + 5] = w[5];
+                Y[i * PLANAR7_NDOF + 6] = w[6];
             }
             for (i = PLANAR7_NDOF - 1; i >= 0; --i) {     /* L^T X = -D^-1 Y */
-                for (j = 0; j < PLANAR7_NDOF; ++j) {
-                    w[j] = -Dinv[i] * Y[i * PLANAR7_NDOF + j];
-                }
+                w[0] = -Dinv[i] * Y[i * PLANAR7_NDOF + 0];
+                w[1] = -Dinv[i] * Y[i * PLANAR7_NDOF + 1];
+                w[2] = -Dinv[i] * Y[i * PLANAR7_NDOF + 2];
+                w[3] = -Dinv[i] * Y[i * PLANAR7_NDOF + 3];
+                w[4] = -Dinv[i] * Y[i * PLANAR7_NDOF + 4];
+                w[5] = -Dinv[i] * Y[i * PLANAR7_NDOF + 5];
+                w[6] = -Dinv[i] * Y[i * PLANAR7_NDOF + 6];
                 for (k = i + 1; k < PLANAR7_NDOF; ++k) {
-                    const planar7_real l = H[k * PLANAR7_NDOF + i];
-                    for (j = 0; j < PLANAR7_NDOF; ++j) {
-                        w[j] -= l * Y[k * PLANAR7_NDOF + j];
-                    }
+                    const planar7_real l = L[k * PLANAR7_NDOF + i];
+                    w[0] -= l * Y[k * PLANAR7_NDOF + 0];
+                    w[1] -= l * Y[k * PLANAR7_NDOF + 1];
+                    w[2] -= l * Y[k * PLANAR7_NDOF + 2];
+                    w[3] -= l * Y[k * PLANAR7_NDOF + 3];
+                    w[4] -= l * Y[k * PLANAR7_NDOF + 4];
+                    w[5] -= l * Y[k * PLANAR7_NDOF + 5];
+                    w[6] -= l * Y[k * PLANAR7_NDOF + 6];
                 }
-                for (j = 0; j < PLANAR7_NDOF; ++j) {
-                    Y[i * PLANAR7_NDOF + j] = w[j];
-                }
+                Y[i * PLANAR7_NDOF + 0] = w[0];
+                Y[i * PLANAR7_NDOF + 1] = w[1];
+                Y[i * PLANAR7_NDOF + 2] = w[2];
+                Y[i * PLANAR7_NDOF + 3] = w[3];
+                Y[i * PLANAR7_NDOF + 4] = w[4];
+                Y[i * PLANAR7_NDOF + 5] = w[5];
+                Y[i * PLANAR7_NDOF + 6] = w[6];
             }
         }
         for (j = 0; j < PLANAR7_NDOF; ++j) {
             for (i = j + 1; i < PLANAR7_NDOF; ++i) {
-                planar7_real acc = H[i * PLANAR7_NDOF + j];
+                planar7_real acc = L[i * PLANAR7_NDOF + j];
                 for (k = j + 1; k < i; ++k) {
-                    acc += H[i * PLANAR7_NDOF + k] * H[k * PLANAR7_NDOF + j];
+                    acc += L[i * PLANAR7_NDOF + k] * L[k * PLANAR7_NDOF + j];
                 }
-                H[i * PLANAR7_NDOF + j] = -acc;
+                L[i * PLANAR7_NDOF + j] = -acc;
             }
         }
         for (i = 0; i < PLANAR7_NDOF; ++i) {
             w[i] = Dinv[i];
             for (k = i + 1; k < PLANAR7_NDOF; ++k) {
-                w[k] = Dinv[k] * H[k * PLANAR7_NDOF + i];
+                w[k] = Dinv[k] * L[k * PLANAR7_NDOF + i];
             }
             for (j = i; j < PLANAR7_NDOF; ++j) {
                 planar7_real acc = w[j];
                 for (k = j + 1; k < PLANAR7_NDOF; ++k) {
-                    acc += w[k] * H[k * PLANAR7_NDOF + j];
+                    acc += w[k] * L[k * PLANAR7_NDOF + j];
                 }
-                dqdd_dtau[i * PLANAR7_NDOF + j] = acc;
-                dqdd_dtau[j * PLANAR7_NDOF + i] = acc;
+                L[i * PLANAR7_NDOF + j] = acc;
+            }
+        }
+        for (i = 1; i < PLANAR7_NDOF; ++i) {
+            for (j = 0; j < i; ++j) {
+                L[i * PLANAR7_NDOF + j] = L[j * PLANAR7_NDOF + i];
             }
         }
     }
@@ -2318,9 +2345,6 @@ int planar7_rk4_step_linearized(planar7_real t, planar7_real h, const planar7_re
     planar7_real acc[7];
     int s, i, j, c;
     (void)t;      /* tau is held over the step (zero-order hold): the map does not depend on t */
-    for (i = 0; i < 294; ++i) {
-        K[i] = 0.0;
-    }
     for (s = 0; s < 4; ++s) {
         const planar7_real a = offset[s] * h, wh = weight[s] * h / 6.0;
         int status;
@@ -2341,19 +2365,28 @@ int planar7_rk4_step_linearized(planar7_real t, planar7_real h, const planar7_re
             const planar7_real *F = c < 7 ? Fq + c : c < 14 ? Fqd + (c - 7) : Ftau + (c - 14);
             planar7_real *out = c < 14 ? A + c : B + (c - 14);
             const int stride = c < 14 ? 14 : 7;
-            for (i = 0; i < PLANAR7_NDOF; ++i) {
-                acc[i] = 0.0;
-            }
+            acc[0] = 0.0;
+            acc[1] = 0.0;
+            acc[2] = 0.0;
+            acc[3] = 0.0;
+            acc[4] = 0.0;
+            acc[5] = 0.0;
+            acc[6] = 0.0;
             /* (Fq, Fqd) times this column of K, one column of (Fq, Fqd) at a time, so that the n
              * sums are independent (a dot product per row would wait on each addition) */
             for (j = 0; s > 0 && j < PLANAR7_NDOF; ++j) {
                 const planar7_real top = K[j * 21 + c], bottom = K[(PLANAR7_NDOF + j) * 21 + c];
-                for (i = 0; i < PLANAR7_NDOF; ++i) {
-                    acc[i] += Fq[i * PLANAR7_NDOF + j] * top + Fqd[i * PLANAR7_NDOF + j] * bottom;
-                }
+                acc[0] += Fq[0 * PLANAR7_NDOF + j] * top + Fqd[0 * PLANAR7_NDOF + j] * bottom;
+                acc[1] += Fq[1 * PLANAR7_NDOF + j] * top + Fqd[1 * PLANAR7_NDOF + j] * bottom;
+                acc[2] += Fq[2 * PLANAR7_NDOF + j] * top + Fqd[2 * PLANAR7_NDOF + j] * bottom;
+                acc[3] += Fq[3 * PLANAR7_NDOF + j] * top + Fqd[3 * PLANAR7_NDOF + j] * bottom;
+                acc[4] += Fq[4 * PLANAR7_NDOF + j] * top + Fqd[4 * PLANAR7_NDOF + j] * bottom;
+                acc[5] += Fq[5 * PLANAR7_NDOF + j] * top + Fqd[5 * PLANAR7_NDOF + j] * bottom;
+                acc[6] += Fq[6 * PLANAR7_NDOF + j] * top + Fqd[6 * PLANAR7_NDOF + j] * bottom;
             }
             for (i = 0; i < PLANAR7_NDOF; ++i) {
-                K[i * 21 + c] = (c == PLANAR7_NDOF + i ? 1.0 : 0.0) + a * K[(PLANAR7_NDOF + i) * 21 + c];
+                const planar7_real bottom = s > 0 ? K[(PLANAR7_NDOF + i) * 21 + c] : 0.0;
+                K[i * 21 + c] = (c == PLANAR7_NDOF + i ? 1.0 : 0.0) + a * bottom;
                 K[(PLANAR7_NDOF + i) * 21 + c] = F[i * PLANAR7_NDOF] + a * acc[i];
             }
             for (i = 0; i < 14; ++i) {
