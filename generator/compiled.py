@@ -1,19 +1,29 @@
-"""Load generated C as a shared library and call it from Python (tests, compare, bench).
+"""Load generated C as a shared library and call it from Python (the Python API, tests,
+compare, bench).
 
 CompiledArm has the same methods as the reference engines in generator.engines, so the
-generated code and each engine can be compared call for call.
+generated code and each engine can be compared call for call; every method also takes
+batches of states, evaluated by the host-only shim <name>_batch.c (generator/batch.py) in
+one C call. generator.python_api is the documented front door to this module.
 """
 from __future__ import annotations
 
 import ctypes
+import hashlib
+import json
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .batch import render_batch
 from .build import compile_c
-from .model import RobotModel
+from .c_functions import Argument
+from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
-from .render import default_params, generate
+from .render import default_params, generate, write_files
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -21,31 +31,96 @@ TORQUE_FN = {prec: ctypes.CFUNCTYPE(None, c, ctypes.POINTER(c), ctypes.POINTER(c
                                     ctypes.c_void_p, ctypes.POINTER(c))
              for prec, (c, _) in _CTYPES.items()}
 
+STATUS_NAMES = {STATUS_OK: "OK", STATUS_NOT_FINITE: "NOT_FINITE",
+                STATUS_NOT_POSITIVE_DEFINITE: "NOT_POSITIVE_DEFINITE"}
+
+# The batch shim counts states in a C int.
+MAX_BATCH = 2**31 - 1
+
 
 class StatusError(RuntimeError):
-    """A status-returning generated function did not return <PREFIX>_OK."""
+    """A status-returning generated function did not return <PREFIX>_OK.
 
-    def __init__(self, function: str, status: int):
-        super().__init__(f"{function} failed with status {status}")
-        self.function, self.status = function, status
+    `status` is the code (an int), or for a batch the per-state codes (an int array of the
+    batch's shape); `failed` is then the mask of failed states (status != OK) and
+    `outputs` the batch's outputs, NaN where a state failed."""
+
+    def __init__(self, function: str, status, outputs=None):
+        self.function, self.status, self.outputs = function, status, outputs
+        if np.ndim(status) == 0:
+            self.failed = status != STATUS_OK
+            message = f"{function} failed with status {status} ({STATUS_NAMES.get(int(status), '?')})"
+        else:
+            self.failed = np.asarray(status) != STATUS_OK
+            first = np.unravel_index(int(np.argmax(self.failed)), np.shape(status))
+            code = int(np.asarray(status)[first])
+            message = (f"{function} failed at {int(self.failed.sum())} of {self.failed.size} states "
+                       f"(first at index {first if len(first) > 1 else first[0]}: status {code}, "
+                       f"{STATUS_NAMES.get(code, '?')})")
+        super().__init__(message)
 
 
 # The historical name: forward dynamics is the status function most callers meet.
 ForwardDynamicsError = StatusError
 
 
+@dataclass(frozen=True)
+class Signature:
+    """What the wrapper needs of a generated function: a CFunction, or one read back from
+    the manifest that compile_model writes next to the library."""
+    name: str
+    returns: str
+    args: tuple[Argument, ...]
+    summary: str
+
+    @classmethod
+    def of(cls, f) -> "Signature":
+        return cls(f.name, f.returns, tuple(f.args), f.summary)
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "returns": self.returns, "summary": self.summary,
+                "args": [{"name": a.name, "length": a.length, "const": a.const,
+                          "is_params": a.is_params, "shape": list(a.shape)} for a in self.args]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Signature":
+        args = tuple(Argument(a["name"], a["length"], a["const"], a["is_params"], tuple(a["shape"]))
+                     for a in d["args"])
+        return cls(d["name"], d["returns"], args, d["summary"])
+
+
+def _docstring(f: Signature, n: int) -> str:
+    inputs = [a.name for a in f.args if a.const and not a.is_params]
+    outputs = [(a.name, a.shape) for a in f.args if not a.const]
+    if f.returns == "real":
+        outputs = [("value", ())]
+    shown = ", ".join(f"{name} {shape}" for name, shape in outputs)
+    text = (f"{f.name}({', '.join(inputs)}) -> {shown}\n\n{f.summary}\n\n"
+            f"Each input is a vector of {n}, or a batch (..., {n}) of them (leading shapes "
+            f"broadcast); a batch gives outputs of shape (...) + the shapes above, evaluated in "
+            f"one C call.")
+    if f.returns == "int":
+        text += (f" Raises StatusError unless every state returns OK; {f.name}_status(...) "
+                 f"returns the outputs and the status (per state for a batch) instead.")
+    return text
+
+
 class CompiledArm:
     """The generated library of `model`, one Python method per generated function (the
     registry's, generator/api.py): inputs are vectors of n, outputs come back as float64
     arrays of the registry's shapes (a tuple when there are several, a float for a scalar
-    result). A status-returning function `f` raises StatusError unless it returns OK;
-    `f_status` returns its outputs and the status instead. With params="runtime",
-    set_parameters() swaps in another robot of the same link count without regenerating."""
+    result). Inputs of shape (..., n) are a batch: the outputs get the batch's leading
+    shape, and the whole batch is one call of <prefix>_<f>_batch. A status-returning
+    function `f` raises StatusError unless it returns OK; `f_status` returns its outputs
+    and the status instead (for a batch, the per-state status array, with NaN outputs
+    where a state failed). With params="runtime", set_parameters() swaps in another robot
+    of the same link count without regenerating."""
 
     def __init__(self, model: RobotModel, library: str | Path, functions,
                  options: GenerationOptions = GenerationOptions()):
         self.model, self.n, self.options = model, model.n, options
         self.precision = options.precision
+        self.library = Path(library)
         self._c, self._np = _CTYPES[self.precision]
         self.lib = ctypes.CDLL(str(library))
         p = model.name
@@ -54,43 +129,77 @@ class CompiledArm:
             fields = [(name, self._c * len(values)) for name, values in default_params(model)]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
             self.set_parameters(model)
-        for f in functions:
-            self._bind(f, getattr(self.lib, f"{p}_{f.name}"))
+        self.signatures = tuple(Signature.of(f) for f in functions)
+        # the C entry points each method calls, by function name (per state, and batch)
+        self._single, self._batch = {}, {}
+        for f in self.signatures:
+            self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"))
         self._rk4 = self.lib[f"{p}_rk4_step"]
         self._rk4.restype = ctypes.c_int
         self._rk4.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
             self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[self.precision], ctypes.c_void_p]
 
-    def _bind(self, f, c_function):
+    @property
+    def functions(self) -> tuple[str, ...]:
+        """The generated functions' names, each a method of this object."""
+        return tuple(f.name for f in self.signatures)
+
+    def _bind(self, f: Signature, c_function, c_batch):
         c_function.restype = {"int": ctypes.c_int, "real": self._c, "void": None}[f.returns]
+        c_batch.restype = ctypes.c_int if f.returns == "int" else None
+        self._single[f.name], self._batch[f.name] = c_function, c_batch
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
+        ptr = lambda x: x.ctypes.data_as(ctypes.c_void_p)
 
         def call(*values):
+            """(arrays, result): result is the C return value, per state for a batch."""
             if len(values) != len(inputs):
                 raise TypeError(f"{f.name} takes {', '.join(a.name for a in inputs)}")
-            ins = [self._in(v) for v in values]
-            outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
-            result = c_function(*self._leading(), *(x.ctypes.data_as(ctypes.c_void_p) for x in ins),
-                                *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
-            arrays = tuple(o.astype(np.float64).reshape(a.shape) for o, a in zip(outs, outputs))
+            ins = [self._state_array(v, a.name) for v, a in zip(values, inputs)]
+            batch = np.broadcast_shapes(*(x.shape[:-1] for x in ins))
+            if batch == ():
+                outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
+                result = self._single[f.name](*self._leading(), *map(ptr, ins), *map(ptr, outs))
+                return tuple(o.astype(np.float64).reshape(a.shape) for o, a in zip(outs, outputs)), result
+            count = math.prod(batch)
+            if count > MAX_BATCH:
+                raise ValueError(f"a batch holds at most {MAX_BATCH} states, got {count}")
+            ins = [np.ascontiguousarray(np.broadcast_to(x, (*batch, self.n))) for x in ins]
+            outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
+            extra = {"int": np.zeros(count, dtype=np.intc), "real": np.zeros(count, dtype=self._np)}
+            result = extra.get(f.returns)
+            self._batch[f.name](*self._leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
+                                *([ptr(result)] if result is not None else []))
+            arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
+            if f.returns == "int":
+                failed = (result != STATUS_OK).reshape(batch)
+                for a in arrays:
+                    a[failed] = np.nan      # a failed state leaves its outputs unwritten
+                result = result.astype(int).reshape(batch)
+            elif f.returns == "real":
+                result = result.astype(np.float64).reshape(batch)
             return arrays, result
 
         def method(*values):
             arrays, result = call(*values)
-            if f.returns == "int" and result != 0:
-                raise StatusError(f.name, result)
+            if f.returns == "int" and np.any(result != STATUS_OK):
+                raise StatusError(f.name, result, arrays[0] if len(arrays) == 1 else arrays)
             if f.returns == "real":
-                return float(result)
+                return result if np.ndim(result) else float(result)
             return arrays[0] if len(arrays) == 1 else arrays
 
         def with_status(*values):
             arrays, result = call(*values)
             return (*arrays, result)
 
-        method.__name__, method.__doc__ = f.name, f.summary
+        method.__name__, method.__doc__ = f.name, _docstring(f, self.n)
         setattr(self, f.name, method)
         if f.returns == "int":
+            with_status.__name__ = f"{f.name}_status"
+            with_status.__doc__ = (f"{f.name}_status({', '.join(a.name for a in inputs)}) -> "
+                                   f"(*outputs, status): as {f.name}, but returns the status "
+                                   f"(an int, or per state for a batch) instead of raising.")
             setattr(self, f"{f.name}_status", with_status)
 
     def set_parameters(self, model: RobotModel):
@@ -105,6 +214,13 @@ class CompiledArm:
 
     def _leading(self):
         return [ctypes.byref(self._params)] if self._params is not None else []
+
+    def _state_array(self, x, what: str = "state"):
+        x = np.asarray(x, dtype=self._np)
+        if x.ndim == 0 or x.shape[-1] != self.n:
+            raise ValueError(f"{what} must be a vector of {self.n} or a batch (..., {self.n}), "
+                             f"got shape {x.shape}")
+        return np.ascontiguousarray(x)
 
     def _in(self, x):
         x = np.ascontiguousarray(x, dtype=self._np)
@@ -141,6 +257,10 @@ class CompiledArm:
         return t, np.array(qs, dtype=float), np.array(qds, dtype=float)
 
 
+def manifest_name(prefix: str) -> str:
+    return f"{prefix}_python.json"
+
+
 def compile_model(model: RobotModel, build_dir: str | Path,
                   options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
     """Generate, compile with warnings as errors into build_dir, and load."""
@@ -151,8 +271,47 @@ def compile_model(model: RobotModel, build_dir: str | Path,
 
 
 def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> CompiledArm:
-    """Compile the written files of `generated` into a shared library in build_dir and load it."""
-    name = generated.model.name
+    """Compile the written files of `generated` and its batch shim into a shared library in
+    build_dir, record it in <name>_python.json (for load_manifest) and load it."""
+    name, build_dir = generated.model.name, Path(build_dir)
     source = next(p for p in paths if p.name == f"{name}.c")
-    library = compile_c([source], Path(build_dir) / f"lib{name}.so", shared=True, extra_flags=extra_flags)
+    batch = write_files(render_batch(generated), source.parent)
+    library = compile_c([source, *batch], build_dir / f"lib{name}.so", shared=True,
+                        extra_flags=extra_flags)
+    manifest = {
+        "model": generated.model.to_dict(), "options": generated.options.stamp(),
+        "library": library.name, "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest(),
+        "functions": [Signature.of(f).to_dict() for f in generated.functions],
+    }
+    write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
     return CompiledArm(generated.model, library, generated.functions, generated.options)
+
+
+class ManifestError(ValueError):
+    """A build directory that load_manifest cannot use; the message says why."""
+
+
+def load_manifest(path: str | Path) -> CompiledArm:
+    """Load a library that compile_model built, from its manifest (or the directory holding
+    exactly one), without deriving or compiling anything."""
+    path = Path(path)
+    if path.is_dir():
+        found = sorted(path.glob(manifest_name("*")))
+        if len(found) != 1:
+            raise ManifestError(f"{str(path)!r} holds {len(found)} compiled models "
+                                f"(*_python.json); name one of them" if found else
+                                f"{str(path)!r} holds no compiled model (no *_python.json)")
+        path = found[0]
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+        model = model_from_dict(manifest["model"], source=str(path))
+        options = GenerationOptions(**manifest["options"])
+        functions = [Signature.from_dict(d) for d in manifest["functions"]]
+        library = path.parent / manifest["library"]
+        digest = hashlib.sha256(library.read_bytes()).hexdigest()
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ManifestError(f"cannot load the compiled model {str(path)!r}: {exc}") from None
+    if digest != manifest["library_sha256"]:
+        raise ManifestError(f"{str(library)!r} is not the library {path.name} describes "
+                            "(it was rebuilt or changed since); compile the model again")
+    return CompiledArm(model, library, functions, options)

@@ -1,0 +1,70 @@
+"""The Python API: compile a model's generated C and call it on numpy arrays.
+
+    import numpy as np
+    import generator
+
+    arm = generator.compile(3)                    # the paper's 3-link arm (or a RobotModel, or a TOML path)
+    H = arm.mass_matrix(np.zeros(3))              # (3, 3)
+    q = np.random.default_rng(0).uniform(-3, 3, (1000, 3))
+    qdd = arm.forward_dynamics(q, np.zeros_like(q), np.zeros_like(q))   # (1000, 3), one C call
+
+Every function of the generated C API (generator/api.py's registry) is a method of the
+returned CompiledArm, named as in C without the prefix. Inputs are vectors of n or batches
+(..., n); a batch is evaluated by one call of the host-only C loop <name>_<f>_batch, never a
+Python loop. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
+NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
+returns (qdd, status) instead. compile() leaves the library and a manifest in build_dir;
+load(build_dir) reopens them later without deriving or compiling anything.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+import weakref
+from pathlib import Path
+
+from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .compiled import CompiledArm, ManifestError, StatusError, compile_model, load_manifest
+from .model import RobotModel, load_model, uniform_model
+from .options import GenerationOptions
+
+__all__ = ["compile", "load", "CompiledArm", "StatusError", "ManifestError", "GenerationOptions",
+           "STATUS_OK", "STATUS_NOT_FINITE", "STATUS_NOT_POSITIVE_DEFINITE"]
+
+
+def _model(model) -> RobotModel:
+    if isinstance(model, RobotModel):
+        return model
+    if isinstance(model, int) and not isinstance(model, bool):
+        return uniform_model(model)
+    if isinstance(model, (str, os.PathLike)):
+        return load_model(model)
+    raise TypeError("model must be a RobotModel, a link count (the paper's uniform arm) or the "
+                    f"path of a TOML model file, got {type(model).__name__}")
+
+
+def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,
+            **option_values) -> CompiledArm:
+    """Generate the C for `model` (a RobotModel, a link count for the paper's uniform arm, or
+    a TOML model file), compile it with the batch shim into a shared library and load it.
+
+    options is a GenerationOptions; keyword arguments (precision="float", params="runtime",
+    trig=..., forward_dynamics=...) override its fields. build_dir keeps the generated files,
+    the library and its manifest for load(); without it they go to a temporary directory
+    removed when the returned object is garbage-collected.
+    """
+    model = _model(model)
+    options = (options or GenerationOptions()).replace(**option_values)
+    if build_dir is not None:
+        return compile_model(model, build_dir, options)
+    tmp = tempfile.TemporaryDirectory(prefix=f"{model.name}_")
+    arm = compile_model(model, tmp.name, options)
+    weakref.finalize(arm, tmp.cleanup)
+    return arm
+
+
+def load(path: str | Path) -> CompiledArm:
+    """Reopen a model that compile(..., build_dir=path) built: `path` is that directory (if it
+    holds one model) or its <name>_python.json. Raises ManifestError if the library is
+    missing or is not the one the manifest describes."""
+    return load_manifest(path)

@@ -1,0 +1,211 @@
+"""The public Python API (generator.python_api): every generated function on numpy arrays,
+single states and batches, against the reference engines; batches as one C call; status
+codes as exceptions and masks; compile from a model, a link count or a file; load."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import generator
+import numpy_reference as ref
+from conftest import random_model, rel_err, with_joint_models
+from generator.engines import PinocchioArm, friction_torque
+from generator.engines.pinocchio_engine import build_model
+from generator.model import Link, RobotModel, load_model, validate
+from generator.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+
+ROOT = Path(__file__).resolve().parents[1]
+K = 40
+TOL = 1e-12
+
+
+class Reference:
+    """Each generated function computed by Pinocchio (or, where Pinocchio has no such
+    quantity, the independent numpy reference), one state at a time."""
+
+    def __init__(self, model: RobotModel):
+        self.model, self.pin = model, PinocchioArm(model)
+        self.pm = build_model(model)
+        self.pd = self.pm.createData()
+        tip = pin.SE3(np.eye(3), np.array([model.links[-1].length, 0.0, 0.0]))
+        self.tip = self.pm.addFrame(pin.Frame("tip", model.n, tip, pin.FrameType.OP_FRAME))
+        self.pd = self.pm.createData()
+
+    def __call__(self, name, q, qd, qdd, tau):
+        m, e = self.model, self.pin
+        if name in ("forward_kinematics", "tip_jacobian"):
+            pin.framesForwardKinematics(self.pm, self.pd, q)
+            J = pin.computeFrameJacobian(self.pm, self.pd, q, self.tip, pin.LOCAL_WORLD_ALIGNED)
+            joints = np.array([self.pd.oMi[i].translation[:2] for i in range(1, m.n + 1)])
+            tip_pose = np.array([*self.pd.oMf[self.tip].translation[:2], q.sum()])
+            return {"forward_kinematics": (joints, tip_pose), "tip_jacobian": J[[0, 1, 5]]}[name]
+        return {
+            "mass_matrix": lambda: e.mass_matrix(q),
+            "coriolis_matrix": lambda: ref.coriolis_matrix(m, q, qd),
+            "coriolis": lambda: e.coriolis(q, qd),
+            "gravity": lambda: e.gravity(q),
+            "friction": lambda: friction_torque(m, qd),
+            "inverse_dynamics": lambda: e.inverse_dynamics(q, qd, qdd),
+            "kinetic_energy": lambda: 0.5 * qd @ e.mass_matrix(q) @ qd,
+            "potential_energy": lambda: ref.potential_energy(m, q),
+            "forward_dynamics": lambda: e.forward_dynamics(q, qd, tau),
+        }[name]()
+
+
+def _states(n, count, seed):
+    rng = np.random.default_rng(seed)
+    return {"q": rng.uniform(-np.pi, np.pi, (count, n)), "qd": rng.uniform(-3, 3, (count, n)),
+            "qdd": rng.uniform(-10, 10, (count, n)), "tau": rng.uniform(-20, 20, (count, n))}
+
+
+def _inputs(arm, name, states):
+    signature = next(f for f in arm.signatures if f.name == name)
+    return [states[a.name] for a in signature.args if a.const and not a.is_params]
+
+
+def _as_tuple(x):
+    return x if isinstance(x, tuple) else (x,)
+
+
+def _check_against_reference(arm, model, seed, tol):
+    """batch == per-state calls (bit for bit: the same C function) == the reference."""
+    reference, states = Reference(model), _states(model.n, K, seed)
+    assert set(arm.functions) == {"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
+                                  "inverse_dynamics", "kinetic_energy", "potential_energy",
+                                  "forward_kinematics", "tip_jacobian", "forward_dynamics"}
+    for name in arm.functions:
+        method = getattr(arm, name)
+        batch = _as_tuple(method(*_inputs(arm, name, states)))
+        for k in range(K):
+            state = {key: v[k] for key, v in states.items()}
+            single = _as_tuple(method(*_inputs(arm, name, state)))
+            want = _as_tuple(reference(name, state["q"], state["qd"], state["qdd"], state["tau"]))
+            scale = np.linalg.cond(reference.pin.mass_matrix(state["q"])) if name == "forward_dynamics" else 1
+            for b, s, w in zip(batch, single, want):
+                assert np.array_equal(b[k], s), (name, k)
+                assert rel_err(s, w) <= tol * scale, (name, k)
+
+
+def test_batch_equals_single_calls_equals_reference(compiled):
+    model = with_joint_models(random_model(4, seed=11), seed=3, smoothing=True)
+    _check_against_reference(compiled(model), model, seed=1, tol=TOL)
+
+
+def test_runtime_parameter_batches_follow_set_parameters(compiled):
+    arm = compiled(random_model(3, seed=5, name="rt3"), params="runtime")
+    other = with_joint_models(random_model(3, seed=6), seed=4, smoothing=False)
+    arm.set_parameters(other)
+    _check_against_reference(arm, other, seed=2, tol=TOL)
+
+
+def test_float_build_batches(compiled):
+    model = random_model(3, seed=8)
+    _check_against_reference(compiled(model, precision="float"), model, seed=3, tol=2e-5)
+
+
+def test_a_batch_is_one_c_call(compiled):
+    """Count the foreign calls: one of <prefix>_f_batch with count = K, none of <prefix>_f."""
+    arm = compiled(random_model(3, seed=9))
+    calls = []
+
+    class Counting:
+        def __init__(self, kind, name, c_function):
+            self.kind, self.name, self.c_function = kind, name, c_function
+
+        def __call__(self, *args):
+            calls.append((self.kind, self.name, args))
+            return self.c_function(*args)
+
+    for name in arm.functions:
+        arm._single[name] = Counting("single", name, arm._single[name])
+        arm._batch[name] = Counting("batch", name, arm._batch[name])
+    states = _states(3, K, seed=4)
+    for name in arm.functions:
+        calls.clear()
+        getattr(arm, name)(*_inputs(arm, name, states))
+        assert [(kind, fn) for kind, fn, _ in calls] == [("batch", name)]
+        assert calls[0][2][0].value == K            # the C loop's count: the whole batch
+    calls.clear()
+    arm.gravity(states["q"][0])
+    assert [(kind, fn) for kind, fn, _ in calls] == [("single", "gravity")]
+
+
+def test_leading_shapes_and_broadcasting(compiled):
+    arm = compiled(random_model(3, seed=10))
+    states = _states(3, 12, seed=5)
+    q = states["q"].reshape(3, 4, 3)
+    H = arm.mass_matrix(q)
+    assert H.shape == (3, 4, 3, 3)
+    assert np.array_equal(H.reshape(12, 3, 3), arm.mass_matrix(states["q"]))
+    # one velocity for every configuration
+    c = arm.coriolis(states["q"], states["qd"][0])
+    assert np.array_equal(c, arm.coriolis(states["q"], np.tile(states["qd"][0], (12, 1))))
+    assert arm.kinetic_energy(q, q).shape == (3, 4)
+    with pytest.raises(ValueError, match="vector of 3"):
+        arm.gravity(np.zeros((5, 4)))
+    with pytest.raises(ValueError):
+        arm.coriolis(np.zeros((5, 3)), np.zeros((4, 3)))     # batches that do not broadcast
+    with pytest.raises(TypeError, match="takes q, qd"):
+        arm.coriolis(np.zeros(3))
+
+
+def test_status_masks_and_exceptions(compiled):
+    """Link 1 massless about its joint, link 2 a point mass at its tip: H is singular when
+    the arm is straight (q2 = 0); a NaN input is refused before anything is computed."""
+    model = validate(RobotModel("pointmass2b", (Link(1.0, 1.0, 0.0, 0.0), Link(1.0, 1.0, 1.0, 0.0))))
+    arm = compiled(model)
+    q = np.array([[0.1, 0.5], [0.3, 0.0], [0.2, -1.0], [np.nan, 0.4], [0.0, 1.2]])
+    qd, tau = np.full((5, 2), 0.5), np.ones((5, 2))
+    want = np.array([STATUS_OK, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, STATUS_NOT_FINITE, STATUS_OK])
+    qdd, status = arm.forward_dynamics_status(q, qd, tau)
+    assert np.array_equal(status, want)
+    good = status == STATUS_OK
+    assert np.isnan(qdd[~good]).all()
+    for k in np.flatnonzero(good):
+        assert rel_err(qdd[k], ref.forward_dynamics(model, q[k], qd[k], tau[k])) <= TOL
+        assert np.array_equal(qdd[k], arm.forward_dynamics(q[k], qd[k], tau[k]))
+    with pytest.raises(generator.StatusError) as raised:
+        arm.forward_dynamics(q, qd, tau)
+    error = raised.value
+    assert np.array_equal(error.status, want) and np.array_equal(error.failed, ~good)
+    assert np.array_equal(error.outputs, qdd, equal_nan=True)
+    assert "2 of 5 states" in str(error) and "index 1" in str(error)
+    # a single state: the status as an int, the exception as before
+    assert arm.forward_dynamics_status(q[1], qd[1], tau[1])[1] == STATUS_NOT_POSITIVE_DEFINITE
+    with pytest.raises(generator.StatusError, match="NOT_FINITE"):
+        arm.forward_dynamics(q[3], qd[3], tau[3])
+
+
+def test_compile_from_count_and_file_and_load(tmp_path):
+    model_file = ROOT / "models" / "arm3.toml"
+    arm = generator.compile(model_file, build_dir=tmp_path / "arm3", precision="float")
+    assert arm.model == load_model(model_file) and arm.precision == "float"
+    loaded = generator.load(tmp_path / "arm3")
+    states = _states(3, K, seed=6)
+    assert np.array_equal(loaded.inverse_dynamics(states["q"], states["qd"], states["qdd"]),
+                          arm.inverse_dynamics(states["q"], states["qd"], states["qdd"]))
+    assert loaded.model == arm.model and loaded.options == arm.options
+    uniform = generator.compile(2)       # the paper's arm, in a temporary directory
+    assert rel_err(uniform.gravity(np.zeros(2)), PinocchioArm(uniform.model).gravity(np.zeros(2))) <= TOL
+    # a library that is not the manifest's is refused
+    (tmp_path / "arm3" / "libarm3.so").write_bytes(b"not the library")
+    with pytest.raises(generator.ManifestError, match="rebuilt or changed"):
+        generator.load(tmp_path / "arm3")
+    with pytest.raises(generator.ManifestError, match="no compiled model"):
+        generator.load(tmp_path)
+    with pytest.raises(TypeError, match="RobotModel, a link count"):
+        generator.compile(2.5)
+
+
+def test_readme_example_runs(tmp_path, monkeypatch):
+    """The README's Python API section is runnable as written."""
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    (tmp_path / "models").symlink_to(ROOT / "models")      # the example's paths are the checkout's
+    monkeypatch.chdir(tmp_path)
+    exec(compile(code, "README.md", "exec"), {})
