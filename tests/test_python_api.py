@@ -4,6 +4,7 @@ codes as exceptions and masks; compile from a model, a link count or a file; loa
 from __future__ import annotations
 
 import re
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +14,13 @@ import pytest
 import generator
 import numpy_reference as ref
 from conftest import random_model, rel_err, with_joint_models
+from generator.batch import render_batch
+from generator.build import STRICT_FLAGS, compiler
 from generator.engines import PinocchioArm, friction_torque
 from generator.engines.pinocchio_engine import build_model
-from generator.model import Link, RobotModel, load_model, validate
+from generator.model import Link, RobotModel, load_model, uniform_model, validate
+from generator.options import GenerationOptions
+from generator.render import generate
 from generator.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -209,3 +214,18 @@ def test_readme_example_runs(tmp_path, monkeypatch):
     (tmp_path / "models").symlink_to(ROOT / "models")      # the example's paths are the checkout's
     monkeypatch.chdir(tmp_path)
     exec(compile(code, "README.md", "exec"), {})
+
+
+@pytest.mark.parametrize("precision,params", [("float", "runtime"), ("double", "baked")])
+def test_batch_shim_is_strict_c99_and_host_only(tmp_path, precision, params):
+    """The shim compiles warning-free under the float builds' strictest flags, and the
+    header does not list it among the firmware files."""
+    generated = generate(uniform_model(3), GenerationOptions(precision=precision, params=params))
+    generated.write(tmp_path)
+    (name, text), = render_batch(generated).items()
+    (tmp_path / name).write_text(text)
+    subprocess.run([*compiler(), *STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion", "-Wmissing-prototypes",
+                    "-O1", "-c", str(tmp_path / name), "-o", str(tmp_path / "b.o")], check=True)
+    firmware_line = next(line for line in (tmp_path / "planar3.h").read_text().splitlines()
+                         if "Firmware files:" in line)
+    assert "planar3.h" in firmware_line and name not in firmware_line
