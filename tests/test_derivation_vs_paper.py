@@ -12,6 +12,7 @@ import sympy as sp
 import numpy_reference as ref
 from conftest import random_model, random_states, rel_err
 from generator.expression_graph import Tape
+from generator.fourier import is_zero
 from generator.derivation.paper_formulation import (paper_coriolis, paper_coriolis_matrix, paper_terms,
                                                     paper_terms_for_model)
 from generator.derivation.arm import PlanarArm
@@ -20,7 +21,6 @@ from generator.derivation.energy import gravity
 from generator.derivation.mass_matrix import mass_matrix
 from generator.derivation.newton_euler import newton_euler
 from generator.derivation.parameters import numeric_parameters, symbolic_parameters
-from trig_identity import trig_identity_is_zero
 
 
 def symbols(name, n):
@@ -56,7 +56,7 @@ def test_default_path_equals_paper_symbolically(n, frame):
     for key in ours:
         a, b = np.array(ours[key], dtype=object).ravel(), np.array(theirs[key], dtype=object).ravel()
         for i, (u, v) in enumerate(zip(a, b)):
-            assert trig_identity_is_zero(sp.expand(u - v), q), (key, i)
+            assert is_zero(sp.expand(u - v), q), (key, i)
 
 
 @pytest.mark.parametrize("n", [5, 6, 8, 10])
@@ -91,10 +91,10 @@ def test_two_link_textbook_closed_form_symbolically():
     G = [sp.diff(V, qi) for qi in q]
     ours_H, ours_C, ours_G = mass_matrix(arm), coriolis_matrix(arm, qd), gravity(arm)
     for i in range(2):
-        assert trig_identity_is_zero(sp.expand(tape.expand(ours_G[i]) - G[i]), q)
+        assert is_zero(sp.expand(tape.expand(ours_G[i]) - G[i]), q)
         for j in range(2):
-            assert trig_identity_is_zero(sp.expand(tape.expand(ours_H[i][j]) - H[i][j]), q)
-            assert trig_identity_is_zero(sp.expand(tape.expand(ours_C[i][j]) - C[i][j]), q)
+            assert is_zero(sp.expand(tape.expand(ours_H[i][j]) - H[i][j]), q)
+            assert is_zero(sp.expand(tape.expand(ours_C[i][j]) - C[i][j]), q)
 
 
 def test_numeric_parameters_fold_exactly():

@@ -18,7 +18,7 @@ for _p in (str(_HERE.parent), str(_HERE)):
         sys.path.insert(0, _p)
 
 import numpy_reference as ref                                   # noqa: E402
-from trig_identity import trig_identity_is_zero, trig_normal_form  # noqa: E402
+from generator.fourier import is_zero                           # noqa: E402
 from generator.model import Link, RobotModel, uniform_model     # noqa: E402
 from generator.derivation.paper_formulation import (            # noqa: E402
     joint_symbols, paper_coriolis, paper_coriolis_matrix, paper_mass_matrix, paper_terms,
@@ -90,22 +90,12 @@ def relerr(a, b, scale=0.0):
 # (a) symbolic, fully symbolic parameters
 # ----------------------------------------------------------------------------------------
 
-def test_trig_identity_helper():
-    q1, q2 = joint_symbols(2)
-    assert trig_identity_is_zero(sin(q1) ** 2 + cos(q1) ** 2 - 1, [q1, q2])
-    assert trig_identity_is_zero(cos(q1 + q2) - cos(q1) * cos(q2) + sin(q1) * sin(q2), [q1, q2])
-    assert trig_identity_is_zero(sin(q1) ** 4 - (1 - cos(q1) ** 2) ** 2, [q1, q2])
-    assert not trig_identity_is_zero(sin(q1) ** 2 - cos(q1) ** 2, [q1, q2])
-    assert not trig_identity_is_zero(cos(q1 + q2) - cos(q1), [q1, q2])
-    assert trig_normal_form(sin(q1) ** 3, [q1]) == sp.expand(sin(q1) - sin(q1) * cos(q1) ** 2)
-
-
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
 def test_symbolic_H_symmetric(n):
     _, q, H, D3, G, _ = cached_symbolic(n)
     for i in range(n):
         for k in range(i + 1, n):
-            assert trig_identity_is_zero(H[i][k] - H[k][i], q), (i, k)
+            assert is_zero(H[i][k] - H[k][i], q), (i, k)
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
@@ -123,15 +113,15 @@ def test_symbolic_D3_is_christoffel_of_H(n):
     for i in range(n):
         for k in range(n):
             for m in range(k, n):       # D3 is mirrored in (k, m); so is Gamma
-                assert trig_identity_is_zero(D3[i][k][m] - christoffel(H, q, i, k, m), q), (i, k, m)
+                assert is_zero(D3[i][k][m] - christoffel(H, q, i, k, m), q), (i, k, m)
 
 
 def test_symbolic_one_link():
     (L, M, C, I, g), q, H, D3, G, _ = cached_symbolic(1)
     (a1,), (m1,), (c1,), (I1,), (gx, gy, gz) = L, M, C, I, g
-    assert trig_identity_is_zero(H[0][0] - (I1 + m1 * c1 ** 2), q)
-    assert trig_identity_is_zero(D3[0][0][0], q)
-    assert trig_identity_is_zero(G[0] + m1 * c1 * (gy * cos(q[0]) - gx * sin(q[0])), q)
+    assert is_zero(H[0][0] - (I1 + m1 * c1 ** 2), q)
+    assert is_zero(D3[0][0][0], q)
+    assert is_zero(G[0] + m1 * c1 * (gy * cos(q[0]) - gx * sin(q[0])), q)
 
 
 def test_symbolic_two_link_textbook():
@@ -153,16 +143,16 @@ def test_symbolic_two_link_textbook():
             -m2 * c2 * (gy * cos(q1 + q2) - gx * sin(q1 + q2))]
     c_paper = paper_coriolis(D3, qd)
     for i in range(2):
-        assert trig_identity_is_zero(G[i] - G_tb[i], q)
-        assert trig_identity_is_zero(c_paper[i] - c_tb[i], q)
+        assert is_zero(G[i] - G_tb[i], q)
+        assert is_zero(c_paper[i] - c_tb[i], q)
         for k in range(2):
-            assert trig_identity_is_zero(H[i][k] - H_tb[i][k], q)
+            assert is_zero(H[i][k] - H_tb[i][k], q)
             for m in range(2):
-                assert trig_identity_is_zero(D3[i][k][m] - D3_tb[i][k][m], q)
+                assert is_zero(D3[i][k][m] - D3_tb[i][k][m], q)
     # with the textbook gravity (0, -g0, 0): G1 = (m1 c1 + m2 a1) g0 cos q1 + m2 c2 g0 cos(q1+q2)
     g0 = sp.Symbol("g0", positive=True)
     G1 = G[0].subs({gx: 0, gy: -g0})
-    assert trig_identity_is_zero(G1 - ((m1 * c1 + m2 * a1) * g0 * cos(q1) + m2 * c2 * g0 * cos(q1 + q2)), q)
+    assert is_zero(G1 - ((m1 * c1 + m2 * a1) * g0 * cos(q1) + m2 * c2 * g0 * cos(q1 + q2)), q)
 
 
 def test_symbolic_three_link_textbook():
@@ -187,9 +177,9 @@ def test_symbolic_three_link_textbook():
             -(m2 * c2 * up(q1 + q2) + m3 * (a2 * up(q1 + q2) + c3 * up(q1 + q2 + q3))),
             -(m3 * c3 * up(q1 + q2 + q3))]
     for i in range(3):
-        assert trig_identity_is_zero(G[i] - G_tb[i], q), i
+        assert is_zero(G[i] - G_tb[i], q), i
         for k in range(3):
-            assert trig_identity_is_zero(H[i][k] - H_tb[i][k], q), (i, k)
+            assert is_zero(H[i][k] - H_tb[i][k], q), (i, k)
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4])
@@ -244,7 +234,7 @@ def test_for_model_exact_sympy_matches_numpy():
         assert not expr.atoms(sp.Float)
     # H_33 = I3 + m3 com3^2 (the CoM's distance from joint 3), exactly
     l3 = model.links[2]
-    assert trig_identity_is_zero(
+    assert is_zero(
         H[2][2] - (sp.Rational(l3.inertia) + sp.Rational(l3.mass) * sp.Rational(l3.com) ** 2), q)
 
 
@@ -426,11 +416,11 @@ def test_seven_link_H53_matches_paper():
     H53 = H[4][2]
     true = _paper_expr(_TRUE_H53, a, m, q)
     printed = _paper_expr(_PRINTED_H53, a, m, q)
-    assert trig_identity_is_zero(H53 - true, q)
-    assert trig_identity_is_zero(H[2][4] - true, q)            # H_35, by symmetry
-    assert not trig_identity_is_zero(H53 - printed, q)
+    assert is_zero(H53 - true, q)
+    assert is_zero(H[2][4] - true, q)            # H_35, by symmetry
+    assert not is_zero(H53 - printed, q)
     # the discrepancy is exactly (m6 - m5) a5^2 / 3
-    assert trig_identity_is_zero(printed - H53 - (m[5] - m[4]) * a[4] ** 2 / 3, q)
+    assert is_zero(printed - H53 - (m[5] - m[4]) * a[4] ** 2 / 3, q)
     # and numerically, at a random state and random parameters
     rng = np.random.default_rng(53)
     args = list(a) + list(m) + list(q)
