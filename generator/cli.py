@@ -15,6 +15,7 @@ from pathlib import Path
 
 from . import __version__
 from .build import BuildError, compile_harness, harness_command
+from .equations import add_equations_command
 from .options import (FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES,
                       GenerationOptions)
 from .model import MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
@@ -158,6 +159,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
     s.set_defaults(run=cmd_simulate)
     add_analysis_commands(sub)
+    add_equations_command(sub)
     return top
 
 

@@ -147,4 +147,6 @@ def is_zero(expr, q) -> bool:
 
 
 def equal(a, b, q) -> bool:
-    return is_zero(sp.sympify(a) - sp.sympify(b), q)
+    """True iff a and b are the same trig polynomial. Parameters are told apart by name, so
+    a parsed `a1` equals a derivation's Symbol("a1", positive=True)."""
+    return fourier(a, q) == fourier(b, q)
