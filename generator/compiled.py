@@ -23,7 +23,7 @@ from .build import compile_c
 from .c_functions import Argument
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
-from .render import default_params, generate, write_files
+from .render import generate, parameter_layout, write_files
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -126,7 +126,7 @@ class CompiledArm:
         p = model.name
         self._params = None
         if options.runtime_params:
-            fields = [(name, self._c * len(values)) for name, values in default_params(model)]
+            fields = [(name, self._c * math.prod(shape)) for name, shape, _, _ in parameter_layout(model)]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
             self.set_parameters(model)
         self.signatures = tuple(Signature.of(f) for f in functions)
@@ -208,7 +208,7 @@ class CompiledArm:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
-        for name, values in default_params(model):
+        for name, _, values, _ in parameter_layout(model):
             getattr(self._params, name)[:] = values
         self.model = model
 
