@@ -9,9 +9,11 @@ one C call. generator.python_api is the documented front door to this module.
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import hashlib
 import json
 import math
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +23,7 @@ from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .batch import render_batch
 from .build import compile_c
 from .c_functions import Argument
+from .chain import ChainModel
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
 from .render import generate, parameter_layout, write_files
@@ -278,13 +281,35 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> Com
     batch = write_files(render_batch(generated), source.parent)
     library = compile_c([source, *batch], build_dir / f"lib{name}.so", shared=True,
                         extra_flags=extra_flags)
+    model = generated.model
     manifest = {
-        "model": generated.model.to_dict(), "options": generated.options.stamp(),
+        "kind": "planar" if isinstance(model, RobotModel) else "chain",
+        "model": model.to_dict(), "model_sha256": model.digest(), "options": generated.options.stamp(),
         "library": library.name, "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest(),
         "functions": [Signature.of(f).to_dict() for f in generated.functions],
     }
     write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
     return CompiledArm(generated.model, library, generated.functions, generated.options)
+
+
+def _dataclass_from_dict(cls, data: dict):
+    """The inverse of dataclasses.asdict for the model dataclasses (nested dataclasses and
+    tuples of them); fields the dict lacks or holds as None keep their defaults."""
+    hints = typing.get_type_hints(cls)
+    values = {f.name: _typed(hints[f.name], data[f.name]) for f in dataclasses.fields(cls)
+              if data.get(f.name) is not None}
+    return cls(**values)
+
+
+def _typed(hint, value):
+    if dataclasses.is_dataclass(hint):
+        return _dataclass_from_dict(hint, value)
+    if typing.get_origin(hint) is tuple:
+        args = typing.get_args(hint)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_typed(args[0], v) for v in value)
+        return tuple(_typed(a, v) for a, v in zip(args, value))
+    return value
 
 
 class ManifestError(ValueError):
@@ -304,7 +329,12 @@ def load_manifest(path: str | Path) -> CompiledArm:
         path = found[0]
     try:
         manifest = json.loads(path.read_text(encoding="utf-8"))
-        model = model_from_dict(manifest["model"], source=str(path))
+        if manifest["kind"] == "planar":
+            model = model_from_dict(manifest["model"], source=str(path))
+        else:
+            model = _dataclass_from_dict(ChainModel, manifest["model"])
+        if model.digest() != manifest["model_sha256"]:
+            raise ValueError("the model it records does not read back as the model it was built from")
         options = GenerationOptions(**manifest["options"])
         functions = [Signature.from_dict(d) for d in manifest["functions"]]
         library = path.parent / manifest["library"]

@@ -3,7 +3,7 @@
     import numpy as np
     import generator
 
-    arm = generator.compile(3)                    # the paper's 3-link arm (or a RobotModel, or a TOML path)
+    arm = generator.compile(3)                    # the paper's 3-link arm (or a model, or a model file)
     H = arm.mass_matrix(np.zeros(3))              # (3, 3)
     q = np.random.default_rng(0).uniform(-3, 3, (1000, 3))
     qdd = arm.forward_dynamics(q, np.zeros_like(q), np.zeros_like(q))   # (1000, 3), one C call
@@ -25,28 +25,30 @@ from pathlib import Path
 
 from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .compiled import CompiledArm, ManifestError, StatusError, compile_model, load_manifest
-from .model import RobotModel, load_model, uniform_model
+from .chain import ChainModel
+from .loaders import load_any_model
+from .model import RobotModel, uniform_model
 from .options import GenerationOptions
 
 __all__ = ["compile", "load", "CompiledArm", "StatusError", "ManifestError", "GenerationOptions",
            "STATUS_OK", "STATUS_NOT_FINITE", "STATUS_NOT_POSITIVE_DEFINITE"]
 
 
-def _model(model) -> RobotModel:
-    if isinstance(model, RobotModel):
+def _model(model):
+    if isinstance(model, (RobotModel, ChainModel)):
         return model
     if isinstance(model, int) and not isinstance(model, bool):
         return uniform_model(model)
     if isinstance(model, (str, os.PathLike)):
-        return load_model(model)
-    raise TypeError("model must be a RobotModel, a link count (the paper's uniform arm) or the "
-                    f"path of a TOML model file, got {type(model).__name__}")
+        return load_any_model(model)
+    raise TypeError("model must be a RobotModel or ChainModel, a link count (the paper's uniform "
+                    f"arm) or the path of a model file, got {type(model).__name__}")
 
 
 def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,
             **option_values) -> CompiledArm:
-    """Generate the C for `model` (a RobotModel, a link count for the paper's uniform arm, or
-    a TOML model file), compile it with the batch shim into a shared library and load it.
+    """Generate the C for `model` (a RobotModel or ChainModel, a link count for the paper's
+    uniform arm, or a model file: TOML, DH table, URDF or overlay), compile it with the batch shim into a shared library and load it.
 
     options is a GenerationOptions; keyword arguments (precision="float", params="runtime",
     trig=..., forward_dynamics=...) override its fields. build_dir keeps the generated files,

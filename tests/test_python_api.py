@@ -15,9 +15,11 @@ import generator
 import numpy_reference as ref
 from conftest import random_model, rel_err, with_joint_models
 from generator.batch import render_batch
+from generator.chain import ChainModel
 from generator.build import STRICT_FLAGS, compiler
 from generator.engines import PinocchioArm, friction_torque
 from generator.engines.pinocchio_engine import build_model
+from generator.loaders import load_any_model
 from generator.model import Link, RobotModel, load_model, uniform_model, validate
 from generator.options import GenerationOptions
 from generator.render import generate
@@ -32,16 +34,22 @@ class Reference:
     """Each generated function computed by Pinocchio (or, where Pinocchio has no such
     quantity, the independent numpy reference), one state at a time."""
 
-    def __init__(self, model: RobotModel):
+    def __init__(self, model):
         self.model, self.pin = model, PinocchioArm(model)
-        self.pm = build_model(model)
-        self.pd = self.pm.createData()
-        tip = pin.SE3(np.eye(3), np.array([model.links[-1].length, 0.0, 0.0]))
-        self.tip = self.pm.addFrame(pin.Frame("tip", model.n, tip, pin.FrameType.OP_FRAME))
-        self.pd = self.pm.createData()
+        if isinstance(model, RobotModel):     # the planar kinematics' (x, y, angle) conventions
+            self.pm = build_model(model)
+            tip = pin.SE3(np.eye(3), np.array([model.links[-1].length, 0.0, 0.0]))
+            self.tip = self.pm.addFrame(pin.Frame("tip", model.n, tip, pin.FrameType.OP_FRAME))
+            self.pd = self.pm.createData()
 
     def __call__(self, name, q, qd, qdd, tau):
         m, e = self.model, self.pin
+        if isinstance(m, ChainModel) and name in ("forward_kinematics", "tip_jacobian",
+                                                  "coriolis_matrix", "potential_energy"):
+            return {"forward_kinematics": lambda: (e.joint_origins(q), e.forward_kinematics(q)[:3]),
+                    "tip_jacobian": lambda: e.tip_jacobian(q),
+                    "coriolis_matrix": lambda: e.coriolis_matrix(q, qd),
+                    "potential_energy": lambda: e.potential_energy(q)}[name]()
         if name in ("forward_kinematics", "tip_jacobian"):
             pin.framesForwardKinematics(self.pm, self.pd, q)
             J = pin.computeFrameJacobian(self.pm, self.pd, q, self.tip, pin.LOCAL_WORLD_ALIGNED)
@@ -105,6 +113,15 @@ def test_runtime_parameter_batches_follow_set_parameters(compiled):
     other = with_joint_models(random_model(3, seed=6), seed=4, smoothing=False)
     arm.set_parameters(other)
     _check_against_reference(arm, other, seed=2, tol=TOL)
+
+
+def test_spatial_chain_batches(tmp_path):
+    """A DH chain with a prismatic joint, rotors and friction, from its model file."""
+    model = load_any_model(ROOT / "models" / "scara_dh.toml")
+    assert isinstance(model, ChainModel)
+    arm = generator.compile(ROOT / "models" / "scara_dh.toml", build_dir=tmp_path)
+    _check_against_reference(arm, model, seed=7, tol=TOL)
+    assert generator.load(tmp_path).model == model
 
 
 def test_float_build_batches(compiled):
@@ -202,7 +219,7 @@ def test_compile_from_count_and_file_and_load(tmp_path):
         generator.load(tmp_path / "arm3")
     with pytest.raises(generator.ManifestError, match="no compiled model"):
         generator.load(tmp_path)
-    with pytest.raises(TypeError, match="RobotModel, a link count"):
+    with pytest.raises(TypeError, match="RobotModel or ChainModel, a link count"):
         generator.compile(2.5)
 
 
