@@ -28,11 +28,11 @@
 #define BENCH_MAX_REPS 1001
 #define BENCH_PI 3.14159265358979323846
 
-/* The paper's case: tau_i = 20 sin(2 pi t), q0 = qd0 = 0, h = 1 ms, 1000 steps. */
-#define PAPER_AMPLITUDE 20.0
-#define PAPER_FREQUENCY 1.0
-#define PAPER_STEP 1e-3
-#define PAPER_STEPS 1000
+/* The paper's case, tau_i = PAPER_AMPLITUDE sin(2 pi PAPER_FREQUENCY t) from rest, PAPER_STEPS
+ * RK4 steps of PAPER_STEP: defined once in generator/paper_case.py, passed by run_bench.py. */
+#if !defined(PAPER_AMPLITUDE) || !defined(PAPER_FREQUENCY) || !defined(PAPER_STEP) || !defined(PAPER_STEPS)
+#error "compile with run_bench.py's -DPAPER_AMPLITUDE -DPAPER_FREQUENCY -DPAPER_STEP -DPAPER_STEPS"
+#endif
 
 static inline double bench_now_ns(void)
 {

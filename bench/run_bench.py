@@ -51,11 +51,15 @@ sys.path.insert(0, str(ROOT))
 from generator.engines.mujoco_engine import mjcf  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
 from generator.options import GenerationOptions  # noqa: E402
+from generator.paper_case import PAPER  # noqa: E402
 from generator.render import generate  # noqa: E402
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
 GEN_NS = (7, 10, 20, 30, 50, 100)
-PAPER_N = 7
+PAPER_N = PAPER.n
+# bench_common.h takes the paper's case from these (one definition: generator/paper_case.py)
+PAPER_DEFINES = [f"-DPAPER_AMPLITUDE={PAPER.amplitude!r}", f"-DPAPER_FREQUENCY={PAPER.frequency!r}",
+                 f"-DPAPER_STEP={PAPER.step!r}", f"-DPAPER_STEPS={PAPER.steps}"]
 FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics", "rk4_step")
 PIN_NAME = {
     "mass_matrix": "CRBA",
@@ -299,6 +303,7 @@ def main(argv=None) -> int:
     opt = shlex.split(args.cflags) + ["-DNDEBUG"]
     # binaries per flag set, so switching BENCH_CFLAGS back and forth does not rebuild Pinocchio
     flag_slug = re.sub(r"[^A-Za-z0-9]+", "_", " ".join(opt)).strip("_")
+    opt += PAPER_DEFINES
     gen_dir, bin_dir, model_dir = out / "gen", out / "bin" / flag_slug, out / "models"
     for d in (gen_dir, bin_dir, model_dir):
         d.mkdir(parents=True, exist_ok=True)
@@ -476,7 +481,7 @@ def main(argv=None) -> int:
         diff = rel_diff(ref, fin) if ref and fin else None
         rows.append([label, "–" if t is None else f"{t / 1e3:,.1f}", "–" if t is None else fmt_ns(t / 1000),
                      fmt_ratio(ratio(g_paper, t)), "–" if diff is None else f"{diff:.1e}"])
-    md.append(f"## Paper case: n = {PAPER_N}, 1000 RK4 steps, h = 1 ms, tau_i = 20 sin(2 pi t), from rest\n")
+    md.append(f"## Paper case: n = {PAPER_N}, {PAPER.describe()}\n")
     md.append(table(["engine", "µs per 1000-step run", "ns per step", "generated / this",
                      "final state vs generated (max rel diff)"], rows) + "\n")
 

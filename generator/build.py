@@ -39,8 +39,9 @@ def compile_harness(generated_paths, build_dir: str | Path, name: str) -> Path:
     return compile_c(sources, Path(build_dir) / f"{name}_sim")
 
 
-def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,
-                    duration: float, step: float) -> list[str]:
-    """The harness's command line for one run of the paper's case (templates/sim.c.j2)."""
-    return [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
-            "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]
+def harness_command(harness: str | Path, csv: str | Path, case) -> list[str]:
+    """The harness's command line for one run of `case`, a generator.paper_case.PaperCase
+    (templates/sim.c.j2)."""
+    return [str(harness), "--amplitude", repr(float(case.amplitude)), "--frequency",
+            repr(float(case.frequency)), "--duration", repr(float(case.duration)),
+            "--step", repr(float(case.step)), "--csv", str(csv)]

@@ -16,6 +16,7 @@ from pathlib import Path
 from . import __version__
 from .build import BuildError, compile_harness, harness_command
 from .equations import add_equations_command
+from .paper_case import PAPER, PaperCase
 from .options import (FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES,
                       GenerationOptions)
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, load_model, parse_link_count, uniform_model
@@ -113,8 +114,9 @@ def cmd_simulate(args) -> int:
         print(f"planar-codegen: {exc}", file=sys.stderr)
         return 1
     csv = args.csv or str(build / f"{model.name}_paper_case.csv")
-    return subprocess.run(harness_command(exe, csv, amplitude=args.amplitude, frequency=args.frequency,
-                                          duration=args.duration, step=args.step)).returncode
+    case = PaperCase(amplitude=args.amplitude, frequency=args.frequency, duration=args.duration,
+                     step=args.step)
+    return subprocess.run(harness_command(exe, csv, case)).returncode
 
 
 def parser() -> argparse.ArgumentParser:
@@ -154,10 +156,13 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
     model_options(s)
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
-    s.add_argument("--amplitude", type=float, default=20.0, help="torque amplitude, N m (default 20)")
-    s.add_argument("--frequency", type=float, default=1.0, help="torque frequency, Hz (default 1)")
-    s.add_argument("--duration", type=float, default=1.0, help="simulated time, s (default 1)")
-    s.add_argument("--step", type=float, default=0.001, help="RK4 step, s (default 0.001)")
+    s.add_argument("--amplitude", type=float, default=PAPER.amplitude,
+                   help=f"torque amplitude, N m (default {PAPER.amplitude:g})")
+    s.add_argument("--frequency", type=float, default=PAPER.frequency,
+                   help=f"torque frequency, Hz (default {PAPER.frequency:g})")
+    s.add_argument("--duration", type=float, default=PAPER.duration,
+                   help=f"simulated time, s (default {PAPER.duration:g})")
+    s.add_argument("--step", type=float, default=PAPER.step, help=f"RK4 step, s (default {PAPER.step:g})")
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
     s.set_defaults(run=cmd_simulate)
     add_analysis_commands(sub)

@@ -67,6 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from .build import compile_harness, harness_command
+from .paper_case import PAPER, PaperCase
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
 from .options import GenerationOptions
@@ -90,9 +91,6 @@ DEFAULT_TRAJ_TOL = {"double": 1e-10, "float": 1e-4}
 DEFAULT_TRAJ_QD_TOL = {"double": 1e-9, "float": 1e-3}
 DEFAULT_FD_COND_FACTOR = 10.0
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
-
-# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4.
-PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
 
 ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
@@ -300,12 +298,9 @@ def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "do
     return compile_harness(paths, build_dir, model.name)
 
 
-def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CASE["amplitude"],
-                frequency=PAPER_CASE["frequency"], duration=PAPER_CASE["duration"],
-                step=PAPER_CASE["step"]):
-    """Run the generated harness binary; returns (t, q, qd) read back from its CSV."""
-    cmd = harness_command(harness, csv, amplitude=amplitude, frequency=frequency, duration=duration,
-                          step=step)
+def run_harness(harness: str | Path, csv: str | Path, n: int, case: PaperCase = PAPER):
+    """Run the generated harness binary on `case`; returns (t, q, qd) read back from its CSV."""
+    cmd = harness_command(harness, csv, case)
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return read_trajectory_csv(csv, n)
 
@@ -324,14 +319,6 @@ def read_trajectory_csv(path: str | Path, n: int | None = None):
     if header != expected:
         raise ValueError(f"{path}: expected columns {','.join(expected)}, got {','.join(header)}")
     return rows[:, 0], rows[:, 1:n + 1], rows[:, n + 1:2 * n + 1]
-
-
-def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
-                frequency: float = PAPER_CASE["frequency"]):
-    """tau_i(t) = A sin(2 pi f t) on every joint (the harness's torque)."""
-    def torque(t, q, qd):
-        return np.full(n, amplitude * math.sin(2.0 * math.pi * frequency * t))
-    return torque
 
 
 def _engines(model: RobotModel, names):
@@ -456,13 +443,13 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
 
 def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
-    n, case = model.n, PAPER_CASE
-    t_c, q_c, qd_c = run_harness(harness, csv_path, n, **case)
-    torque = sine_torque(n, case["amplitude"], case["frequency"])
+    n = model.n
+    t_c, q_c, qd_c = run_harness(harness, csv_path, n)
+    torque = PAPER.torque(n)
     z = np.zeros(n)
     sims = {}
     for name, eng in refs.items():
-        t, q, qd = eng.simulate(case["duration"], case["step"], torque, z, z)
+        t, q, qd = eng.simulate(PAPER.duration, PAPER.step, torque, z, z)
         if t.shape != t_c.shape or np.max(np.abs(t - t_c)) > 1e-9:
             raise RuntimeError(f"{name} sampled times differ from the harness's")
         sims[name] = (q, qd)

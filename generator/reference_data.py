@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import Link, RobotModel, uniform_model, validate
+from .paper_case import PAPER
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 SIZES = (1, 2, 3, 7)
@@ -48,8 +49,6 @@ ENGINE_AGREEMENT = 1e-9          # norm-wise, relative to max(1, |ref|)
 TRAJ_AGREEMENT = 1e-10           # rad
 CHECK_TOL = 1e-11                # --check: stored vs recomputed, relative to max(1, |stored|)
 
-PAPER_N = 7
-PAPER_AMPLITUDE, PAPER_FREQUENCY, PAPER_DURATION, PAPER_STEP = 20.0, 1.0, 1.0, 1e-3
 SAMPLE_EVERY = 10                # 10 ms
 
 
@@ -153,23 +152,18 @@ def compute_states(kind: str, n: int) -> dict[str, np.ndarray]:
     return arrays
 
 
-def paper_torque(t, q, qd):
-    return np.full(PAPER_N, PAPER_AMPLITUDE * math.sin(2.0 * math.pi * PAPER_FREQUENCY * t))
-
-
 def compute_trajectories() -> dict[str, np.ndarray]:
     """engine -> (101, 15) array of t, q1..q7, qd1..qd7 every 10 ms of the paper case."""
     from .engines import MujocoArm, PinocchioArm
-    model = uniform_model(PAPER_N)
-    z = np.zeros(PAPER_N)
+    model = uniform_model(PAPER.n)
+    z = np.zeros(PAPER.n)
     out = {}
     for name, cls in (("pinocchio", PinocchioArm), ("mujoco", MujocoArm)):
-        t, q, qd = cls(model).simulate(PAPER_DURATION, PAPER_STEP, paper_torque, z, z)
-        steps = int(round(PAPER_DURATION / PAPER_STEP))
-        rows = np.arange(0, steps + 1, SAMPLE_EVERY)
+        t, q, qd = cls(model).simulate(PAPER.duration, PAPER.step, PAPER.torque(), z, z)
+        rows = np.arange(0, PAPER.steps + 1, SAMPLE_EVERY)
         # the sample times are k h exactly (as the harness prints them), not accumulated
-        out[name] = np.column_stack([rows * PAPER_STEP, q[rows], qd[rows]])
-    d = float(np.max(np.abs(out["pinocchio"][:, 1:PAPER_N + 1] - out["mujoco"][:, 1:PAPER_N + 1])))
+        out[name] = np.column_stack([rows * PAPER.step, q[rows], qd[rows]])
+    d = float(np.max(np.abs(out["pinocchio"][:, 1:PAPER.n + 1] - out["mujoco"][:, 1:PAPER.n + 1])))
     if d > TRAJ_AGREEMENT:
         raise RuntimeError(f"the engines' paper-case trajectories differ by {d:.2e} rad "
                            f"(> {TRAJ_AGREEMENT:g}); refusing to write")
@@ -181,13 +175,13 @@ def trajectory_csv(name: str, table: np.ndarray) -> str:
     how = {"pinocchio": f"Pinocchio {versions['pinocchio']} ABA driving classical RK4 (MuJoCo's tableau)",
            "mujoco": f"MuJoCo {versions['mujoco']} mj_step with mjINT_RK4, torque set at every stage"}[name]
     lines = [
-        f"# paper case, n = {PAPER_N} uniform rods (1 m, 2 kg), g = (0, -9.81, 0)",
-        f"# tau_i(t) = {PAPER_AMPLITUDE:g} sin(2 pi {PAPER_FREQUENCY:g} t) N m on every joint, "
+        f"# paper case, n = {PAPER.n} uniform rods (1 m, 2 kg), g = (0, -9.81, 0)",
+        f"# tau_i(t) = {PAPER.amplitude:g} sin(2 pi {PAPER.frequency:g} t) N m on every joint, "
         "evaluated at each RK4 stage time; q(0) = qd(0) = 0",
-        f"# RK4 step {PAPER_STEP:g} s for {PAPER_DURATION:g} s, sampled every "
-        f"{SAMPLE_EVERY * PAPER_STEP:g} s; by {how}",
+        f"# RK4 step {PAPER.step:g} s for {PAPER.duration:g} s, sampled every "
+        f"{SAMPLE_EVERY * PAPER.step:g} s; by {how}",
         "# made by: python -m generator.reference_data (make reference-data); never by the generated code",
-        ",".join(["t"] + [f"q{i}" for i in range(1, PAPER_N + 1)] + [f"qd{i}" for i in range(1, PAPER_N + 1)]),
+        ",".join(["t"] + [f"q{i}" for i in range(1, PAPER.n + 1)] + [f"qd{i}" for i in range(1, PAPER.n + 1)]),
     ]
     for row in table:
         lines.append(",".join("%.17g" % v for v in row))

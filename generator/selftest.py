@@ -37,6 +37,7 @@ import numpy as np
 
 from .model import RobotModel
 from .options import GenerationOptions
+from .paper_case import PAPER
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -44,9 +45,7 @@ TOLERANCE = {"float": 1e-5, "double": 1e-12}
 RK4_STEP = 0.01
 DEFAULT_RANDOM_STATES = 2
 DEFAULT_SEED = 2021
-PAPER_AMPLITUDE = 20.0            # N m, the paper's torque amplitude
-PAPER_FREQUENCY = 1.0             # Hz, this project's default
-PAPER_STATE_TIME = 0.25           # s: tau = 20 sin(2 pi 0.25) = 20 N m there
+PAPER_STATE_TIME = 0.25           # s: a quarter period, where the paper's torque peaks
 INPUTS = ("q", "qd", "qdd", "tau")
 _SCALE_FLOOR = 1e-12
 
@@ -72,15 +71,13 @@ def reference_states(model: RobotModel, precision: str, engine, random_states: i
                      DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED) -> list[State]:
     n = model.n
     states = []
-    paper_tau = np.full(n, PAPER_AMPLITUDE * np.sin(2 * np.pi * PAPER_FREQUENCY * PAPER_STATE_TIME))
+    paper_tau = PAPER.torque(n)(PAPER_STATE_TIME, None, None)
     rng = np.random.default_rng(seed)
     qdd0 = rng.uniform(-5, 5, n)
-    states.append(State("paper initial state q = qd = 0, tau = 20 N m",
+    states.append(State(f"paper initial state q = qd = 0, tau = {PAPER.torque_at(PAPER_STATE_TIME):g} N m",
                         np.zeros(n), np.zeros(n), _round(qdd0, precision), _round(paper_tau, precision)))
-    h = 1e-3
-    torque = lambda t, q, qd: np.full(n, PAPER_AMPLITUDE * np.sin(2 * np.pi * PAPER_FREQUENCY * t))
-    _, qs, qds = engine.simulate(PAPER_STATE_TIME, h, torque, np.zeros(n), np.zeros(n))
-    states.append(State(f"paper trajectory at t = {PAPER_STATE_TIME} s (RK4, 1 ms)",
+    _, qs, qds = engine.simulate(PAPER_STATE_TIME, PAPER.step, PAPER.torque(n), np.zeros(n), np.zeros(n))
+    states.append(State(f"paper trajectory at t = {PAPER_STATE_TIME} s (RK4, {PAPER.step * 1e3:g} ms)",
                         _round(qs[-1], precision), _round(qds[-1], precision),
                         _round(rng.uniform(-5, 5, n), precision), _round(paper_tau, precision)))
     for k in range(random_states):

@@ -16,6 +16,7 @@ import pytest
 
 from generator.engines import ENGINES, MujocoArm, PinocchioArm  # noqa: E402
 from generator.model import Link, RobotModel, uniform_model, validate  # noqa: E402
+from generator.paper_case import PAPER  # noqa: E402
 
 RTOL = 1e-10
 SIZES = (1, 2, 3, 5, 7, 10)
@@ -223,17 +224,13 @@ def test_two_link_closed_form(engine):
 
 # -- simulation ------------------------------------------------------------------------------
 
-def paper_torque(t, q, qd):
-    return np.full(q.shape, 20.0 * math.sin(2.0 * math.pi * t))
-
-
 def test_paper_case_simulations_agree():
     """n = 7 uniform, tau_i = 20 sin(2 pi t), from rest, RK4 with h = 1e-3 for 1 s."""
-    model = uniform_model(7)
+    model = uniform_model(PAPER.n)
     pin_arm, mj_arm = arms(model)
-    z = np.zeros(7)
-    tp, qp, vp = pin_arm.simulate(1.0, 1e-3, paper_torque, z, z)
-    tm, qm, vm = mj_arm.simulate(1.0, 1e-3, paper_torque, z, z)
+    z = np.zeros(PAPER.n)
+    tp, qp, vp = pin_arm.simulate(PAPER.duration, PAPER.step, PAPER.torque(), z, z)
+    tm, qm, vm = mj_arm.simulate(PAPER.duration, PAPER.step, PAPER.torque(), z, z)
     assert tp.shape == tm.shape == (1001,)
     assert qp.shape == qm.shape == vp.shape == vm.shape == (1001, 7)
     assert np.array_equal(qp[0], z) and np.array_equal(qm[0], z)

@@ -15,6 +15,7 @@ import pytest
 from conftest import random_model, random_states
 from generator.options import GenerationOptions
 from generator.model import uniform_model
+from generator.paper_case import PAPER
 from generator.render import generate
 from test_firmware import friction_model
 
@@ -97,10 +98,9 @@ def test_float_matches_double_on_random_states(compiled, model):
 def test_float_matches_double_on_the_paper_case(compiled, n):
     """n rods of 1 m, 2 kg, tau = 20 sin(2 pi t), RK4 at 1 ms for 1 s, from rest."""
     model = uniform_model(n)
-    torque = lambda t, q, qd: np.full(n, 20.0 * np.sin(2 * np.pi * t))
-    zero = np.zeros(n)
-    _, q32, qd32 = compiled(model, "float").simulate(1.0, 1e-3, torque, zero, zero)
-    _, q64, qd64 = compiled(model, "double").simulate(1.0, 1e-3, torque, zero, zero)
+    torque, zero = PAPER.torque(n), np.zeros(n)
+    _, q32, qd32 = compiled(model, "float").simulate(PAPER.duration, PAPER.step, torque, zero, zero)
+    _, q64, qd64 = compiled(model, "double").simulate(PAPER.duration, PAPER.step, torque, zero, zero)
     dq = float(np.max(np.abs(q32 - q64)))
     assert dq <= PAPER_Q_BOUND, dq
     print(f"\nplanar{n} paper case, float vs double: max |dq| over the run {dq:.1e} rad, "

@@ -1,7 +1,6 @@
 """The paper's 7-link case through the real harness binary, against Pinocchio's ABA + RK4."""
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 
@@ -9,10 +8,7 @@ import numpy as np
 
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
-
-
-def paper_torque(t, q, qd):
-    return np.full(7, 20.0 * math.sin(2.0 * math.pi * t))
+from generator.paper_case import PAPER
 
 
 def test_harness_reproduces_paper_case(tmp_path):
@@ -22,11 +18,13 @@ def test_harness_reproduces_paper_case(tmp_path):
                          capture_output=True, text=True, check=True)
     assert "q(1 s) =" in run.stdout and str(build / "planar7_paper_case.csv") in run.stdout
     csv = np.loadtxt(build / "planar7_paper_case.csv", delimiter=",", skiprows=1)
-    assert csv.shape == (1001, 15)
-    np.testing.assert_allclose(csv[:, 0], np.arange(1001) * 1e-3, rtol=0, atol=1e-15)
+    # the harness's defaults are the paper case's (templates/sim.c.j2 gets them from PAPER)
+    assert csv.shape == (PAPER.steps + 1, 15)
+    np.testing.assert_allclose(csv[:, 0], np.arange(PAPER.steps + 1) * PAPER.step, rtol=0, atol=1e-15)
 
     # Independent path: Pinocchio's articulated-body algorithm under the same RK4 scheme.
-    t, q, qd = PinocchioArm(uniform_model(7)).simulate(1.0, 1e-3, paper_torque, np.zeros(7), np.zeros(7))
+    t, q, qd = PinocchioArm(uniform_model(7)).simulate(PAPER.duration, PAPER.step, PAPER.torque(),
+                                                        np.zeros(7), np.zeros(7))
     assert np.abs(csv[:, 1:8] - q).max() < 1e-10
     assert np.abs(csv[:, 8:15] - qd).max() < 1e-9
     printed = [float(x) for x in run.stdout.split("=")[1].split("rad")[0].split()]

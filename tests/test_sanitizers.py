@@ -2,7 +2,6 @@
 comparison run without a single sanitizer report (any report aborts the program)."""
 from __future__ import annotations
 
-import math
 import subprocess
 from pathlib import Path
 
@@ -13,6 +12,7 @@ from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.build import compile_c
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
+from generator.paper_case import PAPER
 from generator.render import generate
 
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
@@ -26,8 +26,8 @@ def test_paper_case_under_sanitizers(tmp_path):
     run = subprocess.run([str(exe), "--csv", str(tmp_path / "case.csv")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stderr == "", run.stderr
     csv = np.loadtxt(tmp_path / "case.csv", delimiter=",", skiprows=1)
-    torque = lambda t, q, qd: np.full(7, 20 * math.sin(2 * math.pi * t))
-    _, q, _ = PinocchioArm(uniform_model(7)).simulate(1.0, 1e-3, torque, np.zeros(7), np.zeros(7))
+    _, q, _ = PinocchioArm(uniform_model(7)).simulate(PAPER.duration, PAPER.step, PAPER.torque(),
+                                                      np.zeros(7), np.zeros(7))
     assert np.abs(csv[:, 1:8] - q).max() < 1e-10
 
 
