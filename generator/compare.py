@@ -67,7 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from .build import compile_harness, harness_command
-from .paper_case import PAPER, PaperCase
+from .paper_case import PAPER, PaperCase, read_trajectory_csv
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
 from .options import GenerationOptions
@@ -303,22 +303,6 @@ def run_harness(harness: str | Path, csv: str | Path, n: int, case: PaperCase = 
     cmd = harness_command(harness, csv, case)
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return read_trajectory_csv(csv, n)
-
-
-def read_trajectory_csv(path: str | Path, n: int | None = None):
-    """(t, q, qd) from a CSV with columns t, q1..qn, qd1..qdn ('#' lines are comments)."""
-    lines = [l for l in Path(path).read_text(encoding="utf-8").splitlines()
-             if l.strip() and not l.startswith("#")]
-    header = lines[0].strip().split(",") if lines else []
-    rows = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
-    if rows.ndim != 2:
-        raise ValueError(f"{path}: no rows of numbers")
-    if n is None:
-        n = (len(header) - 1) // 2
-    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
-    if header != expected:
-        raise ValueError(f"{path}: expected columns {','.join(expected)}, got {','.join(header)}")
-    return rows[:, 0], rows[:, 1:n + 1], rows[:, n + 1:2 * n + 1]
 
 
 def _engines(model: RobotModel, names):

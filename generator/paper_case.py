@@ -39,3 +39,37 @@ class PaperCase:
 
 
 PAPER = PaperCase()
+
+
+class TrajectoryFileError(ValueError):
+    """A trajectory CSV that cannot be read; the message names the file and the problem."""
+
+
+def read_trajectory_csv(path, n: int | None = None):
+    """(t, q, qd) from a trajectory CSV: the harness's output (templates/sim.c.j2) and the
+    stored engine runs (tests/data), columns t, q1..qn, qd1..qdn, '#' lines comments. With n
+    the header must be that of an n-link arm; at least two rows of numbers are required."""
+    from pathlib import Path
+    path = Path(path)
+    try:
+        lines = [l for l in path.read_text(encoding="utf-8").splitlines()
+                 if l.strip() and not l.startswith("#")]
+    except FileNotFoundError:
+        raise TrajectoryFileError(f"CSV {str(path)!r} does not exist; run the harness first "
+                                  "(the simulate command)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TrajectoryFileError(f"CSV {str(path)!r} cannot be read: {exc}") from None
+    header = lines[0].strip().split(",") if lines else []
+    if n is None:
+        n = (len(header) - 1) // 2
+    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    if header != expected:
+        raise TrajectoryFileError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
+                                  f"(expected {','.join(expected)})")
+    try:
+        data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
+    except ValueError:
+        raise TrajectoryFileError(f"{path}: every row must be {len(expected)} numbers") from None
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
+        raise TrajectoryFileError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import RobotModel
+from .paper_case import TrajectoryFileError, read_trajectory_csv
 
 FIGURES = ("joint_angles", "joint_velocities", "poses")
 POSE_INSTANTS = 5
@@ -38,27 +39,10 @@ def _matplotlib():
 
 def read_csv(path: str | Path, n: int):
     """(t, q, qd) from the harness CSV, checking its header against the model's n."""
-    path = Path(path)
     try:
-        lines = [l for l in path.read_text(encoding="utf-8").splitlines()
-                 if l.strip() and not l.startswith("#")]
-    except FileNotFoundError:
-        raise PlotError(f"CSV {str(path)!r} does not exist; run the harness first "
-                        "(planar-codegen simulate)") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PlotError(f"CSV {str(path)!r} cannot be read: {exc}") from None
-    header = lines[0].strip().split(",") if lines else []
-    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
-    if header != expected:
-        raise PlotError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
-                        f"(expected {','.join(expected)})")
-    try:
-        data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
-    except ValueError:
-        raise PlotError(f"{path}: every row must be {len(expected)} numbers") from None
-    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
-        raise PlotError(f"{path}: needs at least two rows of {len(expected)} numbers")
-    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]
+        return read_trajectory_csv(path, n)
+    except TrajectoryFileError as exc:
+        raise PlotError(str(exc)) from None
 
 
 def joint_positions(model: RobotModel, q) -> np.ndarray:

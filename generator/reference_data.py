@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import Link, RobotModel, uniform_model, validate
-from .paper_case import PAPER
+from .paper_case import PAPER, read_trajectory_csv
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
 SIZES = (1, 2, 3, 7)
@@ -229,11 +229,6 @@ def write_all(out_dir: str | Path = DATA_DIR) -> list[Path]:
     return paths
 
 
-def _load_csv_rows(path: Path) -> np.ndarray:
-    lines = [l for l in path.read_text(encoding="utf-8").splitlines() if l and not l.startswith("#")]
-    return np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
-
-
 def check(out_dir: str | Path = DATA_DIR) -> list[str]:
     """Recompute everything and compare with the stored files; returns the problems found."""
     out_dir = Path(out_dir)
@@ -260,7 +255,7 @@ def check(out_dir: str | Path = DATA_DIR) -> list[str]:
         if not path.exists():
             problems.append(f"{path} is missing")
             continue
-        stored = _load_csv_rows(path)
+        stored = np.column_stack(read_trajectory_csv(path, PAPER.n))
         if stored.shape != table.shape:
             problems.append(f"{path.name}: shape {stored.shape}, expected {table.shape}")
         elif float(np.max(np.abs(stored - table))) > CHECK_TOL:

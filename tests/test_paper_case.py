@@ -3,12 +3,17 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
-from generator.paper_case import PAPER
+from generator.cli import parser
+from generator.paper_case import PAPER, TrajectoryFileError, read_trajectory_csv
+
+DATA = Path(__file__).resolve().parent / "data"
 
 
 def test_harness_reproduces_paper_case(tmp_path):
@@ -42,3 +47,23 @@ def test_harness_rejects_bad_options(tmp_path):
     for args in (["--step", "abc"], ["--step", "0"], ["--bogus", "1"], ["--duration"]):
         r = subprocess.run([str(exe), *args], capture_output=True, text=True)
         assert r.returncode == 2 and "planar2_sim:" in r.stderr
+
+
+def test_command_line_defaults_are_the_paper_case():
+    args = parser().parse_args(["simulate"])
+    assert (args.amplitude, args.frequency, args.duration, args.step) == \
+        (PAPER.amplitude, PAPER.frequency, PAPER.duration, PAPER.step)
+
+
+def test_one_trajectory_reader_for_harness_and_stored_runs(tmp_path):
+    t, q, qd = read_trajectory_csv(DATA / "paper_case_pinocchio.csv", PAPER.n)   # the engines' run
+    assert q.shape == qd.shape == (len(t), PAPER.n) and t[-1] == pytest.approx(PAPER.duration)
+    header = "t,q1,qd1\n"
+    for text, problem in ((None, "does not exist"), ("t,q1,q2,qd1,qd2\n0,0,0,0,0\n1,1,1,1,1\n", "do not match"),
+                          (header + "0,0,0\n1,x,1\n", "numbers"), (header + "0,0,0\n", "two rows")):
+        path = tmp_path / "case.csv"
+        path.unlink(missing_ok=True)
+        if text is not None:
+            path.write_text(text)
+        with pytest.raises(TrajectoryFileError, match=problem):
+            read_trajectory_csv(path, 1)
