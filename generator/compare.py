@@ -67,6 +67,7 @@ from pathlib import Path
 import numpy as np
 
 from .build import compile_harness, harness_command
+from .numerics import relative_error
 from .paper_case import PAPER, PaperCase, read_trajectory_csv
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
@@ -143,16 +144,11 @@ def natural_scales(model: RobotModel, H, qd, qdd, tau) -> dict[str, float]:
 
 def errors(got, ref, scale: float = 0.0) -> tuple[float, float]:
     """(absolute, relative) error of one state: max |got - ref| and that over max(|ref|max, scale)."""
+    rel = relative_error(got, ref, floor=scale, norm=math.inf)
     got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
-    if got.shape != ref.shape:
-        raise ValueError(f"shape mismatch: {got.shape} vs {ref.shape}")
     if not np.all(np.isfinite(got)):
-        return math.inf, math.inf
-    diff = float(np.max(np.abs(got - ref))) if got.size else 0.0
-    denom = max(float(np.max(np.abs(ref))) if ref.size else 0.0, float(scale))
-    if denom == 0.0:
-        return diff, (0.0 if diff == 0.0 else math.inf)
-    return diff, diff / denom
+        return math.inf, rel
+    return (float(np.max(np.abs(got - ref))) if got.size else 0.0), rel
 
 
 def fd_tolerance(rtol: float, cond: float, precision: str = "double",

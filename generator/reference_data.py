@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .model import Link, RobotModel, uniform_model, validate
+from .numerics import relative_error
 from .paper_case import PAPER, read_trajectory_csv
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "tests" / "data"
@@ -102,9 +103,8 @@ def _versions() -> dict[str, str]:
 
 
 def _close(a, b) -> float:
-    """Norm-wise relative difference max|a - b| / max(1, max|b|)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a - b)) / max(1.0, float(np.max(np.abs(b)))))
+    """max|a - b| / max(1, max|b|)."""
+    return relative_error(a, b, norm=math.inf)
 
 
 def _evaluate(arm, q, qd, qdd, tau) -> dict[str, np.ndarray]:

@@ -9,6 +9,7 @@ import pytest
 from generator.options import GenerationOptions
 from generator.compiled import compile_model
 from generator.model import Link, RobotModel, validate
+from generator.numerics import relative_error
 
 
 def random_model(n: int, seed: int, name: str | None = None) -> RobotModel:
@@ -56,6 +57,5 @@ def compiled(tmp_path_factory):
     return build
 
 
-def rel_err(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
+# The tests' error measure: ||a - b|| / max(1, ||b||), the project's one helper.
+rel_err = relative_error

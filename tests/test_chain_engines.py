@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from conftest import rel_err
 from generator.engines import MujocoArm, PinocchioArm
 from generator.loaders import load_any_model
 from generator.random_chain import random_chain
@@ -54,10 +55,6 @@ def _report_worst():
     for key, value in sorted(WORST.items()):
         print(f"\n  worst relative disagreement {key}: {value:.1e}", end="")
 
-
-def rel_err(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
 
 
 def states(n: int, count: int, seed: int):

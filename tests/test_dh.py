@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import rel_err
 from generator.dh import load_dh
 from generator.engines import PinocchioArm
 from generator.loaders import load_any_model
@@ -109,10 +110,6 @@ def dh_tip_pose(table: dict, q) -> np.ndarray:
     tip = table.get("tip", {})
     return pose @ _tr(*tip.get("xyz", (0, 0, 0))) @ _rpy(*tip.get("rpy", (0, 0, 0)))
 
-
-def rel_err(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
 
 
 @pytest.mark.parametrize("filename", DH_FILES)

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 
+from conftest import rel_err  # noqa: E402
 from generator.engines import ENGINES, MujocoArm, PinocchioArm  # noqa: E402
 from generator.model import Link, RobotModel, uniform_model, validate  # noqa: E402
 from generator.paper_case import PAPER  # noqa: E402
@@ -25,13 +26,7 @@ RANDOM_MODELS_PER_SIZE = 3
 
 
 def close(a, b, rtol=RTOL) -> bool:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return bool(np.linalg.norm(a - b) <= rtol * max(1.0, np.linalg.norm(b)))
-
-
-def rel_err(a, b) -> float:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.linalg.norm(a - b) / max(1.0, np.linalg.norm(b)))
+    return rel_err(a, b) <= rtol
 
 
 def random_model(n: int, rng: np.random.Generator, name: str = "rand") -> RobotModel:

@@ -15,6 +15,7 @@ import pytest
 from conftest import random_model, random_states
 from generator.options import GenerationOptions
 from generator.model import uniform_model
+from generator.numerics import relative_error
 from generator.paper_case import PAPER
 from generator.render import generate
 from test_firmware import friction_model
@@ -31,9 +32,8 @@ MODELS = [uniform_model(3), uniform_model(7), uniform_model(15), random_model(7,
 
 
 def rel(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    scale = np.linalg.norm(b)
-    return float(np.linalg.norm(a - b) / scale) if scale > 0 else float(np.linalg.norm(a))
+    """Purely relative, norm-wise: the float build against the double build."""
+    return relative_error(a, b, floor=0.0)
 
 
 def float_inputs(n, count, seed):

@@ -4,6 +4,7 @@ skew-symmetry properties, and the paper's printed 7-link H_53.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 from pathlib import Path
@@ -19,6 +20,7 @@ for _p in (str(_HERE.parent), str(_HERE)):
 
 import numpy_reference as ref                                   # noqa: E402
 from generator.fourier import is_zero                           # noqa: E402
+from generator.numerics import relative_error                  # noqa: E402
 from generator.model import Link, RobotModel, uniform_model     # noqa: E402
 from generator.derivation.paper_formulation import (            # noqa: E402
     joint_symbols, paper_coriolis, paper_coriolis_matrix, paper_mass_matrix, paper_terms,
@@ -81,9 +83,7 @@ def natural_scales(model, q, qd):
 
 def relerr(a, b, scale=0.0):
     """max |a - b| / max(max |b|, scale): relative error, judged against ``scale`` when b ~ 0."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    den = max(float(np.max(np.abs(b))) if b.size else 0.0, scale, 1e-300)
-    return float(np.max(np.abs(a - b))) / den
+    return relative_error(a, b, floor=scale, norm=math.inf)
 
 
 # ----------------------------------------------------------------------------------------
