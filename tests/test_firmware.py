@@ -23,6 +23,8 @@ from generator.model import Link, RobotModel, uniform_model, validate
 from generator.render import generate
 from generator.selftest import TOLERANCE, generate_selftest
 
+ROOT = Path(__file__).resolve().parents[1]
+
 FLOAT_FLAGS = [*STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion"]
 
 
@@ -121,7 +123,7 @@ def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
 def test_firmware_build_cli_prints_the_table(tmp_path):
     arm()
     result = subprocess.run([sys.executable, "-m", "generator.firmware", "build", "--links", "3",
-                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
+                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
     assert result.returncode == 0, result.stderr
     assert "| rk4_step" in result.stdout and "stack -Os" in result.stdout
     assert "planar3 -O2: undefined symbols: cosf, sinf" in result.stdout
@@ -288,6 +290,6 @@ def test_firmware_test_cli_runs_on_qemu(tmp_path):
     arm()
     need("qemu-system-arm")
     result = subprocess.run([sys.executable, "-m", "generator.firmware", "test", "--links", "2",
-                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
+                             "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "planar2 selftest=0" in result.stdout and "RESULT PASS" in result.stdout
