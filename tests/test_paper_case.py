@@ -11,6 +11,7 @@ import pytest
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
 from generator.cli import parser
+from generator.compare import default_case
 from generator.paper_case import PAPER, TrajectoryFileError, read_trajectory_csv
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -51,8 +52,8 @@ def test_harness_rejects_bad_options(tmp_path):
 
 def test_command_line_defaults_are_the_paper_case():
     args = parser().parse_args(["simulate"])
-    assert (args.amplitude, args.frequency, args.duration, args.step) == \
-        (PAPER.amplitude, PAPER.frequency, PAPER.duration, PAPER.step)
+    assert (args.frequency, args.duration, args.step) == (PAPER.frequency, PAPER.duration, PAPER.step)
+    assert args.amplitude is None and default_case(uniform_model(7)) is PAPER   # planar: the paper's torque
 
 
 def test_one_trajectory_reader_for_harness_and_stored_runs(tmp_path):
