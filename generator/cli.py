@@ -16,7 +16,7 @@ from pathlib import Path
 from . import __version__
 from .build import BuildError, compile_harness, harness_command
 from .equations import add_equations_command
-from .paper_case import PAPER, PaperCase
+from .paper_case import PAPER, PaperCase, default_case
 from .options import (FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES,
                       GenerationOptions)
 from .chain import ChainModel, validate_chain
@@ -129,7 +129,6 @@ def cmd_simulate(args) -> int:
     model, paths = _generate(args)
     planar = not isinstance(model, ChainModel)
     if args.amplitude is None:
-        from .compare import default_case
         args.amplitude = default_case(model).amplitude
     build = Path(args.build)
     try:

@@ -55,7 +55,6 @@ q(1 s) by ~1e-2 rad, far above the tolerance, so the scheme is part of what is c
 """
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 import subprocess
@@ -71,7 +70,7 @@ from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
 from .chain import ChainModel
 from .numerics import relative_error
-from .paper_case import PAPER, PaperCase, read_trajectory_csv
+from .paper_case import PAPER, PaperCase, default_case, read_trajectory_csv
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
 from .options import GenerationOptions
@@ -90,15 +89,6 @@ DEFAULT_TRAJ_TOL = {"double": 1e-10, "float": 1e-4}
 DEFAULT_TRAJ_QD_TOL = {"double": 1e-9, "float": 1e-3}
 DEFAULT_FD_COND_FACTOR = 10.0
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
-
-# A spatial chain's default run: released brakes, zero torque from rest under gravity.
-RELEASED_BRAKES = dataclasses.replace(PAPER, amplitude=0.0)
-
-
-def default_case(model) -> PaperCase:
-    """The simulation `simulate` and `compare` run by default for `model`."""
-    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
-
 
 ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "

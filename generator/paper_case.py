@@ -6,6 +6,7 @@ template (templates/sim.c.j2, through the render context), the benchmark and the
 take it from here."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -39,6 +40,15 @@ class PaperCase:
 
 
 PAPER = PaperCase()
+# A spatial chain's default run: released brakes, zero torque from rest under gravity.
+RELEASED_BRAKES = dataclasses.replace(PAPER, amplitude=0.0)
+
+
+def default_case(model) -> PaperCase:
+    """The run `simulate`, `compare` and the harness's defaults use for `model`: the paper's
+    case for a planar arm, released brakes for a spatial chain."""
+    from .chain import ChainModel
+    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
 
 
 class TrajectoryFileError(ValueError):

@@ -16,7 +16,7 @@ from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
-from .paper_case import PAPER
+from .paper_case import default_case
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -119,7 +119,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
-        params_struct=params_struct(model, prefix), paper=PAPER, kind="planar" if isinstance(model, RobotModel) else "spatial",
+        params_struct=params_struct(model, prefix), paper=default_case(model), kind="planar" if isinstance(model, RobotModel) else "spatial",
         q_unit=q_unit(model),
     )
     rendered = {

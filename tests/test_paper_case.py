@@ -11,8 +11,7 @@ import pytest
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
 from generator.cli import parser
-from generator.compare import default_case
-from generator.paper_case import PAPER, TrajectoryFileError, read_trajectory_csv
+from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
 
 DATA = Path(__file__).resolve().parent / "data"
 
