@@ -12,7 +12,8 @@ import pytest
 from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
 from generator.engines.pinocchio_engine import build_model
-from generator.model import Link, RobotModel, load_model, validate
+from generator.loaders import load_any_model
+from generator.model import Link, RobotModel, validate
 
 
 MODELS = [with_joint_models(random_model(n, seed=n), seed=n, smoothing=s)
@@ -84,10 +85,12 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
-    assert files
-    for path in files:
-        model = load_model(path)
+    # the planar arms' files ([[link]] tables); the DH and overlay files are spatial chains,
+    # checked in test_dh.py and test_urdf.py
+    models = [m for m in map(load_any_model, sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml")))
+              if isinstance(m, RobotModel)]
+    assert models
+    for model in models:
         arm, ref = compiled(model), PinocchioArm(model)
         for q, qd, qdd in random_states(model.n, 20, seed=1):
             assert rel_err(arm.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(q, qd, qdd)) <= 1e-12
