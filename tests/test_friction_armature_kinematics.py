@@ -85,12 +85,10 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    # the planar arms' files ([[link]] tables); the DH and overlay files are spatial chains,
-    # checked in test_dh.py and test_urdf.py
-    models = [m for m in map(load_any_model, sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml")))
-              if isinstance(m, RobotModel)]
-    assert models
-    for model in models:
+    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
+    assert files
+    for path in files:
+        model = load_any_model(path)      # planar, DH and URDF-overlay examples alike
         arm, ref = compiled(model), PinocchioArm(model)
         for q, qd, qdd in random_states(model.n, 20, seed=1):
             assert rel_err(arm.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(q, qd, qdd)) <= 1e-12
