@@ -35,6 +35,17 @@ class Derived:
     note: str = ""                     # appended to the summary (which variant this is)
     vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
     kernel: str | None = None          # that loop's name
+    columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
+
+
+@dataclass(frozen=True)
+class ColumnLoop:
+    """An n x n output as a loop over its columns j: the program reads u = e_j through the
+    symbols `seeds` (u[k]), and column j is `column` (one expression per row). What does not
+    depend on u is computed once, before the loop: O(n) code for O(n^2) work."""
+    output: str
+    seeds: tuple
+    column: tuple
 
 
 @dataclass(frozen=True)
@@ -59,6 +70,9 @@ class ApiFunction:
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
     reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
                                                # the engine's method of the same name gives the one output
+    form_free: bool = True                     # outputs mean the same from either derivation (planar or
+                                               # spatial), so both may offer variants (not the kinematics'
+                                               # layouts, not V's reference height)
 
     def shapes(self, dynamics) -> tuple:
         """((output name, shape), ...) for this chain."""
@@ -88,21 +102,27 @@ SCALAR = (("return", lambda d: ()),)
 
 
 def _matrix(method: str, output: str, kernel: str):
-    """An O(n^2) output: unrolled, or (beyond unrolled_max_dof) per-link vectors + a loop."""
+    """An O(n^2) output: unrolled, or beyond the dynamics' unrolled limit, its loop form: per-link
+    vectors finished by a kernels.j2 loop, or a column loop."""
     def derive(d, ctx):
-        if d.n <= ctx.unrolled_max_dof:
+        if d.n <= d.unrolled_limit.get(method, ctx.unrolled_max_dof):
             return [Derived({output: _flat(getattr(d, method)())})]
-        return [Derived({}, vectors=tuple(getattr(d, f"{method}_vectors")()), kernel=kernel)]
+        loop = getattr(d, f"{method}_loop")()
+        if isinstance(loop, ColumnLoop):
+            return [Derived({}, columns=loop)]
+        return [Derived({}, vectors=tuple(loop), kernel=kernel)]
     return derive
 
 
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
-        methods = [ctx.forward_dynamics]
-    elif d.n <= d.auto_ldlt_max_dof:
+        methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
+    elif d.n <= d.auto_ldlt_max_dof or "aba" not in d.forward_dynamics_methods:
         methods = list(d.forward_dynamics_methods)
     else:
-        methods = [d.forward_dynamics_methods[-1]]
+        methods = ["aba"]
+    if not methods:
+        return []
     variants = []
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
@@ -189,12 +209,14 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
     ApiFunction("potential_energy", "real", ("q",), SCALAR,
                 _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
-                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V"),
+                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V",
+                form_free=False),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
-                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
+                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference,
+                symbol="FK", form_free=False),
     ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
                 _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length",
-                reference=_jacobian_reference, symbol="J"),
+                reference=_jacobian_reference, symbol="J", form_free=False),
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),

@@ -120,8 +120,9 @@ class CompiledArm:
     of the same link count without regenerating."""
 
     def __init__(self, model: RobotModel, library: str | Path, functions,
-                 options: GenerationOptions = GenerationOptions()):
+                 options: GenerationOptions = GenerationOptions(), sources=()):
         self.model, self.n, self.options = model, model.n, options
+        self.sources = tuple(sources)       # the generated files it was compiled from
         self.precision = options.precision
         self.library = Path(library)
         self._c, self._np = _CTYPES[self.precision]
@@ -289,7 +290,7 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> Com
         "functions": [Signature.of(f).to_dict() for f in generated.functions],
     }
     write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
-    return CompiledArm(generated.model, library, generated.functions, generated.options)
+    return CompiledArm(generated.model, library, generated.functions, generated.options, paths)
 
 
 def _dataclass_from_dict(cls, data: dict):
