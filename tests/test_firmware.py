@@ -293,3 +293,37 @@ def test_firmware_test_cli_runs_on_qemu(tmp_path):
                              "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "planar2 selftest=0" in result.stdout and "RESULT PASS" in result.stdout
+
+
+# -- a spatial chain: the Panda of example-robot-data -----------------------------------------
+
+def _panda():
+    from generator.loaders import load_any_model
+    return load_any_model(ROOT / "models" / "panda_overlay.toml")
+
+
+def test_panda_float_firmware_set_meets_the_spatial_targets(tmp_path):
+    """Issue 9: forward dynamics + RK4 step within 16 KiB of .text and 1 KiB of stack."""
+    arm()
+    build = fw.build_model(_panda(), tmp_path)
+    text_target, stack_target = fw.contract.targets(build.model)
+    assert (text_target, stack_target) == (16 * 1024, 1024)
+    for opt, report in build.reports.items():
+        assert report.problems == [], (opt, report.problems)
+        assert set(report.undefined) <= fw.LIBM_FLOAT | {"memset", "memcpy"}, report.undefined
+        pair = sum(build.function(opt, f).text for f in fw.TARGET_FUNCTIONS)
+        assert pair <= text_target, (opt, pair)
+        assert report.chain("panda_rk4_step") <= stack_target, opt
+    assert build.target_problems() == []
+
+
+def test_panda_selftest_passes_on_qemu_mps2_an386(tmp_path):
+    arm()
+    need("qemu-system-arm")
+    elf = fw.build_image([_panda()], tmp_path, "O2")
+    run = fw.run_qemu(elf)
+    assert run.passed, run.output
+    r = run.results["panda"]
+    assert r["selftest"] == 0 and r["checks"] == 48
+    assert r["worst_ppm"] < 100_000, r                       # < 10 % of the bound
+    assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] <= 1024, r

@@ -32,7 +32,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..model import ModelError, load_model, parse_link_count, uniform_model
+from ..loaders import load_any_model
+from ..model import ModelError, parse_link_count, uniform_model
 from .contract import COMPILER_RUNTIME, analyse_object, build_model, format_table
 from .qemu import QEMU_MACHINE, QEMU_TIMEOUT, build_image, run_qemu
 from .toolchain import OPT_LEVELS, FirmwareError
@@ -40,7 +41,7 @@ from .toolchain import OPT_LEVELS, FirmwareError
 
 def _models(args) -> list:
     try:
-        models = [load_model(p) for p in args.model or []]
+        models = [load_any_model(p) for p in args.model or []]
         models += [uniform_model(parse_link_count(n)) for n in args.links or []]
     except ModelError as exc:
         raise FirmwareError(str(exc)) from None

@@ -11,11 +11,23 @@ from ..options import GenerationOptions
 from .elf import read_object, read_stack_usage
 from .toolchain import OPT_LEVELS, compile_object
 
-# Targets of issue 4, for n <= 7 in single precision.
+# Targets for n <= 7 in single precision: forward_dynamics + rk4_step .text and the stack of
+# the rk4_step -> forward_dynamics call chain (-fstack-usage), bytes. The planar arm's are
+# issue 4's; a spatial chain's (a Panda: 6 x 6 inertias, general placements) issue 9's.
 TARGET_MAX_LINKS = 7
-TARGET_TEXT = 8 * 1024          # forward_dynamics + rk4_step .text, bytes
-TARGET_STACK = 512              # rk4_step -> forward_dynamics call chain (-fstack-usage), bytes
+TARGET_TEXT = 8 * 1024
+TARGET_STACK = 512
+SPATIAL_TARGET_TEXT = 16 * 1024
+SPATIAL_TARGET_STACK = 1024
 TARGET_FUNCTIONS = ("forward_dynamics", "rk4_step")
+
+
+def targets(model) -> tuple[int, int]:
+    """(.text, stack) targets of forward_dynamics + rk4_step for `model`'s kind."""
+    from ..chain import ChainModel
+    if isinstance(model, ChainModel):
+        return SPATIAL_TARGET_TEXT, SPATIAL_TARGET_STACK
+    return TARGET_TEXT, TARGET_STACK
 
 # What an object of the firmware set may leave undefined: libm's single-precision functions.
 LIBM_FLOAT = frozenset("""
@@ -150,15 +162,16 @@ class ModelBuild:
         if self.model.n > TARGET_MAX_LINKS:
             return []
         problems = []
+        text_target, stack_target = targets(self.model)
         for opt, report in self.reports.items():
             text = sum(self.function(opt, f).text for f in TARGET_FUNCTIONS)
-            if text > TARGET_TEXT:
+            if text > text_target:
                 problems.append(f"{self.model.name} -{opt}: forward_dynamics + rk4_step .text is "
-                                f"{text} B, above the {TARGET_TEXT} B target")
+                                f"{text} B, above the {text_target} B target")
             chain = report.chain(f"{self.model.name}_rk4_step")
-            if chain > TARGET_STACK:
+            if chain > stack_target:
                 problems.append(f"{self.model.name} -{opt}: rk4_step -> forward_dynamics uses "
-                                f"{chain} B of stack, above the {TARGET_STACK} B target")
+                                f"{chain} B of stack, above the {stack_target} B target")
         return problems
 
 
