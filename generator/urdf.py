@@ -3,12 +3,14 @@
     load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None) -> ChainModel
 
 **Parsing.** The file is read by generator.source_file (regular file, size cap, UTF-8), then
-checked by defusedxml with DTDs forbidden: a URDF needs no `<!DOCTYPE>`, and refusing it
-refuses every entity expansion ("billion laughs") and external reference before anything is
-expanded. The subset of URDF this loader uses is checked on that tree (names, joint types,
-`<parent>`/`<child>`, every number finite and within +-1e9), then the same bytes are parsed
-by yourdfpy with no scene graph and no meshes: `package://` and other mesh filenames stay
-unresolved strings and no file but the URDF is opened.
+parsed by defusedxml (the standard library's parser made safe) with DTDs forbidden: a URDF
+needs no `<!DOCTYPE>`, and refusing it refuses every entity expansion ("billion laughs") and
+external reference before anything is expanded. The subset of URDF the dynamics uses
+(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>) is
+checked on that tree (names, joint types, every number finite and within +-1e9) and read
+from it; visuals, collisions, materials and meshes are never read, so `package://` names
+stay strings and no file but the URDF is opened. (yourdfpy reads the same subset the same
+way, but imports trimesh, 0.75 s of the 2 s a 7-joint generation may take.)
 
 **The chain.** `base` (default: the root link) and `tip` (default: the only leaf below the
 base) select a path of joints. Its revolute, continuous and prismatic joints are the chain's
@@ -39,14 +41,13 @@ with keys rotor_inertia, gear_ratio, viscous_friction, coulomb_friction, coulomb
 from __future__ import annotations
 
 import dataclasses
-import io
 import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, transform_from, validate_chain)
 from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key
 from .source_file import read_bytes
@@ -113,7 +114,7 @@ def _number_list(text: str, count: int, where: str, path) -> list[float]:
 
 
 def _check_elements(root, path) -> None:
-    """What yourdfpy would take silently or fail on obscurely, checked with a clear message."""
+    """Every element and number the loader reads, checked with a clear message."""
     if not root.get("name"):
         raise _fail(path, "the <robot> element has no name attribute")
     for tag in ("link", "joint"):
@@ -147,38 +148,97 @@ def _check_elements(root, path) -> None:
                     raise _fail(path, f"link '{link.get('name')}' has an <inertial> without <{needed}>")
 
 
-def _parse(data: bytes, path):
-    """yourdfpy's Robot (links and joints) of already checked bytes."""
-    import yourdfpy
-    try:
-        urdf = yourdfpy.URDF.load(io.BytesIO(data), build_scene_graph=False, load_meshes=False,
-                                  build_collision_scene_graph=False, load_collision_meshes=False)
-    except (ValueError, TypeError, KeyError, AttributeError, IndexError) as exc:
-        # elements this loader does not use (visuals, collisions, materials) but yourdfpy reads
-        raise _fail(path, f"yourdfpy cannot read an element ({type(exc).__name__}: {exc}); "
-                          "check the numbers in <visual>, <collision> and <material>") from None
-    return urdf.robot
+@dataclass(frozen=True)
+class _Inertial:
+    mass: float
+    inertia: tuple                   # ixx, ixy, ixz, iyy, iyz, izz about the CoM
+    origin: Transform                # the CoM frame in the link frame
+
+
+@dataclass(frozen=True)
+class _Link:
+    name: str
+    inertial: _Inertial | None
+
+
+@dataclass(frozen=True)
+class _Limit:
+    lower: float | None
+    upper: float | None
+    velocity: float | None
+    effort: float | None
+
+
+@dataclass(frozen=True)
+class _Joint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: Transform
+    axis: tuple
+    limit: _Limit | None
+    mimic: str | None                # the mimicked joint's name
+
+
+def _numbers(element, attribute: str, default):
+    """An already checked attribute (see _check_elements) as floats, or the default."""
+    text = None if element is None else element.get(attribute)
+    return tuple(float(x) for x in text.split()) if text is not None else default
+
+
+def _origin_of(element) -> Transform:
+    """URDF's <origin xyz rpy> (identity when absent), rotation entries snapped."""
+    xyz = _numbers(element, "xyz", (0.0, 0.0, 0.0))
+    return Transform(rotation_rpy(*_numbers(element, "rpy", (0.0, 0.0, 0.0))), xyz)
+
+
+def _parse(root) -> tuple[list[_Link], list[_Joint]]:
+    """The links and joints of a checked tree: only what the dynamics uses (no visuals,
+    collisions, materials or meshes are read, so none can fail or open a file)."""
+    links = []
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is not None:
+            i = inertial.find("inertia")
+            inertial = _Inertial(_numbers(inertial.find("mass"), "value", (0.0,))[0],
+                                 tuple(float(i.get(k)) for k in INERTIA_KEYS),
+                                 _origin_of(inertial.find("origin")))
+        links.append(_Link(link.get("name"), inertial))
+    joints = []
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if limit is not None:
+            value = lambda key: _numbers(limit, key, (None,))[0]
+            limit = _Limit(value("lower"), value("upper"), value("velocity"), value("effort"))
+        mimic = joint.find("mimic")
+        joints.append(_Joint(joint.get("name"), joint.get("type"), joint.find("parent").get("link"),
+                             joint.find("child").get("link"), _origin_of(joint.find("origin")),
+                             _numbers(joint.find("axis"), "xyz", (1.0, 0.0, 0.0)), limit,
+                             None if mimic is None else mimic.get("joint", "")))
+    return links, joints
 
 
 # -- the kinematic tree ------------------------------------------------------------------------
 
 @dataclass
 class _Tree:
-    links: dict                      # name -> yourdfpy Link
-    joints: dict                     # name -> yourdfpy Joint
+    links: dict                      # name -> _Link
+    joints: dict                     # name -> _Joint
     parent_joint: dict               # child link name -> Joint
     children: dict = field(default_factory=dict)   # link name -> [Joint]
     roots: tuple = ()
 
 
-def _tree(robot, path) -> _Tree:
+def _tree(parsed, path) -> _Tree:
+    robot_links, robot_joints = parsed
     links, joints = {}, {}
-    for link in robot.links:
+    for link in robot_links:
         if link.name in links:
             raise _fail(path, f"link '{link.name}' is defined twice")
         links[link.name] = link
     parent_joint, children = {}, {name: [] for name in links}
-    for joint in robot.joints:
+    for joint in robot_joints:
         if joint.name in joints:
             raise _fail(path, f"joint '{joint.name}' is defined twice")
         joints[joint.name] = joint
@@ -246,22 +306,12 @@ def _close(name: str, names) -> str:
 
 # -- bodies ------------------------------------------------------------------------------------
 
-def _origin(matrix) -> Transform:
-    """A yourdfpy 4x4 origin (identity when absent) as a snapped Transform."""
-    if matrix is None:
-        return Transform()
-    return transform_from(matrix[:3, :3], matrix[:3, 3])
-
-
 def _link_body(link) -> RigidBody:
     """The link's own inertial, in the link frame (massless when it has none)."""
     inertial = link.inertial
     if inertial is None:
         return RigidBody(0.0)
-    i = inertial.inertia
-    own = RigidBody(float(inertial.mass), (0.0, 0.0, 0.0),
-                    (float(i[0, 0]), float(i[0, 1]), float(i[0, 2]), float(i[1, 1]), float(i[1, 2]), float(i[2, 2])))
-    return own.expressed_in(_origin(inertial.origin))
+    return RigidBody(inertial.mass, (0.0, 0.0, 0.0), inertial.inertia).expressed_in(inertial.origin)
 
 
 class _Body:
@@ -292,7 +342,7 @@ def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) ->
     """joint's child and its whole subtree, at q = 0, into `body` (`placement`: the joint's
     parent link in the body frame); the welded joints' names are appended to `names`."""
     names.append(joint.name)
-    child_placement = placement.compose(_origin(joint.origin))
+    child_placement = placement.compose(joint.origin)
     body.add(tree.links[joint.child], child_placement)
     for deeper in tree.children[joint.child]:
         _weld(tree, body, deeper, child_placement, names)
@@ -303,7 +353,7 @@ def _check_path_joint(joint, tree: _Tree, path) -> None:
         raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
                           "supported (serial chains of revolute, continuous and prismatic joints only)")
     if joint.mimic is not None:
-        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic.joint}', which "
+        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which "
                           "is not supported (every chain joint must be an independent degree of freedom)")
     if joint.type in MOVING_TYPES and tree.links[joint.child].inertial is None:
         raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>; give it "
@@ -361,7 +411,7 @@ def _build_chain(tree: _Tree, base: str, chain: list, path):
     for link_before, joint in zip([base] + [j.child for j in chain], chain):
         target = current or base_body
         _weld_branches(tree, target, link_before, placement, on_path)
-        placement = placement.compose(_origin(joint.origin))
+        placement = placement.compose(joint.origin)
         if joint.type in MOVING_TYPES:
             origins.append(placement)
             current = _Body(joint, path)
@@ -444,7 +494,7 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         raise ModelError(f"URDF file {str(path)!r} is not UTF-8 text") from None
     root = _safe_tree(data, path)
     _check_elements(root, path)
-    tree = _tree(_parse(data, path), path)
+    tree = _tree(_parse(root), path)
     base, tip, chain = _select(tree, base, tip, path)
     joints, tip_transform, notes = _build_chain(tree, base, chain, path)
     if len(joints) > max_links:

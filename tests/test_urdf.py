@@ -200,9 +200,6 @@ BAD_URDFS = [
     ("no mass element", lambda: urdf().replace('<mass value="1.0"/>', "", 1), {}, "link 'l1' has an <inertial> without <mass>"),
     ("no ixx", lambda: urdf().replace('ixx="0.1" ', "", 1), {}, "<inertia ixx> is missing"),
     ("no parent", lambda: urdf().replace('<parent link="l1"/>', ""), {}, "joint 'j2' has no <parent"),
-    ("unused element broken", lambda: urdf(links='<link name="v"><visual><geometry><box size="a b c"/></geometry></visual></link>',
-                                           joints='<joint name="jv" type="fixed"><parent link="l2"/><child link="v"/></joint>'),
-     {}, "yourdfpy cannot read an element"),
     ("latin-1 declared", lambda: urdf().replace('<?xml version="1.0"?>', '<?xml version="1.0" encoding="ISO-8859-1"?>'),
      {}, "declares encoding 'ISO-8859-1'"),
 ]
@@ -301,3 +298,12 @@ def test_tip_transform_composes_fixed_joints(tmp_path):
     assert chain.tip.rotation == (0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)
     assert chain.tip.translation == pytest.approx((0.0, 0.2, 0.0), abs=1e-16)
     assert math.isclose(chain.joints[1].body.mass, 1.0)
+
+
+def test_visuals_and_collisions_are_not_read(tmp_path):
+    """Geometry does not enter the dynamics: a broken <box> or a missing mesh is no error."""
+    text = urdf(links='<link name="v"><visual><geometry><box size="a b c"/></geometry></visual>'
+                      '<collision><geometry><mesh filename="package://nowhere/x.stl"/></geometry></collision></link>',
+                joints='<joint name="jv" type="fixed"><parent link="l2"/><child link="v"/></joint>')
+    chain = load_urdf(write(tmp_path, text), tip="v")
+    assert [j.name for j in chain.joints] == ["j1", "j2"]
