@@ -69,6 +69,8 @@ import numpy as np
 from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
 from .chain import ChainModel
+from .numerics import relative_error
+from .paper_case import PAPER, PaperCase, default_case, read_trajectory_csv
 from .compiled import CompiledArm, load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from .model import RobotModel
@@ -88,17 +90,6 @@ DEFAULT_TRAJ_TOL = {"double": 1e-10, "float": 1e-4}
 DEFAULT_TRAJ_QD_TOL = {"double": 1e-9, "float": 1e-3}
 DEFAULT_FD_COND_FACTOR = 10.0
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
-
-# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4.
-PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
-# A spatial chain's default run: released brakes, zero torque from rest under gravity.
-RELEASED_BRAKES = dict(PAPER_CASE, amplitude=0.0)
-
-
-def default_case(model) -> dict:
-    """The simulation `simulate` and `compare` run by default for `model`."""
-    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER_CASE
-
 
 ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
@@ -128,16 +119,11 @@ def random_states(n: int, count: int, seed: int):
 
 def errors(got, ref, scale: float = 0.0) -> tuple[float, float]:
     """(absolute, relative) error of one state: max |got - ref| and that over max(|ref|max, scale)."""
+    rel = relative_error(got, ref, floor=scale, norm=math.inf)
     got, ref = np.asarray(got, dtype=float), np.asarray(ref, dtype=float)
-    if got.shape != ref.shape:
-        raise ValueError(f"shape mismatch: {got.shape} vs {ref.shape}")
     if not np.all(np.isfinite(got)):
-        return math.inf, math.inf
-    diff = float(np.max(np.abs(got - ref))) if got.size else 0.0
-    denom = max(float(np.max(np.abs(ref))) if ref.size else 0.0, float(scale))
-    if denom == 0.0:
-        return diff, (0.0 if diff == 0.0 else math.inf)
-    return diff, diff / denom
+        return math.inf, rel
+    return (float(np.max(np.abs(got - ref))) if got.size else 0.0), rel
 
 
 def fd_tolerance(rtol: float, cond: float, precision: str = "double",
@@ -285,38 +271,11 @@ def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "do
     return compile_harness(paths, build_dir, model.name, extra_flags)
 
 
-def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CASE["amplitude"],
-                frequency=PAPER_CASE["frequency"], duration=PAPER_CASE["duration"],
-                step=PAPER_CASE["step"]):
-    """Run the generated harness binary; returns (t, q, qd) read back from its CSV."""
-    cmd = harness_command(harness, csv, amplitude=amplitude, frequency=frequency, duration=duration,
-                          step=step)
+def run_harness(harness: str | Path, csv: str | Path, n: int, case: PaperCase = PAPER):
+    """Run the generated harness binary on `case`; returns (t, q, qd) read back from its CSV."""
+    cmd = harness_command(harness, csv, case)
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return read_trajectory_csv(csv, n)
-
-
-def read_trajectory_csv(path: str | Path, n: int | None = None):
-    """(t, q, qd) from a CSV with columns t, q1..qn, qd1..qdn ('#' lines are comments)."""
-    lines = [l for l in Path(path).read_text(encoding="utf-8").splitlines()
-             if l.strip() and not l.startswith("#")]
-    header = lines[0].strip().split(",") if lines else []
-    rows = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
-    if rows.ndim != 2:
-        raise ValueError(f"{path}: no rows of numbers")
-    if n is None:
-        n = (len(header) - 1) // 2
-    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
-    if header != expected:
-        raise ValueError(f"{path}: expected columns {','.join(expected)}, got {','.join(header)}")
-    return rows[:, 0], rows[:, 1:n + 1], rows[:, n + 1:2 * n + 1]
-
-
-def sine_torque(n: int, amplitude: float = PAPER_CASE["amplitude"],
-                frequency: float = PAPER_CASE["frequency"]):
-    """tau_i(t) = A sin(2 pi f t) on every joint (the harness's torque)."""
-    def torque(t, q, qd):
-        return np.full(n, amplitude * math.sin(2.0 * math.pi * frequency * t))
-    return torque
 
 
 def _engines(model, names):
@@ -483,18 +442,18 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
 def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
     n, case = model.n, default_case(model)
-    t_c, q_c, qd_c = run_harness(harness, csv_path, n, **case)
-    torque = sine_torque(n, case["amplitude"], case["frequency"])
+    t_c, q_c, qd_c = run_harness(harness, csv_path, n, case)
+    torque = case.torque(n)
     z = np.zeros(n)
     sims = {}
     for name, eng in refs.items():
-        t, q, qd = eng.simulate(case["duration"], case["step"], torque, z, z)
+        t, q, qd = eng.simulate(case.duration, case.step, torque, z, z)
         if t.shape != t_c.shape or np.max(np.abs(t - t_c)) > 1e-9:
             raise RuntimeError(f"{name} sampled times differ from the harness's")
         sims[name] = (q, qd)
         dq = float(np.max(np.abs(q_c - q)))
         dv = float(np.max(np.abs(qd_c - qd)))
-        label = "paper case" if case is PAPER_CASE else "released brakes"
+        label = "paper case" if case is PAPER else "released brakes"
         report.rows.append(Row("traj_q", f"{label} q", name, dq, None, tol_q, tol_q, dq / tol_q, "rad"))
         report.rows.append(Row("traj_qd", f"{label} qd", name, dv, None, tol_qd, tol_qd, dv / tol_qd,
                                "rad/s"))

@@ -1,18 +1,19 @@
 """The paper's 7-link case through the real harness binary, against Pinocchio's ABA + RK4."""
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
+from generator.cli import parser
+from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
 
-
-def paper_torque(t, q, qd):
-    return np.full(7, 20.0 * math.sin(2.0 * math.pi * t))
+DATA = Path(__file__).resolve().parent / "data"
 
 
 def test_harness_reproduces_paper_case(tmp_path):
@@ -22,11 +23,13 @@ def test_harness_reproduces_paper_case(tmp_path):
                          capture_output=True, text=True, check=True)
     assert "q(1 s) =" in run.stdout and str(build / "planar7_paper_case.csv") in run.stdout
     csv = np.loadtxt(build / "planar7_paper_case.csv", delimiter=",", skiprows=1)
-    assert csv.shape == (1001, 15)
-    np.testing.assert_allclose(csv[:, 0], np.arange(1001) * 1e-3, rtol=0, atol=1e-15)
+    # the harness's defaults are the paper case's (templates/sim.c.j2 gets them from PAPER)
+    assert csv.shape == (PAPER.steps + 1, 15)
+    np.testing.assert_allclose(csv[:, 0], np.arange(PAPER.steps + 1) * PAPER.step, rtol=0, atol=1e-15)
 
     # Independent path: Pinocchio's articulated-body algorithm under the same RK4 scheme.
-    t, q, qd = PinocchioArm(uniform_model(7)).simulate(1.0, 1e-3, paper_torque, np.zeros(7), np.zeros(7))
+    t, q, qd = PinocchioArm(uniform_model(7)).simulate(PAPER.duration, PAPER.step, PAPER.torque(),
+                                                        np.zeros(7), np.zeros(7))
     assert np.abs(csv[:, 1:8] - q).max() < 1e-10
     assert np.abs(csv[:, 8:15] - qd).max() < 1e-9
     printed = [float(x) for x in run.stdout.split("=")[1].split("rad")[0].split()]
@@ -44,3 +47,23 @@ def test_harness_rejects_bad_options(tmp_path):
     for args in (["--step", "abc"], ["--step", "0"], ["--bogus", "1"], ["--duration"]):
         r = subprocess.run([str(exe), *args], capture_output=True, text=True)
         assert r.returncode == 2 and "planar2_sim:" in r.stderr
+
+
+def test_command_line_defaults_are_the_paper_case():
+    args = parser().parse_args(["simulate"])
+    assert (args.frequency, args.duration, args.step) == (PAPER.frequency, PAPER.duration, PAPER.step)
+    assert args.amplitude is None and default_case(uniform_model(7)) is PAPER   # planar: the paper's torque
+
+
+def test_one_trajectory_reader_for_harness_and_stored_runs(tmp_path):
+    t, q, qd = read_trajectory_csv(DATA / "paper_case_pinocchio.csv", PAPER.n)   # the engines' run
+    assert q.shape == qd.shape == (len(t), PAPER.n) and t[-1] == pytest.approx(PAPER.duration)
+    header = "t,q1,qd1\n"
+    for text, problem in ((None, "does not exist"), ("t,q1,q2,qd1,qd2\n0,0,0,0,0\n1,1,1,1,1\n", "do not match"),
+                          (header + "0,0,0\n1,x,1\n", "numbers"), (header + "0,0,0\n", "two rows")):
+        path = tmp_path / "case.csv"
+        path.unlink(missing_ok=True)
+        if text is not None:
+            path.write_text(text)
+        with pytest.raises(TrajectoryFileError, match=problem):
+            read_trajectory_csv(path, 1)
