@@ -166,23 +166,28 @@ def _forward_dynamics_derivatives(d, ctx):
     checked as forward_dynamics') and solving for qdd in its output array; dtau/dq and
     dtau/dqd at those accelerations (the inverse dynamics derivatives' own expressions, which
     read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop making H^-1 = dqdd/dtau from the same
-    factors and dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd. The O(n^3) parts are loops:
-    unrolled, that much straight-line code takes gcc minutes."""
-    n = d.n
-    rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, PIVOT_TOLERANCE[ctx.precision])
+    factors and dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd (O(n^3) with a small
+    constant: loops, as that much straight-line code takes gcc minutes). Beyond the unrolled
+    size the same with the articulated-body factorisation instead, O(n) per column."""
+    n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
+    if _derivatives_looped(d, ctx):
+        # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
+        # each column of dtau/dq, dtau/dqd and the identity at O(n)
+        qdd, pivots, thresholds, factors = d.forward_dynamics_factors(ctx.tau, tolerance)
+        return [Derived({}, guards=_checked_guards(pivots, thresholds), phases=(
+            Phase((("qdd", qdd),) + tuple(factors)),
+            Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")),
+            Phase((), "articulated_solves")))]
+    rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
     # The loops work in the outputs: H and its factors in dqdd_dtau, the torque solved for qdd
     # in place; Dinv (1/D) is what the solve leaves for the tail, no values from the tape.
-    solve = (("qdd", rhs), ("bound", thresholds), ("Dinv", (None,) * n))
-    if _derivatives_looped(d, ctx):
-        phases = (Phase(tuple(d.mass_matrix_loop()), "mass_matrix", ("dqdd_dtau",)),
-                  Phase(solve, "forward_dynamics_solve"),
-                  Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")))
-    else:
-        H, (dq, dqd) = d.mass_matrix(), d.inverse_dynamics_derivatives()
-        lower = [H[i][j] if j <= i else None for i in range(n) for j in range(n)]   # what the loop reads
-        phases = (Phase((("dqdd_dtau", lower),) + solve, "forward_dynamics_solve"),
-                  Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd)))))
-    return [Derived({}, phases=phases + (Phase((), "forward_dynamics_tail"),))]
+    H, (dq, dqd) = d.mass_matrix(), d.inverse_dynamics_derivatives()
+    lower = [H[i][j] if j <= i else None for i in range(n) for j in range(n)]   # what the loop reads
+    return [Derived({}, phases=(
+        Phase((("dqdd_dtau", lower), ("qdd", rhs), ("bound", thresholds), ("Dinv", (None,) * n)),
+              "forward_dynamics_solve"),
+        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd)))),
+        Phase((), "forward_dynamics_tail")))]
 
 
 FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "

@@ -88,6 +88,8 @@ KERNEL_OPERATIONS = {
     "forward_dynamics_tail": _tail_operations,
     # per pair: 4 forces turned and levered (8 ops each), 2 + 2 dot products
     "derivative_pairs": lambda n: 14 * n + 50 * n * (n - 1) // 2,
+    # 3n columns, each down and up the chain: 17 + 18 operations a link (2n negations first)
+    "articulated_solves": lambda n: 2 * n * n + 3 * n * n * 35,
 }
 
 

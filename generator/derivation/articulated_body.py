@@ -29,6 +29,14 @@ def _rotate_to_parent(d, K, c, s):
 
 def articulated_body_forward_dynamics(arm: PlanarArm, qd, tau):
     """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G); pivots D_i must be > 0."""
+    qdd, pivots, _ = articulated_body_factors(arm, qd, tau)
+    return qdd, pivots
+
+
+def articulated_body_factors(arm: PlanarArm, qd, tau):
+    """(qdd, pivots, factors): factors are the per-link vectors with which the same passes
+    solve H x = b for any b at O(n) (templates/kernels.j2 articulated_solves): U = I^A S
+    (U0, U1, U2), 1/D, and the transform from the parent (cos q, sin q, the parent's length)."""
     d, n, p = arm.tape.define, arm.n, arm.p
     cs = [(d(sp.cos(arm.q[i])), d(sp.sin(arm.q[i]))) for i in range(n)]
     parent_len = [0] + list(p.length[:-1])
@@ -108,4 +116,7 @@ def articulated_body_forward_dynamics(arm: PlanarArm, qd, tau):
         qdd.append(qdd_i)
         alpha_prev = d(alpha_prev + qdd_i)
         ax_prev, ay_prev = ax, ay
-    return qdd, pivots
+    factors = [("aba_U0", [x[0] for x in U]), ("aba_U1", [x[1] for x in U]), ("aba_U2", [x[2] for x in U]),
+               ("aba_Dinv", Dinv), ("aba_c", [c for c, _ in cs]), ("aba_s", [s for _, s in cs]),
+               ("aba_a", [d(a) for a in parent_len])]
+    return qdd, pivots, factors

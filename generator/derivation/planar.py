@@ -10,7 +10,7 @@ import sympy as sp
 
 from ..expression_graph import Tape
 from .arm import PlanarArm
-from .articulated_body import articulated_body_forward_dynamics
+from .articulated_body import articulated_body_factors, articulated_body_forward_dynamics
 from .coriolis import coriolis_matrix, coriolis_vectors
 from .energy import gravity, kinetic_energy, potential_energy
 from .friction import friction as joint_friction
@@ -130,6 +130,13 @@ class PlanarDynamics:
         """The per-link vectors templates/kernels.j2's derivative_pairs loop finishes the
         derivatives from (accelerations qdd[i]: the input, or forward dynamics' output)."""
         return planar_pair_vectors(self.chain, self.qd, self.qdd, self._friction)
+
+    def forward_dynamics_factors(self, tau, tolerance):
+        """(qdd, pivots, thresholds, factors) by the articulated-body algorithm: its factors
+        solve H x = b at O(n) for every b (the derivatives' loop beyond the unrolled size)."""
+        drive = [self.tape.define(tau[i] - self._friction[i]) for i in range(self.n)]
+        qdd, pivots, factors = articulated_body_factors(self.arm, self.qd, drive)
+        return qdd, pivots, [self.tape.define(tolerance * b) for b in self.arm.diagonal_bounds()], factors
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
