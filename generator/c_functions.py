@@ -86,10 +86,10 @@ KERNEL_OPERATIONS = {
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
     "forward_dynamics_solve": _solve_operations,
     "forward_dynamics_tail": _tail_operations,
-    # per pair: 4 forces turned and levered (8 ops each), 2 + 2 dot products
-    "derivative_pairs": lambda n: 14 * n + 50 * n * (n - 1) // 2,
-    # 3n columns, each down and up the chain: 17 + 18 operations a link (2n negations first)
-    "articulated_solves": lambda n: 2 * n * n + 3 * n * n * 35,
+    # per pair: 3 forces turned and levered (8 ops each) and u turned (6), 7 + 5 for the entries
+    "derivative_pairs": lambda n: 14 * n + 42 * n * (n - 1) // 2,
+    # 3n columns, each down (17 operations a link; identity column j from link j) and up (18)
+    "articulated_solves": lambda n: 2 * n * n + 17 * (2 * n * n + n * (n + 1) // 2) + 18 * 3 * n * n,
 }
 
 

@@ -216,7 +216,8 @@ def planar_pair_vectors(chain: SpatialChain, qd, qdd, friction):
     out = []
     for name, forces in (("u", r.u), ("b", r.b), ("wq", r.wq), ("wqd", r.wqd)):
         for part, (side, k) in zip("nxy", ((0, 2), (1, 0), (1, 1))):
-            out.append((f"{name}_{part}", [f[side][k] for f in forces]))
+            if (name, part) != ("u", "n"):       # u's moment is H's entry, not needed here
+                out.append((f"{name}_{part}", [f[side][k] for f in forces]))
         _assert_zero([x for f in forces for x in (*f[0][:2], f[1][2])], name)
     for name, motions in (("psid", r.psid), ("psidd", r.psidd)):
         out += [(f"{name}_x", [m[1][0] for m in motions]), (f"{name}_y", [m[1][1] for m in motions])]
