@@ -1544,7 +1544,6 @@ int planar7_inverse_dynamics_derivatives(const planar7_real q[7], const planar7_
 
 int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7], planar7_real dqdd_dq[49], planar7_real dqdd_dqd[49], planar7_real dqdd_dtau[49])
 {
-    planar7_real bound[7];
     planar7_real Dinv[7];
     int i;
     for (i = 0; i < PLANAR7_NDOF; ++i) {
@@ -1668,121 +1667,159 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
     const planar7_real t1326 = t1315 + t1325;
     const planar7_real t1336 = t1324*t3 + t1325*t2;
     const planar7_real t1337 = t1326 + t1336;
-    const planar7_real t1653 = t2*t427 + t3*t392;
-    const planar7_real t1654 = t2*t392 - t3*t427;
-    const planar7_real t1655 = t1653 - t76;
-    const planar7_real t1656 = t1654*t7 + t1655*t6;
-    const planar7_real t1657 = t1654*t6 - t1655*t7;
-    const planar7_real t1658 = t1656 - t85;
-    const planar7_real t1659 = t10*t1658 + t11*t1657;
-    const planar7_real t1660 = t10*t1657 - t11*t1658;
-    const planar7_real t1661 = t1659 - t94;
-    const planar7_real t1662 = t14*t1661 + t15*t1660;
-    const planar7_real t1663 = t14*t1660 - t15*t1661;
-    const planar7_real t1664 = t1662 - t103;
-    const planar7_real t1665 = t1663*t19 + t1664*t18;
-    const planar7_real t1666 = t1663*t18 - t1664*t19;
-    const planar7_real t1667 = t1665 - t112;
-    const planar7_real t1669 = t1666*t22 - t1667*t23;
-    const planar7_real t1670 = t1669 + t332 + 3*t1666;
-    const planar7_real t1671 = t1670 + t337 + 5*t1663;
-    const planar7_real t1672 = t1671 + t342 + 7*t1660;
-    const planar7_real t1673 = t1672 + t347 + 9*t1657;
-    const planar7_real t1674 = t1673 + t352 + 11*t1654;
-    const planar7_real t1675 = t1674 + t357 + 13*t392;
-    const planar7_real t1676 = tau[0] - t1675;
-    const planar7_real t1677 = tau[1] - t1674;
-    const planar7_real t1678 = tau[2] - t1673;
-    const planar7_real t1679 = tau[3] - t1672;
-    const planar7_real t1680 = tau[4] - t1671;
-    const planar7_real t1681 = tau[5] - t1670;
-    const planar7_real t1682 = tau[6] - t1669;
-    const planar7_real t1683 = 9.094947017729282e-13*t953;
-    const planar7_real t1684 = 9.094947017729282e-13*t946;
-    const planar7_real t1685 = 9.094947017729282e-13*t939;
-    const planar7_real t1686 = 9.094947017729282e-13*t932;
-    const planar7_real t1687 = 9.094947017729282e-13*t925;
-    const planar7_real t1688 = 9.094947017729282e-13*t920;
-    dqdd_dtau[0] = t953;
-    dqdd_dtau[7] = t1128;
-    dqdd_dtau[8] = t946;
-    dqdd_dtau[14] = t1148;
-    dqdd_dtau[15] = t1137;
-    dqdd_dtau[16] = t939;
-    dqdd_dtau[21] = t1179;
-    dqdd_dtau[22] = t1168;
-    dqdd_dtau[23] = t1157;
-    dqdd_dtau[24] = t932;
-    dqdd_dtau[28] = t1221;
-    dqdd_dtau[29] = t1210;
-    dqdd_dtau[30] = t1199;
-    dqdd_dtau[31] = t1188;
-    dqdd_dtau[32] = t925;
-    dqdd_dtau[35] = t1274;
-    dqdd_dtau[36] = t1263;
-    dqdd_dtau[37] = t1252;
-    dqdd_dtau[38] = t1241;
-    dqdd_dtau[39] = t1230;
-    dqdd_dtau[40] = t920;
-    dqdd_dtau[42] = t1337;
-    dqdd_dtau[43] = t1326;
-    dqdd_dtau[44] = t1315;
-    dqdd_dtau[45] = t1304;
-    dqdd_dtau[46] = t1293;
-    dqdd_dtau[47] = t1282;
-    dqdd_dtau[48] = 0.6666666666666666;
-    qdd[0] = t1676;
-    qdd[1] = t1677;
-    qdd[2] = t1678;
-    qdd[3] = t1679;
-    qdd[4] = t1680;
-    qdd[5] = t1681;
-    qdd[6] = t1682;
-    bound[0] = t1683;
-    bound[1] = t1684;
-    bound[2] = t1685;
-    bound[3] = t1686;
-    bound[4] = t1687;
-    bound[5] = t1688;
-    bound[6] = 6.063298011819521e-13;
-    {
-        /* H (left in dqdd_dtau, lower triangle) = L D L^T in place, L below the diagonal and
-         * 1/D in Dinv, each pivot checked against its bound as in forward_dynamics; then
-         * qdd = H^-1 (the torque the statements left in qdd) by substitution in place */
-        planar7_real *const H = dqdd_dtau;
-        planar7_real w[PLANAR7_NDOF];
-        int i, j, k;
-        for (j = 0; j < PLANAR7_NDOF; ++j) {
-            planar7_real pivot = H[j * PLANAR7_NDOF + j];
-            for (k = 0; k < j; ++k) {
-                w[k] = H[j * PLANAR7_NDOF + k] * H[k * PLANAR7_NDOF + k];      /* L_jk D_k */
-                pivot -= w[k] * H[j * PLANAR7_NDOF + k];
-            }
-            if (!(pivot > bound[j])) {
-                return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
-            }
-            H[j * PLANAR7_NDOF + j] = pivot;
-            Dinv[j] = 1.0 / pivot;
-            for (i = j + 1; i < PLANAR7_NDOF; ++i) {
-                planar7_real acc = H[i * PLANAR7_NDOF + j];
-                for (k = 0; k < j; ++k) {
-                    acc -= H[i * PLANAR7_NDOF + k] * w[k];
-                }
-                H[i * PLANAR7_NDOF + j] = acc * Dinv[j];
-            }
-        }
-        for (i = 1; i < PLANAR7_NDOF; ++i) {
-            for (k = 0; k < i; ++k) {
-                qdd[i] -= H[i * PLANAR7_NDOF + k] * qdd[k];
-            }
-        }
-        for (i = PLANAR7_NDOF - 1; i >= 0; --i) {
-            qdd[i] *= Dinv[i];
-            for (k = i + 1; k < PLANAR7_NDOF; ++k) {
-                qdd[i] -= H[k * PLANAR7_NDOF + i] * qdd[k];
-            }
-        }
+    const planar7_real t1666 = t2*t427 + t3*t392;
+    const planar7_real t1667 = t2*t392 - t3*t427;
+    const planar7_real t1668 = t1666 - t76;
+    const planar7_real t1669 = t1667*t7 + t1668*t6;
+    const planar7_real t1670 = t1667*t6 - t1668*t7;
+    const planar7_real t1671 = t1669 - t85;
+    const planar7_real t1672 = t10*t1671 + t11*t1670;
+    const planar7_real t1673 = t10*t1670 - t11*t1671;
+    const planar7_real t1674 = t1672 - t94;
+    const planar7_real t1675 = t14*t1674 + t15*t1673;
+    const planar7_real t1676 = t14*t1673 - t15*t1674;
+    const planar7_real t1677 = t1675 - t103;
+    const planar7_real t1678 = t1676*t19 + t1677*t18;
+    const planar7_real t1679 = t1676*t18 - t1677*t19;
+    const planar7_real t1680 = t1678 - t112;
+    const planar7_real t1682 = t1679*t22 - t1680*t23;
+    const planar7_real t1683 = t1682 + t332 + 3*t1679;
+    const planar7_real t1684 = t1683 + t337 + 5*t1676;
+    const planar7_real t1685 = t1684 + t342 + 7*t1673;
+    const planar7_real t1686 = t1685 + t347 + 9*t1670;
+    const planar7_real t1687 = t1686 + t352 + 11*t1667;
+    const planar7_real t1688 = t1687 + t357 + 13*t392;
+    const planar7_real t1689 = tau[0] - t1688;
+    const planar7_real t1690 = tau[1] - t1687;
+    const planar7_real t1691 = tau[2] - t1686;
+    const planar7_real t1692 = tau[3] - t1685;
+    const planar7_real t1693 = tau[4] - t1684;
+    const planar7_real t1694 = tau[5] - t1683;
+    const planar7_real t1695 = tau[6] - t1682;
+    const planar7_real t1696 = 9.094947017729282e-13*t953;
+    if (!(t953 > t1696)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
+    const planar7_real t1697 = 9.094947017729282e-13*t946;
+    const planar7_real t1698 = 9.094947017729282e-13*t939;
+    const planar7_real t1699 = 9.094947017729282e-13*t932;
+    const planar7_real t1700 = 9.094947017729282e-13*t925;
+    const planar7_real t1701 = 9.094947017729282e-13*t920;
+    const planar7_real t1702 = 1.0/t953;
+    const planar7_real t1703 = t1128*t1702;
+    const planar7_real t1704 = t1148*t1702;
+    const planar7_real t1705 = t1179*t1702;
+    const planar7_real t1706 = t1221*t1702;
+    const planar7_real t1707 = t1274*t1702;
+    const planar7_real t1708 = t1337*t1702;
+    const planar7_real t1709 = t946 - t1128*t1703;
+    if (!(t1709 > t1697)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1710 = 1.0/t1709;
+    const planar7_real t1711 = t1137 - t1148*t1703;
+    const planar7_real t1712 = t1710*t1711;
+    const planar7_real t1713 = t1168 - t1179*t1703;
+    const planar7_real t1714 = t1710*t1713;
+    const planar7_real t1715 = t1210 - t1221*t1703;
+    const planar7_real t1716 = t1710*t1715;
+    const planar7_real t1717 = t1263 - t1274*t1703;
+    const planar7_real t1718 = t1710*t1717;
+    const planar7_real t1719 = t1326 - t1337*t1703;
+    const planar7_real t1720 = t1710*t1719;
+    const planar7_real t1721 = t939 - t1148*t1704 - t1711*t1712;
+    if (!(t1721 > t1698)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1722 = 1.0/t1721;
+    const planar7_real t1723 = t1157 - t1179*t1704 - t1712*t1713;
+    const planar7_real t1724 = t1722*t1723;
+    const planar7_real t1725 = t1199 - t1221*t1704 - t1712*t1715;
+    const planar7_real t1726 = t1722*t1725;
+    const planar7_real t1727 = t1252 - t1274*t1704 - t1712*t1717;
+    const planar7_real t1728 = t1722*t1727;
+    const planar7_real t1729 = t1315 - t1337*t1704 - t1712*t1719;
+    const planar7_real t1730 = t1722*t1729;
+    const planar7_real t1731 = t932 - t1179*t1705 - t1713*t1714 - t1723*t1724;
+    if (!(t1731 > t1699)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1732 = 1.0/t1731;
+    const planar7_real t1733 = t1188 - t1221*t1705 - t1714*t1715 - t1724*t1725;
+    const planar7_real t1734 = t1732*t1733;
+    const planar7_real t1735 = t1241 - t1274*t1705 - t1714*t1717 - t1724*t1727;
+    const planar7_real t1736 = t1732*t1735;
+    const planar7_real t1737 = t1304 - t1337*t1705 - t1714*t1719 - t1724*t1729;
+    const planar7_real t1738 = t1732*t1737;
+    const planar7_real t1739 = t925 - t1221*t1706 - t1715*t1716 - t1725*t1726 - t1733*t1734;
+    if (!(t1739 > t1700)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1740 = 1.0/t1739;
+    const planar7_real t1741 = t1230 - t1274*t1706 - t1716*t1717 - t1726*t1727 - t1734*t1735;
+    const planar7_real t1742 = t1740*t1741;
+    const planar7_real t1743 = t1293 - t1337*t1706 - t1716*t1719 - t1726*t1729 - t1734*t1737;
+    const planar7_real t1744 = t1740*t1743;
+    const planar7_real t1745 = t920 - t1274*t1707 - t1717*t1718 - t1727*t1728 - t1735*t1736 - t1741*t1742;
+    if (!(t1745 > t1701)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1746 = 1.0/t1745;
+    const planar7_real t1747 = t1282 - t1337*t1707 - t1718*t1719 - t1728*t1729 - t1736*t1737 - t1742*t1743;
+    const planar7_real t1748 = t1746*t1747;
+    const planar7_real t1749 = 0.6666666666666666 - t1337*t1708 - t1719*t1720 - t1729*t1730 - t1737*t1738 - t1743*t1744 - t1747*t1748;
+    if (!(t1749 > 6.063298011819521e-13)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t1750 = 1.0/t1749;
+    const planar7_real t1751 = t1690 - t1689*t1703;
+    const planar7_real t1752 = t1691 - t1689*t1704 - t1712*t1751;
+    const planar7_real t1753 = t1692 - t1689*t1705 - t1714*t1751 - t1724*t1752;
+    const planar7_real t1754 = t1693 - t1689*t1706 - t1716*t1751 - t1726*t1752 - t1734*t1753;
+    const planar7_real t1755 = t1694 - t1689*t1707 - t1718*t1751 - t1728*t1752 - t1736*t1753 - t1742*t1754;
+    const planar7_real t1756 = t1695 - t1689*t1708 - t1720*t1751 - t1730*t1752 - t1738*t1753 - t1744*t1754 - t1748*t1755;
+    const planar7_real t1757 = t1750*t1756;
+    const planar7_real t1758 = t1746*t1755 - t1748*t1757;
+    const planar7_real t1759 = t1740*t1754 - t1742*t1758 - t1744*t1757;
+    const planar7_real t1760 = t1732*t1753 - t1734*t1759 - t1736*t1758 - t1738*t1757;
+    const planar7_real t1761 = t1722*t1752 - t1724*t1760 - t1726*t1759 - t1728*t1758 - t1730*t1757;
+    const planar7_real t1762 = t1710*t1751 - t1712*t1761 - t1714*t1760 - t1716*t1759 - t1718*t1758 - t1720*t1757;
+    const planar7_real t1763 = t1689*t1702 - t1703*t1762 - t1704*t1761 - t1705*t1760 - t1706*t1759 - t1707*t1758 - t1708*t1757;
+    qdd[0] = t1763;
+    qdd[1] = t1762;
+    qdd[2] = t1761;
+    qdd[3] = t1760;
+    qdd[4] = t1759;
+    qdd[5] = t1758;
+    qdd[6] = t1757;
+    dqdd_dtau[7] = t1703;
+    dqdd_dtau[14] = t1704;
+    dqdd_dtau[15] = t1712;
+    dqdd_dtau[21] = t1705;
+    dqdd_dtau[22] = t1714;
+    dqdd_dtau[23] = t1724;
+    dqdd_dtau[28] = t1706;
+    dqdd_dtau[29] = t1716;
+    dqdd_dtau[30] = t1726;
+    dqdd_dtau[31] = t1734;
+    dqdd_dtau[35] = t1707;
+    dqdd_dtau[36] = t1718;
+    dqdd_dtau[37] = t1728;
+    dqdd_dtau[38] = t1736;
+    dqdd_dtau[39] = t1742;
+    dqdd_dtau[42] = t1708;
+    dqdd_dtau[43] = t1720;
+    dqdd_dtau[44] = t1730;
+    dqdd_dtau[45] = t1738;
+    dqdd_dtau[46] = t1744;
+    dqdd_dtau[47] = t1748;
+    Dinv[0] = t1702;
+    Dinv[1] = t1710;
+    Dinv[2] = t1722;
+    Dinv[3] = t1732;
+    Dinv[4] = t1740;
+    Dinv[5] = t1746;
+    Dinv[6] = t1750;
     const planar7_real t75 = qdd[0] + qdd[1];
     const planar7_real t84 = qdd[2] + t75;
     const planar7_real t93 = qdd[3] + t84;
@@ -2168,70 +2205,67 @@ int planar7_forward_dynamics_derivatives(const planar7_real q[7], const planar7_
     dqdd_dqd[47] = t1290;
     dqdd_dqd[48] = t1124;
     {
-        /* From the factors forward_dynamics_solve left in dqdd_dtau: dqdd/dq = -H^-1 dtau/dq and
-         * dqdd/dqd = -H^-1 dtau/dqd by substitution in place, a row at a time (the statements
-         * above left dtau/dq and dtau/dqd in dqdd_dq and dqdd_dqd; rows, so that the inner
-         * loops are independent multiply-adds, not one chain of sums); then L inverted in place
-         * and H^-1 = L^-T D^-1 L^-1, each entry of the upper triangle once (L^-1 is below it),
-         * mirrored at the end. */
-        planar7_real *const X[2] = { dqdd_dq, dqdd_dqd };
+        /* From the LDL^T factors of H (L below the diagonal of dqdd_dtau, 1/D in Dinv):
+         * dqdd/dq = -H^-1 dtau/dq and dqdd/dqd = -H^-1 dtau/dqd by substitution in place, a
+         * row of both at a time (the statements above left dtau/dq and dtau/dqd in dqdd_dq and
+         * dqdd_dqd; rows, so that the inner loops are independent multiply-adds, not one chain
+         * of sums, in local rows, which no store through an output can change); then L
+         * inverted in place and H^-1 = L^-T D^-1 L^-1, each entry of the upper triangle once
+         * (L^-1 is below it), mirrored at the end. */
         planar7_real *const L = dqdd_dtau;
-        planar7_real w[PLANAR7_NDOF];
-        int i, j, k, m;
-        for (m = 0; m < 2; ++m) {
-            planar7_real *const Y = X[m];
-            for (i = 1; i < PLANAR7_NDOF; ++i) {          /* L Y = dtau */
-                w[0] = Y[i * PLANAR7_NDOF + 0];
-                w[1] = Y[i * PLANAR7_NDOF + 1];
-                w[2] = Y[i * PLANAR7_NDOF + 2];
-                w[3] = Y[i * PLANAR7_NDOF + 3];
-                w[4] = Y[i * PLANAR7_NDOF + 4];
-                w[5] = Y[i * PLANAR7_NDOF + 5];
-                w[6] = Y[i * PLANAR7_NDOF + 6];
-                for (k = 0; k < i; ++k) {
-                    const planar7_real l = L[i * PLANAR7_NDOF + k];
-                    w[0] -= l * Y[k * PLANAR7_NDOF + 0];
-                    w[1] -= l * Y[k * PLANAR7_NDOF + 1];
-                    w[2] -= l * Y[k * PLANAR7_NDOF + 2];
-                    w[3] -= l * Y[k * PLANAR7_NDOF + 3];
-                    w[4] -= l * Y[k * PLANAR7_NDOF + 4];
-                    w[5] -= l * Y[k * PLANAR7_NDOF + 5];
-                    w[6] -= l * Y[k * PLANAR7_NDOF + 6];
-                }
-                Y[i * PLANAR7_NDOF + 0] = w[0];
-                Y[i * PLANAR7_NDOF + 1] = w[1];
-                Y[i * PLANAR7_NDOF + 2] = w[2];
-                Y[i * PLANAR7_NDOF + 3] = w[3];
-                Y[i * PLANAR7_NDOF + 4] = w[4];
-                Y[i * PLANAR7_NDOF + 5] = w[5];
-                Y[i * PLANAR7_NDOF + 6] = w[6];
+        planar7_real w[PLANAR7_NDOF], v[PLANAR7_NDOF];   /* a row of each */
+        int i, j, k;
+        for (i = 1; i < PLANAR7_NDOF; ++i) {          /* L Y = dtau */
+            w[0] = dqdd_dq[i * PLANAR7_NDOF + 0]; v[0] = dqdd_dqd[i * PLANAR7_NDOF + 0];
+            w[1] = dqdd_dq[i * PLANAR7_NDOF + 1]; v[1] = dqdd_dqd[i * PLANAR7_NDOF + 1];
+            w[2] = dqdd_dq[i * PLANAR7_NDOF + 2]; v[2] = dqdd_dqd[i * PLANAR7_NDOF + 2];
+            w[3] = dqdd_dq[i * PLANAR7_NDOF + 3]; v[3] = dqdd_dqd[i * PLANAR7_NDOF + 3];
+            w[4] = dqdd_dq[i * PLANAR7_NDOF + 4]; v[4] = dqdd_dqd[i * PLANAR7_NDOF + 4];
+            w[5] = dqdd_dq[i * PLANAR7_NDOF + 5]; v[5] = dqdd_dqd[i * PLANAR7_NDOF + 5];
+            w[6] = dqdd_dq[i * PLANAR7_NDOF + 6]; v[6] = dqdd_dqd[i * PLANAR7_NDOF + 6];
+            for (k = 0; k < i; ++k) {
+                const planar7_real l = L[i * PLANAR7_NDOF + k];
+                w[0] -= l * dqdd_dq[k * PLANAR7_NDOF + 0]; v[0] -= l * dqdd_dqd[k * PLANAR7_NDOF + 0];
+                w[1] -= l * dqdd_dq[k * PLANAR7_NDOF + 1]; v[1] -= l * dqdd_dqd[k * PLANAR7_NDOF + 1];
+                w[2] -= l * dqdd_dq[k * PLANAR7_NDOF + 2]; v[2] -= l * dqdd_dqd[k * PLANAR7_NDOF + 2];
+                w[3] -= l * dqdd_dq[k * PLANAR7_NDOF + 3]; v[3] -= l * dqdd_dqd[k * PLANAR7_NDOF + 3];
+                w[4] -= l * dqdd_dq[k * PLANAR7_NDOF + 4]; v[4] -= l * dqdd_dqd[k * PLANAR7_NDOF + 4];
+                w[5] -= l * dqdd_dq[k * PLANAR7_NDOF + 5]; v[5] -= l * dqdd_dqd[k * PLANAR7_NDOF + 5];
+                w[6] -= l * dqdd_dq[k * PLANAR7_NDOF + 6]; v[6] -= l * dqdd_dqd[k * PLANAR7_NDOF + 6];
             }
-            for (i = PLANAR7_NDOF - 1; i >= 0; --i) {     /* L^T X = -D^-1 Y */
-                w[0] = -Dinv[i] * Y[i * PLANAR7_NDOF + 0];
-                w[1] = -Dinv[i] * Y[i * PLANAR7_NDOF + 1];
-                w[2] = -Dinv[i] * Y[i * PLANAR7_NDOF + 2];
-                w[3] = -Dinv[i] * Y[i * PLANAR7_NDOF + 3];
-                w[4] = -Dinv[i] * Y[i * PLANAR7_NDOF + 4];
-                w[5] = -Dinv[i] * Y[i * PLANAR7_NDOF + 5];
-                w[6] = -Dinv[i] * Y[i * PLANAR7_NDOF + 6];
-                for (k = i + 1; k < PLANAR7_NDOF; ++k) {
-                    const planar7_real l = L[k * PLANAR7_NDOF + i];
-                    w[0] -= l * Y[k * PLANAR7_NDOF + 0];
-                    w[1] -= l * Y[k * PLANAR7_NDOF + 1];
-                    w[2] -= l * Y[k * PLANAR7_NDOF + 2];
-                    w[3] -= l * Y[k * PLANAR7_NDOF + 3];
-                    w[4] -= l * Y[k * PLANAR7_NDOF + 4];
-                    w[5] -= l * Y[k * PLANAR7_NDOF + 5];
-                    w[6] -= l * Y[k * PLANAR7_NDOF + 6];
-                }
-                Y[i * PLANAR7_NDOF + 0] = w[0];
-                Y[i * PLANAR7_NDOF + 1] = w[1];
-                Y[i * PLANAR7_NDOF + 2] = w[2];
-                Y[i * PLANAR7_NDOF + 3] = w[3];
-                Y[i * PLANAR7_NDOF + 4] = w[4];
-                Y[i * PLANAR7_NDOF + 5] = w[5];
-                Y[i * PLANAR7_NDOF + 6] = w[6];
+            dqdd_dq[i * PLANAR7_NDOF + 0] = w[0]; dqdd_dqd[i * PLANAR7_NDOF + 0] = v[0];
+            dqdd_dq[i * PLANAR7_NDOF + 1] = w[1]; dqdd_dqd[i * PLANAR7_NDOF + 1] = v[1];
+            dqdd_dq[i * PLANAR7_NDOF + 2] = w[2]; dqdd_dqd[i * PLANAR7_NDOF + 2] = v[2];
+            dqdd_dq[i * PLANAR7_NDOF + 3] = w[3]; dqdd_dqd[i * PLANAR7_NDOF + 3] = v[3];
+            dqdd_dq[i * PLANAR7_NDOF + 4] = w[4]; dqdd_dqd[i * PLANAR7_NDOF + 4] = v[4];
+            dqdd_dq[i * PLANAR7_NDOF + 5] = w[5]; dqdd_dqd[i * PLANAR7_NDOF + 5] = v[5];
+            dqdd_dq[i * PLANAR7_NDOF + 6] = w[6]; dqdd_dqd[i * PLANAR7_NDOF + 6] = v[6];
+        }
+        for (i = PLANAR7_NDOF - 1; i >= 0; --i) {     /* L^T X = -D^-1 Y */
+            w[0] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 0]; v[0] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 0];
+            w[1] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 1]; v[1] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 1];
+            w[2] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 2]; v[2] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 2];
+            w[3] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 3]; v[3] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 3];
+            w[4] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 4]; v[4] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 4];
+            w[5] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 5]; v[5] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 5];
+            w[6] = -Dinv[i] * dqdd_dq[i * PLANAR7_NDOF + 6]; v[6] = -Dinv[i] * dqdd_dqd[i * PLANAR7_NDOF + 6];
+            for (k = i + 1; k < PLANAR7_NDOF; ++k) {
+                const planar7_real l = L[k * PLANAR7_NDOF + i];
+                w[0] -= l * dqdd_dq[k * PLANAR7_NDOF + 0]; v[0] -= l * dqdd_dqd[k * PLANAR7_NDOF + 0];
+                w[1] -= l * dqdd_dq[k * PLANAR7_NDOF + 1]; v[1] -= l * dqdd_dqd[k * PLANAR7_NDOF + 1];
+                w[2] -= l * dqdd_dq[k * PLANAR7_NDOF + 2]; v[2] -= l * dqdd_dqd[k * PLANAR7_NDOF + 2];
+                w[3] -= l * dqdd_dq[k * PLANAR7_NDOF + 3]; v[3] -= l * dqdd_dqd[k * PLANAR7_NDOF + 3];
+                w[4] -= l * dqdd_dq[k * PLANAR7_NDOF + 4]; v[4] -= l * dqdd_dqd[k * PLANAR7_NDOF + 4];
+                w[5] -= l * dqdd_dq[k * PLANAR7_NDOF + 5]; v[5] -= l * dqdd_dqd[k * PLANAR7_NDOF + 5];
+                w[6] -= l * dqdd_dq[k * PLANAR7_NDOF + 6]; v[6] -= l * dqdd_dqd[k * PLANAR7_NDOF + 6];
             }
+            dqdd_dq[i * PLANAR7_NDOF + 0] = w[0]; dqdd_dqd[i * PLANAR7_NDOF + 0] = v[0];
+            dqdd_dq[i * PLANAR7_NDOF + 1] = w[1]; dqdd_dqd[i * PLANAR7_NDOF + 1] = v[1];
+            dqdd_dq[i * PLANAR7_NDOF + 2] = w[2]; dqdd_dqd[i * PLANAR7_NDOF + 2] = v[2];
+            dqdd_dq[i * PLANAR7_NDOF + 3] = w[3]; dqdd_dqd[i * PLANAR7_NDOF + 3] = v[3];
+            dqdd_dq[i * PLANAR7_NDOF + 4] = w[4]; dqdd_dqd[i * PLANAR7_NDOF + 4] = v[4];
+            dqdd_dq[i * PLANAR7_NDOF + 5] = w[5]; dqdd_dqd[i * PLANAR7_NDOF + 5] = v[5];
+            dqdd_dq[i * PLANAR7_NDOF + 6] = w[6]; dqdd_dqd[i * PLANAR7_NDOF + 6] = v[6];
         }
         for (j = 0; j < PLANAR7_NDOF; ++j) {
             for (i = j + 1; i < PLANAR7_NDOF; ++i) {

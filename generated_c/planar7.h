@@ -47,7 +47,7 @@
  *   tip_jacobian                     62 ops, 14 trig
  *   forward_dynamics                509 ops, 14 trig
  *   inverse_dynamics_derivatives    853 ops, 14 trig
- *   forward_dynamics_derivatives   2736 ops, 14 trig
+ *   forward_dynamics_derivatives   2715 ops, 14 trig
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H

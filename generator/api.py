@@ -15,6 +15,8 @@ from typing import Callable
 
 import sympy as sp
 
+from .derivation.ldlt import ldlt_factor, solve_factored
+
 # Return codes of the status-returning functions; part of the C API.
 STATUS_OK = 0
 STATUS_NOT_FINITE = 1
@@ -162,13 +164,13 @@ def _inverse_dynamics_derivatives(d, ctx):
 
 
 def _forward_dynamics_derivatives(d, ctx):
-    """Phases: H and tau - C qd - G - F from the tape, a loop factorising H = L D L^T (pivots
-    checked as forward_dynamics') and solving for qdd in its output array; dtau/dq and
-    dtau/dqd at those accelerations (the inverse dynamics derivatives' own expressions, which
-    read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop making H^-1 = dqdd/dtau from the same
-    factors and dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd (O(n^3) with a small
-    constant: loops, as that much straight-line code takes gcc minutes). Beyond the unrolled
-    size the same with the articulated-body factorisation instead, O(n) per column."""
+    """Phases: qdd by an unrolled LDL^T solve of H (pivots checked as forward_dynamics') into
+    its output array; dtau/dq and dtau/dqd at those accelerations (the inverse dynamics
+    derivatives' own expressions, which read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop
+    making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
+    same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
+    gcc minutes). Beyond the unrolled size the same with the articulated-body factorisation
+    instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
         # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
@@ -179,15 +181,14 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")),
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
-    # The loops work in the outputs: H and its factors in dqdd_dtau, the torque solved for qdd
-    # in place; Dinv (1/D) is what the solve leaves for the tail, no values from the tape.
-    H, (dq, dqd) = d.mass_matrix(), d.inverse_dynamics_derivatives()
-    lower = [H[i][j] if j <= i else None for i in range(n) for j in range(n)]   # what the loop reads
-    return [Derived({}, phases=(
-        Phase((("dqdd_dtau", lower), ("qdd", rhs), ("bound", thresholds), ("Dinv", (None,) * n)),
-              "forward_dynamics_solve"),
-        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd)))),
-        Phase((), "forward_dynamics_tail")))]
+    factors = ldlt_factor(d.tape, d.mass_matrix())
+    qdd = solve_factored(d.tape, factors, rhs)
+    # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
+    L = [factors.L[i][j] if j < i else None for i in range(n) for j in range(n)]
+    dq, dqd = d.inverse_dynamics_derivatives()
+    return [Derived({}, guards=_checked_guards(factors.D, thresholds), phases=(
+        Phase((("qdd", qdd), ("dqdd_dtau", L), ("Dinv", factors.Dinv))),
+        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), "forward_dynamics_tail")))]
 
 
 FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "

@@ -67,12 +67,6 @@ class CFunction:
 UNROLLED_MATRIX_MAX_LINKS = 20
 
 
-def _solve_operations(n: int) -> int:
-    """templates/kernels.j2 forward_dynamics_solve: LDL^T in place and one solve."""
-    factor = sum(3 * j + 1 + (n - j - 1) * (2 * j + 1) for j in range(n))
-    return factor + 2 * n * (n - 1) + n
-
-
 def _tail_operations(n: int) -> int:
     """templates/kernels.j2 forward_dynamics_tail: two n x n substitutions, L^-1, H^-1."""
     solves = 2 * (2 * n * n * (n - 1) + n * n)
@@ -84,7 +78,6 @@ def _tail_operations(n: int) -> int:
 KERNEL_OPERATIONS = {
     "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
-    "forward_dynamics_solve": _solve_operations,
     "forward_dynamics_tail": _tail_operations,
     # per pair: 3 forces turned and levered (8 ops each) and u turned (6), 7 + 5 for the entries
     "derivative_pairs": lambda n: 14 * n + 42 * n * (n - 1) // 2,

@@ -156,9 +156,7 @@ class Recursions:
             self.Jd[i] = tuple(d(x) for x in Jd)
         self.u, self.b, self.wq, self.wqd = [], [], [], []
         for i in range(n):
-            M, h, I = self.Y[i]
-            S, kind = self.S[i], chain.joints[i].kind
-            Yd = (self.Jd[i], self.m[i][1])
+            S, Yd = self.S[i], (self.Jd[i], self.m[i][1])
             u = inertia_times(self.Y[i], S)
             YdS = inertia_rate_times(Yd, S)
             Sm = cross_force(S, self.m[i])

@@ -26,7 +26,8 @@ from ...chain import ChainModel
 from ...expression_graph import Tape
 from ..parameters import exact
 from .joints import JOINT_MODELS
-from .vectors import add, cross, dot, mul, scale, symmetric_times, total  # noqa: F401 (the chain's vector algebra)
+# the chain's vector algebra, for the algorithms that take it from here
+from .vectors import add, cross, dot, scale, symmetric_times  # noqa: F401
 
 # A rotation entry this close to 0 or +-1 is taken as exact: double rounding of
 # cos(pi/2) leaves 6e-17; a value like cos(1.57079632679) = 4.9e-12 is kept as it is.
