@@ -1,19 +1,42 @@
-# Two entry points a fresh machine needs: `make LINKS=7` and `make test`.
-# Both create .venv and install the package from pyproject.toml on first use.
+# Two entry points a fresh machine needs: `make LINKS=7` and `make test` (`make help` lists
+# every target). Both create .venv and install the package from pyproject.toml on first use.
 LINKS ?= 7
 MODEL ?=
+# The simulated case of run, compare and plots: the paper's (20 N m, 1 Hz) unless given.
+AMPLITUDE ?=
+FREQUENCY ?=
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)")
+CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
+# Per-file progress, the 25 slowest tests and the run's duration at the end.
+PYTEST_ARGS ?= --durations=25 -rfE
 
-.PHONY: all run generate test clean
+.PHONY: all help run generate test check clean
 
 all: run
+
+help:
+	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the paper's case"
+	@echo "make generate LINKS=N | MODEL=F  generate the C files only"
+	@echo "make check                       the everyday tests (a few minutes; no firmware, QEMU or wheel tests, no apt)"
+	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
+	@echo "make compare LINKS=N | MODEL=F   the generated C against Pinocchio and MuJoCo (COMPARE_STATES, COMPARE_ARGS)"
+	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png"
+	@echo "make firmware LINKS=N            cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
+	@echo "make firmware-test LINKS=N       the on-target self-test on QEMU (mps2-an386)"
+	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
+	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"
+	@echo "make reference-data              rewrite tests/data from the engines"
+	@echo "make clean                       remove build/"
+	@echo "AMPLITUDE=N_m FREQUENCY=Hz change the simulated torque of run, compare and plots."
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
+	@# the distribution's name before 0.2.0, in a .venv made by then
+	$(BIN)/pip uninstall --quiet -y planar-dynamics-codegen 2>/dev/null || true
 	$(BIN)/pip install --quiet -e .
 	touch $@
 
@@ -23,13 +46,19 @@ $(BIN)/.installed-test: $(BIN)/.installed
 
 # Generate the C for the model, build the harness and run the paper's case.
 run: $(BIN)/.installed
-	$(BIN)/planar-codegen simulate $(MODEL_ARGS) --out generated_c --build build
+	$(BIN)/robot-codegen simulate $(MODEL_ARGS) $(CASE_ARGS) --out generated_c --build build
 
 generate: $(BIN)/.installed
-	$(BIN)/planar-codegen generate $(MODEL_ARGS) --out generated_c
+	$(BIN)/robot-codegen generate $(MODEL_ARGS) --out generated_c
 
+# Everything, as CI runs it (.ci/run); tests marked slow (firmware, QEMU, sanitizers, the
+# compare sweep, the wheel) included.
 test: $(BIN)/.installed-test firmware-deps
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# The everyday subset: every test not marked slow; needs no apt packages.
+check: $(BIN)/.installed-test
+	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
 
 clean:
 	rm -rf build
@@ -50,6 +79,8 @@ firmware-deps:
 	    && [ -f "$$(arm-none-eabi-gcc $(FIRMWARE_CPU) -print-file-name=libm.a)" ]; then \
 	  echo "firmware-deps: arm-none-eabi-gcc, newlib, qemu-system-arm and clang are installed"; \
 	else \
+	  echo "firmware-deps: installing with apt$(if $(SUDO), (through sudo, which may ask for your password)): $(FIRMWARE_PACKAGES)"; \
+	  echo "firmware-deps: about 150 MB to download and 1.1 GB on disk (the toolchain 440 MB, newlib 370 MB, clang and LLVM most of the rest)"; \
 	  $(SUDO) apt-get update && $(SUDO) env DEBIAN_FRONTEND=noninteractive \
 	    apt-get install -y --no-install-recommends $(FIRMWARE_PACKAGES); \
 	fi
@@ -57,12 +88,12 @@ firmware-deps:
 # Cross-compile the float firmware set at -O2 and -Os; print sizes and stack; check symbols,
 # static data and the size targets.
 firmware: $(BIN)/.installed firmware-deps
-	$(BIN)/python -m generator.firmware build $(MODEL_ARGS) --out $(FIRMWARE_OUT)
+	$(BIN)/robot-codegen firmware build $(MODEL_ARGS) --out $(FIRMWARE_OUT)
 
 # Link the firmware set and <prefix>_selftest.c into an mps2-an386 image and run it on
 # qemu-system-arm with semihosting; fails unless the self-test returns 0.
 firmware-test: $(BIN)/.installed-test firmware-deps
-	$(BIN)/python -m generator.firmware test $(MODEL_ARGS) --opt O2 Os --out $(FIRMWARE_OUT)
+	$(BIN)/robot-codegen firmware test $(MODEL_ARGS) --opt O2 Os --out $(FIRMWARE_OUT)
 
 # --- Benchmark (issue 6): generated C vs Pinocchio's C++ RNEA/ABA/CRBA and MuJoCo's C RK4 ---
 # Not a test: prints markdown tables and writes build/bench/results.{md,json} (bench/README.md).
@@ -78,14 +109,15 @@ $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
 	touch $@
 
 bench: $(BIN)/.installed-bench
-	$(BIN)/python bench/run_bench.py --out build/bench --cflags="$(BENCH_CFLAGS)" $(BENCH_ARGS)
+	$(BIN)/robot-codegen bench --out build/bench --cflags="$(BENCH_CFLAGS)" $(BENCH_ARGS)
 
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on
 # COMPARE_STATES seeded random states, and the paper case three ways; prints the table, writes
 # build/<name>_compare.json, and fails when any error is over its tolerance. COMPARE_ARGS go to
-# `planar-codegen compare` (e.g. "--seed 3", "--precision float", "--no-trajectory").
-# `make plots LINKS=7`: the paper's Figures 2-4 as build/<name>_*.png (matplotlib, the `plots` extra).
+# `robot-codegen compare` (e.g. "--seed 3", "--precision float", "--no-trajectory").
+# `make plots LINKS=7`: the paper's Figures 2-4 as build/<name>_*.png (matplotlib, the `plots`
+# extra), from build/<name>_paper_case.csv when `make run` wrote it for the same case.
 # `make reference-data`: rewrite tests/data from the engines (never from the generated code).
 .PHONY: compare plots reference-data
 COMPARE_STATES ?= 1000
@@ -96,10 +128,10 @@ $(BIN)/.installed-plots: $(BIN)/.installed pyproject.toml
 	touch $@
 
 compare: $(BIN)/.installed-test
-	$(BIN)/planar-codegen compare $(MODEL_ARGS) --states $(COMPARE_STATES) --build build $(COMPARE_ARGS)
+	$(BIN)/robot-codegen compare $(MODEL_ARGS) $(CASE_ARGS) --states $(COMPARE_STATES) --build build $(COMPARE_ARGS)
 
 plots: $(BIN)/.installed-plots
-	$(BIN)/planar-codegen plots $(MODEL_ARGS) --build build
+	$(BIN)/robot-codegen plots $(MODEL_ARGS) $(CASE_ARGS) --build build
 
 reference-data: $(BIN)/.installed-test
-	$(BIN)/python -m generator.reference_data --out tests/data
+	$(BIN)/robot-codegen reference-data --out tests/data

@@ -1,3 +1,3 @@
-"""Planar serial-robot dynamics: sympy derivation, embeddable C99 generation."""
+"""Robot dynamics: sympy derivation, embeddable C99 generation."""
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

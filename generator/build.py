@@ -8,9 +8,17 @@ from pathlib import Path
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
+# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4; the
+# harness's defaults (templates/sim.c.j2) and simulate's, compare's and plots'.
+PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
+
 
 class BuildError(RuntimeError):
     pass
+
+
+class HarnessError(RuntimeError):
+    """The harness ran and failed, e.g. an RK4 step of a stiff model was not finite."""
 
 
 def compiler() -> list[str]:
@@ -44,3 +52,22 @@ def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, f
     """The harness's command line for one run of the paper's case (templates/sim.c.j2)."""
     return [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
             "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]
+
+
+def csv_stamp(prefix: str, generation: str, *, amplitude: float, frequency: float, duration: float,
+              step: float) -> str:
+    """The first line the harness writes into its CSV (templates/sim.c.j2), without the newline."""
+    return (f"# {prefix} generation {generation}, amplitude {amplitude:.17g}, frequency {frequency:.17g}, "
+            f"duration {duration:.17g}, step {step:.17g}")
+
+
+def run_case(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,
+             duration: float, step: float) -> str:
+    """Run the harness once; its output, or HarnessError with its one-line complaint."""
+    result = subprocess.run(harness_command(harness, csv, amplitude=amplitude, frequency=frequency,
+                                            duration=duration, step=step),
+                            capture_output=True, text=True)
+    if result.returncode != 0:
+        lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
+        raise HarnessError(f"the harness {Path(harness).name} failed: {lines[-1]}")
+    return result.stdout

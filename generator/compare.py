@@ -1,4 +1,4 @@
-"""Compare the generated C with the reference engines (``planar-codegen compare``, ``make compare``).
+"""Compare the generated C with the reference engines (``robot-codegen compare``, ``make compare``).
 
 For N seeded random states (q, qd, qdd, tau) the generated C (loaded through ctypes) and
 each reference engine (Pinocchio, MuJoCo) evaluate
@@ -46,18 +46,33 @@ passes 1e-12 up to n = 10 and reaches 5e-12 at n = 20, cond(H) ~ 4e5), so the fa
 a margin of ~20 over the worst engine while still failing a solver that loses precision
 faster than the conditioning explains.
 
-Trajectory: max over all samples and joints of |q_C(t) - q_ref(t)| <= ``traj_tol`` (default
-1e-10 rad in double, 1e-4 in float) and |qd_C(t) - qd_ref(t)| <= ``traj_qd_tol`` (default
-1e-9 rad/s in double, 1e-3 in float; the velocities are ~10x larger than the angles over the
-paper's 1 s). The torque is a function of
-time evaluated at every RK4 stage time t, t+h/2, t+h/2, t+h (holding it over a step changes
-q(1 s) by ~1e-2 rad, far above the tolerance, so the scheme is part of what is compared).
+Trajectory: max over all samples and joints of |q_C(t) - q_ref(t)| <= ``traj_tol`` and
+|qd_C(t) - qd_ref(t)| <= ``traj_qd_tol``. The torque is a function of time evaluated at
+every RK4 stage time t, t+h/2, t+h/2, t+h (holding it over a step changes q(1 s) by ~1e-2
+rad, far above the tolerance, so the scheme is part of what is compared). The case is the
+paper's (20 N m, 1 Hz, 1 s, h = 1 ms) unless amplitude, frequency, duration or step are given.
+
+How far a trajectory may drift depends on the arm: rounding errors grow with the motion's
+sensitivity, which a light arm spun by the paper's 20 N m has far more of than the paper's
+arm (a 3-link arm of 2, 1.5, 1 kg drifts 2e-3 rad in float, the paper's 5e-6). So the
+default tolerances are derived from the arm's measured sensitivity:
+
+    traj_tol    = max(floor_q,  N * D_q),    traj_qd_tol = max(floor_qd, N * D_qd)
+
+where N is the number of RK4 steps and D_q, D_qd the largest deviation of the reference
+engine's trajectory when its initial state is perturbed by eps of the precision (q0 = eps u,
+qd0 = eps v, u and v fixed random vectors in [-1, 1]^n): each step's rounding is a
+perturbation of that size, and none grows faster than one made at t = 0, so N of them
+stay within N * D. The floors are 1e-10 rad and 1e-9 rad/s in double, 1e-4 rad and 1e-3
+rad/s in float. Measured on n = 1, 2, 3, 5, 7, 10, 15 uniform arms, random arms and the
+light arm above, the float error stays at most 87 D (the light arm; 35 D for the paper's),
+so N = 1000 steps leaves a margin above 10, while a wrong scheme or model (1e-2 rad) still
+fails. In double the floors decide for every arm measured.
 """
 from __future__ import annotations
 
 import json
 import math
-import subprocess
 import tempfile
 import textwrap
 import time
@@ -66,7 +81,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .build import compile_harness, harness_command
+from .build import PAPER_CASE, compile_harness, run_case
 from .compiled import CompiledArm, load_library
 from .model import RobotModel
 from .options import GenerationOptions
@@ -84,15 +99,15 @@ QUANTITIES = (
     ("FD", "forward dyn"),
 )
 
-# float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative, 6e-6 rad, 1.1e-4 rad/s
+# float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative
 DEFAULT_RTOL = {"double": 1e-12, "float": 1e-5}
+# floors of the trajectory tolerances, which trajectory_tolerances() raises for sensitive arms
 DEFAULT_TRAJ_TOL = {"double": 1e-10, "float": 1e-4}
 DEFAULT_TRAJ_QD_TOL = {"double": 1e-9, "float": 1e-3}
+SENSITIVITY_SEED = 1
 DEFAULT_FD_COND_FACTOR = 10.0
 EPS = {"double": float(np.finfo(np.float64).eps), "float": float(np.finfo(np.float32).eps)}
 
-# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4.
-PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
 
 ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
@@ -235,7 +250,8 @@ class Report:
                 f"{', '.join(self.engines)}; {self.states} random states, seed {self.seed}")
         tolerance = (f"rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
                      f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
-                     f"trajectory abs {self.traj_tol:.0e} rad (q), {self.traj_qd_tol:.0e} rad/s (qd)")
+                     f"trajectory abs {self.traj_tol:.2g} rad (q), {self.traj_qd_tol:.2g} rad/s (qd), "
+                     "from the arm's sensitivity (compare.py)")
         lines = [head,
                  textwrap.fill(ERROR_DEFINITION, 100, initial_indent="  error per state: ",
                                subsequent_indent="    ", break_long_words=False),
@@ -285,18 +301,21 @@ class Built:
     harness: Path
 
 
-def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Built:
-    """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
+def build(model: RobotModel, build_dir: str | Path, options: GenerationOptions = GenerationOptions(),
+          source_dir: str | Path | None = None) -> Built:
+    """Generate the C once (into source_dir, default <build_dir>/src), compile it as a shared
+    library (ctypes) and as the harness."""
     build_dir = Path(build_dir)
-    generated = generate(model, GenerationOptions(precision=precision))
-    paths = generated.write(build_dir / "src")
+    generated = generate(model, options)
+    paths = generated.write(source_dir or build_dir / "src")
     return Built(load_library(generated, paths, build_dir), compile_harness(paths, build_dir, model.name))
 
 
-def build_harness(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Path:
+def build_harness(model: RobotModel, build_dir: str | Path,
+                  options: GenerationOptions = GenerationOptions()) -> Path:
     """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
     build_dir = Path(build_dir)
-    paths = generate(model, GenerationOptions(precision=precision)).write(build_dir / "src")
+    paths = generate(model, options).write(build_dir / "src")
     return compile_harness(paths, build_dir, model.name)
 
 
@@ -304,10 +323,22 @@ def run_harness(harness: str | Path, csv: str | Path, n: int, amplitude=PAPER_CA
                 frequency=PAPER_CASE["frequency"], duration=PAPER_CASE["duration"],
                 step=PAPER_CASE["step"]):
     """Run the generated harness binary; returns (t, q, qd) read back from its CSV."""
-    cmd = harness_command(harness, csv, amplitude=amplitude, frequency=frequency, duration=duration,
-                          step=step)
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
+    run_case(harness, csv, amplitude=amplitude, frequency=frequency, duration=duration, step=step)
     return read_trajectory_csv(csv, n)
+
+
+def trajectory_tolerances(engine, n: int, precision: str, case=PAPER_CASE) -> tuple[float, float]:
+    """(traj_tol, traj_qd_tol) for ``case``: the floors, raised to N * D (module docstring)."""
+    eps = EPS[precision]
+    rng = np.random.default_rng(SENSITIVITY_SEED)
+    u, v = rng.uniform(-1.0, 1.0, n), rng.uniform(-1.0, 1.0, n)
+    torque = sine_torque(n, case["amplitude"], case["frequency"])
+    z = np.zeros(n)
+    _, q, qd = engine.simulate(case["duration"], case["step"], torque, z, z)
+    _, q_p, qd_p = engine.simulate(case["duration"], case["step"], torque, eps * u, eps * v)
+    steps = max(1, int(round(case["duration"] / case["step"])))
+    return (max(DEFAULT_TRAJ_TOL[precision], steps * float(np.max(np.abs(q_p - q)))),
+            max(DEFAULT_TRAJ_QD_TOL[precision], steps * float(np.max(np.abs(qd_p - qd)))))
 
 
 def read_trajectory_csv(path: str | Path, n: int | None = None):
@@ -354,21 +385,30 @@ def _versions(names) -> dict[str, str]:
 # the comparison
 # --------------------------------------------------------------------------------------------
 
-def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: str = "double",
-            build_dir: str | Path | None = None, arm: CompiledArm | None = None,
-            harness: str | Path | None = None, trajectory: bool = True,
+def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
+            options: GenerationOptions = GenerationOptions(),
+            build_dir: str | Path | None = None, source_dir: str | Path | None = None,
+            arm: CompiledArm | None = None, harness: str | Path | None = None,
+            trajectory: bool = True, case=PAPER_CASE,
             engines=ENGINE_NAMES, rtol: float | None = None, traj_tol: float | None = None,
             traj_qd_tol: float | None = None,
             fd_cond_factor: float = DEFAULT_FD_COND_FACTOR) -> Report:
     """Compare the generated C for ``model`` with the engines; see the module docstring.
 
     ``arm`` / ``harness`` may be given pre-built (tests share one build per session);
-    otherwise the C is generated and compiled into ``build_dir`` (a temporary directory when
-    None). ``trajectory=False`` skips the paper case.
+    otherwise the C is generated with ``options`` (into ``source_dir``, default
+    <build_dir>/src) and compiled into ``build_dir`` (a temporary directory when None).
+    ``trajectory=False`` skips the trajectory; ``case`` is its torque and time span.
     """
     start = time.perf_counter()
+    precision = options.precision
     engines = list(engines)
     rtol = DEFAULT_RTOL[precision] if rtol is None else float(rtol)
+    refs = _engines(model, engines)
+    if trajectory and (traj_tol is None or traj_qd_tol is None):
+        derived = trajectory_tolerances(next(iter(refs.values())), model.n, precision, case)
+        traj_tol = derived[0] if traj_tol is None else traj_tol
+        traj_qd_tol = derived[1] if traj_qd_tol is None else traj_qd_tol
     traj_tol = DEFAULT_TRAJ_TOL[precision] if traj_tol is None else float(traj_tol)
     traj_qd_tol = DEFAULT_TRAJ_QD_TOL[precision] if traj_qd_tol is None else float(traj_qd_tol)
     report = Report(model=model.name, n=model.n, digest=model.digest(), precision=precision,
@@ -380,18 +420,17 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
         tmp = tempfile.TemporaryDirectory(prefix=f"compare_{model.name}_")
         build_dir = tmp.name
     if arm is None or (trajectory and harness is None):
-        built = build(model, build_dir, precision)
+        built = build(model, build_dir, options, source_dir)
         arm = arm or built.arm
         harness = harness or built.harness
     if arm.precision != precision:
         raise ValueError(f"the compiled arm is {arm.precision}, the comparison {precision}")
     try:
-        refs = _engines(model, engines)
         _compare_states(report, model, arm, refs, states, seed, precision, rtol, fd_cond_factor)
         if trajectory:
             _compare_trajectory(report, model, harness, refs,
                                 Path(build_dir) / f"{model.name}_compare_case.csv",
-                                traj_tol, traj_qd_tol)
+                                traj_tol, traj_qd_tol, case)
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -455,8 +494,8 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     report.engine_agreement.update({k: v for k, v in agree.items()})
 
 
-def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd):
-    n, case = model.n, PAPER_CASE
+def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd, case):
+    n = model.n
     t_c, q_c, qd_c = run_harness(harness, csv_path, n, **case)
     torque = sine_torque(n, case["amplitude"], case["frequency"])
     z = np.zeros(n)

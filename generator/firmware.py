@@ -1,8 +1,10 @@
 """Cross-build the firmware set for Cortex-M4F and prove the embedded contract.
 
-    python -m generator.firmware build [--links N ... | --model F.toml ...] [--opt O2 Os]
-    python -m generator.firmware test  [--links N ... | --model F.toml ...] [--opt O2]
-    python -m generator.firmware check OBJECT.o ...
+    robot-codegen firmware build [--links N ... | --model F.toml ...] [--opt O2 Os]
+    robot-codegen firmware test  [--links N ... | --model F.toml ...] [--opt O2]
+    robot-codegen firmware check OBJECT.o ...
+
+(``python -m generator.firmware ...`` is the same command.)
 
 ``build`` generates the firmware set (<prefix>.h, <prefix>.c) in single precision, compiles
 it with Debian's arm-none-eabi-gcc for a Cortex-M4F (-mcpu=cortex-m4 -mthumb
@@ -28,7 +30,6 @@ qemu-system-arm): ``make firmware-deps`` installs it.
 """
 from __future__ import annotations
 
-import argparse
 import os
 import re
 import shutil
@@ -38,11 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .build import STRICT_FLAGS
-from .model import ModelError, load_model, parse_link_count, uniform_model
 from .options import GenerationOptions
 
 ROOT = Path(__file__).resolve().parent.parent
-FIRMWARE_DIR = ROOT / "firmware"
+FIRMWARE_DIR = Path(__file__).parent / "firmware_sources"     # firmware/, as package data
 CROSS_PREFIX = os.environ.get("CROSS_COMPILE", "arm-none-eabi-")
 CPU_FLAGS = ("-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard")
 FLOAT_FLAGS = ("-Wdouble-promotion", "-Wconversion")
@@ -360,14 +360,19 @@ def compile_object(source: Path, obj: Path, opt: str, include_dirs=(), extra_fla
     return obj.with_suffix(".su")
 
 
-def build_model(model, out_dir: Path, opts=OPT_LEVELS, params: str = "baked",
+def firmware_options(options: GenerationOptions = GenerationOptions()) -> GenerationOptions:
+    """The firmware set is single precision; every other option is the caller's."""
+    return options.replace(precision="float")
+
+
+def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOptions = GenerationOptions(),
                 strict: bool = False) -> ModelBuild:
     """Generate the float firmware set of `model` and cross-compile it at each level.
     strict: refuse GCC's freestanding runtime (memset, ...) as well."""
     from .render import generate
     prefix = model.name
     src = out_dir / prefix / "src"
-    generated = generate(model, GenerationOptions(precision="float", params=params))
+    generated = generate(model, firmware_options(options))
     generated.write(src)
     (src / f"{prefix}_sim.c").unlink(missing_ok=True)      # host-only, not built
     reports = {}
@@ -441,7 +446,7 @@ def parse_qemu_output(text: str) -> dict[str, dict]:
     return results
 
 
-def build_image(models, out_dir: Path, opt: str = "O2", params: str = "baked",
+def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptions = GenerationOptions(),
                 selftests: dict | None = None) -> Path:
     """One ELF for mps2-an386 with every model's firmware set and self-test linked in.
     `selftests` may map a prefix to ready SelftestFiles (tests use it to plant a fault)."""
@@ -455,7 +460,7 @@ def build_image(models, out_dir: Path, opt: str = "O2", params: str = "baked",
     src.mkdir(parents=True, exist_ok=True)
     objects = []
     for model in models:
-        generated = generate(model, GenerationOptions(precision="float", params=params))
+        generated = generate(model, firmware_options(options))
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
         selftest = (selftests or {}).get(model.name) or generate_selftest(
@@ -501,22 +506,12 @@ def run_qemu(elf: Path, timeout: float = QEMU_TIMEOUT) -> QemuRun:
     return QemuRun(result.returncode, output, parse_qemu_output(output))
 
 
-# -- command line --------------------------------------------------------------------------
+# -- the commands (robot-codegen firmware ..., generator/cli.py) -----------------------------
 
-def _models(args) -> list:
-    try:
-        models = [load_model(p) for p in args.model or []]
-        models += [uniform_model(parse_link_count(n)) for n in args.links or []]
-    except ModelError as exc:
-        raise FirmwareError(str(exc)) from None
-    return models or [uniform_model(7)]
-
-
-def cmd_build(args) -> int:
-    out = Path(args.out)
+def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool, targets: bool) -> int:
     failures = []
-    for model in _models(args):
-        build = build_model(model, out, args.opt, args.params, args.strict)
+    for model in models:
+        build = build_model(model, out, opts, options, strict)
         print(format_table(build))
         print()
         for opt, report in build.reports.items():
@@ -524,10 +519,10 @@ def cmd_build(args) -> int:
             print(f"{model.name} -{opt}: undefined symbols: {', '.join(report.undefined) or 'none'}")
             for f in report.functions.values():
                 runtime = sorted(f.external & COMPILER_RUNTIME)
-                if runtime and not args.strict:
+                if runtime and not strict:
                     print(f"  note: {f.name} calls {', '.join(runtime)}: GCC turned a loop into "
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
-        if not args.no_targets:
+        if targets:
             failures += build.target_problems()
         print()
     if failures:
@@ -535,17 +530,15 @@ def cmd_build(args) -> int:
             print(f"FAIL: {f}", file=sys.stderr)
         return 1
     print("firmware: every object passed the symbol, static-data and stack checks"
-          + ("" if args.no_targets else " and the size targets (n <= 7)"))
+          + (" and the size targets (n <= 7)" if targets else ""))
     return 0
 
 
-def cmd_test(args) -> int:
-    out = Path(args.out)
-    models = _models(args)
+def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float) -> int:
     status = 0
-    for opt in args.opt:
-        elf = build_image(models, out, opt, args.params)
-        run = run_qemu(elf, args.timeout)
+    for opt in opts:
+        elf = build_image(models, out, opt, options)
+        run = run_qemu(elf, timeout)
         print(run.output.rstrip())
         if not run.passed:
             print(f"FAIL: the self-test image {elf} failed on {QEMU_MACHINE} "
@@ -554,9 +547,9 @@ def cmd_test(args) -> int:
     return status
 
 
-def cmd_check(args) -> int:
+def cmd_check(objects) -> int:
     status = 0
-    for obj in args.objects:
+    for obj in objects:
         su = Path(obj).with_suffix(".su")
         report = analyse_object(obj, su if su.exists() else None)
         for p in report.problems:
@@ -565,42 +558,9 @@ def cmd_check(args) -> int:
     return status
 
 
-def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="python -m generator.firmware",
-                                  description=__doc__.splitlines()[0])
-    sub = top.add_subparsers(dest="command", required=True)
-
-    def common(p, opts):
-        p.add_argument("--links", nargs="+", action="extend", help="uniform arms of N links")
-        p.add_argument("--model", nargs="+", action="extend", help="TOML model files")
-        p.add_argument("--out", default="build/firmware", help="build directory")
-        p.add_argument("--opt", nargs="+", choices=("O0", "O1", "O2", "O3", "Os", "Oz"),
-                       default=list(opts), help=f"optimisation levels (default {' '.join(opts)})")
-        p.add_argument("--params", choices=("baked", "runtime"), default="baked")
-
-    b = sub.add_parser("build", help="cross-compile the float firmware set, report and check")
-    common(b, OPT_LEVELS)
-    b.add_argument("--no-targets", action="store_true", help="report the size targets only")
-    b.add_argument("--strict", action="store_true",
-                   help="refuse memset/memcpy/memmove/memcmp too (only libm's float functions)")
-    b.set_defaults(run=cmd_build)
-    t = sub.add_parser("test", help=f"run the self-test on qemu-system-arm -M {QEMU_MACHINE}")
-    common(t, ("O2",))
-    t.add_argument("--timeout", type=float, default=QEMU_TIMEOUT)
-    t.set_defaults(run=cmd_test)
-    c = sub.add_parser("check", help="symbol and static-data check of object files")
-    c.add_argument("objects", nargs="+")
-    c.set_defaults(run=cmd_check)
-    return top
-
-
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except FirmwareError as exc:
-        print(f"firmware: error: {exc}", file=sys.stderr)
-        return 2
+    from .cli import main as cli_main
+    return cli_main(["firmware", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

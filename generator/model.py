@@ -23,10 +23,29 @@ MAX_LINKS = 200
 # Every number in a model must lie within +-MAX_MAGNITUDE (SI units): far beyond any robot,
 # and small enough that no derived constant overflows even single precision at MAX_LINKS.
 MAX_MAGNITUDE = 1e9
+# ... and be 0 or at least this in magnitude: the inverse of a subnormal (mass = 1e-310)
+# overflows, and products of values within [1e-12, 1e9] stay well inside single precision.
+MIN_MAGNITUDE = 1e-12
 
 DEFAULT_LENGTH = 1.0
 DEFAULT_MASS = 2.0
 DEFAULT_GRAVITY = (0.0, -9.81, 0.0)
+
+# A model's files are <name>.h, <name>.c, <name>_sim.c and <name>_selftest.{h,c}; a name
+# must not make them shadow a C library header (a generated math.h breaks #include <math.h>),
+# nor overwrite another model's files (planar7_sim.c is planar7's harness), nor the
+# firmware image's own sources (generator/firmware.py). Compared case-insensitively, for
+# case-insensitive filesystems.
+RESERVED_NAMES = frozenset("""
+assert complex ctype errno fenv float inttypes iso646 limits locale math setjmp signal
+stdalign stdarg stdatomic stdbit stdbool stdckdint stddef stdint stdio stdlib stdnoreturn
+string tgmath threads time uchar wchar wctype
+main startup fw_models
+""".split())
+RESERVED_SUFFIXES = {"_sim": "host harness", "_selftest": "self-test"}
+# Every symbol and file name starts with the name: keep them readable and far below the
+# filesystems' 255-byte file names.
+MAX_NAME_LENGTH = 64
 
 C_KEYWORDS = frozenset("""
 auto break case char const continue default do double else enum extern float for goto if
@@ -110,7 +129,7 @@ def check_link_count(n, max_links: int = MAX_LINKS) -> int:
 def parse_link_count(text: str, max_links: int = MAX_LINKS) -> int:
     """LINKS as typed by a user: '7' is fine; '', '1.5', 'abc', '0', '-1' are refused."""
     text = str(text).strip()
-    if not re.fullmatch(r"[+-]?\d+", text):
+    if not re.fullmatch(r"[+-]?[0-9]+", text):      # ASCII only: int() also takes '٧'.
         raise ModelError(f"LINKS must be a whole number >= 1 (e.g. LINKS=7), got {text!r}")
     if len(text.lstrip("+-")) > 9:      # int() of a huge digit string is itself refused
         raise ModelError(f"LINKS={text} is above the limit of {max_links}; "
@@ -126,6 +145,16 @@ def check_c_identifier(name) -> str:
         raise ModelError(f"name {name!r} is a C keyword; choose another, e.g. '{name}_arm'")
     if name.startswith("_"):
         raise ModelError(f"name {name!r} starts with '_', which C reserves; drop the underscore")
+    if len(name) > MAX_NAME_LENGTH:
+        raise ModelError(f"name {name[:20]}... is {len(name)} characters long; "
+                         f"the limit is {MAX_NAME_LENGTH}")
+    if name.lower() in RESERVED_NAMES:
+        raise ModelError(f"name {name!r} would write {name}.h, which shadows or collides with a file "
+                         f"of the C library or the firmware image; choose another, e.g. '{name}_arm'")
+    for suffix, what in RESERVED_SUFFIXES.items():
+        if name.lower().endswith(suffix):
+            raise ModelError(f"name {name!r} ends in '{suffix}': its {name}.c would overwrite the "
+                             f"{what} of a model named '{name[:-len(suffix)]}'; choose another")
     return name
 
 
@@ -142,11 +171,18 @@ def _unknown_key(key: str, valid: set[str], where: str) -> ModelError:
 def _number(value, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f"{what} must be a number, got {value!r}")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:            # an integer of hundreds of digits
+        raise ModelError(f"{what} = {str(value)[:12]}... is beyond +-{MAX_MAGNITUDE:g}; "
+                         "give it in SI units (m, kg, s)") from None
     if not math.isfinite(value):
         raise ModelError(f"{what} must be a finite number, got {value!r}")
     if abs(value) > MAX_MAGNITUDE:
         raise ModelError(f"{what} = {value!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units (m, kg, s)")
+    if 0 < abs(value) < MIN_MAGNITUDE:
+        raise ModelError(f"{what} = {value!r} is below {MIN_MAGNITUDE:g} in magnitude; give 0 "
+                         "if it is meant to vanish, or the value in SI units (m, kg, s)")
     return value
 
 
@@ -237,6 +273,9 @@ def load_model(path: str | Path, *, max_links: int = MAX_LINKS) -> RobotModel:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
+    except RecursionError:           # tomllib recurses once per nested array or table
+        raise ModelError(f"model file {str(path)!r} nests arrays or tables too deeply "
+                         "for a model") from None
     try:
         return model_from_dict(data, source=str(path), max_links=max_links)
     except ModelError as exc:

@@ -6,7 +6,13 @@ files carry (and that the header exports as <NAME>_GENERATION for the .c to chec
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
+from pathlib import Path
+
+# The packaged templates: generator/templates is a link to the top-level templates/ in a
+# checkout and a copy in an installed wheel (pyproject.toml's package data).
+PACKAGED_TEMPLATES = Path(__file__).parent / "templates"
 
 PRECISIONS = ("double", "float")
 # "baked" folds the model's numbers into the code; "runtime" reads them from a
@@ -31,6 +37,7 @@ class GenerationOptions:
     params: str = "baked"
     trig: str = "inline"
     forward_dynamics: str = "auto"
+    templates: str | None = None       # a directory of the user's own templates (--templates)
 
     def __post_init__(self):
         for name, choices in _CHOICES.items():
@@ -38,6 +45,14 @@ class GenerationOptions:
             if value not in choices:
                 option = "--" + name.replace("_", "-")
                 raise ValueError(f"{option} must be one of {', '.join(choices)}, got {value!r}")
+        if self.templates is not None and not (Path(self.templates) / "header.h.j2").is_file():
+            raise ValueError(f"--templates {self.templates!r} is not a directory of templates "
+                             "(no header.h.j2 in it): start from a copy of the packaged ones, "
+                             f"{PACKAGED_TEMPLATES.resolve()}")
+
+    @property
+    def template_dir(self) -> Path:
+        return PACKAGED_TEMPLATES if self.templates is None else Path(self.templates)
 
     @property
     def runtime_params(self) -> bool:
@@ -47,5 +62,11 @@ class GenerationOptions:
         return dataclasses.replace(self, **changes)
 
     def stamp(self) -> dict[str, str]:
-        """Every option, for the generation stamp."""
-        return dataclasses.asdict(self)
+        """Every option, for the generation stamp; the templates by their content (the
+        packaged ones too), so an edited template is another generation."""
+        stamp = dataclasses.asdict(self)
+        digest = hashlib.sha256()
+        for path in sorted(self.template_dir.glob("*.j2")):
+            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        stamp["templates"] = digest.hexdigest()[:8]
+        return stamp

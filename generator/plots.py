@@ -1,4 +1,4 @@
-"""The paper's Figures 2-4 as PNG files, drawn from the harness CSV (``planar-codegen plots``).
+"""The paper's Figures 2-4 as PNG files, drawn from the harness CSV (``robot-codegen plots``).
 
 * ``<name>_joint_angles.png``      joint angles q_i(t), rad       (paper Fig. 2)
 * ``<name>_joint_velocities.png``  joint velocities qd_i(t), rad/s (paper Fig. 3)
@@ -11,11 +11,13 @@ the Agg canvas, so no display and no global pyplot state are involved.
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
 from .model import RobotModel
+from .output import write_files
 
 FIGURES = ("joint_angles", "joint_velocities", "poses")
 POSE_INSTANTS = 5
@@ -44,7 +46,7 @@ def read_csv(path: str | Path, n: int):
                  if l.strip() and not l.startswith("#")]
     except FileNotFoundError:
         raise PlotError(f"CSV {str(path)!r} does not exist; run the harness first "
-                        "(planar-codegen simulate)") from None
+                        "(robot-codegen simulate)") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise PlotError(f"CSV {str(path)!r} cannot be read: {exc}") from None
     header = lines[0].strip().split(",") if lines else []
@@ -58,6 +60,10 @@ def read_csv(path: str | Path, n: int):
         raise PlotError(f"{path}: every row must be {len(expected)} numbers") from None
     if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
         raise PlotError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    bad = np.flatnonzero(~np.isfinite(data).all(axis=1))
+    if bad.size:
+        raise PlotError(f"{path}: row {bad[0] + 1} of {data.shape[0]} has a value that is not finite "
+                        "(NaN or infinite): the simulation diverged; nothing to plot")
     return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]
 
 
@@ -122,8 +128,6 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) 
     """Draw the three figures from ``csv`` into ``out_dir``; returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     figures = {
         "joint_angles": _time_series(Figure, t, q, "joint angle (rad)",
                                      f"{model.name}: joint angles", "q"),
@@ -131,11 +135,12 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) 
                                          f"{model.name}: joint velocities", r"\dot q"),
         "poses": _poses(Figure, model, t, q),
     }
-    paths = []
+    pngs = {}
     for name in FIGURES:
         fig = figures[name]
         FigureCanvasAgg(fig)
-        path = out_dir / f"{model.name}_{name}.png"
-        fig.savefig(path, dpi=DPI, metadata={"Software": None})
-        paths.append(path)
-    return paths
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
+        pngs[f"{model.name}_{name}.png"] = buffer.getvalue()
+    # all three or none: a full disk must not leave an empty or truncated PNG
+    return write_files(pngs, out_dir)

@@ -1,8 +1,8 @@
 """Regenerate the stored reference data in tests/data from the reference ENGINES only.
 
     make reference-data                                   # the one command
-    python -m generator.reference_data --out tests/data   # the same
-    python -m generator.reference_data --check            # recompute, compare, write nothing
+    robot-codegen reference-data --out tests/data         # the same
+    robot-codegen reference-data --check                  # recompute, compare, write nothing
 
 What is written (every value comes from Pinocchio or MuJoCo, never from the generated code or
 the project's own derivation; this module imports neither):
@@ -26,7 +26,6 @@ same engine versions reproduces them byte for byte.
 """
 from __future__ import annotations
 
-import argparse
 import io
 import json
 import math
@@ -223,16 +222,8 @@ def compute_all() -> dict[str, bytes]:
 
 
 def write_all(out_dir: str | Path = DATA_DIR) -> list[Path]:
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    paths = []
-    for name, content in compute_all().items():
-        path = out_dir / name
-        tmp = path.with_name(f".{name}.tmp")
-        tmp.write_bytes(content)
-        tmp.replace(path)
-        paths.append(path)
-    return paths
+    from .output import write_files
+    return write_files(compute_all(), out_dir)
 
 
 def _load_csv_rows(path: Path) -> np.ndarray:
@@ -274,27 +265,28 @@ def check(out_dir: str | Path = DATA_DIR) -> list[str]:
     return problems
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m generator.reference_data",
-                                description="Regenerate tests/data from Pinocchio and MuJoCo.")
-    p.add_argument("--out", default=str(DATA_DIR), help=f"output directory (default {DATA_DIR})")
-    p.add_argument("--check", action="store_true",
-                   help="recompute and compare with the stored files instead of writing")
-    args = p.parse_args(argv)
+def run(out_dir: str | Path, check_only: bool) -> int:
+    """robot-codegen reference-data [--check] [--out DIR] (generator/cli.py)."""
     try:
-        if args.check:
-            problems = check(args.out)
+        if check_only:
+            problems = check(out_dir)
             for line in problems:
                 print(f"reference-data: {line}", file=sys.stderr)
             print("reference data " + ("MATCHES the engines" if not problems else "is STALE"))
             return 1 if problems else 0
-        for path in write_all(args.out):
+        for path in write_all(out_dir):
             print(f"wrote {path} ({path.stat().st_size} bytes)")
         return 0
     except ImportError as exc:
         print(f"reference-data: the engines are needed ({exc.name} is missing): "
               "pip install -e \".[test]\"", file=sys.stderr)
         return 2
+
+
+def main(argv=None) -> int:
+    """python -m generator.reference_data ...: the same as robot-codegen reference-data ..."""
+    from .cli import main as cli_main
+    return cli_main(["reference-data", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
-"""Render the C files of a model through the Jinja templates and write them atomically."""
+"""Render the C files of a model through the Jinja templates (written by output.write_files)."""
 from __future__ import annotations
 
-import os
-import tempfile
+import hashlib
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,8 +14,8 @@ from .c_functions import CFunction, build_functions
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
 from .options import GenerationOptions
+from .output import write_files
 
-TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
 
 @dataclass(frozen=True)
@@ -29,40 +29,30 @@ class GeneratedFiles:
         return write_files(self.files, out_dir)
 
 
-def write_files(files: dict[str, str], out_dir: str | Path) -> list[Path]:
-    """Write every file or none: each goes to a temp file first, then all are renamed."""
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OSError(f"cannot create output directory {str(out_dir)!r}: {exc.strerror}") from None
-    staged = []
-    try:
-        for name, text in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out_dir)
-            staged.append((tmp, out_dir / name))
-            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-                fh.write(text)
-    except OSError as exc:
-        for tmp, _ in staged:
-            Path(tmp).unlink(missing_ok=True)
-        raise OSError(f"cannot write to output directory {str(out_dir)!r}: {exc.strerror}") from None
-    for tmp, final in staged:
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, final)
-    return [final for _, final in staged]
+def generation_stamp(model, options: GenerationOptions) -> str:
+    """32 bits of SHA-256 over the generator version, the model and every option: the files
+    of one generation share it, and <NAME>_GENERATION lets the .c refuse another's header."""
+    text = json.dumps({"generator": __version__, "model": model.digest(), "options": options.stamp()},
+                      sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:8]
 
 
-def environment(precision: str) -> jinja2.Environment:
+def stamp_context(model, options: GenerationOptions) -> dict:
+    """What templates/banner.j2 and templates/generation_check.j2 print."""
+    return dict(version=__version__, digest=model.digest(), generation=generation_stamp(model, options),
+                option_text=", ".join(f"{k.replace('_', ' ')} {v}" for k, v in options.stamp().items()))
+
+
+def environment(options: GenerationOptions) -> jinja2.Environment:
     env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(TEMPLATE_DIR),
+        loader=jinja2.FileSystemLoader(options.template_dir),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
         keep_trailing_newline=True,
         autoescape=False,
     )
-    env.filters["literal"] = DynamicsCPrinter(precision).literal
+    env.filters["literal"] = DynamicsCPrinter(options.precision).literal
     return env
 
 
@@ -78,7 +68,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
              progress=None) -> GeneratedFiles:
     functions = build_functions(model, options, progress)
     precision = options.precision
-    env = environment(precision)
+    env = environment(options)
     prefix = model.name
     files = {
         "header": (f"{prefix}.h", "header.h.j2", "dynamics API (firmware)"),
@@ -86,8 +76,8 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         "sim": (f"{prefix}_sim.c", "sim.c.j2", "host-only RK4 simulation of the paper's case"),
     }
     context = dict(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), version=__version__,
-        digest=model.digest(), precision=precision, real=precision, functions=functions,
+        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        precision=precision, real=precision, functions=functions,
         gravity_text=", ".join(repr(g) for g in model.gravity),
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],

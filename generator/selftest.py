@@ -28,7 +28,6 @@ arguments can be given as ``extra_arguments`` (argument name -> C expression) wi
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -231,7 +230,7 @@ class SelftestFiles:
     skipped: tuple            # functions with no reference (not checked)
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        from .render import write_files
+        from .output import write_files
         return write_files(self.files, out_dir)
 
 
@@ -243,8 +242,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     functions: ``generate(model, options).functions`` (generated here if None).
     """
-    from . import __version__
-    from .render import environment, generate
+    from .render import environment, generate, stamp_context
 
     precision = options.precision
     if functions is None:
@@ -321,10 +319,10 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     prefix = model.name
     names = {"header": f"{prefix}_selftest.h", "source": f"{prefix}_selftest.c"}
-    env = environment(precision)
+    env = environment(options)
     context = dict(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), version=__version__,
-        digest=model.digest(), precision=precision, real=precision, checks=checks, rk4=rk4,
+        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        precision=precision, real=precision, checks=checks, rk4=rk4,
         states=states, skipped=skipped, buffer_sizes=buffer_sizes, tolerance=tol,
         tolerance_text=f"{tol:g}", rk4_h=RK4_STEP, header_name=names["header"],
         inputs=[(name, [[literal(x) for x in s.inputs()[name]] for s in states]) for name in INPUTS],
@@ -341,23 +339,9 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
 
 def main(argv=None) -> int:
-    """python -m generator.selftest --links N [--model f.toml] [--precision P] [--params M] --out DIR"""
-    from .model import load_model, parse_link_count, uniform_model
-    from .render import generate
-    p = argparse.ArgumentParser(prog="python -m generator.selftest", description=main.__doc__)
-    p.add_argument("--links")
-    p.add_argument("--model")
-    p.add_argument("--precision", choices=("double", "float"), default="double")
-    p.add_argument("--params", choices=("baked", "runtime"), default="baked")
-    p.add_argument("--out", default="generated_c")
-    args = p.parse_args(argv)
-    model = load_model(args.model) if args.model else uniform_model(parse_link_count(args.links or "7"))
-    options = GenerationOptions(precision=args.precision, params=args.params)
-    selftest = generate_selftest(model, options, generate(model, options).functions)
-    paths = selftest.write(args.out)
-    print(f"generated {', '.join(map(str, paths))} ({selftest.states} states x "
-          f"{selftest.checks_per_state} checks)", file=sys.stderr)
-    return 0
+    """python -m generator.selftest ...: the same as robot-codegen selftest ..."""
+    from .cli import main as cli_main
+    return cli_main(["selftest", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -64,7 +64,7 @@ BAD_INPUTS = [
     ("name not identifier", lambda t: ["--model", model_file(t, 'name="my arm"\n' + GOOD_LINK)], "not a valid C identifier"),
     ("name C keyword", lambda t: ["--model", model_file(t, 'name="double"\n' + GOOD_LINK)], "C keyword"),
     ("--name keyword", lambda t: ["--links", "2", "--name", "while"], "C keyword"),
-    ("out not writable", lambda t: ["--links", "2", "--out", "/proc/version/x"], "output directory"),
+    ("out under a file", lambda t: ["--links", "2", "--out", "/proc/version/x"], "not a directory"),
     ("negative gear", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "gear_ratio = 0\n")], "gear_ratio"),
 ]
 
@@ -80,7 +80,7 @@ def test_bad_input_is_refused_cleanly(tmp_path, capsys, case, argv, fragment):
         args += ["--out", str(out)]
     assert main(["generate", *args]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("planar-codegen: error: ") and "\n" not in err, err
+    assert err.startswith("robot-codegen: error: ") and "\n" not in err, err
     assert fragment in err, err
     assert sorted(p.name for p in out.iterdir()) == ["keep.h"] and sentinel.read_text() == "untouched"
 
@@ -90,7 +90,7 @@ def test_bad_input_is_refused_cleanly(tmp_path, capsys, case, argv, fragment):
 def test_simulate_refuses_bad_numbers_before_generating(tmp_path, capsys, option):
     out = tmp_path / "out"
     assert main(["simulate", "--links", "2", "--out", str(out), "--build", str(tmp_path), option]) == 2
-    assert "planar-codegen: error: " in capsys.readouterr().err
+    assert "robot-codegen: error: " in capsys.readouterr().err
     assert not out.exists()
 
 
@@ -100,7 +100,9 @@ def test_max_links_override_is_explicit(tmp_path):
 
 
 def test_console_script_and_module_agree(tmp_path):
-    for cmd in ([sys.executable, "-m", "generator"], [str(Path(sys.executable).parent / "planar-codegen")]):
+    bin_dir = Path(sys.executable).parent
+    for cmd in ([sys.executable, "-m", "generator"], [str(bin_dir / "robot-codegen")],
+                [str(bin_dir / "planar-codegen")]):
         r = subprocess.run([*cmd, "generate", "--links", "abc", "--out", str(tmp_path)],
                            capture_output=True, text=True)
         assert r.returncode == 2 and "whole number" in r.stderr

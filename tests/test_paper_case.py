@@ -21,7 +21,7 @@ def test_harness_reproduces_paper_case(tmp_path):
                           "--out", str(out), "--build", str(build)],
                          capture_output=True, text=True, check=True)
     assert "q(1 s) =" in run.stdout and str(build / "planar7_paper_case.csv") in run.stdout
-    csv = np.loadtxt(build / "planar7_paper_case.csv", delimiter=",", skiprows=1)
+    csv = np.loadtxt(build / "planar7_paper_case.csv", delimiter=",", skiprows=2)   # stamp, header
     assert csv.shape == (1001, 15)
     np.testing.assert_allclose(csv[:, 0], np.arange(1001) * 1e-3, rtol=0, atol=1e-15)
 

@@ -25,7 +25,7 @@ def test_paper_case_under_sanitizers(tmp_path):
                     extra_flags=SANITIZE)
     run = subprocess.run([str(exe), "--csv", str(tmp_path / "case.csv")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stderr == "", run.stderr
-    csv = np.loadtxt(tmp_path / "case.csv", delimiter=",", skiprows=1)
+    csv = np.loadtxt(tmp_path / "case.csv", delimiter=",", skiprows=2)   # stamp, header
     torque = lambda t, q, qd: np.full(7, 20 * math.sin(2 * math.pi * t))
     _, q, _ = PinocchioArm(uniform_model(7)).simulate(1.0, 1e-3, torque, np.zeros(7), np.zeros(7))
     assert np.abs(csv[:, 1:8] - q).max() < 1e-10
