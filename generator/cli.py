@@ -74,7 +74,7 @@ def _not_applicable(p, option: str, why: str):
     class Refuse(argparse.Action):
         def __call__(self, parser, namespace, values, option_string=None):
             parser.error(f"{option} does not apply to {parser.prog.removeprefix(PROG + ' ')}: {why}")
-    p.add_argument(option, nargs="?", action=Refuse, help=argparse.SUPPRESS)
+    p.add_argument(option, nargs="?", action=Refuse, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
 
 def _model_options(p, several: bool = False):

@@ -76,10 +76,17 @@ def write_files(files: dict[str, str | bytes], out_dir: str | Path) -> list[Path
         raise OutputError(f"cannot create output directory {str(out_dir)!r}: {exc.strerror}") from None
     with _locked(out_dir):
         recover(out_dir)
+        present = {entry.casefold(): entry for entry in os.listdir(out_dir)}
         for name in files:
             target = out_dir / name
             if (target.exists() or target.is_symlink()) and not target.is_file():
                 raise OutputError(f"{target} exists and is not a regular file; nothing was written")
+            other = present.get(name.casefold(), name)
+            if other != name:
+                # one file on a case-insensitive filesystem; for C, one header guard and one
+                # set of macros (ARM_H, ARM_NDOF) for two models
+                raise OutputError(f"{out_dir / other} differs from {name} only in case; choose "
+                                  "another name or output directory; nothing was written")
         staging = _stage(files, out_dir)
         try:
             with _signals_deferred():

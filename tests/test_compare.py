@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from conftest import random_model
-from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report,
+from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report, build,
                                build_harness, compare, errors, fd_tolerance, gravity_scale,
                                natural_scales, random_states, read_trajectory_csv)
-from generator.model import Link, RobotModel, uniform_model
+from generator.model import Link, RobotModel, model_from_dict, uniform_model
+from generator.options import GenerationOptions
 
 SIZES = (1, 2, 3, 5, 7, 10, 15, 20)
 STATES = 200
@@ -55,7 +56,8 @@ def harness(tmp_path_factory):
     def get(model, precision="double"):
         key = (model, precision)
         if key not in cache:
-            cache[key] = build_harness(model, tmp_path_factory.mktemp(f"sim_{model.name}"), precision)
+            cache[key] = build_harness(model, tmp_path_factory.mktemp(f"sim_{model.name}"),
+                                       GenerationOptions(precision=precision))
         return cache[key]
 
     return get
@@ -92,9 +94,10 @@ def test_paper_case_trajectory_three_ways(compiled, harness, model):
 
 def test_float_build_within_float_tolerances(compiled, harness):
     model = uniform_model(7)
-    report = compare(model, states=100, precision="float", arm=compiled(model, "float"),
-                     harness=harness(model, "float"))
-    assert report.rtol == 1e-5 and report.traj_tol == 1e-4
+    report = compare(model, states=100, options=GenerationOptions(precision="float"),
+                     arm=compiled(model, "float"), harness=harness(model, "float"))
+    # the paper's arm: its sensitivity puts the trajectory tolerance just above the floor
+    assert report.rtol == 1e-5 and 1e-4 <= report.traj_tol < 1e-3 and 1e-3 <= report.traj_qd_tol < 1e-2
     assert report.ok, "\n" + report.table()
     # and float really is float: errors far above double's
     assert report.row("H", "pinocchio").max_rel > 1e-9
@@ -195,7 +198,42 @@ def test_cli_exits_non_zero_over_tolerance(tmp_path):
     assert data["ok"] is False
 
 
+def test_float_trajectory_tolerance_follows_the_arms_sensitivity(tmp_path):
+    """A light arm that the paper's 20 N m spins fast drifts 2e-3 rad in float, legitimately:
+    its tolerance grows with its measured sensitivity, while a wrong model still fails."""
+    links = [{"length": a, "mass": m} for a, m in ((0.6, 2.0), (0.5, 1.5), (0.4, 1.0))]
+    light = tmp_path / "light3.toml"
+    light.write_text('name = "light3"\n' + "".join(
+        f"[[link]]\nlength = {l['length']}\nmass = {l['mass']}\n" for l in links))
+    r = _cli("compare", "--model", str(light), "--precision", "float", "--states", "20",
+             "--engines", "pinocchio", "--build", str(tmp_path / "b"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    data = json.loads((tmp_path / "b" / "light3_compare.json").read_text())
+    assert data["traj_tol"] > 1e-3                        # far above the paper arm's floor
+    # the float C of this arm against the engine of one 1 % heavier: the trajectory fails
+    model = model_from_dict({"name": "light3", "link": links})
+    built = build(model, tmp_path / "w", GenerationOptions(precision="float"))
+    wrong = replace(model, links=(replace(model.links[0], mass=2.02),) + model.links[1:])
+    report = compare(wrong, states=2, options=GenerationOptions(precision="float"), engines=["pinocchio"],
+                     arm=built.arm, harness=built.harness, build_dir=tmp_path / "w")
+    assert {r.quantity for r in report.failures()} >= {"traj_q", "traj_qd"}, report.table()
+
+
+def test_compare_takes_the_generation_options_and_the_case(tmp_path):
+    r = _cli("compare", "--links", "2", "--states", "20", "--params", "runtime", "--trig", "libm",
+             "--forward-dynamics", "ldlt", "--amplitude", "5", "--duration", "0.2",
+             "--out", str(tmp_path / "src"), "--build", str(tmp_path / "b"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    header = (tmp_path / "src" / "planar2.h").read_text()
+    assert "params runtime, trig libm, forward dynamics ldlt" in header
+    t, _, _ = read_trajectory_csv(tmp_path / "b" / "compare_planar2" / "planar2_compare_case.csv", 2)
+    assert t[-1] == pytest.approx(0.2)
+
+
 @pytest.mark.parametrize("args, message", [
+    (["--seed", "-1"], "--seed must be >= 0"),
+    (["--states", "1000000000"], "--states must be between 1 and"),
+    (["--states", "1e9"], "'1e9' is not a whole number"),
     (["--states", "0"], "--states"),
     (["--rtol", "-1"], "--rtol"),
     (["--engines", "drake"], "unknown engine"),
@@ -204,5 +242,16 @@ def test_cli_exits_non_zero_over_tolerance(tmp_path):
 ])
 def test_cli_refuses_bad_options(tmp_path, args, message):
     r = _cli("compare", "--links", "2", *args, "--build", str(tmp_path))
-    assert r.returncode == 2 and message in r.stderr
+    assert r.returncode == 2 and message in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
     assert not list(tmp_path.iterdir())             # nothing built, nothing written
+
+
+def test_cli_refuses_bad_output_paths_before_any_work(tmp_path):
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    for args, message in ((["--json", str(a_file / "r.json")], "is a file, not a directory"),
+                          (["--build", str(a_file)], "is a file, not a directory"),
+                          (["--json", str(tmp_path)], "is a directory")):
+        r = _cli("compare", "--links", "2", "--build", str(tmp_path / "b"), *args)
+        assert r.returncode == 2 and message in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]

@@ -19,6 +19,7 @@ import pytest
 from generator.options import GenerationOptions
 from generator import firmware as fw
 from generator.build import STRICT_FLAGS
+from generator.engines import PinocchioArm
 from generator.model import Link, RobotModel, uniform_model, validate
 from generator.render import generate
 from generator.selftest import TOLERANCE, generate_selftest
@@ -120,7 +121,7 @@ def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
 
 def test_firmware_build_cli_prints_the_table(tmp_path):
     arm()
-    result = subprocess.run([sys.executable, "-m", "generator.firmware", "build", "--links", "3",
+    result = subprocess.run([sys.executable, "-m", "generator", "firmware", "build", "--links", "3",
                              "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
     assert result.returncode == 0, result.stderr
     assert "| rk4_step" in result.stdout and "stack -Os" in result.stdout
@@ -191,11 +192,12 @@ def test_two_models_link_into_one_host_program(tmp_path):
 # -- the self-test -----------------------------------------------------------------------------
 
 def _host_selftest(tmp_path, model, precision, params="baked", selftest_model=None):
-    """Compile <prefix>.c (of `model`) with a self-test generated for `selftest_model`."""
+    """Compile <prefix>.c (of `model`) with a self-test whose references are `selftest_model`'s
+    (of the same generation, or the .c would refuse the build)."""
     generated = generate(model, GenerationOptions(precision=precision, params=params))
     generated.write(tmp_path)
-    selftest = generate_selftest(selftest_model or model, generated.options,
-                                 generate(selftest_model or model, generated.options).functions)
+    selftest = generate_selftest(model, generated.options, generated.functions,
+                                 engine=PinocchioArm(selftest_model or model))
     selftest.write(tmp_path)
     p = model.name
     (tmp_path / "main.c").write_text(
@@ -264,7 +266,7 @@ def test_two_models_in_one_image_pass_their_selftests_on_qemu_mps2_an386(tmp_pat
     assert set(run.results) == {"planar3", "planar7"}
     for p, r in run.results.items():
         assert r["selftest"] == 0 and r["checks"] == 48
-        assert r["worst_ppm"] < 100_000, (p, r)           # < 10 % of the bound
+        assert r["worst_of_tolerance_ppm"] < 100_000, (p, r)      # < 10 % of the bound
         assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, (p, r)
         assert r["stack_rk4_step"] <= r["stack_rk4_step_large_angles"]
 
@@ -275,7 +277,9 @@ def test_a_failing_selftest_fails_the_qemu_run(tmp_path):
     need("qemu-system-arm")
     model = uniform_model(3)
     other = uniform_model(3, mass=2.5)
-    planted = generate_selftest(other, GenerationOptions(precision="float"), generate(other, GenerationOptions(precision="float")).functions)
+    options = GenerationOptions(precision="float")
+    planted = generate_selftest(model, options, generate(model, options).functions,
+                                engine=PinocchioArm(other))
     elf = fw.build_image([model], tmp_path, "Os", selftests={"planar3": planted})
     run = fw.run_qemu(elf)
     assert not run.passed
@@ -287,7 +291,7 @@ def test_a_failing_selftest_fails_the_qemu_run(tmp_path):
 def test_firmware_test_cli_runs_on_qemu(tmp_path):
     arm()
     need("qemu-system-arm")
-    result = subprocess.run([sys.executable, "-m", "generator.firmware", "test", "--links", "2",
+    result = subprocess.run([sys.executable, "-m", "generator", "firmware", "test", "--links", "2",
                              "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "planar2 selftest=0" in result.stdout and "RESULT PASS" in result.stdout

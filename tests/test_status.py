@@ -1,0 +1,87 @@
+"""A status-returning function returns OK only with finite outputs; a failed RK4 step
+leaves q and qd as they were; runtime parameters are checked first."""
+from __future__ import annotations
+
+import ctypes
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from generator.api import STATUS_NOT_FINITE, STATUS_OK
+from generator.compiled import TORQUE_FN
+from generator.model import uniform_model
+
+DBL_MAX = sys.float_info.max
+MODEL = uniform_model(3)
+
+
+def rk4_step(arm, q, qd, torque, t=0.0, h=1e-3):
+    """One <prefix>_rk4_step in place on copies, the torque a function of the stage (0..3);
+    returns (status, q, qd) as the C left them."""
+    c, np_type = arm._c, arm._np
+    q, qd = np.array(q, dtype=np_type), np.array(qd, dtype=np_type)
+    stage = iter(range(4))
+
+    def callback(t, _q, _qd, _ctx, tau):
+        np.ctypeslib.as_array(tau, (arm.n,))[:] = torque(next(stage))
+
+    fn = TORQUE_FN[arm.precision](callback)
+    status = arm._rk4(*arm._leading(), c(t), c(h), q.ctypes.data_as(ctypes.c_void_p),
+                      qd.ctypes.data_as(ctypes.c_void_p), fn, None)
+    return status, q, qd
+
+
+@pytest.mark.parametrize("precision,qd,tau", [
+    ("double", 1e160, 1.0),          # qd^2 overflows: C qd is inf, qdd NaN
+    ("double", 0.0, DBL_MAX),        # tau - G overflows in the solve
+    ("float", 0.0, 1e38),            # the same, in single precision
+])
+def test_forward_dynamics_with_finite_but_huge_inputs_is_not_ok(compiled, precision, qd, tau):
+    arm = compiled(MODEL, precision)
+    n = MODEL.n
+    qdd, status = arm.forward_dynamics_status(np.full(n, 0.3), np.full(n, qd), np.full(n, tau))
+    assert status == STATUS_NOT_FINITE, (status, qdd)
+
+
+@pytest.mark.parametrize("precision,huge", [("double", DBL_MAX), ("float", 3e38)])
+def test_a_step_whose_last_stage_overflows_leaves_the_state_unchanged(compiled, precision, huge):
+    arm = compiled(MODEL, precision)
+    q0, qd0 = np.full(MODEL.n, 0.25), np.full(MODEL.n, -0.5)
+    h = 1e-3
+    # stages 1-3 see an ordinary torque; stage 4 (t + h) a huge but finite one
+    status, q, qd = rk4_step(arm, q0, qd0, lambda stage: huge if stage == 3 else 1.0, h=h)
+    assert status == STATUS_NOT_FINITE
+    assert np.array_equal(q, q0.astype(q.dtype)) and np.array_equal(qd, qd0.astype(qd.dtype))
+    # and an ordinary step still advances
+    status, q, qd = rk4_step(arm, q0, qd0, lambda stage: 1.0, h=h)
+    assert status == STATUS_OK and not np.array_equal(q, q0) and np.all(np.isfinite(qd))
+
+
+def test_a_step_whose_new_state_overflows_is_refused(compiled):
+    """Every stage's inputs and outputs finite, but q + h/6 (v1 + 2 v2 + 2 v3 + v4) is not
+    (one link: no Coriolis term to overflow first): nothing is committed."""
+    model = uniform_model(1)
+    arm = compiled(model)
+    h, x = 100.0, DBL_MAX / 400          # stage 3's qdd ~ x: v4 = h x finite, h^2 x / 6 is not
+    inertia = arm.mass_matrix([0.0])[0, 0]
+    status, q, qd = rk4_step(arm, [0.0], [0.0], lambda stage: x * inertia if stage == 2 else 0.0, h=h)
+    assert status == STATUS_NOT_FINITE and q[0] == 0.0 and qd[0] == 0.0
+
+
+@pytest.mark.parametrize("field,index", [("gravity", 1), ("viscous_friction", 0), ("coulomb_friction", 2),
+                                         ("mass", 1), ("inertia", 2), ("length", 0)])
+def test_a_non_finite_runtime_parameter_is_not_finite(compiled, field, index):
+    arm = compiled(MODEL, "double", "runtime")
+    n = MODEL.n
+    try:
+        getattr(arm._params, field)[index] = math.nan
+        _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
+        assert status == STATUS_NOT_FINITE, (field, status)
+        status, _, _ = rk4_step(arm, np.zeros(n), np.zeros(n), lambda stage: 0.0)
+        assert status == STATUS_NOT_FINITE
+    finally:
+        arm.set_parameters(MODEL)
+    _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
+    assert status == STATUS_OK
