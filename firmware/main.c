@@ -5,7 +5,7 @@
  * argument reduction: both figures are printed), prints
  * one line per model through semihosting and exits with the number of failing models.
  *
- * fw_models.h, written by `python -m generator.firmware test`, includes each model's
+ * fw_models.h, written by `robot-codegen firmware test`, includes each model's
  * <prefix>.h and <prefix>_selftest.h and defines FW_MODELS(X) as X(prefix, PREFIX) ...
  * This harness is not generated code: unlike the firmware set it may keep static state. */
 #include <stddef.h>
@@ -92,7 +92,7 @@ static void report(const char *key, long value)
         semihost_write(#p);                                                                     \
         report("selftest", status);                                                             \
         report("checks", (long)P##_SELFTEST_STATES * P##_SELFTEST_CHECKS_PER_STATE);           \
-        report("worst_ppm", (long)(p##_worst * (p##_real)1000000));                             \
+        report("worst_of_tolerance_ppm", (long)(p##_worst * (p##_real)1000000));                \
         report("fd_status", fd_status);                                                         \
         report("rk4_status", rk4_status);                                                       \
         report("stack_forward_dynamics", (long)fd_stack[0]);                                    \
@@ -112,6 +112,8 @@ int main(void)
 {
     int failures = 0;
     semihost_write("self-test on " FW_TARGET "\n");
+    semihost_write("worst_of_tolerance_ppm: the worst check's error as parts per million of its "
+                   "tolerance (1000000 = at the tolerance), not of the value\n");
     FW_MODELS(RUN_MODEL)
     semihost_write(failures == 0 ? "RESULT PASS\n" : "RESULT FAIL\n");
     return failures;

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import signal
 import subprocess
 import sys
 import tomllib
@@ -66,6 +67,18 @@ BAD_INPUTS = [
     ("--name keyword", lambda t: ["--links", "2", "--name", "while"], "C keyword"),
     ("out under a file", lambda t: ["--links", "2", "--out", "/proc/version/x"], "not a directory"),
     ("negative gear", lambda t: ["--model", model_file(t, 'name="a"\n' + GOOD_LINK + "gear_ratio = 0\n")], "gear_ratio"),
+    *((f"name {h}", lambda t, h=h: ["--links", "2", "--name", h], "shadows")
+      for h in ("math", "stdio", "stddef", "stdlib", "Math")),
+    ("name of another's harness", lambda t: ["--links", "7", "--name", "planar7_sim"], "host harness of a model named 'planar7'"),
+    ("name of another's self-test", lambda t: ["--links", "7", "--name", "planar7_selftest"], "self-test"),
+    ("name too long", lambda t: ["--links", "2", "--name", "a" * 300], "characters long"),
+    ("400-digit integer", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1\nmass = ' + "9" * 400 + "\n")], "beyond"),
+    ("arrays nested 500 deep", lambda t: ["--model", model_file(t, 'name="a"\nx = ' + "[" * 500 + "]" * 500 + "\n" + GOOD_LINK)], "too deeply"),
+    ("subnormal mass", lambda t: ["--model", model_file(t, 'name="a"\n[[link]]\nlength = 1.0\nmass = 1e-310\n')], "link 1 mass = 1e-310 is below"),
+    ("non-ASCII digit", lambda t: ["--links", "\u0667"], "whole number"),
+    ("--max-links non-ASCII", lambda t: ["--links", "2", "--max-links", "\u0667"], "not a whole number"),
+    ("--out empty", lambda t: ["--links", "2", "--out", ""], "must name a directory"),
+    ("--templates not templates", lambda t: ["--links", "2", "--templates", str(t)], "not a directory of templates"),
 ]
 
 
@@ -186,3 +199,99 @@ def test_generate_selftest_runs_on_the_host(tmp_path, extra):
     main_c.write_text('#include "planar3_selftest.h"\nint main(void) { return planar3_selftest(); }\n')
     exe = compile_c([tmp_path / "planar3.c", tmp_path / "planar3_selftest.c", main_c], tmp_path / "st")
     assert subprocess.run([str(exe)]).returncode == 0
+
+
+# --- checks that come before any work, and failures that are one line ---
+
+def _run(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "generator", *args], capture_output=True, text=True, **kw)
+
+
+def _one_error_line(r, fragment, status=2):
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == status and lines and lines[-1].startswith("robot-codegen: error: "), r.stderr
+    assert fragment in lines[-1] and "Traceback" not in r.stderr, r.stderr
+
+
+def test_simulate_bounds_the_csv_before_generating(tmp_path):
+    r = _run("simulate", "--links", "2", "--duration", "1e5", "--out", str(tmp_path / "out"),
+             "--build", str(tmp_path / "build"))
+    _one_error_line(r, "GB of CSV")
+    assert not list(tmp_path.iterdir())
+    r = _run("simulate", "--links", "2", "--duration", "0.05", "--max-csv-mb", "0.001",
+             "--out", str(tmp_path / "out"), "--build", str(tmp_path / "build"))
+    _one_error_line(r, "--max-csv-mb")
+
+
+def test_simulate_refuses_to_overwrite_generated_files_before_generating(tmp_path):
+    out = tmp_path / "out"
+    assert main(["generate", "--links", "2", "--out", str(out)]) == 0
+    header = (out / "planar2.h").read_bytes()
+    for csv, fragment in ((out / "planar2.h", "is a generated C file"),
+                          (out / "planar3_sim.c", "is one of the generated files"),
+                          (tmp_path, "is a directory")):
+        r = _run("simulate", "--links", "3", "--out", str(out), "--build", str(tmp_path / "build"),
+                 "--csv", str(csv))
+        _one_error_line(r, fragment)
+    assert (out / "planar2.h").read_bytes() == header
+    assert sorted(p.name for p in out.iterdir()) == ["planar2.c", "planar2.h", "planar2_sim.c"]
+    assert not (tmp_path / "build").exists()
+
+
+def test_build_that_is_a_file_is_refused_before_generating(tmp_path):
+    (tmp_path / "build").write_text("a file")
+    r = _run("simulate", "--links", "2", "--out", str(tmp_path / "out"), "--build", str(tmp_path / "build"))
+    _one_error_line(r, "--build")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_harness_that_fails_is_one_line(tmp_path):
+    """A step far too large for the arm: the RK4 state overflows; the harness says which step."""
+    r = _run("simulate", "--links", "2", "--step", "50", "--duration", "5000", "--out", str(tmp_path / "o"),
+             "--build", str(tmp_path / "b"))
+    _one_error_line(r, "the harness planar2_sim failed", status=1)
+    assert "no longer finite" in r.stderr
+
+
+def test_gravity_along_the_joint_axes_warns(tmp_path):
+    path = model_file(tmp_path, 'name = "paper"\ngravity = [0.0, 0.0, -9.81]\n' + GOOD_LINK)
+    r = _run("generate", "--model", path, "--out", str(tmp_path / "out"))
+    assert r.returncode == 0
+    assert "robot-codegen: warning: paper's gravity [0.0, 0.0, -9.81] lies along the joint axes" in r.stderr
+    r = _run("generate", "--links", "2", "--out", str(tmp_path / "out"))
+    assert "warning" not in r.stderr
+
+
+def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
+    out = tmp_path / "out"
+    child = subprocess.Popen([sys.executable, "-m", "generator", "generate", "--links", "60", "--out", str(out)],
+                             stderr=subprocess.PIPE, text=True)
+    first = child.stderr.readline()               # the derivation has started (progress line)
+    assert "60 links" in first, first
+    child.send_signal(signal.SIGINT)
+    rest = child.stderr.read()
+    assert child.wait(timeout=60) == 130
+    assert rest.strip().splitlines()[-1] == "robot-codegen: interrupted" and "Traceback" not in rest, rest
+    assert not out.exists() or not list(out.iterdir())
+
+
+def test_every_tool_is_a_subcommand_with_help():
+    for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["firmware", "build"],
+                    ["firmware", "test"], ["firmware", "check"], ["reference-data"]):
+        r = _run(*command, "--help")
+        assert r.returncode == 0 and "usage: robot-codegen " + " ".join(command) in r.stdout, r.stdout
+    r = _run("bench", "--help")                   # bench/run_bench.py's own help
+    assert r.returncode == 0 and "--ns" in r.stdout and "--cflags" in r.stdout
+    r = _run("--help")
+    for command in ("generate", "simulate", "compare", "plots", "selftest", "firmware", "reference-data", "bench"):
+        assert command in r.stdout
+
+
+def test_options_that_do_not_apply_say_so():
+    r = _run("firmware", "build", "--links", "2", "--precision", "double")
+    _one_error_line(r, "--precision does not apply to firmware build: the firmware set is always single precision")
+
+
+def test_selftest_subcommand_writes_the_selftest(tmp_path):
+    assert main(["selftest", "--links", "2", "--precision", "float", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2_selftest.c", "planar2_selftest.h"]

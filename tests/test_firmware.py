@@ -295,3 +295,4 @@ def test_firmware_test_cli_runs_on_qemu(tmp_path):
                              "--out", str(tmp_path)], capture_output=True, text=True, cwd=fw.ROOT)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "planar2 selftest=0" in result.stdout and "RESULT PASS" in result.stdout
+    assert "parts per million of its tolerance" in result.stdout      # not a 1e-6 relative error

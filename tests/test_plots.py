@@ -1,6 +1,7 @@
 """The paper's figures: PNG files produced and non-trivial (size, image dimensions), not pixels."""
 from __future__ import annotations
 
+import os
 import struct
 import subprocess
 import sys
@@ -70,3 +71,60 @@ def test_plots_refuses_a_csv_of_another_arm(tmp_path):
     r = _cli("plots", "--links", "3", "--csv", str(tmp_path / "missing.csv"), "--build", str(tmp_path))
     assert r.returncode == 2 and "does not exist" in r.stderr
     assert not list(tmp_path.glob("*.png"))
+
+
+def _one_error_line(r, fragment):
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("robot-codegen: error: "), r.stderr
+    assert fragment in lines[0], r.stderr
+
+
+def test_plots_reuses_the_csv_of_the_same_generation_and_case(tmp_path):
+    """make run, then make plots: the CSV is plotted, not simulated anew and overwritten."""
+    build = tmp_path / "build"
+    r = _cli("simulate", "--links", "2", "--duration", "0.2", "--out", str(tmp_path / "gen"), "--build", str(build))
+    assert r.returncode == 0, r.stderr
+    csv = build / "planar2_paper_case.csv"
+    written = csv.stat().st_mtime_ns
+    r = _cli("plots", "--links", "2", "--duration", "0.2", "--build", str(build))
+    assert r.returncode == 0, r.stderr
+    assert "is from this generation and case: plotting it" in r.stdout
+    assert csv.stat().st_mtime_ns == written and not (build / "planar2_sim.c").exists()
+    # another case (or generation) is simulated anew
+    r = _cli("plots", "--links", "2", "--duration", "0.3", "--build", str(build))
+    assert r.returncode == 0 and "plotting it" not in r.stdout and csv.stat().st_mtime_ns != written
+
+
+def test_plots_refuses_a_csv_with_nan_and_a_png_dir_that_is_a_file(tmp_path):
+    lines = (DATA / "paper_case_pinocchio.csv").read_text().splitlines()
+    fields = lines[-3].split(",")
+    fields[2] = "nan"
+    lines[-3] = ",".join(fields)
+    bad = tmp_path / "nan.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    r = _cli("plots", "--links", "7", "--csv", str(bad), "--build", str(tmp_path / "b"))
+    _one_error_line(r, "is not finite")
+    (tmp_path / "file").write_text("x")
+    r = _cli("plots", "--links", "7", "--csv", str(DATA / "paper_case_pinocchio.csv"),
+             "--png-dir", str(tmp_path / "file"), "--build", str(tmp_path / "b"))
+    _one_error_line(r, "--png-dir")
+    assert not list(tmp_path.glob("**/*.png"))
+
+
+def test_a_full_disk_leaves_no_png_behind(tmp_path):
+    """Writes beyond RLIMIT_FSIZE fail with EFBIG as on a full disk (SIGXFSZ ignored)."""
+    import resource
+    import signal
+
+    def small_files():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+
+    args = ["plots", "--links", "7", "--csv", str(DATA / "paper_case_pinocchio.csv"), "--build", str(tmp_path)]
+    assert _cli(*args, "--png-dir", str(tmp_path / "warm")).returncode == 0     # caches warmed
+    r = subprocess.run([sys.executable, "-m", "generator", *args, "--png-dir", str(tmp_path / "png")],
+                       capture_output=True, text=True, preexec_fn=small_files,
+                       env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "nothing was written" in r.stderr
+    assert not (tmp_path / "png").exists() or not list((tmp_path / "png").iterdir())
