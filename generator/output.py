@@ -20,6 +20,8 @@ The guarantee, precisely (README, "Output files"):
 5. Until such a recovery, and for a reader in the microseconds of the renames, a mixed set
    cannot be built: every generated .c checks <NAME>_GENERATION of the header it includes
    (templates/generation_check.j2) and stops the compiler with #error on a mismatch.
+6. A file whose name differs from one of the set's only in case is refused (on a
+   case-insensitive filesystem it is the same file; in C, `arm` and `ARM` share macros).
 """
 from __future__ import annotations
 

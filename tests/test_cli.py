@@ -275,16 +275,18 @@ def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     assert not out.exists() or not list(out.iterdir())
 
 
-def test_every_tool_is_a_subcommand_with_help():
+def test_every_tool_is_a_subcommand_with_help(capsys):
     for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["firmware", "build"],
                     ["firmware", "test"], ["firmware", "check"], ["reference-data"]):
-        r = _run(*command, "--help")
-        assert r.returncode == 0 and "usage: robot-codegen " + " ".join(command) in r.stdout, r.stdout
-    r = _run("bench", "--help")                   # bench/run_bench.py's own help
-    assert r.returncode == 0 and "--ns" in r.stdout and "--cflags" in r.stdout
-    r = _run("--help")
+        assert main([*command, "--help"]) == 0
+        assert "usage: robot-codegen " + " ".join(command) in capsys.readouterr().out
+    assert main(["bench", "--help"]) == 0         # bench/run_bench.py's own help
+    out = capsys.readouterr().out
+    assert "--ns" in out and "--cflags" in out
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
     for command in ("generate", "simulate", "compare", "plots", "selftest", "firmware", "reference-data", "bench"):
-        assert command in r.stdout
+        assert command in out
 
 
 def test_options_that_do_not_apply_say_so():

@@ -63,6 +63,7 @@ def harness(tmp_path_factory):
     return get
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
 def test_generated_c_matches_both_engines(compiled, model):
     report = compare(model, states=STATES, seed=model.n, arm=compiled(model), trajectory=False)

@@ -27,8 +27,10 @@ def symbols(name, n):
     return sp.symbols(f"{name}1:{n + 1}", real=True)
 
 
-@pytest.mark.parametrize("n,frame", [(1, "base"), (2, "base"), (3, "base"), (4, "base"),
-                                     (2, "link1"), (3, "link1"), (4, "link1")])
+@pytest.mark.parametrize("n,frame", [(1, "base"), (2, "base"), (3, "base"),
+                                     pytest.param(4, "base", marks=pytest.mark.slow),
+                                     (2, "link1"), (3, "link1"),
+                                     pytest.param(4, "link1", marks=pytest.mark.slow)])
 def test_default_path_equals_paper_symbolically(n, frame):
     """In either frame of the derivation: every output is frame-independent."""
     q, qd, qdd = symbols("q", n), symbols("qd", n), symbols("qdd", n)

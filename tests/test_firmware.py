@@ -26,6 +26,8 @@ from generator.selftest import TOLERANCE, generate_selftest
 
 FLOAT_FLAGS = [*STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion"]
 
+pytestmark = pytest.mark.slow
+
 
 def need(*tools):
     missing = [t for t in tools if shutil.which(t) is None]

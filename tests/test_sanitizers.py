@@ -15,6 +15,8 @@ from generator.engines import PinocchioArm
 from generator.model import uniform_model
 from generator.render import generate
 
+pytestmark = pytest.mark.slow
+
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 DRIVER = Path(__file__).parent / "c" / "reference_driver.c"
 
