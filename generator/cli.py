@@ -24,8 +24,10 @@ from pathlib import Path
 
 from . import __version__
 from .build import PAPER_CASE, BuildError, HarnessError, compile_harness, csv_stamp, run_case
-from .model import (MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model, parse_link_count,
-                    uniform_model)
+from .chain import ChainModel, validate_chain
+from .loaders import load_any_model
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, parse_link_count,
+                    uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import OutputError, check_output_dir, write_files
 from .render import generate, generation_stamp
@@ -81,14 +83,23 @@ def _model_options(p, several: bool = False):
     if several:
         p.add_argument("--links", nargs="+", action="extend", metavar="N",
                        help="uniform arms of N links (several go into one image)")
-        p.add_argument("--model", nargs="+", action="extend", metavar="FILE", help="TOML model files")
-        _not_applicable(p, "--name", "each model keeps its own name (give it in the model file)")
+        p.add_argument("--model", nargs="+", action="extend", metavar="FILE",
+                       help="model files: planar or DH TOML files, URDFs or URDF overlays")
+        for option in ("--name", "--base", "--tip", "--gravity"):
+            _not_applicable(p, option, "it would apply to every model alike; set it in each model file")
     else:
         p.add_argument("--links", metavar="N", help="number of links of the paper's uniform arm (default 7)")
-        p.add_argument("--model", metavar="FILE", help="TOML model file (instead of --links)")
+        p.add_argument("--model", metavar="FILE", help="model file: a planar or DH TOML file, a URDF, or "
+                       "a URDF overlay (instead of --links)")
+        p.add_argument("--base", help="URDF: the link the chain starts from (default: the root)")
+        p.add_argument("--tip", help="URDF: the link the chain ends at (default: the only leaf)")
+        p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
+                                         "(0, 0, -9.81) for URDF and DH models)")
         p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
     p.add_argument("--max-links", type=_whole, default=MAX_LINKS, metavar="N",
                    help=f"refuse models above this many links (default {MAX_LINKS})")
+    p.add_argument("--max-file-bytes", type=_whole, default=MAX_FILE_BYTES, metavar="N",
+                   help=f"refuse model files larger than this (default {MAX_FILE_BYTES})")
 
 
 def _generation_options(p, precision: bool = True):
@@ -113,8 +124,10 @@ def _generation_options(p, precision: bool = True):
 
 
 def _case_options(p):
-    for option, unit, what in (("amplitude", "N m", "torque amplitude"), ("frequency", "Hz", "torque frequency"),
-                               ("duration", "s", "simulated time"), ("step", "s", "RK4 step")):
+    p.add_argument("--amplitude", type=float, help="torque amplitude, N m (default 20 for the planar "
+                   "arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
+    for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
+                               ("step", "s", "RK4 step")):
         p.add_argument(f"--{option}", type=float, default=PAPER_CASE[option],
                        help=f"{what}, {unit} (default {PAPER_CASE[option]:g}, the paper's case)")
     p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
@@ -141,7 +154,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default="generated_c", help="output directory of the C (default generated_c)")
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
     _case_options(s)
-    s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv)")
+    s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv, or "
+                                 "<build>/<name>_simulation.csv for a spatial chain)")
     s.set_defaults(run=cmd_simulate)
 
     c = sub.add_parser("compare", help="compare the generated C with Pinocchio and MuJoCo")
@@ -232,21 +246,40 @@ def _model_from_args(args):
         if args.model is not None:
             if args.links is not None:
                 raise UsageError("give either --links or --model, not both")
-            model = load_model(args.model, max_links=max_links)
+            chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
+            model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
+                                   **chain_options)
         else:
+            if args.base is not None or args.tip is not None:
+                raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
             model = uniform_model(n, max_links=max_links)
-        if getattr(args, "name", None) is not None:
+        if args.name is not None:
             model = replace(model, name=check_c_identifier(args.name))
+        if args.gravity is not None:
+            model = replace(model, gravity=_gravity(args.gravity))
+        model = validate_chain(model) if isinstance(model, ChainModel) else validate(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None
     _warn_about_gravity(model)
     return model
 
 
+def _gravity(text: str) -> tuple[float, float, float]:
+    parts = text.replace(",", " ").split()
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"--gravity needs three finite numbers gx,gy,gz in m/s^2 (base frame), got {text!r}")
+    return values
+
+
 def _models_from_args(args) -> list:
     try:
-        models = [load_model(p, max_links=args.max_links) for p in args.model or []]
+        models = [load_any_model(p, max_links=args.max_links, max_bytes=args.max_file_bytes)
+                  for p in args.model or []]
         models += [uniform_model(parse_link_count(n, args.max_links), max_links=args.max_links)
                    for n in args.links or []]
     except ModelError as exc:
@@ -305,14 +338,21 @@ def _set_files(model, out_dir: Path, selftest: bool = False) -> list[Path]:
     return [out_dir / name for name in names]
 
 
-def _case_from_args(args) -> dict:
+def _case_from_args(args, model) -> dict:
+    """The simulated case: the options given, the model's default case for the rest."""
     for option, ok, need in (("step", lambda v: v > 0, "> 0"), ("duration", lambda v: v >= 0, ">= 0"),
                              ("amplitude", lambda v: True, "finite"), ("frequency", lambda v: True, "finite"),
                              ("max_csv_mb", lambda v: v > 0, "> 0")):
         value = getattr(args, option)
-        if not math.isfinite(value) or not ok(value):
+        if value is not None and (not math.isfinite(value) or not ok(value)):
             raise UsageError(f"--{option.replace('_', '-')} must be a finite number {need}, got {value!r}")
-    return {option: getattr(args, option) for option in PAPER_CASE}
+    from .compare import default_case
+    return {option: default_case(model)[option] if getattr(args, option) is None else getattr(args, option)
+            for option in PAPER_CASE}
+
+
+def _default_csv(build: Path, model) -> Path:
+    return build / f"{model.name}_{'simulation' if isinstance(model, ChainModel) else 'paper_case'}.csv"
 
 
 def _check_csv_size(case: dict, n: int, max_mb: float):
@@ -381,11 +421,11 @@ def cmd_selftest(args) -> int:
 
 def cmd_simulate(args) -> int:
     model, options = _model_from_args(args), _options_from_args(args)
-    case = _case_from_args(args)
+    case = _case_from_args(args, model)
     _check_csv_size(case, model.n, args.max_csv_mb)
     out = _output_dir(args.out, "--out")
     build = _output_dir(args.build, "--build")
-    csv = _output_file(args.csv or build / f"{model.name}_paper_case.csv", "--csv", _set_files(model, out))
+    csv = _output_file(args.csv or _default_csv(build, model), "--csv", _set_files(model, out))
     paths = _generate(model, options, out)
     exe = compile_harness(paths, build, model.name)
     print(run_case(exe, csv, **case), end="")
@@ -394,7 +434,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_compare(args) -> int:
     model, options = _model_from_args(args), _options_from_args(args)
-    case = _case_from_args(args)
+    case = _case_from_args(args, model)
     if not 1 <= args.states <= MAX_STATES:
         raise UsageError(f"--states must be between 1 and {MAX_STATES}, got {args.states}")
     if args.seed < 0:
@@ -435,7 +475,7 @@ def cmd_compare(args) -> int:
 def cmd_plots(args) -> int:
     from .plots import PlotError, _matplotlib, plot_paper_figures
     model, options = _model_from_args(args), _options_from_args(args)
-    case = _case_from_args(args)
+    case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
     png_dir = _output_dir(args.png_dir or build, "--png-dir")
     try:
@@ -444,7 +484,7 @@ def cmd_plots(args) -> int:
             csv = Path(args.csv)
         else:
             out = _output_dir(args.out or build / f"plots_{model.name}", "--out")
-            csv = _output_file(build / f"{model.name}_paper_case.csv", "the CSV", _set_files(model, out))
+            csv = _output_file(_default_csv(build, model), "the CSV", _set_files(model, out))
             if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), **case):
                 print(f"{csv} is from this generation and case: plotting it (delete it to simulate anew)")
             else:

@@ -13,9 +13,10 @@ from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .c_functions import CFunction, build_functions
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
+from .derivation.parameters import runtime_layout as planar_layout
+from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
 from .output import write_files
-
 
 
 @dataclass(frozen=True)
@@ -56,12 +57,44 @@ def environment(options: GenerationOptions) -> jinja2.Environment:
     return env
 
 
-def default_params(model: RobotModel) -> list[tuple[str, list[float]]]:
-    """The <prefix>_params fields in struct order, with the model's values."""
-    per_link = ["length", "mass", "com", "inertia", "armature", "viscous_friction",
-                "coulomb_friction", "coulomb_smoothing"]
-    fields = [(name, [getattr(link, name) for link in model.links]) for name in per_link]
-    return fields + [("gravity", list(model.gravity))]
+def parameter_layout(model):
+    """The <prefix>_params fields: (name, shape, flat values with the model's numbers, comment)."""
+    if isinstance(model, RobotModel):
+        return planar_layout(model)
+    return spatial_layout(model)
+
+
+def default_params(model) -> list[tuple[str, float]]:
+    """(lvalue after p->, value) for <prefix>_default_params, in struct order."""
+    out = []
+    for name, shape, values, _ in parameter_layout(model):
+        for k, v in enumerate(values):
+            index = f"[{k}]" if len(shape) == 1 else f"[{k // shape[1]}][{k % shape[1]}]"
+            out.append((name + index, v))
+    return out
+
+
+def params_checks(model) -> list[tuple[tuple, list[str]]]:
+    """The <prefix>_params fields grouped by shape: one finiteness loop per shape."""
+    groups: dict[tuple, list[str]] = {}
+    for name, shape, _, _ in parameter_layout(model):
+        groups.setdefault(tuple(shape), []).append(name)
+    return list(groups.items())
+
+
+def q_unit(model) -> str:
+    """How the harness labels q: rad, unless the chain has prismatic joints."""
+    if isinstance(model, RobotModel) or all(j.type == "revolute" for j in model.joints):
+        return "rad"
+    return "(rad for revolute, m for prismatic joints)"
+
+
+def params_struct(model, prefix: str) -> list[tuple[str, str]]:
+    """(declaration, comment) of each <prefix>_params field, declarations padded to one width."""
+    decls = [(f"{prefix}_real {name}" + "".join(f"[{d}]" for d in shape) + ";", comment)
+             for name, shape, _, comment in parameter_layout(model)]
+    width = max(len(d) for d, _ in decls)
+    return [(d.ljust(width), c) for d, c in decls]
 
 
 def generate(model: RobotModel, options: GenerationOptions = GenerationOptions(),
@@ -82,6 +115,8 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
+        params_struct=params_struct(model, prefix), params_checks=params_checks(model), kind="planar" if isinstance(model, RobotModel) else "spatial",
+        q_unit=q_unit(model),
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)
