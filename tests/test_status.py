@@ -85,3 +85,21 @@ def test_a_non_finite_runtime_parameter_is_not_finite(compiled, field, index):
         arm.set_parameters(MODEL)
     _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
     assert status == STATUS_OK
+
+
+def test_a_non_finite_parameter_of_a_spatial_chain_is_not_finite(compiled):
+    """The chain's parameter layout has 2-D fields (com, inertia): each is checked too."""
+    from pathlib import Path
+
+    from generator.loaders import load_any_model
+    chain = load_any_model(Path(__file__).resolve().parents[1] / "models" / "scara_dh.toml")
+    arm = compiled(chain, "double", "runtime")
+    n = chain.n
+    for field, flat in (("inertia", 2 * 6 + 5), ("com", 1 * 3 + 1), ("mass", 0)):   # row-major
+        values = getattr(arm._params, field)
+        saved, values[flat] = values[flat], math.nan
+        _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
+        values[flat] = saved
+        assert status == STATUS_NOT_FINITE, field
+    _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
+    assert status == STATUS_OK
