@@ -45,11 +45,15 @@ def test_generated_c_matches_stored_states(compiled, kind, n):
         ours = {"H": arm.mass_matrix(q), "Cqd": arm.coriolis(q, qd), "G": arm.gravity(q),
                 "ID": arm.inverse_dynamics(q, qd, qdd), "FD": arm.forward_dynamics(q, qd, tau)}
         for key, value in ours.items():
-            rel = errors(value, data[key][s], scales[key])[1]
+            rel = errors(value, data[key][s], scales[SCALE_KINDS[key]])[1]
             tol = fd_tolerance(RTOL, np.linalg.cond(H), "double", DEFAULT_FD_COND_FACTOR) \
                 if key == "FD" else RTOL
             worst[key] = max(worst.get(key, 0.0), rel / tol)
     assert max(worst.values()) <= 1.0, worst
+
+
+# natural_scales() is keyed by the registry's magnitude kinds (generator/api.py)
+SCALE_KINDS = {"H": "inertia", "Cqd": "velocity", "G": "gravity", "ID": "torque", "FD": "forward"}
 
 
 @pytest.fixture(scope="module")
