@@ -251,6 +251,8 @@ def test_a_harness_that_fails_is_one_line(tmp_path):
              "--build", str(tmp_path / "b"))
     _one_error_line(r, "the harness planar2_sim failed", status=1)
     assert "no longer finite" in r.stderr
+    r = _run("plots", "--links", "2", "--step", "50", "--duration", "5000", "--build", str(tmp_path / "p"))
+    _one_error_line(r, "the harness planar2_sim failed", status=1)
 
 
 def test_gravity_along_the_joint_axes_warns(tmp_path):
@@ -297,3 +299,26 @@ def test_options_that_do_not_apply_say_so():
 def test_selftest_subcommand_writes_the_selftest(tmp_path):
     assert main(["selftest", "--links", "2", "--precision", "float", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2_selftest.c", "planar2_selftest.h"]
+
+
+def test_templates_option_renders_with_the_users_copy(tmp_path):
+    from generator.options import PACKAGED_TEMPLATES
+    mine = tmp_path / "templates"
+    mine.mkdir()
+    for path in PACKAGED_TEMPLATES.glob("*.j2"):
+        (mine / path.name).write_text(path.read_text())
+    with open(mine / "header.h.j2", "a") as fh:
+        fh.write("/* my addition */\n")
+    out = tmp_path / "out"
+    assert main(["generate", "--links", "2", "--templates", str(mine), "--out", str(out)]) == 0
+    assert (out / "planar2.h").read_text().endswith("/* my addition */\n")
+    exe = compile_c([out / "planar2.c", out / "planar2_sim.c"], tmp_path / "sim")
+    assert subprocess.run([str(exe), "--duration", "0.01", "--csv", str(tmp_path / "c.csv")]).returncode == 0
+
+
+def test_make_help_lists_the_targets():
+    root = Path(__file__).resolve().parents[1]
+    r = subprocess.run(["make", "-s", "-C", str(root), "help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for target in ("make check", "make test", "make compare", "make plots", "make firmware", "make bench"):
+        assert target in r.stdout, target
