@@ -57,7 +57,7 @@ def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, f
 def csv_stamp(prefix: str, generation: str, *, amplitude: float, frequency: float, duration: float,
               step: float) -> str:
     """The first line the harness writes into its CSV (templates/sim.c.j2), without the newline."""
-    return (f"# {prefix} generation {generation}, amplitude {amplitude:.17g}, frequency {frequency:.17g}, "
+    return (f"# {prefix} generation 0x{generation}, amplitude {amplitude:.17g}, frequency {frequency:.17g}, "
             f"duration {duration:.17g}, step {step:.17g}")
 
 

@@ -90,11 +90,11 @@ def write_files(files: dict[str, str | bytes], out_dir: str | Path) -> list[Path
                 raise OutputError(f"{out_dir / other} differs from {name} only in case; choose "
                                   "another name or output directory; nothing was written")
         staging = _stage(files, out_dir)
-        try:
-            with _signals_deferred():
+        with _signals_deferred():       # a deferred SIGTERM kills at the end: clean up first
+            try:
                 _commit(out_dir, staging, list(files))
-        finally:
-            shutil.rmtree(staging, ignore_errors=True)
+            finally:
+                shutil.rmtree(staging, ignore_errors=True)
     return [out_dir / name for name in files]
 
 
@@ -203,7 +203,7 @@ def _signals_deferred():
         yield
     finally:
         for s, handler in previous.items():
-            signal.signal(s, handler)
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)   # None: set outside Python
         if caught:
             signal.raise_signal(caught[0])
 

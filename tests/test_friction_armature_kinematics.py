@@ -3,6 +3,7 @@ Jacobian of the generated C, against Pinocchio, MuJoCo and closed forms."""
 from __future__ import annotations
 
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -84,7 +85,9 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
+    # the planar model files ([[link]] tables); DH and overlay files are tests/test_dh.py's
+    files = [p for p in sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
+             if "link" in tomllib.loads(p.read_text())]
     assert files
     for path in files:
         model = load_model(path)

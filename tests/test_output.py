@@ -165,7 +165,7 @@ def test_the_generation_stamp_covers_model_every_option_and_the_templates(tmp_pa
     files = generate(model, base.replace(precision="float")).files
     stamp = generation_stamp(model, base.replace(precision="float"))
     assert f"#define PLANAR3_GENERATION 0x{stamp}UL" in files["planar3.h"]
-    assert all(f"generation {stamp}" in text for text in files.values())
+    assert all(f"generation 0x{stamp}" in text for text in files.values())
 
 
 def test_stale_staging_directories_are_removed_by_the_next_run(tmp_path):
