@@ -3,7 +3,6 @@ Jacobian of the generated C, against Pinocchio, MuJoCo and closed forms."""
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,8 @@ import pytest
 from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
 from generator.engines.pinocchio_engine import build_model
-from generator.model import Link, RobotModel, load_model, validate
+from generator.loaders import load_any_model
+from generator.model import Link, RobotModel, validate
 
 
 MODELS = [with_joint_models(random_model(n, seed=n), seed=n, smoothing=s)
@@ -85,12 +85,10 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    # the planar model files ([[link]] tables); DH and overlay files are tests/test_dh.py's
-    files = [p for p in sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
-             if "link" in tomllib.loads(p.read_text())]
+    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
     assert files
     for path in files:
-        model = load_model(path)
+        model = load_any_model(path)      # planar, DH and URDF-overlay examples alike
         arm, ref = compiled(model), PinocchioArm(model)
         for q, qd, qdd in random_states(model.n, 20, seed=1):
             assert rel_err(arm.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(q, qd, qdd)) <= 1e-12
