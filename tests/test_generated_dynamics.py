@@ -116,6 +116,7 @@ def test_forward_dynamics_reports_singular_mass_matrix(compiled):
         arm.simulate(0.01, 1e-3, lambda t, q, qd: np.ones(2), np.zeros(2), np.zeros(2))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", [uniform_model(21), random_model(30, seed=30)], ids=lambda m: m.name)
 def test_large_models_match_pinocchio(compiled, model):
     """Beyond UNROLLED_MATRIX_MAX_LINKS, H and C come from loops over per-link vectors."""

@@ -14,6 +14,7 @@ import pytest
 
 from generator import output
 from generator.build import STRICT_FLAGS, compiler
+from generator.cli import main
 from generator.model import uniform_model
 from generator.options import GenerationOptions
 from generator.render import generate, generation_stamp
@@ -86,14 +87,15 @@ def test_sigkill_between_renames_cannot_compile_and_is_finished_by_the_next_run(
     assert _leftovers(tmp_path) == []
 
 
-def test_a_target_that_is_a_directory_changes_nothing(tmp_path):
-    assert _cli("generate", "--links", "3", "--out", str(tmp_path)).returncode == 0
+def test_a_target_that_is_a_directory_changes_nothing(tmp_path, capsys):
+    assert main(["generate", "--links", "3", "--out", str(tmp_path)]) == 0
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
     (tmp_path / "planar3_sim.c").unlink()
     (tmp_path / "planar3_sim.c").mkdir()
-    r = _cli("generate", "--links", "3", "--precision", "float", "--out", str(tmp_path))
-    assert r.returncode == 2 and "is not a regular file; nothing was written" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1
+    capsys.readouterr()
+    assert main(["generate", "--links", "3", "--precision", "float", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "is not a regular file; nothing was written" in err and len(err.strip().splitlines()) == 1
     for name in ("planar3.h", "planar3.c"):
         assert (tmp_path / name).read_bytes() == before[name]
     assert _leftovers(tmp_path) == []

@@ -382,6 +382,7 @@ def test_H42_true_value_both_derivations_and_doc():
     assert part != repeated
 
 
+@pytest.mark.slow
 def test_h263_true_value_twelve_terms_and_the_printed_one_among_them():
     """The paper's D_ikm multiplies qd_k qd_m in equation i: D263 = Gamma_{2,63}."""
     default = default_D3(2, 6, 3)

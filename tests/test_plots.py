@@ -79,20 +79,21 @@ def _one_error_line(r, fragment):
     assert fragment in lines[0], r.stderr
 
 
-def test_plots_reuses_the_csv_of_the_same_generation_and_case(tmp_path):
+def test_plots_reuses_the_csv_of_the_same_generation_and_case(tmp_path, capsys):
     """make run, then make plots: the CSV is plotted, not simulated anew and overwritten."""
+    from generator.cli import main
     build = tmp_path / "build"
-    r = _cli("simulate", "--links", "2", "--duration", "0.2", "--out", str(tmp_path / "gen"), "--build", str(build))
-    assert r.returncode == 0, r.stderr
+    assert main(["simulate", "--links", "2", "--duration", "0.2", "--out", str(tmp_path / "gen"),
+                 "--build", str(build)]) == 0
     csv = build / "planar2_paper_case.csv"
     written = csv.stat().st_mtime_ns
-    r = _cli("plots", "--links", "2", "--duration", "0.2", "--build", str(build))
-    assert r.returncode == 0, r.stderr
-    assert "is from this generation and case: plotting it" in r.stdout
-    assert csv.stat().st_mtime_ns == written and not (build / "planar2_sim.c").exists()
+    capsys.readouterr()
+    assert main(["plots", "--links", "2", "--duration", "0.2", "--build", str(build)]) == 0
+    assert "is from this generation and case: plotting it" in capsys.readouterr().out
+    assert csv.stat().st_mtime_ns == written and not (build / "plots_planar2").exists()
     # another case (or generation) is simulated anew
-    r = _cli("plots", "--links", "2", "--duration", "0.3", "--build", str(build))
-    assert r.returncode == 0 and "plotting it" not in r.stdout and csv.stat().st_mtime_ns != written
+    assert main(["plots", "--links", "2", "--duration", "0.3", "--build", str(build)]) == 0
+    assert "plotting it" not in capsys.readouterr().out and csv.stat().st_mtime_ns != written
 
 
 def test_plots_refuses_a_csv_with_nan_and_a_png_dir_that_is_a_file(tmp_path):

@@ -68,6 +68,7 @@ def checked(report, label=None):
     return report
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROBOTS))
 def test_robot_matches_both_engines(compiled, tmp_path, name):
     """Every API function on 1000 states and the released-brakes trajectory, 1e-12 relative
@@ -77,6 +78,7 @@ def test_robot_matches_both_engines(compiled, tmp_path, name):
     assert {r.engine for r in report.rows} == {"pinocchio", "mujoco"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", range(1, 21))
 def test_random_chain_matches_both_engines(compiled, tmp_path, n):
     """1-20 joints mixing revolute, continuous and prismatic joints, random (also oblique)
@@ -168,7 +170,7 @@ def test_runtime_parameters_swap_in_another_robot_of_the_same_geometry(compiled)
 
 def test_float_build_within_float_tolerances(compiled):
     model = robot("panda")
-    report = compare(model, states=200, precision="float", arm=compiled(model, "float"),
+    report = compare(model, states=200, options=GenerationOptions(precision="float"), arm=compiled(model, "float"),
                      trajectory=False)
     assert report.ok, "\n" + report.table()
     assert report.row("H", "pinocchio").max_rel > 1e-9       # it really is single precision
