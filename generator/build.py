@@ -8,10 +8,6 @@ from pathlib import Path
 
 STRICT_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
-# The paper's case (shared/paper.md): tau_i(t) = A sin(2 pi f t), from rest, RK4; the
-# harness's defaults (templates/sim.c.j2) and simulate's, compare's and plots'.
-PAPER_CASE = dict(amplitude=20.0, frequency=1.0, duration=1.0, step=1e-3)
-
 
 class BuildError(RuntimeError):
     pass
@@ -47,26 +43,23 @@ def compile_harness(generated_paths, build_dir: str | Path, name: str, extra_fla
     return compile_c(sources, Path(build_dir) / f"{name}_sim", extra_flags=extra_flags)
 
 
-def harness_command(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,
-                    duration: float, step: float) -> list[str]:
-    """The harness's command line for one run of the paper's case (templates/sim.c.j2)."""
-    return [str(harness), "--amplitude", repr(float(amplitude)), "--frequency", repr(float(frequency)),
-            "--duration", repr(float(duration)), "--step", repr(float(step)), "--csv", str(csv)]
+def harness_command(harness: str | Path, csv: str | Path, case) -> list[str]:
+    """The harness's command line for one run of `case`, a generator.paper_case.PaperCase
+    (templates/sim.c.j2)."""
+    return [str(harness), "--amplitude", repr(float(case.amplitude)), "--frequency",
+            repr(float(case.frequency)), "--duration", repr(float(case.duration)),
+            "--step", repr(float(case.step)), "--csv", str(csv)]
 
 
-def csv_stamp(prefix: str, generation: str, *, amplitude: float, frequency: float, duration: float,
-              step: float) -> str:
+def csv_stamp(prefix: str, generation: str, case) -> str:
     """The first line the harness writes into its CSV (templates/sim.c.j2), without the newline."""
-    return (f"# {prefix} generation 0x{generation}, amplitude {amplitude:.17g}, frequency {frequency:.17g}, "
-            f"duration {duration:.17g}, step {step:.17g}")
+    return (f"# {prefix} generation 0x{generation}, amplitude {case.amplitude:.17g}, "
+            f"frequency {case.frequency:.17g}, duration {case.duration:.17g}, step {case.step:.17g}")
 
 
-def run_case(harness: str | Path, csv: str | Path, *, amplitude: float, frequency: float,
-             duration: float, step: float) -> str:
-    """Run the harness once; its output, or HarnessError with its one-line complaint."""
-    result = subprocess.run(harness_command(harness, csv, amplitude=amplitude, frequency=frequency,
-                                            duration=duration, step=step),
-                            capture_output=True, text=True)
+def run_case(harness: str | Path, csv: str | Path, case) -> str:
+    """Run the harness once for `case`; its output, or HarnessError with its one-line complaint."""
+    result = subprocess.run(harness_command(harness, csv, case), capture_output=True, text=True)
     if result.returncode != 0:
         lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
         raise HarnessError(f"the harness {Path(harness).name} failed: {lines[-1]}")

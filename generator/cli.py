@@ -23,7 +23,9 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__
-from .build import PAPER_CASE, BuildError, HarnessError, compile_harness, csv_stamp, run_case
+from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
+from .equations import add_equations_command
+from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
 from .loaders import load_any_model
 from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, parse_link_count,
@@ -124,12 +126,12 @@ def _generation_options(p, precision: bool = True):
 
 
 def _case_options(p):
-    p.add_argument("--amplitude", type=float, help="torque amplitude, N m (default 20 for the planar "
-                   "arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
+    p.add_argument("--amplitude", type=float, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
+                   "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
     for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
                                ("step", "s", "RK4 step")):
-        p.add_argument(f"--{option}", type=float, default=PAPER_CASE[option],
-                       help=f"{what}, {unit} (default {PAPER_CASE[option]:g}, the paper's case)")
+        p.add_argument(f"--{option}", type=float, default=getattr(PAPER, option),
+                       help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
     p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
 
@@ -230,6 +232,7 @@ def parser() -> argparse.ArgumentParser:
                    help="recompute and compare with the stored files instead of writing")
     r.set_defaults(run=cmd_reference_data)
 
+    add_equations_command(sub)
     # listed for --help only: main() hands everything after `bench` to bench/run_bench.py
     sub.add_parser("bench", help="the benchmark, bench/run_bench.py (needs a source checkout and "
                    "the bench extra; the arguments after `bench`, --help too, go to it)", add_help=False)
@@ -338,28 +341,28 @@ def _set_files(model, out_dir: Path, selftest: bool = False) -> list[Path]:
     return [out_dir / name for name in names]
 
 
-def _case_from_args(args, model) -> dict:
-    """The simulated case: the options given, the model's default case for the rest."""
+def _case_from_args(args, model):
+    """The simulated case (a PaperCase): the options given, the model's default case for the rest."""
     for option, ok, need in (("step", lambda v: v > 0, "> 0"), ("duration", lambda v: v >= 0, ">= 0"),
                              ("amplitude", lambda v: True, "finite"), ("frequency", lambda v: True, "finite"),
                              ("max_csv_mb", lambda v: v > 0, "> 0")):
         value = getattr(args, option)
         if value is not None and (not math.isfinite(value) or not ok(value)):
             raise UsageError(f"--{option.replace('_', '-')} must be a finite number {need}, got {value!r}")
-    from .compare import default_case
-    return {option: default_case(model)[option] if getattr(args, option) is None else getattr(args, option)
-            for option in PAPER_CASE}
+    given = {o: getattr(args, o) for o in ("amplitude", "frequency", "duration", "step")
+             if getattr(args, o) is not None}
+    return replace(default_case(model), **given)
 
 
 def _default_csv(build: Path, model) -> Path:
     return build / f"{model.name}_{'simulation' if isinstance(model, ChainModel) else 'paper_case'}.csv"
 
 
-def _check_csv_size(case: dict, n: int, max_mb: float):
-    steps = case["duration"] / case["step"]
+def _check_csv_size(case, n: int, max_mb: float):
+    steps = case.duration / case.step
     megabytes = (steps + 1) * (2 * n + 1) * CSV_BYTES_PER_VALUE / 1e6
     if megabytes > max_mb:
-        raise UsageError(f"--duration {case['duration']:g} at --step {case['step']:g} is {steps:.3g} steps: "
+        raise UsageError(f"--duration {case.duration:g} at --step {case.step:g} is {steps:.3g} steps: "
                          f"about {megabytes / 1e3:.3g} GB of CSV for {n} links, above --max-csv-mb "
                          f"{max_mb:g}; shorten --duration, enlarge --step or raise --max-csv-mb")
 
@@ -428,7 +431,7 @@ def cmd_simulate(args) -> int:
     csv = _output_file(args.csv or _default_csv(build, model), "--csv", _set_files(model, out))
     paths = _generate(model, options, out)
     exe = compile_harness(paths, build, model.name)
-    print(run_case(exe, csv, **case), end="")
+    print(run_case(exe, csv, case), end="")
     return 0
 
 
@@ -485,12 +488,12 @@ def cmd_plots(args) -> int:
         else:
             out = _output_dir(args.out or build / f"plots_{model.name}", "--out")
             csv = _output_file(_default_csv(build, model), "the CSV", _set_files(model, out))
-            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), **case):
+            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), case):
                 print(f"{csv} is from this generation and case: plotting it (delete it to simulate anew)")
             else:
                 _check_csv_size(case, model.n, args.max_csv_mb)
                 paths = _generate(model, options, out)
-                run_case(compile_harness(paths, build, model.name), csv, **case)
+                run_case(compile_harness(paths, build, model.name), csv, case)
         pngs = plot_paper_figures(csv, model, png_dir)
     except PlotError as exc:
         raise UsageError(str(exc)) from None
@@ -509,7 +512,8 @@ def _first_line(path: Path) -> str | None:
 
 
 def cmd_firmware(args) -> int:
-    from . import firmware
+    from .firmware import cli as firmware
+    from .firmware.toolchain import FirmwareError
     try:
         if args.firmware_command == "check":
             return firmware.cmd_check(args.objects)
@@ -522,7 +526,7 @@ def cmd_firmware(args) -> int:
         if args.firmware_command == "build":
             return firmware.cmd_build(models, out, args.opt, options, args.strict, not args.no_targets)
         return firmware.cmd_test(models, out, args.opt, options, args.timeout)
-    except firmware.FirmwareError as exc:
+    except FirmwareError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_FAILED
 

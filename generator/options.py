@@ -62,11 +62,13 @@ class GenerationOptions:
         return dataclasses.replace(self, **changes)
 
     def stamp(self) -> dict[str, str]:
-        """Every option, for the generation stamp; the templates by their content (the
-        packaged ones too), so an edited template is another generation."""
-        stamp = dataclasses.asdict(self)
+        """Every option, for the generation stamp."""
+        return dataclasses.asdict(self)
+
+    def code_stamp(self) -> dict[str, str]:
+        """What decides the code: every option, the templates by their content (the packaged
+        ones too: an edited template is another generation), not by where they are."""
         digest = hashlib.sha256()
         for path in sorted(self.template_dir.glob("*.j2")):
             digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-        stamp["templates"] = digest.hexdigest()[:8]
-        return stamp
+        return dict(self.stamp(), templates=digest.hexdigest()[:8])

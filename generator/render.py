@@ -17,6 +17,7 @@ from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
 from .output import write_files
+from .paper_case import default_case
 
 
 @dataclass(frozen=True)
@@ -33,7 +34,7 @@ class GeneratedFiles:
 def generation_stamp(model, options: GenerationOptions) -> str:
     """32 bits of SHA-256 over the generator version, the model and every option: the files
     of one generation share it, and <NAME>_GENERATION lets the .c refuse another's header."""
-    text = json.dumps({"generator": __version__, "model": model.digest(), "options": options.stamp()},
+    text = json.dumps({"generator": __version__, "model": model.digest(), "options": options.code_stamp()},
                       sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:8]
 
@@ -41,7 +42,7 @@ def generation_stamp(model, options: GenerationOptions) -> str:
 def stamp_context(model, options: GenerationOptions) -> dict:
     """What templates/banner.j2 and templates/generation_check.j2 print."""
     return dict(version=__version__, digest=model.digest(), generation=generation_stamp(model, options),
-                option_text=", ".join(f"{k.replace('_', ' ')} {v}" for k, v in options.stamp().items()))
+                option_text=", ".join(f"{k.replace('_', ' ')} {v}" for k, v in options.code_stamp().items()))
 
 
 def environment(options: GenerationOptions) -> jinja2.Environment:
@@ -115,7 +116,8 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
-        params_struct=params_struct(model, prefix), params_checks=params_checks(model), kind="planar" if isinstance(model, RobotModel) else "spatial",
+        params_struct=params_struct(model, prefix), params_checks=params_checks(model), paper=default_case(model),
+        kind="planar" if isinstance(model, RobotModel) else "spatial",
         q_unit=q_unit(model),
     )
     rendered = {

@@ -1,0 +1,89 @@
+"""The paper's numerical case, defined once (shared/paper.md): n = 7 uniform rods of 1 m
+and 2 kg from rest, tau_i(t) = 20 sin(2 pi 1 t) N m on every joint (the paper gives no
+frequency: 1 Hz here), classical RK4 with h = 1 ms for 1 s, the torque evaluated at each
+stage time. compare, selftest, reference_data, the command line's defaults, the harness
+template (templates/sim.c.j2, through the render context), the benchmark and the tests all
+take it from here."""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PaperCase:
+    amplitude: float = 20.0      # N m, on every joint
+    frequency: float = 1.0       # Hz
+    duration: float = 1.0        # s
+    step: float = 1e-3           # s, the RK4 step
+    n: int = 7                   # links of the paper's arm
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.step))
+
+    def torque_at(self, t: float) -> float:
+        """The torque law, tau_i(t) = A sin(2 pi f t), N m (the same on every joint)."""
+        return self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
+
+    def torque(self, n: int | None = None):
+        """torque(t, q, qd) -> tau for n joints (default the case's n), the engines' callback."""
+        joints = self.n if n is None else n
+        return lambda t, q, qd: np.full(joints, self.torque_at(t))
+
+    def describe(self) -> str:
+        return (f"tau = {self.amplitude:g} sin(2 pi {self.frequency:g} t) N m, RK4 h = {self.step:g} s "
+                f"for {self.duration:g} s ({self.steps} steps), from rest")
+
+
+PAPER = PaperCase()
+# A spatial chain's default run: released brakes, zero torque from rest under gravity.
+RELEASED_BRAKES = dataclasses.replace(PAPER, amplitude=0.0)
+
+
+def default_case(model) -> PaperCase:
+    """The run `simulate`, `compare` and the harness's defaults use for `model`: the paper's
+    case for a planar arm, released brakes for a spatial chain."""
+    from .chain import ChainModel
+    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
+
+
+class TrajectoryFileError(ValueError):
+    """A trajectory CSV that cannot be read; the message names the file and the problem."""
+
+
+def read_trajectory_csv(path, n: int | None = None):
+    """(t, q, qd) from a trajectory CSV: the harness's output (templates/sim.c.j2) and the
+    stored engine runs (tests/data), columns t, q1..qn, qd1..qdn, '#' lines comments. With n
+    the header must be that of an n-link arm; at least two rows of numbers are required."""
+    from pathlib import Path
+    path = Path(path)
+    try:
+        lines = [l for l in path.read_text(encoding="utf-8").splitlines()
+                 if l.strip() and not l.startswith("#")]
+    except FileNotFoundError:
+        raise TrajectoryFileError(f"CSV {str(path)!r} does not exist; run the harness first "
+                                  "(the simulate command)") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise TrajectoryFileError(f"CSV {str(path)!r} cannot be read: {exc}") from None
+    header = lines[0].strip().split(",") if lines else []
+    if n is None:
+        n = (len(header) - 1) // 2
+    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    if header != expected:
+        raise TrajectoryFileError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
+                                  f"(expected {','.join(expected)})")
+    try:
+        data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
+    except ValueError:
+        raise TrajectoryFileError(f"{path}: every row must be {len(expected)} numbers") from None
+    if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
+        raise TrajectoryFileError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    bad = np.flatnonzero(~np.isfinite(data).all(axis=1))
+    if bad.size:
+        raise TrajectoryFileError(f"{path}: row {bad[0] + 1} of {data.shape[0]} has a value that is not "
+                                  "finite (NaN or infinite): the simulation diverged")
+    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]
