@@ -1,6 +1,6 @@
 """Command line: robot-codegen (also planar-codegen, and python -m generator).
 
-Every tool of the project is a subcommand: generate, simulate, compare, plots, selftest,
+Every tool of the project is a subcommand: generate, simulate, compare, plots, selftest, equations,
 firmware {build,test,check}, reference-data and bench; `robot-codegen <command> --help`
 lists its options. The model options (--links/--model/--name/--max-links) and the
 generation options (--precision/--params/--trig/--forward-dynamics/--templates) mean the

@@ -278,7 +278,7 @@ def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
 
 
 def test_every_tool_is_a_subcommand_with_help(capsys):
-    for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["firmware", "build"],
+    for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["equations"], ["firmware", "build"],
                     ["firmware", "test"], ["firmware", "check"], ["reference-data"]):
         assert main([*command, "--help"]) == 0
         assert "usage: robot-codegen " + " ".join(command) in capsys.readouterr().out
