@@ -3,6 +3,8 @@ single states and batches, against the reference engines; batches as one C call;
 codes as exceptions and masks; compile from a model, a link count or a file; load."""
 from __future__ import annotations
 
+import os
+
 import re
 import subprocess
 from pathlib import Path
@@ -214,7 +216,10 @@ def test_compile_from_count_and_file_and_load(tmp_path):
     uniform = generator.compile(2)       # the paper's arm, in a temporary directory
     assert rel_err(uniform.gravity(np.zeros(2)), PinocchioArm(uniform.model).gravity(np.zeros(2))) <= TOL
     # a library that is not the manifest's is refused
-    (tmp_path / "arm3" / "libarm3.so").write_bytes(b"not the library")
+    # (replaced, not overwritten in place: truncating a library this process has mapped is a
+    # SIGBUS when its pages are next touched, at the latest at exit)
+    (tmp_path / "other.so").write_bytes(b"not the library")
+    os.replace(tmp_path / "other.so", tmp_path / "arm3" / "libarm3.so")
     with pytest.raises(generator.ManifestError, match="rebuilt or changed"):
         generator.load(tmp_path / "arm3")
     with pytest.raises(generator.ManifestError, match="no compiled model"):
