@@ -11,56 +11,85 @@
 #include <stddef.h>
 
 /* sin and cos: Cody-Waite reduction modulo pi/2 with pi/2 in three parts (each product
- * k * part exact), then minimax polynomials on [-pi/4, pi/4] (Cephes). Within about 1 ulp
- * of libm for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
- * One call gives both, so each joint angle costs one reduction; it is always inlined
- * (where the compiler allows), so it adds no call and no stack frame even at -Os. */
+ * k * part exact), then minimax polynomials on [-pi/4, pi/4] (Cephes). Within 2 ulp of
+ * the exact values for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
+ * No branches on the angle: k = nearest integer to x 2/pi by adding and subtracting
+ * 1.5 * 2^52, and the quadrant k mod 4 selects and signs the two polynomials by
+ * multiplying with 0 and +-1 (exact), not by a switch that mispredicts on random angles.
+ * (The rounding needs double expressions evaluated in double, FLT_EVAL_METHOD 0, as with
+ * SSE2, VFP or NEON, or ISO excess precision, as gcc -std=c99 gives on x87.)
+ * planar7_sincos_n() takes a block of angles at once: one range check for all of them
+ * (any one out of range sends the block to libm), then a loop that gcc vectorises (-O3, and
+ * -O2 from gcc 12 on, which is why its trip count is even). Always inlined (where the
+ * compiler allows), so it adds no call and no stack frame even at -Os. */
 #if defined(__GNUC__)
 #define PLANAR7_ALWAYS_INLINE static inline __attribute__((always_inline))
+#define PLANAR7_LIKELY(c) __builtin_expect(!!(c), 1)
 #else
 #define PLANAR7_ALWAYS_INLINE static inline
+#define PLANAR7_LIKELY(c) (c)
 #endif
-PLANAR7_ALWAYS_INLINE void planar7_sincos(planar7_real x, planar7_real *s, planar7_real *c)
+PLANAR7_ALWAYS_INLINE void planar7_sincos_reduced(planar7_real x, planar7_real *s, planar7_real *c)
 {
-    if (fabs(x) < 1e5) {
-        const long k = (long)(x * 0.63661977236758134308 + copysign(0.5, x));
-        const double kf = (double)k;
-        const double r = ((x - kf * 1.57079632673412561417e+00) - kf * 6.07710050630396597660e-11)
-                         - kf * 2.02226624871116645580e-21;
-        const double z = r * r;
-        const double sr = r + r * z * (-1.66666666666666307295e-1 + z * (8.33333333332211858878e-3
-                          + z * (-1.98412698295895385996e-4 + z * (2.75573136213857245213e-6
-                          + z * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10)))));
-        const double cr = 1.0 - 0.5 * z + z * z * (4.16666666666665929218e-2
-                          + z * (-1.38888888888730564116e-3 + z * (2.48015872888517045348e-5
-                          + z * (-2.75573141792967388112e-7 + z * (2.08757008419747316778e-9
-                          + z * -1.13585365213876817300e-11)))));
-        switch ((int)(k & 3)) {          /* x = k pi/2 + r */
-        case 0: *s = sr; *c = cr; break;
-        case 1: *s = cr; *c = -sr; break;
-        case 2: *s = -sr; *c = -cr; break;
-        default: *s = -cr; *c = sr; break;
+    const double round = 6755399441055744.0;      /* 1.5 * 2^52 */
+    const double k = (double)(x * 0.63661977236758134308 + round) - round;
+    const double j = k - 4.0 * ((double)(k * 0.25 - 0.375 + round) - round);   /* k mod 4 */
+    const double r = (x - k * 1.57079632673412561417e+00)
+                     - (k * 6.07710050630396597660e-11 + k * 2.02226624871116645580e-21);
+    /* the polynomials in z = r^2 by Estrin's scheme: half the dependent steps of Horner's */
+    const double z = r * r, z2 = z * z, z4 = z2 * z2;
+    const double sr = r + r * z * (((-1.66666666666666307295e-1 + z * 8.33333333332211858878e-3)
+                      + z2 * (-1.98412698295895385996e-4 + z * 2.75573136213857245213e-6))
+                      + z4 * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10));
+    const double cr = (1.0 - 0.5 * z) + z2 * (((4.16666666666665929218e-2 + z * -1.38888888888730564116e-3)
+                      + z2 * (2.48015872888517045348e-5 + z * -2.75573141792967388112e-7))
+                      + z4 * (2.08757008419747316778e-9 + z * -1.13585365213876817300e-11));
+    /* x = k pi/2 + r, so sin x = cos(j pi/2) sr + sin(j pi/2) cr and cos x = cos(j pi/2) cr
+     * - sin(j pi/2) sr, with cos(j pi/2) = |j - 2| - 1 and sin(j pi/2) = 1 - |j - 1| for
+     * j = 0, 1, 2, 3: exact 0 or +-1 */
+    const planar7_real even_part = fabs(j - 2.0) - 1.0, odd_part = 1.0 - fabs(j - 1.0);
+    *s = even_part * sr + odd_part * cr;
+    *c = even_part * cr - odd_part * sr;
+}
+
+/* s[i], c[i] = sin(x[i]), cos(x[i]) for i < m */
+PLANAR7_ALWAYS_INLINE void planar7_sincos_n(const planar7_real *x, int m, planar7_real *s, planar7_real *c)
+{
+    int i, in_range = 1;
+    for (i = 0; i < m; ++i) {
+        in_range &= fabs(x[i]) < 1e5;   /* false for NaN too */
+    }
+    if (PLANAR7_LIKELY(in_range)) {
+        const int even = m - m % 2;   /* a trip count gcc -O2 vectorises (two lanes) */
+        for (i = 0; i < even; ++i) {
+            planar7_sincos_reduced(x[i], &s[i], &c[i]);
+        }
+        if (m % 2 != 0) {
+            planar7_sincos_reduced(x[even], &s[even], &c[even]);
         }
     } else {
-        *s = sin(x);
-        *c = cos(x);
+        for (i = 0; i < m; ++i) {
+            s[i] = sin(x[i]);
+            c[i] = cos(x[i]);
+        }
     }
+}
+
+PLANAR7_ALWAYS_INLINE void planar7_sincos(planar7_real x, planar7_real *s, planar7_real *c)
+{
+    planar7_sincos_n(&x, 1, s, c);
 }
 
 void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -174,18 +203,14 @@ void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 
 void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], planar7_real C[49])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -332,18 +357,14 @@ void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], 
 
 void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7_real c[7])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -428,30 +449,25 @@ void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7
 
 void planar7_gravity(const planar7_real q[7], planar7_real G[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t313 = 13*t0;
     const planar7_real t315 = 11*t4;
@@ -495,20 +511,15 @@ void planar7_friction(const planar7_real qd[7], planar7_real F[7])
 
 void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real tau[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -610,18 +621,14 @@ void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7],
 
 planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real qd[7])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -680,30 +687,25 @@ planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real 
 
 planar7_real planar7_potential_energy(const planar7_real q[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t314 = 13*t1;
     const planar7_real t316 = 11*t5;
@@ -723,30 +725,25 @@ planar7_real planar7_potential_energy(const planar7_real q[7])
 
 void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14], planar7_real tip_pose[3])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t36 = t0 + t4;
@@ -783,30 +780,25 @@ void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14]
 
 void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t48 = t20 + t24;
@@ -852,20 +844,15 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
             return PLANAR7_ERR_NOT_FINITE;
         }
     }
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;
