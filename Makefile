@@ -66,11 +66,12 @@ firmware-test: $(BIN)/.installed-test firmware-deps
 
 # --- Benchmark (issue 6): generated C vs Pinocchio's C++ RNEA/ABA/CRBA and MuJoCo's C RK4 ---
 # Not a test: prints markdown tables and writes build/bench/results.{md,json} (bench/README.md).
-# BENCH_CFLAGS go to the generated C and to Pinocchio alike (e.g. "-O3 -march=native");
-# BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns ''").
+# By default both flag sets, -O2 and -O3 -march=native, each for the generated C and Pinocchio
+# alike, in interleaved rounds; BENCH_CFLAGS="..." times that one flag set instead.
+# BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns '' --rounds 3").
 # The `bench` extra brings the Eigen headers that Pinocchio's C++ API needs (cmeel-eigen).
 .PHONY: bench
-BENCH_CFLAGS ?= -O2
+BENCH_CFLAGS ?=
 BENCH_ARGS ?=
 
 $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
@@ -78,7 +79,7 @@ $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
 	touch $@
 
 bench: $(BIN)/.installed-bench
-	$(BIN)/python bench/run_bench.py --out build/bench --cflags="$(BENCH_CFLAGS)" $(BENCH_ARGS)
+	$(BIN)/python bench/run_bench.py --out build/bench $(if $(strip $(BENCH_CFLAGS)),--cflags="$(BENCH_CFLAGS)") $(BENCH_ARGS)
 
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on

@@ -172,12 +172,16 @@ static inline void bench_print_vector(const char *engine, int n, const char *wha
     fflush(stdout);
 }
 
-/* Command line shared by all three programs: --reps R --target-us T --paper --only fd. */
+/* Command line shared by all the programs:
+ *   [MODEL] [--reps R] [--target-us T] [--paper] [--fns NAME,NAME,...] [--no-values]
+ * --fns limits the timed functions to those named (default: every one the program has);
+ * --paper also times the paper case; --no-values skips the agreement-check output. */
 typedef struct {
     int reps;
     double target_ns;
     int paper;        /* also time the paper case */
-    int only_fd;      /* time forward dynamics only (generated shapes table) */
+    int values;       /* print the outputs on state 0 (the driver's agreement check) */
+    const char *fns;  /* comma-separated function names to time, NULL for all */
     const char *path; /* first positional argument, if any */
 } bench_options;
 
@@ -188,21 +192,47 @@ static inline bench_options bench_parse(int argc, char **argv)
     o.reps = 51;
     o.target_ns = 2e6;
     o.paper = 0;
-    o.only_fd = 0;
+    o.values = 1;
+    o.fns = NULL;
     o.path = NULL;
     for (i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--reps") && i + 1 < argc) o.reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--target-us") && i + 1 < argc) o.target_ns = 1e3 * atof(argv[++i]);
         else if (!strcmp(argv[i], "--paper")) o.paper = 1;
-        else if (!strcmp(argv[i], "--only-fd")) o.only_fd = 1;
+        else if (!strcmp(argv[i], "--no-values")) o.values = 0;
+        else if (!strcmp(argv[i], "--fns") && i + 1 < argc) o.fns = argv[++i];
         else if (argv[i][0] != '-' && !o.path) o.path = argv[i];
         else {
-            fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--only-fd]\n", argv[0]);
+            fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--fns A,B,...] "
+                    "[--no-values]\n", argv[0]);
             exit(2);
         }
     }
     return o;
 }
+
+/* Is function `name` selected by --fns (a whole comma-separated item)? */
+static inline int bench_wants(const bench_options *o, const char *name)
+{
+    const char *p = o->fns;
+    size_t len = strlen(name);
+    if (p == NULL) return 1;
+    while (*p) {
+        const char *end = strchr(p, ',');
+        size_t item = end ? (size_t)(end - p) : strlen(p);
+        if (item == len && !strncmp(p, name, len)) return 1;
+        if (!end) break;
+        p = end + 1;
+    }
+    return 0;
+}
+
+/* Time `body` as function `fn` of `engine` if --fns selects it. */
+#define BENCH_TIME(o, engine, n, fn, body, ctx) \
+    do { \
+        if (bench_wants(&(o), (fn))) \
+            bench_print((engine), (n), (fn), bench_measure((body), (ctx), (o).reps, (o).target_ns)); \
+    } while (0)
 
 static inline double paper_torque(double t)
 {

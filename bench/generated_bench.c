@@ -5,7 +5,7 @@
  *
  * and linked with the generated planar7.c (a separate translation unit, as firmware would
  * use it: no cross-file inlining). Usage: generated_bench [--reps R] [--target-us T]
- * [--paper] [--only-fd]. Prints JSON lines (see bench_common.h).
+ * [--paper] [--fns mass_matrix,...] [--no-values]. Prints JSON lines (see bench_common.h).
  */
 #include "bench_common.h"
 #include BENCH_HEADER
@@ -159,24 +159,19 @@ int main(int argc, char **argv)
     bench_options o = bench_parse(argc, argv);
     const char *engine = "generated";
     S = bench_make_states(N);
-    if (o.only_fd) {
-        bench_print(engine, N, "forward_dynamics", bench_measure(body_forward_dynamics, NULL, o.reps, o.target_ns));
-        bench_free_states(&S);
-        return 0;
-    }
-    print_values(engine);
-    bench_print(engine, N, "mass_matrix", bench_measure(body_mass_matrix, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "coriolis", bench_measure(body_coriolis, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "gravity", bench_measure(body_gravity, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "inverse_dynamics", bench_measure(body_inverse_dynamics, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "forward_dynamics", bench_measure(body_forward_dynamics, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "rk4_step", bench_measure(body_rk4_step, NULL, o.reps, o.target_ns));
+    if (o.values) print_values(engine);
+    BENCH_TIME(o, engine, N, "mass_matrix", body_mass_matrix, NULL);
+    BENCH_TIME(o, engine, N, "coriolis", body_coriolis, NULL);
+    BENCH_TIME(o, engine, N, "gravity", body_gravity, NULL);
+    BENCH_TIME(o, engine, N, "inverse_dynamics", body_inverse_dynamics, NULL);
+    BENCH_TIME(o, engine, N, "forward_dynamics", body_forward_dynamics, NULL);
+    BENCH_TIME(o, engine, N, "rk4_step", body_rk4_step, NULL);
     if (o.paper) {
         double q[N], qd[N], x[2 * N];
         paper_run(q, qd);
         memcpy(x, q, sizeof q);
         memcpy(x + N, qd, sizeof qd);
-        bench_print_vector(engine, N, "paper_final", x, 2 * N);
+        if (o.values) bench_print_vector(engine, N, "paper_final", x, 2 * N);
         bench_print(engine, N, "paper_case", bench_measure(body_paper, NULL, o.reps, o.target_ns));
     }
     bench_free_states(&S);

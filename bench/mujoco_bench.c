@@ -91,7 +91,7 @@ int main(int argc, char **argv)
 
     x = (double *)malloc(sizeof(double) * 2 * ndof);
     if (!x) return 1;
-    {   /* one step from state 0 at t = 0, for the agreement check */
+    if (o.values) {   /* one step from state 0 at t = 0, for the agreement check */
         mj_resetData(m, d);
         memcpy(d->qpos, S.q, sizeof(double) * ndof);
         memcpy(d->qvel, S.qd, sizeof(double) * ndof);
@@ -100,11 +100,11 @@ int main(int argc, char **argv)
         for (i = 0; i < ndof; ++i) { x[i] = d->qpos[i]; x[ndof + i] = d->qvel[i]; }
         bench_print_vector("mujoco", ndof, "rk4_step", x, 2 * ndof);
     }
-    bench_print("mujoco", ndof, "rk4_step", bench_measure(body_step, &c, o.reps, o.target_ns));
+    BENCH_TIME(o, "mujoco", ndof, "rk4_step", body_step, &c);
     if (o.paper) {
         paper_run(m, d);
         for (i = 0; i < ndof; ++i) { x[i] = d->qpos[i]; x[ndof + i] = d->qvel[i]; }
-        bench_print_vector("mujoco", ndof, "paper_final", x, 2 * ndof);
+        if (o.values) bench_print_vector("mujoco", ndof, "paper_final", x, 2 * ndof);
         bench_print("mujoco", ndof, "paper_case", bench_measure(body_paper, &c, o.reps, o.target_ns));
     }
     for (i = 0; i < mjNWARNING; ++i) {

@@ -137,7 +137,7 @@ int main(int argc, char **argv)
 {
     bench_options o = bench_parse(argc, argv);
     if (!o.path) {
-        std::fprintf(stderr, "usage: pinocchio_bench MODEL [--reps R] [--target-us T] [--paper]\n");
+        std::fprintf(stderr, "usage: pinocchio_bench MODEL [--reps R] [--target-us T] [--paper] [--fns A,B]\n");
         return 2;
     }
     const pinocchio::Model model = read_model(o.path, true);
@@ -158,7 +158,7 @@ int main(int argc, char **argv)
     int nn = n;
 
     // Values on state 0, for the driver's agreement check (outside any timing).
-    {
+    if (o.values) {
         Eigen::MatrixXd M = pinocchio::crba(model, data, ARG(Q[0]));
         M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
         const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Mr = M;
@@ -224,12 +224,12 @@ int main(int argc, char **argv)
         bench_sink = acc;
     };
     // Names match the generated function each one is compared with.
-    bench_print(ENGINE, n, "mass_matrix", measure(crba, o));
-    bench_print(ENGINE, n, "coriolis", measure(coriolis, o));
-    bench_print(ENGINE, n, "gravity", measure(gravity, o));
-    bench_print(ENGINE, n, "inverse_dynamics", measure(rnea, o));
-    bench_print(ENGINE, n, "forward_dynamics", measure(aba, o));
-    bench_print(ENGINE, n, "rk4_step", measure(rk4_step, o));
+    BENCH_TIME(o, ENGINE, n, "mass_matrix", &trampoline<decltype(crba)>, &crba);
+    BENCH_TIME(o, ENGINE, n, "coriolis", &trampoline<decltype(coriolis)>, &coriolis);
+    BENCH_TIME(o, ENGINE, n, "gravity", &trampoline<decltype(gravity)>, &gravity);
+    BENCH_TIME(o, ENGINE, n, "inverse_dynamics", &trampoline<decltype(rnea)>, &rnea);
+    BENCH_TIME(o, ENGINE, n, "forward_dynamics", &trampoline<decltype(aba)>, &aba);
+    BENCH_TIME(o, ENGINE, n, "rk4_step", &trampoline<decltype(rk4_step)>, &rk4_step);
 
     if (o.paper) {
         auto run = [&](VectorXd &q, VectorXd &qd) {
@@ -241,7 +241,7 @@ int main(int argc, char **argv)
         VectorXd x(2 * n);
         run(qw, qdw);
         x << qw, qdw;
-        print_vec(n, "paper_final", x);
+        if (o.values) print_vec(n, "paper_final", x);
         auto paper = [&](long count) {
             double acc = 0;
             for (long k = 0; k < count; ++k) {

@@ -1,28 +1,34 @@
 #!/usr/bin/env python3
-"""Benchmark driver for issue 6: generated C vs Pinocchio (C++) vs MuJoCo (C), and generation cost.
+"""Benchmark driver: generated C vs Pinocchio (C++) vs MuJoCo (C), the floor, and generation cost.
 
 Run with the project venv (``make bench`` does): ``.venv/bin/python bench/run_bench.py``.
 
 What it does, in order:
 
-1. Builds the reference programs once (cached by a hash of sources and flags):
-   ``pinocchio_bench`` twice (header-only with the same flags as the generated C, and linked
-   to the wheel's precompiled ``libpinocchio_default.so``) and ``mujoco_bench`` (against the
-   wheel's ``libmujoco``). The C++ builds take about a minute and run in the background
-   while step 2 runs.
-2. For every n in ``--ns``: writes the uniform n-link arm (the paper's 1 m, 2 kg rods) as
-   generated C three times (``forward_dynamics`` = auto / ldlt / aba), as a Pinocchio model
-   text file and as MJCF, and compiles ``generated_bench.c`` against each generated source
-   (a separate translation unit, no LTO).
-3. Runs every timing program pinned to one core, engines interleaved per n, and collects
-   JSON lines: per-call medians (ns) and output values on a common random state (an
-   agreement check, so that the engines are seen to compute the same thing).
+1. Describes the robots as **cases** (``Case``): each gives a model, the generated C (built
+   from it by ``generator.render.generate``), the Pinocchio model the same robot is built
+   as, optionally a MuJoCo model, and the functions to time. The planar arms of ``--ns``
+   are the cases today; another robot (a spatial chain from a URDF, with Pinocchio built
+   from the same URDF) is one more ``Case`` with its own writers, not a new driver.
+2. Builds the reference programs once per flag set (cached by a hash of sources and
+   flags): ``pinocchio_bench`` twice (header-only with the same flags as the generated C,
+   and linked to the wheel's precompiled ``libpinocchio_default.so``) and ``mujoco_bench``.
+   The C++ builds take a minute or two and run in the background while the generated C of
+   every case and flag set is written and compiled (a separate translation unit, no LTO).
+3. Times everything in ``--rounds`` interleaved rounds: every round runs every flag set,
+   every case and every engine once, pinned to one core, so a slow phase of the machine
+   lands on all of them. Each program reports, per function, the median over ``--reps``
+   repetitions of ~``--target-us`` of back-to-back calls; the tables give the median of
+   those per-round medians and their spread (half the range over the rounds).
 4. Times ``planar-codegen generate --links N`` as a subprocess for ``--gen-ns`` (wall time
-   end to end, max RSS of that child from ``os.wait4``), and parses op / trig counts from
-   the generated headers.
+   end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
+   ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
+   times the paper's reference formulation (symbolic 7-link H_53 and n = 4, numeric n = 15).
 5. Prints markdown tables and writes ``results.md`` and ``results.json`` under ``--out``.
 
-Nothing here asserts on timings: this is a measurement, not a test.
+Nothing here asserts on timings: this is a measurement, not a test. The targets table says
+which targets the run met, judged on the medians over the rounds against the faster of the
+two Pinocchio builds (the worse ratio), at every flag set.
 """
 from __future__ import annotations
 
@@ -33,7 +39,6 @@ import os
 import platform
 import re
 import shlex
-import shutil
 import statistics
 import subprocess
 import sys
@@ -41,8 +46,9 @@ import sysconfig
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Callable
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -50,10 +56,11 @@ sys.path.insert(0, str(ROOT))
 
 from generator.engines.mujoco_engine import mjcf  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
-from generator.render import generate  # noqa: E402
+from generator.render import environment, generate  # noqa: E402
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
 GEN_NS = (7, 10, 20, 30, 50, 100)
+FLAG_SETS = ("-O2", "-O3 -march=native")
 PAPER_N = 7
 FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics", "rk4_step")
 PIN_NAME = {
@@ -63,6 +70,7 @@ PIN_NAME = {
     "inverse_dynamics": "RNEA",
     "forward_dynamics": "ABA",
     "rk4_step": "ABA x4 in the same RK4",
+    "paper_case": "ABA + the same RK4, 1000 steps",
 }
 GEN_NAME = {
     "mass_matrix": "H(q)",
@@ -71,6 +79,7 @@ GEN_NAME = {
     "inverse_dynamics": "inverse dynamics",
     "forward_dynamics": "forward dynamics",
     "rk4_step": "one RK4 step",
+    "paper_case": "paper case (1000 RK4 steps)",
 }
 # Pinocchio's wheel is built with these (from its CMake target): without them the Boost MPL /
 # Fusion variants in its joint model do not compile.
@@ -78,10 +87,64 @@ PIN_DEFINES = ("-DBOOST_MPL_LIMIT_LIST_SIZE=30", "-DBOOST_MPL_LIMIT_VECTOR_SIZE=
                "-DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", "-DBOOST_FUSION_INVOKE_MAX_ARITY=12")
 # Agreement between engines on the common state (relative to max(1, |value|)).
 AGREE_TOL = 1e-8
+PIN_ENGINES = ("pinocchio", "pinocchio_so")
 
 
 def log(msg: str) -> None:
     print(f"[bench] {msg}", file=sys.stderr, flush=True)
+
+
+# -- cases -------------------------------------------------------------------------------------
+
+@dataclass
+class Case:
+    """One robot: what is generated, what Pinocchio (and MuJoCo) build, what is timed.
+
+    A spatial chain from a URDF is another Case: ``generate`` renders its C, ``pinocchio``
+    writes what pinocchio_bench reads (today the planar text format; a URDF path and a
+    --urdf option in pinocchio_bench.cpp for a chain) and returns its arguments, ``mujoco``
+    writes an MJCF or is None."""
+    name: str                                   # C prefix of the generated code
+    n: int                                      # degrees of freedom
+    label: str                                  # row label
+    generate: Callable[[str], object]           # forward-dynamics variant -> GeneratedFiles
+    pinocchio: Callable[[Path], list[str]]      # model dir -> pinocchio_bench arguments
+    mujoco: Callable[[Path], list[str]] | None = None
+    functions: tuple[str, ...] = FUNCTIONS
+    paper: bool = False                         # also the paper case (1000 RK4 steps)
+    fd_variants: tuple[str, ...] = ()           # other forward-dynamics shapes to time
+    floor: bool = False                         # time the mass matrix's floor estimate
+    ops: dict = field(default_factory=dict)     # variant -> {function: {"ops", "trig"}}
+    fd_shape: str = ""
+
+
+def write_pin_model(robot, path: Path) -> None:
+    lines = [f"{robot.n} " + " ".join(repr(float(g)) for g in robot.gravity)]
+    lines += [f"{l.length!r} {l.mass!r} {l.com!r} {l.inertia!r}" for l in robot.links]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def planar_case(n: int) -> Case:
+    """The paper's uniform arm (1 m, 2 kg rods) with n links."""
+    robot = uniform_model(n)
+    name = f"planar{n}"
+
+    def gen(variant):
+        vname = name if variant == "auto" else f"{name}_{variant}"
+        return generate(replace(robot, name=vname), forward_dynamics=variant)
+
+    def pin(model_dir):
+        path = model_dir / f"{name}.txt"
+        write_pin_model(robot, path)
+        return [str(path)]
+
+    def mj(model_dir):
+        path = model_dir / f"{name}.xml"
+        path.write_text(mjcf(robot, timestep=1e-3))
+        return [str(path)]
+
+    return Case(name, n, f"planar, n = {n}", gen, pin, mj, paper=n == PAPER_N,
+                fd_variants=("ldlt", "aba"), floor=n <= 20)
 
 
 # -- toolchain and library discovery ----------------------------------------------------------
@@ -174,15 +237,27 @@ class CachedBuild:
         return self.output
 
 
-def write_pin_model(robot, path: Path) -> None:
-    lines = [f"{robot.n} " + " ".join(repr(float(g)) for g in robot.gravity)]
-    lines += [f"{l.length!r} {l.mass!r} {l.com!r} {l.inertia!r}" for l in robot.links]
-    path.write_text("\n".join(lines) + "\n")
-
-
 def fd_shape(generated) -> str:
     fd = next(f for f in generated.functions if f.name == "forward_dynamics")
     return "ldlt" if "LDL" in fd.summary else "aba"
+
+
+def flag_slug(opt: list[str]) -> str:
+    return re.sub(r"[^A-Za-z0-9]+", "_", " ".join(opt)).strip("_")
+
+
+def render_floor(generated, case: Case, path: Path) -> int:
+    """bench/floor.c.j2 for the case's mass matrix; returns its number of sin/cos pairs."""
+    import jinja2
+    f = next(f for f in generated.functions if f.name == "mass_matrix")
+    env = environment("double")
+    env.loader = jinja2.ChoiceLoader([jinja2.FileSystemLoader(HERE), env.loader])
+    prefix = f"floor{case.n}"
+    text = env.get_template("floor.c.j2").render(
+        f=f, n=case.n, prefix=prefix, PREFIX=prefix.upper(), precision="double", trig="inline",
+        source=f"{case.name}.c")
+    path.write_text(text)
+    return sum(1 for s in f.statements if s.kind == "sincos")
 
 
 # -- running -----------------------------------------------------------------------------------
@@ -242,24 +317,58 @@ def time_generation(n: int, out_dir: Path, repeats: int) -> dict:
             "c_bytes": source.stat().st_size, "repeats": repeats}
 
 
-HEADER_COST = re.compile(r"^\s*\*\s+(\w+)\s+(\d+) ops, (\d+) trig\s*$")
+def operation_counts(generated) -> dict:
+    """{function: {"ops", "trig"}} from the generator's own CFunction records."""
+    return {f.name: {"ops": f.operations, "trig": f.trig_calls} for f in generated.functions}
 
 
-def header_costs(header: Path) -> dict:
-    out = {}
-    for line in header.read_text().splitlines():
-        m = HEADER_COST.match(line)
-        if m:
-            out[m.group(1)] = {"ops": int(m.group(2)), "trig": int(m.group(3))}
+def time_reference_formulation() -> list[dict]:
+    """The paper's trace formulation (the reference path the tests check against): the
+    7-link H_53 and the n = 4 terms symbolically, n = 15 numerically (numpy), wall time in
+    this process. These were timing assertions in tests/test_paper_formulation.py; the
+    benchmark reports them instead."""
+    import numpy as np
+    import sympy as sp
+    from generator.derivation.paper_formulation import (
+        joint_symbols, paper_mass_matrix, paper_terms, paper_terms_for_model, symbolic_link_parameters)
+    out = []
+    a, m = sp.symbols("a1:8", positive=True), sp.symbols("m1:8", positive=True)
+    t0 = time.perf_counter()
+    paper_mass_matrix(7, a, m, [x / 2 for x in a], [mi * x**2 / 12 for mi, x in zip(m, a)],
+                      joint_symbols(7), "sympy", entries=[(4, 2), (2, 4)])
+    out.append({"what": "symbolic H_53 and H_35 of the paper's 7-link arm (sympy)",
+                "s": time.perf_counter() - t0, "was_asserted_below_s": 30.0})
+    t0 = time.perf_counter()
+    L, M, C, I, g = symbolic_link_parameters(4)
+    paper_terms(4, L, M, C, I, g, joint_symbols(4), "sympy")
+    out.append({"what": "symbolic H, D3, G, n = 4 (sympy)", "s": time.perf_counter() - t0,
+                "was_asserted_below_s": 10.0})
+    model = uniform_model(15)
+    q = np.random.default_rng(15).uniform(-np.pi, np.pi, 15)
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        paper_terms_for_model(model, q, "numpy")
+        runs.append(time.perf_counter() - t0)
+    out.append({"what": "numeric H, D3, G, n = 15 (numpy, median of 3)", "s": statistics.median(runs),
+                "was_asserted_below_s": 2.0})
     return out
 
 
-# -- report ------------------------------------------------------------------------------------
+# -- statistics and report -----------------------------------------------------------------
 
 def fmt_ns(x) -> str:
     if x is None:
         return "–"
     return f"{x:,.0f}" if x >= 100 else f"{x:.1f}"
+
+
+def fmt_spread(s) -> str:
+    """median ± half the range over the rounds"""
+    if s is None:
+        return "–"
+    half = (s["max"] - s["min"]) / 2
+    return f"{fmt_ns(s['median'])} ±{fmt_ns(half)}"
 
 
 def fmt_ratio(x) -> str:
@@ -276,30 +385,80 @@ def rel_diff(a, b) -> float:
     return max(abs(x - y) / max(1.0, abs(x), abs(y)) for x, y in zip(a, b))
 
 
+def summary(values):
+    if not values:
+        return None
+    return {"median": statistics.median(values), "min": min(values), "max": max(values),
+            "rounds": len(values)}
+
+
+class Results:
+    """Per-round medians: times[(flags, engine, n, fn)] = [ns per call, one a round]."""
+
+    def __init__(self, records):
+        self.times: dict = {}
+        self.values: dict = {}
+        for r in records:
+            key = (r["flags"], r["engine"], r["n"])
+            if r["type"] == "time":
+                self.times.setdefault(key + (r["fn"],), {})[r["round"]] = r["median_ns"]
+            elif r["type"] == "value":
+                self.values.setdefault(key + (r["what"],), r["v"])
+
+    def stat(self, flags, engine, n, fn):
+        rounds = self.times.get((flags, engine, n, fn))
+        return summary(list(rounds.values())) if rounds else None
+
+    def med(self, flags, engine, n, fn):
+        s = self.stat(flags, engine, n, fn)
+        return None if s is None else s["median"]
+
+    def ratio(self, flags, n, fn, against, engine="generated"):
+        """generated / `against` per round (same round, so the same phase of the machine);
+        `against` may be a tuple of engines: the faster of them in each round (the worse ratio)."""
+        gen = self.times.get((flags, engine, n, fn))
+        if not gen:
+            return None
+        others = [self.times.get((flags, e, n, fn)) for e in (against if isinstance(against, tuple)
+                                                               else (against,))]
+        if not all(others):
+            return None
+        per_round = [gen[r] / min(o[r] for o in others) for r in gen if all(r in o for o in others)]
+        return summary(per_round)
+
+
+def fmt_ratio_stat(s) -> str:
+    """median ratio over the rounds, and its worst round"""
+    if s is None:
+        return "–"
+    return f"{s['median']:.3f} (≤ {s['max']:.3f})"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "build" / "bench"), help="output directory")
     ap.add_argument("--ns", default=",".join(map(str, BENCH_NS)), help="link counts to time")
     ap.add_argument("--gen-ns", default=",".join(map(str, GEN_NS)),
                     help="link counts for generation time/memory ('' to skip)")
-    ap.add_argument("--reps", type=int, default=201, help="timed repetitions per function")
+    ap.add_argument("--rounds", type=int, default=7,
+                    help="interleaved rounds (every flag set, case and engine once a round)")
+    ap.add_argument("--reps", type=int, default=41, help="timed repetitions per function and round")
     ap.add_argument("--target-us", type=float, default=300.0, help="length of one repetition, µs")
-    ap.add_argument("--cflags", default=os.environ.get("BENCH_CFLAGS", "-O2"),
-                    help="optimisation flags for BOTH the generated C and Pinocchio (default -O2)")
+    ap.add_argument("--cflags", action="append", default=None,
+                    help="optimisation flags for BOTH the generated C and Pinocchio; repeat the "
+                         f"option for several flag sets (default: {' and '.join(map(repr, FLAG_SETS))})")
     ap.add_argument("--cpu", default="auto", help="core to pin timing runs to ('auto', a number, or 'none')")
+    ap.add_argument("--no-formulation", action="store_true",
+                    help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     args = ap.parse_args(argv)
 
     out = Path(args.out).resolve()
-    ns = [int(x) for x in args.ns.split(",") if x.strip()]
+    ns = sorted({int(x) for x in args.ns.split(",") if x.strip()} | {PAPER_N})
     gen_ns = [int(x) for x in args.gen_ns.split(",") if x.strip()]
-    if PAPER_N not in ns:
-        ns.append(PAPER_N)
-        ns.sort()
-    opt = shlex.split(args.cflags) + ["-DNDEBUG"]
-    # binaries per flag set, so switching BENCH_CFLAGS back and forth does not rebuild Pinocchio
-    flag_slug = re.sub(r"[^A-Za-z0-9]+", "_", " ".join(opt)).strip("_")
-    gen_dir, bin_dir, model_dir = out / "gen", out / "bin" / flag_slug, out / "models"
-    for d in (gen_dir, bin_dir, model_dir):
+    flag_sets = [f.strip() for f in (args.cflags or FLAG_SETS) if f.strip()] or ["-O2"]
+    cases = [planar_case(n) for n in ns]
+    gen_dir, model_dir = out / "gen", out / "models"
+    for d in (gen_dir, model_dir):
         d.mkdir(parents=True, exist_ok=True)
     cc = shlex.split(os.environ.get("CC", "gcc"))
     cxx = shlex.split(os.environ.get("CXX", "g++"))
@@ -312,254 +471,361 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     load_start = os.getloadavg()
 
-    # 1. reference programs (background)
+    # 1. reference programs, per flag set (background)
     prefix = cmeel_prefix()
     eigen = eigen_include(prefix)
     mj_inc, mj_lib = mujoco_paths()
     common = [HERE / "bench_common.h"]
-    pin_src = HERE / "pinocchio_bench.cpp"
-    pin_base = [*cxx, "-std=c++17", *opt, f"-I{HERE}", f"-I{prefix / 'include'}", f"-I{eigen}",
-                *PIN_DEFINES, str(pin_src)]
-    pin_ho = CachedBuild(bin_dir / "pinocchio_bench", pin_base + ["-o", str(bin_dir / "pinocchio_bench")],
-                         [pin_src, *common])
-    # The .so variant runs the wheel's compiled code; its own translation unit must keep the
-    # wheel's ABI, so no -m flags (-march=native changes Eigen's alignment: a crash).
-    so_opt = [f for f in opt if not f.startswith("-m")]
-    pin_so = CachedBuild(bin_dir / "pinocchio_bench_so",
-                         [*cxx, "-std=c++17", *so_opt, f"-I{HERE}", f"-I{prefix / 'include'}", f"-I{eigen}",
-                          *PIN_DEFINES, str(pin_src)] + ["-DBENCH_PIN_SO", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
-                                     "-o", str(bin_dir / "pinocchio_bench_so"),
-                                     f"-L{prefix / 'lib'}", "-lpinocchio_default",
-                                     f"-Wl,-rpath,{prefix / 'lib'}"],
-                         [pin_src, *common])
-    mj_src = HERE / "mujoco_bench.c"
-    mj_build = CachedBuild(bin_dir / "mujoco_bench",
-                           [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{mj_inc}",
-                            str(mj_src), "-o", str(bin_dir / "mujoco_bench"), str(mj_lib),
-                            f"-Wl,-rpath,{mj_lib.parent}", "-lm"],
-                           [mj_src, *common])
-    for b in (pin_ho, pin_so, mj_build):
-        if not b.fresh():
-            log(f"building {b.output.name} (Pinocchio header-only takes about a minute)")
-        b.start()
+    pin_src, mj_src = HERE / "pinocchio_bench.cpp", HERE / "mujoco_bench.c"
+    refs = {}
+    for flags in flag_sets:
+        opt = shlex.split(flags) + ["-DNDEBUG"]
+        bin_dir = out / "bin" / flag_slug(opt)
+        pin_base = [*cxx, "-std=c++17", f"-I{HERE}", f"-I{prefix / 'include'}", f"-I{eigen}",
+                    *PIN_DEFINES, str(pin_src)]
+        # The .so variant runs the wheel's compiled code; its own translation unit must keep the
+        # wheel's ABI, so no -m flags (-march=native changes Eigen's alignment: a crash).
+        so_opt = [f for f in opt if not f.startswith("-m")]
+        refs[flags] = {
+            "pinocchio": CachedBuild(bin_dir / "pinocchio_bench",
+                                     pin_base + opt + ["-o", str(bin_dir / "pinocchio_bench")],
+                                     [pin_src, *common]),
+            "pinocchio_so": CachedBuild(
+                bin_dir / "pinocchio_bench_so",
+                pin_base + so_opt + ["-DBENCH_PIN_SO", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
+                                     "-o", str(bin_dir / "pinocchio_bench_so"), f"-L{prefix / 'lib'}",
+                                     "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"],
+                [pin_src, *common]),
+            "mujoco": CachedBuild(bin_dir / "mujoco_bench",
+                                  [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{mj_inc}",
+                                   str(mj_src), "-o", str(bin_dir / "mujoco_bench"), str(mj_lib),
+                                   f"-Wl,-rpath,{mj_lib.parent}", "-lm"],
+                                  [mj_src, *common]),
+        }
+    for flags, builds in refs.items():
+        for b in builds.values():
+            if not b.fresh():
+                log(f"building {b.output.name} for {flags} (Pinocchio header-only takes a minute or two)")
+            b.start()
 
-    # 2. generated C for every n, three forward-dynamics shapes
-    ops = {}
-    shapes = {}
-    gen_builds = []
-    gen_src = HERE / "generated_bench.c"
-    for n in ns:
-        robot = uniform_model(n)
-        write_pin_model(robot, model_dir / f"planar{n}.txt")
-        (model_dir / f"planar{n}.xml").write_text(mjcf(robot, timestep=1e-3))
-        ops[n] = {}
-        for variant in ("auto", "ldlt", "aba"):
-            name = f"planar{n}" if variant == "auto" else f"planar{n}_{variant}"
+    # 2. generated C for every case (and its forward-dynamics variants), compiled per flag set
+    builds = []            # (flags, case, engine, exe, cmd)
+    gen_src, floor_src = HERE / "generated_bench.c", HERE / "floor_bench.c"
+    pin_args, mj_args = {}, {}
+    for case in cases:
+        pin_args[case.name] = case.pinocchio(model_dir)
+        mj_args[case.name] = case.mujoco(model_dir) if case.mujoco else None
+        for variant in ("auto", *case.fd_variants):
             t0 = time.perf_counter()
-            g = generate(replace(robot, name=name), forward_dynamics=variant)
+            g = case.generate(variant)
+            name = g.model.name
             vdir = gen_dir / name
             g.write(vdir)
-            ops[n][variant] = {f.name: {"ops": f.operations, "trig": f.trig_calls} for f in g.functions}
+            case.ops[variant] = operation_counts(g)
             if variant == "auto":
-                shapes[n] = fd_shape(g)
+                case.fd_shape = fd_shape(g)
+                if case.floor:
+                    angles = render_floor(g, case, vdir / f"floor{case.n}.c")
             log(f"generated {name} ({time.perf_counter() - t0:.2f} s)")
-            exe = bin_dir / f"gen_{name}"
-            cmd = [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{vdir}",
-                   f"-DBENCH_PREFIX={name}", f'-DBENCH_HEADER="{name}.h"',
-                   f"-DBENCH_NDOF={name.upper()}_NDOF", str(gen_src), str(vdir / f"{name}.c"),
-                   "-o", str(exe), "-lm"]
-            gen_builds.append((n, variant, exe, cmd))
-    log("compiling the generated-C benchmarks")
+            engine = "generated" if variant == "auto" else f"generated_{variant}"
+            for flags in flag_sets:
+                opt = shlex.split(flags) + ["-DNDEBUG"]
+                exe = out / "bin" / flag_slug(opt) / f"gen_{name}"
+                cmd = [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{vdir}",
+                       f"-DBENCH_PREFIX={name}", f'-DBENCH_HEADER="{name}.h"',
+                       f"-DBENCH_NDOF={name.upper()}_NDOF", str(gen_src), str(vdir / f"{name}.c"),
+                       "-o", str(exe), "-lm"]
+                builds.append((flags, case, engine, exe, cmd))
+                if variant == "auto" and case.floor:
+                    fexe = out / "bin" / flag_slug(opt) / f"floor_{name}"
+                    fcmd = [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}",
+                            f"-DFLOOR_PREFIX=floor{case.n}", f"-DFLOOR_NDOF={case.n}",
+                            f"-DFLOOR_ANGLES={angles}", str(floor_src), str(vdir / f"floor{case.n}.c"),
+                            "-o", str(fexe), "-lm"]
+                    builds.append((flags, case, "floor", fexe, fcmd))
+    log(f"compiling the generated-C benchmarks ({len(builds)} programs)")
+    for flags in flag_sets:
+        (out / "bin" / flag_slug(shlex.split(flags) + ["-DNDEBUG"])).mkdir(parents=True, exist_ok=True)
     with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(lambda b: run_checked(b[3], f"compiling {b[2].name}"), gen_builds))
-    exes = {(n, v): exe for n, v, exe, _ in gen_builds}
-    pin_ho_exe, pin_so_exe, mj_exe = pin_ho.wait(), pin_so.wait(), mj_build.wait()
+        list(pool.map(lambda b: run_checked(b[4], f"compiling {b[3].name}"), builds))
+    ref_exes = {flags: {e: b.wait() for e, b in bs.items()} for flags, bs in refs.items()}
 
-    # 3. timings, pinned, engines interleaved per n
+    # 3. timings: interleaved rounds, pinned
     timing = ["--reps", str(args.reps), "--target-us", str(args.target_us)]
     records = []
-    for n in ns:
-        log(f"timing n = {n}" + (f" on cpu {cpu}" if cpu is not None else ""))
-        paper = ["--paper"] if n == PAPER_N else []
-        models = model_dir / f"planar{n}.txt"
-        records += run_json([str(exes[(n, "auto")]), *timing, *paper], cpu)
-        for v in ("ldlt", "aba"):
-            for r in run_json([str(exes[(n, v)]), *timing, "--only-fd"], cpu):
-                r["engine"] = f"generated_{v}"
-                records.append(r)
-        records += run_json([str(pin_ho_exe), str(models), *timing, *paper], cpu)
-        records += run_json([str(pin_so_exe), str(models), *timing, *paper], cpu)
-        records += run_json([str(mj_exe), str(model_dir / f"planar{n}.xml"), *timing, *paper], cpu)
-    bench_s = time.perf_counter() - started
+    t_timing = time.perf_counter()
+    for rnd in range(args.rounds):
+        log(f"round {rnd + 1}/{args.rounds}" + (f" on cpu {cpu}" if cpu is not None else ""))
+        for flags in flag_sets:
+            for case in cases:
+                values = [] if rnd == 0 else ["--no-values"]
+                paper = ["--paper"] if case.paper else []
+                fns = ["--fns", ",".join(case.functions)]
+                runs = []
+                for f, c, engine, exe, _ in builds:
+                    if f != flags or c is not case:
+                        continue
+                    if engine == "generated":
+                        runs.append((engine, [str(exe), *timing, *fns, *paper, *values]))
+                    elif engine == "floor":
+                        runs.append((engine, [str(exe), *timing, "--no-values"]))
+                    else:
+                        runs.append((engine, [str(exe), *timing, "--fns", "forward_dynamics", "--no-values"]))
+                for engine in PIN_ENGINES:
+                    runs.append((engine, [str(ref_exes[flags][engine]), *pin_args[case.name], *timing, *fns,
+                                          *paper, *values]))
+                if mj_args[case.name] and "rk4_step" in case.functions:
+                    runs.append(("mujoco", [str(ref_exes[flags]["mujoco"]), *mj_args[case.name], *timing,
+                                            "--fns", "rk4_step", *paper, *values]))
+                for engine, cmd in runs:
+                    for r in run_json(cmd, cpu):
+                        r.update(engine=engine if engine.startswith(("generated_", "floor")) else r["engine"],
+                                 flags=flags, round=rnd, case=case.name)
+                        records.append(r)
+    bench_s = time.perf_counter() - t_timing
 
-    # 4. generation time / memory (nothing else running now)
+    # 4. generation time / memory (nothing else running now), op counts, reference formulation
     generation = []
     with tempfile.TemporaryDirectory(prefix="gen-timing-", dir=out) as tmp:
         for n in gen_ns:
             log(f"timing planar-codegen generate --links {n}")
-            d = Path(tmp) / f"n{n}"
-            rec = time_generation(n, d, repeats=5 if n <= 30 else 1)
-            rec["costs"] = header_costs(d / f"planar{n}.h")
-            generation.append(rec)
+            generation.append(time_generation(n, Path(tmp) / f"n{n}", repeats=5 if n <= 30 else 1))
+    extra_ops = {}
+    for n in sorted(set(gen_ns) - set(ns)):
+        log(f"operation counts for n = {n} (generate in process)")
+        extra_ops[n] = operation_counts(generate(uniform_model(n)))
+    formulation = [] if args.no_formulation else time_reference_formulation()
 
     # 5. report
-    T = {(r["engine"], r["n"], r["fn"]): r for r in records if r["type"] == "time"}
-    V = {(r["engine"], r["n"], r["what"]): r["v"] for r in records if r["type"] == "value"}
-
-    def med(engine, n, fn):
-        r = T.get((engine, n, fn))
-        return None if r is None else r["median_ns"]
-
-    def ratio(a, b):
-        return None if a is None or b is None or b == 0 else a / b
-
+    R = Results(records)
     md = []
     env = {
         "cpu": cpu_model(), "pinned_cpu": cpu, "cc": tool_version(cc[:1]), "cxx": tool_version(cxx[:1]),
-        "flags": " ".join(opt), "python": platform.python_version(),
+        "flag_sets": flag_sets, "python": platform.python_version(),
         "pinocchio": _version("pin"), "mujoco": _version("mujoco"), "eigen": str(eigen),
-        "reps": args.reps, "target_us": args.target_us,
+        "rounds": args.rounds, "reps": args.reps, "target_us": args.target_us,
         "loadavg_start": load_start, "loadavg_end": os.getloadavg(),
     }
     md.append("# Benchmark: generated C vs Pinocchio vs MuJoCo\n")
-    md.append(f"CPU: {env['cpu']}; timing runs pinned to cpu {cpu}. Compilers: {env['cc']} / {env['cxx']}. "
-              f"Flags for the generated C **and** Pinocchio (header-only build): `{env['flags']}`. "
-              f"Pinocchio {env['pinocchio']}, MuJoCo {env['mujoco']}. Load average (1 min) at start / end: "
-              f"{env['loadavg_start'][0]:.2f} / {env['loadavg_end'][0]:.2f} on {os.cpu_count()} cores "
-              "(other work on the machine shows up as noise). Each number is the median over "
-              f"{args.reps} repetitions of ~{args.target_us:.0f} µs of back-to-back calls on 256 "
-              "pre-generated random states (ns per call). `pin` = Pinocchio compiled header-only in "
-              "the benchmark with the same flags; `pin.so` = Pinocchio's precompiled instantiations "
-              "in the wheel's libpinocchio_default.so (its own compile flags; no -m flags in its harness, to keep the wheel's Eigen ABI). Ratios are generated / Pinocchio from medians "
-              "of this run.\n")
+    md.append(
+        f"CPU: {env['cpu']}; timing runs pinned to cpu {cpu}. Compilers: {env['cc']} / {env['cxx']}. "
+        f"Flag sets, each for the generated C **and** Pinocchio's header-only build (plus -DNDEBUG): "
+        f"{', '.join(f'`{f}`' for f in flag_sets)}. Pinocchio {env['pinocchio']}, MuJoCo {env['mujoco']}. "
+        f"Load average (1 min) at start / end: {load_start[0]:.2f} / {env['loadavg_end'][0]:.2f} on "
+        f"{os.cpu_count()} cores. {args.rounds} interleaved rounds (every flag set, robot and engine once "
+        f"a round); in each, a function's time is the median over {args.reps} repetitions of "
+        f"~{args.target_us:.0f} µs of back-to-back calls on 256 pre-generated random states (q in "
+        "[-π, π]), ns per call. Tables give the **median over the rounds ± half their range**. "
+        "`pin` = Pinocchio compiled header-only in the benchmark with the same flags; `pin.so` = "
+        "Pinocchio's precompiled instantiations in the wheel's libpinocchio_default.so (its own "
+        "compile flags; no -m flags in its harness, to keep the wheel's Eigen ABI). **gen / worse** "
+        "is generated ÷ the faster of pin and pin.so, taken round by round: the median over the "
+        "rounds and, after ≤, the worst round.\n")
+
+    # headline: n = 7, every function and the paper case, every flag set
+    def scaled(s, k):
+        return None if s is None else {key: (v / k if key != "rounds" else v) for key, v in s.items()}
+
+    rows = []
+    for fn in (*FUNCTIONS, "paper_case"):
+        k = 1e3 if fn == "paper_case" else 1.0          # the paper case in µs per run
+        for flags in flag_sets:
+            st = lambda engine: fmt_spread(scaled(R.stat(flags, engine, PAPER_N, fn), k))
+            mj = fn in ("rk4_step", "paper_case")
+            rows.append([GEN_NAME[fn], f"`{flags}`", st("generated"), st("pinocchio"), st("pinocchio_so"),
+                         fmt_ratio_stat(R.ratio(flags, PAPER_N, fn, PIN_ENGINES)),
+                         st("mujoco") if mj else "",
+                         fmt_ratio_stat(R.ratio(flags, PAPER_N, fn, "mujoco")) if mj else ""])
+    md.append(f"## n = {PAPER_N}, ns per call (paper case: µs per 1000-step run)\n")
+    md.append(table(["function", "flags", "generated", "pin", "pin.so", "gen / worse pin", "MuJoCo",
+                     "gen / MuJoCo"], rows) + "\n")
 
     for fn in FUNCTIONS:
         rows = []
-        for n in ns:
-            g, p, s = med("generated", n, fn), med("pinocchio", n, fn), med("pinocchio_so", n, fn)
-            row = [n, fmt_ns(g), fmt_ns(p), fmt_ns(s), fmt_ratio(ratio(g, p)), fmt_ratio(ratio(g, s))]
-            if fn == "rk4_step":
-                m = med("mujoco", n, fn)
-                row[4:4] = [fmt_ns(m)]
-                row.append(fmt_ratio(ratio(g, m)))
-            rows.append(row)
-        headers = ["n", f"generated {GEN_NAME[fn]}", f"pin {PIN_NAME[fn]}", "pin.so", "gen/pin", "gen/pin.so"]
+        for case in cases:
+            if fn not in case.functions:
+                continue
+            for flags in flag_sets:
+                row = [case.n, f"`{flags}`", fmt_spread(R.stat(flags, "generated", case.n, fn)),
+                       fmt_spread(R.stat(flags, "pinocchio", case.n, fn)),
+                       fmt_spread(R.stat(flags, "pinocchio_so", case.n, fn)),
+                       fmt_ratio_stat(R.ratio(flags, case.n, fn, PIN_ENGINES))]
+                if fn == "rk4_step":
+                    row += [fmt_spread(R.stat(flags, "mujoco", case.n, fn)),
+                            fmt_ratio_stat(R.ratio(flags, case.n, fn, "mujoco"))]
+                rows.append(row)
+        headers = ["n", "flags", f"generated {GEN_NAME[fn]}", f"pin {PIN_NAME[fn]}", "pin.so", "gen / worse pin"]
         if fn == "rk4_step":
-            headers[4:4] = ["MuJoCo mj_step (RK4)"]
-            headers.append("gen/MuJoCo")
+            headers += ["MuJoCo mj_step (RK4)", "gen / MuJoCo"]
         md.append(f"## {GEN_NAME[fn]} (`{fn}`) vs Pinocchio {PIN_NAME[fn]}, ns/call\n")
         md.append(table(headers, rows) + "\n")
 
     # forward-dynamics shapes
     rows = []
-    for n in ns:
-        l, a = med("generated_ldlt", n, "forward_dynamics"), med("generated_aba", n, "forward_dynamics")
-        lo, ao = ops[n]["ldlt"]["forward_dynamics"]["ops"], ops[n]["aba"]["forward_dynamics"]["ops"]
-        faster = "–" if l is None or a is None else ("ldlt" if l < a else "aba")
-        rows.append([n, fmt_ns(l), fmt_ns(a), fmt_ratio(ratio(l, a)), lo, ao, shapes[n], faster,
-                     fmt_ns(med("pinocchio", n, "forward_dynamics"))])
+    for case in cases:
+        if not case.fd_variants:
+            continue
+        for flags in flag_sets:
+            l = R.med(flags, "generated_ldlt", case.n, "forward_dynamics")
+            a = R.med(flags, "generated_aba", case.n, "forward_dynamics")
+            faster = "–" if l is None or a is None else ("ldlt" if l < a else "aba")
+            rows.append([case.n, f"`{flags}`", fmt_spread(R.stat(flags, "generated_ldlt", case.n, "forward_dynamics")),
+                         fmt_spread(R.stat(flags, "generated_aba", case.n, "forward_dynamics")),
+                         fmt_ratio(None if l is None or a is None else l / a),
+                         case.ops["ldlt"]["forward_dynamics"]["ops"], case.ops["aba"]["forward_dynamics"]["ops"],
+                         case.fd_shape, faster])
     md.append("## Forward dynamics: both generated shapes, ns/call\n")
-    md.append(table(["n", "ldlt", "aba", "ldlt/aba", "ldlt ops", "aba ops", "auto picks", "faster (measured)",
-                     "pin ABA"], rows) + "\n")
+    md.append(table(["n", "flags", "ldlt", "aba", "ldlt/aba", "ldlt ops", "aba ops", "auto picks",
+                     "faster (measured)"], rows) + "\n")
 
     # paper case
     rows = []
-    ref = V.get(("generated", PAPER_N, "paper_final"))
-    g_paper = med("generated", PAPER_N, "paper_case")
-    for engine, label in (("generated", "generated C, planar7_rk4_step"),
-                          ("pinocchio", "Pinocchio ABA + same RK4 (C++, header-only, same flags)"),
-                          ("pinocchio_so", "Pinocchio ABA + same RK4 (C++, wheel .so)"),
-                          ("mujoco", "MuJoCo mj_step, RK4, mjcb_control (C)")):
-        t = med(engine, PAPER_N, "paper_case")
-        fin = V.get((engine, PAPER_N, "paper_final"))
-        diff = rel_diff(ref, fin) if ref and fin else None
-        rows.append([label, "–" if t is None else f"{t / 1e3:,.1f}", "–" if t is None else fmt_ns(t / 1000),
-                     fmt_ratio(ratio(g_paper, t)), "–" if diff is None else f"{diff:.1e}"])
+    for flags in flag_sets:
+        ref = R.values.get((flag_sets[0], "generated", PAPER_N, "paper_final"))
+        for engine, label in (("generated", "generated C, planar7_rk4_step"),
+                              ("pinocchio", "Pinocchio ABA + same RK4 (C++, header-only, same flags)"),
+                              ("pinocchio_so", "Pinocchio ABA + same RK4 (C++, wheel .so)"),
+                              ("mujoco", "MuJoCo mj_step, RK4, mjcb_control (C)")):
+            s = R.stat(flags, engine, PAPER_N, "paper_case")
+            fin = R.values.get((flags, engine, PAPER_N, "paper_final"))
+            diff = rel_diff(ref, fin) if ref and fin else None
+            ratio = None if engine == "generated" else R.ratio(flags, PAPER_N, "paper_case", engine)
+            rows.append([f"`{flags}`", label,
+                         "–" if s is None else f"{s['median'] / 1e3:,.1f} ±{(s['max'] - s['min']) / 2e3:,.1f}",
+                         "1.000" if engine == "generated" else fmt_ratio_stat(ratio),
+                         "–" if diff is None else f"{diff:.1e}"])
     md.append(f"## Paper case: n = {PAPER_N}, 1000 RK4 steps, h = 1 ms, tau_i = 20 sin(2 pi t), from rest\n")
-    md.append(table(["engine", "µs per 1000-step run", "ns per step", "generated / this",
+    md.append(table(["flags", "engine", "µs per 1000-step run", "generated / this",
                      "final state vs generated (max rel diff)"], rows) + "\n")
+
+    # floor of the mass matrix
+    rows = []
+    floors = {}
+    for case in cases:
+        if not case.floor:
+            continue
+        for flags in flag_sets:
+            trig = R.med(flags, "floor", case.n, "mass_matrix_trig")
+            arith = R.med(flags, "floor", case.n, "mass_matrix_arith")
+            h = R.med(flags, "generated", case.n, "mass_matrix")
+            if None in (trig, arith, h):
+                continue
+            floors[(flags, case.n)] = (trig + arith, h / (trig + arith))
+            ops = case.ops["auto"]["mass_matrix"]["ops"]
+            rows.append([case.n, f"`{flags}`", ops, fmt_spread(R.stat(flags, "floor", case.n, "mass_matrix_arith")),
+                         f"{ops / arith:.1f}", case.ops["auto"]["mass_matrix"]["trig"] // 2,
+                         fmt_spread(R.stat(flags, "floor", case.n, "mass_matrix_trig")),
+                         fmt_ns(trig + arith), fmt_spread(R.stat(flags, "generated", case.n, "mass_matrix")),
+                         fmt_ratio(h / (trig + arith))])
+    md.append("## Mass matrix against its floor estimate, ns/call\n")
+    md.append("The floor is what the mass matrix's two halves cost when each is timed alone, in the "
+              "same back-to-back loop: its arithmetic (the same generated statements, with the "
+              "sin/cos read from a pool in memory: the sustained rate of this straight-line kernel, "
+              "ops / ns beside it) plus its sin/cos pairs (the same inline kernel and prologue on "
+              "the same angles). Their sum ignores that the arithmetic waits for the trig, so it is "
+              "a floor for this code; H / floor says how close the whole function comes to it.\n")
+    md.append(table(["n", "flags", "H ops", "arithmetic alone", "ops/ns", "sin/cos pairs", "their trig alone",
+                     "floor (sum)", "H(q)", "H / floor"], rows) + "\n")
 
     # op counts
     cost_rows = []
-    gen_costs = {rec["n"]: rec["costs"] for rec in generation}
-    all_ns = sorted(set(ns) | set(gen_costs))
     names = ("mass_matrix", "coriolis_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics")
-    for n in all_ns:
-        c = {k: v for k, v in ops[n]["auto"].items()} if n in ops else gen_costs[n]
+    by_n = {case.n: case for case in cases}
+    for n in sorted(set(by_n) | set(extra_ops)):
+        c = by_n[n].ops["auto"] if n in by_n else extra_ops[n]
         row = [n] + [f"{c[k]['ops']} / {c[k]['trig']}" if k in c else "–" for k in names]
-        if n in ops:
-            row += [ops[n]["ldlt"]["forward_dynamics"]["ops"], ops[n]["aba"]["forward_dynamics"]["ops"]]
+        if n in by_n and by_n[n].fd_variants:
+            row += [by_n[n].ops["ldlt"]["forward_dynamics"]["ops"], by_n[n].ops["aba"]["forward_dynamics"]["ops"]]
         else:
             row += ["–", "–"]
         cost_rows.append(row)
-    md.append("## Operation counts (ops / sin+cos calls) per generated function\n")
+    md.append("## Operation counts (ops / sin+cos values) per generated function, from generate(...).functions\n")
     md.append(table(["n", *names[:-1], "forward_dynamics (auto)", "fd ldlt ops", "fd aba ops"], cost_rows) + "\n")
 
     # generation
     rows = []
     for rec in generation:
-        rows.append([rec["n"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['cli_reported_s']:.2f}", f"{rec['max_rss_mib']:.0f}",
-                     f"{rec['c_bytes'] / 1024:.0f}", rec["repeats"]])
-    md.append("## Generation: `planar-codegen generate --links N` as a subprocess\n")
-    md.append(table(["n", "wall s (end to end, median)", "min", "CLI's own report s", "max RSS MiB", "N.c KiB", "runs"],
-                    rows) + "\n")
+        rows.append([rec["n"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['cli_reported_s']:.2f}",
+                     f"{rec['max_rss_mib']:.0f}", f"{rec['c_bytes'] / 1024:.0f}", rec["repeats"]])
+    if rows:
+        md.append("## Generation: `planar-codegen generate --links N` as a subprocess\n")
+        md.append(table(["n", "wall s (end to end, median)", "min", "CLI's own report s", "max RSS MiB",
+                         "N.c KiB", "runs"], rows) + "\n")
+    if formulation:
+        md.append("## The paper's reference formulation (generator/derivation/paper_formulation.py), wall s\n")
+        md.append(table(["what", "s", "once a test assertion: below"],
+                        [[r["what"], f"{r['s']:.2f}", f"{r['was_asserted_below_s']:g}"] for r in formulation]) + "\n")
 
     # agreement
     worst = {}
-    for (engine, n, what), v in V.items():
-        if engine == "generated" or what == "paper_final":
+    for (flags, engine, n, what), v in R.values.items():
+        if engine.startswith("generated") or what == "paper_final":
             continue
-        g = V.get(("generated", n, what))
+        g = R.values.get((flags, "generated", n, what))
         if g is not None:
             worst[(engine, what)] = max(worst.get((engine, what), 0.0), rel_diff(g, v))
     rows = [[e, w, f"{d:.1e}", "ok" if d <= AGREE_TOL else "**MISMATCH**"] for (e, w), d in sorted(worst.items())]
-    md.append("## Agreement on a common random state (max over n of max relative difference vs generated)\n")
+    md.append("## Agreement on a common random state (max over n and flag sets of max relative difference vs generated)\n")
     md.append(table(["engine", "quantity", "max rel diff", f"≤ {AGREE_TOL:g}"], rows) + "\n")
 
-    # targets: judged against the faster of the two Pinocchio builds (the stricter test)
-    gen_by_n = {rec["n"]: rec for rec in generation}
+    # targets
     tgt = []
 
-    def best_pin(n, fn):
-        vals = [v for v in (med("pinocchio", n, fn), med("pinocchio_so", n, fn)) if v is not None]
-        return min(vals) if vals else None
+    def add(label, flags, stat, limit, text=None):
+        value = None if stat is None else stat["median"]
+        if value is None:
+            status = "–"
+        elif stat["max"] <= limit:
+            status = "met (every round)"
+        elif value <= limit:
+            status = f"met (median; worst round {stat['max']:.3f})"
+        else:
+            status = "**not met**"
+        tgt.append([label, f"`{flags}`" if flags else "", "–" if value is None else (text or fmt_ratio_stat(stat)),
+                    f"≤ {limit:g}", status])
 
-    def add(label, value, limit, text=None):
-        met = None if value is None else value <= limit
-        tgt.append([label, "–" if value is None else (text or f"{value:.3f}"), f"≤ {limit:g}",
-                    "–" if met is None else ("met" if met else "**not met**")])
-
-    def add_ratio(label, fn, limit):
-        g = med("generated", PAPER_N, fn)
-        r1, r2 = ratio(g, med("pinocchio", PAPER_N, fn)), ratio(g, med("pinocchio_so", PAPER_N, fn))
-        worst = None if r1 is None or r2 is None else max(r1, r2)
-        add(label, worst, limit, None if worst is None else f"{r1:.3f} (pin) / {r2:.3f} (pin.so)")
-
-    add_ratio(f"forward dynamics n={PAPER_N} / Pinocchio ABA", "forward_dynamics", 0.1)
-    add_ratio(f"inverse dynamics n={PAPER_N} / RNEA", "inverse_dynamics", 0.15)
-    add_ratio(f"mass matrix n={PAPER_N} / CRBA", "mass_matrix", 0.15)
-    add("paper case / MuJoCo RK4", ratio(g_paper, med("mujoco", PAPER_N, "paper_case")), 0.15)
-    behind = [(fn, n, ratio(med("generated", n, fn), best_pin(n, fn))) for fn in FUNCTIONS for n in ns if n <= 30]
-    behind_bad = [(fn, n, r) for fn, n, r in behind if r is not None and r >= 1]
-    worst_ratio = max((r for _, _, r in behind if r is not None), default=None)
-    worst_at = max(((r, fn, n) for fn, n, r in behind if r is not None), default=None)
-    add("ahead of Pinocchio, every function, every n ≤ 30 (worst gen / faster pin)", worst_ratio, 1.0,
-        None if worst_at is None else
-        f"{worst_ratio:.3f} ({worst_at[1]} n={worst_at[2]})"
-        + (f"; behind at: {', '.join(f'{f} n={n}' for f, n, _ in behind_bad)}" if behind_bad else ""))
+    for flags in flag_sets:
+        add(f"mass matrix n={PAPER_N} / CRBA (worse pin)", flags, R.ratio(flags, PAPER_N, "mass_matrix", PIN_ENGINES), 0.10)
+        add(f"forward dynamics n={PAPER_N} / ABA (worse pin)", flags,
+            R.ratio(flags, PAPER_N, "forward_dynamics", PIN_ENGINES), 0.08)
+        add(f"inverse dynamics n={PAPER_N} / RNEA (worse pin)", flags,
+            R.ratio(flags, PAPER_N, "inverse_dynamics", PIN_ENGINES), 0.10)
+        add("paper case / MuJoCo's RK4", flags, R.ratio(flags, PAPER_N, "paper_case", "mujoco"), 0.10)
+        worst_ahead = None
+        for case in cases:
+            if case.n > 30:
+                continue
+            for fn in case.functions:
+                s = R.ratio(flags, case.n, fn, PIN_ENGINES)
+                if s is not None and (worst_ahead is None or s["median"] > worst_ahead[0]["median"]):
+                    worst_ahead = (s, fn, case.n)
+        if worst_ahead:
+            s, fn, n = worst_ahead
+            add("ahead of Pinocchio, every function, every n ≤ 30 (largest gen / worse pin)", flags, s, 1.0,
+                f"{fmt_ratio_stat(s)} ({fn}, n={n})")
+        if (flags, PAPER_N) in floors:
+            floor, rel = floors[(flags, PAPER_N)]
+            add(f"mass matrix n={PAPER_N} within 2x of its floor ({fmt_ns(floor)} ns)", flags,
+                {"median": rel, "max": rel}, 2.0, f"{rel:.2f}")
+    gen_by_n = {rec["n"]: rec for rec in generation}
     for n, limit in ((7, 1.0), (30, 3.0), (100, 30.0)):
         rec = gen_by_n.get(n)
-        add(f"generation LINKS={n}, wall s end to end", None if rec is None else rec["wall_s"], limit)
+        add(f"generation LINKS={n}, wall s end to end", "",
+            None if rec is None else {"median": rec["wall_s"], "max": rec["wall_s"]}, limit,
+            None if rec is None else f"{rec['wall_s']:.2f}")
     md.append("## Targets\n")
-    md.append("Ratios at n = 7 are judged by the worse of gen/pin and gen/pin.so.\n")
-    md.append(table(["target", "measured", "limit", "status"], tgt) + "\n")
+    md.append("Ratios are judged on the median over the rounds of generated / the faster Pinocchio build "
+              "(the worse ratio), at every flag set; \"every round\" means the worst round met it too.\n")
+    md.append(table(["target", "flags", "measured", "limit", "status"], tgt) + "\n")
     md.append(f"Benchmark timings took {bench_s:.0f} s; total run {time.perf_counter() - started:.0f} s.\n")
 
     text = "\n".join(md)
     (out / "results.md").write_text(text)
     (out / "results.json").write_text(json.dumps({
-        "environment": env, "ns": ns, "records": records, "ops": ops, "fd_auto_shape": shapes,
-        "generation": generation, "targets": tgt,
+        "environment": env, "ns": ns, "records": records,
+        "ops": {c.n: c.ops for c in cases} | {n: {"auto": o} for n, o in extra_ops.items()},
+        "fd_auto_shape": {c.n: c.fd_shape for c in cases}, "generation": generation,
+        "reference_formulation": formulation, "targets": tgt,
     }, indent=1))
     print(text)
     log(f"wrote {out / 'results.md'} and {out / 'results.json'}")

@@ -5,7 +5,6 @@ skew-symmetry properties, and the paper's printed 7-link H_53.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +43,7 @@ _SYMBOLIC_CACHE = {}
 
 def cached_symbolic(n):
     if n not in _SYMBOLIC_CACHE:
-        t0 = time.perf_counter()
-        _SYMBOLIC_CACHE[n] = symbolic_terms(n) + (time.perf_counter() - t0,)
+        _SYMBOLIC_CACHE[n] = symbolic_terms(n) + (None,)
     return _SYMBOLIC_CACHE[n]
 
 
@@ -214,11 +212,6 @@ def test_symbolic_matches_numeric_reference(n):
         assert relerr(Gs, ref.gravity(model, qv), scale=gscale) < 1e-12
 
 
-def test_symbolic_n4_timing():
-    *_, seconds = cached_symbolic(4)
-    assert seconds < 10, f"symbolic n=4 took {seconds:.1f} s"
-
-
 def test_symbolic_parameters_names():
     p = symbolic_parameters(2)
     assert set(p) == {"a1", "a2", "m1", "m2", "c1", "c2", "I1", "I2", "gx", "gy", "gz"}
@@ -276,13 +269,12 @@ def test_numeric_against_reference(n, uniform):
         assert relerr(np.linalg.solve(H, tau - c - G), qdd) <= 1e-10
 
 
-def test_numeric_n15_is_fast():
+def test_numeric_n15():
+    """n = 15 numerically (its run time is reported by the benchmark, bench/run_bench.py)."""
     rng = np.random.default_rng(15)
     model = random_model(15, rng)
     q = rng.uniform(-np.pi, np.pi, 15)
-    t0 = time.perf_counter()
     H, D3, G = paper_terms_for_model(model, q, "numpy")
-    assert time.perf_counter() - t0 < 2.0
     assert H.shape == (15, 15) and D3.shape == (15, 15, 15) and G.shape == (15,)
     assert relerr(H, ref.mass_matrix(model, q)) <= 1e-12
 
@@ -418,11 +410,9 @@ def test_seven_link_H53_matches_paper():
     a = sp.symbols("a1:8", positive=True)
     m = sp.symbols("m1:8", positive=True)
     q = joint_symbols(7)
-    t0 = time.perf_counter()
+    # (how long this takes is reported by the benchmark, bench/run_bench.py, not asserted)
     H = paper_mass_matrix(7, a, m, [x / 2 for x in a], [mi * x**2 / 12 for mi, x in zip(m, a)],
                           q, "sympy", entries=[(4, 2), (2, 4)])
-    seconds = time.perf_counter() - t0
-    assert seconds < 30, f"H_53 took {seconds:.1f} s"
     H53 = H[4][2]
     true = _paper_expr(_TRUE_H53, a, m, q)
     printed = _paper_expr(_PRINTED_H53, a, m, q)
