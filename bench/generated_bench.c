@@ -82,6 +82,19 @@ static void body_forward_dynamics(void *ctx, long count)
     bench_sink = acc;
 }
 
+static void body_dynamics(void *ctx, long count)
+{
+    double H[N * N], c[N], G[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = (k & BENCH_MASK) * N;
+        F(dynamics)(S.q + s, S.qd + s, H, c, G);
+        acc += H[N - 1] + c[0] + G[0];
+    }
+    bench_sink = acc;
+}
+
 static void paper_torque_fn(double t, const double q[N], const double qd[N], void *ctx, double tau[N])
 {
     const double u = paper_torque(t);
@@ -166,6 +179,7 @@ int main(int argc, char **argv)
     BENCH_TIME(o, engine, N, "inverse_dynamics", body_inverse_dynamics, NULL);
     BENCH_TIME(o, engine, N, "forward_dynamics", body_forward_dynamics, NULL);
     BENCH_TIME(o, engine, N, "rk4_step", body_rk4_step, NULL);
+    BENCH_TIME(o, engine, N, "dynamics", body_dynamics, NULL);
     if (o.paper) {
         double q[N], qd[N], x[2 * N];
         paper_run(q, qd);

@@ -211,6 +211,17 @@ int main(int argc, char **argv)
         }
         bench_sink = acc;
     };
+    // H, C(q, qd) qd and G as a control step gets them from Pinocchio: three calls.
+    auto dynamics = [&](long count) {
+        double acc = 0;
+        for (long k = 0; k < count; ++k) {
+            const long s = k & BENCH_MASK;
+            acc += pinocchio::crba(model, data, ARG(Q[s]))(0, n - 1);
+            acc += pinocchio::rnea(model_nograv, data_nograv, ARG(Q[s]), ARG(QD[s]), ARG(zero))[0];
+            acc += pinocchio::computeGeneralizedGravity(model, data, ARG(Q[s]))[0];
+        }
+        bench_sink = acc;
+    };
     VectorXd qw(n), qdw(n);
     auto rk4_step = [&](long count) {
         double acc = 0;
@@ -230,6 +241,7 @@ int main(int argc, char **argv)
     BENCH_TIME(o, ENGINE, n, "inverse_dynamics", &trampoline<decltype(rnea)>, &rnea);
     BENCH_TIME(o, ENGINE, n, "forward_dynamics", &trampoline<decltype(aba)>, &aba);
     BENCH_TIME(o, ENGINE, n, "rk4_step", &trampoline<decltype(rk4_step)>, &rk4_step);
+    BENCH_TIME(o, ENGINE, n, "dynamics", &trampoline<decltype(dynamics)>, &dynamics);
 
     if (o.paper) {
         auto run = [&](VectorXd &q, VectorXd &qd) {

@@ -62,7 +62,8 @@ BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
 GEN_NS = (7, 10, 20, 30, 50, 100)
 FLAG_SETS = ("-O2", "-O3 -march=native")
 PAPER_N = 7
-FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics", "rk4_step")
+FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics", "rk4_step",
+             "dynamics")
 PIN_NAME = {
     "mass_matrix": "CRBA",
     "coriolis": "RNEA(q, qd, 0), g = 0",
@@ -70,6 +71,7 @@ PIN_NAME = {
     "inverse_dynamics": "RNEA",
     "forward_dynamics": "ABA",
     "rk4_step": "ABA x4 in the same RK4",
+    "dynamics": "CRBA + RNEA(q, qd, 0) + gravity, three calls",
     "paper_case": "ABA + the same RK4, 1000 steps",
 }
 GEN_NAME = {
@@ -79,6 +81,7 @@ GEN_NAME = {
     "inverse_dynamics": "inverse dynamics",
     "forward_dynamics": "forward dynamics",
     "rk4_step": "one RK4 step",
+    "dynamics": "H, C·qd and G in one call",
     "paper_case": "paper case (1000 RK4 steps)",
 }
 # Pinocchio's wheel is built with these (from its CMake target): without them the Boost MPL /
@@ -677,6 +680,23 @@ def main(argv=None) -> int:
     md.append("## Forward dynamics: both generated shapes, ns/call\n")
     md.append(table(["n", "flags", "ldlt", "aba", "ldlt/aba", "ldlt ops", "aba ops", "auto picks",
                      "faster (measured)"], rows) + "\n")
+
+    # the shared entry point against the three calls it replaces
+    rows = []
+    for case in cases:
+        if "dynamics" not in case.functions:
+            continue
+        for flags in flag_sets:
+            parts = [R.med(flags, "generated", case.n, fn) for fn in ("mass_matrix", "coriolis", "gravity")]
+            one = R.med(flags, "generated", case.n, "dynamics")
+            if one is None or None in parts:
+                continue
+            rows.append([case.n, f"`{flags}`", fmt_ns(sum(parts)),
+                         fmt_spread(R.stat(flags, "generated", case.n, "dynamics")), fmt_ratio(one / sum(parts)),
+                         fmt_ratio_stat(R.ratio(flags, case.n, "dynamics", PIN_ENGINES))])
+    md.append("## One call for H, C·qd and G (`dynamics`) against the three separate calls, ns\n")
+    md.append(table(["n", "flags", "mass_matrix + coriolis + gravity (sum of medians)", "dynamics",
+                     "dynamics / sum", "dynamics / worse pin (three calls)"], rows) + "\n")
 
     # paper case
     rows = []

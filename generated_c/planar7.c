@@ -10,8 +10,8 @@
 #include <math.h>
 #include <stddef.h>
 
-/* sin and cos: Cody-Waite reduction modulo pi/2 with pi/2 in three parts (each product
- * k * part exact), then minimax polynomials on [-pi/4, pi/4] (Cephes). Within 2 ulp of
+/* sin and cos: Cody-Waite reduction modulo pi/2 (pi/2 in two parts),
+ * then minimax polynomials on [-pi/4, pi/4] (Cephes) by Estrin's scheme. Within 2 ulp of
  * the exact values for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
  * No branches on the angle: k = nearest integer to x 2/pi by adding and subtracting
  * 1.5 * 2^52, and the quadrant k mod 4 selects and signs the two polynomials by
@@ -34,8 +34,9 @@ PLANAR7_ALWAYS_INLINE void planar7_sincos_reduced(planar7_real x, planar7_real *
     const double round = 6755399441055744.0;      /* 1.5 * 2^52 */
     const double k = (double)(x * 0.63661977236758134308 + round) - round;
     const double j = k - 4.0 * ((double)(k * 0.25 - 0.375 + round) - round);   /* k mod 4 */
-    const double r = (x - k * 1.57079632673412561417e+00)
-                     - (k * 6.07710050630396597660e-11 + k * 2.02226624871116645580e-21);
+    /* pi/2 in two parts: k times the first (33 bits) is exact, and the second (pi/2 - the
+     * first, rounded) errs by 3.5e-27, so by at most 2.3e-22 in r for |k| < 63662 */
+    const double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
     /* the polynomials in z = r^2 by Estrin's scheme: half the dependent steps of Horner's */
     const double z = r * r, z2 = z * z, z4 = z2 * z2;
     const double sr = r + r * z * (((-1.66666666666666307295e-1 + z * 8.33333333332211858878e-3)
@@ -1113,6 +1114,235 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
     qdd[5] = t727;
     qdd[6] = t732;
     return PLANAR7_OK;
+}
+
+void planar7_dynamics(const planar7_real q[7], const planar7_real qd[7], planar7_real H[49], planar7_real c[7], planar7_real G[7])
+{
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
+    const planar7_real t26 = t2*t6 - t3*t7;
+    const planar7_real t27 = t2*t7 + t3*t6;
+    const planar7_real t28 = t10*t26 - t11*t27;
+    const planar7_real t29 = t10*t27 + t11*t26;
+    const planar7_real t30 = t14*t28 - t15*t29;
+    const planar7_real t31 = t14*t29 + t15*t28;
+    const planar7_real t32 = t18*t30 - t19*t31;
+    const planar7_real t33 = t18*t31 + t19*t30;
+    const planar7_real t34 = t22*t32 - t23*t33;
+    const planar7_real t35 = t22*t33 + t23*t32;
+    const planar7_real t150 = 11*t2;
+    const planar7_real t152 = 9*t26;
+    const planar7_real t153 = 9*t27;
+    const planar7_real t154 = 7*t28;
+    const planar7_real t155 = 7*t29;
+    const planar7_real t156 = 5*t30;
+    const planar7_real t157 = 5*t31;
+    const planar7_real t158 = 3*t32;
+    const planar7_real t159 = 3*t33;
+    const planar7_real t160 = t158 + t34;
+    const planar7_real t161 = t159 + t35;
+    const planar7_real t162 = t156 + t160;
+    const planar7_real t163 = t157 + t161;
+    const planar7_real t164 = t154 + t162;
+    const planar7_real t165 = t155 + t163;
+    const planar7_real t166 = t152 + t164;
+    const planar7_real t167 = t153 + t165;
+    const planar7_real t168 = t150 + t166;
+    const planar7_real t171 = t32*t34 + t33*t35;
+    const planar7_real t172 = 3.3333333333333335 + 2*t171;
+    const planar7_real t173 = t160*t30 + t161*t31;
+    const planar7_real t174 = 4.666666666666667 + t172 + 2*t173;
+    const planar7_real t175 = t162*t28 + t163*t29;
+    const planar7_real t176 = 6.666666666666667 + t174 + 2*t175;
+    const planar7_real t177 = t164*t26 + t165*t27;
+    const planar7_real t178 = 8.666666666666666 + t176 + 2*t177;
+    const planar7_real t179 = t166*t2 + t167*t3;
+    const planar7_real t180 = 10.666666666666666 + t178 + 2*t179;
+    const planar7_real t181 = 12.666666666666666 + t180 + 2*t168;
+    const planar7_real t182 = t168 + t180;
+    const planar7_real t183 = t178 + t179;
+    const planar7_real t184 = t166 + t183;
+    const planar7_real t185 = t176 + t177;
+    const planar7_real t186 = t185 + t164*t2 + t165*t3;
+    const planar7_real t187 = t164 + t186;
+    const planar7_real t188 = t174 + t175;
+    const planar7_real t189 = t188 + t162*t26 + t163*t27;
+    const planar7_real t190 = t189 + t162*t2 + t163*t3;
+    const planar7_real t191 = t162 + t190;
+    const planar7_real t192 = t172 + t173;
+    const planar7_real t193 = t192 + t160*t28 + t161*t29;
+    const planar7_real t194 = t193 + t160*t26 + t161*t27;
+    const planar7_real t195 = t194 + t160*t2 + t161*t3;
+    const planar7_real t196 = t160 + t195;
+    const planar7_real t197 = 0.6666666666666666 + t171;
+    const planar7_real t198 = t197 + t30*t34 + t31*t35;
+    const planar7_real t199 = t198 + t28*t34 + t29*t35;
+    const planar7_real t200 = t199 + t26*t34 + t27*t35;
+    const planar7_real t201 = t200 + t2*t34 + t3*t35;
+    const planar7_real t202 = t201 + t34;
+    H[0] = t181;
+    H[1] = t182;
+    H[2] = t184;
+    H[3] = t187;
+    H[4] = t191;
+    H[5] = t196;
+    H[6] = t202;
+    H[7] = t182;
+    H[8] = t180;
+    H[9] = t183;
+    H[10] = t186;
+    H[11] = t190;
+    H[12] = t195;
+    H[13] = t201;
+    H[14] = t184;
+    H[15] = t183;
+    H[16] = t178;
+    H[17] = t185;
+    H[18] = t189;
+    H[19] = t194;
+    H[20] = t200;
+    H[21] = t187;
+    H[22] = t186;
+    H[23] = t185;
+    H[24] = t176;
+    H[25] = t188;
+    H[26] = t193;
+    H[27] = t199;
+    H[28] = t191;
+    H[29] = t190;
+    H[30] = t189;
+    H[31] = t188;
+    H[32] = t174;
+    H[33] = t192;
+    H[34] = t198;
+    H[35] = t196;
+    H[36] = t195;
+    H[37] = t194;
+    H[38] = t193;
+    H[39] = t192;
+    H[40] = t172;
+    H[41] = t197;
+    H[42] = t202;
+    H[43] = t201;
+    H[44] = t200;
+    H[45] = t199;
+    H[46] = t198;
+    H[47] = t197;
+    H[48] = 0.6666666666666666;
+    const planar7_real t60 = qd[0] + qd[1];
+    const planar7_real t61 = qd[2] + t60;
+    const planar7_real t62 = qd[3] + t61;
+    const planar7_real t63 = qd[4] + t62;
+    const planar7_real t64 = qd[5] + t63;
+    const planar7_real t65 = qd[6] + t64;
+    const planar7_real t68 = qd[0]*qd[0];
+    const planar7_real t76 = t60*t60;
+    const planar7_real t79 = 0.5*t76;
+    const planar7_real t85 = t61*t61;
+    const planar7_real t88 = 0.5*t85;
+    const planar7_real t94 = t62*t62;
+    const planar7_real t97 = 0.5*t94;
+    const planar7_real t103 = t63*t63;
+    const planar7_real t106 = 0.5*t103;
+    const planar7_real t112 = t64*t64;
+    const planar7_real t115 = 0.5*t112;
+    const planar7_real t121 = t65*t65;
+    const planar7_real t124 = 0.5*t121;
+    const planar7_real t264 = t3*t68;
+    const planar7_real t266 = -t3*t79;
+    const planar7_real t267 = -t68 - t2*t76;
+    const planar7_real t268 = -t3*t76;
+    const planar7_real t269 = t26*t268 - t267*t27;
+    const planar7_real t270 = t267 - t26*t88;
+    const planar7_real t271 = t268 - t27*t88;
+    const planar7_real t272 = t267 - t26*t85;
+    const planar7_real t273 = t268 - t27*t85;
+    const planar7_real t274 = t273*t28 - t272*t29;
+    const planar7_real t275 = t272 - t28*t97;
+    const planar7_real t276 = t273 - t29*t97;
+    const planar7_real t277 = t272 - t28*t94;
+    const planar7_real t278 = t273 - t29*t94;
+    const planar7_real t279 = t278*t30 - t277*t31;
+    const planar7_real t280 = t277 - t106*t30;
+    const planar7_real t281 = t278 - t106*t31;
+    const planar7_real t282 = t277 - t103*t30;
+    const planar7_real t283 = t278 - t103*t31;
+    const planar7_real t284 = t283*t32 - t282*t33;
+    const planar7_real t285 = t282 - t115*t32;
+    const planar7_real t286 = t283 - t115*t33;
+    const planar7_real t287 = t282 - t112*t32;
+    const planar7_real t288 = t283 - t112*t33;
+    const planar7_real t289 = t288*t34 - t287*t35;
+    const planar7_real t290 = t287 - t124*t34;
+    const planar7_real t291 = t288 - t124*t35;
+    const planar7_real t294 = 2*t290;
+    const planar7_real t295 = 2*t291;
+    const planar7_real t296 = t284 + t289 + t295*t32 - t294*t33;
+    const planar7_real t297 = t294 + 2*t285;
+    const planar7_real t298 = t295 + 2*t286;
+    const planar7_real t299 = t279 + t296 + t298*t30 - t297*t31;
+    const planar7_real t300 = t297 + 2*t280;
+    const planar7_real t301 = t298 + 2*t281;
+    const planar7_real t302 = t274 + t299 + t28*t301 - t29*t300;
+    const planar7_real t303 = t300 + 2*t275;
+    const planar7_real t304 = t301 + 2*t276;
+    const planar7_real t305 = t269 + t302 + t26*t304 - t27*t303;
+    const planar7_real t306 = t303 + 2*t270;
+    const planar7_real t307 = t304 + 2*t271;
+    const planar7_real t308 = t264 + t305 + t2*t307 - t3*t306;
+    const planar7_real t310 = t307 + 2*t266;
+    const planar7_real t311 = t308 + t310;
+    c[0] = t311;
+    c[1] = t308;
+    c[2] = t305;
+    c[3] = t302;
+    c[4] = t299;
+    c[5] = t296;
+    c[6] = t289;
+    const planar7_real t4 = t0*t2 - t1*t3;
+    const planar7_real t5 = t0*t3 + t1*t2;
+    const planar7_real t8 = t4*t6 - t5*t7;
+    const planar7_real t9 = t4*t7 + t5*t6;
+    const planar7_real t12 = t10*t8 - t11*t9;
+    const planar7_real t13 = t10*t9 + t11*t8;
+    const planar7_real t16 = t12*t14 - t13*t15;
+    const planar7_real t17 = t12*t15 + t13*t14;
+    const planar7_real t20 = t16*t18 - t17*t19;
+    const planar7_real t21 = t16*t19 + t17*t18;
+    const planar7_real t24 = t20*t22 - t21*t23;
+    const planar7_real t313 = 13*t0;
+    const planar7_real t315 = 11*t4;
+    const planar7_real t317 = 9*t8;
+    const planar7_real t319 = 7*t12;
+    const planar7_real t321 = 5*t16;
+    const planar7_real t323 = 3*t20;
+    const planar7_real t325 = t24 + t323;
+    const planar7_real t327 = t321 + t325;
+    const planar7_real t329 = t319 + t327;
+    const planar7_real t331 = t317 + t329;
+    const planar7_real t333 = t315 + t331;
+    const planar7_real t335 = t313 + t333;
+    const planar7_real t337 = 9.81*t335;
+    const planar7_real t338 = 9.81*t333;
+    const planar7_real t339 = 9.81*t331;
+    const planar7_real t340 = 9.81*t329;
+    const planar7_real t341 = 9.81*t327;
+    const planar7_real t342 = 9.81*t325;
+    const planar7_real t343 = 9.81*t24;
+    G[0] = t337;
+    G[1] = t338;
+    G[2] = t339;
+    G[3] = t340;
+    G[4] = t341;
+    G[5] = t342;
+    G[6] = t343;
 }
 
 int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_real qd[7],

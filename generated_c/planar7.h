@@ -46,6 +46,7 @@
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig
  *   forward_dynamics      509 ops, 14 trig
+ *   dynamics           <= 372 ops, 14 trig: mass_matrix + coriolis + gravity, shared work once
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -96,6 +97,9 @@ void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21]);
 
 /* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by the unrolled articulated-body algorithm, O(n). */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
+
+/* H(q), c = C(q, qd) qd and G(q) in one call, for a control step that needs all three: the arithmetic of planar7_mass_matrix, planar7_coriolis and planar7_gravity with one set of sin/cos and their shared intermediates computed once (the same bits while every |q_i| is within the inline sin/cos range). */
+void planar7_dynamics(const planar7_real q[7], const planar7_real qd[7], planar7_real H[49], planar7_real c[7], planar7_real G[7]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */
 typedef void (*planar7_torque_fn)(planar7_real t, const planar7_real q[7],
