@@ -28,9 +28,11 @@
  * Every external symbol starts with planar7_ (macros with PLANAR7_), so several models
  * link into one image. Arithmetic is double precision throughout, chosen at generation
  * time (planar-codegen generate --precision double|float).
- * sin and cos of the joint angles come from an inline kernel in planar7.c (one range
- * reduction per angle, within 2 ulp of the exact value; the C library's beyond
- * 1e5 rad). Generate with --trig libm to call the C library instead.
+ * sin and cos of the joint angles come from an inline kernel in planar7.c: one range
+ * reduction per angle giving both, no branch on the angle, within 2 ulp of the exact value;
+ * each function takes the angles it needs as one block (one range check, one loop that
+ * compilers vectorise), and the C library's sin/cos for the whole block if any |q_i| >= 1e5 rad.
+ * Generate with --trig libm to call the C library instead.
  * Firmware files: planar7.h, planar7.c; optional self-test planar7_selftest.h,
  * planar7_selftest.c (generator.selftest). Host-only: planar7_sim.c.
  *

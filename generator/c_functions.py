@@ -36,7 +36,8 @@ class Argument:
 PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
 PARAMETER_MODES = ("baked", "runtime")
 # sin/cos of the joint angles: "inline" (templates/trig.j2: one shared range reduction per
-# angle, measured 25-35% faster for H, C qd, G and tau at 7 links) or the C library's.
+# angle, no branch on the angle, and in double all of a function's angles as one vectorisable
+# block; bench/run_bench.py measures it) or the C library's.
 TRIG_MODES = ("inline", "libm")
 
 
