@@ -117,6 +117,7 @@ class Case:
     paper: bool = False                         # also the paper case (1000 RK4 steps)
     fd_variants: tuple[str, ...] = ()           # other forward-dynamics shapes to time
     floor: bool = False                         # time the mass matrix's floor estimate
+    floor_angles: int = 0                       # its sin/cos pairs
     ops: dict = field(default_factory=dict)     # variant -> {function: {"ops", "trig"}}
     fd_shape: str = ""
 
@@ -528,7 +529,7 @@ def main(argv=None) -> int:
             if variant == "auto":
                 case.fd_shape = fd_shape(g)
                 if case.floor:
-                    angles = render_floor(g, case, vdir / f"floor{case.n}.c")
+                    case.floor_angles = render_floor(g, case, vdir / f"floor{case.n}.c")
             log(f"generated {name} ({time.perf_counter() - t0:.2f} s)")
             engine = "generated" if variant == "auto" else f"generated_{variant}"
             for flags in flag_sets:
@@ -543,7 +544,7 @@ def main(argv=None) -> int:
                     fexe = out / "bin" / flag_slug(opt) / f"floor_{name}"
                     fcmd = [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}",
                             f"-DFLOOR_PREFIX=floor{case.n}", f"-DFLOOR_NDOF={case.n}",
-                            f"-DFLOOR_ANGLES={angles}", str(floor_src), str(vdir / f"floor{case.n}.c"),
+                            f"-DFLOOR_ANGLES={case.floor_angles}", str(floor_src), str(vdir / f"floor{case.n}.c"),
                             "-o", str(fexe), "-lm"]
                     builds.append((flags, case, "floor", fexe, fcmd))
     log(f"compiling the generated-C benchmarks ({len(builds)} programs)")
@@ -733,7 +734,7 @@ def main(argv=None) -> int:
             floors[(flags, case.n)] = (trig + arith, h / (trig + arith))
             ops = case.ops["auto"]["mass_matrix"]["ops"]
             rows.append([case.n, f"`{flags}`", ops, fmt_spread(R.stat(flags, "floor", case.n, "mass_matrix_arith")),
-                         f"{ops / arith:.1f}", case.ops["auto"]["mass_matrix"]["trig"] // 2,
+                         f"{ops / arith:.1f}", case.floor_angles,
                          fmt_spread(R.stat(flags, "floor", case.n, "mass_matrix_trig")),
                          fmt_ns(trig + arith), fmt_spread(R.stat(flags, "generated", case.n, "mass_matrix")),
                          fmt_ratio(h / (trig + arith))])
