@@ -76,11 +76,6 @@ PLANAR7_ALWAYS_INLINE void planar7_sincos_n(const planar7_real *x, int m, planar
     }
 }
 
-PLANAR7_ALWAYS_INLINE void planar7_sincos(planar7_real x, planar7_real *s, planar7_real *c)
-{
-    planar7_sincos_n(&x, 1, s, c);
-}
-
 void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 {
     planar7_real sin_q[6], cos_q[6];

@@ -1,9 +1,10 @@
 /*
  * Test driver for the generated inline sin/cos (templates/trig.j2): includes a generated
- * source whole, so its static <prefix>_sincos and <prefix>_sincos_n are reachable. Build with
+ * source whole, so its static <prefix>_sincos_n is reachable. Build with
  *   -DPREFIX=planar1 -DSOURCE='"planar1.c"' [-DBLOCK=7]
  * Reads one x per line (%la), prints "sin cos" per line (%a, exact). Without BLOCK every
- * angle goes through <prefix>_sincos alone; with BLOCK=m, m angles at a time go through
+ * angle goes through <prefix>_sincos_n alone (a block of one, as in the float build's
+ * prologues); with BLOCK=m, m angles at a time go through
  * <prefix>_sincos_n(x, m, s, c) with m a compile-time constant, as in the generated
  * functions' prologues (the vectorised loop; a short last block is padded with zeros).
  */
@@ -32,8 +33,8 @@ int main(void)
     }
 #else
     while (scanf("%la", &x) == 1) {
-        CAT(PREFIX, real) s, c;
-        CAT(PREFIX, sincos)((CAT(PREFIX, real))x, &s, &c);
+        CAT(PREFIX, real) xr = (CAT(PREFIX, real))x, s, c;
+        CAT(PREFIX, sincos_n)(&xr, 1, &s, &c);
         printf("%a %a\n", (double)s, (double)c);
     }
 #endif
