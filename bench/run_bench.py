@@ -444,9 +444,9 @@ def main(argv=None) -> int:
     ap.add_argument("--ns", default=",".join(map(str, BENCH_NS)), help="link counts to time")
     ap.add_argument("--gen-ns", default=",".join(map(str, GEN_NS)),
                     help="link counts for generation time/memory ('' to skip)")
-    ap.add_argument("--rounds", type=int, default=7,
+    ap.add_argument("--rounds", type=int, default=11,
                     help="interleaved rounds (every flag set, case and engine once a round)")
-    ap.add_argument("--reps", type=int, default=41, help="timed repetitions per function and round")
+    ap.add_argument("--reps", type=int, default=31, help="timed repetitions per function and round")
     ap.add_argument("--target-us", type=float, default=300.0, help="length of one repetition, µs")
     ap.add_argument("--cflags", action="append", default=None,
                     help="optimisation flags for BOTH the generated C and Pinocchio; repeat the "
