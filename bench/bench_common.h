@@ -34,10 +34,14 @@
 #define PAPER_STEP 1e-3
 #define PAPER_STEPS 1000
 
+/* The clock: this thread's CPU time (default), so that time the scheduler gives to other
+ * processes on a shared machine is not counted, or the wall clock (--clock wall). */
+static int bench_wall_clock = 0;
+
 static inline double bench_now_ns(void)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(bench_wall_clock ? CLOCK_MONOTONIC : CLOCK_THREAD_CPUTIME_ID, &ts);
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
@@ -155,8 +159,8 @@ static inline void bench_print(const char *engine, int n, const char *fn, bench_
 {
     printf("{\"type\": \"time\", \"engine\": \"%s\", \"n\": %d, \"fn\": \"%s\", "
            "\"median_ns\": %.3f, \"min_ns\": %.3f, \"p25_ns\": %.3f, \"p75_ns\": %.3f, "
-           "\"calls_per_rep\": %ld, \"reps\": %d}\n",
-           engine, n, fn, r.median, r.min, r.p25, r.p75, r.count, r.reps);
+           "\"calls_per_rep\": %ld, \"reps\": %d, \"clock\": \"%s\"}\n",
+           engine, n, fn, r.median, r.min, r.p25, r.p75, r.count, r.reps, bench_wall_clock ? "wall" : "cpu");
     fflush(stdout);
 }
 
@@ -174,6 +178,7 @@ static inline void bench_print_vector(const char *engine, int n, const char *wha
 
 /* Command line shared by all the programs:
  *   [MODEL] [--reps R] [--target-us T] [--paper] [--fns NAME,NAME,...] [--no-values]
+ *   [--clock cpu|wall]
  * --fns limits the timed functions to those named (default: every one the program has);
  * --paper also times the paper case; --no-values skips the agreement-check output. */
 typedef struct {
@@ -201,10 +206,18 @@ static inline bench_options bench_parse(int argc, char **argv)
         else if (!strcmp(argv[i], "--paper")) o.paper = 1;
         else if (!strcmp(argv[i], "--no-values")) o.values = 0;
         else if (!strcmp(argv[i], "--fns") && i + 1 < argc) o.fns = argv[++i];
+        else if (!strcmp(argv[i], "--clock") && i + 1 < argc) {
+            const char *which = argv[++i];
+            if (strcmp(which, "cpu") && strcmp(which, "wall")) {
+                fprintf(stderr, "%s: --clock is cpu or wall, not %s\n", argv[0], which);
+                exit(2);
+            }
+            bench_wall_clock = !strcmp(which, "wall");
+        }
         else if (argv[i][0] != '-' && !o.path) o.path = argv[i];
         else {
             fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--fns A,B,...] "
-                    "[--no-values]\n", argv[0]);
+                    "[--no-values] [--clock cpu|wall]\n", argv[0]);
             exit(2);
         }
     }

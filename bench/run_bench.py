@@ -452,6 +452,9 @@ def main(argv=None) -> int:
                     help="optimisation flags for BOTH the generated C and Pinocchio; repeat the "
                          f"option for several flag sets (default: {' and '.join(map(repr, FLAG_SETS))})")
     ap.add_argument("--cpu", default="auto", help="core to pin timing runs to ('auto', a number, or 'none')")
+    ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
+                    help="time by the timing thread's CPU time (default: what the scheduler gives other "
+                         "processes on a shared machine is not counted) or by the wall clock")
     ap.add_argument("--no-formulation", action="store_true",
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     args = ap.parse_args(argv)
@@ -555,7 +558,7 @@ def main(argv=None) -> int:
     ref_exes = {flags: {e: b.wait() for e, b in bs.items()} for flags, bs in refs.items()}
 
     # 3. timings: interleaved rounds, pinned
-    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us)]
+    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us), "--clock", args.clock]
     records = []
     t_timing = time.perf_counter()
     for rnd in range(args.rounds):
@@ -607,7 +610,7 @@ def main(argv=None) -> int:
         "cpu": cpu_model(), "pinned_cpu": cpu, "cc": tool_version(cc[:1]), "cxx": tool_version(cxx[:1]),
         "flag_sets": flag_sets, "python": platform.python_version(),
         "pinocchio": _version("pin"), "mujoco": _version("mujoco"), "eigen": str(eigen),
-        "rounds": args.rounds, "reps": args.reps, "target_us": args.target_us,
+        "rounds": args.rounds, "reps": args.reps, "target_us": args.target_us, "clock": args.clock,
         "loadavg_start": load_start, "loadavg_end": os.getloadavg(),
     }
     md.append("# Benchmark: generated C vs Pinocchio vs MuJoCo\n")
@@ -619,7 +622,10 @@ def main(argv=None) -> int:
         f"{os.cpu_count()} cores. {args.rounds} interleaved rounds (every flag set, robot and engine once "
         f"a round); in each, a function's time is the median over {args.reps} repetitions of "
         f"~{args.target_us:.0f} µs of back-to-back calls on 256 pre-generated random states (q in "
-        "[-π, π]), ns per call. Tables give the **median over the rounds ± half their range**. "
+        "[-π, π]), ns per call, "
+        + ("by the timing thread's CPU time (time the scheduler gives to other processes is not "
+           "counted)" if args.clock == "cpu" else "by the wall clock")
+        + ". Tables give the **median over the rounds ± half their range**. "
         "`pin` = Pinocchio compiled header-only in the benchmark with the same flags; `pin.so` = "
         "Pinocchio's precompiled instantiations in the wheel's libpinocchio_default.so (its own "
         "compile flags; no -m flags in its harness, to keep the wheel's Eigen ABI). **gen / worse** "
