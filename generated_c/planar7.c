@@ -17,7 +17,8 @@
  * 1.5 * 2^52, and the quadrant k mod 4 selects and signs the two polynomials by
  * multiplying with 0 and +-1 (exact), not by a switch that mispredicts on random angles.
  * (The rounding needs double expressions evaluated in double, FLT_EVAL_METHOD 0, as with
- * SSE2, VFP or NEON, or ISO excess precision, as gcc -std=c99 gives on x87.)
+ * SSE2, VFP or NEON, or ISO excess precision, as gcc -std=c99 gives on x87. Under -ffast-math,
+ * which would fold the rounding and the reduction away, the C library's sin/cos are called.)
  * planar7_sincos_n() takes a block of angles at once: one range check for all of them
  * (any one out of range sends the block to libm), then a loop that gcc vectorises (-O3, and
  * -O2 from gcc 12 on, which is why its trip count is even). Always inlined (where the
@@ -57,6 +58,9 @@ PLANAR7_ALWAYS_INLINE void planar7_sincos_reduced(planar7_real x, planar7_real *
 PLANAR7_ALWAYS_INLINE void planar7_sincos_n(const planar7_real *x, int m, planar7_real *s, planar7_real *c)
 {
     int i, in_range = 1;
+#if defined(__FAST_MATH__)
+    in_range = 0;
+#endif
     for (i = 0; i < m; ++i) {
         in_range &= fabs(x[i]) < 1e5;   /* false for NaN too */
     }

@@ -19,7 +19,8 @@ from generator.render import generate
 
 DRIVER = Path(__file__).parent / "c" / "sincos_driver.c"
 # (optimisation, block): the scalar kernel, and blocks of 7 = 6 vectorised + 1 as in G, tau, qdd
-BUILDS = [("-O2", None), ("-O2", 7), ("-O3 -march=native", 7), ("-O3 -march=native", 6)]
+BUILDS = [("-O2", None), ("-O2", 7), ("-O3 -march=native", 7), ("-O3 -march=native", 6),
+          ("-O2 -ffast-math", 7)]      # fast-math would fold the reduction away: the C library's
 
 
 def sincos(tmp_path, precision, xs, optimise="-O2", block=None):
