@@ -32,9 +32,9 @@
 #endif
 PLANAR7_ALWAYS_INLINE void planar7_sincos_reduced(planar7_real x, planar7_real *s, planar7_real *c)
 {
-    const double round = 6755399441055744.0;      /* 1.5 * 2^52 */
-    const double k = (double)(x * 0.63661977236758134308 + round) - round;
-    const double j = k - 4.0 * ((double)(k * 0.25 - 0.375 + round) - round);   /* k mod 4 */
+    const double shift = 6755399441055744.0;      /* 1.5 * 2^52: y + shift - shift rounds y */
+    const double k = (double)(x * 0.63661977236758134308 + shift) - shift;
+    const double j = k - 4.0 * ((double)(k * 0.25 - 0.375 + shift) - shift);   /* k mod 4 */
     /* pi/2 in two parts: k times the first (33 bits) is exact, and the second (pi/2 - the
      * first, rounded) errs by 3.5e-27, so by at most 2.3e-22 in r for |k| < 63662 */
     const double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
