@@ -10,57 +10,86 @@
 #include <math.h>
 #include <stddef.h>
 
-/* sin and cos: Cody-Waite reduction modulo pi/2 with pi/2 in three parts (each product
- * k * part exact), then minimax polynomials on [-pi/4, pi/4] (Cephes). Within about 1 ulp
- * of libm for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
- * One call gives both, so each joint angle costs one reduction; it is always inlined
- * (where the compiler allows), so it adds no call and no stack frame even at -Os. */
+/* sin and cos: Cody-Waite reduction modulo pi/2 (pi/2 in two parts),
+ * then minimax polynomials on [-pi/4, pi/4] (Cephes) by Estrin's scheme. Within 2 ulp of
+ * the exact values for |x| < 1e5 rad; libm beyond that and for NaN or infinities.
+ * No branches on the angle: k = nearest integer to x 2/pi by adding and subtracting
+ * 1.5 * 2^52, and the quadrant k mod 4 selects and signs the two polynomials by
+ * multiplying with 0 and +-1 (exact), not by a switch that mispredicts on random angles.
+ * (The rounding needs double expressions evaluated in double, FLT_EVAL_METHOD 0, as with
+ * SSE2, VFP or NEON, or ISO excess precision, as gcc -std=c99 gives on x87. Under -ffast-math,
+ * which would fold the rounding and the reduction away, the C library's sin/cos are called.)
+ * planar7_sincos_n() takes a block of angles at once: one range check for all of them
+ * (any one out of range sends the block to libm), then a loop that gcc vectorises (-O3, and
+ * -O2 from gcc 12 on, which is why its trip count is even). Always inlined (where the
+ * compiler allows), so it adds no call and no stack frame even at -Os. */
 #if defined(__GNUC__)
 #define PLANAR7_ALWAYS_INLINE static inline __attribute__((always_inline))
+#define PLANAR7_LIKELY(c) __builtin_expect(!!(c), 1)
 #else
 #define PLANAR7_ALWAYS_INLINE static inline
+#define PLANAR7_LIKELY(c) (c)
 #endif
-PLANAR7_ALWAYS_INLINE void planar7_sincos(planar7_real x, planar7_real *s, planar7_real *c)
+PLANAR7_ALWAYS_INLINE void planar7_sincos_reduced(planar7_real x, planar7_real *s, planar7_real *c)
 {
-    if (fabs(x) < 1e5) {
-        const long k = (long)(x * 0.63661977236758134308 + copysign(0.5, x));
-        const double kf = (double)k;
-        const double r = ((x - kf * 1.57079632673412561417e+00) - kf * 6.07710050630396597660e-11)
-                         - kf * 2.02226624871116645580e-21;
-        const double z = r * r;
-        const double sr = r + r * z * (-1.66666666666666307295e-1 + z * (8.33333333332211858878e-3
-                          + z * (-1.98412698295895385996e-4 + z * (2.75573136213857245213e-6
-                          + z * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10)))));
-        const double cr = 1.0 - 0.5 * z + z * z * (4.16666666666665929218e-2
-                          + z * (-1.38888888888730564116e-3 + z * (2.48015872888517045348e-5
-                          + z * (-2.75573141792967388112e-7 + z * (2.08757008419747316778e-9
-                          + z * -1.13585365213876817300e-11)))));
-        switch ((int)(k & 3)) {          /* x = k pi/2 + r */
-        case 0: *s = sr; *c = cr; break;
-        case 1: *s = cr; *c = -sr; break;
-        case 2: *s = -sr; *c = -cr; break;
-        default: *s = -cr; *c = sr; break;
+    const double shift = 6755399441055744.0;      /* 1.5 * 2^52: y + shift - shift rounds y */
+    const double k = (double)(x * 0.63661977236758134308 + shift) - shift;
+    const double j = k - 4.0 * ((double)(k * 0.25 - 0.375 + shift) - shift);   /* k mod 4 */
+    /* pi/2 in two parts: k times the first (33 bits) is exact, and the second (pi/2 - the
+     * first, rounded) errs by 3.5e-27, so by at most 2.3e-22 in r for |k| < 63662 */
+    const double r = (x - k * 1.57079632673412561417e+00) - k * 6.07710050650619224932e-11;
+    /* the polynomials in z = r^2 by Estrin's scheme: half the dependent steps of Horner's */
+    const double z = r * r, z2 = z * z, z4 = z2 * z2;
+    const double sr = r + r * z * (((-1.66666666666666307295e-1 + z * 8.33333333332211858878e-3)
+                      + z2 * (-1.98412698295895385996e-4 + z * 2.75573136213857245213e-6))
+                      + z4 * (-2.50507477628578072866e-8 + z * 1.58962301576546568060e-10));
+    const double cr = (1.0 - 0.5 * z) + z2 * (((4.16666666666665929218e-2 + z * -1.38888888888730564116e-3)
+                      + z2 * (2.48015872888517045348e-5 + z * -2.75573141792967388112e-7))
+                      + z4 * (2.08757008419747316778e-9 + z * -1.13585365213876817300e-11));
+    /* x = k pi/2 + r, so sin x = cos(j pi/2) sr + sin(j pi/2) cr and cos x = cos(j pi/2) cr
+     * - sin(j pi/2) sr, with cos(j pi/2) = |j - 2| - 1 and sin(j pi/2) = 1 - |j - 1| for
+     * j = 0, 1, 2, 3: exact 0 or +-1 */
+    const planar7_real even_part = fabs(j - 2.0) - 1.0, odd_part = 1.0 - fabs(j - 1.0);
+    *s = even_part * sr + odd_part * cr;
+    *c = even_part * cr - odd_part * sr;
+}
+
+/* s[i], c[i] = sin(x[i]), cos(x[i]) for i < m */
+PLANAR7_ALWAYS_INLINE void planar7_sincos_n(const planar7_real *x, int m, planar7_real *s, planar7_real *c)
+{
+    int i, in_range = 1;
+#if defined(__FAST_MATH__)
+    in_range = 0;
+#endif
+    for (i = 0; i < m; ++i) {
+        in_range &= fabs(x[i]) < 1e5;   /* false for NaN too */
+    }
+    if (PLANAR7_LIKELY(in_range)) {
+        const int even = m - m % 2;   /* a trip count gcc -O2 vectorises (two lanes) */
+        for (i = 0; i < even; ++i) {
+            planar7_sincos_reduced(x[i], &s[i], &c[i]);
+        }
+        if (m % 2 != 0) {
+            planar7_sincos_reduced(x[even], &s[even], &c[even]);
         }
     } else {
-        *s = sin(x);
-        *c = cos(x);
+        for (i = 0; i < m; ++i) {
+            s[i] = sin(x[i]);
+            c[i] = cos(x[i]);
+        }
     }
 }
 
 void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -174,18 +203,14 @@ void planar7_mass_matrix(const planar7_real q[7], planar7_real H[49])
 
 void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], planar7_real C[49])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t26 = t2*t6 - t3*t7;
     const planar7_real t27 = t2*t7 + t3*t6;
     const planar7_real t28 = t10*t26 - t11*t27;
@@ -332,18 +357,14 @@ void planar7_coriolis_matrix(const planar7_real q[7], const planar7_real qd[7], 
 
 void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7_real c[7])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;
@@ -406,30 +427,25 @@ void planar7_coriolis(const planar7_real q[7], const planar7_real qd[7], planar7
 
 void planar7_gravity(const planar7_real q[7], planar7_real G[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t360 = 13*t0;
     const planar7_real t362 = 11*t4;
@@ -473,20 +489,15 @@ void planar7_friction(const planar7_real qd[7], planar7_real F[7])
 
 void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real tau[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;
@@ -570,18 +581,14 @@ void planar7_inverse_dynamics(const planar7_real q[7], const planar7_real qd[7],
 
 planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real qd[7])
 {
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[6], cos_q[6];
+    planar7_sincos_n(q + 1, 6, sin_q, cos_q);
+    const planar7_real t3 = sin_q[0], t2 = cos_q[0];
+    const planar7_real t7 = sin_q[1], t6 = cos_q[1];
+    const planar7_real t11 = sin_q[2], t10 = cos_q[2];
+    const planar7_real t15 = sin_q[3], t14 = cos_q[3];
+    const planar7_real t19 = sin_q[4], t18 = cos_q[4];
+    const planar7_real t23 = sin_q[5], t22 = cos_q[5];
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;
@@ -617,30 +624,25 @@ planar7_real planar7_kinetic_energy(const planar7_real q[7], const planar7_real 
 
 planar7_real planar7_potential_energy(const planar7_real q[7])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t361 = 13*t1;
     const planar7_real t363 = 11*t5;
@@ -660,30 +662,25 @@ planar7_real planar7_potential_energy(const planar7_real q[7])
 
 void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14], planar7_real tip_pose[3])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t36 = t0 + t4;
@@ -720,30 +717,25 @@ void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14]
 
 void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21])
 {
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
     const planar7_real t4 = t0*t2 - t1*t3;
     const planar7_real t5 = t0*t3 + t1*t2;
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
     const planar7_real t8 = t4*t6 - t5*t7;
     const planar7_real t9 = t4*t7 + t5*t6;
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
     const planar7_real t12 = t10*t8 - t11*t9;
     const planar7_real t13 = t10*t9 + t11*t8;
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
     const planar7_real t16 = t12*t14 - t13*t15;
     const planar7_real t17 = t12*t15 + t13*t14;
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
     const planar7_real t20 = t16*t18 - t17*t19;
     const planar7_real t21 = t16*t19 + t17*t18;
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
     const planar7_real t24 = t20*t22 - t21*t23;
     const planar7_real t25 = t20*t23 + t21*t22;
     const planar7_real t48 = t20 + t24;
@@ -789,280 +781,450 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
             return PLANAR7_ERR_NOT_FINITE;
         }
     }
-    planar7_real t1, t0;
-    planar7_sincos(q[0], &t1, &t0);
-    planar7_real t3, t2;
-    planar7_sincos(q[1], &t3, &t2);
-    planar7_real t7, t6;
-    planar7_sincos(q[2], &t7, &t6);
-    planar7_real t11, t10;
-    planar7_sincos(q[3], &t11, &t10);
-    planar7_real t15, t14;
-    planar7_sincos(q[4], &t15, &t14);
-    planar7_real t19, t18;
-    planar7_sincos(q[5], &t19, &t18);
-    planar7_real t23, t22;
-    planar7_sincos(q[6], &t23, &t22);
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
+    const planar7_real t26 = t2*t6 - t3*t7;
+    const planar7_real t27 = t2*t7 + t3*t6;
+    const planar7_real t28 = t10*t26 - t11*t27;
+    const planar7_real t29 = t10*t27 + t11*t26;
+    const planar7_real t30 = t14*t28 - t15*t29;
+    const planar7_real t31 = t14*t29 + t15*t28;
+    const planar7_real t32 = t18*t30 - t19*t31;
+    const planar7_real t33 = t18*t31 + t19*t30;
+    const planar7_real t34 = t22*t32 - t23*t33;
+    const planar7_real t35 = t22*t33 + t23*t32;
     const planar7_real t60 = qd[0] + qd[1];
     const planar7_real t61 = qd[2] + t60;
     const planar7_real t62 = qd[3] + t61;
     const planar7_real t63 = qd[4] + t62;
     const planar7_real t64 = qd[5] + t63;
     const planar7_real t65 = qd[6] + t64;
-    const planar7_real t391 = 9.81*t1;
-    const planar7_real t392 = 9.81*t0;
-    const planar7_real t521 = qd[0]*t3;
-    const planar7_real t522 = qd[0]*t2;
-    const planar7_real t523 = t522 + t60;
-    const planar7_real t524 = t521*t6 + t523*t7;
-    const planar7_real t525 = t523*t6 - t521*t7;
-    const planar7_real t526 = t525 + t61;
-    const planar7_real t527 = t10*t524 + t11*t526;
-    const planar7_real t528 = t10*t526 - t11*t524;
-    const planar7_real t529 = t528 + t62;
-    const planar7_real t530 = t14*t527 + t15*t529;
-    const planar7_real t531 = t14*t529 - t15*t527;
-    const planar7_real t532 = t531 + t63;
-    const planar7_real t533 = t18*t530 + t19*t532;
-    const planar7_real t534 = t18*t532 - t19*t530;
-    const planar7_real t535 = t534 + t64;
-    const planar7_real t536 = t22*t533 + t23*t535;
-    const planar7_real t537 = t22*t535 - t23*t533;
-    const planar7_real t662 = qd[1]*t522;
-    const planar7_real t663 = -qd[1]*t521;
-    const planar7_real t664 = t521*t60;
-    const planar7_real t665 = -t60*(t60 + 2*t522);
-    const planar7_real t666 = 2*t521*t60;
-    const planar7_real t667 = qd[2]*t525;
-    const planar7_real t668 = -qd[2]*t524;
-    const planar7_real t669 = t524*t61;
-    const planar7_real t670 = -t61*(t61 + 2*t525);
-    const planar7_real t671 = 2*t524*t61;
-    const planar7_real t672 = qd[3]*t528;
-    const planar7_real t673 = -qd[3]*t527;
-    const planar7_real t674 = t527*t62;
-    const planar7_real t675 = -t62*(t62 + 2*t528);
-    const planar7_real t676 = 2*t527*t62;
-    const planar7_real t677 = qd[4]*t531;
-    const planar7_real t678 = -qd[4]*t530;
-    const planar7_real t679 = t530*t63;
-    const planar7_real t680 = -t63*(t63 + 2*t531);
-    const planar7_real t681 = 2*t530*t63;
-    const planar7_real t682 = qd[5]*t534;
-    const planar7_real t683 = -qd[5]*t533;
-    const planar7_real t684 = t533*t64;
-    const planar7_real t685 = -t64*(t64 + 2*t534);
-    const planar7_real t686 = 2*t533*t64;
-    const planar7_real t687 = qd[6]*t537;
-    const planar7_real t688 = -qd[6]*t536;
-    const planar7_real t689 = t536*t65;
-    const planar7_real t690 = -t65*(t65 + 2*t537);
-    const planar7_real t691 = 2*t536*t65;
-    const planar7_real t692 = tau[6] - t689;
-    const planar7_real t693 = 1.5*t692;
-    const planar7_real t694 = t690 + 2*t687;
-    const planar7_real t695 = t691 + t693 + 0.5*t688;
-    const planar7_real t696 = t22*t22 - t23*t23;
-    const planar7_real t697 = 2*t22*t23;
-    const planar7_real t698 = 0.75*t696;
-    const planar7_real t699 = 1.25 + t698;
-    const planar7_real t700 = 0.75*t697;
-    const planar7_real t701 = 1.25 - t698;
-    const planar7_real t702 = 0.6666666666666666 + t701;
-    if (!(t702 > 4.850638409455617e-12)) {
+    const planar7_real t66 = -9.81*t1;
+    const planar7_real t67 = -9.81*t0;
+    const planar7_real t68 = qd[0]*qd[0];
+    const planar7_real t73 = -t66 - t68;
+    const planar7_real t76 = t60*t60;
+    const planar7_real t79 = 0.5*t76;
+    const planar7_real t85 = t61*t61;
+    const planar7_real t88 = 0.5*t85;
+    const planar7_real t94 = t62*t62;
+    const planar7_real t97 = 0.5*t94;
+    const planar7_real t103 = t63*t63;
+    const planar7_real t106 = 0.5*t103;
+    const planar7_real t112 = t64*t64;
+    const planar7_real t115 = 0.5*t112;
+    const planar7_real t121 = t65*t65;
+    const planar7_real t124 = 0.5*t121;
+    const planar7_real t150 = 11*t2;
+    const planar7_real t152 = 9*t26;
+    const planar7_real t153 = 9*t27;
+    const planar7_real t154 = 7*t28;
+    const planar7_real t155 = 7*t29;
+    const planar7_real t156 = 5*t30;
+    const planar7_real t157 = 5*t31;
+    const planar7_real t158 = 3*t32;
+    const planar7_real t159 = 3*t33;
+    const planar7_real t160 = t158 + t34;
+    const planar7_real t161 = t159 + t35;
+    const planar7_real t162 = t156 + t160;
+    const planar7_real t163 = t157 + t161;
+    const planar7_real t164 = t154 + t162;
+    const planar7_real t165 = t155 + t163;
+    const planar7_real t166 = t152 + t164;
+    const planar7_real t167 = t153 + t165;
+    const planar7_real t168 = t150 + t166;
+    const planar7_real t171 = t32*t34 + t33*t35;
+    const planar7_real t172 = 3.3333333333333335 + 2*t171;
+    const planar7_real t173 = t160*t30 + t161*t31;
+    const planar7_real t174 = 4.666666666666667 + t172 + 2*t173;
+    const planar7_real t175 = t162*t28 + t163*t29;
+    const planar7_real t176 = 6.666666666666667 + t174 + 2*t175;
+    const planar7_real t177 = t164*t26 + t165*t27;
+    const planar7_real t178 = 8.666666666666666 + t176 + 2*t177;
+    const planar7_real t179 = t166*t2 + t167*t3;
+    const planar7_real t180 = 10.666666666666666 + t178 + 2*t179;
+    const planar7_real t181 = 12.666666666666666 + t180 + 2*t168;
+    if (!(t181 > 2.0797112180540958e-10)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t703 = 1 + t701;
-    const planar7_real t704 = 2 + t699;
-    const planar7_real t705 = 2 + t701;
-    const planar7_real t706 = t22*t694 - t23*t695;
-    const planar7_real t707 = t22*t695 + t23*t694;
-    const planar7_real t708 = t684 + t707 + tau[6];
-    const planar7_real t709 = t685 + t706;
-    const planar7_real t710 = t686 + t707;
-    const planar7_real t711 = 1.0/t702;
-    const planar7_real t712 = tau[5] - t708;
-    const planar7_real t713 = t700*t711;
-    const planar7_real t714 = t703*t711;
-    const planar7_real t715 = t704 - t700*t713;
-    const planar7_real t716 = t700 - t700*t714;
-    const planar7_real t717 = t705 - t703*t714;
-    const planar7_real t718 = t711*t712;
-    const planar7_real t719 = t709 + t682*t715 + t683*t716 + t700*t718;
-    const planar7_real t720 = t710 + t682*t716 + t683*t717 + t703*t718;
-    const planar7_real t721 = t18*t18 - t19*t19;
-    const planar7_real t722 = 2*t18*t19;
-    const planar7_real t723 = 0.5*t715 + 0.5*t717;
-    const planar7_real t724 = 0.5*t715 - 0.5*t717;
-    const planar7_real t725 = t721*t724 - t716*t722;
-    const planar7_real t726 = t723 + t725;
-    const planar7_real t727 = t716*t721 + t722*t724;
-    const planar7_real t728 = t723 - t725;
-    const planar7_real t729 = 0.6666666666666666 + t728;
-    if (!(t729 > 1.6370904631912708e-11)) {
+    const planar7_real t182 = t168 + t180;
+    const planar7_real t183 = t178 + t179;
+    const planar7_real t184 = t166 + t183;
+    const planar7_real t185 = t176 + t177;
+    const planar7_real t186 = t185 + t164*t2 + t165*t3;
+    const planar7_real t187 = t164 + t186;
+    const planar7_real t188 = t174 + t175;
+    const planar7_real t189 = t188 + t162*t26 + t163*t27;
+    const planar7_real t190 = t189 + t162*t2 + t163*t3;
+    const planar7_real t191 = t162 + t190;
+    const planar7_real t192 = t172 + t173;
+    const planar7_real t193 = t192 + t160*t28 + t161*t29;
+    const planar7_real t194 = t193 + t160*t26 + t161*t27;
+    const planar7_real t195 = t194 + t160*t2 + t161*t3;
+    const planar7_real t196 = t160 + t195;
+    const planar7_real t197 = 0.6666666666666666 + t171;
+    const planar7_real t198 = t197 + t30*t34 + t31*t35;
+    const planar7_real t199 = t198 + t28*t34 + t29*t35;
+    const planar7_real t200 = t199 + t26*t34 + t27*t35;
+    const planar7_real t201 = t200 + t2*t34 + t3*t35;
+    const planar7_real t202 = t201 + t34;
+    const planar7_real t548 = -t2*t67 - t3*t73;
+    const planar7_real t550 = -t67 - t3*t79;
+    const planar7_real t551 = t73 - t2*t76;
+    const planar7_real t552 = -t67 - t3*t76;
+    const planar7_real t553 = t26*t552 - t27*t551;
+    const planar7_real t554 = t551 - t26*t88;
+    const planar7_real t555 = t552 - t27*t88;
+    const planar7_real t556 = t551 - t26*t85;
+    const planar7_real t557 = t552 - t27*t85;
+    const planar7_real t558 = t28*t557 - t29*t556;
+    const planar7_real t559 = t556 - t28*t97;
+    const planar7_real t560 = t557 - t29*t97;
+    const planar7_real t561 = t556 - t28*t94;
+    const planar7_real t562 = t557 - t29*t94;
+    const planar7_real t563 = t30*t562 - t31*t561;
+    const planar7_real t564 = t561 - t106*t30;
+    const planar7_real t565 = t562 - t106*t31;
+    const planar7_real t566 = t561 - t103*t30;
+    const planar7_real t567 = t562 - t103*t31;
+    const planar7_real t568 = t32*t567 - t33*t566;
+    const planar7_real t569 = t566 - t115*t32;
+    const planar7_real t570 = t567 - t115*t33;
+    const planar7_real t571 = t566 - t112*t32;
+    const planar7_real t572 = t567 - t112*t33;
+    const planar7_real t573 = t34*t572 - t35*t571;
+    const planar7_real t574 = t571 - t124*t34;
+    const planar7_real t575 = t572 - t124*t35;
+    const planar7_real t578 = 2*t574;
+    const planar7_real t579 = 2*t575;
+    const planar7_real t580 = t568 + t573 + t32*t579 - t33*t578;
+    const planar7_real t581 = t578 + 2*t569;
+    const planar7_real t582 = t579 + 2*t570;
+    const planar7_real t583 = t563 + t580 + t30*t582 - t31*t581;
+    const planar7_real t584 = t581 + 2*t564;
+    const planar7_real t585 = t582 + 2*t565;
+    const planar7_real t586 = t558 + t583 + t28*t585 - t29*t584;
+    const planar7_real t587 = t584 + 2*t559;
+    const planar7_real t588 = t585 + 2*t560;
+    const planar7_real t589 = t553 + t586 + t26*t588 - t27*t587;
+    const planar7_real t590 = t587 + 2*t554;
+    const planar7_real t591 = t588 + 2*t555;
+    const planar7_real t592 = t548 + t589 + t2*t591 - t3*t590;
+    const planar7_real t594 = t591 + 2*t550;
+    const planar7_real t595 = t592 + t594 - t67;
+    const planar7_real t598 = 1.0/t181;
+    const planar7_real t599 = t182*t598;
+    const planar7_real t600 = t184*t598;
+    const planar7_real t601 = t187*t598;
+    const planar7_real t602 = t191*t598;
+    const planar7_real t603 = t196*t598;
+    const planar7_real t604 = t202*t598;
+    const planar7_real t605 = t180 - t182*t599;
+    if (!(t605 > 1.3096723705530167e-10)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t730 = 1 + t728;
-    const planar7_real t731 = 2 + t726;
-    const planar7_real t732 = 2 + t728;
-    const planar7_real t733 = t18*t719 - t19*t720;
-    const planar7_real t734 = t18*t720 + t19*t719;
-    const planar7_real t735 = t679 + t734 + tau[5];
-    const planar7_real t736 = t680 + t733;
-    const planar7_real t737 = t681 + t734;
-    const planar7_real t738 = 1.0/t729;
-    const planar7_real t739 = tau[4] - t735;
-    const planar7_real t740 = t727*t738;
-    const planar7_real t741 = t730*t738;
-    const planar7_real t742 = t731 - t727*t740;
-    const planar7_real t743 = t727 - t727*t741;
-    const planar7_real t744 = t732 - t730*t741;
-    const planar7_real t745 = t738*t739;
-    const planar7_real t746 = t736 + t677*t742 + t678*t743 + t727*t745;
-    const planar7_real t747 = t737 + t677*t743 + t678*t744 + t730*t745;
-    const planar7_real t748 = t14*t14 - t15*t15;
-    const planar7_real t749 = 2*t14*t15;
-    const planar7_real t750 = 0.5*t742 + 0.5*t744;
-    const planar7_real t751 = 0.5*t742 - 0.5*t744;
-    const planar7_real t752 = t748*t751 - t743*t749;
-    const planar7_real t753 = t750 + t752;
-    const planar7_real t754 = t743*t748 + t749*t751;
-    const planar7_real t755 = t750 - t752;
-    const planar7_real t756 = 0.6666666666666666 + t755;
-    if (!(t756 > 3.8805107275644936e-11)) {
+    const planar7_real t606 = 1.0/t605;
+    const planar7_real t607 = t183 - t184*t599;
+    const planar7_real t608 = t606*t607;
+    const planar7_real t609 = t186 - t187*t599;
+    const planar7_real t610 = t606*t609;
+    const planar7_real t611 = t190 - t191*t599;
+    const planar7_real t612 = t606*t611;
+    const planar7_real t613 = t195 - t196*t599;
+    const planar7_real t614 = t606*t613;
+    const planar7_real t615 = t201 - t202*t599;
+    const planar7_real t616 = t606*t615;
+    const planar7_real t617 = t178 - t184*t600 - t607*t608;
+    if (!(t617 > 7.579122514774402e-11)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t757 = 1 + t755;
-    const planar7_real t758 = 2 + t753;
-    const planar7_real t759 = 2 + t755;
-    const planar7_real t760 = t14*t746 - t15*t747;
-    const planar7_real t761 = t14*t747 + t15*t746;
-    const planar7_real t762 = t674 + t761 + tau[4];
-    const planar7_real t763 = t675 + t760;
-    const planar7_real t764 = t676 + t761;
-    const planar7_real t765 = 1.0/t756;
-    const planar7_real t766 = tau[3] - t762;
-    const planar7_real t767 = t754*t765;
-    const planar7_real t768 = t757*t765;
-    const planar7_real t769 = t758 - t754*t767;
-    const planar7_real t770 = t754 - t754*t768;
-    const planar7_real t771 = t759 - t757*t768;
-    const planar7_real t772 = t765*t766;
-    const planar7_real t773 = t763 + t672*t769 + t673*t770 + t754*t772;
-    const planar7_real t774 = t764 + t672*t770 + t673*t771 + t757*t772;
-    const planar7_real t775 = t10*t10 - t11*t11;
-    const planar7_real t776 = 2*t10*t11;
-    const planar7_real t777 = 0.5*t769 + 0.5*t771;
-    const planar7_real t778 = 0.5*t769 - 0.5*t771;
-    const planar7_real t779 = t775*t778 - t770*t776;
-    const planar7_real t780 = t777 + t779;
-    const planar7_real t781 = t770*t775 + t776*t778;
-    const planar7_real t782 = t777 - t779;
-    const planar7_real t783 = 0.6666666666666666 + t782;
-    if (!(t783 > 7.579122514774402e-11)) {
+    const planar7_real t618 = 1.0/t617;
+    const planar7_real t619 = t185 - t187*t600 - t608*t609;
+    const planar7_real t620 = t618*t619;
+    const planar7_real t621 = t189 - t191*t600 - t608*t611;
+    const planar7_real t622 = t618*t621;
+    const planar7_real t623 = t194 - t196*t600 - t608*t613;
+    const planar7_real t624 = t618*t623;
+    const planar7_real t625 = t200 - t202*t600 - t608*t615;
+    const planar7_real t626 = t618*t625;
+    const planar7_real t627 = t176 - t187*t601 - t609*t610 - t619*t620;
+    if (!(t627 > 3.8805107275644936e-11)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t784 = 1 + t782;
-    const planar7_real t785 = 2 + t780;
-    const planar7_real t786 = 2 + t782;
-    const planar7_real t787 = t10*t773 - t11*t774;
-    const planar7_real t788 = t10*t774 + t11*t773;
-    const planar7_real t789 = t669 + t788 + tau[3];
-    const planar7_real t790 = t670 + t787;
-    const planar7_real t791 = t671 + t788;
-    const planar7_real t792 = 1.0/t783;
-    const planar7_real t793 = tau[2] - t789;
-    const planar7_real t794 = t781*t792;
-    const planar7_real t795 = t784*t792;
-    const planar7_real t796 = t785 - t781*t794;
-    const planar7_real t797 = t781 - t781*t795;
-    const planar7_real t798 = t786 - t784*t795;
-    const planar7_real t799 = t792*t793;
-    const planar7_real t800 = t790 + t667*t796 + t668*t797 + t781*t799;
-    const planar7_real t801 = t791 + t667*t797 + t668*t798 + t784*t799;
-    const planar7_real t802 = t6*t6 - t7*t7;
-    const planar7_real t803 = 2*t6*t7;
-    const planar7_real t804 = 0.5*t796 + 0.5*t798;
-    const planar7_real t805 = 0.5*t796 - 0.5*t798;
-    const planar7_real t806 = t802*t805 - t797*t803;
-    const planar7_real t807 = t804 + t806;
-    const planar7_real t808 = t797*t802 + t803*t805;
-    const planar7_real t809 = t804 - t806;
-    const planar7_real t810 = 0.6666666666666666 + t809;
-    if (!(t810 > 1.3096723705530167e-10)) {
+    const planar7_real t628 = 1.0/t627;
+    const planar7_real t629 = t188 - t191*t601 - t610*t611 - t620*t621;
+    const planar7_real t630 = t628*t629;
+    const planar7_real t631 = t193 - t196*t601 - t610*t613 - t620*t623;
+    const planar7_real t632 = t628*t631;
+    const planar7_real t633 = t199 - t202*t601 - t610*t615 - t620*t625;
+    const planar7_real t634 = t628*t633;
+    const planar7_real t635 = t174 - t191*t602 - t611*t612 - t621*t622 - t629*t630;
+    if (!(t635 > 1.6370904631912708e-11)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t811 = 1 + t809;
-    const planar7_real t812 = 2 + t807;
-    const planar7_real t813 = 2 + t809;
-    const planar7_real t814 = t6*t800 - t7*t801;
-    const planar7_real t815 = t6*t801 + t7*t800;
-    const planar7_real t816 = t664 + t815 + tau[2];
-    const planar7_real t817 = t665 + t814;
-    const planar7_real t818 = t666 + t815;
-    const planar7_real t819 = 1.0/t810;
-    const planar7_real t820 = tau[1] - t816;
-    const planar7_real t821 = t808*t819;
-    const planar7_real t822 = t811*t819;
-    const planar7_real t823 = t812 - t808*t821;
-    const planar7_real t824 = t808 - t808*t822;
-    const planar7_real t825 = t813 - t811*t822;
-    const planar7_real t826 = t819*t820;
-    const planar7_real t827 = t817 + t662*t823 + t663*t824 + t808*t826;
-    const planar7_real t828 = t818 + t662*t824 + t663*t825 + t811*t826;
-    const planar7_real t829 = t2*t2 - t3*t3;
-    const planar7_real t830 = 2*t2*t3;
-    const planar7_real t831 = 0.5*t823 + 0.5*t825;
-    const planar7_real t832 = 0.5*t823 - 0.5*t825;
-    const planar7_real t833 = t829*t832 - t824*t830;
-    const planar7_real t835 = t824*t829 + t830*t832;
-    const planar7_real t836 = t831 - t833;
-    const planar7_real t837 = 0.6666666666666666 + t836;
-    if (!(t837 > 2.0797112180540958e-10)) {
+    const planar7_real t636 = 1.0/t635;
+    const planar7_real t637 = t192 - t196*t602 - t612*t613 - t622*t623 - t630*t631;
+    const planar7_real t638 = t636*t637;
+    const planar7_real t639 = t198 - t202*t602 - t612*t615 - t622*t625 - t630*t633;
+    const planar7_real t640 = t636*t639;
+    const planar7_real t641 = t172 - t196*t603 - t613*t614 - t623*t624 - t631*t632 - t637*t638;
+    if (!(t641 > 4.850638409455617e-12)) {
         return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
     }
-    const planar7_real t838 = 1 + t836;
-    const planar7_real t842 = t2*t828 + t3*t827;
-    const planar7_real t843 = t842 + tau[1];
-    const planar7_real t845 = 1.0/t837;
-    const planar7_real t846 = tau[0] - t843;
-    const planar7_real t847 = t845*(t846 - t391*t835 - t392*t838);
-    const planar7_real t848 = t392 + t847;
-    const planar7_real t849 = t662 + t2*t391 + t3*t848;
-    const planar7_real t850 = t663 + t2*t848 - t3*t391;
-    const planar7_real t851 = t819*(t820 - t808*t849 - t810*t847 - t811*t850);
-    const planar7_real t852 = t847 + t851;
-    const planar7_real t853 = t850 + t852;
-    const planar7_real t854 = t667 + t6*t849 + t7*t853;
-    const planar7_real t855 = t668 + t6*t853 - t7*t849;
-    const planar7_real t856 = t792*(t793 - t781*t854 - t783*t852 - t784*t855);
-    const planar7_real t857 = t852 + t856;
-    const planar7_real t858 = t855 + t857;
-    const planar7_real t859 = t672 + t10*t854 + t11*t858;
-    const planar7_real t860 = t673 + t10*t858 - t11*t854;
-    const planar7_real t861 = t765*(t766 - t754*t859 - t756*t857 - t757*t860);
-    const planar7_real t862 = t857 + t861;
-    const planar7_real t863 = t860 + t862;
-    const planar7_real t864 = t677 + t14*t859 + t15*t863;
-    const planar7_real t865 = t678 + t14*t863 - t15*t859;
-    const planar7_real t866 = t738*(t739 - t727*t864 - t729*t862 - t730*t865);
-    const planar7_real t867 = t862 + t866;
-    const planar7_real t868 = t865 + t867;
-    const planar7_real t869 = t682 + t18*t864 + t19*t868;
-    const planar7_real t870 = t683 + t18*t868 - t19*t864;
-    const planar7_real t871 = t711*(t712 - t700*t869 - t702*t867 - t703*t870);
-    const planar7_real t872 = t867 + t871;
-    const planar7_real t873 = t870 + t872;
-    const planar7_real t875 = t688 + t22*t873 - t23*t869;
-    const planar7_real t876 = -t872 - 1.5*t875 + 1.5*t692;
-    qdd[0] = t847;
-    qdd[1] = t851;
-    qdd[2] = t856;
-    qdd[3] = t861;
-    qdd[4] = t866;
-    qdd[5] = t871;
-    qdd[6] = t876;
+    const planar7_real t642 = 1.0/t641;
+    const planar7_real t643 = t197 - t202*t603 - t614*t615 - t624*t625 - t632*t633 - t638*t639;
+    const planar7_real t644 = t642*t643;
+    const planar7_real t645 = 0.6666666666666666 - t202*t604 - t615*t616 - t625*t626 - t633*t634 - t639*t640 - t643*t644;
+    if (!(t645 > 6.063298011819521e-13)) {
+        return PLANAR7_ERR_NOT_POSITIVE_DEFINITE;
+    }
+    const planar7_real t646 = 1.0/t645;
+    const planar7_real t647 = tau[0] - t595;
+    const planar7_real t648 = tau[1] - t592 - t599*t647;
+    const planar7_real t649 = tau[2] - t589 - t600*t647 - t608*t648;
+    const planar7_real t650 = tau[3] - t586 - t601*t647 - t610*t648 - t620*t649;
+    const planar7_real t651 = tau[4] - t583 - t602*t647 - t612*t648 - t622*t649 - t630*t650;
+    const planar7_real t652 = tau[5] - t580 - t603*t647 - t614*t648 - t624*t649 - t632*t650 - t638*t651;
+    const planar7_real t653 = tau[6] - t573 - t604*t647 - t616*t648 - t626*t649 - t634*t650 - t640*t651 - t644*t652;
+    const planar7_real t654 = t646*t653;
+    const planar7_real t655 = t642*t652 - t644*t654;
+    const planar7_real t656 = t636*t651 - t638*t655 - t640*t654;
+    const planar7_real t657 = t628*t650 - t630*t656 - t632*t655 - t634*t654;
+    const planar7_real t658 = t618*t649 - t620*t657 - t622*t656 - t624*t655 - t626*t654;
+    const planar7_real t659 = t606*t648 - t608*t658 - t610*t657 - t612*t656 - t614*t655 - t616*t654;
+    const planar7_real t660 = t598*t647 - t599*t659 - t600*t658 - t601*t657 - t602*t656 - t603*t655 - t604*t654;
+    qdd[0] = t660;
+    qdd[1] = t659;
+    qdd[2] = t658;
+    qdd[3] = t657;
+    qdd[4] = t656;
+    qdd[5] = t655;
+    qdd[6] = t654;
     return PLANAR7_OK;
+}
+
+void planar7_dynamics(const planar7_real q[7], const planar7_real qd[7], planar7_real H[49], planar7_real c[7], planar7_real G[7])
+{
+    planar7_real sin_q[7], cos_q[7];
+    planar7_sincos_n(q, 7, sin_q, cos_q);
+    const planar7_real t1 = sin_q[0], t0 = cos_q[0];
+    const planar7_real t3 = sin_q[1], t2 = cos_q[1];
+    const planar7_real t7 = sin_q[2], t6 = cos_q[2];
+    const planar7_real t11 = sin_q[3], t10 = cos_q[3];
+    const planar7_real t15 = sin_q[4], t14 = cos_q[4];
+    const planar7_real t19 = sin_q[5], t18 = cos_q[5];
+    const planar7_real t23 = sin_q[6], t22 = cos_q[6];
+    const planar7_real t4 = t0*t2 - t1*t3;
+    const planar7_real t5 = t0*t3 + t1*t2;
+    const planar7_real t8 = t4*t6 - t5*t7;
+    const planar7_real t9 = t4*t7 + t5*t6;
+    const planar7_real t12 = t10*t8 - t11*t9;
+    const planar7_real t13 = t10*t9 + t11*t8;
+    const planar7_real t16 = t12*t14 - t13*t15;
+    const planar7_real t17 = t12*t15 + t13*t14;
+    const planar7_real t20 = t16*t18 - t17*t19;
+    const planar7_real t21 = t16*t19 + t17*t18;
+    const planar7_real t24 = t20*t22 - t21*t23;
+    const planar7_real t26 = t2*t6 - t3*t7;
+    const planar7_real t27 = t2*t7 + t3*t6;
+    const planar7_real t28 = t10*t26 - t11*t27;
+    const planar7_real t29 = t10*t27 + t11*t26;
+    const planar7_real t30 = t14*t28 - t15*t29;
+    const planar7_real t31 = t14*t29 + t15*t28;
+    const planar7_real t32 = t18*t30 - t19*t31;
+    const planar7_real t33 = t18*t31 + t19*t30;
+    const planar7_real t34 = t22*t32 - t23*t33;
+    const planar7_real t35 = t22*t33 + t23*t32;
+    const planar7_real t60 = qd[0] + qd[1];
+    const planar7_real t61 = qd[2] + t60;
+    const planar7_real t62 = qd[3] + t61;
+    const planar7_real t63 = qd[4] + t62;
+    const planar7_real t64 = qd[5] + t63;
+    const planar7_real t65 = qd[6] + t64;
+    const planar7_real t68 = qd[0]*qd[0];
+    const planar7_real t76 = t60*t60;
+    const planar7_real t85 = t61*t61;
+    const planar7_real t94 = t62*t62;
+    const planar7_real t103 = t63*t63;
+    const planar7_real t112 = t64*t64;
+    const planar7_real t121 = t65*t65;
+    const planar7_real t150 = 11*t2;
+    const planar7_real t152 = 9*t26;
+    const planar7_real t153 = 9*t27;
+    const planar7_real t154 = 7*t28;
+    const planar7_real t155 = 7*t29;
+    const planar7_real t156 = 5*t30;
+    const planar7_real t157 = 5*t31;
+    const planar7_real t158 = 3*t32;
+    const planar7_real t159 = 3*t33;
+    const planar7_real t160 = t158 + t34;
+    const planar7_real t161 = t159 + t35;
+    const planar7_real t162 = t156 + t160;
+    const planar7_real t163 = t157 + t161;
+    const planar7_real t164 = t154 + t162;
+    const planar7_real t165 = t155 + t163;
+    const planar7_real t166 = t152 + t164;
+    const planar7_real t167 = t153 + t165;
+    const planar7_real t168 = t150 + t166;
+    const planar7_real t171 = t32*t34 + t33*t35;
+    const planar7_real t172 = 3.3333333333333335 + 2*t171;
+    const planar7_real t173 = t160*t30 + t161*t31;
+    const planar7_real t174 = 4.666666666666667 + t172 + 2*t173;
+    const planar7_real t175 = t162*t28 + t163*t29;
+    const planar7_real t176 = 6.666666666666667 + t174 + 2*t175;
+    const planar7_real t177 = t164*t26 + t165*t27;
+    const planar7_real t178 = 8.666666666666666 + t176 + 2*t177;
+    const planar7_real t179 = t166*t2 + t167*t3;
+    const planar7_real t180 = 10.666666666666666 + t178 + 2*t179;
+    const planar7_real t181 = 12.666666666666666 + t180 + 2*t168;
+    const planar7_real t182 = t168 + t180;
+    const planar7_real t183 = t178 + t179;
+    const planar7_real t184 = t166 + t183;
+    const planar7_real t185 = t176 + t177;
+    const planar7_real t186 = t185 + t164*t2 + t165*t3;
+    const planar7_real t187 = t164 + t186;
+    const planar7_real t188 = t174 + t175;
+    const planar7_real t189 = t188 + t162*t26 + t163*t27;
+    const planar7_real t190 = t189 + t162*t2 + t163*t3;
+    const planar7_real t191 = t162 + t190;
+    const planar7_real t192 = t172 + t173;
+    const planar7_real t193 = t192 + t160*t28 + t161*t29;
+    const planar7_real t194 = t193 + t160*t26 + t161*t27;
+    const planar7_real t195 = t194 + t160*t2 + t161*t3;
+    const planar7_real t196 = t160 + t195;
+    const planar7_real t197 = 0.6666666666666666 + t171;
+    const planar7_real t198 = t197 + t30*t34 + t31*t35;
+    const planar7_real t199 = t198 + t28*t34 + t29*t35;
+    const planar7_real t200 = t199 + t26*t34 + t27*t35;
+    const planar7_real t201 = t200 + t2*t34 + t3*t35;
+    const planar7_real t202 = t201 + t34;
+    const planar7_real t264 = t3*t68;
+    const planar7_real t313 = -t2*t68;
+    const planar7_real t314 = t313 - t76;
+    const planar7_real t315 = t264*t7 + t314*t6;
+    const planar7_real t316 = t264*t6 - t314*t7;
+    const planar7_real t317 = t315 - t85;
+    const planar7_real t318 = t10*t317 + t11*t316;
+    const planar7_real t319 = t10*t316 - t11*t317;
+    const planar7_real t320 = t318 - t94;
+    const planar7_real t321 = t14*t320 + t15*t319;
+    const planar7_real t322 = t14*t319 - t15*t320;
+    const planar7_real t323 = t321 - t103;
+    const planar7_real t324 = t18*t323 + t19*t322;
+    const planar7_real t325 = t18*t322 - t19*t323;
+    const planar7_real t326 = t324 - t112;
+    const planar7_real t328 = t22*t325 - t23*t326;
+    const planar7_real t331 = -t121*t22;
+    const planar7_real t332 = -t121*t23;
+    const planar7_real t333 = t331 - 3*t112;
+    const planar7_real t334 = t328 + t332 + 3*t325;
+    const planar7_real t336 = t18*t333 - t19*t332;
+    const planar7_real t337 = t18*t332 + t19*t333;
+    const planar7_real t338 = t336 - 5*t103;
+    const planar7_real t339 = t334 + t337 + 5*t322;
+    const planar7_real t341 = t14*t338 - t15*t337;
+    const planar7_real t342 = t14*t337 + t15*t338;
+    const planar7_real t343 = t341 - 7*t94;
+    const planar7_real t344 = t339 + t342 + 7*t319;
+    const planar7_real t346 = t10*t343 - t11*t342;
+    const planar7_real t347 = t10*t342 + t11*t343;
+    const planar7_real t348 = t346 - 9*t85;
+    const planar7_real t349 = t344 + t347 + 9*t316;
+    const planar7_real t351 = t348*t6 - t347*t7;
+    const planar7_real t352 = t347*t6 + t348*t7;
+    const planar7_real t353 = t351 - 11*t76;
+    const planar7_real t354 = t349 + t352 + 11*t264;
+    const planar7_real t357 = t2*t352 + t3*t353;
+    const planar7_real t359 = t354 + t357;
+    const planar7_real t360 = 13*t0;
+    const planar7_real t362 = 11*t4;
+    const planar7_real t364 = 9*t8;
+    const planar7_real t366 = 7*t12;
+    const planar7_real t368 = 5*t16;
+    const planar7_real t370 = 3*t20;
+    const planar7_real t372 = t24 + t370;
+    const planar7_real t374 = t368 + t372;
+    const planar7_real t376 = t366 + t374;
+    const planar7_real t378 = t364 + t376;
+    const planar7_real t380 = t362 + t378;
+    const planar7_real t382 = t360 + t380;
+    const planar7_real t384 = 9.81*t382;
+    const planar7_real t385 = 9.81*t380;
+    const planar7_real t386 = 9.81*t378;
+    const planar7_real t387 = 9.81*t376;
+    const planar7_real t388 = 9.81*t374;
+    const planar7_real t389 = 9.81*t372;
+    const planar7_real t390 = 9.81*t24;
+    H[0] = t181;
+    H[1] = t182;
+    H[2] = t184;
+    H[3] = t187;
+    H[4] = t191;
+    H[5] = t196;
+    H[6] = t202;
+    H[7] = t182;
+    H[8] = t180;
+    H[9] = t183;
+    H[10] = t186;
+    H[11] = t190;
+    H[12] = t195;
+    H[13] = t201;
+    H[14] = t184;
+    H[15] = t183;
+    H[16] = t178;
+    H[17] = t185;
+    H[18] = t189;
+    H[19] = t194;
+    H[20] = t200;
+    H[21] = t187;
+    H[22] = t186;
+    H[23] = t185;
+    H[24] = t176;
+    H[25] = t188;
+    H[26] = t193;
+    H[27] = t199;
+    H[28] = t191;
+    H[29] = t190;
+    H[30] = t189;
+    H[31] = t188;
+    H[32] = t174;
+    H[33] = t192;
+    H[34] = t198;
+    H[35] = t196;
+    H[36] = t195;
+    H[37] = t194;
+    H[38] = t193;
+    H[39] = t192;
+    H[40] = t172;
+    H[41] = t197;
+    H[42] = t202;
+    H[43] = t201;
+    H[44] = t200;
+    H[45] = t199;
+    H[46] = t198;
+    H[47] = t197;
+    H[48] = 0.6666666666666666;
+    c[0] = t359;
+    c[1] = t354;
+    c[2] = t349;
+    c[3] = t344;
+    c[4] = t339;
+    c[5] = t334;
+    c[6] = t328;
+    G[0] = t384;
+    G[1] = t385;
+    G[2] = t386;
+    G[3] = t387;
+    G[4] = t388;
+    G[5] = t389;
+    G[6] = t390;
 }
 
 int planar7_rk4_step(planar7_real t, planar7_real h, planar7_real q[7], planar7_real qd[7],

@@ -28,9 +28,11 @@
  * Every external symbol starts with planar7_ (macros with PLANAR7_), so several models
  * link into one image. Arithmetic is double precision throughout, chosen at generation
  * time (planar-codegen generate --precision double|float).
- * sin and cos of the joint angles come from an inline kernel in planar7.c (one range
- * reduction per angle, within 2 ulp of the exact value; the C library's beyond
- * 1e5 rad). Generate with --trig libm to call the C library instead.
+ * sin and cos of the joint angles come from an inline kernel in planar7.c: one range
+ * reduction per angle giving both, no branch on the angle, within 2 ulp of the exact value;
+ * each function takes the angles it needs as one block (one range check, one loop that
+ * compilers vectorise), and the C library's sin/cos for the whole block if any |q_i| >= 1e5 rad.
+ * Generate with --trig libm to call the C library instead.
  * Firmware files: planar7.h, planar7.c; optional self-test planar7_selftest.h,
  * planar7_selftest.c (generator.selftest). Host-only: planar7_sim.c.
  *
@@ -45,7 +47,8 @@
  *   potential_energy       60 ops, 14 trig
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig
- *   forward_dynamics      509 ops, 14 trig
+ *   forward_dynamics      512 ops, 14 trig
+ *   dynamics              299 ops, 14 trig
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -94,8 +97,11 @@ void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14]
 /* Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd. */
 void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21]);
 
-/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by the unrolled articulated-body algorithm, O(n). */
+/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by an unrolled LDL^T solve of H. */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
+
+/* H(q), c = C(q, qd) qd and G(q) in one call, for a control step that needs all three: the arithmetic of mass_matrix, coriolis and gravity with one set of sin/cos and their shared intermediates computed once (the same results). */
+void planar7_dynamics(const planar7_real q[7], const planar7_real qd[7], planar7_real H[49], planar7_real c[7], planar7_real G[7]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */
 typedef void (*planar7_torque_fn)(planar7_real t, const planar7_real q[7],

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .api import STATE_INPUTS, Context, functions_for
+from .api import STATE_INPUTS, Context, Derived, functions_for
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
 from .derivation.parameters import numeric_parameters, runtime_parameters
 from .chain import ChainModel, chain_from_planar, planar_from_chain
@@ -43,6 +43,15 @@ class Statement:
                        # "loop": for target = 0 .. value-1 with u = e_target, until "end"
     target: str
     value: str
+    angle: tuple | None = None   # "sincos" of an input itself: (array, index), e.g. ("q", 3), so
+                                 # that the templates can take runs of them as one block
+
+
+def _input_element(expr):
+    """(array, index) when expr is the input symbol array[index], else None."""
+    name = getattr(expr, "name", "") if expr.is_Symbol else ""
+    array, _, rest = name.partition("[")
+    return (array, int(rest[:-1])) if rest.endswith("]") and rest[:-1].isdigit() else None
 
 
 @dataclass(frozen=True)
@@ -158,8 +167,9 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         if pair is None:
             statements.append(Statement("temp", a.target.name, text))
         elif pair[0] == k:      # the first of sin(x), cos(x): one <prefix>_sincos for both
-            statements.append(Statement("sincos", f"{pair[1]},{pair[2]}",
-                                        printed.doprint(a.value.args[0])))
+            angle = a.value.args[0]
+            statements.append(Statement("sincos", f"{pair[1]},{pair[2]}", printed.doprint(angle),
+                                        _input_element(angle)))
         ops += a_ops
         trig += a_trig
         used |= a_symbols
@@ -226,6 +236,16 @@ def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> 
     raise TypeError(f"no dynamics for {type(model).__name__}")
 
 
+def _merged(parts: list) -> Derived:
+    """One variant computing what each part's chosen variant computes (a kernel loop at most)."""
+    kernels = [d.kernel for d in parts if d.kernel]
+    if len(kernels) > 1 or any(d.columns or d.guards for d in parts):
+        raise ValueError("an entry point can merge at most one kernel loop and no column loop or guard")
+    values = {k: v for d in parts for k, v in d.values.items()}
+    return Derived(values, vectors=tuple(x for d in parts for x in d.vectors),
+                   kernel=kernels[0] if kernels else None)
+
+
 def build_functions(model, options: GenerationOptions = GenerationOptions(),
                     progress=None) -> list[CFunction]:
     """The API's functions (generator/api.py's registry) for `model`. With runtime parameters
@@ -238,7 +258,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
-    functions = []
+    functions, chosen = [], {}
     for api in functions_for(dynamics):
         outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
@@ -246,28 +266,29 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
                  for name, shape in outputs if name != "return"]
         if options.runtime_params:
             args.insert(0, PARAMS_ARGUMENT)
+        if api.parts:
+            variants = [_merged([chosen[part] for part in api.parts])]
+        else:
+            sources = [dynamics] + [alt for alt in alternatives if api.form_free and
+                                    (alt.offers is None or api.name in alt.offers)]
+            variants = [v for source in sources for v in api.derive(source, ctx)]
         candidates = []
-        sources = [dynamics] + [alt for alt in alternatives if api.form_free and
-                                (alt.offers is None or api.name in alt.offers)]
-        for derived in (variant for source in sources for variant in api.derive(source, ctx)):
+        for derived in variants:
             summary = api.summary(dynamics)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
-            if derived.kernel is not None:
-                stores = [(f"{array}[{i}]", v) for array, values in derived.vectors
-                          for i, v in enumerate(values)]
-                arrays = [(array, len(values)) for array, values in derived.vectors]
-            else:
-                stores = [(None if name == "return" else f"{name}[{i}]", v)
-                          for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))]
-                arrays = []
-            candidates.append(_function(printed, api.name, api.returns, args, summary, stores,
-                                        guards=derived.guards, local_arrays=arrays,
-                                        kernel=derived.kernel, columns=derived.columns))
+            stores = [(f"{array}[{i}]", v) for array, values in derived.vectors for i, v in enumerate(values)]
+            stores += [(None if name == "return" else f"{name}[{i}]", v)
+                       for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))]
+            arrays = [(array, len(values)) for array, values in derived.vectors]
+            candidates.append((derived, _function(printed, api.name, api.returns, args, summary, stores,
+                                                  guards=derived.guards, local_arrays=arrays,
+                                                  kernel=derived.kernel, columns=derived.columns)))
         if not candidates:
             raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
                              f"this model; use auto or ldlt")
-        function = min(candidates, key=lambda f: f.operations)
+        derived, function = min(candidates, key=lambda c: c[1].operations * c[0].speed)
+        chosen[api.name] = derived
         if progress is not None:
             progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")
         functions.append(function)

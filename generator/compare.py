@@ -378,10 +378,10 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     agree = {}
     max_cond = 0.0
 
-    def record(key, engine, got, want, scale, tol):
+    def record(key, engine, got, want, scale_of, tol):
         a, r = 0.0, 0.0
         for name in want:
-            ea, er = errors(got[name], want[name], scale)
+            ea, er = errors(got[name], want[name], scale_of(name))
             a, r = max(a, ea), max(r, er)
         slot = acc[(key, engine)]
         slot[0], slot[1], slot[2] = max(slot[0], a), max(slot[1], r), max(slot[2], r / tol)
@@ -405,8 +405,9 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
             max_cond = max(max_cond, cond)
             for f in COMPARED:
                 tol = fd_tolerance(rtol, cond, precision, fd_factor) if f.symbol == "FD" else rtol
-                record(f.symbol, name, ours[f.symbol], theirs[f.symbol], scales[f.scale], tol)
-            record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], scales["velocity"], rtol)
+                record(f.symbol, name, ours[f.symbol], theirs[f.symbol],
+                       lambda output, f=f: scales[f.scale_of(output)], tol)
+            record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], lambda output: scales["velocity"], rtol)
         names = list(theirs_all)
         for i in range(len(names)):
             for j in range(i + 1, len(names)):
@@ -415,7 +416,8 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                                         inputs["q"])
                 for f in COMPARED:
                     label = f"{f.symbol} {names[i]}-{names[j]}"
-                    worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale])[1] for k in A[f.symbol])
+                    worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale_of(k)])[1]
+                                for k in A[f.symbol])
                     agree[label] = max(agree.get(label, 0.0), worst)
     report.max_cond_H = max_cond
     for key, label in QUANTITIES:

@@ -12,7 +12,9 @@ PRECISIONS = ("double", "float")
 # "baked" folds the model's numbers into the code; "runtime" reads them from a
 # `const <prefix>_params *p` first argument.
 PARAMETER_MODES = ("baked", "runtime")
-# sin/cos of the joint angles: "inline" (templates/trig.j2, shared range reduction) or libm's.
+# sin/cos of the joint angles: "inline" (templates/trig.j2: one shared range reduction per
+# angle, no branch on the angle, and in double all of a function's angles as one vectorisable
+# block; bench/run_bench.py measures it) or the C library's.
 TRIG_MODES = ("inline", "libm")
 # How forward dynamics solves for qdd: "auto" emits whichever variant takes fewer operations.
 FORWARD_DYNAMICS_METHODS = ("auto", "ldlt", "aba")

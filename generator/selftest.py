@@ -122,8 +122,9 @@ class _Reference:
     def outputs(self, api, s: State) -> dict:
         """{output name: (values, scale)} for one registry function at state s."""
         values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs))
-        natural = self.scales(s)[api.scale]
-        return {name: (np.asarray(v, dtype=float), max(natural, float(np.max(np.abs(v))) if np.size(v) else 0.0))
+        natural = self.scales(s)
+        return {name: (np.asarray(v, dtype=float),
+                       max(natural[api.scale_of(name)], float(np.max(np.abs(v))) if np.size(v) else 0.0))
                 for name, v in values.items()}
 
     def rk4_step(self, s, h):

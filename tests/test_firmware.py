@@ -221,7 +221,8 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # every output is far inside its bound: the tolerance is not what makes it pass
         assert worst < 0.1, worst
         assert selftest.skipped == ()
-        assert selftest.checks_per_state == 12 and selftest.states == 4
+        # every registry function, then the RK4 step, at 4 states
+        assert selftest.checks_per_state == len(generate(model).functions) + 1 and selftest.states == 4
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
@@ -264,8 +265,9 @@ def test_two_models_in_one_image_pass_their_selftests_on_qemu_mps2_an386(tmp_pat
     run = fw.run_qemu(elf)
     assert run.passed, run.output
     assert set(run.results) == {"planar3", "planar7"}
+    checks = 4 * (len(generate(uniform_model(3)).functions) + 1)
     for p, r in run.results.items():
-        assert r["selftest"] == 0 and r["checks"] == 48
+        assert r["selftest"] == 0 and r["checks"] == checks
         assert r["worst_ppm"] < 100_000, (p, r)           # < 10 % of the bound
         assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, (p, r)
         assert r["stack_rk4_step"] <= r["stack_rk4_step_large_angles"]
@@ -324,6 +326,6 @@ def test_panda_selftest_passes_on_qemu_mps2_an386(tmp_path):
     run = fw.run_qemu(elf)
     assert run.passed, run.output
     r = run.results["panda"]
-    assert r["selftest"] == 0 and r["checks"] == 48
+    assert r["selftest"] == 0 and r["checks"] == 4 * (len(generate(_panda()).functions) + 1)
     assert r["worst_ppm"] < 100_000, r                       # < 10 % of the bound
     assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] <= 1024, r
