@@ -68,6 +68,7 @@ class Reference:
             "kinetic_energy": lambda: 0.5 * qd @ e.mass_matrix(q) @ qd,
             "potential_energy": lambda: ref.potential_energy(m, q),
             "forward_dynamics": lambda: e.forward_dynamics(q, qd, tau),
+            "dynamics": lambda: (e.mass_matrix(q), e.coriolis(q, qd), e.gravity(q)),
         }[name]()
 
 
@@ -91,7 +92,7 @@ def _check_against_reference(arm, model, seed, tol):
     reference, states = Reference(model), _states(model.n, K, seed)
     assert set(arm.functions) == {"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
                                   "inverse_dynamics", "kinetic_energy", "potential_energy",
-                                  "forward_kinematics", "tip_jacobian", "forward_dynamics"}
+                                  "forward_kinematics", "tip_jacobian", "forward_dynamics", "dynamics"}
     for name in arm.functions:
         method = getattr(arm, name)
         batch = _as_tuple(method(*_inputs(arm, name, states)))
