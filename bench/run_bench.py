@@ -125,6 +125,12 @@ class Case:
     floor_angles: int = 0                       # its sin/cos pairs
     ops: dict = field(default_factory=dict)     # variant -> {function: {"ops", "trig"}}
     fd_shape: str = ""
+    planar: bool = True                         # a row of the planar tables (keyed by n)
+
+    @property
+    def key(self):
+        """What its results are filed under: n for the planar arms, the name for other robots."""
+        return self.n if self.planar else self.name
 
 
 def write_pin_model(robot, path: Path) -> None:
@@ -154,6 +160,71 @@ def planar_case(n: int) -> Case:
 
     return Case(name, n, f"planar, n = {n}", gen, pin, mj, paper=n == PAPER_N,
                 fd_variants=("ldlt", "aba"), floor=n <= 20)
+
+
+def write_chain_model(chain, path: Path) -> None:
+    """pinocchio_bench's chain format (bench/pinocchio_bench.cpp read_chain)."""
+    lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "chain"]
+    for j in chain.joints:
+        numbers = [*j.axis, *j.origin.rotation, *j.origin.translation, j.body.mass, *j.body.com,
+                   *j.body.inertia, j.armature]
+        lines.append(("r " if j.type == "revolute" else "p ") + " ".join(repr(float(x)) for x in numbers))
+    path.write_text("\n".join(lines) + "\n")
+
+
+# Spatial robots (issue 9): example-robot-data's URDFs, the paper's arm written as URDF.
+SPATIAL = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
+           "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0")}
+
+
+def chain_case(name: str, chain, label: str) -> Case:
+    def gen(variant):
+        vname = name if variant == "auto" else f"{name}_{variant}"
+        return generate(replace(chain, name=vname), GenerationOptions(forward_dynamics=variant))
+
+    def pin(model_dir):
+        path = model_dir / f"{name}.txt"
+        write_chain_model(chain, path)
+        return [str(path)]
+
+    fd = () if name.startswith("planar_urdf") else ("ldlt", "aba")
+    return Case(name, chain.n, label, gen, pin, None,
+                functions=tuple(f for f in FUNCTIONS if f != "rk4_step"), fd_variants=fd, planar=False)
+
+
+def spatial_cases(names) -> list[Case]:
+    from generator.loaders import load_any_model
+    from generator.robots import erd_path
+    cases = []
+    for name in names:
+        if name in SPATIAL:
+            path, tip = SPATIAL[name]
+            cases.append(chain_case(name, load_any_model(erd_path(path), name=name, tip=tip),
+                                    f"{name} (example-robot-data URDF)"))
+        elif name.startswith("planar_urdf"):
+            n = int(name[len("planar_urdf"):])
+            cases.append(chain_case(name, planar_chain(n, name), f"the planar arm as URDF, n = {n}"))
+        else:
+            raise SystemExit(f"bench: unknown robot {name!r}; known: {', '.join(SPATIAL)}, planar_urdf<N>")
+    return cases
+
+
+def planar_chain(n: int, name: str):
+    """The paper's arm written as a URDF, parsed by the URDF loader."""
+    import tempfile
+    from generator.loaders import load_any_model
+    links, joints = ['<link name="base"/>'], []
+    for i in range(1, n + 1):
+        links.append(f'<link name="l{i}"><inertial><origin xyz="0.5 0 0"/><mass value="2"/>'
+                     f'<inertia ixx="{1 / 12!r}" ixy="0" ixz="0" iyy="{1 / 12!r}" iyz="0" izz="{1 / 6!r}"/>'
+                     '</inertial></link>')
+        joints.append(f'<joint name="j{i}" type="continuous"><parent link="{"base" if i == 1 else f"l{i - 1}"}"/>'
+                      f'<child link="l{i}"/><origin xyz="{0.0 if i == 1 else 1.0} 0 0"/><axis xyz="0 0 1"/></joint>')
+    text = f'<robot name="{name}">' + "".join(links + joints) + "</robot>"
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / f"{name}.urdf"
+        path.write_text(text)
+        return load_any_model(path, name=name, gravity=uniform_model(n).gravity)
 
 
 # -- toolchain and library discovery ----------------------------------------------------------
@@ -304,10 +375,11 @@ with open(sys.argv[1], "w") as f:
 """
 
 
-def time_generation(n: int, out_dir: Path, repeats: int) -> dict:
-    """`planar-codegen generate --links n` as a child process: wall time and its max RSS."""
+def time_generation(n, out_dir: Path, repeats: int, model_args=None, name=None) -> dict:
+    """`planar-codegen generate --links n` (or with `model_args`, e.g. a URDF and its tip) as a
+    child process: wall time and its max RSS."""
     exe = Path(sys.executable).with_name("planar-codegen")
-    cmd = [str(exe), "generate", "--links", str(n), "--out", str(out_dir)]
+    cmd = [str(exe), "generate", *(model_args or ["--links", str(n)]), "--out", str(out_dir)]
     walls, rss, reported = [], [], []
     for _ in range(repeats):
         with tempfile.NamedTemporaryFile("r", suffix=".json") as res:
@@ -320,7 +392,7 @@ def time_generation(n: int, out_dir: Path, repeats: int) -> dict:
         rss.append(info["maxrss_kib"] / 1024.0)          # KiB -> MiB on Linux
         m = re.search(r"([\d.]+) s\)\s*$", proc.stderr.strip())
         reported.append(float(m.group(1)) if m else float("nan"))
-    source = out_dir / f"planar{n}.c"
+    source = out_dir / f"{name or f'planar{n}'}.c"
     return {"n": n, "wall_s": statistics.median(walls), "wall_min_s": min(walls), "wall_all_s": walls,
             "max_rss_mib": max(rss), "cli_reported_s": statistics.median(reported),
             "c_bytes": source.stat().st_size, "repeats": repeats}
@@ -328,7 +400,8 @@ def time_generation(n: int, out_dir: Path, repeats: int) -> dict:
 
 def operation_counts(generated) -> dict:
     """{function: {"ops", "trig"}} from the generator's own CFunction records."""
-    return {f.name: {"ops": f.operations, "trig": f.trig_calls} for f in generated.functions}
+    return {f.name: {"ops": f.operations, "trig": f.trig_calls, "kinds": f.operation_kinds}
+            for f in generated.functions}
 
 
 def time_reference_formulation() -> list[dict]:
@@ -447,6 +520,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "build" / "bench"), help="output directory")
     ap.add_argument("--ns", default=",".join(map(str, BENCH_NS)), help="link counts to time")
+    ap.add_argument("--robots", default="panda,ur5,planar_urdf7",
+                    help="spatial robots to time: panda, ur5 (example-robot-data URDFs), planar_urdf<N> "
+                         "(the planar arm written as URDF); '' for none")
     ap.add_argument("--gen-ns", default=",".join(map(str, GEN_NS)),
                     help="link counts for generation time/memory ('' to skip)")
     ap.add_argument("--rounds", type=int, default=11,
@@ -468,7 +544,7 @@ def main(argv=None) -> int:
     ns = sorted({int(x) for x in args.ns.split(",") if x.strip()} | {PAPER_N})
     gen_ns = [int(x) for x in args.gen_ns.split(",") if x.strip()]
     flag_sets = [f.strip() for f in (args.cflags or FLAG_SETS) if f.strip()] or ["-O2"]
-    cases = [planar_case(n) for n in ns]
+    cases = [planar_case(n) for n in ns] + spatial_cases([r.strip() for r in args.robots.split(",") if r.strip()])
     gen_dir, model_dir = out / "gen", out / "models"
     for d in (gen_dir, model_dir):
         d.mkdir(parents=True, exist_ok=True)
@@ -595,7 +671,7 @@ def main(argv=None) -> int:
                 for engine, cmd in runs:
                     for r in run_json(cmd, cpu):
                         r.update(engine=engine if engine.startswith(("generated_", "floor")) else r["engine"],
-                                 flags=flags, round=rnd, case=case.name)
+                                 flags=flags, round=rnd, case=case.name, n=case.key)
                         records.append(r)
     bench_s = time.perf_counter() - t_timing
 
@@ -605,6 +681,22 @@ def main(argv=None) -> int:
         for n in gen_ns:
             log(f"timing planar-codegen generate --links {n}")
             generation.append(time_generation(n, Path(tmp) / f"n{n}", repeats=5 if n <= 30 else 1))
+        spatial_generation = []
+        if any(not c.planar for c in cases):
+            from generator.random_chain import random_chain
+            from generator.robots import erd_path
+            for name, (path, tip) in SPATIAL.items():
+                log(f"timing planar-codegen generate --model {name}'s URDF --tip {tip}")
+                spatial_generation.append(dict(time_generation(
+                    7, Path(tmp) / name, 5, ["--model", str(erd_path(path)), "--name", name, "--tip", tip],
+                    name), robot=f"{name} (URDF)"))
+            chain = random_chain(30, 5)
+            (Path(tmp) / "chain30.urdf").write_text(chain.urdf)
+            (Path(tmp) / "chain30.toml").write_text(chain.overlay_toml("chain30.urdf", name="chain30"))
+            log("timing planar-codegen generate --model a random 30-joint chain")
+            spatial_generation.append(dict(time_generation(
+                30, Path(tmp) / "chain30", 1, ["--model", str(Path(tmp) / "chain30.toml")], "chain30"),
+                robot="random 30-joint chain (URDF + overlay)"))
     extra_ops = {}
     for n in sorted(set(gen_ns) - set(ns)):
         log(f"operation counts for n = {n} (generate in process)")
@@ -612,6 +704,7 @@ def main(argv=None) -> int:
     formulation = [] if args.no_formulation else time_reference_formulation()
 
     # 5. report
+    planar_cases = [c for c in cases if c.planar]
     R = Results(records)
     md = []
     env = {
@@ -660,7 +753,7 @@ def main(argv=None) -> int:
 
     for fn in FUNCTIONS:
         rows = []
-        for case in cases:
+        for case in planar_cases:
             if fn not in case.functions:
                 continue
             for flags in flag_sets:
@@ -680,7 +773,7 @@ def main(argv=None) -> int:
 
     # forward-dynamics shapes
     rows = []
-    for case in cases:
+    for case in planar_cases:
         if not case.fd_variants:
             continue
         for flags in flag_sets:
@@ -698,7 +791,7 @@ def main(argv=None) -> int:
 
     # the shared entry point against the three calls it replaces
     rows = []
-    for case in cases:
+    for case in planar_cases:
         if "dynamics" not in case.functions:
             continue
         for flags in flag_sets:
@@ -736,7 +829,7 @@ def main(argv=None) -> int:
     # floor of the mass matrix
     rows = []
     floors = {}
-    for case in cases:
+    for case in planar_cases:
         if not case.floor:
             continue
         for flags in flag_sets:
@@ -765,7 +858,7 @@ def main(argv=None) -> int:
     # op counts
     cost_rows = []
     names = ("mass_matrix", "coriolis_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics")
-    by_n = {case.n: case for case in cases}
+    by_n = {case.n: case for case in planar_cases}
     for n in sorted(set(by_n) | set(extra_ops)):
         c = by_n[n].ops["auto"] if n in by_n else extra_ops[n]
         row = [n] + [f"{c[k]['ops']} / {c[k]['trig']}" if k in c else "–" for k in names]
@@ -803,6 +896,31 @@ def main(argv=None) -> int:
     md.append("## Agreement on a common random state (max over n and flag sets of max relative difference vs generated)\n")
     md.append(table(["engine", "quantity", "max rel diff", f"≤ {AGREE_TOL:g}"], rows) + "\n")
 
+    # spatial chains (issue 9)
+    spatial = [c for c in cases if not c.planar]
+    SPATIAL_TARGETS = {"mass_matrix": 0.2, "coriolis": 0.2, "gravity": 0.2, "inverse_dynamics": 0.15,
+                       "forward_dynamics": 0.12}
+    for case in spatial:
+        rows = []
+        for fn in case.functions:
+            kinds = case.ops["auto"][fn].get("kinds", {})
+            for flags in flag_sets:
+                ratio = R.ratio(flags, case.key, fn, PIN_ENGINES)
+                rows.append([fn, f"`{flags}`", fmt_spread(R.stat(flags, "generated", case.key, fn)),
+                             fmt_spread(R.stat(flags, "pinocchio", case.key, fn)),
+                             fmt_spread(R.stat(flags, "pinocchio_so", case.key, fn)), fmt_ratio_stat(ratio),
+                             f"≤ {SPATIAL_TARGETS[fn]:g}" if fn in SPATIAL_TARGETS else "",
+                             f"{kinds.get('mul', 0)} mul + {kinds.get('add', 0)} add" + (
+                                 f" + {kinds['div']} div" if kinds.get("div") else "")])
+        md.append(f"## {case.label}: {case.n} joints, ns per call\n")
+        md.append(table(["function", "flags", "generated", "pin", "pin.so", "gen / worse pin (worst round)",
+                         "target", "operations (+ sin/cos)"], rows) + "\n")
+    if spatial_generation:
+        rows = [[rec["robot"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['max_rss_mib']:.0f}",
+                 rec["repeats"]] for rec in spatial_generation]
+        md.append("## Generation from a URDF: `planar-codegen generate --model ...` as a subprocess, end to end\n")
+        md.append(table(["robot", "wall s (median)", "min", "max RSS MiB", "runs"], rows) + "\n")
+
     # targets
     tgt = []
 
@@ -827,7 +945,7 @@ def main(argv=None) -> int:
             R.ratio(flags, PAPER_N, "inverse_dynamics", PIN_ENGINES), 0.10)
         add("paper case / MuJoCo's RK4", flags, R.ratio(flags, PAPER_N, "paper_case", "mujoco"), 0.10)
         worst_ahead = None
-        for case in cases:
+        for case in planar_cases:
             if case.n > 30:
                 continue
             for fn in case.functions:
@@ -842,6 +960,14 @@ def main(argv=None) -> int:
             floor, rel = floors[(flags, PAPER_N)]
             add(f"mass matrix n={PAPER_N} within 2x of its floor ({fmt_ns(floor)} ns)", flags,
                 {"median": rel, "max": rel}, 2.0, f"{rel:.2f}")
+    for flags in flag_sets:
+        for case in spatial:
+            for fn, limit in SPATIAL_TARGETS.items():
+                add(f"{case.name} {fn} / Pinocchio (worse pin)", flags, R.ratio(flags, case.key, fn, PIN_ENGINES),
+                    limit)
+    for rec in spatial_generation:
+        add(f"generation from URDF, {rec['robot']}, wall s", "", {"median": rec["wall_s"], "max": rec["wall_s"]},
+            2.0 if rec["n"] <= 7 else 10.0, f"{rec['wall_s']:.2f}")
     gen_by_n = {rec["n"]: rec for rec in generation}
     for n, limit in ((7, 1.0), (30, 3.0), (100, 30.0)):
         rec = gen_by_n.get(n)
