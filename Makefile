@@ -8,17 +8,25 @@ FREQUENCY ?=
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)")
+# A URDF's chain and any model's gravity and C prefix: BASE=link TIP=link GRAVITY=gx,gy,gz NAME=prefix.
+BASE ?=
+TIP ?=
+GRAVITY ?=
+NAME ?=
+MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),--base "$(BASE)") \
+              $(if $(TIP),--tip "$(TIP)") $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
 # Per-file progress, the 25 slowest tests and the run's duration at the end.
 PYTEST_ARGS ?= --durations=25 -rfE
 
-.PHONY: all help run generate test check clean
+.PHONY: all help run generate test check clean robots
 
 all: run
 
 help:
-	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the paper's case"
+	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the default case"
+	@echo "                                  (MODEL: planar or DH TOML, URDF, URDF overlay; with BASE= TIP= GRAVITY= NAME=)"
+	@echo "make robots                      install example-robot-data (the Panda, UR5, Kinova URDFs of models/)"
 	@echo "make generate LINKS=N | MODEL=F  generate the C files only"
 	@echo "make check                       the everyday tests (a few minutes; no firmware, QEMU or wheel tests, no apt)"
 	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
@@ -39,6 +47,10 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/pip uninstall --quiet -y planar-dynamics-codegen 2>/dev/null || true
 	$(BIN)/pip install --quiet -e .
 	touch $@
+
+# example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
+robots: $(BIN)/.installed
+	$(BIN)/pip install --quiet -e ".[robots]"
 
 $(BIN)/.installed-test: $(BIN)/.installed
 	$(BIN)/pip install --quiet -e ".[test,plots]"

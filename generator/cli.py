@@ -383,7 +383,8 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
         raise UsageError(str(exc)) from None
     ops = sum(f.operations for f in generated.functions)
     print(f"generated {', '.join(str(p) for p in paths)} "
-          f"({model.n} links, {ops} ops in all, {time.perf_counter() - start:.2f} s)", file=sys.stderr)
+          f"({model.n} {'joints' if isinstance(model, ChainModel) else 'links'}, {ops} ops in all, "
+          f"{time.perf_counter() - start:.2f} s)", file=sys.stderr)
     return paths
 
 

@@ -286,7 +286,7 @@ def _select(tree: _Tree, base, tip, path) -> list:
         leaves = [name for name in [base, *(j.child for j in _subtree(tree, base))] if not tree.children[name]]
         if len(leaves) != 1:
             raise _fail(path, f"the tree below '{base}' has {len(leaves)} leaves ({', '.join(leaves)}); "
-                              "choose the tip link (tip=..., or tip = \"...\" in an overlay)")
+                              "choose the tip link (--tip, TIP= for make, or tip = \"...\" in an overlay)")
         tip = leaves[0]
     chain, link = [], tip
     while link != base:
