@@ -1,10 +1,10 @@
-"""Planar serial-robot dynamics: sympy derivation, embeddable C99 generation.
+"""Robot dynamics: sympy derivation, embeddable C99 generation.
 
 generator.compile(model) and generator.load(build_dir) are the Python API
 (generator/python_api.py); the command line is generator.cli.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 
 def __getattr__(name):

@@ -4,8 +4,7 @@ API (generator.python_api) evaluates a whole batch in one foreign call. It is co
 into the same shared library as <name>.c and is not part of the firmware set."""
 from __future__ import annotations
 
-from . import __version__
-from .render import GeneratedFiles, environment
+from .render import GeneratedFiles, environment, stamp_context
 
 
 def batch_file_name(prefix: str) -> str:
@@ -17,8 +16,8 @@ def render_batch(generated: GeneratedFiles) -> dict[str, str]:
     model, options = generated.model, generated.options
     prefix = model.name
     filename = batch_file_name(prefix)
-    text = environment(options.precision).get_template("batch.c.j2").render(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), version=__version__,
-        digest=model.digest(), functions=generated.functions, runtime_params=options.runtime_params,
+    text = environment(options).get_template("batch.c.j2").render(
+        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        functions=generated.functions, runtime_params=options.runtime_params,
         filename=filename, what="batch loops over the dynamics functions (host-only, Python API)")
     return {filename: text}

@@ -39,12 +39,11 @@ through L_i, and the tip transform is L_n followed by [tip].
 """
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
                     rotation_rpy, validate_chain)
-from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier, parse_toml
 from .source_file import read_text
 
 CONVENTIONS = ("dh", "modified_dh")
@@ -159,12 +158,7 @@ def chain_from_dh(data: dict, *, source: str = "", max_links: int = MAX_LINKS) -
 def load_dh(path, *, max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
     """Read a DH model file; every failure is a ModelError naming the file."""
     path = Path(path)
-    text = read_text(path, max_bytes=max_bytes)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
-    return dh_from_parsed(data, path, max_links=max_links)
+    return dh_from_parsed(parse_toml(read_text(path, max_bytes=max_bytes), path), path, max_links=max_links)
 
 
 def dh_from_parsed(data: dict, path, *, max_links: int = MAX_LINKS) -> ChainModel:

@@ -6,13 +6,21 @@ files carry (and that the header exports as <NAME>_GENERATION for the .c to chec
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from dataclasses import dataclass
+from pathlib import Path
+
+# The packaged templates: generator/templates is a link to the top-level templates/ in a
+# checkout and a copy in an installed wheel (pyproject.toml's package data).
+PACKAGED_TEMPLATES = Path(__file__).parent / "templates"
 
 PRECISIONS = ("double", "float")
 # "baked" folds the model's numbers into the code; "runtime" reads them from a
 # `const <prefix>_params *p` first argument.
 PARAMETER_MODES = ("baked", "runtime")
-# sin/cos of the joint angles: "inline" (templates/trig.j2, shared range reduction) or libm's.
+# sin/cos of the joint angles: "inline" (templates/trig.j2: one shared range reduction per
+# angle, no branch on the angle, and in double all of a function's angles as one vectorisable
+# block; bench/run_bench.py measures it) or the C library's.
 TRIG_MODES = ("inline", "libm")
 # How forward dynamics solves for qdd: "auto" emits whichever variant takes fewer operations.
 FORWARD_DYNAMICS_METHODS = ("auto", "ldlt", "aba")
@@ -31,6 +39,7 @@ class GenerationOptions:
     params: str = "baked"
     trig: str = "inline"
     forward_dynamics: str = "auto"
+    templates: str | None = None       # a directory of the user's own templates (--templates)
 
     def __post_init__(self):
         for name, choices in _CHOICES.items():
@@ -38,6 +47,14 @@ class GenerationOptions:
             if value not in choices:
                 option = "--" + name.replace("_", "-")
                 raise ValueError(f"{option} must be one of {', '.join(choices)}, got {value!r}")
+        if self.templates is not None and not (Path(self.templates) / "header.h.j2").is_file():
+            raise ValueError(f"--templates {self.templates!r} is not a directory of templates "
+                             "(no header.h.j2 in it): start from a copy of the packaged ones, "
+                             f"{PACKAGED_TEMPLATES.resolve()}")
+
+    @property
+    def template_dir(self) -> Path:
+        return PACKAGED_TEMPLATES if self.templates is None else Path(self.templates)
 
     @property
     def runtime_params(self) -> bool:
@@ -49,3 +66,11 @@ class GenerationOptions:
     def stamp(self) -> dict[str, str]:
         """Every option, for the generation stamp."""
         return dataclasses.asdict(self)
+
+    def code_stamp(self) -> dict[str, str]:
+        """What decides the code: every option, the templates by their content (the packaged
+        ones too: an edited template is another generation), not by where they are."""
+        digest = hashlib.sha256()
+        for path in sorted(self.template_dir.glob("*.j2")):
+            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        return dict(self.stamp(), templates=digest.hexdigest()[:8])

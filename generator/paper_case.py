@@ -82,4 +82,8 @@ def read_trajectory_csv(path, n: int | None = None):
         raise TrajectoryFileError(f"{path}: every row must be {len(expected)} numbers") from None
     if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
         raise TrajectoryFileError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    bad = np.flatnonzero(~np.isfinite(data).all(axis=1))
+    if bad.size:
+        raise TrajectoryFileError(f"{path}: row {bad[0] + 1} of {data.shape[0]} has a value that is not "
+                                  "finite (NaN or infinite): the simulation diverged")
     return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]

@@ -1,4 +1,4 @@
-"""The paper's Figures 2-4 as PNG files, drawn from the harness CSV (``planar-codegen plots``).
+"""The paper's Figures 2-4 as PNG files, drawn from the harness CSV (``robot-codegen plots``).
 
 * ``<name>_joint_angles.png``      joint angles q_i(t), rad       (paper Fig. 2)
 * ``<name>_joint_velocities.png``  joint velocities qd_i(t), rad/s (paper Fig. 3)
@@ -11,11 +11,13 @@ the Agg canvas, so no display and no global pyplot state are involved.
 """
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
 from .model import RobotModel
+from .output import write_files
 from .paper_case import TrajectoryFileError, read_trajectory_csv
 
 FIGURES = ("joint_angles", "joint_velocities", "poses")
@@ -106,8 +108,6 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) 
     """Draw the three figures from ``csv`` into ``out_dir``; returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     figures = {
         "joint_angles": _time_series(Figure, t, q, "joint angle (rad)",
                                      f"{model.name}: joint angles", "q"),
@@ -115,11 +115,12 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) 
                                          f"{model.name}: joint velocities", r"\dot q"),
         "poses": _poses(Figure, model, t, q),
     }
-    paths = []
+    pngs = {}
     for name in FIGURES:
         fig = figures[name]
         FigureCanvasAgg(fig)
-        path = out_dir / f"{model.name}_{name}.png"
-        fig.savefig(path, dpi=DPI, metadata={"Software": None})
-        paths.append(path)
-    return paths
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=DPI, metadata={"Software": None})
+        pngs[f"{model.name}_{name}.png"] = buffer.getvalue()
+    # all three or none: a full disk must not leave an empty or truncated PNG
+    return write_files(pngs, out_dir)

@@ -1,8 +1,11 @@
 """Cross-build the firmware set for Cortex-M4F and prove the embedded contract (the command line).
 
-    python -m generator.firmware build [--links N ... | --model F.toml ...] [--opt O2 Os]
-    python -m generator.firmware test  [--links N ... | --model F.toml ...] [--opt O2]
-    python -m generator.firmware check OBJECT.o ...
+    robot-codegen firmware build [--links N ... | --model F.toml ...] [--opt O2 Os]
+    robot-codegen firmware test  [--links N ... | --model F.toml ...] [--opt O2]
+    robot-codegen firmware check OBJECT.o ...
+
+(``python -m generator.firmware ...`` is the same command; the options are parsed by
+generator/cli.py, which shares the model and generation options with every subcommand.)
 
 ``build`` generates the firmware set (<prefix>.h, <prefix>.c) in single precision, compiles
 it with Debian's arm-none-eabi-gcc for a Cortex-M4F (-mcpu=cortex-m4 -mthumb
@@ -30,31 +33,18 @@ qemu-system-arm): ``make firmware-deps`` installs it.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
-from ..loaders import load_any_model
-from ..model import ModelError, parse_link_count, uniform_model
+from ..options import GenerationOptions
 from .contract import COMPILER_RUNTIME, TARGET_MAX_LINKS, analyse_object, build_model, format_table
-from .qemu import QEMU_MACHINE, QEMU_TIMEOUT, build_image, run_qemu
-from .toolchain import OPT_LEVELS, FirmwareError
+from .qemu import QEMU_MACHINE, build_image, run_qemu
 
 
-def _models(args) -> list:
-    try:
-        models = [load_any_model(p) for p in args.model or []]
-        models += [uniform_model(parse_link_count(n)) for n in args.links or []]
-    except ModelError as exc:
-        raise FirmwareError(str(exc)) from None
-    return models or [uniform_model(7)]
-
-
-def cmd_build(args) -> int:
-    out = Path(args.out)
+def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool, targets: bool) -> int:
     failures = []
-    for model in _models(args):
-        build = build_model(model, out, args.opt, args.params, args.strict)
+    for model in models:
+        build = build_model(model, out, opts, options, strict)
         print(format_table(build))
         print()
         for opt, report in build.reports.items():
@@ -62,10 +52,10 @@ def cmd_build(args) -> int:
             print(f"{model.name} -{opt}: undefined symbols: {', '.join(report.undefined) or 'none'}")
             for f in report.functions.values():
                 runtime = sorted(f.external & COMPILER_RUNTIME)
-                if runtime and not args.strict:
+                if runtime and not strict:
                     print(f"  note: {f.name} calls {', '.join(runtime)}: GCC turned a loop into "
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
-        if not args.no_targets:
+        if targets:
             failures += build.target_problems()
         if model.n <= TARGET_MAX_LINKS:
             print("\n".join(build.derivative_targets()))
@@ -75,17 +65,15 @@ def cmd_build(args) -> int:
             print(f"FAIL: {f}", file=sys.stderr)
         return 1
     print("firmware: every object passed the symbol, static-data and stack checks"
-          + ("" if args.no_targets else " and the size targets (n <= 7)"))
+          + (" and the size targets (n <= 7)" if targets else ""))
     return 0
 
 
-def cmd_test(args) -> int:
-    out = Path(args.out)
-    models = _models(args)
+def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float) -> int:
     status = 0
-    for opt in args.opt:
-        elf = build_image(models, out, opt, args.params)
-        run = run_qemu(elf, args.timeout)
+    for opt in opts:
+        elf = build_image(models, out, opt, options)
+        run = run_qemu(elf, timeout)
         print(run.output.rstrip())
         if not run.passed:
             print(f"FAIL: the self-test image {elf} failed on {QEMU_MACHINE} "
@@ -94,9 +82,9 @@ def cmd_test(args) -> int:
     return status
 
 
-def cmd_check(args) -> int:
+def cmd_check(objects) -> int:
     status = 0
-    for obj in args.objects:
+    for obj in objects:
         su = Path(obj).with_suffix(".su")
         report = analyse_object(obj, su if su.exists() else None)
         for p in report.problems:
@@ -105,39 +93,6 @@ def cmd_check(args) -> int:
     return status
 
 
-def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="python -m generator.firmware",
-                                  description=__doc__.splitlines()[0])
-    sub = top.add_subparsers(dest="command", required=True)
-
-    def common(p, opts):
-        p.add_argument("--links", nargs="+", action="extend", help="uniform arms of N links")
-        p.add_argument("--model", nargs="+", action="extend", help="TOML model files")
-        p.add_argument("--out", default="build/firmware", help="build directory")
-        p.add_argument("--opt", nargs="+", choices=("O0", "O1", "O2", "O3", "Os", "Oz"),
-                       default=list(opts), help=f"optimisation levels (default {' '.join(opts)})")
-        p.add_argument("--params", choices=("baked", "runtime"), default="baked")
-
-    b = sub.add_parser("build", help="cross-compile the float firmware set, report and check")
-    common(b, OPT_LEVELS)
-    b.add_argument("--no-targets", action="store_true", help="report the size targets only")
-    b.add_argument("--strict", action="store_true",
-                   help="refuse memset/memcpy/memmove/memcmp too (only libm's float functions)")
-    b.set_defaults(run=cmd_build)
-    t = sub.add_parser("test", help=f"run the self-test on qemu-system-arm -M {QEMU_MACHINE}")
-    common(t, ("O2",))
-    t.add_argument("--timeout", type=float, default=QEMU_TIMEOUT)
-    t.set_defaults(run=cmd_test)
-    c = sub.add_parser("check", help="symbol and static-data check of object files")
-    c.add_argument("objects", nargs="+")
-    c.set_defaults(run=cmd_check)
-    return top
-
-
 def main(argv=None) -> int:
-    args = parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except FirmwareError as exc:
-        print(f"firmware: error: {exc}", file=sys.stderr)
-        return 2
+    from ..cli import main as cli_main
+    return cli_main(["firmware", *(sys.argv[1:] if argv is None else argv)])

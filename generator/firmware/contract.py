@@ -206,14 +206,19 @@ class ModelBuild:
         return lines
 
 
-def build_model(model, out_dir: Path, opts=OPT_LEVELS, params: str = "baked",
+def firmware_options(options: GenerationOptions = GenerationOptions()) -> GenerationOptions:
+    """The firmware set is single precision; every other option is the caller's."""
+    return options.replace(precision="float")
+
+
+def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOptions = GenerationOptions(),
                 strict: bool = False) -> ModelBuild:
     """Generate the float firmware set of `model` and cross-compile it at each level.
     strict: refuse GCC's freestanding runtime (memset, ...) as well."""
     from ..render import generate
     prefix = model.name
     src = out_dir / prefix / "src"
-    generated = generate(model, GenerationOptions(precision="float", params=params))
+    generated = generate(model, firmware_options(options))
     generated.write(src)
     (src / f"{prefix}_sim.c").unlink(missing_ok=True)      # host-only, not built
     reports = {}

@@ -8,10 +8,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..options import GenerationOptions
-from .contract import analyse_object
+from .contract import analyse_object, firmware_options
 from .toolchain import CPU_FLAGS, FirmwareError, compile_object, cross, run, tool
 
-FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"   # startup, main, linker script
+# startup, main, linker script: firmware/, shipped as package data (generator/firmware_sources)
+FIRMWARE_DIR = Path(__file__).parent.parent / "firmware_sources"
 QEMU_MACHINE = "mps2-an386"
 QEMU_TIMEOUT = 120
 
@@ -42,7 +43,7 @@ def parse_qemu_output(text: str) -> dict[str, dict]:
     return results
 
 
-def build_image(models, out_dir: Path, opt: str = "O2", params: str = "baked",
+def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptions = GenerationOptions(),
                 selftests: dict | None = None) -> Path:
     """One ELF for mps2-an386 with every model's firmware set and self-test linked in.
     `selftests` may map a prefix to ready SelftestFiles (tests use it to plant a fault)."""
@@ -56,7 +57,7 @@ def build_image(models, out_dir: Path, opt: str = "O2", params: str = "baked",
     src.mkdir(parents=True, exist_ok=True)
     objects = []
     for model in models:
-        generated = generate(model, GenerationOptions(precision="float", params=params))
+        generated = generate(model, firmware_options(options))
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
         selftest = (selftests or {}).get(model.name) or generate_selftest(
