@@ -4,6 +4,7 @@ the inline sin/cos range; beyond it the shared block goes to libm as a whole, wi
 and declared in the header."""
 from __future__ import annotations
 
+import re
 import subprocess
 from pathlib import Path
 
@@ -50,7 +51,7 @@ def test_dynamics_is_declared_and_costed_in_the_header():
             "planar7_real H[49], planar7_real c[7], planar7_real G[7]);") in text
     ops = {f.name: f.operations for f in generated.functions}
     assert ops["dynamics"] < ops["mass_matrix"] + ops["coriolis"] + ops["gravity"]   # shared work once
-    assert f"dynamics           {ops['dynamics']:6d} ops, 14 trig" in text
+    assert re.search(rf"\* +dynamics +{ops['dynamics']} ops, 14 trig", text)
     source = generated.files["planar7.c"]
     body = source[source.index("void planar7_dynamics("):]
     body = body[:body.index("\n}\n")]
