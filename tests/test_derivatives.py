@@ -99,18 +99,22 @@ def assert_matches_pinocchio(arm, engine, label: str, seed: int = 0):
             assert err <= RTOL, f"{label} {name}: {err:.2e} at q={q!r}"
 
 
-@pytest.mark.parametrize("name", list(planar_models()))
+# the 15-link arm (its loops) is left to `make test`, with the spatial robots below
+@pytest.mark.parametrize("name", [pytest.param(name, marks=pytest.mark.slow) if name == "random15_smooth" else name
+                                  for name in planar_models()])
 def test_planar_against_pinocchio(compiled, name):
     model = planar_models()[name]
     assert_matches_pinocchio(compiled(model), PinocchioArm(model), name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(ROBOTS))
 def test_robots_against_pinocchio(compiled, name):
     model = robot(name)
     assert_matches_pinocchio(compiled(model), PinocchioArm.from_urdf(model.source, model), name)
 
 
+@pytest.mark.slow
 def test_random_chain_against_pinocchio(compiled, tmp_path):
     model = chain_model(tmp_path, 6, 0)      # r p r p p r, rotors, some smoothed friction
     assert any(j.type == "prismatic" for j in model.joints)
@@ -174,6 +178,7 @@ def test_rk4_linearisation_against_rk4_step(compiled, name):
             assert err <= FD_RTOL, f"{what}: {err:.2e}"
 
 
+@pytest.mark.slow
 def test_rk4_linearisation_of_a_chain(compiled):
     arm = compiled(robot("ur5"))
     n, h = arm.n, 0.005
