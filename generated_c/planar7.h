@@ -37,15 +37,15 @@
  * Cost per call (floating-point operations; sin and cos values of joint angles):
  *   mass_matrix           143 ops, 12 trig
  *   coriolis_matrix       284 ops, 12 trig
- *   coriolis              163 ops, 12 trig
+ *   coriolis              155 ops, 12 trig
  *   gravity                66 ops, 14 trig
  *   friction                0 ops, 0 trig
- *   inverse_dynamics      242 ops, 14 trig
- *   kinetic_energy        163 ops, 12 trig
+ *   inverse_dynamics      230 ops, 14 trig
+ *   kinetic_energy        161 ops, 12 trig
  *   potential_energy       60 ops, 14 trig
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig
- *   forward_dynamics      509 ops, 14 trig
+ *   forward_dynamics      506 ops, 14 trig
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -94,7 +94,7 @@ void planar7_forward_kinematics(const planar7_real q[7], planar7_real joints[14]
 /* Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd. */
 void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21]);
 
-/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by the unrolled articulated-body algorithm, O(n). */
+/* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by an unrolled LDL^T solve of H. */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */

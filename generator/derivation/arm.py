@@ -53,10 +53,10 @@ class PlanarArm:
         self.M = [0] * (n + 1)
         for i in reversed(range(n)):
             self.M[i] = d(p.mass[i] + self.M[i + 1])
-        self.K = [d(p.mass[i] * p.com[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
-        self.mc = [d(p.mass[i] * p.com[i]) for i in range(n)]
+        self.mc = [d(x) for x in p.moment]
+        self.K = [d(self.mc[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
         # inertia of link i alone about its joint, and with the links beyond as point mass
-        self.J = [d(p.inertia[i] + p.mass[i] * p.com[i] ** 2) for i in range(n)]
+        self.J = [d(x) for x in p.inertia_about_joint]
         self.Jc = [d(self.J[i] + self.M[i + 1] * p.length[i] ** 2) for i in range(n)]
         # Link directions by angle addition from the 2n single-angle trig calls.
         self.e = []

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .arm import PlanarArm, dot
+from .arm import PlanarArm, cross, dot
 
 
 def gravity(arm: PlanarArm):
@@ -14,16 +14,14 @@ def gravity(arm: PlanarArm):
 
 
 def kinetic_energy(arm: PlanarArm, qd):
-    """sum 1/2 m |v_com|^2 + 1/2 I w^2 + 1/2 N^2 I_m qd^2, by an O(n) velocity pass."""
+    """sum 1/2 (m |v_o|^2 + 2 m com w (e x v_o) + J w^2) + 1/2 N^2 I_m qd^2 (v_o the joint's
+    velocity, J the inertia about it: linear in the parameters), by an O(n) velocity pass."""
     d, p = arm.tape.define, arm.p
     w = arm.angular_velocities(qd)
     vo, terms = (0, 0), []
     for i in range(arm.n):
-        ex, ey = arm.e[i]
-        wc = d(w[i] * p.com[i])
-        vc = (d(vo[0] - wc * ey), d(vo[1] + wc * ex))
-        terms.append(p.mass[i] * dot(vc, vc) + p.inertia[i] * w[i] ** 2
-                     + p.armature[i] * qd[i] ** 2)
+        terms.append(p.mass[i] * dot(vo, vo) + 2 * arm.mc[i] * w[i] * cross(arm.e[i], vo)
+                     + arm.J[i] * w[i] ** 2 + p.armature[i] * qd[i] ** 2)
         vo = (d(vo[0] - w[i] * arm.r[i][1]), d(vo[1] + w[i] * arm.r[i][0]))
     return d(sp.Add(*[d(t) for t in terms]) / 2)
 

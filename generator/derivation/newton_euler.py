@@ -17,7 +17,8 @@ def newton_euler(arm: PlanarArm, qd, qdd, gravity=True):
     gx, gy = arm.g if gravity else (0, 0)
     ao = (-gx, -gy)
     alpha, alphas = 0, []
-    acc = []                      # CoM accelerations
+    aos = []                      # joint-origin accelerations
+    u = []                        # CoM acceleration relative to a_o, per unit com
     eao = []                      # e_i x a_o,i
     for i in range(n):
         ex, ey = arm.e[i]
@@ -25,16 +26,17 @@ def newton_euler(arm: PlanarArm, qd, qdd, gravity=True):
         alpha = d(alpha + qdd[i])
         alphas.append(alpha)
         w2 = d(w[i] * w[i])
+        aos.append(ao)
         eao.append(d(cross(arm.e[i], ao)))
-        # CoM: a_o + alpha com z x e - w^2 com e
-        ac, wc = d(alpha * p.com[i]), d(w2 * p.com[i])
-        acc.append((d(ao[0] - ac * ey - wc * ex), d(ao[1] + ac * ex - wc * ey)))
+        # CoM acceleration a_o + com (alpha z x e - w^2 e): linear in the first moment m com
+        u.append((d(-alpha * ey - w2 * ex), d(alpha * ex - w2 * ey)))
         ao = (d(ao[0] - alpha * ry - w2 * rx), d(ao[1] + alpha * rx - w2 * ry))
     tau = [None] * n
     F, P = (0, 0), 0
     for i in reversed(range(n)):
         # d_i x a_i = com_i (e_i x a_o,i) + alpha_i com_i^2, with the rotational inertia term
         P = d(P + cross(arm.r[i], F) + arm.J[i] * alphas[i] + arm.mc[i] * eao[i])
-        F = (d(F[0] + p.mass[i] * acc[i][0]), d(F[1] + p.mass[i] * acc[i][1]))
+        m, mc = p.mass[i], arm.mc[i]
+        F = (d(F[0] + m * aos[i][0] + mc * u[i][0]), d(F[1] + m * aos[i][1] + mc * u[i][1]))
         tau[i] = d(P + p.armature[i] * qdd[i])
     return tau

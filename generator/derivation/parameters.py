@@ -10,7 +10,13 @@ from ..model import RobotModel
 
 @dataclass(frozen=True)
 class Parameters:
-    """Per-link parameters as sympy values: exact numbers, or symbols for runtime use."""
+    """Per-link parameters as sympy values: exact numbers, or symbols for runtime use.
+
+    The derivation reads the inertial parameters only in the linear (first-moment) form:
+    mass, first_moment = m com and joint_inertia = inertia + m com^2 (about the joint), in
+    which every dynamics quantity is linear (the regressor's form). They default to those
+    products of com and inertia; a set given directly in linear form (the base parameters)
+    has no com or inertia at all."""
     length: tuple
     mass: tuple
     com: tuple
@@ -20,11 +26,23 @@ class Parameters:
     viscous: tuple = ()           # b per joint
     coulomb: tuple = ()           # fc per joint
     smoothing: tuple = ()         # eps per joint; 0 means the exact sign(qd)
+    first_moment: tuple = ()      # given directly: m com per link, along the link
+    joint_inertia: tuple = ()     # given directly: inertia about joint i, z axis
 
     def __post_init__(self):
         for name in ("armature", "viscous", "coulomb", "smoothing"):
             if not getattr(self, name):
                 object.__setattr__(self, name, (0,) * len(self.length))
+
+    @property
+    def moment(self) -> tuple:
+        """m com per link."""
+        return self.first_moment or tuple(m * c for m, c in zip(self.mass, self.com))
+
+    @property
+    def inertia_about_joint(self) -> tuple:
+        """inertia + m com^2 per link."""
+        return self.joint_inertia or tuple(i + m * c ** 2 for i, m, c in zip(self.inertia, self.mass, self.com))
 
     @property
     def n(self) -> int:
