@@ -46,6 +46,58 @@
  *   forward_kinematics     68 ops, 14 trig
  *   tip_jacobian           62 ops, 14 trig
  *   forward_dynamics      506 ops, 14 trig
+ *   regressor             291 ops, 14 trig
+ *   base_regressor        231 ops, 14 trig
+ *
+ * Parameters (for identification: planar-codegen excite and identify; the same tables are in
+ * planar7_parameters.md, planar7_parameters.csv and planar7_base_parameters.csv).
+ * tau is linear in the 42 standard parameters theta: tau = Y(q, qd, qdd) theta
+ * (planar7_regressor). theta[6 (i - 1) + k] is parameter k of link/joint i:
+ *   k = 0  M   mass, kg
+ *   k = 1  MX  first moment m c_x, kg m
+ *   k = 2  ZZ  inertia about the joint axis, kg m^2
+ *   k = 3  IA  armature (reflected rotor inertia), kg m^2
+ *   k = 4  FV  viscous friction, N m s/rad
+ *   k = 5  FC  Coulomb friction, N m
+ * The body frame of link i sits at joint i with x along the link (its CoM lies on x).
+ * FC multiplies sign(qd_i), or tanh(qd_i/eps_i) where the model smooths it (eps_i > 0).
+ * Only the 34 base parameters theta_b = K theta are identifiable: tau = Yb theta_b
+ * (planar7_base_regressor, the independent columns of Y, found at generation time by a
+ * Gram-Schmidt QR of Y stacked over 44 random states; generator/base_parameters.py):
+ *   theta_b[0] MXR1 = MX1 + M2 + M3 + M4 + M5 + M6 + M7
+ *   theta_b[1] ZZR1 = ZZ1 + IA1 + M2 + M3 + M4 + M5 + M6 + M7
+ *   theta_b[2] FV1 = FV1
+ *   theta_b[3] FC1 = FC1
+ *   theta_b[4] MXR2 = MX2 + M3 + M4 + M5 + M6 + M7
+ *   theta_b[5] ZZR2 = ZZ2 + M3 + M4 + M5 + M6 + M7
+ *   theta_b[6] IA2 = IA2
+ *   theta_b[7] FV2 = FV2
+ *   theta_b[8] FC2 = FC2
+ *   theta_b[9] MXR3 = MX3 + M4 + M5 + M6 + M7
+ *   theta_b[10] ZZR3 = ZZ3 + M4 + M5 + M6 + M7
+ *   theta_b[11] IA3 = IA3
+ *   theta_b[12] FV3 = FV3
+ *   theta_b[13] FC3 = FC3
+ *   theta_b[14] MXR4 = MX4 + M5 + M6 + M7
+ *   theta_b[15] ZZR4 = ZZ4 + M5 + M6 + M7
+ *   theta_b[16] IA4 = IA4
+ *   theta_b[17] FV4 = FV4
+ *   theta_b[18] FC4 = FC4
+ *   theta_b[19] MXR5 = MX5 + M6 + M7
+ *   theta_b[20] ZZR5 = ZZ5 + M6 + M7
+ *   theta_b[21] IA5 = IA5
+ *   theta_b[22] FV5 = FV5
+ *   theta_b[23] FC5 = FC5
+ *   theta_b[24] MXR6 = MX6 + M7
+ *   theta_b[25] ZZR6 = ZZ6 + M7
+ *   theta_b[26] IA6 = IA6
+ *   theta_b[27] FV6 = FV6
+ *   theta_b[28] FC6 = FC6
+ *   theta_b[29] MX7 = MX7
+ *   theta_b[30] ZZ7 = ZZ7
+ *   theta_b[31] IA7 = IA7
+ *   theta_b[32] FV7 = FV7
+ *   theta_b[33] FC7 = FC7
  */
 #ifndef PLANAR7_H
 #define PLANAR7_H
@@ -55,6 +107,8 @@ extern "C" {
 #endif
 
 #define PLANAR7_NDOF 7
+#define PLANAR7_NPARAMS 42   /* standard parameters theta: columns of planar7_regressor */
+#define PLANAR7_NBASE 34     /* base parameters theta_b: columns of planar7_base_regressor */
 
 /* Return codes of planar7_forward_dynamics and planar7_rk4_step. */
 #define PLANAR7_OK 0
@@ -96,6 +150,12 @@ void planar7_tip_jacobian(const planar7_real q[7], planar7_real J[21]);
 
 /* Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2, by an unrolled LDL^T solve of H. */
 int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], const planar7_real tau[7], planar7_real qdd[7]);
+
+/* Regressor Y(q, qd, qdd), n x 42 row-major: tau = Y theta for the standard parameters theta, per link M, MX, ZZ, IA, FV, FC (table above); the model's geometry, gravity and Coulomb smoothing are part of the code. */
+void planar7_regressor(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real Y[294]);
+
+/* Base regressor Yb(q, qd, qdd), n x 34 row-major: tau = Yb theta_b for the base parameters theta_b = K theta (table above): the columns of Y that are independent. */
+void planar7_base_regressor(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real Yb[238]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */
 typedef void (*planar7_torque_fn)(planar7_real t, const planar7_real q[7],

@@ -15,6 +15,9 @@ from typing import Callable
 
 import sympy as sp
 
+from .base_parameters import base_parameters
+from .derivation.regressor import standard_parameters
+
 # Return codes of the status-returning functions; part of the C API.
 STATUS_OK = 0
 STATUS_NOT_FINITE = 1
@@ -44,6 +47,7 @@ class Context:
     precision: str
     forward_dynamics: str
     unrolled_max_dof: int
+    params: str = "baked"
 
 
 @dataclass(frozen=True)
@@ -52,13 +56,20 @@ class ApiFunction:
     returns: str                               # "void", "int" (a status) or "real" (a scalar)
     inputs: tuple[str, ...]                    # state inputs read, in argument order
     outputs: tuple                             # ((name, dynamics -> shape), ...); "return": the scalar result
-    summary: Callable                          # dynamics -> one sentence for the header
+    summary: Callable                          # (dynamics, Context) -> one sentence for the header
     derive: Callable                           # (dynamics, Context) -> [Derived, ...] (variants)
     scale: str                                 # the magnitude kind of the outputs (self-test, compare)
     symbol: str = ""                           # short name in tables (compare)
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
     reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
                                                # the engine's method of the same name gives the one output
+    reads_parameters: bool = True              # takes `const <prefix>_params *p` outside baked builds
+    max_dof: int | None = None                 # generated only up to this many joints
+    parameters: str | None = None              # "standard" / "base": the output is a regressor,
+                                               # compared through its product with that vector
+
+    def available(self, dynamics) -> bool:
+        return dynamics.kind in self.kinds and (self.max_dof is None or dynamics.n <= self.max_dof)
 
     def shapes(self, dynamics) -> tuple:
         """((output name, shape), ...) for this chain."""
@@ -126,7 +137,7 @@ KINEMATICS_OUTPUTS = (("joints", lambda d: (d.n, 2 if d.kind == "planar" else 3)
 JACOBIAN_OUTPUTS = (("J", lambda d: (3 if d.kind == "planar" else 6, d.n)),)
 
 
-def _kinematics_summary(d):
+def _kinematics_summary(d, ctx):
     if d.kind == "planar":
         return ("Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
                 "base origin), m; tip_pose = (x, y, angle of the last link), m and rad.")
@@ -134,7 +145,7 @@ def _kinematics_summary(d):
             "tip_pose = the tip frame as a 3 x 4 row-major [R | p] (R its rotation, p its origin, base frame).")
 
 
-def _jacobian_summary(d):
+def _jacobian_summary(d, ctx):
     if d.kind == "planar":
         return "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd."
     return ("Tip Jacobian, 6 x n row-major, linear rows first, at the tip frame's origin in base-frame "
@@ -159,7 +170,39 @@ def _friction_reference(engine, kind, qd):
 
 
 def _const(text):
-    return lambda d: text
+    return lambda d, ctx: text
+
+
+# The regressors bake the geometry, gravity and Coulomb smoothing in every build (a regressor
+# belongs to one geometry) and are unrolled, n x p entries: up to this many joints.
+REGRESSOR_MAX_DOF = 20
+
+
+def _regressor_summary(d, ctx):
+    order = ", ".join(dict.fromkeys(s.kind for s in standard_parameters(d.model)))
+    return (f"Regressor Y(q, qd, qdd), n x {len(standard_parameters(d.model))} row-major: tau = Y theta "
+            f"for the standard parameters theta, per link {order} (table above); the model's "
+            "geometry, gravity and Coulomb smoothing are part of the code.")
+
+
+def _base_regressor_summary(d, ctx):
+    return (f"Base regressor Yb(q, qd, qdd), n x {base_parameters(d.model).b} row-major: tau = Yb theta_b "
+            "for the base parameters theta_b = K theta (table above): the columns of Y that are "
+            "independent.")
+
+
+def _potential_energy_summary(d, ctx):
+    if ctx.params == "base":
+        return ("Gravitational potential energy relative to q = 0, J (the base parameters do not "
+                "determine its constant).")
+    return "Gravitational potential energy, J, zero with every centre of mass at the base."
+
+
+def _potential_energy(d, ctx):
+    V = d.potential_energy()
+    if ctx.params == "base":
+        V = d.tape.define(V - d.potential_energy_at_zero())
+    return [Derived({"return": [V]})]
 
 
 FUNCTIONS: tuple[ApiFunction, ...] = (
@@ -187,9 +230,8 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("kinetic_energy", "real", ("q", "qd"), SCALAR,
                 _const("Kinetic energy of links and rotors, J."),
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
-    ApiFunction("potential_energy", "real", ("q",), SCALAR,
-                _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
-                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V"),
+    ApiFunction("potential_energy", "real", ("q",), SCALAR, _potential_energy_summary,
+                _potential_energy, "gravity", symbol="V"),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
                 lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
     ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
@@ -198,10 +240,19 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),
+    ApiFunction("regressor", "void", ("q", "qd", "qdd"),
+                (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
+                lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",
+                reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="standard"),
+    ApiFunction("base_regressor", "void", ("q", "qd", "qdd"),
+                (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
+                lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
+                "torque", symbol="Yb", reads_parameters=False, max_dof=REGRESSOR_MAX_DOF,
+                parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}
 
 
 def functions_for(dynamics) -> list[ApiFunction]:
-    return [f for f in FUNCTIONS if dynamics.kind in f.kinds]
+    return [f for f in FUNCTIONS if f.available(dynamics)]

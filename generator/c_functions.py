@@ -11,14 +11,11 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .api import STATE_INPUTS, Context, functions_for
+from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, functions_for
+from .base_parameters import base_parameters
 from .c_printer import DynamicsCPrinter, count_operations
-from .derivation.parameters import numeric_parameters, runtime_parameters
-from .chain import ChainModel
-from .derivation.planar import PlanarDynamics
-from .derivation.spatial.dynamics import SpatialDynamics
+from .derivation.dynamics import dynamics_for, input_symbols
 from .expression_graph import Tape
-from .model import RobotModel
 from .options import GenerationOptions
 
 
@@ -65,10 +62,6 @@ KERNEL_OPERATIONS = {
     "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
 }
-
-
-def input_symbols(name: str, n: int):
-    return tuple(sp.Symbol(f"{name}[{i}]", real=True) for i in range(n))
 
 
 def _trig_calls(expr) -> int:
@@ -155,20 +148,23 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
 
 
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
-    """The dynamics object behind the API for `model`: the planar fast path or a spatial chain."""
-    n = model.n
-    if isinstance(model, RobotModel):
-        parameters = runtime_parameters(n) if options.runtime_params else numeric_parameters(model)
-        return PlanarDynamics(tape, parameters, q, qd, qdd)
-    if isinstance(model, ChainModel):
-        return SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
-    raise TypeError(f"no dynamics for {type(model).__name__}")
+    """The dynamics object behind the API for `model`: the planar fast path or a spatial chain,
+    with the parameters `options` asks for (with --params base, the standard parameters with
+    the base ones at their kept slots and 0 elsewhere, which give the same torques)."""
+    if options.params == "base":
+        basis = base_parameters(model)
+        if model.n > REGRESSOR_MAX_DOF:
+            raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
+        parameters = basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
+    else:
+        parameters = options.params
+    return dynamics_for(model, tape, parameters, q, qd, qdd)
 
 
 def build_functions(model, options: GenerationOptions = GenerationOptions(),
                     progress=None) -> list[CFunction]:
-    """The API's functions (generator/api.py's registry) for `model`. With runtime parameters
-    every function takes `const <prefix>_params *p` first. progress(message), if given,
+    """The API's functions (generator/api.py's registry) for `model`. With runtime or base
+    parameters every function that reads them takes `const <prefix>_params *p` first. progress(message), if given,
     hears of each function as it is finished."""
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
@@ -176,18 +172,18 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     dynamics = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
-                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
+                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
     functions = []
     for api in functions_for(dynamics):
         outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]
-        if options.runtime_params:
+        if options.runtime_params and api.reads_parameters:
             args.insert(0, PARAMS_ARGUMENT)
         candidates = []
         for derived in api.derive(dynamics, ctx):
-            summary = api.summary(dynamics)
+            summary = api.summary(dynamics, ctx)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
             if derived.kernel is not None:

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .base_parameters import base_parameters, geometry
 from .build import compile_c
+from .derivation.regressor import standard_values
 from .model import RobotModel
 from .options import GenerationOptions
 from .render import generate, parameter_layout
@@ -52,9 +54,11 @@ class CompiledArm:
         p = model.name
         self._params = None
         if options.runtime_params:
-            fields = [(name, self._c * math.prod(shape)) for name, shape, _, _ in parameter_layout(model)]
+            layout = parameter_layout(model, options)
+            fields = [(name, self._c * math.prod(shape)) for name, shape, _, _ in layout]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
-            self.set_parameters(model)
+            for name, _, values, _ in layout:
+                getattr(self._params, name)[:] = values
         for f in functions:
             self._bind(f, getattr(self.lib, f"{p}_{f.name}"))
         self._rk4 = self.lib[f"{p}_rk4_step"]
@@ -66,13 +70,14 @@ class CompiledArm:
         c_function.restype = {"int": ctypes.c_int, "real": self._c, "void": None}[f.returns]
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
+        leading = self._leading() if any(a.is_params for a in f.args) else []
 
         def call(*values):
             if len(values) != len(inputs):
                 raise TypeError(f"{f.name} takes {', '.join(a.name for a in inputs)}")
             ins = [self._in(v) for v in values]
             outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
-            result = c_function(*self._leading(), *(x.ctypes.data_as(ctypes.c_void_p) for x in ins),
+            result = c_function(*leading, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins),
                                 *(o.ctypes.data_as(ctypes.c_void_p) for o in outs))
             arrays = tuple(o.astype(np.float64).reshape(a.shape) for o, a in zip(outs, outputs))
             return arrays, result
@@ -95,14 +100,29 @@ class CompiledArm:
             setattr(self, f"{f.name}_status", with_status)
 
     def set_parameters(self, model: RobotModel):
-        """Runtime-parameter builds only: evaluate the dynamics of `model` from now on."""
+        """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
+        base build, its base parameters: `model` must have the geometry the code was built for)."""
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
-        for name, _, values, _ in parameter_layout(model):
-            getattr(self._params, name)[:] = values
+        if self.options.params == "base":
+            if geometry(model) != geometry(self.model):
+                raise ValueError("a base-parameter build takes robots of the geometry it was generated for")
+            self.set_base_parameters(base_parameters(model).values(standard_values(model)))
+        else:
+            for name, _, values, _ in parameter_layout(model):
+                getattr(self._params, name)[:] = values
         self.model = model
+
+    def set_base_parameters(self, values):
+        """Base-parameter builds: the base parameter vector theta_b (e.g. identified)."""
+        if self.options.params != "base":
+            raise ValueError("only a build generated with params='base' takes base parameters")
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if values.shape != (len(self._params.base),):
+            raise ValueError(f"this build has {len(self._params.base)} base parameters, got {values.size}")
+        self._params.base[:] = values
 
     def _leading(self):
         return [ctypes.byref(self._params)] if self._params is not None else []

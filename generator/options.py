@@ -6,12 +6,14 @@ files carry (and that the header exports as <NAME>_GENERATION for the .c to chec
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 PRECISIONS = ("double", "float")
 # "baked" folds the model's numbers into the code; "runtime" reads them from a
-# `const <prefix>_params *p` first argument.
-PARAMETER_MODES = ("baked", "runtime")
+# `const <prefix>_params *p` first argument; "base" reads the base parameters (an identified
+# robot's, generator/base_parameters.py) from it instead.
+PARAMETER_MODES = ("baked", "runtime", "base")
 # sin/cos of the joint angles: "inline" (templates/trig.j2, shared range reduction) or libm's.
 TRIG_MODES = ("inline", "libm")
 # How forward dynamics solves for qdd: "auto" emits whichever variant takes fewer operations.
@@ -31,6 +33,8 @@ class GenerationOptions:
     params: str = "baked"
     trig: str = "inline"
     forward_dynamics: str = "auto"
+    # --params base: <prefix>_default_params's values (e.g. identified ones); () for the model's
+    base_values: tuple = ()
 
     def __post_init__(self):
         for name, choices in _CHOICES.items():
@@ -38,10 +42,18 @@ class GenerationOptions:
             if value not in choices:
                 option = "--" + name.replace("_", "-")
                 raise ValueError(f"{option} must be one of {', '.join(choices)}, got {value!r}")
+        if self.base_values:
+            if self.params != "base":
+                raise ValueError("base parameter values need --params base")
+            values = tuple(float(v) for v in self.base_values)
+            if not all(math.isfinite(v) for v in values):
+                raise ValueError("every base parameter value must be a finite number")
+            object.__setattr__(self, "base_values", values)
 
     @property
     def runtime_params(self) -> bool:
-        return self.params == "runtime"
+        """The functions read their parameters from `const <prefix>_params *p`."""
+        return self.params != "baked"
 
     def replace(self, **changes) -> "GenerationOptions":
         return dataclasses.replace(self, **changes)

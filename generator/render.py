@@ -9,8 +9,10 @@ from pathlib import Path
 import jinja2
 
 from . import __version__
-from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
+from .derivation.regressor import standard_values
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
@@ -68,17 +70,24 @@ def environment(precision: str) -> jinja2.Environment:
     return env
 
 
-def parameter_layout(model):
-    """The <prefix>_params fields: (name, shape, flat values with the model's numbers, comment)."""
+def parameter_layout(model, options: GenerationOptions = GenerationOptions()):
+    """The <prefix>_params fields: (name, shape, flat default values, comment). With --params
+    base the one field is the base parameter vector: options.base_values, or the model's."""
+    if options.params == "base":
+        basis = base_parameters(model)
+        values = list(options.base_values) if options.base_values else list(basis.values(standard_values(model)))
+        if len(values) != basis.b:
+            raise ValueError(f"the model has {basis.b} base parameters, {len(values)} values were given")
+        return [("base", (basis.b,), values, "the base parameters theta_b, in the order of the table above")]
     if isinstance(model, RobotModel):
         return planar_layout(model)
     return spatial_layout(model)
 
 
-def default_params(model) -> list[tuple[str, float]]:
+def default_params(model, options: GenerationOptions = GenerationOptions()) -> list[tuple[str, float]]:
     """(lvalue after p->, value) for <prefix>_default_params, in struct order."""
     out = []
-    for name, shape, values, _ in parameter_layout(model):
+    for name, shape, values, _ in parameter_layout(model, options):
         for k, v in enumerate(values):
             index = f"[{k}]" if len(shape) == 1 else f"[{k // shape[1]}][{k % shape[1]}]"
             out.append((name + index, v))
@@ -92,10 +101,10 @@ def q_unit(model) -> str:
     return "(rad for revolute, m for prismatic joints)"
 
 
-def params_struct(model, prefix: str) -> list[tuple[str, str]]:
+def params_struct(model, prefix: str, options: GenerationOptions = GenerationOptions()) -> list[tuple[str, str]]:
     """(declaration, comment) of each <prefix>_params field, declarations padded to one width."""
     decls = [(f"{prefix}_real {name}" + "".join(f"[{d}]" for d in shape) + ";", comment)
-             for name, shape, _, comment in parameter_layout(model)]
+             for name, shape, _, comment in parameter_layout(model, options)]
     width = max(len(d) for d, _ in decls)
     return [(d.ljust(width), c) for d, c in decls]
 
@@ -111,18 +120,25 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         "source": (f"{prefix}.c", "source.c.j2", "dynamics implementation (firmware)"),
         "sim": (f"{prefix}_sim.c", "sim.c.j2", "host-only RK4 simulation of the paper's case"),
     }
+    basis = base_parameters(model) if model.n <= REGRESSOR_MAX_DOF else None
     context = dict(
         model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), version=__version__,
         digest=model.digest(), precision=precision, real=precision, functions=functions,
         gravity_text=", ".join(repr(g) for g in model.gravity),
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
-        runtime_params=options.runtime_params, default_params=default_params(model), trig=options.trig,
-        params_struct=params_struct(model, prefix), kind="planar" if isinstance(model, RobotModel) else "spatial",
-        q_unit=q_unit(model),
+        runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
+        params_struct=params_struct(model, prefix, options),
+        kind="planar" if isinstance(model, RobotModel) else "spatial", q_unit=q_unit(model),
+        params_mode=options.params, options=options, basis=basis, standard=basis.standard if basis else (),
+        base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],
     )
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)
         for filename, template, what in files.values()
     }
+    if basis is not None:     # the parameter tables, for people and for tools (identify)
+        rendered[f"{prefix}_parameters.md"] = basis.markdown(model)
+        rendered[f"{prefix}_parameters.csv"] = standard_csv(model)
+        rendered[f"{prefix}_base_parameters.csv"] = basis.csv(model)
     return GeneratedFiles(model, options, functions, rendered)

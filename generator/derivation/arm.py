@@ -116,8 +116,10 @@ class PlanarArm:
 
         Both LDL^T and articulated-body pivots D_i satisfy 0 < D_i <= H_ii, so D_i small
         against this bound means H is singular to working precision. With R_i the reach
-        of joint i and A_k = R_k + |com_k|, the bound is armature_i + sum_{k>=i} I_k +
-        m_k (A_k - R_i)^2, expanded into suffix sums so that it costs O(n) in all."""
+        of joint i, H_ii = armature_i + sum_{k>=i} J_k + m_k |o_k - o_i|^2 + 2 mc_k e_k . (o_k - o_i)
+        is at most |armature_i| + sum_{k>=i} |J_k| + |m_k| (R_k - R_i)^2 + 2 |mc_k| (R_k - R_i)
+        whatever the signs (base parameters need not be physical ones), expanded into suffix
+        sums so that it costs O(n) in all."""
         d, p, n = self.tape.define, self.p, self.n
         reach = [0] * n
         for i in range(1, n):
@@ -125,11 +127,12 @@ class PlanarArm:
         bounds = [None] * n
         s0 = s1 = s2 = 0
         for i in reversed(range(n)):
-            A = d(reach[i] + abs(p.com[i]))
-            s0 = d(s0 + p.mass[i])
-            s1 = d(s1 + p.mass[i] * A)
-            s2 = d(s2 + p.inertia[i] + p.mass[i] * A * A)
-            bounds[i] = d(p.armature[i] + s2 - 2 * reach[i] * s1 + reach[i] ** 2 * s0)
+            m, mc, R = abs(p.mass[i]), abs(self.mc[i]), reach[i]
+            mR = d(m * R)
+            s0 = d(s0 + m)
+            s1 = d(s1 + mR + mc)
+            s2 = d(s2 + abs(self.J[i]) + R * (mR + 2 * mc))
+            bounds[i] = d(abs(p.armature[i]) + s2 - 2 * R * s1 + R ** 2 * s0)
         return bounds
 
     def angular_velocities(self, qd):

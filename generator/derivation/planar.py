@@ -19,17 +19,18 @@ from .ldlt import ldlt_solve
 from .mass_matrix import mass_matrix, mass_matrix_diagonal
 from .newton_euler import newton_euler
 from .parameters import Parameters
+from .regressor import LinearInParameters, planar_linear_parameters
 
 
-class PlanarDynamics:
+class PlanarDynamics(LinearInParameters):
     kind = "planar"
     forward_dynamics_methods = ("ldlt", "aba")
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
     auto_ldlt_max_dof = 12
 
-    def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd):
-        self.tape, self.n = tape, parameters.n
+    def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd, model=None):
+        self.tape, self.n, self.model = tape, parameters.n, model
         self.q, self.qd, self.qdd = q, qd, qdd
         # Quantities invariant under a base rotation come cheaper in link 1's frame (measured at
         # n = 7: H 171 -> 143 ops, C 338 -> 284, C qd 184 -> 163, tau 261 -> 242, one sin/cos
@@ -81,6 +82,14 @@ class PlanarDynamics:
 
     def potential_energy(self):
         return potential_energy(self.arm)
+
+    def potential_energy_at_zero(self):
+        """V at q = 0 (parameters only)."""
+        return potential_energy(PlanarArm(self.tape, self.arm.p, [0] * self.n))
+
+    def twin(self, theta):
+        return PlanarDynamics(self.tape, planar_linear_parameters(self.model, theta),
+                              self.q, self.qd, self.qdd, self.model)
 
     def forward_kinematics(self):
         """joints: (x, y) of joints 1..n; tip_pose: (x, y, angle of the last link)."""

@@ -5,6 +5,7 @@ from ...chain import ChainModel
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
+from ..regressor import LinearInParameters
 from .coriolis import coriolis_matrix
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain
@@ -13,15 +14,17 @@ from .mass_matrix import mass_matrix
 from .newton_euler import newton_euler
 
 
-class SpatialDynamics:
+class SpatialDynamics(LinearInParameters):
     kind = "spatial"
     forward_dynamics_methods = ("ldlt",)
     auto_ldlt_max_dof = 10**9
 
-    def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, runtime: bool = False):
-        self.tape, self.n = tape, model.n
+    def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, parameters="baked"):
+        """parameters: "baked", "runtime" or a standard parameter sequence (frames.SpatialChain)."""
+        self.tape, self.n, self.model = tape, model.n, model
         self.q, self.qd, self.qdd = q, qd, qdd
-        self.chain = SpatialChain(tape, model, q, runtime)
+        self.chain = SpatialChain(tape, model, q, parameters)
+        self._parameters = parameters
         self._friction = joint_friction(tape, self.chain.params, qd)
         self._H = None
 
@@ -51,6 +54,13 @@ class SpatialDynamics:
 
     def potential_energy(self):
         return potential_energy(self.chain)
+
+    def potential_energy_at_zero(self):
+        """V at q = 0 (parameters only)."""
+        return potential_energy(SpatialChain(self.tape, self.model, [0] * self.n, self._parameters))
+
+    def twin(self, theta):
+        return SpatialDynamics(self.tape, self.model, self.q, self.qd, self.qdd, theta)
 
     def forward_kinematics(self):
         return forward_kinematics(self.chain)

@@ -85,14 +85,19 @@ def _shifted_inertia(m, c, Ic):
             yy + m * (x * x + z * z), yz - m * y * z, zz + m * (x * x + y * y))
 
 
+def _turned(A, vector, tensor):
+    """A vector and a symmetric tensor (xx, xy, xz, yy, yz, zz) of the file's frame in the
+    aligned frame: v -> A^T v, S -> A^T S A."""
+    At = A.T
+    v = tuple(sp.Add(*(At[i, k] * vector[k] for k in range(3))) for i in range(3))
+    xx, xy, xz, yy, yz, zz = tensor
+    St = At * sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) * A
+    return v, (St[0, 0], St[0, 1], St[0, 2], St[1, 1], St[1, 2], St[2, 2])
+
+
 def _turned_body(A, m, com, inertia):
     """(first moment, inertia about the origin) in the aligned frame: c -> A^T c, I -> A^T I A."""
-    At = A.T
-    c = [sp.Add(*(At[i, k] * com[k] for k in range(3))) for i in range(3)]
-    xx, xy, xz, yy, yz, zz = inertia
-    Im = sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
-    It = At * Im * A
-    Ic = (It[0, 0], It[0, 1], It[0, 2], It[1, 1], It[1, 2], It[2, 2])
+    c, Ic = _turned(A, com, inertia)
     return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
 
 
@@ -164,9 +169,13 @@ def _exact_matrix(M):
 
 
 class SpatialChain:
-    """The chain's constant placements (exact), joint models and parameters on a tape."""
+    """The chain's constant placements (exact), joint models and parameters on a tape.
 
-    def __init__(self, tape: Tape, model: ChainModel, q, runtime: bool = False):
+    parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), or the
+    standard parameters in linear form as a sequence of expressions (derivation/regressor.py's
+    order and frames: symbols for the regressor, base parameters for --params base)."""
+
+    def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
@@ -176,11 +185,13 @@ class SpatialChain:
         self.tip_p = tuple(_exact_entry(x) for x in tip_p)
         self.joints = [JOINT_MODELS[j.type](tape, qi, exact(offset)) for j, qi, (_, _, _, offset)
                        in zip(model.joints, self.q, frames)]
-        if runtime:
-            self.physical_params = self.params = runtime_parameters(self)
-        else:
+        if parameters == "baked":
             self.physical_params = numeric_parameters(self)
             self.params = regrouped(self, self.physical_params)
+        elif parameters == "runtime":
+            self.physical_params = self.params = runtime_parameters(self)
+        else:
+            self.physical_params = self.params = linear_parameters(self, parameters)
 
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
@@ -239,6 +250,29 @@ def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
         viscous=tuple(exact(j.viscous_friction) for j in joints),
         coulomb=tuple(exact(j.coulomb_friction) for j in joints),
         smoothing=tuple(exact(j.coulomb_smoothing) for j in joints))
+
+
+def linear_parameters(chain: SpatialChain, theta) -> SpatialParameters:
+    """Parameters from the standard set in linear form, per joint (m, m c, the inertia about the
+    body frame's origin (xx, xy, xz, yy, yz, zz), armature, viscous, coulomb) in the file's body
+    frames, turned into the aligned frames (a linear map, exact); geometry, gravity and the
+    Coulomb smoothing are the model's."""
+    n, width = chain.n, len(theta) // chain.n
+    masses, moments, inertias, joint = [], [], [], []
+    for i in range(n):
+        m, h, I, rest = theta[i * width], theta[i * width + 1:i * width + 4], \
+            theta[i * width + 4:i * width + 10], theta[i * width + 10:(i + 1) * width]
+        h, I = _turned(chain.turn_exact(i), h, I)
+        masses.append(m)
+        moments.append(chain.define(h))
+        inertias.append(tuple(chain.tape.define(x) for x in I))
+        joint.append(rest)
+    model = chain.model
+    return SpatialParameters(
+        mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
+        gravity=tuple(exact(g) for g in model.gravity), armature=tuple(j[0] for j in joint),
+        viscous=tuple(j[1] for j in joint), coulomb=tuple(j[2] for j in joint),
+        smoothing=tuple(exact(j.coulomb_smoothing) for j in model.joints))
 
 
 def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParameters:

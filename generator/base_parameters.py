@@ -1,0 +1,212 @@
+"""The base parameters: the combinations of the standard parameters that the torques determine.
+
+tau = Y theta, but some columns of Y are combinations of others for every (q, qd, qdd) (a
+link's mass acts only through its parent's first moment and inertia, the first link's
+armature only with its inertia, ...), so only theta_b = K theta is identifiable, with
+tau = Y_b theta_b and Y_b the independent columns of Y.
+
+Method (once at generation time, numerically): Y is evaluated on random states from the
+derivation's own program (generator.numeric_tape), stacked into W (rows = states x joints),
+and its columns, scaled to unit norm, are taken one by one in a fixed order of preference,
+each kept if it is not in the span of those kept before (modified Gram-Schmidt, residual
+above INDEPENDENCE_TOLERANCE). That is a QR factorisation of W with the column order chosen
+instead of pivoted, so that the kept set is Khalil and Gautier's: for each link its mass, its
+first moment along the joint axis and one inertia entry normal to the axis (YY for a z axis)
+are taken last, being the parts that ride on the parent link, and joint parameters come after
+the rigid-body ones. With S the kept columns and D the others, W_D = W_S beta (least squares,
+exact to rounding), so theta_b = theta_S + beta theta_D: K = [I | beta] in theta's order.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import sympy as sp
+
+from .derivation.dynamics import dynamics_for, input_symbols
+from .derivation.regressor import (StandardParameter, regressor_columns, standard_parameters,
+                                   standard_values)
+from .expression_graph import Tape
+from .model import RobotModel
+from .numeric_tape import numpy_function
+
+# A column whose scaled residual against the kept ones is below this is a combination of them.
+# Exact dependencies leave ~1e-15; geometry a real robot has gives residuals far above 1e-9.
+INDEPENDENCE_TOLERANCE = 1e-9
+# A column this much smaller than the largest is zero but for rounding (e.g. the Panda's MZ2,
+# 2.5e-15 against 40: the first moment along an axis normal to gravity's), not a parameter.
+ZERO_COLUMN = 1e-12
+# |beta| (scaled columns) below this is rounding, not a dependency.
+BETA_ZERO = 1e-10
+SEED = 20240611
+STATE_RANGES = {"q": math.pi, "qd": 3.0, "qdd": 10.0}
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    standard: tuple[StandardParameter, ...]
+    independent: tuple[int, ...]       # theta index of each base parameter
+    names: tuple[str, ...]
+    K: np.ndarray                      # b x p: theta_b = K theta
+    samples: int                       # random states stacked
+
+    @property
+    def b(self) -> int:
+        return len(self.independent)
+
+    @property
+    def p(self) -> int:
+        return len(self.standard)
+
+    def values(self, theta) -> np.ndarray:
+        return self.K @ np.asarray(theta, dtype=float)
+
+    def star(self, base_values) -> list:
+        """The standard sequence with the base parameters at their kept slots and 0 elsewhere:
+        the same torques as any theta with K theta = base_values."""
+        out = [sp.S.Zero] * self.p
+        for k, v in zip(self.independent, base_values):
+            out[k] = v
+        return out
+
+    def expression(self, j: int) -> str:
+        """theta_b[j] as a sum of standard parameters with numeric coefficients."""
+        terms = []
+        for k in np.flatnonzero(self.K[j]):
+            c, name = float(self.K[j, k]), self.standard[k].name
+            if abs(c - 1) <= 1e-12:
+                terms.append(("+", name))
+            elif abs(c + 1) <= 1e-12:
+                terms.append(("-", name))
+            else:
+                terms.append(("-" if c < 0 else "+", f"{abs(c):.12g} {name}"))
+        text = " ".join(f"{s} {t}" for s, t in terms)
+        return text[2:] if text.startswith("+ ") else "-" + text[1:]
+
+    def markdown(self, model) -> str:
+        theta = standard_values(model)
+        lines = [f"# Parameters of {model.name}", "",
+                 f"Standard parameters theta ({self.p}; regressor Y is n x {self.p}, tau = Y theta):", "",
+                 "| k | name | link | meaning | unit | model value |", "| ---: | --- | ---: | --- | --- | ---: |"]
+        lines += [f"| {k} | {s.name} | {s.link + 1} | {s.meaning} | {s.unit} | {theta[k]:.12g} |"
+                  for k, s in enumerate(self.standard)]
+        lines += ["", f"Base parameters theta_b = K theta ({self.b}; base regressor Y_b is n x {self.b}, "
+                  "tau = Y_b theta_b):", "", "| j | name | = | model value |", "| ---: | --- | --- | ---: |"]
+        values = self.values(theta)
+        lines += [f"| {j} | {name} | {self.expression(j)} | {values[j]:.12g} |"
+                  for j, name in enumerate(self.names)]
+        return "\n".join(lines) + "\n"
+
+    def csv(self, model) -> str:
+        """One row per base parameter: index, name, model value, expression, then K's row."""
+        values = self.values(standard_values(model))
+        head = ["index", "name", "value", "expression"] + [s.name for s in self.standard]
+        rows = [",".join(head)]
+        for j, name in enumerate(self.names):
+            rows.append(",".join([str(j), name, repr(float(values[j])), f'"{self.expression(j)}"']
+                                 + [repr(float(x)) for x in self.K[j]]))
+        return "\n".join(rows) + "\n"
+
+
+def geometry(model):
+    """Everything of `model` the base parameters depend on besides its inertial parameters: two
+    models with equal geometry share K (and a base-parameter build)."""
+    if isinstance(model, RobotModel):
+        return (tuple(l.length for l in model.links), model.gravity,
+                tuple(l.coulomb_smoothing for l in model.links))
+    return (tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
+            model.tip, model.gravity)
+
+
+def _clean(x: float) -> float:
+    """x, or the 12-digit decimal within 1e-13 of it: least squares leaves a few ulps of noise
+    on coefficients that are products of decimal geometry (1 + 9e-16 for 1, 0.18062499999999998
+    for 0.425^2), which would make the tables machine-dependent."""
+    short = float(f"{x:.12g}")
+    return short if abs(short - x) <= 1e-13 * abs(x) else float(x)
+
+
+def standard_csv(model) -> str:
+    """The standard parameters: index, name, link, meaning, unit, the model's value."""
+    rows = ["index,name,link,meaning,unit,value"]
+    for k, (s, v) in enumerate(zip(standard_parameters(model), standard_values(model))):
+        rows.append(f'{k},{s.name},{s.link + 1},"{s.meaning}",{s.unit},{float(v)!r}')
+    return "\n".join(rows) + "\n"
+
+
+def _preference(model) -> list[int]:
+    """theta's indices in the order the basis takes them (the module docstring)."""
+    standard = standard_parameters(model)
+    last = set()
+    for k, s in enumerate(standard):
+        if isinstance(model, RobotModel):
+            moved = {"M"}
+        else:
+            joint = model.joints[s.link]
+            axis = int(np.argmax(np.abs(joint.axis)))
+            if joint.type == "revolute":
+                moved = {"M", "M" + "XYZ"[axis], 2 * "XYZ"[(axis + 2) % 3]}
+            else:
+                moved = {"XX", "XY", "XZ", "YY", "YZ", "ZZ"}
+        if s.kind in moved:
+            last.add(k)
+    joint_kinds = {"IA", "FV", "FC"}
+    rigid = [k for k, s in enumerate(standard) if k not in last and s.kind not in joint_kinds]
+    joints = [k for k, s in enumerate(standard) if s.kind in joint_kinds]
+    return rigid + joints + sorted(last)
+
+
+def regressor_samples(model, count: int, seed: int = SEED):
+    """W: Y stacked over `count` random states, rows state-major, (count n) x p."""
+    n = model.n
+    q, qd, qdd = (input_symbols(s, n) for s in ("q", "qd", "qdd"))
+    tape = Tape()
+    columns = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
+    p = len(columns)
+    program = numpy_function(tape, ("q", "qd", "qdd"), [columns[k][i] for i in range(n) for k in range(p)])
+    rng = np.random.default_rng(seed)
+    states = [rng.uniform(-r, r, (n, count)) for r in STATE_RANGES.values()]
+    Y = program(*states).reshape(n, p, count)
+    return np.transpose(Y, (2, 0, 1)).reshape(count * n, p)
+
+
+@lru_cache(maxsize=64)
+def base_parameters(model) -> BaseParameters:
+    """The base parameters of `model` (cached per model)."""
+    standard = tuple(standard_parameters(model))
+    p = len(standard)
+    samples = 20 + math.ceil(4 * p / model.n)
+    W = regressor_samples(model, samples)
+    norms = np.linalg.norm(W, axis=0)
+    scale = np.where(norms > 0, norms, 1.0)
+    Ws = W / scale
+    kept, basis = [], []
+    for k in _preference(model):
+        if norms[k] <= ZERO_COLUMN * norms.max():
+            continue
+        r = Ws[:, k].copy()
+        for _ in range(2):                    # twice: Gram-Schmidt keeps its orthogonality then
+            for e in basis:
+                r -= (e @ r) * e
+        size = np.linalg.norm(r)
+        if size > INDEPENDENCE_TOLERANCE:
+            kept.append(k)
+            basis.append(r / size)
+    kept.sort()
+    dependent = [k for k in range(p) if k not in kept]
+    beta = np.linalg.lstsq(Ws[:, kept], Ws[:, dependent], rcond=None)[0]
+    beta[np.abs(beta) < BETA_ZERO] = 0.0
+    K = np.zeros((len(kept), p))
+    for j, k in enumerate(kept):
+        K[j, k] = 1.0
+    for c, k in enumerate(dependent):
+        K[:, k] = [_clean(x) for x in beta[:, c] * scale[k] / scale[kept]]
+    names = []
+    for j, k in enumerate(kept):
+        s = standard[k]
+        regrouped = np.count_nonzero(K[j]) > 1
+        names.append(f"{s.kind}R{s.link + 1}" if regrouped else s.name)
+    K.setflags(write=False)
+    return BaseParameters(standard, tuple(kept), tuple(names), K, samples)
