@@ -69,7 +69,7 @@ def test_firmware_files_compile_freestanding_and_strict(tmp_path, n):
     nm = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
     # no writable data or bss symbols
     assert not re.search(r"^\S*\s+[bBdD]\s", nm, re.M), nm
-    assert len(paths) == 3
+    assert len(paths) == 6        # .h, .c, _sim.c and the parameter tables (.md, two .csv)
 
 
 def test_header_declares_the_api_contract():
