@@ -67,6 +67,7 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     parameters: str | None = None              # "standard" / "base": the output is a regressor,
                                                # compared through its product with that vector
+    relative_in_base: bool = False             # with --params base, the value relative to q = 0
 
     def available(self, dynamics) -> bool:
         return dynamics.kind in self.kinds and (self.max_dof is None or dynamics.n <= self.max_dof)
@@ -75,8 +76,16 @@ class ApiFunction:
         """((output name, shape), ...) for this chain."""
         return tuple((name, shape(dynamics)) for name, shape in self.outputs)
 
-    def reference_outputs(self, engine, kind: str, *inputs) -> dict:
-        """What a reference engine (generator/engines) says this function returns."""
+    def reference_outputs(self, engine, kind: str, *inputs, params: str = "baked") -> dict:
+        """What a reference engine (generator/engines) says this function returns, in a build
+        with these parameters (a base build's potential energy is relative to q = 0)."""
+        out = self._reference(engine, kind, *inputs)
+        if params == "base" and self.relative_in_base:
+            at_zero = self._reference(engine, kind, *(0 * x for x in inputs))
+            out = {name: v - at_zero[name] for name, v in out.items()}
+        return out
+
+    def _reference(self, engine, kind, *inputs):
         if self.reference is not None:
             return self.reference(engine, kind, *inputs)
         (name, _), = self.outputs
@@ -191,6 +200,10 @@ def _base_regressor_summary(d, ctx):
             "independent.")
 
 
+def _base_regressor_reference(engine, kind, q, qd, qdd):
+    return {"Yb": engine.regressor(q, qd, qdd)[:, list(base_parameters(engine.robot).independent)]}
+
+
 def _potential_energy_summary(d, ctx):
     if ctx.params == "base":
         return ("Gravitational potential energy relative to q = 0, J (the base parameters do not "
@@ -231,7 +244,7 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 _const("Kinetic energy of links and rotors, J."),
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
     ApiFunction("potential_energy", "real", ("q",), SCALAR, _potential_energy_summary,
-                _potential_energy, "gravity", symbol="V"),
+                _potential_energy, "gravity", symbol="V", relative_in_base=True),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
                 lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
     ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
@@ -243,12 +256,13 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("regressor", "void", ("q", "qd", "qdd"),
                 (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
                 lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",
+                reference=lambda engine, kind, q, qd, qdd: {"Y": engine.regressor(q, qd, qdd)},
                 reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="standard"),
     ApiFunction("base_regressor", "void", ("q", "qd", "qdd"),
                 (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
                 lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
-                "torque", symbol="Yb", reads_parameters=False, max_dof=REGRESSOR_MAX_DOF,
-                parameters="base"),
+                "torque", symbol="Yb", reference=_base_regressor_reference, reads_parameters=False,
+                max_dof=REGRESSOR_MAX_DOF, parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

@@ -68,6 +68,8 @@ import numpy as np
 
 from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
+from .base_parameters import base_parameters
+from .derivation.regressor import standard_values
 from .chain import ChainModel
 from .compiled import CompiledArm, load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
@@ -79,8 +81,13 @@ ENGINE_NAMES = ("pinocchio", "mujoco")
 
 # Every registry function evaluated on a random state, plus C(q, qd) qd from the matrix:
 # (key, label) in table order.
+# A regressor is compared through its product with the model's (standard or base) parameters,
+# against the engines' inverse dynamics (MuJoCo has no regressor; tests check Y itself against
+# Pinocchio's).
 COMPARED = tuple(f for f in FUNCTIONS if set(f.inputs) <= set(STATE_INPUTS))
-QUANTITIES = tuple((f.symbol, f.name) for f in COMPARED) + (("Cmat_qd", "[C]*qd"),)
+QUANTITIES = tuple((f.symbol, {"standard": "[Y]*theta", "base": "[Yb]*theta_b"}.get(f.parameters, f.name))
+                   for f in COMPARED) \
+    + (("Cmat_qd", "[C]*qd"),)
 
 # float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative, 6e-6 rad, 1.1e-4 rad/s
 DEFAULT_RTOL = {"double": 1e-12, "float": 1e-5}
@@ -179,6 +186,7 @@ class Report:
     traj_qd_tol: float
     fd_cond_factor: float
     engines: list[str]
+    params: str = "baked"
     rows: list[Row] = field(default_factory=list)
     max_cond_H: float = 0.0
     engine_agreement: dict[str, float] = field(default_factory=dict)   # informational
@@ -213,7 +221,7 @@ class Report:
         return path
 
     def table(self) -> str:
-        head = (f"compare {self.model} (n = {self.n}, {self.precision}): generated C vs "
+        head = (f"compare {self.model} (n = {self.n}, {self.precision}, {self.params} parameters): generated C vs "
                 f"{', '.join(self.engines)}; {self.states} random states, seed {self.seed}")
         tolerance = (f"rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
                      f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
@@ -267,10 +275,11 @@ class Built:
     harness: Path
 
 
-def build(model: RobotModel, build_dir: str | Path, precision: str = "double") -> Built:
+def build(model: RobotModel, build_dir: str | Path, precision: str = "double",
+          params: str = "baked") -> Built:
     """Generate the C once, compile it as a shared library (ctypes) and as the harness."""
     build_dir = Path(build_dir)
-    generated = generate(model, GenerationOptions(precision=precision))
+    generated = generate(model, GenerationOptions(precision=precision, params=params))
     paths = generated.write(build_dir / "src")
     return Built(load_library(generated, paths, build_dir), compile_harness(paths, build_dir, model.name))
 
@@ -352,12 +361,12 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
             harness: str | Path | None = None, trajectory: bool = True,
             engines=ENGINE_NAMES, rtol: float | None = None, traj_tol: float | None = None,
             traj_qd_tol: float | None = None,
-            fd_cond_factor: float = DEFAULT_FD_COND_FACTOR) -> Report:
+            fd_cond_factor: float = DEFAULT_FD_COND_FACTOR, params: str = "baked") -> Report:
     """Compare the generated C for ``model`` with the engines; see the module docstring.
 
-    ``arm`` / ``harness`` may be given pre-built (tests share one build per session);
-    otherwise the C is generated and compiled into ``build_dir`` (a temporary directory when
-    None). ``trajectory=False`` skips the paper case.
+    ``arm`` / ``harness`` may be given pre-built (tests share one build per session), and then
+    ``params`` is the arm's; otherwise the C is generated with ``params`` and compiled into
+    ``build_dir`` (a temporary directory when None). ``trajectory=False`` skips the paper case.
     """
     start = time.perf_counter()
     engines = list(engines)
@@ -372,8 +381,11 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
     if build_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix=f"compare_{model.name}_")
         build_dir = tmp.name
+    if arm is not None:
+        params = arm.options.params
+    report.params = params
     if arm is None or (trajectory and harness is None):
-        built = build(model, build_dir, precision)
+        built = build(model, build_dir, precision, params)
         arm = arm or built.arm
         harness = harness or built.harness
     if arm.precision != precision:
@@ -392,9 +404,18 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
     return report
 
 
-def _ours(arm, f, inputs) -> dict:
-    """The generated function's outputs by name (NaN for a failed status)."""
+def _products(model) -> dict:
+    """The vector each kind of regressor is multiplied by."""
+    theta = standard_values(model)
+    return {"standard": theta, "base": base_parameters(model).values(theta)}
+
+
+def _ours(arm, f, inputs, products) -> dict:
+    """The generated function's outputs by name (NaN for a failed status); a regressor's
+    product with its parameter vector."""
     args = [inputs[k] for k in f.inputs]
+    if f.parameters:
+        return {"tau": getattr(arm, f.name)(*args) @ products[f.parameters]}
     if f.returns == "int":
         *outs, status = getattr(arm, f"{f.name}_status")(*args)
         if status != 0:
@@ -406,9 +427,19 @@ def _ours(arm, f, inputs) -> dict:
     return {name: np.asarray(o, dtype=float) for name, o in zip(names, outs)}
 
 
+def _theirs(f, engine, kind, inputs, params) -> dict:
+    args = [inputs[k] for k in f.inputs]
+    if f.parameters:
+        return {"tau": np.asarray(engine.inverse_dynamics(*args), dtype=float)}
+    return {k: np.asarray(v, dtype=float) for k, v in
+            f.reference_outputs(engine, kind, *args, params=params).items()}
+
+
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
     kind = "spatial" if isinstance(model, ChainModel) else "planar"
+    params, products = arm.options.params, _products(model) if hasattr(arm, "regressor") else {}
+    compared = [f for f in COMPARED if hasattr(arm, f.name)]
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
@@ -427,20 +458,18 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
     for s in range(count):
         inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
-        ours = {f.symbol: _ours(arm, f, inputs) for f in COMPARED}
+        ours = {f.symbol: _ours(arm, f, inputs, products) for f in compared}
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
         for name, eng in refs.items():
-            theirs = {f.symbol: {k: np.asarray(v, dtype=float) for k, v in
-                                 f.reference_outputs(eng, kind, *(inputs[k] for k in f.inputs)).items()}
-                      for f in COMPARED}
+            theirs = {f.symbol: _theirs(f, eng, kind, inputs, params) for f in compared}
             theirs["Cmat_qd"] = theirs["Cqd"]
             theirs_all[name] = theirs
             H = theirs["H"]["H"]
             scales = natural_scales(model, H, inputs["qd"], inputs["qdd"], inputs["tau"], inputs["q"])
             cond = float(np.linalg.cond(H))
             max_cond = max(max_cond, cond)
-            for f in COMPARED:
+            for f in compared:
                 tol = fd_tolerance(rtol, cond, precision, fd_factor) if f.symbol == "FD" else rtol
                 record(f.symbol, name, ours[f.symbol], theirs[f.symbol], scales[f.scale], tol)
             record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], scales["velocity"], rtol)
@@ -450,12 +479,15 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                 A, B = theirs_all[names[i]], theirs_all[names[j]]
                 scales = natural_scales(model, B["H"]["H"], inputs["qd"], inputs["qdd"], inputs["tau"],
                                         inputs["q"])
-                for f in COMPARED:
+                for f in compared:
                     label = f"{f.symbol} {names[i]}-{names[j]}"
                     worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale])[1] for k in A[f.symbol])
                     agree[label] = max(agree.get(label, 0.0), worst)
     report.max_cond_H = max_cond
+    present = {f.symbol for f in compared} | {"Cmat_qd"}
     for key, label in QUANTITIES:
+        if key not in present:
+            continue
         for name in refs:
             a, r, ratio, tmin, tmax = acc[(key, name)]
             if count == 0:

@@ -39,7 +39,7 @@ from pathlib import Path
 
 from .build import STRICT_FLAGS
 from .model import ModelError, load_model, parse_link_count, uniform_model
-from .options import GenerationOptions
+from .options import PARAMETER_MODES, GenerationOptions
 
 ROOT = Path(__file__).resolve().parent.parent
 FIRMWARE_DIR = ROOT / "firmware"
@@ -576,7 +576,7 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--out", default="build/firmware", help="build directory")
         p.add_argument("--opt", nargs="+", choices=("O0", "O1", "O2", "O3", "Os", "Oz"),
                        default=list(opts), help=f"optimisation levels (default {' '.join(opts)})")
-        p.add_argument("--params", choices=("baked", "runtime"), default="baked")
+        p.add_argument("--params", choices=PARAMETER_MODES, default="baked")
 
     b = sub.add_parser("build", help="cross-compile the float firmware set, report and check")
     common(b, OPT_LEVELS)

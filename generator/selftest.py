@@ -41,7 +41,7 @@ from .api import BY_NAME
 from .chain import ChainModel
 from .magnitudes import natural_scales
 from .model import RobotModel
-from .options import GenerationOptions
+from .options import PARAMETER_MODES, GenerationOptions
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -107,8 +107,8 @@ class _Reference:
     state's magnitude of the function's kind (generator/magnitudes.py); for forward dynamics
     ||H^-1||_2 times the torques that enter it, so that conditioning does not fail the test."""
 
-    def __init__(self, model, engine):
-        self.model, self.engine, self.n = model, engine, model.n
+    def __init__(self, model, engine, params: str = "baked"):
+        self.model, self.engine, self.n, self.params = model, engine, model.n, params
         self.kind = "spatial" if isinstance(model, ChainModel) else "planar"
 
     def scales(self, s: State) -> dict:
@@ -122,7 +122,8 @@ class _Reference:
 
     def outputs(self, api, s: State) -> dict:
         """{output name: (values, scale)} for one registry function at state s."""
-        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs))
+        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs),
+                                       params=self.params)
         natural = self.scales(s)[api.scale]
         return {name: (np.asarray(v, dtype=float), max(natural, float(np.max(np.abs(v))) if np.size(v) else 0.0))
                 for name, v in values.items()}
@@ -196,7 +197,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
         for a in f.args:
             if getattr(a, "is_params", False):
                 extra_arguments.setdefault(a.name, "&params")
-    ref = _Reference(model, engine)
+    ref = _Reference(model, engine, options.params)
     states = reference_states(model, precision, engine, random_states, seed)
 
     checks, skipped, buffer_sizes = [], [], []
@@ -281,7 +282,7 @@ def main(argv=None) -> int:
     p.add_argument("--links")
     p.add_argument("--model")
     p.add_argument("--precision", choices=("double", "float"), default="double")
-    p.add_argument("--params", choices=("baked", "runtime"), default="baked")
+    p.add_argument("--params", choices=PARAMETER_MODES, default="baked")
     p.add_argument("--out", default="generated_c")
     args = p.parse_args(argv)
     model = load_model(args.model) if args.model else uniform_model(parse_link_count(args.links or "7"))

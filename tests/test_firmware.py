@@ -210,7 +210,7 @@ def _host_selftest(tmp_path, model, precision, params="baked", selftest_model=No
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
-@pytest.mark.parametrize("params", ["baked", "runtime"])
+@pytest.mark.parametrize("params", ["baked", "runtime", "base"])
 def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
     need("gcc")
     for model in (uniform_model(7), friction_model()):
@@ -219,7 +219,8 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # every output is far inside its bound: the tolerance is not what makes it pass
         assert worst < 0.1, worst
         assert selftest.skipped == ()
-        assert selftest.checks_per_state == 12 and selftest.states == 4
+        # every registry function (the two regressors too) and the RK4 step
+        assert selftest.checks_per_state == 14 and selftest.states == 4
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])

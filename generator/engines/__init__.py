@@ -18,6 +18,8 @@ displacement (m) per joint, continuous joints included::
     coriolis_matrix(q, qd) -> (n, n)         the Christoffel C (dH/dt - 2C skew-symmetric)
     gravity(q) -> (n,)                       G(q)
     inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G + F(qd)
+    regressor(q, qd, qdd) -> (n, p)          Pinocchio only: Y with tau = Y theta, theta the
+                                             standard parameters (generator.derivation.regressor)
     forward_dynamics(q, qd, tau) -> (n,)     qdd
     kinetic_energy(q, qd) -> float           1/2 qd^T H qd (rotors included)
     potential_energy(q) -> float             -sum m g . p_com (0 with every CoM at the base origin)
@@ -95,12 +97,19 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
     """
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    out = np.empty_like(qd)
-    for i, link in enumerate(joint_settings(robot)):
-        eps = link.coulomb_smoothing
-        coulomb = np.tanh(qd[i] / eps) if eps > 0 else np.sign(qd[i])
-        out[i] = link.viscous_friction * qd[i] + link.coulomb_friction * coulomb
-    return out
+    joints = joint_settings(robot)
+    viscous = np.array([j.viscous_friction for j in joints])
+    coulomb = np.array([j.coulomb_friction for j in joints])
+    return viscous * qd + coulomb * coulomb_law(robot, qd)
+
+
+def coulomb_law(robot, qd) -> "numpy.ndarray":
+    """What the Coulomb coefficient of each joint multiplies: sign(qd), or tanh(qd / eps) where
+    the joint's smoothing eps > 0."""
+    import numpy as np
+    qd = np.asarray(qd, dtype=np.float64)
+    eps = np.array([j.coulomb_smoothing for j in joint_settings(robot)])
+    return np.where(eps > 0, np.tanh(qd / np.where(eps > 0, eps, 1.0)), np.sign(qd))
 
 
 def joint_settings(robot):

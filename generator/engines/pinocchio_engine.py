@@ -33,9 +33,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from generator.engines import _step_count, _vector, friction_torque
+from generator.engines import _step_count, _vector, coulomb_law, friction_torque
 from generator.chain import SNAP_TOLERANCE, ChainModel
+from generator.derivation.regressor import standard_parameters
 from generator.model import RobotModel
+
+# Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
+# inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
+PINOCCHIO_PARAMETER = {"M": 0, "MX": 1, "MY": 2, "MZ": 3, "XX": 4, "XY": 5, "YY": 6, "XZ": 7,
+                       "YZ": 8, "ZZ": 9}
 
 # Extra principal inertia on the two axes that never enter planar dynamics (see mujoco_engine).
 UNUSED_AXIS_INERTIA = 1e-9
@@ -231,6 +237,22 @@ class PinocchioArm:
         """tau = H qdd + C qd + G (RNEA)."""
         qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
         return pin.rnea(self.model, self.data, self._q(q), qd, qdd) + friction_torque(self.robot, qd)
+
+    def regressor(self, q, qd, qdd) -> np.ndarray:
+        """Y, tau = Y theta in the standard layout (generator.derivation.regressor): Pinocchio's
+        computeJointTorqueRegressor (10 per body, body frame = joint frame, as ours) rearranged,
+        with the joint columns (armature qdd_i, viscous qd_i, Coulomb sign or tanh) added."""
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd)
+        joint = {"IA": qdd, "FV": qd, "FC": coulomb_law(self.robot, qd)}
+        standard = standard_parameters(self.robot)
+        Y = np.zeros((self.n, len(standard)))
+        for k, s in enumerate(standard):
+            if s.kind in joint:
+                Y[s.link, k] = joint[s.kind][s.link]
+            else:
+                Y[:, k] = bodies[:, 10 * s.link + PINOCCHIO_PARAMETER[s.kind]]
+        return Y
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """qdd = H^-1 (tau - C qd - G) (ABA)."""
