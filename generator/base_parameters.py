@@ -158,18 +158,28 @@ def _preference(model) -> list[int]:
     return rigid + joints + sorted(last)
 
 
-def regressor_samples(model, count: int, seed: int = SEED):
-    """W: Y stacked over `count` random states, rows state-major, (count n) x p."""
+@lru_cache(maxsize=16)
+def regressor_function(model, columns: tuple[int, ...] | None = None):
+    """Y(q, qd, qdd) of `model` (only the given columns, e.g. the base ones) as a numpy
+    function: arrays of shape (samples, n) in, (samples, n, columns) out."""
     n = model.n
     q, qd, qdd = (input_symbols(s, n) for s in ("q", "qd", "qdd"))
     tape = Tape()
-    columns = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
-    p = len(columns)
-    program = numpy_function(tape, ("q", "qd", "qdd"), [columns[k][i] for i in range(n) for k in range(p)])
+    every = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
+    chosen = list(range(len(every))) if columns is None else list(columns)
+    program = numpy_function(tape, ("q", "qd", "qdd"), [every[k][i] for i in range(n) for k in chosen])
+
+    def Y(q, qd, qdd):
+        out = program(*(np.atleast_2d(np.asarray(x, dtype=float)).T for x in (q, qd, qdd)))
+        return np.transpose(out.reshape(n, len(chosen), -1), (2, 0, 1))
+    return Y
+
+
+def regressor_samples(model, count: int, seed: int = SEED):
+    """W: Y stacked over `count` random states, rows state-major, (count n) x p."""
     rng = np.random.default_rng(seed)
-    states = [rng.uniform(-r, r, (n, count)) for r in STATE_RANGES.values()]
-    Y = program(*states).reshape(n, p, count)
-    return np.transpose(Y, (2, 0, 1)).reshape(count * n, p)
+    states = [rng.uniform(-r, r, (count, model.n)) for r in STATE_RANGES.values()]
+    return regressor_function(model)(*states).reshape(count * model.n, -1)
 
 
 @lru_cache(maxsize=64)
