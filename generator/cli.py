@@ -72,16 +72,22 @@ def _gravity(text: str) -> tuple[float, float, float]:
     return values
 
 
-def _options_from_args(args) -> GenerationOptions:
+def _options_from_args(args, model) -> GenerationOptions:
+    base_values = ()
+    if getattr(args, "base_params", None) is not None:
+        from .identification import read_base_parameters
+        if args.params != "base":
+            raise UsageError("--base-params needs --params base")
+        base_values = read_base_parameters(args.base_params, model)
     return GenerationOptions(precision=args.precision, params=args.params, trig=args.trig,
-                             forward_dynamics=args.forward_dynamics)
+                             forward_dynamics=args.forward_dynamics, base_values=base_values)
 
 
 def _generate(args):
     model = _model_from_args(args)
     start = time.perf_counter()
     try:
-        generated = generate(model, _options_from_args(args),
+        generated = generate(model, _options_from_args(args, model),
                              progress=_progress if model.n >= PROGRESS_FROM_LINKS else None)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
@@ -157,7 +163,9 @@ def parser() -> argparse.ArgumentParser:
         p.add_argument("--params", choices=PARAMETER_MODES, default="baked",
                        help="baked: fold the model's numbers into the code (default); runtime: "
                             "functions take const <name>_params *p, so a calibrated robot needs "
-                            "no regeneration")
+                            "no regeneration; base: p holds the base parameters (identify's output)")
+        p.add_argument("--base-params", help="with --params base: the defaults of <name>_params, "
+                                             "from a planar-codegen identify output file")
         p.add_argument("--trig", choices=TRIG_MODES, default="inline",
                        help="sin/cos of the joint angles: inline (shared range reduction and "
                             "polynomials, the default) or libm (the C library's)")
@@ -188,6 +196,7 @@ def parser() -> argparse.ArgumentParser:
                                  "<build>/<name>_simulation.csv for a spatial chain)")
     s.set_defaults(run=cmd_simulate)
     add_analysis_commands(sub)
+    add_identification_commands(sub)
     return top
 
 
@@ -235,7 +244,7 @@ def cmd_compare(args) -> int:
                          build_dir=Path(args.build) / f"compare_{model.name}",
                          trajectory=not args.no_trajectory, engines=engines, rtol=args.rtol,
                          traj_tol=args.traj_tol, traj_qd_tol=args.traj_qd_tol,
-                         fd_cond_factor=args.fd_cond_factor)
+                         fd_cond_factor=args.fd_cond_factor, params=args.params)
     except ImportError as exc:
         raise UsageError(f"compare needs the reference engines ({exc.name} is missing): "
                          "install them with pip install -e \".[test]\" (or use make compare)") from None
@@ -278,6 +287,9 @@ def add_analysis_commands(sub) -> None:
     c = sub.add_parser("compare", help="compare the generated C with Pinocchio and MuJoCo")
     _analysis_model_options(c)
     c.add_argument("--states", type=int, default=1000, help="random states (default 1000)")
+    c.add_argument("--params", choices=PARAMETER_MODES, default="baked",
+                   help="the build compared: baked (default), runtime or base parameters, each with "
+                        "the model's values")
     c.add_argument("--seed", type=int, default=0, help="seed of the random states (default 0)")
     c.add_argument("--engines", default="pinocchio,mujoco",
                    help="comma-separated reference engines (default pinocchio,mujoco)")
@@ -298,6 +310,92 @@ def add_analysis_commands(sub) -> None:
     p.add_argument("--csv", help="plot this harness CSV instead of running the paper case")
     p.add_argument("--png-dir", help="directory for the PNG files (default --build)")
     p.set_defaults(run=cmd_plots)
+
+
+# -- excite and identify (generator/identification.py) -----------------------------------------
+
+def _identification_model_options(p):
+    p.add_argument("--links", help="number of links of the paper's uniform arm (default 7)")
+    p.add_argument("--model", help="model file: a planar or DH TOML file, a URDF, or a URDF overlay")
+    _chain_options(p)
+    p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
+    p.add_argument("--max-links", type=int, default=MAX_LINKS,
+                   help=f"refuse models above this many links (default {MAX_LINKS})")
+    p.add_argument("--max-file-bytes", type=int, default=MAX_FILE_BYTES,
+                   help=f"refuse model files larger than this (default {MAX_FILE_BYTES})")
+    p.add_argument("--out", required=True, help="output file")
+
+
+def _write_one(path: str, text: str) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        raise UsageError(f"--out {str(path)!r} is a directory; give a file name")
+    try:
+        return write_files({path.name: text}, path.parent or Path("."))[0]
+    except OSError as exc:
+        raise UsageError(f"{exc}; choose a writable --out") from None
+
+
+def _regressor_model(args):
+    from .api import REGRESSOR_MAX_DOF
+    model = _model_from_args(args)
+    if model.n > REGRESSOR_MAX_DOF:
+        raise UsageError(f"identification supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
+    return model
+
+
+def cmd_excite(args) -> int:
+    from . import identification as ident
+    from .base_parameters import base_parameters
+    model = _regressor_model(args)
+    try:
+        limits = ident.joint_limits(model, args.position_limit, args.velocity_limit, args.acceleration_limit)
+        if not (math.isfinite(args.rate) and args.rate > 0) or args.periods < 1:
+            raise ident.IdentificationError("--rate must be > 0 Hz and --periods at least 1")
+        result = ident.excite(model, period=args.period, harmonics=args.harmonics, limits=limits,
+                              iterations=args.iterations, seed=args.seed)
+    except ident.IdentificationError as exc:
+        raise UsageError(str(exc)) from None
+    path = _write_one(args.out, ident.excitation_csv(model, result, args.rate, args.periods))
+    print(f"cond(Yb) = {result.condition:.6g} over the period ({result.initial_condition:.6g} at the start, "
+          f"{base_parameters(model).b} base parameters); trajectory: {path}")
+    return 0
+
+
+def cmd_identify(args) -> int:
+    from . import identification as ident
+    model = _regressor_model(args)
+    try:
+        result = ident.identify(model, ident.read_log(args.data, model), args.cutoff)
+    except ident.IdentificationError as exc:
+        raise UsageError(str(exc)) from None
+    path = _write_one(args.out, ident.identified_toml(model, result, args.data))
+    print(ident.report(result))
+    print(f"base parameters: {path}")
+    return 0
+
+
+def add_identification_commands(sub) -> None:
+    e = sub.add_parser("excite", help="an exciting periodic trajectory for identification (CSV)")
+    _identification_model_options(e)
+    e.add_argument("--period", type=float, default=10.0, help="period of the trajectory, s (default 10)")
+    e.add_argument("--harmonics", type=int, default=5, help="Fourier harmonics per joint (default 5)")
+    e.add_argument("--position-limit", help="+- rad (m) about 0: one value or one per joint, comma-separated "
+                                            "(default: the model's limits, else 1.5708 rad / 0.1 m)")
+    e.add_argument("--velocity-limit", help="rad/s (m/s): one or one per joint (default: the model's, else 2 / 0.2)")
+    e.add_argument("--acceleration-limit", help="rad/s^2 (m/s^2): one or one per joint (default 10 / 1)")
+    e.add_argument("--iterations", type=int, default=20, help="optimiser iterations (default 20)")
+    e.add_argument("--seed", type=int, default=0, help="seed of the starting coefficients (default 0)")
+    e.add_argument("--rate", type=float, default=100.0, help="CSV sample rate, Hz (default 100)")
+    e.add_argument("--periods", type=int, default=1, help="periods written to the CSV (default 1)")
+    e.set_defaults(run=cmd_excite)
+
+    i = sub.add_parser("identify", help="base parameters from a log of q (qd) and tau by weighted least squares")
+    _identification_model_options(i)
+    i.add_argument("--data", required=True, help="log CSV: t, q1..qn, [qd1..qdn,] tau1..taun")
+    i.add_argument("--cutoff", type=float, help="low-pass cutoff for differentiating q and qd, Hz "
+                                               "(default min(20, sample rate / 10))")
+    i.set_defaults(run=cmd_identify)
 
 
 def main(argv=None) -> int:

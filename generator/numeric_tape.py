@@ -19,6 +19,33 @@ _NAMESPACE = {name: getattr(np, name) for name in
               ("sin", "cos", "tanh", "sign", "abs", "sqrt", "select", "greater", "less", "nan")}
 
 
+class _Printer:
+    """Python text of a small expression: sums, products, integer powers and the functions
+    the derivation uses print directly (fully parenthesised, every number the double nearest
+    to it, as the C printer rounds); anything else goes to sympy's NumPyPrinter."""
+
+    FUNCTIONS = {sp.sin: "sin", sp.cos: "cos", sp.tanh: "tanh", sp.sign: "sign", sp.Abs: "abs"}
+
+    def __init__(self):
+        self._numpy = NumPyPrinter({"fully_qualified_modules": False})
+
+    def __call__(self, e) -> str:
+        if e.is_Symbol:
+            return e.name
+        if e.is_Number:
+            return repr(float(e))
+        if e.is_Add:
+            return " + ".join(f"({self(a)})" for a in e.args)
+        if e.is_Mul:
+            return "*".join(f"({self(a)})" for a in e.args)
+        if e.is_Pow and e.exp.is_Integer:
+            return f"({self(e.base)})**{int(e.exp)}"
+        name = self.FUNCTIONS.get(type(e))
+        if name is not None:
+            return f"{name}({self(e.args[0])})"
+        return self._numpy.doprint(e)
+
+
 def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs):
     """f(*arrays) -> array of shape (len(outputs), samples) evaluating `outputs` (tape
     expressions of the array symbols named in `inputs`)."""
@@ -29,12 +56,12 @@ def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs):
         for s in e.free_symbols:
             if s not in tape._value_of and s.name.split("[")[0] not in allowed:
                 raise ValueError(f"{s} is not an input of the numeric program")
-    printer = NumPyPrinter({"fully_qualified_modules": False})
+    text = _Printer()
     lines = [f"def program({', '.join(inputs)}):",
              f"    samples = {inputs[0]}.shape[1]"]
-    lines += [f"    {a.target.name} = {printer.doprint(a.value)}" for a in program]
+    lines += [f"    {a.target.name} = {text(a.value)}" for a in program]
     lines.append("    out = empty((%d, samples))" % len(outputs))
-    lines += [f"    out[{k}] = {printer.doprint(e)}" for k, e in enumerate(outputs)]
+    lines += [f"    out[{k}] = {text(e)}" for k, e in enumerate(outputs)]
     lines.append("    return out")
     namespace = dict(_NAMESPACE, empty=np.empty)
     exec(compile("\n".join(lines), "<tape program>", "exec"), namespace)

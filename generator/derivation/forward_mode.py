@@ -20,15 +20,32 @@ class ForwardMode:
     def __init__(self, tape: Tape):
         self.tape = tape
         self._tangents: dict = {}       # direction key -> {symbol: tangent}
+        self._moving: dict = {}         # direction key -> symbols whose tangent is not 0
+        self._programs: dict = {}       # outputs -> [(assignment, its free symbols)]
 
     def tangents(self, outputs, seeds: dict, key) -> list:
         """d(outputs) along the direction `seeds` (input symbol -> tangent); `key` names the
-        direction, so asking again (for more outputs) reuses what is known."""
+        direction, so asking again (for more outputs) reuses what is known. An assignment none
+        of whose symbols moves gets the tangent 0 without any sympy work, so many directions
+        through one program (a regressor's) cost what they differentiate, not the program."""
         known = self._tangents.setdefault(key, {})
-        for a in self.tape.program_for(outputs):
-            if a.target not in known:
-                known[a.target] = self._define(self._local(a.value, known, seeds))
+        moving = self._moving.setdefault(key, {s for s, t in seeds.items() if t != 0})
+        for a, symbols in self._program(outputs):
+            if a.target in known:
+                continue
+            if symbols.isdisjoint(moving):
+                known[a.target] = sp.S.Zero
+                continue
+            known[a.target] = t = self._define(self._local(a.value, known, seeds))
+            if t != 0:
+                moving.add(a.target)
         return [self._define(self._local(sp.sympify(e), known, seeds)) for e in outputs]
+
+    def _program(self, outputs):
+        key = tuple(outputs)
+        if key not in self._programs:
+            self._programs[key] = [(a, a.value.free_symbols) for a in self.tape.program_for(outputs)]
+        return self._programs[key]
 
     def _define(self, expr):
         return expr if expr == 0 else self.tape.define(expr)
@@ -42,7 +59,8 @@ class ForwardMode:
                 return known[e]
             return sp.sympify(seeds.get(e, 0))
         if e.is_Add:
-            return sp.Add(*(self._local(a, known, seeds) for a in e.args))
+            terms = [t for t in (self._local(a, known, seeds) for a in e.args) if t != 0]
+            return sp.Add(*terms) if len(terms) > 1 else terms[0] if terms else sp.S.Zero
         if e.is_Mul:
             args, terms = e.args, []
             for k, a in enumerate(args):
