@@ -1,0 +1,277 @@
+"""Calibration end to end: excite, simulate a "true" robot with the generated RK4, add sensor
+noise, identify, and check the result against the truth and on a held-out trajectory; the
+excite and identify commands and their refusals.
+
+Round trip (a random 7-link planar arm with rotors, viscous and smoothed Coulomb friction,
+and the UR5 with rotors and friction): the arm follows the excite trajectory under computed
+torque plus PD feedback (its own generated inverse dynamics), simulated by the generated
+<name>_rk4_step at 1 ms; tau is logged with N(0, 0.05 N m) noise. Every identified base
+parameter lies within 3 of its reported standard deviations of K theta_true, and the mean
+squared z-score is that of a chi-square (the deviations are honest, not just large). A second
+trajectory, held out, is predicted by the C of `generate --params base` with the identified
+values: the residual against the noisy torques is the noise and against the true torques within
+3 noise sqrt(b / samples), the estimate's own error. The numbers are printed with pytest -s.
+"""
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import tomllib
+
+import numpy as np
+import pytest
+
+from conftest import random_model, with_joint_models
+from generator.base_parameters import base_parameters
+from generator.compiled import compile_model
+from generator.derivation.regressor import standard_values
+from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, excite, identify,
+                                      joint_limits, read_base_parameters, report)
+from generator.loaders import load_any_model
+from generator.model import uniform_model
+from generator.options import GenerationOptions
+from generator.robots import erd_path
+
+NOISE = 0.05           # N m, standard deviation of the torque sensor noise
+STEP = 1e-3            # s, RK4 step and log sample time
+KP, KD = 400.0, 40.0   # PD gains around the computed torque
+
+
+def ur5_with_joint_models():
+    ur5 = load_any_model(erd_path("ur_description/urdf/ur5_robot.urdf"), name="ur5_true", tip="tool0")
+    rng = np.random.default_rng(8)
+    return dataclasses.replace(ur5, joints=tuple(dataclasses.replace(
+        j, rotor_inertia=float(rng.uniform(1e-5, 5e-5)), gear_ratio=100.0,
+        viscous_friction=float(rng.uniform(0.5, 3)), coulomb_friction=float(rng.uniform(0.5, 3)),
+        coulomb_smoothing=0.05) for j in ur5.joints))
+
+
+TRUE_ROBOTS = {
+    "planar7": lambda: with_joint_models(random_model(7, seed=5, name="true7"), seed=2, smoothing=True),
+    "ur5": ur5_with_joint_models,
+}
+
+
+def closed_loop_log(arm, trajectory, seed: int):
+    """(Log of one period with noisy tau, the noise-free tau): the true arm tracking the
+    trajectory, simulated by its generated RK4 step."""
+    def torque(t, q, qd):
+        qr, qdr, qddr = (x[0] for x in trajectory(t))
+        return arm.inverse_dynamics(q, qd, qddr + KP * (qr - q) + KD * (qdr - qd))
+
+    q0, qd0, _ = trajectory(0.0)
+    t, q, qd = arm.simulate(trajectory.period, STEP, torque, q0[0], qd0[0])
+    tau = np.array([torque(*sample) for sample in zip(t, q, qd)])
+    noisy = tau + NOISE * np.random.default_rng(seed).standard_normal(tau.shape)
+    return Log(t, q, qd, noisy), tau
+
+
+@pytest.fixture(scope="module", params=sorted(TRUE_ROBOTS))
+def round_trip(request, compiled, tmp_path_factory):
+    model = TRUE_ROBOTS[request.param]()
+    arm = compiled(model)
+    excitation = excite(model, iterations=8, seed=0)
+    log, _ = closed_loop_log(arm, excitation.trajectory, seed=1)
+    basis = base_parameters(model)
+    truth = basis.values(standard_values(model))
+    held_out = excite(model, iterations=0, seed=7).trajectory
+    check_log, check_tau = closed_loop_log(arm, held_out, seed=2)
+    return dict(model=model, arm=arm, excitation=excitation, log=log, basis=basis, truth=truth,
+                check=(check_log, check_tau), build=tmp_path_factory.mktemp(f"identified_{request.param}"))
+
+
+@pytest.mark.parametrize("measured_qd", [True, False], ids=["q+qd", "q only"])
+def test_round_trip_recovers_the_base_parameters_within_three_sigma(round_trip, measured_qd):
+    model, log, basis, truth = (round_trip[k] for k in ("model", "log", "basis", "truth"))
+    result = identify(model, log if measured_qd else dataclasses.replace(log, qd=None))
+    z = (result.values - truth) / result.std
+    well = result.relative_std < 10
+    print(f"\n{model.name} ({'q, qd' if measured_qd else 'q'} logged): b = {basis.b}, cond(Yb) = "
+          f"{round_trip['excitation'].condition:.4g} (excite, from {round_trip['excitation'].initial_condition:.4g}), "
+          f"{result.samples} samples; max |error| / sigma = {np.max(np.abs(z)):.2f} ({basis.names[int(np.argmax(np.abs(z)))]}), "
+          f"mean z^2 = {np.mean(z ** 2):.2f}; relative error of the well-excited ones (< 10 % sigma) "
+          f"{np.max(np.abs(result.values - truth)[well] / np.abs(truth[well])):.2e}")
+    if measured_qd:
+        print(report(result))
+        print("  truth:  " + ", ".join(f"{n} {v:.6g}" for n, v in zip(basis.names, truth)))
+    assert np.all(np.abs(z) <= 3), dict(zip(basis.names, np.round(z, 2)))
+    assert 0.3 <= np.mean(z ** 2) <= 2.0            # chi-square / b: mean 1, sd sqrt(2 / b)
+    assert np.all(np.abs(result.residual_rms / NOISE - 1) <= 0.1)
+
+
+def test_identified_base_build_predicts_a_held_out_trajectory(round_trip, tmp_path):
+    """The identified values go straight into the C (--params base); its inverse dynamics on
+    another trajectory matches the measured torques to the noise level."""
+    model, log = round_trip["model"], round_trip["log"]
+    result = identify(model, log)
+    arm = compile_model(model, tmp_path, GenerationOptions(params="base", base_values=tuple(result.values)))
+    check_log, check_tau = round_trip["check"]
+    predicted = np.array([arm.inverse_dynamics(q, qd, qdd) for q, qd, qdd in
+                          zip(check_log.q, check_log.qd, np.gradient(check_log.qd, STEP, axis=0))])
+    inner = slice(10, -10)                           # the ends of np.gradient are one-sided
+    vs_measured = np.sqrt(np.mean((predicted - check_log.tau)[inner] ** 2, axis=0))
+    vs_true = np.sqrt(np.mean((predicted - check_tau)[inner] ** 2, axis=0))
+    print(f"\n{model.name} held out: RMS(predicted - measured) / noise = "
+          + ", ".join(f"{v / NOISE:.3f}" for v in vs_measured)
+          + "; RMS(predicted - true) = " + ", ".join(f"{v:.2e}" for v in vs_true) + " N m")
+    assert np.all(np.abs(vs_measured / NOISE - 1) <= 0.05)
+    # the estimate's own error: about the noise times sqrt(b / samples)
+    assert np.all(vs_true <= 3 * NOISE * np.sqrt(len(result.values) / result.samples))
+
+
+def test_excitation_stays_inside_the_limits_and_is_periodic():
+    model = uniform_model(3)
+    limits = joint_limits(model, "0.8", "1.5,1,0.5", "4")
+    ex = excite(model, period=4.0, harmonics=3, limits=limits, iterations=3, seed=2)
+    t = np.linspace(0, 4.0, 20001)
+    q, qd, qdd = ex.trajectory(t)
+    room = 1 - LIMIT_MARGIN / 2
+    assert np.all(np.abs(q) <= 0.8 * room + 1e-12)
+    assert np.all(np.abs(qd) <= np.array([1.5, 1, 0.5]) * room)
+    assert np.all(np.abs(qdd) <= 4 * room)
+    # some limit is reached on every joint (it is scaled up to it), and it repeats
+    reach = np.max([np.ptp(q, axis=0) / 1.6, np.max(np.abs(qd), axis=0) / [1.5, 1, 0.5],
+                    np.max(np.abs(qdd), axis=0) / 4], axis=0)
+    assert np.all(reach >= 1 - 2 * LIMIT_MARGIN)
+    for a, b in zip(ex.trajectory(0.0), ex.trajectory(4.0)):
+        assert np.allclose(a, b, atol=1e-12)
+    assert ex.condition <= ex.initial_condition
+
+
+def test_a_chains_limits_come_from_its_urdf():
+    panda = load_any_model(erd_path("panda_description/urdf/panda.urdf"), tip="panda_hand")
+    limits = joint_limits(panda)
+    assert limits.lower[3] == panda.joints[3].lower and limits.upper[3] == panda.joints[3].upper
+    assert limits.velocity[0] == panda.joints[0].velocity_limit
+
+
+# -- the command line --------------------------------------------------------------------------
+
+def _cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "generator", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)
+
+
+def _write_log(path, t, q, qd, tau, header=True):
+    n = q.shape[1]
+    names = ["t"] + [f"q{i}" for i in range(1, n + 1)] + ([f"qd{i}" for i in range(1, n + 1)] if qd is not None
+                                                          else []) + [f"tau{i}" for i in range(1, n + 1)]
+    columns = [t[:, None], q] + ([qd] if qd is not None else []) + [tau]
+    rows = np.hstack(columns)
+    lines = ([",".join(names)] if header else []) + [",".join(repr(float(v)) for v in r) for r in rows]
+    path.write_text("# a test log\n" + "\n".join(lines) + "\n")
+
+
+@pytest.fixture(scope="module")
+def cli_log(compiled, tmp_path_factory):
+    """excite from the command line, then torques of the 3-link arm along its CSV (ideal
+    tracking, noisy sensor) as a log file."""
+    d = tmp_path_factory.mktemp("cli")
+    run = _cli("excite", "--links", "3", "--out", d / "traj.csv", "--iterations", "3", "--rate", "500",
+               "--period", "6")
+    assert run.returncode == 0, run.stderr
+    assert "cond(Yb) = " in run.stdout
+    lines = [l for l in (d / "traj.csv").read_text().splitlines() if not l.startswith("#")]
+    assert lines[0] == "t,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3"
+    data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]])
+    assert data.shape == (6 * 500 + 1, 10)
+    limits = joint_limits(uniform_model(3))
+    assert np.all(np.abs(data[:, 1:4]) <= limits.upper) and np.all(np.abs(data[:, 4:7]) <= limits.velocity)
+    arm = compiled(uniform_model(3))
+    tau = np.array([arm.inverse_dynamics(r[1:4], r[4:7], r[7:10]) for r in data])
+    tau += 0.01 * np.random.default_rng(0).standard_normal(tau.shape)
+    _write_log(d / "log.csv", data[:, 0], data[:, 1:4], data[:, 4:7], tau)
+    return d, data, tau
+
+
+def test_identify_command_writes_what_generate_reads(cli_log, tmp_path):
+    d, _, _ = cli_log
+    out = tmp_path / "identified.toml"
+    run = _cli("identify", "--links", "3", "--data", d / "log.csv", "--out", out)
+    assert run.returncode == 0, run.stderr
+    model = uniform_model(3)
+    basis = base_parameters(model)
+    assert "residual RMS per joint" in run.stdout and all(name in run.stdout for name in basis.names)
+    data = tomllib.loads(out.read_text())
+    assert data["names"] == list(basis.names) and len(data["base"]) == basis.b == len(data["std"])
+    truth = basis.values(standard_values(model))
+    assert np.all(np.abs(np.array(data["base"]) - truth) <= 4 * np.array(data["std"]) + 1e-9)
+    assert read_base_parameters(out, model) == tuple(data["base"])
+    # the C initializer in the comment is the same vector
+    assert f"planar3_params p = {{ {{ {', '.join(repr(v) for v in data['base'])} }} }};" in out.read_text()
+    gen = _cli("generate", "--links", "3", "--params", "base", "--base-params", out, "--out", tmp_path / "c")
+    assert gen.returncode == 0, gen.stderr
+    source = (tmp_path / "c" / "planar3.c").read_text()
+    for k, v in enumerate(data["base"]):
+        assert f"p->base[{k}] = {float(v)!r};" in source
+
+
+@pytest.mark.parametrize("case, message", [
+    ("columns", "has 5 columns"),
+    ("nan", "NaN"),
+    ("time", "time does not increase"),
+    ("short", "samples"),
+    ("still", "does not excite"),
+    ("header", "expected t,q1,q2,q3,tau1,tau2,tau3"),
+    ("ragged", "line 5 has 6 columns"),
+])
+def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, message):
+    d, data, tau = cli_log
+    log = tmp_path / "bad.csv"
+    t, q, qd = data[:, 0], data[:, 1:4], data[:, 4:7]
+    if case == "columns":
+        log.write_text("\n".join(",".join(str(v) for v in r[:5]) for r in data) + "\n")
+    elif case == "nan":
+        q = q.copy()
+        q[100, 1] = np.nan
+        _write_log(log, t, q, qd, tau)
+    elif case == "time":
+        t = t.copy()
+        t[50], t[51] = t[51], t[50]
+        _write_log(log, t, q, qd, tau)
+    elif case == "short":
+        _write_log(log, t[:40], q[:40], qd[:40], tau[:40])
+    elif case == "still":
+        still = np.tile(q[0], (len(t), 1))
+        _write_log(log, t, still, None, tau)
+    elif case == "header":
+        _write_log(log, t, q, None, tau)
+        log.write_text(log.read_text().replace("tau1", "torque1"))
+    else:
+        _write_log(log, t, q, qd, tau)
+        lines = log.read_text().splitlines()
+        lines[4] = ",".join(lines[4].split(",")[:6])
+        log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "identified.toml"
+    run = _cli("identify", "--links", "3", "--data", log, "--out", out)
+    assert run.returncode == 2, run.stdout + run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1 and message in run.stderr, run.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--velocity-limit", "1,2"], "--velocity-limit needs one positive number or 3"),
+    (["--position-limit", "-1"], "--position-limit"),
+    (["--period", "0"], "--period"),
+    (["--harmonics", "0"], "--harmonics"),
+    (["--rate", "0"], "--rate"),
+])
+def test_excite_refuses_bad_options(tmp_path, args, message):
+    out = tmp_path / "traj.csv"
+    run = _cli("excite", "--links", "3", "--out", out, "--iterations", "0", *args)
+    assert run.returncode == 2 and message in run.stderr, run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_generate_refuses_base_parameters_of_another_model(cli_log, tmp_path):
+    d, _, _ = cli_log
+    out = tmp_path / "identified.toml"
+    assert _cli("identify", "--links", "3", "--data", d / "log.csv", "--out", out).returncode == 0
+    for args, message in ((["--links", "4", "--params", "base"], "names other base parameters"),
+                          (["--links", "3", "--params", "runtime"], "--base-params needs --params base")):
+        run = _cli("generate", *args, "--base-params", out, "--out", tmp_path / "c")
+        assert run.returncode == 2 and message in run.stderr, run.stderr
+        assert not (tmp_path / "c").exists()
+    with pytest.raises(IdentificationError):
+        read_base_parameters(out, uniform_model(2))
