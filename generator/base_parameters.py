@@ -121,11 +121,11 @@ def geometry(model):
 
 
 def _clean(x: float) -> float:
-    """x, or the 12-digit decimal within 1e-13 of it: least squares leaves a few ulps of noise
-    on coefficients that are products of decimal geometry (1 + 9e-16 for 1, 0.18062499999999998
-    for 0.425^2), which would make the tables machine-dependent."""
+    """x, or the 12-digit decimal within 4 ulps of it: a coefficient that is a product of
+    decimal geometry (0.425^2 = 0.18062499999999998 in doubles) is written as that decimal,
+    the same in the tables on every machine."""
     short = float(f"{x:.12g}")
-    return short if abs(short - x) <= 1e-13 * abs(x) else float(x)
+    return short if abs(short - x) <= 4 * np.finfo(float).eps * abs(x) else float(x)
 
 
 def standard_csv(model) -> str:
@@ -159,60 +159,72 @@ def _preference(model) -> list[int]:
 
 
 @lru_cache(maxsize=16)
-def regressor_function(model, columns: tuple[int, ...] | None = None):
+def regressor_function(model, columns: tuple[int, ...] | None = None, dtype=np.float64):
     """Y(q, qd, qdd) of `model` (only the given columns, e.g. the base ones) as a numpy
-    function: arrays of shape (samples, n) in, (samples, n, columns) out."""
+    function in `dtype`: arrays of shape (samples, n) in, (samples, n, columns) out."""
     n = model.n
     q, qd, qdd = (input_symbols(s, n) for s in ("q", "qd", "qdd"))
     tape = Tape()
     every = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
     chosen = list(range(len(every))) if columns is None else list(columns)
-    program = numpy_function(tape, ("q", "qd", "qdd"), [every[k][i] for i in range(n) for k in chosen])
+    program = numpy_function(tape, ("q", "qd", "qdd"), [every[k][i] for i in range(n) for k in chosen], dtype)
 
     def Y(q, qd, qdd):
-        out = program(*(np.atleast_2d(np.asarray(x, dtype=float)).T for x in (q, qd, qdd)))
+        out = program(*(np.atleast_2d(np.asarray(x, dtype=dtype)).T for x in (q, qd, qdd)))
         return np.transpose(out.reshape(n, len(chosen), -1), (2, 0, 1))
     return Y
 
 
-def regressor_samples(model, count: int, seed: int = SEED):
+def regressor_samples(model, count: int, seed: int = SEED, dtype=np.float64):
     """W: Y stacked over `count` random states, rows state-major, (count n) x p."""
     rng = np.random.default_rng(seed)
     states = [rng.uniform(-r, r, (count, model.n)) for r in STATE_RANGES.values()]
-    return regressor_function(model)(*states).reshape(count * model.n, -1)
+    return regressor_function(model, None, dtype)(*states).reshape(count * model.n, -1)
 
 
 @lru_cache(maxsize=64)
 def base_parameters(model) -> BaseParameters:
-    """The base parameters of `model` (cached per model)."""
+    """The base parameters of `model` (cached per model). W and its factorisation are in long
+    double where the platform has it, so that K is exact to the double it is written in (in
+    double, the coefficients of a random 7-link arm came out 9e-14 off)."""
     standard = tuple(standard_parameters(model))
     p = len(standard)
     samples = 20 + math.ceil(4 * p / model.n)
-    W = regressor_samples(model, samples)
-    norms = np.linalg.norm(W, axis=0)
-    scale = np.where(norms > 0, norms, 1.0)
+    W = regressor_samples(model, samples, dtype=np.longdouble)
+    norms = np.sqrt(np.sum(W * W, axis=0))
+    scale = np.where(norms > 0, norms, 1)
     Ws = W / scale
-    kept, basis = [], []
+    kept, basis, R, coefficients = [], [], [], {}
     for k in _preference(model):
         if norms[k] <= ZERO_COLUMN * norms.max():
             continue
-        r = Ws[:, k].copy()
+        r, c = Ws[:, k].copy(), np.zeros(len(basis), dtype=W.dtype)
         for _ in range(2):                    # twice: Gram-Schmidt keeps its orthogonality then
-            for e in basis:
-                r -= (e @ r) * e
-        size = np.linalg.norm(r)
+            for j, e in enumerate(basis):
+                d = e @ r
+                c[j] += d
+                r -= d * e
+        size = np.sqrt(r @ r)
         if size > INDEPENDENCE_TOLERANCE:
             kept.append(k)
             basis.append(r / size)
-    kept.sort()
-    dependent = [k for k in range(p) if k not in kept]
-    beta = np.linalg.lstsq(Ws[:, kept], Ws[:, dependent], rcond=None)[0]
-    beta[np.abs(beta) < BETA_ZERO] = 0.0
+            R.append(np.append(c, size))
+        else:
+            coefficients[k] = c
+    # column k of Ws = basis . coefficients[k] = (Ws of the kept ones) . beta: R beta = c
+    Rm = np.zeros((len(kept), len(kept)), dtype=W.dtype)
+    for j, column in enumerate(R):
+        Rm[:len(column), j] = column
     K = np.zeros((len(kept), p))
-    for j, k in enumerate(kept):
-        K[j, k] = 1.0
-    for c, k in enumerate(dependent):
-        K[:, k] = [_clean(x) for x in beta[:, c] * scale[k] / scale[kept]]
+    order = sorted(range(len(kept)), key=lambda j: kept[j])      # theta's order
+    for j in range(len(kept)):
+        K[order.index(j), kept[j]] = 1.0
+    for k, c in coefficients.items():
+        beta = _back_substitute(Rm, np.append(c, np.zeros(len(kept) - len(c), dtype=W.dtype)))
+        for j, x in enumerate(beta):
+            if abs(x) > BETA_ZERO:
+                K[order.index(j), k] = _clean(float(x * scale[k] / scale[kept[j]]))
+    kept = sorted(kept)
     names = []
     for j, k in enumerate(kept):
         s = standard[k]
@@ -220,3 +232,11 @@ def base_parameters(model) -> BaseParameters:
         names.append(f"{s.kind}R{s.link + 1}" if regrouped else s.name)
     K.setflags(write=False)
     return BaseParameters(standard, tuple(kept), tuple(names), K, samples)
+
+
+def _back_substitute(R, c):
+    """x with R x = c, R upper triangular (numpy's solvers stop at double)."""
+    x = np.zeros(len(c), dtype=R.dtype)
+    for i in reversed(range(len(c))):
+        x[i] = (c[i] - R[i, i + 1:] @ x[i + 1:]) / R[i, i]
+    return x

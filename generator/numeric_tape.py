@@ -21,18 +21,22 @@ _NAMESPACE = {name: getattr(np, name) for name in
 
 class _Printer:
     """Python text of a small expression: sums, products, integer powers and the functions
-    the derivation uses print directly (fully parenthesised, every number the double nearest
-    to it, as the C printer rounds); anything else goes to sympy's NumPyPrinter."""
+    the derivation uses print directly (fully parenthesised, every number the nearest value
+    of the arithmetic's type: the double the C printer rounds it to, or in long double the
+    exact rational's nearest); anything else goes to sympy's NumPyPrinter."""
 
     FUNCTIONS = {sp.sin: "sin", sp.cos: "cos", sp.tanh: "tanh", sp.sign: "sign", sp.Abs: "abs"}
 
-    def __init__(self):
+    def __init__(self, extended: bool):
         self._numpy = NumPyPrinter({"fully_qualified_modules": False})
+        self._extended = extended
 
     def __call__(self, e) -> str:
         if e.is_Symbol:
             return e.name
         if e.is_Number:
+            if self._extended and e.is_Rational:
+                return f"L({e.p})/L({e.q})"
             return repr(float(e))
         if e.is_Add:
             return " + ".join(f"({self(a)})" for a in e.args)
@@ -46,9 +50,11 @@ class _Printer:
         return self._numpy.doprint(e)
 
 
-def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs):
+def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs, dtype=np.float64):
     """f(*arrays) -> array of shape (len(outputs), samples) evaluating `outputs` (tape
-    expressions of the array symbols named in `inputs`)."""
+    expressions of the array symbols named in `inputs`) in `dtype` (np.float64, or
+    np.longdouble for extended precision where the platform has it); the inputs must be of
+    that type."""
     outputs = [sp.sympify(e) for e in outputs]
     program = tape.program_for(outputs)
     allowed = set(inputs)
@@ -56,13 +62,13 @@ def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs):
         for s in e.free_symbols:
             if s not in tape._value_of and s.name.split("[")[0] not in allowed:
                 raise ValueError(f"{s} is not an input of the numeric program")
-    text = _Printer()
+    text = _Printer(extended=np.dtype(dtype) != np.float64)
     lines = [f"def program({', '.join(inputs)}):",
              f"    samples = {inputs[0]}.shape[1]"]
     lines += [f"    {a.target.name} = {text(a.value)}" for a in program]
-    lines.append("    out = empty((%d, samples))" % len(outputs))
+    lines.append("    out = empty((%d, samples), dtype=L)" % len(outputs))
     lines += [f"    out[{k}] = {text(e)}" for k, e in enumerate(outputs)]
     lines.append("    return out")
-    namespace = dict(_NAMESPACE, empty=np.empty)
+    namespace = dict(_NAMESPACE, empty=np.empty, L=np.dtype(dtype).type)
     exec(compile("\n".join(lines), "<tape program>", "exec"), namespace)
     return namespace["program"]
