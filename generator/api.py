@@ -38,6 +38,17 @@ class Derived:
     note: str = ""                     # appended to the summary (which variant this is)
     vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
     kernel: str | None = None          # that loop's name
+    columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
+
+
+@dataclass(frozen=True)
+class ColumnLoop:
+    """An n x n output as a loop over its columns j: the program reads u = e_j through the
+    symbols `seeds` (u[k]), and column j is `column` (one expression per row). What does not
+    depend on u is computed once, before the loop: O(n) code for O(n^2) work."""
+    output: str
+    seeds: tuple
+    column: tuple
 
 
 @dataclass(frozen=True)
@@ -63,6 +74,10 @@ class ApiFunction:
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
     reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
                                                # the engine's method of the same name gives the one output
+    form_free: bool = True                     # outputs mean the same from either derivation (planar or
+                                               # spatial), so both may offer variants (not the kinematics'
+                                               # layouts, not V's reference height, not the regressors'
+                                               # parameter layouts)
     reads_parameters: bool = True              # takes `const <prefix>_params *p` outside baked builds
     max_dof: int | None = None                 # generated only up to this many joints
     parameters: str | None = None              # "standard" / "base": the output is a regressor,
@@ -108,21 +123,27 @@ SCALAR = (("return", lambda d: ()),)
 
 
 def _matrix(method: str, output: str, kernel: str):
-    """An O(n^2) output: unrolled, or (beyond unrolled_max_dof) per-link vectors + a loop."""
+    """An O(n^2) output: unrolled, or beyond the dynamics' unrolled limit, its loop form: per-link
+    vectors finished by a kernels.j2 loop, or a column loop."""
     def derive(d, ctx):
-        if d.n <= ctx.unrolled_max_dof:
+        if d.n <= d.unrolled_limit.get(method, ctx.unrolled_max_dof):
             return [Derived({output: _flat(getattr(d, method)())})]
-        return [Derived({}, vectors=tuple(getattr(d, f"{method}_vectors")()), kernel=kernel)]
+        loop = getattr(d, f"{method}_loop")()
+        if isinstance(loop, ColumnLoop):
+            return [Derived({}, columns=loop)]
+        return [Derived({}, vectors=tuple(loop), kernel=kernel)]
     return derive
 
 
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
-        methods = [ctx.forward_dynamics]
-    elif d.n <= d.auto_ldlt_max_dof:
+        methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
+    elif d.n <= d.auto_ldlt_max_dof or "aba" not in d.forward_dynamics_methods:
         methods = list(d.forward_dynamics_methods)
     else:
-        methods = [d.forward_dynamics_methods[-1]]
+        methods = ["aba"]
+    if not methods:
+        return []
     variants = []
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
@@ -244,12 +265,13 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 _const("Kinetic energy of links and rotors, J."),
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
     ApiFunction("potential_energy", "real", ("q",), SCALAR, _potential_energy_summary,
-                _potential_energy, "gravity", symbol="V", relative_in_base=True),
+                _potential_energy, "gravity", symbol="V", relative_in_base=True, form_free=False),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
-                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference, symbol="FK"),
+                lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference,
+                symbol="FK", form_free=False),
     ApiFunction("tip_jacobian", "void", ("q",), JACOBIAN_OUTPUTS,
                 _jacobian_summary, lambda d, ctx: [Derived({"J": d.tip_jacobian()})], "length",
-                reference=_jacobian_reference, symbol="J"),
+                reference=_jacobian_reference, symbol="J", form_free=False),
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),
@@ -257,12 +279,12 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
                 lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",
                 reference=lambda engine, kind, q, qd, qdd: {"Y": engine.regressor(q, qd, qdd)},
-                reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="standard"),
+                form_free=False, reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="standard"),
     ApiFunction("base_regressor", "void", ("q", "qd", "qdd"),
                 (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
                 lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
-                "torque", symbol="Yb", reference=_base_regressor_reference, reads_parameters=False,
-                max_dof=REGRESSOR_MAX_DOF, parameters="base"),
+                "torque", symbol="Yb", reference=_base_regressor_reference, form_free=False,
+                reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

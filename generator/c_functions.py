@@ -7,14 +7,18 @@ and prints them. Rendering into files is the templates' job (render.py).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, field
 
 import sympy as sp
 
 from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, functions_for
 from .base_parameters import base_parameters
-from .c_printer import DynamicsCPrinter, count_operations
+from .c_printer import DynamicsCPrinter, count_operations, operation_counts
+from .chain import chain_from_planar, planar_from_chain
 from .derivation.dynamics import dynamics_for, input_symbols
+from .derivation.regressor import planar_to_spatial
+from .model import RobotModel
 from .expression_graph import Tape
 from .options import GenerationOptions
 
@@ -35,7 +39,8 @@ PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
 class Statement:
     kind: str          # "temp": const real target = value; "store": target = value;
                        # "return": return value; "sincos": target "s,c" = sin, cos of value;
-                       # "guard": return not-positive-definite unless target > value
+                       # "guard": return not-positive-definite unless target > value;
+                       # "loop": for target = 0 .. value-1 with u = e_target, until "end"
     target: str
     value: str
 
@@ -52,6 +57,8 @@ class CFunction:
     trig_calls: int
     local_arrays: tuple[tuple[str, int], ...] = ()   # (name, length), filled by the statements
     kernel: str | None = None  # a loop from templates/kernels.j2 that finishes the outputs
+    operation_kinds: dict = field(default_factory=dict)   # {"add": .., "mul": .., ...}: operations
+                               # by kind (the kernel's loop, counted in `operations`, is not split)
 
 
 # Up to this size H and C are unrolled straight-line code. Beyond it their O(n^2) entries
@@ -101,16 +108,34 @@ class _PrintedTape:
     def assignment(self, a):
         entry = self._cache.get(a.target)
         if entry is None:
-            entry = self._cache[a.target] = (self.doprint(a.value), count_operations(a.value),
-                                             _trig_calls(a.value), a.value.free_symbols)
+            kinds = operation_counts(a.value)
+            entry = self._cache[a.target] = (self.doprint(a.value), sum(kinds.values()),
+                                             _trig_calls(a.value), a.value.free_symbols, kinds)
         return entry
 
 
+def _split_by_seeds(program, seeds):
+    """(what does not depend on the seeds, what does), each in program order."""
+    dependent, before, inside = set(seeds), [], []
+    for a in program:
+        if a.value.free_symbols & dependent:
+            dependent.add(a.target)
+            inside.append(a)
+        else:
+            before.append(a)
+    return before, inside
+
+
 def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
-              outputs, guards=(), local_arrays=(), kernel=None) -> CFunction:
+              outputs, guards=(), local_arrays=(), kernel=None, columns=None) -> CFunction:
     """Print the program computing `outputs` [(C lvalue or None to return it, expr)]; `guards` are
-    (pivot, threshold) pairs, each checked as soon as its pivot is computed."""
-    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards])
+    (pivot, threshold) pairs, each checked as soon as its pivot is computed; `columns` (an
+    api.ColumnLoop) adds a loop over the columns of one n x n output."""
+    program = printed.tape.program_for([e for _, e in outputs] + [t for _, t in guards]
+                                       + (list(columns.column) if columns else []))
+    body = []
+    if columns is not None:
+        program, body = _split_by_seeds(program, columns.seeds)
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
     position = {a.target: k for k, a in enumerate(program)}
@@ -120,9 +145,11 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         guards_after.setdefault(at, []).append(
             Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
+    kinds = Counter()
     trig_pairs = _sin_cos_pairs(program) if printed.inline_trig else {}
     for k, a in enumerate(program):
-        text, a_ops, a_trig, a_symbols = printed.assignment(a)
+        text, a_ops, a_trig, a_symbols, a_kinds = printed.assignment(a)
+        kinds += a_kinds
         pair = trig_pairs.get(a.target)
         if pair is None:
             statements.append(Statement("temp", a.target.name, text))
@@ -133,10 +160,27 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
         trig += a_trig
         used |= a_symbols
         statements.extend(guards_after.get(k, []))
+    if columns is not None:
+        n = len(columns.seeds)
+        statements.append(Statement("loop", "j", str(n)))
+        loop_ops, loop_kinds = 0, Counter()
+        for a in body:
+            text, a_ops, _, a_symbols, a_kinds = printed.assignment(a)
+            loop_kinds += a_kinds
+            statements.append(Statement("temp", a.target.name, text))
+            loop_ops += a_ops
+            used |= a_symbols
+        for i, expr in enumerate(columns.column):
+            statements.append(Statement("store", f"{columns.output}[{i * n} + j]", printed.doprint(expr)))
+        statements.append(Statement("end", "", ""))
+        ops += n * loop_ops
+        kinds.update({k: n * v for k, v in loop_kinds.items()})
+        used -= set(columns.seeds)
     for target, expr in outputs:
         expr = sp.sympify(expr)
         kind = "return" if target is None else "store"
         statements.append(Statement(kind, target or "", printed.doprint(expr)))
+        kinds += operation_counts(expr)
         ops += count_operations(expr)
         used |= expr.free_symbols
     read = {s.name.split("[")[0].split("->")[0] for s in used}
@@ -144,21 +188,50 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary,
     if kernel is not None:
         ops += KERNEL_OPERATIONS[kernel](local_arrays[0][1])   # its vectors are n long
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
-                     tuple(local_arrays), kernel)
+                     tuple(local_arrays), kernel, dict(kinds))
 
 
-def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd):
-    """The dynamics object behind the API for `model`: the planar fast path or a spatial chain,
-    with the parameters `options` asks for (with --params base, the standard parameters with
-    the base ones at their kept slots and 0 elsewhere, which give the same torques)."""
-    if options.params == "base":
-        basis = base_parameters(model)
-        if model.n > REGRESSOR_MAX_DOF:
-            raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
-        parameters = basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
-    else:
-        parameters = options.params
-    return dynamics_for(model, tape, parameters, q, qd, qdd)
+# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler.
+# (Its CRBA + LDL^T forward dynamics loses to the planar articulated-body algorithm too.)
+SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
+                                       "kinetic_energy"})
+
+
+def _parameters(model, options: GenerationOptions):
+    """The primary derivation's parameters: "baked", "runtime", or with --params base the
+    standard sequence with the base parameters at their kept slots and 0 elsewhere (the same
+    torques as any theta with K theta = theta_b)."""
+    if options.params != "base":
+        return options.params
+    if model.n > REGRESSOR_MAX_DOF:
+        raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
+    basis = base_parameters(model)
+    return basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
+
+
+def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
+    """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
+    its alternatives: the other derivation of the same robot, whose variants of the functions
+    both can give (ApiFunction.form_free) compete on operation count. The planar arm's
+    link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
+    URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
+    derivations' structs differ), and only while the matrices are unrolled; with base
+    parameters the planar arm's standard sequence is the spatial one's with MY .. YZ zero (a
+    planar URDF's base set has MY, which the planar derivation has not)."""
+    n = model.n
+    parameters = _parameters(model, options)
+    primary = dynamics_for(model, tape, parameters, q, qd, qdd)
+    if options.params == "runtime" or n > UNROLLED_MATRIX_MAX_LINKS:
+        return [primary]
+    if isinstance(model, RobotModel):
+        spatial = dynamics_for(chain_from_planar(model), tape,
+                               "baked" if options.params == "baked" else planar_to_spatial(parameters),
+                               q, qd, qdd)
+        # the planar closed forms of H and C always win; not offering them saves deriving them
+        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+        return [primary, spatial]
+    planar = planar_from_chain(model) if options.params == "baked" else None
+    return [primary] + ([dynamics_for(planar, tape, "baked", q, qd, qdd)] if planar else [])
 
 
 def build_functions(model, options: GenerationOptions = GenerationOptions(),
@@ -169,7 +242,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
-    dynamics = make_dynamics(model, tape, options, q, qd, qdd)
+    dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
@@ -182,7 +255,9 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
         if options.runtime_params and api.reads_parameters:
             args.insert(0, PARAMS_ARGUMENT)
         candidates = []
-        for derived in api.derive(dynamics, ctx):
+        sources = [dynamics] + [alt for alt in alternatives if api.form_free and
+                                (alt.offers is None or api.name in alt.offers)]
+        for derived in (variant for source in sources for variant in api.derive(source, ctx)):
             summary = api.summary(dynamics, ctx)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
@@ -192,11 +267,14 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
                 arrays = [(array, len(values)) for array, values in derived.vectors]
             else:
                 stores = [(None if name == "return" else f"{name}[{i}]", v)
-                          for name, _ in outputs for i, v in enumerate(derived.values[name])]
+                          for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))]
                 arrays = []
             candidates.append(_function(printed, api.name, api.returns, args, summary, stores,
                                         guards=derived.guards, local_arrays=arrays,
-                                        kernel=derived.kernel))
+                                        kernel=derived.kernel, columns=derived.columns))
+        if not candidates:
+            raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
+                             f"this model; use auto or ldlt")
         function = min(candidates, key=lambda f: f.operations)
         if progress is not None:
             progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")

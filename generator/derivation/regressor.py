@@ -141,3 +141,14 @@ class LinearInParameters:
         every = self.regressor_columns()
         chosen = range(len(every)) if columns is None else columns
         return [[every[k][i] for k in chosen] for i in range(self.n)]
+
+
+def planar_to_spatial(theta) -> list:
+    """A planar arm's standard sequence as its chain's (chain.chain_from_planar: the same body
+    frames), the parameters planar motion does not feel (MY, MZ, XX .. YZ) zero."""
+    w = len(PLANAR_KINDS)
+    out = []
+    for i in range(len(theta) // w):
+        block = dict(zip(PLANAR_KINDS, theta[i * w:(i + 1) * w]))
+        out += [block.get(kind, 0) for kind in SPATIAL_KINDS]
+    return out
