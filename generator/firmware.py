@@ -67,9 +67,11 @@ __fpclassifyf __isinff __isnanf __finitef __signbitf
 """.split())      # the last line: newlib's isfinite/isnan for compilers without the builtins
 
 # GCC requires even a freestanding environment to provide these four (it may turn a zeroing
-# or copying loop into a call); every embedded C library has them. Reported, not refused,
-# unless strict (python -m generator.firmware build --strict).
-COMPILER_RUNTIME = frozenset({"memcpy", "memmove", "memset", "memcmp"})
+# or copying loop into a call); every embedded C library has them, and the ARM run-time ABI's
+# names for them (clang zeroes the many structural zeros of a regressor with __aeabi_memclr4).
+# Reported, not refused, unless strict (python -m generator.firmware build --strict).
+COMPILER_RUNTIME = frozenset({"memcpy", "memmove", "memset", "memcmp"} | {
+    f"__aeabi_{f}{width}" for f in ("memcpy", "memmove", "memset", "memclr") for width in ("", "4", "8")})
 
 # Run-time helpers that mean double arithmetic on a single-precision FPU (AEABI and libgcc names).
 DOUBLE_HELPER = re.compile(r"^__aeabi_(d[a-z0-9]+|[a-z0-9]+2d)$|^__[a-z]*df[a-z]*[0-9]?$")

@@ -264,7 +264,7 @@ def test_two_models_in_one_image_pass_their_selftests_on_qemu_mps2_an386(tmp_pat
     assert run.passed, run.output
     assert set(run.results) == {"planar3", "planar7"}
     for p, r in run.results.items():
-        assert r["selftest"] == 0 and r["checks"] == 48
+        assert r["selftest"] == 0 and r["checks"] == 4 * 14      # 4 states x (13 functions + RK4)
         assert r["worst_ppm"] < 100_000, (p, r)           # < 10 % of the bound
         assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, (p, r)
         assert r["stack_rk4_step"] <= r["stack_rk4_step_large_angles"]

@@ -243,7 +243,8 @@ class PinocchioArm:
         computeJointTorqueRegressor (10 per body, body frame = joint frame, as ours) rearranged,
         with the joint columns (armature qdd_i, viscous qd_i, Coulomb sign or tanh) added."""
         qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
-        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd)
+        # (one joint's regressor comes back from Pinocchio as a flat vector)
+        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd).reshape(self.n, -1)
         joint = {"IA": qdd, "FV": qd, "FC": coulomb_law(self.robot, qd)}
         standard = standard_parameters(self.robot)
         Y = np.zeros((self.n, len(standard)))
