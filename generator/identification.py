@@ -328,10 +328,14 @@ def differentiate(log: Log, cutoff: float | None = None):
 class Identified:
     names: tuple[str, ...]
     values: np.ndarray
-    std: np.ndarray
+    covariance: np.ndarray          # of the estimate, b x b
     residual_rms: np.ndarray        # per joint, N m
     condition: float                # cond(Yb) stacked over the samples used
     samples: int
+
+    @property
+    def std(self) -> np.ndarray:
+        return np.sqrt(np.diag(self.covariance))
 
     @property
     def relative_std(self) -> np.ndarray:
@@ -373,7 +377,7 @@ def least_squares(model, q, qd, qdd, tau) -> Identified:
     covariance = s2 * np.linalg.inv(Ww.T @ Ww)
     rms = np.sqrt(np.mean((y - W @ theta).reshape(N, n) ** 2, axis=0))
     sv = np.linalg.svd(W, compute_uv=False)
-    return Identified(basis.names, theta, np.sqrt(np.diag(covariance)), rms, float(sv[0] / sv[-1]), N)
+    return Identified(basis.names, theta, covariance, rms, float(sv[0] / sv[-1]), N)
 
 
 def identify(model, log: Log, cutoff: float | None = None) -> Identified:

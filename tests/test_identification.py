@@ -6,8 +6,9 @@ Round trip (a random 7-link planar arm with rotors, viscous and smoothed Coulomb
 and the UR5 with rotors and friction): the arm follows the excite trajectory under computed
 torque plus PD feedback (its own generated inverse dynamics), simulated by the generated
 <name>_rk4_step at 1 ms; tau is logged with N(0, 0.05 N m) noise. Every identified base
-parameter lies within 3 of its reported standard deviations of K theta_true, and the mean
-squared z-score is that of a chi-square (the deviations are honest, not just large). A second
+parameter lies within 3 of its reported standard deviations of K theta_true, the Mahalanobis
+distance is that of a chi-square, and over 40 noise draws on the same motion the deviations
+prove honest (mean distance b, 4.6 % of the z-scores beyond 2). A second
 trajectory, held out, is predicted by the C of `generate --params base` with the identified
 values: the residual against the noisy torques is the noise and against the true torques within
 3 noise sqrt(b / samples), the estimate's own error. The numbers are printed with pytest -s.
@@ -26,8 +27,9 @@ from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.compiled import compile_model
 from generator.derivation.regressor import standard_values
-from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, excite, identify,
-                                      joint_limits, read_base_parameters, report)
+from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, differentiate, excite,
+                                      identify, joint_limits, least_squares, read_base_parameters,
+                                      report, single_threaded)
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions
@@ -68,36 +70,60 @@ def closed_loop_log(arm, trajectory, seed: int):
 
 
 @pytest.fixture(scope="module", params=sorted(TRUE_ROBOTS))
-def round_trip(request, compiled, tmp_path_factory):
+def round_trip(request, compiled):
     model = TRUE_ROBOTS[request.param]()
     arm = compiled(model)
     excitation = excite(model, iterations=8, seed=0)
-    log, _ = closed_loop_log(arm, excitation.trajectory, seed=1)
+    log, clean = closed_loop_log(arm, excitation.trajectory, seed=1)
     basis = base_parameters(model)
     truth = basis.values(standard_values(model))
     held_out = excite(model, iterations=0, seed=7).trajectory
     check_log, check_tau = closed_loop_log(arm, held_out, seed=2)
-    return dict(model=model, arm=arm, excitation=excitation, log=log, basis=basis, truth=truth,
-                check=(check_log, check_tau), build=tmp_path_factory.mktemp(f"identified_{request.param}"))
+    return dict(model=model, excitation=excitation, log=log, clean=clean, basis=basis, truth=truth,
+                check=(check_log, check_tau))
 
 
 @pytest.mark.parametrize("measured_qd", [True, False], ids=["q+qd", "q only"])
 def test_round_trip_recovers_the_base_parameters_within_three_sigma(round_trip, measured_qd):
     model, log, basis, truth = (round_trip[k] for k in ("model", "log", "basis", "truth"))
     result = identify(model, log if measured_qd else dataclasses.replace(log, qd=None))
-    z = (result.values - truth) / result.std
+    error = result.values - truth
+    z = error / result.std
+    d2 = float(error @ np.linalg.solve(result.covariance, error)) / basis.b
     well = result.relative_std < 10
     print(f"\n{model.name} ({'q, qd' if measured_qd else 'q'} logged): b = {basis.b}, cond(Yb) = "
           f"{round_trip['excitation'].condition:.4g} (excite, from {round_trip['excitation'].initial_condition:.4g}), "
           f"{result.samples} samples; max |error| / sigma = {np.max(np.abs(z)):.2f} ({basis.names[int(np.argmax(np.abs(z)))]}), "
-          f"mean z^2 = {np.mean(z ** 2):.2f}; relative error of the well-excited ones (< 10 % sigma) "
+          f"Mahalanobis d^2 / b = {d2:.2f}; relative error of the well-excited ones (< 10 % sigma) "
           f"{np.max(np.abs(result.values - truth)[well] / np.abs(truth[well])):.2e}")
     if measured_qd:
         print(report(result))
         print("  truth:  " + ", ".join(f"{n} {v:.6g}" for n, v in zip(basis.names, truth)))
     assert np.all(np.abs(z) <= 3), dict(zip(basis.names, np.round(z, 2)))
-    assert 0.3 <= np.mean(z ** 2) <= 2.0            # chi-square / b: mean 1, sd sqrt(2 / b)
+    assert abs(d2 - 1) <= 4 * np.sqrt(2 / basis.b)   # chi-square(b) / b: mean 1, sd sqrt(2 / b)
     assert np.all(np.abs(result.residual_rms / NOISE - 1) <= 0.1)
+
+
+def test_reported_deviations_are_honest_over_many_noise_draws(round_trip):
+    """The same motion with 40 independent noise draws: the Mahalanobis distance of the
+    estimate from the truth averages b (chi-square), and 4.6 % of the z-scores lie beyond 2."""
+    model, log, basis, truth = (round_trip[k] for k in ("model", "log", "basis", "truth"))
+    clean = round_trip["clean"]
+    t, q, qd, qdd, tau = differentiate(log)
+    trim = (len(log.t) - len(t)) // 2
+    d2, outside = [], 0
+    for seed in range(100, 140):
+        noisy = clean[trim:len(log.t) - trim] + NOISE * np.random.default_rng(seed).standard_normal(tau.shape)
+        with single_threaded():
+            result = least_squares(model, q, qd, qdd, noisy)
+        error = result.values - truth
+        d2.append(float(error @ np.linalg.solve(result.covariance, error)) / basis.b)
+        outside += int(np.sum(np.abs(error / result.std) > 2))
+    share = outside / (40 * basis.b)
+    print(f"\n{model.name}, 40 noise draws: mean d^2 / b = {np.mean(d2):.3f}, "
+          f"{100 * share:.1f} % of z-scores beyond 2")
+    assert abs(np.mean(d2) - 1) <= 4 * np.sqrt(2 / (40 * basis.b))
+    assert 0.02 <= share <= 0.08
 
 
 def test_identified_base_build_predicts_a_held_out_trajectory(round_trip, tmp_path):

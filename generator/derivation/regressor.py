@@ -110,11 +110,11 @@ def planar_linear_parameters(model: RobotModel, theta) -> Parameters:
         first_moment=column("MX"), joint_inertia=column("ZZ"))
 
 
-def regressor_columns(dynamics_for, model, tape, q, qd, qdd) -> list[list]:
+def regressor_columns(with_parameters, model, tape, q, qd, qdd) -> list[list]:
     """Y as columns (one per standard parameter) of tape expressions: the tangents of the
-    inverse dynamics of `dynamics_for(theta symbols)` along each theta."""
+    inverse dynamics of `with_parameters(theta symbols)` along each theta."""
     theta = theta_symbols(len(standard_parameters(model)))
-    tau = dynamics_for(theta).inverse_dynamics()
+    tau = with_parameters(theta).inverse_dynamics()
     forward = ForwardMode(tape)
     columns = [forward.tangents(tau, {t: 1}, key=("theta", k)) for k, t in enumerate(theta)]
     program = tape.program_for([e for c in columns for e in c])
