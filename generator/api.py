@@ -78,7 +78,7 @@ class ApiFunction:
                                                # spatial), so both may offer variants (not the kinematics'
                                                # layouts, not V's reference height, not the regressors'
                                                # parameter layouts)
-    reads_parameters: bool = True              # takes `const <prefix>_params *p` outside baked builds
+    reads_parameters: tuple = ("runtime", "base")   # the builds in which it takes `const <prefix>_params *p`
     max_dof: int | None = None                 # generated only up to this many joints
     parameters: str | None = None              # "standard" / "base": the output is a regressor,
                                                # compared through its product with that vector
@@ -203,22 +203,22 @@ def _const(text):
     return lambda d, ctx: text
 
 
-# The regressors bake the geometry, gravity and Coulomb smoothing in every build (a regressor
-# belongs to one geometry) and are unrolled, n x p entries: up to this many joints.
+# The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
+# build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
 REGRESSOR_MAX_DOF = 20
 
 
 def _regressor_summary(d, ctx):
     order = ", ".join(dict.fromkeys(s.kind for s in standard_parameters(d.model)))
     return (f"Regressor Y(q, qd, qdd), n x {len(standard_parameters(d.model))} row-major: tau = Y theta "
-            f"for the standard parameters theta, per link {order} (table above); the model's "
-            "geometry, gravity and Coulomb smoothing are part of the code.")
+            f"for the standard parameters theta, per link {order} (table above), at the build's "
+            "geometry, gravity and Coulomb smoothing.")
 
 
 def _base_regressor_summary(d, ctx):
     return (f"Base regressor Yb(q, qd, qdd), n x {base_parameters(d.model).b} row-major: tau = Yb theta_b "
             "for the base parameters theta_b = K theta (table above): the columns of Y that are "
-            "independent.")
+            "independent (K and the choice of columns are the generated model's geometry's).")
 
 
 def _base_regressor_reference(engine, kind, q, qd, qdd):
@@ -279,12 +279,13 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
                 lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",
                 reference=lambda engine, kind, q, qd, qdd: {"Y": engine.regressor(q, qd, qdd)},
-                form_free=False, reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="standard"),
+                form_free=False, reads_parameters=("runtime",), max_dof=REGRESSOR_MAX_DOF,
+                parameters="standard"),
     ApiFunction("base_regressor", "void", ("q", "qd", "qdd"),
                 (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
                 lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
                 "torque", symbol="Yb", reference=_base_regressor_reference, form_free=False,
-                reads_parameters=False, max_dof=REGRESSOR_MAX_DOF, parameters="base"),
+                reads_parameters=("runtime",), max_dof=REGRESSOR_MAX_DOF, parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

@@ -252,7 +252,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]
-        if options.runtime_params and api.reads_parameters:
+        if options.params in api.reads_parameters:
             args.insert(0, PARAMS_ARGUMENT)
         candidates = []
         sources = [dynamics] + [alt for alt in alternatives if api.form_free and

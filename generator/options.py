@@ -42,13 +42,12 @@ class GenerationOptions:
             if value not in choices:
                 option = "--" + name.replace("_", "-")
                 raise ValueError(f"{option} must be one of {', '.join(choices)}, got {value!r}")
-        if self.base_values:
-            if self.params != "base":
-                raise ValueError("base parameter values need --params base")
-            values = tuple(float(v) for v in self.base_values)
-            if not all(math.isfinite(v) for v in values):
-                raise ValueError("every base parameter value must be a finite number")
-            object.__setattr__(self, "base_values", values)
+        values = tuple(float(v) for v in self.base_values)      # (a manifest reads back a list)
+        if values and self.params != "base":
+            raise ValueError("base parameter values need --params base")
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError("every base parameter value must be a finite number")
+        object.__setattr__(self, "base_values", values)
 
     @property
     def runtime_params(self) -> bool:

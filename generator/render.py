@@ -18,6 +18,7 @@ from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
+from .paper_case import default_case
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent / "templates"
 
@@ -128,7 +129,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
-        params_struct=params_struct(model, prefix, options),
+        params_struct=params_struct(model, prefix, options), paper=default_case(model),
         kind="planar" if isinstance(model, RobotModel) else "spatial", q_unit=q_unit(model),
         params_mode=options.params, options=options, basis=basis, standard=basis.standard if basis else (),
         base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],

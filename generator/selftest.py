@@ -42,6 +42,7 @@ from .chain import ChainModel
 from .magnitudes import natural_scales
 from .model import RobotModel
 from .options import PARAMETER_MODES, GenerationOptions
+from .paper_case import PAPER, default_case
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -49,7 +50,7 @@ TOLERANCE = {"float": 1e-5, "double": 1e-12}
 RK4_STEP = 0.01
 DEFAULT_RANDOM_STATES = 2
 DEFAULT_SEED = 2021
-PAPER_STATE_TIME = 0.25           # s: in the paper's case tau = 20 sin(2 pi 0.25) = 20 N m there
+PAPER_STATE_TIME = 0.25           # s: a quarter period, where the paper's torque peaks
 INPUTS = ("q", "qd", "qdd", "tau")
 _SCALE_FLOOR = 1e-12
 
@@ -74,20 +75,18 @@ class State:
 def reference_states(model, precision: str, engine, random_states: int =
                      DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED) -> list[State]:
     """Rest (q = qd = 0), the default simulation's state at PAPER_STATE_TIME, random states."""
-    from .compare import PAPER_CASE, default_case
     n = model.n
     case = default_case(model)
-    paper = case is PAPER_CASE
-    tau0 = case["amplitude"] * np.sin(2 * np.pi * case["frequency"] * PAPER_STATE_TIME)
+    paper = case is PAPER
+    tau0 = case.torque_at(PAPER_STATE_TIME)
     rng = np.random.default_rng(seed)
     stage_tau = np.full(n, tau0) if paper else rng.uniform(-20, 20, n)
-    states = [State("paper initial state q = qd = 0, tau = 20 N m" if paper else "rest q = qd = 0",
+    states = [State(f"paper initial state q = qd = 0, tau = {tau0:g} N m" if paper else "rest q = qd = 0",
                     np.zeros(n), np.zeros(n), _round(rng.uniform(-5, 5, n), precision),
                     _round(stage_tau, precision))]
-    torque = lambda t, q, qd: np.full(n, case["amplitude"] * np.sin(2 * np.pi * case["frequency"] * t))
-    _, qs, qds = engine.simulate(PAPER_STATE_TIME, case["step"], torque, np.zeros(n), np.zeros(n))
+    _, qs, qds = engine.simulate(PAPER_STATE_TIME, case.step, case.torque(n), np.zeros(n), np.zeros(n))
     label = "paper trajectory" if paper else "released brakes"
-    states.append(State(f"{label} at t = {PAPER_STATE_TIME} s (RK4, {case['step'] * 1e3:g} ms)",
+    states.append(State(f"{label} at t = {PAPER_STATE_TIME} s (RK4, {case.step * 1e3:g} ms)",
                         _round(qs[-1], precision), _round(qds[-1], precision),
                         _round(rng.uniform(-5, 5, n), precision), _round(stage_tau, precision)))
     for k in range(random_states):

@@ -90,7 +90,7 @@ class PlanarDynamics(LinearInParameters):
         return potential_energy(PlanarArm(self.tape, self.arm.p, [0] * self.n))
 
     def twin(self, theta):
-        return PlanarDynamics(self.tape, planar_linear_parameters(self.model, theta),
+        return PlanarDynamics(self.tape, planar_linear_parameters(self.model, theta, like=self.arm.p),
                               self.q, self.qd, self.qdd, self.model)
 
     def forward_kinematics(self):

@@ -28,7 +28,7 @@ import sympy as sp
 from ..chain import ChainModel
 from ..model import RobotModel
 from .forward_mode import ForwardMode
-from .parameters import Parameters, exact
+from .parameters import Parameters, numeric_parameters
 
 SPATIAL_KINDS = ("M", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ", "IA", "FV", "FC")
 PLANAR_KINDS = ("M", "MX", "ZZ", "IA", "FV", "FC")
@@ -97,16 +97,15 @@ def theta_symbols(count: int):
     return tuple(sp.Symbol(f"theta[{k}]", real=True) for k in range(count))
 
 
-def planar_linear_parameters(model: RobotModel, theta) -> Parameters:
+def planar_linear_parameters(model: RobotModel, theta, like: Parameters | None = None) -> Parameters:
     """The planar arm's parameters from a standard sequence (symbols or numbers); geometry,
-    gravity and the Coulomb smoothing are the model's."""
+    gravity and the Coulomb smoothing those of `like` (e.g. a runtime set), else the model's."""
     w, n = len(PLANAR_KINDS), model.n
     column = lambda kind: tuple(theta[i * w + PLANAR_KINDS.index(kind)] for i in range(n))
+    like = like or numeric_parameters(model)
     return Parameters(
-        length=tuple(exact(l.length) for l in model.links), mass=column("M"), com=(), inertia=(),
-        gravity=(exact(model.gravity[0]), exact(model.gravity[1])), armature=column("IA"),
-        viscous=column("FV"), coulomb=column("FC"),
-        smoothing=tuple(exact(l.coulomb_smoothing) for l in model.links),
+        length=like.length, mass=column("M"), com=(), inertia=(), gravity=like.gravity,
+        armature=column("IA"), viscous=column("FV"), coulomb=column("FC"), smoothing=like.smoothing,
         first_moment=column("MX"), joint_inertia=column("ZZ"))
 
 
@@ -127,8 +126,9 @@ def regressor_columns(with_parameters, model, tape, q, qd, qdd) -> list[list]:
 
 class LinearInParameters:
     """The regressors of a dynamics class (planar.py, spatial/dynamics.py), which provides
-    model, tape, q, qd, qdd and twin(theta): the same dynamics with the standard sequence
-    theta as its parameters."""
+    model, tape, q, qd, qdd and twin(theta): the same dynamics (geometry, gravity, smoothing:
+    numbers, or a runtime struct's) with the standard sequence theta as its inertial and joint
+    parameters."""
 
     def regressor_columns(self) -> list[list]:
         if getattr(self, "_regressor_columns", None) is None:

@@ -10,7 +10,7 @@ from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
 from .energy import gravity, kinetic_energy, potential_energy
-from .frames import SpatialChain
+from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
 from .mass_matrix import mass_matrix
 from .newton_euler import newton_euler
@@ -70,7 +70,8 @@ class SpatialDynamics(LinearInParameters):
         return potential_energy(SpatialChain(self.tape, self.model, [0] * self.n, self._parameters))
 
     def twin(self, theta):
-        return SpatialDynamics(self.tape, self.model, self.q, self.qd, self.qdd, theta)
+        return SpatialDynamics(self.tape, self.model, self.q, self.qd, self.qdd,
+                               linear_parameters(self.chain, theta, like=self.chain.params))
 
     def forward_kinematics(self):
         return forward_kinematics(self.chain)

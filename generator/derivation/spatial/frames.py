@@ -204,9 +204,10 @@ def congruence(M, S):
 class SpatialChain:
     """The chain's constant placements (exact), joint models and parameters on a tape.
 
-    parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), or the
+    parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), the
     standard parameters in linear form as a sequence of expressions (derivation/regressor.py's
-    order and frames: symbols for the regressor, base parameters for --params base)."""
+    order and frames: symbols for the regressor, base parameters for --params base), or a
+    SpatialParameters in the aligned frames, taken as it is."""
 
     def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
@@ -224,6 +225,8 @@ class SpatialChain:
             self.params = regrouped(self, self.physical_params)
         elif parameters == "runtime":
             self.physical_params = self.params = runtime_parameters(self)
+        elif isinstance(parameters, SpatialParameters):
+            self.physical_params = self.params = parameters
         else:
             self.physical_params = self.params = linear_parameters(self, parameters)
 
@@ -308,11 +311,11 @@ def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
         smoothing=tuple(exact(j.coulomb_smoothing) for j in joints))
 
 
-def linear_parameters(chain: SpatialChain, theta) -> SpatialParameters:
+def linear_parameters(chain: SpatialChain, theta, like: SpatialParameters | None = None) -> SpatialParameters:
     """Parameters from the standard set in linear form, per joint (m, m c, the inertia about the
     body frame's origin (xx, xy, xz, yy, yz, zz), armature, viscous, coulomb) in the file's body
-    frames, turned into the aligned frames (a linear map, exact); geometry, gravity and the
-    Coulomb smoothing are the model's."""
+    frames, turned into the aligned frames (a linear map, exact); gravity and the Coulomb
+    smoothing those of `like` (e.g. a runtime set), else the model's."""
     n, width = chain.n, len(theta) // chain.n
     masses, moments, inertias, joint = [], [], [], []
     for i in range(n):
@@ -326,9 +329,10 @@ def linear_parameters(chain: SpatialChain, theta) -> SpatialParameters:
     model = chain.model
     return SpatialParameters(
         mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
-        gravity=tuple(exact(g) for g in model.gravity), armature=tuple(j[0] for j in joint),
-        viscous=tuple(j[1] for j in joint), coulomb=tuple(j[2] for j in joint),
-        smoothing=tuple(exact(j.coulomb_smoothing) for j in model.joints))
+        gravity=like.gravity if like else tuple(exact(g) for g in model.gravity),
+        armature=tuple(j[0] for j in joint), viscous=tuple(j[1] for j in joint),
+        coulomb=tuple(j[2] for j in joint),
+        smoothing=like.smoothing if like else tuple(exact(j.coulomb_smoothing) for j in model.joints))
 
 
 def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParameters:
