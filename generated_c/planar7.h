@@ -154,7 +154,7 @@ int planar7_forward_dynamics(const planar7_real q[7], const planar7_real qd[7], 
 /* Regressor Y(q, qd, qdd), n x 42 row-major: tau = Y theta for the standard parameters theta, per link M, MX, ZZ, IA, FV, FC (table above), at the build's geometry, gravity and Coulomb smoothing. */
 void planar7_regressor(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real Y[294]);
 
-/* Base regressor Yb(q, qd, qdd), n x 34 row-major: tau = Yb theta_b for the base parameters theta_b = K theta (table above): the columns of Y that are independent (K and the choice of columns are the generated model's geometry's). */
+/* Base regressor Yb(q, qd, qdd), n x 34 row-major: tau = Yb theta_b for the base parameters theta_b = K theta (table above): the columns of Y that are independent at the generated geometry, gravity and Coulomb smoothing (baked and base builds only: a runtime build's geometry may change, and with it K). */
 void planar7_base_regressor(const planar7_real q[7], const planar7_real qd[7], const planar7_real qdd[7], planar7_real Yb[238]);
 
 /* Torque callback for planar7_rk4_step: write tau given time t and the stage state. */

@@ -16,7 +16,7 @@ from typing import Callable
 import sympy as sp
 
 from .base_parameters import base_parameters
-from .derivation.regressor import standard_parameters
+from .standard_parameters import standard_parameters
 
 # Return codes of the status-returning functions; part of the C API.
 STATUS_OK = 0
@@ -80,12 +80,14 @@ class ApiFunction:
                                                # parameter layouts)
     reads_parameters: tuple = ("runtime", "base")   # the builds in which it takes `const <prefix>_params *p`
     max_dof: int | None = None                 # generated only up to this many joints
+    builds: tuple = ("baked", "runtime", "base")     # the parameter modes that have it
     parameters: str | None = None              # "standard" / "base": the output is a regressor,
                                                # compared through its product with that vector
     relative_in_base: bool = False             # with --params base, the value relative to q = 0
 
-    def available(self, dynamics) -> bool:
-        return dynamics.kind in self.kinds and (self.max_dof is None or dynamics.n <= self.max_dof)
+    def available(self, dynamics, params: str = "baked") -> bool:
+        return (dynamics.kind in self.kinds and params in self.builds
+                and (self.max_dof is None or dynamics.n <= self.max_dof))
 
     def shapes(self, dynamics) -> tuple:
         """((output name, shape), ...) for this chain."""
@@ -218,7 +220,8 @@ def _regressor_summary(d, ctx):
 def _base_regressor_summary(d, ctx):
     return (f"Base regressor Yb(q, qd, qdd), n x {base_parameters(d.model).b} row-major: tau = Yb theta_b "
             "for the base parameters theta_b = K theta (table above): the columns of Y that are "
-            "independent (K and the choice of columns are the generated model's geometry's).")
+            "independent at the generated geometry, gravity and Coulomb smoothing (baked and base "
+            "builds only: a runtime build's geometry may change, and with it K).")
 
 
 def _base_regressor_reference(engine, kind, q, qd, qdd):
@@ -285,11 +288,12 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
                 lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
                 "torque", symbol="Yb", reference=_base_regressor_reference, form_free=False,
-                reads_parameters=("runtime",), max_dof=REGRESSOR_MAX_DOF, parameters="base"),
+                reads_parameters=(), max_dof=REGRESSOR_MAX_DOF, builds=("baked", "base"),
+                parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}
 
 
-def functions_for(dynamics) -> list[ApiFunction]:
-    return [f for f in FUNCTIONS if f.available(dynamics)]
+def functions_for(dynamics, params: str = "baked") -> list[ApiFunction]:
+    return [f for f in FUNCTIONS if f.available(dynamics, params)]

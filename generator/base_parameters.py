@@ -13,8 +13,10 @@ above INDEPENDENCE_TOLERANCE). That is a QR factorisation of W with the column o
 instead of pivoted, so that the kept set is Khalil and Gautier's: for each link its mass, its
 first moment along the joint axis and one inertia entry normal to the axis (YY for a z axis)
 are taken last, being the parts that ride on the parent link, and joint parameters come after
-the rigid-body ones. With S the kept columns and D the others, W_D = W_S beta (least squares,
-exact to rounding), so theta_b = theta_S + beta theta_D: K = [I | beta] in theta's order.
+the rigid-body ones. With S the kept columns and D the others, W_D = W_S beta (from the same
+factorisation: R beta = Q^T W_D), so theta_b = theta_S + beta theta_D: K = [I | beta] in
+theta's order. W and the factorisation are in long double, so that beta is exact to the
+double it is stored in.
 """
 from __future__ import annotations
 
@@ -26,8 +28,8 @@ import numpy as np
 import sympy as sp
 
 from .derivation.dynamics import dynamics_for, input_symbols
-from .derivation.regressor import (StandardParameter, regressor_columns, standard_parameters,
-                                   standard_values)
+from .derivation.regressor import regressor_columns
+from .standard_parameters import StandardParameter, standard_parameters, standard_values
 from .expression_graph import Tape
 from .model import RobotModel
 from .numeric_tape import numpy_function

@@ -247,7 +247,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
     functions = []
-    for api in functions_for(dynamics):
+    for api in functions_for(dynamics, options.params):
         outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)

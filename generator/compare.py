@@ -69,7 +69,7 @@ import numpy as np
 from .build import compile_harness, harness_command
 from .api import FUNCTIONS, STATE_INPUTS
 from .base_parameters import base_parameters
-from .derivation.regressor import standard_values
+from .standard_parameters import standard_values
 from .chain import ChainModel
 from .numerics import relative_error
 from .paper_case import PAPER, PaperCase, default_case, read_trajectory_csv
@@ -367,10 +367,11 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0, precision: 
     return report
 
 
-def _products(model) -> dict:
-    """The vector each kind of regressor is multiplied by."""
+def _products(model, kinds) -> dict:
+    """The vector each of these kinds of regressor ("standard", "base") is multiplied by."""
     theta = standard_values(model)
-    return {"standard": theta, "base": base_parameters(model).values(theta)}
+    vectors = {"standard": lambda: theta, "base": lambda: base_parameters(model).values(theta)}
+    return {kind: vectors[kind]() for kind in kinds}
 
 
 def _ours(arm, f, inputs, products) -> dict:
@@ -401,8 +402,8 @@ def _theirs(f, engine, kind, inputs, params) -> dict:
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
     kind = "spatial" if isinstance(model, ChainModel) else "planar"
-    params, products = arm.options.params, _products(model) if hasattr(arm, "regressor") else {}
     compared = [f for f in COMPARED if hasattr(arm, f.name)]
+    params, products = arm.options.params, _products(model, {f.parameters for f in compared if f.parameters})
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}

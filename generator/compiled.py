@@ -25,7 +25,7 @@ from .batch import render_batch
 from .build import compile_c
 from .c_functions import Argument
 from .chain import ChainModel
-from .derivation.regressor import standard_values
+from .standard_parameters import standard_values
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
 from .render import generate, parameter_layout, write_files

@@ -12,7 +12,7 @@ from . import __version__
 from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
-from .derivation.regressor import standard_values
+from .standard_parameters import standard_values
 from .c_printer import DynamicsCPrinter
 from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout

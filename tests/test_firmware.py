@@ -221,8 +221,9 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # every output is far inside its bound: the tolerance is not what makes it pass
         assert worst < 0.1, worst
         assert selftest.skipped == ()
-        # every registry function (the two regressors too) and the RK4 step
-        assert selftest.checks_per_state == 14 and selftest.states == 4
+        # every registry function the build has (the regressors; a runtime build has no base
+        # regressor, its geometry may change) and the RK4 step
+        assert selftest.checks_per_state == (13 if params == "runtime" else 14) and selftest.states == 4
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])

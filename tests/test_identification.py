@@ -26,7 +26,7 @@ import pytest
 from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.compiled import compile_model
-from generator.derivation.regressor import standard_values
+from generator.standard_parameters import standard_values
 from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, differentiate, excite,
                                       identify, joint_limits, least_squares, read_base_parameters,
                                       report, single_threaded)

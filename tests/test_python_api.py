@@ -90,10 +90,11 @@ def _as_tuple(x):
 def _check_against_reference(arm, model, seed, tol):
     """batch == per-state calls (bit for bit: the same C function) == the reference."""
     reference, states = Reference(model), _states(model.n, K, seed)
+    # (the base regressor belongs to the generated geometry, which a runtime build may change)
     assert set(arm.functions) == {"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
                                   "inverse_dynamics", "kinetic_energy", "potential_energy",
                                   "forward_kinematics", "tip_jacobian", "forward_dynamics",
-                                  "regressor", "base_regressor"}
+                                  "regressor"} | ({"base_regressor"} if arm.options.params != "runtime" else set())
     for name in arm.functions:
         method = getattr(arm, name)
         batch = _as_tuple(method(*_inputs(arm, name, states)))

@@ -22,7 +22,7 @@ import pytest
 from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters, regressor_function
 from generator.c_functions import build_functions
-from generator.derivation.regressor import standard_parameters, standard_values
+from generator.standard_parameters import standard_parameters, standard_values
 from generator.engines import PinocchioArm
 from generator.loaders import load_any_model
 from generator.model import uniform_model

@@ -1,8 +1,8 @@
 """The dynamics behind the API for a model: the planar fast path or a spatial chain.
 
 parameters: "baked" (the model's numbers folded in), "runtime" (read from the C struct), or
-a sequence of expressions in the standard order of derivation/regressor.py (symbols for the
-regressor; the base parameters for --params base).
+a sequence of expressions in the standard order (generator/standard_parameters.py): symbols
+for the regressor, the base parameters for --params base.
 """
 from __future__ import annotations
 

@@ -19,7 +19,7 @@ displacement (m) per joint, continuous joints included::
     gravity(q) -> (n,)                       G(q)
     inverse_dynamics(q, qd, qdd) -> (n,)     tau = H qdd + C qd + G + F(qd)
     regressor(q, qd, qdd) -> (n, p)          Pinocchio only: Y with tau = Y theta, theta the
-                                             standard parameters (generator.derivation.regressor)
+                                             standard parameters (generator.standard_parameters)
     forward_dynamics(q, qd, tau) -> (n,)     qdd
     kinetic_energy(q, qd) -> float           1/2 qd^T H qd (rotors included)
     potential_energy(q) -> float             -sum m g . p_com (0 with every CoM at the base origin)

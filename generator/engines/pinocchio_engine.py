@@ -35,7 +35,7 @@ import pinocchio as pin
 
 from generator.engines import _step_count, _vector, coulomb_law, friction_torque
 from generator.chain import SNAP_TOLERANCE, ChainModel
-from generator.derivation.regressor import standard_parameters
+from generator.standard_parameters import standard_parameters
 from generator.model import RobotModel
 
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
@@ -239,7 +239,7 @@ class PinocchioArm:
         return pin.rnea(self.model, self.data, self._q(q), qd, qdd) + friction_torque(self.robot, qd)
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
-        """Y, tau = Y theta in the standard layout (generator.derivation.regressor): Pinocchio's
+        """Y, tau = Y theta in the standard layout (generator.standard_parameters): Pinocchio's
         computeJointTorqueRegressor (10 per body, body frame = joint frame, as ours) rearranged,
         with the joint columns (armature qdd_i, viscous qd_i, Coulomb sign or tanh) added."""
         qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")

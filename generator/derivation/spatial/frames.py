@@ -205,9 +205,9 @@ class SpatialChain:
     """The chain's constant placements (exact), joint models and parameters on a tape.
 
     parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), the
-    standard parameters in linear form as a sequence of expressions (derivation/regressor.py's
-    order and frames: symbols for the regressor, base parameters for --params base), or a
-    SpatialParameters in the aligned frames, taken as it is."""
+    standard parameters in linear form as a sequence of expressions (in the order and frames
+    of generator/standard_parameters.py: symbols for the regressor, base parameters for
+    --params base), or a SpatialParameters in the aligned frames, taken as it is."""
 
     def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
