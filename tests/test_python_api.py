@@ -218,7 +218,9 @@ def test_compile_from_count_and_file_and_load(tmp_path):
     assert loaded.model == arm.model and loaded.options == arm.options
     uniform = generator.compile(2)       # the paper's arm, in a temporary directory
     assert rel_err(uniform.gravity(np.zeros(2)), PinocchioArm(uniform.model).gravity(np.zeros(2))) <= TOL
-    # a library that is not the manifest's is refused
+    # a library that is not the manifest's is refused (a new file in its place: overwriting the
+    # loaded one would pull its pages from under the process, SIGBUS at exit)
+    (tmp_path / "arm3" / "libarm3.so").unlink()
     (tmp_path / "arm3" / "libarm3.so").write_bytes(b"not the library")
     with pytest.raises(generator.ManifestError, match="rebuilt or changed"):
         generator.load(tmp_path / "arm3")
