@@ -39,6 +39,7 @@ class Derived:
     vectors: tuple = ()                # (array, values): per-link vectors a templates/kernels.j2 loop finishes
     kernel: str | None = None          # that loop's name
     columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
+    speed: float = 1.0                 # measured time per operation relative to other variants
 
 
 @dataclass(frozen=True)
@@ -69,11 +70,14 @@ class ApiFunction:
     outputs: tuple                             # ((name, dynamics -> shape), ...); "return": the scalar result
     summary: Callable                          # (dynamics, Context) -> one sentence for the header
     derive: Callable                           # (dynamics, Context) -> [Derived, ...] (variants)
-    scale: str                                 # the magnitude kind of the outputs (self-test, compare)
+    scale: str | dict                          # the magnitude kind of the outputs (self-test, compare),
+                                               # or {output: kind}
     symbol: str = ""                           # short name in tables (compare)
     kinds: tuple[str, ...] = ("planar", "spatial")   # dynamics that provide it
     reference: Callable | None = None          # (engine, kind, *inputs) -> {output: value}; None:
                                                # the engine's method of the same name gives the one output
+    parts: tuple = ()                          # an entry point computing these functions at once: their
+                                               # chosen variants on one tape, shared work printed once
     form_free: bool = True                     # outputs mean the same from either derivation (planar or
                                                # spatial), so both may offer variants (not the kinematics'
                                                # layouts, not V's reference height, not the regressors'
@@ -88,6 +92,9 @@ class ApiFunction:
     def available(self, dynamics, params: str = "baked") -> bool:
         return (dynamics.kind in self.kinds and params in self.builds
                 and (self.max_dof is None or dynamics.n <= self.max_dof))
+
+    def scale_of(self, output: str) -> str:
+        return self.scale[output] if isinstance(self.scale, dict) else self.scale
 
     def shapes(self, dynamics) -> tuple:
         """((output name, shape), ...) for this chain."""
@@ -154,9 +161,15 @@ def _forward_dynamics(d, ctx):
                 raise ValueError("the model's mass matrix is singular for every q: give the last "
                                  "body a positive inertia or a centre of mass off its joint axis")
         variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
+                                speed=FORWARD_DYNAMICS_SPEED[method],
                                 guards=tuple((p, t) for p, t in zip(pivots, thresholds) if not p.is_Number)))
     return variants
 
+
+# Time per operation of each forward-dynamics shape, relative (bench/run_bench.py, planar arm,
+# both flag sets): the unrolled LDL^T's short dependency chains run ~20 % faster per operation
+# than the articulated-body recursion's long ones (n = 7: 512 ops in 131 ns against 509 in 153).
+FORWARD_DYNAMICS_SPEED = {"ldlt": 0.8, "aba": 1.0}
 
 FORWARD_DYNAMICS_NOTES = {
     "ldlt": "by an unrolled LDL^T solve of H",
@@ -199,6 +212,10 @@ def _jacobian_reference(engine, kind, q):
 def _friction_reference(engine, kind, qd):
     from .engines import friction_torque       # the engines add friction to their results alike
     return {"F": friction_torque(engine.robot, qd)}
+
+
+def _dynamics_reference(engine, kind, q, qd):
+    return {"H": engine.mass_matrix(q), "c": engine.coriolis(q, qd), "G": engine.gravity(q)}
 
 
 def _const(text):
@@ -278,6 +295,12 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("forward_dynamics", "int", ("q", "qd", "tau"), _vector("qdd"),
                 _const("Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
                 _forward_dynamics, "forward", symbol="FD"),
+    ApiFunction("dynamics", "void", ("q", "qd"), _square("H") + _vector("c") + _vector("G"),
+                _const("H(q), c = C(q, qd) qd and G(q) in one call, for a control step that needs all "
+                       "three: the arithmetic of mass_matrix, coriolis and gravity with one set of sin/cos "
+                       "and their shared intermediates computed once (the same results)."),
+                None, {"H": "inertia", "c": "velocity", "G": "gravity"}, symbol="HcG",
+                parts=("mass_matrix", "coriolis", "gravity"), reference=_dynamics_reference),
     ApiFunction("regressor", "void", ("q", "qd", "qdd"),
                 (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
                 lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",

@@ -13,6 +13,10 @@ class BuildError(RuntimeError):
     pass
 
 
+class HarnessError(RuntimeError):
+    """The harness ran and failed, e.g. an RK4 step of a stiff model was not finite."""
+
+
 def compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "gcc"))
 
@@ -45,3 +49,18 @@ def harness_command(harness: str | Path, csv: str | Path, case) -> list[str]:
     return [str(harness), "--amplitude", repr(float(case.amplitude)), "--frequency",
             repr(float(case.frequency)), "--duration", repr(float(case.duration)),
             "--step", repr(float(case.step)), "--csv", str(csv)]
+
+
+def csv_stamp(prefix: str, generation: str, case) -> str:
+    """The first line the harness writes into its CSV (templates/sim.c.j2), without the newline."""
+    return (f"# {prefix} generation 0x{generation}, amplitude {case.amplitude:.17g}, "
+            f"frequency {case.frequency:.17g}, duration {case.duration:.17g}, step {case.step:.17g}")
+
+
+def run_case(harness: str | Path, csv: str | Path, case) -> str:
+    """Run the harness once for `case`; its output, or HarnessError with its one-line complaint."""
+    result = subprocess.run(harness_command(harness, csv, case), capture_output=True, text=True)
+    if result.returncode != 0:
+        lines = result.stderr.strip().splitlines() or [f"exit status {result.returncode}"]
+        raise HarnessError(f"the harness {Path(harness).name} failed: {lines[-1]}")
+    return result.stdout

@@ -12,12 +12,12 @@ and for URDF files `base`, `tip`, `gravity`.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from pathlib import Path
 
 from .chain import ChainModel
 from .dh import dh_from_parsed
-from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model,
+                    parse_toml)
 from .overlay import overlay_from_parsed
 from .source_file import read_text
 from .urdf import load_urdf
@@ -34,10 +34,7 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
     text = read_text(path, max_bytes=max_bytes)
     if text.lstrip().startswith("<"):
         return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
+    data = parse_toml(text, path)
     if urdf_options and "urdf" not in data:
         raise ModelError(f"{', '.join(sorted(urdf_options))} only apply to URDF files and overlays, "
                          f"and {path} is neither")

@@ -3,6 +3,8 @@ single states and batches, against the reference engines; batches as one C call;
 codes as exceptions and masks; compile from a model, a link count or a file; load."""
 from __future__ import annotations
 
+import os
+
 import re
 import subprocess
 from pathlib import Path
@@ -67,6 +69,7 @@ class Reference:
             "kinetic_energy": lambda: 0.5 * qd @ e.mass_matrix(q) @ qd,
             "potential_energy": lambda: ref.potential_energy(m, q),
             "forward_dynamics": lambda: e.forward_dynamics(q, qd, tau),
+            "dynamics": lambda: (e.mass_matrix(q), e.coriolis(q, qd), e.gravity(q)),
             "regressor": lambda: e.regressor(q, qd, qdd),
             "base_regressor": lambda: e.regressor(q, qd, qdd)[:, list(base_parameters(m).independent)],
         }[name]()
@@ -93,7 +96,7 @@ def _check_against_reference(arm, model, seed, tol):
     # (the base regressor belongs to the generated geometry, which a runtime build may change)
     assert set(arm.functions) == {"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
                                   "inverse_dynamics", "kinetic_energy", "potential_energy",
-                                  "forward_kinematics", "tip_jacobian", "forward_dynamics",
+                                  "forward_kinematics", "tip_jacobian", "forward_dynamics", "dynamics",
                                   "regressor"} | ({"base_regressor"} if arm.options.params != "runtime" else set())
     for name in arm.functions:
         method = getattr(arm, name)
@@ -218,10 +221,11 @@ def test_compile_from_count_and_file_and_load(tmp_path):
     assert loaded.model == arm.model and loaded.options == arm.options
     uniform = generator.compile(2)       # the paper's arm, in a temporary directory
     assert rel_err(uniform.gravity(np.zeros(2)), PinocchioArm(uniform.model).gravity(np.zeros(2))) <= TOL
-    # a library that is not the manifest's is refused (a new file in its place: overwriting the
-    # loaded one would pull its pages from under the process, SIGBUS at exit)
-    (tmp_path / "arm3" / "libarm3.so").unlink()
-    (tmp_path / "arm3" / "libarm3.so").write_bytes(b"not the library")
+    # a library that is not the manifest's is refused
+    # (replaced, not overwritten in place: truncating a library this process has mapped is a
+    # SIGBUS when its pages are next touched, at the latest at exit)
+    (tmp_path / "other.so").write_bytes(b"not the library")
+    os.replace(tmp_path / "other.so", tmp_path / "arm3" / "libarm3.so")
     with pytest.raises(generator.ManifestError, match="rebuilt or changed"):
         generator.load(tmp_path / "arm3")
     with pytest.raises(generator.ManifestError, match="no compiled model"):

@@ -15,6 +15,8 @@ from generator.model import uniform_model
 from generator.paper_case import PAPER
 from generator.render import generate
 
+pytestmark = pytest.mark.slow
+
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
 DRIVER = Path(__file__).parent / "c" / "reference_driver.c"
 
@@ -25,7 +27,7 @@ def test_paper_case_under_sanitizers(tmp_path):
                     extra_flags=SANITIZE)
     run = subprocess.run([str(exe), "--csv", str(tmp_path / "case.csv")], capture_output=True, text=True)
     assert run.returncode == 0 and run.stderr == "", run.stderr
-    csv = np.loadtxt(tmp_path / "case.csv", delimiter=",", skiprows=1)
+    csv = np.loadtxt(tmp_path / "case.csv", delimiter=",", skiprows=2)   # stamp, header
     _, q, _ = PinocchioArm(uniform_model(7)).simulate(PAPER.duration, PAPER.step, PAPER.torque(),
                                                       np.zeros(7), np.zeros(7))
     assert np.abs(csv[:, 1:8] - q).max() < 1e-10
