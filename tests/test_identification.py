@@ -83,6 +83,7 @@ def round_trip(request, compiled):
                 check=(check_log, check_tau))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("measured_qd", [True, False], ids=["q+qd", "q only"])
 def test_round_trip_recovers_the_base_parameters_within_three_sigma(round_trip, measured_qd):
     model, log, basis, truth = (round_trip[k] for k in ("model", "log", "basis", "truth"))
@@ -104,6 +105,7 @@ def test_round_trip_recovers_the_base_parameters_within_three_sigma(round_trip, 
     assert np.all(np.abs(result.residual_rms / NOISE - 1) <= 0.1)
 
 
+@pytest.mark.slow
 def test_reported_deviations_are_honest_over_many_noise_draws(round_trip):
     """The same motion with 40 independent noise draws: the Mahalanobis distance of the
     estimate from the truth averages b (chi-square), and 4.6 % of the z-scores lie beyond 2."""
@@ -126,6 +128,7 @@ def test_reported_deviations_are_honest_over_many_noise_draws(round_trip):
     assert 0.02 <= share <= 0.08
 
 
+@pytest.mark.slow
 def test_identified_base_build_predicts_a_held_out_trajectory(round_trip, tmp_path):
     """The identified values go straight into the C (--params base); its inverse dynamics on
     another trajectory matches the measured torques to the noise level."""
