@@ -16,6 +16,8 @@ from typing import Callable
 import sympy as sp
 
 from .derivation.ldlt import ldlt_factor, solve_factored
+from .base_parameters import base_parameters
+from .standard_parameters import standard_parameters
 
 # Return codes of the status-returning functions; part of the C API.
 STATUS_OK = 0
@@ -66,6 +68,7 @@ class Context:
     precision: str
     forward_dynamics: str
     unrolled_max_dof: int
+    params: str = "baked"
 
 
 @dataclass(frozen=True)
@@ -74,7 +77,7 @@ class ApiFunction:
     returns: str                               # "void", "int" (a status) or "real" (a scalar)
     inputs: tuple[str, ...]                    # state inputs read, in argument order
     outputs: tuple                             # ((name, dynamics -> shape), ...); "return": the scalar result
-    summary: Callable                          # dynamics -> one sentence for the header
+    summary: Callable                          # (dynamics, Context) -> one sentence for the header
     derive: Callable                           # (dynamics, Context) -> [Derived, ...] (variants)
     scale: str | dict                          # the magnitude kind of the outputs (self-test, compare),
                                                # or {output: kind}
@@ -86,7 +89,18 @@ class ApiFunction:
                                                # chosen variants on one tape, shared work printed once
     form_free: bool = True                     # outputs mean the same from either derivation (planar or
                                                # spatial), so both may offer variants (not the kinematics'
-                                               # layouts, not V's reference height)
+                                               # layouts, not V's reference height, not the regressors'
+                                               # parameter layouts)
+    reads_parameters: tuple = ("runtime", "base")   # the builds in which it takes `const <prefix>_params *p`
+    max_dof: int | None = None                 # generated only up to this many joints
+    builds: tuple = ("baked", "runtime", "base")     # the parameter modes that have it
+    parameters: str | None = None              # "standard" / "base": the output is a regressor,
+                                               # compared through its product with that vector
+    relative_in_base: bool = False             # with --params base, the value relative to q = 0
+
+    def available(self, dynamics, params: str = "baked") -> bool:
+        return (dynamics.kind in self.kinds and params in self.builds
+                and (self.max_dof is None or dynamics.n <= self.max_dof))
 
     def scale_of(self, output: str) -> str:
         return self.scale[output] if isinstance(self.scale, dict) else self.scale
@@ -95,8 +109,16 @@ class ApiFunction:
         """((output name, shape), ...) for this chain."""
         return tuple((name, shape(dynamics)) for name, shape in self.outputs)
 
-    def reference_outputs(self, engine, kind: str, *inputs) -> dict:
-        """What a reference engine (generator/engines) says this function returns."""
+    def reference_outputs(self, engine, kind: str, *inputs, params: str = "baked") -> dict:
+        """What a reference engine (generator/engines) says this function returns, in a build
+        with these parameters (a base build's potential energy is relative to q = 0)."""
+        out = self._reference(engine, kind, *inputs)
+        if params == "base" and self.relative_in_base:
+            at_zero = self._reference(engine, kind, *(0 * x for x in inputs))
+            out = {name: v - at_zero[name] for name, v in out.items()}
+        return out
+
+    def _reference(self, engine, kind, *inputs):
         if self.reference is not None:
             return self.reference(engine, kind, *inputs)
         (name, _), = self.outputs
@@ -221,7 +243,7 @@ KINEMATICS_OUTPUTS = (("joints", lambda d: (d.n, 2 if d.kind == "planar" else 3)
 JACOBIAN_OUTPUTS = (("J", lambda d: (3 if d.kind == "planar" else 6, d.n)),)
 
 
-def _kinematics_summary(d):
+def _kinematics_summary(d, ctx):
     if d.kind == "planar":
         return ("Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
                 "base origin), m; tip_pose = (x, y, angle of the last link), m and rad.")
@@ -229,7 +251,7 @@ def _kinematics_summary(d):
             "tip_pose = the tip frame as a 3 x 4 row-major [R | p] (R its rotation, p its origin, base frame).")
 
 
-def _jacobian_summary(d):
+def _jacobian_summary(d, ctx):
     if d.kind == "planar":
         return "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd."
     return ("Tip Jacobian, 6 x n row-major, linear rows first, at the tip frame's origin in base-frame "
@@ -258,7 +280,44 @@ def _dynamics_reference(engine, kind, q, qd):
 
 
 def _const(text):
-    return lambda d: text
+    return lambda d, ctx: text
+
+
+# The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
+# build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
+REGRESSOR_MAX_DOF = 20
+
+
+def _regressor_summary(d, ctx):
+    order = ", ".join(dict.fromkeys(s.kind for s in standard_parameters(d.model)))
+    return (f"Regressor Y(q, qd, qdd), n x {len(standard_parameters(d.model))} row-major: tau = Y theta "
+            f"for the standard parameters theta, per link {order} (table above), at the build's "
+            "geometry, gravity and Coulomb smoothing.")
+
+
+def _base_regressor_summary(d, ctx):
+    return (f"Base regressor Yb(q, qd, qdd), n x {base_parameters(d.model).b} row-major: tau = Yb theta_b "
+            "for the base parameters theta_b = K theta (table above): the columns of Y that are "
+            "independent at the generated geometry, gravity and Coulomb smoothing (baked and base "
+            "builds only: a runtime build's geometry may change, and with it K).")
+
+
+def _base_regressor_reference(engine, kind, q, qd, qdd):
+    return {"Yb": engine.regressor(q, qd, qdd)[:, list(base_parameters(engine.robot).independent)]}
+
+
+def _potential_energy_summary(d, ctx):
+    if ctx.params == "base":
+        return ("Gravitational potential energy relative to q = 0, J (the base parameters do not "
+                "determine its constant).")
+    return "Gravitational potential energy, J, zero with every centre of mass at the base."
+
+
+def _potential_energy(d, ctx):
+    V = d.potential_energy()
+    if ctx.params == "base":
+        V = d.tape.define(V - d.potential_energy_at_zero())
+    return [Derived({"return": [V]})]
 
 
 def _derivatives_reference(name):
@@ -296,10 +355,8 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction("kinetic_energy", "real", ("q", "qd"), SCALAR,
                 _const("Kinetic energy of links and rotors, J."),
                 lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})], "energy", symbol="T"),
-    ApiFunction("potential_energy", "real", ("q",), SCALAR,
-                _const("Gravitational potential energy, J, zero with every centre of mass at the base."),
-                lambda d, ctx: [Derived({"return": [d.potential_energy()]})], "gravity", symbol="V",
-                form_free=False),
+    ApiFunction("potential_energy", "real", ("q",), SCALAR, _potential_energy_summary,
+                _potential_energy, "gravity", symbol="V", relative_in_base=True, form_free=False),
     ApiFunction("forward_kinematics", "void", ("q",), KINEMATICS_OUTPUTS, _kinematics_summary,
                 lambda d, ctx: [Derived(d.forward_kinematics())], "length", reference=_kinematics_reference,
                 symbol="FK", form_free=False),
@@ -329,10 +386,22 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                        f"LDL^T factorisation of H; {FRICTION_DERIVATIVE}"),
                 _forward_dynamics_derivatives, "forward_derivative", symbol="dFD",
                 reference=_derivatives_reference("forward_dynamics_derivatives")),
+    ApiFunction("regressor", "void", ("q", "qd", "qdd"),
+                (("Y", lambda d: (d.n, len(standard_parameters(d.model)))),), _regressor_summary,
+                lambda d, ctx: [Derived({"Y": _flat(d.regressor())})], "torque", symbol="Y",
+                reference=lambda engine, kind, q, qd, qdd: {"Y": engine.regressor(q, qd, qdd)},
+                form_free=False, reads_parameters=("runtime",), max_dof=REGRESSOR_MAX_DOF,
+                parameters="standard"),
+    ApiFunction("base_regressor", "void", ("q", "qd", "qdd"),
+                (("Yb", lambda d: (d.n, base_parameters(d.model).b)),), _base_regressor_summary,
+                lambda d, ctx: [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})],
+                "torque", symbol="Yb", reference=_base_regressor_reference, form_free=False,
+                reads_parameters=(), max_dof=REGRESSOR_MAX_DOF, builds=("baked", "base"),
+                parameters="base"),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}
 
 
-def functions_for(dynamics) -> list[ApiFunction]:
-    return [f for f in FUNCTIONS if dynamics.kind in f.kinds]
+def functions_for(dynamics, params: str = "baked") -> list[ApiFunction]:
+    return [f for f in FUNCTIONS if f.available(dynamics, params)]

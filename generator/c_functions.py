@@ -12,14 +12,14 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .api import STATE_INPUTS, Context, Derived, functions_for
+from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, Derived, functions_for
+from .base_parameters import base_parameters
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
-from .derivation.parameters import numeric_parameters, runtime_parameters
-from .chain import ChainModel, chain_from_planar, planar_from_chain
-from .derivation.planar import PlanarDynamics
-from .derivation.spatial.dynamics import SpatialDynamics
-from .expression_graph import Tape
+from .chain import chain_from_planar, planar_from_chain
+from .derivation.dynamics import dynamics_for, input_symbols
+from .derivation.regressor import planar_to_spatial
 from .model import RobotModel
+from .expression_graph import Tape
 from .options import GenerationOptions
 
 
@@ -93,10 +93,6 @@ KERNEL_OPERATIONS = {
     # 3n columns, each down (17 operations a link; identity column j from link j) and up (18)
     "articulated_solves": lambda n: 2 * n * n + 17 * (2 * n * n + n * (n + 1) // 2) + 18 * 3 * n * n,
 }
-
-
-def input_symbols(name: str, n: int):
-    return tuple(sp.Symbol(f"{name}[{i}]", real=True) for i in range(n))
 
 
 def _trig_calls(expr) -> int:
@@ -244,32 +240,44 @@ SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inver
                                        "kinetic_energy"}) | DERIVATIVES
 
 
+def _parameters(model, options: GenerationOptions):
+    """The primary derivation's parameters: "baked", "runtime", or with --params base the
+    standard sequence with the base parameters at their kept slots and 0 elsewhere (the same
+    torques as any theta with K theta = theta_b)."""
+    if options.params != "base":
+        return options.params
+    if model.n > REGRESSOR_MAX_DOF:
+        raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
+    basis = base_parameters(model)
+    return basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
+
+
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
     """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
     its alternatives: the other derivation of the same robot, whose variants of the functions
     both can give (ApiFunction.form_free) compete on operation count. The planar arm's
     link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
-    URDF that is the planar arm gets the planar H and C. Baked parameters only (the two
-    parameter structs differ), and only while the matrices are unrolled."""
+    URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
+    derivations' structs differ), and only while the matrices are unrolled; with base
+    parameters the planar arm's standard sequence is the spatial one's with MY .. YZ zero (a
+    planar URDF's base set has MY, which the planar derivation has not)."""
     n = model.n
-    compete = not options.runtime_params and n <= UNROLLED_MATRIX_MAX_LINKS
+    parameters = _parameters(model, options)
+    primary = dynamics_for(model, tape, parameters, q, qd, qdd)
+    if options.params == "runtime" or n > UNROLLED_MATRIX_MAX_LINKS:
+        return [primary]
     if isinstance(model, RobotModel):
-        parameters = runtime_parameters(n) if options.runtime_params else numeric_parameters(model)
-        primary = PlanarDynamics(tape, parameters, q, qd, qdd)
-        if not compete:
-            return [primary]
-        spatial = SpatialDynamics(tape, chain_from_planar(model), q, qd, qdd)
+        spatial = dynamics_for(chain_from_planar(model), tape,
+                               "baked" if options.params == "baked" else planar_to_spatial(parameters),
+                               q, qd, qdd)
         # the planar closed forms of H and C always win; not offering them saves deriving them;
         # nor the derivatives where the planar arm has them as loops (compile time)
         spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
         if n > primary.unrolled_limit.get("derivatives", UNROLLED_MATRIX_MAX_LINKS):
             spatial.offers -= DERIVATIVES
         return [primary, spatial]
-    if isinstance(model, ChainModel):
-        primary = SpatialDynamics(tape, model, q, qd, qdd, runtime=options.runtime_params)
-        planar = planar_from_chain(model) if compete else None
-        return [primary] + ([PlanarDynamics(tape, numeric_parameters(planar), q, qd, qdd)] if planar else [])
-    raise TypeError(f"no dynamics for {type(model).__name__}")
+    planar = planar_from_chain(model) if options.params == "baked" else None
+    return [primary] + ([dynamics_for(planar, tape, "baked", q, qd, qdd)] if planar else [])
 
 
 def _merged(parts: list) -> Derived:
@@ -282,8 +290,8 @@ def _merged(parts: list) -> Derived:
 
 def build_functions(model, options: GenerationOptions = GenerationOptions(),
                     progress=None) -> list[CFunction]:
-    """The API's functions (generator/api.py's registry) for `model`. With runtime parameters
-    every function takes `const <prefix>_params *p` first. progress(message), if given,
+    """The API's functions (generator/api.py's registry) for `model`. With runtime or base
+    parameters every function that reads them takes `const <prefix>_params *p` first. progress(message), if given,
     hears of each function as it is finished."""
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
@@ -291,14 +299,14 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
     dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
-                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
+                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
     functions, chosen = [], {}
-    for api in functions_for(dynamics):
+    for api in functions_for(dynamics, options.params):
         outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]
-        if options.runtime_params:
+        if options.params in api.reads_parameters:
             args.insert(0, PARAMS_ARGUMENT)
         if api.parts:
             variants = [_merged([chosen[part] for part in api.parts])]
@@ -308,7 +316,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
             variants = [v for source in sources for v in api.derive(source, ctx)]
         candidates = []
         for derived in variants:
-            summary = api.summary(dynamics)
+            summary = api.summary(dynamics, ctx)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
             outputs_ = {name for name, _ in outputs}

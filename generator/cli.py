@@ -1,7 +1,7 @@
 """Command line: robot-codegen (also planar-codegen, and python -m generator).
 
 Every tool of the project is a subcommand: generate, simulate, compare, plots, selftest, equations,
-firmware {build,test,check}, reference-data and bench; `robot-codegen <command> --help`
+firmware {build,test,check}, reference-data, bench, and excite and identify for calibration; `robot-codegen <command> --help`
 lists its options. The model options (--links/--model/--name/--max-links) and the
 generation options (--precision/--params/--trig/--forward-dynamics/--templates) mean the
 same everywhere.
@@ -113,7 +113,7 @@ def _generation_options(p, precision: bool = True):
     p.add_argument("--params", choices=PARAMETER_MODES, default="baked",
                    help="baked: fold the model's numbers into the code (default); runtime: "
                         "functions take const <name>_params *p, so a calibrated robot needs "
-                        "no regeneration")
+                        "no regeneration; base: p holds the base parameters (identify's output)")
     p.add_argument("--trig", choices=TRIG_MODES, default="inline",
                    help="sin/cos of the joint angles: inline (shared range reduction and "
                         "polynomials, the default) or libm (the C library's)")
@@ -148,6 +148,8 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--selftest", action="store_true",
                    help="also write <name>_selftest.{h,c}: <name>_selftest() checks every function "
                         "on the target against reference outputs computed now by Pinocchio")
+    g.add_argument("--base-params", metavar="FILE", help="with --params base: the values "
+                   "<name>_default_params fills in, from a planar-codegen identify output file")
     g.set_defaults(run=cmd_generate)
 
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
@@ -236,6 +238,7 @@ def parser() -> argparse.ArgumentParser:
     # listed for --help only: main() hands everything after `bench` to bench/run_bench.py
     sub.add_parser("bench", help="the benchmark, bench/run_bench.py (needs a source checkout and "
                    "the bench extra; the arguments after `bench`, --help too, go to it)", add_help=False)
+    _identification_commands(sub)
     return top
 
 
@@ -335,7 +338,11 @@ def _output_file(path, option: str, outputs=()) -> Path:
 
 
 def _set_files(model, out_dir: Path, selftest: bool = False) -> list[Path]:
+    from .api import REGRESSOR_MAX_DOF
     names = [f"{model.name}.h", f"{model.name}.c", f"{model.name}_sim.c"]
+    if model.n <= REGRESSOR_MAX_DOF:      # the parameter tables (render.generate)
+        names += [f"{model.name}_parameters.md", f"{model.name}_parameters.csv",
+                  f"{model.name}_base_parameters.csv"]
     if selftest:
         names += [f"{model.name}_selftest.h", f"{model.name}_selftest.c"]
     return [out_dir / name for name in names]
@@ -401,6 +408,14 @@ def _selftest(model, generated):
 
 def cmd_generate(args) -> int:
     model, options = _model_from_args(args), _options_from_args(args)
+    if args.base_params is not None:
+        from .identification import IdentificationError, read_base_parameters
+        if options.params != "base":
+            raise UsageError("--base-params needs --params base")
+        try:
+            options = options.replace(base_values=read_base_parameters(args.base_params, model))
+        except IdentificationError as exc:
+            raise UsageError(str(exc)) from None
     out = _output_dir(args.out, "--out")
     _generate(model, options, out, selftest=args.selftest)
     return 0
@@ -544,6 +559,82 @@ def run_bench(argv) -> int:
         raise UsageError("bench needs a source checkout: bench/run_bench.py is not beside this "
                          "installation (make bench in the repository)")
     return runpy.run_path(str(script))["main"](list(argv))
+
+
+# -- excite and identify (their logic: generator/identification.py) ----------------------------
+
+def _identification_commands(sub):
+    e = sub.add_parser("excite", help="an exciting periodic trajectory for identification (CSV)")
+    _model_options(e)
+    e.add_argument("--out", required=True, help="the trajectory CSV: t, q1..qn, qd1..qdn, qdd1..qddn")
+    e.add_argument("--period", type=float, default=10.0, help="period of the trajectory, s (default 10)")
+    e.add_argument("--harmonics", type=_whole, default=5, help="Fourier harmonics per joint (default 5)")
+    e.add_argument("--position-limit", help="+- rad (m) about 0: one value or one per joint, comma-separated "
+                                            "(default: the model's limits, else 1.5708 rad / 0.1 m)")
+    e.add_argument("--velocity-limit", help="rad/s (m/s): one or one per joint (default: the model's, else 2 / 0.2)")
+    e.add_argument("--acceleration-limit", help="rad/s^2 (m/s^2): one or one per joint (default 10 / 1)")
+    e.add_argument("--iterations", type=_whole, default=20, help="optimiser iterations (default 20)")
+    e.add_argument("--seed", type=_whole, default=0, help="seed of the starting coefficients (default 0)")
+    e.add_argument("--rate", type=float, default=100.0, help="CSV sample rate, Hz (default 100)")
+    e.add_argument("--periods", type=_whole, default=1, help="periods written to the CSV (default 1)")
+    e.set_defaults(run=cmd_excite)
+
+    i = sub.add_parser("identify", help="base parameters from a log of q (qd) and tau, weighted least squares")
+    _model_options(i)
+    i.add_argument("--data", required=True, help="log CSV: t, q1..qn, [qd1..qdn,] tau1..taun, with that header")
+    i.add_argument("--out", required=True, help="the base parameters (TOML: generate --params base "
+                                               "--base-params reads it)")
+    i.add_argument("--cutoff", type=float, help="low-pass cutoff for differentiating q and qd, Hz "
+                                               "(default min(20, sample rate / 10))")
+    i.set_defaults(run=cmd_identify)
+
+
+def _identification_model(args):
+    from .api import REGRESSOR_MAX_DOF
+    model = _model_from_args(args)
+    if model.n > REGRESSOR_MAX_DOF:
+        raise UsageError(f"identification supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
+    return model
+
+
+def cmd_excite(args) -> int:
+    from . import identification as ident
+    from .base_parameters import base_parameters
+    model = _identification_model(args)
+    out = _output_file(args.out, "--out")
+    try:
+        limits = ident.joint_limits(model, args.position_limit, args.velocity_limit, args.acceleration_limit)
+        if not (math.isfinite(args.rate) and args.rate > 0) or args.periods < 1:
+            raise ident.IdentificationError("--rate must be > 0 Hz and --periods at least 1")
+        result = ident.excite(model, period=args.period, harmonics=args.harmonics, limits=limits,
+                              iterations=args.iterations, seed=args.seed)
+    except ident.IdentificationError as exc:
+        raise UsageError(str(exc)) from None
+    path, = _write_one(out, ident.excitation_csv(model, result, args.rate, args.periods))
+    print(f"cond(Yb) = {result.condition:.6g} over the period ({result.initial_condition:.6g} at the start, "
+          f"{base_parameters(model).b} base parameters); trajectory: {path}")
+    return 0
+
+
+def cmd_identify(args) -> int:
+    from . import identification as ident
+    model = _identification_model(args)
+    out = _output_file(args.out, "--out")
+    try:
+        result = ident.identify(model, ident.read_log(args.data, model), args.cutoff)
+    except ident.IdentificationError as exc:
+        raise UsageError(str(exc)) from None
+    path, = _write_one(out, ident.identified_toml(model, result, args.data))
+    print(ident.report(result))
+    print(f"base parameters: {path}")
+    return 0
+
+
+def _write_one(path: Path, text: str) -> list[Path]:
+    try:
+        return write_files({path.name: text}, path.parent)
+    except OutputError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def main(argv=None) -> int:

@@ -83,7 +83,9 @@ from pathlib import Path
 import numpy as np
 
 from .api import FUNCTIONS, STATE_INPUTS
+from .base_parameters import base_parameters
 from .build import compile_harness, run_case
+from .standard_parameters import standard_values
 from .chain import ChainModel
 from .numerics import relative_error
 from .paper_case import PAPER, RELEASED_BRAKES, PaperCase, default_case, read_trajectory_csv
@@ -97,8 +99,13 @@ ENGINE_NAMES = ("pinocchio", "mujoco")
 
 # Every registry function evaluated on a random state, plus C(q, qd) qd from the matrix:
 # (key, label) in table order.
+# A regressor is compared through its product with the model's (standard or base) parameters,
+# against the engines' inverse dynamics (MuJoCo has no regressor; tests check Y itself against
+# Pinocchio's).
 COMPARED = tuple(f for f in FUNCTIONS if set(f.inputs) <= set(STATE_INPUTS))
-QUANTITIES = tuple((f.symbol, f.name) for f in COMPARED) + (("Cmat_qd", "[C]*qd"),)
+QUANTITIES = tuple((f.symbol, {"standard": "[Y]*theta", "base": "[Yb]*theta_b"}.get(f.parameters, f.name))
+                   for f in COMPARED) \
+    + (("Cmat_qd", "[C]*qd"),)
 
 # float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative
 DEFAULT_RTOL = {"double": 1e-12, "float": 1e-5}
@@ -184,6 +191,7 @@ class Report:
     traj_qd_tol: float
     fd_cond_factor: float
     engines: list[str]
+    params: str = "baked"
     rows: list[Row] = field(default_factory=list)
     max_cond_H: float = 0.0
     engine_agreement: dict[str, float] = field(default_factory=dict)   # informational
@@ -218,7 +226,7 @@ class Report:
         return path
 
     def table(self) -> str:
-        head = (f"compare {self.model} (n = {self.n}, {self.precision}): generated C vs "
+        head = (f"compare {self.model} (n = {self.n}, {self.precision}, {self.params} parameters): generated C vs "
                 f"{', '.join(self.engines)}; {self.states} random states, seed {self.seed}")
         tolerance = (f"rel {self.rtol:.0e} per state; forward dynamics max(rtol, "
                      f"{self.fd_cond_factor:g} eps cond(H)) (max cond(H) = {self.max_cond_H:.2e}); "
@@ -384,6 +392,7 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
     elif trajectory and harness is None:
         harness = (compile_harness(arm.sources, build_dir, model.name, extra_flags) if arm.sources
                    else build_harness(model, build_dir, options, extra_flags))
+    report.params = arm.options.params
     if arm.precision != precision:
         raise ValueError(f"the compiled arm is {arm.precision}, the comparison {precision}")
     try:
@@ -399,9 +408,19 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
     return report
 
 
-def _ours(arm, f, inputs) -> dict:
-    """The generated function's outputs by name (NaN for a failed status)."""
+def _products(model, kinds) -> dict:
+    """The vector each of these kinds of regressor ("standard", "base") is multiplied by."""
+    theta = standard_values(model)
+    vectors = {"standard": lambda: theta, "base": lambda: base_parameters(model).values(theta)}
+    return {kind: vectors[kind]() for kind in kinds}
+
+
+def _ours(arm, f, inputs, products) -> dict:
+    """The generated function's outputs by name (NaN for a failed status); a regressor's
+    product with its parameter vector."""
     args = [inputs[k] for k in f.inputs]
+    if f.parameters:
+        return {"tau": getattr(arm, f.name)(*args) @ products[f.parameters]}
     if f.returns == "int":
         *outs, status = getattr(arm, f"{f.name}_status")(*args)
         if status != 0:
@@ -413,9 +432,21 @@ def _ours(arm, f, inputs) -> dict:
     return {name: np.asarray(o, dtype=float) for name, o in zip(names, outs)}
 
 
+def _theirs(f, engine, kind, inputs, params) -> dict:
+    args = [inputs[k] for k in f.inputs]
+    if f.parameters:
+        return {"tau": np.asarray(engine.inverse_dynamics(*args), dtype=float)}
+    outputs = f.reference_outputs(engine, kind, *args, params=params)
+    if outputs is None:
+        return None
+    return {k: np.asarray(v, dtype=float) for k, v in outputs.items()}
+
+
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
     kind = "spatial" if isinstance(model, ChainModel) else "planar"
+    compared = [f for f in COMPARED if hasattr(arm, f.name)]
+    params, products = arm.options.params, _products(model, {f.parameters for f in compared if f.parameters})
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
@@ -435,15 +466,15 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
     for s in range(count):
         inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
-        ours = {f.symbol: _ours(arm, f, inputs) for f in COMPARED}
+        ours = {f.symbol: _ours(arm, f, inputs, products) for f in compared}
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
         for name, eng in refs.items():
             theirs = {}
-            for f in COMPARED:
-                outputs = f.reference_outputs(eng, kind, *(inputs[k] for k in f.inputs))
+            for f in compared:
+                outputs = _theirs(f, eng, kind, inputs, params)
                 if outputs is not None:      # an engine without f (MuJoCo's derivatives)
-                    theirs[f.symbol] = {k: np.asarray(v, dtype=float) for k, v in outputs.items()}
+                    theirs[f.symbol] = outputs
                     present.add((f.symbol, name))
             theirs["Cmat_qd"] = theirs["Cqd"]
             theirs_all[name] = theirs
@@ -451,7 +482,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
             scales = natural_scales(model, H, inputs["qd"], inputs["qdd"], inputs["tau"], inputs["q"])
             cond = float(np.linalg.cond(H))
             max_cond = max(max_cond, cond)
-            for f in COMPARED:
+            for f in compared:
                 if f.symbol not in theirs:
                     continue
                 # what goes through H^-1 loses precision with cond(H) in any solver
@@ -466,7 +497,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                 A, B = theirs_all[names[i]], theirs_all[names[j]]
                 scales = natural_scales(model, B["H"]["H"], inputs["qd"], inputs["qdd"], inputs["tau"],
                                         inputs["q"])
-                for f in COMPARED:
+                for f in compared:
                     if f.symbol not in A or f.symbol not in B:
                         continue
                     label = f"{f.symbol} {names[i]}-{names[j]}"

@@ -20,10 +20,12 @@ from pathlib import Path
 import numpy as np
 
 from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .base_parameters import base_parameters, geometry
 from .batch import render_batch
 from .build import compile_c
 from .c_functions import Argument
 from .chain import ChainModel
+from .standard_parameters import standard_values
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
 from .render import generate, parameter_layout, write_files
@@ -129,11 +131,12 @@ class CompiledArm:
         self.lib = ctypes.CDLL(str(library))
         p = model.name
         self._params = None
-        if options.runtime_params:
-            fields = [(name, self._c * math.prod(shape)) for name, shape, _, _ in parameter_layout(model)]
-            self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
-            self.set_parameters(model)
         self.signatures = tuple(Signature.of(f) for f in functions)
+        if options.runtime_params:
+            fields = [(name, self._c * math.prod(shape)) for name, shape in self._layout()]
+            self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
+            # the C's own defaults: the model's values, or the base parameters it was given
+            self.lib[f"{p}_default_params"](ctypes.byref(self._params))
         # the C entry points each method calls, by function name (per state, and batch)
         self._single, self._batch = {}, {}
         for f in self.signatures:
@@ -147,6 +150,14 @@ class CompiledArm:
         self._rk4_linearized.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
             self._c, self._c] + [ctypes.c_void_p] * 7
 
+    def _layout(self):
+        """(field, shape) of <prefix>_params; a base build's one field has as many entries as
+        the base regressor has columns."""
+        if self.options.params == "base":
+            Yb = next(a for f in self.signatures if f.name == "base_regressor" for a in f.args if a.name == "Yb")
+            return [("base", (Yb.shape[1],))]
+        return [(name, shape) for name, shape, _, _ in parameter_layout(self.model)]
+
     @property
     def functions(self) -> tuple[str, ...]:
         """The generated functions' names, each a method of this object."""
@@ -158,6 +169,8 @@ class CompiledArm:
         self._single[f.name], self._batch[f.name] = c_function, c_batch
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
+        reads_parameters = any(a.is_params for a in f.args)
+        leading = lambda: self._leading() if reads_parameters else []
         ptr = lambda x: x.ctypes.data_as(ctypes.c_void_p)
 
         def call(*values):
@@ -168,7 +181,7 @@ class CompiledArm:
             batch = np.broadcast_shapes(*(x.shape[:-1] for x in ins))
             if batch == ():
                 outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
-                result = self._single[f.name](*self._leading(), *map(ptr, ins), *map(ptr, outs))
+                result = self._single[f.name](*leading(), *map(ptr, ins), *map(ptr, outs))
                 return tuple(o.astype(np.float64).reshape(a.shape) for o, a in zip(outs, outputs)), result
             count = math.prod(batch)
             if count > MAX_BATCH:
@@ -177,7 +190,7 @@ class CompiledArm:
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
             extra = {"int": np.zeros(count, dtype=np.intc), "real": np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
-            self._batch[f.name](*self._leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
+            self._batch[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
                                 *([ptr(result)] if result is not None else []))
             arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
             if f.returns == "int":
@@ -228,14 +241,29 @@ class CompiledArm:
         return tuple(outputs)
 
     def set_parameters(self, model: RobotModel):
-        """Runtime-parameter builds only: evaluate the dynamics of `model` from now on."""
+        """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
+        base build, its base parameters: `model` must have the geometry the code was built for)."""
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
-        for name, _, values, _ in parameter_layout(model):
-            getattr(self._params, name)[:] = values
+        if self.options.params == "base":
+            if geometry(model) != geometry(self.model):
+                raise ValueError("a base-parameter build takes robots of the geometry it was generated for")
+            self.set_base_parameters(base_parameters(model).values(standard_values(model)))
+        else:
+            for name, _, values, _ in parameter_layout(model):
+                getattr(self._params, name)[:] = values
         self.model = model
+
+    def set_base_parameters(self, values):
+        """Base-parameter builds: the base parameter vector theta_b (e.g. identified)."""
+        if self.options.params != "base":
+            raise ValueError("only a build generated with params='base' takes base parameters")
+        values = np.asarray(values, dtype=float).reshape(-1)
+        if values.shape != (len(self._params.base),):
+            raise ValueError(f"this build has {len(self._params.base)} base parameters, got {values.size}")
+        self._params.base[:] = values
 
     def _leading(self):
         return [ctypes.byref(self._params)] if self._params is not None else []

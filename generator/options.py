@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,8 +17,9 @@ PACKAGED_TEMPLATES = Path(__file__).parent / "templates"
 
 PRECISIONS = ("double", "float")
 # "baked" folds the model's numbers into the code; "runtime" reads them from a
-# `const <prefix>_params *p` first argument.
-PARAMETER_MODES = ("baked", "runtime")
+# `const <prefix>_params *p` first argument; "base" reads the base parameters (an identified
+# robot's, generator/base_parameters.py) from it instead.
+PARAMETER_MODES = ("baked", "runtime", "base")
 # sin/cos of the joint angles: "inline" (templates/trig.j2: one shared range reduction per
 # angle, no branch on the angle, and in double all of a function's angles as one vectorisable
 # block; bench/run_bench.py measures it) or the C library's.
@@ -40,6 +42,8 @@ class GenerationOptions:
     trig: str = "inline"
     forward_dynamics: str = "auto"
     templates: str | None = None       # a directory of the user's own templates (--templates)
+    # --params base: <prefix>_default_params's values (e.g. identified ones); () for the model's
+    base_values: tuple = ()
 
     def __post_init__(self):
         for name, choices in _CHOICES.items():
@@ -51,6 +55,12 @@ class GenerationOptions:
             raise ValueError(f"--templates {self.templates!r} is not a directory of templates "
                              "(no header.h.j2 in it): start from a copy of the packaged ones, "
                              f"{PACKAGED_TEMPLATES.resolve()}")
+        values = tuple(float(v) for v in self.base_values)      # (a manifest reads back a list)
+        if values and self.params != "base":
+            raise ValueError("base parameter values need --params base")
+        if not all(math.isfinite(v) for v in values):
+            raise ValueError("every base parameter value must be a finite number")
+        object.__setattr__(self, "base_values", values)
 
     @property
     def template_dir(self) -> Path:
@@ -58,7 +68,8 @@ class GenerationOptions:
 
     @property
     def runtime_params(self) -> bool:
-        return self.params == "runtime"
+        """The functions read their parameters from `const <prefix>_params *p`."""
+        return self.params != "baked"
 
     def replace(self, **changes) -> "GenerationOptions":
         return dataclasses.replace(self, **changes)
@@ -73,4 +84,8 @@ class GenerationOptions:
         digest = hashlib.sha256()
         for path in sorted(self.template_dir.glob("*.j2")):
             digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
-        return dict(self.stamp(), templates=digest.hexdigest()[:8])
+        stamp = dict(self.stamp(), templates=digest.hexdigest()[:8])
+        values = stamp.pop("base_values")       # given base parameters: by their digest
+        if values:
+            stamp["base_values"] = hashlib.sha256(repr(values).encode()).hexdigest()[:8]
+        return stamp

@@ -40,7 +40,7 @@ from .api import BY_NAME
 from .chain import ChainModel
 from .magnitudes import natural_scales
 from .model import RobotModel
-from .options import GenerationOptions
+from .options import PARAMETER_MODES, GenerationOptions
 from .paper_case import PAPER, default_case
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
@@ -105,8 +105,8 @@ class _Reference:
     state's magnitude of the function's kind (generator/magnitudes.py); for forward dynamics
     ||H^-1||_2 times the torques that enter it, so that conditioning does not fail the test."""
 
-    def __init__(self, model, engine):
-        self.model, self.engine, self.n = model, engine, model.n
+    def __init__(self, model, engine, params: str = "baked"):
+        self.model, self.engine, self.n, self.params = model, engine, model.n, params
         self.kind = "spatial" if isinstance(model, ChainModel) else "planar"
 
     def scales(self, s: State) -> dict:
@@ -120,7 +120,8 @@ class _Reference:
 
     def outputs(self, api, s: State) -> dict:
         """{output name: (values, scale)} for one registry function at state s."""
-        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs))
+        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs),
+                                       params=self.params)
         natural = self.scales(s)
         # what comes through H^-1 carries rounding amplified by its conditioning
         grow = float(np.linalg.cond(self.engine.mass_matrix(s.q))) if api.scale == "forward_derivative" else 1.0
@@ -196,7 +197,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
         for a in f.args:
             if getattr(a, "is_params", False):
                 extra_arguments.setdefault(a.name, "&params")
-    ref = _Reference(model, engine)
+    ref = _Reference(model, engine, options.params)
     states = reference_states(model, precision, engine, random_states, seed)
 
     checks, skipped, buffer_sizes = [], [], []

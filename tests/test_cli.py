@@ -234,7 +234,9 @@ def test_simulate_refuses_to_overwrite_generated_files_before_generating(tmp_pat
                  "--csv", str(csv))
         _one_error_line(r, fragment)
     assert (out / "planar2.h").read_bytes() == header
-    assert sorted(p.name for p in out.iterdir()) == ["planar2.c", "planar2.h", "planar2_sim.c"]
+    assert sorted(p.name for p in out.iterdir()) == ["planar2.c", "planar2.h", "planar2_base_parameters.csv",
+                                                     "planar2_parameters.csv", "planar2_parameters.md",
+                                                     "planar2_sim.c"]
     assert not (tmp_path / "build").exists()
 
 

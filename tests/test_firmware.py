@@ -226,7 +226,7 @@ def _host_selftest(tmp_path, model, precision, params="baked", selftest_model=No
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
-@pytest.mark.parametrize("params", ["baked", "runtime"])
+@pytest.mark.parametrize("params", ["baked", "runtime", "base"])
 def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
     need("gcc")
     for model in (uniform_model(7), friction_model()):
@@ -235,8 +235,10 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # every output is far inside its bound: the tolerance is not what makes it pass
         assert worst < 0.1, worst
         assert selftest.skipped == ()
-        # every registry function, then the RK4 step, at 4 states
-        assert selftest.checks_per_state == len(generate(model).functions) + 1 and selftest.states == 4
+        # every registry function of the build (a runtime build has no base regressor), then the
+        # RK4 step, at 4 states
+        functions = generate(model, GenerationOptions(precision=precision, params=params)).functions
+        assert selftest.checks_per_state == len(functions) + 1 and selftest.states == 4
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])

@@ -130,14 +130,17 @@ def test_concurrent_runs_into_one_directory_serialise(tmp_path):
     finally:
         os.close(fd)                              # releases the lock
     assert child.wait(timeout=60) == 0, child.stderr.read()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2.c", "planar2.h", "planar2_sim.c"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["planar2.c", "planar2.h", "planar2_base_parameters.csv",
+                                                          "planar2_parameters.csv", "planar2_parameters.md",
+                                                          "planar2_sim.c"]
 
 
 def test_names_differing_only_in_case_are_refused(tmp_path):
     assert _cli("generate", "--links", "2", "--name", "ARM", "--out", str(tmp_path)).returncode == 0
     r = _cli("generate", "--links", "2", "--name", "arm", "--out", str(tmp_path))
     assert r.returncode == 2 and "differs from arm.h only in case" in r.stderr
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ARM.c", "ARM.h", "ARM_sim.c"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ARM.c", "ARM.h", "ARM_base_parameters.csv",
+                                                          "ARM_parameters.csv", "ARM_parameters.md", "ARM_sim.c"]
 
 
 def test_a_header_of_another_generation_stops_the_build(tmp_path):

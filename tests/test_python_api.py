@@ -16,6 +16,7 @@ import pytest
 import generator
 import numpy_reference as ref
 from conftest import random_model, rel_err, with_joint_models
+from generator.base_parameters import base_parameters
 from generator.batch import render_batch
 from generator.chain import ChainModel
 from generator.build import STRICT_FLAGS, compiler
@@ -71,6 +72,8 @@ class Reference:
             "inverse_dynamics_derivatives": lambda: e.inverse_dynamics_derivatives(q, qd, qdd),
             "forward_dynamics_derivatives": lambda: e.forward_dynamics_derivatives(q, qd, tau),
             "dynamics": lambda: (e.mass_matrix(q), e.coriolis(q, qd), e.gravity(q)),
+            "regressor": lambda: e.regressor(q, qd, qdd),
+            "base_regressor": lambda: e.regressor(q, qd, qdd)[:, list(base_parameters(m).independent)],
         }[name]()
 
 
@@ -92,10 +95,12 @@ def _as_tuple(x):
 def _check_against_reference(arm, model, seed, tol):
     """batch == per-state calls (bit for bit: the same C function) == the reference."""
     reference, states = Reference(model), _states(model.n, K, seed)
+    # (the base regressor belongs to the generated geometry, which a runtime build may change)
     assert set(arm.functions) == {"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "friction",
                                   "inverse_dynamics", "kinetic_energy", "potential_energy",
                                   "forward_kinematics", "tip_jacobian", "forward_dynamics", "dynamics",
-                                  "inverse_dynamics_derivatives", "forward_dynamics_derivatives"}
+                                  "inverse_dynamics_derivatives", "forward_dynamics_derivatives",
+                                  "regressor"} | ({"base_regressor"} if arm.options.params != "runtime" else set())
     for name in arm.functions:
         method = getattr(arm, name)
         batch = _as_tuple(method(*_inputs(arm, name, states)))

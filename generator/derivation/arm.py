@@ -53,10 +53,10 @@ class PlanarArm:
         self.M = [0] * (n + 1)
         for i in reversed(range(n)):
             self.M[i] = d(p.mass[i] + self.M[i + 1])
-        self.K = [d(p.mass[i] * p.com[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
-        self.mc = [d(p.mass[i] * p.com[i]) for i in range(n)]
+        self.mc = [d(x) for x in p.moment]
+        self.K = [d(self.mc[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
         # inertia of link i alone about its joint, and with the links beyond as point mass
-        self.J = [d(p.inertia[i] + p.mass[i] * p.com[i] ** 2) for i in range(n)]
+        self.J = [d(x) for x in p.inertia_about_joint]
         self.Jc = [d(self.J[i] + self.M[i + 1] * p.length[i] ** 2) for i in range(n)]
         # Link directions by angle addition from the 2n single-angle trig calls.
         self.e = []
@@ -116,8 +116,10 @@ class PlanarArm:
 
         Both LDL^T and articulated-body pivots D_i satisfy 0 < D_i <= H_ii, so D_i small
         against this bound means H is singular to working precision. With R_i the reach
-        of joint i and A_k = R_k + |com_k|, the bound is armature_i + sum_{k>=i} I_k +
-        m_k (A_k - R_i)^2, expanded into suffix sums so that it costs O(n) in all."""
+        of joint i, H_ii = armature_i + sum_{k>=i} J_k + m_k |o_k - o_i|^2 + 2 mc_k e_k . (o_k - o_i)
+        is at most |armature_i| + sum_{k>=i} |J_k| + |m_k| (R_k - R_i)^2 + 2 |mc_k| (R_k - R_i)
+        whatever the signs (base parameters need not be physical ones), expanded into suffix
+        sums so that it costs O(n) in all."""
         d, p, n = self.tape.define, self.p, self.n
         reach = [0] * n
         for i in range(1, n):
@@ -125,11 +127,12 @@ class PlanarArm:
         bounds = [None] * n
         s0 = s1 = s2 = 0
         for i in reversed(range(n)):
-            A = d(reach[i] + abs(p.com[i]))
-            s0 = d(s0 + p.mass[i])
-            s1 = d(s1 + p.mass[i] * A)
-            s2 = d(s2 + p.inertia[i] + p.mass[i] * A * A)
-            bounds[i] = d(p.armature[i] + s2 - 2 * reach[i] * s1 + reach[i] ** 2 * s0)
+            m, mc, R = abs(p.mass[i]), abs(self.mc[i]), reach[i]
+            mR = d(m * R)
+            s0 = d(s0 + m)
+            s1 = d(s1 + mR + mc)
+            s2 = d(s2 + abs(self.J[i]) + R * (mR + 2 * mc))
+            bounds[i] = d(abs(p.armature[i]) + s2 - 2 * R * s1 + R ** 2 * s0)
         return bounds
 
     def angular_velocities(self, qd):

@@ -6,17 +6,18 @@ from ...model import MAX_LINKS
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
+from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import inverse_dynamics_derivatives
 from .energy import gravity, kinetic_energy, potential_energy
-from .frames import SpatialChain
+from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
 from .mass_matrix import mass_matrix
 from .newton_euler import newton_euler
 
 
-class SpatialDynamics:
+class SpatialDynamics(LinearInParameters):
     kind = "spatial"
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
@@ -26,10 +27,12 @@ class SpatialDynamics:
     # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
-    def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, runtime: bool = False):
-        self.tape, self.n = tape, model.n
+    def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, parameters="baked"):
+        """parameters: "baked", "runtime" or a standard parameter sequence (frames.SpatialChain)."""
+        self.tape, self.n, self.model = tape, model.n, model
         self.q, self.qd, self.qdd = q, qd, qdd
-        self.chain = SpatialChain(tape, model, q, runtime)
+        self.chain = SpatialChain(tape, model, q, parameters)
+        self._parameters = parameters
         self._friction = joint_friction(tape, self.chain.params, qd)
         self._H = None
 
@@ -62,6 +65,14 @@ class SpatialDynamics:
 
     def potential_energy(self):
         return potential_energy(self.chain)
+
+    def potential_energy_at_zero(self):
+        """V at q = 0 (parameters only)."""
+        return potential_energy(SpatialChain(self.tape, self.model, [0] * self.n, self._parameters))
+
+    def twin(self, theta):
+        return SpatialDynamics(self.tape, self.model, self.q, self.qd, self.qdd,
+                               linear_parameters(self.chain, theta, like=self.chain.params))
 
     def forward_kinematics(self):
         return forward_kinematics(self.chain)

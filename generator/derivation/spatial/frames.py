@@ -87,11 +87,17 @@ def _shifted_inertia(m, c, Ic):
             yy + m * (x * x + z * z), yz - m * y * z, zz + m * (x * x + y * y))
 
 
+def _turned(A, vector, tensor):
+    """A vector and a symmetric tensor (xx, xy, xz, yy, yz, zz) of the file's frame in the
+    aligned frame: v -> A^T v, S -> A^T S A (A a constant, as rows)."""
+    At = tuple(zip(*A))
+    return matvec(At, vector), congruence(At, tensor)
+
+
 def _turned_body(A, m, com, inertia):
     """(first moment, inertia about the origin) in the aligned frame: c -> A^T c, I -> A^T I A."""
-    At = tuple(zip(*A))
-    c = matvec(At, com)
-    return tuple(m * ci for ci in c), _shifted_inertia(m, c, congruence(At, inertia))
+    c, Ic = _turned(A, com, inertia)
+    return tuple(m * ci for ci in c), _shifted_inertia(m, c, Ic)
 
 
 def _rz(angle: float) -> np.ndarray:
@@ -198,9 +204,14 @@ def congruence(M, S):
 
 
 class SpatialChain:
-    """The chain's constant placements (exact), joint models and parameters on a tape."""
+    """The chain's constant placements (exact), joint models and parameters on a tape.
 
-    def __init__(self, tape: Tape, model: ChainModel, q, runtime: bool = False):
+    parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), the
+    standard parameters in linear form as a sequence of expressions (in the order and frames
+    of generator/standard_parameters.py: symbols for the regressor, base parameters for
+    --params base), or a SpatialParameters in the aligned frames, taken as it is."""
+
+    def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
@@ -211,11 +222,15 @@ class SpatialChain:
         self.tip_p = tuple(_exact_entry(x) for x in tip_p)
         self.joints = [JOINT_MODELS[j.type](tape, qi, exact(offset)) for j, qi, (_, _, _, offset)
                        in zip(model.joints, self.q, frames)]
-        if runtime:
-            self.physical_params = self.params = runtime_parameters(self)
-        else:
+        if parameters == "baked":
             self.physical_params = numeric_parameters(self)
             self.params = regrouped(self, self.physical_params)
+        elif parameters == "runtime":
+            self.physical_params = self.params = runtime_parameters(self)
+        elif isinstance(parameters, SpatialParameters):
+            self.physical_params = self.params = parameters
+        else:
+            self.physical_params = self.params = linear_parameters(self, parameters)
 
     @classmethod
     def planar(cls, tape: Tape, params, q) -> "SpatialChain":
@@ -232,9 +247,8 @@ class SpatialChain:
         chain.joints = [JOINT_MODELS["revolute"](tape, qi) for qi in chain.q]
         chain.params = chain.physical_params = SpatialParameters(
             mass=tuple(params.mass),
-            first_moment=tuple((d(m * c), 0, 0) for m, c in zip(params.mass, params.com)),
-            inertia=tuple((0, 0, 0, 0, 0, d(I + m * c ** 2))
-                          for m, c, I in zip(params.mass, params.com, params.inertia)),
+            first_moment=tuple((d(h), 0, 0) for h in params.moment),
+            inertia=tuple((0, 0, 0, 0, 0, d(I)) for I in params.inertia_about_joint),
             gravity=(*params.gravity, 0), armature=params.armature, viscous=params.viscous,
             coulomb=params.coulomb, smoothing=params.smoothing)
         return chain
@@ -318,6 +332,30 @@ def numeric_parameters(chain: SpatialChain) -> SpatialParameters:
         viscous=tuple(exact(j.viscous_friction) for j in joints),
         coulomb=tuple(exact(j.coulomb_friction) for j in joints),
         smoothing=tuple(exact(j.coulomb_smoothing) for j in joints))
+
+
+def linear_parameters(chain: SpatialChain, theta, like: SpatialParameters | None = None) -> SpatialParameters:
+    """Parameters from the standard set in linear form, per joint (m, m c, the inertia about the
+    body frame's origin (xx, xy, xz, yy, yz, zz), armature, viscous, coulomb) in the file's body
+    frames, turned into the aligned frames (a linear map, exact); gravity and the Coulomb
+    smoothing those of `like` (e.g. a runtime set), else the model's."""
+    n, width = chain.n, len(theta) // chain.n
+    masses, moments, inertias, joint = [], [], [], []
+    for i in range(n):
+        m, h, I, rest = theta[i * width], theta[i * width + 1:i * width + 4], \
+            theta[i * width + 4:i * width + 10], theta[i * width + 10:(i + 1) * width]
+        h, I = _turned(chain.turn_exact(i), h, I)
+        masses.append(m)
+        moments.append(chain.define(h))
+        inertias.append(tuple(chain.tape.define(x) for x in I))
+        joint.append(rest)
+    model = chain.model
+    return SpatialParameters(
+        mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
+        gravity=like.gravity if like else tuple(exact(g) for g in model.gravity),
+        armature=tuple(j[0] for j in joint), viscous=tuple(j[1] for j in joint),
+        coulomb=tuple(j[2] for j in joint),
+        smoothing=like.smoothing if like else tuple(exact(j.coulomb_smoothing) for j in model.joints))
 
 
 def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParameters:
