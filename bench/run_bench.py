@@ -330,7 +330,7 @@ def render_floor(generated, case: Case, path: Path) -> int:
     """bench/floor.c.j2 for the case's mass matrix; returns its number of sin/cos pairs."""
     import jinja2
     f = next(f for f in generated.functions if f.name == "mass_matrix")
-    env = environment("double")
+    env = environment(GenerationOptions())
     env.loader = jinja2.ChoiceLoader([jinja2.FileSystemLoader(HERE), env.loader])
     prefix = f"floor{case.n}"
     text = env.get_template("floor.c.j2").render(
