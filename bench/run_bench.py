@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
 import json
 import os
 import platform
@@ -678,7 +679,10 @@ def main(argv=None) -> int:
     # 3b. the derivatives (bench/derivatives.py: its own two programs), per flag set
     derivative_md, derivative_data = [], {}
     if not args.no_derivatives:
-        import derivatives
+        # a sibling script, not a package: robot-codegen bench runs this file by path
+        spec = importlib.util.spec_from_file_location("derivatives", HERE / "derivatives.py")
+        derivatives = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(derivatives)
         for flags in flag_sets:
             opt = shlex.split(flags) + ["-DNDEBUG"]
             bin_dir = out / "bin" / flag_slug(opt)

@@ -49,6 +49,7 @@ class PlanarDynamics(LinearInParameters):
         self._rigid_body_tau = newton_euler(self.body, qd, qdd)
         self._parameters = parameters
         self._chain = None
+        self._id_derivatives = None
 
     @property
     def chain(self) -> SpatialChain:
@@ -132,8 +133,11 @@ class PlanarDynamics(LinearInParameters):
         return [(*solvers[m](), thresholds) for m in methods]
 
     def inverse_dynamics_derivatives(self):
-        """(dtau/dq, dtau/dqd), n x n nested, by the chain recursions (spatial/derivatives.py)."""
-        return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+        """(dtau/dq, dtau/dqd), n x n nested, by the chain recursions (spatial/derivatives.py), derived once (both
+        derivative functions read them)."""
+        if self._id_derivatives is None:
+            self._id_derivatives = inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+        return self._id_derivatives
 
     def derivatives_loop(self):
         """The per-link vectors templates/kernels.j2's derivative_pairs loop finishes the

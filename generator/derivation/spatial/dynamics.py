@@ -35,6 +35,7 @@ class SpatialDynamics(LinearInParameters):
         self._parameters = parameters
         self._friction = joint_friction(tape, self.chain.params, qd)
         self._H = None
+        self._id_derivatives = None
 
     def mass_matrix(self):
         if self._H is None:
@@ -104,8 +105,11 @@ class SpatialDynamics(LinearInParameters):
         return out
 
     def inverse_dynamics_derivatives(self):
-        """(dtau/dq, dtau/dqd), n x n nested (derivation/spatial/derivatives.py)."""
-        return inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+        """(dtau/dq, dtau/dqd), n x n nested (derivation/spatial/derivatives.py), derived once (both
+        derivative functions read them)."""
+        if self._id_derivatives is None:
+            self._id_derivatives = inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+        return self._id_derivatives
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
