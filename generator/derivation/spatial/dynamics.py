@@ -22,8 +22,9 @@ class SpatialDynamics(LinearInParameters):
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
     # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2. H stays unrolled
-    # (about 25 operations per entry).
-    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": MAX_LINKS}
+    # (about 25 operations per entry), and so do the derivatives' O(n^2) entries (their O(n^3)
+    # tail is a loop already); the per-link vector form is the planar arm's only.
+    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": MAX_LINKS, "derivatives": MAX_LINKS}
     # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
