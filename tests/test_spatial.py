@@ -17,10 +17,12 @@ import pytest
 
 from generator.chain import ChainModel
 from generator.compare import compare
+from generator.compiled import load_library
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions
 from generator.random_chain import random_chain
+from generator.render import generate
 from generator.robots import erd_path
 from generator.urdf import load_urdf
 from test_dh import MODELS, SETTINGS, dh_to_urdf
@@ -89,6 +91,22 @@ def test_random_chain_matches_both_engines(compiled, tmp_path, n):
     arm = compiled(model, extra_flags=flags)
     checked(compare(model, states=STATES, seed=n, arm=arm, build_dir=tmp_path, extra_flags=flags),
             f"chain{n}")
+
+
+@pytest.mark.slow
+def test_thirty_joint_chain_has_every_function_and_matches_both_engines(tmp_path):
+    """Beyond the unrolled sizes of C (a column loop) and of the planar arm's derivatives (the
+    chain keeps them unrolled): every registry function is generated, the derivatives stay
+    below the naive 2n x (inverse dynamics) bound, and all of it agrees with both engines
+    (50 states, -O0: the .c is 5.7 MB)."""
+    model = chain_model(tmp_path, 30, seed=5)
+    generated = generate(model)
+    arm = load_library(generated, generated.write(tmp_path), tmp_path, extra_flags=("-O0",))
+    ops = {f.name: f.operations for f in generated.functions}
+    assert {"coriolis_matrix", "inverse_dynamics_derivatives", "forward_dynamics_derivatives"} <= set(ops)
+    assert ops["inverse_dynamics_derivatives"] < 2 * model.n * ops["inverse_dynamics"]
+    checked(compare(model, states=50, seed=30, arm=arm, build_dir=tmp_path, trajectory=False,
+                    extra_flags=("-O0",)), "chain30")
 
 
 def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compiled, tmp_path):
