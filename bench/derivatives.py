@@ -28,45 +28,27 @@ PIN_NAME = {
     "forward_dynamics_derivatives": "computeABADerivatives",
     "rk4_step_linearized": "4 ABA derivatives + chain rule (Eigen)",
 }
-ROBOTS = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
-          "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0")}
 # the targets of the derivatives issue: generated / Pinocchio
 TARGETS = {"inverse_dynamics_derivatives": 0.2, "forward_dynamics_derivatives": 0.2}
-_JOINT_TYPES = {("revolute", (1.0, 0.0, 0.0)): 0, ("revolute", (0.0, 1.0, 0.0)): 1,
-                ("revolute", (0.0, 0.0, 1.0)): 2, ("prismatic", (1.0, 0.0, 0.0)): 4,
-                ("prismatic", (0.0, 1.0, 0.0)): 5, ("prismatic", (0.0, 0.0, 1.0)): 6}
-
-
-def chain_text(chain) -> str:
-    """The model file derivatives_pinocchio_bench.cpp reads (its header comment)."""
-    lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity)]
-    for j in chain.joints:
-        axis = tuple(float(a) for a in j.axis)
-        kind = _JOINT_TYPES.get((j.type, axis), 3 if j.type == "revolute" else 7)
-        values = [*axis, *np.array(j.origin.rotation, dtype=float).reshape(-1), *j.origin.translation,
-                  j.body.mass, *j.body.com, *j.body.inertia, j.armature]
-        lines.append(f"{kind} " + " ".join(repr(float(v)) for v in values))
-    return "\n".join(lines) + "\n"
-
-
-def cases(ns):
-    """(label, model, its chain for Pinocchio) per benchmarked robot."""
+def cases(ns, robots):
+    """(label, model, its chain for Pinocchio) per benchmarked robot; robots: name -> (URDF
+    path in example-robot-data, tip link)."""
     out = []
     for n in ns:
         model = uniform_model(n)
         out.append((f"planar{n}", model, chain_from_planar(model)))
-    for name, (path, tip) in ROBOTS.items():
+    for name, (path, tip) in robots.items():
         chain = load_any_model(erd_path(path), name=name, tip=tip)
         out.append((name, chain, chain))
     return out
 
 
-def run(ns, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timing, *, CachedBuild, run_checked,
-        run_json, log):
+def run(ns, robots, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timing, *, CachedBuild,
+        run_checked, run_json, log, write_chain_model):
     """Build, time and tabulate; returns (markdown, {"records": ..., "ops": ...})."""
     gen_dir, model_dir = out / "gen_derivatives", out / "models"
     gen_dir.mkdir(parents=True, exist_ok=True)
-    common = [HERE / "bench_common.h"]
+    common = [HERE / "bench_common.h", HERE / "pinocchio_model.h"]
     pin_src = HERE / "derivatives_pinocchio_bench.cpp"
     pin = CachedBuild(bin_dir / "derivatives_pinocchio_bench",
                       [*cxx, "-std=c++17", *opt, *pin_flags, str(pin_src), "-o",
@@ -76,8 +58,8 @@ def run(ns, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timing, *, C
     pin.start()
     builds, ops, labels, dofs = [], {}, [], {}
     gen_src = HERE / "derivatives_generated_bench.c"
-    for label, model, chain in cases(ns):
-        (model_dir / f"{label}_chain.txt").write_text(chain_text(chain))
+    for label, model, chain in cases(ns, robots):
+        write_chain_model(chain, model_dir / f"{label}_chain.txt")
         t0 = time.perf_counter()
         g = generate(model)
         vdir = gen_dir / label

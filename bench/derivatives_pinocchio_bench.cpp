@@ -7,11 +7,9 @@
 //   4 x computeABADerivatives + the chain rule of one RK4 step in Eigen
 //                              vs <prefix>_rk4_step_linearized (h = 1 ms, tau held)
 //
-// MODEL (written by bench/derivatives.py from the ChainModel, planar arms through
-// chain_from_planar): "n gx gy gz", then per joint "type ax ay az R(9, row-major) t(3) mass
-// com(3) inertia(6: xx xy xz yy yz zz about the com)", type 0/1/2 = RX/RY/RZ (the axis is
-// +x/+y/+z), 3 = RevoluteUnaligned, 4/5/6 = PX/PY/PZ, 7 = PrismaticUnaligned; the same joint
-// models as generator/engines/pinocchio_engine.py builds. Data is preallocated, states come
+// MODEL is the chain file bench/run_bench.py's write_chain_model writes (planar arms through
+// chain_from_planar), read by pinocchio_model.h as pinocchio_bench.cpp reads it: the joint
+// models Pinocchio's URDF parser builds. Data is preallocated, states come
 // from bench_common.h, and each algorithm runs back to back; JSON lines on stdout.
 #include <cstdio>
 #include <cstdlib>
@@ -23,62 +21,12 @@
 #include "pinocchio/algorithm/rnea-derivatives.hpp"
 
 #include "bench_common.h"
+#include "pinocchio_model.h"
 
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
 static const char *ENGINE = "pinocchio";
-
-static pinocchio::Model read_model(const char *path)
-{
-    FILE *f = std::fopen(path, "r");
-    if (!f) {
-        std::fprintf(stderr, "derivatives_pinocchio_bench: cannot open %s\n", path);
-        std::exit(2);
-    }
-    int n = 0;
-    double g[3];
-    if (std::fscanf(f, "%d %lf %lf %lf", &n, &g[0], &g[1], &g[2]) != 4 || n < 1) {
-        std::fprintf(stderr, "derivatives_pinocchio_bench: bad header in %s\n", path);
-        std::exit(2);
-    }
-    pinocchio::Model model;
-    pinocchio::JointIndex parent = 0;
-    for (int i = 0; i < n; ++i) {
-        int type;
-        double v[26];
-        bool ok = std::fscanf(f, "%d", &type) == 1;
-        for (int k = 0; k < 26 && ok; ++k) ok = std::fscanf(f, "%lf", &v[k]) == 1;
-        if (!ok) {
-            std::fprintf(stderr, "derivatives_pinocchio_bench: bad joint %d in %s\n", i + 1, path);
-            std::exit(2);
-        }
-        const Eigen::Vector3d axis(v[0], v[1], v[2]);
-        Eigen::Matrix3d R;
-        R << v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11];
-        const pinocchio::SE3 placement(R, Eigen::Vector3d(v[12], v[13], v[14]));
-        const std::string name = "joint" + std::to_string(i + 1);
-        switch (type) {
-        case 0: parent = model.addJoint(parent, pinocchio::JointModelRX(), placement, name); break;
-        case 1: parent = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
-        case 2: parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement, name); break;
-        case 3: parent = model.addJoint(parent, pinocchio::JointModelRevoluteUnaligned(axis), placement, name); break;
-        case 4: parent = model.addJoint(parent, pinocchio::JointModelPX(), placement, name); break;
-        case 5: parent = model.addJoint(parent, pinocchio::JointModelPY(), placement, name); break;
-        case 6: parent = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name); break;
-        default: parent = model.addJoint(parent, pinocchio::JointModelPrismaticUnaligned(axis), placement, name); break;
-        }
-        Eigen::Matrix3d I;
-        I << v[19], v[20], v[21], v[20], v[22], v[23], v[21], v[23], v[24];
-        model.appendBodyToJoint(parent, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
-                                pinocchio::SE3::Identity());
-        (void)v[25];   // the joint's armature: 0 in the benchmark models
-    }
-    std::fclose(f);
-    model.gravity = pinocchio::Motion(Eigen::Vector3d(g[0], g[1], g[2]), Eigen::Vector3d::Zero());
-    model.armature = VectorXd::Zero(model.nv);
-    return model;
-}
 
 template <class F> static void trampoline(void *ctx, long count) { (*static_cast<F *>(ctx))(count); }
 
@@ -156,7 +104,7 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "usage: derivatives_pinocchio_bench MODEL [--reps R] [--target-us T]\n");
         return 2;
     }
-    const pinocchio::Model model = read_model(o.path);
+    const pinocchio::Model model = read_model(o.path, true);
     pinocchio::Data data(model);
     const int n = model.nv;
     bench_states S = bench_make_states(n);

@@ -164,7 +164,7 @@ def planar_case(n: int) -> Case:
 
 
 def write_chain_model(chain, path: Path) -> None:
-    """pinocchio_bench's chain format (bench/pinocchio_bench.cpp read_chain)."""
+    """The chain format of bench/pinocchio_model.h (read_chain), for both Pinocchio programs."""
     lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "chain"]
     for j in chain.joints:
         numbers = [*j.axis, *j.origin.rotation, *j.origin.translation, j.body.mass, *j.body.com,
@@ -581,13 +581,13 @@ def main(argv=None) -> int:
         refs[flags] = {
             "pinocchio": CachedBuild(bin_dir / "pinocchio_bench",
                                      pin_base + opt + ["-o", str(bin_dir / "pinocchio_bench")],
-                                     [pin_src, *common]),
+                                     [pin_src, HERE / "pinocchio_model.h", *common]),
             "pinocchio_so": CachedBuild(
                 bin_dir / "pinocchio_bench_so",
                 pin_base + so_opt + ["-DBENCH_PIN_SO", "-DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION",
                                      "-o", str(bin_dir / "pinocchio_bench_so"), f"-L{prefix / 'lib'}",
                                      "-lpinocchio_default", f"-Wl,-rpath,{prefix / 'lib'}"],
-                [pin_src, *common]),
+                [pin_src, HERE / "pinocchio_model.h", *common]),
             "mujoco": CachedBuild(bin_dir / "mujoco_bench",
                                   [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{mj_inc}",
                                    str(mj_src), "-o", str(bin_dir / "mujoco_bench"), str(mj_lib),
@@ -687,9 +687,10 @@ def main(argv=None) -> int:
             opt = shlex.split(flags) + ["-DNDEBUG"]
             bin_dir = out / "bin" / flag_slug(opt)
             text, derivative_data[flags] = derivatives.run(
-                ns, out, opt + PAPER_DEFINES, cc, cxx,
+                ns, SPATIAL, out, opt + PAPER_DEFINES, cc, cxx,
                 [f"-I{HERE}", f"-I{prefix / 'include'}", f"-I{eigen}", *PIN_DEFINES], bin_dir, cpu, timing,
-                CachedBuild=CachedBuild, run_checked=run_checked, run_json=run_json, log=log)
+                CachedBuild=CachedBuild, run_checked=run_checked, run_json=run_json, log=log,
+                write_chain_model=write_chain_model)
             derivative_md.append(text.replace("ns/call\n", f"ns/call, `{flags}`\n", 1))
     bench_s = time.perf_counter() - t_timing
 

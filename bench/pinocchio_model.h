@@ -1,0 +1,107 @@
+// pinocchio_model.h: the benchmark's model files as Pinocchio models, for pinocchio_bench.cpp
+// and derivatives_pinocchio_bench.cpp (one reader for both; bench/run_bench.py writes them).
+//
+// MODEL is a text file: "n gx gy gz", then either n lines "length mass com inertia" of a planar
+// arm (inertia about the centre of mass, z axis; the same numbers as
+// generator/engines/pinocchio_engine.py build_model(): JointModelRZ chain, Inertia(mass, lever
+// (com,0,0), diag(i/2+1e-9, i/2+1e-9, i))), or "chain" and n joints (read_chain below).
+#ifndef BENCH_PINOCCHIO_MODEL_H
+#define BENCH_PINOCCHIO_MODEL_H
+
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "pinocchio/multibody.hpp"
+
+static const double UNUSED_AXIS_INERTIA = 1e-9;
+
+static void bad(const char *what, int i, const char *path)
+{
+    std::fprintf(stderr, "bench: bad %s %d in %s\n", what, i, path);
+    std::exit(2);
+}
+
+// A spatial chain: per joint "r|p ax ay az  R00..R22  tx ty tz  mass cx cy cz  ixx ixy ixz iyy iyz izz
+// armature", the placement in the previous body's frame and the inertia about the CoM, as
+// Pinocchio's URDF parser builds them (RX/RY/RZ, PX/PY/PZ for a unit axis, unaligned otherwise).
+static void read_chain(FILE *f, int n, const char *path, pinocchio::Model &model)
+{
+    pinocchio::JointIndex parent = 0;
+    for (int i = 0; i < n; ++i) {
+        char type[8];
+        double v[26];
+        if (std::fscanf(f, "%7s", type) != 1) bad("joint", i + 1, path);
+        for (double &x : v)
+            if (std::fscanf(f, "%lf", &x) != 1) bad("joint", i + 1, path);
+        const Eigen::Vector3d axis(v[0], v[1], v[2]);
+        Eigen::Matrix3d R;
+        R << v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11];
+        const pinocchio::SE3 placement(R, Eigen::Vector3d(v[12], v[13], v[14]));
+        const std::string name = "joint" + std::to_string(i + 1);
+        const bool revolute = type[0] == 'r';
+        if (axis == Eigen::Vector3d::UnitX())
+            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRX(), placement, name)
+                              : model.addJoint(parent, pinocchio::JointModelPX(), placement, name);
+        else if (axis == Eigen::Vector3d::UnitY())
+            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRY(), placement, name)
+                              : model.addJoint(parent, pinocchio::JointModelPY(), placement, name);
+        else if (axis == Eigen::Vector3d::UnitZ())
+            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRZ(), placement, name)
+                              : model.addJoint(parent, pinocchio::JointModelPZ(), placement, name);
+        else
+            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRevoluteUnaligned(axis), placement, name)
+                              : model.addJoint(parent, pinocchio::JointModelPrismaticUnaligned(axis), placement, name);
+        Eigen::Matrix3d I;
+        I << v[19], v[20], v[21], v[20], v[22], v[23], v[21], v[23], v[24];
+        model.appendBodyToJoint(parent, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
+                                pinocchio::SE3::Identity());
+        model.armature[i] = v[25];
+    }
+}
+
+// MODEL: "n gx gy gz", then n planar links "length mass com inertia", or "chain" and n joints.
+static pinocchio::Model read_model(const char *path, bool with_gravity)
+{
+    FILE *f = std::fopen(path, "r");
+    if (!f) {
+        std::fprintf(stderr, "bench: cannot open %s\n", path);
+        std::exit(2);
+    }
+    int n = 0;
+    double g[3];
+    if (std::fscanf(f, "%d %lf %lf %lf", &n, &g[0], &g[1], &g[2]) != 4 || n < 1) {
+        std::fprintf(stderr, "bench: bad header in %s\n", path);
+        std::exit(2);
+    }
+    pinocchio::Model model;
+    char kind[8] = "";
+    long at = std::ftell(f);
+    if (std::fscanf(f, "%7s", kind) == 1 && std::string(kind) == "chain") {
+        model.armature = Eigen::VectorXd::Zero(n);
+        read_chain(f, n, path, model);
+    } else {
+        std::fseek(f, at, SEEK_SET);
+        pinocchio::JointIndex parent = 0;
+        pinocchio::SE3 placement = pinocchio::SE3::Identity();
+        for (int i = 0; i < n; ++i) {
+            double length, mass, com, inertia;
+            if (std::fscanf(f, "%lf %lf %lf %lf", &length, &mass, &com, &inertia) != 4) bad("link", i + 1, path);
+            parent = model.addJoint(parent, pinocchio::JointModelRZ(), placement,
+                                    "joint" + std::to_string(i + 1));
+            const double side = inertia / 2 + UNUSED_AXIS_INERTIA;
+            const Eigen::Matrix3d I3 = Eigen::Vector3d(side, side, inertia).asDiagonal();
+            model.appendBodyToJoint(parent, pinocchio::Inertia(mass, Eigen::Vector3d(com, 0, 0), I3),
+                                    pinocchio::SE3::Identity());
+            placement = pinocchio::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(length, 0, 0));
+        }
+        model.armature = Eigen::VectorXd::Zero(model.nv);
+    }
+    std::fclose(f);
+    model.gravity = pinocchio::Motion(with_gravity ? Eigen::Vector3d(g[0], g[1], g[2])
+                                                   : Eigen::Vector3d::Zero(),
+                                      Eigen::Vector3d::Zero());
+    return model;
+}
+
+#endif
