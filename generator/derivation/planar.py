@@ -20,11 +20,11 @@ from .mass_matrix import mass_matrix, mass_matrix_diagonal
 from .newton_euler import newton_euler
 from .parameters import Parameters
 from .regressor import LinearInParameters, planar_linear_parameters
-from .spatial.derivatives import inverse_dynamics_derivatives, planar_pair_vectors
+from .spatial.derivatives import ChainDerivatives, planar_pair_vectors
 from .spatial.frames import SpatialChain
 
 
-class PlanarDynamics(LinearInParameters):
+class PlanarDynamics(LinearInParameters, ChainDerivatives):
     kind = "planar"
     forward_dynamics_methods = ("ldlt", "aba")
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
@@ -49,7 +49,6 @@ class PlanarDynamics(LinearInParameters):
         self._rigid_body_tau = newton_euler(self.body, qd, qdd)
         self._parameters = parameters
         self._chain = None
-        self._id_derivatives = None
 
     @property
     def chain(self) -> SpatialChain:
@@ -131,13 +130,6 @@ class PlanarDynamics(LinearInParameters):
             "aba": lambda: articulated_body_forward_dynamics(self.arm, self.qd, drive),
         }
         return [(*solvers[m](), thresholds) for m in methods]
-
-    def inverse_dynamics_derivatives(self):
-        """(dtau/dq, dtau/dqd), n x n nested, by the chain recursions (spatial/derivatives.py), derived once (both
-        derivative functions read them)."""
-        if self._id_derivatives is None:
-            self._id_derivatives = inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
-        return self._id_derivatives
 
     def derivatives_loop(self):
         """The per-link vectors templates/kernels.j2's derivative_pairs loop finishes the

@@ -203,6 +203,18 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
     return dq, dqd
 
 
+class ChainDerivatives:
+    """inverse_dynamics_derivatives for a dynamics class (planar.py, spatial/dynamics.py) with
+    chain, qd, qdd and _friction: derived once, as both derivative functions read them."""
+    _id_derivatives = None
+
+    def inverse_dynamics_derivatives(self):
+        """(dtau/dq, dtau/dqd), n x n nested."""
+        if self._id_derivatives is None:
+            self._id_derivatives = inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
+        return self._id_derivatives
+
+
 def planar_pair_vectors(chain: SpatialChain, qd, qdd, friction):
     """The per-link vectors templates/kernels.j2's derivative_pairs loop forms dtau/dq and
     dtau/dqd from, for a chain whose motion is planar (joints about parallel z axes, offsets

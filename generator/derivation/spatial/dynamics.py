@@ -9,7 +9,7 @@ from ..ldlt import ldlt_solve
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
-from .derivatives import inverse_dynamics_derivatives
+from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
 from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
@@ -17,7 +17,7 @@ from .mass_matrix import mass_matrix
 from .newton_euler import newton_euler
 
 
-class SpatialDynamics(LinearInParameters):
+class SpatialDynamics(LinearInParameters, ChainDerivatives):
     kind = "spatial"
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
@@ -36,7 +36,6 @@ class SpatialDynamics(LinearInParameters):
         self._parameters = parameters
         self._friction = joint_friction(tape, self.chain.params, qd)
         self._H = None
-        self._id_derivatives = None
 
     def mass_matrix(self):
         if self._H is None:
@@ -104,13 +103,6 @@ class SpatialDynamics(LinearInParameters):
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
                 out.append((qdd, pivots, [d(tolerance * b) for b in self.chain.diagonal_bounds()]))
         return out
-
-    def inverse_dynamics_derivatives(self):
-        """(dtau/dq, dtau/dqd), n x n nested (derivation/spatial/derivatives.py), derived once (both
-        derivative functions read them)."""
-        if self._id_derivatives is None:
-            self._id_derivatives = inverse_dynamics_derivatives(self.chain, self.qd, self.qdd, self._friction)
-        return self._id_derivatives
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
