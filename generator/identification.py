@@ -52,6 +52,14 @@ MAX_CUTOFF = 20.0            # Hz: default cutoff min(MAX_CUTOFF, sample rate / 
 TRIM_PERIODS = 9             # filter settling: its slowest transient decays by 1e-9 in 9 cutoff periods
 POORLY_EXCITED = 10.0        # % relative standard deviation above which a parameter is flagged
 RANK_TOLERANCE = 1e-10       # smallest / largest singular value of the scaled Yb for full rank
+# Excitation, decided on the data as measured (not on normalised columns, which blow rounding
+# noise up to full scale: a constant q filtered to 1e-16 makes sign(qd) a column of +-1 noise):
+# every joint's qd and qdd must span at least these (rad/s, rad/s^2; m/s, m/s^2 if prismatic),
+# far above any filter's rounding and below any real trajectory's, and cond(Yb) unscaled must not
+# exceed MAX_CONDITION, beyond which the noise in tau is amplified a millionfold in theta_b.
+MIN_VELOCITY_SPAN = 1e-3
+MIN_ACCELERATION_SPAN = 1e-3
+MAX_CONDITION = 1e6
 SAMPLING_JITTER = 0.05
 
 
@@ -354,17 +362,19 @@ def least_squares(model, q, qd, qdd, tau) -> Identified:
     if N * n <= b:
         raise IdentificationError(f"{N} samples of {n} joints give {N * n} equations, too few for "
                                   f"{b} base parameters: log a longer trajectory")
+    _check_motion(qd, qdd)
     W = stacked_base_regressor(model, q, qd, qdd)
     y = np.asarray(tau, dtype=float).reshape(-1)
     norms = np.linalg.norm(W, axis=0)
-    s = np.linalg.svd(W / np.where(norms > 0, norms, 1.0), compute_uv=False, full_matrices=False)
-    if norms.min() == 0 or s[-1] < RANK_TOLERANCE * s[0]:
-        _, _, vt = np.linalg.svd(W / np.where(norms > 0, norms, 1.0), full_matrices=False)
+    _, s, vt = np.linalg.svd(W / np.where(norms > 0, norms, 1.0), full_matrices=False)
+    sv = np.linalg.svd(W, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    if norms.min() == 0 or s[-1] < RANK_TOLERANCE * s[0] or not cond <= MAX_CONDITION:
         weakest = basis.names[int(np.argmax(np.abs(vt[-1])))]
         raise IdentificationError(
-            f"the trajectory does not excite every base parameter (Yb stacked over {N} samples is "
-            f"rank-deficient, {weakest} is not determined): move every joint, e.g. along a "
-            "trajectory from planar-codegen excite")
+            f"the trajectory does not excite every base parameter (Yb stacked over {N} samples has "
+            f"cond {cond:.3g}, more than {MAX_CONDITION:g}; {weakest} is the least determined): move "
+            "every joint, e.g. along a trajectory from robot-codegen excite")
     theta = np.linalg.lstsq(W, y, rcond=None)[0]
     joint = (y - W @ theta).reshape(N, n)
     sigma = np.sqrt(np.mean(joint ** 2, axis=0))
@@ -376,8 +386,19 @@ def least_squares(model, q, qd, qdd, tau) -> Identified:
     s2 = float(residual @ residual) / (N * n - b)
     covariance = s2 * np.linalg.inv(Ww.T @ Ww)
     rms = np.sqrt(np.mean((y - W @ theta).reshape(N, n) ** 2, axis=0))
-    sv = np.linalg.svd(W, compute_uv=False)
-    return Identified(basis.names, theta, covariance, rms, float(sv[0] / sv[-1]), N)
+    return Identified(basis.names, theta, covariance, rms, cond, N)
+
+
+def _check_motion(qd, qdd):
+    """Refuse a joint whose measured velocity or acceleration barely changes (see MIN_VELOCITY_SPAN)."""
+    for what, x, least in (("velocity", qd, MIN_VELOCITY_SPAN), ("acceleration", qdd, MIN_ACCELERATION_SPAN)):
+        span = np.ptp(np.asarray(x, dtype=float), axis=0)
+        if span.size and not span.min() >= least:
+            k = int(np.argmin(span))
+            raise IdentificationError(
+                f"the trajectory does not excite every base parameter: joint {k + 1}'s {what} spans "
+                f"{span[k]:.3g}, less than {least:g} (SI units): move every joint, e.g. along a "
+                "trajectory from robot-codegen excite")
 
 
 def identify(model, log: Log, cutoff: float | None = None) -> Identified:

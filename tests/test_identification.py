@@ -27,8 +27,8 @@ from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.compiled import compile_model
 from generator.standard_parameters import standard_values
-from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, differentiate, excite,
-                                      identify, joint_limits, least_squares, read_base_parameters,
+from generator.identification import (LIMIT_MARGIN, MAX_CONDITION, IdentificationError, Log, differentiate,
+                                      excite, identify, joint_limits, least_squares, read_base_parameters,
                                       report, single_threaded)
 from generator.loaders import load_any_model
 from generator.model import uniform_model
@@ -304,3 +304,32 @@ def test_generate_refuses_base_parameters_of_another_model(cli_log, tmp_path):
         assert not (tmp_path / "c").exists()
     with pytest.raises(IdentificationError):
         read_base_parameters(out, uniform_model(2))
+
+
+@pytest.mark.parametrize("still", ["all", "one"])
+def test_motion_that_is_rounding_noise_does_not_pass_as_excitation(still):
+    """A joint that never moves, whose filtered velocity is rounding noise (as some scipy versions'
+    filtfilt returns for a constant signal): sign(qd) is then +-1 noise and normalised columns look
+    full rank. The excitation test reads the measured spans and cond(Yb), so it refuses either way."""
+    model = uniform_model(3)
+    tr = excite(model, iterations=0, seed=3).trajectory
+    q, qd, qdd = tr(np.linspace(0.0, tr.period, 2000))
+    rng = np.random.default_rng(0)
+    joints = slice(None) if still == "all" else slice(1, 2)
+    q[:, joints] = q[0, joints]
+    qd[:, joints] = 1e-16 * rng.standard_normal(qd[:, joints].shape)
+    qdd[:, joints] = 1e-13 * rng.standard_normal(qdd[:, joints].shape)
+    tau = rng.standard_normal(q.shape)
+    with pytest.raises(IdentificationError, match="does not excite every base parameter") as err, single_threaded():
+        least_squares(model, q, qd, qdd, tau)
+    assert ("joint 2's" in str(err.value)) if still == "one" else ("'s velocity spans" in str(err.value))
+
+
+def test_a_well_excited_trajectory_passes_the_excitation_test():
+    """The thresholds leave every excite trajectory through (its cond(Yb) is ~1e2, far below)."""
+    model = uniform_model(3)
+    tr = excite(model, iterations=0, seed=3).trajectory
+    q, qd, qdd = tr(np.linspace(0.0, tr.period, 2000))
+    with single_threaded():
+        result = least_squares(model, q, qd, qdd, np.random.default_rng(1).standard_normal(q.shape))
+    assert result.condition < MAX_CONDITION / 1e3
