@@ -8,6 +8,8 @@ FREQUENCY ?=
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
+# Every install into .venv resolves to the locked versions of constraints.txt (`make lock`).
+PIP_INSTALL := $(BIN)/pip install --quiet -c constraints.txt
 # A URDF's chain and any model's gravity and C prefix: BASE=link TIP=link GRAVITY=gx,gy,gz NAME=prefix.
 BASE ?=
 TIP ?=
@@ -20,7 +22,7 @@ CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--f
 # 16.5 -> 8.7 min on 2 cores), progress as it goes, the 25 slowest tests and the duration.
 PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE
 
-.PHONY: all help run generate test check clean robots
+.PHONY: all help run generate test check clean robots lock
 
 all: run
 
@@ -41,20 +43,20 @@ help:
 	@echo "make clean                       remove build/"
 	@echo "AMPLITUDE=N_m FREQUENCY=Hz change the simulated torque of run, compare and plots."
 
-$(BIN)/.installed: pyproject.toml
+$(BIN)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
+	$(PIP_INSTALL) --upgrade pip
 	@# the distribution's name before 0.2.0, in a .venv made by then
 	$(BIN)/pip uninstall --quiet -y planar-dynamics-codegen 2>/dev/null || true
-	$(BIN)/pip install --quiet -e .
+	$(PIP_INSTALL) -e .
 	touch $@
 
 # example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
 robots: $(BIN)/.installed
-	$(BIN)/pip install --quiet -e ".[robots]"
+	$(PIP_INSTALL) -e ".[robots]"
 
 $(BIN)/.installed-test: $(BIN)/.installed
-	$(BIN)/pip install --quiet -e ".[test,plots]"
+	$(PIP_INSTALL) -e ".[test,plots]"
 	touch $@
 
 # Generate the C for the model, build the harness and run the paper's case.
@@ -75,6 +77,18 @@ check: $(BIN)/.installed-test
 
 clean:
 	rm -rf build
+
+# Re-resolve constraints.txt: the newest versions within pyproject.toml's ranges, in a scratch
+# environment, every extra installed (then `make test` to see that they still pass).
+.PHONY: lock
+lock:
+	rm -rf build/lock-venv
+	$(PYTHON) -m venv build/lock-venv
+	build/lock-venv/bin/pip install --quiet --upgrade pip
+	build/lock-venv/bin/pip install --quiet ".[test,plots,robots,bench]"
+	{ sed -n '/^#/p' constraints.txt; build/lock-venv/bin/pip freeze --all --exclude robot-dynamics-codegen; } \
+	    > constraints.txt.new && mv constraints.txt.new constraints.txt
+	rm -rf build/lock-venv
 
 # --- Firmware (issue 4): Cortex-M4F cross-build and the on-target self-test under QEMU ---
 # The toolchain is Debian's; firmware-deps installs whatever is missing (idempotent: it does
@@ -119,7 +133,7 @@ BENCH_CFLAGS ?=
 BENCH_ARGS ?=
 
 $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
-	$(BIN)/pip install --quiet -e ".[test,bench]"
+	$(PIP_INSTALL) -e ".[test,bench]"
 	touch $@
 
 bench: $(BIN)/.installed-bench
@@ -138,7 +152,7 @@ COMPARE_STATES ?= 1000
 COMPARE_ARGS ?=
 
 $(BIN)/.installed-plots: $(BIN)/.installed pyproject.toml
-	$(BIN)/pip install --quiet -e ".[plots]"
+	$(PIP_INSTALL) -e ".[plots]"
 	touch $@
 
 compare: $(BIN)/.installed-test

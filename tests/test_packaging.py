@@ -72,3 +72,42 @@ def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
     run = subprocess.run([str(work / "sim"), "--duration", "0.01", "--csv", str(work / "c.csv")],
                          capture_output=True, text=True, check=True)
     assert "q(0.01 s) =" in run.stdout
+
+
+def _locked() -> dict[str, str]:
+    from packaging.utils import canonicalize_name
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, _, version = line.partition("==")
+            assert version, f"constraints.txt: {line!r} is not name==version"
+            pins[canonicalize_name(name)] = version
+    return pins
+
+
+def test_every_dependency_is_locked_within_its_range():
+    """constraints.txt pins every requirement of pyproject.toml (extras included) to a version
+    inside the range pyproject.toml gives users."""
+    import tomllib
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    requirements = [*project["dependencies"], *(r for rs in project["optional-dependencies"].values() for r in rs)]
+    pins = _locked()
+    for text in requirements:
+        req = Requirement(text)
+        name = canonicalize_name(req.name)
+        assert name in pins, f"{req.name} is not in constraints.txt (make lock)"
+        assert req.specifier.contains(pins[name], prereleases=True), \
+            f"constraints.txt pins {req.name}=={pins[name]}, outside pyproject.toml's {req.specifier}"
+
+
+def test_the_test_environment_is_the_locked_one():
+    """The suite runs on the locked versions (make installs them with -c constraints.txt): a result
+    must not depend on which scipy was newest the day the environment was made."""
+    from importlib.metadata import version
+    from packaging.utils import canonicalize_name
+    for name in ("numpy", "scipy", "sympy", "jinja2", "pin", "mujoco", "example-robot-data", "pytest"):
+        installed = version(name)
+        assert installed == _locked()[canonicalize_name(name)], \
+            f"{name} {installed} is installed, constraints.txt locks {_locked()[canonicalize_name(name)]}: make reinstalls"
