@@ -26,15 +26,19 @@ all: run
 
 help:
 	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the default case"
-	@echo "                                  (MODEL: planar or DH TOML, URDF, URDF overlay; with BASE= TIP= GRAVITY= NAME=)"
-	@echo "make robots                      install example-robot-data (the Panda, UR5, Kinova URDFs of models/)"
+	@echo "                                  (MODEL: planar or DH TOML, URDF, URDF overlay, or erd:PATH, a URDF of"
+	@echo "                                  example-robot-data; with BASE= TIP= GRAVITY= NAME=)"
+	@echo "make robots                      install example-robot-data and print where its URDFs are: the Panda of"
+	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
+	@echo "                                  TIP=tool0), the Kinova and others"
 	@echo "make generate LINKS=N | MODEL=F  generate the C files only"
 	@echo "make check                       the everyday tests (a few minutes; no firmware, QEMU or wheel tests, no apt)"
 	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
 	@echo "make compare LINKS=N | MODEL=F   the generated C against Pinocchio and MuJoCo (COMPARE_STATES, COMPARE_ARGS)"
 	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png"
-	@echo "make firmware LINKS=N            cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
-	@echo "make firmware-test LINKS=N       the on-target self-test on QEMU (mps2-an386)"
+	@echo "make firmware LINKS=N | MODEL=F  cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
+	@echo "                                  (a URDF with BASE= TIP= GRAVITY= NAME= as for make run)"
+	@echo "make firmware-test LINKS=N | MODEL=F  the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
 	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"
 	@echo "make reference-data              rewrite tests/data from the engines"
@@ -50,8 +54,10 @@ $(BIN)/.installed: pyproject.toml
 	touch $@
 
 # example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
+# MODEL=erd:<path> names a file in it; the last line says where it is.
 robots: $(BIN)/.installed
 	$(BIN)/pip install --quiet -e ".[robots]"
+	@$(BIN)/python -c "from generator.robots import where_robots_are; print(where_robots_are())"
 
 $(BIN)/.installed-test: $(BIN)/.installed
 	$(BIN)/pip install --quiet -e ".[test,plots]"

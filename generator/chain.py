@@ -169,14 +169,27 @@ class ChainModel:
     base_link: str = "base"
     tip_link: str = "tip"
     notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
-    source: str = field(default="", compare=False)
+    source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
+    source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
 
     @property
     def n(self) -> int:
         return len(self.joints)
 
+    @property
+    def source_text(self) -> str:
+        """The file for the banner: its name and digest, not its path, so the same file gives the
+        same header wherever it lies (erd: paths lie inside the virtualenv)."""
+        if not self.source:
+            return ""
+        name = self.source.replace("\\", "/").rsplit("/", 1)[-1]
+        return f"{name} (sha256 {self.source_sha256})" if self.source_sha256 else name
+
     def to_dict(self) -> dict:
-        return dataclasses.asdict(self) | {"source": None}
+        """The model itself: where it was read from is not part of it (nor of the digest)."""
+        data = dataclasses.asdict(self) | {"source": None}
+        del data["source_sha256"]
+        return data
 
     def digest(self) -> str:
         text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))

@@ -81,23 +81,27 @@ def _not_applicable(p, option: str, why: str):
     p.add_argument(option, nargs="?", action=Refuse, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
 
+ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity")
+
+
 def _model_options(p, several: bool = False):
     if several:
         p.add_argument("--links", nargs="+", action="extend", metavar="N",
                        help="uniform arms of N links (several go into one image)")
         p.add_argument("--model", nargs="+", action="extend", metavar="FILE",
-                       help="model files: planar or DH TOML files, URDFs or URDF overlays")
-        for option in ("--name", "--base", "--tip", "--gravity"):
-            _not_applicable(p, option, "it would apply to every model alike; set it in each model file")
+                       help=f"model files: planar or DH TOML files, URDFs or URDF overlays; {ERD_HELP}")
     else:
         p.add_argument("--links", metavar="N", help="number of links of the paper's uniform arm (default 7)")
         p.add_argument("--model", metavar="FILE", help="model file: a planar or DH TOML file, a URDF, or "
-                       "a URDF overlay (instead of --links)")
-        p.add_argument("--base", help="URDF: the link the chain starts from (default: the root)")
-        p.add_argument("--tip", help="URDF: the link the chain ends at (default: the only leaf)")
-        p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
-                                         "(0, 0, -9.81) for URDF and DH models)")
-        p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
+                       f"a URDF overlay (instead of --links); {ERD_HELP}")
+    one = " (with one model only)" if several else ""
+    p.add_argument("--base", help=f"URDF: the link the chain starts from (default: the root){one}")
+    p.add_argument("--tip", help=f"URDF: the link the chain ends at (default: the only leaf){one}")
+    p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
+                                     f"(0, 0, -9.81) for URDF and DH models){one}")
+    p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
+                                  f"file name in lower case, made a C identifier: UR5-robot.urdf -> ur5_robot){one}")
     p.add_argument("--max-links", type=_whole, default=MAX_LINKS, metavar="N",
                    help=f"refuse models above this many links (default {MAX_LINKS})")
     p.add_argument("--max-file-bytes", type=_whole, default=MAX_FILE_BYTES, metavar="N",
@@ -149,7 +153,7 @@ def parser() -> argparse.ArgumentParser:
                    help="also write <name>_selftest.{h,c}: <name>_selftest() checks every function "
                         "on the target against reference outputs computed now by Pinocchio")
     g.add_argument("--base-params", metavar="FILE", help="with --params base: the values "
-                   "<name>_default_params fills in, from a planar-codegen identify output file")
+                   "<name>_default_params fills in, from a robot-codegen identify output file")
     g.set_defaults(run=cmd_generate)
 
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
@@ -283,6 +287,15 @@ def _gravity(text: str) -> tuple[float, float, float]:
 
 
 def _models_from_args(args) -> list:
+    given = [f"--{o}" for o in PER_MODEL_OPTIONS if getattr(args, o) is not None]
+    if given:
+        count = len(args.model or []) + len(args.links or [])
+        if count > 1:
+            raise UsageError(f"{', '.join(given)} apply to one model, and {count} are given: build them one "
+                             "at a time, or give each URDF an overlay file that sets them (models/panda_overlay.toml)")
+        one = argparse.Namespace(**{**vars(args), "model": (args.model or [None])[0],
+                                    "links": (args.links or [None])[0]})
+        return [_model_from_args(one)]
     try:
         models = [load_any_model(p, max_links=args.max_links, max_bytes=args.max_file_bytes)
                   for p in args.model or []]

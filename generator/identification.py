@@ -1,5 +1,5 @@
 """Calibrating a real arm: exciting trajectories and least-squares identification of the base
-parameters (``planar-codegen excite`` and ``planar-codegen identify``).
+parameters (``robot-codegen excite`` and ``robot-codegen identify``).
 
 excite: a periodic Fourier-series trajectory (Swevers, Ganseman, Bilgin Tukel, De Schutter and
 Van Brussel, 1997), per joint
@@ -216,7 +216,7 @@ def excitation_csv(model, excitation: Excitation, rate: float, periods: int) -> 
     t = np.arange(count + 1) / rate
     q, qd, qdd = tr(t)
     n = model.n
-    lines = [f"# planar-codegen excite: Fourier trajectory for model {model.name!r}, period {tr.period!r} s, "
+    lines = [f"# robot-codegen excite: Fourier trajectory for model {model.name!r}, period {tr.period!r} s, "
              f"{tr.a.shape[1]} harmonics, cond(Yb) = {excitation.condition:.6g}",
              "# q_i(t) = q0_i + sum_l a_il/(w l) sin(w l t) - b_il/(w l) cos(w l t), w = 2 pi / period",
              "# q0 = " + " ".join(repr(float(v)) for v in tr.q0)]
@@ -389,12 +389,14 @@ def identified_toml(model, result: Identified, source: str) -> str:
     """The base parameters as `generate --params base --base-params` reads them, with a C
     initializer for <prefix>_params."""
     c_values = ", ".join(repr(float(v)) for v in result.values)
-    lines = [f"# planar-codegen identify: base parameters of model {model.name!r} from {source}",
+    lines = [f"# robot-codegen identify: base parameters of model {model.name!r} from {source}",
              f"# ({result.samples} samples, cond(Yb) = {result.condition:.6g}; residual RMS per joint "
              + ", ".join(f"{r:.4g}" for r in result.residual_rms) + ")",
-             f"# planar-codegen generate --params base --base-params <this file> bakes them in as defaults;",
+             f"# robot-codegen generate --params base --base-params <this file> bakes them in as defaults",
+             "# (for this model only: model_sha256 is checked);",
              f"# at run time: {model.name}_params p = {{ {{ {c_values} }} }};",
              f"model = {_toml_string(model.name)}",
+             f"model_sha256 = {_toml_string(model.digest())}",
              "names = [" + ", ".join(_toml_string(n) for n in result.names) + "]",
              "base = [" + ", ".join(repr(float(v)) for v in result.values) + "]",
              "std = [" + ", ".join(repr(float(v)) for v in result.std) + "]",
@@ -419,6 +421,15 @@ def read_base_parameters(path, model) -> tuple[float, ...]:
     if list(data.get("names", [])) != list(names):
         raise IdentificationError(f"base parameter file {str(path)!r} names other base parameters than "
                                   f"this model's ({', '.join(names[:3])}, ...): identify with this model")
+    identified_for = data.get("model_sha256")
+    if identified_for is None:      # written before the digest was: the name must match at least
+        if data.get("model") != model.name:
+            raise IdentificationError(f"base parameter file {str(path)!r} was identified for model "
+                                      f"{data.get('model')!r}, not {model.name!r}: identify with this model")
+    elif identified_for != model.digest():
+        raise IdentificationError(f"base parameter file {str(path)!r} was identified for another model "
+                                  f"({data.get('model')!r}, sha256 {str(identified_for)[:12]}...) than "
+                                  f"{model.name!r} (sha256 {model.digest()[:12]}...): identify with this model")
     values = data.get("base")
     if not isinstance(values, list) or len(values) != len(names) or not all(
             isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values):

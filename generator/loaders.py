@@ -1,5 +1,7 @@
 """One entry point for every model file: load_any_model(path, **overrides).
 
+`path` is a plain path or erd:<path inside example-robot-data's robots/> (generator.robots).
+
     .urdf / .xml, or text starting with '<'    -> generator.urdf.load_urdf      (ChainModel)
     TOML with a top-level `urdf` key           -> generator.overlay             (ChainModel)
     TOML with `convention` or [[joint]] rows   -> generator.dh                  (ChainModel)
@@ -12,6 +14,7 @@ and for URDF files `base`, `tip`, `gravity`.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from pathlib import Path
 
 from .chain import ChainModel
@@ -19,6 +22,7 @@ from .dh import dh_from_parsed
 from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model,
                     parse_toml)
 from .overlay import overlay_from_parsed
+from .robots import erd_hint, resolve
 from .source_file import read_text
 from .urdf import load_urdf
 
@@ -28,7 +32,9 @@ URDF_SUFFIXES = (".urdf", ".xml")
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
                    max_bytes: int = MAX_FILE_BYTES, **urdf_options) -> RobotModel | ChainModel:
     """The model a file describes, whichever of the four kinds it is (module doc)."""
-    path = Path(path)
+    path = resolve(str(path), Path())
+    if not path.exists():
+        raise ModelError(f"model file {str(path)!r} does not exist{erd_hint(path)}")
     if path.suffix.lower() in URDF_SUFFIXES:
         return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
     text = read_text(path, max_bytes=max_bytes)
@@ -43,7 +49,8 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
             raise ModelError(f"{path} is an overlay: set {', '.join(sorted(urdf_options))} in it, not as options")
         return overlay_from_parsed(data, path, name=name, max_links=max_links, max_bytes=max_bytes)
     if "convention" in data or "joint" in data:        # [[joint]] rows without a convention: ask for it
-        model = dh_from_parsed(data, path, max_links=max_links)
+        model = dataclasses.replace(dh_from_parsed(data, path, max_links=max_links),
+                                    source_sha256=hashlib.sha256(text.encode()).hexdigest())
     else:
         model = load_model(path, max_links=max_links, max_bytes=max_bytes)
     if name is None:

@@ -1,11 +1,13 @@
-"""Where model files named in other model files are: plain paths and example-robot-data.
+"""Where model files are: plain paths and example-robot-data.
 
-A path in an overlay file (``urdf = "..."``) is either
+A model path, on the command line (``--model``, ``make MODEL=``), in the Python API or in an
+overlay file (``urdf = "..."``), is either
 
 * ``erd:<path>``: a file inside the robots directory of the example-robot-data package
   (PyPI ``example-robot-data``, a cmeel wheel, part of the [test] extra), e.g.
   ``erd:panda_description/urdf/panda.urdf``; or
-* a plain path, absolute or relative to the directory of the file that names it.
+* a plain path, absolute or relative to the directory of the file that names it (the
+  current directory on the command line).
 """
 from __future__ import annotations
 
@@ -33,6 +35,28 @@ def erd_robots_dir() -> Path:
 def erd_path(relative: str) -> Path:
     """A file inside example-robot-data's robots directory, e.g. "ur_description/urdf/ur5_robot.urdf"."""
     return erd_robots_dir() / relative
+
+
+def erd_hint(path) -> str:
+    """For a model file that does not exist: the erd: paths of example-robot-data files of that
+    name ("" when there are none, or example-robot-data is not installed)."""
+    try:
+        robots = erd_robots_dir()
+    except ModelError:
+        return ""
+    found = sorted(p.relative_to(robots).as_posix() for p in robots.rglob(Path(path).name))
+    if not found:
+        return ""
+    return f"; example-robot-data has {' or '.join(ERD_PREFIX + f for f in found[:3])}"
+
+
+def where_robots_are() -> str:
+    """What `make robots` prints: the directory and how to name a file in it."""
+    robots = erd_robots_dir()
+    return (f"example-robot-data's robots are in {robots}\n"
+            f"name a file in it {ERD_PREFIX}<path below that directory>, e.g. "
+            f"--model {ERD_PREFIX}ur_description/urdf/ur5_robot.urdf "
+            f"(make MODEL={ERD_PREFIX}ur_description/urdf/ur5_robot.urdf TIP=tool0)")
 
 
 def resolve(text: str, relative_to: Path) -> Path:

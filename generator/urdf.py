@@ -41,6 +41,7 @@ with keys rotor_inertia, gear_ratio, viscous_friction, coulomb_friction, coulomb
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import re
 from collections.abc import Mapping
@@ -476,9 +477,11 @@ def _as_float(value):
 
 # -- entry point -------------------------------------------------------------------------------
 
-def default_name(robot_name: str) -> str:
-    """A C identifier from a URDF robot name ("ur5-robot" -> "ur5_robot")."""
-    name = re.sub(r"\W", "_", robot_name.strip()) or "robot"
+def default_name(path) -> str:
+    """The C prefix a URDF gets unless named: its file's stem as a lower-case C identifier
+    ("UR5-robot.urdf" -> "ur5_robot"); the <robot> names in the wild are not prefixes anyone
+    would pick (xArm7's "UF_ROBOT", Z1's "z1_description")."""
+    name = re.sub(r"\W", "_", Path(path).stem.strip().lower(), flags=re.ASCII) or "robot"
     return f"r{name}" if name[0].isdigit() or name[0] == "_" else name
 
 
@@ -502,10 +505,10 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
                           "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
     joints = apply_overlay(joints, overlay, path, tree.joints)
     model = ChainModel(
-        name=name if name is not None else default_name(root.get("name")),
+        name=name if name is not None else default_name(path),
         joints=tuple(joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
-        base_link=base, tip_link=tip, notes=notes, source=str(path))
+        base_link=base, tip_link=tip, notes=notes, source=str(path), source_sha256=hashlib.sha256(data).hexdigest())
     try:
         return validate_chain(model)
     except ModelError as exc:

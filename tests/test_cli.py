@@ -324,3 +324,79 @@ def test_make_help_lists_the_targets():
     assert r.returncode == 0
     for target in ("make check", "make test", "make compare", "make plots", "make firmware", "make bench"):
         assert target in r.stdout, target
+
+
+# -- example-robot-data paths, per-model options of firmware, the names (issue 17) --------------
+
+ROOT = Path(__file__).resolve().parents[1]
+UR5 = "erd:ur_description/urdf/ur5_robot.urdf"
+
+
+def _make_command(*make_args) -> list[str]:
+    """The robot-codegen arguments `make generate ...` would pass (make -n: nothing is run)."""
+    import shlex
+    r = subprocess.run(["make", "-n", "-s", "-C", str(ROOT), "generate", *make_args],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    line, = [l for l in r.stdout.splitlines() if "robot-codegen generate " in l]
+    return shlex.split(line.split("robot-codegen ", 1)[1])
+
+
+def test_the_readmes_make_model_lines_generate(tmp_path, monkeypatch):
+    """Every `make MODEL=...` line of the README, as make passes it, from another directory."""
+    import re
+    lines = re.findall(r"^    make (MODEL=.*?)(?:\s+#.*)?$", (ROOT / "README.md").read_text(), re.M)
+    assert any(UR5 in line for line in lines), lines
+    monkeypatch.chdir(tmp_path)
+    for k, line in enumerate(lines):
+        argv = _make_command(*line.split())
+        argv[argv.index("--out") + 1] = str(tmp_path / f"out{k}")
+        if "models/" in argv[argv.index("--model") + 1]:
+            argv[argv.index("--model") + 1] = str(ROOT / argv[argv.index("--model") + 1])
+        assert main(argv) == 0, line
+        name = argv[argv.index("--name") + 1] if "--name" in argv else None
+        assert name is None or (tmp_path / f"out{k}" / f"{name}.h").is_file(), line
+
+
+def test_a_bare_urdf_name_is_pointed_to_its_erd_path(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["generate", "--model", "ur5_robot.urdf", "--tip", "tool0", "--out", "out"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "does not exist" in err and f"example-robot-data has {UR5}" in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_make_robots_says_where_the_robots_are():
+    from generator.robots import where_robots_are
+    text = where_robots_are()
+    directory = Path(text.splitlines()[0].rsplit(" are in ", 1)[1])
+    assert (directory / UR5.removeprefix("erd:")).is_file() and UR5 in text
+    robots = (ROOT / "Makefile").read_text().split("\nrobots:", 1)[1].split("\n\n", 1)[0]
+    assert "where_robots_are()" in robots
+
+
+def test_firmware_takes_name_base_tip_gravity_for_one_model(capsys):
+    from generator.cli import _models_from_args, parser
+    args = parser().parse_args(["firmware", "build", "--model", UR5, "--tip", "tool0", "--name", "ur5",
+                                "--gravity", "0,0,-9.8"])
+    model, = _models_from_args(args)
+    assert (model.name, model.tip_link, model.gravity) == ("ur5", "tool0", (0.0, 0.0, -9.8))
+    assert main(["firmware", "build", "--links", "3", "7", "--name", "arm", "--out", "unused"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--name apply to one model, and 2 are given" in err, err
+    assert "set it in each model file" not in err
+
+
+def test_make_help_names_what_exists():
+    r = subprocess.run(["make", "-s", "-C", str(ROOT), "help"], capture_output=True, text=True)
+    import re
+    for path in re.findall(r"models/[\w.]+", r.stdout):
+        assert (ROOT / path).is_file(), path
+    assert "make firmware LINKS=N | MODEL=F" in r.stdout and "make firmware-test LINKS=N | MODEL=F" in r.stdout
+
+
+def test_the_old_name_is_only_an_alias(tmp_path, capsys):
+    assert main(["generate", "--help"]) == 0
+    assert "planar-codegen" not in capsys.readouterr().out
+    assert main(["generate", "--links", "2", "--out", str(tmp_path)]) == 0
+    assert not [p.name for p in tmp_path.iterdir() if "planar-codegen" in p.read_text()]

@@ -59,7 +59,7 @@ def refused(call, fragment: str, path) -> str:
 
 def test_two_joint_arm_by_hand(tmp_path):
     chain = load_urdf(write(tmp_path, urdf()))
-    assert isinstance(chain, ChainModel) and chain.name == "two"
+    assert isinstance(chain, ChainModel) and chain.name == "robot"      # robot.urdf
     assert (chain.base_link, chain.tip_link) == ("base", "l2") and chain.gravity == (0.0, 0.0, -9.81)
     j1, j2 = chain.joints
     assert (j1.type, j1.continuous, j1.lower, j1.upper) == ("revolute", False, -1.0, 1.0)
@@ -283,9 +283,31 @@ def test_non_utf8_is_refused(tmp_path):
     refused(lambda: load_any_model(path.rename(tmp_path / "latin.toml")), "is not UTF-8", tmp_path)
 
 
-def test_robot_name_becomes_identifier(tmp_path):
-    assert load_urdf(write(tmp_path, urdf().replace('name="two"', 'name="my-robot 2"'))).name == "my_robot_2"
-    assert load_urdf(write(tmp_path, urdf().replace('name="two"', 'name="2dof"'))).name == "r2dof"
+def test_default_name_is_the_files_stem_as_an_identifier(tmp_path):
+    """Not the <robot> name: xArm7's is UF_ROBOT, Z1's z1_description."""
+    text = urdf().replace('name="two"', 'name="UF_ROBOT"')
+    assert load_urdf(write(tmp_path, text, "My-Robot 2.urdf")).name == "my_robot_2"
+    assert load_urdf(write(tmp_path, text, "2dof.urdf")).name == "r2dof"
+    assert load_urdf(write(tmp_path, text, "xarm7.urdf"), name="arm").name == "arm"
+
+
+def test_same_urdf_in_two_directories_gives_identical_files(tmp_path, monkeypatch):
+    """The banner names the file and its digest, not its path, so checkouts in different places agree."""
+    import hashlib
+    from generator.cli import main
+    text = urdf()
+    outs = []
+    for where in ("a", "b/deeper"):
+        (tmp_path / where).mkdir(parents=True)
+        path = write(tmp_path / where, text, "two.urdf")
+        monkeypatch.chdir(tmp_path / where)
+        outs.append(tmp_path / where / "out")
+        assert main(["generate", "--model", str(path.resolve()), "--out", str(outs[-1])]) == 0
+    first, second = ({p.name: p.read_bytes() for p in out.iterdir()} for out in outs)
+    assert first == second and "two.h" in first
+    header = first["two.h"].decode()
+    assert f"read from two.urdf (sha256 {hashlib.sha256(text.encode()).hexdigest()})" in header
+    assert "base link base (fixed to the world), tip link l2" in header and str(tmp_path) not in header
 
 
 def test_tip_transform_composes_fixed_joints(tmp_path):
