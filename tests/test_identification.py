@@ -304,3 +304,24 @@ def test_generate_refuses_base_parameters_of_another_model(cli_log, tmp_path):
         assert not (tmp_path / "c").exists()
     with pytest.raises(IdentificationError):
         read_base_parameters(out, uniform_model(2))
+
+
+def test_generate_refuses_base_parameters_of_a_model_with_the_same_layout(cli_log, tmp_path):
+    """Another 3-link arm has the same base parameter names: the file's model digest tells them apart."""
+    d, _, _ = cli_log
+    out = tmp_path / "identified.toml"
+    assert _cli("identify", "--links", "3", "--data", d / "log.csv", "--out", out).returncode == 0
+    text = out.read_text()
+    assert f'model_sha256 = "{uniform_model(3).digest()}"' in text
+    assert "planar-codegen" not in text and "planar-codegen" not in (d / "traj.csv").read_text()
+    heavier = tmp_path / "heavier.toml"
+    heavier.write_text('name = "planar3"\ngravity = [0.0, -9.81, 0.0]\n' + "[[link]]\nlength = 1.0\nmass = 2.5\n" * 3)
+    old = tmp_path / "old.toml"            # a file from before the digest, made for model arm3
+    old.write_text("\n".join(l for l in text.splitlines() if not l.startswith("model_sha256"))
+                   .replace('model = "planar3"', 'model = "arm3"') + "\n")
+    for args, base, message in ((["--model", heavier], out, "was identified for another model ('planar3'"),
+                                (["--links", "3", "--name", "arm3"], out, "was identified for another model"),
+                                (["--links", "3"], old, "was identified for model 'arm3', not 'planar3'")):
+        run = _cli("generate", *args, "--params", "base", "--base-params", base, "--out", tmp_path / "c")
+        assert run.returncode == 2 and message in run.stderr, run.stderr
+        assert len(run.stderr.strip().splitlines()) == 1 and not (tmp_path / "c").exists()
