@@ -221,7 +221,7 @@ def parser() -> argparse.ArgumentParser:
         fa.add_argument("--opt", nargs="+", choices=("O0", "O1", "O2", "O3", "Os", "Oz"), default=list(opts),
                         help=f"optimisation levels (default {' '.join(opts)})")
         if action == "build":
-            fa.add_argument("--no-targets", action="store_true", help="report the size targets only")
+            fa.add_argument("--no-targets", action="store_true", help="print the size targets without failing on them")
             fa.add_argument("--strict", action="store_true",
                             help="refuse memset/memcpy/memmove/memcmp too (only libm's float functions)")
         else:

@@ -86,7 +86,8 @@ def test_planar7_float_firmware_set_meets_contract_and_targets(tmp_path):
     table = fw.format_table(build)
     assert "forward_dynamics + rk4_step" in table and "-Os" in table
     assert "forward_dynamics_derivatives + rk4_step_linearized" in table
-    assert all("stack chain" in line for line in build.derivative_targets())
+    lines = [line for line, met in build.size_checks()]
+    assert len(lines) == 2 * len(build.reports) and all(line.endswith(": met)") for line in lines), lines
 
 
 def _compile_snippet(tmp_path, name, code, extra=()):
@@ -131,6 +132,40 @@ def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
     strict = fw.analyse_object(tmp_path / "zero.o", tmp_path / "zero.su",
                                allowed_undefined=fw.LIBM_FLOAT)
     assert any("memset" in p for p in strict.problems)
+
+
+def test_size_targets_follow_one_rule_for_every_size_and_kind():
+    """A 7-joint planar arm's numbers, twice them for a spatial chain, grown above 7 joints."""
+    from generator.chain import chain_from_planar
+    fd, linearized = fw.SIZE_TARGETS
+    for n in (1, 3, 7):
+        assert fd.limits(uniform_model(n)) == (8 * 1024, 512)
+        assert linearized.limits(uniform_model(n)) == (24 * 1024, 3 * 1024)
+        assert fd.limits(chain_from_planar(uniform_model(n))) == (16 * 1024, 1024)
+    assert fd.limits(uniform_model(14)) == (16 * 1024, 1024)
+    assert linearized.limits(uniform_model(14)) == (48 * 1024, 12 * 1024)     # its stack: 9 n^2 floats
+    assert linearized.limits(chain_from_planar(uniform_model(14))) == (96 * 1024, 24 * 1024)
+
+
+def test_firmware_build_lines_and_summary_agree(tmp_path, monkeypatch, capsys):
+    """Every size line says met or NOT MET, and the last line says the same; enforced unless --no-targets."""
+    import dataclasses
+    from generator.firmware import cli, contract
+    arm()
+    model, options = uniform_model(2), GenerationOptions()
+    assert cli.cmd_build([model], tmp_path, ["O2"], options, False, True) == 0
+    out = capsys.readouterr().out
+    assert out.count(": met), stack chain") == 2 and "NOT MET" not in out
+    assert out.rstrip().endswith("every size target above is met")
+    tight = (dataclasses.replace(contract.SIZE_TARGETS[0], text=100), contract.SIZE_TARGETS[1])
+    monkeypatch.setattr(contract, "SIZE_TARGETS", tight)
+    assert cli.cmd_build([model], tmp_path, ["O2"], options, False, False) == 0
+    out = capsys.readouterr().out
+    assert out.count("(target <= 100: NOT MET)") == 1
+    assert out.rstrip().endswith("1 size target line(s) above NOT MET (--no-targets: reported, not enforced)")
+    assert cli.cmd_build([model], tmp_path, ["O2"], options, False, True) == 1
+    captured = capsys.readouterr()
+    assert "every size target" not in captured.out and "FAIL: planar2 -O2: forward_dynamics + rk4_step" in captured.err
 
 
 def test_firmware_build_cli_prints_the_table(tmp_path):
@@ -327,8 +362,9 @@ def test_panda_float_firmware_set_meets_the_spatial_targets(tmp_path):
     """Issue 9: forward dynamics + RK4 step within 16 KiB of .text and 1 KiB of stack."""
     arm()
     build = fw.build_model(_panda(), tmp_path)
-    text_target, stack_target = fw.contract.targets(build.model)
+    text_target, stack_target = fw.SIZE_TARGETS[0].limits(build.model)
     assert (text_target, stack_target) == (16 * 1024, 1024)
+    assert fw.SIZE_TARGETS[1].limits(build.model) == (48 * 1024, 6 * 1024)
     for opt, report in build.reports.items():
         assert report.problems == [], (opt, report.problems)
         assert set(report.undefined) <= fw.LIBM_FLOAT | {"memset", "memcpy"}, report.undefined

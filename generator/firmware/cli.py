@@ -17,10 +17,12 @@ function. It fails when an object
   free, printf, memcpy, ... are all refused),
 * has writable static data (.data, .bss or COMMON), or code that addresses any,
 * has a function whose stack is not static (a VLA or alloca), or
-* misses the size targets (n <= 7: forward_dynamics + rk4_step .text <= 8 KiB, the
-  rk4_step -> forward_dynamics stack <= 512 B, rk4_step_linearized +
-  forward_dynamics_derivatives .text <= 24 KiB); ``--no-targets`` reports without enforcing.
-  The linearised step's stack is reported against its 2 KiB target, not enforced.
+* misses a size target: forward_dynamics + rk4_step .text <= 8 KiB and the rk4_step ->
+  forward_dynamics stack <= 512 B, rk4_step_linearized + forward_dynamics_derivatives .text
+  <= 24 KiB and its stack chain <= 3 KiB, for a planar arm of up to 7 joints; twice that for
+  a spatial chain; above 7 joints scaled with n / 7 ((n / 7)^2 for the linearised step's
+  stack), as contract.SIZE_TARGETS says. Every model's lines say met or NOT MET;
+  ``--no-targets`` prints them without failing.
 
 ``test`` also generates each model's <prefix>_selftest.c (generator.selftest, references by
 Pinocchio), links every model given into one image for QEMU's mps2-an386 (Cortex-M4 with
@@ -37,12 +39,12 @@ import sys
 from pathlib import Path
 
 from ..options import GenerationOptions
-from .contract import COMPILER_RUNTIME, TARGET_MAX_LINKS, analyse_object, build_model, format_table
+from .contract import COMPILER_RUNTIME, analyse_object, build_model, format_table
 from .qemu import QEMU_MACHINE, build_image, run_qemu
 
 
 def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool, targets: bool) -> int:
-    failures = []
+    failures, unmet = [], []
     for model in models:
         build = build_model(model, out, opts, options, strict)
         print(format_table(build))
@@ -55,17 +57,21 @@ def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool,
                 if runtime and not strict:
                     print(f"  note: {f.name} calls {', '.join(runtime)}: GCC turned a loop into "
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
+        checks = build.size_checks()
+        print("\n".join(line for line, _ in checks))
+        missed = [line for line, met in checks if not met]
         if targets:
-            failures += build.target_problems()
-        if model.n <= TARGET_MAX_LINKS:
-            print("\n".join(build.derivative_targets()))
+            failures += missed
+        else:
+            unmet += missed
         print()
     if failures:
         for f in failures:
             print(f"FAIL: {f}", file=sys.stderr)
         return 1
-    print("firmware: every object passed the symbol, static-data and stack checks"
-          + (" and the size targets (n <= 7)" if targets else ""))
+    print("firmware: every object passed the symbol, static-data and stack checks, and "
+          + (f"{len(unmet)} size target line(s) above NOT MET (--no-targets: reported, not enforced)"
+             if unmet else "every size target above is met"))
     return 0
 
 
