@@ -20,7 +20,7 @@ What it does, in order:
    lands on all of them. Each program reports, per function, the median over ``--reps``
    repetitions of ~``--target-us`` of back-to-back calls; the tables give the median of
    those per-round medians and their spread (half the range over the rounds).
-4. Times ``planar-codegen generate --links N`` as a subprocess for ``--gen-ns`` (wall time
+4. Times ``robot-codegen generate --links N`` as a subprocess for ``--gen-ns`` (wall time
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
    times the paper's reference formulation (symbolic 7-link H_53 and n = 4, numeric n = 15).
@@ -377,9 +377,9 @@ with open(sys.argv[1], "w") as f:
 
 
 def time_generation(n, out_dir: Path, repeats: int, model_args=None, name=None) -> dict:
-    """`planar-codegen generate --links n` (or with `model_args`, e.g. a URDF and its tip) as a
+    """`robot-codegen generate --links n` (or with `model_args`, e.g. a URDF and its tip) as a
     child process: wall time and its max RSS."""
-    exe = Path(sys.executable).with_name("planar-codegen")
+    exe = Path(sys.executable).with_name("robot-codegen")
     cmd = [str(exe), "generate", *(model_args or ["--links", str(n)]), "--out", str(out_dir)]
     walls, rss, reported = [], [], []
     for _ in range(repeats):
@@ -698,21 +698,21 @@ def main(argv=None) -> int:
     generation = []
     with tempfile.TemporaryDirectory(prefix="gen-timing-", dir=out) as tmp:
         for n in gen_ns:
-            log(f"timing planar-codegen generate --links {n}")
+            log(f"timing robot-codegen generate --links {n}")
             generation.append(time_generation(n, Path(tmp) / f"n{n}", repeats=5 if n <= 30 else 1))
         spatial_generation = []
         if any(not c.planar for c in cases):
             from generator.random_chain import random_chain
             from generator.robots import erd_path
             for name, (path, tip) in SPATIAL.items():
-                log(f"timing planar-codegen generate --model {name}'s URDF --tip {tip}")
+                log(f"timing robot-codegen generate --model {name}'s URDF --tip {tip}")
                 spatial_generation.append(dict(time_generation(
                     7, Path(tmp) / name, 5, ["--model", str(erd_path(path)), "--name", name, "--tip", tip],
                     name), robot=f"{name} (URDF)"))
             chain = random_chain(30, 5)
             (Path(tmp) / "chain30.urdf").write_text(chain.urdf)
             (Path(tmp) / "chain30.toml").write_text(chain.overlay_toml("chain30.urdf", name="chain30"))
-            log("timing planar-codegen generate --model a random 30-joint chain")
+            log("timing robot-codegen generate --model a random 30-joint chain")
             spatial_generation.append(dict(time_generation(
                 30, Path(tmp) / "chain30", 1, ["--model", str(Path(tmp) / "chain30.toml")], "chain30"),
                 robot="random 30-joint chain (URDF + overlay)"))
@@ -895,7 +895,7 @@ def main(argv=None) -> int:
         rows.append([rec["n"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['cli_reported_s']:.2f}",
                      f"{rec['max_rss_mib']:.0f}", f"{rec['c_bytes'] / 1024:.0f}", rec["repeats"]])
     if rows:
-        md.append("## Generation: `planar-codegen generate --links N` as a subprocess\n")
+        md.append("## Generation: `robot-codegen generate --links N` as a subprocess\n")
         md.append(table(["n", "wall s (end to end, median)", "min", "CLI's own report s", "max RSS MiB",
                          "N.c KiB", "runs"], rows) + "\n")
     if formulation:
@@ -937,7 +937,7 @@ def main(argv=None) -> int:
     if spatial_generation:
         rows = [[rec["robot"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['max_rss_mib']:.0f}",
                  rec["repeats"]] for rec in spatial_generation]
-        md.append("## Generation from a URDF: `planar-codegen generate --model ...` as a subprocess, end to end\n")
+        md.append("## Generation from a URDF: `robot-codegen generate --model ...` as a subprocess, end to end\n")
         md.append(table(["robot", "wall s (median)", "min", "max RSS MiB", "runs"], rows) + "\n")
 
     # targets

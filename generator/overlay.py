@@ -4,7 +4,7 @@ An overlay is TOML with a top-level `urdf` key::
 
     urdf = "erd:panda_description/urdf/panda.urdf"   # required: erd:<path inside example-robot-data>,
                                                      # or a path relative to this file
-    name = "panda"                 # C prefix (default: the URDF's robot name, made an identifier)
+    name = "panda"                 # C prefix (default: the URDF file's name, made a lower-case identifier)
     base = "panda_link0"           # base link (default: the URDF's root link)
     tip = "panda_hand"             # tip link (default: the only leaf below the base)
     gravity = [0.0, 0.0, -9.81]    # m/s^2 in the base link's frame (default)
