@@ -332,13 +332,13 @@ ROOT = Path(__file__).resolve().parents[1]
 UR5 = "erd:ur_description/urdf/ur5_robot.urdf"
 
 
-def _make_command(*make_args) -> list[str]:
-    """The robot-codegen arguments `make generate ...` would pass (make -n: nothing is run)."""
+def _make_command(*make_args, target="generate") -> list[str]:
+    """The robot-codegen arguments `make <target> ...` would pass (make -n: nothing is run)."""
     import shlex
-    r = subprocess.run(["make", "-n", "-s", "-C", str(ROOT), "generate", *make_args],
+    r = subprocess.run(["make", "-n", "-s", "-C", str(ROOT), target, *make_args],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
-    line, = [l for l in r.stdout.splitlines() if "robot-codegen generate " in l]
+    line, = [l for l in r.stdout.splitlines() if f"robot-codegen {target} " in l]
     return shlex.split(line.split("robot-codegen ", 1)[1])
 
 
@@ -377,8 +377,9 @@ def test_make_robots_says_where_the_robots_are():
 
 def test_firmware_takes_name_base_tip_gravity_for_one_model(capsys):
     from generator.cli import _models_from_args, parser
-    args = parser().parse_args(["firmware", "build", "--model", UR5, "--tip", "tool0", "--name", "ur5",
-                                "--gravity", "0,0,-9.8"])
+    argv = _make_command(f"MODEL={UR5}", "TIP=tool0", "NAME=ur5", "GRAVITY=0,0,-9.8", target="firmware")
+    assert argv[:2] == ["firmware", "build"]
+    args = parser().parse_args(argv)
     model, = _models_from_args(args)
     assert (model.name, model.tip_link, model.gravity) == ("ur5", "tool0", (0.0, 0.0, -9.8))
     assert main(["firmware", "build", "--links", "3", "7", "--name", "arm", "--out", "unused"]) == 2

@@ -291,6 +291,16 @@ def test_default_name_is_the_files_stem_as_an_identifier(tmp_path):
     assert load_urdf(write(tmp_path, text, "xarm7.urdf"), name="arm").name == "arm"
 
 
+def test_a_dh_table_is_named_by_its_file_and_digest():
+    import hashlib
+    from generator.render import generate
+    path = MODELS / "puma560_mdh.toml"
+    model = load_any_model(path)
+    assert model.source_sha256 == hashlib.sha256(path.read_bytes()).hexdigest()
+    header = generate(model).files[f"{model.name}.h"]
+    assert f"read from puma560_mdh.toml (sha256 {model.source_sha256})" in header and str(MODELS) not in header
+
+
 def test_same_urdf_in_two_directories_gives_identical_files(tmp_path, monkeypatch):
     """The banner names the file and its digest, not its path, so checkouts in different places agree."""
     import hashlib
