@@ -59,11 +59,7 @@ def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool,
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
         checks = build.size_checks()
         print("\n".join(line for line, _ in checks))
-        missed = [line for line, met in checks if not met]
-        if targets:
-            failures += missed
-        else:
-            unmet += missed
+        (failures if targets else unmet).extend(line for line, met in checks if not met)
         print()
     if failures:
         for f in failures:
