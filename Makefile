@@ -19,8 +19,8 @@ MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),
               $(if $(TIP),--tip "$(TIP)") $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
 # One worker per core (a test file's tests stay on one worker, sharing its compiled models:
-# 16.5 -> 8.7 min on 2 cores), progress as it goes, the 25 slowest tests and the duration.
-PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE
+# 16.5 -> 8.7 min on 2 cores), a line per test as it ends (-v), the 25 slowest tests and the duration.
+PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE -v
 
 .PHONY: all help run generate test check clean robots lock
 
