@@ -28,8 +28,10 @@ from .derivation.coriolis import coriolis_matrix
 from .derivation.energy import gravity
 from .derivation.mass_matrix import mass_matrix
 from .derivation.parameters import symbolic_parameters
+from .errors import ModelError, UsageError
 from .expression_graph import Tape
 from .fourier import fourier, term_expr
+from .model import parse_link_count
 
 FORMATS = ("markdown", "latex")
 
@@ -213,8 +215,6 @@ RENDERERS = {"markdown": render_markdown, "latex": render_latex}
 
 def cmd_equations(args) -> int:
     """The `equations` subcommand (generator/cli.py)."""
-    from .cli import UsageError
-    from .model import ModelError, parse_link_count
     try:
         n = parse_link_count(args.links)
         sections = closed_forms(n, rods=args.rods)

@@ -16,6 +16,9 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import ModelError
+from .source_file import MAX_FILE_BYTES, read_text
+
 # Above this, generation is refused unless the caller overrides the limit: the generated
 # mass matrix alone grows as n^2 and a typo such as LINKS=70000 must not hang the machine.
 MAX_LINKS = 200
@@ -26,10 +29,6 @@ MAX_MAGNITUDE = 1e9
 # ... and be 0 or at least this in magnitude: the inverse of a subnormal (mass = 1e-310)
 # overflows, and products of values within [1e-12, 1e9] stay well inside single precision.
 MIN_MAGNITUDE = 1e-12
-
-# Model files above this size are refused unless the caller raises it (max_bytes,
-# --max-file-bytes): real descriptions are kilobytes, and a wrong path must not read gigabytes.
-MAX_FILE_BYTES = 1 << 20
 
 DEFAULT_LENGTH = 1.0
 DEFAULT_MASS = 2.0
@@ -56,10 +55,6 @@ auto break case char const continue default do double else enum extern float for
 inline int long register restrict return short signed sizeof static struct switch typedef
 union unsigned void volatile while _Bool _Complex _Imaginary
 """.split())
-
-
-class ModelError(ValueError):
-    """A model that cannot be used; the message says what is wrong and how to fix it."""
 
 
 @dataclass(frozen=True)
@@ -274,7 +269,6 @@ def load_model(path: str | Path, *, max_links: int = MAX_LINKS, max_bytes: int =
 
     The file is read by generator.source_file (a regular file of at most `max_bytes`, UTF-8
     with an optional byte order mark)."""
-    from .source_file import read_text      # source_file imports this module
     path = Path(path)
     data = parse_toml(read_text(path, max_bytes=max_bytes), path)
     try:

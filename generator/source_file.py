@@ -1,7 +1,7 @@
 """Reading a model file safely: one reader for every loader (planar TOML, DH, URDF, overlay).
 
 A model file must be a regular file (a FIFO or /dev/zero would block or never end), at most
-`max_bytes` long (generator.model.MAX_FILE_BYTES, 1 MiB, by default), and UTF-8; a leading UTF-8 byte
+`max_bytes` long (MAX_FILE_BYTES, 1 MiB, by default), and UTF-8; a leading UTF-8 byte
 order mark is accepted and dropped. Every failure is one ModelError naming the file.
 """
 from __future__ import annotations
@@ -10,8 +10,11 @@ import os
 import stat
 from pathlib import Path
 
-from .model import MAX_FILE_BYTES, ModelError
+from .errors import ModelError
 
+# Model files above this size are refused unless the caller raises it (max_bytes,
+# --max-file-bytes): real descriptions are kilobytes, and a wrong path must not read gigabytes.
+MAX_FILE_BYTES = 1 << 20
 _BOM = b"\xef\xbb\xbf"
 
 
