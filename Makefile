@@ -32,7 +32,8 @@ help:
 	@echo "make check                       the everyday tests (a few minutes; no firmware, QEMU or wheel tests, no apt)"
 	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
 	@echo "make compare LINKS=N | MODEL=F   the generated C against Pinocchio and MuJoCo (COMPARE_STATES, COMPARE_ARGS)"
-	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png"
+	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png (a URDF or DH"
+	@echo "                                  model: joint angles, velocities and the tip's path in 3-D)"
 	@echo "make firmware LINKS=N            cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
 	@echo "make firmware-test LINKS=N       the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
@@ -131,7 +132,8 @@ bench: $(BIN)/.installed-bench
 # build/<name>_compare.json, and fails when any error is over its tolerance. COMPARE_ARGS go to
 # `robot-codegen compare` (e.g. "--seed 3", "--precision float", "--no-trajectory").
 # `make plots LINKS=7`: the paper's Figures 2-4 as build/<name>_*.png (matplotlib, the `plots`
-# extra), from build/<name>_paper_case.csv when `make run` wrote it for the same case.
+# extra), from build/<name>_paper_case.csv when `make run` wrote it for the same case; for a
+# URDF or DH MODEL=, the joint angles, velocities and the tip's 3-D path (<name>_tip_path.png).
 # `make reference-data`: rewrite tests/data from the engines (never from the generated code).
 .PHONY: compare plots reference-data
 COMPARE_STATES ?= 1000

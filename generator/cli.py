@@ -185,7 +185,8 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--json", help="JSON output (default <build>/<name>_compare.json)")
     c.set_defaults(run=cmd_compare)
 
-    p = sub.add_parser("plots", help="draw the paper's figures (PNG) from the harness CSV")
+    p = sub.add_parser("plots", help="draw the paper's figures (PNG) from the harness CSV; a spatial "
+                       "chain: joint angles, velocities and the tip's path in 3-D")
     _model_options(p)
     _generation_options(p)
     p.add_argument("--out", help="directory for the generated C (default <build>/plots_<name>)")

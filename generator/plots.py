@@ -4,6 +4,13 @@
 * ``<name>_joint_velocities.png``  joint velocities qd_i(t), rad/s (paper Fig. 3)
 * ``<name>_poses.png``             the arm at five equally spaced instants, t = 0 .. T (Fig. 4)
 
+A spatial chain (URDF or DH) gets the first two (a prismatic joint's q in m, qd in m/s) and,
+in place of the planar poses, ``<name>_tip_path.png``: the tip's path in 3-D over the run,
+with the arm (base, every body frame's origin, tip) at the same five instants. The positions
+come from the chain's own frames (``chain_positions``: each joint's origin, then its turn
+about or slide along its axis by q_i, then the tip frame), the placements the generated
+forward kinematics computes.
+
 The CSV is the one the generated harness writes (columns t, q1..qn, qd1..qdn; lines starting
 with '#' are skipped, so the stored references in tests/data plot too). matplotlib is
 an optional dependency (``pip install -e ".[plots]"``); it is used through its object API with
@@ -16,11 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .chain import ChainModel
 from .model import RobotModel
 from .output import write_files
 from .paper_case import TrajectoryFileError, read_trajectory_csv
 
 FIGURES = ("joint_angles", "joint_velocities", "poses")
+CHAIN_FIGURES = ("joint_angles", "joint_velocities", "tip_path")
 POSE_INSTANTS = 5
 DPI = 100
 
@@ -55,6 +64,24 @@ def joint_positions(model: RobotModel, q) -> np.ndarray:
     return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
 
 
+def chain_positions(model: ChainModel, q) -> np.ndarray:
+    """The base origin, each body frame's origin and the tip, shape (n+2, 3), base frame."""
+    R, o = np.eye(3), np.zeros(3)
+    points = [o]
+    for joint, qi in zip(model.joints, np.asarray(q, dtype=float)):
+        o = o + R @ np.array(joint.origin.translation)
+        R = R @ np.array(joint.origin.matrix())
+        axis = np.array(joint.axis, dtype=float)
+        if joint.type == "prismatic":
+            o = o + R @ (qi * axis)
+        else:                       # Rodrigues: the turn by qi about the unit axis
+            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+            R = R @ (np.eye(3) + np.sin(qi) * k + (1 - np.cos(qi)) * (k @ k))
+        points.append(o)
+    points.append(o + R @ np.array(model.tip.translation))
+    return np.array(points)
+
+
 def pose_indices(count: int, instants: int = POSE_INSTANTS) -> list[int]:
     """``instants`` equally spaced sample indices from the first to the last sample."""
     return [int(round(x)) for x in np.linspace(0, count - 1, instants)]
@@ -74,14 +101,45 @@ def _time_series(Figure, t, y, ylabel, title, symbol):
     return fig
 
 
+def _instant_colours(count: int):
+    """Blue (first instant) to red (last)."""
+    return [(0.1 + 0.8 * k / max(1, count - 1), 0.2, 0.9 - 0.8 * k / max(1, count - 1)) for k in range(count)]
+
+
+def _tip_path(Figure, model: ChainModel, t, q):
+    fig = Figure(figsize=(7, 7), dpi=DPI)
+    ax = fig.add_subplot(projection="3d")
+    tip = np.array([chain_positions(model, qk)[-1] for qk in q])
+    ax.plot(tip[:, 0], tip[:, 1], tip[:, 2], color="0.3", linewidth=1.5, label="tip path")
+    idx = pose_indices(len(t))
+    arms = [chain_positions(model, q[k]) for k in idx]
+    for k, p, colour in zip(idx, arms, _instant_colours(len(idx))):
+        ax.plot(p[:, 0], p[:, 1], p[:, 2], "-o", color=colour, markersize=3, linewidth=2,
+                label=f"t = {t[k]:.2f} s")
+    ax.plot([0], [0], [0], "ks", markersize=6)
+    # equal scales on the three axes, so that the arm is not distorted
+    points = np.vstack([tip, *arms])
+    centre = (points.max(axis=0) + points.min(axis=0)) / 2
+    half = max(float(np.max(points.max(axis=0) - points.min(axis=0))) / 2, 1e-3) * 1.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    ax.set_title(f"{model.name}: tip path over {t[-1] - t[0]:.3g} s, the arm at {len(idx)} instants")
+    ax.legend(loc="upper left", fontsize="small")
+    fig.tight_layout()
+    return fig
+
+
 def _poses(Figure, model, t, q):
     fig = Figure(figsize=(7, 7), dpi=DPI)
     ax = fig.add_subplot()
     reach = sum(l.length for l in model.links)
     idx = pose_indices(len(t))
-    colours = [(0.1 + 0.8 * k / max(1, len(idx) - 1), 0.2, 0.9 - 0.8 * k / max(1, len(idx) - 1))
-               for k in range(len(idx))]
-    for k, colour in zip(idx, colours):
+    for k, colour in zip(idx, _instant_colours(len(idx))):
         p = joint_positions(model, q[k])
         ax.plot(p[:, 0], p[:, 1], "-o", color=colour, markersize=3, linewidth=2,
                 label=f"t = {t[k]:.2f} s")
@@ -105,18 +163,25 @@ def _poses(Figure, model, t, q):
 
 
 def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) -> list[Path]:
-    """Draw the three figures from ``csv`` into ``out_dir``; returns the PNG paths."""
+    """Draw the three figures from ``csv`` into ``out_dir`` (FIGURES for a planar arm,
+    CHAIN_FIGURES for a spatial chain); returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n)
+    chain = isinstance(model, ChainModel)
+    slides = chain and any(j.type == "prismatic" for j in model.joints)
     figures = {
-        "joint_angles": _time_series(Figure, t, q, "joint angle (rad)",
+        "joint_angles": _time_series(Figure, t, q, "joint angle (rad)" + (", prismatic: m" if slides else ""),
                                      f"{model.name}: joint angles", "q"),
-        "joint_velocities": _time_series(Figure, t, qd, "joint velocity (rad/s)",
+        "joint_velocities": _time_series(Figure, t, qd, "joint velocity (rad/s)"
+                                         + (", prismatic: m/s" if slides else ""),
                                          f"{model.name}: joint velocities", r"\dot q"),
-        "poses": _poses(Figure, model, t, q),
     }
+    if chain:
+        figures["tip_path"] = _tip_path(Figure, model, t, q)
+    else:
+        figures["poses"] = _poses(Figure, model, t, q)
     pngs = {}
-    for name in FIGURES:
+    for name in figures:
         fig = figures[name]
         FigureCanvasAgg(fig)
         buffer = io.BytesIO()

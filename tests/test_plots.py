@@ -129,3 +129,73 @@ def test_a_full_disk_leaves_no_png_behind(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "nothing was written" in r.stderr
     assert not (tmp_path / "png").exists() or not list((tmp_path / "png").iterdir())
+
+
+# -- spatial chains (URDF, DH): joint angles, velocities and the tip's path in 3-D --------------
+
+CHAIN_EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "tip_path": (700, 700)}
+MODELS = Path(__file__).resolve().parent.parent / "models"
+
+
+def _chain_models():
+    from generator.loaders import load_any_model
+    return {"scara_dh": load_any_model(MODELS / "scara_dh.toml"),         # DH, with a prismatic joint
+            "panda": load_any_model(MODELS / "panda_overlay.toml")}        # URDF (example-robot-data)
+
+
+def test_chain_positions_are_pinocchios_frames():
+    """The points the 3-D figure draws: every body frame's origin and the tip, as Pinocchio places them."""
+    from generator.engines import get_engine
+    from generator.plots import chain_positions
+    rng = np.random.default_rng(3)
+    for model in _chain_models().values():
+        engine = get_engine("pinocchio")(model)
+        for q in rng.uniform(-2, 2, (5, model.n)):
+            p = chain_positions(model, q)
+            np.testing.assert_allclose(p[0], 0, atol=0)
+            np.testing.assert_allclose(p[1:-1], engine.joint_origins(q), atol=1e-14)
+            np.testing.assert_allclose(p[-1], engine.forward_kinematics(q)[:3, 3], atol=1e-14)
+
+
+def _write_run(path: Path, n: int, samples: int = 201):
+    t = np.linspace(0, 1, samples)
+    q = np.sin(np.outer(t, np.arange(1, n + 1)) * 2)
+    qd = 2 * np.arange(1, n + 1) * np.cos(np.outer(t, np.arange(1, n + 1)) * 2)
+    header = ",".join(["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)])
+    path.write_text(header + "\n" + "\n".join(",".join(repr(float(v)) for v in (t[k], *q[k], *qd[k]))
+                                                for k in range(samples)) + "\n")
+    return t, q
+
+
+def test_a_urdf_chain_plots_its_tip_path_in_3d(tmp_path):
+    """The Panda (URDF): the three figures; the 3-D figure's path is Pinocchio's tip over the run,
+    and its five arms are drawn at the instants their labels give."""
+    from matplotlib.figure import Figure
+    from generator.engines import get_engine
+    from generator.plots import _tip_path, plot_paper_figures, pose_indices
+    model = _chain_models()["panda"]
+    t, q = _write_run(tmp_path / "run.csv", model.n)
+    paths = plot_paper_figures(tmp_path / "run.csv", model, tmp_path / "png")
+    assert [p.name for p in paths] == [f"panda_{f}.png" for f in CHAIN_EXPECTED]
+    for figure, size in CHAIN_EXPECTED.items():
+        path = tmp_path / "png" / f"panda_{figure}.png"
+        assert path.stat().st_size > 15_000 and png_size(path) == size
+    ax = _tip_path(Figure, model, t, q).axes[0]
+    assert ax.name == "3d"
+    engine = get_engine("pinocchio")(model)
+    path = np.array(ax.lines[0].get_data_3d()).T
+    np.testing.assert_allclose(path, [engine.forward_kinematics(qk)[:3, 3] for qk in q], atol=1e-14)
+    for line, k in zip(ax.lines[1:6], pose_indices(len(t))):
+        assert line.get_label() == f"t = {t[k]:.2f} s"
+        np.testing.assert_allclose(np.array(line.get_data_3d()).T[-1], path[k], atol=1e-14)
+
+
+def test_plots_of_a_dh_model_from_the_command_line(tmp_path):
+    """make plots MODEL=models/scara_dh.toml: simulated by the harness, three PNGs, no traceback."""
+    r = _cli("plots", "--model", str(MODELS / "scara_dh.toml"), "--build", str(tmp_path))
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr
+    assert (tmp_path / "scara_simulation.csv").exists()
+    for figure, size in CHAIN_EXPECTED.items():
+        path = tmp_path / f"scara_{figure}.png"
+        assert path.stat().st_size > 15_000 and png_size(path) == size
+    assert not (tmp_path / "scara_poses.png").exists()
