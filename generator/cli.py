@@ -626,7 +626,7 @@ def cmd_identify(args) -> int:
     except ident.IdentificationError as exc:
         raise UsageError(str(exc)) from None
     path, = _write_one(out, ident.identified_toml(model, result, args.data))
-    print(ident.report(result))
+    print(ident.report(result, ident.nominal_values(model)))
     print(f"base parameters: {path}")
     return 0
 

@@ -426,17 +426,30 @@ def read_base_parameters(path, model) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
 
 
-def report(result: Identified) -> str:
-    """Each base parameter with its standard deviation, the flags, the residuals."""
-    lines = [f"{'parameter':<10}{'value':>16}{'std dev':>14}{'rel %':>10}"]
-    for name, v, s, r in zip(result.names, result.values, result.std, result.relative_std):
+def nominal_values(model) -> np.ndarray:
+    """The model file's base parameters, K theta of its standard parameters."""
+    from .standard_parameters import standard_values
+    return base_parameters(model).values(standard_values(model))
+
+
+def report(result: Identified, nominal=None) -> str:
+    """Each base parameter with its standard deviation, the flags, the residuals; with
+    `nominal` (nominal_values) also the model's value and (identified - nominal) / std dev."""
+    lines = [f"{'parameter':<10}{'value':>16}{'std dev':>14}{'rel %':>10}"
+             + (f"{'nominal':>16}{'diff/sigma':>12}" if nominal is not None else "")]
+    nominal = [None] * len(result.names) if nominal is None else nominal
+    for name, v, s, r, v0 in zip(result.names, result.values, result.std, result.relative_std, nominal):
         flag = "  poorly excited" if r > POORLY_EXCITED else ""
         rel = f"{r:.3g}" if math.isfinite(r) else "inf"
-        lines.append(f"{name:<10}{v:>16.8g}{s:>14.3g}{rel:>10}{flag}")
+        beside = "" if v0 is None else f"{v0:>16.8g}{(v - v0) / s if s > 0 else math.inf:>12.3g}"
+        lines.append(f"{name:<10}{v:>16.8g}{s:>14.3g}{rel:>10}{beside}{flag}")
     lines.append(f"{result.samples} samples, cond(Yb) = {result.condition:.4g}; residual RMS per joint: "
                  + ", ".join(f"{r:.4g}" for r in result.residual_rms))
     poor = result.poorly_excited()
     if poor:
         lines.append(f"{len(poor)} parameter(s) above {POORLY_EXCITED:g} % relative deviation: "
                      f"{', '.join(poor)} (excite them more, or their true value is near 0)")
+    if nominal[0] is not None:
+        lines.append("nominal: the model file's base parameters (K theta); diff/sigma beyond about 3 "
+                     "says the robot differs from its model there (or the log is off)")
     return "\n".join(lines)

@@ -227,6 +227,12 @@ def test_identify_command_writes_what_generate_reads(cli_log, tmp_path):
     truth = basis.values(standard_values(model))
     assert np.all(np.abs(np.array(data["base"]) - truth) <= 4 * np.array(data["std"]) + 1e-9)
     assert read_base_parameters(out, model) == tuple(data["base"])
+    # each identified value beside the model's own (K theta) and their difference in sigma
+    assert "nominal" in run.stdout.splitlines()[0] and "diff/sigma" in run.stdout.splitlines()[0]
+    rows = {line.split()[0]: line.split() for line in run.stdout.splitlines()[1:basis.b + 1]}
+    for name, value, std, nominal in zip(basis.names, data["base"], data["std"], truth):
+        assert float(rows[name][4]) == pytest.approx(nominal, rel=1e-7, abs=1e-12)
+        assert float(rows[name][5]) == pytest.approx((value - nominal) / std, rel=1e-2, abs=1e-2)
     # the C initializer in the comment is the same vector
     assert f"planar3_params p = {{ {{ {', '.join(repr(v) for v in data['base'])} }} }};" in out.read_text()
     gen = _cli("generate", "--links", "3", "--params", "base", "--base-params", out, "--out", tmp_path / "c")
