@@ -578,6 +578,11 @@ def _identification_commands(sub):
     e.add_argument("--seed", type=_whole, default=0, help="seed of the starting coefficients (default 0)")
     e.add_argument("--rate", type=float, default=100.0, help="CSV sample rate, Hz (default 100)")
     e.add_argument("--periods", type=_whole, default=1, help="periods written to the CSV (default 1)")
+    e.add_argument("--ramp", default="auto", metavar="S|auto",
+                   help="seconds over which the CSV blends the trajectory in from rest (at its mean "
+                        "position) and out to rest again at the end; auto (default): the shortest "
+                        "multiple of 0.5 s that keeps the velocity and acceleration limits; 0: none, "
+                        "the periodic trajectory alone, which starts moving")
     e.set_defaults(run=cmd_excite)
 
     i = sub.add_parser("identify", help="base parameters from a log of q (qd) and tau, weighted least squares")
@@ -607,14 +612,28 @@ def cmd_excite(args) -> int:
         limits = ident.joint_limits(model, args.position_limit, args.velocity_limit, args.acceleration_limit)
         if not (math.isfinite(args.rate) and args.rate > 0) or args.periods < 1:
             raise ident.IdentificationError("--rate must be > 0 Hz and --periods at least 1")
+        ramp = _ramp_seconds(args.ramp)
         result = ident.excite(model, period=args.period, harmonics=args.harmonics, limits=limits,
                               iterations=args.iterations, seed=args.seed)
+        ramped = ident.ramp_from_rest(result, args.periods, ramp)
     except ident.IdentificationError as exc:
         raise UsageError(str(exc)) from None
-    path, = _write_one(out, ident.excitation_csv(model, result, args.rate, args.periods))
+    path, = _write_one(out, ident.excitation_csv(model, result, args.rate, args.periods, ramped))
+    blend = (f"from rest at its mean position over {ramped.ramp:g} s at each end, {ramped.duration:g} s in all"
+             if ramped.ramp else "no ramp: it starts moving")
     print(f"cond(Yb) = {result.condition:.6g} over the period ({result.initial_condition:.6g} at the start, "
-          f"{base_parameters(model).b} base parameters); trajectory: {path}")
+          f"{base_parameters(model).b} base parameters); trajectory ({blend}): {path}")
     return 0
+
+
+def _ramp_seconds(text: str) -> float | None:
+    """--ramp: None for auto, else seconds (identification.ramp_from_rest checks the value)."""
+    if text.strip() == "auto":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise UsageError(f"--ramp must be auto or a number of seconds >= 0, got {text!r}") from None
 
 
 def cmd_identify(args) -> int:

@@ -12,6 +12,17 @@ velocity and acceleration fit the limits (with LIMIT_MARGIN to spare, checked on
 LIMIT_GRID samples per period) and centring its range in the position limits; the optimiser
 (scipy's L-BFGS-B) then minimises log cond(Yb) of the base regressor stacked over the period.
 
+The periodic trajectory does not start at rest (qd(0) != 0), so the CSV blends it in from
+rest and out to rest again: over a ramp of R seconds at each end,
+
+    q(t) = q0 + e(t) (q_F(t) - q0),   e = 10 s^3 - 15 s^4 + 6 s^5,  s = t / R (at the end (T - t) / R)
+
+with q_F the periodic trajectory and q0 its mean position, so the arm starts and ends at rest
+(qd = qdd = 0) at q0, joins q_F with q, qd and qdd continuous at t = R, runs `periods` whole
+periods and leaves it at T - R (T = 2 R + periods period). Each q(t) lies between q0 and
+q_F(t), so inside the position limits; R is the shortest multiple of RAMP_STEP over which the
+velocity and acceleration stay within (1 - LIMIT_MARGIN / 2) of their limits (or given).
+
 identify: reads a log (CSV below), estimates qd and qdd where absent by zero-phase filtered
 differentiation (a 4th-order Butterworth low-pass run forwards and backwards, scipy.signal
 filtfilt, then second-order central differences), drops the ends the filter cannot see past,
@@ -47,6 +58,8 @@ DEFAULT_LIMITS = {           # per joint type: position (+-), velocity, accelera
     "revolute": (math.pi / 2, 2.0, 10.0),
     "prismatic": (0.1, 0.2, 1.0),
 }
+RAMP_STEP = 0.5             # s: the automatic ramp is the shortest multiple of this that keeps the limits
+MAX_RAMP = 120.0            # s: the longest automatic ramp searched
 FILTER_ORDER = 4
 MAX_CUTOFF = 20.0            # Hz: default cutoff min(MAX_CUTOFF, sample rate / 10)
 TRIM_PERIODS = 9             # filter settling: its slowest transient decays by 1e-9 in 9 cutoff periods
@@ -209,17 +222,87 @@ def single_threaded():
     return threadpool_limits(limits=1)
 
 
-def excitation_csv(model, excitation: Excitation, rate: float, periods: int) -> str:
-    """t, q, qd, qdd sampled at `rate` Hz over `periods` periods, with the coefficients as comments."""
+@dataclass(frozen=True)
+class RampedTrajectory:
+    """The periodic trajectory blended in from rest and out to rest (module docstring)."""
+    trajectory: FourierTrajectory
+    ramp: float             # s, R (0: the periodic trajectory alone)
+    periods: int
+
+    @property
+    def duration(self) -> float:
+        return 2 * self.ramp + self.periods * self.trajectory.period
+
+    def envelope(self, t):
+        """(e, de/dt, d2e/dt2) at times t."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.ramp == 0:
+            return np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+        end = t > self.duration / 2
+        s = np.clip(np.where(end, self.duration - t, t) / self.ramp, 0.0, 1.0)
+        sign = np.where(end, -1.0, 1.0)
+        e = s ** 3 * (10 - 15 * s + 6 * s ** 2)
+        de = 30 * s ** 2 * (1 - s) ** 2 / self.ramp * sign
+        dde = 60 * s * (1 - s) * (1 - 2 * s) / self.ramp ** 2
+        return e, de, dde
+
+    def __call__(self, t):
+        """(q, qd, qdd) at times t, each of shape (len(t), n)."""
+        q, qd, qdd = self.trajectory(t)
+        e, de, dde = (x[:, None] for x in self.envelope(t))
+        offset = q - self.trajectory.q0
+        return (self.trajectory.q0 + e * offset, de * offset + e * qd,
+                dde * offset + 2 * de * qd + e * qdd)
+
+    def excess(self, limits: Limits) -> float:
+        """The largest |qd| / velocity limit or |qdd| / acceleration limit over both ramps."""
+        if self.ramp == 0:
+            return 0.0
+        grid = np.linspace(0, self.ramp, LIMIT_GRID + 1)
+        _, qd, qdd = self(np.concatenate([grid, self.duration - grid]))
+        return float(max(np.max(np.abs(qd) / limits.velocity), np.max(np.abs(qdd) / limits.acceleration)))
+
+
+def ramp_from_rest(excitation: Excitation, periods: int, ramp: float | None = None) -> RampedTrajectory:
+    """The excitation blended in from rest over `ramp` s (None: the shortest multiple of
+    RAMP_STEP keeping the limits); IdentificationError for a ramp too short for the limits."""
+    room = 1 - LIMIT_MARGIN / 2
+    if ramp is not None:
+        if not (math.isfinite(ramp) and ramp >= 0):
+            raise IdentificationError(f"--ramp must be auto or a number of seconds >= 0, got {ramp!r}")
+        ramped = RampedTrajectory(excitation.trajectory, float(ramp), periods)
+        if ramped.excess(excitation.limits) > room:
+            shortest = ramp_from_rest(excitation, periods).ramp
+            raise IdentificationError(f"a ramp of {ramp:g} s from rest exceeds a velocity or acceleration "
+                                      f"limit; {shortest:g} s keeps them (--ramp auto)")
+        return ramped
+    for k in range(1, int(MAX_RAMP / RAMP_STEP) + 1):
+        ramped = RampedTrajectory(excitation.trajectory, k * RAMP_STEP, periods)
+        if ramped.excess(excitation.limits) <= room:
+            return ramped
+    raise IdentificationError(f"no ramp up to {MAX_RAMP:g} s from rest keeps the velocity and acceleration "
+                              "limits; give --ramp 0 to write the periodic trajectory alone")
+
+
+def excitation_csv(model, excitation: Excitation, rate: float, periods: int,
+                   ramp: RampedTrajectory | None = None) -> str:
+    """t, q, qd, qdd sampled at `rate` Hz over `periods` periods (and the ramps of `ramp`; the
+    samples then end exactly at its end, at rest), with the coefficients as comments."""
     tr = excitation.trajectory
-    count = int(round(periods * tr.period * rate))
-    t = np.arange(count + 1) / rate
-    q, qd, qdd = tr(t)
+    ramp = ramp or RampedTrajectory(tr, 0.0, periods)
+    count = int(round(ramp.duration * rate))
+    t = np.arange(count + 1) * (ramp.duration / count)
+    q, qd, qdd = ramp(t)
     n = model.n
     lines = [f"# planar-codegen excite: Fourier trajectory for model {model.name!r}, period {tr.period!r} s, "
              f"{tr.a.shape[1]} harmonics, cond(Yb) = {excitation.condition:.6g}",
-             "# q_i(t) = q0_i + sum_l a_il/(w l) sin(w l t) - b_il/(w l) cos(w l t), w = 2 pi / period",
-             "# q0 = " + " ".join(repr(float(v)) for v in tr.q0)]
+             "# q_i(t) = q0_i + sum_l a_il/(w l) sin(w l t) - b_il/(w l) cos(w l t), w = 2 pi / period"]
+    if ramp.ramp:
+        lines += [f"# from rest at q0 and back to rest: ramps of R = {ramp.ramp!r} s at both ends, "
+                  f"{periods} period(s) between them (T = {ramp.duration!r} s):",
+                  "# q(t) = q0 + e (q_F(t) - q0), e = 10 s^3 - 15 s^4 + 6 s^5, s = t / R, "
+                  "(T - t) / R at the end, 1 between"]
+    lines += ["# q0 = " + " ".join(repr(float(v)) for v in tr.q0)]
     lines += [f"# a{i + 1} = " + " ".join(repr(float(v)) for v in tr.a[i]) for i in range(n)]
     lines += [f"# b{i + 1} = " + " ".join(repr(float(v)) for v in tr.b[i]) for i in range(n)]
     lines.append(",".join(["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]

@@ -27,9 +27,9 @@ from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.compiled import compile_model
 from generator.standard_parameters import standard_values
-from generator.identification import (LIMIT_MARGIN, IdentificationError, Log, differentiate, excite,
-                                      identify, joint_limits, least_squares, read_base_parameters,
-                                      report, single_threaded)
+from generator.identification import (LIMIT_MARGIN, RAMP_STEP, IdentificationError, Log, differentiate,
+                                      excitation_csv, excite, identify, joint_limits, least_squares,
+                                      ramp_from_rest, read_base_parameters, report, single_threaded)
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions
@@ -168,6 +168,39 @@ def test_excitation_stays_inside_the_limits_and_is_periodic():
     assert ex.condition <= ex.initial_condition
 
 
+def test_the_csv_starts_and_ends_at_rest_and_keeps_the_limits_in_its_ramps():
+    """The excite CSV blends the periodic trajectory in from rest and out to rest: first and last
+    rows at rest at q0, the limits held throughout, qd and qdd the derivatives of q (also in the
+    ramps), the periodic trajectory itself between them, and the automatic ramp the shortest."""
+    model = uniform_model(3)
+    limits = joint_limits(model, "0.8", "1.5,1,0.5", "4")
+    ex = excite(model, period=4.0, harmonics=3, limits=limits, iterations=3, seed=2)
+    ramped = ramp_from_rest(ex, periods=2)
+    text = excitation_csv(model, ex, 1000.0, 2, ramped)
+    rows = [l for l in text.splitlines() if not l.startswith("#")]
+    assert rows[0] == "t,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3"
+    data = np.array([[float(x) for x in l.split(",")] for l in rows[1:]])
+    t, q, qd, qdd = data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10]
+    R = ramped.ramp
+    assert R > 0 and t[-1] == 2 * R + 8.0 and len(t) == round(t[-1] * 1000) + 1
+    for row in (0, -1):
+        assert np.all(qd[row] == 0) and np.all(np.abs(qdd[row]) <= 1e-12)
+        np.testing.assert_allclose(q[row], ex.trajectory.q0, rtol=0, atol=1e-15)
+    assert np.all(np.abs(q) <= 0.8) and np.all(np.abs(qd) <= np.array([1.5, 1, 0.5]))
+    assert np.all(np.abs(qdd) <= 4)
+    h = t[1] - t[0]
+    assert np.max(np.abs(np.gradient(q, h, axis=0) - qd)[1:-1]) <= 1e-5
+    # (the jerk steps where a ramp meets the periodic part: there the difference is h/2 of the step)
+    assert np.max(np.abs(np.gradient(qd, h, axis=0) - qdd)[1:-1]) <= 1e-3
+    middle = (t >= R) & (t <= t[-1] - R)
+    for got, want in zip((q, qd, qdd), ex.trajectory(t[middle])):
+        np.testing.assert_allclose(got[middle], want, rtol=0, atol=1e-12)
+    # the shortest: half a step less breaks a limit (and is refused when asked for)
+    with pytest.raises(IdentificationError, match=f"{R:g} s keeps them"):
+        ramp_from_rest(ex, periods=2, ramp=R - RAMP_STEP)
+    assert excitation_csv(model, ex, 1000.0, 2).count("\n") < text.count("\n")    # --ramp 0: none
+
+
 def test_a_chains_limits_come_from_its_urdf():
     panda = load_any_model(erd_path("panda_description/urdf/panda.urdf"), tip="panda_hand")
     limits = joint_limits(panda)
@@ -204,7 +237,9 @@ def cli_log(compiled, tmp_path_factory):
     lines = [l for l in (d / "traj.csv").read_text().splitlines() if not l.startswith("#")]
     assert lines[0] == "t,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3"
     data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]])
-    assert data.shape == (6 * 500 + 1, 10)
+    ramp = (data[-1, 0] - 6) / 2                     # one period between the ramps from and to rest
+    assert data.shape == (round(data[-1, 0] * 500) + 1, 10) and ramp > 0 and ramp % RAMP_STEP == 0
+    assert f"from rest at its mean position over {ramp:g} s at each end" in run.stdout
     limits = joint_limits(uniform_model(3))
     assert np.all(np.abs(data[:, 1:4]) <= limits.upper) and np.all(np.abs(data[:, 4:7]) <= limits.velocity)
     arm = compiled(uniform_model(3))
@@ -291,6 +326,9 @@ def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, me
     (["--period", "0"], "--period"),
     (["--harmonics", "0"], "--harmonics"),
     (["--rate", "0"], "--rate"),
+    (["--ramp", "soon"], "--ramp must be auto or a number"),
+    (["--ramp", "-1"], "--ramp must be auto or a number"),
+    (["--ramp", "0.01", "--iterations", "0"], "0.01 s from rest exceeds"),
 ])
 def test_excite_refuses_bad_options(tmp_path, args, message):
     out = tmp_path / "traj.csv"
