@@ -130,7 +130,9 @@ def _case_options(p):
                    "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
     for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
                                ("step", "s", "RK4 step")):
-        p.add_argument(f"--{option}", type=float, default=getattr(PAPER, option),
+        # None when not given (the model's default case fills it in), so that simulate
+        # --trajectory can tell that it was given
+        p.add_argument(f"--{option}", type=float,
                        help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
     p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
@@ -159,7 +161,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
     _case_options(s)
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv, or "
-                                 "<build>/<name>_simulation.csv for a spatial chain)")
+                                 "<build>/<name>_simulation.csv for a spatial chain; with --trajectory "
+                                 "<build>/<name>_log.csv)")
+    s.add_argument("--trajectory", metavar="CSV", help="a dry run of calibration instead of the torque "
+                   "case: the torques of the generated inverse dynamics along this excite CSV (ideal "
+                   "tracking), with --noise, written as a log that identify reads (t, q, qd, tau)")
+    s.add_argument("--noise", type=float, metavar="SIGMA", help="with --trajectory: standard deviation "
+                   "of the Gaussian noise added to every torque, N m (N) (default 0)")
+    s.add_argument("--seed", type=_whole, help="with --trajectory: seed of the noise, >= 0 (default 0)")
     s.set_defaults(run=cmd_simulate)
 
     c = sub.add_parser("compare", help="compare the generated C with Pinocchio and MuJoCo")
@@ -376,7 +385,8 @@ def _check_csv_size(case, n: int, max_mb: float):
 
 
 def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False):
-    """Derive, render and write one model's set (and its self-test); returns the paths."""
+    """Derive, render and write one model's set (and its self-test); returns the
+    GeneratedFiles and the paths written."""
     start = time.perf_counter()
     try:
         generated = generate(model, options, progress=_progress if model.n >= PROGRESS_FROM_LINKS else None)
@@ -393,7 +403,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
     print(f"generated {', '.join(str(p) for p in paths)} "
           f"({model.n} {'joints' if isinstance(model, ChainModel) else 'links'}, {ops} ops in all, "
           f"{time.perf_counter() - start:.2f} s)", file=sys.stderr)
-    return paths
+    return generated, paths
 
 
 def _selftest(model, generated):
@@ -441,14 +451,57 @@ def cmd_selftest(args) -> int:
 
 def cmd_simulate(args) -> int:
     model, options = _model_from_args(args), _options_from_args(args)
+    if args.trajectory is not None:
+        return _simulate_trajectory(args, model, options)
+    for option in ("noise", "seed"):
+        if getattr(args, option) is not None:
+            raise UsageError(f"--{option} applies to --trajectory (a simulated log for identify) only")
     case = _case_from_args(args, model)
     _check_csv_size(case, model.n, args.max_csv_mb)
     out = _output_dir(args.out, "--out")
     build = _output_dir(args.build, "--build")
     csv = _output_file(args.csv or _default_csv(build, model), "--csv", _set_files(model, out))
-    paths = _generate(model, options, out)
+    _, paths = _generate(model, options, out)
     exe = compile_harness(paths, build, model.name)
     print(run_case(exe, csv, case), end="")
+    return 0
+
+
+def _simulate_trajectory(args, model, options) -> int:
+    """simulate --trajectory: tau = ID(q, qd, qdd) of the generated C on every row of the excite
+    CSV, plus N(0, noise^2) on every joint, as a log for identify (q and qd exact)."""
+    import numpy as np
+    from . import identification as ident
+    from .compiled import load_library
+    for option in ("amplitude", "frequency", "duration", "step"):
+        if getattr(args, option) is not None:
+            raise UsageError(f"--{option} does not apply to --trajectory: the trajectory CSV gives the motion")
+    noise, seed = args.noise if args.noise is not None else 0.0, args.seed if args.seed is not None else 0
+    if not (math.isfinite(noise) and noise >= 0):
+        raise UsageError(f"--noise must be a finite number >= 0 (N m), got {noise!r}")
+    if seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {seed}")
+    if not (math.isfinite(args.max_csv_mb) and args.max_csv_mb > 0):
+        raise UsageError(f"--max-csv-mb must be a finite number > 0, got {args.max_csv_mb!r}")
+    out = _output_dir(args.out, "--out")
+    build = _output_dir(args.build, "--build")
+    csv = _output_file(args.csv or build / f"{model.name}_log.csv", "--csv", _set_files(model, out))
+    try:
+        t, q, qd, qdd = ident.read_excitation(args.trajectory, model)
+    except ident.IdentificationError as exc:
+        raise UsageError(str(exc)) from None
+    megabytes = len(t) * (3 * model.n + 1) * CSV_BYTES_PER_VALUE / 1e6
+    if megabytes > args.max_csv_mb:
+        raise UsageError(f"the log of {len(t)} samples would be about {megabytes:.3g} MB, above "
+                         f"--max-csv-mb {args.max_csv_mb:g}")
+    generated, paths = _generate(model, options, out)
+    arm = load_library(generated, paths, build)
+    tau = arm.inverse_dynamics(q, qd, qdd)
+    tau = tau + noise * np.random.default_rng(seed).standard_normal(tau.shape)
+    comments = [f"robot-codegen simulate: model {model.name!r} along {args.trajectory}, tau by the "
+                f"generated inverse dynamics (ideal tracking) + N(0, {noise!r}^2) N m, seed {seed}"]
+    path, = _write_one(csv, ident.log_csv(model, t, q, qd, tau, comments))
+    print(f"log of {len(t)} samples over {t[-1] - t[0]:g} s (torque noise {noise:g} N m): {path}")
     return 0
 
 
@@ -509,7 +562,7 @@ def cmd_plots(args) -> int:
                 print(f"{csv} is from this generation and case: plotting it (delete it to simulate anew)")
             else:
                 _check_csv_size(case, model.n, args.max_csv_mb)
-                paths = _generate(model, options, out)
+                _, paths = _generate(model, options, out)
                 run_case(compile_harness(paths, build, model.name), csv, case)
         pngs = plot_paper_figures(csv, model, png_dir)
     except PlotError as exc:

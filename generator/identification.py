@@ -348,17 +348,24 @@ def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
         if width not in (len(with_qd), len(without)):
             raise IdentificationError(f"log file {name!r} has {width} columns; a {n}-joint model needs "
                                       f"{len(without)} (t, q, tau) or {len(with_qd)} (t, q, qd, tau)")
+    data = _table(lines, width, f"log file {name!r}")
+    qd = data[:, n + 1:2 * n + 1] if width == len(with_qd) else None
+    return Log(data[:, 0], data[:, 1:n + 1], qd, data[:, -n:])
+
+
+def _table(lines, width: int, what: str) -> np.ndarray:
+    """The numbered data lines as a (rows, width) array of finite numbers whose first column,
+    the time, increases uniformly."""
     rows = []
     for number, line in lines:
         cells = line.split(",")
         if len(cells) != width:
-            raise IdentificationError(f"log file {name!r} line {number} has {len(cells)} columns, "
-                                      f"the others {width}")
+            raise IdentificationError(f"{what} line {number} has {len(cells)} columns, the others {width}")
         values = _numbers(cells)
         if values is None:
-            raise IdentificationError(f"log file {name!r} line {number} has a value that is not a number")
+            raise IdentificationError(f"{what} line {number} has a value that is not a number")
         if not all(math.isfinite(v) for v in values):
-            raise IdentificationError(f"log file {name!r} line {number} has a NaN or infinite value")
+            raise IdentificationError(f"{what} line {number} has a NaN or infinite value")
         rows.append(values)
     data = np.array(rows, dtype=float).reshape(len(rows), width)
     t = data[:, 0]
@@ -366,13 +373,42 @@ def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
         steps = np.diff(t)
         if not np.all(steps > 0):
             k = int(np.argmax(steps <= 0))
-            raise IdentificationError(f"log file {name!r}: time does not increase at sample {k + 2} "
+            raise IdentificationError(f"{what}: time does not increase at sample {k + 2} "
                                       f"(t = {t[k]!r} then {t[k + 1]!r})")
         if np.max(np.abs(steps - np.median(steps))) > SAMPLING_JITTER * np.median(steps):
-            raise IdentificationError(f"log file {name!r} is not uniformly sampled (steps from "
+            raise IdentificationError(f"{what} is not uniformly sampled (steps from "
                                       f"{steps.min():.3g} to {steps.max():.3g} s); resample it first")
-    qd = data[:, n + 1:2 * n + 1] if width == len(with_qd) else None
-    return Log(t, data[:, 1:n + 1], qd, data[:, -n:])
+    return data
+
+
+def read_excitation(path, model, max_bytes: int = 256 << 20):
+    """(t, q, qd, qdd) from an excite CSV (t, q1..qn, qd1..qdn, qdd1..qddn with that header)."""
+    from .model import ModelError
+    n, name = model.n, str(path)
+    try:
+        text = read_text(path, what="trajectory file", kind="CSV", max_bytes=max_bytes)
+    except ModelError as exc:
+        raise IdentificationError(str(exc)) from None
+    lines = [(k + 1, l) for k, l in enumerate(text.splitlines()) if l.strip() and not l.lstrip().startswith("#")]
+    expected = ["t"] + [f"{v}{i}" for v in ("q", "qd", "qdd") for i in range(1, n + 1)]
+    first = [c.strip() for c in lines[0][1].split(",")] if lines else []
+    if first != expected:
+        raise IdentificationError(f"trajectory file {name!r} has columns {','.join(first) or 'none'}; "
+                                  f"expected {','.join(expected)} (robot-codegen excite's CSV for this "
+                                  f"{n}-joint model)")
+    data = _table(lines[1:], len(expected), f"trajectory file {name!r}")
+    if len(data) < 2:
+        raise IdentificationError(f"trajectory file {name!r} needs at least two rows of numbers")
+    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:2 * n + 1], data[:, 2 * n + 1:]
+
+
+def log_csv(model, t, q, qd, tau, comments=()) -> str:
+    """A log as identify reads it: t, q1..qn, qd1..qdn, tau1..taun, after '#' comment lines."""
+    n = model.n
+    head = ["t"] + [f"{v}{i}" for v in ("q", "qd", "tau") for i in range(1, n + 1)]
+    lines = [f"# {c}" for c in comments] + [",".join(head)]
+    lines += [",".join(repr(float(v)) for v in row) for row in np.column_stack([t, q, qd, tau])]
+    return "\n".join(lines) + "\n"
 
 
 def _numbers(cells):

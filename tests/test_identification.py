@@ -277,6 +277,61 @@ def test_identify_command_writes_what_generate_reads(cli_log, tmp_path):
         assert f"p->base[{k}] = {float(v)!r};" in source
 
 
+def _read_numbers(path):
+    lines = [l for l in path.read_text().splitlines() if not l.startswith("#")]
+    return lines[0], np.array([[float(x) for x in l.split(",")] for l in lines[1:]])
+
+
+def test_simulate_trajectory_writes_a_log_that_identify_recovers(cli_log, compiled, tmp_path):
+    """The dry run: excite's CSV -> simulate --trajectory (the generated inverse dynamics along
+    it, plus seeded Gaussian noise) -> identify, which recovers the model's base parameters."""
+    d, data, _ = cli_log
+    model = uniform_model(3)
+    exact = compiled(model).inverse_dynamics(data[:, 1:4], data[:, 4:7], data[:, 7:10])
+    run = _cli("simulate", "--links", "3", "--trajectory", d / "traj.csv", "--noise", "0.02", "--seed", "4",
+               "--out", tmp_path / "c", "--build", tmp_path / "b")
+    assert run.returncode == 0, run.stderr
+    log = tmp_path / "b" / "planar3_log.csv"
+    assert f"log of {len(data)} samples" in run.stdout and str(log) in run.stdout
+    header, rows = _read_numbers(log)
+    assert header == "t,q1,q2,q3,qd1,qd2,qd3,tau1,tau2,tau3"
+    np.testing.assert_array_equal(rows[:, :7], data[:, :7])
+    noise = rows[:, 7:] - exact
+    assert np.all(np.abs(noise.std(axis=0) / 0.02 - 1) <= 0.05) and np.all(np.abs(noise.mean(axis=0)) <= 0.002)
+    # the same seed gives the same file; noise 0 the generated inverse dynamics itself
+    again = _cli("simulate", "--links", "3", "--trajectory", d / "traj.csv", "--noise", "0.02", "--seed", "4",
+                 "--out", tmp_path / "c", "--build", tmp_path / "b", "--csv", tmp_path / "again.csv")
+    assert again.returncode == 0 and (tmp_path / "again.csv").read_bytes() == log.read_bytes()
+    clean = _cli("simulate", "--links", "3", "--trajectory", d / "traj.csv", "--out", tmp_path / "c",
+                 "--build", tmp_path / "b", "--csv", tmp_path / "clean.csv")
+    assert clean.returncode == 0, clean.stderr
+    np.testing.assert_allclose(_read_numbers(tmp_path / "clean.csv")[1][:, 7:], exact, rtol=1e-13, atol=1e-12)
+    out = tmp_path / "identified.toml"
+    assert _cli("identify", "--links", "3", "--data", log, "--out", out).returncode == 0
+    found = tomllib.loads(out.read_text())
+    basis = base_parameters(model)
+    truth = basis.values(standard_values(model))
+    assert np.all(np.abs(np.array(found["base"]) - truth) <= 4 * np.array(found["std"]))
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--noise", "0.1"], "--noise applies to --trajectory"),
+    (["--trajectory", "T", "--duration", "2"], "--duration does not apply to --trajectory"),
+    (["--trajectory", "T", "--noise", "-1"], "--noise must be a finite number >= 0"),
+    (["--trajectory", "LOG"], "expected t,q1,q2,q3,qd1,qd2,qd3,qdd1,qdd2,qdd3"),
+    (["--trajectory", "MISSING"], "does not exist"),
+    (["--trajectory", "T", "--max-csv-mb", "0.1"], "above --max-csv-mb 0.1"),
+])
+def test_simulate_trajectory_refuses_bad_input_with_one_sentence(cli_log, tmp_path, args, message):
+    d, _, _ = cli_log
+    files = {"T": d / "traj.csv", "LOG": d / "log.csv", "MISSING": tmp_path / "missing.csv"}
+    run = _cli("simulate", "--links", "3", *[files.get(a, a) for a in args], "--out", tmp_path / "c",
+               "--build", tmp_path / "b")
+    assert run.returncode == 2 and message in run.stderr, run.stderr
+    assert len(run.stderr.strip().splitlines()) == 1 and not (tmp_path / "c").exists()
+    assert not (tmp_path / "b").exists() or not list((tmp_path / "b").iterdir())
+
+
 @pytest.mark.parametrize("case, message", [
     ("columns", "has 5 columns"),
     ("nan", "NaN"),
