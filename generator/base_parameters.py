@@ -33,6 +33,7 @@ from .standard_parameters import StandardParameter, standard_parameters, standar
 from .expression_graph import Tape
 from .model import RobotModel
 from .numeric_tape import numpy_function
+from . import progress
 
 # A column whose scaled residual against the kept ones is below this is a combination of them.
 # Exact dependencies leave ~1e-15; geometry a real robot has gives residuals far above 1e-9.
@@ -167,6 +168,8 @@ def regressor_function(model, columns: tuple[int, ...] | None = None, dtype=np.f
     n = model.n
     q, qd, qdd = (input_symbols(s, n) for s in ("q", "qd", "qdd"))
     tape = Tape()
+    progress.phase(f"deriving the regressor of {model.name} ({n} joints"
+                   + (f", its {len(columns)} base columns)" if columns is not None else ")"))
     every = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
     chosen = list(range(len(every))) if columns is None else list(columns)
     program = numpy_function(tape, ("q", "qd", "qdd"), [every[k][i] for i in range(n) for k in chosen], dtype)
@@ -192,6 +195,7 @@ def base_parameters(model) -> BaseParameters:
     standard = tuple(standard_parameters(model))
     p = len(standard)
     samples = 20 + math.ceil(4 * p / model.n)
+    progress.phase(f"finding the base parameters of {model.name} ({p} standard ones, {samples} random states)")
     W = regressor_samples(model, samples, dtype=np.longdouble)
     norms = np.sqrt(np.sum(W * W, axis=0))
     scale = np.where(norms > 0, norms, 1)

@@ -21,6 +21,7 @@ from .derivation.regressor import planar_to_spatial
 from .model import RobotModel
 from .expression_graph import Tape
 from .options import GenerationOptions
+from . import progress
 
 
 @dataclass(frozen=True)
@@ -288,20 +289,21 @@ def _merged(parts: list) -> Derived:
     return Derived(values, phases=tuple(phase for d in parts for phase in d.phases))
 
 
-def build_functions(model, options: GenerationOptions = GenerationOptions(),
-                    progress=None) -> list[CFunction]:
+def build_functions(model, options: GenerationOptions = GenerationOptions()) -> list[CFunction]:
     """The API's functions (generator/api.py's registry) for `model`. With runtime or base
-    parameters every function that reads them takes `const <prefix>_params *p` first. progress(message), if given,
-    hears of each function as it is finished."""
+    parameters every function that reads them takes `const <prefix>_params *p` first."""
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
+    progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
     dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
     functions, chosen = [], {}
-    for api in functions_for(dynamics, options.params):
+    apis = functions_for(dynamics, options.params)
+    bar = progress.Task("deriving and printing the C functions", len(apis))
+    for api in apis:
         outputs = api.shapes(dynamics)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
@@ -335,7 +337,6 @@ def build_functions(model, options: GenerationOptions = GenerationOptions(),
                              f"this model; use auto or ldlt")
         derived, function = min(candidates, key=lambda c: c[1].operations * c[0].speed)
         chosen[api.name] = derived
-        if progress is not None:
-            progress(f"{n} links: {api.name} derived and printed, {function.operations} ops")
         functions.append(function)
+        bar.update(len(functions), f"{api.name}, {function.operations} ops")
     return functions

@@ -82,6 +82,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import progress
 from .api import FUNCTIONS, STATE_INPUTS
 from .base_parameters import base_parameters
 from .build import compile_harness, run_case
@@ -288,6 +289,7 @@ def build(model: RobotModel, build_dir: str | Path, options: GenerationOptions =
     build_dir = Path(build_dir)
     generated = generate(model, options)
     paths = generated.write(source_dir or build_dir / "src")
+    progress.phase(f"compiling {model.name}'s library and harness")
     return Built(load_library(generated, paths, build_dir, extra_flags),
                  compile_harness(paths, build_dir, model.name, extra_flags))
 
@@ -371,6 +373,7 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
     precision = options.precision
     engines = list(engines)
     rtol = DEFAULT_RTOL[precision] if rtol is None else float(rtol)
+    progress.phase(f"loading the reference engines: {', '.join(engines)}")
     refs = _engines(model, engines)
     if trajectory and (traj_tol is None or traj_qd_tol is None):
         derived = trajectory_tolerances(next(iter(refs.values())), model.n, precision, case)
@@ -398,6 +401,7 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
     try:
         _compare_states(report, model, arm, refs, states, seed, precision, rtol, fd_cond_factor)
         if trajectory:
+            progress.phase(f"the trajectory: the harness and the engines over {case.steps} RK4 steps")
             _compare_trajectory(report, model, harness, refs,
                                 Path(build_dir) / f"{model.name}_compare_case.csv",
                                 traj_tol, traj_qd_tol, case)
@@ -464,7 +468,9 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
         slot[3], slot[4] = min(slot[3], tol), max(slot[4], tol)
         return r
 
+    bar = progress.Task(f"comparing every function on {count} random states", count)
     for s in range(count):
+        bar.update(s)
         inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
         ours = {f.symbol: _ours(arm, f, inputs, products) for f in compared}
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
@@ -504,6 +510,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                     worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale_of(k)])[1]
                                 for k in A[f.symbol])
                     agree[label] = max(agree.get(label, 0.0), worst)
+    bar.update(count)
     report.max_cond_H = max_cond
     for key, label in QUANTITIES:
         for name in refs:

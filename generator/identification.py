@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base_parameters import base_parameters, regressor_function
+from . import progress
 from .chain import ChainModel
 from .source_file import read_text
 
@@ -209,7 +210,15 @@ def excite(model, *, period: float = 10.0, harmonics: int = 5, limits: Limits | 
     x = x0
     with single_threaded():
         if iterations:
-            x = minimize(objective, x0, method="L-BFGS-B", options={"maxiter": iterations}).x
+            bar = progress.Task("excite: minimising cond(Yb)", iterations)
+            done = []
+
+            def step(xk):
+                done.append(1)
+                bar.update(len(done), f"cond(Yb) = {condition(model, trajectory(xk)):.4g}")
+
+            x = minimize(objective, x0, method="L-BFGS-B", options={"maxiter": iterations}, callback=step).x
+            bar.finish("converged")
         best = trajectory(x)
         return Excitation(best, condition(model, best), condition(model, start), limits)
 
@@ -501,7 +510,10 @@ def least_squares(model, q, qd, qdd, tau) -> Identified:
 
 def identify(model, log: Log, cutoff: float | None = None) -> Identified:
     with single_threaded():
-        return least_squares(model, *differentiate(log, cutoff)[1:])
+        progress.phase(f"identify: filtering and differentiating {len(log.t)} samples")
+        samples = differentiate(log, cutoff)[1:]
+        progress.phase(f"identify: weighted least squares over {len(samples[0])} samples")
+        return least_squares(model, *samples)
 
 
 def identified_toml(model, result: Identified, source: str) -> str:

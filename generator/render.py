@@ -8,7 +8,7 @@ from pathlib import Path
 
 import jinja2
 
-from . import __version__
+from . import __version__, progress
 from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
@@ -107,9 +107,8 @@ def params_struct(model, prefix: str, options: GenerationOptions = GenerationOpt
     return [(d.ljust(width), c) for d, c in decls]
 
 
-def generate(model: RobotModel, options: GenerationOptions = GenerationOptions(),
-             progress=None) -> GeneratedFiles:
-    functions = build_functions(model, options, progress)
+def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()) -> GeneratedFiles:
+    functions = build_functions(model, options)
     precision = options.precision
     env = environment(options)
     prefix = model.name
@@ -132,6 +131,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         standard=basis.standard if basis else (),
         base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],
     )
+    progress.phase(f"rendering the files of {prefix}")
     rendered = {
         filename: env.get_template(template).render(context, filename=filename, what=what)
         for filename, template, what in files.values()

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import re
 import signal
 import subprocess
 import sys
@@ -324,3 +325,88 @@ def test_make_help_lists_the_targets():
     assert r.returncode == 0
     for target in ("make check", "make test", "make compare", "make plots", "make firmware", "make bench"):
         assert target in r.stdout, target
+
+
+# -- progress (generator/progress.py): on a terminal, or when asked; silent otherwise -------------
+
+def _run(*args, env=None):
+    import os
+    return subprocess.run([sys.executable, "-m", "generator", *map(str, args)], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})})
+
+
+def test_progress_is_silent_off_a_terminal_and_shown_when_asked(tmp_path):
+    """stderr a pipe (as in tests and CI): only the one summary line; --progress always or the
+    environment variable: a line per phase and the functions' bar up to n/n, before the summary."""
+    quiet = _run("generate", "--links", "2", "--out", tmp_path / "a")
+    assert quiet.returncode == 0 and quiet.stderr.count("\n") == 1 and quiet.stderr.startswith("generated ")
+    for extra, env in ((["--progress", "always"], None), ([], {"ROBOT_CODEGEN_PROGRESS": "always"})):
+        loud = _run("generate", "--links", "2", "--out", tmp_path / "b", *extra, env=env)
+        assert loud.returncode == 0, loud.stderr
+        lines = loud.stderr.splitlines()
+        assert lines[-1].startswith("generated ") and all(l.startswith("robot-codegen: [") for l in lines[:-1])
+        assert "deriving the dynamics of planar2" in lines[0] and "rendering the files of planar2" in lines[-2]
+        bar = [l for l in lines if "deriving and printing the C functions [" in l]
+        full = re.search(r"\[(#*)(\.*)\] (\d+)/(\d+) ", bar[-1])
+        assert full[1] == "#" * 24 and full[2] == "" and full[3] == full[4] and int(full[4]) > 5
+        assert (tmp_path / "a" / "planar2.c").read_bytes() == (tmp_path / "b" / "planar2.c").read_bytes()
+    # --progress never wins over the environment, and a bad value is one sentence
+    never = _run("generate", "--links", "2", "--out", tmp_path / "c", "--progress", "never",
+                 env={"ROBOT_CODEGEN_PROGRESS": "always"})
+    assert never.returncode == 0 and never.stderr.count("\n") == 1
+    bad = _run("generate", "--links", "2", "--out", tmp_path / "d", env={"ROBOT_CODEGEN_PROGRESS": "loud"})
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "ROBOT_CODEGEN_PROGRESS" in bad.stderr
+    assert not (tmp_path / "d").exists()
+
+
+def test_excite_shows_its_iterations_when_asked(tmp_path):
+    quiet = _run("excite", "--links", "2", "--out", tmp_path / "a.csv", "--iterations", "2")
+    assert quiet.returncode == 0 and quiet.stderr == ""
+    loud = _run("excite", "--links", "2", "--out", tmp_path / "b.csv", "--iterations", "2", "--progress", "always")
+    assert loud.returncode == 0, loud.stderr
+    last = [l for l in loud.stderr.splitlines() if "excite: minimising cond(Yb) [" in l][-1]
+    assert "] 2/2 cond(Yb) = " in last or "converged" in last
+
+
+class _Terminal:
+    def __init__(self):
+        self.text = ""
+
+    def isatty(self):
+        return True
+
+    def write(self, s):
+        self.text += s
+
+    def flush(self):
+        pass
+
+
+def test_progress_on_a_terminal_redraws_the_bar_in_place(monkeypatch):
+    from generator import progress
+    monkeypatch.setenv(progress.ENVIRONMENT, "")
+    off = _Terminal()
+    off.isatty = lambda: False
+    assert not progress.configure("auto", stream=off)
+    progress.phase("nothing")
+    progress.Task("loop", 3).update(3)
+    assert off.text == ""
+    tty = _Terminal()
+    try:
+        assert progress.configure("auto", stream=tty)
+        monkeypatch.setattr(progress, "REDRAW", 0.0)
+        bar = progress.Task("loop", 4)
+        bar.update(1)
+        progress.phase("a phase between")          # starts on a line of its own
+        bar.update(2, "two")
+        bar.finish("stopped")                       # ends the bar where it is, once
+        bar.finish("again")
+    finally:
+        progress.configure("never")
+    lines = tty.text.split("\n")
+    assert lines[0].startswith("\rrobot-codegen: [") and lines[0].endswith("[######..................] 1/4\x1b[K")
+    assert lines[1].endswith(" a phase between")
+    assert lines[2].endswith("2/4 two\x1b[K\rrobot-codegen: [" + lines[2].split("\rrobot-codegen: [")[-1])
+    assert lines[2].endswith("[############............] 2/4 stopped\x1b[K") and lines[3] == ""
+    with pytest.raises(ValueError, match="always"):
+        progress.configure("loud")
