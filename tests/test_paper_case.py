@@ -10,7 +10,7 @@ import pytest
 
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
-from generator.cli import parser
+from generator.cli import _case_from_args, parser
 from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
 
 DATA = Path(__file__).resolve().parent / "data"
@@ -51,7 +51,8 @@ def test_harness_rejects_bad_options(tmp_path):
 
 def test_command_line_defaults_are_the_paper_case():
     args = parser().parse_args(["simulate"])
-    assert (args.frequency, args.duration, args.step) == (PAPER.frequency, PAPER.duration, PAPER.step)
+    # options not given are None (simulate --trajectory refuses those given); the case fills them in
+    assert _case_from_args(args, uniform_model(7)) == PAPER
     assert args.amplitude is None and default_case(uniform_model(7)) is PAPER   # planar: the paper's torque
 
 
