@@ -12,6 +12,17 @@ velocity and acceleration fit the limits (with LIMIT_MARGIN to spare, checked on
 LIMIT_GRID samples per period) and centring its range in the position limits; the optimiser
 (scipy's L-BFGS-B) then minimises log cond(Yb) of the base regressor stacked over the period.
 
+The periodic trajectory does not start at rest (qd(0) != 0), so the CSV blends it in from
+rest and out to rest again: over a ramp of R seconds at each end,
+
+    q(t) = q0 + e(t) (q_F(t) - q0),   e = 10 s^3 - 15 s^4 + 6 s^5,  s = t / R (at the end (T - t) / R)
+
+with q_F the periodic trajectory and q0 its mean position, so the arm starts and ends at rest
+(qd = qdd = 0) at q0, joins q_F with q, qd and qdd continuous at t = R, runs `periods` whole
+periods and leaves it at T - R (T = 2 R + periods period). Each q(t) lies between q0 and
+q_F(t), so inside the position limits; R is the shortest multiple of RAMP_STEP over which the
+velocity and acceleration stay within (1 - LIMIT_MARGIN / 2) of their limits (or given).
+
 identify: reads a log (CSV below), estimates qd and qdd where absent by zero-phase filtered
 differentiation (a 4th-order Butterworth low-pass run forwards and backwards, scipy.signal
 filtfilt, then second-order central differences), drops the ends the filter cannot see past,
@@ -37,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base_parameters import base_parameters, regressor_function
+from . import progress
 from .chain import ChainModel
 from .source_file import read_text
 
@@ -47,6 +59,8 @@ DEFAULT_LIMITS = {           # per joint type: position (+-), velocity, accelera
     "revolute": (math.pi / 2, 2.0, 10.0),
     "prismatic": (0.1, 0.2, 1.0),
 }
+RAMP_STEP = 0.5             # s: the automatic ramp is the shortest multiple of this that keeps the limits
+MAX_RAMP = 120.0            # s: the longest automatic ramp searched
 FILTER_ORDER = 4
 MAX_CUTOFF = 20.0            # Hz: default cutoff min(MAX_CUTOFF, sample rate / 10)
 TRIM_PERIODS = 9             # filter settling: its slowest transient decays by 1e-9 in 9 cutoff periods
@@ -204,7 +218,15 @@ def excite(model, *, period: float = 10.0, harmonics: int = 5, limits: Limits | 
     x = x0
     with single_threaded():
         if iterations:
-            x = minimize(objective, x0, method="L-BFGS-B", options={"maxiter": iterations}).x
+            bar = progress.Task("excite: minimising cond(Yb)", iterations)
+            done = []
+
+            def step(xk):
+                done.append(1)
+                bar.update(len(done), f"cond(Yb) = {condition(model, trajectory(xk)):.4g}")
+
+            x = minimize(objective, x0, method="L-BFGS-B", options={"maxiter": iterations}, callback=step).x
+            bar.finish("converged")
         best = trajectory(x)
         return Excitation(best, condition(model, best), condition(model, start), limits)
 
@@ -217,17 +239,87 @@ def single_threaded():
     return threadpool_limits(limits=1)
 
 
-def excitation_csv(model, excitation: Excitation, rate: float, periods: int) -> str:
-    """t, q, qd, qdd sampled at `rate` Hz over `periods` periods, with the coefficients as comments."""
+@dataclass(frozen=True)
+class RampedTrajectory:
+    """The periodic trajectory blended in from rest and out to rest (module docstring)."""
+    trajectory: FourierTrajectory
+    ramp: float             # s, R (0: the periodic trajectory alone)
+    periods: int
+
+    @property
+    def duration(self) -> float:
+        return 2 * self.ramp + self.periods * self.trajectory.period
+
+    def envelope(self, t):
+        """(e, de/dt, d2e/dt2) at times t."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        if self.ramp == 0:
+            return np.ones_like(t), np.zeros_like(t), np.zeros_like(t)
+        end = t > self.duration / 2
+        s = np.clip(np.where(end, self.duration - t, t) / self.ramp, 0.0, 1.0)
+        sign = np.where(end, -1.0, 1.0)
+        e = s ** 3 * (10 - 15 * s + 6 * s ** 2)
+        de = 30 * s ** 2 * (1 - s) ** 2 / self.ramp * sign
+        dde = 60 * s * (1 - s) * (1 - 2 * s) / self.ramp ** 2
+        return e, de, dde
+
+    def __call__(self, t):
+        """(q, qd, qdd) at times t, each of shape (len(t), n)."""
+        q, qd, qdd = self.trajectory(t)
+        e, de, dde = (x[:, None] for x in self.envelope(t))
+        offset = q - self.trajectory.q0
+        return (self.trajectory.q0 + e * offset, de * offset + e * qd,
+                dde * offset + 2 * de * qd + e * qdd)
+
+    def excess(self, limits: Limits) -> float:
+        """The largest |qd| / velocity limit or |qdd| / acceleration limit over both ramps."""
+        if self.ramp == 0:
+            return 0.0
+        grid = np.linspace(0, self.ramp, LIMIT_GRID + 1)
+        _, qd, qdd = self(np.concatenate([grid, self.duration - grid]))
+        return float(max(np.max(np.abs(qd) / limits.velocity), np.max(np.abs(qdd) / limits.acceleration)))
+
+
+def ramp_from_rest(excitation: Excitation, periods: int, ramp: float | None = None) -> RampedTrajectory:
+    """The excitation blended in from rest over `ramp` s (None: the shortest multiple of
+    RAMP_STEP keeping the limits); IdentificationError for a ramp too short for the limits."""
+    room = 1 - LIMIT_MARGIN / 2
+    if ramp is not None:
+        if not (math.isfinite(ramp) and ramp >= 0):
+            raise IdentificationError(f"--ramp must be auto or a number of seconds >= 0, got {ramp!r}")
+        ramped = RampedTrajectory(excitation.trajectory, float(ramp), periods)
+        if ramped.excess(excitation.limits) > room:
+            shortest = ramp_from_rest(excitation, periods).ramp
+            raise IdentificationError(f"a ramp of {ramp:g} s from rest exceeds a velocity or acceleration "
+                                      f"limit; {shortest:g} s keeps them (--ramp auto)")
+        return ramped
+    for k in range(1, int(MAX_RAMP / RAMP_STEP) + 1):
+        ramped = RampedTrajectory(excitation.trajectory, k * RAMP_STEP, periods)
+        if ramped.excess(excitation.limits) <= room:
+            return ramped
+    raise IdentificationError(f"no ramp up to {MAX_RAMP:g} s from rest keeps the velocity and acceleration "
+                              "limits; give --ramp 0 to write the periodic trajectory alone")
+
+
+def excitation_csv(model, excitation: Excitation, rate: float, periods: int,
+                   ramp: RampedTrajectory | None = None) -> str:
+    """t, q, qd, qdd sampled at `rate` Hz over `periods` periods (and the ramps of `ramp`; the
+    samples then end exactly at its end, at rest), with the coefficients as comments."""
     tr = excitation.trajectory
-    count = int(round(periods * tr.period * rate))
-    t = np.arange(count + 1) / rate
-    q, qd, qdd = tr(t)
+    ramp = ramp or RampedTrajectory(tr, 0.0, periods)
+    count = int(round(ramp.duration * rate))
+    t = np.arange(count + 1) * (ramp.duration / count)
+    q, qd, qdd = ramp(t)
     n = model.n
     lines = [f"# robot-codegen excite: Fourier trajectory for model {model.name!r}, period {tr.period!r} s, "
              f"{tr.a.shape[1]} harmonics, cond(Yb) = {excitation.condition:.6g}",
-             "# q_i(t) = q0_i + sum_l a_il/(w l) sin(w l t) - b_il/(w l) cos(w l t), w = 2 pi / period",
-             "# q0 = " + " ".join(repr(float(v)) for v in tr.q0)]
+             "# q_i(t) = q0_i + sum_l a_il/(w l) sin(w l t) - b_il/(w l) cos(w l t), w = 2 pi / period"]
+    if ramp.ramp:
+        lines += [f"# from rest at q0 and back to rest: ramps of R = {ramp.ramp!r} s at both ends, "
+                  f"{periods} period(s) between them (T = {ramp.duration!r} s):",
+                  "# q(t) = q0 + e (q_F(t) - q0), e = 10 s^3 - 15 s^4 + 6 s^5, s = t / R, "
+                  "(T - t) / R at the end, 1 between"]
+    lines += ["# q0 = " + " ".join(repr(float(v)) for v in tr.q0)]
     lines += [f"# a{i + 1} = " + " ".join(repr(float(v)) for v in tr.a[i]) for i in range(n)]
     lines += [f"# b{i + 1} = " + " ".join(repr(float(v)) for v in tr.b[i]) for i in range(n)]
     lines.append(",".join(["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
@@ -273,17 +365,24 @@ def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
         if width not in (len(with_qd), len(without)):
             raise IdentificationError(f"log file {name!r} has {width} columns; a {n}-joint model needs "
                                       f"{len(without)} (t, q, tau) or {len(with_qd)} (t, q, qd, tau)")
+    data = _table(lines, width, f"log file {name!r}")
+    qd = data[:, n + 1:2 * n + 1] if width == len(with_qd) else None
+    return Log(data[:, 0], data[:, 1:n + 1], qd, data[:, -n:])
+
+
+def _table(lines, width: int, what: str) -> np.ndarray:
+    """The numbered data lines as a (rows, width) array of finite numbers whose first column,
+    the time, increases uniformly."""
     rows = []
     for number, line in lines:
         cells = line.split(",")
         if len(cells) != width:
-            raise IdentificationError(f"log file {name!r} line {number} has {len(cells)} columns, "
-                                      f"the others {width}")
+            raise IdentificationError(f"{what} line {number} has {len(cells)} columns, the others {width}")
         values = _numbers(cells)
         if values is None:
-            raise IdentificationError(f"log file {name!r} line {number} has a value that is not a number")
+            raise IdentificationError(f"{what} line {number} has a value that is not a number")
         if not all(math.isfinite(v) for v in values):
-            raise IdentificationError(f"log file {name!r} line {number} has a NaN or infinite value")
+            raise IdentificationError(f"{what} line {number} has a NaN or infinite value")
         rows.append(values)
     data = np.array(rows, dtype=float).reshape(len(rows), width)
     t = data[:, 0]
@@ -291,13 +390,42 @@ def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
         steps = np.diff(t)
         if not np.all(steps > 0):
             k = int(np.argmax(steps <= 0))
-            raise IdentificationError(f"log file {name!r}: time does not increase at sample {k + 2} "
+            raise IdentificationError(f"{what}: time does not increase at sample {k + 2} "
                                       f"(t = {t[k]!r} then {t[k + 1]!r})")
         if np.max(np.abs(steps - np.median(steps))) > SAMPLING_JITTER * np.median(steps):
-            raise IdentificationError(f"log file {name!r} is not uniformly sampled (steps from "
+            raise IdentificationError(f"{what} is not uniformly sampled (steps from "
                                       f"{steps.min():.3g} to {steps.max():.3g} s); resample it first")
-    qd = data[:, n + 1:2 * n + 1] if width == len(with_qd) else None
-    return Log(t, data[:, 1:n + 1], qd, data[:, -n:])
+    return data
+
+
+def read_excitation(path, model, max_bytes: int = 256 << 20):
+    """(t, q, qd, qdd) from an excite CSV (t, q1..qn, qd1..qdn, qdd1..qddn with that header)."""
+    from .model import ModelError
+    n, name = model.n, str(path)
+    try:
+        text = read_text(path, what="trajectory file", kind="CSV", max_bytes=max_bytes)
+    except ModelError as exc:
+        raise IdentificationError(str(exc)) from None
+    lines = [(k + 1, l) for k, l in enumerate(text.splitlines()) if l.strip() and not l.lstrip().startswith("#")]
+    expected = ["t"] + [f"{v}{i}" for v in ("q", "qd", "qdd") for i in range(1, n + 1)]
+    first = [c.strip() for c in lines[0][1].split(",")] if lines else []
+    if first != expected:
+        raise IdentificationError(f"trajectory file {name!r} has columns {','.join(first) or 'none'}; "
+                                  f"expected {','.join(expected)} (robot-codegen excite's CSV for this "
+                                  f"{n}-joint model)")
+    data = _table(lines[1:], len(expected), f"trajectory file {name!r}")
+    if len(data) < 2:
+        raise IdentificationError(f"trajectory file {name!r} needs at least two rows of numbers")
+    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:2 * n + 1], data[:, 2 * n + 1:]
+
+
+def log_csv(model, t, q, qd, tau, comments=()) -> str:
+    """A log as identify reads it: t, q1..qn, qd1..qdn, tau1..taun, after '#' comment lines."""
+    n = model.n
+    head = ["t"] + [f"{v}{i}" for v in ("q", "qd", "tau") for i in range(1, n + 1)]
+    lines = [f"# {c}" for c in comments] + [",".join(head)]
+    lines += [",".join(repr(float(v)) for v in row) for row in np.column_stack([t, q, qd, tau])]
+    return "\n".join(lines) + "\n"
 
 
 def _numbers(cells):
@@ -403,7 +531,10 @@ def _check_motion(qd, qdd):
 
 def identify(model, log: Log, cutoff: float | None = None) -> Identified:
     with single_threaded():
-        return least_squares(model, *differentiate(log, cutoff)[1:])
+        progress.phase(f"identify: filtering and differentiating {len(log.t)} samples")
+        samples = differentiate(log, cutoff)[1:]
+        progress.phase(f"identify: weighted least squares over {len(samples[0])} samples")
+        return least_squares(model, *samples)
 
 
 def identified_toml(model, result: Identified, source: str) -> str:
@@ -458,17 +589,30 @@ def read_base_parameters(path, model) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
 
 
-def report(result: Identified) -> str:
-    """Each base parameter with its standard deviation, the flags, the residuals."""
-    lines = [f"{'parameter':<10}{'value':>16}{'std dev':>14}{'rel %':>10}"]
-    for name, v, s, r in zip(result.names, result.values, result.std, result.relative_std):
+def nominal_values(model) -> np.ndarray:
+    """The model file's base parameters, K theta of its standard parameters."""
+    from .standard_parameters import standard_values
+    return base_parameters(model).values(standard_values(model))
+
+
+def report(result: Identified, nominal=None) -> str:
+    """Each base parameter with its standard deviation, the flags, the residuals; with
+    `nominal` (nominal_values) also the model's value and (identified - nominal) / std dev."""
+    lines = [f"{'parameter':<10}{'value':>16}{'std dev':>14}{'rel %':>10}"
+             + (f"{'nominal':>16}{'diff/sigma':>12}" if nominal is not None else "")]
+    nominal = [None] * len(result.names) if nominal is None else nominal
+    for name, v, s, r, v0 in zip(result.names, result.values, result.std, result.relative_std, nominal):
         flag = "  poorly excited" if r > POORLY_EXCITED else ""
         rel = f"{r:.3g}" if math.isfinite(r) else "inf"
-        lines.append(f"{name:<10}{v:>16.8g}{s:>14.3g}{rel:>10}{flag}")
+        beside = "" if v0 is None else f"{v0:>16.8g}{(v - v0) / s if s > 0 else math.inf:>12.3g}"
+        lines.append(f"{name:<10}{v:>16.8g}{s:>14.3g}{rel:>10}{beside}{flag}")
     lines.append(f"{result.samples} samples, cond(Yb) = {result.condition:.4g}; residual RMS per joint: "
                  + ", ".join(f"{r:.4g}" for r in result.residual_rms))
     poor = result.poorly_excited()
     if poor:
         lines.append(f"{len(poor)} parameter(s) above {POORLY_EXCITED:g} % relative deviation: "
                      f"{', '.join(poor)} (excite them more, or their true value is near 0)")
+    if nominal[0] is not None:
+        lines.append("nominal: the model file's base parameters (K theta); diff/sigma beyond about 3 "
+                     "says the robot differs from its model there (or the log is off)")
     return "\n".join(lines)
