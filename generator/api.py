@@ -18,11 +18,8 @@ import sympy as sp
 from .derivation.ldlt import ldlt_factor, solve_factored
 from .base_parameters import base_parameters
 from .standard_parameters import standard_parameters
-
-# Return codes of the status-returning functions; part of the C API.
-STATUS_OK = 0
-STATUS_NOT_FINITE = 1
-STATUS_NOT_POSITIVE_DEFINITE = 2
+# the status codes are part of the C API; defined where loading a library can import them
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK  # noqa: F401
 
 # A pivot below this fraction of its bound (max_q H_ii) is reported as "not positive
 # definite": H is then singular to working precision and qdd would be noise.

@@ -14,6 +14,7 @@ import sympy as sp
 
 from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, Derived, functions_for
 from .base_parameters import base_parameters
+from .c_abi import Argument
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
 from .chain import chain_from_planar, planar_from_chain
 from .derivation.dynamics import dynamics_for, input_symbols
@@ -21,15 +22,6 @@ from .derivation.regressor import planar_to_spatial
 from .model import RobotModel
 from .expression_graph import Tape
 from .options import GenerationOptions
-
-
-@dataclass(frozen=True)
-class Argument:
-    name: str
-    length: int        # array length (0 for the params pointer)
-    const: bool
-    is_params: bool = False   # `const <prefix>_params *p` in runtime-parameter mode
-    shape: tuple = ()         # outputs: the array's shape, row-major (e.g. (n, n) for H)
 
 
 PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)

@@ -5,6 +5,14 @@ CompiledArm has the same methods as the reference engines in generator.engines, 
 generated code and each engine can be compared call for call; every method also takes
 batches of states, evaluated by the host-only shim <name>_batch.c (generator/batch.py) in
 one C call. generator.python_api is the documented front door to this module.
+
+The library describes itself: the batch shim embeds, as the data symbol
+<prefix>_python_description, the JSON of the model, the options, the parameter layout and
+every function's arguments (describe()). CompiledArm refuses a library whose description is
+not the model, options and signatures it is given, so an edited manifest cannot make it call
+a function with the wrong arguments. Loading a built library imports neither sympy nor
+jinja2: deriving, rendering and compiling are imported only by compile_model and
+load_library.
 """
 from __future__ import annotations
 
@@ -19,16 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
-from .base_parameters import base_parameters, geometry
-from .batch import render_batch
-from .build import compile_c
-from .c_functions import Argument
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument
 from .chain import ChainModel
-from .standard_parameters import standard_values
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
-from .render import generate, parameter_layout, write_files
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -41,6 +43,10 @@ STATUS_NAMES = {STATUS_OK: "OK", STATUS_NOT_FINITE: "NOT_FINITE",
 
 # The batch shim counts states in a C int.
 MAX_BATCH = 2**31 - 1
+
+
+class ManifestError(ValueError):
+    """A build directory or library that cannot be loaded; the message says why."""
 
 
 class StatusError(RuntimeError):
@@ -63,6 +69,17 @@ class StatusError(RuntimeError):
                        f"(first at index {first if len(first) > 1 else first[0]}: status {code}, "
                        f"{STATUS_NAMES.get(code, '?')})")
         super().__init__(message)
+
+
+def _real_array(x, what: str) -> np.ndarray:
+    """x as an array of real numbers; anything numpy would convert by other rules (None to
+    NaN in an object array, True to 1, "1.5" to 1.5, a complex number to its real part)
+    is refused."""
+    array = np.asarray(x)
+    if array.dtype.kind not in "iuf":
+        raise TypeError(f"{what} must hold real numbers (an integer or floating array), got "
+                        f"an array of dtype {array.dtype}")
+    return array
 
 
 # The historical name: forward dynamics is the status function most callers meet.
@@ -110,16 +127,58 @@ def _docstring(f: Signature, n: int) -> str:
     return text
 
 
+def _json(value):
+    """value as JSON reads it back (tuples become lists), for comparing descriptions."""
+    return json.loads(json.dumps(value))
+
+
+def describe(generated) -> dict:
+    """What the library of `generated` holds, as embedded in it (batch.py) and repeated in
+    its manifest: the model, the options, the <prefix>_params fields and every function's
+    arguments."""
+    from .render import parameter_layout      # sympy: needed to compile, not to load
+    model, options = generated.model, generated.options
+    layout = parameter_layout(model, options) if options.runtime_params else []
+    return _json({"kind": "planar" if isinstance(model, RobotModel) else "chain",
+                  "model": model.to_dict(), "model_sha256": model.digest(), "options": options.stamp(),
+                  "params": [[name, list(shape)] for name, shape, _, _ in layout],
+                  "functions": [Signature.of(f).to_dict() for f in generated.functions]})
+
+
+def description_symbol(prefix: str) -> str:
+    return f"{prefix}_python_description"
+
+
+def _embedded_description(lib, prefix: str, library: Path) -> dict:
+    symbol = description_symbol(prefix)
+    try:
+        size = ctypes.c_ulong.in_dll(lib, f"{symbol}_size").value
+        return json.loads(bytes((ctypes.c_char * size).in_dll(lib, symbol)).decode("ascii"))
+    except ValueError:      # (a missing symbol, or not the JSON describe() wrote)
+        raise ManifestError(f"{str(library)!r} does not describe itself as model {prefix!r} (no "
+                            f"valid {symbol}: another model's library, or built by an older "
+                            "version of the generator); compile the model again") from None
+
+
 class CompiledArm:
     """The generated library of `model`, one Python method per generated function (the
     registry's, generator/api.py): inputs are vectors of n, outputs come back as float64
     arrays of the registry's shapes (a tuple when there are several, a float for a scalar
     result). Inputs of shape (..., n) are a batch: the outputs get the batch's leading
-    shape, and the whole batch is one call of <prefix>_<f>_batch. A status-returning
-    function `f` raises StatusError unless it returns OK; `f_status` returns its outputs
-    and the status instead (for a batch, the per-state status array, with NaN outputs
-    where a state failed). With params="runtime", set_parameters() swaps in another robot
-    of the same link count without regenerating."""
+    shape, and the whole batch is one call of <prefix>_<f>_batch. Inputs must hold real
+    numbers (integer or floating dtypes; object, bool, complex and string arrays are a
+    TypeError, not silently converted); NaN and inf are the C's to refuse (NOT_FINITE).
+
+    A status-returning function `f` (forward_dynamics, forward_dynamics_derivatives, ...)
+    raises StatusError unless it returns OK; `f_status` takes the same inputs and returns
+    (*outputs, status) instead: status an int, or for a batch the per-state status array,
+    with NaN outputs where a state failed. rk4_step_linearized has its _status variant too.
+
+    Parameters: with params="runtime", set_parameters(model) swaps in another robot of the
+    same link count without regenerating. With params="base" the functions read the base
+    parameter vector theta_b (generator/base_parameters.py: the identifiable combinations,
+    e.g. from `robot-codegen identify`): set_base_parameters(theta_b) sets it,
+    set_parameters(model) sets a robot of the generated geometry's own."""
 
     def __init__(self, model: RobotModel, library: str | Path, functions,
                  options: GenerationOptions = GenerationOptions(), sources=()):
@@ -132,8 +191,20 @@ class CompiledArm:
         p = model.name
         self._params = None
         self.signatures = tuple(Signature.of(f) for f in functions)
+        # Every argument list below follows the signatures and the layout: check them against
+        # the library's own description before binding anything (a wrong one is a crash).
+        described = _embedded_description(self.lib, p, self.library)
+        given = _json({"model_sha256": model.digest(), "options": options.stamp(),
+                       "functions": [f.to_dict() for f in self.signatures]})
+        differ = [what for key, what in (("model_sha256", "model"), ("options", "options"),
+                                         ("functions", "function signatures"))
+                  if given[key] != described.get(key)]
+        if differ:
+            raise ManifestError(f"{str(self.library)!r} was not built for the {' and '.join(differ)} "
+                                "it is loaded with (an edited or mismatched manifest); compile the model again")
+        self._fields = [(name, tuple(shape)) for name, shape in described["params"]]
         if options.runtime_params:
-            fields = [(name, self._c * math.prod(shape)) for name, shape in self._layout()]
+            fields = [(name, self._c * math.prod(shape)) for name, shape in self._fields]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
             # the C's own defaults: the model's values, or the base parameters it was given
             self.lib[f"{p}_default_params"](ctypes.byref(self._params))
@@ -149,14 +220,6 @@ class CompiledArm:
         self._rk4_linearized.restype = ctypes.c_int
         self._rk4_linearized.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
             self._c, self._c] + [ctypes.c_void_p] * 7
-
-    def _layout(self):
-        """(field, shape) of <prefix>_params; a base build's one field has as many entries as
-        the base regressor has columns."""
-        if self.options.params == "base":
-            Yb = next(a for f in self.signatures if f.name == "base_regressor" for a in f.args if a.name == "Yb")
-            return [("base", (Yb.shape[1],))]
-        return [(name, shape) for name, shape, _, _ in parameter_layout(self.model)]
 
     @property
     def functions(self) -> tuple[str, ...]:
@@ -243,6 +306,10 @@ class CompiledArm:
     def set_parameters(self, model: RobotModel):
         """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
         base build, its base parameters: `model` must have the geometry the code was built for)."""
+        # (the parameter layouts are derived with sympy: imported here, not when loading)
+        from .base_parameters import base_parameters, geometry
+        from .render import parameter_layout
+        from .standard_parameters import standard_values
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         if model.n != self.n:
@@ -257,10 +324,13 @@ class CompiledArm:
         self.model = model
 
     def set_base_parameters(self, values):
-        """Base-parameter builds: the base parameter vector theta_b (e.g. identified)."""
+        """Base-parameter builds (params="base"): evaluate the dynamics with the base parameter
+        vector theta_b from now on, e.g. `robot-codegen identify`'s values, in the order of
+        the header's base-parameter table (generator.base_parameters.base_parameters(model)
+        names them). len(values) is the build's base-parameter count."""
         if self.options.params != "base":
             raise ValueError("only a build generated with params='base' takes base parameters")
-        values = np.asarray(values, dtype=float).reshape(-1)
+        values = _real_array(values, "the base parameters").astype(float).reshape(-1)
         if values.shape != (len(self._params.base),):
             raise ValueError(f"this build has {len(self._params.base)} base parameters, got {values.size}")
         self._params.base[:] = values
@@ -269,33 +339,42 @@ class CompiledArm:
         return [ctypes.byref(self._params)] if self._params is not None else []
 
     def _state_array(self, x, what: str = "state"):
-        x = np.asarray(x, dtype=self._np)
+        x = _real_array(x, what).astype(self._np, copy=False)
         if x.ndim == 0 or x.shape[-1] != self.n:
             raise ValueError(f"{what} must be a vector of {self.n} or a batch (..., {self.n}), "
                              f"got shape {x.shape}")
         return np.ascontiguousarray(x)
 
-    def _in(self, x):
-        x = np.ascontiguousarray(x, dtype=self._np)
+    def _in(self, x, what: str = "input"):
+        x = np.ascontiguousarray(_real_array(x, what), dtype=self._np)
         if x.shape != (self.n,):
-            raise ValueError(f"expected a vector of {self.n}, got shape {x.shape}")
+            raise ValueError(f"{what} must be a vector of {self.n}, got shape {x.shape}")
         return x
 
     def simulate(self, duration, step, torque_fn, q0, qd0):
-        """RK4 with <prefix>_rk4_step; same contract as the engines' simulate."""
+        """RK4 with <prefix>_rk4_step from t = 0, round(duration / step) steps of `step`;
+        the engines' simulate has the same contract.
+
+        torque_fn(t, q, qd) -> tau is called at each of RK4's four stages with the stage's
+        time (a float) and state (q, qd: float64 arrays of n, copies) and returns the joint
+        torques, a sequence of n real numbers; an exception it raises is re-raised here.
+        torque_fn=None is zero torque (the C's NULL torque function). Returns (t, q, qd):
+        t of shape (steps + 1,), q and qd (steps + 1, n), row 0 the initial state q0, qd0.
+        Raises StatusError if a step fails."""
         n, steps = self.n, int(round(duration / step))
-        q, qd = self._in(q0).copy(), self._in(qd0).copy()
+        q, qd = self._in(q0, "q0").copy(), self._in(qd0, "qd0").copy()
         errors = []
 
         def torque(t, qp, qdp, _ctx, taup):
             try:
                 tau = torque_fn(t, np.ctypeslib.as_array(qp, (n,)).astype(float),
                                 np.ctypeslib.as_array(qdp, (n,)).astype(float))
-                np.ctypeslib.as_array(taup, (n,))[:] = tau
+                np.ctypeslib.as_array(taup, (n,))[:] = self._in(tau, "torque_fn(t, q, qd)")
             except Exception as exc:     # an exception cannot cross the C frame
                 errors.append(exc)
 
-        callback = TORQUE_FN[self.precision](torque)
+        # (a CFUNCTYPE instantiated without arguments is the NULL function pointer)
+        callback = TORQUE_FN[self.precision](*([torque] if torque_fn is not None else []))
         qs, qds = [q.copy()], [qd.copy()]
         for k in range(steps):
             status = self._rk4(*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
@@ -317,6 +396,7 @@ def manifest_name(prefix: str) -> str:
 def compile_model(model: RobotModel, build_dir: str | Path,
                   options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
     """Generate, compile with warnings as errors into build_dir, and load."""
+    from .render import generate      # (sympy and jinja2: imported to compile, never to load)
     build_dir = Path(build_dir)
     generated = generate(model, options)
     paths = generated.write(build_dir)
@@ -326,18 +406,16 @@ def compile_model(model: RobotModel, build_dir: str | Path,
 def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> CompiledArm:
     """Compile the written files of `generated` and its batch shim into a shared library in
     build_dir, record it in <name>_python.json (for load_manifest) and load it."""
+    from .batch import render_batch
+    from .build import compile_c
+    from .output import write_files
     name, build_dir = generated.model.name, Path(build_dir)
     source = next(p for p in paths if p.name == f"{name}.c")
     batch = write_files(render_batch(generated), source.parent)
     library = compile_c([source, *batch], build_dir / f"lib{name}.so", shared=True,
                         extra_flags=extra_flags)
-    model = generated.model
-    manifest = {
-        "kind": "planar" if isinstance(model, RobotModel) else "chain",
-        "model": model.to_dict(), "model_sha256": model.digest(), "options": generated.options.stamp(),
-        "library": library.name, "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest(),
-        "functions": [Signature.of(f).to_dict() for f in generated.functions],
-    }
+    manifest = {**describe(generated), "library": library.name,
+                "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest()}
     write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
     return CompiledArm(generated.model, library, generated.functions, generated.options, paths)
 
@@ -362,13 +440,10 @@ def _typed(hint, value):
     return value
 
 
-class ManifestError(ValueError):
-    """A build directory that load_manifest cannot use; the message says why."""
-
-
 def load_manifest(path: str | Path) -> CompiledArm:
     """Load a library that compile_model built, from its manifest (or the directory holding
-    exactly one), without deriving or compiling anything."""
+    exactly one), without deriving or compiling anything (nor importing sympy or jinja2).
+    The manifest must match the library's embedded description (CompiledArm)."""
     path = Path(path)
     if path.is_dir():
         found = sorted(path.glob(manifest_name("*")))

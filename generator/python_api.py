@@ -13,8 +13,17 @@ returned CompiledArm, named as in C without the prefix. Inputs are vectors of n 
 (..., n); a batch is evaluated by one call of the host-only C loop <name>_<f>_batch, never a
 Python loop. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
-returns (qdd, status) instead. compile() leaves the library and a manifest in build_dir;
-load(build_dir) reopens them later without deriving or compiling anything.
+returns (qdd, status) instead (every status-returning f has such an f_status).
+simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
+torque_fn(t, q, qd) -> tau (or zero torque for None).
+
+params="runtime" reads the robot's parameters at run time (CompiledArm.set_parameters);
+params="base" reads its base parameters theta_b (CompiledArm.set_base_parameters, e.g.
+identified values; base_values=... gives the defaults the C starts from).
+
+compile() leaves the library and a manifest in build_dir; load(build_dir) reopens them
+later without deriving or compiling anything: it imports neither sympy nor jinja2 and needs
+no compiler.
 """
 from __future__ import annotations
 
@@ -23,7 +32,7 @@ import tempfile
 import weakref
 from pathlib import Path
 
-from .api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .compiled import CompiledArm, ManifestError, StatusError, compile_model, load_manifest
 from .chain import ChainModel
 from .loaders import load_any_model
@@ -50,8 +59,12 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     """Generate the C for `model` (a RobotModel or ChainModel, a link count for the paper's
     uniform arm, or a model file: TOML, DH table, URDF or overlay), compile it with the batch shim into a shared library and load it.
 
-    options is a GenerationOptions; keyword arguments (precision="float", params="runtime",
-    trig=..., forward_dynamics=...) override its fields. build_dir keeps the generated files,
+    options is a GenerationOptions; keyword arguments override its fields: precision
+    ("double", "float"), params ("baked": the model's numbers in the code; "runtime": read
+    from a parameter struct, CompiledArm.set_parameters; "base": the base parameters theta_b,
+    CompiledArm.set_base_parameters, with base_values=(...) as the C's defaults instead of
+    the model's), trig ("inline", "libm"), forward_dynamics ("auto", "ldlt", "aba").
+    build_dir keeps the generated files,
     the library and its manifest for load(); without it they go to a temporary directory
     removed when the returned object is garbage-collected.
     """
@@ -67,6 +80,8 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
 
 def load(path: str | Path) -> CompiledArm:
     """Reopen a model that compile(..., build_dir=path) built: `path` is that directory (if it
-    holds one model) or its <name>_python.json. Raises ManifestError if the library is
-    missing or is not the one the manifest describes."""
+    holds one model) or its <name>_python.json. Imports neither sympy nor jinja2 and
+    compiles nothing. Raises ManifestError if the library is missing, is not the one the
+    manifest names (its SHA-256), or does not describe itself (its embedded signatures,
+    options and model) as the manifest does."""
     return load_manifest(path)

@@ -3,10 +3,12 @@ single states and batches, against the reference engines; batches as one C call;
 codes as exceptions and masks; compile from a model, a link count or a file; load."""
 from __future__ import annotations
 
+import json
 import os
-
 import re
+import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -261,3 +263,100 @@ def test_batch_shim_is_strict_c99_and_host_only(tmp_path, precision, params):
     firmware_line = next(line for line in (tmp_path / "planar3.h").read_text().splitlines()
                          if "Firmware files:" in line)
     assert "planar3.h" in firmware_line and name not in firmware_line
+
+
+@pytest.fixture(scope="module")
+def base_build(tmp_path_factory):
+    """A base-parameter build of models/arm3.toml in a directory of its own (for load())."""
+    build_dir = tmp_path_factory.mktemp("arm3_base")
+    arm = generator.compile(ROOT / "models" / "arm3.toml", build_dir=build_dir, params="base")
+    return build_dir, arm
+
+
+def test_load_imports_neither_sympy_nor_jinja2(base_build):
+    """generator.load, every kind of call and set_base_parameters in a fresh interpreter:
+    no sympy, no jinja2 in sys.modules afterwards."""
+    build_dir, arm = base_build
+    script = f"""
+import sys
+import numpy as np
+import generator
+arm = generator.load({str(build_dir)!r})
+q = np.full(3, 0.2)
+arm.set_base_parameters(np.full({len(arm._params.base)}, 0.5))
+arm.mass_matrix(q)
+arm.forward_dynamics_status(np.zeros((4, 3)), q, q)
+arm.rk4_step_linearized(0.0, 0.01, q, q, q)
+arm.simulate(0.02, 0.01, None, q, q)
+print(sorted(m for m in ("sympy", "jinja2") if m in sys.modules))
+"""
+    run = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.strip() == "[]"
+
+
+def test_dir_lists_the_lazy_api():
+    names = dir(generator)
+    assert {"compile", "load", "CompiledArm", "StatusError", "ManifestError", "__version__"} <= set(names)
+    assert all(hasattr(generator, name) for name in generator.__all__)
+
+
+def test_simulate_takes_none_as_zero_torque_and_documents_torque_fn(base_build):
+    _, arm = base_build
+    q0, qd0 = np.array([0.3, -0.2, 1.1]), np.array([0.5, 0.0, -0.4])
+    t, q, qd = arm.simulate(0.05, 0.01, None, q0, qd0)
+    zero = arm.simulate(0.05, 0.01, lambda t, q, qd: np.zeros(3), q0, qd0)
+    assert np.array_equal(t, zero[0]) and np.array_equal(q, zero[1]) and np.array_equal(qd, zero[2])
+    assert not np.array_equal(q[-1], q0)          # gravity moved it: the steps were taken
+    assert "torque_fn(t, q, qd) -> tau" in arm.simulate.__doc__ and "None" in arm.simulate.__doc__
+
+
+@pytest.mark.parametrize("bad", [[None] * 3, [True, False, True], [1j, 0, 0], ["0.1", "0.2", "0.3"]],
+                         ids=["object", "bool", "complex", "str"])
+def test_non_numeric_inputs_are_refused(base_build, bad):
+    """numpy would turn None into NaN, True into 1, "0.1" into 0.1: each is a TypeError."""
+    _, arm = base_build
+    q = np.zeros(3)
+    calls = [lambda: arm.gravity(bad), lambda: arm.coriolis(np.array([bad, bad]), q),
+             lambda: arm.forward_dynamics_status(q, q, bad), lambda: arm.rk4_step_linearized(0.0, 0.01, bad, q, q),
+             lambda: arm.simulate(0.01, 0.01, None, bad, q),
+             lambda: arm.simulate(0.01, 0.01, lambda t, q, qd: np.array(bad), q, q),
+             lambda: arm.set_base_parameters([bad[0]] * len(arm._params.base))]
+    for call in calls:
+        with pytest.raises(TypeError, match="real numbers"):
+            call()
+
+
+def _edit_manifest(build_dir: Path, tmp_path: Path, edit) -> Path:
+    copy = tmp_path / "copy"
+    shutil.copytree(build_dir, copy)
+    path, = copy.glob("*_python.json")
+    manifest = json.loads(path.read_text())
+    edit(manifest)
+    path.write_text(json.dumps(manifest))
+    return copy
+
+
+def _function(manifest, name):
+    return next(f for f in manifest["functions"] if f["name"] == name)
+
+
+def _heavier(manifest):
+    manifest["model"]["link"][0]["mass"] *= 2
+    manifest["model_sha256"] = generator.model.model_from_dict(manifest["model"]).digest()
+
+
+@pytest.mark.parametrize("edit", [
+    lambda m: _function(m, "mass_matrix")["args"][-1].update(length=1, shape=[1]),
+    lambda m: _function(m, "gravity")["args"].pop(),
+    lambda m: _function(m, "forward_dynamics").update(returns="void"),
+    lambda m: m["options"].update(precision="float"),
+    lambda m: m["options"].update(params="baked", base_values=[]),
+    _heavier,
+], ids=["output-length", "argument-dropped", "returns", "precision", "params", "model"])
+def test_an_edited_manifest_is_refused_not_called(base_build, tmp_path, edit):
+    """The library's SHA-256 is unchanged; what the manifest says of it is not. Loading
+    must refuse it (before, a shorter H or a dropped parameter pointer was a segfault)."""
+    build_dir, _ = base_build
+    with pytest.raises(generator.ManifestError, match="not built for the"):
+        generator.load(_edit_manifest(build_dir, tmp_path, edit))
