@@ -238,7 +238,10 @@ class Report:
                  textwrap.fill(tolerance, 100, initial_indent="  tolerance: ",
                                subsequent_indent="    ", break_long_words=False),
                  ""]
-        cols = f"{'quantity':<19}{'engine':<11}{'max abs err':>13}{'max rel err':>13}" \
+        # the text columns as wide as their longest entry (derivative names are long)
+        wq = max([len("quantity"), *(len(r.label) for r in self.rows)]) + 2
+        we = max([len("engine"), *(len(r.engine) for r in self.rows)]) + 2
+        cols = f"{'quantity':<{wq}}{'engine':<{we}}{'max abs err':>13}{'max rel err':>13}" \
                f"{'tolerance':>22}{'err/tol':>10}  ok"
         lines += [cols, "-" * len(cols)]
         for r in self.rows:
@@ -249,7 +252,7 @@ class Report:
                 tol = f"{r.tol_min:.1e}..{r.tol_max:.1e}"
             if r.max_rel is None:
                 tol += f" {r.unit}"
-            lines.append(f"{r.label:<19}{r.engine:<11}{r.max_abs:>13.2e}{rel:>13}{tol:>22}"
+            lines.append(f"{r.label:<{wq}}{r.engine:<{we}}{r.max_abs:>13.2e}{rel:>13}{tol:>22}"
                          f"{r.worst_ratio:>10.2e}  {'yes' if r.ok else 'NO'}")
         if self.engine_agreement:
             lines.append("")

@@ -18,7 +18,7 @@ import pytest
 from conftest import random_model
 from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report, build,
                                build_harness, compare, errors, fd_tolerance, gravity_scale,
-                               natural_scales, random_states, read_trajectory_csv)
+                               Row, natural_scales, random_states, read_trajectory_csv)
 from generator.model import Link, RobotModel, model_from_dict, uniform_model
 from generator.options import GenerationOptions
 
@@ -124,6 +124,24 @@ def test_too_strict_a_tolerance_fails(compiled):
     model = uniform_model(3)
     report = compare(model, states=20, arm=compiled(model), trajectory=False, rtol=1e-30)
     assert not report.ok and "OVER TOLERANCE" in report.table()
+
+
+def test_table_columns_hold_the_longest_quantity_and_engine():
+    """Every row's fields start under their headings, the derivatives' long names included."""
+    report = Report(model="arm", n=2, digest="", precision="double", states=1, seed=0, rtol=1e-12,
+                    traj_tol=1e-10, traj_qd_tol=1e-9, fd_cond_factor=10.0, engines=["pinocchio", "mujoco"])
+    report.rows += [Row("H", "mass_matrix", "mujoco", 1e-16, 1e-16, 1e-12, 1e-12, 1e-4),
+                    Row("dFD", "forward_dynamics_derivatives", "pinocchio", 2e-13, 1e-13, 1e-12, 3e-12, 0.1),
+                    Row("traj_qd", "released brakes qd", "a_longer_engine", 1e-11, None, 1e-9, 1e-9, 0.01, "rad/s")]
+    lines = report.table().splitlines()
+    at = next(k for k, line in enumerate(lines) if line.startswith("quantity"))
+    header, rows = lines[at], lines[at + 2:at + 2 + len(report.rows)]
+    engine_at, abs_end = header.index("engine"), header.index("max abs err") + len("max abs err")
+    for row, line in zip(report.rows, rows):
+        assert line[:engine_at].rstrip() == row.label and line[engine_at - 1] == " "
+        assert line[engine_at:].split()[0] == row.engine
+        assert line[:abs_end].split()[-1] == f"{row.max_abs:.2e}"
+        assert len(line) <= len(header) + 1       # "yes" against the heading "ok"
 
 
 # -- the error metric ------------------------------------------------------------------------
