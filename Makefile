@@ -22,6 +22,12 @@ PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE
 
 .PHONY: all help run generate test check clean robots
 
+# setuptools reports every editable install with a warning (the "Editable installation."
+# banner), which pip shows even with --quiet; --config-settings editable_mode=strict or
+# compat only trade it for another warning (measured: pip 26.3, setuptools 84.2). The
+# filter drops that one message and nothing else.
+PIP_EDITABLE := PYTHONWARNINGS="ignore:Editable installation:UserWarning" $(BIN)/pip install --quiet -e
+
 all: run
 
 help:
@@ -46,15 +52,15 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/pip install --quiet --upgrade pip
 	@# the distribution's name before 0.2.0, in a .venv made by then
 	$(BIN)/pip uninstall --quiet -y planar-dynamics-codegen 2>/dev/null || true
-	$(BIN)/pip install --quiet -e .
+	$(PIP_EDITABLE) .
 	touch $@
 
 # example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
 robots: $(BIN)/.installed
-	$(BIN)/pip install --quiet -e ".[robots]"
+	$(PIP_EDITABLE) ".[robots]"
 
 $(BIN)/.installed-test: $(BIN)/.installed
-	$(BIN)/pip install --quiet -e ".[test,plots]"
+	$(PIP_EDITABLE) ".[test,plots]"
 	touch $@
 
 # Generate the C for the model, build the harness and run the paper's case.
@@ -119,7 +125,7 @@ BENCH_CFLAGS ?=
 BENCH_ARGS ?=
 
 $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
-	$(BIN)/pip install --quiet -e ".[test,bench]"
+	$(PIP_EDITABLE) ".[test,bench]"
 	touch $@
 
 bench: $(BIN)/.installed-bench
@@ -138,7 +144,7 @@ COMPARE_STATES ?= 1000
 COMPARE_ARGS ?=
 
 $(BIN)/.installed-plots: $(BIN)/.installed pyproject.toml
-	$(BIN)/pip install --quiet -e ".[plots]"
+	$(PIP_EDITABLE) ".[plots]"
 	touch $@
 
 compare: $(BIN)/.installed-test

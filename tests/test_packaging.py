@@ -3,6 +3,8 @@ fresh environment, generates and compiles from there (templates and firmware sou
 package data, not files beside a checkout)."""
 from __future__ import annotations
 
+import os
+import re
 import shutil
 import subprocess
 import sys
@@ -22,8 +24,10 @@ ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "generator", "templates", "firmware")
 
 
-@pytest.mark.slow
-def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
+PIP = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
+
+
+def _source_copy(tmp_path: Path) -> Path:
     src = tmp_path / "src"
     src.mkdir()
     for name in SOURCES:
@@ -32,8 +36,55 @@ def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
             shutil.copytree(path, src / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__"))
         else:
             shutil.copy(path, src / name)
+    return src
+
+
+def _purelib(python: Path) -> Path:
+    return Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
+                               check=True, capture_output=True, text=True).stdout.strip())
+
+
+def _fresh_venv(venv: Path, dependencies: bool = True) -> Path:
+    """A fresh environment without pip of its own (its python); with `dependencies`, a path
+    entry to the test environment's site-packages gives it sympy, jinja2, numpy, setuptools."""
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    python = venv / "bin" / "python"
+    if dependencies:
+        (_purelib(python) / "dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
+    return python
+
+
+@pytest.mark.slow
+def test_make_installs_editable_without_the_setuptools_banner(tmp_path):
+    """Every editable install of the Makefile goes through PIP_EDITABLE, and its warning
+    filter removes setuptools' "Editable installation." banner from pip's --quiet output."""
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    definition = re.search(r'^PIP_EDITABLE := PYTHONWARNINGS="([^"]+)" \$\(BIN\)/pip install --quiet -e$',
+                           makefile, re.M)
+    assert definition
+    assert not re.search(r"pip install.* -e", makefile.replace(definition.group(0), "")), \
+        "an editable install that bypasses PIP_EDITABLE"
+    src = _source_copy(tmp_path)
+
+    def install(extra_env) -> str:
+        venv = tmp_path / f"venv{len(extra_env)}"
+        python = _fresh_venv(venv)
+        run = subprocess.run([*PIP, "--python", str(python), "install", "--quiet",
+                              "--no-deps", "--no-build-isolation", "--no-index", "-e", str(src)],
+                             capture_output=True, text=True, env={**os.environ, **extra_env}, timeout=300)
+        assert run.returncode == 0, run.stderr
+        return run.stdout + run.stderr
+
+    if "Editable installation" not in install({}):
+        pytest.skip("this setuptools prints no editable-install banner: nothing to filter")
+    assert install({"PYTHONWARNINGS": definition.group(1)}).strip() == ""
+
+
+@pytest.mark.slow
+def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
+    src = _source_copy(tmp_path)
     dist = tmp_path / "dist"
-    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "--no-input"]
+    pip = PIP
     subprocess.run([*pip, "wheel", "--quiet", "--no-deps", "--no-build-isolation", "--no-index",
                     "-w", str(dist), str(src)], check=True, capture_output=True)
     wheel = next(dist.glob("robot_dynamics_codegen-*.whl"))
@@ -42,16 +93,13 @@ def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
     assert {"generator/templates/header.h.j2", "generator/templates/source.c.j2",
             "generator/firmware_sources/main.c", "generator/firmware_sources/mps2_an386.ld"} <= names
 
-    # a fresh environment: no pip of its own, the test environment's site-packages for the
-    # dependencies (sympy, jinja2, numpy) only through a path entry, so the editable install
-    # of the checkout is not seen
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    python = venv / "bin" / "python"
-    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_path('purelib'))"],
-                               check=True, capture_output=True, text=True).stdout.strip())
+    # (the dependencies' path entry after the install: pip must not see the checkout's
+    # editable install there)
+    python = _fresh_venv(venv, dependencies=False)
     subprocess.run([*pip, "--python", str(python), "install", "--quiet", "--no-deps", "--no-index",
                     str(wheel)], check=True, capture_output=True)
+    site = _purelib(python)
     (site / "dependencies.pth").write_text(sysconfig.get_path("purelib") + "\n")
 
     work = tmp_path / "work"
