@@ -400,8 +400,9 @@ def _selftest(model, generated):
         from .selftest import generate_selftest
         return generate_selftest(model, generated.options, generated.functions)
     except ImportError as exc:
+        from .extras import install_advice
         raise UsageError(f"the self-test needs the reference engines ({exc.name} is missing): "
-                         "pip install the package's [test] extra") from None
+                         f"{install_advice('reference')}") from None
 
 
 # -- commands ----------------------------------------------------------------------------
@@ -482,8 +483,9 @@ def cmd_compare(args) -> int:
                          engines=engines, rtol=args.rtol, traj_tol=args.traj_tol,
                          traj_qd_tol=args.traj_qd_tol, fd_cond_factor=args.fd_cond_factor)
     except ImportError as exc:
+        from .extras import install_advice
         raise UsageError(f"compare needs the reference engines ({exc.name} is missing): "
-                         "install them with pip install -e \".[test]\" (or use make compare)") from None
+                         f"{install_advice('reference', 'compare')}") from None
     except OutputError as exc:
         raise UsageError(str(exc)) from None
     print(report.table())

@@ -34,8 +34,8 @@ def _matplotlib():
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
-        raise PlotError("plots need matplotlib: install the optional dependency with "
-                        "pip install -e \".[plots]\" (or make plots)") from None
+        from .extras import install_advice
+        raise PlotError(f"plots need matplotlib: {install_advice('plots', 'plots')}") from None
     return Figure, FigureCanvasAgg
 
 

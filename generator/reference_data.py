@@ -267,8 +267,9 @@ def run(out_dir: str | Path, check_only: bool) -> int:
             print(f"wrote {path} ({path.stat().st_size} bytes)")
         return 0
     except ImportError as exc:
+        from .extras import install_advice
         print(f"reference-data: the engines are needed ({exc.name} is missing): "
-              "pip install -e \".[test]\"", file=sys.stderr)
+              f"{install_advice('reference', 'reference-data')}", file=sys.stderr)
         return 2
 
 

@@ -23,8 +23,9 @@ def erd_robots_dir() -> Path:
     try:
         robots = Path(distribution("example-robot-data").locate_file(_ERD_ROBOTS))
     except PackageNotFoundError:
-        raise ModelError("example-robot-data is not installed: `make robots` (or pip install "
-                         "example-robot-data, this package's [robots] extra) to use erd: paths") from None
+        from .extras import install_advice
+        raise ModelError("erd: paths need example-robot-data, which is not installed: "
+                         f"{install_advice('robots', 'robots')}") from None
     if not robots.is_dir():
         raise ModelError(f"example-robot-data is installed but has no robots directory at {robots}")
     return robots

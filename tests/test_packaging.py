@@ -9,6 +9,7 @@ import shutil
 import subprocess
 import sys
 import sysconfig
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -37,6 +38,36 @@ def _source_copy(tmp_path: Path) -> Path:
         else:
             shutil.copy(path, src / name)
     return src
+
+
+def _without_engines(argv: list[str]) -> str:
+    """A python -c script: robot-codegen argv as if Pinocchio and MuJoCo were not installed."""
+    return ("import sys; sys.modules['pinocchio'] = sys.modules['mujoco'] = None; "
+            f"from generator.cli import main; raise SystemExit(main({argv!r}))")
+
+
+def test_missing_extras_are_advised_for_a_checkout(tmp_path, monkeypatch):
+    """In the checkout: the make target and the editable install of this checkout."""
+    blocked = _without_engines(["compare", "--links", "2", "--build", str(tmp_path)])
+    r = subprocess.run([sys.executable, "-c", blocked], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert f'pip install -e ".[reference]" in {ROOT}' in r.stderr and "make compare" in r.stderr, r.stderr
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]["optional-dependencies"]
+    assert {"pin", "mujoco", "example-robot-data"} == {re.split("[<>=]", d)[0] for d in extras["reference"]}
+    # and the same words for an installed copy, from robots' erd: error
+    import importlib.metadata
+    from generator import extras, robots
+    from generator.model import ModelError
+
+    def not_installed(name):
+        raise importlib.metadata.PackageNotFoundError(name)
+    monkeypatch.setattr(importlib.metadata, "distribution", not_installed)
+    with pytest.raises(ModelError, match=re.escape("make robots")):
+        robots.erd_robots_dir()
+    monkeypatch.setattr(extras, "source_checkout", lambda: None)
+    with pytest.raises(ModelError) as raised:
+        robots.erd_robots_dir()
+    assert str(raised.value).endswith('install with pip install "robot-dynamics-codegen[robots]"')
 
 
 def _purelib(python: Path) -> Path:
@@ -112,6 +143,11 @@ def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
     where = subprocess.run([str(python), "-c", "import generator; print(generator.__file__)"], cwd=work,
                            capture_output=True, text=True, check=True).stdout
     assert where.startswith(str(site)), where
+    # without the engines, compare's advice is for a pip user: the extra, no checkout, no make
+    blocked = _without_engines(["compare", "--links", "2", "--build", str(work / "b")])
+    r = subprocess.run([str(python), "-c", blocked], cwd=work, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert 'pip install "robot-dynamics-codegen[reference]"' in r.stderr and "make" not in r.stderr, r.stderr
     # the installed templates are the checkout's: the same files, byte for byte
     for name, text in generate(uniform_model(2)).files.items():
         assert (out / name).read_text() == text, name
