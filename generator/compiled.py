@@ -289,7 +289,7 @@ class CompiledArm:
     def rk4_step_linearized_status(self, t, h, q, qd, tau):
         """<prefix>_rk4_step_linearized: (q_next, qd_next, A (2n x 2n), B (2n x n), status)."""
         n = self.n
-        ins = [self._in(v) for v in (q, qd, tau)]
+        ins = [self._in(v, what) for v, what in ((q, "q"), (qd, "qd"), (tau, "tau"))]
         outs = [np.zeros(k, dtype=self._np) for k in (n, n, 4 * n * n, 2 * n * n)]
         status = self._rk4_linearized(*self._leading(), t, h, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins + outs))
         q_next, qd_next, A, B = (o.astype(np.float64) for o in outs)
