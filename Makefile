@@ -24,6 +24,12 @@ PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE -v
 
 .PHONY: all help run generate test check clean robots lock
 
+# setuptools reports every editable install with a warning (the "Editable installation."
+# banner), which pip shows even with --quiet; --config-settings editable_mode=strict or
+# compat only trade it for another warning (measured: pip 26.3, setuptools 84.2). The
+# filter drops that one message and nothing else.
+PIP_EDITABLE := PYTHONWARNINGS="ignore:Editable installation:UserWarning" $(PIP_INSTALL) -e
+
 all: run
 
 help:
@@ -53,17 +59,17 @@ $(BIN)/.installed: pyproject.toml constraints.txt
 	$(PIP_INSTALL) --upgrade pip
 	@# the distribution's name before 0.2.0, in a .venv made by then
 	$(BIN)/pip uninstall --quiet -y planar-dynamics-codegen 2>/dev/null || true
-	$(PIP_INSTALL) -e .
+	$(PIP_EDITABLE) .
 	touch $@
 
 # example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
 # MODEL=erd:<path> names a file in it; the last line says where it is.
 robots: $(BIN)/.installed
-	$(PIP_INSTALL) -e ".[robots]"
+	$(PIP_EDITABLE) ".[robots]"
 	@$(BIN)/python -c "from generator.robots import where_robots_are; print(where_robots_are())"
 
 $(BIN)/.installed-test: $(BIN)/.installed
-	$(PIP_INSTALL) -e ".[test,plots]"
+	$(PIP_EDITABLE) ".[test,plots]"
 	touch $@
 
 # Generate the C for the model, build the harness and run the paper's case.
@@ -140,7 +146,7 @@ BENCH_CFLAGS ?=
 BENCH_ARGS ?=
 
 $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
-	$(PIP_INSTALL) -e ".[test,bench]"
+	$(PIP_EDITABLE) ".[test,bench]"
 	touch $@
 
 bench: $(BIN)/.installed-bench
@@ -160,7 +166,7 @@ COMPARE_STATES ?= 1000
 COMPARE_ARGS ?=
 
 $(BIN)/.installed-plots: $(BIN)/.installed pyproject.toml
-	$(PIP_INSTALL) -e ".[plots]"
+	$(PIP_EDITABLE) ".[plots]"
 	touch $@
 
 compare: $(BIN)/.installed-test
