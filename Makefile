@@ -18,11 +18,11 @@ NAME ?=
 MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),--base "$(BASE)") \
               $(if $(TIP),--tip "$(TIP)") $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
-# One worker per core (a test file's tests stay on one worker, sharing its compiled models:
-# 16.5 -> 8.7 min on 2 cores), progress as it goes, the 25 slowest tests and the duration.
+# One worker per core (a test file's tests stay on one worker, sharing its compiled models),
+# progress as it goes, the 25 slowest tests and the duration.
 PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE
 
-.PHONY: all help run generate test check clean robots lock
+.PHONY: all help run generate test check clean robots lock docs docs-accuracy bench-docs
 
 all: run
 
@@ -43,6 +43,9 @@ help:
 	@echo "make firmware-test LINKS=N | MODEL=F  the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
 	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"
+	@echo "make bench-docs                  adopt build/bench/results.json as docs/benchmarks.json, re-render the docs"
+	@echo "make docs                        re-render README.md's and docs/benchmarks.md's generated blocks"
+	@echo "make docs-accuracy               run compare for the paper's arm and the Panda, re-render the README's errors"
 	@echo "make reference-data              rewrite tests/data from the engines"
 	@echo "make clean                       remove build/"
 	@echo "AMPLITUDE=N_m FREQUENCY=Hz change the simulated torque of run, compare and plots."
@@ -55,7 +58,7 @@ $(BIN)/.installed: pyproject.toml constraints.txt
 	$(PIP_INSTALL) -e .
 	touch $@
 
-# example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 131 MB; also in [test].
+# example-robot-data's URDFs (models/panda_overlay.toml's erd: path), 414 MB on disk; also in [test].
 # MODEL=erd:<path> names a file in it; the last line says where it is.
 robots: $(BIN)/.installed
 	$(PIP_INSTALL) -e ".[robots]"
@@ -169,3 +172,19 @@ plots: $(BIN)/.installed-plots
 
 reference-data: $(BIN)/.installed-test
 	$(BIN)/robot-codegen reference-data --out tests/data
+
+# --- Generated documentation (issue 17): README.md's and docs/benchmarks.md's blocks between
+# GENERATED markers, rendered by generator/docs_tables.py from the CLI's parser,
+# docs/benchmarks.json (one bench run's tables) and docs/accuracy/*_compare.json (compare's
+# output); tests/test_readme.py fails when a block differs from what they give.
+docs: $(BIN)/.installed
+	$(BIN)/python -m generator.docs_tables
+
+# After a full `make bench`: its tables become docs/benchmarks.json, then every block is rendered.
+bench-docs: $(BIN)/.installed
+	$(BIN)/python -m generator.docs_tables --bench-results build/bench/results.json
+
+docs-accuracy: $(BIN)/.installed-test
+	$(BIN)/robot-codegen compare --links 7 --build build
+	$(BIN)/robot-codegen compare --model models/panda_overlay.toml --build build
+	$(BIN)/python -m generator.docs_tables --compare build/planar7_compare.json build/panda_compare.json

@@ -24,7 +24,9 @@ What it does, in order:
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
    times the paper's reference formulation (symbolic 7-link H_53 and n = 4, numeric n = 15).
-5. Prints markdown tables and writes ``results.md`` and ``results.json`` under ``--out``.
+5. Prints markdown tables and writes ``results.md`` and ``results.json`` under ``--out``; the
+   JSON's ``report`` holds the same tables as data, which ``make bench-docs`` makes
+   docs/benchmarks.json and renders into README.md and docs/benchmarks.md.
 
 Nothing here asserts on timings: this is a measurement, not a test. The targets table says
 which targets the run met, judged on the medians over the rounds against the faster of the
@@ -55,6 +57,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
+from generator.docs_tables import report_blocks  # noqa: E402
 from generator.engines.mujoco_engine import mjcf  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
 from generator.options import GenerationOptions  # noqa: E402
@@ -731,7 +734,8 @@ def main(argv=None) -> int:
         "flag_sets": flag_sets, "python": platform.python_version(),
         "pinocchio": _version("pin"), "mujoco": _version("mujoco"), "eigen": str(eigen),
         "rounds": args.rounds, "reps": args.reps, "target_us": args.target_us, "clock": args.clock,
-        "loadavg_start": load_start, "loadavg_end": os.getloadavg(),
+        "loadavg_start": load_start, "loadavg_end": os.getloadavg(), "cores": os.cpu_count(),
+        "date": time.strftime("%Y-%m-%d", time.gmtime()),
     }
     md.append("# Benchmark: generated C vs Pinocchio vs MuJoCo\n")
     md.append(
@@ -1004,6 +1008,8 @@ def main(argv=None) -> int:
     (out / "results.md").write_text(text)
     (out / "results.json").write_text(json.dumps({
         "environment": env, "ns": ns, "records": records,
+        # the tables above as data: what `make bench-docs` renders README.md and docs/ from
+        "report": report_blocks(text),
         "ops": {c.n: c.ops for c in cases} | {n: {"auto": o} for n, o in extra_ops.items()},
         "fd_auto_shape": {c.n: c.fd_shape for c in cases}, "generation": generation,
         "reference_formulation": formulation, "targets": tgt, "derivatives": derivative_data,

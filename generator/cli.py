@@ -122,8 +122,9 @@ def _generation_options(p, precision: bool = True):
                    help="sin/cos of the joint angles: inline (shared range reduction and "
                         "polynomials, the default) or libm (the C library's)")
     p.add_argument("--forward-dynamics", choices=FORWARD_DYNAMICS_METHODS, default="auto",
-                   help="ldlt (factorise H), aba (articulated-body, O(n)) or auto: the one "
-                        "with fewer operations (default)")
+                   help="ldlt (factorise H), aba (articulated-body, O(n)) or auto (default): the one "
+                        "with the shorter expected time, its operations weighted by the shape's measured "
+                        "speed (LDL^T up to 7 links for the planar arm, ABA from 10)")
     p.add_argument("--templates", metavar="DIR",
                    help="render with the templates in DIR (start from a copy of templates/) "
                         "instead of the packaged ones")

@@ -24,7 +24,8 @@ PARAMETER_MODES = ("baked", "runtime", "base")
 # angle, no branch on the angle, and in double all of a function's angles as one vectorisable
 # block; bench/run_bench.py measures it) or the C library's.
 TRIG_MODES = ("inline", "libm")
-# How forward dynamics solves for qdd: "auto" emits whichever variant takes fewer operations.
+# How forward dynamics solves for qdd: "auto" emits whichever variant has the shorter expected
+# time (operations weighted by the measured speed of each shape: api.FORWARD_DYNAMICS_SPEED).
 FORWARD_DYNAMICS_METHODS = ("auto", "ldlt", "aba")
 
 _CHOICES = {
