@@ -418,7 +418,9 @@ def main(argv=None) -> int:
         if args.bench_results:
             adopt_bench_results(args.bench_results)
         for path in args.compare:
-            name = json.loads(path.read_text())["model"]
+            name = json.loads(path.read_text()).get("model")
+            if name is None:
+                raise DocsError(f"{path} is not an output of robot-codegen compare (it names no model)")
             if name not in ACCURACY_MODELS:
                 raise DocsError(f"{path} is a comparison of {name}; the README quotes {', '.join(ACCURACY_MODELS)}")
             ACCURACY_DIR.mkdir(exist_ok=True)
