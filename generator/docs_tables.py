@@ -179,14 +179,20 @@ class Bench:
                             "the README's Speed section needs a full `make bench` run")
         return found[0]
 
+    def row(self, start: str, match) -> list[str]:
+        for row in self.table(start)["rows"]:
+            if match(row):
+                return row
+        raise DocsError(f"a row is missing from the benchmark table {start!r}")
+
     def cell(self, start: str, column: str, **keys) -> str:
-        """The cell in `column` of the row whose cells in the key columns equal the values."""
-        t = self.table(start)
-        index = {h: i for i, h in enumerate(t["headers"])}
-        for row in t["rows"]:
-            if all(row[index[k]] == str(v) for k, v in keys.items()):
-                return row[index[column]]
-        raise DocsError(f"no row {keys} in the benchmark table {start!r}")
+        """The cell in `column` of the row whose cells in the key columns equal the values;
+        a column may be named by the start of its header."""
+        headers = self.table(start)["headers"]
+        index = {h: i for i, h in enumerate(headers)}
+        row = self.row(start, lambda r: all(r[index[k]] == str(v) for k, v in keys.items()))
+        return row[index[column] if column in index else
+                   next(i for i, h in enumerate(headers) if h.startswith(column))]
 
 
 FLAGS = ("-O2", "-O3 -march=native")
@@ -240,24 +246,22 @@ def speed_section(data: dict) -> str:
            _table(["n = 7", "generated `-O2`", "ratio `-O2`", "generated `-O3 -march=native`",
                    "ratio `-O3 -march=native`"], rows)]
 
-    floor = {f: B.cell("Targets", "measured", target=next(
-        r[0] for r in B.table("Targets")["rows"] if r[0].startswith("mass matrix n=7 within") and r[1] == f"`{f}`"),
-        flags=f"`{f}`") for f in FLAGS}
-    floor_ns = {f: re.search(r"\(([\d.]+) ns\)", next(
-        r[0] for r in B.table("Targets")["rows"] if r[0].startswith("mass matrix n=7 within") and r[1] == f"`{f}`")
-    ).group(1) for f in FLAGS}
+    floor, floor_ns = {}, {}
+    for f in FLAGS:          # "mass matrix n=7 within 2x of its floor (46.6 ns)": value, and ns in the label
+        row = B.row("Targets", lambda r: r[0].startswith("mass matrix n=7 within") and r[1] == f"`{f}`")
+        floor[f], floor_ns[f] = row[2], re.search(r"\(([\d.]+) ns\)", row[0]).group(1)
     ahead = "ahead of Pinocchio, every function, every n ≤ 30 (largest gen / worse pin)"
     worst = max((B.cell("Targets", "measured", target=ahead, flags=f"`{f}`") for f in FLAGS),
                 key=lambda s: float(s.split(" ")[0]))
     gen = "Generation: `robot-codegen generate --links N`"
     wall = {n: B.cell(gen, "wall s (end to end, median)", n=n) for n in (7, 30, 100)}
     out.append(
-        f"\nThe mass matrix comes within {floor[FLAGS[0]]}× (-O2) / {floor[FLAGS[1]]}× (-O3 -march=native) of "
-        "its floor (its arithmetic "
-        f"alone plus its sin/cos alone: {floor_ns[FLAGS[0]]} ns at -O2, {floor_ns[FLAGS[1]]} ns at -O3 "
-        "-march=native). Up to 30 links every generated function stays ahead of the faster Pinocchio "
-        f"build at both flag sets (the largest ratio, median (≤ worst round) and where: {worst}). Generation, end to end (Python start-up "
-        f"included): {wall[7]} s for 7 links, {wall[30]} s for 30, {wall[100]} s for 100 (every function of "
+        f"\nThe mass matrix comes within {floor[FLAGS[0]]}× (-O2) / {floor[FLAGS[1]]}× (-O3 -march=native) "
+        f"of its floor (its arithmetic alone plus its sin/cos alone: {floor_ns[FLAGS[0]]} ns at -O2, "
+        f"{floor_ns[FLAGS[1]]} ns at -O3 -march=native). Up to 30 links every generated function stays "
+        "ahead of the faster Pinocchio build at both flag sets (the largest ratio, median (≤ worst "
+        f"round) and where: {worst}). Generation, end to end (Python start-up included): {wall[7]} s "
+        f"for 7 links, {wall[30]} s for 30, {wall[100]} s for 100 (every function of "
         "the API, the derivatives and regressors included).\n")
 
     robots = (("panda", "Panda"), ("ur5", "UR5"))
@@ -284,8 +288,7 @@ def speed_section(data: dict) -> str:
     der = "Derivatives vs Pinocchio's analytic derivatives (header-only, same flags), ns/call, `-O2`"
 
     def d(model, short, what):
-        return B.cell(der, f"{short} {what}" if what != "pin" else next(
-            h for h in B.table(der)["headers"] if h.startswith(f"{short} pin")), model=model)
+        return B.cell(der, f"{short} {what}", model=model)
 
     def derivs(model):
         return (f"dtau {d(model, 'dID', 'generated')} vs {d(model, 'dID', 'pin')} ({d(model, 'dID', 'ratio')}), "
