@@ -34,7 +34,7 @@ help:
 	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
 	@echo "                                  TIP=tool0), the Kinova and others"
 	@echo "make generate LINKS=N | MODEL=F  generate the C files only"
-	@echo "make check                       the everyday tests (a few minutes; no firmware, QEMU or wheel tests, no apt)"
+	@echo "make check                       the everyday tests (no firmware, QEMU or wheel tests, no apt)"
 	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
 	@echo "make compare LINKS=N | MODEL=F   the generated C against Pinocchio and MuJoCo (COMPARE_STATES, COMPARE_ARGS)"
 	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png"
