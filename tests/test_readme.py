@@ -118,21 +118,38 @@ def _readme_tables(text):
     return out
 
 
+def _assert_readme_bounds(name, data):
+    rows = _readme_tables(D.block(README, "accuracy"))[name]
+    for r in data["rows"]:
+        engine = D.ENGINES[r["engine"]]
+        if r["quantity"] == "traj_qd":
+            continue
+        if r["quantity"] == "traj_q":
+            label, value = next(k for k in rows if "trajectory" in k), r["max_abs"]
+        elif r["quantity"] in D.OWN_ROWS:
+            label, value = D.OWN_ROWS[r["quantity"]], r["max_rel"]
+        else:
+            label, value = next(k for k in rows if f"`{r['label']}`" in k), r["max_rel"]
+        assert float(rows[label][engine]) >= value, (name, r["label"], r["engine"], value)
+
+
 def test_readme_accuracy_figures_are_not_below_what_compare_measured():
-    tables = _readme_tables(D.block(README, "accuracy"))
     for name, data in D.load_compares().items():
-        rows = tables[name]
-        for r in data["rows"]:
-            engine = D.ENGINES[r["engine"]]
-            if r["quantity"] == "traj_qd":
-                continue
-            if r["quantity"] == "traj_q":
-                label, value = next(k for k in rows if "trajectory" in k), r["max_abs"]
-            elif r["quantity"] in D.OWN_ROWS:
-                label, value = D.OWN_ROWS[r["quantity"]], r["max_rel"]
-            else:
-                label, value = next(k for k in rows if f"`{r['label']}`" in k), r["max_rel"]
-            assert float(rows[label][engine]) >= value, (name, r["label"], r["engine"])
+        _assert_readme_bounds(name, data)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(D.ACCURACY_MODELS))
+def test_compare_run_now_measures_no_more_than_the_readme_says(name, tmp_path):
+    """The same comparison as docs/accuracy/ holds, run again on this checkout's code and engines."""
+    from generator.compare import compare
+    from generator.loaders import load_any_model
+    from generator.model import uniform_model
+    committed = D.load_compares()[name]
+    model = uniform_model(7) if name == "planar7" else load_any_model(ROOT / "models" / "panda_overlay.toml")
+    assert model.name == name
+    report = compare(model, states=committed["states"], seed=committed["seed"], build_dir=tmp_path)
+    _assert_readme_bounds(name, report.to_dict())
 
 
 def test_no_pointer_leaves_the_repository():
