@@ -320,6 +320,7 @@ def adopt_bench_results(results: Path, target: Path = BENCHMARKS_JSON) -> None:
     if "report" not in data:
         raise DocsError(f"{results} has no report: it is from a bench/run_bench.py older than the docs blocks")
     env = dict(data["environment"])
+    env.pop("eigen", None)          # a directory of the machine that ran it, not a fact about the run
     env.setdefault("date", datetime.fromtimestamp(results.stat().st_mtime, timezone.utc).strftime("%Y-%m-%d"))
     target.write_text(json.dumps({"environment": env, "report": data["report"]}, indent=1, ensure_ascii=False)
                       + "\n")

@@ -73,12 +73,14 @@ def test_report_blocks_give_the_report_back():
 def test_make_bench_docs_adopts_a_runs_tables_not_its_raw_records(tmp_path):
     committed = json.loads(D.BENCHMARKS_JSON.read_text())
     env = {k: v for k, v in committed["environment"].items() if k not in ("date", "source")}
+    env["eigen"] = "/home/someone/.venv/include/eigen3"
     results = tmp_path / "results.json"
     results.write_text(json.dumps({"environment": env, "records": [{"type": "time"}] * 3,
                                    "report": committed["report"]}))
     D.adopt_bench_results(results, tmp_path / "benchmarks.json")
     adopted = json.loads((tmp_path / "benchmarks.json").read_text())
     assert set(adopted) == {"environment", "report"} and adopted["report"] == committed["report"]
+    assert "eigen" not in adopted["environment"]
     assert re.fullmatch(r"\d{4}-\d\d-\d\d", adopted["environment"]["date"])
     assert D.speed_section(adopted).startswith(f"Measured in one `make bench` run on {adopted['environment']['date']}")
     results.write_text(json.dumps({"environment": env, "records": []}))
