@@ -269,10 +269,10 @@ def test_gravity_along_the_joint_axes_warns(tmp_path):
 
 def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
-    child = subprocess.Popen([sys.executable, "-m", "generator", "generate", "--links", "60", "--out", str(out)],
-                             stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, "-m", "generator", "generate", "--links", "60", "--out", str(out),
+                              "--progress", "always"], stderr=subprocess.PIPE, text=True)
     first = child.stderr.readline()               # the derivation has started (progress line)
-    assert "60 links" in first, first
+    assert "deriving the dynamics of planar60" in first, first
     child.send_signal(signal.SIGINT)
     rest = child.stderr.read()
     assert child.wait(timeout=60) == 130
