@@ -29,6 +29,12 @@ def _shortest_float32(x: float) -> str:
     return f"{x:.9g}"
 
 
+class CText(str):
+    """C the generator wrote (this printer's expressions, a template's macros and blocks), as
+    opposed to a model's text: render.comment_safe passes it through unchanged (a printed
+    Piecewise spans lines)."""
+
+
 class DynamicsCPrinter(C99CodePrinter):
     """sympy's C99 printer with the conventions of the generated files.
 
@@ -72,9 +78,9 @@ class DynamicsCPrinter(C99CodePrinter):
     def _print_Integer(self, expr):
         return str(int(expr)) if abs(int(expr)) <= 2**24 else self.literal(expr)
 
-    def print_expression(self, expr) -> str:
+    def print_expression(self, expr) -> CText:
         """doprint for a plain expression, without doprint's whole-tree preprocessing."""
-        return self._print(expr)
+        return CText(self._print(expr))
 
     def _print_Add(self, expr):
         out = []

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFIN
 from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from .standard_parameters import standard_values
-from .c_printer import DynamicsCPrinter
+from .c_printer import CText, DynamicsCPrinter
 from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
@@ -47,6 +48,26 @@ def stamp_context(model, options: GenerationOptions) -> dict:
                 option_text=", ".join(f"{k.replace('_', ' ')} {v}" for k, v in options.code_stamp().items()))
 
 
+# What could end or open a C comment (*/, /*) or form a trigraph (??/ is a line splice under
+# -std=c99): a space goes between the two characters. None of them occurs in C code outside
+# comments and strings, so the generated code itself never changes.
+_COMMENT_BREAKERS = re.compile(r"\*(?=/)|/(?=\*)|\?(?=\?)")
+
+
+def comment_safe(value) -> str:
+    """Every {{ }} of every template passes here (the Environment's finalize): a model's text
+    (URDF link and joint names, DH names, file paths) must never become C. The result is
+    printable ASCII on one line: a control, bidi or other non-ASCII character becomes <U+XXXX>
+    (a U+202E would fail -Werror=bidi-chars, a newline would leave the comment's layout), and
+    comment delimiters and trigraphs are split."""
+    if isinstance(value, CText):
+        return value
+    text = str(value)
+    if not (text.isascii() and text.isprintable()):
+        text = "".join(c if " " <= c <= "~" else f"<U+{ord(c):04X}>" for c in text)
+    return _COMMENT_BREAKERS.sub(lambda m: m.group() + " ", text)
+
+
 def environment(options: GenerationOptions) -> jinja2.Environment:
     env = jinja2.Environment(
         loader=jinja2.FileSystemLoader(options.template_dir),
@@ -55,7 +76,10 @@ def environment(options: GenerationOptions) -> jinja2.Environment:
         lstrip_blocks=True,
         keep_trailing_newline=True,
         autoescape=False,
+        finalize=comment_safe,
     )
+    # what macros and {% call %}/{% set %} blocks return: their {{ }} pieces passed comment_safe
+    env.concat = lambda parts: CText("".join(parts))
     env.filters["literal"] = DynamicsCPrinter(options.precision).literal
     return env
 

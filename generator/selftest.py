@@ -178,6 +178,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     functions: ``generate(model, options).functions`` (generated here if None).
     """
+    from .c_printer import CText
     from .render import environment, generate, stamp_context
 
     precision = options.precision
@@ -262,7 +263,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
         states=states, skipped=skipped, buffer_sizes=buffer_sizes, tolerance=tol,
         tolerance_text=f"{tol:g}", rk4_h=RK4_STEP, header_name=names["header"],
         inputs=[(name, [[literal(x) for x in s.inputs()[name]] for s in states]) for name in INPUTS],
-        extra_definitions=extra_definitions, literal=literal, runtime_params=runtime,
+        extra_definitions=CText(extra_definitions), literal=literal, runtime_params=runtime,
         checks_per_state=len(checks) + (1 if rk4 else 0),
     )
     files = {

@@ -130,3 +130,79 @@ def test_float_builds_have_no_double_arithmetic(tmp_path, n, params):
     assert not re.search(r"\b(sin|cos|tanh|sqrt|fabs)\(", code)
     literals = re.findall(r"(?<![\w.])\d+\.\d*(?:e[-+]?\d+)?F?", code)
     assert literals and all(lit.endswith("F") for lit in literals), [l for l in literals if not l.endswith("F")][:5]
+
+
+# A joint named like this once put injected_backdoor() into the object; \u202e failed
+# -Werror=bidi-chars; \n and ??/ (a trigraph line splice under -std=c99) would leave the comment.
+HOSTILE = "j */ int injected_backdoor(void) { return 42; } /* \u202e \u2066 \x07 \n#error x ??/ \u00e9"
+
+
+def _assert_inert(tmp_path, generated):
+    """The model's text stays inside comments: strict build, no injected symbol, printable ASCII."""
+    generated.write(tmp_path)
+    prefix = generated.model.name
+    for name, text in generated.files.items():
+        if name.endswith((".h", ".c")):
+            assert re.fullmatch(r"[ -~\n]*", text), name
+            assert "injected" not in re.sub(r"/\*.*?\*/", "", text, flags=re.S), name
+    obj = tmp_path / "m.o"
+    subprocess.run([*compiler(), *STRICT_FLAGS, "-c", str(tmp_path / f"{prefix}.c"), "-o", str(obj)], check=True)
+    nm = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
+    assert "injected" not in nm
+    header = generated.files[f"{prefix}.h"]
+    assert "<U+202E>" in header and "injected_backdoor" in header     # still readable, as text
+    return header
+
+
+def _hostile_dir(tmp_path):
+    """A directory whose path reads '... */ int injected_path(void) { return 1; } /* ...'."""
+    where = tmp_path / "d *" / " int injected_path(void) { return 1; } " / "* x"
+    where.mkdir(parents=True)
+    return where
+
+
+def test_hostile_urdf_names_and_path_stay_comments(tmp_path):
+    from xml.sax.saxutils import quoteattr
+    from generator.loaders import load_any_model
+    name = quoteattr(HOSTILE.replace("\x07", "")).replace("\n", "&#10;")     # XML 1.0 has no BEL
+    inertial = ('<inertial><mass value="1"/>'
+                '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>')
+    base, tip = name[:-1] + ' base"', name[:-1] + ' tip"'
+    urdf = (f'<robot name="evil"><link name={base}/><link name="l1">{inertial}</link><link name={tip}>{inertial}</link>'
+            f'<joint name={name} type="revolute"><parent link={base}/><child link="l1"/><axis xyz="0 0 1"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+            f'<joint name={name[:-1]} fixed" type="fixed"><parent link="l1"/><child link={tip}/>'
+            '<origin xyz="0 0 0.5"/></joint></robot>')
+    path = _hostile_dir(tmp_path) / "evil.urdf"
+    path.write_text(urdf)
+    model = load_any_model(path)
+    header = _assert_inert(tmp_path / "out", generate(model))
+    assert "d * / int injected_path(void) { return 1; } / * x" in header
+
+
+def test_hostile_dh_names_and_path_stay_comments(tmp_path):
+    from generator.loaders import load_any_model
+    escaped = HOSTILE.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\x07", "\\u0007")
+    path = _hostile_dir(tmp_path) / "evil.toml"
+    path.write_text(f'name = "evil"\nconvention = "dh"\n[[joint]]\nname = "{escaped}"\na = 0.5\nmass = 1.0\n'
+                    'inertia = [0.1, 0, 0, 0.1, 0, 0.1]\n')
+    _assert_inert(tmp_path / "out", generate(load_any_model(path)))
+
+
+def test_hostile_planar_model_name_is_refused(tmp_path):
+    """The planar TOML's only text is its name, the C prefix: anything but an identifier is refused."""
+    from generator.model import ModelError, load_model
+    path = tmp_path / "m.toml"
+    path.write_text('name = "a */ int injected(void) { return 1; } /*"\n[[link]]\nlength = 1.0\nmass = 1.0\n')
+    with pytest.raises(ModelError, match="not a valid C identifier"):
+        load_model(path)
+
+
+def test_comment_text_is_neutralised_in_one_place():
+    """Every {{ }} passes comment_safe; text composed by the templates (macros) passes as is."""
+    from generator.render import comment_safe, environment
+    assert comment_safe("a */ b /* c ??/ d */*/") == "a * / b / * c ? ?/ d * / * /"
+    assert comment_safe("\u202ex\n\ty") == "<U+202E>x<U+000A><U+0009>y"
+    env = environment(GenerationOptions())
+    text = env.from_string("{% macro m(x) %}/* {{ x }} */\n{% endmacro %}{{ m(name) }}").render(name="*/ evil")
+    assert text == "/* * / evil */\n"
