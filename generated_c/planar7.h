@@ -52,7 +52,7 @@
  *   forward_dynamics                506 ops, 14 trig
  *   dynamics                        299 ops, 14 trig
  *   inverse_dynamics_derivatives    853 ops, 14 trig
- *   forward_dynamics_derivatives   2715 ops, 14 trig
+ *   forward_dynamics_derivatives   2709 ops, 14 trig
  *   regressor                       291 ops, 14 trig
  *   base_regressor                  231 ops, 14 trig
  *

@@ -174,9 +174,13 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
     # a guard goes right after the later of its pivot and threshold (both are needed,
     # and everything that divides by the pivot comes after both)
     position = {a.target: k for k, a in enumerate(whole)}
+
+    def defined_at(expr):      # an articulated-body pivot may be an expression (-t4) of temporaries
+        return max((position.get(s, -1) for s in sp.sympify(expr).free_symbols), default=-1)
+
     guards_after: dict[int, list] = {}
     for pivot, threshold in guards:
-        at = max(position.get(pivot, -1), position.get(threshold, -1))
+        at = max(defined_at(pivot), defined_at(threshold))
         guards_after.setdefault(at, []).append(
             Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()

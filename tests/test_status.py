@@ -103,3 +103,42 @@ def test_a_non_finite_parameter_of_a_spatial_chain_is_not_finite(compiled):
         assert status == STATUS_NOT_FINITE, field
     _, status = arm.forward_dynamics_status(np.zeros(n), np.zeros(n), np.zeros(n))
     assert status == STATUS_OK
+
+
+SPHERICAL_PENDULUM = """<robot name="spherical">
+  <link name="base"/>
+  <link name="hub"><inertial><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <link name="bob"><inertial><origin xyz="0 0 1"/><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="yaw" type="continuous"><parent link="base"/><child link="hub"/><axis xyz="0 0 1"/></joint>
+  <joint name="pitch" type="continuous"><parent link="hub"/><child link="bob"/><axis xyz="1 0 0"/></joint>
+</robot>"""
+
+
+@pytest.mark.parametrize("method", ["ldlt", "aba"])
+def test_a_pivot_is_tested_against_a_bound_that_does_not_vanish_with_it(tmp_path, method):
+    """H = diag(sin^2 q2, 1) (a point mass 1 m along z; the hub's mass lies on both axes): at
+    q2 = 1e-12 the LDL^T pivot H00 = 1e-24 once passed its own 2^-40 H00 and qdd was 1e23.
+    Every factorisation refuses it against 2^-40 max_q H_ii = 2^-40 (and the ABA build
+    compiles: its guard was printed before its pivot's definition)."""
+    from generator.api import STATUS_NOT_POSITIVE_DEFINITE
+    from generator.compiled import compile_model
+    from generator.options import GenerationOptions
+    from generator.urdf import load_urdf
+    path = tmp_path / "spherical.urdf"
+    path.write_text(SPHERICAL_PENDULUM)
+    arm = compile_model(load_urdf(path), tmp_path / "build", GenerationOptions(forward_dynamics=method))
+    zero, tau = np.zeros(2), np.array([1.0, 0.5])
+    for q2 in (1e-12, math.pi - 1e-12, 1e-7):             # sin^2 = 1e-24, ~1e-24, 1e-14 < 2^-40
+        q = np.array([0.3, q2])
+        assert arm.forward_dynamics_status(q, zero, tau)[-1] == STATUS_NOT_POSITIVE_DEFINITE, q2
+        assert arm.forward_dynamics_derivatives_status(q, zero, tau)[-1] == STATUS_NOT_POSITIVE_DEFINITE, q2
+        assert arm.rk4_step_linearized_status(0.0, 1e-3, q, zero, tau)[-1] == STATUS_NOT_POSITIVE_DEFINITE
+        status, q_after, _ = rk4_step(arm, q, zero, lambda stage: tau)
+        assert status == STATUS_NOT_POSITIVE_DEFINITE and np.array_equal(q_after, q)
+    for q2 in (1e-5, 0.5, 2.0):                           # sin^2 >= 1e-10: solved, and right
+        q = np.array([0.3, q2])
+        qdd, status = arm.forward_dynamics_status(q, zero, tau)
+        want = [tau[0] / math.sin(q2) ** 2, tau[1] + 9.81 * math.sin(q2)]
+        assert status == STATUS_OK and np.allclose(qdd, want, rtol=1e-9), (q2, qdd, want)
+        *_, status = arm.forward_dynamics_derivatives_status(q, zero, tau)
+        assert status == STATUS_OK

@@ -87,9 +87,20 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
         # a prismatic joint below a revolute one (unbounded lever) does not have
         return ("ldlt", "aba") if self.chain.diagonal_bounds() is not None else ("ldlt",)
 
+    def pivot_thresholds(self, tolerance):
+        """tolerance times a bound on H_ii that does not shrink with the pivot (against H_ii(q),
+        a pivot that is a diagonal entry was tested against itself): the largest H_ii over q,
+        parameters only (constants in a baked build); where a prismatic joint under a revolute
+        one leaves that unbounded, trace H(q), which is at least the mass the prismatic joint
+        moves. Every pivot D_i, LDL^T or articulated-body, is >= the smallest eigenvalue of H."""
+        bounds = self.chain.diagonal_bounds()
+        if bounds is not None:
+            return [self.tape.define(tolerance * b) for b in bounds]
+        H = self.mass_matrix()
+        return [self.tape.define(tolerance * sum(H[i][i] for i in range(self.n)))] * self.n
+
     def forward_dynamics(self, tau, methods, tolerance):
-        """[(qdd, pivots, thresholds)] per method. LDL^T of H: pivot i must exceed tolerance
-        H_ii(q); articulated-body: tolerance times the largest H_ii over q."""
+        """[(qdd, pivots, thresholds)] per method, the thresholds of pivot_thresholds."""
         n, d = self.n, self.tape.define
         drive = [d(tau[i] - self._friction[i]) for i in range(n)]
         out = []
@@ -98,15 +109,13 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 bias = newton_euler(self.chain, self.qd, [0] * n)
                 H = self.mass_matrix()
                 qdd, pivots = ldlt_solve(self.tape, H, [d(drive[i] - bias[i]) for i in range(n)])
-                out.append((qdd, pivots, [d(tolerance * H[i][i]) for i in range(n)]))
             else:
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
-                out.append((qdd, pivots, [d(tolerance * b) for b in self.chain.diagonal_bounds()]))
+            out.append((qdd, pivots, self.pivot_thresholds(tolerance)))
         return out
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
         d, n = self.tape.define, self.n
-        bias, H = newton_euler(self.chain, self.qd, [0] * n), self.mass_matrix()
-        return ([d(tau[i] - self._friction[i] - bias[i]) for i in range(n)],
-                [d(tolerance * H[i][i]) for i in range(n)])
+        bias = newton_euler(self.chain, self.qd, [0] * n)
+        return [d(tau[i] - self._friction[i] - bias[i]) for i in range(n)], self.pivot_thresholds(tolerance)
