@@ -30,8 +30,10 @@ import errno
 import fcntl
 import json
 import os
+import re
 import shutil
 import signal
+import stat
 import tempfile
 import threading
 import time
@@ -42,6 +44,7 @@ JOURNAL = ".robot-codegen-journal"
 BACKUP_SUFFIX = ".previous"
 LOCK_TIMEOUT = 60.0          # s: a generation holds the lock for milliseconds
 DEFERRED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+_STAGING_NAME = re.compile(re.escape(STAGING_PREFIX) + r"[A-Za-z0-9_]+")   # tempfile.mkdtemp's
 
 
 class OutputError(Exception):
@@ -151,21 +154,51 @@ def recover(out_dir: str | Path) -> None:
     out_dir = Path(out_dir)
     journal = out_dir / JOURNAL
     if journal.exists():
-        try:
-            record = json.loads(journal.read_text(encoding="utf-8"))
-            staging = out_dir / record["staging"]
-            names = [str(n) for n in record["files"]]
-        except (OSError, ValueError, KeyError, TypeError):
-            raise OutputError(f"{journal} is damaged: check the files in {str(out_dir)!r}, "
-                              "then delete it") from None
+        staging, names = _journal_record(out_dir, journal)
         for name in names:
-            if "/" not in name and (staging / name).exists():
+            if (staging / name).exists():
                 os.replace(staging / name, out_dir / name)
         journal.unlink()
         _sync_dir(out_dir)
     for entry in out_dir.iterdir():
-        if entry.name.startswith(STAGING_PREFIX) and entry.is_dir() and not entry.is_symlink():
+        if entry.name.startswith(STAGING_PREFIX) and _owned(entry, stat.S_ISDIR):
             shutil.rmtree(entry, ignore_errors=True)
+
+
+def _journal_record(out_dir: Path, journal: Path) -> tuple[Path, list[str]]:
+    """(staging directory, file names) of a journal as _commit writes it. A planted one must
+    not move files from elsewhere into out_dir: the staging directory is a directory of ours
+    directly inside out_dir, named as _stage names them, and each name a plain file name
+    whose staged file, if still there, is a regular file of ours (not a symbolic link)."""
+    try:
+        record = json.loads(journal.read_text(encoding="utf-8"))
+        staging, names = record["staging"], list(record["files"])
+    except (OSError, ValueError, KeyError, TypeError):
+        raise OutputError(f"{journal} is damaged: check the files in {str(out_dir)!r}, "
+                          "then delete it") from None
+    valid = (isinstance(staging, str) and _STAGING_NAME.fullmatch(staging)
+             and _owned(out_dir / staging, stat.S_ISDIR)
+             and all(isinstance(n, str) and _plain_name(n) for n in names)
+             and all(_owned(out_dir / staging / n, stat.S_ISREG)
+                     for n in names if os.path.lexists(out_dir / staging / n)))
+    if not valid:
+        raise OutputError(f"{journal} does not describe a set this program staged in "
+                          f"{str(out_dir)!r} (nothing was moved): check the directory, then delete it")
+    return out_dir / staging, names
+
+
+def _plain_name(name: str) -> bool:
+    """A file name write_files can have been given for out_dir: one component, not hidden."""
+    return bool(name) and name == os.path.basename(name) and not name.startswith(".") and "\0" not in name
+
+
+def _owned(path: Path, is_kind) -> bool:
+    """path is, itself (not through a symbolic link), of the kind and this user's."""
+    try:
+        info = os.lstat(path)
+    except OSError:
+        return False
+    return is_kind(info.st_mode) and info.st_uid == os.geteuid()
 
 
 @contextlib.contextmanager

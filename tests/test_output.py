@@ -179,3 +179,62 @@ def test_stale_staging_directories_are_removed_by_the_next_run(tmp_path):
     (stale / "planar2.h").write_text("half")
     output.write_files({"x.h": "x"}, tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["x.h"]
+
+
+def _plant(out: Path, staging: str, files: list[str]) -> None:
+    out.mkdir(exist_ok=True)
+    (out / output.JOURNAL).write_text(__import__("json").dumps({"staging": staging, "files": files}))
+
+
+def _planted_cases(tmp_path):
+    """(journal's staging, files) a hostile journal may name; each would move a file of
+    `elsewhere` into --out if recovery trusted it."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "secret.h").write_text("secret")
+    inside = output.STAGING_PREFIX + "abc123_x"
+    return elsewhere, [
+        (str(elsewhere), ["secret.h"]),                                # an absolute path replaces --out
+        ("../elsewhere", ["secret.h"]),
+        (inside, ["../../elsewhere/secret.h"]),
+        (inside, [str(elsewhere / "secret.h")]),
+        (inside, ["link.h"]),                                          # a symbolic link staged
+        ("not-a-staging-dir", ["secret.h"]),
+    ]
+
+
+def test_a_planted_journal_moves_nothing_into_out(tmp_path):
+    elsewhere, cases = _planted_cases(tmp_path)
+    for k, (staging, files) in enumerate(cases):
+        out = tmp_path / f"out{k}"
+        _plant(out, staging, files)
+        (out / (output.STAGING_PREFIX + "abc123_x")).mkdir()
+        (out / (output.STAGING_PREFIX + "abc123_x") / "link.h").symlink_to(elsewhere / "secret.h")
+        (out / "not-a-staging-dir").symlink_to(elsewhere)
+        with pytest.raises(output.OutputError, match="does not describe a set this program staged"):
+            output.write_files({"x.h": "x"}, out)
+        assert (elsewhere / "secret.h").read_text() == "secret", (staging, files)
+        assert not (out / "secret.h").exists() and not (out / "x.h").exists() and not (out / "link.h").exists()
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="giving a directory to another user needs root")
+def test_a_journal_naming_another_users_staging_directory_is_refused(tmp_path):
+    out = tmp_path / "out"
+    staging = out / (output.STAGING_PREFIX + "abc123_x")
+    staging.mkdir(parents=True)
+    (staging / "planar2.h").write_text("theirs")
+    os.chown(staging, 65534, 65534)
+    _plant(out, staging.name, ["planar2.h"])
+    with pytest.raises(output.OutputError, match="does not describe"):
+        output.write_files({"x.h": "x"}, out)
+    assert not (out / "planar2.h").exists()
+
+
+def test_a_planted_journal_is_one_line_exit_2_on_the_command_line(tmp_path):
+    elsewhere, _ = _planted_cases(tmp_path)
+    out = tmp_path / "out"
+    _plant(out, str(elsewhere), ["secret.h"])
+    result = _cli("generate", "--links", "2", "--out", str(out))
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.startswith("robot-codegen: error: ") and result.stderr.count("\n") == 1, result.stderr
+    assert (elsewhere / "secret.h").exists() and not (out / "secret.h").exists()
