@@ -32,7 +32,7 @@ from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_i
                     uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import OutputError, check_output_dir, write_files
-from .render import generate, generation_stamp
+from .render import TemplateError, generate, generation_stamp
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
 ALIASES = ("robot-codegen", "planar-codegen")
@@ -558,7 +558,11 @@ def run_bench(argv) -> int:
     if not script.is_file():
         raise UsageError("bench needs a source checkout: bench/run_bench.py is not beside this "
                          "installation (make bench in the repository)")
-    return runpy.run_path(str(script))["main"](list(argv))
+    try:
+        return runpy.run_path(str(script))["main"](list(argv))
+    except ImportError as exc:      # the engines (pinocchio, mujoco) and the bench extra
+        raise UsageError(f"bench needs the reference engines ({exc.name} is missing): "
+                         "pip install -e \".[test,bench]\" (make bench does)") from None
 
 
 # -- excite and identify (their logic: generator/identification.py) ----------------------------
@@ -644,7 +648,7 @@ def main(argv=None) -> int:
             return run_bench(argv[1:])
         args = parser().parse_args(argv)
         return args.run(args)
-    except UsageError as exc:
+    except (UsageError, TemplateError) as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except (BuildError, HarnessError) as exc:

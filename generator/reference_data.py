@@ -267,9 +267,9 @@ def run(out_dir: str | Path, check_only: bool) -> int:
             print(f"wrote {path} ({path.stat().st_size} bytes)")
         return 0
     except ImportError as exc:
-        print(f"reference-data: the engines are needed ({exc.name} is missing): "
-              "pip install -e \".[test]\"", file=sys.stderr)
-        return 2
+        from .cli import UsageError
+        raise UsageError(f"reference-data needs the reference engines ({exc.name} is missing): "
+                         "pip install -e \".[test]\"") from None
 
 
 def main(argv=None) -> int:

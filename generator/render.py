@@ -68,8 +68,49 @@ def comment_safe(value) -> str:
     return _COMMENT_BREAKERS.sub(lambda m: m.group() + " ", text)
 
 
+class TemplateError(ValueError):
+    """A template (--templates) that does not parse, uses an undefined name or includes what is
+    not a template of its directory: one line naming the template and its line."""
+
+
+def _template_error(exc: jinja2.TemplateError, template_dir: Path) -> TemplateError:
+    if isinstance(exc, jinja2.TemplateNotFound):
+        return TemplateError(f"template {exc.name!r} is not a file of {template_dir} (a template "
+                             "may include only the templates beside it)")
+    if isinstance(exc, jinja2.TemplateSyntaxError):
+        where = f"{exc.filename or exc.name} line {exc.lineno}"
+    else:     # Jinja puts the template's own frames (its file, its line) into a render error's traceback
+        frames = [tb for tb in _traceback(exc.__traceback__) if tb.tb_frame.f_code.co_filename.endswith(".j2")]
+        where = f"{frames[-1].tb_frame.f_code.co_filename} line {frames[-1].tb_lineno}" if frames else str(template_dir)
+    return TemplateError(f"template {where}: {' '.join(str(exc.message).split())}")
+
+
+def _traceback(tb):
+    while tb is not None:
+        yield tb
+        tb = tb.tb_next
+
+
+class _Template(jinja2.Template):
+    def render(self, *args, **kwargs):
+        try:
+            return super().render(*args, **kwargs)
+        except jinja2.TemplateError as exc:
+            raise _template_error(exc, self.environment.loader.searchpath[0]) from None
+
+
+class _Environment(jinja2.Environment):
+    template_class = _Template
+
+    def get_template(self, *args, **kwargs):
+        try:
+            return super().get_template(*args, **kwargs)
+        except jinja2.TemplateError as exc:
+            raise _template_error(exc, self.loader.searchpath[0]) from None
+
+
 def environment(options: GenerationOptions) -> jinja2.Environment:
-    env = jinja2.Environment(
+    env = _Environment(
         loader=jinja2.FileSystemLoader(options.template_dir),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,

@@ -324,3 +324,67 @@ def test_make_help_lists_the_targets():
     assert r.returncode == 0
     for target in ("make check", "make test", "make compare", "make plots", "make firmware", "make bench"):
         assert target in r.stdout, target
+
+
+# --- the auxiliary commands: bad input and missing engines are one line, exit 2 ---
+
+def _only_error_line(r, fragment):
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith("robot-codegen: error: ") and fragment in r.stderr, r.stderr
+
+
+def _broken_templates(tmp_path, name, line):
+    from generator.options import PACKAGED_TEMPLATES
+    mine = tmp_path / "templates"
+    mine.mkdir()
+    for path in PACKAGED_TEMPLATES.glob("*.j2"):
+        (mine / path.name).write_text(path.read_text())
+    with open(mine / name, "a") as fh:
+        fh.write(line + "\n")
+    return str(mine)
+
+
+@pytest.mark.parametrize("name,line,fragment", [
+    ("banner.j2", "{% if %}", "banner.j2 line "),
+    ("header.h.j2", "{{ no_such_variable }}", "'no_such_variable' is undefined"),
+    ("banner.j2", "{% include '../../../../etc/passwd' %}", "'../../../../etc/passwd' is not a file of"),
+    ("selftest.c.j2", "{{ no_such_variable }}", "selftest.c.j2 line "),
+])
+def test_a_broken_template_is_one_line(tmp_path, name, line, fragment):
+    out = tmp_path / "out"
+    r = _run("generate", "--links", "2", "--selftest", "--templates", _broken_templates(tmp_path, name, line),
+             "--out", str(out))
+    _only_error_line(r, fragment)
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("content,fragment", [
+    (b"not an object\n", "Magic number"),
+    (b"\x7fELF\x02\x01\x01" + bytes(13), "is not a readable ELF object"),     # cut inside the header
+    (None, "does not exist"),
+])
+def test_firmware_check_of_what_is_not_an_object_is_one_line(tmp_path, content, fragment):
+    obj = tmp_path / "x.o"
+    if content is not None:
+        obj.write_bytes(content)
+    _only_error_line(_run("firmware", "check", str(obj)), fragment)
+
+
+def _without_engines(tmp_path):
+    """PYTHONPATH under which `import pinocchio` and `import mujoco` fail as when not installed."""
+    fake = tmp_path / "no_engines"
+    fake.mkdir()
+    for module in ("pinocchio", "mujoco"):
+        message = f"No module named {module!r}"
+        (fake / f"{module}.py").write_text(f"raise ModuleNotFoundError({message!r}, name={module!r})\n")
+    return dict(__import__("os").environ, PYTHONPATH=str(fake))
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["firmware", "test", "--links", "2"], "firmware test needs the reference engines (pinocchio is missing)"),
+    (["bench", "--runs", "1"], "bench needs the reference engines"),
+    (["reference-data", "--check"], "reference-data needs the reference engines"),
+])
+def test_commands_that_need_the_engines_say_so_in_one_line(tmp_path, argv, fragment):
+    extra = ["--out", str(tmp_path / "out")] if argv[0] == "firmware" else []
+    _only_error_line(_run(*argv, *extra, env=_without_engines(tmp_path)), fragment)

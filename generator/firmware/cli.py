@@ -33,11 +33,13 @@ qemu-system-arm): ``make firmware-deps`` installs it.
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 from ..options import GenerationOptions
 from .contract import COMPILER_RUNTIME, TARGET_MAX_LINKS, analyse_object, build_model, format_table
+from .elf import read_object
 from .qemu import QEMU_MACHINE, build_image, run_qemu
 
 
@@ -70,9 +72,14 @@ def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool,
 
 
 def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float) -> int:
+    from ..cli import UsageError
     status = 0
     for opt in opts:
-        elf = build_image(models, out, opt, options)
+        try:
+            elf = build_image(models, out, opt, options)
+        except ImportError as exc:        # the self-tests' references come from Pinocchio
+            raise UsageError(f"firmware test needs the reference engines ({exc.name} is missing): "
+                             "pip install the package's [test] extra") from None
         run = run_qemu(elf, timeout)
         print(run.output.rstrip())
         if not run.passed:
@@ -83,6 +90,16 @@ def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float
 
 
 def cmd_check(objects) -> int:
+    from elftools.common.exceptions import ELFError
+    from ..cli import UsageError
+    for obj in objects:       # every object readable before any report
+        if not Path(obj).is_file():
+            raise UsageError(f"{obj} {'is not a regular file' if os.path.lexists(obj) else 'does not exist'}")
+        try:
+            read_object(obj)
+        # what pyelftools raises on a file that is not ELF or is cut short or corrupt
+        except (ELFError, OSError, AttributeError, TypeError, ValueError, IndexError, KeyError) as exc:
+            raise UsageError(f"{obj} is not a readable ELF object ({exc})") from None
     status = 0
     for obj in objects:
         su = Path(obj).with_suffix(".su")
