@@ -648,7 +648,7 @@ def main(argv=None) -> int:
             return run_bench(argv[1:])
         args = parser().parse_args(argv)
         return args.run(args)
-    except (UsageError, TemplateError) as exc:
+    except (UsageError, ModelError, TemplateError) as exc:    # ModelError: found while deriving
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except (BuildError, HarnessError) as exc:

@@ -388,3 +388,31 @@ def _without_engines(tmp_path):
 def test_commands_that_need_the_engines_say_so_in_one_line(tmp_path, argv, fragment):
     extra = ["--out", str(tmp_path / "out")] if argv[0] == "firmware" else []
     _only_error_line(_run(*argv, *extra, env=_without_engines(tmp_path)), fragment)
+
+
+def _long_chain(tmp_path, kind, n):
+    if kind == "dh":
+        joint = "[[joint]]\na = 0.1\nalpha = 0.3\nmass = 1.0\ninertia = [0.01, 0, 0, 0.01, 0, 0.01]\n"
+        text = 'name = "chain201"\nconvention = "dh"\n' + joint * n
+        path = tmp_path / "long.toml"
+    else:
+        inertial = ('<inertial><origin xyz="0 0 0.05"/><mass value="1"/>'
+                    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>')
+        text = '<robot name="chain201"><link name="l0"/>' + "".join(
+            f'<link name="l{i + 1}">{inertial}</link><joint name="j{i}" type="revolute"><parent link="l{i}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="0 0 0.1"/><axis xyz="{1 - i % 2} {i % 2} 0"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>' for i in range(n)) + "</robot>"
+        path = tmp_path / "long.urdf"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("kind", ["dh", "urdf"])
+def test_a_chain_beyond_the_spatial_size_is_refused_in_one_line(tmp_path, kind):
+    """--max-links 250 lets the file load; the chain's derivation has no loop form of H and the
+    derivatives, so 201 joints is refused, quickly and before anything is written."""
+    out = tmp_path / "out"
+    r = _run("generate", "--model", _long_chain(tmp_path, kind, 201), "--max-links", "250", "--out", str(out),
+             timeout=300)
+    _only_error_line(r, "the chain has 201 joints; URDF and DH chains are generated up to 200")
+    assert not out.exists()

@@ -1,8 +1,10 @@
 """A spatial chain's dynamics behind the API's one interface (see generator/api.py)."""
 from __future__ import annotations
 
+import math
+
 from ...chain import ChainModel
-from ...model import MAX_LINKS
+from ...model import ModelError
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
@@ -22,14 +24,20 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
     # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2. H stays unrolled
-    # (about 25 operations per entry), and so do the derivatives' O(n^2) entries (their O(n^3)
-    # tail is a loop already); the per-link vector form is the planar arm's only.
-    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": MAX_LINKS, "derivatives": MAX_LINKS}
+    # (about 25 operations per entry), and so do the derivatives' O(n^2) entries and their
+    # LDL^T of H (their O(n^3) tail is a loop already); the per-link vector form is the planar
+    # arm's only, so a chain has no loop form of these and is refused beyond max_joints.
+    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": math.inf, "derivatives": math.inf}
+    max_joints = 200
     # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, parameters="baked"):
         """parameters: "baked", "runtime" or a standard parameter sequence (frames.SpatialChain)."""
+        if model.n > self.max_joints:
+            raise ModelError(f"the chain has {model.n} joints; URDF and DH chains are generated up to "
+                             f"{self.max_joints} (their mass matrix and derivatives are straight-line code, "
+                             "O(n^2) and O(n^3) statements: 60 joints take minutes), whatever --max-links says")
         self.tape, self.n, self.model = tape, model.n, model
         self.q, self.qd, self.qdd = q, qd, qdd
         self.chain = SpatialChain(tape, model, q, parameters)
