@@ -14,7 +14,8 @@ The guarantee, precisely (README, "Output files"):
 3. Before the first rename a journal records the set (the commit point). If the process
    dies between renames anyway (SIGKILL, power loss), the next run into that directory
    finishes the interrupted set before it does anything else; stale staging directories
-   are removed then too, so no temporary file outlives the next run.
+   are removed then too, so no temporary file outlives the next run. Only a journal as this
+   module writes it is followed (_journal_record): a planted one moves nothing.
 4. If a rename fails (an I/O error), the files already replaced are restored from hard
    links taken before the first rename, and the run fails: the old set stays whole.
 5. Until such a recovery, and for a reader in the microseconds of the renames, a mixed set
