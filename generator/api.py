@@ -154,12 +154,16 @@ def _matrix(method: str, output: str, kernel: str):
 
 
 def _checked_guards(pivots, thresholds):
-    """(pivot, threshold) guards for the C; a pivot that is a number must clear its bound."""
-    for pivot, threshold in zip(pivots, thresholds):
-        if pivot.is_Number and not pivot > threshold:
+    """(pivot, threshold) guards for the C; a pivot and bound that are both numbers are
+    decided here (the pivot must clear its bound), the rest at run time."""
+    guards = []
+    for pivot, threshold in zip(pivots, map(sp.sympify, thresholds)):
+        if not (pivot.is_Number and threshold.is_Number):
+            guards.append((pivot, threshold))
+        elif not pivot > threshold:
             raise ValueError("the model's mass matrix is singular for every q: give the last "
                              "body a positive inertia or a centre of mass off its joint axis")
-    return tuple((p, t) for p, t in zip(pivots, thresholds) if not p.is_Number)
+    return tuple(guards)
 
 
 def _forward_dynamics(d, ctx):

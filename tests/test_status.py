@@ -142,3 +142,31 @@ def test_a_pivot_is_tested_against_a_bound_that_does_not_vanish_with_it(tmp_path
         assert status == STATUS_OK and np.allclose(qdd, want, rtol=1e-9), (q2, qdd, want)
         *_, status = arm.forward_dynamics_derivatives_status(q, zero, tau)
         assert status == STATUS_OK
+
+
+TELESCOPE = """<robot name="telescope">
+  <link name="base"/>
+  <link name="hub"><inertial><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <link name="slider"><inertial><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+  <joint name="turn" type="continuous"><parent link="base"/><child link="hub"/><axis xyz="0 0 1"/></joint>
+  <joint name="reach" type="prismatic"><parent link="hub"/><child link="slider"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def test_a_pivot_under_an_unbounded_lever_is_tested_against_the_trace(tmp_path):
+    """A prismatic joint under a revolute one: H_00 = q2^2 has no bound over q, so the pivots are
+    tested against 2^-40 trace H(q) = 2^-40 (q2^2 + 1); H = diag(q2^2, 1), gravity along z."""
+    from generator.api import STATUS_NOT_POSITIVE_DEFINITE
+    from generator.compiled import compile_model
+    from generator.urdf import load_urdf
+    path = tmp_path / "telescope.urdf"
+    path.write_text(TELESCOPE)
+    arm = compile_model(load_urdf(path), tmp_path / "build")
+    zero, tau = np.zeros(2), np.array([1.0, 0.5])
+    for q2 in (1e-7, -1e-12):
+        assert arm.forward_dynamics_status(np.array([0.3, q2]), zero, tau)[-1] == STATUS_NOT_POSITIVE_DEFINITE
+        assert arm.forward_dynamics_derivatives_status(np.array([0.3, q2]), zero, tau)[-1] == STATUS_NOT_POSITIVE_DEFINITE
+    for q2 in (1e-5, 0.5, -1.5):
+        qdd, status = arm.forward_dynamics_status(np.array([0.3, q2]), zero, tau)
+        assert status == STATUS_OK and np.allclose(qdd, [tau[0] / q2 ** 2, tau[1]], rtol=1e-9), (q2, qdd)
