@@ -33,7 +33,7 @@ from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_i
                     uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import OutputError, check_output_dir, write_files
-from .render import generate, generation_stamp
+from .render import TemplateError, generate, generation_stamp
 
 EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
 ALIASES = ("robot-codegen", "planar-codegen")
@@ -636,7 +636,11 @@ def run_bench(argv) -> int:
     if not script.is_file():
         raise UsageError("bench needs a source checkout: bench/run_bench.py is not beside this "
                          "installation (make bench in the repository)")
-    return runpy.run_path(str(script))["main"](list(argv))
+    try:
+        return runpy.run_path(str(script))["main"](list(argv))
+    except ImportError as exc:      # the engines (pinocchio, mujoco) and the bench extra
+        raise UsageError(f"bench needs the reference engines ({exc.name} is missing): "
+                         "pip install -e \".[test,bench]\" (make bench does)") from None
 
 
 # -- excite and identify (their logic: generator/identification.py) ----------------------------
@@ -747,7 +751,7 @@ def main(argv=None) -> int:
         except ValueError as exc:          # a bad ROBOT_CODEGEN_PROGRESS
             raise UsageError(str(exc)) from None
         return args.run(args)
-    except UsageError as exc:
+    except (UsageError, ModelError, TemplateError) as exc:    # ModelError: found while deriving
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except (BuildError, HarnessError) as exc:

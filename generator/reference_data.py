@@ -35,6 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import UsageError
+from .extras import install_advice
 from .model import Link, RobotModel, uniform_model, validate
 from .numerics import relative_error
 from .paper_case import PAPER, read_trajectory_csv
@@ -267,10 +269,8 @@ def run(out_dir: str | Path, check_only: bool) -> int:
             print(f"wrote {path} ({path.stat().st_size} bytes)")
         return 0
     except ImportError as exc:
-        from .extras import install_advice
-        print(f"reference-data: the engines are needed ({exc.name} is missing): "
-              f"{install_advice('reference', 'reference-data')}", file=sys.stderr)
-        return 2
+        raise UsageError(f"reference-data needs the reference engines ({exc.name} is missing): "
+                         f"{install_advice('reference', 'reference-data')}") from None
 
 
 def main(argv=None) -> int:

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -13,7 +14,7 @@ from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFIN
 from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from .standard_parameters import standard_values
-from .c_printer import DynamicsCPrinter
+from .c_printer import CText, DynamicsCPrinter
 from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
@@ -47,15 +48,79 @@ def stamp_context(model, options: GenerationOptions) -> dict:
                 option_text=", ".join(f"{k.replace('_', ' ')} {v}" for k, v in options.code_stamp().items()))
 
 
+# What could end or open a C comment (*/, /*) or form a trigraph (??/ is a line splice under
+# -std=c99): a space goes between the two characters. None of them occurs in C code outside
+# comments and strings, so the generated code itself never changes.
+_COMMENT_BREAKERS = re.compile(r"\*(?=/)|/(?=\*)|\?(?=\?)")
+
+
+def comment_safe(value) -> str:
+    """Every {{ }} of every template passes here (the Environment's finalize): a model's text
+    (URDF link and joint names, DH names, file paths) must never become C. The result is
+    printable ASCII on one line: a control, bidi or other non-ASCII character becomes <U+XXXX>
+    (a U+202E would fail -Werror=bidi-chars, a newline would leave the comment's layout), and
+    comment delimiters and trigraphs are split."""
+    if isinstance(value, CText):
+        return value
+    text = str(value)
+    if not (text.isascii() and text.isprintable()):
+        text = "".join(c if " " <= c <= "~" else f"<U+{ord(c):04X}>" for c in text)
+    return _COMMENT_BREAKERS.sub(lambda m: m.group() + " ", text)
+
+
+class TemplateError(ValueError):
+    """A template (--templates) that does not parse, uses an undefined name or includes what is
+    not a template of its directory: one line naming the template and its line."""
+
+
+def _template_error(exc: jinja2.TemplateError, template_dir: Path) -> TemplateError:
+    if isinstance(exc, jinja2.TemplateNotFound):
+        return TemplateError(f"template {exc.name!r} is not a file of {template_dir} (a template "
+                             "may include only the templates beside it)")
+    if isinstance(exc, jinja2.TemplateSyntaxError):
+        where = f"{exc.filename or exc.name} line {exc.lineno}"
+    else:     # Jinja puts the template's own frames (its file, its line) into a render error's traceback
+        frames = [tb for tb in _traceback(exc.__traceback__) if tb.tb_frame.f_code.co_filename.endswith(".j2")]
+        where = f"{frames[-1].tb_frame.f_code.co_filename} line {frames[-1].tb_lineno}" if frames else str(template_dir)
+    return TemplateError(f"template {where}: {' '.join(str(exc.message).split())}")
+
+
+def _traceback(tb):
+    while tb is not None:
+        yield tb
+        tb = tb.tb_next
+
+
+class _Template(jinja2.Template):
+    def render(self, *args, **kwargs):
+        try:
+            return super().render(*args, **kwargs)
+        except jinja2.TemplateError as exc:
+            raise _template_error(exc, self.environment.loader.searchpath[0]) from None
+
+
+class _Environment(jinja2.Environment):
+    template_class = _Template
+
+    def get_template(self, *args, **kwargs):
+        try:
+            return super().get_template(*args, **kwargs)
+        except jinja2.TemplateError as exc:
+            raise _template_error(exc, self.loader.searchpath[0]) from None
+
+
 def environment(options: GenerationOptions) -> jinja2.Environment:
-    env = jinja2.Environment(
+    env = _Environment(
         loader=jinja2.FileSystemLoader(options.template_dir),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
         keep_trailing_newline=True,
         autoescape=False,
+        finalize=comment_safe,
     )
+    # what macros and {% call %}/{% set %} blocks return: their {{ }} pieces passed comment_safe
+    env.concat = lambda parts: CText("".join(parts))
     env.filters["literal"] = DynamicsCPrinter(options.precision).literal
     return env
 

@@ -487,3 +487,95 @@ def test_progress_on_a_terminal_redraws_the_bar_in_place(monkeypatch):
     assert lines[2].endswith("[############............] 2/4 stopped\x1b[K") and lines[3] == ""
     with pytest.raises(ValueError, match="always"):
         progress.configure("loud")
+
+
+# --- the auxiliary commands: bad input and missing engines are one line, exit 2 ---
+
+def _only_error_line(r, fragment):
+    assert r.returncode == 2 and r.stderr.count("\n") == 1, r.stderr
+    assert r.stderr.startswith("robot-codegen: error: ") and fragment in r.stderr, r.stderr
+
+
+def _broken_templates(tmp_path, name, line):
+    from generator.options import PACKAGED_TEMPLATES
+    mine = tmp_path / "templates"
+    mine.mkdir()
+    for path in PACKAGED_TEMPLATES.glob("*.j2"):
+        (mine / path.name).write_text(path.read_text())
+    with open(mine / name, "a") as fh:
+        fh.write(line + "\n")
+    return str(mine)
+
+
+@pytest.mark.parametrize("name,line,fragment", [
+    ("banner.j2", "{% if %}", "banner.j2 line "),
+    ("header.h.j2", "{{ no_such_variable }}", "'no_such_variable' is undefined"),
+    ("banner.j2", "{% include '../../../../etc/passwd' %}", "'../../../../etc/passwd' is not a file of"),
+    ("selftest.c.j2", "{{ no_such_variable }}", "selftest.c.j2 line "),
+])
+def test_a_broken_template_is_one_line(tmp_path, name, line, fragment):
+    out = tmp_path / "out"
+    r = _run("generate", "--links", "2", "--selftest", "--templates", _broken_templates(tmp_path, name, line),
+             "--out", str(out))
+    _only_error_line(r, fragment)
+    assert not out.exists() or not any(out.iterdir())
+
+
+@pytest.mark.parametrize("content,fragment", [
+    (b"not an object\n", "Magic number"),
+    (b"\x7fELF\x02\x01\x01" + bytes(13), "is not a readable ELF object"),     # cut inside the header
+    (None, "does not exist"),
+])
+def test_firmware_check_of_what_is_not_an_object_is_one_line(tmp_path, content, fragment):
+    obj = tmp_path / "x.o"
+    if content is not None:
+        obj.write_bytes(content)
+    _only_error_line(_run("firmware", "check", str(obj)), fragment)
+
+
+def _without_engines(tmp_path):
+    """PYTHONPATH under which `import pinocchio` and `import mujoco` fail as when not installed."""
+    fake = tmp_path / "no_engines"
+    fake.mkdir()
+    for module in ("pinocchio", "mujoco"):
+        message = f"No module named {module!r}"
+        (fake / f"{module}.py").write_text(f"raise ModuleNotFoundError({message!r}, name={module!r})\n")
+    return dict(__import__("os").environ, PYTHONPATH=str(fake))
+
+
+@pytest.mark.parametrize("argv,fragment", [
+    (["firmware", "test", "--links", "2"], "firmware test needs the reference engines (pinocchio is missing)"),
+    (["bench", "--runs", "1"], "bench needs the reference engines"),
+    (["reference-data", "--check"], "reference-data needs the reference engines"),
+])
+def test_commands_that_need_the_engines_say_so_in_one_line(tmp_path, argv, fragment):
+    extra = ["--out", str(tmp_path / "out")] if argv[0] == "firmware" else []
+    _only_error_line(_run(*argv, *extra, env=_without_engines(tmp_path)), fragment)
+
+
+def _long_chain(tmp_path, kind, n):
+    if kind == "dh":
+        joint = "[[joint]]\na = 0.1\nalpha = 0.3\nmass = 1.0\ninertia = [0.01, 0, 0, 0.01, 0, 0.01]\n"
+        text = 'name = "chain201"\nconvention = "dh"\n' + joint * n
+        path = tmp_path / "long.toml"
+    else:
+        inertial = ('<inertial><origin xyz="0 0 0.05"/><mass value="1"/>'
+                    '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>')
+        text = '<robot name="chain201"><link name="l0"/>' + "".join(
+            f'<link name="l{i + 1}">{inertial}</link><joint name="j{i}" type="revolute"><parent link="l{i}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="0 0 0.1"/><axis xyz="{1 - i % 2} {i % 2} 0"/>'
+            '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>' for i in range(n)) + "</robot>"
+        path = tmp_path / "long.urdf"
+    path.write_text(text)
+    return str(path)
+
+
+@pytest.mark.parametrize("kind", ["dh", "urdf"])
+def test_a_chain_beyond_the_spatial_size_is_refused_in_one_line(tmp_path, kind):
+    """--max-links 250 lets the file load; the chain's derivation has no loop form of H and the
+    derivatives, so 201 joints is refused, quickly and before anything is written."""
+    out = tmp_path / "out"
+    r = _run("generate", "--model", _long_chain(tmp_path, kind, 201), "--max-links", "250", "--out", str(out),
+             timeout=300)
+    _only_error_line(r, "the chain has 201 joints; URDF and DH chains are generated up to 200")
+    assert not out.exists()

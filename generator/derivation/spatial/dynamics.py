@@ -1,8 +1,10 @@
 """A spatial chain's dynamics behind the API's one interface (see generator/api.py)."""
 from __future__ import annotations
 
+import math
+
 from ...chain import ChainModel
-from ...model import MAX_LINKS
+from ...model import ModelError
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
 from ..ldlt import ldlt_solve
@@ -22,14 +24,20 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
     # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2. H stays unrolled
-    # (about 25 operations per entry), and so do the derivatives' O(n^2) entries (their O(n^3)
-    # tail is a loop already); the per-link vector form is the planar arm's only.
-    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": MAX_LINKS, "derivatives": MAX_LINKS}
+    # (about 25 operations per entry), and so do the derivatives' O(n^2) entries and their
+    # LDL^T of H (their O(n^3) tail is a loop already); the per-link vector form is the planar
+    # arm's only, so a chain has no loop form of these and is refused beyond max_joints.
+    unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": math.inf, "derivatives": math.inf}
+    max_joints = 200
     # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, parameters="baked"):
         """parameters: "baked", "runtime" or a standard parameter sequence (frames.SpatialChain)."""
+        if model.n > self.max_joints:
+            raise ModelError(f"the chain has {model.n} joints; URDF and DH chains are generated up to "
+                             f"{self.max_joints} (their mass matrix and derivatives are straight-line code, "
+                             "O(n^2) and O(n^3) statements: 60 joints take minutes), whatever --max-links says")
         self.tape, self.n, self.model = tape, model.n, model
         self.q, self.qd, self.qdd = q, qd, qdd
         self.chain = SpatialChain(tape, model, q, parameters)
@@ -87,9 +95,20 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
         # a prismatic joint below a revolute one (unbounded lever) does not have
         return ("ldlt", "aba") if self.chain.diagonal_bounds() is not None else ("ldlt",)
 
+    def pivot_thresholds(self, tolerance):
+        """tolerance times a bound on H_ii that does not shrink with the pivot (against H_ii(q),
+        a pivot that is a diagonal entry was tested against itself): the largest H_ii over q,
+        parameters only (constants in a baked build); where a prismatic joint under a revolute
+        one leaves that unbounded, trace H(q), which is at least the mass the prismatic joint
+        moves. Every pivot D_i, LDL^T or articulated-body, is >= the smallest eigenvalue of H."""
+        bounds = self.chain.diagonal_bounds()
+        if bounds is not None:
+            return [self.tape.define(tolerance * b) for b in bounds]
+        H = self.mass_matrix()
+        return [self.tape.define(tolerance * sum(H[i][i] for i in range(self.n)))] * self.n
+
     def forward_dynamics(self, tau, methods, tolerance):
-        """[(qdd, pivots, thresholds)] per method. LDL^T of H: pivot i must exceed tolerance
-        H_ii(q); articulated-body: tolerance times the largest H_ii over q."""
+        """[(qdd, pivots, thresholds)] per method, the thresholds of pivot_thresholds."""
         n, d = self.n, self.tape.define
         drive = [d(tau[i] - self._friction[i]) for i in range(n)]
         out = []
@@ -98,15 +117,13 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 bias = newton_euler(self.chain, self.qd, [0] * n)
                 H = self.mass_matrix()
                 qdd, pivots = ldlt_solve(self.tape, H, [d(drive[i] - bias[i]) for i in range(n)])
-                out.append((qdd, pivots, [d(tolerance * H[i][i]) for i in range(n)]))
             else:
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
-                out.append((qdd, pivots, [d(tolerance * b) for b in self.chain.diagonal_bounds()]))
+            out.append((qdd, pivots, self.pivot_thresholds(tolerance)))
         return out
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
         d, n = self.tape.define, self.n
-        bias, H = newton_euler(self.chain, self.qd, [0] * n), self.mass_matrix()
-        return ([d(tau[i] - self._friction[i] - bias[i]) for i in range(n)],
-                [d(tolerance * H[i][i]) for i in range(n)])
+        bias = newton_euler(self.chain, self.qd, [0] * n)
+        return [d(tau[i] - self._friction[i] - bias[i]) for i in range(n)], self.pivot_thresholds(tolerance)
