@@ -28,7 +28,7 @@ import scipy.linalg
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from generator.compiled import compile_model  # noqa: E402
+from generator.library import compile_model  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
 
 UPRIGHT = np.array([math.pi / 2, 0.0, 0.0])          # link 1 along +y, the others in line

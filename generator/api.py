@@ -15,6 +15,7 @@ from typing import Callable
 
 import sympy as sp
 
+from .derivation.ir import ColumnLoop, Derived, Phase
 from .derivation.ldlt import ldlt_factor, solve_factored
 from .base_parameters import base_parameters
 from .standard_parameters import standard_parameters
@@ -26,36 +27,6 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK  #
 PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**20)}
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
-
-
-@dataclass(frozen=True)
-class Phase:
-    """Tape values stored into arrays, then a templates/kernels.j2 loop that reads them."""
-    stores: tuple                      # (array, values): an output, or a local array of the function;
-                                       # a value None is not stored
-    kernel: str | None = None
-    kernel_args: tuple = ()            # the loop macro's arguments (C names)
-
-
-@dataclass(frozen=True)
-class Derived:
-    """What the dynamics give for one function (one variant of it)."""
-    values: dict                       # output name -> flat row-major list of tape expressions
-    guards: tuple = ()                 # (pivot, threshold): status NOT_POSITIVE_DEFINITE unless pivot > threshold
-    note: str = ""                     # appended to the summary (which variant this is)
-    phases: tuple = ()                 # Phases before `values` are stored (loops for large outputs)
-    columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
-    speed: float = 1.0                 # measured time per operation relative to other variants
-
-
-@dataclass(frozen=True)
-class ColumnLoop:
-    """An n x n output as a loop over its columns j: the program reads u = e_j through the
-    symbols `seeds` (u[k]), and column j is `column` (one expression per row). What does not
-    depend on u is computed once, before the loop: O(n) code for O(n^2) work."""
-    output: str
-    seeds: tuple
-    column: tuple
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,11 @@ STATUS_NOT_FINITE = 1
 STATUS_NOT_POSITIVE_DEFINITE = 2
 
 
+def description_symbol(prefix: str) -> str:
+    """The data symbol in which a library describes itself (generator/batch.py writes it)."""
+    return f"{prefix}_python_description"
+
+
 @dataclass(frozen=True)
 class Argument:
     name: str

@@ -12,7 +12,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, Derived, functions_for
+from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, functions_for
+from .derivation.ir import Derived
 from .base_parameters import base_parameters
 from .c_abi import Argument
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
@@ -150,7 +151,7 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
     per phase the assignments its stores need that no earlier phase printed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
-    is computed; `columns` (an api.ColumnLoop) adds a loop over the columns of one n x n
+    is computed; `columns` (a derivation.ir.ColumnLoop) adds a loop over the columns of one n x n
     output to the last phase, before its stores."""
     emitted, blocks = set(), []
     for index, (stores, kernel) in enumerate(phases):

@@ -491,7 +491,7 @@ def _simulate_trajectory(args, model, options) -> int:
     CSV, plus N(0, noise^2) on every joint, as a log for identify (q and qd exact)."""
     import numpy as np
     from . import identification as ident
-    from .compiled import load_library
+    from .library import load_library
     for option in ("amplitude", "frequency", "duration", "step"):
         if getattr(args, option) is not None:
             raise UsageError(f"--{option} does not apply to --trajectory: the trajectory CSV gives the motion")

@@ -90,7 +90,8 @@ from .standard_parameters import standard_values
 from .chain import ChainModel
 from .numerics import relative_error
 from .paper_case import PAPER, RELEASED_BRAKES, PaperCase, default_case, read_trajectory_csv
-from .compiled import CompiledArm, load_library
+from .compiled import CompiledArm
+from .library import load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from .model import RobotModel
 from .options import GenerationOptions

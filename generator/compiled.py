@@ -8,11 +8,11 @@ one C call. generator.python_api is the documented front door to this module.
 
 The library describes itself: the batch shim embeds, as the data symbol
 <prefix>_python_description, the JSON of the model, the options, the parameter layout and
-every function's arguments (describe()). CompiledArm refuses a library whose description is
+every function's arguments (library.describe()). CompiledArm refuses a library whose description is
 not the model, options and signatures it is given, so an edited manifest cannot make it call
 a function with the wrong arguments. Loading a built library imports neither sympy nor
-jinja2: deriving, rendering and compiling are imported only by compile_model and
-load_library.
+jinja2: deriving, rendering and compiling are generator/library.py's (compile_model,
+load_library), which builds on this module.
 """
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument, description_symbol
 from .chain import ChainModel
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
@@ -89,7 +89,7 @@ ForwardDynamicsError = StatusError
 @dataclass(frozen=True)
 class Signature:
     """What the wrapper needs of a generated function: a CFunction, or one read back from
-    the manifest that compile_model writes next to the library."""
+    the manifest that library.compile_model writes next to the library."""
     name: str
     returns: str
     args: tuple[Argument, ...]
@@ -130,23 +130,6 @@ def _docstring(f: Signature, n: int) -> str:
 def _json(value):
     """value as JSON reads it back (tuples become lists), for comparing descriptions."""
     return json.loads(json.dumps(value))
-
-
-def describe(generated) -> dict:
-    """What the library of `generated` holds, as embedded in it (batch.py) and repeated in
-    its manifest: the model, the options, the <prefix>_params fields and every function's
-    arguments."""
-    from .render import parameter_layout      # sympy: needed to compile, not to load
-    model, options = generated.model, generated.options
-    layout = parameter_layout(model, options) if options.runtime_params else []
-    return _json({"kind": "planar" if isinstance(model, RobotModel) else "chain",
-                  "model": model.to_dict(), "model_sha256": model.digest(), "options": options.stamp(),
-                  "params": [[name, list(shape)] for name, shape, _, _ in layout],
-                  "functions": [Signature.of(f).to_dict() for f in generated.functions]})
-
-
-def description_symbol(prefix: str) -> str:
-    return f"{prefix}_python_description"
 
 
 def _embedded_description(lib, prefix: str, library: Path) -> dict:
@@ -391,33 +374,6 @@ class CompiledArm:
 
 def manifest_name(prefix: str) -> str:
     return f"{prefix}_python.json"
-
-
-def compile_model(model: RobotModel, build_dir: str | Path,
-                  options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
-    """Generate, compile with warnings as errors into build_dir, and load."""
-    from .render import generate      # (sympy and jinja2: imported to compile, never to load)
-    build_dir = Path(build_dir)
-    generated = generate(model, options)
-    paths = generated.write(build_dir)
-    return load_library(generated, paths, build_dir, extra_flags)
-
-
-def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> CompiledArm:
-    """Compile the written files of `generated` and its batch shim into a shared library in
-    build_dir, record it in <name>_python.json (for load_manifest) and load it."""
-    from .batch import render_batch
-    from .build import compile_c
-    from .output import write_files
-    name, build_dir = generated.model.name, Path(build_dir)
-    source = next(p for p in paths if p.name == f"{name}.c")
-    batch = write_files(render_batch(generated), source.parent)
-    library = compile_c([source, *batch], build_dir / f"lib{name}.so", shared=True,
-                        extra_flags=extra_flags)
-    manifest = {**describe(generated), "library": library.name,
-                "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest()}
-    write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
-    return CompiledArm(generated.model, library, generated.functions, generated.options, paths)
 
 
 def _dataclass_from_dict(cls, data: dict):

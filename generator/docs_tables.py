@@ -12,8 +12,7 @@ Every figure a reader could otherwise copy by hand and let drift is rendered her
 A block sits between `<!-- BEGIN GENERATED name ... -->` and `<!-- END GENERATED name -->`;
 everything outside the markers is hand-written. `python -m generator.docs_tables` (make docs)
 rewrites the blocks, `--check` only reports stale ones; tests/test_readme.py fails on any.
-This module imports no CLI code at import time: the CLI may import it, and main() builds the
-parser it documents.
+It documents the command line's parser (generator/cli.py), which does not import it.
 """
 from __future__ import annotations
 
@@ -23,7 +22,10 @@ import math
 import re
 import shutil
 import sys
+from datetime import datetime, timezone
 from pathlib import Path
+
+from .cli import parser as cli_parser
 
 ROOT = Path(__file__).resolve().parent.parent
 README = ROOT / "README.md"
@@ -315,7 +317,6 @@ def benchmarks_md(data: dict) -> str:
 def adopt_bench_results(results: Path, target: Path = BENCHMARKS_JSON) -> None:
     """docs/benchmarks.json from a run's results.json: its environment and tables, not its
     raw records (every timing of every round; build/bench keeps them)."""
-    from datetime import datetime, timezone
     data = json.loads(results.read_text())
     if "report" not in data:
         raise DocsError(f"{results} has no report: it is from a bench/run_bench.py older than the docs blocks")
@@ -409,8 +410,6 @@ def rendered(parser: argparse.ArgumentParser) -> dict[Path, dict[str, str]]:
 
 
 def main(argv=None) -> int:
-    from .cli import parser as cli_parser
-
     ap = argparse.ArgumentParser(prog="python -m generator.docs_tables", description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="report stale blocks (exit 1) instead of writing")
     ap.add_argument("--bench-results", type=Path, metavar="JSON",

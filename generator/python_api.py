@@ -33,7 +33,7 @@ import weakref
 from pathlib import Path
 
 from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
-from .compiled import CompiledArm, ManifestError, StatusError, compile_model, load_manifest
+from .compiled import CompiledArm, ManifestError, StatusError, load_manifest
 from .chain import ChainModel
 from .loaders import load_any_model
 from .model import RobotModel, uniform_model
@@ -68,6 +68,7 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     the library and its manifest for load(); without it they go to a temporary directory
     removed when the returned object is garbage-collected.
     """
+    from .library import compile_model      # (sympy, jinja2, a compiler: load() needs none of them)
     model = _model(model)
     options = (options or GenerationOptions()).replace(**option_values)
     if build_dir is not None:

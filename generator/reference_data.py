@@ -181,7 +181,7 @@ def trajectory_csv(name: str, table: np.ndarray) -> str:
         "evaluated at each RK4 stage time; q(0) = qd(0) = 0",
         f"# RK4 step {PAPER.step:g} s for {PAPER.duration:g} s, sampled every "
         f"{SAMPLE_EVERY * PAPER.step:g} s; by {how}",
-        "# made by: python -m generator.reference_data (make reference-data); never by the generated code",
+        "# made by: robot-codegen reference-data (make reference-data); never by the generated code",
         ",".join(["t"] + [f"q{i}" for i in range(1, PAPER.n + 1)] + [f"qd{i}" for i in range(1, PAPER.n + 1)]),
     ]
     for row in table:
@@ -271,13 +271,3 @@ def run(out_dir: str | Path, check_only: bool) -> int:
     except ImportError as exc:
         raise UsageError(f"reference-data needs the reference engines ({exc.name} is missing): "
                          f"{install_advice('reference', 'reference-data')}") from None
-
-
-def main(argv=None) -> int:
-    """python -m generator.reference_data ...: the same as robot-codegen reference-data ..."""
-    from .cli import main as cli_main
-    return cli_main(["reference-data", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

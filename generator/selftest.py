@@ -30,7 +30,6 @@ arguments can be given as ``extra_arguments`` (argument name -> C expression) wi
 """
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -273,13 +272,3 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
             context, filename=names["source"], what="on-target self-test with reference data (optional firmware file)"),
     }
     return SelftestFiles(files, context["checks_per_state"], len(states), tuple(skipped))
-
-
-def main(argv=None) -> int:
-    """python -m generator.selftest ...: the same as robot-codegen selftest ..."""
-    from .cli import main as cli_main
-    return cli_main(["selftest", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    sys.exit(main())

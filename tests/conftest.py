@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from generator.options import GenerationOptions
-from generator.compiled import compile_model
+from generator.library import compile_model
 from generator.model import Link, RobotModel, validate
 from generator.numerics import relative_error
 

@@ -25,7 +25,7 @@ import pytest
 
 from conftest import random_model, with_joint_models
 from generator.base_parameters import base_parameters
-from generator.compiled import compile_model
+from generator.library import compile_model
 from generator.standard_parameters import standard_values
 from generator.identification import (LIMIT_MARGIN, MAX_CONDITION, RAMP_STEP, IdentificationError, Log,
                                       differentiate, excitation_csv, excite, identify, joint_limits,

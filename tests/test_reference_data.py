@@ -1,6 +1,6 @@
 """The generated C against the stored reference data in tests/data, and the data's provenance.
 
-tests/data is written by ``make reference-data`` (python -m generator.reference_data) from
+tests/data is written by ``make reference-data`` (robot-codegen reference-data) from
 Pinocchio and MuJoCo only; these tests check the generated C against it, and that the files
 are exactly what the engines give today (so they cannot have come from the code under test).
 """
@@ -94,7 +94,7 @@ def test_stored_data_is_what_the_engines_give_and_no_generated_code_is_loaded():
 
 
 def test_regeneration_is_one_command_and_reproducible(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "generator.reference_data", "--out", str(tmp_path)],
+    r = subprocess.run([sys.executable, "-m", "generator", "reference-data", "--out", str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     written = sorted(p.name for p in tmp_path.iterdir())
@@ -105,7 +105,7 @@ def test_regeneration_is_one_command_and_reproducible(tmp_path):
     for name in written:
         if same_engines:                # same engine builds: byte for byte
             assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
-    r = subprocess.run([sys.executable, "-m", "generator.reference_data", "--check", "--out", str(tmp_path)],
+    r = subprocess.run([sys.executable, "-m", "generator", "reference-data", "--check", "--out", str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode == 0 and "MATCHES" in r.stdout
 

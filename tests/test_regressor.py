@@ -288,7 +288,7 @@ def test_tables_document_the_order_and_the_regrouping(tmp_path):
 
 
 def test_base_build_takes_identified_values_and_refuses_a_wrong_count(compiled, tmp_path):
-    from generator.compiled import compile_model
+    from generator.library import compile_model
     from generator.options import GenerationOptions
     model = uniform_model(3)
     values = tuple(float(v) for v in np.arange(1, base_parameters(model).b + 1))

@@ -17,7 +17,7 @@ import pytest
 
 from generator.chain import ChainModel
 from generator.compare import compare
-from generator.compiled import load_library
+from generator.library import load_library
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions

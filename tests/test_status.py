@@ -121,7 +121,7 @@ def test_a_pivot_is_tested_against_a_bound_that_does_not_vanish_with_it(tmp_path
     Every factorisation refuses it against 2^-40 max_q H_ii = 2^-40 (and the ABA build
     compiles: its guard was printed before its pivot's definition)."""
     from generator.api import STATUS_NOT_POSITIVE_DEFINITE
-    from generator.compiled import compile_model
+    from generator.library import compile_model
     from generator.options import GenerationOptions
     from generator.urdf import load_urdf
     path = tmp_path / "spherical.urdf"
@@ -158,7 +158,7 @@ def test_a_pivot_under_an_unbounded_lever_is_tested_against_the_trace(tmp_path):
     """A prismatic joint under a revolute one: H_00 = q2^2 has no bound over q, so the pivots are
     tested against 2^-40 trace H(q) = 2^-40 (q2^2 + 1); H = diag(q2^2, 1), gravity along z."""
     from generator.api import STATUS_NOT_POSITIVE_DEFINITE
-    from generator.compiled import compile_model
+    from generator.library import compile_model
     from generator.urdf import load_urdf
     path = tmp_path / "telescope.urdf"
     path.write_text(TELESCOPE)

@@ -39,6 +39,9 @@ import os
 import sys
 from pathlib import Path
 
+from elftools.common.exceptions import ELFError
+
+from ..errors import UsageError
 from ..options import GenerationOptions
 from .contract import COMPILER_RUNTIME, analyse_object, build_model, format_table
 from .elf import read_object
@@ -74,7 +77,6 @@ def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool,
 
 
 def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float) -> int:
-    from ..cli import UsageError
     status = 0
     for opt in opts:
         try:
@@ -92,8 +94,6 @@ def cmd_test(models, out: Path, opts, options: GenerationOptions, timeout: float
 
 
 def cmd_check(objects) -> int:
-    from elftools.common.exceptions import ELFError
-    from ..cli import UsageError
     for obj in objects:       # every object readable before any report
         if not Path(obj).is_file():
             raise UsageError(f"{obj} {'is not a regular file' if os.path.lexists(obj) else 'does not exist'}")
@@ -110,8 +110,3 @@ def cmd_check(objects) -> int:
             print(f"{obj}: {p}")
         status |= bool(report.problems)
     return status
-
-
-def main(argv=None) -> int:
-    from ..cli import main as cli_main
-    return cli_main(["firmware", *(sys.argv[1:] if argv is None else argv)])

@@ -19,6 +19,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..forward_mode import ForwardMode
+from ..ir import ColumnLoop
 from .energy import link_velocities
 from .frames import SpatialChain, add, cross, scale, symmetric_times
 from .newton_euler import newton_euler
@@ -57,7 +58,6 @@ def coriolis_matrix(chain: SpatialChain, H, qd):
 
 
 def coriolis_columns(chain: SpatialChain, qd):
-    from ...api import ColumnLoop
     n = chain.n
     u = tuple(sp.Symbol(f"u[{k}]", real=True) for k in range(n))
     c = newton_euler(chain, qd, [0] * n, gravity=False)
