@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 import signal
 import subprocess
@@ -204,8 +205,10 @@ def test_generate_selftest_runs_on_the_host(tmp_path, extra):
 
 # --- checks that come before any work, and failures that are one line ---
 
-def _run(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "generator", *args], capture_output=True, text=True, **kw)
+def _run(*args, env=None, **kw):
+    """python -m generator with `args`; env adds to the environment."""
+    return subprocess.run([sys.executable, "-m", "generator", *map(str, args)], capture_output=True, text=True,
+                          env={**os.environ, **(env or {})}, **kw)
 
 
 def _one_error_line(r, fragment, status=2):
@@ -405,12 +408,6 @@ def test_the_old_name_is_only_an_alias(tmp_path, capsys):
 
 
 # -- progress (generator/progress.py): on a terminal, or when asked; silent otherwise -------------
-
-def _run(*args, env=None):
-    import os
-    return subprocess.run([sys.executable, "-m", "generator", *map(str, args)], capture_output=True, text=True,
-                          env={**os.environ, **(env or {})})
-
 
 def test_progress_is_silent_off_a_terminal_and_shown_when_asked(tmp_path):
     """stderr a pipe (as in tests and CI): only the one summary line; --progress always or the
