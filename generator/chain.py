@@ -13,6 +13,7 @@ Loaders (generator.urdf, generator.dh) build these; a planar RobotModel converts
 from __future__ import annotations
 
 import dataclasses
+import decimal
 import hashlib
 import json
 import math
@@ -23,8 +24,16 @@ from .model import MAX_MAGNITUDE, ModelError, RobotModel, check_c_identifier
 JOINT_TYPES = ("revolute", "prismatic")
 
 # Rotation entries this close to 0 or +-1 are snapped to them (rpy = +-pi/2 leaves 6e-17
-# where 0 is meant; an exact 0 or 1 costs nothing in the generated code).
+# where 0 is meant; an exact 0 or 1 costs nothing in the generated code). Written angles
+# are snapped before that, by their digits (written_right_angle).
 SNAP_TOLERANCE = 1e-12
+
+# A written angle is read as k pi/2 when it is k pi/2 rounded to the decimals it is written
+# with, and it has at least this many: "1.571", "1.5708", "3.14159265359" are right angles,
+# "1.57", "1.5" and "2" are not (docs/spatial.md, "Snapping").
+MIN_SNAP_DECIMALS = 3
+_HALF_PI = decimal.Decimal("1.570796326794896619231321691639751442098584699687552910487")
+_EXACT = decimal.Context(prec=80)
 
 IDENTITY_ROTATION = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
 DEFAULT_SPATIAL_GRAVITY = (0.0, 0.0, -9.81)
@@ -36,6 +45,56 @@ def snap(x: float) -> float:
         if abs(x - exact) <= SNAP_TOLERANCE:
             return exact
     return float(x)
+
+
+def written_right_angle(text: str) -> int | None:
+    """k when the angle written as `text` (radians) is k pi/2 by the rule above (k != 0), else None."""
+    try:
+        written = decimal.Decimal(text.strip())
+    except decimal.InvalidOperation:
+        return None
+    exponent = written.as_tuple().exponent
+    if not written.is_finite() or -exponent < MIN_SNAP_DECIMALS:
+        return None
+    k = int(_EXACT.divide(written, _HALF_PI).to_integral_value(decimal.ROUND_HALF_EVEN))
+    multiple = _EXACT.multiply(k, _HALF_PI).quantize(decimal.Decimal(1).scaleb(exponent), context=_EXACT)
+    return k if k != 0 and multiple == written else None
+
+
+def right_angle(k: int) -> float:
+    """The double nearest to k pi/2."""
+    return float(_EXACT.multiply(k, _HALF_PI))
+
+
+def right_angle_text(k: int) -> str:
+    """k pi/2 for people: "pi/2", "-pi", "3 pi/2"."""
+    sign, k = ("-" if k < 0 else ""), abs(k)
+    return sign + ("pi/2" if k == 1 else f"{k // 2} pi".removeprefix("1 ") if k % 2 == 0 else f"{k} pi/2")
+
+
+@dataclass(frozen=True)
+class Snap:
+    """One written angle snapped to k pi/2 (the loaders record each, for the banner)."""
+    where: str                       # e.g. "joint 'j1' <origin rpy> roll"
+    written: str                     # the file's digits, e.g. "1.5708"
+    multiple: int                    # k
+    change: float                    # |k pi/2 - written|, rad
+
+    def text(self) -> str:
+        return f"{self.where}: {self.written} -> {right_angle_text(self.multiple)} (by {self.change:.1e} rad)"
+
+
+def snapped_angle(text: str, where: str, snaps: list | None) -> float:
+    """The angle written as `text`: k pi/2 (recorded in `snaps`) when the rule reads it as one,
+    else its value; `snaps` None keeps every written number exactly (exact geometry)."""
+    value = float(text)
+    k = None if snaps is None else written_right_angle(text)
+    if k is None:
+        return value
+    exact = right_angle(k)
+    if exact != value:
+        snaps.append(Snap(where, text.strip(), k, abs(exact - value)))
+    return exact
 
 
 @dataclass(frozen=True)
@@ -169,6 +228,7 @@ class ChainModel:
     base_link: str = "base"
     tip_link: str = "tip"
     notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
+    snapped: tuple[Snap, ...] = ()             # written angles read as multiples of pi/2, for the banner
     source: str = field(default="", compare=False)
 
     @property

@@ -98,6 +98,9 @@ def _model_options(p, several: bool = False):
         p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                          "(0, 0, -9.81) for URDF and DH models)")
         p.add_argument("--name", help="C prefix (default: planar<N>, or the model file's name)")
+        p.add_argument("--exact-geometry", action="store_true",
+                       help="URDF, overlay, DH: keep the written angles (by default one written as a "
+                            "multiple of pi/2 rounded to its digits, e.g. 1.5708, is that multiple)")
     p.add_argument("--max-links", type=_whole, default=MAX_LINKS, metavar="N",
                    help=f"refuse models above this many links (default {MAX_LINKS})")
     p.add_argument("--max-file-bytes", type=_whole, default=MAX_FILE_BYTES, metavar="N",
@@ -254,10 +257,12 @@ def _model_from_args(args):
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
-                                   **chain_options)
+                                   exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
+            if args.exact_geometry:
+                raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
             model = uniform_model(n, max_links=max_links)
         if args.name is not None:
@@ -300,6 +305,17 @@ def _warn_about_gravity(model):
         print(f"{PROG}: warning: {model.name}'s gravity {list(model.gravity)} lies along the joint axes, "
               "so it does no work: G(q) = 0 (the paper prints (0, 0, -g); in the plane of motion "
               "it is e.g. [0, -9.81, 0])", file=sys.stderr)
+
+
+def _report_snaps(model):
+    """Every written angle the loader read as a multiple of pi/2, on stderr (the banner lists them too)."""
+    snaps = getattr(model, "snapped", ())
+    if snaps:
+        print(f"{PROG}: note: {len(snaps)} written angle(s) snapped to multiples of pi/2, largest change "
+              f"{max(s.change for s in snaps):.1e} rad (--exact-geometry keeps the file's numbers):",
+              file=sys.stderr)
+        for snap in snaps:
+            print(f"  {snap.text()}", file=sys.stderr)
 
 
 def _options_from_args(args) -> GenerationOptions:
@@ -417,6 +433,7 @@ def cmd_generate(args) -> int:
         except IdentificationError as exc:
             raise UsageError(str(exc)) from None
     out = _output_dir(args.out, "--out")
+    _report_snaps(model)
     _generate(model, options, out, selftest=args.selftest)
     return 0
 

@@ -5,6 +5,7 @@ A DH model file is TOML; angles in radians, lengths in m, SI throughout::
     name = "scara"                      # C prefix
     convention = "dh"                   # "dh" (standard) or "modified_dh" (Craig): required
     gravity = [0.0, 0.0, -9.81]         # base frame (DH frame 0), default (0, 0, -9.81)
+    exact_geometry = false              # true: no snapping of alpha, theta, rpy (below)
 
     [[joint]]                           # one per row, base to tip
     name = "shoulder"                   # default joint<i>
@@ -36,18 +37,23 @@ P = Rx(alpha) Tx(a) Rz(theta) Tz(d), L = identity. Body i's frame is joint i's f
 q_i, so joint i's origin is L_{i-1} P_i in body i-1's frame (L_0 = identity: the base frame is
 DH frame 0), every axis is +z, link i's com and inertia are re-expressed from its DH frame
 through L_i, and the tip transform is L_n followed by [tip].
+
+**Snapping.** alpha, theta and the tip's rpy follow the URDF loader's rule (docs/spatial.md):
+an angle that is k pi/2 rounded to its decimals (at least 3) is k pi/2, recorded in
+ChainModel.snapped. TOML hands over the number, not its text, so its digits are those of the
+number's shortest form (1.57080 reads as 1.5708).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
-                    rotation_rpy, validate_chain)
+                    rotation_rpy, snapped_angle, validate_chain)
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier, parse_toml
 from .source_file import read_text
 
 CONVENTIONS = ("dh", "modified_dh")
-_TOP_KEYS = {"name", "convention", "gravity", "joint", "tip"}
+_TOP_KEYS = {"name", "convention", "gravity", "exact_geometry", "joint", "tip"}
 _JOINT_KEYS = {"name", "type", "a", "alpha", "d", "theta", "mass", "com", "inertia", "lower", "upper",
                "velocity_limit", "effort_limit", "rotor_inertia", "gear_ratio", "viscous_friction",
                "coulomb_friction", "coulomb_smoothing"}
@@ -96,8 +102,13 @@ def _check_keys(table, valid: set, where: str) -> None:
             raise _unknown_key(key, valid, where)
 
 
-def _joint(raw: dict, i: int, convention: str, previous_l: Transform):
-    """(ChainJoint, L_i) of row i (1-based)."""
+def _angle(value: float, where: str, snaps: list | None) -> float:
+    """A TOML angle, snapped by its shortest digits (module doc)."""
+    return snapped_angle(repr(value), where, snaps)
+
+
+def _joint(raw: dict, i: int, convention: str, previous_l: Transform, snaps: list | None):
+    """(ChainJoint, L_i) of row i (1-based); snapped angles are appended to `snaps`."""
     where = f"in joint {i}"
     _check_keys(raw, _JOINT_KEYS, where)
     kind = raw.get("type", "revolute")
@@ -106,6 +117,8 @@ def _joint(raw: dict, i: int, convention: str, previous_l: Transform):
     if "mass" not in raw:
         raise ModelError(f"missing required key 'mass' {where}")
     number = {k: _number(raw.get(k, 0.0), f"joint {i} {k}") for k in ("a", "alpha", "d", "theta")}
+    for k in ("alpha", "theta"):
+        number[k] = _angle(number[k], f"joint {i} {k}", snaps)
     p, l = split_row(convention, kind, **number)
     body = RigidBody(_number(raw["mass"], f"joint {i} mass"),
                      _vector(raw.get("com", [0.0] * 3), 3, f"joint {i} com"),
@@ -119,15 +132,22 @@ def _joint(raw: dict, i: int, convention: str, previous_l: Transform):
     return joint, l
 
 
-def _tip(raw) -> Transform:
+def _tip(raw, snaps: list | None) -> Transform:
     _check_keys(raw, _TIP_KEYS, "in [tip]")
     xyz = _vector(raw.get("xyz", [0.0] * 3), 3, "tip xyz")
-    return Transform(rotation_rpy(*_vector(raw.get("rpy", [0.0] * 3), 3, "tip rpy")), xyz)
+    rpy = _vector(raw.get("rpy", [0.0] * 3), 3, "tip rpy")
+    return Transform(rotation_rpy(*(_angle(a, f"tip rpy {axis}", snaps)
+                                    for a, axis in zip(rpy, ("roll", "pitch", "yaw")))), xyz)
 
 
-def chain_from_dh(data: dict, *, source: str = "", max_links: int = MAX_LINKS) -> ChainModel:
-    """A validated ChainModel from a parsed DH table (the module doc's format)."""
+def chain_from_dh(data: dict, *, source: str = "", exact_geometry: bool = False,
+                  max_links: int = MAX_LINKS) -> ChainModel:
+    """A validated ChainModel from a parsed DH table (the module doc's format); `exact_geometry`
+    True (or the table's exact_geometry = true) keeps every angle as written."""
     _check_keys(data, _TOP_KEYS, "at the top level")
+    if not isinstance(data.get("exact_geometry", False), bool):
+        raise ModelError(f"exact_geometry must be true or false, got {data['exact_geometry']!r}")
+    snaps = None if exact_geometry or data.get("exact_geometry", False) else []
     if "name" not in data:
         raise ModelError("missing required key 'name' (the C prefix, e.g. name = \"scara\")")
     convention = data.get("convention")
@@ -142,27 +162,30 @@ def chain_from_dh(data: dict, *, source: str = "", max_links: int = MAX_LINKS) -
                          "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
     joints, l = [], Transform()
     for i, raw in enumerate(rows, start=1):
-        joint, l = _joint(raw, i, convention, l)
+        joint, l = _joint(raw, i, convention, l, snaps)
         joints.append(joint)
     names = [j.name for j in joints]
     if len(set(names)) != len(names):
         raise ModelError(f"joint names must be distinct, got {names}")
     gravity = data.get("gravity", list(DEFAULT_SPATIAL_GRAVITY))
     model = ChainModel(name=check_c_identifier(data["name"]), joints=tuple(joints),
-                       tip=l.compose(_tip(data.get("tip", {}))),
+                       tip=l.compose(_tip(data.get("tip", {}), snaps)),
                        gravity=_vector(gravity, 3, "gravity"), base_link="dh_frame_0",
-                       tip_link="tip", notes=(f"from a {convention} table",), source=source)
+                       tip_link="tip", notes=(f"from a {convention} table",), snapped=tuple(snaps or ()),
+                       source=source)
     return validate_chain(model)
 
 
-def load_dh(path, *, max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+def load_dh(path, *, exact_geometry: bool = False, max_links: int = MAX_LINKS,
+            max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
     """Read a DH model file; every failure is a ModelError naming the file."""
     path = Path(path)
-    return dh_from_parsed(parse_toml(read_text(path, max_bytes=max_bytes), path), path, max_links=max_links)
+    return dh_from_parsed(parse_toml(read_text(path, max_bytes=max_bytes), path), path,
+                          exact_geometry=exact_geometry, max_links=max_links)
 
 
-def dh_from_parsed(data: dict, path, *, max_links: int = MAX_LINKS) -> ChainModel:
+def dh_from_parsed(data: dict, path, *, exact_geometry: bool = False, max_links: int = MAX_LINKS) -> ChainModel:
     try:
-        return chain_from_dh(data, source=str(path), max_links=max_links)
+        return chain_from_dh(data, source=str(path), exact_geometry=exact_geometry, max_links=max_links)
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None

@@ -7,7 +7,8 @@
 
 Every file is read through generator.source_file (regular file, size cap, UTF-8 with an
 optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
-and for URDF files `base`, `tip`, `gravity`.
+`exact_geometry` (URDF, overlay and DH files: no snapping of written right angles), and for
+URDF files `base`, `tip`, `gravity`.
 """
 from __future__ import annotations
 
@@ -26,14 +27,14 @@ URDF_SUFFIXES = (".urdf", ".xml")
 
 
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
-                   max_bytes: int = MAX_FILE_BYTES, **urdf_options) -> RobotModel | ChainModel:
+                   max_bytes: int = MAX_FILE_BYTES, exact_geometry: bool = False,
+                   **urdf_options) -> RobotModel | ChainModel:
     """The model a file describes, whichever of the four kinds it is (module doc)."""
     path = Path(path)
-    if path.suffix.lower() in URDF_SUFFIXES:
-        return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
-    text = read_text(path, max_bytes=max_bytes)
-    if text.lstrip().startswith("<"):
-        return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes, **urdf_options)
+    text = None if path.suffix.lower() in URDF_SUFFIXES else read_text(path, max_bytes=max_bytes)
+    if text is None or text.lstrip().startswith("<"):
+        return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes,
+                         exact_geometry=exact_geometry, **urdf_options)
     data = parse_toml(text, path)
     if urdf_options and "urdf" not in data:
         raise ModelError(f"{', '.join(sorted(urdf_options))} only apply to URDF files and overlays, "
@@ -41,9 +42,13 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
     if "urdf" in data:
         if urdf_options:
             raise ModelError(f"{path} is an overlay: set {', '.join(sorted(urdf_options))} in it, not as options")
-        return overlay_from_parsed(data, path, name=name, max_links=max_links, max_bytes=max_bytes)
+        return overlay_from_parsed(data, path, name=name, exact_geometry=exact_geometry,
+                                   max_links=max_links, max_bytes=max_bytes)
     if "convention" in data or "joint" in data:        # [[joint]] rows without a convention: ask for it
-        model = dh_from_parsed(data, path, max_links=max_links)
+        model = dh_from_parsed(data, path, exact_geometry=exact_geometry, max_links=max_links)
+    elif exact_geometry:
+        raise ModelError(f"exact geometry applies to URDF, overlay and DH files, and {path} is a "
+                         "planar model, whose geometry has no angles to snap")
     else:
         model = load_model(path, max_links=max_links, max_bytes=max_bytes)
     if name is None:

@@ -8,13 +8,16 @@ An overlay is TOML with a top-level `urdf` key::
     base = "panda_link0"           # base link (default: the URDF's root link)
     tip = "panda_hand"             # tip link (default: the only leaf below the base)
     gravity = [0.0, 0.0, -9.81]    # m/s^2 in the base link's frame (default)
+    exact_geometry = false         # true: keep the URDF's written angles (no snapping of
+                                   # "1.5708" to pi/2, docs/spatial.md)
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
 
     [joint.panda_joint1]           # one table per joint to set, by URDF joint name
     rotor_inertia = 1.2e-4         # kg m^2, motor side (default 0)
-    viscous_friction = 0.5         # also coulomb_friction, coulomb_smoothing (as in the planar TOML)
+    viscous_friction = 0.5         # also coulomb_friction, coulomb_smoothing (as in the planar TOML);
+                                   # they override the URDF's <dynamics damping friction>
 
 Unknown keys and joints that are not moving joints of the selected chain are refused with
 a did-you-mean hint; every message names the overlay (and the URDF, when it is about it).
@@ -28,12 +31,13 @@ from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _unknown_key
 from .robots import resolve
 from .urdf import load_urdf
 
-_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "defaults", "joint"}
+_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "defaults", "joint"}
 
 
-def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links: int = MAX_LINKS,
-                        max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
-    """The ChainModel an already parsed overlay file at `path` describes; `name` overrides its name."""
+def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
+                        max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The ChainModel an already parsed overlay file at `path` describes; `name` overrides its
+    name, `exact_geometry` True its exact_geometry."""
     path = Path(path)
     for key in data:
         if key not in _TOP_KEYS:
@@ -41,6 +45,8 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links:
     for key in ("urdf", "name", "base", "tip"):
         if key in data and not isinstance(data[key], str):
             raise ModelError(f"{path}: {key} must be a string, got {data[key]!r}")
+    if not isinstance(data.get("exact_geometry", False), bool):
+        raise ModelError(f"{path}: exact_geometry must be true or false, got {data['exact_geometry']!r}")
     gravity = data.get("gravity")
     if gravity is not None and (not isinstance(gravity, list) or len(gravity) != 3):
         raise ModelError(f"{path}: gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
@@ -49,6 +55,7 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links:
     try:
         return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
                          name=name if name is not None else data.get("name"), gravity=gravity,
-                         overlay=overlay, max_links=max_links, max_bytes=max_bytes)
+                         overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
+                         max_links=max_links, max_bytes=max_bytes)
     except ModelError as exc:            # name the overlay too: the problem may be in either file
         raise ModelError(f"{path}: {exc}") from None

@@ -1,12 +1,13 @@
 """URDF files as ChainModels.
 
-    load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None) -> ChainModel
+    load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None,
+              exact_geometry=False) -> ChainModel
 
 **Parsing.** The file is read by generator.source_file (regular file, size cap, UTF-8), then
 parsed by defusedxml (the standard library's parser made safe) with DTDs forbidden: a URDF
 needs no `<!DOCTYPE>`, and refusing it refuses every entity expansion ("billion laughs") and
 external reference before anything is expanded. The subset of URDF the dynamics uses
-(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>) is
+(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>, <dynamics>) is
 checked on that tree (names, joint types, every number finite and within +-1e9) and read
 from it; visuals, collisions, materials and meshes are never read, so `package://` names
 stay strings and no file but the URDF is opened. (yourdfpy reads the same subset the same
@@ -28,11 +29,24 @@ ChainModel.notes records each weld, one line each, e.g.
 
 **Frames.** The base frame is the base link's frame; gravity is given in it (default
 (0, 0, -9.81)). ChainJoint.origin is the joint frame in the previous body's frame at q = 0
-(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll), entries within 1e-12 of 0/+-1
-snapped); the axis is normalised. Body i's frame is its moving link's frame; its inertia is
+(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body i's frame is its moving link's frame; its inertia is
 about its centre of mass in that frame (`<inertial><origin>` places the CoM and rotates the
 tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
 A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
+
+**Snapping** (docs/spatial.md). Every rpy angle (joint origins and inertial origins) that is a
+multiple k pi/2 rounded to the decimals it is written with, at least chain.MIN_SNAP_DECIMALS
+(3) of them, is that multiple: "1.5708", "1.571", "3.14159265359" become pi/2, pi/2, pi;
+"1.57" or "2" stay as written. Each snapped angle is recorded in ChainModel.snapped (the
+banner lists them with the largest change); rotation entries within 1e-12 of 0/+-1 (what
+cos(pi/2) leaves, or an exporter's 1e-16 angles) are then set to them. exact_geometry=True
+(--exact-geometry, an overlay's exact_geometry = true) keeps the written angles.
+snapped_urdf_text(path) is the file with the snapped angles written out, for Pinocchio's
+parser (generator.engines) to read the geometry the generated code has.
+
+**Friction.** A joint's `<dynamics damping friction>` is its viscous friction (N m s/rad)
+and Coulomb friction (N m, sign(qd)), as Drake, MuJoCo and Gazebo read damping; an overlay's
+viscous_friction / coulomb_friction override them.
 
 **Overlay** (`overlay=`): the motor and friction data URDF cannot carry, as parsed from an
 overlay file (generator.overlay): {"defaults": {key: value}, "joint": {name: {key: value}}}
@@ -48,7 +62,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, transform_from, validate_chain)
+                    check_body, combine_bodies, snapped_angle, validate_chain)
 from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key
 from .source_file import read_bytes
 
@@ -62,6 +76,7 @@ INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 _NUMBERS = (
     ("joint/origin", "xyz", 3, False), ("joint/origin", "rpy", 3, False),
     ("joint/axis", "xyz", 3, False),
+    ("joint/dynamics", "damping", 1, False), ("joint/dynamics", "friction", 1, False),
     *(("joint/limit", key, 1, False) for key in ("lower", "upper", "effort", "velocity")),
     ("link/inertial/origin", "xyz", 3, False), ("link/inertial/origin", "rpy", 3, False),
     ("link/inertial/mass", "value", 1, True),
@@ -179,6 +194,8 @@ class _Joint:
     axis: tuple
     limit: _Limit | None
     mimic: str | None                # the mimicked joint's name
+    damping: float | None            # <dynamics damping>: viscous friction, N m s/rad (N s/m)
+    friction: float | None           # <dynamics friction>: Coulomb friction, N m (N)
 
 
 def _numbers(element, attribute: str, default):
@@ -187,15 +204,35 @@ def _numbers(element, attribute: str, default):
     return tuple(float(x) for x in text.split()) if text is not None else default
 
 
-def _origin_of(element) -> Transform:
-    """URDF's <origin xyz rpy> (identity when absent), rotation entries snapped."""
-    xyz = _numbers(element, "xyz", (0.0, 0.0, 0.0))
-    return Transform(rotation_rpy(*_numbers(element, "rpy", (0.0, 0.0, 0.0))), xyz)
+def _rpy(element, where: str, snaps: list | None) -> tuple[float, float, float]:
+    """An <origin>'s rpy angles, each written right angle snapped to k pi/2 and recorded in
+    `snaps` (None: exact geometry, the written numbers as they are)."""
+    text = None if element is None else element.get("rpy")
+    if text is None:
+        return (0.0, 0.0, 0.0)
+    return tuple(snapped_angle(part, f"{where} <origin rpy> {axis}", snaps)
+                 for part, axis in zip(text.split(), ("roll", "pitch", "yaw")))
 
 
-def _parse(root) -> tuple[list[_Link], list[_Joint]]:
+def _origin_of(element, where: str, snaps: list | None) -> Transform:
+    """URDF's <origin xyz rpy> (identity when absent), written right angles and rotation entries snapped."""
+    return Transform(rotation_rpy(*_rpy(element, where, snaps)), _numbers(element, "xyz", (0.0, 0.0, 0.0)))
+
+
+def _origins(root):
+    """(<origin> element or None, where) of every joint and every link's <inertial>, in file order."""
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is not None:
+            yield inertial.find("origin"), f"link '{link.get('name')}' <inertial>"
+    for joint in root.findall("joint"):
+        yield joint.find("origin"), f"joint '{joint.get('name')}'"
+
+
+def _parse(root, snaps: list | None) -> tuple[list[_Link], list[_Joint]]:
     """The links and joints of a checked tree: only what the dynamics uses (no visuals,
     collisions, materials or meshes are read, so none can fail or open a file)."""
+    origins = {where: _origin_of(element, where, snaps) for element, where in _origins(root)}
     links = []
     for link in root.findall("link"):
         inertial = link.find("inertial")
@@ -203,7 +240,7 @@ def _parse(root) -> tuple[list[_Link], list[_Joint]]:
             i = inertial.find("inertia")
             inertial = _Inertial(_numbers(inertial.find("mass"), "value", (0.0,))[0],
                                  tuple(float(i.get(k)) for k in INERTIA_KEYS),
-                                 _origin_of(inertial.find("origin")))
+                                 origins[f"link '{link.get('name')}' <inertial>"])
         links.append(_Link(link.get("name"), inertial))
     joints = []
     for joint in root.findall("joint"):
@@ -212,10 +249,12 @@ def _parse(root) -> tuple[list[_Link], list[_Joint]]:
             value = lambda key: _numbers(limit, key, (None,))[0]
             limit = _Limit(value("lower"), value("upper"), value("velocity"), value("effort"))
         mimic = joint.find("mimic")
+        dynamics = joint.find("dynamics")
         joints.append(_Joint(joint.get("name"), joint.get("type"), joint.find("parent").get("link"),
-                             joint.find("child").get("link"), _origin_of(joint.find("origin")),
+                             joint.find("child").get("link"), origins[f"joint '{joint.get('name')}'"],
                              _numbers(joint.find("axis"), "xyz", (1.0, 0.0, 0.0)), limit,
-                             None if mimic is None else mimic.get("joint", "")))
+                             None if mimic is None else mimic.get("joint", ""),
+                             _numbers(dynamics, "damping", (None,))[0], _numbers(dynamics, "friction", (None,))[0]))
     return links, joints
 
 
@@ -379,16 +418,26 @@ def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
     if not body.body.mass > 0:
         raise _fail(path, f"{where} has mass {body.body.mass!r} kg after merging; moving bodies need a mass > 0")
     check_body(body.body, f"{path}: {where}")
+    for attribute in ("damping", "friction"):
+        value = getattr(joint, attribute)
+        if value is not None and value < 0:
+            raise _fail(path, f"joint '{joint.name}' <dynamics {attribute}> = {value!r} is negative; "
+                              "friction coefficients are >= 0")
     return ChainJoint(
         name=joint.name, type="prismatic" if joint.type == "prismatic" else "revolute",
         origin=origin, axis=_unit_axis(joint, path), body=body.body,
         continuous=joint.type == "continuous", lower=lower, upper=upper,
         velocity_limit=limit.velocity if limit is not None else None,
-        effort_limit=limit.effort if limit is not None else None)
+        effort_limit=limit.effort if limit is not None else None,
+        viscous_friction=joint.damping or 0.0, coulomb_friction=joint.friction or 0.0)
 
 
 def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list[str]) -> tuple[str, ...]:
     notes = []
+    with_dynamics = [b.joint.name for b in bodies if b.joint.damping or b.joint.friction]
+    if with_dynamics:
+        notes.append("<dynamics damping friction> read as viscous and Coulomb friction (an overlay's "
+                     f"values override them): {', '.join(with_dynamics)}")
     if composed:
         notes.append(f"fixed joints on the chain, composed: {', '.join(composed)}")
     for body in bodies:
@@ -482,11 +531,7 @@ def default_name(robot_name: str) -> str:
     return f"r{name}" if name[0].isdigit() or name[0] == "_" else name
 
 
-def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
-              gravity=None, overlay: Mapping | None = None, max_links: int = MAX_LINKS,
-              max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
-    """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc."""
-    path = Path(path)
+def _checked_root(path, max_bytes: int):
     data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
     try:
         data.decode("utf-8")
@@ -494,7 +539,31 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         raise ModelError(f"URDF file {str(path)!r} is not UTF-8 text") from None
     root = _safe_tree(data, path)
     _check_elements(root, path)
-    tree = _tree(_parse(root), path)
+    return root
+
+
+def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The URDF with every written right angle of an <origin rpy> replaced by the double load_urdf
+    snaps it to (shortest repr), for a reference parser to read the same geometry; the rest
+    of the tree is unchanged (comments and formatting are not kept)."""
+    from xml.etree.ElementTree import tostring
+    path = Path(path)
+    root = _checked_root(path, max_bytes)
+    for element, where in _origins(root):
+        if element is not None and element.get("rpy") is not None:
+            element.set("rpy", " ".join(repr(a) for a in _rpy(element, where, [])))
+    return tostring(root, encoding="unicode")
+
+
+def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
+              gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
+              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc.
+    `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2)."""
+    path = Path(path)
+    root = _checked_root(path, max_bytes)
+    snaps = None if exact_geometry else []
+    tree = _tree(_parse(root, snaps), path)
     base, tip, chain = _select(tree, base, tip, path)
     joints, tip_transform, notes = _build_chain(tree, base, chain, path)
     if len(joints) > max_links:
@@ -505,7 +574,7 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         name=name if name is not None else default_name(root.get("name")),
         joints=tuple(joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
-        base_link=base, tip_link=tip, notes=notes, source=str(path))
+        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path))
     try:
         return validate_chain(model)
     except ModelError as exc:

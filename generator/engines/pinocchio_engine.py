@@ -139,10 +139,16 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
     chain's moving joints locked at its neutral configuration (0; (1, 0) for continuous).
 
-    `snap` rounds the rotation entries of the joint and frame placements as the loaders do
-    (chain.SNAP_TOLERANCE), so that a file's 3.14159265359 for pi, read literally by Pinocchio,
+    `snap` gives Pinocchio the geometry the loader made of the file: the URDF with its written
+    right angles snapped (urdf.snapped_urdf_text) when the chain was loaded with them snapped
+    (chain.snapped), and the rotation entries of the joint and frame placements rounded as the
+    loaders do (chain.SNAP_TOLERANCE), so that "1.5708" for pi/2, read literally by Pinocchio,
     does not count as a disagreement of the parse."""
-    full = pin.buildModelFromUrdf(str(path))
+    if snap and chain.snapped:
+        from generator.urdf import snapped_urdf_text
+        full = pin.buildModelFromXML(snapped_urdf_text(path))
+    else:
+        full = pin.buildModelFromUrdf(str(path))
     if snap:
         for i in range(1, full.njoints):
             full.jointPlacements[i] = _snapped(full.jointPlacements[i])
