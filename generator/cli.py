@@ -131,10 +131,11 @@ def _generation_options(p, precision: bool = True):
 def _case_options(p):
     p.add_argument("--amplitude", type=float, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
                    "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
-    for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
-                               ("step", "s", "RK4 step")):
+    for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time")):
         p.add_argument(f"--{option}", type=float, default=getattr(PAPER, option),
                        help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
+    p.add_argument("--step", type=float, help=f"RK4 step, s (default {PAPER.step:g}, the paper's case, "
+                   "or shorter where the joints' friction makes it unstable)")
     p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
 

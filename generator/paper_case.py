@@ -46,9 +46,53 @@ RELEASED_BRAKES = dataclasses.replace(PAPER, amplitude=0.0)
 
 def default_case(model) -> PaperCase:
     """The run `simulate`, `compare` and the harness's defaults use for `model`: the paper's
-    case for a planar arm, released brakes for a spatial chain."""
+    case for a planar arm, released brakes for a spatial chain, with the RK4 step of
+    stable_step (1 ms unless the joints' friction makes that unstable)."""
     from .chain import ChainModel
-    return RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
+    case = RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
+    step = stable_step(model)
+    return case if step == case.step else dataclasses.replace(case, step=step)
+
+
+def stable_step(model) -> float:
+    """The case's 1 ms, or the largest 1-2-5 step (1 s divides into whole steps) with
+    h lambda <= 2, lambda the fastest decay rate of the joints' friction, the largest eigenvalue
+    of H(0)^-1 D (D_i = viscous_i + coulomb_i / eps_i where the Coulomb term is smoothed): RK4
+    diverges beyond h lambda = 2.78, as the xArm7's light wrist with its URDF's 2 N m s/rad of
+    damping (lambda = 1.5e4 /s) does at 1 ms; 2 leaves room for H changing along the motion."""
+    from .chain import ChainModel, chain_from_planar
+    chain = model if isinstance(model, ChainModel) else chain_from_planar(model)
+    rates = np.diag([j.viscous_friction + (j.coulomb_friction / j.coulomb_smoothing if j.coulomb_smoothing else 0.0)
+                     for j in chain.joints])
+    if not rates.any():
+        return PAPER.step
+    fastest = float(np.max(np.linalg.eigvals(np.linalg.solve(_mass_matrix_at_zero(chain), rates)).real))
+    if PAPER.step * fastest <= 2:
+        return PAPER.step
+    exponent = math.floor(math.log10(2 / fastest))
+    return next(step for step in (float(f"{m}e{exponent}") for m in (5, 2, 1)) if step * fastest <= 2)
+
+
+def _mass_matrix_at_zero(chain) -> np.ndarray:
+    """H(0) of a ChainModel, armature included: sum over bodies of m Jv^T Jv + Jw^T I Jw."""
+    n = chain.n
+    H = np.diag([float(j.armature) for j in chain.joints])
+    rotation, origin, axes, points = np.eye(3), np.zeros(3), [], []
+    for i, joint in enumerate(chain.joints):
+        origin = rotation @ np.array(joint.origin.translation) + origin
+        rotation = rotation @ np.array(joint.origin.matrix())
+        axes.append(rotation @ np.array(joint.axis))
+        points.append(origin)
+        com = rotation @ np.array(joint.body.com) + origin
+        inertia = rotation @ np.array(joint.body.inertia_matrix()) @ rotation.T
+        jv, jw = np.zeros((3, n)), np.zeros((3, n))
+        for k in range(i + 1):
+            if chain.joints[k].type == "revolute":
+                jv[:, k], jw[:, k] = np.cross(axes[k], com - points[k]), axes[k]
+            else:
+                jv[:, k] = axes[k]
+        H += joint.body.mass * jv.T @ jv + jw.T @ inertia @ jw
+    return H
 
 
 class TrajectoryFileError(ValueError):
