@@ -5,13 +5,16 @@
   welded; continuous joints as (cos, sin)),
 * MuJoCo compiled from the MJCF the engine writes from the ChainModel.
 
-Robots: example-robot-data's Panda (tip panda_hand, fingers locked), UR5 (tip tool0) and
-Kinova (continuous joints), 200 random states each; random chains of 1-20 joints
+Robots: example-robot-data's Panda (tip panda_hand, fingers locked), UR5 (tip tool0),
+Kinova (continuous joints) and xArm7 (rpy="1.5708 ...", snapped to pi/2, and <dynamics damping
+friction>), 200 random states each; the Panda with its right angles rounded to 4 digits; random chains of 1-20 joints
 (generator.random_chain) with an overlay's oblique gravity, rotors and friction.
 Agreement: ||a - b|| <= 1e-12 max(1, ||b||); forward dynamics max(1e-12, 10 eps cond H).
 Each engine is also checked against properties that do not need another engine.
 """
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -30,6 +33,7 @@ ROBOTS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", None),
 }
 
 QUANTITIES = {
@@ -90,6 +94,44 @@ def test_example_robots_three_engines_agree(robot):
     reference = PinocchioArm(chain)
     others = {"pin-urdf": PinocchioArm.from_urdf(path, chain), "mujoco": MujocoArm(chain)}
     assert_engines_agree(reference, others, chain.n, 200, 1, name)
+
+
+def test_panda_with_right_angles_rounded_to_4_digits_is_the_panda(tmp_path):
+    """A hand-written URDF's 1.5708 and 3.1416: the loader reads the Panda (same joints, same
+    generated-code geometry), and Pinocchio's own parser, given the snapped file, agrees with it
+    (reading the file's 1.5708 literally it would differ by 4e-6)."""
+    original = erd_path(ROBOTS["panda"][0])
+    text = original.read_text().replace("1.5707963267948966", "1.5708").replace("3.141592653589793", "3.1416")
+    (tmp_path / "panda.urdf").write_text(text)
+    rounded = load_urdf(tmp_path / "panda.urdf", tip="panda_hand")
+    panda = load_urdf(original, tip="panda_hand")
+    assert rounded.joints == panda.joints and rounded.tip == panda.tip
+    assert len(rounded.snapped) == 6 and max(s.change for s in rounded.snapped) == pytest.approx(3.6732e-6, rel=1e-4)
+    others = {"pin-urdf": PinocchioArm.from_urdf(tmp_path / "panda.urdf", rounded), "mujoco": MujocoArm(rounded)}
+    assert_engines_agree(PinocchioArm(panda), others, 7, 50, 3, "panda rounded")
+
+
+def test_damped_xarm7_default_step_is_stable():
+    """The xArm7's URDF damping (2 N m s/rad on a light wrist) makes RK4 at 1 ms diverge; the
+    default case's step (paper_case.stable_step) keeps the released-brakes run finite, and the
+    engines' friction is the URDF's: tau - rigid-body tau = damping qd + friction sign(qd)."""
+    from generator.paper_case import default_case
+    chain = load_urdf(erd_path(ROBOTS["xarm7"][0]))
+    engine = PinocchioArm(chain)
+    case = default_case(chain)
+    assert case.step == 1e-4 and case.amplitude == 0
+    zero, torque = np.zeros(7), case.torque(7)
+    with np.errstate(all="ignore"):
+        _, q_1ms, _ = engine.simulate(0.02, 1e-3, torque, zero, zero)
+    assert not np.all(np.abs(q_1ms) < 10)
+    _, q, qd = engine.simulate(0.2, case.step, torque, zero, zero)
+    assert np.all(np.isfinite(q)) and np.abs(q).max() < 1 and np.abs(qd).max() < 10
+    damping = np.array([10, 10, 5, 5, 5, 2, 2.0])
+    rigid = PinocchioArm(replace(chain, joints=tuple(replace(j, viscous_friction=0.0, coulomb_friction=0.0)
+                                                     for j in chain.joints)))
+    for q, qd, qdd, _ in states(7, 5, 4):
+        assert rel_err(engine.inverse_dynamics(q, qd, qdd) - rigid.inverse_dynamics(q, qd, qdd),
+                       damping * qd + np.sign(qd)) <= 1e-12
 
 
 def test_example_robots_chain_shape():

@@ -15,10 +15,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from generator.chain import ChainModel
+from generator.chain import ChainModel, MIN_SNAP_DECIMALS, written_right_angle
 from generator.loaders import load_any_model
 from generator.model import ModelError, RobotModel, load_model
-from generator.urdf import load_urdf
+from generator.urdf import load_urdf, snapped_urdf_text
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
 
@@ -183,6 +183,9 @@ BAD_URDFS = [
                                                      'ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link><joint'),
      {}, "mass 0.0 kg after merging"),
     ("negative mass", lambda: urdf(l2_mass="-1"), {}, "mass must be > 0"),
+    ("negative damping", lambda: urdf(j2_extra='<dynamics damping="-0.5"/>'), {},
+     "joint 'j2' <dynamics damping> = -0.5 is negative"),
+    ("damping not a number", lambda: urdf(j2_extra='<dynamics friction="some"/>'), {}, "<dynamics friction> = 'some' is not a number"),
     ("inertia not PSD", lambda: urdf(l2_ixx="-0.1"), {}, "not positive semi-definite"),
     ("triangle inequality", lambda: urdf(l2_ixx="0.3"), {}, "triangle inequality"),
     ("no moving joint", urdf, {"base": "l2", "tip": "l2"}, "no moving joint between the base link 'l2'"),
@@ -307,3 +310,91 @@ def test_visuals_and_collisions_are_not_read(tmp_path):
                 joints='<joint name="jv" type="fixed"><parent link="l2"/><child link="v"/></joint>')
     chain = load_urdf(write(tmp_path, text), tip="v")
     assert [j.name for j in chain.joints] == ["j1", "j2"]
+
+
+# -- friction from <dynamics> ------------------------------------------------------------------
+
+def test_dynamics_damping_and_friction_are_the_joint_friction(tmp_path):
+    """URDF's <dynamics damping friction>: viscous (N m s/rad) and Coulomb (N m) friction, as
+    Drake, MuJoCo and Gazebo read damping; an overlay's values override them."""
+    path = write(tmp_path, urdf(j2_extra='<dynamics damping="0.5" friction="0.2"/>'), "arm.urdf")
+    chain = load_urdf(path)
+    assert [(j.viscous_friction, j.coulomb_friction) for j in chain.joints] == [(0.0, 0.0), (0.5, 0.2)]
+    assert any(note.startswith("<dynamics damping friction> read as viscous and Coulomb") and note.endswith(": j2")
+               for note in chain.notes), chain.notes
+    overlay = write(tmp_path, 'urdf = "arm.urdf"\n[joint.j2]\nviscous_friction = 2\n', "o.toml")
+    assert [(j.viscous_friction, j.coulomb_friction) for j in load_any_model(overlay).joints] == [(0.0, 0.0), (2.0, 0.2)]
+
+
+# -- snapping written right angles ---------------------------------------------------------------
+
+@pytest.mark.parametrize("text,k", [
+    ("1.5708", 1), ("1.571", 1), ("-1.5708", -1), ("3.1416", 2), ("3.14159", 2), ("3.14159265359", 2),
+    ("1.57079632679", 1), ("-1.570796327", -1), ("1.57079632679490", 1), ("1.5707963267948966", 1),
+    ("4.71239", 3), ("-3.14159", -2), ("6.2832", 4), ("15708e-4", 1),
+    # too few decimals to say, not a right angle at its digits, not an angle of k pi/2 at all
+    ("1.57", None), ("1.5", None), ("2", None), ("3.14", None), ("1.5710", None), ("1.5707", None),
+    ("0.7854", None), ("0.000", None), ("1e-17", None), ("nan", None),
+])
+def test_written_right_angle_reads_intent_from_the_digits(text, k):
+    assert MIN_SNAP_DECIMALS == 3
+    assert written_right_angle(text) == k
+
+
+def _turned_arm(tmp_path, roll: str) -> Path:
+    return write(tmp_path, urdf().replace('rpy="1.5707963267948966 0 0"', f'rpy="{roll} 0 0"'), f"arm_{roll}.urdf")
+
+
+def test_rounded_right_angles_give_the_exact_model(tmp_path):
+    """"1.5708" (3.7e-6 from pi/2) and "1.57079632679" (4.9e-12) are both pi/2: the same model as
+    the file that writes pi/2 to the last digit, each snap recorded with its change; 1.57 is not
+    snapped, and exact_geometry keeps the file's 1.5708."""
+    exact = load_urdf(_turned_arm(tmp_path, "1.5707963267948966"))
+    assert exact.snapped == ()
+    for roll, change in (("1.5708", 3.67320510341607e-06), ("1.57079632679", 4.8965e-12)):
+        chain = load_urdf(_turned_arm(tmp_path, roll))
+        assert chain.joints == exact.joints and chain.tip == exact.tip
+        (snap,) = chain.snapped
+        assert (snap.where, snap.written, snap.multiple) == ("joint 'j2' <origin rpy> roll", roll, 1)
+        assert snap.change == pytest.approx(change, rel=1e-4)
+        assert snap.text() == f"joint 'j2' <origin rpy> roll: {roll} -> pi/2 (by {change:.1e} rad)"
+        kept = load_urdf(_turned_arm(tmp_path, roll), exact_geometry=True)
+        assert kept.snapped == () and kept.joints[1].origin.rotation[4] == math.cos(float(roll)) != 0
+    assert load_urdf(_turned_arm(tmp_path, "1.57")).snapped == ()
+
+
+def test_inertial_origins_snap_too_and_the_overlay_keeps_exact_geometry(tmp_path):
+    text = urdf().replace('<origin xyz="0 0 0.1"/>', '<origin xyz="0 0 0.1" rpy="0 0 -3.1416"/>', 1)
+    chain = load_urdf(write(tmp_path, text, "arm.urdf"))
+    assert [(s.where, s.multiple) for s in chain.snapped] == [("link 'l1' <inertial> <origin rpy> yaw", -2)]
+    overlay = write(tmp_path, 'urdf = "arm.urdf"\nexact_geometry = true\n', "o.toml")
+    assert load_any_model(overlay).snapped == ()
+    assert load_any_model(write(tmp_path, 'urdf = "arm.urdf"\n', "plain.toml")).snapped == chain.snapped
+    assert load_any_model(tmp_path / "plain.toml", exact_geometry=True).snapped == ()
+    bad = write(tmp_path, 'urdf = "arm.urdf"\nexact_geometry = "yes"\n', "bad.toml")
+    refused(lambda: load_any_model(bad), "exact_geometry must be true or false", bad)
+
+
+def test_snapped_urdf_text_writes_the_loaded_angles(tmp_path):
+    """What a reference parser is given: the loader's doubles, nothing else changed."""
+    path = _turned_arm(tmp_path, "-1.5708")
+    text = snapped_urdf_text(path)
+    assert 'rpy="-1.5707963267948966 0.0 0.0"' in text and "1.5708" not in text
+    again = write(tmp_path, text, "again.urdf")
+    assert load_urdf(again).joints == load_urdf(path).joints and load_urdf(again).snapped == ()
+
+
+def test_generate_lists_snaps_in_the_banner_and_on_stderr(tmp_path, capsys):
+    from generator.cli import main
+    path = write(tmp_path, urdf(j2_extra='<dynamics damping="0.5"/>').replace(
+        'rpy="1.5707963267948966 0 0"', 'rpy="1.5708 0 0"'), "arm.urdf")
+    assert main(["generate", "--model", str(path), "--out", str(tmp_path / "out")]) == 0
+    err = capsys.readouterr().err
+    assert ("robot-codegen: note: 1 written angle(s) snapped to multiples of pi/2, largest change 3.7e-06 rad"
+            in err and "  joint 'j2' <origin rpy> roll: 1.5708 -> pi/2 (by 3.7e-06 rad)" in err), err
+    header = (tmp_path / "out" / "two.h").read_text()
+    assert " * 1 written angle(s) snapped to multiples of pi/2" in header
+    assert " *   joint 'j2' <origin rpy> roll: 1.5708 -> pi/2 (by 3.7e-06 rad)" in header
+    assert " * <dynamics damping friction> read as viscous and Coulomb friction" in header
+    assert main(["generate", "--model", str(path), "--exact-geometry", "--out", str(tmp_path / "exact")]) == 0
+    assert "snapped" not in capsys.readouterr().err and "snapped" not in (tmp_path / "exact" / "two.h").read_text()
