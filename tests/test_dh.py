@@ -160,6 +160,25 @@ def test_scara_quill_slides_down():
     assert np.allclose(low - arm.forward_kinematics(q)[:3, 3], [0, 0, -0.15], atol=1e-15)
 
 
+def test_rounded_dh_angles_snap_as_in_urdf(tmp_path):
+    """The UR5 table with pi/2 written 1.5708 and a tip roll of 3.1416: the same chain as the
+    exact table (URDF's rule, docs/spatial.md), each snap recorded; exact_geometry keeps them."""
+    text = (MODELS / "ur5_dh.toml").read_text().replace("1.5707963267948966", "1.5708")
+    assert "1.5708" in text and text.rstrip().endswith("xyz = [0.0, 0.0, 0.05]")     # the [tip] table
+    (tmp_path / "rounded.toml").write_text(text + "rpy = [3.1416, 0.0, 0.0]\n")
+    (tmp_path / "exact.toml").write_text(text.replace("1.5708", "1.5707963267948966")
+                                         + "rpy = [3.141592653589793, 0.0, 0.0]\n")
+    rounded, exact = load_dh(tmp_path / "rounded.toml"), load_dh(tmp_path / "exact.toml")
+    assert rounded.joints == exact.joints and rounded.tip == exact.tip and exact.snapped == ()
+    assert [(s.where, s.written, s.multiple) for s in rounded.snapped] == [
+        ("joint 1 alpha", "1.5708", 1), ("joint 4 alpha", "1.5708", 1), ("joint 5 alpha", "-1.5708", -1),
+        ("tip rpy roll", "3.1416", 2)]
+    kept = load_any_model(tmp_path / "rounded.toml", exact_geometry=True)
+    assert kept.snapped == () and kept.joints[1].origin != exact.joints[1].origin
+    (tmp_path / "kept.toml").write_text("exact_geometry = true\n" + text)     # before any table
+    assert load_dh(tmp_path / "kept.toml").snapped == ()
+
+
 DH_GOOD = 'name = "r"\nconvention = "dh"\n[[joint]]\na = 1.0\nmass = 1.0\ninertia = [0.1, 0, 0, 0.1, 0, 0.1]\n'
 
 

@@ -51,8 +51,28 @@ def test_harness_rejects_bad_options(tmp_path):
 
 def test_command_line_defaults_are_the_paper_case():
     args = parser().parse_args(["simulate"])
-    assert (args.frequency, args.duration, args.step) == (PAPER.frequency, PAPER.duration, PAPER.step)
-    assert args.amplitude is None and default_case(uniform_model(7)) is PAPER   # planar: the paper's torque
+    assert (args.frequency, args.duration) == (PAPER.frequency, PAPER.duration)
+    # planar: the paper's torque and step
+    assert args.amplitude is None and args.step is None and default_case(uniform_model(7)) is PAPER
+
+
+def test_default_step_is_one_friction_leaves_stable():
+    """Heavy viscous friction on a light arm: RK4 at 1 ms diverges (h lambda > 2.78 for the
+    fastest decay rate lambda of H^-1 D), the default case's step does not."""
+    import dataclasses
+    from generator.paper_case import stable_step
+    base = uniform_model(3)
+    model = dataclasses.replace(base, links=tuple(dataclasses.replace(l, viscous_friction=400.0) for l in base.links))
+    engine = PinocchioArm(model)
+    fastest = max(np.linalg.eigvals(np.linalg.solve(engine.mass_matrix(np.zeros(3)), 400.0 * np.eye(3))).real)
+    step = stable_step(model)
+    assert PAPER.step * fastest > 2.8 and step * fastest <= 2 < 2 * step * fastest and step < PAPER.step
+    assert default_case(model) == dataclasses.replace(PAPER, step=step) and stable_step(base) == PAPER.step
+    zero = np.zeros(3)
+    with np.errstate(all="ignore"):
+        _, diverging, _ = engine.simulate(0.1, PAPER.step, PAPER.torque(3), zero, zero)
+    _, q, _ = engine.simulate(0.1, step, PAPER.torque(3), zero, zero)
+    assert not np.all(np.abs(diverging) < 1e3) and np.all(np.abs(q) < 1)
 
 
 def test_one_trajectory_reader_for_harness_and_stored_runs(tmp_path):
