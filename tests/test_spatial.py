@@ -31,6 +31,7 @@ ROBOTS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
+    "xarm7": ("xarm_description/urdf/xarm7.urdf", None),     # rpy="1.5708 ...", <dynamics damping friction>
 }
 STATES = 1000
 # Above this many joints the test builds are -O0: gcc -O2 spends ~15 s of CPU on a dense
