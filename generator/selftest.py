@@ -10,8 +10,9 @@ reentrant. It needs the reference engines (the ``test`` extra) only when it is g
 
 Reference states (``reference_states``): rest (q = qd = 0; for the planar arm with the
 paper's tau = 20 N m), the default simulation's state at t = 0.25 s (the paper's case for the
-planar arm, released brakes for a spatial chain; RK4 at 1 ms by Pinocchio), and random states
-from a fixed seed. Every input is first rounded to the target precision, so the reference is
+planar arm, released brakes for a spatial chain; RK4 at the default case's step, 1 ms unless
+friction needs less, by Pinocchio), and random states from a fixed seed. Pinocchio's model is
+built from the loaded model, so a URDF's snapped right angles (docs/spatial.md) are its geometry too. Every input is first rounded to the target precision, so the reference is
 computed for exactly the numbers the C code sees. The references come from the API
 registry's adapters (generator/api.py), so every registered function is checked.
 
