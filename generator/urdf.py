@@ -7,8 +7,8 @@
 parsed by defusedxml (the standard library's parser made safe) with DTDs forbidden: a URDF
 needs no `<!DOCTYPE>`, and refusing it refuses every entity expansion ("billion laughs") and
 external reference before anything is expanded. The subset of URDF the dynamics uses
-(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>, <dynamics>) is
-checked on that tree (names, joint types, every number finite and within +-1e9) and read
+(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>,
+<dynamics>) is checked on that tree (names, joint types, every number finite and within +-1e9) and read
 from it; visuals, collisions, materials and meshes are never read, so `package://` names
 stay strings and no file but the URDF is opened. (yourdfpy reads the same subset the same
 way, but imports trimesh, 0.75 s of the 2 s a 7-joint generation may take.)
@@ -29,9 +29,9 @@ ChainModel.notes records each weld, one line each, e.g.
 
 **Frames.** The base frame is the base link's frame; gravity is given in it (default
 (0, 0, -9.81)). ChainJoint.origin is the joint frame in the previous body's frame at q = 0
-(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body i's frame is its moving link's frame; its inertia is
-about its centre of mass in that frame (`<inertial><origin>` places the CoM and rotates the
-tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
+(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body
+i's frame is its moving link's frame; its inertia is about its centre of mass in that frame
+(`<inertial><origin>` places the CoM and rotates the tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
 A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
 
 **Snapping** (docs/spatial.md). Every rpy angle (joint origins and inertial origins) that is a
