@@ -54,7 +54,8 @@ def written_right_angle(text: str) -> int | None:
     except decimal.InvalidOperation:
         return None
     exponent = written.as_tuple().exponent
-    if not written.is_finite() or -exponent < MIN_SNAP_DECIMALS:
+    # (more decimals than _HALF_PI has cannot be checked, and mean an exact value anyway)
+    if not written.is_finite() or not MIN_SNAP_DECIMALS <= -exponent <= -_HALF_PI.as_tuple().exponent:
         return None
     k = int(_EXACT.divide(written, _HALF_PI).to_integral_value(decimal.ROUND_HALF_EVEN))
     multiple = _EXACT.multiply(k, _HALF_PI).quantize(decimal.Decimal(1).scaleb(exponent), context=_EXACT)

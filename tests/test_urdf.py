@@ -334,7 +334,8 @@ def test_dynamics_damping_and_friction_are_the_joint_friction(tmp_path):
     ("4.71239", 3), ("-3.14159", -2), ("6.2832", 4), ("15708e-4", 1),
     # too few decimals to say, not a right angle at its digits, not an angle of k pi/2 at all
     ("1.57", None), ("1.5", None), ("2", None), ("3.14", None), ("1.5710", None), ("1.5707", None),
-    ("0.7854", None), ("0.000", None), ("1e-17", None), ("nan", None),
+    ("0.7854", None), ("0.000", None), ("1e-17", None), ("nan", None), ("1e-999999", None),
+    ("1." + "0" * 90 + "1", None), ("1.5707963267948966192313216916397514420985846996875529104874722961", None),
 ])
 def test_written_right_angle_reads_intent_from_the_digits(text, k):
     assert MIN_SNAP_DECIMALS == 3
