@@ -73,7 +73,7 @@ def _not_applicable(p, option: str, why: str):
 
 
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry")
 
 
 def _model_options(p, several: bool = False):
@@ -93,6 +93,9 @@ def _model_options(p, several: bool = False):
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
                                   f"file name in lower case, made a C identifier: UR5-robot.urdf -> ur5_robot){one}")
+    p.add_argument("--exact-geometry", action="store_true", default=None,
+                   help="URDF, overlay, DH: keep the written angles (by default one written as a "
+                        f"multiple of pi/2 rounded to its digits, e.g. 1.5708, is that multiple){one}")
     p.add_argument("--max-links", type=_whole, default=MAX_LINKS, metavar="N",
                    help=f"refuse models above this many links (default {MAX_LINKS})")
     p.add_argument("--max-file-bytes", type=_whole, default=MAX_FILE_BYTES, metavar="N",
@@ -130,12 +133,13 @@ def _generation_options(p, precision: bool = True):
 def _case_options(p):
     p.add_argument("--amplitude", type=float, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
                    "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
-    for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
-                               ("step", "s", "RK4 step")):
+    for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time")):
         # None when not given (the model's default case fills it in), so that simulate
         # --trajectory can tell that it was given
         p.add_argument(f"--{option}", type=float,
                        help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
+    p.add_argument("--step", type=float, help=f"RK4 step, s (default {PAPER.step:g}, the paper's case, "
+                   "or shorter where the joints' friction makes it unstable)")
     p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
 
@@ -271,10 +275,12 @@ def _model_from_args(args):
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
-                                   **chain_options)
+                                   exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
+            if args.exact_geometry:
+                raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
             model = uniform_model(n, max_links=max_links)
         if args.name is not None:
@@ -326,6 +332,17 @@ def _warn_about_gravity(model):
         print(f"{PROG}: warning: {model.name}'s gravity {list(model.gravity)} lies along the joint axes, "
               "so it does no work: G(q) = 0 (the paper prints (0, 0, -g); in the plane of motion "
               "it is e.g. [0, -9.81, 0])", file=sys.stderr)
+
+
+def _report_snaps(model):
+    """Every written angle the loader read as a multiple of pi/2, on stderr (the banner lists them too)."""
+    snaps = getattr(model, "snapped", ())
+    if snaps:
+        print(f"{PROG}: note: {len(snaps)} written angle(s) snapped to multiples of pi/2, largest change "
+              f"{max(s.change for s in snaps):.1e} rad (--exact-geometry keeps the file's numbers):",
+              file=sys.stderr)
+        for snap in snaps:
+            print(f"  {snap.text()}", file=sys.stderr)
 
 
 def _options_from_args(args) -> GenerationOptions:
@@ -445,6 +462,7 @@ def cmd_generate(args) -> int:
         except IdentificationError as exc:
             raise UsageError(str(exc)) from None
     out = _output_dir(args.out, "--out")
+    _report_snaps(model)
     _generate(model, options, out, selftest=args.selftest)
     return 0
 
