@@ -535,6 +535,7 @@ def default_name(path) -> str:
 
 
 def _checked_root(path, max_bytes: int):
+    """(the checked element tree, the file's bytes)."""
     data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
     try:
         data.decode("utf-8")
@@ -542,7 +543,7 @@ def _checked_root(path, max_bytes: int):
         raise ModelError(f"URDF file {str(path)!r} is not UTF-8 text") from None
     root = _safe_tree(data, path)
     _check_elements(root, path)
-    return root
+    return root, data
 
 
 def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
@@ -551,7 +552,7 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
     of the tree is unchanged (comments and formatting are not kept)."""
     from xml.etree.ElementTree import tostring
     path = Path(path)
-    root = _checked_root(path, max_bytes)
+    root, _ = _checked_root(path, max_bytes)
     for element, where in _origins(root):
         if element is not None and element.get("rpy") is not None:
             element.set("rpy", " ".join(repr(a) for a in _rpy(element, where, [])))
@@ -564,7 +565,7 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc.
     `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2)."""
     path = Path(path)
-    root = _checked_root(path, max_bytes)
+    root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
     tree = _tree(_parse(root, snaps), path)
     base, tip, chain = _select(tree, base, tip, path)
