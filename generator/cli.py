@@ -25,6 +25,7 @@ from pathlib import Path
 from . import __version__, progress
 from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
 from .equations import add_equations_command
+from .entry import EXIT_INTERRUPTED, PROG
 from .errors import UsageError
 from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
@@ -35,9 +36,7 @@ from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG
 from .output import OutputError, check_output_dir, write_files
 from .render import generate, generation_stamp
 
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
-ALIASES = ("robot-codegen", "planar-codegen")
-PROG = Path(sys.argv[0]).name if Path(sys.argv[0]).name in ALIASES else ALIASES[0]
+EXIT_FAILED, EXIT_USAGE = 1, 2
 
 # compare holds its random states in memory (4 n-vectors each) and evaluates each in Python.
 MAX_STATES = 1_000_000

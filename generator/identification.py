@@ -42,6 +42,7 @@ qd in rad/s, tau in N m (N). Without a header the column count decides which for
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 
@@ -541,7 +542,7 @@ def identified_toml(model, result: Identified, source: str) -> str:
     """The base parameters as `generate --params base --base-params` reads them, with a C
     initializer for <prefix>_params."""
     c_values = ", ".join(repr(float(v)) for v in result.values)
-    lines = [f"# robot-codegen identify: base parameters of model {model.name!r} from {source}",
+    lines = [f"# robot-codegen identify: base parameters of model {model.name!r} from {_toml_string(str(source))}",
              f"# ({result.samples} samples, cond(Yb) = {result.condition:.6g}; residual RMS per joint "
              + ", ".join(f"{r:.4g}" for r in result.residual_rms) + ")",
              f"# robot-codegen generate --params base --base-params <this file> bakes them in as defaults",
@@ -557,7 +558,12 @@ def identified_toml(model, result: Identified, source: str) -> str:
 
 
 def _toml_string(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    """A TOML basic string: control characters (a newline in a log's path) as \\uXXXX, which TOML
+    allows nowhere else, and a lone surrogate (an undecodable file name) as U+FFFD."""
+    def escape(match):
+        c = match.group()
+        return "\\" + c if c in '\\"' else f"\\u{0xFFFD if 0xD800 <= ord(c) <= 0xDFFF else ord(c):04X}"
+    return '"' + re.sub(r'[\\"\x00-\x1f\x7f\ud800-\udfff]', escape, text) + '"'
 
 
 def read_base_parameters(path, model) -> tuple[float, ...]:

@@ -132,12 +132,12 @@ def _commit(out_dir: Path, staging: Path, names: list[str]) -> None:
             os.replace(staging / name, out_dir / name)
             done.append(name)
     except OSError as exc:
-        for name in done:
-            previous = staging / (name + BACKUP_SUFFIX)
+        for restored in done:        # (not `name`: the message names the file that failed)
+            previous = staging / (restored + BACKUP_SUFFIX)
             if previous.exists():
-                os.replace(previous, out_dir / name)
+                os.replace(previous, out_dir / restored)
             else:
-                (out_dir / name).unlink(missing_ok=True)
+                (out_dir / restored).unlink(missing_ok=True)
         (out_dir / JOURNAL).unlink(missing_ok=True)
         raise OutputError(f"cannot replace {out_dir / name}: {exc.strerror}; "
                           "the previous files were restored") from None

@@ -280,6 +280,35 @@ def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     assert not out.exists() or not list(out.iterdir())
 
 
+# SIGINT at a chosen moment, deterministically: when generator.cli's imports reach jinja2, or
+# from an atexit callback, i.e. during the interpreter's shutdown after the command finished.
+SIGINT_AT = """
+import atexit, builtins, os, signal, sys, time
+from generator.entry import main
+if sys.argv[1] == "import":
+    real = builtins.__import__
+    def hooked(name, *args, **kwargs):
+        if name == "jinja2":
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+        return real(name, *args, **kwargs)
+    builtins.__import__ = hooked
+else:
+    atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(0.2)))
+sys.argv[0] = "robot-codegen"
+sys.exit(main(["--version"]))
+"""
+
+
+@pytest.mark.parametrize("moment", ["import", "shutdown"])
+def test_ctrl_c_during_start_up_imports_or_shutdown_exits_130_with_one_line(moment):
+    run = subprocess.run([sys.executable, "-c", SIGINT_AT, moment], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 130, run.stderr
+    assert run.stderr == "robot-codegen: interrupted\n"
+    if moment == "shutdown":          # what the finished command printed is kept
+        assert run.stdout.startswith("robot-codegen ")
+
+
 def test_every_tool_is_a_subcommand_with_help(capsys):
     for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["equations"], ["firmware", "build"],
                     ["firmware", "test"], ["firmware", "check"], ["reference-data"]):

@@ -278,6 +278,20 @@ def test_identify_command_writes_what_generate_reads(cli_log, tmp_path):
         assert f"p->base[{k}] = {float(v)!r};" in source
 
 
+def test_a_log_path_with_control_characters_gives_a_file_generate_reads(cli_log, tmp_path):
+    """The log's path goes into the output's comment: a newline there must not end the comment."""
+    d, _, _ = cli_log
+    odd = tmp_path / 'log\nmodel = "other"\x01\\".csv'
+    odd.write_bytes((d / "log.csv").read_bytes())
+    out = tmp_path / "identified.toml"
+    run = _cli("identify", "--links", "3", "--data", odd, "--out", out)
+    assert run.returncode == 0, run.stderr
+    data = tomllib.loads(out.read_text())
+    assert data["model"] == "planar3" and str(odd) in out.read_text().splitlines()[0].encode().decode(
+        "unicode_escape")
+    assert read_base_parameters(out, uniform_model(3)) == tuple(data["base"])
+
+
 def _read_numbers(path):
     lines = [l for l in path.read_text().splitlines() if not l.startswith("#")]
     return lines[0], np.array([[float(x) for x in l.split(",")] for l in lines[1:]])

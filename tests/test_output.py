@@ -113,8 +113,9 @@ def test_a_failed_rename_restores_the_previous_set(tmp_path, monkeypatch):
         real(src, dst)
 
     monkeypatch.setattr(os, "replace", failing)
-    with pytest.raises(output.OutputError, match="previous files were restored"):
+    with pytest.raises(output.OutputError, match="previous files were restored") as failure:
         output.write_files({"a.h": "new a", "b.c": "new b", "c.c": "new c"}, tmp_path)
+    assert f"cannot replace {tmp_path / 'b.c'}:" in str(failure.value)      # the one that failed
     monkeypatch.setattr(os, "replace", real)
     assert {p.name: p.read_text() for p in tmp_path.iterdir()} == old
 
