@@ -35,6 +35,7 @@ from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_i
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import OutputError, check_output_dir, write_files
 from .render import generate, generation_stamp
+from .source_file import read_start
 
 EXIT_FAILED, EXIT_USAGE = 1, 2
 
@@ -354,9 +355,8 @@ def _output_file(path, option: str, outputs=()) -> Path:
         raise UsageError(f"{option} {str(path)!r} is a directory; name a file")
     if path.resolve() in {Path(o).resolve() for o in outputs}:
         raise UsageError(f"{option} {str(path)!r} is one of the generated files; choose another path")
-    if path.is_file():
-        with open(path, "rb") as fh:
-            head = fh.read(512)
+    head = read_start(path, 512)
+    if head is not None:
         if any(mark in head for mark in BANNER_MARKS):
             raise UsageError(f"{option} {str(path)!r} is a generated C file; choose another path")
     return path
@@ -567,11 +567,12 @@ def cmd_compare(args) -> int:
 
 
 def cmd_plots(args) -> int:
-    from .plots import PlotError, _matplotlib, plot_paper_figures
+    from .plots import PlotError, _matplotlib, plot_paper_figures, read_csv
     model, options = _model_from_args(args), _options_from_args(args)
     case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
     png_dir = _output_dir(args.png_dir or build, "--png-dir")
+    max_bytes = int(args.max_csv_mb * 1e6)
     try:
         _matplotlib()
         if args.csv is not None:
@@ -579,15 +580,16 @@ def cmd_plots(args) -> int:
         else:
             out = _output_dir(args.out or build / f"plots_{model.name}", "--out")
             csv = _output_file(_default_csv(build, model), "the CSV", _set_files(model, out))
-            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), case):
+            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), case) and \
+                    _complete(read_csv, csv, model.n, max_bytes):
                 print(f"{csv} is from this generation and case: plotting it (delete it to simulate anew)")
-            else:
+            else:        # (also when it lacks rows: the output of an older harness that failed)
                 _check_csv_size(case, model.n, args.max_csv_mb)
                 _, paths = _generate(model, options, out)
                 progress.phase(f"compiling the harness and running the case: {case.steps} RK4 steps")
                 run_case(compile_harness(paths, build, model.name), csv, case)
         progress.phase("drawing the figures")
-        pngs = plot_paper_figures(csv, model, png_dir)
+        pngs = plot_paper_figures(csv, model, png_dir, max_bytes=max_bytes)
     except PlotError as exc:
         raise UsageError(str(exc)) from None
     except OutputError as exc:
@@ -596,12 +598,19 @@ def cmd_plots(args) -> int:
     return 0
 
 
-def _first_line(path: Path) -> str | None:
+def _complete(read_csv, csv: Path, n: int, max_bytes: int) -> bool:
+    """The CSV reads whole: every row its first line announces, finite."""
+    from .plots import PlotError
     try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            return fh.readline().rstrip("\n")
-    except OSError:
-        return None
+        read_csv(csv, n, max_bytes)
+        return True
+    except PlotError:
+        return False
+
+
+def _first_line(path: Path) -> str | None:
+    head = read_start(path, 4096)
+    return None if head is None else head.decode("utf-8", errors="replace").split("\n")[0]
 
 
 def cmd_firmware(args) -> int:

@@ -52,10 +52,12 @@ class GenerationOptions:
             if value not in choices:
                 option = "--" + name.replace("_", "-")
                 raise ValueError(f"{option} must be one of {', '.join(choices)}, got {value!r}")
-        if self.templates is not None and not (Path(self.templates) / "header.h.j2").is_file():
-            raise ValueError(f"--templates {self.templates!r} is not a directory of templates "
-                             "(no header.h.j2 in it): start from a copy of the packaged ones, "
-                             f"{PACKAGED_TEMPLATES.resolve()}")
+        if self.templates is not None:
+            if not (Path(self.templates) / "header.h.j2").is_file():
+                raise ValueError(f"--templates {self.templates!r} is not a directory of templates "
+                                 "(no header.h.j2 in it): start from a copy of the packaged ones, "
+                                 f"{PACKAGED_TEMPLATES.resolve()}")
+            _template_bytes(Path(self.templates))        # refuses a FIFO or a huge file now
         values = tuple(float(v) for v in self.base_values)      # (a manifest reads back a list)
         if values and self.params != "base":
             raise ValueError("base parameter values need --params base")
@@ -83,10 +85,19 @@ class GenerationOptions:
         """What decides the code: every option, the templates by their content (the packaged
         ones too: an edited template is another generation), not by where they are."""
         digest = hashlib.sha256()
-        for path in sorted(self.template_dir.glob("*.j2")):
-            digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+        for name, data in _template_bytes(self.template_dir).items():
+            digest.update(name.encode() + b"\0" + data + b"\0")
         stamp = dict(self.stamp(), templates=digest.hexdigest()[:8])
         values = stamp.pop("base_values")       # given base parameters: by their digest
         if values:
             stamp["base_values"] = hashlib.sha256(repr(values).encode()).hexdigest()[:8]
         return stamp
+
+
+def _template_bytes(directory: Path) -> dict[str, bytes]:
+    """Every *.j2 of a template directory, by name in order, read as model files are (regular
+    files of at most 1 MiB: a FIFO among them would block the digest)."""
+    from .source_file import read_bytes
+    return {path.name: read_bytes(path, what="template", kind="template",
+                                  limit_hint="templates are kilobytes: check the file")
+            for path in sorted(directory.glob("*.j2"))}

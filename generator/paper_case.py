@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,20 +56,35 @@ class TrajectoryFileError(ValueError):
     """A trajectory CSV that cannot be read; the message names the file and the problem."""
 
 
-def read_trajectory_csv(path, n: int | None = None):
+# A trajectory CSV larger than this is refused unless the caller raises it: the harness's CSV
+# is bounded by --max-csv-mb (1000 MB by default) before it is written, so is its reader.
+MAX_CSV_BYTES = 1000 * 10**6
+
+
+# The first line of the harness's CSV (build.csv_stamp), which gives the rows that follow it.
+_HARNESS_STAMP = re.compile(r"# \w+ generation 0x[0-9a-f]+, amplitude \S+, frequency \S+, "
+                            r"duration (?P<duration>[0-9.e+-]+), step (?P<step>[0-9.e+-]+)\n")
+
+
+def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_BYTES,
+                        limit_hint: str = "raise the limit (max_bytes=..., --max-csv-mb on the command line)"):
     """(t, q, qd) from a trajectory CSV: the harness's output (templates/sim.c.j2) and the
     stored engine runs (tests/data), columns t, q1..qn, qd1..qdn, '#' lines comments. With n
-    the header must be that of an n-link arm; at least two rows of numbers are required."""
+    the header must be that of an n-link arm; at least two rows of numbers are required. The
+    file is read by generator.source_file (a regular file of at most `max_bytes`, UTF-8)."""
     from pathlib import Path
+    from .errors import ModelError
+    from .source_file import read_text
     path = Path(path)
-    try:
-        lines = [l for l in path.read_text(encoding="utf-8").splitlines()
-                 if l.strip() and not l.startswith("#")]
-    except FileNotFoundError:
+    if not path.exists() and not path.is_symlink():
         raise TrajectoryFileError(f"CSV {str(path)!r} does not exist; run the harness first "
-                                  "(the simulate command)") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise TrajectoryFileError(f"CSV {str(path)!r} cannot be read: {exc}") from None
+                                  "(the simulate command)")
+    try:
+        text = read_text(path, what="CSV", kind="CSV", max_bytes=max_bytes, limit_hint=limit_hint)
+    except ModelError as exc:
+        raise TrajectoryFileError(str(exc)) from None
+    lines = [l for l in text.splitlines() if l.strip() and not l.startswith("#")]
+    stamp = _HARNESS_STAMP.match(text)
     header = lines[0].strip().split(",") if lines else []
     if n is None:
         n = (len(header) - 1) // 2
@@ -82,6 +98,13 @@ def read_trajectory_csv(path, n: int | None = None):
         raise TrajectoryFileError(f"{path}: every row must be {len(expected)} numbers") from None
     if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):
         raise TrajectoryFileError(f"{path}: needs at least two rows of {len(expected)} numbers")
+    if stamp is not None:        # the harness's CSV: all of its rows, or the output of a failed run
+        steps = float(stamp["duration"]) / float(stamp["step"])
+        rows = math.floor(steps + 0.5) + 1 if steps < 1e15 else math.inf        # the harness's lround
+        if data.shape[0] != rows:
+            raise TrajectoryFileError(f"{path}: {data.shape[0]} rows of the {rows:.0f} its first line announces "
+                                      f"(duration {stamp['duration']} s, step {stamp['step']} s): the "
+                                      "output of a failed or interrupted run; simulate again")
     bad = np.flatnonzero(~np.isfinite(data).all(axis=1))
     if bad.size:
         raise TrajectoryFileError(f"{path}: row {bad[0] + 1} of {data.shape[0]} has a value that is not "

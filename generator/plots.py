@@ -26,7 +26,7 @@ import numpy as np
 from .chain import ChainModel
 from .model import RobotModel
 from .output import write_files
-from .paper_case import TrajectoryFileError, read_trajectory_csv
+from .paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
 
 FIGURES = ("joint_angles", "joint_velocities", "poses")
 CHAIN_FIGURES = ("joint_angles", "joint_velocities", "tip_path")
@@ -48,10 +48,12 @@ def _matplotlib():
     return Figure, FigureCanvasAgg
 
 
-def read_csv(path: str | Path, n: int):
-    """(t, q, qd) from the harness CSV, checking its header against the model's n."""
+def read_csv(path: str | Path, n: int, max_bytes: int = MAX_CSV_BYTES):
+    """(t, q, qd) from the harness CSV, checking its header against the model's n (and its rows
+    against its first line, the case it ran); a file above max_bytes is refused unread."""
     try:
-        return read_trajectory_csv(path, n)
+        return read_trajectory_csv(path, n, max_bytes=max_bytes,
+                                   limit_hint="raise --max-csv-mb (max_bytes=...)")
     except TrajectoryFileError as exc:
         raise PlotError(str(exc)) from None
 
@@ -162,11 +164,12 @@ def _poses(Figure, model, t, q):
     return fig
 
 
-def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path) -> list[Path]:
-    """Draw the three figures from ``csv`` into ``out_dir`` (FIGURES for a planar arm,
-    CHAIN_FIGURES for a spatial chain); returns the PNG paths."""
+def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path, *,
+                       max_bytes: int = MAX_CSV_BYTES) -> list[Path]:
+    """Draw the three figures from ``csv`` (at most max_bytes) into ``out_dir`` (FIGURES for a
+    planar arm, CHAIN_FIGURES for a spatial chain); returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
-    t, q, qd = read_csv(csv, model.n)
+    t, q, qd = read_csv(csv, model.n, max_bytes)
     chain = isinstance(model, ChainModel)
     slides = chain and any(j.type == "prismatic" for j in model.joints)
     figures = {

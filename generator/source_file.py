@@ -32,10 +32,14 @@ def _open(path: Path, what: str, kind: str) -> int:
         raise ModelError(f"{what} {str(path)!r} cannot be read: {exc.strerror}") from None
 
 
+LIMIT_HINT = "raise the limit (max_bytes=..., --max-file-bytes on the command line)"
+
+
 def read_bytes(path: str | Path, *, what: str = "model file", kind: str = "TOML",
-               max_bytes: int = MAX_FILE_BYTES) -> bytes:
+               max_bytes: int = MAX_FILE_BYTES, limit_hint: str = LIMIT_HINT) -> bytes:
     """The file's bytes, BOM removed, after the checks above. `what` names the file in
-    messages ("model file", "URDF file"), `kind` is what a directory is not."""
+    messages ("model file", "URDF file"), `kind` is what a directory is not, `limit_hint`
+    says how to raise the size limit."""
     path = Path(path)
     fd = _open(path, what, kind)
     try:
@@ -46,8 +50,7 @@ def read_bytes(path: str | Path, *, what: str = "model file", kind: str = "TOML"
             raise ModelError(f"{what} {str(path)!r} is not a regular file (a pipe, device or socket "
                              f"cannot be a {kind} file)")
         too_big = ModelError(f"{what} {str(path)!r} is larger than the {max_bytes}-byte limit; "
-                             "raise the limit (max_bytes=..., --max-file-bytes on the command line) "
-                             "if the file really is this large")
+                             f"{limit_hint} if the file really is this large")
         if info.st_size > max_bytes:
             raise too_big
         chunks, size = [], 0
@@ -69,10 +72,25 @@ def read_bytes(path: str | Path, *, what: str = "model file", kind: str = "TOML"
 
 
 def read_text(path: str | Path, *, what: str = "model file", kind: str = "TOML",
-              max_bytes: int = MAX_FILE_BYTES) -> str:
+              max_bytes: int = MAX_FILE_BYTES, limit_hint: str = LIMIT_HINT) -> str:
     """read_bytes decoded as UTF-8 (a ModelError if it is not)."""
-    data = read_bytes(path, what=what, kind=kind, max_bytes=max_bytes)
+    data = read_bytes(path, what=what, kind=kind, max_bytes=max_bytes, limit_hint=limit_hint)
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError:
         raise ModelError(f"{what} {str(path)!r} is not UTF-8 text") from None
+
+
+def read_start(path: str | Path, size: int) -> bytes | None:
+    """Up to `size` first bytes of a regular file, None for anything else or an unreadable file
+    (a FIFO where a stamp or banner is looked for must not block)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
+    except OSError:
+        return None
+    try:
+        return os.read(fd, size) if stat.S_ISREG(os.fstat(fd).st_mode) else None
+    except OSError:
+        return None
+    finally:
+        os.close(fd)

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+import os
 import re
 import signal
 import subprocess
@@ -346,6 +347,25 @@ def test_templates_option_renders_with_the_users_copy(tmp_path):
     assert (out / "planar2.h").read_text().endswith("/* my addition */\n")
     exe = compile_c([out / "planar2.c", out / "planar2_sim.c"], tmp_path / "sim")
     assert subprocess.run([str(exe), "--duration", "0.01", "--csv", str(tmp_path / "c.csv")]).returncode == 0
+
+
+def test_a_fifo_or_huge_file_among_the_templates_is_refused_unread(tmp_path):
+    from generator.options import PACKAGED_TEMPLATES
+    mine = tmp_path / "templates"
+    mine.mkdir()
+    for path in PACKAGED_TEMPLATES.glob("*.j2"):
+        (mine / path.name).write_text(path.read_text())
+    os.mkfifo(mine / "extra.j2")
+    r = subprocess.run([sys.executable, "-m", "generator", "generate", "--links", "2", "--templates", str(mine),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    _one_error_line(r, "is not a regular file")
+    (mine / "extra.j2").unlink()
+    with open(mine / "extra.j2", "wb") as fh:
+        fh.truncate(2 << 20)
+    r = subprocess.run([sys.executable, "-m", "generator", "generate", "--links", "2", "--templates", str(mine),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    _one_error_line(r, "template")
+    assert not (tmp_path / "out").exists()
 
 
 def test_make_help_lists_the_targets():

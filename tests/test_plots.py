@@ -199,3 +199,41 @@ def test_plots_of_a_dh_model_from_the_command_line(tmp_path):
         path = tmp_path / f"scara_{figure}.png"
         assert path.stat().st_size > 15_000 and png_size(path) == size
     assert not (tmp_path / "scara_poses.png").exists()
+
+
+def test_plots_csv_goes_through_the_safe_reader(tmp_path):
+    """A FIFO, /dev/zero and a file above --max-csv-mb are refused in one line, unread."""
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    big = tmp_path / "big.csv"
+    with open(big, "wb") as fh:
+        fh.truncate(3 * 10**6)                       # sparse: 3 MB of zeros, read instantly if read
+    for csv, fragment, extra in ((fifo, "is not a regular file", ()), ("/dev/zero", "is not a regular file", ()),
+                                 (big, "larger than the 2000000-byte limit", ("--max-csv-mb", "2"))):
+        r = subprocess.run([sys.executable, "-m", "generator", "plots", "--links", "2", "--csv", str(csv),
+                            "--build", str(tmp_path / "b"), *extra], capture_output=True, text=True, timeout=120)
+        _one_error_line(r, fragment)
+    assert not list(tmp_path.glob("**/*.png"))
+
+
+def test_a_failed_harness_leaves_no_csv_and_plots_checks_the_rows(tmp_path, capsys):
+    """The harness writes <csv>.partial and renames it when complete; a CSV that lacks rows (an
+    older harness's, cut short) is refused with --csv and simulated anew by default."""
+    from generator.cli import main
+    build, gen = tmp_path / "build", tmp_path / "gen"
+    assert main(["simulate", "--links", "2", "--duration", "0.2", "--out", str(gen), "--build", str(build)]) == 0
+    csv = build / "planar2_paper_case.csv"
+    complete = csv.read_text()
+    harness = build / "planar2_sim"
+    for args, status in ((["--amplitude", "1e12", "--step", "0.1", "--duration", "100"], 1),
+                         (["--duration", "1e300", "--step", "1e-300"], 2)):      # lround would overflow
+        run = subprocess.run([str(harness), "--csv", str(csv), *args], capture_output=True, text=True, timeout=60)
+        assert run.returncode == status, run.stderr
+        assert csv.read_text() == complete and sorted(p.name for p in build.glob("*.csv*")) == [csv.name]
+    lines = complete.splitlines()
+    csv.write_text("\n".join(lines[:-5]) + "\n")           # 0.2 s announced, 0.195 s there
+    r = _cli("plots", "--links", "2", "--csv", str(csv), "--build", str(tmp_path / "b2"))
+    _one_error_line(r, "rows of the 201 its first line announces")
+    capsys.readouterr()
+    assert main(["plots", "--links", "2", "--duration", "0.2", "--build", str(build)]) == 0
+    assert "plotting it" not in capsys.readouterr().out and csv.read_text() == complete
