@@ -284,6 +284,7 @@ def _model_from_args(args):
         model = validate_chain(model) if isinstance(model, ChainModel) else validate(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None
+    _note_inputs(model.source or None)
     _warn_about_gravity(model)
     return model
 
@@ -317,6 +318,7 @@ def _models_from_args(args) -> list:
     except ModelError as exc:
         raise UsageError(str(exc)) from None
     for model in models:
+        _note_inputs(model.source or None)
         _warn_about_gravity(model)
     return models or [uniform_model(7)]
 
@@ -337,6 +339,48 @@ def _options_from_args(args) -> GenerationOptions:
         raise UsageError(str(exc)) from None
 
 
+# The files the running command reads, as (device, inode): no output may be one of them
+# (identify --data log.csv --out log.csv would replace the measured log by its result).
+_inputs: set[tuple[int, int]] = set()
+# The options that name files a command reads (plots' --csv: the others write theirs).
+INPUT_OPTIONS = ("model", "data", "trajectory", "base_params", "templates")
+
+
+def _note_inputs(*paths) -> None:
+    """Record input files (a directory: its files, as --templates)."""
+    for path in paths:
+        if path is None:
+            continue
+        path = Path(path)
+        for one in (sorted(path.iterdir()) if path.is_dir() else [path]):
+            try:
+                info = os.stat(one)
+            except (OSError, ValueError):      # missing or erd:... (noted once resolved, by source)
+                continue
+            _inputs.add((info.st_dev, info.st_ino))
+
+
+def _note_args_inputs(args) -> None:
+    _inputs.clear()
+    for option in INPUT_OPTIONS:
+        value = getattr(args, option, None)
+        _note_inputs(*(value if isinstance(value, list) else [value]))
+    if args.command == "plots":
+        _note_inputs(args.csv)
+
+
+def _not_inputs(paths, option: str) -> None:
+    """UsageError if a path to be written is (a link to) one of the command's input files."""
+    for path in paths:
+        try:
+            info = os.stat(path)
+        except OSError:
+            continue
+        if (info.st_dev, info.st_ino) in _inputs:
+            raise UsageError(f"{option} {str(path)!r} is one of this command's input files; writing it "
+                             "would replace the input: choose another path")
+
+
 def _output_dir(path, option: str) -> Path:
     try:
         return check_output_dir(path, option)
@@ -355,6 +399,7 @@ def _output_file(path, option: str, outputs=()) -> Path:
         raise UsageError(f"{option} {str(path)!r} is a directory; name a file")
     if path.resolve() in {Path(o).resolve() for o in outputs}:
         raise UsageError(f"{option} {str(path)!r} is one of the generated files; choose another path")
+    _not_inputs([path], option)
     head = read_start(path, 512)
     if head is not None:
         if any(mark in head for mark in BANNER_MARKS):
@@ -410,6 +455,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
     files = dict(generated.files)
     if selftest:
         files.update(_selftest(model, generated).files)
+    _not_inputs([out_dir / name for name in files], "a generated file")
     try:
         paths = write_files(files, out_dir)
     except OutputError as exc:
@@ -456,6 +502,7 @@ def cmd_selftest(args) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     selftest = _selftest(model, generated)
+    _not_inputs([out / name for name in selftest.files], "a generated file")
     try:
         paths = selftest.write(out)
     except OutputError as exc:
@@ -549,6 +596,7 @@ def cmd_compare(args) -> int:
     source_dir = _output_dir(args.out, "--out") if args.out is not None else build_dir / "src"
     json_path = _output_file(args.json or build / f"{model.name}_compare.json", "--json",
                              _set_files(model, source_dir))
+    _not_inputs(_set_files(model, source_dir), "a generated file")
     try:
         from .compare import compare
         report = compare(model, states=args.states, seed=args.seed, options=options, build_dir=build_dir,
@@ -567,7 +615,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_plots(args) -> int:
-    from .plots import PlotError, _matplotlib, plot_paper_figures, read_csv
+    from .plots import CHAIN_FIGURES, FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
     model, options = _model_from_args(args), _options_from_args(args)
     case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
@@ -589,6 +637,8 @@ def cmd_plots(args) -> int:
                 progress.phase(f"compiling the harness and running the case: {case.steps} RK4 steps")
                 run_case(compile_harness(paths, build, model.name), csv, case)
         progress.phase("drawing the figures")
+        figures = CHAIN_FIGURES if isinstance(model, ChainModel) else FIGURES
+        _not_inputs([png_dir / f"{model.name}_{figure}.png" for figure in figures], "a figure")
         pngs = plot_paper_figures(csv, model, png_dir, max_bytes=max_bytes)
     except PlotError as exc:
         raise UsageError(str(exc)) from None
@@ -750,6 +800,7 @@ def main(argv=None) -> int:
         if argv[:1] == ["bench"]:
             return run_bench(argv[1:])
         args = parser().parse_args(argv)
+        _note_args_inputs(args)
         try:
             progress.configure(getattr(args, "progress", None), prefix=PROG)
         except ValueError as exc:          # a bad ROBOT_CODEGEN_PROGRESS

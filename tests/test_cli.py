@@ -368,6 +368,31 @@ def test_a_fifo_or_huge_file_among_the_templates_is_refused_unread(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.parametrize("case", ["identify", "excite", "simulate", "generate", "compare", "plots", "symlink"])
+def test_an_output_that_is_an_input_is_refused(tmp_path, case):
+    """identify --data log.csv --out log.csv would replace the measured log by its result."""
+    model = tmp_path / ("q.c" if case == "generate" else "m.json" if case == "compare" else "m.toml")
+    model.write_text('name = "q"\n' + GOOD_LINK)
+    log = tmp_path / ("q_joint_angles.png" if case == "plots" else "log.csv")
+    log.write_text("t,q1,qd1\n0,0,0\n0.1,0,0\n")
+    argv = {
+        "identify": ["identify", "--model", model, "--data", log, "--out", log],
+        "symlink": ["identify", "--model", model, "--data", log, "--out", tmp_path / "link.toml"],
+        "excite": ["excite", "--model", model, "--out", model],
+        "simulate": ["simulate", "--model", model, "--trajectory", log, "--csv", log, "--build", tmp_path / "b"],
+        "generate": ["generate", "--model", model, "--out", tmp_path],
+        "compare": ["compare", "--model", model, "--json", model, "--build", tmp_path / "b"],
+        "plots": ["plots", "--model", model, "--csv", log, "--png-dir", tmp_path, "--build", tmp_path / "b"],
+    }[case]
+    if case == "symlink":
+        (tmp_path / "link.toml").symlink_to(log)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    r = subprocess.run([sys.executable, "-m", "generator", *map(str, argv)], capture_output=True, text=True,
+                       timeout=300)
+    _one_error_line(r, "is one of this command's input files")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
+
+
 def test_make_help_lists_the_targets():
     root = Path(__file__).resolve().parents[1]
     r = subprocess.run(["make", "-s", "-C", str(root), "help"], capture_output=True, text=True)
