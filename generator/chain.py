@@ -18,7 +18,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from .model import MAX_MAGNITUDE, ModelError, RobotModel, check_c_identifier
+from .model import MAX_MAGNITUDE, ModelError, RobotModel, _number, check_c_identifier
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -238,7 +238,7 @@ def validate_chain(model: ChainModel) -> ChainModel:
     if len(model.gravity) != 3:
         raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
     for g in model.gravity:
-        _finite(g, "every gravity component")
+        _number(g, "every gravity component")
     for j in model.joints:
         where = f"joint '{j.name}'"
         if j.type not in JOINT_TYPES:
@@ -249,10 +249,12 @@ def validate_chain(model: ChainModel) -> ChainModel:
         for v in (*j.origin.rotation, *j.origin.translation):
             _finite(v, f"{where} origin")
         check_body(j.body, f"body of {where}")
+        # the settings a file gives as they are (overlay, DH): the model files' rule; the
+        # derived values above (composed origins, merged bodies) may hold rounding residues
         for key in ("rotor_inertia", "viscous_friction", "coulomb_friction", "coulomb_smoothing"):
-            if _finite(getattr(j, key), f"{where} {key}") < 0:
+            if _number(getattr(j, key), f"{where} {key}") < 0:
                 raise ModelError(f"{where} {key} must be >= 0, got {getattr(j, key)!r}")
-        if _finite(j.gear_ratio, f"{where} gear_ratio") == 0:
+        if _number(j.gear_ratio, f"{where} gear_ratio") == 0:
             raise ModelError(f"{where} gear_ratio must be non-zero, got {j.gear_ratio!r}")
     return model
 

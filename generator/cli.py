@@ -30,8 +30,8 @@ from .errors import UsageError
 from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
 from .loaders import load_any_model
-from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, parse_link_count,
-                    uniform_model, validate)
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, number_from_text,
+                    parse_decimal, parse_link_count, uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import OutputError, check_output_dir, write_files
 from .render import generate, generation_stamp
@@ -128,15 +128,15 @@ def _generation_options(p, precision: bool = True):
 
 
 def _case_options(p):
-    p.add_argument("--amplitude", type=float, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
+    p.add_argument("--amplitude", type=_real, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
                    "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
     for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time"),
                                ("step", "s", "RK4 step")):
         # None when not given (the model's default case fills it in), so that simulate
         # --trajectory can tell that it was given
-        p.add_argument(f"--{option}", type=float,
+        p.add_argument(f"--{option}", type=_real,
                        help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
-    p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
+    p.add_argument("--max-csv-mb", type=_real, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
 
 
@@ -169,7 +169,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--trajectory", metavar="CSV", help="a dry run of calibration instead of the torque "
                    "case: the torques of the generated inverse dynamics along this excite CSV (ideal "
                    "tracking), with --noise, written as a log that identify reads (t, q, qd, tau)")
-    s.add_argument("--noise", type=float, metavar="SIGMA", help="with --trajectory: standard deviation "
+    s.add_argument("--noise", type=_real, metavar="SIGMA", help="with --trajectory: standard deviation "
                    "of the Gaussian noise added to every torque, N m (N) (default 0)")
     s.add_argument("--seed", type=_whole, help="with --trajectory: seed of the noise, >= 0 (default 0)")
     _progress_option(s)
@@ -186,13 +186,13 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=_whole, default=0, help="seed of the random states, >= 0 (default 0)")
     c.add_argument("--engines", default="pinocchio,mujoco",
                    help="comma-separated reference engines (default pinocchio,mujoco)")
-    c.add_argument("--rtol", type=float, help="relative tolerance per state "
+    c.add_argument("--rtol", type=_real, help="relative tolerance per state "
                    "(default 1e-12 double, 1e-5 float)")
-    c.add_argument("--fd-cond-factor", type=float, default=10.0,
+    c.add_argument("--fd-cond-factor", type=_real, default=10.0,
                    help="forward dynamics tolerance is max(rtol, factor eps cond(H)) (default 10)")
-    c.add_argument("--traj-tol", type=float, help="trajectory tolerance on q, rad (default: from the "
+    c.add_argument("--traj-tol", type=_real, help="trajectory tolerance on q, rad (default: from the "
                    "arm's sensitivity, at least 1e-10 double, 1e-4 float)")
-    c.add_argument("--traj-qd-tol", type=float, help="trajectory tolerance on qd, rad/s (default: from "
+    c.add_argument("--traj-qd-tol", type=_real, help="trajectory tolerance on qd, rad/s (default: from "
                    "the arm's sensitivity, at least 1e-9 double, 1e-3 float)")
     c.add_argument("--no-trajectory", action="store_true", help="skip the trajectory")
     c.add_argument("--json", help="JSON output (default <build>/<name>_compare.json)")
@@ -238,7 +238,7 @@ def parser() -> argparse.ArgumentParser:
             fa.add_argument("--strict", action="store_true",
                             help="refuse memset/memcpy/memmove/memcmp too (only libm's float functions)")
         else:
-            fa.add_argument("--timeout", type=float, default=120.0, help="QEMU time limit, s (default 120)")
+            fa.add_argument("--timeout", type=_real, default=120.0, help="QEMU time limit, s (default 120)")
         fa.set_defaults(run=cmd_firmware)
     fc = fsub.add_parser("check", help="symbol and static-data check of object files")
     fc.add_argument("objects", nargs="+")
@@ -291,13 +291,21 @@ def _model_from_args(args):
 
 def _gravity(text: str) -> tuple[float, float, float]:
     parts = text.replace(",", " ").split()
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+    if len(parts) != 3:
         raise UsageError(f"--gravity needs three finite numbers gx,gy,gz in m/s^2 (base frame), got {text!r}")
-    return values
+    try:           # the model files' number rule (generator.model._number)
+        return tuple(number_from_text(p, "--gravity component") for p in parts)
+    except ModelError as exc:
+        raise UsageError(f"{exc} (--gravity gx,gy,gz in m/s^2, base frame)") from None
+
+
+def _real(text: str) -> float:
+    """A number option in ASCII decimal notation (float() would also take '1_000' or '٧');
+    each option checks its range itself."""
+    try:
+        return parse_decimal(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
 
 
 def _models_from_args(args) -> list:
@@ -703,7 +711,7 @@ def _identification_commands(sub):
     e = sub.add_parser("excite", help="an exciting periodic trajectory for identification (CSV)")
     _model_options(e)
     e.add_argument("--out", required=True, help="the trajectory CSV: t, q1..qn, qd1..qdn, qdd1..qddn")
-    e.add_argument("--period", type=float, default=10.0, help="period of the trajectory, s (default 10)")
+    e.add_argument("--period", type=_real, default=10.0, help="period of the trajectory, s (default 10)")
     e.add_argument("--harmonics", type=_whole, default=5, help="Fourier harmonics per joint (default 5)")
     e.add_argument("--position-limit", help="+- rad (m) about 0: one value or one per joint, comma-separated "
                                             "(default: the model's limits, else 1.5708 rad / 0.1 m)")
@@ -711,7 +719,7 @@ def _identification_commands(sub):
     e.add_argument("--acceleration-limit", help="rad/s^2 (m/s^2): one or one per joint (default 10 / 1)")
     e.add_argument("--iterations", type=_whole, default=20, help="optimiser iterations (default 20)")
     e.add_argument("--seed", type=_whole, default=0, help="seed of the starting coefficients (default 0)")
-    e.add_argument("--rate", type=float, default=100.0, help="CSV sample rate, Hz (default 100)")
+    e.add_argument("--rate", type=_real, default=100.0, help="CSV sample rate, Hz (default 100)")
     e.add_argument("--periods", type=_whole, default=1, help="periods written to the CSV (default 1)")
     e.add_argument("--ramp", default="auto", metavar="S|auto",
                    help="seconds over which the CSV blends the trajectory in from rest (at its mean "
@@ -726,7 +734,7 @@ def _identification_commands(sub):
     i.add_argument("--data", required=True, help="log CSV: t, q1..qn, [qd1..qdn,] tau1..taun, with that header")
     i.add_argument("--out", required=True, help="the base parameters (TOML: generate --params base "
                                                "--base-params reads it)")
-    i.add_argument("--cutoff", type=float, help="low-pass cutoff for differentiating q and qd, Hz "
+    i.add_argument("--cutoff", type=_real, help="low-pass cutoff for differentiating q and qd, Hz "
                                                "(default min(20, sample rate / 10))")
     _progress_option(i)
     i.set_defaults(run=cmd_identify)
@@ -768,7 +776,7 @@ def _ramp_seconds(text: str) -> float | None:
     if text.strip() == "auto":
         return None
     try:
-        return float(text)
+        return parse_decimal(text)
     except ValueError:
         raise UsageError(f"--ramp must be auto or a number of seconds >= 0, got {text!r}") from None
 

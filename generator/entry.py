@@ -6,6 +6,7 @@ ours to catch a KeyboardInterrupt, so a traceback (or nothing at all) would be p
 those two windows SIGINT prints the one line and exits 130 at once; while a command runs it
 raises KeyboardInterrupt as usual, for cli.main to clean up and report.
 """
+import atexit
 import os
 import signal
 import sys
@@ -15,20 +16,32 @@ ALIASES = ("robot-codegen", "planar-codegen")
 PROG = os.path.basename(sys.argv[0]) if os.path.basename(sys.argv[0]) in ALIASES else ALIASES[0]
 
 
+def _flush() -> None:
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):    # a closed or broken stream: nothing more to keep
+            pass
+
+
 def _interrupted(signum, frame):
-    try:
-        sys.stdout.flush()          # what a finished command printed is kept
-    except Exception:               # (a closed or broken stdout: the line below still matters)
-        pass
+    _flush()                             # what a finished command printed is kept
     os.write(2, f"{PROG}: interrupted\n".encode())
     os._exit(EXIT_INTERRUPTED)
 
 
-def main(argv=None) -> int:
+def main(argv=None):
+    """Run the command and end the process with its exit status (never returns)."""
     signal.signal(signal.SIGINT, _interrupted)
     from .cli import main as cli_main
     signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
-        return cli_main(argv)
+        status = cli_main(argv)
     finally:
-        signal.signal(signal.SIGINT, _interrupted)       # for the shutdown after the return
+        signal.signal(signal.SIGINT, _interrupted)
+    # The interpreter's own shutdown gives SIGINT its default action back before the process
+    # ends, and a Ctrl-C then kills it without a word: finish here instead, with the exit
+    # functions run and the streams flushed.
+    atexit._run_exitfuncs()
+    _flush()
+    os._exit(status)

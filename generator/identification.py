@@ -99,14 +99,16 @@ def joint_types(model) -> list[str]:
 def _per_joint(text, n: int, what: str):
     if text is None:
         return None
-    try:
-        values = [float(v) for v in str(text).replace(",", " ").split()]
-    except ValueError:
+    from .model import ModelError, number_from_text
+    try:           # the model files' number rule: within +-1e9, no subnormals
+        values = [number_from_text(v, what) for v in str(text).replace(",", " ").split()]
+    except ModelError:
         values = []
     if len(values) == 1:
         values *= n
-    if len(values) != n or not all(math.isfinite(v) and v > 0 for v in values):
-        raise IdentificationError(f"{what} needs one positive number or {n} comma-separated ones, got {text!r}")
+    if len(values) != n or not all(v > 0 for v in values):
+        raise IdentificationError(f"{what} needs one positive number (at most 1e9) or {n} comma-separated "
+                                  f"ones, got {text!r}")
     return np.array(values)
 
 
@@ -575,8 +577,10 @@ def read_base_parameters(path, model) -> tuple[float, ...]:
         raise IdentificationError(str(exc)) from None
     except tomllib.TOMLDecodeError as exc:
         raise IdentificationError(f"base parameter file {str(path)!r} is not valid TOML: {exc}") from None
+    except ValueError as exc:        # an integer beyond Python's 4300 digits for int()
+        raise IdentificationError(f"base parameter file {str(path)!r} cannot be read as TOML: {exc}") from None
     names = base_parameters(model).names
-    if list(data.get("names", [])) != list(names):
+    if not isinstance(data.get("names", []), list) or list(data.get("names", [])) != list(names):
         raise IdentificationError(f"base parameter file {str(path)!r} names other base parameters than "
                                   f"this model's ({', '.join(names[:3])}, ...): identify with this model")
     identified_for = data.get("model_sha256")

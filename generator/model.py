@@ -167,7 +167,34 @@ def _unknown_key(key: str, valid: set[str], where: str) -> ModelError:
     return ModelError(f"unknown key '{key}' {where}{hint}")
 
 
+# A number written as text (URDF attributes, command-line values): ASCII decimal notation.
+# float() alone would also take '1_000', Arabic-Indic or full-width digits and spaces inside.
+_DECIMAL = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|[+-]?(?:inf|infinity|nan)",
+                      re.IGNORECASE)
+
+
+def parse_decimal(text: str) -> float:
+    """The float `text` writes in ASCII decimal notation (surrounding blanks allowed), else
+    ValueError; 'inf' and 'nan' parse, for the callers' finiteness checks to name them."""
+    if not isinstance(text, str) or not _DECIMAL.fullmatch(text.strip()):
+        raise ValueError(f"{text!r} is not a number")
+    return float(text)
+
+
+def number_from_text(text: str, what: str) -> float:
+    """A model value written as text: parse_decimal, then the rule of _number."""
+    try:
+        return _number(parse_decimal(text), what)
+    except ValueError as exc:
+        if isinstance(exc, ModelError):
+            raise
+        raise ModelError(f"{what} = {text!r} is not a number") from None
+
+
 def _number(value, what: str) -> float:
+    """The one rule for every number of a model, whichever file or option gives it: a real
+    number (not a bool), finite, within +-MAX_MAGNITUDE, and 0 or at least MIN_MAGNITUDE in
+    magnitude (a subnormal mass would become 0.0F in a float build)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f"{what} must be a number, got {value!r}")
     try:
@@ -259,6 +286,8 @@ def parse_toml(text: str, path) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ModelError(f"model file {str(path)!r} is not valid TOML: {exc}") from None
+    except ValueError as exc:        # an integer beyond Python's 4300 digits for int()
+        raise ModelError(f"model file {str(path)!r} cannot be read as TOML: {exc}") from None
     except RecursionError:           # tomllib recurses once per nested array or table
         raise ModelError(f"model file {str(path)!r} nests arrays or tables too deeply "
                          "for a model") from None

@@ -44,6 +44,14 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, max_links:
     gravity = data.get("gravity")
     if gravity is not None and (not isinstance(gravity, list) or len(gravity) != 3):
         raise ModelError(f"{path}: gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
+    for key in ("defaults", "joint"):
+        if key in data and not isinstance(data[key], dict):
+            raise ModelError(f"{path}: {key} must be a table ([{key}]{'' if key == 'defaults' else '.NAME'}), "
+                             f"got {data[key]!r}")
+    for joint, settings in data.get("joint", {}).items():
+        if not isinstance(settings, dict):
+            raise ModelError(f"{path}: joint.{joint} must be a table of settings ([joint.{joint}]), "
+                             f"got {settings!r}")
     urdf = resolve(data["urdf"], path.parent)
     overlay = {key: data[key] for key in ("defaults", "joint") if key in data}
     try:

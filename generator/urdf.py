@@ -50,7 +50,7 @@ from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, transform_from, validate_chain)
-from .model import MAX_FILE_BYTES, MAX_LINKS, MAX_MAGNITUDE, ModelError, _unknown_key
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
@@ -101,7 +101,7 @@ def _safe_tree(data: bytes, path):
 def _number_list(text: str, count: int, where: str, path) -> list[float]:
     parts = text.split()
     try:
-        values = [float(p) for p in parts]
+        values = [parse_decimal(p) for p in parts]
     except ValueError:
         raise _fail(path, f"{where} = {text!r} is not {'a number' if count == 1 else f'{count} numbers'}") from None
     if len(values) != count:
@@ -109,8 +109,10 @@ def _number_list(text: str, count: int, where: str, path) -> list[float]:
     for v in values:
         if not math.isfinite(v):
             raise _fail(path, f"{where} = {text!r} is not finite")
-        if abs(v) > MAX_MAGNITUDE:
-            raise _fail(path, f"{where} = {text!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units")
+        try:
+            _number(v, where)                # the model files' rule: magnitude, no subnormals
+        except ModelError as exc:
+            raise _fail(path, str(exc)) from None
     return values
 
 
@@ -269,11 +271,16 @@ def _tree(parsed, path) -> _Tree:
 
 
 def _subtree(tree: _Tree, link: str, skip=()):
-    """(joint, link) pairs below `link`, depth first, not entering the joints in `skip`."""
-    for joint in tree.children[link]:
-        if joint.name not in skip:
+    """The joints below `link`, depth first, not entering the joints in `skip`; a loop, not
+    recursion: a branch 1000 joints deep must not exhaust Python's stack."""
+    stack = [iter(tree.children[link])]
+    while stack:
+        joint = next(stack[-1], None)
+        if joint is None:
+            stack.pop()
+        elif joint.name not in skip:
             yield joint
-            yield from _subtree(tree, joint.child, skip)
+            stack.append(iter(tree.children[joint.child]))
 
 
 def _select(tree: _Tree, base, tip, path) -> list:
@@ -341,12 +348,15 @@ def _weld_branches(tree: _Tree, body: _Body, link: str, placement: Transform, on
 
 def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) -> None:
     """joint's child and its whole subtree, at q = 0, into `body` (`placement`: the joint's
-    parent link in the body frame); the welded joints' names are appended to `names`."""
-    names.append(joint.name)
-    child_placement = placement.compose(joint.origin)
-    body.add(tree.links[joint.child], child_placement)
-    for deeper in tree.children[joint.child]:
-        _weld(tree, body, deeper, child_placement, names)
+    parent link in the body frame); the welded joints' names are appended to `names`. Depth
+    first by a stack (as _subtree), in the order of the file."""
+    stack = [(joint, placement)]
+    while stack:
+        joint, placement = stack.pop()
+        names.append(joint.name)
+        child_placement = placement.compose(joint.origin)
+        body.add(tree.links[joint.child], child_placement)
+        stack += [(deeper, child_placement) for deeper in reversed(tree.children[joint.child])]
 
 
 def _check_path_joint(joint, tree: _Tree, path) -> None:

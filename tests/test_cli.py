@@ -81,6 +81,12 @@ BAD_INPUTS = [
     ("--max-links non-ASCII", lambda t: ["--links", "2", "--max-links", "\u0667"], "not a whole number"),
     ("--out empty", lambda t: ["--links", "2", "--out", ""], "must name a directory"),
     ("--templates not templates", lambda t: ["--links", "2", "--templates", str(t)], "not a directory of templates"),
+    ("5000-digit integer", lambda t: ["--model", model_file(t, 'name="a"\nx = ' + "9" * 5000 + "\n" + GOOD_LINK)],
+     "cannot be read as TOML"),
+    ("subnormal --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-310"], "1e-310 is below 1e-12"),
+    ("tiny --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-13"], "is below 1e-12"),
+    ("--gravity 1_000", lambda t: ["--links", "2", "--gravity", "0,-1_000,0"], "'-1_000' is not a number"),
+    ("--gravity Arabic-Indic", lambda t: ["--links", "2", "--gravity", "0,-\u0669,0"], "is not a number"),
 ]
 
 
@@ -101,7 +107,7 @@ def test_bad_input_is_refused_cleanly(tmp_path, capsys, case, argv, fragment):
 
 
 @pytest.mark.parametrize("option", ["--step=0", "--step=-1e-3", "--duration=nan", "--amplitude=inf",
-                                    "--step=1e-12"])
+                                    "--step=1e-12", "--duration=1_0", "--amplitude=\u0662"])
 def test_simulate_refuses_bad_numbers_before_generating(tmp_path, capsys, option):
     out = tmp_path / "out"
     assert main(["simulate", "--links", "2", "--out", str(out), "--build", str(tmp_path), option]) == 2
@@ -270,10 +276,10 @@ def test_gravity_along_the_joint_axes_warns(tmp_path):
 
 def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     out = tmp_path / "out"
-    child = subprocess.Popen([sys.executable, "-m", "generator", "generate", "--links", "60", "--out", str(out)],
-                             stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, "-m", "generator", "generate", "--links", "60", "--out", str(out),
+                              "--progress", "always"], stderr=subprocess.PIPE, text=True)
     first = child.stderr.readline()               # the derivation has started (progress line)
-    assert "60 links" in first, first
+    assert "deriving the dynamics of planar60" in first, first
     child.send_signal(signal.SIGINT)
     rest = child.stderr.read()
     assert child.wait(timeout=60) == 130

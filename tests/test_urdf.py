@@ -149,6 +149,13 @@ def test_overlay_relative_path_and_settings(tmp_path):
     ('urdf = "arm.urdf"\ngravity = [0, 0]\n', "3 numbers"),
     ('urdf = "missing.urdf"\n', "does not exist"),
     ('urdf = "arm.urdf"\nname = "my arm"\n', "not a valid C identifier"),
+    ('urdf = "arm.urdf"\njoint = 5\n', "joint must be a table"),
+    ('urdf = "arm.urdf"\ndefaults = 5\n', "defaults must be a table"),
+    ('urdf = "arm.urdf"\ndefaults = [1, 2]\n', "defaults must be a table"),
+    ('urdf = "arm.urdf"\n[joint]\nj1 = 5\n', "joint.j1 must be a table"),
+    ('urdf = "arm.urdf"\nx = ' + "9" * 5000 + "\n", "cannot be read as TOML"),
+    ('urdf = "arm.urdf"\n[defaults]\ngear_ratio = 1e-310\n', "gear_ratio = 1e-310 is below 1e-12"),
+    ('urdf = "arm.urdf"\ngravity = [0, 0, 1e-320]\n', "is below 1e-12"),
 ])
 def test_bad_overlays(tmp_path, text, fragment):
     write(tmp_path, urdf(), "arm.urdf")
@@ -190,6 +197,10 @@ BAD_URDFS = [
     ("NaN", lambda: urdf(l2_mass="nan"), {}, "is not finite"),
     ("inf", lambda: urdf(l2_ixx="inf"), {}, "is not finite"),
     ("huge", lambda: urdf(l2_mass="1e30"), {}, "beyond +-1e+09"),
+    ("subnormal", lambda: urdf(l2_mass="1e-310"), {}, "1e-310 is below 1e-12"),
+    ("tiny offset", lambda: urdf(axis="0 1 1e-13"), {}, "1e-13 is below 1e-12"),
+    ("underscore", lambda: urdf(l2_mass="1_0"), {}, "is not a number"),
+    ("Arabic-Indic digit", lambda: urdf(l2_mass="\u0661"), {}, "is not a number"),
     ("not a number", lambda: urdf(axis="0 one 0"), {}, "is not 3 numbers"),
     ("wrong count", lambda: urdf(axis="0 1"), {}, "must have 3 numbers"),
     ("unknown type", lambda: urdf(j2_type="hinge"), {}, "joint 'j2' has unknown type 'hinge'"),
@@ -339,3 +350,23 @@ def test_visuals_and_collisions_are_not_read(tmp_path):
                 joints='<joint name="jv" type="fixed"><parent link="l2"/><child link="v"/></joint>')
     chain = load_urdf(write(tmp_path, text), tip="v")
     assert [j.name for j in chain.joints] == ["j1", "j2"]
+
+
+def test_a_fixed_branch_1000_joints_deep_loads(tmp_path):
+    """The tree walks are loops: a 300 KB file must not exhaust Python's recursion limit
+    (the Python API and, through it, the command line)."""
+    import subprocess
+    import sys
+    deep = 1500
+    branch = "".join(f'<link name="f{k}">{INERTIAL.format(m="0.01", i="0.001")}</link>'
+                     f'<joint name="w{k}" type="fixed"><parent link="{"l2" if k == 0 else f"f{k - 1}"}"/>'
+                     f'<child link="f{k}"/><origin xyz="0 0.001 0"/></joint>' for k in range(deep))
+    path = write(tmp_path, urdf(links=branch))
+    plain = load_urdf(write(tmp_path, urdf(), "plain.urdf"))
+    for tip in (f"f{deep - 1}", "l2"):        # the branch on the chain's path, then welded below the tip
+        chain = load_urdf(path, tip=tip)
+        assert chain.n == 2 and chain.joints[1].body.mass == pytest.approx(plain.joints[1].body.mass + 0.01 * deep)
+    run = subprocess.run([sys.executable, "-m", "generator", "excite", "--model", str(path), "--tip", "l2",
+                          "--iterations", "1", "--out", str(tmp_path / "t.csv")], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
