@@ -721,6 +721,8 @@ def _identification_commands(sub):
     e.add_argument("--seed", type=_whole, default=0, help="seed of the starting coefficients (default 0)")
     e.add_argument("--rate", type=_real, default=100.0, help="CSV sample rate, Hz (default 100)")
     e.add_argument("--periods", type=_whole, default=1, help="periods written to the CSV (default 1)")
+    e.add_argument("--max-csv-mb", type=_real, default=DEFAULT_MAX_CSV_MB, metavar="MB",
+                   help=f"refuse a trajectory whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
     e.add_argument("--ramp", default="auto", metavar="S|auto",
                    help="seconds over which the CSV blends the trajectory in from rest (at its mean "
                         "position) and out to rest again at the end; auto (default): the shortest "
@@ -757,10 +759,15 @@ def cmd_excite(args) -> int:
         limits = ident.joint_limits(model, args.position_limit, args.velocity_limit, args.acceleration_limit)
         if not (math.isfinite(args.rate) and args.rate > 0) or args.periods < 1:
             raise ident.IdentificationError("--rate must be > 0 Hz and --periods at least 1")
+        if not (math.isfinite(args.max_csv_mb) and args.max_csv_mb > 0):
+            raise ident.IdentificationError(f"--max-csv-mb must be a finite number > 0, got {args.max_csv_mb!r}")
         ramp = _ramp_seconds(args.ramp)
+        if math.isfinite(args.period) and args.period > 0:      # (else excite says what is wrong)
+            _check_trajectory_size(args.periods * args.period + 2 * (ramp or 0), args, model.n)
         result = ident.excite(model, period=args.period, harmonics=args.harmonics, limits=limits,
                               iterations=args.iterations, seed=args.seed)
         ramped = ident.ramp_from_rest(result, args.periods, ramp)
+        _check_trajectory_size(ramped.duration, args, model.n)           # with the automatic ramp
     except ident.IdentificationError as exc:
         raise UsageError(str(exc)) from None
     path, = _write_one(out, ident.excitation_csv(model, result, args.rate, args.periods, ramped))
@@ -769,6 +776,16 @@ def cmd_excite(args) -> int:
     print(f"cond(Yb) = {result.condition:.6g} over the period ({result.initial_condition:.6g} at the start, "
           f"{base_parameters(model).b} base parameters); trajectory ({blend}): {path}")
     return 0
+
+
+def _check_trajectory_size(duration: float, args, n: int) -> None:
+    """excite's CSV, t, q, qd, qdd at --rate over `duration`, bounded as simulate's is."""
+    samples = duration * args.rate + 1
+    megabytes = samples * (3 * n + 1) * CSV_BYTES_PER_VALUE / 1e6
+    if not megabytes <= args.max_csv_mb:
+        raise UsageError(f"{duration:g} s at --rate {args.rate:g} Hz is {samples:.3g} samples: about "
+                         f"{megabytes / 1e3:.3g} GB of CSV for {n} joints, above --max-csv-mb {args.max_csv_mb:g}; "
+                         "lower --rate, --periods or --period, or raise --max-csv-mb")
 
 
 def _ramp_seconds(text: str) -> float | None:

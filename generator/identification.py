@@ -41,6 +41,7 @@ qd in rad/s, tau in N m (N). Without a header the column count decides which for
 """
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 import tomllib
@@ -51,6 +52,7 @@ import numpy as np
 from .base_parameters import base_parameters, regressor_function
 from . import progress
 from .chain import ChainModel
+from .model import MAX_MAGNITUDE
 from .source_file import read_text
 
 LIMIT_MARGIN = 0.01          # the trajectory stays this fraction inside every limit
@@ -107,8 +109,8 @@ def _per_joint(text, n: int, what: str):
     if len(values) == 1:
         values *= n
     if len(values) != n or not all(v > 0 for v in values):
-        raise IdentificationError(f"{what} needs one positive number (at most 1e9) or {n} comma-separated "
-                                  f"ones, got {text!r}")
+        raise IdentificationError(f"{what} needs one positive number or {n} comma-separated ones, each at "
+                                  f"most {MAX_MAGNITUDE:g}, got {text!r}")
     return np.array(values)
 
 
@@ -217,9 +219,9 @@ def excite(model, *, period: float = 10.0, harmonics: int = 5, limits: Limits | 
     rng = np.random.default_rng(seed)
     # decaying harmonics: a smooth start that the limits scale rather than clip
     x0 = (rng.standard_normal((2, n, harmonics)) / np.arange(1, harmonics + 1)).reshape(-1)
-    start = trajectory(x0)
-    x = x0
-    with single_threaded():
+    with single_threaded(), _numerics("excite", "these limits and period"):
+        start = trajectory(x0)
+        x = x0
         if iterations:
             bar = progress.Task("excite: minimising cond(Yb)", iterations)
             done = []
@@ -369,6 +371,10 @@ def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
             raise IdentificationError(f"log file {name!r} has {width} columns; a {n}-joint model needs "
                                       f"{len(without)} (t, q, tau) or {len(with_qd)} (t, q, qd, tau)")
     data = _table(lines, width, f"log file {name!r}")
+    big = np.flatnonzero(np.abs(data[:, 1:]).max(axis=1) > MAX_MAGNITUDE) if len(data) else []
+    if len(big):          # (their squares in the least squares would overflow)
+        raise IdentificationError(f"log file {name!r} row {big[0] + 1} has a q, qd or tau beyond "
+                                  f"+-{MAX_MAGNITUDE:g} (SI units)")
     qd = data[:, n + 1:2 * n + 1] if width == len(with_qd) else None
     return Log(data[:, 0], data[:, 1:n + 1], qd, data[:, -n:])
 
@@ -441,6 +447,9 @@ def _numbers(cells):
 def differentiate(log: Log, cutoff: float | None = None):
     """(t, q, qd, qdd, tau) on the samples the filter settles on (module docstring)."""
     from scipy.signal import butter, filtfilt
+    if len(log.t) < 2:
+        raise IdentificationError(f"the log has {len(log.t)} sample{'s' * (len(log.t) != 1)}: identification "
+                                  "needs a trajectory logged over time")
     dt = float(np.median(np.diff(log.t)))
     rate = 1 / dt
     cutoff = min(MAX_CUTOFF, rate / 10) if cutoff is None else cutoff
@@ -509,7 +518,8 @@ def least_squares(model, q, qd, qdd, tau) -> Identified:
     theta = np.linalg.lstsq(W, y, rcond=None)[0]
     joint = (y - W @ theta).reshape(N, n)
     sigma = np.sqrt(np.mean(joint ** 2, axis=0))
-    sigma = np.maximum(sigma, 1e-12 * max(float(sigma.max()), 1e-300))
+    # an exact fit (tau = 0 throughout, or noise-free torques) has nothing to weight by
+    sigma = np.maximum(sigma, 1e-12 * float(sigma.max())) if sigma.max() > 0 else np.ones(n)
     weights = np.tile(1 / sigma, N)
     Ww, yw = W * weights[:, None], y * weights
     theta = np.linalg.lstsq(Ww, yw, rcond=None)[0]
@@ -533,11 +543,28 @@ def _check_motion(qd, qdd):
 
 
 def identify(model, log: Log, cutoff: float | None = None) -> Identified:
-    with single_threaded():
+    with single_threaded(), _numerics("identify", "the log"):
         progress.phase(f"identify: filtering and differentiating {len(log.t)} samples")
         samples = differentiate(log, cutoff)[1:]
         progress.phase(f"identify: weighted least squares over {len(samples[0])} samples")
-        return least_squares(model, *samples)
+        result = least_squares(model, *samples)
+    if not (np.all(np.isfinite(result.values)) and np.all(np.isfinite(result.covariance))):
+        raise IdentificationError("identify: the least squares gave values that are not finite: check "
+                                  "the log's units and magnitudes")
+    return result
+
+
+@contextlib.contextmanager
+def _numerics(command: str, what: str):
+    """A numeric failure inside (an SVD that does not converge, a float conversion of inf) as
+    one IdentificationError, not a traceback."""
+    try:
+        yield
+    except (np.linalg.LinAlgError, FloatingPointError, OverflowError, ValueError) as exc:
+        if isinstance(exc, IdentificationError):
+            raise
+        raise IdentificationError(f"{command}: the numerics failed on {what} ({exc}): check its magnitudes "
+                                  "(SI units)") from None
 
 
 def identified_toml(model, result: Identified, source: str) -> str:

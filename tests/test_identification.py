@@ -16,6 +16,7 @@ values: the residual against the noisy torques is the noise and against the true
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 import tomllib
@@ -355,6 +356,11 @@ def test_simulate_trajectory_refuses_bad_input_with_one_sentence(cli_log, tmp_pa
     ("still", "does not excite"),
     ("header", "expected t,q1,q2,q3,tau1,tau2,tau3"),
     ("ragged", "line 5 has 6 columns"),
+    ("zero tau", None),
+    ("1e308 tau", "beyond +-1e+09"),
+    ("-1e308 tau", "beyond +-1e+09"),
+    ("header only", "the log has 0 samples"),
+    ("one row", "the log has 1 sample"),
 ])
 def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, message):
     d, data, tau = cli_log
@@ -378,6 +384,12 @@ def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, me
     elif case == "header":
         _write_log(log, t, q, None, tau)
         log.write_text(log.read_text().replace("tau1", "torque1"))
+    elif case.endswith(" tau"):      # every torque the same extreme value
+        _write_log(log, t, q, qd, np.full_like(tau, float(case.split()[0].replace("zero", "0"))))
+    elif case in ("header only", "one row"):
+        _write_log(log, t[:1], q[:1], qd[:1], tau[:1])
+        if case == "header only":
+            log.write_text(log.read_text().splitlines()[1] + "\n")
     else:
         _write_log(log, t, q, qd, tau)
         lines = log.read_text().splitlines()
@@ -385,6 +397,10 @@ def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, me
         log.write_text("\n".join(lines) + "\n")
     out = tmp_path / "identified.toml"
     run = _cli("identify", "--links", "3", "--data", log, "--out", out)
+    if message is None:       # tau = 0 throughout fits exactly: a result, not a LinAlgError
+        assert run.returncode == 0 and run.stderr == "", run.stderr
+        assert np.allclose(tomllib.loads(out.read_text())["base"], 0, atol=1e-9)
+        return
     assert run.returncode == 2, run.stdout + run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and message in run.stderr, run.stderr
     assert not out.exists()
@@ -399,6 +415,11 @@ def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, me
     (["--ramp", "soon"], "--ramp must be auto or a number"),
     (["--ramp", "-1"], "--ramp must be auto or a number"),
     (["--ramp", "0.01", "--iterations", "0"], "0.01 s from rest exceeds"),
+    (["--velocity-limit", "1e300"], "each at most 1e+09"),
+    (["--acceleration-limit", "1e-310"], "--acceleration-limit needs one positive number"),
+    (["--rate", "1e9", "--periods", "1000"], "above --max-csv-mb 1000"),
+    (["--period", "1e300"], "above --max-csv-mb 1000"),
+    (["--rate", "1_000"], "'1_000' is not a number"),
 ])
 def test_excite_refuses_bad_options(tmp_path, args, message):
     out = tmp_path / "traj.csv"
@@ -418,6 +439,13 @@ def test_generate_refuses_base_parameters_of_another_model(cli_log, tmp_path):
         assert not (tmp_path / "c").exists()
     with pytest.raises(IdentificationError):
         read_base_parameters(out, uniform_model(2))
+    text = out.read_text()
+    for bad, message in (("names = 5", "names other base parameters"),
+                         ("names = " + "9" * 5000, "cannot be read as TOML")):
+        odd = tmp_path / "odd.toml"
+        odd.write_text(re.sub(r"(?m)^names = .*$", bad, text))
+        with pytest.raises(IdentificationError, match=message):
+            read_base_parameters(odd, uniform_model(3))
 
 
 @pytest.mark.parametrize("still", ["all", "one"])
