@@ -256,6 +256,11 @@ def validate_chain(model: ChainModel) -> ChainModel:
                 raise ModelError(f"{where} {key} must be >= 0, got {getattr(j, key)!r}")
         if _number(j.gear_ratio, f"{where} gear_ratio") == 0:
             raise ModelError(f"{where} gear_ratio must be non-zero, got {j.gear_ratio!r}")
+        if j.lower is not None and j.upper is not None and j.lower > j.upper:
+            raise ModelError(f"{where} has limits lower = {j.lower!r} > upper = {j.upper!r}")
+        for key in ("velocity_limit", "effort_limit"):
+            if getattr(j, key) is not None and getattr(j, key) < 0:
+                raise ModelError(f"{where} {key.replace('_limit', '')} limit must be >= 0, got {getattr(j, key)!r}")
     return model
 
 

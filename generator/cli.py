@@ -33,7 +33,7 @@ from .loaders import load_any_model
 from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, number_from_text,
                     parse_decimal, parse_link_count, uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
-from .output import OutputError, check_output_dir, write_files
+from .output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
 from .render import generate, generation_stamp
 from .source_file import read_start
 
@@ -72,6 +72,9 @@ def _not_applicable(p, option: str, why: str):
     p.add_argument(option, nargs="?", action=Refuse, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
 
+# Every set written into a directory takes its lock (generator/output.py): say how long a
+# second run waits for the first before refusing.
+LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
 PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity")
 
@@ -148,7 +151,7 @@ def parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="derive the dynamics and write the C files")
     _model_options(g)
     _generation_options(g)
-    g.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
+    g.add_argument("--out", default="generated_c", help=f"output directory (default generated_c){LOCK_NOTE}")
     g.add_argument("--selftest", action="store_true",
                    help="also write <name>_selftest.{h,c}: <name>_selftest() checks every function "
                         "on the target against reference outputs computed now by Pinocchio")
@@ -160,7 +163,7 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
     _model_options(s)
     _generation_options(s)
-    s.add_argument("--out", default="generated_c", help="output directory of the C (default generated_c)")
+    s.add_argument("--out", default="generated_c", help=f"output directory of the C (default generated_c){LOCK_NOTE}")
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
     _case_options(s)
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv, or "
@@ -216,7 +219,7 @@ def parser() -> argparse.ArgumentParser:
                        "(references by Pinocchio)")
     _model_options(t)
     _generation_options(t)
-    t.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
+    t.add_argument("--out", default="generated_c", help=f"output directory (default generated_c){LOCK_NOTE}")
     _progress_option(t)
     t.set_defaults(run=cmd_selftest)
 
