@@ -31,6 +31,7 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, A
 from .chain import ChainModel
 from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
+from .source_file import read_bytes, read_text
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
 
@@ -453,7 +454,8 @@ def load_manifest(path: str | Path) -> CompiledArm:
                                 f"{str(path)!r} holds no compiled model (no *_python.json)")
         path = found[0]
     try:
-        manifest = json.loads(path.read_text(encoding="utf-8"))
+        # through the safe reader: a FIFO or /dev/zero in the build directory must not hang load()
+        manifest = json.loads(read_text(path, what="manifest", kind="JSON"))
         if manifest["kind"] == "planar":
             model = model_from_dict(manifest["model"], source=str(path))
         else:
@@ -463,7 +465,8 @@ def load_manifest(path: str | Path) -> CompiledArm:
         options = GenerationOptions(**manifest["options"])
         functions = [Signature.from_dict(d) for d in manifest["functions"]]
         library = path.parent / manifest["library"]
-        digest = hashlib.sha256(library.read_bytes()).hexdigest()
+        digest = hashlib.sha256(read_bytes(library, what="library", kind="shared library", max_bytes=1 << 30,
+                                           limit_hint="a compiled model is megabytes: check it")).hexdigest()
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ManifestError(f"cannot load the compiled model {str(path)!r}: {exc}") from None
     if digest != manifest["library_sha256"]:

@@ -236,6 +236,18 @@ def test_compile_from_count_and_file_and_load(tmp_path):
         generator.load(tmp_path / "arm3")
     with pytest.raises(generator.ManifestError, match="no compiled model"):
         generator.load(tmp_path)
+    # a FIFO for the manifest or the library is refused, not waited on
+    fifo = tmp_path / "fifo"
+    fifo.mkdir()
+    os.mkfifo(fifo / "arm3_python.json")
+    with pytest.raises(generator.ManifestError, match="not a regular file"):
+        generator.load(fifo)
+    os.replace(tmp_path / "arm3" / "arm3_python.json", fifo / "arm3_python.json")
+    os.unlink(tmp_path / "arm3" / "libarm3.so")
+    os.mkfifo(tmp_path / "arm3" / "libarm3.so")
+    os.replace(fifo / "arm3_python.json", tmp_path / "arm3" / "arm3_python.json")
+    with pytest.raises(generator.ManifestError, match="not a regular file"):
+        generator.load(tmp_path / "arm3")
     with pytest.raises(TypeError, match="RobotModel or ChainModel, a link count"):
         generator.compile(2.5)
 
