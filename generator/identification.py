@@ -438,8 +438,9 @@ def log_csv(model, t, q, qd, tau, comments=()) -> str:
 
 
 def _numbers(cells):
+    from .model import parse_decimal          # ASCII decimals, as every loader reads them
     try:
-        return [float(c) for c in cells]
+        return [parse_decimal(c) for c in cells]
     except ValueError:
         return None
 

@@ -74,6 +74,7 @@ def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_
     file is read by generator.source_file (a regular file of at most `max_bytes`, UTF-8)."""
     from pathlib import Path
     from .errors import ModelError
+    from .model import parse_decimal
     from .source_file import read_text
     path = Path(path)
     if not path.exists() and not path.is_symlink():
@@ -93,7 +94,7 @@ def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_
         raise TrajectoryFileError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
                                   f"(expected {','.join(expected)})")
     try:
-        data = np.array([[float(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
+        data = np.array([[parse_decimal(x) for x in l.split(",")] for l in lines[1:]], dtype=float)
     except ValueError:
         raise TrajectoryFileError(f"{path}: every row must be {len(expected)} numbers") from None
     if data.ndim != 2 or data.shape[0] < 2 or data.shape[1] != len(expected):

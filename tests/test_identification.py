@@ -361,6 +361,7 @@ def test_simulate_trajectory_refuses_bad_input_with_one_sentence(cli_log, tmp_pa
     ("-1e308 tau", "beyond +-1e+09"),
     ("header only", "the log has 0 samples"),
     ("one row", "the log has 1 sample"),
+    ("underscore", "line 5 has a value that is not a number"),
 ])
 def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, message):
     d, data, tau = cli_log
@@ -386,6 +387,11 @@ def test_identify_refuses_bad_logs_with_one_sentence(cli_log, tmp_path, case, me
         log.write_text(log.read_text().replace("tau1", "torque1"))
     elif case.endswith(" tau"):      # every torque the same extreme value
         _write_log(log, t, q, qd, np.full_like(tau, float(case.split()[0].replace("zero", "0"))))
+    elif case == "underscore":          # float() would read 1_0 as 10
+        _write_log(log, t, q, qd, tau)
+        lines = log.read_text().splitlines()
+        lines[4] = ",".join(["1_0"] + lines[4].split(",")[1:])
+        log.write_text("\n".join(lines) + "\n")
     elif case in ("header only", "one row"):
         _write_log(log, t[:1], q[:1], qd[:1], tau[:1])
         if case == "header only":

@@ -61,7 +61,8 @@ def test_one_trajectory_reader_for_harness_and_stored_runs(tmp_path):
     assert q.shape == qd.shape == (len(t), PAPER.n) and t[-1] == pytest.approx(PAPER.duration)
     header = "t,q1,qd1\n"
     for text, problem in ((None, "does not exist"), ("t,q1,q2,qd1,qd2\n0,0,0,0,0\n1,1,1,1,1\n", "do not match"),
-                          (header + "0,0,0\n1,x,1\n", "numbers"), (header + "0,0,0\n", "two rows")):
+                          (header + "0,0,0\n1,x,1\n", "numbers"), (header + "0,0,0\n", "two rows"),
+                          (header + "0,0,0\n1,1_0,1\n", "numbers"), (header + "0,0,0\n1,\u0661,1\n", "numbers")):
         path = tmp_path / "case.csv"
         path.unlink(missing_ok=True)
         if text is not None:
