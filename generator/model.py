@@ -191,10 +191,13 @@ def number_from_text(text: str, what: str) -> float:
         raise ModelError(f"{what} = {text!r} is not a number") from None
 
 
-def _number(value, what: str) -> float:
+def _number(value, what: str, *, residue_is_zero: bool = False) -> float:
     """The one rule for every number of a model, whichever file or option gives it: a real
     number (not a bool), finite, within +-MAX_MAGNITUDE, and 0 or at least MIN_MAGNITUDE in
-    magnitude (a subnormal mass would become 0.0F in a float build)."""
+    magnitude (a subnormal mass would become 0.0F in a float build). With residue_is_zero
+    (URDF attributes: exporters write rounding residues such as 5.55e-17 or -7.46e-34 for 0,
+    12 of example-robot-data's files do) a value below MIN_MAGNITUDE is read as 0 instead of
+    refused, so that the double and the float build describe the same robot."""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ModelError(f"{what} must be a number, got {value!r}")
     try:
@@ -207,6 +210,8 @@ def _number(value, what: str) -> float:
     if abs(value) > MAX_MAGNITUDE:
         raise ModelError(f"{what} = {value!r} is beyond +-{MAX_MAGNITUDE:g}; give it in SI units (m, kg, s)")
     if 0 < abs(value) < MIN_MAGNITUDE:
+        if residue_is_zero:
+            return 0.0
         raise ModelError(f"{what} = {value!r} is below {MIN_MAGNITUDE:g} in magnitude; give 0 "
                          "if it is meant to vanish, or the value in SI units (m, kg, s)")
     return value

@@ -109,11 +109,10 @@ def _number_list(text: str, count: int, where: str, path) -> list[float]:
     for v in values:
         if not math.isfinite(v):
             raise _fail(path, f"{where} = {text!r} is not finite")
-        try:
-            _number(v, where)                # the model files' rule: magnitude, no subnormals
-        except ModelError as exc:
-            raise _fail(path, str(exc)) from None
-    return values
+    try:                  # the model files' rule; an exporter's residue below 1e-12 reads as 0
+        return [_number(v, where, residue_is_zero=True) for v in values]
+    except ModelError as exc:
+        raise _fail(path, str(exc)) from None
 
 
 def _check_elements(root, path) -> None:
@@ -187,7 +186,7 @@ class _Joint:
 def _numbers(element, attribute: str, default):
     """An already checked attribute (see _check_elements) as floats, or the default."""
     text = None if element is None else element.get(attribute)
-    return tuple(float(x) for x in text.split()) if text is not None else default
+    return tuple(_number_list(text, len(text.split()), attribute, None)) if text is not None else default
 
 
 def _origin_of(element) -> Transform:
@@ -205,7 +204,7 @@ def _parse(root) -> tuple[list[_Link], list[_Joint]]:
         if inertial is not None:
             i = inertial.find("inertia")
             inertial = _Inertial(_numbers(inertial.find("mass"), "value", (0.0,))[0],
-                                 tuple(float(i.get(k)) for k in INERTIA_KEYS),
+                                 tuple(_numbers(i, k, None)[0] for k in INERTIA_KEYS),
                                  _origin_of(inertial.find("origin")))
         links.append(_Link(link.get("name"), inertial))
     joints = []

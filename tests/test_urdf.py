@@ -197,12 +197,11 @@ BAD_URDFS = [
     ("NaN", lambda: urdf(l2_mass="nan"), {}, "is not finite"),
     ("inf", lambda: urdf(l2_ixx="inf"), {}, "is not finite"),
     ("huge", lambda: urdf(l2_mass="1e30"), {}, "beyond +-1e+09"),
-    ("subnormal", lambda: urdf(l2_mass="1e-310"), {}, "1e-310 is below 1e-12"),
+    ("subnormal mass", lambda: urdf(l2_mass="1e-310"), {}, "has mass 0.0 kg after merging"),   # read as 0
     ("lower above upper", lambda: urdf().replace('lower="-1" upper="1"', 'lower="1" upper="-1"', 1), {},
      "joint 'j1' has limits lower = 1.0 > upper = -1.0"),
     ("negative effort", lambda: urdf().replace('effort="1"', 'effort="-1"', 1), {}, "effort limit must be >= 0"),
     ("negative velocity", lambda: urdf().replace('velocity="1"', 'velocity="-2"', 1), {}, "velocity limit must be >= 0"),
-    ("tiny offset", lambda: urdf(axis="0 1 1e-13"), {}, "1e-13 is below 1e-12"),
     ("underscore", lambda: urdf(l2_mass="1_0"), {}, "is not a number"),
     ("Arabic-Indic digit", lambda: urdf(l2_mass="\u0661"), {}, "is not a number"),
     ("not a number", lambda: urdf(axis="0 one 0"), {}, "is not 3 numbers"),
@@ -374,3 +373,13 @@ def test_a_fixed_branch_1000_joints_deep_loads(tmp_path):
                           "--iterations", "1", "--out", str(tmp_path / "t.csv")], capture_output=True, text=True,
                          timeout=600)
     assert run.returncode == 0 and "Traceback" not in run.stderr, run.stderr
+
+
+def test_exporter_residues_below_1e_12_read_as_zero(tmp_path):
+    """5.55e-17 for 0 (12 of example-robot-data's URDFs have such values): the same robot as
+    with 0 written, in double and in float alike; a subnormal never reaches the C."""
+    plain = load_urdf(write(tmp_path, urdf(), "plain.urdf"))
+    noisy = urdf(axis="5.551115123125783e-17 1 -7.46e-34").replace('ixy="0"', 'ixy="-9.32e-13"')
+    noisy = noisy.replace('<origin xyz="0 0 0.5"/>', '<origin xyz="1e-310 0 0.5"/>', 1)
+    chain = load_urdf(write(tmp_path, noisy, "noisy.urdf"))
+    assert chain.joints == plain.joints and chain.tip == plain.tip
