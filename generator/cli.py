@@ -25,19 +25,19 @@ from pathlib import Path
 from . import __version__, progress
 from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
 from .equations import add_equations_command
+from .entry import EXIT_INTERRUPTED, PROG
 from .errors import UsageError
 from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
 from .loaders import load_any_model
-from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, parse_link_count,
-                    uniform_model, validate)
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, number_from_text,
+                    parse_decimal, parse_link_count, uniform_model, validate)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
-from .output import OutputError, check_output_dir, write_files
+from .output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
 from .render import TemplateError, generate, generation_stamp
+from .source_file import read_start
 
-EXIT_FAILED, EXIT_USAGE, EXIT_INTERRUPTED = 1, 2, 130
-ALIASES = ("robot-codegen", "planar-codegen")
-PROG = Path(sys.argv[0]).name if Path(sys.argv[0]).name in ALIASES else ALIASES[0]
+EXIT_FAILED, EXIT_USAGE = 1, 2
 
 # compare holds its random states in memory (4 n-vectors each) and evaluates each in Python.
 MAX_STATES = 1_000_000
@@ -72,6 +72,9 @@ def _not_applicable(p, option: str, why: str):
     p.add_argument(option, nargs="?", action=Refuse, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
 
+# Every set written into a directory takes its lock (generator/output.py): say how long a
+# second run waits for the first before refusing.
+LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
 PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry")
 
@@ -131,16 +134,16 @@ def _generation_options(p, precision: bool = True):
 
 
 def _case_options(p):
-    p.add_argument("--amplitude", type=float, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
+    p.add_argument("--amplitude", type=_real, help=f"torque amplitude, N m (default {PAPER.amplitude:g} "
                    "for the planar arms, the paper's case; 0 for spatial chains: released brakes under gravity)")
     for option, unit, what in (("frequency", "Hz", "torque frequency"), ("duration", "s", "simulated time")):
         # None when not given (the model's default case fills it in), so that simulate
         # --trajectory can tell that it was given
-        p.add_argument(f"--{option}", type=float,
+        p.add_argument(f"--{option}", type=_real,
                        help=f"{what}, {unit} (default {getattr(PAPER, option):g}, the paper's case)")
-    p.add_argument("--step", type=float, help=f"RK4 step, s (default {PAPER.step:g}, the paper's case, "
+    p.add_argument("--step", type=_real, help=f"RK4 step, s (default {PAPER.step:g}, the paper's case, "
                    "or shorter where the joints' friction makes it unstable)")
-    p.add_argument("--max-csv-mb", type=float, default=DEFAULT_MAX_CSV_MB, metavar="MB",
+    p.add_argument("--max-csv-mb", type=_real, default=DEFAULT_MAX_CSV_MB, metavar="MB",
                    help=f"refuse a case whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
 
 
@@ -152,7 +155,7 @@ def parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="derive the dynamics and write the C files")
     _model_options(g)
     _generation_options(g)
-    g.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
+    g.add_argument("--out", default="generated_c", help=f"output directory (default generated_c){LOCK_NOTE}")
     g.add_argument("--selftest", action="store_true",
                    help="also write <name>_selftest.{h,c}: <name>_selftest() checks every function "
                         "on the target against reference outputs computed now by Pinocchio")
@@ -164,7 +167,7 @@ def parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="generate, compile the harness and run the paper's case")
     _model_options(s)
     _generation_options(s)
-    s.add_argument("--out", default="generated_c", help="output directory of the C (default generated_c)")
+    s.add_argument("--out", default="generated_c", help=f"output directory of the C (default generated_c){LOCK_NOTE}")
     s.add_argument("--build", default="build", help="directory for binaries and CSV (default build)")
     _case_options(s)
     s.add_argument("--csv", help="CSV path (default <build>/<name>_paper_case.csv, or "
@@ -173,7 +176,7 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--trajectory", metavar="CSV", help="a dry run of calibration instead of the torque "
                    "case: the torques of the generated inverse dynamics along this excite CSV (ideal "
                    "tracking), with --noise, written as a log that identify reads (t, q, qd, tau)")
-    s.add_argument("--noise", type=float, metavar="SIGMA", help="with --trajectory: standard deviation "
+    s.add_argument("--noise", type=_real, metavar="SIGMA", help="with --trajectory: standard deviation "
                    "of the Gaussian noise added to every torque, N m (N) (default 0)")
     s.add_argument("--seed", type=_whole, help="with --trajectory: seed of the noise, >= 0 (default 0)")
     _progress_option(s)
@@ -190,13 +193,13 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--seed", type=_whole, default=0, help="seed of the random states, >= 0 (default 0)")
     c.add_argument("--engines", default="pinocchio,mujoco",
                    help="comma-separated reference engines (default pinocchio,mujoco)")
-    c.add_argument("--rtol", type=float, help="relative tolerance per state "
+    c.add_argument("--rtol", type=_real, help="relative tolerance per state "
                    "(default 1e-12 double, 1e-5 float)")
-    c.add_argument("--fd-cond-factor", type=float, default=10.0,
+    c.add_argument("--fd-cond-factor", type=_real, default=10.0,
                    help="forward dynamics tolerance is max(rtol, factor eps cond(H)) (default 10)")
-    c.add_argument("--traj-tol", type=float, help="trajectory tolerance on q, rad (default: from the "
+    c.add_argument("--traj-tol", type=_real, help="trajectory tolerance on q, rad (default: from the "
                    "arm's sensitivity, at least 1e-10 double, 1e-4 float)")
-    c.add_argument("--traj-qd-tol", type=float, help="trajectory tolerance on qd, rad/s (default: from "
+    c.add_argument("--traj-qd-tol", type=_real, help="trajectory tolerance on qd, rad/s (default: from "
                    "the arm's sensitivity, at least 1e-9 double, 1e-3 float)")
     c.add_argument("--no-trajectory", action="store_true", help="skip the trajectory")
     c.add_argument("--json", help="JSON output (default <build>/<name>_compare.json)")
@@ -220,7 +223,7 @@ def parser() -> argparse.ArgumentParser:
                        "(references by Pinocchio)")
     _model_options(t)
     _generation_options(t)
-    t.add_argument("--out", default="generated_c", help="output directory (default generated_c)")
+    t.add_argument("--out", default="generated_c", help=f"output directory (default generated_c){LOCK_NOTE}")
     _progress_option(t)
     t.set_defaults(run=cmd_selftest)
 
@@ -242,7 +245,7 @@ def parser() -> argparse.ArgumentParser:
             fa.add_argument("--strict", action="store_true",
                             help="refuse memset/memcpy/memmove/memcmp too (only libm's float functions)")
         else:
-            fa.add_argument("--timeout", type=float, default=120.0, help="QEMU time limit, s (default 120)")
+            fa.add_argument("--timeout", type=_real, default=120.0, help="QEMU time limit, s (default 120)")
         fa.set_defaults(run=cmd_firmware)
     fc = fsub.add_parser("check", help="symbol and static-data check of object files")
     fc.add_argument("objects", nargs="+")
@@ -290,19 +293,28 @@ def _model_from_args(args):
         model = validate_chain(model) if isinstance(model, ChainModel) else validate(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None
+    _note_inputs(model.source or None)
     _warn_about_gravity(model)
     return model
 
 
 def _gravity(text: str) -> tuple[float, float, float]:
     parts = text.replace(",", " ").split()
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+    if len(parts) != 3:
         raise UsageError(f"--gravity needs three finite numbers gx,gy,gz in m/s^2 (base frame), got {text!r}")
-    return values
+    try:           # the model files' number rule (generator.model._number)
+        return tuple(number_from_text(p, "--gravity component") for p in parts)
+    except ModelError as exc:
+        raise UsageError(f"{exc} (--gravity gx,gy,gz in m/s^2, base frame)") from None
+
+
+def _real(text: str) -> float:
+    """A number option in ASCII decimal notation (float() would also take '1_000' or '٧');
+    each option checks its range itself."""
+    try:
+        return parse_decimal(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
 
 
 def _models_from_args(args) -> list:
@@ -323,6 +335,7 @@ def _models_from_args(args) -> list:
     except ModelError as exc:
         raise UsageError(str(exc)) from None
     for model in models:
+        _note_inputs(model.source or None)
         _warn_about_gravity(model)
     return models or [uniform_model(7)]
 
@@ -354,6 +367,48 @@ def _options_from_args(args) -> GenerationOptions:
         raise UsageError(str(exc)) from None
 
 
+# The files the running command reads, as (device, inode): no output may be one of them
+# (identify --data log.csv --out log.csv would replace the measured log by its result).
+_inputs: set[tuple[int, int]] = set()
+# The options that name files a command reads (plots' --csv: the others write theirs).
+INPUT_OPTIONS = ("model", "data", "trajectory", "base_params", "templates")
+
+
+def _note_inputs(*paths) -> None:
+    """Record input files (a directory: its files, as --templates)."""
+    for path in paths:
+        if path is None:
+            continue
+        path = Path(path)
+        for one in (sorted(path.iterdir()) if path.is_dir() else [path]):
+            try:
+                info = os.stat(one)
+            except (OSError, ValueError):      # missing or erd:... (noted once resolved, by source)
+                continue
+            _inputs.add((info.st_dev, info.st_ino))
+
+
+def _note_args_inputs(args) -> None:
+    _inputs.clear()
+    for option in INPUT_OPTIONS:
+        value = getattr(args, option, None)
+        _note_inputs(*(value if isinstance(value, list) else [value]))
+    if args.command == "plots":
+        _note_inputs(args.csv)
+
+
+def _not_inputs(paths, option: str) -> None:
+    """UsageError if a path to be written is (a link to) one of the command's input files."""
+    for path in paths:
+        try:
+            info = os.stat(path)
+        except OSError:
+            continue
+        if (info.st_dev, info.st_ino) in _inputs:
+            raise UsageError(f"{option} {str(path)!r} is one of this command's input files; writing it "
+                             "would replace the input: choose another path")
+
+
 def _output_dir(path, option: str) -> Path:
     try:
         return check_output_dir(path, option)
@@ -372,9 +427,9 @@ def _output_file(path, option: str, outputs=()) -> Path:
         raise UsageError(f"{option} {str(path)!r} is a directory; name a file")
     if path.resolve() in {Path(o).resolve() for o in outputs}:
         raise UsageError(f"{option} {str(path)!r} is one of the generated files; choose another path")
-    if path.is_file():
-        with open(path, "rb") as fh:
-            head = fh.read(512)
+    _not_inputs([path], option)
+    head = read_start(path, 512)
+    if head is not None:
         if any(mark in head for mark in BANNER_MARKS):
             raise UsageError(f"{option} {str(path)!r} is a generated C file; choose another path")
     return path
@@ -428,6 +483,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
     files = dict(generated.files)
     if selftest:
         files.update(_selftest(model, generated).files)
+    _not_inputs([out_dir / name for name in files], "a generated file")
     try:
         paths = write_files(files, out_dir)
     except OutputError as exc:
@@ -475,6 +531,7 @@ def cmd_selftest(args) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     selftest = _selftest(model, generated)
+    _not_inputs([out / name for name in selftest.files], "a generated file")
     try:
         paths = selftest.write(out)
     except OutputError as exc:
@@ -568,6 +625,7 @@ def cmd_compare(args) -> int:
     source_dir = _output_dir(args.out, "--out") if args.out is not None else build_dir / "src"
     json_path = _output_file(args.json or build / f"{model.name}_compare.json", "--json",
                              _set_files(model, source_dir))
+    _not_inputs(_set_files(model, source_dir), "a generated file")
     try:
         from .compare import compare
         report = compare(model, states=args.states, seed=args.seed, options=options, build_dir=build_dir,
@@ -586,11 +644,12 @@ def cmd_compare(args) -> int:
 
 
 def cmd_plots(args) -> int:
-    from .plots import PlotError, _matplotlib, plot_paper_figures
+    from .plots import CHAIN_FIGURES, FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
     model, options = _model_from_args(args), _options_from_args(args)
     case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
     png_dir = _output_dir(args.png_dir or build, "--png-dir")
+    max_bytes = int(args.max_csv_mb * 1e6)
     try:
         _matplotlib()
         if args.csv is not None:
@@ -598,15 +657,18 @@ def cmd_plots(args) -> int:
         else:
             out = _output_dir(args.out or build / f"plots_{model.name}", "--out")
             csv = _output_file(_default_csv(build, model), "the CSV", _set_files(model, out))
-            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), case):
+            if _first_line(csv) == csv_stamp(model.name, generation_stamp(model, options), case) and \
+                    _complete(read_csv, csv, model.n, max_bytes):
                 print(f"{csv} is from this generation and case: plotting it (delete it to simulate anew)")
-            else:
+            else:        # (also when it lacks rows: the output of an older harness that failed)
                 _check_csv_size(case, model.n, args.max_csv_mb)
                 _, paths = _generate(model, options, out)
                 progress.phase(f"compiling the harness and running the case: {case.steps} RK4 steps")
                 run_case(compile_harness(paths, build, model.name), csv, case)
         progress.phase("drawing the figures")
-        pngs = plot_paper_figures(csv, model, png_dir)
+        figures = CHAIN_FIGURES if isinstance(model, ChainModel) else FIGURES
+        _not_inputs([png_dir / f"{model.name}_{figure}.png" for figure in figures], "a figure")
+        pngs = plot_paper_figures(csv, model, png_dir, max_bytes=max_bytes)
     except PlotError as exc:
         raise UsageError(str(exc)) from None
     except OutputError as exc:
@@ -615,12 +677,19 @@ def cmd_plots(args) -> int:
     return 0
 
 
-def _first_line(path: Path) -> str | None:
+def _complete(read_csv, csv: Path, n: int, max_bytes: int) -> bool:
+    """The CSV reads whole: every row its first line announces, finite."""
+    from .plots import PlotError
     try:
-        with open(path, encoding="utf-8", errors="replace") as fh:
-            return fh.readline().rstrip("\n")
-    except OSError:
-        return None
+        read_csv(csv, n, max_bytes)
+        return True
+    except PlotError:
+        return False
+
+
+def _first_line(path: Path) -> str | None:
+    head = read_start(path, 4096)
+    return None if head is None else head.decode("utf-8", errors="replace").split("\n")[0]
 
 
 def cmd_firmware(args) -> int:
@@ -667,7 +736,7 @@ def _identification_commands(sub):
     e = sub.add_parser("excite", help="an exciting periodic trajectory for identification (CSV)")
     _model_options(e)
     e.add_argument("--out", required=True, help="the trajectory CSV: t, q1..qn, qd1..qdn, qdd1..qddn")
-    e.add_argument("--period", type=float, default=10.0, help="period of the trajectory, s (default 10)")
+    e.add_argument("--period", type=_real, default=10.0, help="period of the trajectory, s (default 10)")
     e.add_argument("--harmonics", type=_whole, default=5, help="Fourier harmonics per joint (default 5)")
     e.add_argument("--position-limit", help="+- rad (m) about 0: one value or one per joint, comma-separated "
                                             "(default: the model's limits, else 1.5708 rad / 0.1 m)")
@@ -675,8 +744,10 @@ def _identification_commands(sub):
     e.add_argument("--acceleration-limit", help="rad/s^2 (m/s^2): one or one per joint (default 10 / 1)")
     e.add_argument("--iterations", type=_whole, default=20, help="optimiser iterations (default 20)")
     e.add_argument("--seed", type=_whole, default=0, help="seed of the starting coefficients (default 0)")
-    e.add_argument("--rate", type=float, default=100.0, help="CSV sample rate, Hz (default 100)")
+    e.add_argument("--rate", type=_real, default=100.0, help="CSV sample rate, Hz (default 100)")
     e.add_argument("--periods", type=_whole, default=1, help="periods written to the CSV (default 1)")
+    e.add_argument("--max-csv-mb", type=_real, default=DEFAULT_MAX_CSV_MB, metavar="MB",
+                   help=f"refuse a trajectory whose CSV would exceed MB megabytes (default {DEFAULT_MAX_CSV_MB})")
     e.add_argument("--ramp", default="auto", metavar="S|auto",
                    help="seconds over which the CSV blends the trajectory in from rest (at its mean "
                         "position) and out to rest again at the end; auto (default): the shortest "
@@ -690,7 +761,7 @@ def _identification_commands(sub):
     i.add_argument("--data", required=True, help="log CSV: t, q1..qn, [qd1..qdn,] tau1..taun, with that header")
     i.add_argument("--out", required=True, help="the base parameters (TOML: generate --params base "
                                                "--base-params reads it)")
-    i.add_argument("--cutoff", type=float, help="low-pass cutoff for differentiating q and qd, Hz "
+    i.add_argument("--cutoff", type=_real, help="low-pass cutoff for differentiating q and qd, Hz "
                                                "(default min(20, sample rate / 10))")
     _progress_option(i)
     i.set_defaults(run=cmd_identify)
@@ -713,10 +784,15 @@ def cmd_excite(args) -> int:
         limits = ident.joint_limits(model, args.position_limit, args.velocity_limit, args.acceleration_limit)
         if not (math.isfinite(args.rate) and args.rate > 0) or args.periods < 1:
             raise ident.IdentificationError("--rate must be > 0 Hz and --periods at least 1")
+        if not (math.isfinite(args.max_csv_mb) and args.max_csv_mb > 0):
+            raise ident.IdentificationError(f"--max-csv-mb must be a finite number > 0, got {args.max_csv_mb!r}")
         ramp = _ramp_seconds(args.ramp)
+        if math.isfinite(args.period) and args.period > 0:      # (else excite says what is wrong)
+            _check_trajectory_size(args.periods * args.period + 2 * (ramp or 0), args, model.n)
         result = ident.excite(model, period=args.period, harmonics=args.harmonics, limits=limits,
                               iterations=args.iterations, seed=args.seed)
         ramped = ident.ramp_from_rest(result, args.periods, ramp)
+        _check_trajectory_size(ramped.duration, args, model.n)           # with the automatic ramp
     except ident.IdentificationError as exc:
         raise UsageError(str(exc)) from None
     path, = _write_one(out, ident.excitation_csv(model, result, args.rate, args.periods, ramped))
@@ -727,12 +803,22 @@ def cmd_excite(args) -> int:
     return 0
 
 
+def _check_trajectory_size(duration: float, args, n: int) -> None:
+    """excite's CSV, t, q, qd, qdd at --rate over `duration`, bounded as simulate's is."""
+    samples = duration * args.rate + 1
+    megabytes = samples * (3 * n + 1) * CSV_BYTES_PER_VALUE / 1e6
+    if not megabytes <= args.max_csv_mb:
+        raise UsageError(f"{duration:g} s at --rate {args.rate:g} Hz is {samples:.3g} samples: about "
+                         f"{megabytes / 1e3:.3g} GB of CSV for {n} joints, above --max-csv-mb {args.max_csv_mb:g}; "
+                         "lower --rate, --periods or --period, or raise --max-csv-mb")
+
+
 def _ramp_seconds(text: str) -> float | None:
     """--ramp: None for auto, else seconds (identification.ramp_from_rest checks the value)."""
     if text.strip() == "auto":
         return None
     try:
-        return float(text)
+        return parse_decimal(text)
     except ValueError:
         raise UsageError(f"--ramp must be auto or a number of seconds >= 0, got {text!r}") from None
 
@@ -764,6 +850,7 @@ def main(argv=None) -> int:
         if argv[:1] == ["bench"]:
             return run_bench(argv[1:])
         args = parser().parse_args(argv)
+        _note_args_inputs(args)
         try:
             progress.configure(getattr(args, "progress", None), prefix=PROG)
         except ValueError as exc:          # a bad ROBOT_CODEGEN_PROGRESS

@@ -81,6 +81,12 @@ BAD_INPUTS = [
     ("--max-links non-ASCII", lambda t: ["--links", "2", "--max-links", "\u0667"], "not a whole number"),
     ("--out empty", lambda t: ["--links", "2", "--out", ""], "must name a directory"),
     ("--templates not templates", lambda t: ["--links", "2", "--templates", str(t)], "not a directory of templates"),
+    ("5000-digit integer", lambda t: ["--model", model_file(t, 'name="a"\nx = ' + "9" * 5000 + "\n" + GOOD_LINK)],
+     "cannot be read as TOML"),
+    ("subnormal --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-310"], "1e-310 is below 1e-12"),
+    ("tiny --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-13"], "is below 1e-12"),
+    ("--gravity 1_000", lambda t: ["--links", "2", "--gravity", "0,-1_000,0"], "'-1_000' is not a number"),
+    ("--gravity Arabic-Indic", lambda t: ["--links", "2", "--gravity", "0,-\u0669,0"], "is not a number"),
 ]
 
 
@@ -101,7 +107,7 @@ def test_bad_input_is_refused_cleanly(tmp_path, capsys, case, argv, fragment):
 
 
 @pytest.mark.parametrize("option", ["--step=0", "--step=-1e-3", "--duration=nan", "--amplitude=inf",
-                                    "--step=1e-12"])
+                                    "--step=1e-12", "--duration=1_0", "--amplitude=\u0662"])
 def test_simulate_refuses_bad_numbers_before_generating(tmp_path, capsys, option):
     out = tmp_path / "out"
     assert main(["simulate", "--links", "2", "--out", str(out), "--build", str(tmp_path), option]) == 2
@@ -283,6 +289,35 @@ def test_ctrl_c_exits_130_with_one_line_and_writes_nothing(tmp_path):
     assert not out.exists() or not list(out.iterdir())
 
 
+# SIGINT at a chosen moment, deterministically: when generator.cli's imports reach jinja2, or
+# from an atexit callback, i.e. during the interpreter's shutdown after the command finished.
+SIGINT_AT = """
+import atexit, builtins, os, signal, sys, time
+from generator.entry import main
+if sys.argv[1] == "import":
+    real = builtins.__import__
+    def hooked(name, *args, **kwargs):
+        if name == "jinja2":
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.2)
+        return real(name, *args, **kwargs)
+    builtins.__import__ = hooked
+else:
+    atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(0.2)))
+sys.argv[0] = "robot-codegen"
+sys.exit(main(["--version"]))
+"""
+
+
+@pytest.mark.parametrize("moment", ["import", "shutdown"])
+def test_ctrl_c_during_start_up_imports_or_shutdown_exits_130_with_one_line(moment):
+    run = subprocess.run([sys.executable, "-c", SIGINT_AT, moment], capture_output=True, text=True, timeout=120)
+    assert run.returncode == 130, run.stderr
+    assert run.stderr == "robot-codegen: interrupted\n"
+    if moment == "shutdown":          # what the finished command printed is kept
+        assert run.stdout.startswith("robot-codegen ")
+
+
 def test_every_tool_is_a_subcommand_with_help(capsys):
     for command in (["generate"], ["simulate"], ["compare"], ["plots"], ["selftest"], ["equations"], ["firmware", "build"],
                     ["firmware", "test"], ["firmware", "check"], ["reference-data"]):
@@ -320,6 +355,50 @@ def test_templates_option_renders_with_the_users_copy(tmp_path):
     assert (out / "planar2.h").read_text().endswith("/* my addition */\n")
     exe = compile_c([out / "planar2.c", out / "planar2_sim.c"], tmp_path / "sim")
     assert subprocess.run([str(exe), "--duration", "0.01", "--csv", str(tmp_path / "c.csv")]).returncode == 0
+
+
+def test_a_fifo_or_huge_file_among_the_templates_is_refused_unread(tmp_path):
+    from generator.options import PACKAGED_TEMPLATES
+    mine = tmp_path / "templates"
+    mine.mkdir()
+    for path in PACKAGED_TEMPLATES.glob("*.j2"):
+        (mine / path.name).write_text(path.read_text())
+    os.mkfifo(mine / "extra.j2")
+    r = subprocess.run([sys.executable, "-m", "generator", "generate", "--links", "2", "--templates", str(mine),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    _one_error_line(r, "is not a regular file")
+    (mine / "extra.j2").unlink()
+    with open(mine / "extra.j2", "wb") as fh:
+        fh.truncate(2 << 20)
+    r = subprocess.run([sys.executable, "-m", "generator", "generate", "--links", "2", "--templates", str(mine),
+                        "--out", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    _one_error_line(r, "template")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("case", ["identify", "excite", "simulate", "generate", "compare", "plots", "symlink"])
+def test_an_output_that_is_an_input_is_refused(tmp_path, case):
+    """identify --data log.csv --out log.csv would replace the measured log by its result."""
+    model = tmp_path / ("q.c" if case == "generate" else "m.json" if case == "compare" else "m.toml")
+    model.write_text('name = "q"\n' + GOOD_LINK)
+    log = tmp_path / ("q_joint_angles.png" if case == "plots" else "log.csv")
+    log.write_text("t,q1,qd1\n0,0,0\n0.1,0,0\n")
+    argv = {
+        "identify": ["identify", "--model", model, "--data", log, "--out", log],
+        "symlink": ["identify", "--model", model, "--data", log, "--out", tmp_path / "link.toml"],
+        "excite": ["excite", "--model", model, "--out", model],
+        "simulate": ["simulate", "--model", model, "--trajectory", log, "--csv", log, "--build", tmp_path / "b"],
+        "generate": ["generate", "--model", model, "--out", tmp_path],
+        "compare": ["compare", "--model", model, "--json", model, "--build", tmp_path / "b"],
+        "plots": ["plots", "--model", model, "--csv", log, "--png-dir", tmp_path, "--build", tmp_path / "b"],
+    }[case]
+    if case == "symlink":
+        (tmp_path / "link.toml").symlink_to(log)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    r = subprocess.run([sys.executable, "-m", "generator", *map(str, argv)], capture_output=True, text=True,
+                       timeout=300)
+    _one_error_line(r, "is one of this command's input files")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()} == before
 
 
 def test_make_help_lists_the_targets():
