@@ -641,7 +641,7 @@ def _long_chain(tmp_path, kind, n):
             f'<link name="l{i + 1}">{inertial}</link><joint name="j{i}" type="revolute"><parent link="l{i}"/>'
             f'<child link="l{i + 1}"/><origin xyz="0 0 0.1"/><axis xyz="{1 - i % 2} {i % 2} 0"/>'
             '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>' for i in range(n)) + "</robot>"
-        path = tmp_path / "long.urdf"
+        path = tmp_path / "long_chain.urdf"
     path.write_text(text)
     return str(path)
 

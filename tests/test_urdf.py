@@ -439,12 +439,12 @@ def test_generate_lists_snaps_in_the_banner_and_on_stderr(tmp_path, capsys):
     err = capsys.readouterr().err
     assert ("robot-codegen: note: 1 written angle(s) snapped to multiples of pi/2, largest change 3.7e-06 rad"
             in err and "  joint 'j2' <origin rpy> roll: 1.5708 -> pi/2 (by 3.7e-06 rad)" in err), err
-    header = (tmp_path / "out" / "two.h").read_text()
+    header = (tmp_path / "out" / "arm.h").read_text()
     assert " * 1 written angle(s) snapped to multiples of pi/2" in header
     assert " *   joint 'j2' <origin rpy> roll: 1.5708 -> pi/2 (by 3.7e-06 rad)" in header
     assert " * <dynamics damping friction> read as viscous and Coulomb friction" in header
     assert main(["generate", "--model", str(path), "--exact-geometry", "--out", str(tmp_path / "exact")]) == 0
-    assert "snapped" not in capsys.readouterr().err and "snapped" not in (tmp_path / "exact" / "two.h").read_text()
+    assert "snapped" not in capsys.readouterr().err and "snapped" not in (tmp_path / "exact" / "arm.h").read_text()
 
 
 def test_a_fixed_branch_1000_joints_deep_loads(tmp_path):
