@@ -20,6 +20,7 @@ import numpy_reference as ref
 from conftest import random_model, rel_err, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.batch import render_batch
+from generator.library import describe
 from generator.chain import ChainModel
 from generator.build import STRICT_FLAGS, compiler
 from generator.engines import PinocchioArm, friction_torque
@@ -268,7 +269,7 @@ def test_batch_shim_is_strict_c99_and_host_only(tmp_path, precision, params):
     header does not list it among the firmware files."""
     generated = generate(uniform_model(3), GenerationOptions(precision=precision, params=params))
     generated.write(tmp_path)
-    (name, text), = render_batch(generated).items()
+    (name, text), = render_batch(generated, describe(generated)).items()
     (tmp_path / name).write_text(text)
     subprocess.run([*compiler(), *STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion", "-Wmissing-prototypes",
                     "-O1", "-c", str(tmp_path / name), "-o", str(tmp_path / "b.o")], check=True)
