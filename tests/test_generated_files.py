@@ -177,7 +177,8 @@ def test_hostile_urdf_names_and_path_stay_comments(tmp_path):
     path.write_text(urdf)
     model = load_any_model(path)
     header = _assert_inert(tmp_path / "out", generate(model))
-    assert "d * / int injected_path(void) { return 1; } / * x" in header
+    # the header names the file, not its directory (whose */ would otherwise need escaping)
+    assert "evil.urdf" in header and "injected_path" not in header
 
 
 def test_hostile_dh_names_and_path_stay_comments(tmp_path):
