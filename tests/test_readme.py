@@ -58,7 +58,8 @@ def test_timing_figures_are_stated_once():
     for name in ("speed", "options"):
         outside = outside.replace(D.block(README, name), "")
     for stale in ("about 4.4 s", "in about 1.4 s", "13.9 s", "8.7 min", "3.7 min", "in 20 s", "2.1 s end to end"):
-        assert stale not in outside
+        # a figure of its own, not the tail of another (33.7 min is not the stale 3.7 min)
+        assert not re.search(r"(?<![\d.])" + re.escape(stale), outside), stale
 
 
 def test_report_blocks_give_the_report_back():
