@@ -25,8 +25,7 @@ from pathlib import Path
 from . import __version__, progress
 from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
 from .equations import add_equations_command
-from .entry import EXIT_INTERRUPTED, PROG
-from .errors import UsageError
+from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
 from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
 from .loaders import load_any_model
@@ -37,7 +36,6 @@ from .output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
 from .render import TemplateError, generate, generation_stamp
 from .source_file import read_start
 
-EXIT_FAILED, EXIT_USAGE = 1, 2
 
 # compare holds its random states in memory (4 n-vectors each) and evaluates each in Python.
 MAX_STATES = 1_000_000

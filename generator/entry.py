@@ -11,9 +11,7 @@ import os
 import signal
 import sys
 
-EXIT_INTERRUPTED = 130
-ALIASES = ("robot-codegen", "planar-codegen")
-PROG = os.path.basename(sys.argv[0]) if os.path.basename(sys.argv[0]) in ALIASES else ALIASES[0]
+from .errors import EXIT_INTERRUPTED, PROG
 
 
 def _flush() -> None:
