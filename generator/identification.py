@@ -52,7 +52,8 @@ import numpy as np
 from .base_parameters import base_parameters, regressor_function
 from . import progress
 from .chain import ChainModel
-from .model import MAX_MAGNITUDE
+from .errors import ModelError
+from .model import MAX_MAGNITUDE, number_from_text
 from .source_file import read_text
 
 LIMIT_MARGIN = 0.01          # the trajectory stays this fraction inside every limit
@@ -101,7 +102,6 @@ def joint_types(model) -> list[str]:
 def _per_joint(text, n: int, what: str):
     if text is None:
         return None
-    from .model import ModelError, number_from_text
     try:           # the model files' number rule: within +-1e9, no subnormals
         values = [number_from_text(v, what) for v in str(text).replace(",", " ").split()]
     except ModelError:
@@ -344,15 +344,19 @@ class Log:
     tau: np.ndarray
 
 
-def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
-    """The log CSV at `path` (module docstring); IdentificationError for a bad one."""
-    from .model import ModelError
-    n, name = model.n, str(path)
+def _data_lines(path, what: str, max_bytes: int) -> list[tuple[int, str]]:
+    """(line number, text) of a CSV's rows that are neither blank nor # comments, read safely."""
     try:
-        text = read_text(path, what="log file", kind="CSV", max_bytes=max_bytes)
+        text = read_text(path, what=what, kind="CSV", max_bytes=max_bytes)
     except ModelError as exc:
         raise IdentificationError(str(exc)) from None
-    lines = [(k + 1, l) for k, l in enumerate(text.splitlines()) if l.strip() and not l.lstrip().startswith("#")]
+    return [(k + 1, l) for k, l in enumerate(text.splitlines()) if l.strip() and not l.lstrip().startswith("#")]
+
+
+def read_log(path, model, max_bytes: int = 256 << 20) -> Log:
+    """The log CSV at `path` (module docstring); IdentificationError for a bad one."""
+    n, name = model.n, str(path)
+    lines = _data_lines(path, "log file", max_bytes)
     if not lines:
         raise IdentificationError(f"log file {name!r} has no data rows")
     with_qd = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)] \
@@ -409,13 +413,8 @@ def _table(lines, width: int, what: str) -> np.ndarray:
 
 def read_excitation(path, model, max_bytes: int = 256 << 20):
     """(t, q, qd, qdd) from an excite CSV (t, q1..qn, qd1..qdn, qdd1..qddn with that header)."""
-    from .model import ModelError
     n, name = model.n, str(path)
-    try:
-        text = read_text(path, what="trajectory file", kind="CSV", max_bytes=max_bytes)
-    except ModelError as exc:
-        raise IdentificationError(str(exc)) from None
-    lines = [(k + 1, l) for k, l in enumerate(text.splitlines()) if l.strip() and not l.lstrip().startswith("#")]
+    lines = _data_lines(path, "trajectory file", max_bytes)
     expected = ["t"] + [f"{v}{i}" for v in ("q", "qd", "qdd") for i in range(1, n + 1)]
     first = [c.strip() for c in lines[0][1].split(",")] if lines else []
     if first != expected:
@@ -598,7 +597,6 @@ def _toml_string(text: str) -> str:
 
 def read_base_parameters(path, model) -> tuple[float, ...]:
     """The `base` values of an identify output file, checked against `model`'s base parameters."""
-    from .model import ModelError
     try:
         data = tomllib.loads(read_text(path, what="base parameter file"))
     except ModelError as exc:
