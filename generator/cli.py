@@ -26,6 +26,7 @@ from . import __version__, progress
 from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
 from .equations import add_equations_command
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
+from .extras import install_advice
 from .paper_case import PAPER, default_case
 from .chain import ChainModel, validate_chain
 from .loaders import load_any_model
@@ -498,7 +499,6 @@ def _selftest(model, generated):
         from .selftest import generate_selftest
         return generate_selftest(model, generated.options, generated.functions)
     except ImportError as exc:
-        from .extras import install_advice
         raise UsageError(f"the self-test needs the reference engines ({exc.name} is missing): "
                          f"{install_advice('reference')}") from None
 
@@ -631,7 +631,6 @@ def cmd_compare(args) -> int:
                          engines=engines, rtol=args.rtol, traj_tol=args.traj_tol,
                          traj_qd_tol=args.traj_qd_tol, fd_cond_factor=args.fd_cond_factor)
     except ImportError as exc:
-        from .extras import install_advice
         raise UsageError(f"compare needs the reference engines ({exc.name} is missing): "
                          f"{install_advice('reference', 'compare')}") from None
     except OutputError as exc:

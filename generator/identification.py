@@ -53,7 +53,7 @@ from .base_parameters import base_parameters, regressor_function
 from . import progress
 from .chain import ChainModel
 from .errors import ModelError
-from .model import MAX_MAGNITUDE, number_from_text
+from .model import MAX_MAGNITUDE, number_from_text, parse_decimal
 from .source_file import read_text
 
 LIMIT_MARGIN = 0.01          # the trajectory stays this fraction inside every limit
@@ -437,8 +437,7 @@ def log_csv(model, t, q, qd, tau, comments=()) -> str:
 
 
 def _numbers(cells):
-    from .model import parse_decimal          # ASCII decimals, as every loader reads them
-    try:
+    try:           # ASCII decimals, as every loader reads them
         return [parse_decimal(c) for c in cells]
     except ValueError:
         return None

@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from .source_file import read_bytes
+
 # The packaged templates: generator/templates is a link to the top-level templates/ in a
 # checkout and a copy in an installed wheel (pyproject.toml's package data).
 PACKAGED_TEMPLATES = Path(__file__).parent / "templates"
@@ -97,7 +99,6 @@ class GenerationOptions:
 def _template_bytes(directory: Path) -> dict[str, bytes]:
     """Every *.j2 of a template directory, by name in order, read as model files are (regular
     files of at most 1 MiB: a FIFO among them would block the digest)."""
-    from .source_file import read_bytes
     return {path.name: read_bytes(path, what="template", kind="template",
                                   limit_hint="templates are kilobytes: check the file")
             for path in sorted(directory.glob("*.j2"))}

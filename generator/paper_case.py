@@ -10,8 +10,14 @@ import dataclasses
 import math
 import re
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+
+from .chain import ChainModel, chain_from_planar
+from .errors import ModelError
+from .model import parse_decimal
+from .source_file import read_text
 
 
 @dataclass(frozen=True)
@@ -61,7 +67,6 @@ def stable_step(model) -> float:
     of H(0)^-1 D (D_i = viscous_i + coulomb_i / eps_i where the Coulomb term is smoothed): RK4
     diverges beyond h lambda = 2.78, as the xArm7's light wrist with its URDF's 2 N m s/rad of
     damping (lambda = 1.5e4 /s) does at 1 ms; 2 leaves room for H changing along the motion."""
-    from .chain import ChainModel, chain_from_planar
     chain = model if isinstance(model, ChainModel) else chain_from_planar(model)
     rates = np.diag([j.viscous_friction + (j.coulomb_friction / j.coulomb_smoothing if j.coulomb_smoothing else 0.0)
                      for j in chain.joints])
@@ -116,10 +121,6 @@ def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_
     stored engine runs (tests/data), columns t, q1..qn, qd1..qdn, '#' lines comments. With n
     the header must be that of an n-link arm; at least two rows of numbers are required. The
     file is read by generator.source_file (a regular file of at most `max_bytes`, UTF-8)."""
-    from pathlib import Path
-    from .errors import ModelError
-    from .model import parse_decimal
-    from .source_file import read_text
     path = Path(path)
     if not path.exists() and not path.is_symlink():
         raise TrajectoryFileError(f"CSV {str(path)!r} does not exist; run the harness first "

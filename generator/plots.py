@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .chain import ChainModel
+from .extras import install_advice
 from .model import RobotModel
 from .output import write_files
 from .paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
@@ -43,7 +44,6 @@ def _matplotlib():
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
     except ImportError:
-        from .extras import install_advice
         raise PlotError(f"plots need matplotlib: {install_advice('plots', 'plots')}") from None
     return Figure, FigureCanvasAgg
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .extras import install_advice
 from .model import ModelError
 
 ERD_PREFIX = "erd:"
@@ -25,7 +26,6 @@ def erd_robots_dir() -> Path:
     try:
         robots = Path(distribution("example-robot-data").locate_file(_ERD_ROBOTS))
     except PackageNotFoundError:
-        from .extras import install_advice
         raise ModelError("erd: paths need example-robot-data, which is not installed: "
                          f"{install_advice('robots', 'robots')}") from None
     if not robots.is_dir():

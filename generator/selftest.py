@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .api import BY_NAME
+from .c_printer import CText
 from .chain import ChainModel
 from .magnitudes import natural_scales
 from .model import RobotModel
@@ -178,7 +179,6 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     functions: ``generate(model, options).functions`` (generated here if None).
     """
-    from .c_printer import CText
     from .render import environment, generate, stamp_context
 
     precision = options.precision
