@@ -3,11 +3,11 @@
 Link frames and parameters as in newton_euler.py. A spatial motion is (w, v) (v at the
 frame's origin), a force (n, f) (n about the origin), an articulated inertia the 6 x 6
 symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as n = K w + L v, f = L^T w + M v;
-a rigid body's is K = I, L = [h x], M = m 1. With the frames' joint axis on z the motion
-subspace S is a unit column (w_z for a revolute joint, v_z for a prismatic one), so U = IA S
-is one column of IA and D = S^T U one entry; U U^T / D removes that row and column exactly
-when the joint has no rotor (sympy cancels U_z U_k / U_z), so the parent inherits only the
-rest. Moving an inertia to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
+a rigid body's is K = I, L = [h x], M = m 1. The joint model (joints.py) gives S^T and S;
+with the frames' joint axis on z its motion subspace S is a unit column (w_z for a revolute
+joint, v_z for a prismatic one), so U = IA S is one column of IA and D = S^T U one entry;
+U U^T / D removes that row and column exactly when the joint has no rotor (sympy cancels
+U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
 
   K' = K - L T + T L^T - T M T,   L' = L + T M,   M' = M.
 """
@@ -58,23 +58,15 @@ def _turned_symmetric(chain: SpatialChain, i, A):
 
 def _turned(chain: SpatialChain, i, A):
     """R A R^T for the 3 x 3 A of frame i, R = E_i J_i: joint turn first, then E."""
-    joint, E = chain.joints[i], chain.E[i]
-    if joint.kind == "revolute":
-        c, s = joint.c, joint.s
-        # Rz A Rz^T: rows, then columns, turned by (c, s)
-        rows = [[c * A[0][k] - s * A[1][k] for k in range(3)], [s * A[0][k] + c * A[1][k] for k in range(3)], list(A[2])]
-        rows = [[chain.tape.define(x) for x in r] for r in rows]
-        A = [[c * r[0] - s * r[1], s * r[0] + c * r[1], r[2]] for r in rows]
-    EA = _mat(E, A)
+    E = chain.E[i]
+    EA = _mat(E, chain.joints[i].matrix_to_parent(A))
     Et = [[E[c][r] for c in range(3)] for r in range(3)]
     return [[chain.tape.define(x) for x in row] for row in _mat(EA, Et)]
 
 
 def articulated_body(chain: SpatialChain, qd, tau):
     """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G); pivots D_i must be > 0."""
-    d, p, n = chain.tape.define, chain.params, chain.n
-    kinds = [j.kind for j in chain.joints]
-    axis = [2 if k == "revolute" else 5 for k in kinds]       # S as an index into (w, v)
+    d, p, n, joints = chain.tape.define, chain.params, chain.n, chain.joints
 
     # Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
     v_all, c_all, bodies = [], [], []
@@ -82,14 +74,9 @@ def articulated_body(chain: SpatialChain, qd, tau):
     for i in range(n):
         t = chain.offset(i)
         v_at = tuple(v_p[k] - cross(t, w_p)[k] for k in range(3)) if i else v_p
-        w, v = chain.to_child(i, w_p), chain.to_child(i, chain.define(v_at))
-        z_qd = (0, 0, qd[i])
-        if kinds[i] == "revolute":
-            w = (w[0], w[1], d(w[2] + qd[i]))
-            c = (cross(w, z_qd), cross(v, z_qd))            # v x S qd
-        else:
-            v = (v[0], v[1], d(v[2] + qd[i]))
-            c = ((0, 0, 0), cross(w, z_qd))
+        w = chain.to_child(i, w_p)
+        w, v = joints[i].moved((w, chain.to_child(i, chain.define(v_at))), qd[i])
+        c = joints[i].bias((w, v), qd[i])
         c = (chain.define(c[0]), chain.define(c[1]))
         m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
         K, L, M = _rigid(m, h, I)
@@ -108,12 +95,11 @@ def articulated_body(chain: SpatialChain, qd, tau):
         B = bodies[i]
         cols = [list(B.K[r]) + list(B.L[r]) for r in range(3)] + \
                [[B.L[c][r] for c in range(3)] + list(B.M[r]) for r in range(3)]
-        k = axis[i]
-        Ui = [d(cols[r][k]) for r in range(6)]                  # IA S: column k
-        D = d(Ui[k] + p.armature[i])
+        Ui = [d(joints[i].project((row[:3], row[3:]))) for row in cols]      # IA S (IA symmetric)
+        D = d(joints[i].project((Ui[:3], Ui[3:])) + p.armature[i])
         pivots[i], U[i] = D, Ui
         Dinv[i] = d(1 / D)
-        u[i] = d(tau[i] - (B.n + B.f)[k])
+        u[i] = d(tau[i] - joints[i].project((B.n, B.f)))
         if i == 0:
             break
         Ud = [d(x * Dinv[i]) for x in Ui]
@@ -152,7 +138,5 @@ def articulated_body(chain: SpatialChain, qd, tau):
         a = chain.define(aw + av)
         qdd_i = d((u[i] - sp.Add(*(U[i][r] * a[r] for r in range(6)))) * Dinv[i])
         qdd.append(qdd_i)
-        a = list(a)
-        a[axis[i]] = d(a[axis[i]] + qdd_i)
-        aw_p, av_p = tuple(a[:3]), tuple(a[3:])
+        aw_p, av_p = joints[i].moved((a[:3], a[3:]), qdd_i)
     return qdd, pivots

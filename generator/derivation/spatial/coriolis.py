@@ -41,8 +41,7 @@ def momentum(chain: SpatialChain, qd):
             L = add(L, chain.to_parent(i + 1, L_next), cross(chain.offset(i + 1), Pc))
             P = add(P, Pc)
         L, P = chain.define(L), chain.define(P)
-        along = L[2] if chain.joints[i].kind == "revolute" else P[2]
-        out[i] = d(along + p.armature[i] * qd[i])
+        out[i] = d(chain.joints[i].project((L, P)) + p.armature[i] * qd[i])
         L_next, P_next = L, P
     return out
 

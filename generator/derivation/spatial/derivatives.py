@@ -30,13 +30,7 @@ import sympy as sp
 from ..forward_mode import ForwardMode
 from .frames import SpatialChain, add, cross, dot, scale, symmetric_times
 from .mass_matrix import composite_bodies
-
-ZERO = (0, 0, 0)
-Z = (0, 0, 1)
-
-
-def motion_subspace(kind):
-    return (Z, ZERO) if kind == "revolute" else (ZERO, Z)
+from .vectors import ZERO, cross_motion, inertia_times, spatial_dot
 
 
 def motion_to_child(chain: SpatialChain, i, m):
@@ -52,21 +46,9 @@ def force_to_parent(chain: SpatialChain, i, f):
     return chain.define(add(chain.to_parent(i, n), cross(chain.offset(i), force))), force
 
 
-def cross_motion(m1, m2):
-    (w1, v1), (w2, v2) = m1, m2
-    return cross(w1, w2), add(cross(w1, v2), cross(v1, w2))
-
-
 def cross_force(m, f):
     (w, v), (n, force) = m, f
     return add(cross(w, n), cross(v, force)), cross(w, force)
-
-
-def inertia_times(Y, m):
-    """Y m for a spatial inertia Y = (mass, first moment h, inertia I about the origin)."""
-    M, h, I = Y
-    w, v = m
-    return add(symmetric_times(I, w), cross(h, v)), add(scale(M, v), cross(w, h))
 
 
 def inertia_rate_times(Yd, m):
@@ -74,10 +56,6 @@ def inertia_rate_times(Yd, m):
     Jd, P = Yd
     w, v = m
     return add(symmetric_times(Jd, w), cross(P, v)), cross(w, P)
-
-
-def spatial_dot(m, f):
-    return dot(m[0], f[0]) + dot(m[1], f[1])
 
 
 def spatial_add(*vectors):
@@ -113,7 +91,7 @@ class Recursions:
     def __init__(self, chain: SpatialChain, qd, qdd):
         d, p, n = chain.tape.define, chain.params, chain.n
         self.chain, self.n = chain, n
-        self.S = [motion_subspace(j.kind) for j in chain.joints]
+        self.S = [j.S for j in chain.joints]
         v_p = (ZERO, ZERO)
         a_p = (ZERO, tuple(-g for g in p.gravity))
         self.psid, self.psidd, self.v, self.a = [], [], [], []
@@ -176,11 +154,6 @@ def friction_derivatives(tape, qd, friction):
     return [forward.tangents([f], {v: 1}, key=("friction", i))[0] for i, (f, v) in enumerate(zip(friction, qd))]
 
 
-def _along(S, f):
-    """S . f for a joint's own S (one component in its frame)."""
-    return f[0][2] if S[0] == Z else f[1][2]
-
-
 def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
     """(dtau/dq, dtau/dqd) as n x n nested lists of tape expressions; `friction` is the
     joint friction torques (their qd-derivative is added on the diagonal)."""
@@ -194,12 +167,12 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
         for l in reversed(range(k + 1)):
             if l < k:
                 u, b, wq, wqd = (force_to_parent(chain, l + 1, x) for x in (u, b, wq, wqd))
-            S, psid, psidd = r.S[l], r.psid[l], r.psidd[l]
+            joint, psid, psidd = chain.joints[l], r.psid[l], r.psidd[l]
             dq[k][l] = d(spatial_dot(psidd, u) + spatial_dot(psid, b))
-            dqd[k][l] = d(_along(S, b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
+            dqd[k][l] = d(joint.project(b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
             if l < k:
-                dq[l][k] = d(_along(S, wq))
-                dqd[l][k] = d(_along(S, wqd))
+                dq[l][k] = d(joint.project(wq))
+                dqd[l][k] = d(joint.project(wqd))
     return dq, dqd
 
 

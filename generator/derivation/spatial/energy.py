@@ -2,8 +2,8 @@
 
 Gravity as in Newton-Euler at rest: the base acceleration -g seen in frame i is
 a_i = J^T E^T a_(i-1), and the subtree's first moment about o_i is
-hs_i = h_i + R hs_(i+1) + Ms_(i+1) p_(i+1); then G_i = z . (hs_i x a_i) for a revolute joint
-and Ms_i z . a_i for a prismatic one. V = -g . sum m_k c_k = -Ms_0 g . p_0 + a_0 . hs_0.
+hs_i = h_i + R hs_(i+1) + Ms_(i+1) p_(i+1); then G_i = S_i . (hs_i x a_i, Ms_i a_i) (the
+moment's z for a revolute joint, the force's z for a prismatic one). V = -g . sum m_k c_k = -Ms_0 g . p_0 + a_0 . hs_0.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ def gravity(chain: SpatialChain):
     G = []
     for i, joint in enumerate(chain.joints):
         M, h = moments[i]
-        G.append(d(cross(h, a[i])[2] if joint.kind == "revolute" else M * a[i][2]))
+        G.append(d(joint.project((cross(h, a[i]), scale(M, a[i])))))
     return G
 
 
@@ -51,16 +51,11 @@ def potential_energy(chain: SpatialChain):
 
 def link_velocities(chain: SpatialChain, qd):
     """Per link (w, v): angular velocity and origin velocity in its own frame."""
-    d = chain.tape.define
     w_p = v_p = (0, 0, 0)
     out = []
     for i, joint in enumerate(chain.joints):
         v = chain.to_child(i, chain.define(add(v_p, cross(w_p, chain.offset(i)))))
-        w = chain.to_child(i, w_p)
-        if joint.kind == "revolute":
-            w = (w[0], w[1], d(w[2] + qd[i]))
-        else:
-            v = (v[0], v[1], d(v[2] + qd[i]))
+        w, v = joint.moved((chain.to_child(i, w_p), v), qd[i])
         out.append((w, v))
         w_p, v_p = w, v
     return out

@@ -24,8 +24,9 @@ import sympy as sp
 
 from ...chain import ChainModel
 from ...expression_graph import Tape
+from ...joint_types import JOINT_TYPES
 from ..parameters import exact
-from .joints import JOINT_MODELS
+from .joints import JOINT_MODELS, RevoluteZ
 # the chain's vector algebra, for the algorithms that take it from here
 from .vectors import add, cross, dot, scale, symmetric_times  # noqa: F401
 
@@ -142,21 +143,20 @@ def reduced_frames(model: ChainModel):
         previous = A[i]
     beta = [0.0] * len(joints)
     gamma = [0.0] * len(joints)           # the turn taken out of E_i on its child side
-    free = [j.type == "revolute" for j in joints]   # frame i's beta is absorbed by its joint angle
-    for i, j in enumerate(joints):
+    angle = [JOINT_TYPES[j.type].angle for j in joints]   # frame i's beta is absorbed by its joint angle
+    for i in range(len(joints)):
         a, c = _zxz(E[i])
-        if i > 0 and free[i - 1]:
+        if i > 0 and angle[i - 1]:
             beta[i - 1] = a
-        if j.type == "revolute":
-            gamma[i] = -c
-        else:
-            beta[i] = gamma[i] = -c
+        gamma[i] = -c
+        if not angle[i]:          # no angle to take Rz(c): the frame turns instead
+            beta[i] = -c
     frames = []
-    for i, j in enumerate(joints):
+    for i in range(len(joints)):
         before = beta[i - 1] if i > 0 else 0.0
         Ei = _rz(-before) @ E[i] @ _rz(gamma[i])
         pi = _rz(-before) @ p[i]
-        offset = beta[i] - gamma[i] if j.type == "revolute" else 0.0
+        offset = beta[i] - gamma[i] if angle[i] else 0.0
         frames.append((Ei, pi, A[i] @ _rz(beta[i]), offset))
     last = A[-1] @ _rz(beta[-1])
     tip = model.tip
@@ -244,7 +244,7 @@ class SpatialChain:
         chain.E = [((1, 0, 0), (0, 1, 0), (0, 0, 1))] * n
         chain.permutes = [True] * n
         chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
-        chain.joints = [JOINT_MODELS["revolute"](tape, qi) for qi in chain.q]
+        chain.joints = [RevoluteZ(tape, qi) for qi in chain.q]
         chain.params = chain.physical_params = SpatialParameters(
             mass=tuple(params.mass),
             first_moment=tuple((d(h), 0, 0) for h in params.moment),
@@ -254,28 +254,12 @@ class SpatialChain:
         return chain
 
     def diagonal_bounds(self):
-        """max over q of each H_ii (physical parameters, exact rationals), or None when some
-        revolute joint carries a prismatic one (its lever is unbounded). A prismatic joint's
-        H_ii is the mass it moves; a revolute one's is at most sum over the bodies k it moves of
-        trace(I_c,k) + m_k r_k^2, r_k bounded by the 1-norms of the offsets and the CoM."""
-        joints, n = self.model.joints, self.n
-        bounds = [None] * n
-        for i in range(n):
-            below = joints[i:]
-            if joints[i].type == "prismatic":
-                bounds[i] = sum(exact(j.body.mass) for j in below) + exact(joints[i].armature)
-                continue
-            if any(j.type == "prismatic" for j in below[1:]):
-                return None
-            total, reach = exact(joints[i].armature), sp.S.Zero
-            for k, j in enumerate(below):
-                if k:
-                    reach += sum(abs(exact(x)) for x in j.origin.translation)
-                r = reach + sum(abs(exact(x)) for x in j.body.com)
-                xx, _, _, yy, _, zz = j.body.inertia
-                total += exact(xx) + exact(yy) + exact(zz) + exact(j.body.mass) * r * r
-            bounds[i] = total
-        return bounds
+        """max over q of each H_ii (physical parameters, exact rationals; the joint models'
+        diagonal_bound), or None when one is unbounded (a revolute joint carrying a prismatic
+        one: its lever is unbounded)."""
+        joints = self.model.joints
+        bounds = [model.diagonal_bound(joints[i:]) for i, model in enumerate(self.joints)]
+        return None if any(b is None for b in bounds) else bounds
 
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
@@ -361,11 +345,11 @@ def linear_parameters(chain: SpatialChain, theta, like: SpatialParameters | None
 def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParameters:
     """Parameters with the same joint-space dynamics (H, C, G, tau, T) and more zeros.
 
-    What a joint cannot move relative to its parent can ride on the parent instead: for a
-    revolute joint, the part of the body symmetric about its axis (the mass at the origin, the
-    first moment along z and the inertia yy (1 - z z^T)), since T and V of that part do not
-    depend on q_i; for a prismatic joint, the whole inertia about the (sliding) origin, since
-    the body does not turn relative to its parent. Moved tip to base, each body loses up to
+    What a joint cannot move relative to its parent can ride on the parent instead (the joint
+    model's regroup): for a revolute joint, the part of the body symmetric about its axis (the
+    mass at the origin, the first moment along z and the inertia yy (1 - z z^T)), since T and V
+    of that part do not depend on q_i; for a prismatic joint, the whole inertia about the
+    (sliding) origin, since the body does not turn relative to its parent. Moved tip to base, each body loses up to
     five parameters (Khalil and Gautier's regrouping, in general frames); what reaches the
     fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
     physical parameters."""
@@ -373,13 +357,9 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
     mass, moment, inertia = list(params.mass), [list(h) for h in params.first_moment], \
         [list(I) for I in params.inertia]
     for j in reversed(range(n)):
-        m, (hx, hy, hz), (xx, xy, xz, yy, yz, zz) = mass[j], moment[j], inertia[j]
-        if chain.joints[j].kind == "revolute":
-            moved_m, moved_h, moved_I = m, (0, 0, hz), (yy, 0, 0, yy, 0, 0)
-            mass[j], moment[j], inertia[j] = 0, [hx, hy, 0], [xx - yy, xy, xz, 0, yz, zz]
-        else:
-            moved_m, moved_h, moved_I = 0, (0, 0, 0), (xx, xy, xz, yy, yz, zz)
-            inertia[j] = [0] * 6
+        (mass[j], kept_h, kept_I), (moved_m, moved_h, moved_I) = \
+            chain.joints[j].regroup(mass[j], moment[j], inertia[j])
+        moment[j], inertia[j] = list(kept_h), list(kept_I)
         if j == 0:
             continue
         E, t = chain.E[j], chain.p[j]

@@ -2,12 +2,13 @@
 
 R_i = R_(i-1) E_i J_i(q_i), o_i = o_(i-1) + R_(i-1) p_i (+ the prismatic slide); the tip is
 (R_(n-1) E_tip, o_(n-1) + R_(n-1) p_tip). Jacobian column i at the tip, base axes
-(Pinocchio's LOCAL_WORLD_ALIGNED): z_i = R_i e_z, (z_i x (p_tip - o_i), z_i) for a revolute
-joint, (z_i, 0) for a prismatic one.
+(Pinocchio's LOCAL_WORLD_ALIGNED): S_i in base axes, (R_i S_v + R_i S_w x (p_tip - o_i),
+R_i S_w): with z_i = R_i e_z, (z_i x (p_tip - o_i), z_i) for a revolute joint, (z_i, 0) for a
+prismatic one.
 """
 from __future__ import annotations
 
-from .frames import SpatialChain, cross, transposed_matvec
+from .frames import SpatialChain, transposed_matvec
 
 
 def frames(chain: SpatialChain):
@@ -42,10 +43,6 @@ def tip_jacobian(chain: SpatialChain):
     bodies, (_, tip) = frames(chain)
     columns = []
     for (R, o), joint in zip(bodies, chain.joints):
-        z = (R[0][2], R[1][2], R[2][2])
-        if joint.kind == "revolute":
-            lever = tuple(d(tip[k] - o[k]) for k in range(3))
-            columns.append(tuple(d(x) for x in cross(z, lever)) + z)
-        else:
-            columns.append(z + (0, 0, 0))
+        linear, angular = joint.jacobian_column(R, lambda: tuple(d(tip[k] - o[k]) for k in range(3)))
+        columns.append(tuple(d(x) for x in linear) + angular)
     return [columns[i][row] for row in range(6) for i in range(n)]

@@ -5,9 +5,9 @@ frame i's origin; moving a composite from frame i+1 into frame i (x_i = R x_(i+1
 
   hc' = R hc + M t,   Ic' = R Ic R^T + M (|t|^2 1 - t t^T) + 2 (t . R hc) 1 - t (R hc)^T - (R hc) t^T
 
-Column i: the force F = Ic_i S_i (revolute about z: moment I z, force z x hc; prismatic:
-moment hc x z, force M z) gives H_ii = S_i . F, then travels to each ancestor j as a
-force (f' = R f, n' = R n + t x f') with H_ji = S_j . F there.
+Column i: the force F = Ic_i S_i (the joint model's subspace_force; revolute about z: moment
+I z, force z x hc; prismatic: moment hc x z, force M z) gives H_ii = S_i . F, then travels to
+each ancestor j as a force (f' = R f, n' = R n + t x f') with H_ji = S_j . F there.
 """
 from __future__ import annotations
 
@@ -42,24 +42,16 @@ def composite_bodies(chain: SpatialChain):
     return out
 
 
-def joint_force(kind, M, h, I):
-    """(moment, force) of S_i applied to a composite (M, h, I) in the joint's frame."""
-    if kind == "revolute":
-        return (I[2], I[4], I[5]), (-h[1], h[0], 0)
-    return cross(h, (0, 0, 1)), (0, 0, M)
-
-
 def mass_matrix(chain: SpatialChain):
     """n x n nested list (symmetric), reflected rotor inertias on the diagonal."""
     d, n = chain.tape.define, chain.n
     composite = composite_bodies(chain)
     H = [[None] * n for _ in range(n)]
     for i in range(n):
-        kind = chain.joints[i].kind
-        moment, force = joint_force(kind, *composite[i])
-        H[i][i] = d((moment[2] if kind == "revolute" else force[2]) + chain.params.armature[i])
+        moment, force = chain.joints[i].subspace_force(*composite[i])
+        H[i][i] = d(chain.joints[i].project((moment, force)) + chain.params.armature[i])
         for j in reversed(range(i)):
             force = chain.to_parent(j + 1, force)
             moment = chain.define(add(chain.to_parent(j + 1, moment), cross(chain.offset(j + 1), force)))
-            H[i][j] = H[j][i] = moment[2] if chain.joints[j].kind == "revolute" else force[2]
+            H[i][j] = H[j][i] = chain.joints[j].project((moment, force))
     return H

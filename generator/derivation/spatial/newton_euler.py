@@ -4,13 +4,14 @@ Khalil and Kleinfinger's form: with first moments h = m c and inertias I about e
 origin, no centre-of-mass transform appears. Forward pass, frame by frame (gravity enters
 as the base acceleration -g):
 
-  w_i  = J^T E^T w_(i-1) (+ qd_i z),   wd_i = J^T E^T wd_(i-1) (+ qdd_i z + (J^T E^T w_(i-1)) x qd_i z)
-  a_i  = J^T E^T (a_(i-1) + U_(i-1) p_i)   (+ 2 w_i x qd_i z + qdd_i z for a prismatic joint)
+  w_i  = J^T E^T w_(i-1) + S_w qd_i,   wd_i = J^T E^T wd_(i-1) + (J^T E^T w_(i-1)) x S_w qd_i + S_w qdd_i
+  a_i  = J^T E^T (a_(i-1) + U_(i-1) p_i) + 2 (J^T E^T w_(i-1)) x S_v qd_i + S_v qdd_i
   U_i  = [wd_i x] + [w_i x]^2
   F_i  = m_i a_i + U_i h_i,   N_i = I_i wd_i + w_i x (I_i w_i) + h_i x a_i
 
 backward pass: f_i = F_i + E J f_(i+1), n_i = N_i + E J n_(i+1) + p_(i+1) x (E J f_(i+1)),
-tau_i = z . n_i (revolute) or z . f_i (prismatic), plus the rotor's armature qdd_i.
+tau_i = S_i . (n_i, f_i) (z . n_i revolute, z . f_i prismatic), plus the rotor's armature
+qdd_i; S_i = (S_w, S_v) is joint i's motion subspace (its joint model, joints.py).
 """
 from __future__ import annotations
 
@@ -43,13 +44,7 @@ def link_accelerations(chain: SpatialChain, qd, qdd, gravity=True):
         t = chain.offset(i)
         a_at = a_p if U_p is None else add(a_p, _times(U_p, t))
         a = chain.to_child(i, chain.define(a_at))
-        w_in, wd_in = chain.to_child(i, w_p), chain.to_child(i, wd_p)
-        if joint.kind == "revolute":
-            w = (w_in[0], w_in[1], d(w_in[2] + qd[i]))
-            wd = (d(wd_in[0] + w_in[1] * qd[i]), d(wd_in[1] - w_in[0] * qd[i]), d(wd_in[2] + qdd[i]))
-        else:
-            w, wd = w_in, wd_in
-            a = (d(a[0] + 2 * w[1] * qd[i]), d(a[1] - 2 * w[0] * qd[i]), d(a[2] + qdd[i]))
+        w, wd, a = joint.accelerated(chain.to_child(i, w_p), chain.to_child(i, wd_p), a, qd[i], qdd[i])
         U = _U(d, w, wd)
         out.append((w, wd, a, U))
         w_p, wd_p, a_p, U_p = w, wd, a, U
@@ -82,6 +77,5 @@ def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
     d, p = chain.tape.define, chain.params
     tau = []
     for i, (nn, f) in enumerate(composite_forces(chain, qd, qdd, gravity)):
-        along = nn[2] if chain.joints[i].kind == "revolute" else f[2]
-        tau.append(d(along + p.armature[i] * qdd[i]))
+        tau.append(d(chain.joints[i].project((nn, f)) + p.armature[i] * qdd[i]))
     return tau

@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import sympy as sp
 
+ZERO = (0, 0, 0)
+Z = (0, 0, 1)
+
 
 def mul(a, b):
     """a b, with the products by an exact 0 (most of a sparse vector's) skipped: sympy
@@ -42,3 +45,21 @@ def symmetric_times(S, v):
     return (total(mul(xx, v[0]), mul(xy, v[1]), mul(xz, v[2])),
             total(mul(xy, v[0]), mul(yy, v[1]), mul(yz, v[2])),
             total(mul(xz, v[0]), mul(yz, v[1]), mul(zz, v[2])))
+
+
+# Spatial vectors: pairs of 3-tuples, (angular, linear) for motions, (moment, force) for forces.
+
+def spatial_dot(m, f):
+    return dot(m[0], f[0]) + dot(m[1], f[1])
+
+
+def cross_motion(m1, m2):
+    (w1, v1), (w2, v2) = m1, m2
+    return cross(w1, w2), add(cross(w1, v2), cross(v1, w2))
+
+
+def inertia_times(Y, m):
+    """Y m for a spatial inertia Y = (mass, first moment h, inertia I about the origin)."""
+    M, h, I = Y
+    w, v = m
+    return add(symmetric_times(I, w), cross(h, v)), add(scale(M, v), cross(w, h))

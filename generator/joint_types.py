@@ -1,0 +1,83 @@
+"""The joint types a chain may have, as plain data: everything about a type that is not algebra.
+
+Pinocchio keeps a joint type's behaviour in one joint-*.hpp; here it is split along the
+layers so that imports flow one way. This table (numbers and strings, no sympy, no engine)
+is what the loaders, the parameter tables, the identification and the reference engines
+read; the derivation's joint models (derivation/spatial/joints.py: motion subspace,
+transform, regrouping, diagonal bound) are keyed by the same names. A ChainJoint's `type`
+is a key of JOINT_TYPES.
+
+A new joint type is one JointType here and one joint model there; nothing else asks which
+type a joint has.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .model import RobotModel
+
+AXES = "XYZ"
+
+
+@dataclass(frozen=True)
+class JointType:
+    name: str                        # ChainJoint.type, the DH table's `type`
+    urdf: tuple[str, ...]            # URDF <joint type="..."> strings loaded as this type
+    angle: bool                      # q is an angle about the axis (a constant turn about it joins q)
+    bounded_travel: bool             # q moves no point farther from the axis than q = 0 does
+    dh_before: int                   # standard DH: factors of Rz(theta) Tz(d) Tx(a) Rx(alpha)
+                                     # before the joint's motion (the variable is the last of them)
+    position_unit: str               # q
+    velocity_unit: str               # qd
+    effort_unit: str                 # tau
+    armature_unit: str               # the reflected rotor inertia (standard parameter IA)
+    viscous_unit: str                # FV
+    mujoco: str                      # MJCF <joint type="...">
+    pinocchio_aligned: str           # pin.JointModel<this>X, Y or Z for a coordinate axis
+    pinocchio_unaligned: str         # pin.JointModel<this> for any other axis
+    rides_on_parent: tuple[tuple[str, ...], ...]
+    """Per axis (x, y, z of the file's joint frame): the standard-parameter kinds of the body
+    the joint cannot move relative to its parent, which regroup onto the parent (Khalil and
+    Gautier; the derivation's regrouping is the joint model's `regroup`)."""
+
+    @property
+    def acceleration_unit(self) -> str:
+        return self.velocity_unit + "^2"
+
+    @property
+    def coulomb_unit(self) -> str:
+        return self.effort_unit
+
+    def riding(self, axis: int) -> tuple[str, ...]:
+        """rides_on_parent for the coordinate axis nearest the joint's (0, 1, 2 = x, y, z)."""
+        return self.rides_on_parent[axis]
+
+
+REVOLUTE = JointType(
+    name="revolute", urdf=("revolute", "continuous"), angle=True, bounded_travel=True, dh_before=1,
+    position_unit="rad", velocity_unit="rad/s", effort_unit="N m", armature_unit="kg m^2",
+    viscous_unit="N m s/rad", mujoco="hinge", pinocchio_aligned="R",
+    pinocchio_unaligned="RevoluteUnaligned",
+    # the mass, the first moment along the axis and the inertia about an axis normal to it
+    rides_on_parent=tuple(("M", "M" + AXES[k], 2 * AXES[(k + 2) % 3]) for k in range(3)))
+
+PRISMATIC = JointType(
+    name="prismatic", urdf=("prismatic",), angle=False, bounded_travel=False, dh_before=2,
+    position_unit="m", velocity_unit="m/s", effort_unit="N", armature_unit="kg",
+    viscous_unit="N s/m", mujoco="slide", pinocchio_aligned="P",
+    pinocchio_unaligned="PrismaticUnaligned",
+    # the body does not turn relative to its parent: its whole inertia
+    rides_on_parent=(("XX", "XY", "XZ", "YY", "YZ", "ZZ"),) * 3)
+
+JOINT_TYPES = {t.name: t for t in (REVOLUTE, PRISMATIC)}
+URDF_MOVING_TYPES = {urdf: t for t in JOINT_TYPES.values() for urdf in t.urdf}
+
+
+def joint_type(joint) -> JointType:
+    """The JointType of a ChainJoint."""
+    return JOINT_TYPES[joint.type]
+
+
+def joint_types_of(model) -> list[JointType]:
+    """Per joint of a ChainModel; the planar arm (a RobotModel, no joints) is all revolute."""
+    return [REVOLUTE] * model.n if isinstance(model, RobotModel) else [joint_type(j) for j in model.joints]
