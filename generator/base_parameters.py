@@ -31,6 +31,7 @@ from .derivation.dynamics import dynamics_for, input_symbols
 from .derivation.regressor import regressor_columns
 from .standard_parameters import StandardParameter, standard_parameters, standard_values
 from .expression_graph import Tape
+from .joint_types import joint_type
 from .model import RobotModel
 from .numeric_tape import numpy_function
 from . import progress
@@ -148,11 +149,7 @@ def _preference(model) -> list[int]:
             moved = {"M"}
         else:
             joint = model.joints[s.link]
-            axis = int(np.argmax(np.abs(joint.axis)))
-            if joint.type == "revolute":
-                moved = {"M", "M" + "XYZ"[axis], 2 * "XYZ"[(axis + 2) % 3]}
-            else:
-                moved = {"XX", "XY", "XZ", "YY", "YZ", "ZZ"}
+            moved = set(joint_type(joint).rides_on_parent[int(np.argmax(np.abs(joint.axis)))])
         if s.kind in moved:
             last.add(k)
     joint_kinds = {"IA", "FV", "FC"}

@@ -19,9 +19,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
+from .joint_types import JOINT_TYPES
 from .model import MAX_MAGNITUDE, ModelError, RobotModel, _number, check_c_identifier
-
-JOINT_TYPES = ("revolute", "prismatic")
 
 # Rotation entries this close to 0 or +-1 are snapped to them (rpy = +-pi/2 leaves 6e-17
 # where 0 is meant; an exact 0 or 1 costs nothing in the generated code). Written angles
@@ -200,7 +199,7 @@ def combine_bodies(a: RigidBody, b: RigidBody) -> RigidBody:
 class ChainJoint:
     """One moving joint and the body it moves."""
     name: str
-    type: str                                  # "revolute" or "prismatic"
+    type: str                                  # a key of joint_types.JOINT_TYPES
     origin: Transform                          # joint frame in the previous body's frame, q = 0
     axis: tuple[float, float, float]           # unit vector, joint frame
     body: RigidBody                            # child body (fixed descendants merged), body frame

@@ -49,6 +49,7 @@ from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
                     rotation_rpy, snapped_angle, validate_chain)
+from .joint_types import JOINT_TYPES, REVOLUTE
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier, parse_toml
 from .source_file import read_text
 
@@ -83,9 +84,9 @@ def split_row(convention: str, kind: str, a: float, alpha: float, d: float, thet
     """(P, L): the row's transform before and after the joint motion (module doc)."""
     if convention == "modified_dh":
         return _compose(rot_x(alpha), shift(x=a), rot_z(theta), shift(z=d)), Transform()
-    if kind == "revolute":
-        return rot_z(theta), _compose(shift(z=d), shift(x=a), rot_x(alpha))
-    return _compose(rot_z(theta), shift(z=d)), _compose(shift(x=a), rot_x(alpha))
+    factors = (rot_z(theta), shift(z=d), shift(x=a), rot_x(alpha))
+    before = JOINT_TYPES[kind].dh_before
+    return _compose(*factors[:before]), _compose(*factors[before:])
 
 
 def _vector(raw, size: int, what: str) -> tuple[float, ...]:
@@ -111,9 +112,10 @@ def _joint(raw: dict, i: int, convention: str, previous_l: Transform, snaps: lis
     """(ChainJoint, L_i) of row i (1-based); snapped angles are appended to `snaps`."""
     where = f"in joint {i}"
     _check_keys(raw, _JOINT_KEYS, where)
-    kind = raw.get("type", "revolute")
-    if kind not in ("revolute", "prismatic"):
-        raise ModelError(f"joint {i} type must be \"revolute\" or \"prismatic\", got {kind!r}")
+    kind = raw.get("type", REVOLUTE.name)
+    if kind not in JOINT_TYPES:
+        names = " or ".join(f'"{name}"' for name in JOINT_TYPES)
+        raise ModelError(f"joint {i} type must be {names}, got {kind!r}")
     if "mass" not in raw:
         raise ModelError(f"missing required key 'mass' {where}")
     number = {k: _number(raw.get(k, 0.0), f"joint {i} {k}") for k in ("a", "alpha", "d", "theta")}

@@ -53,6 +53,7 @@ from .base_parameters import base_parameters, regressor_function
 from . import progress
 from .chain import ChainModel
 from .errors import ModelError
+from .joint_types import joint_types_of
 from .model import MAX_MAGNITUDE, number_from_text, parse_decimal
 from .source_file import read_text
 
@@ -96,7 +97,7 @@ class Limits:
 
 
 def joint_types(model) -> list[str]:
-    return ["revolute"] * model.n if not isinstance(model, ChainModel) else [j.type for j in model.joints]
+    return [t.name for t in joint_types_of(model)]
 
 
 def _per_joint(text, n: int, what: str):

@@ -23,8 +23,8 @@ AXES = "XYZ"
 class JointType:
     name: str                        # ChainJoint.type, the DH table's `type`
     urdf: tuple[str, ...]            # URDF <joint type="..."> strings loaded as this type
-    angle: bool                      # q is an angle about the axis (a constant turn about it joins q)
-    bounded_travel: bool             # q moves no point farther from the axis than q = 0 does
+    turn: float                      # the motion per unit q: a turn about the axis (rad) and a
+    slide: float                     # slide along it (m); the derivation's S = (turn z, slide z)
     dh_before: int                   # standard DH: factors of Rz(theta) Tz(d) Tx(a) Rx(alpha)
                                      # before the joint's motion (the variable is the last of them)
     position_unit: str               # q
@@ -41,20 +41,26 @@ class JointType:
     Gautier; the derivation's regrouping is the joint model's `regroup`)."""
 
     @property
-    def acceleration_unit(self) -> str:
-        return self.velocity_unit + "^2"
+    def angle(self) -> bool:
+        """q is an angle about the axis: a constant turn about it can join q (frames.py)."""
+        return self.turn != 0 and self.slide == 0
+
+    @property
+    def bounded_travel(self) -> bool:
+        """q moves no point farther from the axis than q = 0 does (no slide)."""
+        return self.slide == 0
+
+    def travel(self, q: float) -> float:
+        """How far q moves the child origin along the axis, m."""
+        return abs(self.slide * q)
 
     @property
     def coulomb_unit(self) -> str:
         return self.effort_unit
 
-    def riding(self, axis: int) -> tuple[str, ...]:
-        """rides_on_parent for the coordinate axis nearest the joint's (0, 1, 2 = x, y, z)."""
-        return self.rides_on_parent[axis]
-
 
 REVOLUTE = JointType(
-    name="revolute", urdf=("revolute", "continuous"), angle=True, bounded_travel=True, dh_before=1,
+    name="revolute", urdf=("revolute", "continuous"), turn=1.0, slide=0.0, dh_before=1,
     position_unit="rad", velocity_unit="rad/s", effort_unit="N m", armature_unit="kg m^2",
     viscous_unit="N m s/rad", mujoco="hinge", pinocchio_aligned="R",
     pinocchio_unaligned="RevoluteUnaligned",
@@ -62,7 +68,7 @@ REVOLUTE = JointType(
     rides_on_parent=tuple(("M", "M" + AXES[k], 2 * AXES[(k + 2) % 3]) for k in range(3)))
 
 PRISMATIC = JointType(
-    name="prismatic", urdf=("prismatic",), angle=False, bounded_travel=False, dh_before=2,
+    name="prismatic", urdf=("prismatic",), turn=0.0, slide=1.0, dh_before=2,
     position_unit="m", velocity_unit="m/s", effort_unit="N", armature_unit="kg",
     viscous_unit="N s/m", mujoco="slide", pinocchio_aligned="P",
     pinocchio_unaligned="PrismaticUnaligned",

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from .chain import ChainModel
+from .joint_types import joint_type
 
 
 def gravity_scale(model, q=None) -> float:
@@ -20,7 +21,7 @@ def gravity_scale(model, q=None) -> float:
     if isinstance(model, ChainModel):
         reach, total = 0.0, 0.0
         for i, j in enumerate(model.joints):
-            reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+            reach += math.hypot(*j.origin.translation) + joint_type(j).travel(q[i])
             total += j.body.mass * (reach + math.hypot(*j.body.com))
         return float(math.hypot(*model.gravity) * total)
     reach, total = 0.0, 0.0
@@ -33,7 +34,7 @@ def gravity_scale(model, q=None) -> float:
 def reach_scale(model, q) -> float:
     """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
     if isinstance(model, ChainModel):
-        total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+        total = sum(math.hypot(*j.origin.translation) + joint_type(j).travel(q[i])
                     for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
     else:
         total = sum(link.length for link in model.links)

@@ -16,6 +16,7 @@ import numpy as np
 
 from .chain import ChainModel, chain_from_planar
 from .errors import ModelError
+from .joint_types import joint_type
 from .model import parse_decimal
 from .source_file import read_text
 
@@ -93,10 +94,9 @@ def _mass_matrix_at_zero(chain) -> np.ndarray:
         inertia = rotation @ np.array(joint.body.inertia_matrix()) @ rotation.T
         jv, jw = np.zeros((3, n)), np.zeros((3, n))
         for k in range(i + 1):
-            if chain.joints[k].type == "revolute":
-                jv[:, k], jw[:, k] = np.cross(axes[k], com - points[k]), axes[k]
-            else:
-                jv[:, k] = axes[k]
+            kind = joint_type(chain.joints[k])
+            jw[:, k] = kind.turn * axes[k]
+            jv[:, k] = np.cross(jw[:, k], com - points[k]) + kind.slide * axes[k]
         H += joint.body.mass * jv.T @ jv + jw.T @ inertia @ jw
     return H
 

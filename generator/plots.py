@@ -25,6 +25,7 @@ import numpy as np
 
 from .chain import ChainModel
 from .extras import install_advice
+from .joint_types import REVOLUTE, joint_types_of
 from .model import RobotModel
 from .output import write_files
 from .paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
@@ -73,12 +74,11 @@ def chain_positions(model: ChainModel, q) -> np.ndarray:
     for joint, qi in zip(model.joints, np.asarray(q, dtype=float)):
         o = o + R @ np.array(joint.origin.translation)
         R = R @ np.array(joint.origin.matrix())
-        axis = np.array(joint.axis, dtype=float)
-        if joint.type == "prismatic":
-            o = o + R @ (qi * axis)
-        else:                       # Rodrigues: the turn by qi about the unit axis
-            k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-            R = R @ (np.eye(3) + np.sin(qi) * k + (1 - np.cos(qi)) * (k @ k))
+        axis, kind = np.array(joint.axis, dtype=float), joint_type(joint)
+        o = o + R @ (kind.slide * qi * axis)
+        # Rodrigues: the turn by turn qi about the unit axis
+        k, angle = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]), kind.turn * qi
+        R = R @ (np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k))
         points.append(o)
     points.append(o + R @ np.array(model.tip.translation))
     return np.array(points)
@@ -171,12 +171,14 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path, 
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n, max_bytes)
     chain = isinstance(model, ChainModel)
-    slides = chain and any(j.type == "prismatic" for j in model.joints)
+    # labelled in rad, with the other joint types' units after it
+    others = [kind for kind in dict.fromkeys(joint_types_of(model)) if kind is not REVOLUTE]
     figures = {
-        "joint_angles": _time_series(Figure, t, q, "joint angle (rad)" + (", prismatic: m" if slides else ""),
+        "joint_angles": _time_series(Figure, t, q, f"joint angle ({REVOLUTE.position_unit})"
+                                     + "".join(f", {kind.name}: {kind.position_unit}" for kind in others),
                                      f"{model.name}: joint angles", "q"),
-        "joint_velocities": _time_series(Figure, t, qd, "joint velocity (rad/s)"
-                                         + (", prismatic: m/s" if slides else ""),
+        "joint_velocities": _time_series(Figure, t, qd, f"joint velocity ({REVOLUTE.velocity_unit})"
+                                         + "".join(f", {kind.name}: {kind.velocity_unit}" for kind in others),
                                          f"{model.name}: joint velocities", r"\dot q"),
     }
     if chain:

@@ -38,6 +38,11 @@ class RandomChain:
         return "\n".join(lines) + "\n"
 
 
+# per URDF joint type (a continuous joint has none)
+_LIMITS = {"revolute": '<limit lower="-3.0" upper="3.0" effort="50" velocity="2"/>',
+           "prismatic": '<limit lower="-0.5" upper="0.5" effort="100" velocity="1"/>'}
+
+
 def _f(x: float) -> str:
     return repr(float(x))
 
@@ -89,10 +94,7 @@ class _Writer:
         body = f'<parent link="{parent}"/><child link="{child}"/>{self.origin()}'
         if kind != "fixed":
             body += self.axis()
-        if kind == "revolute":
-            body += '<limit lower="-3.0" upper="3.0" effort="50" velocity="2"/>'
-        elif kind == "prismatic":
-            body += '<limit lower="-0.5" upper="0.5" effort="100" velocity="1"/>'
+        body += _LIMITS.get(kind, "")
         self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
 
 

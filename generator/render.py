@@ -15,6 +15,7 @@ from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from .standard_parameters import standard_values
 from .c_printer import CText, DynamicsCPrinter
+from .joint_types import JOINT_TYPES, joint_types_of
 from .model import RobotModel
 from .derivation.parameters import runtime_layout as planar_layout
 from .derivation.spatial.frames import runtime_layout as spatial_layout
@@ -158,10 +159,11 @@ def params_checks(model, options: GenerationOptions = GenerationOptions()) -> li
 
 
 def q_unit(model) -> str:
-    """How the harness labels q: rad, unless the chain has prismatic joints."""
-    if isinstance(model, RobotModel) or all(j.type == "revolute" for j in model.joints):
-        return "rad"
-    return "(rad for revolute, m for prismatic joints)"
+    """How the harness labels q: its joints' unit, or each type's when they differ."""
+    kinds = list(dict.fromkeys(joint_types_of(model)))
+    if len(kinds) == 1:
+        return kinds[0].position_unit
+    return f"({', '.join(f'{k.position_unit} for {k.name}' for k in JOINT_TYPES.values() if k in kinds)} joints)"
 
 
 def params_struct(model, prefix: str, options: GenerationOptions = GenerationOptions()) -> list[tuple[str, str]]:

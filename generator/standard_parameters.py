@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .joint_types import joint_types_of
 from .model import RobotModel
 
 SPATIAL_KINDS = ("M", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ", "IA", "FV", "FC")
@@ -31,10 +32,11 @@ _MEANING = {
     "MZ": ("first moment m c_z", "kg m"), "XX": ("inertia xx about the joint frame", "kg m^2"),
     "XY": ("inertia xy about the joint frame", "kg m^2"), "XZ": ("inertia xz about the joint frame", "kg m^2"),
     "YY": ("inertia yy about the joint frame", "kg m^2"), "YZ": ("inertia yz about the joint frame", "kg m^2"),
-    "ZZ": ("inertia zz about the joint frame", "kg m^2"), "IA": ("armature (reflected rotor inertia)", "kg m^2"),
-    "FV": ("viscous friction", "N m s/rad"), "FC": ("Coulomb friction", "N m"),
+    "ZZ": ("inertia zz about the joint frame", "kg m^2"), "IA": ("armature (reflected rotor inertia)", None),
+    "FV": ("viscous friction", None), "FC": ("Coulomb friction", None),
 }
-_PRISMATIC_UNITS = {"IA": "kg", "FV": "N s/m", "FC": "N"}
+# the joint parameters' units are the joint type's (N m s/rad for a revolute joint, N s/m prismatic)
+_JOINT_UNITS = {"IA": "armature_unit", "FV": "viscous_unit", "FC": "coulomb_unit"}
 
 
 @dataclass(frozen=True)
@@ -53,15 +55,13 @@ def kinds(model) -> tuple[str, ...]:
 def standard_parameters(model) -> list[StandardParameter]:
     """The standard set of `model`, in theta's order."""
     out = []
-    prismatic = [False] * model.n if isinstance(model, RobotModel) else \
-        [j.type == "prismatic" for j in model.joints]
-    for i in range(model.n):
+    for i, joint in enumerate(joint_types_of(model)):
         for kind in kinds(model):
             meaning, unit = _MEANING[kind]
             if kind == "ZZ" and isinstance(model, RobotModel):
                 meaning = "inertia about the joint axis"
-            if prismatic[i]:
-                unit = _PRISMATIC_UNITS.get(kind, unit)
+            if kind in _JOINT_UNITS:
+                unit = getattr(joint, _JOINT_UNITS[kind])
             out.append(StandardParameter(f"{kind}{i + 1}", kind, i, meaning, unit))
     return out
 

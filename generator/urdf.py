@@ -64,10 +64,11 @@ from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, snapped_angle, validate_chain)
+from .joint_types import URDF_MOVING_TYPES
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
 
-MOVING_TYPES = ("revolute", "continuous", "prismatic")
+MOVING_TYPES = tuple(URDF_MOVING_TYPES)            # the URDF type strings of the chain's joints
 URDF_JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
 JOINT_SETTINGS = ("rotor_inertia", "gear_ratio", "viscous_friction", "coulomb_friction",
                   "coulomb_smoothing")
@@ -400,7 +401,8 @@ def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) ->
 def _check_path_joint(joint, tree: _Tree, path) -> None:
     if joint.type in ("floating", "planar"):
         raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
-                          "supported (serial chains of revolute, continuous and prismatic joints only)")
+                          f"supported (serial chains of {', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} "
+                          "joints only)")
     if joint.mimic is not None:
         raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which "
                           "is not supported (every chain joint must be an independent degree of freedom)")
@@ -434,7 +436,7 @@ def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
             raise _fail(path, f"joint '{joint.name}' <dynamics {attribute}> = {value!r} is negative; "
                               "friction coefficients are >= 0")
     return ChainJoint(
-        name=joint.name, type="prismatic" if joint.type == "prismatic" else "revolute",
+        name=joint.name, type=URDF_MOVING_TYPES[joint.type].name,
         origin=origin, axis=_unit_axis(joint, path), body=body.body,
         continuous=joint.type == "continuous", lower=lower, upper=upper,
         velocity_limit=limit.velocity if limit is not None else None,

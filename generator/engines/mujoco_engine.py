@@ -45,6 +45,7 @@ import mujoco
 
 from generator.engines import _step_count, _vector, friction_torque
 from generator.chain import ChainModel
+from generator.joint_types import joint_type
 from generator.model import RobotModel
 
 UNUSED_AXIS_INERTIA = 1e-9     # added to ixx, iyy; they never enter planar dynamics
@@ -120,7 +121,7 @@ def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> st
     indent = "    "
     for joint in chain.joints:
         i3 = mujoco_inertia(joint.body)
-        kind = "hinge" if joint.type == "revolute" else "slide"
+        kind = joint_type(joint).mujoco
         lines += [
             f'{indent}<body name="{joint.name}" pos="{_nums(joint.origin.translation)}" '
             f'quat="{_nums(_quat(joint.origin))}">',

@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from generator.engines import _step_count, _vector, coulomb_law, friction_derivative, friction_torque
 from generator.chain import SNAP_TOLERANCE, ChainModel
+from generator.joint_types import joint_type
 from generator.standard_parameters import standard_parameters
 from generator.model import RobotModel
 
@@ -84,22 +85,16 @@ def se3(transform) -> pin.SE3:
                    np.array(transform.translation, dtype=np.float64))
 
 
-_ALIGNED = {
-    ("revolute", (1.0, 0.0, 0.0)): pin.JointModelRX, ("revolute", (0.0, 1.0, 0.0)): pin.JointModelRY,
-    ("revolute", (0.0, 0.0, 1.0)): pin.JointModelRZ, ("prismatic", (1.0, 0.0, 0.0)): pin.JointModelPX,
-    ("prismatic", (0.0, 1.0, 0.0)): pin.JointModelPY, ("prismatic", (0.0, 0.0, 1.0)): pin.JointModelPZ,
-}
+_UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
 
 def joint_model(joint):
-    """Pinocchio's joint for a ChainJoint: aligned when the axis is a unit axis, else unaligned."""
-    aligned = _ALIGNED.get((joint.type, tuple(joint.axis)))
-    if aligned is not None:
-        return aligned()
-    axis = np.array(joint.axis, dtype=np.float64)
-    if joint.type == "revolute":
-        return pin.JointModelRevoluteUnaligned(axis)
-    return pin.JointModelPrismaticUnaligned(axis)
+    """Pinocchio's joint for a ChainJoint (the joint type's names): aligned when the axis is
+    a unit axis, else unaligned."""
+    kind, axis = joint_type(joint), _UNIT_AXES.get(tuple(joint.axis))
+    if axis is not None:
+        return getattr(pin, f"JointModel{kind.pinocchio_aligned}{axis}")()
+    return getattr(pin, f"JointModel{kind.pinocchio_unaligned}")(np.array(joint.axis, dtype=np.float64))
 
 
 def body_inertia(body) -> pin.Inertia:
