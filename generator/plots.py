@@ -25,7 +25,7 @@ import numpy as np
 
 from .chain import ChainModel
 from .extras import install_advice
-from .joint_types import REVOLUTE, joint_types_of
+from .joint_types import REVOLUTE, joint_type, joint_types_of
 from .model import RobotModel
 from .output import write_files
 from .paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
