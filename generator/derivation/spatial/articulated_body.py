@@ -7,7 +7,8 @@ a rigid body's is K = I, L = [h x], M = m 1. The joint model (joints.py) gives S
 with the frames' joint axis on z its motion subspace S is a unit column (w_z for a revolute
 joint, v_z for a prismatic one), so U = IA S is one column of IA and D = S^T U one entry;
 U U^T / D removes that row and column exactly when the joint has no rotor (sympy cancels
-U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
+U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia to the parent
+(x_p = R x_c + t, T = [t x], blocks first turned by R):
 
   K' = K - L T + T L^T - T M T,   L' = L + T M,   M' = M.
 """

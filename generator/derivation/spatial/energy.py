@@ -3,7 +3,8 @@
 Gravity as in Newton-Euler at rest: the base acceleration -g seen in frame i is
 a_i = J^T E^T a_(i-1), and the subtree's first moment about o_i is
 hs_i = h_i + R hs_(i+1) + Ms_(i+1) p_(i+1); then G_i = S_i . (hs_i x a_i, Ms_i a_i) (the
-moment's z for a revolute joint, the force's z for a prismatic one). V = -g . sum m_k c_k = -Ms_0 g . p_0 + a_0 . hs_0.
+moment's z for a revolute joint, the force's z for a prismatic one).
+V = -g . sum m_k c_k = -Ms_0 g . p_0 + a_0 . hs_0.
 """
 from __future__ import annotations
 

@@ -349,9 +349,9 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
     model's regroup): for a revolute joint, the part of the body symmetric about its axis (the
     mass at the origin, the first moment along z and the inertia yy (1 - z z^T)), since T and V
     of that part do not depend on q_i; for a prismatic joint, the whole inertia about the
-    (sliding) origin, since the body does not turn relative to its parent. Moved tip to base, each body loses up to
-    five parameters (Khalil and Gautier's regrouping, in general frames); what reaches the
-    fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
+    (sliding) origin, since the body does not turn relative to its parent. Moved tip to base,
+    each body loses up to five parameters (Khalil and Gautier's regrouping, in general
+    frames); what reaches the fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
     physical parameters."""
     n = chain.n
     mass, moment, inertia = list(params.mass), [list(h) for h in params.first_moment], \

@@ -32,7 +32,8 @@ class JointModel:
     type: JointType
     S: tuple                          # (angular, linear), joint frame
 
-    def __init__(self, tape: Tape, q):
+    def __init__(self, tape: Tape, q, offset=0):
+        """offset: a constant turn frames.py moved into q (taken by a joint whose q is an angle)."""
         self.q, self._tape = q, tape
 
     def _named(self, v):
@@ -145,9 +146,6 @@ class PrismaticZ(JointModel):
     """q slides the child frame along z: x_parent = x_child + (0, 0, q)."""
     type = PRISMATIC
     S = (ZERO, Z)
-
-    def __init__(self, tape: Tape, q, offset=0):
-        super().__init__(tape, q)
 
     def to_parent(self, v):
         return tuple(v)
