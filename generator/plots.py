@@ -76,7 +76,7 @@ def chain_positions(model: ChainModel, q) -> np.ndarray:
         R = R @ np.array(joint.origin.matrix())
         axis, kind = np.array(joint.axis, dtype=float), joint_type(joint)
         o = o + R @ (kind.slide * qi * axis)
-        # Rodrigues: the turn by turn qi about the unit axis
+        # Rodrigues: the turn by kind.turn * qi about the unit axis
         k, angle = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]), kind.turn * qi
         R = R @ (np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * (k @ k))
         points.append(o)
