@@ -63,6 +63,7 @@ from generator.model import uniform_model  # noqa: E402
 from generator.options import GenerationOptions  # noqa: E402
 from generator.paper_case import PAPER  # noqa: E402
 from generator.render import environment, generate  # noqa: E402
+from generator.statements import SinCos  # noqa: E402
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
 GEN_NS = (7, 10, 20, 30, 50, 100)
@@ -341,7 +342,7 @@ def render_floor(generated, case: Case, path: Path) -> int:
         f=f, n=case.n, prefix=prefix, PREFIX=prefix.upper(), precision="double", trig="inline",
         source=f"{case.name}.c")
     path.write_text(text)
-    return sum(1 for s in f.statements if s.kind == "sincos")
+    return sum(1 for s in f.statements if isinstance(s, SinCos))
 
 
 # -- running -----------------------------------------------------------------------------------

@@ -1,8 +1,9 @@
-"""From derivation to C function bodies: the API's functions as printed statement lists.
+"""From derivation to C function bodies: the API's functions as statement lists.
 
 This is the code-generation layer's middle: it asks the derivation for each output on one
-shared tape, keeps the assignments each function needs, names its temporaries t0, t1, ...
-and prints them. Rendering into files is the templates' job (render.py).
+shared tape, keeps the assignments each function needs (named t0, t1, ... by the tape) and
+counts their operations, as typed statements (generator/statements.py). The C printer
+prints them and the templates place them into files (render.py).
 """
 from __future__ import annotations
 
@@ -16,37 +17,20 @@ from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, functions_for
 from .derivation.ir import Derived
 from .base_parameters import base_parameters
 from .c_abi import Argument
-from .c_printer import DynamicsCPrinter, count_operations, operation_counts
+from .c_printer import count_operations, operation_counts
 from .chain import chain_from_planar, planar_from_chain
+from .derivation.arrays import ArrayElement, parameter_field
 from .derivation.dynamics import dynamics_for, input_symbols
 from .derivation.regressor import planar_to_spatial
 from .model import RobotModel
 from .expression_graph import Tape
 from .options import GenerationOptions
+from .statements import (BeginColumnLoop, EndColumnLoop, Guard, KernelCall, Return, SinCos, Store,
+                         Temporary)
 from . import progress
 
 
 PARAMS_ARGUMENT = Argument("p", 0, True, is_params=True)
-
-
-@dataclass(frozen=True)
-class Statement:
-    kind: str          # "temp": const real target = value; "store": target = value;
-                       # "return": return value; "sincos": target "s,c" = sin, cos of value;
-                       # "guard": return not-positive-definite unless target > value;
-                       # "loop": for target = 0 .. value-1 with u = e_target, until "end"
-                       # "kernel": the loop `target` of templates/kernels.j2 (arguments: value)
-    target: str
-    value: str
-    angle: tuple | None = None   # "sincos" of an input itself: (array, index), e.g. ("q", 3), so
-                                 # that the templates can take runs of them as one block
-
-
-def _input_element(expr):
-    """(array, index) when expr is the input symbol array[index], else None."""
-    name = getattr(expr, "name", "") if expr.is_Symbol else ""
-    array, _, rest = name.partition("[")
-    return (array, int(rest[:-1])) if rest.endswith("]") and rest[:-1].isdigit() else None
 
 
 @dataclass(frozen=True)
@@ -55,7 +39,7 @@ class CFunction:
     returns: str       # "void", "int" (a status) or "real" (a scalar result)
     args: tuple[Argument, ...]
     summary: str
-    statements: tuple[Statement, ...]
+    statements: tuple       # generator/statements.py nodes
     unused: tuple[str, ...]    # arguments the body never reads, cast to (void)
     operations: int
     trig_calls: int
@@ -94,41 +78,40 @@ def _trig_calls(expr) -> int:
 
 
 def _sin_cos_pairs(program):
-    """{target: (index of the first, sin name, cos name)} for every sin(x) / cos(x) in the
-    program; a lone one gets a scratch partner, so each angle costs one reduction."""
+    """{target: (index of the first, its SinCos)} for every sin(x) / cos(x) in the program;
+    a lone one gets a scratch partner (<name>_sin or <name>_cos, never read), so each angle
+    costs one reduction."""
     by_arg: dict = {}
     for k, a in enumerate(program):
         if isinstance(a.value, (sp.sin, sp.cos)):
             entry = by_arg.setdefault(a.value.args[0], {"first": k})
             entry["sin" if isinstance(a.value, sp.sin) else "cos"] = a.target
     pairs = {}
-    for entry in by_arg.values():
+    for angle, entry in by_arg.items():
         s, c = entry.get("sin"), entry.get("cos")
-        names = ((s.name if s else f"{c.name}_sin"), (c.name if c else f"{s.name}_cos"))
+        node = SinCos(s.name if s else f"{c.name}_sin", c.name if c else f"{s.name}_cos", angle,
+                      reads_sine=s is not None, reads_cosine=c is not None)
         for target in (s, c):
             if target is not None:
-                pairs[target] = (entry["first"], *names)
+                pairs[target] = (entry["first"], node)
     return pairs
 
 
-class _PrintedTape:
-    """Each assignment printed and counted once, however many functions need it
-    (temporaries keep their tape names, so the text is the same in every function)."""
+class _CountedTape:
+    """Each assignment counted once, however many functions need it (the C printer prints
+    each once too: temporaries keep their tape names, so the text is the same everywhere)."""
 
-    def __init__(self, tape: Tape, precision: str, inline_trig: bool):
-        self.tape, self.printer = tape, DynamicsCPrinter(precision)
-        self.inline_trig = inline_trig
+    def __init__(self, tape: Tape, inline_trig: bool):
+        self.tape, self.inline_trig = tape, inline_trig
         self._cache: dict = {}
 
-    def doprint(self, expr) -> str:
-        return self.printer.print_expression(sp.sympify(expr))
-
     def assignment(self, a):
+        """(operations, trig calls, free symbols, operations by kind) of assignment `a`."""
         entry = self._cache.get(a.target)
         if entry is None:
             kinds = operation_counts(a.value)
-            entry = self._cache[a.target] = (self.doprint(a.value), sum(kinds.values()),
-                                             _trig_calls(a.value), a.value.free_symbols, kinds)
+            entry = self._cache[a.target] = (sum(kinds.values()), _trig_calls(a.value),
+                                             a.value.free_symbols, kinds)
         return entry
 
 
@@ -144,11 +127,11 @@ def _split_by_seeds(program, seeds):
     return before, inside
 
 
-def _function(printed: _PrintedTape, name: str, returns: str, args, summary, phases, n: int,
+def _function(counted: _CountedTape, name: str, returns: str, args, summary, phases, n: int,
               guards=(), local_arrays=(), columns=None) -> CFunction:
-    """Print the program of `phases` [(stores [(C lvalue or None to return it, expr)], kernel
-    (name, *arguments) or None)]:
-    per phase the assignments its stores need that no earlier phase printed, the stores, then
+    """The statements of `phases` [(stores [((array, index), or None to return it, expr)],
+    kernel (name, *arguments) or None)]:
+    per phase the assignments its stores need that no earlier phase computed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
     is computed; `columns` (a derivation.ir.ColumnLoop) adds a loop over the columns of one n x n
@@ -158,7 +141,7 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
         looped = columns is not None and index == len(phases) - 1
         wanted = ([e for _, e in stores] + ([t for _, t in guards] if index == 0 else [])
                   + (list(columns.column) if looped else []))
-        program = [a for a in printed.tape.program_for(wanted) if a.target not in emitted]
+        program = [a for a in counted.tape.program_for(wanted) if a.target not in emitted]
         body = []
         if looped:
             program, body = _split_by_seeds(program, columns.seeds)
@@ -175,23 +158,20 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
     guards_after: dict[int, list] = {}
     for pivot, threshold in guards:
         at = max(defined_at(pivot), defined_at(threshold))
-        guards_after.setdefault(at, []).append(
-            Statement("guard", printed.doprint(pivot), printed.doprint(threshold)))
+        guards_after.setdefault(at, []).append(Guard(sp.sympify(pivot), sp.sympify(threshold)))
     statements, ops, trig, used = list(guards_after.get(-1, [])), 0, 0, set()
     kinds = Counter()
-    trig_pairs = _sin_cos_pairs(whole) if printed.inline_trig else {}
+    trig_pairs = _sin_cos_pairs(whole) if counted.inline_trig else {}
     k = 0
     for program, body, stores, kernel in blocks:
         for a in program:
-            text, a_ops, a_trig, a_symbols, a_kinds = printed.assignment(a)
+            a_ops, a_trig, a_symbols, a_kinds = counted.assignment(a)
             kinds += a_kinds
             pair = trig_pairs.get(a.target)
             if pair is None:
-                statements.append(Statement("temp", a.target.name, text))
+                statements.append(Temporary(a.target.name, a.value))
             elif pair[0] == k:      # the first of sin(x), cos(x): one <prefix>_sincos for both
-                angle = a.value.args[0]
-                statements.append(Statement("sincos", f"{pair[1]},{pair[2]}", printed.doprint(angle),
-                                            _input_element(angle)))
+                statements.append(pair[1])
             ops += a_ops
             trig += a_trig
             used |= a_symbols
@@ -199,32 +179,31 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
             k += 1
         if body is not None:
             size = len(columns.seeds)
-            statements.append(Statement("loop", "j", str(size)))
+            statements.append(BeginColumnLoop("j", size, columns.seeds[0].array))
             loop_ops, loop_kinds = 0, Counter()
             for a in body:
-                text, a_ops, _, a_symbols, a_kinds = printed.assignment(a)
+                a_ops, _, a_symbols, a_kinds = counted.assignment(a)
                 loop_kinds += a_kinds
-                statements.append(Statement("temp", a.target.name, text))
+                statements.append(Temporary(a.target.name, a.value))
                 loop_ops += a_ops
                 used |= a_symbols
             for i, expr in enumerate(columns.column):
-                statements.append(Statement("store", f"{columns.output}[{i * size} + j]", printed.doprint(expr)))
-            statements.append(Statement("end", "", ""))
+                statements.append(Store(columns.output, i * size, sp.sympify(expr), column="j"))
+            statements.append(EndColumnLoop())
             ops += size * loop_ops
             kinds.update({kind: size * v for kind, v in loop_kinds.items()})
             used -= set(columns.seeds)
         for target, expr in stores:
             expr = sp.sympify(expr)
-            kind = "return" if target is None else "store"
-            statements.append(Statement(kind, target or "", printed.doprint(expr)))
+            statements.append(Return(expr) if target is None else Store(*target, expr))
             kinds += operation_counts(expr)
             ops += count_operations(expr)
             used |= expr.free_symbols
         if kernel is not None:
             kernel, *kernel_args = kernel
-            statements.append(Statement("kernel", kernel, ",".join(kernel_args)))
+            statements.append(KernelCall(kernel, tuple(kernel_args)))
             ops += KERNEL_OPERATIONS[kernel](n)
-    read = {s.name.split("[")[0].split("->")[0] for s in used}
+    read = {s.struct or s.array for s in used if isinstance(s, ArrayElement)}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
                      tuple(local_arrays), dict(kinds))
@@ -247,7 +226,7 @@ def _parameters(model, options: GenerationOptions):
     if model.n > REGRESSOR_MAX_DOF:
         raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
     basis = base_parameters(model)
-    return basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
+    return basis.star([parameter_field("base", j) for j in range(basis.b)])
 
 
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
@@ -294,7 +273,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
     tape = Tape()
     progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
     dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
-    printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
+    counted = _CountedTape(tape, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
     functions, chosen = [], {}
@@ -319,14 +298,14 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
             if derived.note:
                 summary = f"{summary}, {derived.note}."
             outputs_ = {name for name, _ in outputs}
-            phases = [([(f"{array}[{i}]", v) for array, values in phase.stores
+            phases = [([((array, i), v) for array, values in phase.stores
                         for i, v in enumerate(values) if v is not None],
                        phase.kernel and (phase.kernel, *phase.kernel_args)) for phase in derived.phases]
             arrays = [(array, len(values)) for phase in derived.phases for array, values in phase.stores
                       if array not in outputs_]
-            phases.append(([(None if name == "return" else f"{name}[{i}]", v)
+            phases.append(([(None if name == "return" else (name, i), v)
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
-            candidates.append((derived, _function(printed, api.name, api.returns, args, summary, phases, n,
+            candidates.append((derived, _function(counted, api.name, api.returns, args, summary, phases, n,
                                                   guards=derived.guards, local_arrays=arrays,
                                                   columns=derived.columns)))
         if not candidates:

@@ -4,13 +4,16 @@ from __future__ import annotations
 import math
 import struct
 from collections import Counter
+from functools import singledispatchmethod
 
 import sympy as sp
 from sympy.codegen.ast import float32, float64, real
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
+from .derivation.arrays import ArrayElement
 from .options import PRECISIONS
+from .statements import BeginColumnLoop, EndColumnLoop, Guard, Return, Store, Temporary
 
 
 def _to_float32(x: float) -> float:
@@ -44,6 +47,8 @@ class DynamicsCPrinter(C99CodePrinter):
     - Sums and products of the derivation's small expressions print on a fast path that
       builds no new sympy objects (sympy's general Mul printer splits numerator and
       denominator by arithmetic, which dominated generation time at 100 links).
+    - Typed array elements (derivation/arrays.py) print as q[3] or p->com[2][1].
+    - statement(node, prefix) prints a node of generator/statements.py as its C lines.
     """
 
     def __init__(self, precision: str = "double"):
@@ -54,6 +59,7 @@ class DynamicsCPrinter(C99CodePrinter):
         # order instead of re-sorting every term, which dominated generation time.
         super().__init__({"type_aliases": {real: alias}, "order": "none"})
         self.precision = precision
+        self._printed: dict = {}     # a tape value shared by many functions is printed once
 
     def literal(self, value) -> str:
         """Shortest literal that reads back as the nearest value of the target type."""
@@ -80,7 +86,58 @@ class DynamicsCPrinter(C99CodePrinter):
 
     def print_expression(self, expr) -> CText:
         """doprint for a plain expression, without doprint's whole-tree preprocessing."""
-        return CText(self._print(expr))
+        text = self._printed.get(expr)
+        if text is None:
+            text = self._printed[expr] = CText(self._print(expr))
+        return text
+
+    def _print_Symbol(self, expr):
+        if isinstance(expr, ArrayElement):
+            pointer = f"{expr.struct}->" if expr.struct else ""
+            return pointer + expr.array + "".join(f"[{i}]" for i in expr.index)
+        return super()._print_Symbol(expr)
+
+    @singledispatchmethod
+    def statement(self, node, prefix: str) -> CText:
+        """The C lines of `node` in a function of the model `prefix`, indented for its body
+        (the templates expand generator.statements.SinCos and KernelCall themselves)."""
+        raise TypeError(f"no C statement for {type(node).__name__}")
+
+    @statement.register
+    def _(self, node: Temporary, prefix: str) -> CText:
+        return CText(f"    const {prefix}_real {node.name} = {self.print_expression(node.value)};")
+
+    @statement.register
+    def _(self, node: Store, prefix: str) -> CText:
+        index = f"{node.index} + {node.column}" if node.column else str(node.index)
+        return CText(f"    {node.array}[{index}] = {self.print_expression(node.value)};")
+
+    @statement.register
+    def _(self, node: Return, prefix: str) -> CText:
+        return CText(f"    return {self.print_expression(node.value)};")
+
+    @statement.register
+    def _(self, node: Guard, prefix: str) -> CText:
+        return CText(f"    if (!({self.print_expression(node.pivot)} > {self.print_expression(node.threshold)})) {{\n"
+                     f"        return {prefix.upper()}_ERR_NOT_POSITIVE_DEFINITE;\n"
+                     "    }")
+
+    @statement.register
+    def _(self, node: BeginColumnLoop, prefix: str) -> CText:
+        j, size, u = node.variable, node.size, node.seed
+        return CText(f"    {{\n"
+                     f"        int {j};\n"
+                     f"        for ({j} = 0; {j} < {size}; ++{j}) {{\n"
+                     f"            /* column {j}: the tangent along {u} = e_{j} */\n"
+                     f"            {prefix}_real {u}[{size}];\n"
+                     f"            int k;\n"
+                     f"            for (k = 0; k < {size}; ++k) {{\n"
+                     f"                {u}[k] = k == {j} ? {self.literal(1)} : {self.literal(0)};\n"
+                     "            }")
+
+    @statement.register
+    def _(self, node: EndColumnLoop, prefix: str) -> CText:
+        return CText("        }\n    }")
 
     def _print_Add(self, expr):
         out = []

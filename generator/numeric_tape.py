@@ -4,8 +4,8 @@ The generator needs numbers from its own derivation at generation time (the regr
 random states, to find the base parameters) and on the host (identification from logged
 data), without a C compiler: the straight-line program that the C prints is printed once
 more as Python over numpy arrays, so each input is an array of samples and every
-assignment is one array operation. Inputs are the derivation's array symbols, e.g. q[0]:
-an input named q is passed as an array of shape (n, samples).
+assignment is one array operation. Inputs are the derivation's array elements, e.g. q[0]
+(derivation/arrays.py): an input named q is passed as an array of shape (n, samples).
 """
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.numpy import NumPyPrinter
 
+from .derivation.arrays import ArrayElement
 from .expression_graph import Tape
 
 _NAMESPACE = {name: getattr(np, name) for name in
@@ -32,6 +33,8 @@ class _Printer:
         self._extended = extended
 
     def __call__(self, e) -> str:
+        if isinstance(e, ArrayElement):       # an input array's row: q[3]
+            return e.array + "".join(f"[{i}]" for i in e.index)
         if e.is_Symbol:
             return e.name
         if e.is_Number:
@@ -60,7 +63,8 @@ def numpy_function(tape: Tape, inputs: tuple[str, ...], outputs, dtype=np.float6
     allowed = set(inputs)
     for e in [a.value for a in program] + outputs:
         for s in e.free_symbols:
-            if s not in tape._value_of and s.name.split("[")[0] not in allowed:
+            if s not in tape._value_of and not (isinstance(s, ArrayElement) and s.struct is None
+                                                and s.array in allowed):
                 raise ValueError(f"{s} is not an input of the numeric program")
     text = _Printer(extended=np.dtype(dtype) != np.float64)
     lines = [f"def program({', '.join(inputs)}):",

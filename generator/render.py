@@ -21,6 +21,7 @@ from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
 from .output import write_files
 from .paper_case import default_case
+from .statements import NODE_TESTS
 
 
 @dataclass(frozen=True)
@@ -121,7 +122,12 @@ def environment(options: GenerationOptions) -> jinja2.Environment:
     )
     # what macros and {% call %}/{% set %} blocks return: their {{ }} pieces passed comment_safe
     env.concat = lambda parts: CText("".join(parts))
-    env.filters["literal"] = DynamicsCPrinter(options.precision).literal
+    printer = DynamicsCPrinter(options.precision)
+    env.filters["literal"] = printer.literal
+    env.filters["c"] = printer.print_expression          # {{ expr | c }}
+    env.filters["statement"] = printer.statement         # {{ node | statement(prefix) }}
+    # `s is sin_cos`, `s is kernel_call`, ...: what a template does depends on the node's type
+    env.tests.update({name: (lambda s, cls=cls: isinstance(s, cls)) for name, cls in NODE_TESTS.items()})
     return env
 
 

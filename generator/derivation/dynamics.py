@@ -6,20 +6,14 @@ for the regressor, the base parameters for --params base.
 """
 from __future__ import annotations
 
-import sympy as sp
-
 from ..chain import ChainModel
 from ..expression_graph import Tape
 from ..model import RobotModel
+from .arrays import array_symbols as input_symbols  # noqa: F401  (the API's inputs q, qd, ...)
 from .parameters import numeric_parameters, runtime_parameters
 from .planar import PlanarDynamics
 from .regressor import planar_linear_parameters
 from .spatial.dynamics import SpatialDynamics
-
-
-def input_symbols(name: str, n: int):
-    """The C array argument `name` of length n, element by element (q[0], q[1], ...)."""
-    return tuple(sp.Symbol(f"{name}[{i}]", real=True) for i in range(n))
 
 
 def dynamics_for(model, tape: Tape, parameters, q, qd, qdd):

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 import sympy as sp
 
 from ..model import RobotModel
+from .arrays import parameter_field
 
 
 @dataclass(frozen=True)
@@ -81,11 +82,10 @@ def symbolic_parameters(n: int) -> Parameters:
 
 def runtime_parameters(n: int) -> Parameters:
     """Parameters read at run time from the C struct behind `const <prefix>_params *p`."""
-    field = lambda name, i: sp.Symbol(f"p->{name}[{i}]", real=True)
-    per_joint = lambda name: tuple(field(name, i) for i in range(n))
+    per_joint = lambda name: tuple(parameter_field(name, i) for i in range(n))
     return Parameters(
         length=per_joint("length"), mass=per_joint("mass"), com=per_joint("com"),
-        inertia=per_joint("inertia"), gravity=(field("gravity", 0), field("gravity", 1)),
+        inertia=per_joint("inertia"), gravity=(parameter_field("gravity", 0), parameter_field("gravity", 1)),
         armature=per_joint("armature"), viscous=per_joint("viscous_friction"),
         coulomb=per_joint("coulomb_friction"), smoothing=per_joint("coulomb_smoothing"),
     )

@@ -16,8 +16,7 @@ tangent of the mass-matrix program along q' = qd, P is n tangents of the momentu
 """
 from __future__ import annotations
 
-import sympy as sp
-
+from ..arrays import array_symbols
 from ..forward_mode import ForwardMode
 from ..ir import ColumnLoop
 from .energy import link_velocities
@@ -59,7 +58,7 @@ def coriolis_matrix(chain: SpatialChain, H, qd):
 
 def coriolis_columns(chain: SpatialChain, qd):
     n = chain.n
-    u = tuple(sp.Symbol(f"u[{k}]", real=True) for k in range(n))
+    u = array_symbols("u", n)
     c = newton_euler(chain, qd, [0] * n, gravity=False)
     tangent = ForwardMode(chain.tape).tangents(c, {qd[k]: u[k] for k in range(n)}, key="u")
     return ColumnLoop("C", u, tuple(chain.tape.define(t / 2) for t in tangent))

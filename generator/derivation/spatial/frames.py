@@ -24,6 +24,7 @@ import sympy as sp
 
 from ...chain import ChainModel
 from ...expression_graph import Tape
+from ..arrays import parameter_field
 from ..parameters import exact
 from .joints import JOINT_MODELS
 # the chain's vector algebra, for the algorithms that take it from here
@@ -422,18 +423,17 @@ def runtime_parameters(chain: SpatialChain) -> SpatialParameters:
     CoM and the inertia about it in the file's body frame (as in the URDF), turned and
     shifted here on the tape (parameter-only work, a few dozen operations per body)."""
     d, n = chain.tape.define, chain.n
-    field = lambda name, *index: sp.Symbol(f"p->{name}" + "".join(f"[{k}]" for k in index), real=True)
     masses, moments, inertias = [], [], []
     for i in range(n):
-        m = field("mass", i)
-        h, I = _turned_body(chain.turn_exact(i), m, [field("com", i, k) for k in range(3)],
-                            [field("inertia", i, k) for k in range(6)])
+        m = parameter_field("mass", i)
+        h, I = _turned_body(chain.turn_exact(i), m, [parameter_field("com", i, k) for k in range(3)],
+                            [parameter_field("inertia", i, k) for k in range(6)])
         masses.append(m)
         moments.append(tuple(d(x) for x in h))
         inertias.append(tuple(d(x) for x in I))
-    per_joint = lambda name: tuple(field(name, i) for i in range(n))
+    per_joint = lambda name: tuple(parameter_field(name, i) for i in range(n))
     return SpatialParameters(
         mass=tuple(masses), first_moment=tuple(moments), inertia=tuple(inertias),
-        gravity=tuple(field("gravity", k) for k in range(3)), armature=per_joint("armature"),
+        gravity=tuple(parameter_field("gravity", k) for k in range(3)), armature=per_joint("armature"),
         viscous=per_joint("viscous_friction"), coulomb=per_joint("coulomb_friction"),
         smoothing=per_joint("coulomb_smoothing"))
