@@ -20,6 +20,16 @@ _NAMESPACE = {name: getattr(np, name) for name in
               ("sin", "cos", "tanh", "sign", "abs", "sqrt", "select", "greater", "less", "nan")}
 
 
+def _row(e: ArrayElement) -> str:
+    """An input array's row, q[3] (an input is an array of samples per element)."""
+    return e.array + "".join(f"[{i}]" for i in e.index)
+
+
+class _NumPyPrinter(NumPyPrinter):
+    def _print_Symbol(self, expr):
+        return _row(expr) if isinstance(expr, ArrayElement) else super()._print_Symbol(expr)
+
+
 class _Printer:
     """Python text of a small expression: sums, products, integer powers and the functions
     the derivation uses print directly (fully parenthesised, every number the nearest value
@@ -29,12 +39,12 @@ class _Printer:
     FUNCTIONS = {sp.sin: "sin", sp.cos: "cos", sp.tanh: "tanh", sp.sign: "sign", sp.Abs: "abs"}
 
     def __init__(self, extended: bool):
-        self._numpy = NumPyPrinter({"fully_qualified_modules": False})
+        self._numpy = _NumPyPrinter({"fully_qualified_modules": False})
         self._extended = extended
 
     def __call__(self, e) -> str:
-        if isinstance(e, ArrayElement):       # an input array's row: q[3]
-            return e.array + "".join(f"[{i}]" for i in e.index)
+        if isinstance(e, ArrayElement):
+            return _row(e)
         if e.is_Symbol:
             return e.name
         if e.is_Number:

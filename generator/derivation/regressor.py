@@ -12,12 +12,13 @@ import sympy as sp
 
 from ..model import RobotModel
 from ..standard_parameters import PLANAR_KINDS, SPATIAL_KINDS, standard_parameters
+from .arrays import array_symbols
 from .forward_mode import ForwardMode
 from .parameters import Parameters, numeric_parameters
 
 
 def theta_symbols(count: int):
-    return tuple(sp.Symbol(f"theta[{k}]", real=True) for k in range(count))
+    return array_symbols("theta", count)
 
 
 def planar_linear_parameters(model: RobotModel, theta, like: Parameters | None = None) -> Parameters:

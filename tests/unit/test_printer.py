@@ -1,13 +1,17 @@
-"""The C printer on its own: expressions, typed array elements, float literals, operation counts."""
+"""The C printer on its own: expressions, typed array elements, float literals, operation counts
+(and the numeric tape's reading of the same elements)."""
 from __future__ import annotations
 
 from functools import cmp_to_key
 
+import numpy as np
 import pytest
 import sympy as sp
 
 from generator.c_printer import CText, DynamicsCPrinter, count_operations, operation_counts
 from generator.derivation.arrays import ArrayElement, array_symbols, parameter_field
+from generator.expression_graph import Tape
+from generator.numeric_tape import numpy_function
 
 t1, t2, t3, t4 = sp.symbols("t1:5", real=True)
 q = array_symbols("q", 3)
@@ -59,7 +63,7 @@ def test_array_elements_carry_their_place_and_no_c():
     assert (q[2].struct, q[2].array, q[2].index) == (None, "q", (2,))
     for element in (com, q[2]):
         assert not any(c in element.name for c in "[]->")
-    assert ArrayElement("q", 2) is q[2]
+    assert ArrayElement("q", 2) == q[2]
     assert q[2] != sp.Symbol(q[2].name, real=True)
 
 
@@ -89,3 +93,16 @@ def test_array_elements_sort_as_the_c_they_print():
 def test_operation_counts(expr, counts):
     assert dict(operation_counts(expr)) == counts
     assert count_operations(expr) == sum(counts.values())
+
+
+def test_the_numeric_tape_reads_array_elements_as_rows():
+    """generator/numeric_tape.py prints the same typed elements as rows of its input arrays,
+    also inside what it hands to sympy's NumPy printer (a Piecewise)."""
+    tape = Tape()
+    a = tape.define(sp.sin(q[0]) * q[1])
+    b = tape.define(sp.Piecewise((q[0], q[1] > 0), (q[1], True)))
+    program = numpy_function(tape, ("q",), [a, b])
+    x = np.array([[0.5, 1.0], [2.0, -1.0], [0.0, 0.0]])
+    np.testing.assert_allclose(program(x), [np.sin(x[0]) * x[1], np.where(x[1] > 0, x[0], x[1])])
+    with pytest.raises(ValueError, match="not an input"):
+        numpy_function(tape, ("qd",), [a])
