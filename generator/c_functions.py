@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Context, functions_for
+from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Body, Build, functions_for
 from .derivation.ir import Derived
+from .derivation.recipes import RECIPES, Context, Sizes
 from .base_parameters import base_parameters
 from .c_abi import Argument
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
@@ -253,7 +254,7 @@ def _parameters(model, options: GenerationOptions):
 def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
     """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
     its alternatives: the other derivation of the same robot, whose variants of the functions
-    both can give (ApiFunction.form_free) compete on operation count. The planar arm's
+    both can give (Recipe.form_free) compete on operation count. The planar arm's
     link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
     URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
     derivations' structs differ), and only while the matrices are unrolled; with base
@@ -287,35 +288,39 @@ def _merged(parts: list) -> Derived:
 
 
 def build_functions(model, options: GenerationOptions = GenerationOptions()) -> list[CFunction]:
-    """The API's functions (generator/api.py's registry) for `model`. With runtime or base
-    parameters every function that reads them takes `const <prefix>_params *p` first."""
+    """The tape-derived functions of the API (generator/api.py's registry, each by its recipe in
+    derivation/recipes.py) for `model`. With runtime or base parameters every function that
+    reads them takes `const <prefix>_params *p` first."""
     n = model.n
+    build = Build(options.params)
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
     progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
     dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
+    sizes = Sizes(dynamics)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
-                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)
+                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, potential_relative_to_zero=build is Build.BASE)
     functions, chosen = [], {}
-    apis = functions_for(dynamics, options.params)
+    apis = [(api, RECIPES[api.name]) for api in functions_for(n, build, Body.TAPE)
+            if RECIPES[api.name].offered_by(dynamics)]
     bar = progress.Task("deriving and printing the C functions", len(apis))
-    for api in apis:
-        outputs = api.shapes(dynamics)
+    for api, recipe in apis:
+        outputs = api.shapes(sizes)
         args = [Argument(name, n, True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]
-        if options.params in api.reads_parameters:
+        if api.takes_parameters(build):
             args.insert(0, PARAMS_ARGUMENT)
-        if api.parts:
-            variants = [_merged([chosen[part] for part in api.parts])]
+        if recipe.parts:
+            variants = [_merged([chosen[part] for part in recipe.parts])]
         else:
-            sources = [dynamics] + [alt for alt in alternatives if api.form_free and
+            sources = [dynamics] + [alt for alt in alternatives if recipe.form_free and
                                     (alt.offers is None or api.name in alt.offers)]
-            variants = [v for source in sources for v in api.derive(source, ctx)]
+            variants = [v for source in sources for v in recipe.derive(source, ctx)]
         candidates = []
         for derived in variants:
-            summary = api.summary(dynamics, ctx)
+            summary = api.summary_for(sizes, build)
             if derived.note:
                 summary = f"{summary}, {derived.note}."
             outputs_ = {name for name, _ in outputs}
@@ -326,7 +331,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
                       if array not in outputs_]
             phases.append(([(None if name == "return" else f"{name}[{i}]", v)
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
-            candidates.append((derived, _function(printed, api.name, api.returns, args, summary, phases, n,
+            candidates.append((derived, _function(printed, api.name, api.returns.value, args, summary, phases, n,
                                                   guards=derived.guards, local_arrays=arrays,
                                                   columns=derived.columns)))
         if not candidates:

@@ -83,7 +83,7 @@ from pathlib import Path
 import numpy as np
 
 from . import progress
-from .api import FUNCTIONS, STATE_INPUTS
+from .api import FUNCTIONS, Build, Returns
 from .base_parameters import base_parameters
 from .build import compile_harness, run_case
 from .standard_parameters import standard_values
@@ -91,6 +91,7 @@ from .chain import ChainModel
 from .numerics import relative_error
 from .paper_case import PAPER, RELEASED_BRAKES, PaperCase, default_case, read_trajectory_csv
 from .compiled import CompiledArm
+from .engines.references import REFERENCES, Conditioning, Regressed, layout_of, reference_outputs
 from .library import load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from .model import RobotModel
@@ -104,9 +105,9 @@ ENGINE_NAMES = ("pinocchio", "mujoco")
 # A regressor is compared through its product with the model's (standard or base) parameters,
 # against the engines' inverse dynamics (MuJoCo has no regressor; tests check Y itself against
 # Pinocchio's).
-COMPARED = tuple(f for f in FUNCTIONS if set(f.inputs) <= set(STATE_INPUTS))
-QUANTITIES = tuple((f.symbol, {"standard": "[Y]*theta", "base": "[Yb]*theta_b"}.get(f.parameters, f.name))
-                   for f in COMPARED) \
+COMPARED = tuple((f, REFERENCES[f.name]) for f in FUNCTIONS if f.name in REFERENCES)
+QUANTITIES = tuple((r.symbol, f"[{f.outputs[0].name}]*{r.regressed.value}" if r.regressed else f.name)
+                   for f, r in COMPARED) \
     + (("Cmat_qd", "[C]*qd"),)
 
 # float defaults measured on n = 7, 10, 20: worst ~1.5e-6 relative
@@ -417,34 +418,33 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
 
 
 def _products(model, kinds) -> dict:
-    """The vector each of these kinds of regressor ("standard", "base") is multiplied by."""
+    """The vector each of these kinds of regressor (Regressed) is multiplied by."""
     theta = standard_values(model)
-    vectors = {"standard": lambda: theta, "base": lambda: base_parameters(model).values(theta)}
+    vectors = {Regressed.STANDARD: lambda: theta, Regressed.BASE: lambda: base_parameters(model).values(theta)}
     return {kind: vectors[kind]() for kind in kinds}
 
 
-def _ours(arm, f, inputs, products) -> dict:
+def _ours(arm, f, reference, inputs, products) -> dict:
     """The generated function's outputs by name (NaN for a failed status); a regressor's
     product with its parameter vector."""
     args = [inputs[k] for k in f.inputs]
-    if f.parameters:
-        return {"tau": getattr(arm, f.name)(*args) @ products[f.parameters]}
-    if f.returns == "int":
+    if reference.regressed:
+        return {"tau": getattr(arm, f.name)(*args) @ products[reference.regressed]}
+    if f.returns is Returns.STATUS:
         *outs, status = getattr(arm, f"{f.name}_status")(*args)
         if status != 0:
             outs = [np.full(o.shape, np.nan) for o in outs]
     else:
         outs = getattr(arm, f.name)(*args)
         outs = [outs] if not isinstance(outs, tuple) else list(outs)
-    names = [name for name, _ in f.outputs]
-    return {name: np.asarray(o, dtype=float) for name, o in zip(names, outs)}
+    return {o.name: np.asarray(value, dtype=float) for o, value in zip(f.outputs, outs)}
 
 
-def _theirs(f, engine, kind, inputs, params) -> dict:
+def _theirs(f, reference, engine, layout, inputs, build) -> dict:
     args = [inputs[k] for k in f.inputs]
-    if f.parameters:
+    if reference.regressed:
         return {"tau": np.asarray(engine.inverse_dynamics(*args), dtype=float)}
-    outputs = f.reference_outputs(engine, kind, *args, params=params)
+    outputs = reference_outputs(f, engine, layout, *args, build=build)
     if outputs is None:
         return None
     return {k: np.asarray(v, dtype=float) for k, v in outputs.items()}
@@ -452,9 +452,9 @@ def _theirs(f, engine, kind, inputs, params) -> dict:
 
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
-    kind = "spatial" if isinstance(model, ChainModel) else "planar"
-    compared = [f for f in COMPARED if hasattr(arm, f.name)]
-    params, products = arm.options.params, _products(model, {f.parameters for f in compared if f.parameters})
+    layout = layout_of(model)
+    compared = [(f, r) for f, r in COMPARED if hasattr(arm, f.name)]
+    build, products = Build(arm.options.params), _products(model, {r.regressed for _, r in compared if r.regressed})
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
@@ -476,30 +476,30 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     for s in range(count):
         bar.update(s)
         inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
-        ours = {f.symbol: _ours(arm, f, inputs, products) for f in compared}
+        ours = {r.symbol: _ours(arm, f, r, inputs, products) for f, r in compared}
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
         for name, eng in refs.items():
             theirs = {}
-            for f in compared:
-                outputs = _theirs(f, eng, kind, inputs, params)
+            for f, r in compared:
+                outputs = _theirs(f, r, eng, layout, inputs, build)
                 if outputs is not None:      # an engine without f (MuJoCo's derivatives)
-                    theirs[f.symbol] = outputs
-                    present.add((f.symbol, name))
+                    theirs[r.symbol] = outputs
+                    present.add((r.symbol, name))
             theirs["Cmat_qd"] = theirs["Cqd"]
             theirs_all[name] = theirs
             H = theirs["H"]["H"]
             scales = natural_scales(model, H, inputs["qd"], inputs["qdd"], inputs["tau"], inputs["q"])
             cond = float(np.linalg.cond(H))
             max_cond = max(max_cond, cond)
-            for f in compared:
-                if f.symbol not in theirs:
+            for f, r in compared:
+                if r.symbol not in theirs:
                     continue
                 # what goes through H^-1 loses precision with cond(H) in any solver
-                solved = f.symbol in ("FD", "dFD")
+                solved = r.conditioning is not Conditioning.NONE
                 tol = fd_tolerance(rtol, cond, precision, fd_factor) if solved else rtol
-                record(f.symbol, name, ours[f.symbol], theirs[f.symbol],
-                       lambda output, f=f: scales[f.scale_of(output)], tol)
+                record(r.symbol, name, ours[r.symbol], theirs[r.symbol],
+                       lambda output, r=r: scales[r.magnitude_of(output)], tol)
             record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], lambda output: scales["velocity"], rtol)
         names = list(theirs_all)
         for i in range(len(names)):
@@ -507,12 +507,12 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                 A, B = theirs_all[names[i]], theirs_all[names[j]]
                 scales = natural_scales(model, B["H"]["H"], inputs["qd"], inputs["qdd"], inputs["tau"],
                                         inputs["q"])
-                for f in compared:
-                    if f.symbol not in A or f.symbol not in B:
+                for _, r in compared:
+                    if r.symbol not in A or r.symbol not in B:
                         continue
-                    label = f"{f.symbol} {names[i]}-{names[j]}"
-                    worst = max(errors(A[f.symbol][k], B[f.symbol][k], scales[f.scale_of(k)])[1]
-                                for k in A[f.symbol])
+                    label = f"{r.symbol} {names[i]}-{names[j]}"
+                    worst = max(errors(A[r.symbol][k], B[r.symbol][k], scales[r.magnitude_of(k)])[1]
+                                for k in A[r.symbol])
                     agree[label] = max(agree.get(label, 0.0), worst)
     bar.update(count)
     report.max_cond_H = max_cond

@@ -3,7 +3,7 @@
 An output that happens to be near zero (G of a link along gravity, C qd of a one-link arm) is
 judged against the size of the terms it is a sum of, not against itself. compare.py divides
 errors by max(|reference|, scale); the self-test bounds them by a tolerance times that.
-The kinds are the registry's (generator/api.py ApiFunction.scale).
+The kinds are the engine references' (generator/engines/references.py Reference.magnitude).
 """
 from __future__ import annotations
 

@@ -27,7 +27,7 @@ PARAMETER_MODES = ("baked", "runtime", "base")
 # block; bench/run_bench.py measures it) or the C library's.
 TRIG_MODES = ("inline", "libm")
 # How forward dynamics solves for qdd: "auto" emits whichever variant has the shorter expected
-# time (operations weighted by the measured speed of each shape: api.FORWARD_DYNAMICS_SPEED).
+# time (operations weighted by the measured speed of each shape: derivation/recipes.FORWARD_DYNAMICS_SPEED).
 FORWARD_DYNAMICS_METHODS = ("auto", "ldlt", "aba")
 
 _CHOICES = {

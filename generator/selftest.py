@@ -14,7 +14,9 @@ planar arm, released brakes for a spatial chain; RK4 at the default case's step,
 friction needs less, by Pinocchio), and random states from a fixed seed. Pinocchio's model is
 built from the loaded model, so a URDF's snapped right angles (docs/spatial.md) are its geometry too. Every input is first rounded to the target precision, so the reference is
 computed for exactly the numbers the C code sees. The references come from the API
-registry's adapters (generator/api.py), so every registered function is checked.
+registry (generator/api.py) and its engine references (generator/engines/references.py), so
+every registered function with a reference is checked, and the RK4 step entry (the one with a
+torque callback) against the engine's own step.
 
 Tolerance: each output is checked element-wise as |got - want| <= TOLERANCE[precision] * S,
 where S is the larger of the reference's own magnitude and the state's natural magnitude of
@@ -36,9 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .api import BY_NAME
+from .api import BY_NAME, Body, Build, functions_for
 from .c_printer import CText
-from .chain import ChainModel
+from .engines.references import REFERENCES, Conditioning, layout_of, reference_outputs
 from .magnitudes import natural_scales
 from .model import RobotModel
 from .options import PARAMETER_MODES, GenerationOptions
@@ -106,9 +108,9 @@ class _Reference:
     state's magnitude of the function's kind (generator/magnitudes.py); for forward dynamics
     ||H^-1||_2 times the torques that enter it, so that conditioning does not fail the test."""
 
-    def __init__(self, model, engine, params: str = "baked"):
-        self.model, self.engine, self.n, self.params = model, engine, model.n, params
-        self.kind = "spatial" if isinstance(model, ChainModel) else "planar"
+    def __init__(self, model, engine, build: Build = Build.BAKED):
+        self.model, self.engine, self.n, self.build = model, engine, model.n, build
+        self.layout = layout_of(model)
 
     def scales(self, s: State) -> dict:
         H = self.engine.mass_matrix(s.q)
@@ -121,13 +123,15 @@ class _Reference:
 
     def outputs(self, api, s: State) -> dict:
         """{output name: (values, scale)} for one registry function at state s."""
-        values = api.reference_outputs(self.engine, self.kind, *(s.inputs()[k] for k in api.inputs),
-                                       params=self.params)
+        reference = REFERENCES[api.name]
+        values = reference_outputs(api, self.engine, self.layout, *(s.inputs()[k] for k in api.inputs),
+                                   build=self.build)
         natural = self.scales(s)
         # what comes through H^-1 carries rounding amplified by its conditioning
-        grow = float(np.linalg.cond(self.engine.mass_matrix(s.q))) if api.scale == "forward_derivative" else 1.0
+        grow = (float(np.linalg.cond(self.engine.mass_matrix(s.q)))
+                if reference.conditioning is Conditioning.GROWS else 1.0)
         return {name: (np.asarray(v, dtype=float),
-                       max(natural[api.scale_of(name)], grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
+                       max(natural[reference.magnitude_of(name)], grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
                 for name, v in values.items()}
 
     def rk4_step(self, s, h):
@@ -198,15 +202,22 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
         for a in f.args:
             if getattr(a, "is_params", False):
                 extra_arguments.setdefault(a.name, "&params")
-    ref = _Reference(model, engine, options.params)
+    build = Build(options.params)
+    ref = _Reference(model, engine, build)
     states = reference_states(model, precision, engine, random_states, seed)
 
-    checks, skipped, buffer_sizes = [], [], []
-    for f in functions:
-        api = BY_NAME.get(f.name)
-        inputs_ok = all(a.name in INPUTS or a.name in extra_arguments for a in f.args if a.const)
-        if api is None or not inputs_ok or f.returns not in ("void", "int", "real"):
-            skipped.append(f.name)
+    generated = {f.name: f for f in functions}
+    checks, buffer_sizes, rk4 = [], [], None
+    skipped = [f.name for f in functions if f.name not in BY_NAME or f.name not in REFERENCES
+               or not all(a.name in INPUTS or a.name in extra_arguments for a in f.args if a.const)]
+    for api in functions_for(model.n, build):
+        if api.body is Body.TEMPLATE:
+            if api.torque_callback and rk4_arguments is not False:
+                rk4 = _step_check(api, model, ref, states, literal, tol, len(checks) + 1,
+                                  rk4_arguments or _step_arguments(api, build, literal))
+            continue
+        f = generated.get(api.name)
+        if f is None or f.name in skipped:
             continue
         call_args, outputs = [], []
         slot = 0
@@ -240,20 +251,6 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
             buffer_sizes[i] = max(buffer_sizes[i], out.length)
         checks.append(Check(len(checks) + 1, f.name, f.returns, call_args, outputs))
 
-    rk4 = None
-    if rk4_arguments is not False:
-        outputs = [Output("q", model.n, "step_q", "want_rk4_step_q", "bound_rk4_step_q"),
-                   Output("qd", model.n, "step_qd", "want_rk4_step_qd", "bound_rk4_step_qd")]
-        for s in states:
-            r = ref.rk4_step(s, RK4_STEP)
-            for out in outputs:
-                v, scale = r[out.name]
-                out.values.append([literal(x) for x in v])
-                out.bounds.append(literal(tol * max(scale, _SCALE_FLOOR)))
-        args = rk4_arguments or (["&params"] if runtime else []) + [literal(0), literal(RK4_STEP), "step_q", "step_qd",
-                                 "constant_torque", "step_tau"]
-        rk4 = Check(len(checks) + 1, "rk4_step", "int", args, outputs)
-
     prefix = model.name
     names = {"header": f"{prefix}_selftest.h", "source": f"{prefix}_selftest.c"}
     env = environment(options)
@@ -273,3 +270,27 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
             context, filename=names["source"], what="on-target self-test with reference data (optional firmware file)"),
     }
     return SelftestFiles(files, context["checks_per_state"], len(states), tuple(skipped))
+
+
+# The step check's scalars: from t = 0, one step of RK4_STEP; the template's callback holds
+# step_tau, the state's torque, over it.
+STEP_SCALARS = {"t": 0, "h": RK4_STEP}
+
+
+def _step_arguments(api, build: Build, literal) -> list:
+    """The C arguments of the step check's call of `api` (an entry with a torque callback)."""
+    return ((["&params"] if api.takes_parameters(build) else []) + [literal(STEP_SCALARS[x]) for x in api.scalars]
+            + [f"step_{name}" for name in api.updates] + ["constant_torque", "step_tau"])
+
+
+def _step_check(api, model, ref, states, literal, tol, number: int, args) -> Check:
+    """The check of the RK4 step `api`: each state advanced in place, against the engine's step."""
+    outputs = [Output(name, model.n, f"step_{name}", f"want_{api.name}_{name}", f"bound_{api.name}_{name}")
+               for name in api.updates]
+    for s in states:
+        r = ref.rk4_step(s, RK4_STEP)
+        for out in outputs:
+            v, scale = r[out.name]
+            out.values.append([literal(x) for x in v])
+            out.bounds.append(literal(tol * max(scale, _SCALE_FLOOR)))
+    return Check(number, api.name, api.returns.value, args, outputs)

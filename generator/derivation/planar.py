@@ -15,6 +15,7 @@ from .coriolis import coriolis_matrix, coriolis_vectors
 from .energy import gravity, kinetic_energy, potential_energy
 from .friction import friction as joint_friction
 from .kinematics import joint_positions, tip_jacobian
+from .layout import PLANAR
 from .ldlt import ldlt_solve
 from .mass_matrix import mass_matrix, mass_matrix_diagonal
 from .newton_euler import newton_euler
@@ -26,6 +27,7 @@ from .spatial.frames import SpatialChain
 
 class PlanarDynamics(LinearInParameters, ChainDerivatives):
     kind = "planar"
+    layout = PLANAR          # the kinematics' C layout (derivation/layout.py)
     forward_dynamics_methods = ("ldlt", "aba")
     # Building the O(n^3) LDL^T program is itself slow at large n, where the O(n) algorithm
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.

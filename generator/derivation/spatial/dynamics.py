@@ -7,6 +7,7 @@ from ...chain import ChainModel
 from ...model import ModelError
 from ...expression_graph import Tape
 from ..friction import friction as joint_friction
+from ..layout import SPATIAL
 from ..ldlt import ldlt_solve
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
@@ -21,6 +22,7 @@ from .newton_euler import newton_euler
 
 class SpatialDynamics(LinearInParameters, ChainDerivatives):
     kind = "spatial"
+    layout = SPATIAL         # the kinematics' C layout (derivation/layout.py)
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # Unrolled, the tangent form of C grows to ~57 000 statements at 20 dense joints (gcc -O2:
     # 100 s); beyond this it is a loop over the columns of C = dc/dqd / 2. H stays unrolled

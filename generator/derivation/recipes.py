@@ -1,0 +1,206 @@
+"""How each function of the C API is derived from the dynamics: one Recipe per tape-derived
+registry entry (generator/api.py), keyed by its name. A recipe's derive callable asks the
+dynamics (planar.py's PlanarDynamics or spatial/dynamics.py's SpatialDynamics) for the outputs
+and returns its variants (derivation.ir.Derived), among which the code builder
+(c_functions.build_functions) keeps the cheapest; an entry point of `parts` merges those
+functions' chosen variants on one tape instead. The registry says what a function is in C;
+this module says how it is computed, and imports nothing of the registry.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Callable
+
+import sympy as sp
+
+from ..base_parameters import base_parameters
+from ..standard_parameters import standard_parameters
+from .ir import ColumnLoop, Derived, Phase
+from .ldlt import ldlt_factor, solve_factored
+from .planar import PlanarDynamics
+from .spatial.dynamics import SpatialDynamics
+
+# A pivot below this fraction of its bound (max_q H_ii) is reported as "not positive
+# definite": H is then singular to working precision and qdd would be noise.
+PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**20)}
+
+# Time per operation of each forward-dynamics shape, relative (bench/run_bench.py, planar arm,
+# both flag sets): the unrolled LDL^T's short dependency chains run ~20 % faster per operation
+# than the articulated-body recursion's long ones (n = 7: 512 ops in 131 ns against 509 in 153).
+FORWARD_DYNAMICS_SPEED = {"ldlt": 0.8, "aba": 1.0}
+
+FORWARD_DYNAMICS_NOTES = {
+    "ldlt": "by an unrolled LDL^T solve of H",
+    "aba": "by the unrolled articulated-body algorithm, O(n)",
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Context:
+    """The symbols and choices a derivation needs besides the dynamics."""
+    tau: tuple
+    precision: str
+    forward_dynamics: str
+    unrolled_max_dof: int
+    potential_relative_to_zero: bool = False   # V - V(q = 0): the base parameters fix no constant
+
+
+class Sizes:
+    """What the registry's output shapes and summaries read of the dynamics' chain (api.Output):
+    n, the kinematics' layout, and the standard and base parameters (the base ones, a numerical
+    factorisation, only when a function asks)."""
+
+    def __init__(self, dynamics):
+        self.n, self.layout, self.model = dynamics.n, dynamics.layout, dynamics.model
+
+    @cached_property
+    def standard(self):
+        return standard_parameters(self.model)
+
+    @cached_property
+    def base(self):
+        return base_parameters(self.model)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Recipe:
+    derive: Callable | None = None     # (dynamics, Context) -> [Derived, ...] (variants)
+    parts: tuple[str, ...] = ()        # or: these functions' chosen variants on one tape, their
+                                       # shared work printed once
+    form_free: bool = True             # outputs mean the same from either derivation (planar or
+                                       # spatial), so both may offer variants (not the kinematics'
+                                       # layouts, not V's reference height, not the regressors'
+                                       # parameter layouts)
+    dynamics: tuple[type, ...] = (PlanarDynamics, SpatialDynamics)   # the dynamics that offer it
+
+    def offered_by(self, dynamics) -> bool:
+        return isinstance(dynamics, self.dynamics)
+
+
+def _flat(matrix):
+    return [v for row in matrix for v in row]
+
+
+def _matrix(method: str, output: str, kernel: str):
+    """An O(n^2) output: unrolled, or beyond the dynamics' unrolled limit, its loop form: per-link
+    vectors finished by a kernels.j2 loop, or a column loop."""
+    def derive(d, ctx):
+        if d.n <= d.unrolled_limit.get(method, ctx.unrolled_max_dof):
+            return [Derived({output: _flat(getattr(d, method)())})]
+        loop = getattr(d, f"{method}_loop")()
+        if isinstance(loop, ColumnLoop):
+            return [Derived({}, columns=loop)]
+        return [Derived({}, phases=(Phase(tuple(loop), kernel),))]
+    return derive
+
+
+def _one(output: str, method: str, flat: bool = False):
+    """The single output `output` = the dynamics' `method`() (row-major if `flat`)."""
+    def derive(d, ctx):
+        value = getattr(d, method)()
+        return [Derived({output: _flat(value) if flat else value})]
+    return derive
+
+
+def _checked_guards(pivots, thresholds):
+    """(pivot, threshold) guards for the C; a pivot and bound that are both numbers are
+    decided here (the pivot must clear its bound), the rest at run time."""
+    guards = []
+    for pivot, threshold in zip(pivots, map(sp.sympify, thresholds)):
+        if not (pivot.is_Number and threshold.is_Number):
+            guards.append((pivot, threshold))
+        elif not pivot > threshold:
+            raise ValueError("the model's mass matrix is singular for every q: give the last "
+                             "body a positive inertia or a centre of mass off its joint axis")
+    return tuple(guards)
+
+
+def _forward_dynamics(d, ctx):
+    if ctx.forward_dynamics != "auto":
+        methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
+    elif d.n <= d.auto_ldlt_max_dof or "aba" not in d.forward_dynamics_methods:
+        methods = list(d.forward_dynamics_methods)
+    else:
+        methods = ["aba"]
+    if not methods:
+        return []
+    variants = []
+    for method, (qdd, pivots, thresholds) in zip(
+            methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
+        variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
+                                speed=FORWARD_DYNAMICS_SPEED[method],
+                                guards=_checked_guards(pivots, thresholds)))
+    return variants
+
+
+def _derivatives_looped(d, ctx) -> bool:
+    """Whether the O(n^2) derivative matrices come from per-link vectors and a loop
+    (templates/kernels.j2 derivative_pairs) rather than unrolled code."""
+    return d.n > d.unrolled_limit.get("derivatives", ctx.unrolled_max_dof)
+
+
+def _inverse_dynamics_derivatives(d, ctx):
+    if _derivatives_looped(d, ctx):
+        return [Derived({}, phases=(Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dtau_dq", "dtau_dqd")),))]
+    dq, dqd = d.inverse_dynamics_derivatives()
+    return [Derived({"dtau_dq": _flat(dq), "dtau_dqd": _flat(dqd)})]
+
+
+def _forward_dynamics_derivatives(d, ctx):
+    """Phases: qdd by an unrolled LDL^T solve of H (pivots checked as forward_dynamics') into
+    its output array; dtau/dq and dtau/dqd at those accelerations (the inverse dynamics
+    derivatives' own expressions, which read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop
+    making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
+    same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
+    gcc minutes). Beyond the unrolled size the same with the articulated-body factorisation
+    instead, O(n) per column."""
+    n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
+    if _derivatives_looped(d, ctx):
+        # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
+        # each column of dtau/dq, dtau/dqd and the identity at O(n)
+        qdd, pivots, thresholds, factors = d.forward_dynamics_factors(ctx.tau, tolerance)
+        return [Derived({}, guards=_checked_guards(pivots, thresholds), phases=(
+            Phase((("qdd", qdd),) + tuple(factors)),
+            Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")),
+            Phase((), "articulated_solves")))]
+    rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
+    factors = ldlt_factor(d.tape, d.mass_matrix())
+    qdd = solve_factored(d.tape, factors, rhs)
+    # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
+    L = [factors.L[i][j] if j < i else None for i in range(n) for j in range(n)]
+    dq, dqd = d.inverse_dynamics_derivatives()
+    return [Derived({}, guards=_checked_guards(factors.D, thresholds), phases=(
+        Phase((("qdd", qdd), ("dqdd_dtau", L), ("Dinv", factors.Dinv))),
+        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), "forward_dynamics_tail")))]
+
+
+def _potential_energy(d, ctx):
+    V = d.potential_energy()
+    if ctx.potential_relative_to_zero:
+        V = d.tape.define(V - d.potential_energy_at_zero())
+    return [Derived({"return": [V]})]
+
+
+def _base_regressor(d, ctx):
+    return [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})]
+
+
+RECIPES: dict[str, Recipe] = {
+    "mass_matrix": Recipe(derive=_matrix("mass_matrix", "H", "mass_matrix")),
+    "coriolis_matrix": Recipe(derive=_matrix("coriolis_matrix", "C", "coriolis_matrix")),
+    "coriolis": Recipe(derive=_one("c", "coriolis")),
+    "gravity": Recipe(derive=_one("G", "gravity")),
+    "friction": Recipe(derive=_one("F", "friction")),
+    "inverse_dynamics": Recipe(derive=_one("tau", "inverse_dynamics")),
+    "kinetic_energy": Recipe(derive=lambda d, ctx: [Derived({"return": [d.kinetic_energy()]})]),
+    "potential_energy": Recipe(derive=_potential_energy, form_free=False),
+    "forward_kinematics": Recipe(derive=lambda d, ctx: [Derived(d.forward_kinematics())], form_free=False),
+    "tip_jacobian": Recipe(derive=lambda d, ctx: [Derived({"J": d.tip_jacobian()})], form_free=False),
+    "forward_dynamics": Recipe(derive=_forward_dynamics),
+    "dynamics": Recipe(parts=("mass_matrix", "coriolis", "gravity")),
+    "inverse_dynamics_derivatives": Recipe(derive=_inverse_dynamics_derivatives),
+    "forward_dynamics_derivatives": Recipe(derive=_forward_dynamics_derivatives),
+    "regressor": Recipe(derive=_one("Y", "regressor", flat=True), form_free=False),
+    "base_regressor": Recipe(derive=_base_regressor, form_free=False),
+}
