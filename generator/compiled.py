@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .api import Body, Build, Returns, functions_for
 from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument, description_symbol
 from .chain import ChainModel
 from .model import RobotModel, model_from_dict
@@ -156,7 +157,9 @@ class CompiledArm:
     A status-returning function `f` (forward_dynamics, forward_dynamics_derivatives, ...)
     raises StatusError unless it returns OK; `f_status` takes the same inputs and returns
     (*outputs, status) instead: status an int, or for a batch the per-state status array,
-    with NaN outputs where a state failed. rk4_step_linearized has its _status variant too.
+    with NaN outputs where a state failed. The templates' functions of the registry are bound
+from its entries: rk4_step (simulate), default_params (a struct build's defaults), and
+rk4_step_linearized, a method with its _status variant (one state, no batch).
 
     Parameters: with params="runtime", set_parameters(model) swaps in another robot of the
     same link count without regenerating. With params="base" the functions read the base
@@ -190,29 +193,28 @@ class CompiledArm:
         if options.runtime_params:
             fields = [(name, self._c * math.prod(shape)) for name, shape in self._fields]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
-            # the C's own defaults: the model's values, or the base parameters it was given
-            self.lib[f"{p}_default_params"](ctypes.byref(self._params))
         # the C entry points each method calls, by function name (per state, and batch)
         self._single, self._batch = {}, {}
         for f in self.signatures:
             self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"))
-        self._rk4 = self.lib[f"{p}_rk4_step"]
-        self._rk4.restype = ctypes.c_int
-        self._rk4.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
-            self._c, self._c, ctypes.c_void_p, ctypes.c_void_p, TORQUE_FN[self.precision], ctypes.c_void_p]
-        self._rk4_linearized = self.lib[f"{p}_rk4_step_linearized"]
-        self._rk4_linearized.restype = ctypes.c_int
-        self._rk4_linearized.argtypes = ([ctypes.c_void_p] if self._params is not None else []) + [
-            self._c, self._c] + [ctypes.c_void_p] * 7
+        build = Build(options.params)
+        for entry in functions_for(self.n, build, Body.TEMPLATE):
+            self._bind_template(entry, build, self.lib[f"{p}_{entry.name}"])
+        if options.runtime_params:
+            # the C's own defaults: the model's values, or the base parameters it was given
+            self._single["default_params"](ctypes.byref(self._params))
 
     @property
     def functions(self) -> tuple[str, ...]:
         """The generated functions' names, each a method of this object."""
         return tuple(f.name for f in self.signatures)
 
+    def _restype(self, returns: Returns):
+        return {Returns.STATUS: ctypes.c_int, Returns.REAL: self._c, Returns.VOID: None}[returns]
+
     def _bind(self, f: Signature, c_function, c_batch):
-        c_function.restype = {"int": ctypes.c_int, "real": self._c, "void": None}[f.returns]
-        c_batch.restype = ctypes.c_int if f.returns == "int" else None
+        c_function.restype = self._restype(Returns(f.returns))
+        c_batch.restype = ctypes.c_int if f.returns == Returns.STATUS.value else None
         self._single[f.name], self._batch[f.name] = c_function, c_batch
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
@@ -270,22 +272,45 @@ class CompiledArm:
                                    f"(an int, or per state for a batch) instead of raising.")
             setattr(self, f"{f.name}_status", with_status)
 
-    def rk4_step_linearized_status(self, t, h, q, qd, tau):
-        """<prefix>_rk4_step_linearized: (q_next, qd_next, A (2n x 2n), B (2n x n), status)."""
-        n = self.n
-        ins = [self._in(v, what) for v, what in ((q, "q"), (qd, "qd"), (tau, "tau"))]
-        outs = [np.zeros(k, dtype=self._np) for k in (n, n, 4 * n * n, 2 * n * n)]
-        status = self._rk4_linearized(*self._leading(), t, h, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins + outs))
-        q_next, qd_next, A, B = (o.astype(np.float64) for o in outs)
-        return q_next, qd_next, A.reshape(2 * n, 2 * n), B.reshape(2 * n, n), status
+    def _bind_template(self, entry, build: Build, c_function):
+        """A registry entry whose body the templates write (its arguments: the params struct,
+        scalars, arrays advanced in place, inputs, outputs, a torque callback). One that only
+        maps state inputs and scalars to outputs also becomes a method, one state at a time,
+        with its _status variant."""
+        c_function.restype = self._restype(entry.returns)
+        c_function.argtypes = (([ctypes.c_void_p] if entry.takes_parameters(build) else [])
+                               + [self._c] * len(entry.scalars)
+                               + [ctypes.c_void_p] * (len(entry.updates) + len(entry.inputs) + len(entry.outputs))
+                               + ([TORQUE_FN[self.precision], ctypes.c_void_p] if entry.torque_callback else []))
+        self._single[entry.name] = c_function
+        if entry.updates or entry.torque_callback or entry.writes_parameters:
+            return      # simulate's step, and the struct's defaults (__init__)
+        shapes = entry.shapes(self.model)
+        arguments = ", ".join(entry.scalars + entry.inputs)
+        shown = ", ".join(f"{name} {shape}" for name, shape in shapes)
 
-    def rk4_step_linearized(self, t, h, q, qd, tau):
-        """One RK4 step with tau held over it and its linearisation: (q_next, qd_next, A, B)
-        with A = dx_next/dx, B = dx_next/dtau, x = (q, qd); StatusError unless OK."""
-        *outputs, status = self.rk4_step_linearized_status(t, h, q, qd, tau)
-        if status != 0:
-            raise StatusError("rk4_step_linearized", status)
-        return tuple(outputs)
+        def with_status(*values):
+            if len(values) != len(entry.scalars) + len(entry.inputs):
+                raise TypeError(f"{entry.name} takes {arguments}")
+            scalars, arrays = values[:len(entry.scalars)], values[len(entry.scalars):]
+            ins = [self._in(v, name) for v, name in zip(arrays, entry.inputs)]
+            outs = [np.zeros(math.prod(shape), dtype=self._np) for _, shape in shapes]
+            status = c_function(*self._leading(), *scalars, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins + outs))
+            return (*(o.astype(np.float64).reshape(shape) for o, (_, shape) in zip(outs, shapes)), status)
+
+        def method(*values):
+            *outputs, status = with_status(*values)
+            if status != STATUS_OK:
+                raise StatusError(entry.name, status)
+            return tuple(outputs)
+
+        method.__name__, with_status.__name__ = entry.name, f"{entry.name}_status"
+        method.__doc__ = (f"{entry.name}({arguments}) -> {shown}\n\n{entry.summary}\n\n"
+                          f"Each input is a vector of {self.n}. Raises StatusError unless it returns OK.")
+        with_status.__doc__ = (f"{entry.name}_status({arguments}) -> (*outputs, status): as {entry.name}, "
+                               "but returns the status instead of raising.")
+        setattr(self, entry.name, method)
+        setattr(self, with_status.__name__, with_status)
 
     def set_parameters(self, model: RobotModel):
         """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
@@ -361,7 +386,7 @@ class CompiledArm:
         callback = TORQUE_FN[self.precision](*([torque] if torque_fn is not None else []))
         qs, qds = [q.copy()], [qd.copy()]
         for k in range(steps):
-            status = self._rk4(*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
+            status = self._single["rk4_step"](*self._leading(), k * step, step, q.ctypes.data_as(ctypes.c_void_p),
                                           qd.ctypes.data_as(ctypes.c_void_p), callback, None)
             if errors:
                 raise errors[0]
@@ -397,6 +422,12 @@ def _typed(hint, value):
     return value
 
 
+# A description's "kind" (library.describe: MODEL_KINDS) -> (model dict, manifest path) -> the model.
+MODEL_READERS = {"planar": lambda data, source: model_from_dict(data, source=source),
+                 "chain": lambda data, source: _dataclass_from_dict(ChainModel, data)}
+MODEL_KINDS = {RobotModel: "planar", ChainModel: "chain"}
+
+
 def load_manifest(path: str | Path) -> CompiledArm:
     """Load a library that compile_model built, from its manifest (or the directory holding
     exactly one), without deriving or compiling anything (nor importing sympy or jinja2).
@@ -412,10 +443,7 @@ def load_manifest(path: str | Path) -> CompiledArm:
     try:
         # through the safe reader: a FIFO or /dev/zero in the build directory must not hang load()
         manifest = json.loads(read_text(path, what="manifest", kind="JSON"))
-        if manifest["kind"] == "planar":
-            model = model_from_dict(manifest["model"], source=str(path))
-        else:
-            model = _dataclass_from_dict(ChainModel, manifest["model"])
+        model = MODEL_READERS[manifest["kind"]](manifest["model"], str(path))
         if model.digest() != manifest["model_sha256"]:
             raise ValueError("the model it records does not read back as the model it was built from")
         options = GenerationOptions(**manifest["options"])

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from .batch import render_batch
 from .build import compile_c
-from .compiled import CompiledArm, Signature, _json, manifest_name
+from .compiled import MODEL_KINDS, CompiledArm, Signature, _json, manifest_name
 from .model import RobotModel
 from .options import GenerationOptions
 from .output import write_files
@@ -24,7 +24,7 @@ def describe(generated) -> dict:
     arguments."""
     model, options = generated.model, generated.options
     layout = parameter_layout(model, options) if options.runtime_params else []
-    return _json({"kind": "planar" if isinstance(model, RobotModel) else "chain",
+    return _json({"kind": MODEL_KINDS[type(model)],
                   "model": model.to_dict(), "model_sha256": model.digest(), "options": options.stamp(),
                   "params": [[name, list(shape)] for name, shape, _, _ in layout],
                   "functions": [Signature.of(f).to_dict() for f in generated.functions]})

@@ -28,8 +28,8 @@ def rk4_step(arm, q, qd, torque, t=0.0, h=1e-3):
         np.ctypeslib.as_array(tau, (arm.n,))[:] = torque(next(stage))
 
     fn = TORQUE_FN[arm.precision](callback)
-    status = arm._rk4(*arm._leading(), c(t), c(h), q.ctypes.data_as(ctypes.c_void_p),
-                      qd.ctypes.data_as(ctypes.c_void_p), fn, None)
+    status = arm._single["rk4_step"](*arm._leading(), c(t), c(h), q.ctypes.data_as(ctypes.c_void_p),
+                                     qd.ctypes.data_as(ctypes.c_void_p), fn, None)
     return status, q, qd
 
 
