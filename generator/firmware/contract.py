@@ -7,12 +7,13 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..api import Build, functions_for
 from ..options import GenerationOptions
 from .elf import read_object, read_stack_usage
 from .toolchain import OPT_LEVELS, compile_object
 
-# The size targets, single precision, for two pairs of functions: the .text of the pair and the
-# stack of its call chain (-fstack-usage), bytes. One rule for every model (docs/firmware.md):
+# The size targets, single precision, for two pairs of the registry's functions (generator/api.py):
+# the .text of the pair and the stack of its call chain (-fstack-usage), bytes. One rule for every model (docs/firmware.md):
 # the numbers below are a 7-joint planar arm's; a spatial chain (6 x 6 inertias, general
 # placements) gets twice them, and above 7 joints each grows as the code does: the .text and
 # the forward dynamics' stack with n / 7, the linearised step's stack with (n / 7)^2.
@@ -224,6 +225,10 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOption
         for name in report.functions:
             if not name.startswith(prefix + "_"):
                 report.problems.append(f"{name} is not under the model prefix {prefix}_")
+        for entry in functions_for(model.n, Build(options.params)):
+            if f"{prefix}_{entry.name}" not in report.functions:
+                report.problems.append(f"{prefix}_{entry.name}, a function of the C API (generator/api.py), "
+                                       "is not in the object")
         reports[opt] = report
     return ModelBuild(model, src, reports)
 
@@ -242,14 +247,11 @@ def format_table(build: ModelBuild) -> str:
                     + [str(infos[0].rodata), str(infos[0].data + infos[0].bss)]
                     + [str(i.stack) for i in infos])
     pair = [build.reports[o] for o in opts]
-    rows.append(["forward_dynamics + rk4_step"]
-                + [str(sum(r.functions[prefix + f].text for f in TARGET_FUNCTIONS)) for r in pair]
-                + [str(sum(pair[0].functions[prefix + f].rodata for f in TARGET_FUNCTIONS)), "0"]
-                + [f"{r.chain(prefix + 'rk4_step')} (chain)" for r in pair])
-    rows.append(["forward_dynamics_derivatives + rk4_step_linearized"]
-                + [str(sum(r.functions[prefix + f].text for f in DERIVATIVE_FUNCTIONS)) for r in pair]
-                + [str(sum(pair[0].functions[prefix + f].rodata for f in DERIVATIVE_FUNCTIONS)), "0"]
-                + [f"{r.chain(prefix + 'rk4_step_linearized')} (chain)" for r in pair])
+    for target in SIZE_TARGETS:
+        rows.append([" + ".join(target.functions)]
+                    + [str(sum(r.functions[prefix + f].text for f in target.functions)) for r in pair]
+                    + [str(sum(pair[0].functions[prefix + f].rodata for f in target.functions)), "0"]
+                    + [f"{r.chain(prefix + target.entry)} (chain)" for r in pair])
     rows.append(["all functions"] + [str(sum(f.text for f in r.functions.values())) for r in pair]
                 + [str(sum(f.rodata for f in pair[0].functions.values())), "0"]
                 + [str(max(f.stack for f in r.functions.values())) + " (max)" for r in pair])
@@ -257,8 +259,8 @@ def format_table(build: ModelBuild) -> str:
     line = lambda r: "| " + " | ".join(c.ljust(w) if i == 0 else c.rjust(w)
                                        for i, (c, w) in enumerate(zip(r, widths))) + " |"
     sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    first, *others = (f"{t.entry} -> {' + '.join(f for f in t.functions if f != t.entry)}" for t in SIZE_TARGETS)
     title = (f"{build.model.name} ({build.model.n} links, float, Cortex-M4F, arm-none-eabi-gcc): "
-             "bytes; stack = own frame (-fstack-usage, static), chain = rk4_step -> "
-             "forward_dynamics (rk4_step_linearized -> forward_dynamics_derivatives) without libm "
-             "and the torque callback")
+             f"bytes; stack = own frame (-fstack-usage, static), chain = {first} "
+             f"{''.join(f'({o}) ' for o in others)}without libm and the torque callback")
     return "\n".join([title, line(head), sep] + [line(r) for r in rows])
