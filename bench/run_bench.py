@@ -57,6 +57,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
+from generator.api import BY_NAME  # noqa: E402
 from generator.docs_tables import report_blocks  # noqa: E402
 from generator.engines.mujoco_engine import mjcf  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
@@ -73,6 +74,8 @@ PAPER_DEFINES = [f"-DPAPER_AMPLITUDE={PAPER.amplitude!r}", f"-DPAPER_FREQUENCY={
                  f"-DPAPER_STEP={PAPER.step!r}", f"-DPAPER_STEPS={PAPER.steps}"]
 FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_dynamics", "rk4_step",
              "dynamics")
+# the registry's RK4 step among them (its entry with a torque callback), which MuJoCo's mj_step times too
+STEPS = tuple(f for f in FUNCTIONS if BY_NAME[f].torque_callback)
 PIN_NAME = {
     "mass_matrix": "CRBA",
     "coriolis": "RNEA(q, qd, 0), g = 0",
@@ -193,7 +196,7 @@ def chain_case(name: str, chain, label: str) -> Case:
 
     fd = () if name.startswith("planar_urdf") else ("ldlt", "aba")
     return Case(name, chain.n, label, gen, pin, None,
-                functions=tuple(f for f in FUNCTIONS if f != "rk4_step"), fd_variants=fd, planar=False)
+                functions=tuple(f for f in FUNCTIONS if f not in STEPS), fd_variants=fd, planar=False)
 
 
 def spatial_cases(names) -> list[Case]:
@@ -671,9 +674,10 @@ def main(argv=None) -> int:
                 for engine in PIN_ENGINES:
                     runs.append((engine, [str(ref_exes[flags][engine]), *pin_args[case.name], *timing, *fns,
                                           *paper, *values]))
-                if mj_args[case.name] and "rk4_step" in case.functions:
+                steps = [f for f in STEPS if f in case.functions]
+                if mj_args[case.name] and steps:
                     runs.append(("mujoco", [str(ref_exes[flags]["mujoco"]), *mj_args[case.name], *timing,
-                                            "--fns", "rk4_step", *paper, *values]))
+                                            "--fns", ",".join(steps), *paper, *values]))
                 for engine, cmd in runs:
                     for r in run_json(cmd, cpu):
                         r.update(engine=engine if engine.startswith(("generated_", "floor")) else r["engine"],
@@ -765,7 +769,7 @@ def main(argv=None) -> int:
         k = 1e3 if fn == "paper_case" else 1.0          # the paper case in µs per run
         for flags in flag_sets:
             st = lambda engine: fmt_spread(scaled(R.stat(flags, engine, PAPER_N, fn), k))
-            mj = fn in ("rk4_step", "paper_case")
+            mj = fn in (*STEPS, "paper_case")
             rows.append([GEN_NAME[fn], f"`{flags}`", st("generated"), st("pinocchio"), st("pinocchio_so"),
                          fmt_ratio_stat(R.ratio(flags, PAPER_N, fn, PIN_ENGINES)),
                          st("mujoco") if mj else "",
@@ -784,12 +788,12 @@ def main(argv=None) -> int:
                        fmt_spread(R.stat(flags, "pinocchio", case.n, fn)),
                        fmt_spread(R.stat(flags, "pinocchio_so", case.n, fn)),
                        fmt_ratio_stat(R.ratio(flags, case.n, fn, PIN_ENGINES))]
-                if fn == "rk4_step":
+                if fn in STEPS:
                     row += [fmt_spread(R.stat(flags, "mujoco", case.n, fn)),
                             fmt_ratio_stat(R.ratio(flags, case.n, fn, "mujoco"))]
                 rows.append(row)
         headers = ["n", "flags", f"generated {GEN_NAME[fn]}", f"pin {PIN_NAME[fn]}", "pin.so", "gen / worse pin"]
-        if fn == "rk4_step":
+        if fn in STEPS:
             headers += ["MuJoCo mj_step (RK4)", "gen / MuJoCo"]
         md.append(f"## {GEN_NAME[fn]} (`{fn}`) vs Pinocchio {PIN_NAME[fn]}, ns/call\n")
         md.append(table(headers, rows) + "\n")
