@@ -58,7 +58,7 @@ SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H che
 class Output:
     """An output array (or "return", the scalar result), its shape row-major from what the
     dynamics' chain has: sizes.n, sizes.layout (derivation/layout.py), sizes.standard and
-    sizes.base (the parameter sets; derivation/recipes.Sizes)."""
+    sizes.base (the parameter sets; c_functions.Sizes)."""
     name: str
     shape: Callable[..., tuple[int, ...]]
 

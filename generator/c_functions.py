@@ -9,12 +9,13 @@ from __future__ import annotations
 import math
 from collections import Counter
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import sympy as sp
 
 from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Body, Build, functions_for
 from .derivation.ir import Derived
-from .derivation.recipes import RECIPES, Context, Sizes
+from .derivation.recipes import RECIPES, Context
 from .base_parameters import base_parameters
 from .c_abi import Argument
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
@@ -24,6 +25,7 @@ from .derivation.regressor import planar_to_spatial
 from .model import RobotModel
 from .expression_graph import Tape
 from .options import GenerationOptions
+from .standard_parameters import standard_parameters
 from . import progress
 
 
@@ -287,6 +289,23 @@ def _merged(parts: list) -> Derived:
     return Derived(values, phases=tuple(phase for d in parts for phase in d.phases))
 
 
+class Sizes:
+    """What the registry's output shapes and summaries (api.Output) and the base regressor's
+    recipe read of the primary dynamics' chain: n, the kinematics' layout, the standard and the
+    base parameters (the latter a numerical factorisation, made only when a function asks)."""
+
+    def __init__(self, dynamics):
+        self.n, self.layout, self.model = dynamics.n, dynamics.layout, dynamics.model
+
+    @cached_property
+    def standard(self):
+        return standard_parameters(self.model)
+
+    @cached_property
+    def base(self):
+        return base_parameters(self.model)
+
+
 def build_functions(model, options: GenerationOptions = GenerationOptions()) -> list[CFunction]:
     """The tape-derived functions of the API (generator/api.py's registry, each by its recipe in
     derivation/recipes.py) for `model`. With runtime or base parameters every function that
@@ -300,7 +319,8 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
     sizes = Sizes(dynamics)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
-                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, potential_relative_to_zero=build is Build.BASE)
+                  unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, sizes=sizes,
+                  potential_relative_to_zero=build is Build.BASE)
     functions, chosen = [], {}
     apis = [(api, RECIPES[api.name]) for api in functions_for(n, build, Body.TAPE)
             if RECIPES[api.name].offered_by(dynamics)]

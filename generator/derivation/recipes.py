@@ -9,13 +9,10 @@ this module says how it is computed, and imports nothing of the registry.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Callable
 
 import sympy as sp
 
-from ..base_parameters import base_parameters
-from ..standard_parameters import standard_parameters
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
 from .planar import PlanarDynamics
@@ -43,24 +40,8 @@ class Context:
     precision: str
     forward_dynamics: str
     unrolled_max_dof: int
+    sizes: object                              # the chain's sizes (c_functions.Sizes): its base parameters
     potential_relative_to_zero: bool = False   # V - V(q = 0): the base parameters fix no constant
-
-
-class Sizes:
-    """What the registry's output shapes and summaries read of the dynamics' chain (api.Output):
-    n, the kinematics' layout, and the standard and base parameters (the base ones, a numerical
-    factorisation, only when a function asks)."""
-
-    def __init__(self, dynamics):
-        self.n, self.layout, self.model = dynamics.n, dynamics.layout, dynamics.model
-
-    @cached_property
-    def standard(self):
-        return standard_parameters(self.model)
-
-    @cached_property
-    def base(self):
-        return base_parameters(self.model)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -183,7 +164,7 @@ def _potential_energy(d, ctx):
 
 
 def _base_regressor(d, ctx):
-    return [Derived({"Yb": _flat(d.regressor(base_parameters(d.model).independent))})]
+    return [Derived({"Yb": _flat(d.regressor(ctx.sizes.base.independent))})]
 
 
 RECIPES: dict[str, Recipe] = {
