@@ -1,0 +1,151 @@
+"""The registry of the C API (generator/api.py) and what joins it: the derivation recipes
+(generator/derivation/recipes.py), the engine references (generator/engines/references.py),
+the rendered header and the reference engines' shapes."""
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import pytest
+
+from generator import api
+from generator.api import BY_NAME, FUNCTIONS, ApiFunction, Body, Build, Output, Returns, functions_for
+from generator.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.chain import chain_from_planar
+from generator.derivation.recipes import RECIPES, Recipe
+from generator.engines import PinocchioArm
+from generator.engines.references import REFERENCES, Reference, layout_of, reference_outputs
+from generator.firmware.contract import SIZE_TARGETS
+from generator.model import uniform_model
+from generator.options import GenerationOptions
+from generator.render import generate
+
+TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
+TEMPLATE = [f for f in FUNCTIONS if f.body is Body.TEMPLATE]
+STATUSES = {STATUS_OK, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE}
+
+
+@pytest.mark.parametrize("cls", [ApiFunction, Output, Recipe, Reference])
+def test_entries_are_frozen_and_keyword_only(cls):
+    fields = dataclasses.fields(cls)
+    assert fields and all(f.kw_only for f in fields), cls
+    assert cls.__dataclass_params__.frozen
+    with pytest.raises(TypeError):
+        cls(*(None for _ in fields))
+
+
+@pytest.mark.parametrize("f", FUNCTIONS, ids=lambda f: f.name)
+def test_every_entry_is_typed(f):
+    assert isinstance(f.returns, Returns) and isinstance(f.body, Body)
+    assert isinstance(f.builds, frozenset) and f.builds and all(isinstance(b, Build) for b in f.builds)
+    assert isinstance(f.reads_parameters, frozenset) and all(isinstance(b, Build) for b in f.reads_parameters)
+    assert f.reads_parameters <= f.builds - {Build.BAKED}, "a baked build has no params struct"
+    assert all(isinstance(o, Output) for o in f.outputs)
+    assert isinstance(f.summary, str) or callable(f.summary)
+    assert set(f.inputs) <= set(api.STATE_INPUTS) and set(f.updates) <= set(api.STATE_INPUTS)
+    # a status function says which codes it returns: OK among them, nothing outside the C API's
+    assert bool(f.statuses) == (f.returns is Returns.STATUS)
+    assert not f.statuses or (STATUS_OK in f.statuses and set(f.statuses) <= STATUSES)
+    # a scalar result is the output "return", and only then
+    assert (f.returns is Returns.REAL) == ("return" in (o.name for o in f.outputs))
+
+
+def test_names_are_unique_and_the_index_is_the_registry():
+    names = [f.name for f in FUNCTIONS]
+    assert len(names) == len(set(names))
+    assert list(BY_NAME) == names and all(BY_NAME[f.name] is f for f in FUNCTIONS)
+    for f in FUNCTIONS:
+        outputs = [o.name for o in f.outputs]
+        assert len(outputs) == len(set(outputs)), f.name
+
+
+def test_every_derived_entry_has_a_recipe_and_a_reference():
+    tape = {f.name for f in TAPE}
+    assert set(RECIPES) == tape, "a recipe for each tape-derived entry, and for nothing else"
+    # every derived entry has an engine reference; the template-written ones have none, and
+    # engines/references.py's docstring says how each is checked instead
+    assert set(REFERENCES) == tape
+    assert not {f.name for f in TEMPLATE} & (set(RECIPES) | set(REFERENCES))
+
+
+@pytest.mark.parametrize("name", sorted(RECIPES))
+def test_a_recipe_derives_or_merges_earlier_entries(name):
+    recipe = RECIPES[name]
+    assert (recipe.derive is None) != (not recipe.parts), "either derived or merged from parts"
+    order = [f.name for f in FUNCTIONS]
+    for part in recipe.parts:
+        assert part in RECIPES and order.index(part) < order.index(name), part
+        # the merged entry point exists wherever its parts do
+        assert BY_NAME[part].builds >= BY_NAME[name].builds
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_a_reference_names_outputs_of_its_entry(name):
+    reference, outputs = REFERENCES[name], {o.name for o in BY_NAME[name].outputs}
+    if isinstance(reference.magnitude, dict):
+        assert set(reference.magnitude) == outputs
+    if reference.regressed is not None:
+        assert len(outputs) == 1
+
+
+def test_the_firmware_size_targets_name_registry_functions():
+    for target in SIZE_TARGETS:
+        assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
+
+
+def test_functions_for_follows_the_builds_and_limits():
+    assert [f.name for f in functions_for(7, Build.BAKED, Body.TEMPLATE)] == ["rk4_step", "rk4_step_linearized"]
+    assert "default_params" in [f.name for f in functions_for(7, Build.RUNTIME)]
+    assert "base_regressor" not in [f.name for f in functions_for(7, Build.RUNTIME)]
+    over = api.REGRESSOR_MAX_DOF + 1
+    assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(over, Build.BAKED)}
+
+
+def _declared(header: str, prefix: str) -> dict:
+    """{function name: its declaration, up to the closing parenthesis} in a rendered header."""
+    return {m.group(2): m.group(0) for m in re.finditer(
+        rf"^(void|int|{prefix}_real) {prefix}_(\w+)\(([^;]*?)\);", header, re.M | re.S)}
+
+
+@pytest.mark.parametrize("model,params", [(uniform_model(2), "baked"), (uniform_model(2), "runtime"),
+                                          (uniform_model(2), "base"),
+                                          (chain_from_planar(uniform_model(2)), "baked")],
+                         ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked"])
+def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
+    build = Build(params)
+    generated = generate(model, GenerationOptions(params=params))
+    prefix = model.name
+    declared = _declared(generated.files[f"{prefix}.h"], prefix)
+    entries = functions_for(model.n, build)
+    # every entry of the build, template-written ones included, and nothing else
+    assert set(declared) == {f.name for f in entries}
+    returns = {"void": Returns.VOID, "int": Returns.STATUS, f"{prefix}_real": Returns.REAL}
+    for f in entries:
+        text = declared[f.name]
+        assert returns[text.split()[0]] is f.returns, f.name
+        assert (f"{prefix}_params *p" in text) == f.takes_parameters(build), f.name
+        assert (f"const {prefix}_params *p" in text) == (f.takes_parameters(build) and not f.writes_parameters)
+        for scalar in f.scalars:
+            assert f"{prefix}_real {scalar}," in text, (f.name, scalar)
+        assert (f"{prefix}_torque_fn torque" in text) == f.torque_callback, f.name
+    # the tape-derived ones are the code builder's functions, in the registry's order
+    assert [c.name for c in generated.functions] == [f.name for f in entries if f.body is Body.TAPE]
+    assert all(Returns(c.returns) is BY_NAME[c.name].returns for c in generated.functions)
+
+
+@pytest.mark.parametrize("model", [uniform_model(3), chain_from_planar(uniform_model(3))],
+                         ids=["planar", "chain"])
+def test_the_engines_references_have_the_registry_shapes(model):
+    engine = PinocchioArm(model)
+    generated = generate(model, GenerationOptions())
+    shapes = {c.name: {a.name: a.shape for a in c.args if not a.const} for c in generated.functions}
+    rng = np.random.default_rng(0)
+    inputs = {k: rng.uniform(-1, 1, model.n) for k in api.STATE_INPUTS}
+    for f in TAPE:
+        if f.name not in shapes:
+            continue
+        out = reference_outputs(f, engine, layout_of(model), *(inputs[k] for k in f.inputs))
+        assert set(out) == {o.name for o in f.outputs}, f.name
+        for name, value in out.items():
+            assert np.shape(value) == shapes[f.name].get(name, ()), (f.name, name)
