@@ -6,9 +6,9 @@ with which status codes, in which parameter builds it exists and takes the param
 how many joints, its header summary, and whether its body is derived on the tape
 (c_functions.py, by the recipe of generator/derivation/recipes.py of the same name) or written
 by the templates (templates/source.c.j2: the RK4 steps and <prefix>_default_params). The code
-builder, the compiled ctypes wrapper (compiled.py), the self-test (selftest.py), compare,
-the firmware contract and bench all iterate this one list; how the engines compute each
-function is generator/engines/references.py's. Imports neither sympy nor jinja2 (loading a
+builder, the compiled ctypes wrapper (compiled.py), the self-test (selftest.py), compare and
+the firmware contract iterate this one list (bench names its functions here); how the engines
+compute each function is generator/engines/references.py's. Imports neither sympy nor jinja2 (loading a
 built library reads it).
 """
 from __future__ import annotations

@@ -93,16 +93,16 @@ class Signature:
     """What the wrapper needs of a generated function: a CFunction, or one read back from
     the manifest that library.compile_model writes next to the library."""
     name: str
-    returns: str
+    returns: Returns
     args: tuple[Argument, ...]
     summary: str
 
     @classmethod
     def of(cls, f) -> "Signature":
-        return cls(f.name, f.returns, tuple(f.args), f.summary)
+        return cls(f.name, Returns(f.returns), tuple(f.args), f.summary)
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "returns": self.returns, "summary": self.summary,
+        return {"name": self.name, "returns": self.returns.value, "summary": self.summary,
                 "args": [{"name": a.name, "length": a.length, "const": a.const,
                           "is_params": a.is_params, "shape": list(a.shape)} for a in self.args]}
 
@@ -110,20 +110,20 @@ class Signature:
     def from_dict(cls, d: dict) -> "Signature":
         args = tuple(Argument(a["name"], a["length"], a["const"], a["is_params"], tuple(a["shape"]))
                      for a in d["args"])
-        return cls(d["name"], d["returns"], args, d["summary"])
+        return cls(d["name"], Returns(d["returns"]), args, d["summary"])
 
 
 def _docstring(f: Signature, n: int) -> str:
     inputs = [a.name for a in f.args if a.const and not a.is_params]
     outputs = [(a.name, a.shape) for a in f.args if not a.const]
-    if f.returns == "real":
+    if f.returns is Returns.REAL:
         outputs = [("value", ())]
     shown = ", ".join(f"{name} {shape}" for name, shape in outputs)
     text = (f"{f.name}({', '.join(inputs)}) -> {shown}\n\n{f.summary}\n\n"
             f"Each input is a vector of {n}, or a batch (..., {n}) of them (leading shapes "
             f"broadcast); a batch gives outputs of shape (...) + the shapes above, evaluated in "
             f"one C call.")
-    if f.returns == "int":
+    if f.returns is Returns.STATUS:
         text += (f" Raises StatusError unless every state returns OK; {f.name}_status(...) "
                  f"returns the outputs and the status (per state for a batch) instead.")
     return text
@@ -157,9 +157,9 @@ class CompiledArm:
     A status-returning function `f` (forward_dynamics, forward_dynamics_derivatives, ...)
     raises StatusError unless it returns OK; `f_status` takes the same inputs and returns
     (*outputs, status) instead: status an int, or for a batch the per-state status array,
-    with NaN outputs where a state failed. The templates' functions of the registry are bound
-from its entries: rk4_step (simulate), default_params (a struct build's defaults), and
-rk4_step_linearized, a method with its _status variant (one state, no batch).
+    with NaN outputs where a state failed. The registry's template-written functions are bound
+    from their entries: rk4_step (simulate's step), default_params (a struct build's defaults)
+    and rk4_step_linearized, a method with its _status variant (one state, no batch).
 
     Parameters: with params="runtime", set_parameters(model) swaps in another robot of the
     same link count without regenerating. With params="base" the functions read the base
@@ -213,8 +213,8 @@ rk4_step_linearized, a method with its _status variant (one state, no batch).
         return {Returns.STATUS: ctypes.c_int, Returns.REAL: self._c, Returns.VOID: None}[returns]
 
     def _bind(self, f: Signature, c_function, c_batch):
-        c_function.restype = self._restype(Returns(f.returns))
-        c_batch.restype = ctypes.c_int if f.returns == Returns.STATUS.value else None
+        c_function.restype = self._restype(f.returns)
+        c_batch.restype = ctypes.c_int if f.returns is Returns.STATUS else None
         self._single[f.name], self._batch[f.name] = c_function, c_batch
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
@@ -237,25 +237,25 @@ rk4_step_linearized, a method with its _status variant (one state, no batch).
                 raise ValueError(f"a batch holds at most {MAX_BATCH} states, got {count}")
             ins = [np.ascontiguousarray(np.broadcast_to(x, (*batch, self.n))) for x in ins]
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
-            extra = {"int": np.zeros(count, dtype=np.intc), "real": np.zeros(count, dtype=self._np)}
+            extra = {Returns.STATUS: np.zeros(count, dtype=np.intc), Returns.REAL: np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
             self._batch[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
                                 *([ptr(result)] if result is not None else []))
             arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
-            if f.returns == "int":
+            if f.returns is Returns.STATUS:
                 failed = (result != STATUS_OK).reshape(batch)
                 for a in arrays:
                     a[failed] = np.nan      # a failed state leaves its outputs unwritten
                 result = result.astype(int).reshape(batch)
-            elif f.returns == "real":
+            elif f.returns is Returns.REAL:
                 result = result.astype(np.float64).reshape(batch)
             return arrays, result
 
         def method(*values):
             arrays, result = call(*values)
-            if f.returns == "int" and np.any(result != STATUS_OK):
+            if f.returns is Returns.STATUS and np.any(result != STATUS_OK):
                 raise StatusError(f.name, result, arrays[0] if len(arrays) == 1 else arrays)
-            if f.returns == "real":
+            if f.returns is Returns.REAL:
                 return result if np.ndim(result) else float(result)
             return arrays[0] if len(arrays) == 1 else arrays
 
@@ -265,7 +265,7 @@ rk4_step_linearized, a method with its _status variant (one state, no batch).
 
         method.__name__, method.__doc__ = f.name, _docstring(f, self.n)
         setattr(self, f.name, method)
-        if f.returns == "int":
+        if f.returns is Returns.STATUS:
             with_status.__name__ = f"{f.name}_status"
             with_status.__doc__ = (f"{f.name}_status({', '.join(a.name for a in inputs)}) -> "
                                    f"(*outputs, status): as {f.name}, but returns the status "

@@ -9,7 +9,8 @@
     qdd = arm.forward_dynamics(q, np.zeros_like(q), np.zeros_like(q))   # (1000, 3), one C call
 
 Every function of the generated C API (generator/api.py's registry) is a method of the
-returned CompiledArm, named as in C without the prefix. Inputs are vectors of n or batches
+returned CompiledArm, named as in C without the prefix (the RK4 step is simulate's, the
+struct's defaults are the constructor's). Inputs are vectors of n or batches
 (..., n); a batch is evaluated by one call of the host-only C loop <name>_<f>_batch, never a
 Python loop. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .api import BY_NAME, Body, Build, functions_for
+from .api import STATE_INPUTS, Body, Build, Returns, functions_for
 from .c_printer import CText
 from .engines.references import REFERENCES, Conditioning, layout_of, reference_outputs
 from .magnitudes import natural_scales
@@ -53,7 +53,6 @@ RK4_STEP = 0.01
 DEFAULT_RANDOM_STATES = 2
 DEFAULT_SEED = 2021
 PAPER_STATE_TIME = 0.25           # s: a quarter period, where the paper's torque peaks
-INPUTS = ("q", "qd", "qdd", "tau")
 _SCALE_FLOOR = 1e-12
 
 
@@ -208,8 +207,8 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
 
     generated = {f.name: f for f in functions}
     checks, buffer_sizes, rk4 = [], [], None
-    skipped = [f.name for f in functions if f.name not in BY_NAME or f.name not in REFERENCES
-               or not all(a.name in INPUTS or a.name in extra_arguments for a in f.args if a.const)]
+    skipped = [f.name for f in functions if f.name not in REFERENCES
+               or not all(a.name in STATE_INPUTS or a.name in extra_arguments for a in f.args if a.const)]
     for api in functions_for(model.n, build):
         if api.body is Body.TEMPLATE:
             if api.torque_callback and rk4_arguments is not False:
@@ -231,7 +230,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
                                       f"bound_{f.name}_{a.name}"))
                 call_args.append(f"out{slot}")
                 slot += 1
-        if f.returns == "real":
+        if api.returns is Returns.REAL:
             outputs.append(Output("return", 1, f"out{slot}", f"want_{f.name}_return",
                                   f"bound_{f.name}_return"))
             slot += 1
@@ -259,7 +258,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
         precision=precision, real=precision, checks=checks, rk4=rk4,
         states=states, skipped=skipped, buffer_sizes=buffer_sizes, tolerance=tol,
         tolerance_text=f"{tol:g}", rk4_h=RK4_STEP, header_name=names["header"],
-        inputs=[(name, [[literal(x) for x in s.inputs()[name]] for s in states]) for name in INPUTS],
+        inputs=[(name, [[literal(x) for x in s.inputs()[name]] for s in states]) for name in STATE_INPUTS],
         extra_definitions=CText(extra_definitions), literal=literal, runtime_params=runtime,
         checks_per_state=len(checks) + (1 if rk4 else 0),
     )
