@@ -1,7 +1,7 @@
 """The derivation's output as the code builder (c_functions.py) reads it: what the dynamics
 give for one function (Derived), in stored phases with loop kernels (Phase) or as a loop over
-an output's columns (ColumnLoop). Data only: the derivation modules and the registry
-(api.py) both import it, and it imports neither."""
+an output's columns (ColumnLoop). Data only: the derivation modules and their recipes
+(recipes.py) import it, and it imports nothing."""
 from __future__ import annotations
 
 from dataclasses import dataclass
