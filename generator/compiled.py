@@ -285,7 +285,7 @@ class CompiledArm:
         self._single[entry.name] = c_function
         if entry.updates or entry.torque_callback or entry.writes_parameters:
             return      # simulate's step, and the struct's defaults (__init__)
-        shapes = entry.shapes(self.model)
+        shapes = entry.shapes(self.model)      # (the templates' outputs are sized by n alone)
         arguments = ", ".join(entry.scalars + entry.inputs)
         shown = ", ".join(f"{name} {shape}" for name, shape in shapes)
 

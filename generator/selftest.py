@@ -130,7 +130,8 @@ class _Reference:
         grow = (float(np.linalg.cond(self.engine.mass_matrix(s.q)))
                 if reference.conditioning is Conditioning.GROWS else 1.0)
         return {name: (np.asarray(v, dtype=float),
-                       max(natural[reference.magnitude_of(name)], grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
+                       max(natural[reference.magnitude_of(name)],
+                           grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
                 for name, v in values.items()}
 
     def rk4_step(self, s, h):

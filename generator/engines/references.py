@@ -14,8 +14,6 @@ from enum import Enum
 from functools import partial
 from typing import Callable
 
-import numpy as np
-
 from ..api import Build
 from ..base_parameters import base_parameters
 from ..chain import ChainModel
