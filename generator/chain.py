@@ -336,7 +336,7 @@ def chain_from_planar(model: RobotModel) -> ChainModel:
         joints.append(ChainJoint(
             name=f"joint{i}", type="revolute", origin=Transform(translation=(previous_length, 0.0, 0.0)),
             axis=(0.0, 0.0, 1.0), continuous=True,
-            body=RigidBody(link.mass, (link.com, 0.0, 0.0), (half, 0.0, 0.0, half, 0.0, link.inertia)),
+            body=RigidBody(link.mass, (link.com, link.com_y, 0.0), (half, 0.0, 0.0, half, 0.0, link.inertia)),
             rotor_inertia=link.rotor_inertia, gear_ratio=link.gear_ratio,
             viscous_friction=link.viscous_friction, coulomb_friction=link.coulomb_friction,
             coulomb_smoothing=link.coulomb_smoothing))
@@ -350,21 +350,20 @@ def chain_from_planar(model: RobotModel) -> ChainModel:
 def planar_from_chain(chain: ChainModel) -> RobotModel | None:
     """The chain as the planar arm, when it is one: every joint revolute about +z, each joint
     placed on the previous body's +x axis without rotation (offsets along z change nothing
-    about z), each CoM on its body's x-z plane; None otherwise. Only izz of a body matters
-    for planar motion. The dynamics (H, C, G, tau; not V's height or the kinematics' 3-D
+    about z, nor does a CoM's z); None otherwise. Only izz of a body matters for planar motion. The dynamics (H, C, G, tau; not V's height or the kinematics' 3-D
     layout) are then those of the planar fast path (generator/derivation/planar.py)."""
     from .model import Link, validate
     joints = chain.joints
     for i, j in enumerate(joints):
         x, y, _ = j.origin.translation
         if (j.type != "revolute" or tuple(j.axis) != (0.0, 0.0, 1.0)
-                or j.origin.rotation != IDENTITY_ROTATION or j.body.com[1] != 0.0
+                or j.origin.rotation != IDENTITY_ROTATION
                 or (i > 0 and (y != 0.0 or x <= 0.0))):
             return None
     lengths = [j.origin.translation[0] for j in joints[1:]]
     # the last link's length enters only the planar kinematics, which are not used from here
     lengths.append(chain.tip.translation[0] if chain.tip.translation[0] > 0 else 1.0)
-    links = tuple(Link(length=a, mass=j.body.mass, com=j.body.com[0], inertia=j.body.inertia[5],
+    links = tuple(Link(length=a, mass=j.body.mass, com=j.body.com[0], com_y=j.body.com[1], inertia=j.body.inertia[5],
                        rotor_inertia=j.rotor_inertia, gear_ratio=j.gear_ratio,
                        viscous_friction=j.viscous_friction, coulomb_friction=j.coulomb_friction,
                        coulomb_smoothing=j.coulomb_smoothing)

@@ -64,6 +64,7 @@ class Link:
     mass: float                    # m_i, kg
     com: float                     # centre of mass, m from joint i along the link
     inertia: float                 # about the centre of mass, z axis, kg m^2
+    com_y: float = 0.0             # centre of mass, m off the link's line (+y: 90 deg ahead of it)
     rotor_inertia: float = 0.0     # motor rotor inertia on the motor side, kg m^2
     gear_ratio: float = 1.0        # motor turns per joint turn; reflected inertia N^2 I_m
     viscous_friction: float = 0.0  # b: friction torque b qd, N m s/rad
@@ -88,16 +89,26 @@ class RobotModel:
         return len(self.links)
 
     def to_dict(self) -> dict:
+        """The model as model_from_dict reads it (a lateral offset as com = [x, y], none
+        written when 0, so that an arm without one keeps its digest)."""
         return {
             "name": self.name,
             "gravity": list(self.gravity),
-            "link": [dataclasses.asdict(l) for l in self.links],
+            "link": [_link_dict(l) for l in self.links],
         }
 
     def digest(self) -> str:
         """SHA-256 of the canonical model, so equal models stamp equal files."""
         text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _link_dict(link: Link) -> dict:
+    values = dataclasses.asdict(link)
+    com_y = values.pop("com_y")
+    if com_y:
+        values["com"] = [link.com, com_y]
+    return values
 
 
 def uniform_rod(length: float = DEFAULT_LENGTH, mass: float = DEFAULT_MASS) -> Link:
@@ -158,7 +169,8 @@ def check_c_identifier(name) -> str:
 
 
 _TOP_KEYS = {"name", "gravity", "link"}
-_LINK_KEYS = {f.name for f in dataclasses.fields(Link)}
+# com_y is written as com = [x, y] in a file
+_LINK_KEYS = {f.name for f in dataclasses.fields(Link)} - {"com_y"}
 
 
 def _unknown_key(key: str, valid: set[str], where: str) -> ModelError:
@@ -233,6 +245,7 @@ def validate(model: RobotModel) -> RobotModel:
         if _number(link.mass, f"{where} mass") <= 0:
             raise ModelError(f"{where} mass must be > 0 kg, got {link.mass!r}")
         _number(link.com, f"{where} com")
+        _number(link.com_y, f"{where} com y (lateral offset)")
         for key in ("inertia", "rotor_inertia", "viscous_friction", "coulomb_friction",
                     "coulomb_smoothing"):
             if _number(getattr(link, key), f"{where} {key}") < 0:
@@ -240,7 +253,7 @@ def validate(model: RobotModel) -> RobotModel:
         if _number(link.gear_ratio, f"{where} gear_ratio") == 0:
             raise ModelError(f"{where} gear_ratio must be non-zero, got {link.gear_ratio!r}")
     last = model.links[-1]
-    if last.inertia == 0 and last.com == 0:
+    if last.inertia == 0 and last.com == 0 and last.com_y == 0:
         # The last joint would then move nothing: H(q) is singular for every q.
         raise ModelError(f"link {model.n} has com = 0 and inertia = 0, so its joint moves nothing "
                          "and the mass matrix is singular; give it a positive inertia or a non-zero com")
@@ -278,11 +291,23 @@ def model_from_dict(data: dict, *, source: str = "", max_links: int = MAX_LINKS)
                 raise ModelError(f"missing required key '{key}' {where}")
         length = _number(raw["length"], f"link {i} length")
         mass = _number(raw["mass"], f"link {i} mass")
-        values = {key: _number(raw[key], f"link {i} {key}") for key in raw}
+        values = {key: _number(raw[key], f"link {i} {key}") for key in raw if key != "com"}
+        if "com" in raw:
+            values["com"], values["com_y"] = _com(raw["com"], i)
         values.setdefault("com", length / 2)
         values.setdefault("inertia", mass * length**2 / 12)
         links.append(Link(**values))
     return validate(RobotModel(name=name, links=tuple(links), gravity=gravity, source=source))
+
+
+def _com(value, i: int) -> tuple[float, float]:
+    """A link's com: x along the link, or [x, y] with the lateral offset y."""
+    if not isinstance(value, list):
+        return _number(value, f"link {i} com"), 0.0
+    if len(value) != 2:
+        raise ModelError(f"link {i} com must be a number (along the link) or a list [x, y] of 2 "
+                         f"numbers (y: off the link's line), got {value!r}")
+    return _number(value[0], f"link {i} com x"), _number(value[1], f"link {i} com y")
 
 
 def parse_toml(text: str, path) -> dict:

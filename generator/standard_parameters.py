@@ -5,12 +5,12 @@ derivation).
 The standard set, per link i (1-based in names), in this order:
 
   spatial chain: M, MX, MY, MZ, XX, XY, XZ, YY, YZ, ZZ, IA, FV, FC   (13 per link)
-  planar arm:    M, MX, ZZ, IA, FV, FC                                 (6 per link)
+  planar arm:    M, MX, MY, ZZ, IA, FV, FC                             (7 per link)
 
 M the mass; MX, MY, MZ the first moment m c; XX .. ZZ the inertia about the origin of the
 body's frame (the joint frame: the file's link frame for a chain; joint i with x along link
-i for the planar arm, whose links have their CoM on that line and turn about z only, so MY
-and the other inertias never act); IA the armature (reflected rotor inertia), FV the viscous
+i for the planar arm, whose links turn about z only with the CoM in the plane, so MZ and
+the other inertias never act); IA the armature (reflected rotor inertia), FV the viscous
 and FC the Coulomb friction coefficient of joint i, the latter multiplying sign(qd) or
 tanh(qd / eps) with the model's eps. Every quantity of the dynamics is linear in these
 (Khalil and Kleinfinger's link-frame form).
@@ -24,7 +24,7 @@ import numpy as np
 from .model import RobotModel
 
 SPATIAL_KINDS = ("M", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ", "IA", "FV", "FC")
-PLANAR_KINDS = ("M", "MX", "ZZ", "IA", "FV", "FC")
+PLANAR_KINDS = ("M", "MX", "MY", "ZZ", "IA", "FV", "FC")
 
 _MEANING = {
     "M": ("mass", "kg"), "MX": ("first moment m c_x", "kg m"), "MY": ("first moment m c_y", "kg m"),
@@ -71,7 +71,8 @@ def standard_values(model) -> np.ndarray:
     values = []
     if isinstance(model, RobotModel):
         for link in model.links:
-            values += [link.mass, link.mass * link.com, link.inertia + link.mass * link.com ** 2,
+            values += [link.mass, link.mass * link.com, link.mass * link.com_y,
+                       link.inertia + link.mass * (link.com ** 2 + link.com_y ** 2),
                        link.armature, link.viscous_friction, link.coulomb_friction]
         return np.array(values, dtype=float)
     for j in model.joints:

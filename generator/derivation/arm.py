@@ -5,13 +5,14 @@ friction, kinematics, articulated_body, ldlt) is a module of functions of a Plan
 Notation, 0-based: link i runs from joint i (at o_i) to joint i+1 (o_{i+1} = o_i + r_i),
 with phi_i = q_1 + ... + q_i its angle (measured from the base, or from link 1: `frame`):
 
-  e_i = (cos phi_i, sin phi_i), r_i = a_i e_i, CoM p_i = o_i + com_i e_i
+  e_i = (cos phi_i, sin phi_i), n_i = z x e_i = (-sin phi_i, cos phi_i), r_i = a_i e_i,
+  CoM p_i = o_i + com_i e_i + com_y,i n_i  (com_y: the lateral offset, mostly 0)
   M_i = sum_{k>=i} m_k,  h_i = sum_{k>=i} m_k (p_k - o_i)   (first moment of links i..n-1 about o_i)
   Iz_i = sum_{k>=i} I_k + m_k |p_k - o_i|^2                  (their inertia about o_i)
 
 each one step of a recursion from the tip:
-  h_i  = K_i e_i + h_{i+1},  K_i = m_i com_i + M_{i+1} a_i
-  Iz_i = I_i + m_i com_i^2 + M_{i+1} a_i^2 + Iz_{i+1} + 2 r_i . h_{i+1}
+  h_i  = K_i e_i + MY_i n_i + h_{i+1},  K_i = m_i com_i + M_{i+1} a_i,  MY_i = m_i com_y,i
+  Iz_i = I_i + m_i (com_i^2 + com_y,i^2) + M_{i+1} a_i^2 + Iz_{i+1} + 2 r_i . h_{i+1}
 The cos/sin of the phi_i come from the single-angle trig calls by angle addition.
 """
 from __future__ import annotations
@@ -54,6 +55,7 @@ class PlanarArm:
         for i in reversed(range(n)):
             self.M[i] = d(p.mass[i] + self.M[i + 1])
         self.mc = [d(x) for x in p.moment]
+        self.my = [d(x) for x in p.moment_y]      # exact 0s unless a CoM is off its link's line
         self.K = [d(self.mc[i] + self.M[i + 1] * p.length[i]) for i in range(n)]
         # inertia of link i alone about its joint, and with the links beyond as point mass
         self.J = [d(x) for x in p.inertia_about_joint]
@@ -86,10 +88,12 @@ class PlanarArm:
         return d(c * gx + s * gy), d(c * gy - s * gx)
 
     def h(self):
-        """h_i = K_i e_i + h_{i+1}; also K_i e_i (needed by hdot)."""
+        """h_i = K_i e_i + MY_i n_i + h_{i+1}; also its own term K_i e_i + MY_i n_i as Ke
+        (needed by hdot)."""
         if self._h is None:
             d, n = self.tape.define, self.n
-            self.Ke = [(d(self.K[i] * self.e[i][0]), d(self.K[i] * self.e[i][1])) for i in range(n)]
+            self.Ke = [(d(self.K[i] * ex - self.my[i] * ey), d(self.K[i] * ey + self.my[i] * ex))
+                       for i, (ex, ey) in enumerate(self.e)]
             h = [None] * (n + 1)
             h[n] = (0, 0)
             for i in reversed(range(n)):
@@ -118,6 +122,7 @@ class PlanarArm:
         against this bound means H is singular to working precision. With R_i the reach
         of joint i, H_ii = armature_i + sum_{k>=i} J_k + m_k |o_k - o_i|^2 + 2 mc_k e_k . (o_k - o_i)
         is at most |armature_i| + sum_{k>=i} |J_k| + |m_k| (R_k - R_i)^2 + 2 |mc_k| (R_k - R_i)
+        (|mc_k| = |MX_k| + |MY_k|, a bound on the first moment's length)
         whatever the signs (base parameters need not be physical ones), expanded into suffix
         sums so that it costs O(n) in all."""
         d, p, n = self.tape.define, self.p, self.n
@@ -127,7 +132,7 @@ class PlanarArm:
         bounds = [None] * n
         s0 = s1 = s2 = 0
         for i in reversed(range(n)):
-            m, mc, R = abs(p.mass[i]), abs(self.mc[i]), reach[i]
+            m, mc, R = abs(p.mass[i]), abs(self.mc[i]) + abs(self.my[i]), reach[i]
             mR = d(m * R)
             s0 = d(s0 + m)
             s1 = d(s1 + mR + mc)

@@ -52,9 +52,11 @@ def articulated_body_factors(arm: PlanarArm, qd, tau):
         w = d(w_prev + qd[i])
         v.append((w, vx, vy))
         cbias.append((d(qd[i] * vy), d(-qd[i] * vx)))     # v x S qd (linear part only)
-        m, mc = p.mass[i], arm.mc[i]
-        IA.append([arm.J[i], 0, mc, m, 0, m])             # (00, 01, 02, 11, 12, 22)
-        pA.append([d(mc * w * vx), d(-w * (mc * w + m * vy)), d(w * m * vx)])
+        # spatial inertia about joint i [[J, -MY, MX], [-MY, m, 0], [MX, 0, m]], and the bias
+        # v x* (I v) = (w (MX vx + MY vy), -w (MX w + m vy), w (m vx - MY w))
+        m, mc, my = p.mass[i], arm.mc[i], arm.my[i]
+        IA.append([arm.J[i], -my, mc, m, 0, m])           # (00, 01, 02, 11, 12, 22)
+        pA.append([d(mc * w * vx + my * w * vy), d(-w * (mc * w + m * vy)), d(w * (m * vx - my * w))])
         w_prev, vx_prev, vy_prev = w, vx, vy
 
     # Pass 2: articulated inertias and bias forces, tip to base.

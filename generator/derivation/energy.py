@@ -14,13 +14,15 @@ def gravity(arm: PlanarArm):
 
 
 def kinetic_energy(arm: PlanarArm, qd):
-    """sum 1/2 (m |v_o|^2 + 2 m com w (e x v_o) + J w^2) + 1/2 N^2 I_m qd^2 (v_o the joint's
-    velocity, J the inertia about it: linear in the parameters), by an O(n) velocity pass."""
+    """sum 1/2 (m |v_o|^2 + 2 w (MX e x v_o - MY e . v_o) + J w^2) + 1/2 N^2 I_m qd^2 (v_o
+    the joint's velocity, J the inertia about it: linear in the parameters; the middle term is
+    2 m w v_o . (z x c)), by an O(n) velocity pass."""
     d, p = arm.tape.define, arm.p
     w = arm.angular_velocities(qd)
     vo, terms = (0, 0), []
     for i in range(arm.n):
         terms.append(p.mass[i] * dot(vo, vo) + 2 * arm.mc[i] * w[i] * cross(arm.e[i], vo)
+                     - 2 * arm.my[i] * w[i] * dot(arm.e[i], vo)
                      + arm.J[i] * w[i] ** 2 + p.armature[i] * qd[i] ** 2)
         vo = (d(vo[0] - w[i] * arm.r[i][1]), d(vo[1] + w[i] * arm.r[i][0]))
     return d(sp.Add(*[d(t) for t in terms]) / 2)

@@ -13,10 +13,12 @@ class Parameters:
     """Per-link parameters as sympy values: exact numbers, or symbols for runtime use.
 
     The derivation reads the inertial parameters only in the linear (first-moment) form:
-    mass, first_moment = m com and joint_inertia = inertia + m com^2 (about the joint), in
-    which every dynamics quantity is linear (the regressor's form). They default to those
-    products of com and inertia; a set given directly in linear form (the base parameters)
-    has no com or inertia at all."""
+    mass, the first moment m (com, com_y) in link i's frame (x along the link) and
+    joint_inertia = inertia + m |(com, com_y)|^2 (about the joint), in which every dynamics
+    quantity is linear (the regressor's form). They default to those products of com, com_y
+    and inertia; a set given directly in linear form (the base parameters) has no com or
+    inertia at all. A lateral offset left out is an exact 0, so every term it multiplies
+    folds away at generation time."""
     length: tuple
     mass: tuple
     com: tuple
@@ -28,9 +30,11 @@ class Parameters:
     smoothing: tuple = ()         # eps per joint; 0 means the exact sign(qd)
     first_moment: tuple = ()      # given directly: m com per link, along the link
     joint_inertia: tuple = ()     # given directly: inertia about joint i, z axis
+    com_y: tuple = ()             # the CoM's offset normal to the link (link frame's y)
+    first_moment_y: tuple = ()    # given directly: m com_y per link
 
     def __post_init__(self):
-        for name in ("armature", "viscous", "coulomb", "smoothing"):
+        for name in ("armature", "viscous", "coulomb", "smoothing", "com_y"):
             if not getattr(self, name):
                 object.__setattr__(self, name, (0,) * len(self.length))
 
@@ -40,9 +44,15 @@ class Parameters:
         return self.first_moment or tuple(m * c for m, c in zip(self.mass, self.com))
 
     @property
+    def moment_y(self) -> tuple:
+        """m com_y per link."""
+        return self.first_moment_y or tuple(m * c for m, c in zip(self.mass, self.com_y))
+
+    @property
     def inertia_about_joint(self) -> tuple:
-        """inertia + m com^2 per link."""
-        return self.joint_inertia or tuple(i + m * c ** 2 for i, m, c in zip(self.inertia, self.mass, self.com))
+        """inertia + m (com^2 + com_y^2) per link."""
+        return self.joint_inertia or tuple(i + m * (c ** 2 + cy ** 2) for i, m, c, cy
+                                           in zip(self.inertia, self.mass, self.com, self.com_y))
 
     @property
     def n(self) -> int:
@@ -65,6 +75,7 @@ def numeric_parameters(model: RobotModel) -> Parameters:
         viscous=tuple(exact(l.viscous_friction) for l in model.links),
         coulomb=tuple(exact(l.coulomb_friction) for l in model.links),
         smoothing=tuple(exact(l.coulomb_smoothing) for l in model.links),
+        com_y=tuple(exact(l.com_y) for l in model.links),
     )
 
 
@@ -88,6 +99,7 @@ def runtime_parameters(n: int) -> Parameters:
         inertia=per_joint("inertia"), gravity=(field("gravity", 0), field("gravity", 1)),
         armature=per_joint("armature"), viscous=per_joint("viscous_friction"),
         coulomb=per_joint("coulomb_friction"), smoothing=per_joint("coulomb_smoothing"),
+        com_y=per_joint("com_y"),
     )
 
 
@@ -100,4 +112,7 @@ def runtime_layout(model: RobotModel):
                 ("viscous_friction", "N m s/rad"), ("coulomb_friction", "N m"),
                 ("coulomb_smoothing", "rad/s; > 0: tanh(qd/eps) for sign(qd)")]
     fields = [(name, (n,), [getattr(link, name) for link in model.links], comment) for name, comment in per_link]
-    return fields + [("gravity", (3,), list(model.gravity), "m/s^2, base frame (gravity[2] does no work)")]
+    # com_y last: it came after the others, whose offsets in the struct stay where they were
+    return fields + [("gravity", (3,), list(model.gravity), "m/s^2, base frame (gravity[2] does no work)"),
+                     ("com_y", (n,), [link.com_y for link in model.links],
+                      "m, the com's offset normal to the link (+y: 90 deg ahead of it)")]

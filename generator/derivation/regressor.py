@@ -29,7 +29,7 @@ def planar_linear_parameters(model: RobotModel, theta, like: Parameters | None =
     return Parameters(
         length=like.length, mass=column("M"), com=(), inertia=(), gravity=like.gravity,
         armature=column("IA"), viscous=column("FV"), coulomb=column("FC"), smoothing=like.smoothing,
-        first_moment=column("MX"), joint_inertia=column("ZZ"))
+        first_moment=column("MX"), first_moment_y=column("MY"), joint_inertia=column("ZZ"))
 
 
 def regressor_columns(with_parameters, model, tape, q, qd, qdd) -> list[list]:
@@ -68,7 +68,7 @@ class LinearInParameters:
 
 def planar_to_spatial(theta) -> list:
     """A planar arm's standard sequence as its chain's (chain.chain_from_planar: the same body
-    frames), the parameters planar motion does not feel (MY, MZ, XX .. YZ) zero."""
+    frames), the parameters planar motion does not feel (MZ, XX .. YZ) zero."""
     w = len(PLANAR_KINDS)
     out = []
     for i in range(len(theta) // w):

@@ -12,7 +12,7 @@ A site "tip" marks the tip frame (it has no mass and changes no dynamics).
 
 **Planar arm** (``mjcf``): a chain of bodies, body i at the end of link i-1
 (``pos="length_{i-1} 0 0"``, body 1 at the origin), each with one hinge about z at its origin
-and an ``<inertial pos="com 0 0" mass=... diaginertia="ixx iyy izz"/>``. MuJoCo refuses a
+and an ``<inertial pos="com com_y 0" mass=... diaginertia="ixx iyy izz"/>``. MuJoCo refuses a
 body whose principal inertias are not all >= mjMINVAL (1e-15), and checks the triangle
 inequality. The two axes that never enter planar joint-space dynamics get
 ``ixx = iyy = izz/2 + 1e-9``; ``izz`` is the link's inertia exactly, except that a link
@@ -90,7 +90,7 @@ def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
             f'{indent}  <joint name="joint{i}" type="hinge" axis="0 0 1" pos="0 0 0" '
             f'limited="false" damping="0" stiffness="0" armature="{_num(link.armature)}" '
             f'frictionloss="0"/>',
-            f'{indent}  <inertial pos="{_num(link.com)} 0 0" mass="{_num(link.mass)}" '
+            f'{indent}  <inertial pos="{_num(link.com)} {_num(link.com_y)} 0" mass="{_num(link.mass)}" '
             f'diaginertia="{_num(side)} {_num(side)} {_num(izz)}"/>',
         ]
         pos = float(link.length)

@@ -56,7 +56,7 @@ def link_inertia(link) -> pin.Inertia:
     """Spatial inertia of one link in its joint frame (x along the link)."""
     side = link.inertia / 2 + UNUSED_AXIS_INERTIA
     inertia = np.diag([side, side, float(link.inertia)])
-    return pin.Inertia(float(link.mass), np.array([float(link.com), 0.0, 0.0]), inertia)
+    return pin.Inertia(float(link.mass), np.array([float(link.com), float(link.com_y), 0.0]), inertia)
 
 
 def build_model(robot: RobotModel) -> pin.Model:

@@ -236,7 +236,8 @@ class SpatialChain:
     def planar(cls, tape: Tape, params, q) -> "SpatialChain":
         """A planar arm (derivation/parameters.Parameters: numbers or run-time fields) as a
         chain, for the algorithms written once for chains: frame i at joint i with x along link
-        i, so E_i = 1 and p_i = (a_(i-1), 0, 0); only the inertia about z moves in the plane.
+        i, so E_i = 1 and p_i = (a_(i-1), 0, 0), the first moment (MX, MY, 0); only the inertia
+        about z moves in the plane.
         It has no tip frame or file frames (not for kinematics)."""
         chain = cls.__new__(cls)
         d, n = tape.define, params.n
@@ -247,7 +248,7 @@ class SpatialChain:
         chain.joints = [JOINT_MODELS["revolute"](tape, qi) for qi in chain.q]
         chain.params = chain.physical_params = SpatialParameters(
             mass=tuple(params.mass),
-            first_moment=tuple((d(h), 0, 0) for h in params.moment),
+            first_moment=tuple((d(h), d(hy), 0) for h, hy in zip(params.moment, params.moment_y)),
             inertia=tuple((0, 0, 0, 0, 0, d(I)) for I in params.inertia_about_joint),
             gravity=(*params.gravity, 0), armature=params.armature, viscous=params.viscous,
             coulomb=params.coulomb, smoothing=params.smoothing)
