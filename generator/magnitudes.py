@@ -25,7 +25,7 @@ def gravity_scale(model, q=None) -> float:
         return float(math.hypot(*model.gravity) * total)
     reach, total = 0.0, 0.0
     for link in model.links:
-        total += link.mass * (reach + abs(link.com))
+        total += link.mass * (reach + math.hypot(link.com, link.com_y))
         reach += link.length
     return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
 
