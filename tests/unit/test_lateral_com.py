@@ -30,9 +30,11 @@ TOL = 1e-12
 
 
 def lateral(model, seed: int):
-    """`model` with every CoM moved off its link's line by up to a third of the link."""
+    """`model` with every CoM moved off its link's line, to either side, by a tenth to a third
+    of the link."""
     rng = np.random.default_rng(seed)
-    links = tuple(dataclasses.replace(l, com_y=float(rng.uniform(-l.length, l.length) / 3)) for l in model.links)
+    links = tuple(dataclasses.replace(l, com_y=float(rng.choice((-1, 1)) * rng.uniform(0.1, 1 / 3) * l.length))
+                  for l in model.links)
     return dataclasses.replace(model, name=f"{model.name}_lat", links=links)
 
 
