@@ -192,8 +192,16 @@ def test_the_csv_starts_and_ends_at_rest_and_keeps_the_limits_in_its_ramps():
     assert np.all(np.abs(qdd) <= 4)
     h = t[1] - t[0]
     assert np.max(np.abs(np.gradient(q, h, axis=0) - qd)[1:-1]) <= 1e-5
-    # (the jerk steps where a ramp meets the periodic part: there the difference is h/2 of the step)
-    assert np.max(np.abs(np.gradient(qd, h, axis=0) - qdd)[1:-1]) <= 1e-3
+    # the jerk steps where a ramp meets the periodic part: there the central difference is off
+    # by up to h/2 of the step (measured from qdd on either side), elsewhere by O(h^2)
+    error = np.abs(np.gradient(qd, h, axis=0) - qdd)
+    junction = np.zeros(len(t), dtype=bool)
+    for tj in (R, t[-1] - R):
+        j = int(round(tj / h))
+        junction[j - 1:j + 2] = True
+        step = np.abs((qdd[j + 2] - qdd[j + 1]) - (qdd[j - 1] - qdd[j - 2])) / h
+        assert np.all(error[j - 1:j + 2] <= h / 2 * step + 1e-5)
+    assert np.max(error[1:-1][~junction[1:-1]]) <= 1e-4
     middle = (t >= R) & (t <= t[-1] - R)
     for got, want in zip((q, qd, qdd), ex.trajectory(t[middle])):
         np.testing.assert_allclose(got[middle], want, rtol=0, atol=1e-12)
