@@ -64,12 +64,13 @@ class Link:
     mass: float                    # m_i, kg
     com: float                     # centre of mass, m from joint i along the link
     inertia: float                 # about the centre of mass, z axis, kg m^2
-    com_y: float = 0.0             # centre of mass, m off the link's line (+y: 90 deg ahead of it)
     rotor_inertia: float = 0.0     # motor rotor inertia on the motor side, kg m^2
     gear_ratio: float = 1.0        # motor turns per joint turn; reflected inertia N^2 I_m
     viscous_friction: float = 0.0  # b: friction torque b qd, N m s/rad
     coulomb_friction: float = 0.0  # fc: friction torque fc sign(qd), N m
     coulomb_smoothing: float = 0.0 # eps > 0 replaces sign(qd) by tanh(qd / eps), rad/s
+    # last, so that Link's positional order stays what it was
+    com_y: float = 0.0             # centre of mass, m off the link's line (+y: 90 deg ahead of it)
 
     @property
     def armature(self) -> float:
