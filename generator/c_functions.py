@@ -257,8 +257,7 @@ def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> 
     link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
     URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
     derivations' structs differ), and only while the matrices are unrolled; with base
-    parameters the planar arm's standard sequence is the spatial one's with MY .. YZ zero (a
-    planar URDF's base set has MY, which the planar derivation has not)."""
+    parameters the planar arm's standard sequence is the spatial one's with MZ .. YZ zero."""
     n = model.n
     parameters = _parameters(model, options)
     primary = dynamics_for(model, tape, parameters, q, qd, qdd)
