@@ -350,8 +350,9 @@ def chain_from_planar(model: RobotModel) -> ChainModel:
 def planar_from_chain(chain: ChainModel) -> RobotModel | None:
     """The chain as the planar arm, when it is one: every joint revolute about +z, each joint
     placed on the previous body's +x axis without rotation (offsets along z change nothing
-    about z, nor does a CoM's z); None otherwise. Only izz of a body matters for planar motion. The dynamics (H, C, G, tau; not V's height or the kinematics' 3-D
-    layout) are then those of the planar fast path (generator/derivation/planar.py)."""
+    about z, nor does a CoM's z); None otherwise. Only izz of a body matters for planar
+    motion. The dynamics (H, C, G, tau; not V's height or the kinematics' 3-D layout) are
+    then those of the planar fast path (generator/derivation/planar.py)."""
     from .model import Link, validate
     joints = chain.joints
     for i, j in enumerate(joints):
@@ -363,10 +364,10 @@ def planar_from_chain(chain: ChainModel) -> RobotModel | None:
     lengths = [j.origin.translation[0] for j in joints[1:]]
     # the last link's length enters only the planar kinematics, which are not used from here
     lengths.append(chain.tip.translation[0] if chain.tip.translation[0] > 0 else 1.0)
-    links = tuple(Link(length=a, mass=j.body.mass, com=j.body.com[0], com_y=j.body.com[1], inertia=j.body.inertia[5],
+    links = tuple(Link(length=a, mass=j.body.mass, com=j.body.com[0], inertia=j.body.inertia[5],
                        rotor_inertia=j.rotor_inertia, gear_ratio=j.gear_ratio,
                        viscous_friction=j.viscous_friction, coulomb_friction=j.coulomb_friction,
-                       coulomb_smoothing=j.coulomb_smoothing)
+                       coulomb_smoothing=j.coulomb_smoothing, com_y=j.body.com[1])
                   for a, j in zip(lengths, joints))
     try:
         return validate(RobotModel(name=chain.name, links=links, gravity=tuple(chain.gravity)))

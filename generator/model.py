@@ -307,7 +307,7 @@ def _com(value, i: int) -> tuple[float, float]:
         return _number(value, f"link {i} com"), 0.0
     if len(value) != 2:
         raise ModelError(f"link {i} com must be a number (along the link) or a list [x, y] of 2 "
-                         f"numbers (y: off the link's line), got {value!r}")
+                         f"numbers (y: off the link's line), got a list of {len(value)}")
     return _number(value[0], f"link {i} com x"), _number(value[1], f"link {i} com y")
 
 
