@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import random_model, random_states, rel_err, with_joint_models
+from conftest import random_model, rel_err, with_joint_models
 from generator.base_parameters import base_parameters, regressor_function
 from generator.chain import chain_from_planar, planar_from_chain
 from generator.engines import MujocoArm, PinocchioArm
@@ -82,8 +82,8 @@ def test_com_y_is_written_as_a_pair_in_the_file():
 def test_a_lateral_offset_alone_makes_the_last_joint_move_something():
     model = model_from_dict({"name": "arm", "link": [{"length": 1.0, "mass": 2.0, "com": [0.0, 0.1],
                                                       "inertia": 0.0}]})
-    assert standard_values(model)[standard_parameters(model).index(
-        next(s for s in standard_parameters(model) if s.name == "ZZ1"))] == pytest.approx(2.0 * 0.01)
+    theta = dict(zip((s.name for s in standard_parameters(model)), standard_values(model)))
+    assert theta["ZZ1"] == pytest.approx(2.0 * 0.1 ** 2, rel=1e-15)
     with pytest.raises(ModelError, match="com = 0 and inertia = 0"):
         model_from_dict({"name": "arm", "link": [{"length": 1.0, "mass": 2.0, "com": [0.0, 0.0], "inertia": 0.0}]})
 
