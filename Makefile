@@ -21,8 +21,17 @@ CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--f
 # One worker per core (a test file's tests stay on one worker, sharing its compiled models),
 # a line per test as it ends (-v), the 25 slowest tests and the duration.
 PYTEST_ARGS ?= -n auto --dist loadfile --durations=25 -rfE -v
+# The test tiers are tests/<tier>/ (README "Tests"): unit (pure Python, no compiler), generated
+# (the generated C compiled and checked), reference (against Pinocchio, MuJoCo and tests/data),
+# paper (the paper's formulation and claims), system (CLI, docs, packaging, firmware, examples).
+# TIERS="unit paper" (or unit,paper) makes `make test` and `make check` run those tiers only.
+TIERS ?=
+comma := ,
+TEST_PATHS := $(if $(strip $(TIERS)),$(addprefix tests/,$(subst $(comma), ,$(TIERS))))
+# make check: the unit, generated and paper tiers whole, the other tiers' tests not marked slow.
+CHECK_MARKS := unit or generated or paper or not slow
 
-.PHONY: all help run generate test check clean robots lock docs docs-accuracy bench-docs
+.PHONY: all help run generate test check unit clean robots lock docs docs-accuracy bench-docs
 
 # setuptools reports every editable install with a warning (the "Editable installation."
 # banner), which pip shows even with --quiet; --config-settings editable_mode=strict or
@@ -40,8 +49,11 @@ help:
 	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
 	@echo "                                  TIP=tool0), the Kinova and others"
 	@echo "make generate LINKS=N | MODEL=F  generate the C files only"
-	@echo "make check                       the everyday tests (no firmware, QEMU or wheel tests, no apt)"
+	@echo "make check                       the everyday tests: the unit, generated and paper tiers and the other"
+	@echo "                                  tiers' tests not marked slow (no firmware, QEMU or wheel tests, no apt)"
 	@echo "make test                        the full suite, as CI runs it (installs the firmware tools with apt first)"
+	@echo "make unit                        the unit tier (tests/unit: pure Python, seconds)"
+	@echo "TIERS=unit,generated,reference,paper,system  the tiers make test and make check run (default: all)"
 	@echo "make compare LINKS=N | MODEL=F   the generated C against Pinocchio and MuJoCo (COMPARE_STATES, COMPARE_ARGS)"
 	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png (a URDF or DH"
 	@echo "                                  model: joint angles, velocities and the tip's path in 3-D)"
@@ -85,11 +97,15 @@ generate: $(BIN)/.installed
 # Everything, as CI runs it (.ci/run); tests marked slow (firmware, QEMU, sanitizers, the
 # compare sweep, the wheel) included.
 test: $(BIN)/.installed-test firmware-deps
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m pytest $(PYTEST_ARGS) $(TEST_PATHS)
 
-# The everyday subset: every test not marked slow; needs no apt packages.
+# The everyday subset (CHECK_MARKS); needs no apt packages.
 check: $(BIN)/.installed-test
-	$(BIN)/python -m pytest -m "not slow" $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -m "$(CHECK_MARKS)" $(PYTEST_ARGS) $(TEST_PATHS)
+
+# The unit tier alone, in one process (seconds: no compiler, no workers to start).
+unit: $(BIN)/.installed-test
+	$(BIN)/python -m pytest $(PYTEST_ARGS) -n 0 tests/unit
 
 clean:
 	rm -rf build
@@ -184,7 +200,7 @@ reference-data: $(BIN)/.installed-test
 # --- Generated documentation (issue 17): README.md's and docs/benchmarks.md's blocks between
 # GENERATED markers, rendered by generator/docs_tables.py from the CLI's parser,
 # docs/benchmarks.json (one bench run's tables) and docs/accuracy/*_compare.json (compare's
-# output); tests/test_readme.py fails when a block differs from what they give.
+# output); tests/system/test_readme.py fails when a block differs from what they give.
 docs: $(BIN)/.installed
 	$(BIN)/python -m generator.docs_tables
 

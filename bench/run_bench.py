@@ -411,7 +411,7 @@ def operation_counts(generated) -> dict:
 def time_reference_formulation() -> list[dict]:
     """The paper's trace formulation (the reference path the tests check against): the
     7-link H_53 and the n = 4 terms symbolically, n = 15 numerically (numpy), wall time in
-    this process. These were timing assertions in tests/test_paper_formulation.py; the
+    this process. These were timing assertions in tests/paper/test_paper_formulation.py; the
     benchmark reports them instead."""
     import numpy as np
     import sympy as sp

@@ -12,7 +12,7 @@
 4. Simulates the closed loop tau = tau* - K (x - x*) from a perturbed start with the generated
    RK4 and plots the joint angles converging to upright (<out>/lqr_upright.png).
 
-run(...) does all of it and returns the numbers (tests/test_lqr_example.py calls it).
+run(...) does all of it and returns the numbers (tests/system/test_lqr_example.py calls it).
 """
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ Every figure a reader could otherwise copy by hand and let drift is rendered her
 
 A block sits between `<!-- BEGIN GENERATED name ... -->` and `<!-- END GENERATED name -->`;
 everything outside the markers is hand-written. `python -m generator.docs_tables` (make docs)
-rewrites the blocks, `--check` only reports stale ones; tests/test_readme.py fails on any.
+rewrites the blocks, `--check` only reports stale ones; tests/system/test_readme.py fails on any.
 It documents the command line's parser (generator/cli.py), which does not import it.
 """
 from __future__ import annotations

@@ -21,7 +21,7 @@ where S is the larger of the reference's own magnitude and the state's natural m
 the function's kind (generator/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
 gravity torque, the chain's reach, ...), independent of cancellation; for qdd it is
 ||H^-1||_2 times the torques that enter it (see ``_Reference``). Measured errors stay far
-below the bound in both precisions (tests/test_firmware.py).
+below the bound in both precisions (tests/system/test_firmware.py).
 
 Runtime parameters (--params runtime): the params argument of every call (and of the RK4
 step) is ``&params``, a local ``<prefix>_params`` filled by ``<prefix>_default_params`` with

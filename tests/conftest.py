@@ -1,7 +1,9 @@
-"""Shared fixtures: generated C compiled once per session and model, in a temp dir."""
+"""Shared fixtures and helpers of every tier (tests/unit, generated, reference, paper, system):
+generated C compiled once per session and model, in a temp dir; the checkout's paths."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +12,29 @@ from generator.options import GenerationOptions
 from generator.library import compile_model
 from generator.model import Link, RobotModel, validate
 from generator.numerics import relative_error
+
+# The checkout, its example models, the stored reference data and the tests' C drivers.
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = ROOT / "tests"
+MODELS = ROOT / "models"
+DATA = TESTS / "data"
+C_DRIVERS = TESTS / "c"
+# The tiers are the folders of tests/ that hold test files; each test is marked with its
+# tier's name, so that `-m` can choose by tier (make check: "unit or generated or paper or not slow").
+TIERS = tuple(sorted(d.name for d in TESTS.iterdir() if d.is_dir() and any(d.glob("test_*.py"))))
+
+
+def pytest_configure(config):
+    for tier in TIERS:
+        config.addinivalue_line("markers", f"{tier}: a test of tests/{tier}/ (marked by tests/conftest.py)")
+
+
+@pytest.hookimpl(tryfirst=True)    # before -m deselects by these marks
+def pytest_collection_modifyitems(items):
+    for item in items:
+        tier = item.path.relative_to(TESTS).parts[0] if item.path.is_relative_to(TESTS) else None
+        if tier in TIERS:
+            item.add_marker(tier)
 
 
 def random_model(n: int, seed: int, name: str | None = None) -> RobotModel:
@@ -34,6 +59,15 @@ def with_joint_models(model: RobotModel, seed: int, smoothing: bool) -> RobotMod
         coulomb_smoothing=float(rng.uniform(0.01, 0.1)) if smoothing else 0.0)
         for link in model.links)
     return validate(dataclasses.replace(model, name=f"{model.name}_jm{int(smoothing)}", links=links))
+
+
+def friction_model() -> RobotModel:
+    """A non-uniform arm with rotor inertia and (smoothed and sharp) Coulomb friction."""
+    links = (Link(0.8, 3.0, 0.35, 0.2), Link(0.6, 1.5, 0.3, 0.05), Link(0.4, 0.7, 0.25, 0.01))
+    links = tuple(dataclasses.replace(l, rotor_inertia=2e-4 * (i + 1), gear_ratio=50.0 - 10 * i,
+                                      viscous_friction=0.3, coulomb_friction=0.5,
+                                      coulomb_smoothing=0.05 if i else 0.0) for i, l in enumerate(links))
+    return validate(RobotModel("fric3", links, gravity=(0.0, -9.81, 0.0)))
 
 
 def random_states(n: int, count: int, seed: int):

@@ -12,13 +12,12 @@ import re
 import numpy as np
 import pytest
 
-from conftest import random_model, random_states
+from conftest import friction_model, random_model, random_states
 from generator.options import GenerationOptions
 from generator.model import uniform_model
 from generator.numerics import relative_error
 from generator.paper_case import PAPER
 from generator.render import generate
-from test_firmware import friction_model
 
 OUTPUT_BOUND = 1e-5           # norm-wise relative, every output but qdd
 QDD_BOUND_PER_COND = 1e-7     # qdd: max(OUTPUT_BOUND, this * cond(H))

@@ -5,7 +5,6 @@ import os
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -14,8 +13,8 @@ from generator import __version__
 from generator.build import STRICT_FLAGS, compiler
 from generator.model import uniform_model
 from generator.render import generate
+from conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "generated_c"
 
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 import math
 import re
 import subprocess
-from pathlib import Path
 
 import mpmath
 import numpy as np
@@ -17,8 +16,9 @@ from generator.build import compile_c
 from generator.options import GenerationOptions
 from generator.model import uniform_model
 from generator.render import generate
+from conftest import C_DRIVERS
 
-DRIVER = Path(__file__).parent / "c" / "sincos_driver.c"
+DRIVER = C_DRIVERS / "sincos_driver.c"
 # (optimisation, block): the scalar kernel, and blocks of 7 = 6 vectorised + 1 as in G, tau, qdd
 BUILDS = [("-O2", None), ("-O2", 7), ("-O3 -march=native", 7), ("-O3 -march=native", 6),
           ("-O2 -ffast-math", 7)]      # fast-math would fold the reduction away: the C library's

@@ -3,12 +3,11 @@ comparison run without a single sanitizer report (any report aborts the program)
 from __future__ import annotations
 
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import random_model, random_states, rel_err, with_joint_models
+from conftest import C_DRIVERS, random_model, random_states, rel_err, with_joint_models
 from generator.build import compile_c
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
@@ -18,7 +17,7 @@ from generator.render import generate
 pytestmark = pytest.mark.slow
 
 SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-fno-omit-frame-pointer", "-g")
-DRIVER = Path(__file__).parent / "c" / "reference_driver.c"
+DRIVER = C_DRIVERS / "reference_driver.c"
 
 
 def test_paper_case_under_sanitizers(tmp_path):

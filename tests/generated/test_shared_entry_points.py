@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import re
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,8 +14,9 @@ from generator.build import compile_c
 from generator.model import uniform_model
 from generator.options import GenerationOptions
 from generator.render import generate
+from conftest import C_DRIVERS
 
-DRIVER = Path(__file__).parent / "c" / "shared_driver.c"
+DRIVER = C_DRIVERS / "shared_driver.c"
 
 
 @pytest.mark.parametrize("n,precision,params,trig", [

@@ -11,7 +11,9 @@ import pytest
 
 from generator.api import STATUS_NOT_FINITE, STATUS_OK
 from generator.compiled import TORQUE_FN
+from generator.loaders import load_any_model
 from generator.model import uniform_model
+from conftest import MODELS
 
 DBL_MAX = sys.float_info.max
 MODEL = uniform_model(3)
@@ -89,10 +91,7 @@ def test_a_non_finite_runtime_parameter_is_not_finite(compiled, field, index):
 
 def test_a_non_finite_parameter_of_a_spatial_chain_is_not_finite(compiled):
     """The chain's parameter layout has 2-D fields (com, inertia): each is checked too."""
-    from pathlib import Path
-
-    from generator.loaders import load_any_model
-    chain = load_any_model(Path(__file__).resolve().parents[1] / "models" / "scara_dh.toml")
+    chain = load_any_model(MODELS / "scara_dh.toml")
     arm = compiled(chain, "double", "runtime")
     n = chain.n
     for field, flat in (("inertia", 2 * 6 + 5), ("com", 1 * 3 + 1), ("mass", 0)):   # row-major

@@ -5,7 +5,6 @@ size it refuses in one sentence."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
 import sympy as sp
@@ -15,6 +14,7 @@ from generator.cli import main
 from generator.derivation import paper_formulation as pf
 from generator.equations import MAX_READABLE_LINKS
 from generator.fourier import equal, fourier, is_zero
+from conftest import ROOT
 
 
 def run(capsys, *argv):
@@ -160,7 +160,7 @@ def test_refuses_above_the_readable_size(capsys):
 
 
 def test_readme_example_is_the_output(capsys):
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
     section = readme.split("## The closed forms, for readers of the paper", 1)[1]
     example = re.search(r"\n\n((?:    H_21 = .*\n)(?:         .*\n)+)", section).group(1)
     _, out, _ = run(capsys, "--links", "3", "--rods")

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,7 @@ from generator.engines import PinocchioArm
 from generator.model import uniform_model
 from generator.cli import _case_from_args, parser
 from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
-
-DATA = Path(__file__).resolve().parent / "data"
+from conftest import DATA
 
 
 def test_harness_reproduces_paper_case(tmp_path):

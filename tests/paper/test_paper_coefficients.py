@@ -5,8 +5,8 @@ Tape, expanded with Tape.expand) and by the paper's own U-matrix/trace formulati
 (generator.derivation.paper_formulation) -- and both must agree exactly with the expressions written in
 docs/paper_errata.md, which this module generates:
 
-    python tests/test_paper_coefficients.py           # print the generated doc blocks
-    python tests/test_paper_coefficients.py --write   # rewrite them in docs/paper_errata.md
+    python tests/paper/test_paper_coefficients.py           # print the generated doc blocks
+    python tests/paper/test_paper_coefficients.py --write   # rewrite them in docs/paper_errata.md
 
 Expressions are compared in their unique Fourier form (generator/fourier.py): two are equal
 iff their series are, and a "term" is one monomial of a coefficient times one cos/sin, the
@@ -25,7 +25,8 @@ from pathlib import Path
 import pytest
 import sympy as sp
 
-ROOT = Path(__file__).resolve().parent.parent
+# Run as a script (the module docstring) too, where neither conftest nor the checkout is on sys.path.
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
@@ -217,7 +218,7 @@ def test_doc_blocks_are_generated_from_the_derivation():
     assert set(stored) == set(generated), f"doc blocks {sorted(stored)} != {sorted(generated)}"
     for name, text in generated.items():
         assert stored[name] == text, (f"docs/paper_errata.md block {name} is stale: run "
-                                      "python tests/test_paper_coefficients.py --write")
+                                      "python tests/paper/test_paper_coefficients.py --write")
 
 
 def test_H53_true_value_both_derivations_and_doc():

@@ -12,19 +12,17 @@ by its frame algebra. Both ChainModels, and Pinocchio's parse of the URDF, must 
 from __future__ import annotations
 
 import tomllib
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import rel_err
+from conftest import MODELS, rel_err
 from generator.dh import load_dh
 from generator.engines import PinocchioArm
 from generator.loaders import load_any_model
 from generator.model import ModelError
 from generator.urdf import load_urdf
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
 DH_FILES = ["ur5_dh.toml", "puma560_mdh.toml", "scara_dh.toml"]
 SETTINGS = ("rotor_inertia", "gear_ratio", "viscous_friction", "coulomb_friction", "coulomb_smoothing")
 
@@ -109,7 +107,6 @@ def dh_tip_pose(table: dict, q) -> np.ndarray:
             pose = pose @ _rz(theta) @ _tr(0, 0, d) @ _tr(a, 0, 0) @ _rx(alpha)
     tip = table.get("tip", {})
     return pose @ _tr(*tip.get("xyz", (0, 0, 0))) @ _rpy(*tip.get("rpy", (0, 0, 0)))
-
 
 
 @pytest.mark.parametrize("filename", DH_FILES)

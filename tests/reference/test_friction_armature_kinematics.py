@@ -3,7 +3,6 @@ Jacobian of the generated C, against Pinocchio, MuJoCo and closed forms."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -85,7 +84,7 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    files = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
+    files = sorted(MODELS.glob("*.toml"))
     assert files
     for path in files:
         model = load_any_model(path)      # planar, DH and URDF-overlay examples alike

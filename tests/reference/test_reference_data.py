@@ -10,7 +10,6 @@ import json
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +18,8 @@ from generator import reference_data as rd
 from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, build_harness, errors, fd_tolerance,
                                natural_scales, read_trajectory_csv, run_harness)
 from generator.model import uniform_model
+from conftest import DATA
 
-DATA = Path(__file__).resolve().parent / "data"
 RTOL = 1e-12
 CASES = [(kind, n) for kind in rd.KINDS for n in rd.SIZES]
 

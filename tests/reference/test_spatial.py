@@ -111,7 +111,7 @@ def test_thirty_joint_chain_has_every_function_and_matches_both_engines(tmp_path
 
 
 def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compiled, tmp_path):
-    """Each DH example file and the same robot written as URDF (by tests/test_dh.py's
+    """Each DH example file and the same robot written as URDF (by tests/reference/test_dh.py's
     independent conversion) generate C with the same dynamics and kinematics."""
     for dh_file in ("ur5_dh.toml", "puma560_mdh.toml", "scara_dh.toml"):
         table = tomllib.loads((MODELS / dh_file).read_text())

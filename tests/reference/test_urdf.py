@@ -19,8 +19,8 @@ from generator.chain import ChainModel, MIN_SNAP_DECIMALS, written_right_angle
 from generator.loaders import load_any_model
 from generator.model import ModelError, RobotModel, load_model
 from generator.urdf import load_urdf, snapped_urdf_text
+from conftest import MODELS
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
 
 INERTIAL = ('<inertial><origin xyz="0 0 0.1"/><mass value="{m}"/>'
             '<inertia ixx="{i}" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>')

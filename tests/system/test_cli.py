@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from generator.build import compile_c
 from generator.cli import main
 from generator.model import ModelError, RobotModel, load_model, model_from_dict
+from conftest import ROOT
 
 GOOD_LINK = "[[link]]\nlength = 1.0\nmass = 2.0\n"
 
@@ -402,8 +403,7 @@ def test_an_output_that_is_an_input_is_refused(tmp_path, case):
 
 
 def test_make_help_lists_the_targets():
-    root = Path(__file__).resolve().parents[1]
-    r = subprocess.run(["make", "-s", "-C", str(root), "help"], capture_output=True, text=True)
+    r = subprocess.run(["make", "-s", "-C", str(ROOT), "help"], capture_output=True, text=True)
     assert r.returncode == 0
     for target in ("make check", "make test", "make compare", "make plots", "make firmware", "make bench"):
         assert target in r.stdout, target
@@ -411,7 +411,6 @@ def test_make_help_lists_the_targets():
 
 # -- example-robot-data paths, per-model options of firmware, the names (issue 17) --------------
 
-ROOT = Path(__file__).resolve().parents[1]
 UR5 = "erd:ur_description/urdf/ur5_robot.urdf"
 
 

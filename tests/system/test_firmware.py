@@ -23,8 +23,8 @@ from generator.engines import PinocchioArm
 from generator.model import Link, RobotModel, uniform_model, validate
 from generator.render import generate
 from generator.selftest import TOLERANCE, generate_selftest
+from conftest import ROOT, friction_model
 
-ROOT = Path(__file__).resolve().parents[1]
 
 FLOAT_FLAGS = [*STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion"]
 
@@ -42,15 +42,6 @@ def need(*tools):
 
 def arm():
     need("arm-none-eabi-gcc", "arm-none-eabi-readelf")
-
-
-def friction_model() -> RobotModel:
-    """A non-uniform arm with rotor inertia and (smoothed and sharp) Coulomb friction."""
-    links = (Link(0.8, 3.0, 0.35, 0.2), Link(0.6, 1.5, 0.3, 0.05), Link(0.4, 0.7, 0.25, 0.01))
-    links = tuple(replace(l, rotor_inertia=2e-4 * (i + 1), gear_ratio=50.0 - 10 * i,
-                          viscous_friction=0.3, coulomb_friction=0.5,
-                          coulomb_smoothing=0.05 if i else 0.0) for i, l in enumerate(links))
-    return validate(RobotModel("fric3", links, gravity=(0.0, -9.81, 0.0)))
 
 
 # -- the firmware set on Cortex-M4F ----------------------------------------------------------

@@ -2,11 +2,12 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "examples"))
+from conftest import ROOT
+
+sys.path.insert(0, str(ROOT / "examples"))
 
 import lqr_upright  # noqa: E402
 

@@ -19,8 +19,8 @@ from generator import __version__
 from generator.build import STRICT_FLAGS, compiler
 from generator.model import uniform_model
 from generator.render import generate
+from conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 # What the wheel is built from (copied, so the build leaves nothing in the checkout).
 SOURCES = ("pyproject.toml", "README.md", "generator", "templates", "firmware")
 

@@ -11,8 +11,8 @@ import matplotlib  # noqa: F401  (a test dependency: the figures are part of the
 import numpy as np
 
 from generator.model import uniform_model
+from conftest import DATA, MODELS
 
-DATA = Path(__file__).resolve().parent / "data"
 EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "poses": (700, 700)}
 
 
@@ -134,7 +134,6 @@ def test_a_full_disk_leaves_no_png_behind(tmp_path):
 # -- spatial chains (URDF, DH): joint angles, velocities and the tip's path in 3-D --------------
 
 CHAIN_EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "tip_path": (700, 700)}
-MODELS = Path(__file__).resolve().parent.parent / "models"
 
 
 def _chain_models():

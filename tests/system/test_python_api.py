@@ -17,7 +17,7 @@ import pytest
 
 import generator
 import numpy_reference as ref
-from conftest import random_model, rel_err, with_joint_models
+from conftest import ROOT, random_model, rel_err, with_joint_models
 from generator.base_parameters import base_parameters
 from generator.batch import render_batch
 from generator.library import describe
@@ -31,7 +31,6 @@ from generator.options import GenerationOptions
 from generator.render import generate
 from generator.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 
-ROOT = Path(__file__).resolve().parents[1]
 K = 40
 TOL = 1e-12
 
