@@ -1,0 +1,89 @@
+"""LDL^T on the tape (generator/derivation/ldlt.py) against numpy on random SPD matrices:
+the factors rebuild H, the pivots are numpy's Cholesky diagonal squared (and the ratios of
+leading minors, so an indefinite H shows a pivot <= 0), solve and inverse are numpy's."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from generator.derivation.ldlt import inverse_factored, ldlt_factor, ldlt_solve
+from generator.expression_graph import Tape
+
+
+def symmetric_symbols(n):
+    h = {(i, j): sp.Symbol(f"h{i}{j}", real=True) for i in range(n) for j in range(i + 1)}
+    return [[h[max(i, j), min(i, j)] for j in range(n)] for i in range(n)], h
+
+
+def evaluate(tape, outputs, values):
+    """The tape's program for `outputs`, run in floats (the order program_for gives)."""
+    env = dict(values)
+    for a in tape.program_for(outputs):
+        env[a.target] = float(a.value.xreplace(env))
+    return [float(sp.sympify(e).xreplace(env)) for e in outputs]
+
+
+def random_spd(n, seed):
+    rng = np.random.default_rng(seed)
+    M = rng.standard_normal((n, n))
+    return M @ M.T + 0.1 * np.eye(n)
+
+
+def numeric(H, h, n):
+    return {h[i, j]: H[i, j] for i in range(n) for j in range(i + 1)}
+
+
+@pytest.mark.parametrize("n, seed", [(1, 0), (2, 1), (3, 2), (5, 3)])
+def test_factors_solve_and_inverse_equal_numpy(n, seed):
+    Hs, h = symmetric_symbols(n)
+    b = sp.symbols(f"b0:{n}", real=True)
+    tape = Tape()
+    f = ldlt_factor(tape, Hs)
+    x, pivots = ldlt_solve(tape, Hs, b)
+    Hinv = inverse_factored(tape, f)
+    H = random_spd(n, seed)
+    rhs = np.random.default_rng(seed + 100).standard_normal(n)
+    values = {**numeric(H, h, n), **dict(zip(b, rhs))}
+
+    D = np.array(evaluate(tape, f.D, values))
+    L = np.eye(n)
+    for i in range(n):
+        for j in range(i):
+            L[i, j] = evaluate(tape, [f.L[i][j]], values)[0]
+    np.testing.assert_allclose(L @ np.diag(D) @ L.T, H, rtol=1e-12, atol=1e-12)
+    chol = np.linalg.cholesky(H)
+    np.testing.assert_allclose(D, np.diag(chol) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(L, chol / np.diag(chol), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(evaluate(tape, f.Dinv, values), 1 / D, rtol=1e-12)
+    assert evaluate(tape, pivots, values) == list(D)       # the same pivots, the same names
+
+    np.testing.assert_allclose(evaluate(tape, x, values), np.linalg.solve(H, rhs), rtol=1e-10, atol=1e-12)
+    inverse = np.array([evaluate(tape, row, values) for row in Hinv])
+    np.testing.assert_allclose(inverse, np.linalg.inv(H), rtol=1e-10, atol=1e-12)
+    np.testing.assert_array_equal(inverse, inverse.T)
+
+
+def test_pivots_are_ratios_of_leading_minors_and_show_an_indefinite_matrix():
+    n = 4
+    Hs, h = symmetric_symbols(n)
+    tape = Tape()
+    f = ldlt_factor(tape, Hs)
+    H = random_spd(n, 7)
+    minors = [1.0] + [np.linalg.det(H[:k, :k]) for k in range(1, n + 1)]
+    np.testing.assert_allclose(evaluate(tape, f.D, numeric(H, h, n)),
+                               [minors[k + 1] / minors[k] for k in range(n)], rtol=1e-10)
+    # eigenvalues (-1, 1, 2, 3) in a random basis: not positive definite, so some pivot is <= 0
+    Q, _ = np.linalg.qr(np.random.default_rng(8).standard_normal((n, n)))
+    indefinite = Q @ np.diag([-1.0, 1.0, 2.0, 3.0]) @ Q.T
+    assert min(evaluate(tape, f.D, numeric(indefinite, h, n))) <= 0
+
+
+def test_one_division_per_pivot():
+    n = 4
+    Hs, _ = symmetric_symbols(n)
+    tape = Tape()
+    f = ldlt_factor(tape, Hs)
+    divisions = [a for a in tape.program_for(f.D + f.Dinv + [e for row in f.L for e in row if e is not None])
+                 if any(p.exp.is_negative for p in a.value.atoms(sp.Pow))]
+    assert [a.target for a in divisions] == list(f.Dinv)
