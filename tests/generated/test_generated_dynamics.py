@@ -119,9 +119,11 @@ def test_forward_dynamics_reports_singular_mass_matrix(compiled):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", [uniform_model(21), random_model(30, seed=30)], ids=lambda m: m.name)
 def test_large_models_match_pinocchio(compiled, model):
-    """Beyond UNROLLED_MATRIX_MAX_LINKS, H and C come from loops over per-link vectors."""
+    """Beyond UNROLLED_MATRIX_MAX_LINKS, H and C come from loops over per-link vectors.
+    Built at -O0 (1.2 s of gcc for the 30 links instead of 9 s at -O2): without -ffast-math
+    every level performs the same IEEE operations, so the numbers checked are the same."""
     assert model.n > UNROLLED_MATRIX_MAX_LINKS
-    arm, pin_arm = compiled(model), PinocchioArm(model)
+    arm, pin_arm = compiled(model, extra_flags=("-O0",)), PinocchioArm(model)
     for q, qd, qdd in random_states(model.n, 20, seed=1):
         assert rel_err(arm.mass_matrix(q), pin_arm.mass_matrix(q)) <= TOL
         assert rel_err(arm.coriolis_matrix(q, qd), ref.coriolis_matrix(model, q, qd)) <= TOL

@@ -34,10 +34,18 @@ ROBOTS = {
     "xarm7": ("xarm_description/urdf/xarm7.urdf", None),     # rpy="1.5708 ...", <dynamics damping friction>
 }
 STATES = 1000
-# Above this many joints the test builds are -O0: gcc -O2 spends ~15 s of CPU on a dense
-# 20-joint chain's straight-line H and forward dynamics, and without -ffast-math every
-# optimisation level performs the same IEEE operations.
-OPTIMISE_ABOVE = 8
+# The sweeps' builds (library and harness) are -O0: gcc -O2 spends ~15 s of CPU on a dense
+# 20-joint chain's straight-line H and forward dynamics and 25 s on an 8-joint chain's library
+# with its harness, and without -ffast-math every optimisation level performs the same IEEE
+# operations, so the numbers compared are the same. The robots' libraries stay -O2 (shared
+# with the tests below); only their harness, which the trajectory runs, is -O0.
+SWEEP_FLAGS = ("-O0",)
+# One random chain per size where the generated code differs (the chain's Coriolis matrix is
+# unrolled up to 10 joints, a loop above; LDL^T forward dynamics, the regressor and the
+# unrolled H up to 20, ABA and loops above: the 30-joint test), every size up to 8 (where the
+# random joint-type mixes differ most) and the limits themselves: 10, 12 and 20. (n = 15,
+# between 12 and 20 on every path, is no longer run: 42 s of CPU for no other code.)
+SWEEP_SIZES = (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 20)
 WORST: dict[str, dict[str, float]] = {}
 
 
@@ -77,20 +85,20 @@ def test_robot_matches_both_engines(compiled, tmp_path, name):
     """Every API function on 1000 states and the released-brakes trajectory, 1e-12 relative
     (forward dynamics max(1e-12, 10 eps cond H)); Pinocchio parses the URDF itself."""
     model = robot(name)
-    report = checked(compare(model, states=STATES, seed=1, arm=compiled(model), build_dir=tmp_path))
+    report = checked(compare(model, states=STATES, seed=1, arm=compiled(model), build_dir=tmp_path,
+                             extra_flags=SWEEP_FLAGS))
     assert {r.engine for r in report.rows} == {"pinocchio", "mujoco"}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", (1, 2, 3, 4, 5, 6, 7, 8, 10, 12, 15, 20))
+@pytest.mark.parametrize("n", SWEEP_SIZES)
 def test_random_chain_matches_both_engines(compiled, tmp_path, n):
     """1-20 joints mixing revolute, continuous and prismatic joints, random (also oblique)
     axes and offsets, fixed joints inside the chain, locked side branches, oblique gravity,
-    rotors and friction."""
+    rotors and friction (the sizes and the -O0 builds: SWEEP_SIZES, SWEEP_FLAGS)."""
     model = chain_model(tmp_path, n, seed=100 + n)
-    flags = ("-O0",) if n > OPTIMISE_ABOVE else ()
-    arm = compiled(model, extra_flags=flags)
-    checked(compare(model, states=STATES, seed=n, arm=arm, build_dir=tmp_path, extra_flags=flags),
+    arm = compiled(model, extra_flags=SWEEP_FLAGS)
+    checked(compare(model, states=STATES, seed=n, arm=arm, build_dir=tmp_path, extra_flags=SWEEP_FLAGS),
             f"chain{n}")
 
 
@@ -102,12 +110,12 @@ def test_thirty_joint_chain_has_every_function_and_matches_both_engines(tmp_path
     (50 states, -O0: the .c is 5.7 MB)."""
     model = chain_model(tmp_path, 30, seed=5)
     generated = generate(model)
-    arm = load_library(generated, generated.write(tmp_path), tmp_path, extra_flags=("-O0",))
+    arm = load_library(generated, generated.write(tmp_path), tmp_path, extra_flags=SWEEP_FLAGS)
     ops = {f.name: f.operations for f in generated.functions}
     assert {"coriolis_matrix", "inverse_dynamics_derivatives", "forward_dynamics_derivatives"} <= set(ops)
     assert ops["inverse_dynamics_derivatives"] < 2 * model.n * ops["inverse_dynamics"]
     checked(compare(model, states=50, seed=30, arm=arm, build_dir=tmp_path, trajectory=False,
-                    extra_flags=("-O0",)), "chain30")
+                    extra_flags=SWEEP_FLAGS), "chain30")
 
 
 def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compiled, tmp_path):
