@@ -11,7 +11,6 @@ import re
 import shutil
 import subprocess
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -20,7 +19,7 @@ from generator.options import GenerationOptions
 from generator import firmware as fw
 from generator.build import STRICT_FLAGS
 from generator.engines import PinocchioArm
-from generator.model import Link, RobotModel, uniform_model, validate
+from generator.model import uniform_model
 from generator.render import generate
 from generator.selftest import TOLERANCE, generate_selftest
 from conftest import ROOT, friction_model
