@@ -3,7 +3,7 @@ linearised RK4 step against Pinocchio's analytic derivatives (computeRNEADerivat
 computeABADerivatives, and four of the latter plus the chain rule of one RK4 step in Eigen),
 header-only with the same flags, for the planar arms and Panda and UR5.
 
-run_bench.py calls run() after its own timings; this module builds its two programs
+timing.py calls run() after the timing rounds; this module builds its two programs
 (derivatives_generated_bench.c per model, derivatives_pinocchio_bench.cpp once), runs them
 pinned and interleaved per model, and returns the tables (markdown) and the raw records.
 """
