@@ -24,6 +24,10 @@ from generator.options import GenerationOptions
 
 SIZES = (1, 2, 3, 5, 7, 10, 15, 20)
 STATES = 200
+# The sweep's builds (library and harness) are -O0: gcc -O2 takes 16 s of CPU for a 20-link
+# arm's library and 1-2 s at -O0, and without -ffast-math every optimisation level performs
+# the same IEEE operations, so the numbers compared are the same.
+SWEEP_FLAGS = ("-O0",)
 MODELS = [uniform_model(n) for n in SIZES] + [random_model(n, seed=300 + n) for n in SIZES]
 
 # (model name) -> {quantity: (worst rel err, engine)}, printed at the end
@@ -50,14 +54,14 @@ def _record(report: Report):
 
 @pytest.fixture(scope="session")
 def harness(tmp_path_factory):
-    """harness(model) -> path of the compiled <name>_sim, built once per session."""
+    """harness(model, precision, extra_flags) -> path of the compiled <name>_sim, built once per session."""
     cache = {}
 
-    def get(model, precision="double"):
-        key = (model, precision)
+    def get(model, precision="double", extra_flags=()):
+        key = (model, precision, tuple(extra_flags))
         if key not in cache:
             cache[key] = build_harness(model, tmp_path_factory.mktemp(f"sim_{model.name}"),
-                                       GenerationOptions(precision=precision))
+                                       GenerationOptions(precision=precision), extra_flags)
         return cache[key]
 
     return get
@@ -66,7 +70,9 @@ def harness(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.parametrize("model", MODELS, ids=lambda m: m.name)
 def test_generated_c_matches_both_engines(compiled, model):
-    report = compare(model, states=STATES, seed=model.n, arm=compiled(model), trajectory=False)
+    """Built at -O0 (SWEEP_FLAGS: the same IEEE operations as -O2)."""
+    report = compare(model, states=STATES, seed=model.n, arm=compiled(model, extra_flags=SWEEP_FLAGS),
+                     trajectory=False)
     _record(report)
     assert report.engines == ["pinocchio", "mujoco"]
     # every quantity against both engines but the derivatives, which MuJoCo has only by
@@ -86,8 +92,10 @@ def test_generated_c_matches_both_engines(compiled, model):
 @pytest.mark.parametrize("model", [uniform_model(7), uniform_model(2), random_model(20, seed=320)],
                          ids=lambda m: m.name)
 def test_paper_case_trajectory_three_ways(compiled, harness, model):
-    """The generated harness, Pinocchio ABA + RK4 and MuJoCo's RK4 agree to 1e-10 rad."""
-    report = compare(model, states=20, seed=1, arm=compiled(model), harness=harness(model))
+    """The generated harness, Pinocchio ABA + RK4 and MuJoCo's RK4 agree to 1e-10 rad (the
+    sweep's -O0 builds, shared with it)."""
+    report = compare(model, states=20, seed=1, arm=compiled(model, extra_flags=SWEEP_FLAGS),
+                     harness=harness(model, extra_flags=SWEEP_FLAGS))
     _record(report)
     assert report.ok, "\n" + report.table()
     for engine in ("pinocchio", "mujoco"):

@@ -143,14 +143,17 @@ def test_readme_accuracy_figures_are_not_below_what_compare_measured():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", list(D.ACCURACY_MODELS))
 def test_compare_run_now_measures_no_more_than_the_readme_says(name, tmp_path):
-    """The same comparison as docs/accuracy/ holds, run again on this checkout's code and engines."""
+    """The same comparison as docs/accuracy/ holds, run again on this checkout's code and engines
+    (built at -O0, 13 s less gcc for the Panda than -O2: without -ffast-math every level performs
+    the same IEEE operations, so the errors measured are the same)."""
     from generator.compare import compare
     from generator.loaders import load_any_model
     from generator.model import uniform_model
     committed = D.load_compares()[name]
     model = uniform_model(7) if name == "planar7" else load_any_model(ROOT / "models" / "panda_overlay.toml")
     assert model.name == name
-    report = compare(model, states=committed["states"], seed=committed["seed"], build_dir=tmp_path)
+    report = compare(model, states=committed["states"], seed=committed["seed"], build_dir=tmp_path,
+                     extra_flags=("-O0",))
     _assert_readme_bounds(name, report.to_dict())
 
 
