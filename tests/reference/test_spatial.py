@@ -120,7 +120,8 @@ def test_thirty_joint_chain_has_every_function_and_matches_both_engines(tmp_path
 
 def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compiled, tmp_path):
     """Each DH example file and the same robot written as URDF (by tests/reference/test_dh.py's
-    independent conversion) generate C with the same dynamics and kinematics."""
+    independent conversion) generate C with the same dynamics and kinematics (built at -O0,
+    SWEEP_FLAGS: the same IEEE operations)."""
     for dh_file in ("ur5_dh.toml", "puma560_mdh.toml", "scara_dh.toml"):
         table = tomllib.loads((MODELS / dh_file).read_text())
         (tmp_path / f"{dh_file}.urdf").write_text(dh_to_urdf(table))
@@ -130,7 +131,7 @@ def test_dh_and_modified_dh_files_give_the_code_of_the_same_robot_as_urdf(compil
                              for name, row in zip(names, table["joint"])}}
         from_urdf = load_urdf(tmp_path / f"{dh_file}.urdf", name=from_dh.name + "_urdf",
                               gravity=table.get("gravity"), overlay=overlay)
-        a, b = compiled(from_dh), compiled(from_urdf)
+        a, b = compiled(from_dh, extra_flags=SWEEP_FLAGS), compiled(from_urdf, extra_flags=SWEEP_FLAGS)
         rng = np.random.default_rng(3)
         for _ in range(100):
             q, qd, qdd = (rng.uniform(-2, 2, from_dh.n) for _ in range(3))
