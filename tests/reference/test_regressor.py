@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from conftest import random_model, with_joint_models
+from conftest import MODELS as DH_MODELS, random_model, with_joint_models
 from generator.base_parameters import base_parameters, regressor_function
 from generator.c_functions import build_functions
 from generator.standard_parameters import standard_parameters, standard_values
@@ -29,7 +29,6 @@ from generator.model import uniform_model
 from generator.random_chain import random_chain
 from generator.render import generate
 from generator.robots import erd_path
-from test_dh import MODELS as DH_MODELS
 
 TOL = 1e-12
 ROBOTS = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),

@@ -25,7 +25,8 @@ from generator.random_chain import random_chain
 from generator.render import generate
 from generator.robots import erd_path
 from generator.urdf import load_urdf
-from test_dh import MODELS, SETTINGS, dh_to_urdf
+from conftest import MODELS
+from test_dh import SETTINGS, dh_to_urdf
 
 ROBOTS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
