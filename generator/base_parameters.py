@@ -31,7 +31,6 @@ from .derivation.dynamics import dynamics_for, input_symbols
 from .derivation.regressor import regressor_columns
 from .standard_parameters import StandardParameter, standard_parameters, standard_values
 from .expression_graph import Tape
-from .model import RobotModel
 from .numeric_tape import numpy_function
 from . import progress
 
@@ -116,10 +115,7 @@ class BaseParameters:
 def geometry(model):
     """Everything of `model` the base parameters depend on besides its inertial parameters: two
     models with equal geometry share K (and a base-parameter build)."""
-    if isinstance(model, RobotModel):
-        return (tuple(l.length for l in model.links), model.gravity,
-                tuple(l.coulomb_smoothing for l in model.links))
-    return (tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
+    return (model.plane, tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
             model.tip, model.gravity)
 
 
@@ -144,15 +140,12 @@ def _preference(model) -> list[int]:
     standard = standard_parameters(model)
     last = set()
     for k, s in enumerate(standard):
-        if isinstance(model, RobotModel):
-            moved = {"M"}
+        joint = model.joints[s.link]
+        axis = int(np.argmax(np.abs(joint.axis)))
+        if joint.type == "revolute":
+            moved = {"M", "M" + "XYZ"[axis], 2 * "XYZ"[(axis + 2) % 3]}
         else:
-            joint = model.joints[s.link]
-            axis = int(np.argmax(np.abs(joint.axis)))
-            if joint.type == "revolute":
-                moved = {"M", "M" + "XYZ"[axis], 2 * "XYZ"[(axis + 2) % 3]}
-            else:
-                moved = {"XX", "XY", "XZ", "YY", "YZ", "ZZ"}
+            moved = {"XX", "XY", "XZ", "YY", "YZ", "ZZ"}
         if s.kind in moved:
             last.add(k)
     joint_kinds = {"IA", "FV", "FC"}

@@ -17,10 +17,8 @@ from .derivation.ir import Derived
 from .base_parameters import base_parameters
 from .c_abi import Argument
 from .c_printer import DynamicsCPrinter, count_operations, operation_counts
-from .chain import chain_from_planar, planar_from_chain
-from .derivation.dynamics import dynamics_for, input_symbols
-from .derivation.regressor import planar_to_spatial
-from .model import RobotModel
+from .derivation.dynamics import derivations, input_symbols
+from .planar_loader import as_chain
 from .expression_graph import Tape
 from .options import GenerationOptions
 from . import progress
@@ -230,14 +228,6 @@ def _function(printed: _PrintedTape, name: str, returns: str, args, summary, pha
                      tuple(local_arrays), dict(kinds))
 
 
-# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler, and
-# the derivatives with those parameters. (Its CRBA + LDL^T forward dynamics loses to the
-# planar articulated-body algorithm too.)
-DERIVATIVES = frozenset({"inverse_dynamics_derivatives", "forward_dynamics_derivatives"})
-SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
-                                       "kinetic_energy"}) | DERIVATIVES
-
-
 def _parameters(model, options: GenerationOptions):
     """The primary derivation's parameters: "baked", "runtime", or with --params base the
     standard sequence with the base parameters at their kept slots and 0 elsewhere (the same
@@ -248,34 +238,6 @@ def _parameters(model, options: GenerationOptions):
         raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
     basis = base_parameters(model)
     return basis.star([sp.Symbol(f"p->base[{j}]", real=True) for j in range(basis.b)])
-
-
-def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
-    """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
-    its alternatives: the other derivation of the same robot, whose variants of the functions
-    both can give (ApiFunction.form_free) compete on operation count. The planar arm's
-    link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
-    URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
-    derivations' structs differ), and only while the matrices are unrolled; with base
-    parameters the planar arm's standard sequence is the spatial one's with MY .. YZ zero (a
-    planar URDF's base set has MY, which the planar derivation has not)."""
-    n = model.n
-    parameters = _parameters(model, options)
-    primary = dynamics_for(model, tape, parameters, q, qd, qdd)
-    if options.params == "runtime" or n > UNROLLED_MATRIX_MAX_LINKS:
-        return [primary]
-    if isinstance(model, RobotModel):
-        spatial = dynamics_for(chain_from_planar(model), tape,
-                               "baked" if options.params == "baked" else planar_to_spatial(parameters),
-                               q, qd, qdd)
-        # the planar closed forms of H and C always win; not offering them saves deriving them;
-        # nor the derivatives where the planar arm has them as loops (compile time)
-        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
-        if n > primary.unrolled_limit.get("derivatives", UNROLLED_MATRIX_MAX_LINKS):
-            spatial.offers -= DERIVATIVES
-        return [primary, spatial]
-    planar = planar_from_chain(model) if options.params == "baked" else None
-    return [primary] + ([dynamics_for(planar, tape, "baked", q, qd, qdd)] if planar else [])
 
 
 def _merged(parts: list) -> Derived:
@@ -289,11 +251,13 @@ def _merged(parts: list) -> Derived:
 def build_functions(model, options: GenerationOptions = GenerationOptions()) -> list[CFunction]:
     """The API's functions (generator/api.py's registry) for `model`. With runtime or base
     parameters every function that reads them takes `const <prefix>_params *p` first."""
+    model = as_chain(model)
     n = model.n
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
     progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
-    dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
+    dynamics, *alternatives = derivations(model, tape, _parameters(model, options), q, qd, qdd,
+                                          unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
     printed = _PrintedTape(tape, options.precision, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, params=options.params)

@@ -7,8 +7,11 @@ the frame of body i-1 (the base for i = 0) at q = 0; body i's frame is joint i's
 moved by q_i (turned about `axis` by q_i rad, or slid along it by q_i m). Every number is
 SI; the model is immutable and hashable, and its digest stamps the generated files.
 
-Loaders (generator.urdf, generator.dh) build these; a planar RobotModel converts with
-`chain_from_planar`, so the reference engines and the spatial derivation see one form.
+A ChainModel is the one model below the loading boundary: the loaders (generator.urdf,
+generator.dh, generator.overlay) build one, and so does generator.planar_loader from the
+planar arm's description (RobotModel, `--links N`), marking it `plane`: given as the planar
+arm, its C API keeps the planar layouts. The model is designed as a kinematic tree
+(Featherstone's parent array lambda); only serial chains are generated yet.
 """
 from __future__ import annotations
 
@@ -19,7 +22,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from .model import MAX_MAGNITUDE, ModelError, RobotModel, _number, check_c_identifier
+from .model import MAX_MAGNITUDE, ModelError, _number, check_c_identifier
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -220,10 +223,25 @@ class ChainJoint:
         return self.gear_ratio ** 2 * self.rotor_inertia
 
 
+def serial_parents(n: int) -> tuple[int, ...]:
+    """The parent array of a serial chain: body i hangs on body i - 1, body 0 on the base (-1)."""
+    return tuple(range(-1, n - 1))
+
+
+def default_body_names(n: int) -> tuple[str, ...]:
+    """link1 .. linkn: the bodies' names where the file names none (planar arms, DH tables)."""
+    return tuple(f"link{i}" for i in range(1, n + 1))
+
+
 @dataclass(frozen=True)
 class ChainModel:
     name: str
     joints: tuple[ChainJoint, ...]
+    # parents[i]: the body joint i hangs on (Featherstone's lambda(i)), -1 the base; () is the
+    # serial chain's, filled in by __post_init__ (as are the body names)
+    parents: tuple[int, ...] = ()
+    bodies: tuple[str, ...] = ()               # body i's name: the URDF child link, else link{i+1}
+    plane: bool = False                        # given as the planar arm: its C API's planar layouts
     tip: Transform = Transform()               # tip frame in the last body's frame
     gravity: tuple[float, float, float] = DEFAULT_SPATIAL_GRAVITY   # base frame, m/s^2
     base_link: str = "base"
@@ -233,9 +251,21 @@ class ChainModel:
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
 
+    def __post_init__(self):
+        # (frozen: the defaults are set through object.__setattr__, once, at construction)
+        if not self.parents:
+            object.__setattr__(self, "parents", serial_parents(len(self.joints)))
+        if not self.bodies:
+            object.__setattr__(self, "bodies", default_body_names(len(self.joints)))
+
     @property
     def n(self) -> int:
         return len(self.joints)
+
+    @property
+    def kind(self) -> str:
+        """The API's face: "planar" for a model given as the planar arm, else "spatial"."""
+        return "planar" if self.plane else "spatial"
 
     @property
     def source_text(self) -> str:
@@ -300,6 +330,15 @@ def validate_chain(model: ChainModel) -> ChainModel:
         raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
     for g in model.gravity:
         _number(g, "every gravity component")
+    if len(model.parents) != model.n or len(model.bodies) != model.n:
+        raise ModelError(f"the chain has {model.n} joints, {len(model.parents)} parents and "
+                         f"{len(model.bodies)} body names: give one of each per joint")
+    for i, parent in enumerate(model.parents):
+        if isinstance(parent, bool) or not isinstance(parent, int) or not -1 <= parent < i:
+            raise ModelError(f"body {i}'s parent must be a body before it (-1 .. {i - 1}), got {parent!r}")
+        if parent != i - 1:
+            raise ModelError(f"body {i} ('{model.bodies[i]}') hangs on body {parent}, not on body {i - 1}: "
+                             "branched trees are not generated yet, only serial chains")
     for j in model.joints:
         where = f"joint '{j.name}'"
         if j.type not in JOINT_TYPES:
@@ -323,53 +362,3 @@ def validate_chain(model: ChainModel) -> ChainModel:
             if getattr(j, key) is not None and getattr(j, key) < 0:
                 raise ModelError(f"{where} {key.replace('_limit', '')} limit must be >= 0, got {getattr(j, key)!r}")
     return model
-
-
-def chain_from_planar(model: RobotModel) -> ChainModel:
-    """The planar arm as a spatial chain: z axes, joint i+1 at (a_i, 0, 0) in link i's frame.
-
-    The inertia about x and y never enters planar dynamics; ixx = iyy = izz / 2 makes the
-    body physically valid (triangle inequality met with equality)."""
-    joints, previous_length = [], 0.0
-    for i, link in enumerate(model.links, start=1):
-        half = link.inertia / 2
-        joints.append(ChainJoint(
-            name=f"joint{i}", type="revolute", origin=Transform(translation=(previous_length, 0.0, 0.0)),
-            axis=(0.0, 0.0, 1.0), continuous=True,
-            body=RigidBody(link.mass, (link.com, 0.0, 0.0), (half, 0.0, 0.0, half, 0.0, link.inertia)),
-            rotor_inertia=link.rotor_inertia, gear_ratio=link.gear_ratio,
-            viscous_friction=link.viscous_friction, coulomb_friction=link.coulomb_friction,
-            coulomb_smoothing=link.coulomb_smoothing))
-        previous_length = link.length
-    return ChainModel(name=model.name, joints=tuple(joints),
-                      tip=Transform(translation=(previous_length, 0.0, 0.0)),
-                      gravity=tuple(model.gravity), base_link="base", tip_link="tip",
-                      source=model.source)
-
-
-def planar_from_chain(chain: ChainModel) -> RobotModel | None:
-    """The chain as the planar arm, when it is one: every joint revolute about +z, each joint
-    placed on the previous body's +x axis without rotation (offsets along z change nothing
-    about z), each CoM on its body's x-z plane; None otherwise. Only izz of a body matters
-    for planar motion. The dynamics (H, C, G, tau; not V's height or the kinematics' 3-D
-    layout) are then those of the planar fast path (generator/derivation/planar.py)."""
-    from .model import Link, validate
-    joints = chain.joints
-    for i, j in enumerate(joints):
-        x, y, _ = j.origin.translation
-        if (j.type != "revolute" or tuple(j.axis) != (0.0, 0.0, 1.0)
-                or j.origin.rotation != IDENTITY_ROTATION or j.body.com[1] != 0.0
-                or (i > 0 and (y != 0.0 or x <= 0.0))):
-            return None
-    lengths = [j.origin.translation[0] for j in joints[1:]]
-    # the last link's length enters only the planar kinematics, which are not used from here
-    lengths.append(chain.tip.translation[0] if chain.tip.translation[0] > 0 else 1.0)
-    links = tuple(Link(length=a, mass=j.body.mass, com=j.body.com[0], inertia=j.body.inertia[5],
-                       rotor_inertia=j.rotor_inertia, gear_ratio=j.gear_ratio,
-                       viscous_friction=j.viscous_friction, coulomb_friction=j.coulomb_friction,
-                       coulomb_smoothing=j.coulomb_smoothing)
-                  for a, j in zip(lengths, joints))
-    try:
-        return validate(RobotModel(name=chain.name, links=links, gravity=tuple(chain.gravity)))
-    except ModelError:
-        return None

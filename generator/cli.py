@@ -28,12 +28,13 @@ from .equations import add_equations_command
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
 from .extras import install_advice
 from .paper_case import PAPER, default_case
-from .chain import ChainModel, validate_chain
+from .chain import validate_chain
 from .loaders import load_any_model
-from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, number_from_text,
-                    parse_decimal, parse_link_count, uniform_model, validate)
+from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, number_from_text,
+                    parse_decimal, parse_link_count, uniform_model)
 from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
+from .planar_loader import as_chain
 from .render import TemplateError, generate, generation_stamp
 from .source_file import read_start
 
@@ -284,12 +285,12 @@ def _model_from_args(args):
             if args.exact_geometry:
                 raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
-            model = uniform_model(n, max_links=max_links)
+            model = as_chain(uniform_model(n, max_links=max_links))
         if args.name is not None:
             model = replace(model, name=check_c_identifier(args.name))
         if args.gravity is not None:
             model = replace(model, gravity=_gravity(args.gravity))
-        model = validate_chain(model) if isinstance(model, ChainModel) else validate(model)
+        model = validate_chain(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None
     _note_inputs(model.source or None)
@@ -329,18 +330,18 @@ def _models_from_args(args) -> list:
     try:
         models = [load_any_model(p, max_links=args.max_links, max_bytes=args.max_file_bytes)
                   for p in args.model or []]
-        models += [uniform_model(parse_link_count(n, args.max_links), max_links=args.max_links)
+        models += [as_chain(uniform_model(parse_link_count(n, args.max_links), max_links=args.max_links))
                    for n in args.links or []]
     except ModelError as exc:
         raise UsageError(str(exc)) from None
     for model in models:
         _note_inputs(model.source or None)
         _warn_about_gravity(model)
-    return models or [uniform_model(7)]
+    return models or [as_chain(uniform_model(7))]
 
 
 def _warn_about_gravity(model):
-    if isinstance(model, RobotModel) and model.gravity[0] == model.gravity[1] == 0 and model.gravity[2]:
+    if model.plane and model.gravity[0] == model.gravity[1] == 0 and model.gravity[2]:
         print(f"{PROG}: warning: {model.name}'s gravity {list(model.gravity)} lies along the joint axes, "
               "so it does no work: G(q) = 0 (the paper prints (0, 0, -g); in the plane of motion "
               "it is e.g. [0, -9.81, 0])", file=sys.stderr)
@@ -459,7 +460,7 @@ def _case_from_args(args, model):
 
 
 def _default_csv(build: Path, model) -> Path:
-    return build / f"{model.name}_{'simulation' if isinstance(model, ChainModel) else 'paper_case'}.csv"
+    return build / f"{model.name}_{'paper_case' if model.plane else 'simulation'}.csv"
 
 
 def _check_csv_size(case, n: int, max_mb: float):
@@ -489,7 +490,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
         raise UsageError(str(exc)) from None
     ops = sum(f.operations for f in generated.functions)
     print(f"generated {', '.join(str(p) for p in paths)} "
-          f"({model.n} {'joints' if isinstance(model, ChainModel) else 'links'}, {ops} ops in all, "
+          f"({model.n} {'links' if model.plane else 'joints'}, {ops} ops in all, "
           f"{time.perf_counter() - start:.2f} s)", file=sys.stderr)
     return generated, paths
 
@@ -663,7 +664,7 @@ def cmd_plots(args) -> int:
                 progress.phase(f"compiling the harness and running the case: {case.steps} RK4 steps")
                 run_case(compile_harness(paths, build, model.name), csv, case)
         progress.phase("drawing the figures")
-        figures = CHAIN_FIGURES if isinstance(model, ChainModel) else FIGURES
+        figures = FIGURES if model.plane else CHAIN_FIGURES
         _not_inputs([png_dir / f"{model.name}_{figure}.png" for figure in figures], "a figure")
         pngs = plot_paper_figures(csv, model, png_dir, max_bytes=max_bytes)
     except PlotError as exc:

@@ -87,14 +87,13 @@ from .api import FUNCTIONS, STATE_INPUTS
 from .base_parameters import base_parameters
 from .build import compile_harness, run_case
 from .standard_parameters import standard_values
-from .chain import ChainModel
 from .numerics import relative_error
 from .paper_case import PAPER, RELEASED_BRAKES, PaperCase, default_case, read_trajectory_csv
 from .compiled import CompiledArm
 from .library import load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
-from .model import RobotModel
 from .options import GenerationOptions
+from .planar_loader import as_chain
 from .render import generate
 
 ENGINE_NAMES = ("pinocchio", "mujoco")
@@ -286,7 +285,7 @@ class Built:
     harness: Path
 
 
-def build(model: RobotModel, build_dir: str | Path, options: GenerationOptions = GenerationOptions(),
+def build(model, build_dir: str | Path, options: GenerationOptions = GenerationOptions(),
           source_dir: str | Path | None = None, extra_flags=()) -> Built:
     """Generate the C once (into source_dir, default <build_dir>/src), compile it as a shared
     library (ctypes) and as the harness."""
@@ -298,7 +297,7 @@ def build(model: RobotModel, build_dir: str | Path, options: GenerationOptions =
                  compile_harness(paths, build_dir, model.name, extra_flags))
 
 
-def build_harness(model: RobotModel, build_dir: str | Path,
+def build_harness(model, build_dir: str | Path,
                   options: GenerationOptions = GenerationOptions(), extra_flags=()) -> Path:
     """Generate the C and compile only the harness binary <build_dir>/<name>_sim."""
     build_dir = Path(build_dir)
@@ -333,8 +332,7 @@ def _engines(model, names):
     out = {}
     for name in names:
         engine = get_engine(name)
-        if name == "pinocchio" and isinstance(model, ChainModel) and \
-                Path(model.source).suffix.lower() in (".urdf", ".xml"):
+        if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml"):
             out[name] = engine.from_urdf(model.source, model)
         else:
             out[name] = engine(model)
@@ -356,7 +354,7 @@ def _versions(names) -> dict[str, str]:
 # the comparison
 # --------------------------------------------------------------------------------------------
 
-def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
+def compare(model, *, states: int = 1000, seed: int = 0,
             options: GenerationOptions = GenerationOptions(),
             build_dir: str | Path | None = None, source_dir: str | Path | None = None,
             arm: CompiledArm | None = None, harness: str | Path | None = None,
@@ -373,6 +371,7 @@ def compare(model: RobotModel, *, states: int = 1000, seed: int = 0,
     is its torque and time span (default default_case(model)).
     """
     start = time.perf_counter()
+    model = as_chain(model)
     case = default_case(model) if case is None else case
     precision = options.precision
     engines = list(engines)
@@ -452,7 +451,7 @@ def _theirs(f, engine, kind, inputs, params) -> dict:
 
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
-    kind = "spatial" if isinstance(model, ChainModel) else "planar"
+    kind = model.kind
     compared = [f for f in COMPARED if hasattr(arm, f.name)]
     params, products = arm.options.params, _products(model, {f.parameters for f in compared if f.parameters})
     Q, QD, QDD, TAU = random_states(n, count, seed)

@@ -29,8 +29,9 @@ import numpy as np
 
 from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument, description_symbol
 from .chain import ChainModel
-from .model import RobotModel, model_from_dict
+from .model import model_from_dict
 from .options import GenerationOptions
+from .planar_loader import as_chain
 from .source_file import read_bytes, read_text
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
@@ -164,7 +165,7 @@ class CompiledArm:
     e.g. from `robot-codegen identify`): set_base_parameters(theta_b) sets it,
     set_parameters(model) sets a robot of the generated geometry's own."""
 
-    def __init__(self, model: RobotModel, library: str | Path, functions,
+    def __init__(self, model: ChainModel, library: str | Path, functions,
                  options: GenerationOptions = GenerationOptions(), sources=()):
         self.model, self.n, self.options = model, model.n, options
         self.sources = tuple(sources)       # the generated files it was compiled from
@@ -287,7 +288,7 @@ class CompiledArm:
             raise StatusError("rk4_step_linearized", status)
         return tuple(outputs)
 
-    def set_parameters(self, model: RobotModel):
+    def set_parameters(self, model):
         """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
         base build, its base parameters: `model` must have the geometry the code was built for)."""
         # (the parameter layouts are derived with sympy: imported here, not when loading)
@@ -296,6 +297,7 @@ class CompiledArm:
         from .standard_parameters import standard_values
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
+        model = as_chain(model)
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
         if self.options.params == "base":

@@ -48,7 +48,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
-                    rotation_rpy, snapped_angle, validate_chain)
+                    default_body_names, rotation_rpy, serial_parents, snapped_angle, validate_chain)
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier, parse_toml
 from .source_file import read_text
 
@@ -169,6 +169,7 @@ def chain_from_dh(data: dict, *, source: str = "", exact_geometry: bool = False,
         raise ModelError(f"joint names must be distinct, got {names}")
     gravity = data.get("gravity", list(DEFAULT_SPATIAL_GRAVITY))
     model = ChainModel(name=check_c_identifier(data["name"]), joints=tuple(joints),
+                       parents=serial_parents(len(joints)), bodies=default_body_names(len(joints)),
                        tip=l.compose(_tip(data.get("tip", {}), snaps)),
                        gravity=_vector(gravity, 3, "gravity"), base_link="dh_frame_0",
                        tip_link="tip", notes=(f"from a {convention} table",), snapped=tuple(snaps or ()),

@@ -51,7 +51,6 @@ import numpy as np
 
 from .base_parameters import base_parameters, regressor_function
 from . import progress
-from .chain import ChainModel
 from .errors import ModelError
 from .model import MAX_MAGNITUDE, number_from_text, parse_decimal
 from .source_file import read_text
@@ -96,7 +95,7 @@ class Limits:
 
 
 def joint_types(model) -> list[str]:
-    return ["revolute"] * model.n if not isinstance(model, ChainModel) else [j.type for j in model.joints]
+    return [j.type for j in model.joints]
 
 
 def _per_joint(text, n: int, what: str):
@@ -117,8 +116,7 @@ def _per_joint(text, n: int, what: str):
 def joint_limits(model, position=None, velocity=None, acceleration=None) -> Limits:
     """Limits from the command line (text: one value or one per joint; position +-), else the
     model's (a chain's URDF limits), else DEFAULT_LIMITS."""
-    n, types = model.n, joint_types(model)
-    joints = model.joints if isinstance(model, ChainModel) else [None] * n
+    n, types, joints = model.n, joint_types(model), model.joints
     pos, vel, acc = (_per_joint(position, n, "--position-limit"), _per_joint(velocity, n, "--velocity-limit"),
                      _per_joint(acceleration, n, "--acceleration-limit"))
     lower, upper, v, a = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
@@ -126,12 +124,11 @@ def joint_limits(model, position=None, velocity=None, acceleration=None) -> Limi
         p_def, v_def, a_def = DEFAULT_LIMITS[kind]
         if pos is not None:
             lower[i], upper[i] = -pos[i], pos[i]
-        elif joint is not None and joint.lower is not None and joint.upper is not None:
+        elif joint.lower is not None and joint.upper is not None:
             lower[i], upper[i] = joint.lower, joint.upper
         else:
             lower[i], upper[i] = -p_def, p_def
-        v[i] = vel[i] if vel is not None else (joint.velocity_limit if joint is not None and joint.velocity_limit
-                                               else v_def)
+        v[i] = vel[i] if vel is not None else (joint.velocity_limit or v_def)
         a[i] = acc[i] if acc is not None else a_def
         if not upper[i] > lower[i]:
             raise IdentificationError(f"joint {i + 1} has no room to move: position limits [{lower[i]}, {upper[i]}]")

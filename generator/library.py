@@ -12,9 +12,9 @@ from pathlib import Path
 from .batch import render_batch
 from .build import compile_c
 from .compiled import CompiledArm, Signature, _json, manifest_name
-from .model import RobotModel
 from .options import GenerationOptions
 from .output import write_files
+from .planar_loader import as_chain
 from .render import generate, parameter_layout
 
 
@@ -24,17 +24,18 @@ def describe(generated) -> dict:
     arguments."""
     model, options = generated.model, generated.options
     layout = parameter_layout(model, options) if options.runtime_params else []
-    return _json({"kind": "planar" if isinstance(model, RobotModel) else "chain",
+    return _json({"kind": "chain",
                   "model": model.to_dict(), "model_sha256": model.digest(), "options": options.stamp(),
                   "params": [[name, list(shape)] for name, shape, _, _ in layout],
                   "functions": [Signature.of(f).to_dict() for f in generated.functions]})
 
 
-def compile_model(model: RobotModel, build_dir: str | Path,
+def compile_model(model, build_dir: str | Path,
                   options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
-    """Generate, compile with warnings as errors into build_dir, and load."""
+    """Generate `model` (a ChainModel, or the planar arm's RobotModel: as_chain), compile it
+    with warnings as errors into build_dir, and load it."""
     build_dir = Path(build_dir)
-    generated = generate(model, options)
+    generated = generate(as_chain(model), options)
     paths = generated.write(build_dir)
     return load_library(generated, paths, build_dir, extra_flags)
 

@@ -5,7 +5,7 @@
     .urdf / .xml, or text starting with '<'    -> generator.urdf.load_urdf      (ChainModel)
     TOML with a top-level `urdf` key           -> generator.overlay             (ChainModel)
     TOML with `convention` or [[joint]] rows   -> generator.dh                  (ChainModel)
-    any other TOML ([[link]] tables)           -> generator.model.load_model    (RobotModel, unchanged)
+    any other TOML ([[link]] tables)           -> generator.planar_loader       (ChainModel, plane)
 
 Every file is read through generator.source_file (regular file, size cap, UTF-8 with an
 optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
@@ -20,9 +20,9 @@ from pathlib import Path
 
 from .chain import ChainModel
 from .dh import dh_from_parsed
-from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, RobotModel, check_c_identifier, load_model,
-                    parse_toml)
+from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, parse_toml
 from .overlay import overlay_from_parsed
+from .planar_loader import load_planar
 from .robots import erd_hint, resolve
 from .source_file import read_text
 from .urdf import load_urdf
@@ -32,7 +32,7 @@ URDF_SUFFIXES = (".urdf", ".xml")
 
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
                    max_bytes: int = MAX_FILE_BYTES, exact_geometry: bool = False,
-                   **urdf_options) -> RobotModel | ChainModel:
+                   **urdf_options) -> ChainModel:
     """The model a file describes, whichever of the four kinds it is (module doc)."""
     path = resolve(str(path), Path())
     if not path.exists():
@@ -57,7 +57,7 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
         raise ModelError(f"exact geometry applies to URDF, overlay and DH files, and {path} is a "
                          "planar model, whose geometry has no angles to snap")
     else:
-        model = load_model(path, max_links=max_links, max_bytes=max_bytes)
+        model = load_planar(path, max_links=max_links, max_bytes=max_bytes)
     if name is None:
         return model
     return dataclasses.replace(model, name=check_c_identifier(name))

@@ -11,38 +11,26 @@ import math
 
 import numpy as np
 
-from .chain import ChainModel
-
 
 def gravity_scale(model, q=None) -> float:
-    """A bound on |G_1(q)|: |g| (in-plane for the planar arm) times sum_j m_j r_j, r_j a bound on
-    body j's CoM distance from the base (the offsets to it, prismatic travel |q| at the state)."""
-    if isinstance(model, ChainModel):
-        reach, total = 0.0, 0.0
-        for i, j in enumerate(model.joints):
-            reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-            total += j.body.mass * (reach + math.hypot(*j.body.com))
-        return float(math.hypot(*model.gravity) * total)
+    """A bound on |G_1(q)|: |g| times sum_j m_j r_j, r_j a bound on body j's CoM distance from
+    the base (the offsets to it, prismatic travel |q| at the state)."""
     reach, total = 0.0, 0.0
-    for link in model.links:
-        total += link.mass * (reach + abs(link.com))
-        reach += link.length
-    return float(math.hypot(model.gravity[0], model.gravity[1]) * total)
+    for i, j in enumerate(model.joints):
+        reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+        total += j.body.mass * (reach + math.hypot(*j.body.com))
+    return float(math.hypot(*model.gravity) * total)
 
 
 def reach_scale(model, q) -> float:
     """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
-    if isinstance(model, ChainModel):
-        total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
-                    for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
-    else:
-        total = sum(link.length for link in model.links)
+    total = sum(math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
+                for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
     return max(1.0, total)
 
 
 def friction_scale(model, qd) -> float:
-    joints = model.joints if isinstance(model, ChainModel) else model.links
-    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(joints, qd)))
+    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(model.joints, qd)))
 
 
 def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:

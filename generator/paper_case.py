@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .chain import ChainModel, chain_from_planar
 from .errors import ModelError
 from .model import parse_decimal
 from .source_file import read_text
@@ -55,8 +54,7 @@ def default_case(model) -> PaperCase:
     """The run `simulate`, `compare` and the harness's defaults use for `model`: the paper's
     case for a planar arm, released brakes for a spatial chain, with the RK4 step of
     stable_step (1 ms unless the joints' friction makes that unstable)."""
-    from .chain import ChainModel
-    case = RELEASED_BRAKES if isinstance(model, ChainModel) else PAPER
+    case = PAPER if model.plane else RELEASED_BRAKES
     step = stable_step(model)
     return case if step == case.step else dataclasses.replace(case, step=step)
 
@@ -67,12 +65,11 @@ def stable_step(model) -> float:
     of H(0)^-1 D (D_i = viscous_i + coulomb_i / eps_i where the Coulomb term is smoothed): RK4
     diverges beyond h lambda = 2.78, as the xArm7's light wrist with its URDF's 2 N m s/rad of
     damping (lambda = 1.5e4 /s) does at 1 ms; 2 leaves room for H changing along the motion."""
-    chain = model if isinstance(model, ChainModel) else chain_from_planar(model)
     rates = np.diag([j.viscous_friction + (j.coulomb_friction / j.coulomb_smoothing if j.coulomb_smoothing else 0.0)
-                     for j in chain.joints])
+                     for j in model.joints])
     if not rates.any():
         return PAPER.step
-    fastest = float(np.max(np.linalg.eigvals(np.linalg.solve(_mass_matrix_at_zero(chain), rates)).real))
+    fastest = float(np.max(np.linalg.eigvals(np.linalg.solve(_mass_matrix_at_zero(model), rates)).real))
     if PAPER.step * fastest <= 2:
         return PAPER.step
     exponent = math.floor(math.log10(2 / fastest))
@@ -82,7 +79,7 @@ def stable_step(model) -> float:
 def _mass_matrix_at_zero(chain) -> np.ndarray:
     """H(0) of a ChainModel, armature included: sum over bodies of m Jv^T Jv + Jw^T I Jw."""
     n = chain.n
-    H = np.diag([float(j.armature) for j in chain.joints])
+    H = np.diag([float(j.armature) for j in model.joints])
     rotation, origin, axes, points = np.eye(3), np.zeros(3), [], []
     for i, joint in enumerate(chain.joints):
         origin = rotation @ np.array(joint.origin.translation) + origin

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from .chain import ChainModel
+from .derivation.planar_view import planar_arm
 from .extras import install_advice
-from .model import RobotModel
 from .output import write_files
 from .paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
 
@@ -58,10 +58,11 @@ def read_csv(path: str | Path, n: int, max_bytes: int = MAX_CSV_BYTES):
         raise PlotError(str(exc)) from None
 
 
-def joint_positions(model: RobotModel, q) -> np.ndarray:
-    """Base and joint/tip positions, shape (n+1, 2): p_0 = 0, p_k = p_(k-1) + a_k e(theta_k)."""
+def joint_positions(model: ChainModel, q) -> np.ndarray:
+    """The planar arm's base and joint/tip positions, shape (n+1, 2): p_0 = 0,
+    p_k = p_(k-1) + a_k e(theta_k)."""
     theta = np.cumsum(np.asarray(q, dtype=float))
-    a = np.array([l.length for l in model.links])
+    a = np.array([l.length for l in planar_arm(model).links])
     steps = a[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
     return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
 
@@ -139,7 +140,7 @@ def _tip_path(Figure, model: ChainModel, t, q):
 def _poses(Figure, model, t, q):
     fig = Figure(figsize=(7, 7), dpi=DPI)
     ax = fig.add_subplot()
-    reach = sum(l.length for l in model.links)
+    reach = sum(l.length for l in planar_arm(model).links)
     idx = pose_indices(len(t))
     for k, colour in zip(idx, _instant_colours(len(idx))):
         p = joint_positions(model, q[k])
@@ -164,14 +165,13 @@ def _poses(Figure, model, t, q):
     return fig
 
 
-def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path, *,
+def plot_paper_figures(csv: str | Path, model: ChainModel, out_dir: str | Path, *,
                        max_bytes: int = MAX_CSV_BYTES) -> list[Path]:
     """Draw the three figures from ``csv`` (at most max_bytes) into ``out_dir`` (FIGURES for a
-    planar arm, CHAIN_FIGURES for a spatial chain); returns the PNG paths."""
+    model given as the planar arm, CHAIN_FIGURES for any other chain); returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n, max_bytes)
-    chain = isinstance(model, ChainModel)
-    slides = chain and any(j.type == "prismatic" for j in model.joints)
+    slides = any(j.type == "prismatic" for j in model.joints)
     figures = {
         "joint_angles": _time_series(Figure, t, q, "joint angle (rad)" + (", prismatic: m" if slides else ""),
                                      f"{model.name}: joint angles", "q"),
@@ -179,10 +179,10 @@ def plot_paper_figures(csv: str | Path, model: RobotModel, out_dir: str | Path, 
                                          + (", prismatic: m/s" if slides else ""),
                                          f"{model.name}: joint velocities", r"\dot q"),
     }
-    if chain:
-        figures["tip_path"] = _tip_path(Figure, model, t, q)
-    else:
+    if model.plane:
         figures["poses"] = _poses(Figure, model, t, q)
+    else:
+        figures["tip_path"] = _tip_path(Figure, model, t, q)
     pngs = {}
     for name in figures:
         fig = figures[name]

@@ -34,9 +34,9 @@ from pathlib import Path
 
 from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from .compiled import CompiledArm, ManifestError, StatusError, load_manifest
-from .chain import ChainModel
 from .loaders import load_any_model
-from .model import RobotModel, uniform_model
+from .model import uniform_model
+from .planar_loader import as_chain
 from .options import GenerationOptions
 
 __all__ = ["compile", "load", "CompiledArm", "StatusError", "ManifestError", "GenerationOptions",
@@ -44,14 +44,15 @@ __all__ = ["compile", "load", "CompiledArm", "StatusError", "ManifestError", "Ge
 
 
 def _model(model):
-    if isinstance(model, (RobotModel, ChainModel)):
-        return model
-    if isinstance(model, int) and not isinstance(model, bool):
-        return uniform_model(model)
     if isinstance(model, (str, os.PathLike)):
         return load_any_model(model)
-    raise TypeError("model must be a RobotModel or ChainModel, a link count (the paper's uniform "
-                    f"arm) or the path of a model file, got {type(model).__name__}")
+    if isinstance(model, int) and not isinstance(model, bool):
+        model = uniform_model(model)
+    try:
+        return as_chain(model)
+    except TypeError:
+        raise TypeError("model must be a RobotModel or ChainModel, a link count (the paper's uniform "
+                        f"arm) or the path of a model file, got {type(model).__name__}") from None
 
 
 def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,

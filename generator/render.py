@@ -15,17 +15,19 @@ from .base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from .standard_parameters import standard_values
 from .c_printer import CText, DynamicsCPrinter
-from .model import RobotModel
+from .chain import ChainModel
 from .derivation.parameters import runtime_layout as planar_layout
+from .derivation.planar_view import planar_arm
 from .derivation.spatial.frames import runtime_layout as spatial_layout
 from .options import GenerationOptions
 from .output import write_files
 from .paper_case import default_case
+from .planar_loader import as_chain
 
 
 @dataclass(frozen=True)
 class GeneratedFiles:
-    model: RobotModel
+    model: ChainModel
     options: GenerationOptions
     functions: list[CFunction]
     files: dict[str, str]          # file name -> text
@@ -134,9 +136,7 @@ def parameter_layout(model, options: GenerationOptions = GenerationOptions()):
         if len(values) != basis.b:
             raise ValueError(f"the model has {basis.b} base parameters, {len(values)} values were given")
         return [("base", (basis.b,), values, "the base parameters theta_b, in the order of the table above")]
-    if isinstance(model, RobotModel):
-        return planar_layout(model)
-    return spatial_layout(model)
+    return planar_layout(planar_arm(model)) if model.plane else spatial_layout(model)
 
 
 def default_params(model, options: GenerationOptions = GenerationOptions()) -> list[tuple[str, float]]:
@@ -159,7 +159,7 @@ def params_checks(model, options: GenerationOptions = GenerationOptions()) -> li
 
 def q_unit(model) -> str:
     """How the harness labels q: rad, unless the chain has prismatic joints."""
-    if isinstance(model, RobotModel) or all(j.type == "revolute" for j in model.joints):
+    if all(j.type == "revolute" for j in model.joints):
         return "rad"
     return "(rad for revolute, m for prismatic joints)"
 
@@ -172,7 +172,9 @@ def params_struct(model, prefix: str, options: GenerationOptions = GenerationOpt
     return [(d.ljust(width), c) for d, c in decls]
 
 
-def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()) -> GeneratedFiles:
+def generate(model, options: GenerationOptions = GenerationOptions()) -> GeneratedFiles:
+    """The files of `model` (a ChainModel, or the planar arm's RobotModel: as_chain)."""
+    model = as_chain(model)
     functions = build_functions(model, options)
     precision = options.precision
     env = environment(options)
@@ -191,7 +193,7 @@ def generate(model: RobotModel, options: GenerationOptions = GenerationOptions()
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
         params_struct=params_struct(model, prefix, options), params_checks=params_checks(model, options),
-        paper=default_case(model), kind="planar" if isinstance(model, RobotModel) else "spatial",
+        paper=default_case(model), kind=model.kind, arm=planar_arm(model) if model.plane else None,
         q_unit=q_unit(model), params_mode=options.params, options=options, basis=basis,
         standard=basis.standard if basis else (),
         base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],

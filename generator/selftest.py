@@ -38,11 +38,10 @@ import numpy as np
 
 from .api import BY_NAME
 from .c_printer import CText
-from .chain import ChainModel
 from .magnitudes import natural_scales
-from .model import RobotModel
 from .options import PARAMETER_MODES, GenerationOptions
 from .paper_case import PAPER, default_case
+from .planar_loader import as_chain
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -108,7 +107,7 @@ class _Reference:
 
     def __init__(self, model, engine, params: str = "baked"):
         self.model, self.engine, self.n, self.params = model, engine, model.n, params
-        self.kind = "spatial" if isinstance(model, ChainModel) else "planar"
+        self.kind = model.kind
 
     def scales(self, s: State) -> dict:
         H = self.engine.mass_matrix(s.q)
@@ -171,7 +170,7 @@ class SelftestFiles:
         return write_files(self.files, out_dir)
 
 
-def generate_selftest(model: RobotModel, options: GenerationOptions = GenerationOptions(),
+def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
                       functions=None, *, random_states: int = DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED,
                       extra_arguments: dict | None = None, extra_definitions: str = "",
                       rk4_arguments: list | None = None, engine=None) -> SelftestFiles:
@@ -181,6 +180,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
     """
     from .render import environment, generate, stamp_context
 
+    model = as_chain(model)
     precision = options.precision
     if functions is None:
         functions = generate(model, options).functions

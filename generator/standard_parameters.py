@@ -21,7 +21,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import RobotModel
 
 SPATIAL_KINDS = ("M", "MX", "MY", "MZ", "XX", "XY", "XZ", "YY", "YZ", "ZZ", "IA", "FV", "FC")
 PLANAR_KINDS = ("M", "MX", "ZZ", "IA", "FV", "FC")
@@ -47,33 +46,28 @@ class StandardParameter:
 
 
 def kinds(model) -> tuple[str, ...]:
-    return PLANAR_KINDS if isinstance(model, RobotModel) else SPATIAL_KINDS
+    return PLANAR_KINDS if model.plane else SPATIAL_KINDS
 
 
 def standard_parameters(model) -> list[StandardParameter]:
     """The standard set of `model`, in theta's order."""
     out = []
-    prismatic = [False] * model.n if isinstance(model, RobotModel) else \
-        [j.type == "prismatic" for j in model.joints]
-    for i in range(model.n):
+    for i, joint in enumerate(model.joints):
         for kind in kinds(model):
             meaning, unit = _MEANING[kind]
-            if kind == "ZZ" and isinstance(model, RobotModel):
+            if kind == "ZZ" and model.plane:
                 meaning = "inertia about the joint axis"
-            if prismatic[i]:
+            if joint.type == "prismatic":
                 unit = _PRISMATIC_UNITS.get(kind, unit)
             out.append(StandardParameter(f"{kind}{i + 1}", kind, i, meaning, unit))
     return out
 
 
 def standard_values(model) -> np.ndarray:
-    """theta of `model` (its own numbers in the standard set), float64."""
+    """theta of `model` (its own numbers in the standard set), float64. The planar arm's are
+    its chain's at the planar kinds (its CoMs on the x axis make them the planar formulas)."""
+    picked = [SPATIAL_KINDS.index(kind) for kind in kinds(model)]
     values = []
-    if isinstance(model, RobotModel):
-        for link in model.links:
-            values += [link.mass, link.mass * link.com, link.inertia + link.mass * link.com ** 2,
-                       link.armature, link.viscous_friction, link.coulomb_friction]
-        return np.array(values, dtype=float)
     for j in model.joints:
         b = j.body
         m, c = b.mass, b.com
@@ -83,4 +77,4 @@ def standard_values(model) -> np.ndarray:
                    xx + m * (cc - c[0] * c[0]), xy - m * c[0] * c[1], xz - m * c[0] * c[2],
                    yy + m * (cc - c[1] * c[1]), yz - m * c[1] * c[2], zz + m * (cc - c[2] * c[2]),
                    j.armature, j.viscous_friction, j.coulomb_friction]
-    return np.array(values, dtype=float)
+    return np.array(values, dtype=float).reshape(model.n, -1)[:, picked].reshape(-1)

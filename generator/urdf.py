@@ -63,7 +63,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, snapped_angle, validate_chain)
+                    check_body, combine_bodies, serial_parents, snapped_angle, validate_chain)
 from .model import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
 
@@ -585,7 +585,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     joints = apply_overlay(joints, overlay, path, tree.joints)
     model = ChainModel(
         name=name if name is not None else default_name(path),
-        joints=tuple(joints), tip=tip_transform,
+        joints=tuple(joints), parents=serial_parents(len(joints)),
+        bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
         source_sha256=hashlib.sha256(data).hexdigest())

@@ -1,4 +1,9 @@
-"""The dynamics behind the API for a model: the planar fast path or a spatial chain.
+"""The dynamics behind the API for a model: one chain, derived by the spatial algorithms or,
+for the planar arm, by its closed forms too (generator/derivation/planar.py).
+
+Whether the planar closed forms are a derivation of a model is decided once, by the planar
+view (derivation/planar_view.py); which derivation is primary follows the model's face
+(`plane`: given as the planar arm, its API keeps the planar layouts).
 
 parameters: "baked" (the model's numbers folded in), "runtime" (read from the C struct), or
 a sequence of expressions in the standard order (generator/standard_parameters.py): symbols
@@ -10,11 +15,19 @@ import sympy as sp
 
 from ..chain import ChainModel
 from ..expression_graph import Tape
-from ..model import RobotModel
 from .parameters import numeric_parameters, runtime_parameters
 from .planar import PlanarDynamics
-from .regressor import planar_linear_parameters
+from .planar_view import planar_arm, planar_view
+from .regressor import planar_linear_parameters, planar_to_spatial
 from .spatial.dynamics import SpatialDynamics
+
+# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler, and
+# the derivatives with those parameters. (Its CRBA + LDL^T forward dynamics loses to the
+# planar articulated-body algorithm too; the planar closed forms of H and C always win, and
+# not offering them saves deriving them.)
+DERIVATIVES = frozenset({"inverse_dynamics_derivatives", "forward_dynamics_derivatives"})
+SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
+                                       "kinetic_energy"}) | DERIVATIVES
 
 
 def input_symbols(name: str, n: int):
@@ -22,15 +35,45 @@ def input_symbols(name: str, n: int):
     return tuple(sp.Symbol(f"{name}[{i}]", real=True) for i in range(n))
 
 
-def dynamics_for(model, tape: Tape, parameters, q, qd, qdd):
-    if isinstance(model, RobotModel):
-        if parameters == "baked":
-            p = numeric_parameters(model)
-        elif parameters == "runtime":
-            p = runtime_parameters(model.n)
-        else:
-            p = planar_linear_parameters(model, parameters)
-        return PlanarDynamics(tape, p, q, qd, qdd, model)
-    if isinstance(model, ChainModel):
-        return SpatialDynamics(tape, model, q, qd, qdd, parameters)
-    raise TypeError(f"no dynamics for {type(model).__name__}")
+def _planar(model: ChainModel, arm, tape: Tape, parameters, q, qd, qdd) -> PlanarDynamics:
+    """The planar closed forms of `model`, whose planar arm is `arm` (planar_view)."""
+    if parameters == "baked":
+        p = numeric_parameters(arm)
+    elif parameters == "runtime":
+        p = runtime_parameters(model.n)
+    else:
+        p = planar_linear_parameters(arm, parameters)
+    return PlanarDynamics(tape, p, q, qd, qdd, model)
+
+
+def dynamics_for(model: ChainModel, tape: Tape, parameters, q, qd, qdd):
+    """The primary derivation of `model`: the planar closed forms for a model given as the
+    planar arm, the spatial algorithms otherwise."""
+    if model.plane:
+        return _planar(model, planar_arm(model), tape, parameters, q, qd, qdd)
+    return SpatialDynamics(tape, model, q, qd, qdd, parameters)
+
+
+def derivations(model: ChainModel, tape: Tape, parameters, q, qd, qdd, *, unrolled_max_dof: int) -> list:
+    """The primary derivation of `model` (dynamics_for), then its alternatives: the other
+    derivation of the same robot, whose variants of the functions both can give
+    (ApiFunction.form_free) compete on operation count. The planar arm's link-frame
+    Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a URDF that
+    is the planar arm gets the planar H and C. Not with the runtime struct (the two
+    derivations' structs differ), and only while the matrices are unrolled (up to
+    unrolled_max_dof joints); with base parameters the planar arm's standard sequence is the
+    spatial one's with MY .. YZ zero (a planar URDF's base set has MY, which the planar
+    derivation has not)."""
+    primary = dynamics_for(model, tape, parameters, q, qd, qdd)
+    if parameters == "runtime" or model.n > unrolled_max_dof:
+        return [primary]
+    if model.plane:
+        spatial = SpatialDynamics(tape, model, q, qd, qdd,
+                                  "baked" if parameters == "baked" else planar_to_spatial(parameters))
+        # nor the derivatives where the planar arm has them as loops (compile time)
+        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+        if model.n > primary.unrolled_limit.get("derivatives", unrolled_max_dof):
+            spatial.offers -= DERIVATIVES
+        return [primary, spatial]
+    arm = planar_view(model) if parameters == "baked" else None
+    return [primary] + ([_planar(model, arm, tape, "baked", q, qd, qdd)] if arm else [])

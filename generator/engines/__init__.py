@@ -1,11 +1,10 @@
-"""Reference dynamics engines built directly from a RobotModel (planar) or a ChainModel (spatial).
+"""Reference dynamics engines built directly from a ChainModel (a RobotModel is taken as its chain).
 
 Two independent rigid-body libraries model the same robot so that the generated C
 code (and each other) can be checked against them:
 
 * ``PinocchioArm`` (``generator.engines.pinocchio_engine``): a ``pin.Model`` assembled
-  joint by joint (``JointModelRZ`` for planar arms; aligned or unaligned revolute/prismatic
-  joints for chains), or ``PinocchioArm.from_urdf(path, chain)`` from Pinocchio's own URDF
+  joint by joint (aligned or unaligned revolute/prismatic joints), or ``PinocchioArm.from_urdf(path, chain)`` from Pinocchio's own URDF
   parser; CRBA / RNEA / ABA, and a classical RK4 in Python.
 * ``MujocoArm`` (``generator.engines.mujoco_engine``): an MJCF string compiled by MuJoCo;
   ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
@@ -101,9 +100,8 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
     """
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    joints = joint_settings(robot)
-    viscous = np.array([j.viscous_friction for j in joints])
-    coulomb = np.array([j.coulomb_friction for j in joints])
+    viscous = np.array([j.viscous_friction for j in robot.joints])
+    coulomb = np.array([j.coulomb_friction for j in robot.joints])
     return viscous * qd + coulomb * coulomb_law(robot, qd)
 
 
@@ -112,7 +110,7 @@ def coulomb_law(robot, qd) -> "numpy.ndarray":
     the joint's smoothing eps > 0."""
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    eps = np.array([j.coulomb_smoothing for j in joint_settings(robot)])
+    eps = np.array([j.coulomb_smoothing for j in robot.joints])
     return np.where(eps > 0, np.tanh(qd / np.where(eps > 0, eps, 1.0)), np.sign(qd))
 
 
@@ -122,17 +120,11 @@ def friction_derivative(robot, qd) -> "numpy.ndarray":
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
     out = np.empty_like(qd)
-    for i, link in enumerate(joint_settings(robot)):
-        eps = link.coulomb_smoothing
-        smooth = link.coulomb_friction / eps * (1 - np.tanh(qd[i] / eps) ** 2) if eps > 0 else 0.0
-        out[i] = link.viscous_friction + smooth
+    for i, joint in enumerate(robot.joints):
+        eps = joint.coulomb_smoothing
+        smooth = joint.coulomb_friction / eps * (1 - np.tanh(qd[i] / eps) ** 2) if eps > 0 else 0.0
+        out[i] = joint.viscous_friction + smooth
     return out
-
-
-def joint_settings(robot):
-    """Per joint, the object carrying rotor_inertia, gear_ratio, armature and the friction
-    constants: a RobotModel's Links or a ChainModel's ChainJoints (same attribute names)."""
-    return robot.links if hasattr(robot, "links") else robot.joints
 
 
 def _vector(x, n: int, what: str) -> "numpy.ndarray":

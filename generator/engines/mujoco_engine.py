@@ -1,4 +1,4 @@
-"""MuJoCo reference engine for planar arms (RobotModel) and spatial chains (ChainModel).
+"""MuJoCo reference engine for a ChainModel (the planar arm's too: generator.planar_loader).
 
 Each model is written as an MJCF string and compiled by MuJoCo. No geoms, so nothing can
 collide, and nothing else enters the equations of motion:
@@ -9,16 +9,6 @@ collide, and nothing else enters the equations of motion:
 * ``actuation`` stays enabled: MuJoCo only calls ``mjcb_control`` when it is.
 
 A site "tip" marks the tip frame (it has no mass and changes no dynamics).
-
-**Planar arm** (``mjcf``): a chain of bodies, body i at the end of link i-1
-(``pos="length_{i-1} 0 0"``, body 1 at the origin), each with one hinge about z at its origin
-and an ``<inertial pos="com 0 0" mass=... diaginertia="ixx iyy izz"/>``. MuJoCo refuses a
-body whose principal inertias are not all >= mjMINVAL (1e-15), and checks the triangle
-inequality. The two axes that never enter planar joint-space dynamics get
-``ixx = iyy = izz/2 + 1e-9``; ``izz`` is the link's inertia exactly, except that a link
-inertia below ``MIN_INERTIA`` (1e-12 kg m^2, e.g. a point mass with inertia 0) is raised to
-it. That is the only place this model can differ from the RobotModel, by at most 1e-12
-kg m^2 per link in H.
 
 **Chain** (``mjcf_chain``): written from the ChainModel, not from the URDF through MuJoCo's
 own URDF compiler: the chain's base/tip selection, the welded side branches, the overlay's
@@ -45,10 +35,8 @@ import mujoco
 
 from generator.engines import _step_count, _vector, friction_torque
 from generator.chain import ChainModel
-from generator.model import RobotModel
+from generator.planar_loader import as_chain
 
-UNUSED_AXIS_INERTIA = 1e-9     # added to ixx, iyy; they never enter planar dynamics
-MIN_INERTIA = 1e-12            # floor for izz; MuJoCo rejects principal inertias < 1e-15
 INERTIA_FLOOR = 1e-13          # chain bodies: smallest principal moment MuJoCo is given, kg m^2
 TRIANGLE_MARGIN = 1e-13        # chain bodies: least (A + B - C) / C left to MuJoCo's rounding
 
@@ -75,28 +63,6 @@ def _header(name: str, gravity, timestep: float) -> list[str]:
 
 def _footer(n: int) -> list[str]:
     return [f"{'  ' * (k + 2)}</body>" for k in reversed(range(n))] + ["  </worldbody>", "</mujoco>", ""]
-
-
-def mjcf(robot: RobotModel, *, gravity=None, timestep: float = 1e-3) -> str:
-    """The MJCF text of the arm. ``gravity`` overrides the model's (used for G-free copies)."""
-    lines = _header(robot.name, robot.gravity if gravity is None else gravity, timestep)
-    pos = 0.0
-    indent = "    "
-    for i, link in enumerate(robot.links, start=1):
-        izz = max(float(link.inertia), MIN_INERTIA)
-        side = izz / 2 + UNUSED_AXIS_INERTIA
-        lines += [
-            f'{indent}<body name="link{i}" pos="{_num(pos)} 0 0">',
-            f'{indent}  <joint name="joint{i}" type="hinge" axis="0 0 1" pos="0 0 0" '
-            f'limited="false" damping="0" stiffness="0" armature="{_num(link.armature)}" '
-            f'frictionloss="0"/>',
-            f'{indent}  <inertial pos="{_num(link.com)} 0 0" mass="{_num(link.mass)}" '
-            f'diaginertia="{_num(side)} {_num(side)} {_num(izz)}"/>',
-        ]
-        pos = float(link.length)
-        indent += "  "
-    lines.append(f'{indent}<site name="tip" pos="{_num(pos)} 0 0"/>')
-    return "\n".join(lines + _footer(robot.n))
 
 
 def mujoco_inertia(body) -> np.ndarray:
@@ -134,12 +100,8 @@ def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> st
     return "\n".join(lines + _footer(chain.n))
 
 
-def model_xml(model: RobotModel | ChainModel, **options) -> str:
-    return (mjcf if isinstance(model, RobotModel) else mjcf_chain)(model, **options)
-
-
 class MujocoArm:
-    """A RobotModel's planar arm or a ChainModel's chain in MuJoCo.
+    """A ChainModel's chain in MuJoCo (a RobotModel is taken as its chain, as_chain).
 
     Attributes: ``robot``, ``n``, ``xml`` (the MJCF), ``model`` / ``data`` (with gravity) and
     ``model_nograv`` / ``data_nograv`` (gravity zero, for the velocity-product term, so
@@ -151,13 +113,13 @@ class MujocoArm:
     ``mjcb_control`` hook, so calling them from inside a ``simulate`` torque function is safe.
     """
 
-    def __init__(self, model: RobotModel):
-        self.robot = model
+    def __init__(self, model):
+        self.robot = model = as_chain(model)
         self.n = model.n
-        self.xml = model_xml(model)
+        self.xml = mjcf_chain(model)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
-        self.model_nograv = mujoco.MjModel.from_xml_string(model_xml(model, gravity=(0.0, 0.0, 0.0)))
+        self.model_nograv = mujoco.MjModel.from_xml_string(mjcf_chain(model, gravity=(0.0, 0.0, 0.0)))
         self.data_nograv = mujoco.MjData(self.model_nograv)
         if self.model.nv != self.n or self.model.nq != self.n:
             raise RuntimeError(f"MuJoCo compiled {self.model.nv} dofs for a {self.n}-link arm")

@@ -1,15 +1,6 @@
-"""Pinocchio reference engine for planar arms (RobotModel) and spatial chains (ChainModel).
+"""Pinocchio reference engine for a ChainModel (the planar arm's too: generator.planar_loader).
 
-**Planar arm.** The ``pin.Model`` is assembled programmatically (no URDF): joint i is a
-``JointModelRZ`` placed at the end of link i-1 (translation ``(length_{i-1}, 0, 0)``, no
-rotation; joint 1 at the origin), and link i's inertia is ``pin.Inertia(mass, lever=(com, 0, 0), I3)``
-with ``I3 = diag(ixx, iyy, inertia)`` about the centre of mass. Only the zz entry enters
-joint-space quantities of a planar arm about z; ixx = iyy = inertia/2 + 1e-9 are chosen to
-match what the MuJoCo engine has to give (MuJoCo rejects zero principal inertias), so the
-two models are the same rigid bodies in 3-D as well. A frame "tip" sits at the end of the
-last link.
-
-**Chain.** ``PinocchioArm(chain)`` assembles the ChainModel the same way: one joint per
+**Chain.** ``PinocchioArm(chain)`` assembles the ChainModel programmatically: one joint per
 ChainJoint at its ``origin``, ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
 +z exactly, ``JointModelRevoluteUnaligned`` (``PrismaticUnaligned``) otherwise, the body's
 inertia about its CoM, and the frame "tip" at ``chain.tip``. Continuous joints are plain
@@ -35,47 +26,18 @@ import pinocchio as pin
 
 from generator.engines import _step_count, _vector, coulomb_law, friction_derivative, friction_torque
 from generator.chain import SNAP_TOLERANCE, ChainModel
+from generator.planar_loader import as_chain
 from generator.standard_parameters import standard_parameters
-from generator.model import RobotModel
 
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
 # inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
 PINOCCHIO_PARAMETER = {"M": 0, "MX": 1, "MY": 2, "MZ": 3, "XX": 4, "XY": 5, "YY": 6, "XZ": 7,
                        "YZ": 8, "ZZ": 9}
 
-# Extra principal inertia on the two axes that never enter planar dynamics (see mujoco_engine).
-UNUSED_AXIS_INERTIA = 1e-9
-
 # RK4 tableau, arranged exactly as MuJoCo's mj_RungeKutta uses it (engine_forward.c).
 _RK4_A = ((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
 _RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 _RK4_C = (0.5, 0.5, 1.0)
-
-
-def link_inertia(link) -> pin.Inertia:
-    """Spatial inertia of one link in its joint frame (x along the link)."""
-    side = link.inertia / 2 + UNUSED_AXIS_INERTIA
-    inertia = np.diag([side, side, float(link.inertia)])
-    return pin.Inertia(float(link.mass), np.array([float(link.com), 0.0, 0.0]), inertia)
-
-
-def build_model(robot: RobotModel) -> pin.Model:
-    """A ``pin.Model`` of the planar arm: n RZ joints in a chain, fixed base."""
-    model = pin.Model()
-    model.name = robot.name
-    parent = 0                                   # the universe (fixed base)
-    placement = pin.SE3.Identity()               # joint 1 at the origin
-    for i, link in enumerate(robot.links, start=1):
-        joint = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}")
-        model.appendBodyToJoint(joint, link_inertia(link), pin.SE3.Identity())
-        placement = pin.SE3(np.eye(3), np.array([float(link.length), 0.0, 0.0]))
-        parent = joint
-    model.addFrame(pin.Frame("tip", parent, placement, pin.FrameType.OP_FRAME))
-    model.gravity = pin.Motion(np.array(robot.gravity, dtype=np.float64), np.zeros(3))
-    model.armature = np.array([float(link.armature) for link in robot.links])
-    model.damping = np.zeros(model.nv)
-    model.friction = np.zeros(model.nv)
-    return model
 
 
 def se3(transform) -> pin.SE3:
@@ -172,22 +134,17 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
 
 
 class PinocchioArm:
-    """A RobotModel's planar arm or a ChainModel's chain in Pinocchio.
+    """A ChainModel's chain in Pinocchio (a RobotModel is taken as its chain, as_chain).
 
     Attributes: ``robot`` (the model), ``n``, ``model`` / ``data`` (with gravity) and
     ``model_nograv`` / ``data_nograv`` (same bodies, zero gravity, used for the velocity
     product term so that it is not obtained by cancelling G out of C qd + G).
     """
 
-    def __init__(self, model: RobotModel | ChainModel, *, _pin_model=None, _base=None, _tip="tip"):
-        self.robot = model
+    def __init__(self, model, *, _pin_model=None, _base=None, _tip="tip"):
+        self.robot = model = as_chain(model)
         self.n = model.n
-        if _pin_model is not None:
-            self.model = _pin_model
-        elif isinstance(model, RobotModel):
-            self.model = build_model(model)
-        else:
-            self.model = build_chain_model(model)
+        self.model = build_chain_model(model) if _pin_model is None else _pin_model
         self.base = pin.SE3.Identity() if _base is None else _base      # base frame in pin's world
         self.data = self.model.createData()
         self.model_nograv = self.model.copy()

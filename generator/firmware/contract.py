@@ -41,8 +41,7 @@ class SizeTarget:
 
     def limits(self, model) -> tuple[int, int]:
         """(.text, stack) targets for `model` (the rule above)."""
-        from ..chain import ChainModel
-        kind = SPATIAL_TARGET_FACTOR if isinstance(model, ChainModel) else 1
+        kind = 1 if model.plane else SPATIAL_TARGET_FACTOR
         scale = max(1.0, model.n / TARGET_LINKS)
         return int(self.text * kind * scale), int(self.stack * kind * scale ** self.stack_growth)
 
