@@ -79,7 +79,7 @@ def stable_step(model) -> float:
 def _mass_matrix_at_zero(chain) -> np.ndarray:
     """H(0) of a ChainModel, armature included: sum over bodies of m Jv^T Jv + Jw^T I Jw."""
     n = chain.n
-    H = np.diag([float(j.armature) for j in model.joints])
+    H = np.diag([float(j.armature) for j in chain.joints])
     rotation, origin, axes, points = np.eye(3), np.zeros(3), [], []
     for i, joint in enumerate(chain.joints):
         origin = rotation @ np.array(joint.origin.translation) + origin
