@@ -10,6 +10,7 @@ import pytest
 
 from generator.engines import PinocchioArm
 from generator.model import uniform_model
+from generator.planar_loader import as_chain
 from generator.cli import _case_from_args, parser
 from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
 
@@ -52,8 +53,8 @@ def test_harness_rejects_bad_options(tmp_path):
 def test_command_line_defaults_are_the_paper_case():
     args = parser().parse_args(["simulate"])
     # options not given are None (simulate --trajectory refuses those given); the case fills them in
-    assert _case_from_args(args, uniform_model(7)) == PAPER
-    assert args.amplitude is None and default_case(uniform_model(7)) is PAPER   # planar: the paper's torque
+    assert _case_from_args(args, as_chain(uniform_model(7))) == PAPER
+    assert args.amplitude is None and default_case(as_chain(uniform_model(7))) is PAPER   # planar: the paper's torque
 
 
 def test_default_step_is_one_friction_leaves_stable():
@@ -61,8 +62,8 @@ def test_default_step_is_one_friction_leaves_stable():
     fastest decay rate lambda of H^-1 D), the default case's step does not."""
     import dataclasses
     from generator.paper_case import stable_step
-    base = uniform_model(3)
-    model = dataclasses.replace(base, links=tuple(dataclasses.replace(l, viscous_friction=400.0) for l in base.links))
+    base = as_chain(uniform_model(3))
+    model = dataclasses.replace(base, joints=tuple(dataclasses.replace(j, viscous_friction=400.0) for j in base.joints))
     engine = PinocchioArm(model)
     fastest = max(np.linalg.eigvals(np.linalg.solve(engine.mass_matrix(np.zeros(3)), 400.0 * np.eye(3))).real)
     step = stable_step(model)

@@ -22,12 +22,13 @@ from generator.base_parameters import base_parameters
 from generator.batch import render_batch
 from generator.library import describe
 from generator.chain import ChainModel
+from generator.compiled import _dataclass_from_dict
 from generator.build import STRICT_FLAGS, compiler
 from generator.engines import PinocchioArm, friction_torque
-from generator.engines.pinocchio_engine import build_model
 from generator.loaders import load_any_model
 from generator.model import Link, RobotModel, load_model, uniform_model, validate
 from generator.options import GenerationOptions
+from generator.planar_loader import as_chain
 from generator.render import generate
 from generator.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 
@@ -41,17 +42,16 @@ class Reference:
     quantity, the independent numpy reference), one state at a time."""
 
     def __init__(self, model):
-        self.model, self.pin = model, PinocchioArm(model)
-        if isinstance(model, RobotModel):     # the planar kinematics' (x, y, angle) conventions
-            self.pm = build_model(model)
-            tip = pin.SE3(np.eye(3), np.array([model.links[-1].length, 0.0, 0.0]))
-            self.tip = self.pm.addFrame(pin.Frame("tip", model.n, tip, pin.FrameType.OP_FRAME))
+        # the engines take the one model (the chain); numpy_reference the planar arm's description
+        self.arm, self.model = model, as_chain(model)
+        self.pin = PinocchioArm(self.model)
+        if self.model.plane:     # the planar kinematics' (x, y, angle) conventions
+            self.pm, self.tip = self.pin.model, self.pin.tip_frame
             self.pd = self.pm.createData()
 
     def __call__(self, name, q, qd, qdd, tau):
         m, e = self.model, self.pin
-        if isinstance(m, ChainModel) and name in ("forward_kinematics", "tip_jacobian",
-                                                  "coriolis_matrix", "potential_energy"):
+        if not m.plane and name in ("forward_kinematics", "tip_jacobian", "coriolis_matrix", "potential_energy"):
             return {"forward_kinematics": lambda: (e.joint_origins(q), e.forward_kinematics(q)[:3]),
                     "tip_jacobian": lambda: e.tip_jacobian(q),
                     "coriolis_matrix": lambda: e.coriolis_matrix(q, qd),
@@ -64,13 +64,13 @@ class Reference:
             return {"forward_kinematics": (joints, tip_pose), "tip_jacobian": J[[0, 1, 5]]}[name]
         return {
             "mass_matrix": lambda: e.mass_matrix(q),
-            "coriolis_matrix": lambda: ref.coriolis_matrix(m, q, qd),
+            "coriolis_matrix": lambda: ref.coriolis_matrix(self.arm, q, qd),
             "coriolis": lambda: e.coriolis(q, qd),
             "gravity": lambda: e.gravity(q),
             "friction": lambda: friction_torque(m, qd),
             "inverse_dynamics": lambda: e.inverse_dynamics(q, qd, qdd),
             "kinetic_energy": lambda: 0.5 * qd @ e.mass_matrix(q) @ qd,
-            "potential_energy": lambda: ref.potential_energy(m, q),
+            "potential_energy": lambda: ref.potential_energy(self.arm, q),
             "forward_dynamics": lambda: e.forward_dynamics(q, qd, tau),
             "inverse_dynamics_derivatives": lambda: e.inverse_dynamics_derivatives(q, qd, qdd),
             "forward_dynamics_derivatives": lambda: e.forward_dynamics_derivatives(q, qd, tau),
@@ -220,7 +220,7 @@ def test_status_masks_and_exceptions(compiled):
 def test_compile_from_count_and_file_and_load(tmp_path):
     model_file = ROOT / "models" / "arm3.toml"
     arm = generator.compile(model_file, build_dir=tmp_path / "arm3", precision="float")
-    assert arm.model == load_model(model_file) and arm.precision == "float"
+    assert arm.model == as_chain(load_model(model_file)) and arm.precision == "float"
     loaded = generator.load(tmp_path / "arm3")
     states = _states(3, K, seed=6)
     assert np.array_equal(loaded.inverse_dynamics(states["q"], states["qd"], states["qdd"]),
@@ -355,8 +355,8 @@ def _function(manifest, name):
 
 
 def _heavier(manifest):
-    manifest["model"]["link"][0]["mass"] *= 2
-    manifest["model_sha256"] = generator.model.model_from_dict(manifest["model"]).digest()
+    manifest["model"]["joints"][0]["body"]["mass"] *= 2
+    manifest["model_sha256"] = _dataclass_from_dict(ChainModel, manifest["model"]).digest()
 
 
 @pytest.mark.parametrize("edit", [
