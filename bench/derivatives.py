@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.chain import chain_from_planar
 from generator.loaders import load_any_model
 from generator.model import uniform_model
+from generator.planar_loader import chain_from_planar
 from generator.render import generate
 from generator.robots import erd_path
 

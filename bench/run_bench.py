@@ -58,10 +58,11 @@ ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 
 from generator.docs_tables import report_blocks  # noqa: E402
-from generator.engines.mujoco_engine import mjcf  # noqa: E402
+from generator.engines.mujoco_engine import mjcf_chain  # noqa: E402
 from generator.model import uniform_model  # noqa: E402
 from generator.options import GenerationOptions  # noqa: E402
 from generator.paper_case import PAPER  # noqa: E402
+from generator.planar_loader import as_chain  # noqa: E402
 from generator.render import environment, generate  # noqa: E402
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
@@ -159,7 +160,7 @@ def planar_case(n: int) -> Case:
 
     def mj(model_dir):
         path = model_dir / f"{name}.xml"
-        path.write_text(mjcf(robot, timestep=1e-3))
+        path.write_text(mjcf_chain(as_chain(robot), timestep=1e-3))
         return [str(path)]
 
     return Case(name, n, f"planar, n = {n}", gen, pin, mj, paper=n == PAPER_N,

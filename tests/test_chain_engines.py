@@ -208,16 +208,21 @@ def test_engine_properties_on_random_chains(tmp_path, engine_class):
         _properties(engine_class(chain), n, seed)
 
 
-def test_planar_arm_as_chain_matches_planar_engines():
-    """chain_from_planar(model) in both engines gives the planar engines' numbers."""
-    from generator.chain import chain_from_planar
+def test_planar_arm_as_chain_matches_the_planar_formulas():
+    """The planar arm's chain (planar_loader.chain_from_planar: the one model the engines see)
+    gives in both engines the planar formulas' numbers (tests/numpy_reference.py, written from
+    the arm's description)."""
+    import numpy_reference as ref
     from generator.model import Link, RobotModel, validate
+    from generator.planar_loader import chain_from_planar
     model = validate(RobotModel(name="p3", links=(Link(1.0, 2.0, 0.4, 0.1), Link(0.7, 1.0, 0.3, 0.05),
                                                   Link(0.5, 0.5, 0.5, 0.0)), gravity=(3.0, -9.0, 0.0)))
     chain = chain_from_planar(model)
     for cls in (PinocchioArm, MujocoArm):
-        planar, spatial = cls(model), cls(chain)
+        engine = cls(chain)
         for q, qd, qdd, tau in states(3, 10, 5):
-            assert rel_err(spatial.mass_matrix(q), planar.mass_matrix(q)) <= 1e-11
-            assert rel_err(spatial.inverse_dynamics(q, qd, qdd), planar.inverse_dynamics(q, qd, qdd)) <= 1e-11
-            assert rel_err(spatial.forward_kinematics(q), planar.forward_kinematics(q)) <= 1e-14
+            assert rel_err(engine.mass_matrix(q), ref.mass_matrix(model, q)) <= 1e-11
+            assert rel_err(engine.inverse_dynamics(q, qd, qdd), ref.inverse_dynamics(model, q, qd, qdd)) <= 1e-11
+            tip = ref._kinematics(model, q)[2][-1]
+            pose = engine.forward_kinematics(q)
+            assert rel_err(pose[:2, 3], tip) <= 1e-14 and pose[2, 3] == 0

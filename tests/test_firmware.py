@@ -136,15 +136,18 @@ def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
 
 def test_size_targets_follow_one_rule_for_every_size_and_kind():
     """A 7-joint planar arm's numbers, twice them for a spatial chain, grown above 7 joints."""
-    from generator.chain import chain_from_planar
+    import dataclasses
+    from generator.planar_loader import as_chain
+    planar = lambda n: as_chain(uniform_model(n))
+    spatial = lambda n: dataclasses.replace(planar(n), plane=False)     # the same arm given as a URDF
     fd, linearized = fw.SIZE_TARGETS
     for n in (1, 3, 7):
-        assert fd.limits(uniform_model(n)) == (8 * 1024, 512)
-        assert linearized.limits(uniform_model(n)) == (24 * 1024, 3 * 1024)
-        assert fd.limits(chain_from_planar(uniform_model(n))) == (16 * 1024, 1024)
-    assert fd.limits(uniform_model(14)) == (16 * 1024, 1024)
-    assert linearized.limits(uniform_model(14)) == (48 * 1024, 12 * 1024)     # its stack: 9 n^2 floats
-    assert linearized.limits(chain_from_planar(uniform_model(14))) == (96 * 1024, 24 * 1024)
+        assert fd.limits(planar(n)) == (8 * 1024, 512)
+        assert linearized.limits(planar(n)) == (24 * 1024, 3 * 1024)
+        assert fd.limits(spatial(n)) == (16 * 1024, 1024)
+    assert fd.limits(planar(14)) == (16 * 1024, 1024)
+    assert linearized.limits(planar(14)) == (48 * 1024, 12 * 1024)     # its stack: 9 n^2 floats
+    assert linearized.limits(spatial(14)) == (96 * 1024, 24 * 1024)
 
 
 def test_firmware_build_lines_and_summary_agree(tmp_path, monkeypatch, capsys):

@@ -11,7 +11,6 @@ import pytest
 
 from conftest import random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
-from generator.engines.pinocchio_engine import build_model
 from generator.loaders import load_any_model
 from generator.model import Link, RobotModel, validate
 
@@ -57,10 +56,8 @@ def test_smoothed_coulomb_friction_is_tanh(compiled):
 
 
 def _pinocchio_with_tip(model):
-    pm = build_model(model)
-    tip = pm.addFrame(pin.Frame("tip", model.n, pin.SE3(np.eye(3), np.array([model.links[-1].length, 0, 0])),
-                                pin.FrameType.OP_FRAME))
-    return pm, pm.createData(), tip
+    engine = PinocchioArm(model)        # its frame "tip" at the end of the last link
+    return engine.model, engine.model.createData(), engine.tip_frame
 
 
 @pytest.mark.parametrize("model", [random_model(1, 3), random_model(3, 4), random_model(8, 5)],

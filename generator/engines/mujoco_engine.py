@@ -21,9 +21,11 @@ MuJoCo diagonalises the inertia and refuses principal moments below 1e-15 or a v
 triangle inequality (A + B >= C, checked after its own rounding). A body whose smallest
 principal moment is below ``INERTIA_FLOOR`` (1e-13 kg m^2), or whose triangle margin
 A + B - C is below ``TRIANGLE_MARGIN`` (1e-13) times C (thin rods, point masses, the
-planar arm as a chain), gets delta = 1e-13 kg m^2 + 1e-13 C added to all three principal
-moments (delta times the identity added to its inertia): every entry of H then differs from
-the ChainModel's by at most delta per such body; no other body is changed.
+planar arm as a chain), gets delta = 1e-13 kg m^2 + 1e-13 C added to its two smaller
+principal moments (delta (1 - c c^T) added to its inertia, c the axis of C), to all three
+when C itself is below the floor: every entry of H then differs from the ChainModel's by at
+most delta per such body, the moment about the largest principal axis (the planar arm's
+joint axis) stays exact, and no other body is changed.
 
 Numbers are written with ``repr`` (shortest round-trip form), so the compiled model holds
 exactly the model's doubles (quaternions are MuJoCo's own conversion of the rotations).
@@ -68,9 +70,10 @@ def _footer(n: int) -> list[str]:
 def mujoco_inertia(body) -> np.ndarray:
     """The 3x3 inertia MuJoCo is given for a chain body (see the module doc for the floor)."""
     inertia = np.array(body.inertia_matrix(), dtype=np.float64)
-    a, b, c = np.linalg.eigvalsh(inertia)
+    (a, b, c), axes = np.linalg.eigh(inertia)
     if a < INERTIA_FLOOR or a + b - c < TRIANGLE_MARGIN * c:
-        inertia += (INERTIA_FLOOR + TRIANGLE_MARGIN * c) * np.eye(3)
+        lift = np.eye(3) if c < INERTIA_FLOOR else np.eye(3) - np.outer(axes[:, 2], axes[:, 2])
+        inertia += (INERTIA_FLOOR + TRIANGLE_MARGIN * c) * lift
     return inertia
 
 
