@@ -35,6 +35,7 @@ from generator.identification import (LIMIT_MARGIN, MAX_CONDITION, RAMP_STEP, Id
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions
+from generator.planar_loader import as_chain
 from generator.robots import erd_path
 
 NOISE = 0.05           # N m, standard deviation of the torque sensor noise
@@ -52,7 +53,7 @@ def ur5_with_joint_models():
 
 
 TRUE_ROBOTS = {
-    "planar7": lambda: with_joint_models(random_model(7, seed=5, name="true7"), seed=2, smoothing=True),
+    "planar7": lambda: as_chain(with_joint_models(random_model(7, seed=5, name="true7"), seed=2, smoothing=True)),
     "ur5": ur5_with_joint_models,
 }
 
@@ -152,7 +153,7 @@ def test_identified_base_build_predicts_a_held_out_trajectory(round_trip, tmp_pa
 
 
 def test_excitation_stays_inside_the_limits_and_is_periodic():
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     limits = joint_limits(model, "0.8", "1.5,1,0.5", "4")
     ex = excite(model, period=4.0, harmonics=3, limits=limits, iterations=3, seed=2)
     t = np.linspace(0, 4.0, 20001)
@@ -174,7 +175,7 @@ def test_the_csv_starts_and_ends_at_rest_and_keeps_the_limits_in_its_ramps():
     """The excite CSV blends the periodic trajectory in from rest and out to rest: first and last
     rows at rest at q0, the limits held throughout, qd and qdd the derivatives of q (also in the
     ramps), the periodic trajectory itself between them, and the automatic ramp the shortest."""
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     limits = joint_limits(model, "0.8", "1.5,1,0.5", "4")
     ex = excite(model, period=4.0, harmonics=3, limits=limits, iterations=3, seed=2)
     ramped = ramp_from_rest(ex, periods=2)
@@ -242,9 +243,9 @@ def cli_log(compiled, tmp_path_factory):
     ramp = (data[-1, 0] - 6) / 2                     # one period between the ramps from and to rest
     assert data.shape == (round(data[-1, 0] * 500) + 1, 10) and ramp > 0 and ramp % RAMP_STEP == 0
     assert f"from rest at its mean position over {ramp:g} s at each end" in run.stdout
-    limits = joint_limits(uniform_model(3))
+    limits = joint_limits(as_chain(uniform_model(3)))
     assert np.all(np.abs(data[:, 1:4]) <= limits.upper) and np.all(np.abs(data[:, 4:7]) <= limits.velocity)
-    arm = compiled(uniform_model(3))
+    arm = compiled(as_chain(uniform_model(3)))
     tau = np.array([arm.inverse_dynamics(r[1:4], r[4:7], r[7:10]) for r in data])
     tau += 0.01 * np.random.default_rng(0).standard_normal(tau.shape)
     _write_log(d / "log.csv", data[:, 0], data[:, 1:4], data[:, 4:7], tau)
@@ -256,7 +257,7 @@ def test_identify_command_writes_what_generate_reads(cli_log, tmp_path):
     out = tmp_path / "identified.toml"
     run = _cli("identify", "--links", "3", "--data", d / "log.csv", "--out", out)
     assert run.returncode == 0, run.stderr
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     basis = base_parameters(model)
     assert "residual RMS per joint" in run.stdout and all(name in run.stdout for name in basis.names)
     data = tomllib.loads(out.read_text())
@@ -290,7 +291,7 @@ def test_a_log_path_with_control_characters_gives_a_file_generate_reads(cli_log,
     data = tomllib.loads(out.read_text())
     assert data["model"] == "planar3" and str(odd) in out.read_text().splitlines()[0].encode().decode(
         "unicode_escape")
-    assert read_base_parameters(out, uniform_model(3)) == tuple(data["base"])
+    assert read_base_parameters(out, as_chain(uniform_model(3))) == tuple(data["base"])
 
 
 def _read_numbers(path):
@@ -302,7 +303,7 @@ def test_simulate_trajectory_writes_a_log_that_identify_recovers(cli_log, compil
     """The dry run: excite's CSV -> simulate --trajectory (the generated inverse dynamics along
     it, plus seeded Gaussian noise) -> identify, which recovers the model's base parameters."""
     d, data, _ = cli_log
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     exact = compiled(model).inverse_dynamics(data[:, 1:4], data[:, 4:7], data[:, 7:10])
     run = _cli("simulate", "--links", "3", "--trajectory", d / "traj.csv", "--noise", "0.02", "--seed", "4",
                "--out", tmp_path / "c", "--build", tmp_path / "b")
@@ -444,14 +445,14 @@ def test_generate_refuses_base_parameters_of_another_model(cli_log, tmp_path):
         assert run.returncode == 2 and message in run.stderr, run.stderr
         assert not (tmp_path / "c").exists()
     with pytest.raises(IdentificationError):
-        read_base_parameters(out, uniform_model(2))
+        read_base_parameters(out, as_chain(uniform_model(2)))
     text = out.read_text()
     for bad, message in (("names = 5", "names other base parameters"),
                          ("names = " + "9" * 5000, "cannot be read as TOML")):
         odd = tmp_path / "odd.toml"
         odd.write_text(re.sub(r"(?m)^names = .*$", bad, text))
         with pytest.raises(IdentificationError, match=message):
-            read_base_parameters(odd, uniform_model(3))
+            read_base_parameters(odd, as_chain(uniform_model(3)))
 
 
 @pytest.mark.parametrize("still", ["all", "one"])
@@ -459,7 +460,7 @@ def test_motion_that_is_rounding_noise_does_not_pass_as_excitation(still):
     """A joint that never moves, whose filtered velocity is rounding noise (as some scipy versions'
     filtfilt returns for a constant signal): sign(qd) is then +-1 noise and normalised columns look
     full rank. The excitation test reads the measured spans and cond(Yb), so it refuses either way."""
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     tr = excite(model, iterations=0, seed=3).trajectory
     q, qd, qdd = tr(np.linspace(0.0, tr.period, 2000))
     rng = np.random.default_rng(0)
@@ -475,7 +476,7 @@ def test_motion_that_is_rounding_noise_does_not_pass_as_excitation(still):
 
 def test_a_well_excited_trajectory_passes_the_excitation_test():
     """The thresholds leave every excite trajectory through (its cond(Yb) is ~1e2, far below)."""
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     tr = excite(model, iterations=0, seed=3).trajectory
     q, qd, qdd = tr(np.linspace(0.0, tr.period, 2000))
     with single_threaded():
@@ -489,7 +490,7 @@ def test_generate_refuses_base_parameters_of_a_model_with_the_same_layout(cli_lo
     out = tmp_path / "identified.toml"
     assert _cli("identify", "--links", "3", "--data", d / "log.csv", "--out", out).returncode == 0
     text = out.read_text()
-    assert f'model_sha256 = "{uniform_model(3).digest()}"' in text
+    assert f'model_sha256 = "{as_chain(uniform_model(3)).digest()}"' in text
     assert "planar-codegen" not in text and "planar-codegen" not in (d / "traj.csv").read_text()
     heavier = tmp_path / "heavier.toml"
     heavier.write_text('name = "planar3"\ngravity = [0.0, -9.81, 0.0]\n' + "[[link]]\nlength = 1.0\nmass = 2.5\n" * 3)
