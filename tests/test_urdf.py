@@ -17,7 +17,8 @@ from hypothesis import strategies as st
 
 from generator.chain import ChainModel, MIN_SNAP_DECIMALS, written_right_angle
 from generator.loaders import load_any_model
-from generator.model import ModelError, RobotModel, load_model
+from generator.model import ModelError, load_model
+from generator.planar_loader import as_chain
 from generator.urdf import load_urdf, snapped_urdf_text
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -114,8 +115,9 @@ def test_byte_order_mark_is_accepted(tmp_path):
 
 def test_dispatch_by_content_and_extension(tmp_path):
     planar = load_any_model(MODELS / "arm3.toml")
-    assert isinstance(planar, RobotModel) and planar == load_model(MODELS / "arm3.toml")
-    assert planar.digest() == load_model(MODELS / "arm3.toml").digest()
+    # every file kind loads as the one model; the planar TOML as its arm's chain, given as the planar arm
+    assert isinstance(planar, ChainModel) and planar.plane and planar == as_chain(load_model(MODELS / "arm3.toml"))
+    assert planar.digest() == as_chain(load_model(MODELS / "arm3.toml")).digest()
     assert load_any_model(MODELS / "arm3.toml", name="other").name == "other"
     assert isinstance(load_any_model(write(tmp_path, urdf())), ChainModel)
     assert load_any_model(write(tmp_path, urdf(), "robot.txt")).n == 2        # '<' first: XML
