@@ -13,13 +13,14 @@ import numpy as np
 
 
 def gravity_scale(model, q=None) -> float:
-    """A bound on |G_1(q)|: |g| times sum_j m_j r_j, r_j a bound on body j's CoM distance from
-    the base (the offsets to it, prismatic travel |q| at the state)."""
+    """A bound on |G_1(q)|: |g| (in-plane for the planar arm: the rest, along its joint axes,
+    does no work) times sum_j m_j r_j, r_j a bound on body j's CoM distance from the base (the
+    offsets to it, prismatic travel |q| at the state)."""
     reach, total = 0.0, 0.0
     for i, j in enumerate(model.joints):
         reach += math.hypot(*j.origin.translation) + (abs(q[i]) if j.type == "prismatic" else 0.0)
         total += j.body.mass * (reach + math.hypot(*j.body.com))
-    return float(math.hypot(*model.gravity) * total)
+    return float(math.hypot(*model.gravity[:2 if model.plane else 3]) * total)
 
 
 def reach_scale(model, q) -> float:

@@ -20,6 +20,7 @@ from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QU
                                build_harness, compare, errors, fd_tolerance, gravity_scale,
                                Row, natural_scales, random_states, read_trajectory_csv)
 from generator.model import Link, RobotModel, model_from_dict, uniform_model
+from generator.planar_loader import as_chain
 from generator.options import GenerationOptions
 
 SIZES = (1, 2, 3, 5, 7, 10, 15, 20)
@@ -160,8 +161,8 @@ def test_errors_near_zero_and_scale():
 
 
 def test_natural_scales():
-    model = RobotModel(name="two", links=(Link(1.0, 2.0, 0.5, 0.1), Link(0.5, 1.0, -0.2, 0.0)),
-                       gravity=(3.0, -4.0, 7.0))
+    model = as_chain(RobotModel(name="two", links=(Link(1.0, 2.0, 0.5, 0.1), Link(0.5, 1.0, -0.2, 0.0)),
+                                gravity=(3.0, -4.0, 7.0)))
     # |g_xy| = 5; m1 |c1| + m2 (a1 + |c2|) = 1 + 1.2
     assert gravity_scale(model) == pytest.approx(5 * 2.2)
     H = np.array([[2.0, 1.0], [1.0, 3.0]])

@@ -16,6 +16,7 @@ from generator import output
 from generator.build import STRICT_FLAGS, compiler
 from generator.cli import main
 from generator.model import uniform_model
+from generator.planar_loader import as_chain
 from generator.options import GenerationOptions
 from generator.render import generate, generation_stamp
 
@@ -153,8 +154,8 @@ def test_a_header_of_another_generation_stops_the_build(tmp_path):
 
 
 def test_the_generation_stamp_covers_model_every_option_and_the_templates(tmp_path):
-    model, base = uniform_model(3), GenerationOptions()
-    stamps = {generation_stamp(model, base), generation_stamp(uniform_model(3, mass=2.5), base)}
+    model, base = as_chain(uniform_model(3)), GenerationOptions()
+    stamps = {generation_stamp(model, base), generation_stamp(as_chain(uniform_model(3, mass=2.5)), base)}
     for change in (dict(precision="float"), dict(params="runtime"), dict(trig="libm"),
                    dict(forward_dynamics="aba")):
         stamps.add(generation_stamp(model, base.replace(**change)))

@@ -11,6 +11,7 @@ import matplotlib  # noqa: F401  (a test dependency: the figures are part of the
 import numpy as np
 
 from generator.model import uniform_model
+from generator.planar_loader import as_chain
 
 DATA = Path(__file__).resolve().parent / "data"
 EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "poses": (700, 700)}
@@ -45,7 +46,7 @@ def test_plots_from_the_harness(tmp_path):
 def test_plots_from_the_stored_paper_case_csv(tmp_path):
     """The stored engine reference (with '#' comment lines) plots as the paper's Figures 2-4."""
     from generator.plots import plot_paper_figures
-    paths = plot_paper_figures(DATA / "paper_case_pinocchio.csv", uniform_model(7), tmp_path)
+    paths = plot_paper_figures(DATA / "paper_case_pinocchio.csv", as_chain(uniform_model(7)), tmp_path)
     assert [p.name for p in paths] == [f"planar7_{f}.png" for f in EXPECTED]
     _check_figures(tmp_path, "planar7")
     # and through the command line with --csv and --png-dir
@@ -58,7 +59,7 @@ def test_plots_from_the_stored_paper_case_csv(tmp_path):
 
 def test_pose_geometry_and_instants():
     from generator.plots import joint_positions, pose_indices
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     p = joint_positions(model, [np.pi / 2, -np.pi / 2, 0.0])
     np.testing.assert_allclose(p, [[0, 0], [0, 1], [1, 1], [2, 1]], atol=1e-15)
     assert pose_indices(1001) == [0, 250, 500, 750, 1000]

@@ -19,6 +19,7 @@ from generator import reference_data as rd
 from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, build_harness, errors, fd_tolerance,
                                natural_scales, read_trajectory_csv, run_harness)
 from generator.model import uniform_model
+from generator.planar_loader import as_chain
 
 DATA = Path(__file__).resolve().parent / "data"
 RTOL = 1e-12
@@ -33,7 +34,7 @@ def load_states(kind, n):
 @pytest.mark.parametrize("kind, n", CASES, ids=[f"{k}{n}" for k, n in CASES])
 def test_generated_c_matches_stored_states(compiled, kind, n):
     data = load_states(kind, n)
-    model = rd.model_from_arrays(data, f"ref_{kind}{n}")
+    model = as_chain(rd.model_from_arrays(data, f"ref_{kind}{n}"))
     meta = json.loads(data["meta"].item())
     assert meta["n"] == n and meta["kind"] == kind and "Pinocchio" in meta["values_from"]
     arm = compiled(model)
