@@ -26,6 +26,7 @@ from generator.standard_parameters import standard_parameters, standard_values
 from generator.engines import PinocchioArm
 from generator.loaders import load_any_model
 from generator.model import uniform_model
+from generator.planar_loader import as_chain
 from generator.random_chain import random_chain
 from generator.render import generate
 from generator.robots import erd_path
@@ -81,9 +82,9 @@ def chains(tmp_path_factory):
 
 
 PLANAR = {
-    "uniform7": uniform_model(7),
-    "random5_sign": with_joint_models(random_model(5, seed=21), seed=3, smoothing=False),
-    "random7_tanh": with_joint_models(random_model(7, seed=22), seed=4, smoothing=True),
+    "uniform7": as_chain(uniform_model(7)),
+    "random5_sign": as_chain(with_joint_models(random_model(5, seed=21), seed=3, smoothing=False)),
+    "random7_tanh": as_chain(with_joint_models(random_model(7, seed=22), seed=4, smoothing=True)),
 }
 SPATIAL = ("panda", "ur5_jm", "chain3", "chain6", "scara")
 
@@ -203,7 +204,7 @@ def test_base_regressor_has_full_rank_and_spans_the_regressor(chains, name):
 def test_planar_base_count_is_5n_minus_1(n):
     """Per link MXR and ZZR (its mass rides on the parent's first moment and inertia), per
     joint the armature and friction, the first joint's armature regrouped with ZZR1."""
-    model = random_model(n, seed=40 + n)
+    model = as_chain(random_model(n, seed=40 + n))
     basis = base_parameters(model)
     assert basis.p == 6 * n and basis.b == 5 * n - 1
     kinds = [basis.standard[k].kind for k in basis.independent]
@@ -216,9 +217,9 @@ def test_planar_base_count_is_5n_minus_1(n):
 
 def test_planar_two_link_closed_forms():
     """MXR1 = MX1 + a1 M2 and ZZR1 = ZZ1 + IA1 + a1^2 M2, the rest as they are."""
-    model = with_joint_models(random_model(2, seed=3), seed=1, smoothing=True)
-    basis = base_parameters(model)
-    a1 = model.links[0].length
+    arm = with_joint_models(random_model(2, seed=3), seed=1, smoothing=True)
+    basis = base_parameters(as_chain(arm))
+    a1 = arm.links[0].length
     names = [s.name for s in basis.standard]
     K = {basis.names[j]: dict(zip(names, basis.K[j])) for j in range(basis.b)}
     assert basis.names == ("MXR1", "ZZR1", "FV1", "FC1", "MX2", "ZZ2", "IA2", "FV2", "FC2")
@@ -270,7 +271,7 @@ def test_numpy_program_equals_the_generated_c(compiled):
 
 
 def test_tables_document_the_order_and_the_regrouping(tmp_path):
-    model = uniform_model(2)
+    model = as_chain(uniform_model(2))
     files = generate(model).files
     header = files["planar2.h"]
     assert "#define PLANAR2_NPARAMS 12" in header and "#define PLANAR2_NBASE 9" in header
@@ -290,7 +291,7 @@ def test_tables_document_the_order_and_the_regrouping(tmp_path):
 def test_base_build_takes_identified_values_and_refuses_a_wrong_count(compiled, tmp_path):
     from generator.library import compile_model
     from generator.options import GenerationOptions
-    model = uniform_model(3)
+    model = as_chain(uniform_model(3))
     values = tuple(float(v) for v in np.arange(1, base_parameters(model).b + 1))
     arm = compile_model(model, tmp_path, GenerationOptions(params="base", base_values=values))
     assert list(arm._params.base) == list(values)
