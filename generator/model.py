@@ -1,8 +1,11 @@
-"""Robot model description: what the user gives, validated, nothing derived.
+"""The planar arm's description: what the user gives (the planar TOML, `--links N`, the
+Python API's RobotModel and Link), validated, nothing derived; also the number and name rules
+every model file shares.
 
 A planar serial arm: n revolute joints about parallel z axes, D-H with alpha = 0 and
-d = 0 (paper eq. 6), fixed base. Every number is SI. The model is immutable and hashable;
-its digest stamps the generated files so a stale output can be recognised.
+d = 0 (paper eq. 6), fixed base. Every number is SI. The description is immutable and
+hashable. It is an input only: generator.planar_loader converts it, once, into the one model
+(a ChainModel marked `plane`), which is what the generator, the engines and the files see.
 """
 from __future__ import annotations
 
