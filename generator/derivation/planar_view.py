@@ -24,13 +24,10 @@ def is_planar_arm(chain: ChainModel) -> bool:
     return True
 
 
-def planar_view(chain: ChainModel) -> RobotModel | None:
-    """The chain as the planar arm's description (the planar derivation's input), or None when
-    it is not one (is_planar_arm). Only izz of a body matters for planar motion; the last
-    link's length is the tip's x offset (1 m where that is not positive: it enters only the
-    planar kinematics, which a spatial API does not take from here)."""
-    if not is_planar_arm(chain):
-        return None
+def _arm(chain: ChainModel) -> RobotModel:
+    """The planar arm's description of a chain that is_planar_arm. Only izz of a body matters
+    for planar motion; the last link's length is the tip's x offset (1 m where that is not
+    positive: it enters only the planar kinematics, which a spatial API does not take from here)."""
     joints = chain.joints
     lengths = [j.origin.translation[0] for j in joints[1:]]
     lengths.append(chain.tip.translation[0] if chain.tip.translation[0] > 0 else 1.0)
@@ -39,17 +36,24 @@ def planar_view(chain: ChainModel) -> RobotModel | None:
                        viscous_friction=j.viscous_friction, coulomb_friction=j.coulomb_friction,
                        coulomb_smoothing=j.coulomb_smoothing)
                   for a, j in zip(lengths, joints))
+    return RobotModel(name=chain.name, links=links, gravity=tuple(chain.gravity), source=chain.source)
+
+
+def planar_view(chain: ChainModel) -> RobotModel | None:
+    """The chain as a valid planar arm (the planar closed forms' input), or None when it is not
+    one (is_planar_arm, and generator.model.validate: e.g. a last joint that moves nothing)."""
+    if not is_planar_arm(chain):
+        return None
     try:
-        return validate(RobotModel(name=chain.name, links=links, gravity=tuple(chain.gravity),
-                                   source=chain.source))
+        return validate(_arm(chain))
     except ModelError:
         return None
 
 
 def planar_arm(chain: ChainModel) -> RobotModel:
-    """The planar arm of a model given as one (`plane`): its planar layouts' numbers."""
-    arm = planar_view(chain)
-    if arm is None:
+    """The planar arm of a model given as one (`plane`): its planar layouts' numbers, as they are
+    (a runtime build takes any numbers, a singular arm too)."""
+    if not is_planar_arm(chain):
         raise ModelError(f"{chain.name} is marked as the planar arm, but its joints are not revolute "
                          "about parallel z axes in one plane")
-    return arm
+    return _arm(chain)

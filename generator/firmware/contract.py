@@ -224,7 +224,7 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOption
             if not name.startswith(prefix + "_"):
                 report.problems.append(f"{name} is not under the model prefix {prefix}_")
         reports[opt] = report
-    return ModelBuild(model, src, reports)
+    return ModelBuild(generated.model, src, reports)      # the one model (a planar arm's chain)
 
 
 def format_table(build: ModelBuild) -> str:
