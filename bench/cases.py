@@ -12,11 +12,12 @@ from pathlib import Path
 from typing import Callable
 
 from generator.api import BY_NAME
-from generator.engines.mujoco_engine import mjcf
+from generator.engines.mujoco_engine import mjcf_chain
 from generator.loaders import load_any_model
 from generator.model import uniform_model
 from generator.options import GenerationOptions
 from generator.paper_case import PAPER
+from generator.planar_loader import as_chain
 from generator.render import generate
 from generator.robots import erd_path
 
@@ -83,7 +84,7 @@ def planar_case(n: int) -> Case:
 
     def mj(model_dir):
         path = model_dir / f"{name}.xml"
-        path.write_text(mjcf(robot, timestep=1e-3))
+        path.write_text(mjcf_chain(as_chain(robot), timestep=1e-3))
         return [str(path)]
 
     return Case(name, n, f"planar, n = {n}", gen, pin, mj, paper=n == PAPER_N,

@@ -32,7 +32,6 @@ from .derivation.regressor import regressor_columns
 from .standard_parameters import StandardParameter, standard_parameters, standard_values
 from .expression_graph import Tape
 from .joint_types import joint_type
-from .model import RobotModel
 from .numeric_tape import numpy_function
 from . import progress
 
@@ -117,10 +116,7 @@ class BaseParameters:
 def geometry(model):
     """Everything of `model` the base parameters depend on besides its inertial parameters: two
     models with equal geometry share K (and a base-parameter build)."""
-    if isinstance(model, RobotModel):
-        return (tuple(l.length for l in model.links), model.gravity,
-                tuple(l.coulomb_smoothing for l in model.links))
-    return (tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
+    return (model.plane, tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
             model.tip, model.gravity)
 
 
@@ -145,11 +141,8 @@ def _preference(model) -> list[int]:
     standard = standard_parameters(model)
     last = set()
     for k, s in enumerate(standard):
-        if isinstance(model, RobotModel):
-            moved = {"M"}
-        else:
-            joint = model.joints[s.link]
-            moved = set(joint_type(joint).rides_on_parent[int(np.argmax(np.abs(joint.axis)))])
+        joint = model.joints[s.link]
+        moved = set(joint_type(joint).rides_on_parent[int(np.argmax(np.abs(joint.axis)))])
         if s.kind in moved:
             last.add(k)
     joint_kinds = {"IA", "FV", "FC"}

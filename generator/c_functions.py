@@ -20,11 +20,9 @@ from .derivation.recipes import RECIPES, Context
 from .base_parameters import base_parameters
 from .c_abi import Argument
 from .c_printer import count_operations, operation_counts
-from .chain import chain_from_planar, planar_from_chain
 from .derivation.arrays import ArrayElement, parameter_field
-from .derivation.dynamics import dynamics_for, input_symbols
-from .derivation.regressor import planar_to_spatial
-from .model import RobotModel
+from .derivation.dynamics import derivations, input_symbols
+from .planar_loader import as_chain
 from .expression_graph import Tape
 from .options import GenerationOptions
 from .standard_parameters import standard_parameters
@@ -212,14 +210,6 @@ def _function(counted: _CountedTape, name: str, returns: str, args, summary, pha
                      tuple(local_arrays), dict(kinds))
 
 
-# What the spatial derivation offers a planar arm: its regrouped link-frame Newton-Euler, and
-# the derivatives with those parameters. (Its CRBA + LDL^T forward dynamics loses to the
-# planar articulated-body algorithm too.)
-DERIVATIVES = frozenset({"inverse_dynamics_derivatives", "forward_dynamics_derivatives"})
-SPATIAL_OFFERS_FOR_PLANAR = frozenset({"coriolis", "gravity", "friction", "inverse_dynamics",
-                                       "kinetic_energy"}) | DERIVATIVES
-
-
 def _parameters(model, options: GenerationOptions):
     """The primary derivation's parameters: "baked", "runtime", or with --params base the
     standard sequence with the base parameters at their kept slots and 0 elsewhere (the same
@@ -230,33 +220,6 @@ def _parameters(model, options: GenerationOptions):
         raise ValueError(f"--params base supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
     basis = base_parameters(model)
     return basis.star([parameter_field("base", j) for j in range(basis.b)])
-
-
-def make_dynamics(model, tape: Tape, options: GenerationOptions, q, qd, qdd) -> list:
-    """The dynamics behind the API for `model` (the planar fast path or a spatial chain), then
-    its alternatives: the other derivation of the same robot, whose variants of the functions
-    both can give (Recipe.form_free) compete on operation count. The planar arm's
-    link-frame Newton-Euler is cheaper from the spatial side (its regrouped parameters), and a
-    URDF that is the planar arm gets the planar H and C. Not with the runtime struct (the two
-    derivations' structs differ), and only while the matrices are unrolled; with base
-    parameters the planar arm's standard sequence is the spatial one's with MZ .. YZ zero."""
-    n = model.n
-    parameters = _parameters(model, options)
-    primary = dynamics_for(model, tape, parameters, q, qd, qdd)
-    if options.params == "runtime" or n > UNROLLED_MATRIX_MAX_LINKS:
-        return [primary]
-    if isinstance(model, RobotModel):
-        spatial = dynamics_for(chain_from_planar(model), tape,
-                               "baked" if options.params == "baked" else planar_to_spatial(parameters),
-                               q, qd, qdd)
-        # the planar closed forms of H and C always win; not offering them saves deriving them;
-        # nor the derivatives where the planar arm has them as loops (compile time)
-        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
-        if n > primary.unrolled_limit.get("derivatives", UNROLLED_MATRIX_MAX_LINKS):
-            spatial.offers -= DERIVATIVES
-        return [primary, spatial]
-    planar = planar_from_chain(model) if options.params == "baked" else None
-    return [primary] + ([dynamics_for(planar, tape, "baked", q, qd, qdd)] if planar else [])
 
 
 def _merged(parts: list) -> Derived:
@@ -288,12 +251,14 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
     """The tape-derived functions of the API (generator/api.py's registry, each by its recipe in
     derivation/recipes.py) for `model`. With runtime or base parameters every function that
     reads them takes `const <prefix>_params *p` first."""
+    model = as_chain(model)
     n = model.n
     build = Build(options.params)
     q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
     tape = Tape()
     progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
-    dynamics, *alternatives = make_dynamics(model, tape, options, q, qd, qdd)
+    dynamics, *alternatives = derivations(model, tape, _parameters(model, options), q, qd, qdd,
+                                          unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS)
     sizes = Sizes(dynamics)
     counted = _CountedTape(tape, inline_trig=options.trig == "inline")
     ctx = Context(tau=tau, precision=options.precision, forward_dynamics=options.forward_dynamics,

@@ -30,8 +30,8 @@ import numpy as np
 from .api import Body, Build, Returns, functions_for
 from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument, description_symbol
 from .chain import ChainModel
-from .model import RobotModel, model_from_dict
 from .options import GenerationOptions
+from .planar_loader import as_chain
 from .source_file import read_bytes, read_text
 
 _CTYPES = {"double": (ctypes.c_double, np.float64), "float": (ctypes.c_float, np.float32)}
@@ -167,7 +167,7 @@ class CompiledArm:
     e.g. from `robot-codegen identify`): set_base_parameters(theta_b) sets it,
     set_parameters(model) sets a robot of the generated geometry's own."""
 
-    def __init__(self, model: RobotModel, library: str | Path, functions,
+    def __init__(self, model: ChainModel, library: str | Path, functions,
                  options: GenerationOptions = GenerationOptions(), sources=()):
         self.model, self.n, self.options = model, model.n, options
         self.sources = tuple(sources)       # the generated files it was compiled from
@@ -312,7 +312,7 @@ class CompiledArm:
         setattr(self, entry.name, method)
         setattr(self, with_status.__name__, with_status)
 
-    def set_parameters(self, model: RobotModel):
+    def set_parameters(self, model):
         """Runtime- and base-parameter builds: evaluate the dynamics of `model` from now on (in a
         base build, its base parameters: `model` must have the geometry the code was built for)."""
         # (the parameter layouts are derived with sympy: imported here, not when loading)
@@ -321,6 +321,7 @@ class CompiledArm:
         from .standard_parameters import standard_values
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
+        model = as_chain(model)
         if model.n != self.n:
             raise ValueError(f"this build has {self.n} links, the model has {model.n}")
         if self.options.params == "base":
@@ -422,10 +423,9 @@ def _typed(hint, value):
     return value
 
 
-# A description's "kind" (library.describe: MODEL_KINDS) -> (model dict, manifest path) -> the model.
-MODEL_READERS = {"planar": lambda data, source: model_from_dict(data, source=source),
-                 "chain": lambda data, source: _dataclass_from_dict(ChainModel, data)}
-MODEL_KINDS = {RobotModel: "planar", ChainModel: "chain"}
+# The one model a manifest records (library.describe); another kind is a build of an older
+# version, refused (KeyError) with a request to compile again.
+MODEL_KIND = "chain"
 
 
 def load_manifest(path: str | Path) -> CompiledArm:
@@ -443,7 +443,9 @@ def load_manifest(path: str | Path) -> CompiledArm:
     try:
         # through the safe reader: a FIFO or /dev/zero in the build directory must not hang load()
         manifest = json.loads(read_text(path, what="manifest", kind="JSON"))
-        model = MODEL_READERS[manifest["kind"]](manifest["model"], str(path))
+        if manifest["kind"] != MODEL_KIND:
+            raise ValueError(f"it records a {manifest['kind']!r} model, from an older version: compile it again")
+        model = _dataclass_from_dict(ChainModel, manifest["model"])
         if model.digest() != manifest["model_sha256"]:
             raise ValueError("the model it records does not read back as the model it was built from")
         options = GenerationOptions(**manifest["options"])

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model import RobotModel
 
 AXES = "XYZ"
 
@@ -85,5 +84,5 @@ def joint_type(joint) -> JointType:
 
 
 def joint_types_of(model) -> list[JointType]:
-    """Per joint of a ChainModel; the planar arm (a RobotModel, no joints) is all revolute."""
-    return [REVOLUTE] * model.n if isinstance(model, RobotModel) else [joint_type(j) for j in model.joints]
+    """Per joint of a ChainModel."""
+    return [joint_type(j) for j in model.joints]

@@ -42,9 +42,9 @@ from .api import STATE_INPUTS, Body, Build, Returns, functions_for
 from .c_printer import CText
 from .engines.references import REFERENCES, Conditioning, layout_of, reference_outputs
 from .magnitudes import natural_scales
-from .model import RobotModel
 from .options import PARAMETER_MODES, GenerationOptions
 from .paper_case import PAPER, default_case
+from .planar_loader import as_chain
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -175,7 +175,7 @@ class SelftestFiles:
         return write_files(self.files, out_dir)
 
 
-def generate_selftest(model: RobotModel, options: GenerationOptions = GenerationOptions(),
+def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
                       functions=None, *, random_states: int = DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED,
                       extra_arguments: dict | None = None, extra_definitions: str = "",
                       rk4_arguments: list | None = None, engine=None) -> SelftestFiles:
@@ -185,6 +185,7 @@ def generate_selftest(model: RobotModel, options: GenerationOptions = Generation
     """
     from .render import environment, generate, stamp_context
 
+    model = as_chain(model)
     precision = options.precision
     if functions is None:
         functions = generate(model, options).functions

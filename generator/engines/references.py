@@ -54,7 +54,7 @@ class Reference:
 
 def layout_of(model) -> Layout:
     """The kinematics' layout of the dynamics generated for `model`."""
-    return (SpatialDynamics if isinstance(model, ChainModel) else PlanarDynamics).layout
+    return (PlanarDynamics if model.plane else SpatialDynamics).layout
 
 
 TIP_POSE = {Pose.PLANAR: lambda T, q: [T[0, 3], T[1, 3], float(sum(q))],

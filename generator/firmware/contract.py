@@ -42,8 +42,7 @@ class SizeTarget:
 
     def limits(self, model) -> tuple[int, int]:
         """(.text, stack) targets for `model` (the rule above)."""
-        from ..chain import ChainModel
-        kind = SPATIAL_TARGET_FACTOR if isinstance(model, ChainModel) else 1
+        kind = 1 if model.plane else SPATIAL_TARGET_FACTOR
         scale = max(1.0, model.n / TARGET_LINKS)
         return int(self.text * kind * scale), int(self.stack * kind * scale ** self.stack_growth)
 
@@ -230,7 +229,7 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOption
                 report.problems.append(f"{prefix}_{entry.name}, a function of the C API (generator/api.py), "
                                        "is not in the object")
         reports[opt] = report
-    return ModelBuild(model, src, reports)
+    return ModelBuild(generated.model, src, reports)      # the one model (a planar arm's chain)
 
 
 def format_table(build: ModelBuild) -> str:
