@@ -50,8 +50,9 @@ class JointType:
         return self.slide == 0
 
     def travel(self, q: float) -> float:
-        """How far q moves the child origin along the axis, m."""
-        return abs(self.slide * q)
+        """How far q moves the child origin along the axis, m (0 whatever q for a joint that
+        does not slide: q may then be None)."""
+        return abs(self.slide * q) if self.slide else 0.0
 
     @property
     def coulomb_unit(self) -> str:

@@ -20,7 +20,7 @@ def gravity_scale(model, q=None) -> float:
     offsets to it, prismatic travel |q| at the state)."""
     reach, total = 0.0, 0.0
     for i, j in enumerate(model.joints):
-        reach += math.hypot(*j.origin.translation) + joint_type(j).travel(q[i])
+        reach += math.hypot(*j.origin.translation) + joint_type(j).travel(None if q is None else q[i])
         total += j.body.mass * (reach + math.hypot(*j.body.com))
     return float(math.hypot(*model.gravity[:2 if model.plane else 3]) * total)
 

@@ -20,6 +20,7 @@ from ..chain import ChainModel
 from ..derivation.layout import Layout, Pose
 from ..derivation.planar import PlanarDynamics
 from ..derivation.spatial.dynamics import SpatialDynamics
+from ..planar_loader import as_chain
 from . import friction_torque
 
 
@@ -54,7 +55,7 @@ class Reference:
 
 def layout_of(model) -> Layout:
     """The kinematics' layout of the dynamics generated for `model`."""
-    return (PlanarDynamics if model.plane else SpatialDynamics).layout
+    return (PlanarDynamics if as_chain(model).plane else SpatialDynamics).layout
 
 
 TIP_POSE = {Pose.PLANAR: lambda T, q: [T[0, 3], T[1, 3], float(sum(q))],

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import random_model, random_states, rel_err, with_joint_models
+from conftest import MODELS as MODEL_FILES, random_model, random_states, rel_err, with_joint_models
 from generator.engines import MujocoArm, PinocchioArm
 from generator.loaders import load_any_model
 from generator.model import Link, RobotModel, validate
@@ -81,7 +81,7 @@ def test_kinematics_and_energies_match_pinocchio(compiled, model):
 
 
 def test_example_model_files_match_pinocchio(compiled):
-    files = sorted(MODELS.glob("*.toml"))
+    files = sorted(MODEL_FILES.glob("*.toml"))
     assert files
     for path in files:
         model = load_any_model(path)      # planar, DH and URDF-overlay examples alike

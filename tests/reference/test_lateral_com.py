@@ -17,9 +17,9 @@ import pytest
 
 from conftest import random_model, rel_err, with_joint_models
 from generator.base_parameters import base_parameters, regressor_function
-from generator.chain import chain_from_planar, planar_from_chain
+from generator.derivation.planar_view import planar_view
+from generator.planar_loader import as_chain, chain_from_planar
 from generator.engines import MujocoArm, PinocchioArm
-from generator.engines.pinocchio_engine import build_model
 from generator.errors import ModelError
 from generator.identification import Log, identify
 from generator.model import Link, model_from_dict, uniform_model
@@ -82,7 +82,7 @@ def test_com_y_is_written_as_a_pair_in_the_file():
 def test_a_lateral_offset_alone_makes_the_last_joint_move_something():
     model = model_from_dict({"name": "arm", "link": [{"length": 1.0, "mass": 2.0, "com": [0.0, 0.1],
                                                       "inertia": 0.0}]})
-    theta = dict(zip((s.name for s in standard_parameters(model)), standard_values(model)))
+    theta = dict(zip((s.name for s in standard_parameters(as_chain(model))), standard_values(as_chain(model))))
     assert theta["ZZ1"] == pytest.approx(2.0 * 0.1 ** 2, rel=1e-15)
     with pytest.raises(ModelError, match="com = 0 and inertia = 0"):
         model_from_dict({"name": "arm", "link": [{"length": 1.0, "mass": 2.0, "com": [0.0, 0.0], "inertia": 0.0}]})
@@ -92,13 +92,13 @@ def test_the_chain_of_the_arm_carries_the_offset_and_converts_back():
     model = arm_with_offsets(3, seed=1)
     chain = chain_from_planar(model)
     assert [j.body.com[1] for j in chain.joints] == [l.com_y for l in model.links]
-    back = planar_from_chain(chain)
+    back = planar_view(chain)
     assert back is not None and back.links == model.links
 
 
 def test_the_standard_values_and_the_header_show_the_offset():
     model = arm_with_offsets(2, seed=2)
-    theta = dict(zip((s.name for s in standard_parameters(model)), standard_values(model)))
+    theta = dict(zip((s.name for s in standard_parameters(as_chain(model))), standard_values(as_chain(model))))
     link = model.links[1]
     assert theta["MY2"] == link.mass * link.com_y
     assert theta["ZZ2"] == pytest.approx(link.inertia + link.mass * (link.com ** 2 + link.com_y ** 2), rel=1e-15)
@@ -108,9 +108,23 @@ def test_the_standard_values_and_the_header_show_the_offset():
 
 # -- the base set, held out against Pinocchio --
 
+def pinocchio_arm(model) -> pin.Model:
+    """The planar arm built with Pinocchio's own API, held out from the project's engine adapter:
+    n RZ joints, joint i+1 at (length_i, 0, 0) of link i, CoM (com, com_y, 0)."""
+    pm, parent, placement = pin.Model(), 0, pin.SE3.Identity()
+    for i, link in enumerate(model.links, start=1):
+        joint = pm.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}")
+        side = link.inertia / 2 + 1e-9             # x and y never act in the plane
+        pm.appendBodyToJoint(joint, pin.Inertia(link.mass, np.array([link.com, link.com_y, 0.0]),
+                                                np.diag([side, side, link.inertia])), pin.SE3.Identity())
+        placement, parent = pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0])), joint
+    pm.gravity = pin.Motion(np.array(model.gravity, dtype=float), np.zeros(3))
+    return pm
+
+
 def pinocchio_stacked(model, count: int, seed: int) -> np.ndarray:
     """Pinocchio's joint-torque regressor with the armature and friction columns, stacked."""
-    pm = build_model(model)
+    pm = pinocchio_arm(model)
     pd = pm.createData()
     n, rows = model.n, []
     for q, qd, qdd in zip(*states(n, count, seed)):
@@ -129,11 +143,11 @@ def numeric_rank(W, tol=1e-9) -> int:
 @pytest.mark.parametrize("n", range(1, 7))
 def test_identifiable_count_is_pinocchios_rank_6n_minus_1(n):
     model = arm_with_offsets(n, seed=60 + n)
-    basis = base_parameters(model)
+    basis = base_parameters(as_chain(model))
     count = 40 + 10 * n
     W_pin = pinocchio_stacked(model, count, seed=n)
     q, qd, qdd = states(n, count, seed=n)
-    W_ours = regressor_function(model, basis.independent)(q, qd, qdd).reshape(-1, basis.b)
+    W_ours = regressor_function(as_chain(model), basis.independent)(q, qd, qdd).reshape(-1, basis.b)
     assert numeric_rank(W_pin) == 6 * n - 1 == basis.b
     assert numeric_rank(W_ours) == basis.b
     assert numeric_rank(np.hstack([W_pin, W_ours])) == 6 * n - 1      # one column space
@@ -224,9 +238,9 @@ def test_identify_recovers_the_lateral_first_moments_from_a_simulated_log(compil
 
     t, q, qd = arm.simulate(20.0, 1e-3, torque, np.zeros(model.n), np.zeros(model.n))
     tau = np.array([torque(*sample) for sample in zip(t, q, qd)])
-    result = identify(model, Log(t, q, qd, tau))
-    basis = base_parameters(model)
-    truth = basis.values(standard_values(model))
+    result = identify(as_chain(model), Log(t, q, qd, tau))
+    basis = base_parameters(as_chain(model))
+    truth = basis.values(standard_values(as_chain(model)))
     lateral_moments = [j for j, name in enumerate(basis.names) if name.startswith("MY")]
     assert len(lateral_moments) == model.n
     assert all(abs(truth[j]) > 0.01 for j in lateral_moments)

@@ -256,7 +256,7 @@ def test_regressor_costs_less_than_twice_inverse_dynamics_at_seven_links():
     standard parameters of a link (the bound was set with M, MX, ZZ, IA, FV, FC; the lateral
     first moment MY adds a seventh column per link: 291 -> 378 operations against 165)."""
     ops = {f.name: f for f in build_functions(uniform_model(7))}
-    per_link = len(standard_parameters(uniform_model(7))) / 7
+    per_link = len(standard_parameters(as_chain(uniform_model(7)))) / 7
     assert ops["regressor"].operations <= 2 * per_link / 6 * ops["inverse_dynamics"].operations
     assert ops["base_regressor"].operations <= ops["regressor"].operations
     assert ops["regressor"].trig_calls == ops["inverse_dynamics"].trig_calls

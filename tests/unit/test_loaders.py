@@ -7,7 +7,7 @@ import pytest
 from conftest import MODELS
 from generator.chain import ChainModel
 from generator.loaders import load_any_model
-from generator.model import ModelError, RobotModel
+from generator.model import ModelError
 
 URDF = ('<?xml version="1.0"?>\n<robot name="one"><link name="base"/>'
         '<link name="l1"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>'
@@ -44,7 +44,8 @@ def test_each_toml_kind_goes_to_its_loader(tmp_path):
     assert isinstance(overlay, ChainModel) and overlay.joints[0].viscous_friction == 2.0
     dh = load_any_model(DH)
     assert isinstance(dh, ChainModel) and dh.name == "scara" and len(dh.source_sha256) == 64
-    assert isinstance(load_any_model(PLANAR), RobotModel)
+    planar = load_any_model(PLANAR)
+    assert isinstance(planar, ChainModel) and planar.plane and planar.parents == tuple(range(-1, planar.n - 1))
 
 
 def test_a_name_override_applies_to_every_kind_and_is_checked(tmp_path):

@@ -12,13 +12,13 @@ import pytest
 from generator import api
 from generator.api import BY_NAME, FUNCTIONS, ApiFunction, Body, Build, Output, Returns, functions_for
 from generator.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
-from generator.chain import chain_from_planar
 from generator.derivation.recipes import RECIPES, Recipe
 from generator.engines import PinocchioArm
 from generator.engines.references import REFERENCES, Reference, layout_of, reference_outputs
 from generator.firmware.contract import SIZE_TARGETS
 from generator.model import uniform_model
 from generator.options import GenerationOptions
+from generator.planar_loader import chain_from_planar
 from generator.render import generate
 
 TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
@@ -102,6 +102,11 @@ def test_functions_for_follows_the_builds_and_limits():
     assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(over, Build.BAKED)}
 
 
+def _spatial(arm):
+    """The planar arm as a chain with the spatial API (a URDF of it would be one)."""
+    return dataclasses.replace(chain_from_planar(arm), plane=False)
+
+
 def _declared(header: str, prefix: str) -> dict:
     """{function name: its declaration, up to the closing parenthesis} in a rendered header."""
     return {m.group(2): m.group(0) for m in re.finditer(
@@ -110,7 +115,7 @@ def _declared(header: str, prefix: str) -> dict:
 
 @pytest.mark.parametrize("model,params", [(uniform_model(2), "baked"), (uniform_model(2), "runtime"),
                                           (uniform_model(2), "base"),
-                                          (chain_from_planar(uniform_model(2)), "baked")],
+                                          (_spatial(uniform_model(2)), "baked")],
                          ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked"])
 def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     build = Build(params)
@@ -134,7 +139,7 @@ def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     assert all(Returns(c.returns) is BY_NAME[c.name].returns for c in generated.functions)
 
 
-@pytest.mark.parametrize("model", [uniform_model(3), chain_from_planar(uniform_model(3))],
+@pytest.mark.parametrize("model", [uniform_model(3), _spatial(uniform_model(3))],
                          ids=["planar", "chain"])
 def test_the_engines_references_have_the_registry_shapes(model):
     engine = PinocchioArm(model)
