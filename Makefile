@@ -81,7 +81,7 @@ $(BIN)/.installed: pyproject.toml constraints.txt
 # MODEL=erd:<path> names a file in it; the last line says where it is.
 robots: $(BIN)/.installed
 	$(PIP_EDITABLE) ".[robots]"
-	@$(BIN)/python -c "from generator.robots import where_robots_are; print(where_robots_are())"
+	@$(BIN)/python -c "from generator.model.robots import where_robots_are; print(where_robots_are())"
 
 $(BIN)/.installed-test: $(BIN)/.installed
 	$(PIP_EDITABLE) ".[test,plots]"
@@ -198,17 +198,17 @@ reference-data: $(BIN)/.installed-test
 	$(BIN)/robot-codegen reference-data --out tests/data
 
 # --- Generated documentation (issue 17): README.md's and docs/benchmarks.md's blocks between
-# GENERATED markers, rendered by generator/docs_tables.py from the CLI's parser,
+# GENERATED markers, rendered by generator/tools/docs_tables.py from the CLI's parser,
 # docs/benchmarks.json (one bench run's tables) and docs/accuracy/*_compare.json (compare's
 # output); tests/system/test_readme.py fails when a block differs from what they give.
 docs: $(BIN)/.installed
-	$(BIN)/python -m generator.docs_tables
+	$(BIN)/python -m generator.tools.docs_tables
 
 # After a full `make bench`: its tables become docs/benchmarks.json, then every block is rendered.
 bench-docs: $(BIN)/.installed
-	$(BIN)/python -m generator.docs_tables --bench-results build/bench/results.json
+	$(BIN)/python -m generator.tools.docs_tables --bench-results build/bench/results.json
 
 docs-accuracy: $(BIN)/.installed-test
 	$(BIN)/robot-codegen compare --links 7 --build build
 	$(BIN)/robot-codegen compare --model models/panda_overlay.toml --build build
-	$(BIN)/python -m generator.docs_tables --compare build/planar7_compare.json build/panda_compare.json
+	$(BIN)/python -m generator.tools.docs_tables --compare build/planar7_compare.json build/panda_compare.json

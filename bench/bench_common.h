@@ -29,7 +29,7 @@
 #define BENCH_PI 3.14159265358979323846
 
 /* The paper's case, tau_i = PAPER_AMPLITUDE sin(2 pi PAPER_FREQUENCY t) from rest, PAPER_STEPS
- * RK4 steps of PAPER_STEP: defined once in generator/paper_case.py, passed by run_bench.py. */
+ * RK4 steps of PAPER_STEP: defined once in generator/verification/paper_case.py, passed by run_bench.py. */
 #if !defined(PAPER_AMPLITUDE) || !defined(PAPER_FREQUENCY) || !defined(PAPER_STEP) || !defined(PAPER_STEPS)
 #error "compile with run_bench.py's -DPAPER_AMPLITUDE -DPAPER_FREQUENCY -DPAPER_STEP -DPAPER_STEPS"
 #endif

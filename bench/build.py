@@ -22,15 +22,15 @@ from pathlib import Path
 import jinja2
 
 from cases import Case, fd_shape, operation_counts
-from generator.options import GenerationOptions
-from generator.paper_case import PAPER
-from generator.render import environment
-from generator.statements import SinCos
+from generator.emission.options import GenerationOptions
+from generator.verification.paper_case import PAPER
+from generator.emission.render import environment
+from generator.emission.statements import SinCos
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 FLAG_SETS = ("-O2", "-O3 -march=native")
-# bench_common.h takes the paper's case from these (one definition: generator/paper_case.py)
+# bench_common.h takes the paper's case from these (one definition: generator/verification/paper_case.py)
 PAPER_DEFINES = [f"-DPAPER_AMPLITUDE={PAPER.amplitude!r}", f"-DPAPER_FREQUENCY={PAPER.frequency!r}",
                  f"-DPAPER_STEP={PAPER.step!r}", f"-DPAPER_STEPS={PAPER.steps}"]
 # Pinocchio's wheel is built with these (from its CMake target): without them the Boost MPL /

@@ -1,6 +1,6 @@
 """What `make bench` times: the robots as cases (bench/README.md, "Adding a robot").
 
-A Case gives a model's generated C (built by generator.render.generate), the Pinocchio model
+A Case gives a model's generated C (built by generator.emission.render.generate), the Pinocchio model
 the same robot is built as, optionally a MuJoCo model, and the functions to time. The planar
 arms of --ns and the spatial robots of --robots are the cases today.
 """
@@ -11,15 +11,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
-from generator.api import BY_NAME
-from generator.engines.mujoco_engine import mjcf_chain
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.options import GenerationOptions
-from generator.paper_case import PAPER
-from generator.planar_loader import as_chain
-from generator.render import generate
-from generator.robots import erd_path
+from generator.emission.api import BY_NAME
+from generator.verification.engines.mujoco_engine import mjcf_chain
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.emission.options import GenerationOptions
+from generator.verification.paper_case import PAPER
+from generator.model.planar_loader import as_chain
+from generator.emission.render import generate
+from generator.model.robots import erd_path
 
 BENCH_NS = (2, 3, 5, 7, 10, 15, 20, 30)
 GEN_NS = (7, 10, 20, 30, 50, 100)

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.planar_loader import chain_from_planar
-from generator.render import generate
-from generator.robots import erd_path
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.model.planar_loader import chain_from_planar
+from generator.emission.render import generate
+from generator.model.robots import erd_path
 
 HERE = Path(__file__).resolve().parent
 FUNCTIONS = ("inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized")

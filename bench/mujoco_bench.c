@@ -2,7 +2,7 @@
  * mujoco_bench.c: times MuJoCo's own RK4 stepping (mj_step with integrator RK4) of the
  * planar arm, linked from C against the libmujoco shipped in the `mujoco` wheel.
  *
- * MODEL is the MJCF written by generator/engines/mujoco_engine.py mjcf_chain(chain) (RK4,
+ * MODEL is the MJCF written by generator/verification/engines/mujoco_engine.py mjcf_chain(chain) (RK4,
  * contacts/constraints/springs/dampers disabled, no geoms). The torque tau_i = 20 sin(2 pi t)
  * is applied as qfrc_applied from mjcb_control, which mj_step calls at every RK4 stage with
  * d->time set to that stage's time, so this is the same time-dependent classical RK4 as the

@@ -3,7 +3,7 @@
 //
 // MODEL is a text file: "n gx gy gz", then either n lines "length mass com inertia" of a planar
 // arm (inertia about the centre of mass, z axis; the same numbers as
-// generator/engines/pinocchio_engine.py build_model(): JointModelRZ chain, Inertia(mass, lever
+// generator/verification/engines/pinocchio_engine.py build_model(): JointModelRZ chain, Inertia(mass, lever
 // (com,0,0), diag(i/2+1e-9, i/2+1e-9, i))), or "chain" and n joints (read_chain below).
 #ifndef BENCH_PINOCCHIO_MODEL_H
 #define BENCH_PINOCCHIO_MODEL_H

@@ -1,5 +1,5 @@
 """The report of `make bench`: markdown tables (printed, results.md) and results.json, whose
-"report" holds the same tables as data (generator.docs_tables.report_blocks), which `make
+"report" holds the same tables as data (generator.tools.docs_tables.report_blocks), which `make
 bench-docs` makes docs/benchmarks.json and renders into README.md and docs/benchmarks.md.
 
 Ratios are taken round by round (the same phase of the machine) against the faster of the two
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from build import cpu_model, log, tool_version
 from cases import FUNCTIONS, PAPER_N, PIN_ENGINES, STEPS
-from generator.docs_tables import report_blocks
+from generator.tools.docs_tables import report_blocks
 
 PIN_NAME = {
     "mass_matrix": "CRBA",

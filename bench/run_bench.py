@@ -6,7 +6,7 @@ Run with the project venv (``make bench`` does): ``.venv/bin/python bench/run_be
 What it does, in order:
 
 1. Describes the robots as **cases** (``Case``, cases.py): each gives a model, the generated C (built
-   from it by ``generator.render.generate``), the Pinocchio model the same robot is built
+   from it by ``generator.emission.render.generate``), the Pinocchio model the same robot is built
    as, optionally a MuJoCo model, and the functions to time. The planar arms of ``--ns``
    are the cases today; another robot (a spatial chain from a URDF, with Pinocchio built
    from the same URDF) is one more ``Case`` with its own writers, not a new driver.
@@ -46,8 +46,8 @@ sys.path[:0] = [str(Path(__file__).resolve().parents[1]), str(Path(__file__).res
 
 from build import FLAG_SETS, ROOT, Toolchain, generate_and_build, log, start_reference_builds  # noqa: E402
 from cases import BENCH_NS, GEN_NS, PAPER_N, operation_counts, planar_case, spatial_cases  # noqa: E402
-from generator.model import uniform_model  # noqa: E402
-from generator.render import generate  # noqa: E402
+from generator.model.planar import uniform_model  # noqa: E402
+from generator.emission.render import generate  # noqa: E402
 from report import Measured, environment, write_report  # noqa: E402
 from timing import (time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
                     timed_rounds)

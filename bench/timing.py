@@ -26,9 +26,9 @@ from build import CachedBuild, PAPER_DEFINES, flag_options, flags_bin_dir, log, 
 from cases import PIN_ENGINES, SPATIAL, STEPS, write_chain_model
 from generator.derivation.paper_formulation import (
     joint_symbols, paper_mass_matrix, paper_terms, paper_terms_for_model, symbolic_link_parameters)
-from generator.model import uniform_model
-from generator.random_chain import random_chain
-from generator.robots import erd_path
+from generator.model.planar import uniform_model
+from generator.model.random_chain import random_chain
+from generator.model.robots import erd_path
 
 
 def pin_to_cpu(cpu):

@@ -28,8 +28,8 @@ import scipy.linalg
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from generator.library import compile_model  # noqa: E402
-from generator.model import uniform_model  # noqa: E402
+from generator.runtime.library import compile_model  # noqa: E402
+from generator.model.planar import uniform_model  # noqa: E402
 
 UPRIGHT = np.array([math.pi / 2, 0.0, 0.0])          # link 1 along +y, the others in line
 PERTURBATION = np.array([0.15, -0.2, 0.25])          # rad, the start's offset from upright

@@ -1,7 +1,7 @@
 """Robot dynamics: sympy derivation, embeddable C99 generation.
 
 generator.compile(model) and generator.load(build_dir) are the Python API
-(generator/python_api.py); the command line is generator.cli.
+(generator/runtime/python_api.py); the command line is generator.cli.
 """
 
 __version__ = "0.2.0"
@@ -14,7 +14,7 @@ __all__ = ["__version__", *_PYTHON_API]
 
 def __getattr__(name):
     if name in _PYTHON_API:
-        from . import python_api
+        from .runtime import python_api
         return getattr(python_api, name)
     raise AttributeError(f"module 'generator' has no attribute {name!r}")
 

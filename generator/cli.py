@@ -23,20 +23,21 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__, progress
-from .build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
-from .equations import add_equations_command
+from .runtime.build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
+from .tools.equations import add_equations_command
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
 from .extras import install_advice
-from .paper_case import PAPER, default_case
-from .chain import validate_chain
-from .loaders import load_any_model
-from .model import (MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, number_from_text,
+from .verification.paper_case import PAPER, default_case
+from .model.chain import validate_chain
+from .model.loaders import load_any_model
+from .model.planar import (MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, number_from_text,
                     parse_decimal, parse_link_count, uniform_model)
-from .options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
-from .output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
-from .planar_loader import as_chain
-from .render import TemplateError, generate, generation_stamp
-from .source_file import read_start
+from .emission.options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
+from .emission.output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
+from .model.planar_loader import as_chain
+from .emission.render import TemplateError, generate, generation_stamp
+from .model.source_file import read_start
+from .paths import CHECKOUT
 
 
 # compare holds its random states in memory (4 n-vectors each) and evaluates each in Python.
@@ -72,7 +73,7 @@ def _not_applicable(p, option: str, why: str):
     p.add_argument(option, nargs="?", action=Refuse, default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
 
-# Every set written into a directory takes its lock (generator/output.py): say how long a
+# Every set written into a directory takes its lock (generator/emission/output.py): say how long a
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
@@ -302,7 +303,7 @@ def _gravity(text: str) -> tuple[float, float, float]:
     parts = text.replace(",", " ").split()
     if len(parts) != 3:
         raise UsageError(f"--gravity needs three finite numbers gx,gy,gz in m/s^2 (base frame), got {text!r}")
-    try:           # the model files' number rule (generator.model._number)
+    try:           # the model files' number rule (generator.model.planar._number)
         return tuple(number_from_text(p, "--gravity component") for p in parts)
     except ModelError as exc:
         raise UsageError(f"{exc} (--gravity gx,gy,gz in m/s^2, base frame)") from None
@@ -436,7 +437,7 @@ def _output_file(path, option: str, outputs=()) -> Path:
 
 
 def _set_files(model, out_dir: Path, selftest: bool = False) -> list[Path]:
-    from .api import REGRESSOR_MAX_DOF
+    from .emission.api import REGRESSOR_MAX_DOF
     names = [f"{model.name}.h", f"{model.name}.c", f"{model.name}_sim.c"]
     if model.n <= REGRESSOR_MAX_DOF:      # the parameter tables (render.generate)
         names += [f"{model.name}_parameters.md", f"{model.name}_parameters.csv",
@@ -497,7 +498,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
 
 def _selftest(model, generated):
     try:
-        from .selftest import generate_selftest
+        from .verification.selftest import generate_selftest
         return generate_selftest(model, generated.options, generated.functions)
     except ImportError as exc:
         raise UsageError(f"the self-test needs the reference engines ({exc.name} is missing): "
@@ -509,7 +510,7 @@ def _selftest(model, generated):
 def cmd_generate(args) -> int:
     model, options = _model_from_args(args), _options_from_args(args)
     if args.base_params is not None:
-        from .identification import IdentificationError, read_base_parameters
+        from .tools.identification import IdentificationError, read_base_parameters
         if options.params != "base":
             raise UsageError("--base-params needs --params base")
         try:
@@ -564,8 +565,8 @@ def _simulate_trajectory(args, model, options) -> int:
     """simulate --trajectory: tau = ID(q, qd, qdd) of the generated C on every row of the excite
     CSV, plus N(0, noise^2) on every joint, as a log for identify (q and qd exact)."""
     import numpy as np
-    from . import identification as ident
-    from .library import load_library
+    from .tools import identification as ident
+    from .runtime.library import load_library
     for option in ("amplitude", "frequency", "duration", "step"):
         if getattr(args, option) is not None:
             raise UsageError(f"--{option} does not apply to --trajectory: the trajectory CSV gives the motion")
@@ -626,7 +627,7 @@ def cmd_compare(args) -> int:
                              _set_files(model, source_dir))
     _not_inputs(_set_files(model, source_dir), "a generated file")
     try:
-        from .compare import compare
+        from .verification.compare import compare
         report = compare(model, states=args.states, seed=args.seed, options=options, build_dir=build_dir,
                          source_dir=source_dir, trajectory=not args.no_trajectory, case=case,
                          engines=engines, rtol=args.rtol, traj_tol=args.traj_tol,
@@ -642,7 +643,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_plots(args) -> int:
-    from .plots import CHAIN_FIGURES, FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
+    from .tools.plots import CHAIN_FIGURES, FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
     model, options = _model_from_args(args), _options_from_args(args)
     case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
@@ -677,7 +678,7 @@ def cmd_plots(args) -> int:
 
 def _complete(read_csv, csv: Path, n: int, max_bytes: int) -> bool:
     """The CSV reads whole: every row its first line announces, finite."""
-    from .plots import PlotError
+    from .tools.plots import PlotError
     try:
         read_csv(csv, n, max_bytes)
         return True
@@ -691,8 +692,8 @@ def _first_line(path: Path) -> str | None:
 
 
 def cmd_firmware(args) -> int:
-    from .firmware import cli as firmware
-    from .firmware.toolchain import FirmwareError
+    from .tools.firmware import cli as firmware
+    from .tools.firmware.toolchain import FirmwareError
     try:
         if args.firmware_command == "check":
             return firmware.cmd_check(args.objects)
@@ -711,13 +712,13 @@ def cmd_firmware(args) -> int:
 
 
 def cmd_reference_data(args) -> int:
-    from .reference_data import run
+    from .verification.reference_data import run
     return run(_output_dir(args.out, "--out"), args.check)
 
 
 def run_bench(argv) -> int:
     import runpy
-    script = Path(__file__).resolve().parent.parent / "bench" / "run_bench.py"
+    script = CHECKOUT / "bench" / "run_bench.py"
     if not script.is_file():
         raise UsageError("bench needs a source checkout: bench/run_bench.py is not beside this "
                          "installation (make bench in the repository)")
@@ -728,7 +729,7 @@ def run_bench(argv) -> int:
                          "pip install -e \".[test,bench]\" (make bench does)") from None
 
 
-# -- excite and identify (their logic: generator/identification.py) ----------------------------
+# -- excite and identify (their logic: generator/tools/identification.py) ----------------------------
 
 def _identification_commands(sub):
     e = sub.add_parser("excite", help="an exciting periodic trajectory for identification (CSV)")
@@ -766,7 +767,7 @@ def _identification_commands(sub):
 
 
 def _identification_model(args):
-    from .api import REGRESSOR_MAX_DOF
+    from .emission.api import REGRESSOR_MAX_DOF
     model = _model_from_args(args)
     if model.n > REGRESSOR_MAX_DOF:
         raise UsageError(f"identification supports up to {REGRESSOR_MAX_DOF} joints, the model has {model.n}")
@@ -774,8 +775,8 @@ def _identification_model(args):
 
 
 def cmd_excite(args) -> int:
-    from . import identification as ident
-    from .base_parameters import base_parameters
+    from .tools import identification as ident
+    from .derivation.base_parameters import base_parameters
     model = _identification_model(args)
     out = _output_file(args.out, "--out")
     try:
@@ -822,7 +823,7 @@ def _ramp_seconds(text: str) -> float | None:
 
 
 def cmd_identify(args) -> int:
-    from . import identification as ident
+    from .tools import identification as ident
     model = _identification_model(args)
     out = _output_file(args.out, "--out")
     try:

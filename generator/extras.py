@@ -9,13 +9,14 @@ of the checkout, is the advice; an installed wheel has neither, and is told
 from __future__ import annotations
 
 from pathlib import Path
+from .paths import CHECKOUT
 
 DISTRIBUTION = "robot-dynamics-codegen"
 
 
 def source_checkout() -> Path | None:
     """The checkout this package is imported from, or None for an installed copy."""
-    root = Path(__file__).resolve().parent.parent
+    root = CHECKOUT
     try:
         ours = f'name = "{DISTRIBUTION}"' in (root / "pyproject.toml").read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generator.options import GenerationOptions
-from generator.library import compile_model
-from generator.model import Link, RobotModel, validate
-from generator.numerics import relative_error
+from generator.emission.options import GenerationOptions
+from generator.runtime.library import compile_model
+from generator.model.planar import Link, RobotModel, validate
+from generator.verification.numerics import relative_error
 
 # The checkout, its example models, the stored reference data and the tests' C drivers.
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..expression_graph import Tape
+from .tape import Tape
 from .parameters import Parameters
 
 

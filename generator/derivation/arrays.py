@@ -1,6 +1,6 @@
 """Typed symbols for what the generated code reads from memory: an element of an array
 argument (q[3]) or of an array field of the parameter struct (p->com[2][1]). The derivation
-creates them, the C printer (generator/c_printer.py) and the numeric tape print them from
+creates them, the C printer (generator/emission/c_printer.py) and the numeric tape print them from
 their attributes; their names hold no C and are never parsed."""
 from __future__ import annotations
 

@@ -6,13 +6,13 @@ view (derivation/planar_view.py); which derivation is primary follows the model'
 (`plane`: given as the planar arm, its API keeps the planar layouts).
 
 parameters: "baked" (the model's numbers folded in), "runtime" (read from the C struct), or
-a sequence of expressions in the standard order (generator/standard_parameters.py): symbols
+a sequence of expressions in the standard order (generator/model/standard_parameters.py): symbols
 for the regressor, the base parameters for --params base.
 """
 from __future__ import annotations
 
-from ..chain import ChainModel
-from ..expression_graph import Tape
+from ..model.chain import ChainModel
+from .tape import Tape
 from .arrays import array_symbols as input_symbols  # noqa: F401  (the API's inputs q, qd, ...)
 from .parameters import numeric_parameters, runtime_parameters
 from .planar import PlanarDynamics

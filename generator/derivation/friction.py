@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..expression_graph import Tape
+from .tape import Tape
 
 
 def friction(tape: Tape, params, qd):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..expression_graph import Tape
+from .tape import Tape
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..model import RobotModel
+from ..model.planar import RobotModel
 from .arrays import parameter_field
 
 

@@ -1,4 +1,4 @@
-"""The planar arm's dynamics behind the API's one interface (see generator/api.py).
+"""The planar arm's dynamics behind the API's one interface (see generator/emission/api.py).
 
 A specialised fast path: vectors in the plane, link angles by angle addition, and the
 base-rotation-invariant quantities (H, C, C qd, tau, T) in link 1's frame. The spatial
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..expression_graph import Tape
+from .tape import Tape
 from .arm import PlanarArm
 from .articulated_body import articulated_body_factors, articulated_body_forward_dynamics
 from .coriolis import coriolis_matrix, coriolis_vectors

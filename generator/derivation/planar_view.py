@@ -9,8 +9,8 @@ built (`plane`) always is one; a URDF may be one too, and keeps its 3-D API (`pl
 """
 from __future__ import annotations
 
-from ..chain import IDENTITY_ROTATION, ChainModel
-from ..model import Link, ModelError, RobotModel, validate
+from ..model.chain import IDENTITY_ROTATION, ChainModel
+from ..model.planar import Link, ModelError, RobotModel, validate
 
 
 def is_planar_arm(chain: ChainModel) -> bool:
@@ -41,7 +41,7 @@ def _arm(chain: ChainModel) -> RobotModel:
 
 def planar_view(chain: ChainModel) -> RobotModel | None:
     """The chain as a valid planar arm (the planar closed forms' input), or None when it is not
-    one (is_planar_arm, and generator.model.validate: e.g. a last joint that moves nothing)."""
+    one (is_planar_arm, and generator.model.planar.validate: e.g. a last joint that moves nothing)."""
     if not is_planar_arm(chain):
         return None
     try:

@@ -1,5 +1,5 @@
 """How each function of the C API is derived from the dynamics: one Recipe per tape-derived
-registry entry (generator/api.py), keyed by its name. A recipe's derive callable asks the
+registry entry (generator/emission/api.py), keyed by its name. A recipe's derive callable asks the
 dynamics (planar.py's PlanarDynamics or spatial/dynamics.py's SpatialDynamics) for the outputs
 and returns its variants (derivation.ir.Derived), among which the code builder
 (c_functions.build_functions) keeps the cheapest; an entry point of `parts` merges those

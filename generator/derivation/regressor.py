@@ -1,5 +1,5 @@
 """The dynamic regressor tau = Y(q, qd, qdd) theta, theta the standard parameters
-(generator/standard_parameters.py: their order and meaning).
+(generator/model/standard_parameters.py: their order and meaning).
 
 Y's columns are exactly the tangents of the inverse-dynamics program along each parameter
 (derivation/forward_mode.py) on a copy of the dynamics whose parameters are symbols: one
@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..model import RobotModel
-from ..standard_parameters import PLANAR_KINDS, SPATIAL_KINDS, standard_parameters
+from ..model.planar import RobotModel
+from ..model.standard_parameters import PLANAR_KINDS, SPATIAL_KINDS, standard_parameters
 from .arrays import array_symbols
 from .forward_mode import ForwardMode
 from .parameters import Parameters, numeric_parameters

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from conftest import friction_model, random_model, random_states
-from generator.options import GenerationOptions
-from generator.model import uniform_model
-from generator.numerics import relative_error
-from generator.paper_case import PAPER
-from generator.render import generate
+from generator.emission.options import GenerationOptions
+from generator.model.planar import uniform_model
+from generator.verification.numerics import relative_error
+from generator.verification.paper_case import PAPER
+from generator.emission.render import generate
 
 OUTPUT_BOUND = 1e-5           # norm-wise relative, every output but qdd
 QDD_BOUND_PER_COND = 1e-7     # qdd: max(OUTPUT_BOUND, this * cond(H))

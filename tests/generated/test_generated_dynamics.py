@@ -8,10 +8,10 @@ import pytest
 
 import numpy_reference as ref
 from conftest import random_model, random_states, rel_err
-from generator.c_functions import UNROLLED_MATRIX_MAX_LINKS
-from generator.compiled import ForwardDynamicsError
-from generator.engines import PinocchioArm
-from generator.model import Link, RobotModel, uniform_model, validate
+from generator.emission.c_functions import UNROLLED_MATRIX_MAX_LINKS
+from generator.runtime.compiled import ForwardDynamicsError
+from generator.verification.engines import PinocchioArm
+from generator.model.planar import Link, RobotModel, uniform_model, validate
 
 TOL = 1e-12
 MODELS = [uniform_model(n) for n in range(1, 9)] + [random_model(n, seed=n) for n in range(1, 9)]

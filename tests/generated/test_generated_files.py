@@ -8,12 +8,12 @@ import sys
 
 import pytest
 
-from generator.options import GenerationOptions
+from generator.emission.options import GenerationOptions
 from generator import __version__
-from generator.build import STRICT_FLAGS, compiler
-from generator.model import uniform_model
-from generator.planar_loader import as_chain
-from generator.render import generate
+from generator.runtime.build import STRICT_FLAGS, compiler
+from generator.model.planar import uniform_model
+from generator.model.planar_loader import as_chain
+from generator.emission.render import generate
 from conftest import ROOT
 
 COMMITTED = ROOT / "generated_c"
@@ -164,7 +164,7 @@ def _hostile_dir(tmp_path):
 
 def test_hostile_urdf_names_and_path_stay_comments(tmp_path):
     from xml.sax.saxutils import quoteattr
-    from generator.loaders import load_any_model
+    from generator.model.loaders import load_any_model
     name = quoteattr(HOSTILE.replace("\x07", "")).replace("\n", "&#10;")     # XML 1.0 has no BEL
     inertial = ('<inertial><mass value="1"/>'
                 '<inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>')
@@ -183,7 +183,7 @@ def test_hostile_urdf_names_and_path_stay_comments(tmp_path):
 
 
 def test_hostile_dh_names_and_path_stay_comments(tmp_path):
-    from generator.loaders import load_any_model
+    from generator.model.loaders import load_any_model
     escaped = HOSTILE.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n").replace("\x07", "\\u0007")
     path = _hostile_dir(tmp_path) / "evil.toml"
     path.write_text(f'name = "evil"\nconvention = "dh"\n[[joint]]\nname = "{escaped}"\na = 0.5\nmass = 1.0\n'
@@ -193,7 +193,7 @@ def test_hostile_dh_names_and_path_stay_comments(tmp_path):
 
 def test_hostile_planar_model_name_is_refused(tmp_path):
     """The planar TOML's only text is its name, the C prefix: anything but an identifier is refused."""
-    from generator.model import ModelError, load_model
+    from generator.model.planar import ModelError, load_model
     path = tmp_path / "m.toml"
     path.write_text('name = "a */ int injected(void) { return 1; } /*"\n[[link]]\nlength = 1.0\nmass = 1.0\n')
     with pytest.raises(ModelError, match="not a valid C identifier"):
@@ -202,7 +202,7 @@ def test_hostile_planar_model_name_is_refused(tmp_path):
 
 def test_comment_text_is_neutralised_in_one_place():
     """Every {{ }} passes comment_safe; text composed by the templates (macros) passes as is."""
-    from generator.render import comment_safe, environment
+    from generator.emission.render import comment_safe, environment
     assert comment_safe("a */ b /* c ??/ d */*/") == "a * / b / * c ? ?/ d * / * /"
     assert comment_safe("\u202ex\n\ty") == "<U+202E>x<U+000A><U+0009>y"
     env = environment(GenerationOptions())

@@ -12,10 +12,10 @@ import mpmath
 import numpy as np
 import pytest
 
-from generator.build import compile_c
-from generator.options import GenerationOptions
-from generator.model import uniform_model
-from generator.render import generate
+from generator.runtime.build import compile_c
+from generator.emission.options import GenerationOptions
+from generator.model.planar import uniform_model
+from generator.emission.render import generate
 from conftest import C_DRIVERS
 
 DRIVER = C_DRIVERS / "sincos_driver.c"

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from conftest import random_model, random_states, rel_err, with_joint_models
-from generator.engines import MujocoArm, PinocchioArm
-from generator.model import uniform_model
+from generator.verification.engines import MujocoArm, PinocchioArm
+from generator.model.planar import uniform_model
 
 N = 5
 

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import C_DRIVERS, random_model, random_states, rel_err, with_joint_models
-from generator.build import compile_c
-from generator.engines import PinocchioArm
-from generator.model import uniform_model
-from generator.paper_case import PAPER
-from generator.render import generate
+from generator.runtime.build import compile_c
+from generator.verification.engines import PinocchioArm
+from generator.model.planar import uniform_model
+from generator.verification.paper_case import PAPER
+from generator.emission.render import generate
 
 pytestmark = pytest.mark.slow
 

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from generator.api import STATUS_NOT_FINITE, STATUS_OK
-from generator.compiled import TORQUE_FN
-from generator.loaders import load_any_model
-from generator.model import uniform_model
+from generator.emission.api import STATUS_NOT_FINITE, STATUS_OK
+from generator.runtime.compiled import TORQUE_FN
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
 from conftest import MODELS
 
 DBL_MAX = sys.float_info.max
@@ -119,10 +119,10 @@ def test_a_pivot_is_tested_against_a_bound_that_does_not_vanish_with_it(tmp_path
     q2 = 1e-12 the LDL^T pivot H00 = 1e-24 once passed its own 2^-40 H00 and qdd was 1e23.
     Every factorisation refuses it against 2^-40 max_q H_ii = 2^-40 (and the ABA build
     compiles: its guard was printed before its pivot's definition)."""
-    from generator.api import STATUS_NOT_POSITIVE_DEFINITE
-    from generator.library import compile_model
-    from generator.options import GenerationOptions
-    from generator.urdf import load_urdf
+    from generator.emission.api import STATUS_NOT_POSITIVE_DEFINITE
+    from generator.runtime.library import compile_model
+    from generator.emission.options import GenerationOptions
+    from generator.model.urdf import load_urdf
     path = tmp_path / "spherical.urdf"
     path.write_text(SPHERICAL_PENDULUM)
     arm = compile_model(load_urdf(path), tmp_path / "build", GenerationOptions(forward_dynamics=method))
@@ -156,9 +156,9 @@ TELESCOPE = """<robot name="telescope">
 def test_a_pivot_under_an_unbounded_lever_is_tested_against_the_trace(tmp_path):
     """A prismatic joint under a revolute one: H_00 = q2^2 has no bound over q, so the pivots are
     tested against 2^-40 trace H(q) = 2^-40 (q2^2 + 1); H = diag(q2^2, 1), gravity along z."""
-    from generator.api import STATUS_NOT_POSITIVE_DEFINITE
-    from generator.library import compile_model
-    from generator.urdf import load_urdf
+    from generator.emission.api import STATUS_NOT_POSITIVE_DEFINITE
+    from generator.runtime.library import compile_model
+    from generator.model.urdf import load_urdf
     path = tmp_path / "telescope.urdf"
     path.write_text(TELESCOPE)
     arm = compile_model(load_urdf(path), tmp_path / "build")

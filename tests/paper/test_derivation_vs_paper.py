@@ -11,8 +11,8 @@ import sympy as sp
 
 import numpy_reference as ref
 from conftest import random_model, random_states, rel_err
-from generator.expression_graph import Tape
-from generator.fourier import is_zero
+from generator.derivation.tape import Tape
+from generator.tools.fourier import is_zero
 from generator.derivation.paper_formulation import (paper_coriolis, paper_coriolis_matrix, paper_terms,
                                                     paper_terms_for_model)
 from generator.derivation.arm import PlanarArm

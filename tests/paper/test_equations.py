@@ -12,8 +12,8 @@ from sympy.parsing.latex import parse_latex
 
 from generator.cli import main
 from generator.derivation import paper_formulation as pf
-from generator.equations import MAX_READABLE_LINKS
-from generator.fourier import equal, fourier, is_zero
+from generator.tools.equations import MAX_READABLE_LINKS
+from generator.tools.fourier import equal, fourier, is_zero
 from conftest import ROOT
 
 

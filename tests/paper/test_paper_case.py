@@ -7,11 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from generator.engines import PinocchioArm
-from generator.model import uniform_model
-from generator.planar_loader import as_chain
+from generator.verification.engines import PinocchioArm
+from generator.model.planar import uniform_model
+from generator.model.planar_loader import as_chain
 from generator.cli import _case_from_args, parser
-from generator.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
+from generator.verification.paper_case import PAPER, TrajectoryFileError, default_case, read_trajectory_csv
 from conftest import DATA
 
 
@@ -59,7 +59,7 @@ def test_default_step_is_one_friction_leaves_stable():
     """Heavy viscous friction on a light arm: RK4 at 1 ms diverges (h lambda > 2.78 for the
     fastest decay rate lambda of H^-1 D), the default case's step does not."""
     import dataclasses
-    from generator.paper_case import stable_step
+    from generator.verification.paper_case import stable_step
     base = as_chain(uniform_model(3))
     model = dataclasses.replace(base, joints=tuple(dataclasses.replace(j, viscous_friction=400.0) for j in base.joints))
     engine = PinocchioArm(model)

@@ -8,7 +8,7 @@ docs/paper_errata.md, which this module generates:
     python tests/paper/test_paper_coefficients.py           # print the generated doc blocks
     python tests/paper/test_paper_coefficients.py --write   # rewrite them in docs/paper_errata.md
 
-Expressions are compared in their unique Fourier form (generator/fourier.py): two are equal
+Expressions are compared in their unique Fourier form (generator/tools/fourier.py): two are equal
 iff their series are, and a "term" is one monomial of a coefficient times one cos/sin, the
 paper's way of counting (22 terms for D53, 12 for D263). No simplify/trigsimp is involved.
 """
@@ -31,8 +31,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from generator.derivation import paper_formulation as pf            # noqa: E402
-from generator.expression_graph import Tape                          # noqa: E402
-from generator.fourier import combine, derivative, fourier, term_expr  # noqa: E402
+from generator.derivation.tape import Tape                          # noqa: E402
+from generator.tools.fourier import combine, derivative, fourier, term_expr  # noqa: E402
 from generator.derivation.arm import PlanarArm                       # noqa: E402
 from generator.derivation.coriolis import coriolis_matrix            # noqa: E402
 from generator.derivation.energy import gravity                      # noqa: E402

@@ -18,9 +18,9 @@ for _p in (str(_HERE.parent), str(_HERE)):
         sys.path.insert(0, _p)
 
 import numpy_reference as ref                                   # noqa: E402
-from generator.fourier import is_zero                           # noqa: E402
-from generator.numerics import relative_error                  # noqa: E402
-from generator.model import Link, RobotModel, uniform_model     # noqa: E402
+from generator.tools.fourier import is_zero                           # noqa: E402
+from generator.verification.numerics import relative_error                  # noqa: E402
+from generator.model.planar import Link, RobotModel, uniform_model     # noqa: E402
 from generator.derivation.paper_formulation import (            # noqa: E402
     joint_symbols, paper_coriolis, paper_coriolis_matrix, paper_mass_matrix, paper_terms,
     paper_terms_for_model, symbolic_link_parameters, symbolic_parameters,

@@ -1,6 +1,6 @@
 """Spatial chains from URDF: three independent models of each robot agree.
 
-* Pinocchio built from the ChainModel that generator.urdf made of the file,
+* Pinocchio built from the ChainModel that generator.model.urdf made of the file,
 * Pinocchio's own URDF parser on the same file (buildReducedModel locking what the loader
   welded; continuous joints as (cos, sin)),
 * MuJoCo compiled from the MJCF the engine writes from the ChainModel.
@@ -8,7 +8,7 @@
 Robots: example-robot-data's Panda (tip panda_hand, fingers locked), UR5 (tip tool0),
 Kinova (continuous joints) and xArm7 (rpy="1.5708 ...", snapped to pi/2, and <dynamics damping
 friction>), 200 random states each; the Panda with its right angles rounded to 4 digits; random chains of 1-20 joints
-(generator.random_chain) with an overlay's oblique gravity, rotors and friction.
+(generator.model.random_chain) with an overlay's oblique gravity, rotors and friction.
 Agreement: ||a - b|| <= 1e-12 max(1, ||b||); forward dynamics max(1e-12, 10 eps cond H).
 Each engine is also checked against properties that do not need another engine.
 """
@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 
 from conftest import rel_err
-from generator.engines import MujocoArm, PinocchioArm
-from generator.loaders import load_any_model
-from generator.random_chain import random_chain
-from generator.robots import erd_path
-from generator.urdf import load_urdf
+from generator.verification.engines import MujocoArm, PinocchioArm
+from generator.model.loaders import load_any_model
+from generator.model.random_chain import random_chain
+from generator.model.robots import erd_path
+from generator.model.urdf import load_urdf
 
 RTOL = 1e-12
 EPS = np.finfo(float).eps
@@ -115,7 +115,7 @@ def test_damped_xarm7_default_step_is_stable():
     """The xArm7's URDF damping (2 N m s/rad on a light wrist) makes RK4 at 1 ms diverge; the
     default case's step (paper_case.stable_step) keeps the released-brakes run finite, and the
     engines' friction is the URDF's: tau - rigid-body tau = damping qd + friction sign(qd)."""
-    from generator.paper_case import default_case
+    from generator.verification.paper_case import default_case
     chain = load_urdf(erd_path(ROBOTS["xarm7"][0]))
     engine = PinocchioArm(chain)
     case = default_case(chain)
@@ -213,8 +213,8 @@ def test_planar_arm_as_chain_matches_the_planar_formulas():
     gives in both engines the planar formulas' numbers (tests/numpy_reference.py, written from
     the arm's description)."""
     import numpy_reference as ref
-    from generator.model import Link, RobotModel, validate
-    from generator.planar_loader import chain_from_planar
+    from generator.model.planar import Link, RobotModel, validate
+    from generator.model.planar_loader import chain_from_planar
     model = validate(RobotModel(name="p3", links=(Link(1.0, 2.0, 0.4, 0.1), Link(0.7, 1.0, 0.3, 0.05),
                                                   Link(0.5, 0.5, 0.5, 0.0)), gravity=(3.0, -9.0, 0.0)))
     chain = chain_from_planar(model)

@@ -1,4 +1,4 @@
-"""generator.compare: the generated C against Pinocchio and MuJoCo for n = 1 .. 20, uniform and
+"""generator.verification.compare: the generated C against Pinocchio and MuJoCo for n = 1 .. 20, uniform and
 random non-uniform arms, 200 states each, the paper-case trajectory three ways, the CLI
 (table, JSON, exit status) and the error metric itself.
 
@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from conftest import random_model
-from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report, build,
+from generator.verification.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report, build,
                                build_harness, compare, errors, fd_tolerance, gravity_scale,
                                Row, natural_scales, random_states, read_trajectory_csv)
-from generator.model import Link, RobotModel, model_from_dict, uniform_model
-from generator.planar_loader import as_chain
-from generator.options import GenerationOptions
+from generator.model.planar import Link, RobotModel, model_from_dict, uniform_model
+from generator.model.planar_loader import as_chain
+from generator.emission.options import GenerationOptions
 
 SIZES = (1, 2, 3, 5, 7, 10, 15, 20)
 STATES = 200
@@ -184,7 +184,7 @@ def test_natural_scales():
 
 
 def test_natural_scales_of_a_chain_count_prismatic_travel():
-    from generator.chain import ChainJoint, ChainModel, RigidBody, Transform
+    from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
     body = RigidBody(2.0, (0.0, 0.3, 0.4), (0.1, 0, 0, 0.1, 0, 0.1))
     joints = (ChainJoint("a", "revolute", Transform(translation=(0.0, 0.0, 1.0)), (0, 0, 1), body),
               ChainJoint("b", "prismatic", Transform(translation=(3.0, 4.0, 0.0)), (1, 0, 0), body))

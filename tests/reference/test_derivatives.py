@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 
 from conftest import random_model, with_joint_models
-from generator.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
-from generator.compiled import StatusError
-from generator.engines import PinocchioArm
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.random_chain import random_chain
-from generator.robots import erd_path
+from generator.emission.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.runtime.compiled import StatusError
+from generator.verification.engines import PinocchioArm
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.model.random_chain import random_chain
+from generator.model.robots import erd_path
 
 STATES = 500
 RTOL = 1e-10

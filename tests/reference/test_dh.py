@@ -1,11 +1,11 @@
 """DH and modified-DH tables (models/*.toml) against the same robots written as URDF.
 
-The URDF is written here, independently of generator.dh: each DH row becomes URDF joints
+The URDF is written here, independently of generator.model.dh: each DH row becomes URDF joints
 whose origins are the row's elementary transforms (standard DH: a revolute joint
 rpy = (0, 0, theta) then a fixed joint xyz = (a, 0, d) rpy = (alpha, 0, 0) into link i's
 DH frame, where the inertial is given as in the table; modified DH: a fixed joint
 xyz = (a, 0, 0) rpy = (alpha, 0, 0) then the moving joint xyz = (0, 0, d) rpy = (0, 0, theta)).
-URDF's own composition and the loader's fixed-joint merging then do what generator.dh does
+URDF's own composition and the loader's fixed-joint merging then do what generator.model.dh does
 by its frame algebra. Both ChainModels, and Pinocchio's parse of the URDF, must agree to
 1e-12; the tip pose must equal the DH matrices multiplied out with numpy.
 """
@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 
 from conftest import MODELS, rel_err
-from generator.dh import load_dh
-from generator.engines import PinocchioArm
-from generator.loaders import load_any_model
-from generator.model import ModelError
-from generator.urdf import load_urdf
+from generator.model.dh import load_dh
+from generator.verification.engines import PinocchioArm
+from generator.model.loaders import load_any_model
+from generator.model.planar import ModelError
+from generator.model.urdf import load_urdf
 
 DH_FILES = ["ur5_dh.toml", "puma560_mdh.toml", "scara_dh.toml"]
 SETTINGS = ("rotor_inertia", "gear_ratio", "viscous_friction", "coulomb_friction", "coulomb_smoothing")

@@ -15,9 +15,9 @@ import pytest
 
 
 from conftest import rel_err  # noqa: E402
-from generator.engines import ENGINES, MujocoArm, PinocchioArm  # noqa: E402
-from generator.model import Link, RobotModel, uniform_model, validate  # noqa: E402
-from generator.paper_case import PAPER  # noqa: E402
+from generator.verification.engines import ENGINES, MujocoArm, PinocchioArm  # noqa: E402
+from generator.model.planar import Link, RobotModel, uniform_model, validate  # noqa: E402
+from generator.verification.paper_case import PAPER  # noqa: E402
 
 RTOL = 1e-10
 SIZES = (1, 2, 3, 5, 7, 10)
@@ -271,7 +271,7 @@ def test_simulation_step_count_and_errors():
 
 
 def test_importing_engines_loads_neither_library():
-    code = ("import sys, generator.engines as e; "
+    code = ("import sys, generator.verification.engines as e; "
             "assert 'pinocchio' not in sys.modules and 'mujoco' not in sys.modules; "
             "assert sorted(e.ENGINES) == ['mujoco', 'pinocchio']")
     subprocess.run([sys.executable, "-c", code], check=True)

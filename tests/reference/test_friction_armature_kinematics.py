@@ -9,9 +9,9 @@ import pinocchio as pin
 import pytest
 
 from conftest import MODELS as MODEL_FILES, random_model, random_states, rel_err, with_joint_models
-from generator.engines import MujocoArm, PinocchioArm
-from generator.loaders import load_any_model
-from generator.model import Link, RobotModel, validate
+from generator.verification.engines import MujocoArm, PinocchioArm
+from generator.model.loaders import load_any_model
+from generator.model.planar import Link, RobotModel, validate
 
 
 MODELS = [with_joint_models(random_model(n, seed=n), seed=n, smoothing=s)

@@ -16,15 +16,15 @@ import pinocchio as pin
 import pytest
 
 from conftest import random_model, rel_err, with_joint_models
-from generator.base_parameters import base_parameters, regressor_function
+from generator.derivation.base_parameters import base_parameters, regressor_function
 from generator.derivation.planar_view import planar_view
-from generator.planar_loader import as_chain, chain_from_planar
-from generator.engines import MujocoArm, PinocchioArm
+from generator.model.planar_loader import as_chain, chain_from_planar
+from generator.verification.engines import MujocoArm, PinocchioArm
 from generator.errors import ModelError
-from generator.identification import Log, identify
-from generator.model import Link, model_from_dict, uniform_model
-from generator.render import generate
-from generator.standard_parameters import standard_parameters, standard_values
+from generator.tools.identification import Log, identify
+from generator.model.planar import Link, model_from_dict, uniform_model
+from generator.emission.render import generate
+from generator.model.standard_parameters import standard_parameters, standard_values
 
 TOL = 1e-12
 

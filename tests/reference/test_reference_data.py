@@ -14,12 +14,12 @@ import sys
 import numpy as np
 import pytest
 
-from generator import reference_data as rd
-from generator.compare import (DEFAULT_FD_COND_FACTOR, EPS, build_harness, errors, fd_tolerance,
+from generator.verification import reference_data as rd
+from generator.verification.compare import (DEFAULT_FD_COND_FACTOR, EPS, build_harness, errors, fd_tolerance,
                                natural_scales, read_trajectory_csv, run_harness)
-from generator.model import uniform_model
+from generator.model.planar import uniform_model
 from conftest import DATA
-from generator.planar_loader import as_chain
+from generator.model.planar_loader import as_chain
 
 RTOL = 1e-12
 CASES = [(kind, n) for kind in rd.KINDS for n in rd.SIZES]
@@ -82,9 +82,9 @@ def test_stored_data_is_what_the_engines_give_and_no_generated_code_is_loaded():
         "from generator import reference_data as rd\n"
         "problems = rd.check()\n"
         "assert not problems, problems\n"
-        "banned = ['generator.compiled', 'generator.render', 'generator.c_functions',\n"
-        "          'generator.c_printer', 'generator.derivation', 'generator.expression_graph',\n"
-        "          'generator.compare', 'generator.build']\n"
+        "banned = ['generator.runtime.compiled', 'generator.emission.render', 'generator.emission.c_functions',\n"
+        "          'generator.emission.c_printer', 'generator.derivation', 'generator.derivation.tape',\n"
+        "          'generator.verification.compare', 'generator.runtime.build']\n"
         "loaded = [m for m in banned if m in sys.modules]\n"
         "assert not loaded, loaded\n"
         "assert 'pinocchio' in sys.modules and 'mujoco' in sys.modules\n"

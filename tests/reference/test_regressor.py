@@ -20,16 +20,16 @@ import numpy as np
 import pytest
 
 from conftest import MODELS as DH_MODELS, random_model, with_joint_models
-from generator.base_parameters import base_parameters, regressor_function
-from generator.c_functions import build_functions
-from generator.standard_parameters import standard_parameters, standard_values
-from generator.engines import PinocchioArm
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.planar_loader import as_chain
-from generator.random_chain import random_chain
-from generator.render import generate
-from generator.robots import erd_path
+from generator.derivation.base_parameters import base_parameters, regressor_function
+from generator.emission.c_functions import build_functions
+from generator.model.standard_parameters import standard_parameters, standard_values
+from generator.verification.engines import PinocchioArm
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.model.planar_loader import as_chain
+from generator.model.random_chain import random_chain
+from generator.emission.render import generate
+from generator.model.robots import erd_path
 
 TOL = 1e-12
 ROBOTS = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
@@ -67,7 +67,7 @@ def with_rotors_and_friction(chain, seed):
 
 @pytest.fixture(scope="module")
 def chains(tmp_path_factory):
-    """Random chains of 3 and 6 joints (from generator.random_chain, with an overlay's rotors,
+    """Random chains of 3 and 6 joints (from generator.model.random_chain, with an overlay's rotors,
     friction and oblique gravity) and the DH SCARA (a prismatic quill)."""
     out = {}
     for n, seed in ((3, 7), (6, 12)):
@@ -174,7 +174,7 @@ def test_regressor_is_pinocchios_joint_torque_regressor(compiled, chains, name):
 def test_pinocchio_layout_is_its_dynamic_parameters():
     """The mapping is Pinocchio's Inertia.toDynamicParameters, read off a body by hand."""
     import pinocchio as pin
-    from generator.engines.pinocchio_engine import PINOCCHIO_PARAMETER
+    from generator.verification.engines.pinocchio_engine import PINOCCHIO_PARAMETER
     I = pin.Inertia(2.0, np.array([0.1, 0.2, 0.3]), np.array([[1, 0.1, 0.2], [0.1, 2, 0.3], [0.2, 0.3, 3.0]]))
     v = I.toDynamicParameters()
     # about the origin: Ixx = 1 + m (cy^2 + cz^2), Ixy = 0.1 - m cx cy, Iyy = 2 + m (cx^2 + cz^2), ...
@@ -263,7 +263,7 @@ def test_regressor_costs_less_than_twice_inverse_dynamics_at_seven_links():
 
 
 def test_numpy_program_equals_the_generated_c(compiled):
-    """identify evaluates Yb through generator.numeric_tape: the same numbers as the C."""
+    """identify evaluates Yb through generator.derivation.numeric_tape: the same numbers as the C."""
     model = PLANAR["random7_tanh"]
     arm = compiled(model)
     basis = base_parameters(model)
@@ -291,8 +291,8 @@ def test_tables_document_the_order_and_the_regrouping(tmp_path):
 
 
 def test_base_build_takes_identified_values_and_refuses_a_wrong_count(compiled, tmp_path):
-    from generator.library import compile_model
-    from generator.options import GenerationOptions
+    from generator.runtime.library import compile_model
+    from generator.emission.options import GenerationOptions
     model = as_chain(uniform_model(3))
     values = tuple(float(v) for v in np.arange(1, base_parameters(model).b + 1))
     arm = compile_model(model, tmp_path, GenerationOptions(params="base", base_values=values))

@@ -15,16 +15,16 @@ import tomllib
 import numpy as np
 import pytest
 
-from generator.chain import ChainModel
-from generator.compare import compare
-from generator.library import load_library
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.options import GenerationOptions
-from generator.random_chain import random_chain
-from generator.render import generate
-from generator.robots import erd_path
-from generator.urdf import load_urdf
+from generator.model.chain import ChainModel
+from generator.verification.compare import compare
+from generator.runtime.library import load_library
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.emission.options import GenerationOptions
+from generator.model.random_chain import random_chain
+from generator.emission.render import generate
+from generator.model.robots import erd_path
+from generator.model.urdf import load_urdf
 from conftest import MODELS
 from test_dh import SETTINGS, dh_to_urdf
 

@@ -15,11 +15,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from generator.chain import ChainModel, MIN_SNAP_DECIMALS, written_right_angle
-from generator.loaders import load_any_model
-from generator.model import ModelError, load_model
-from generator.planar_loader import as_chain
-from generator.urdf import load_urdf, snapped_urdf_text
+from generator.model.chain import ChainModel, MIN_SNAP_DECIMALS, written_right_angle
+from generator.model.loaders import load_any_model
+from generator.model.planar import ModelError, load_model
+from generator.model.planar_loader import as_chain
+from generator.model.urdf import load_urdf, snapped_urdf_text
 from conftest import MODELS
 
 
@@ -312,7 +312,7 @@ def test_default_name_is_the_files_stem_as_an_identifier(tmp_path):
 
 def test_a_dh_table_is_named_by_its_file_and_digest():
     import hashlib
-    from generator.render import generate
+    from generator.emission.render import generate
     path = MODELS / "puma560_mdh.toml"
     model = load_any_model(path)
     assert model.source_sha256 == hashlib.sha256(path.read_bytes()).hexdigest()

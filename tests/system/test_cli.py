@@ -14,9 +14,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from generator.build import compile_c
+from generator.runtime.build import compile_c
 from generator.cli import main
-from generator.model import ModelError, RobotModel, load_model, model_from_dict
+from generator.model.planar import ModelError, RobotModel, load_model, model_from_dict
 from conftest import ROOT
 
 GOOD_LINK = "[[link]]\nlength = 1.0\nmass = 2.0\n"
@@ -344,7 +344,7 @@ def test_selftest_subcommand_writes_the_selftest(tmp_path):
 
 
 def test_templates_option_renders_with_the_users_copy(tmp_path):
-    from generator.options import PACKAGED_TEMPLATES
+    from generator.emission.options import PACKAGED_TEMPLATES
     mine = tmp_path / "templates"
     mine.mkdir()
     for path in PACKAGED_TEMPLATES.glob("*.j2"):
@@ -359,7 +359,7 @@ def test_templates_option_renders_with_the_users_copy(tmp_path):
 
 
 def test_a_fifo_or_huge_file_among_the_templates_is_refused_unread(tmp_path):
-    from generator.options import PACKAGED_TEMPLATES
+    from generator.emission.options import PACKAGED_TEMPLATES
     mine = tmp_path / "templates"
     mine.mkdir()
     for path in PACKAGED_TEMPLATES.glob("*.j2"):
@@ -449,7 +449,7 @@ def test_a_bare_urdf_name_is_pointed_to_its_erd_path(tmp_path, capsys, monkeypat
 
 
 def test_make_robots_says_where_the_robots_are():
-    from generator.robots import where_robots_are
+    from generator.model.robots import where_robots_are
     text = where_robots_are()
     directory = Path(text.splitlines()[0].rsplit(" are in ", 1)[1])
     assert (directory / UR5.removeprefix("erd:")).is_file() and UR5 in text
@@ -572,7 +572,7 @@ def _only_error_line(r, fragment):
 
 
 def _broken_templates(tmp_path, name, line):
-    from generator.options import PACKAGED_TEMPLATES
+    from generator.emission.options import PACKAGED_TEMPLATES
     mine = tmp_path / "templates"
     mine.mkdir()
     for path in PACKAGED_TEMPLATES.glob("*.j2"):

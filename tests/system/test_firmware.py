@@ -15,13 +15,13 @@ from pathlib import Path
 
 import pytest
 
-from generator.options import GenerationOptions
-from generator import firmware as fw
-from generator.build import STRICT_FLAGS
-from generator.engines import PinocchioArm
-from generator.model import uniform_model
-from generator.render import generate
-from generator.selftest import TOLERANCE, generate_selftest
+from generator.emission.options import GenerationOptions
+from generator.tools import firmware as fw
+from generator.runtime.build import STRICT_FLAGS
+from generator.verification.engines import PinocchioArm
+from generator.model.planar import uniform_model
+from generator.emission.render import generate
+from generator.verification.selftest import TOLERANCE, generate_selftest
 from conftest import ROOT, friction_model
 
 
@@ -127,7 +127,7 @@ def test_strict_mode_also_refuses_gccs_freestanding_runtime(tmp_path):
 def test_size_targets_follow_one_rule_for_every_size_and_kind():
     """A 7-joint planar arm's numbers, twice them for a spatial chain, grown above 7 joints."""
     import dataclasses
-    from generator.planar_loader import as_chain
+    from generator.model.planar_loader import as_chain
     planar = lambda n: as_chain(uniform_model(n))
     spatial = lambda n: dataclasses.replace(planar(n), plane=False)     # the same arm given as a URDF
     fd, linearized = fw.SIZE_TARGETS
@@ -143,7 +143,7 @@ def test_size_targets_follow_one_rule_for_every_size_and_kind():
 def test_firmware_build_lines_and_summary_agree(tmp_path, monkeypatch, capsys):
     """Every size line says met or NOT MET, and the last line says the same; enforced unless --no-targets."""
     import dataclasses
-    from generator.firmware import cli, contract
+    from generator.tools.firmware import cli, contract
     arm()
     model, options = uniform_model(2), GenerationOptions()
     assert cli.cmd_build([model], tmp_path, ["O2"], options, False, True) == 0
@@ -347,7 +347,7 @@ def test_firmware_test_cli_runs_on_qemu(tmp_path):
 # -- a spatial chain: the Panda of example-robot-data -----------------------------------------
 
 def _panda():
-    from generator.loaders import load_any_model
+    from generator.model.loaders import load_any_model
     return load_any_model(ROOT / "models" / "panda_overlay.toml")
 
 

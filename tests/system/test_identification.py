@@ -25,18 +25,18 @@ import numpy as np
 import pytest
 
 from conftest import random_model, with_joint_models
-from generator.base_parameters import base_parameters
-from generator.library import compile_model
-from generator.standard_parameters import standard_values
-from generator.identification import (LIMIT_MARGIN, MAX_CONDITION, RAMP_STEP, IdentificationError, Log,
+from generator.derivation.base_parameters import base_parameters
+from generator.runtime.library import compile_model
+from generator.model.standard_parameters import standard_values
+from generator.tools.identification import (LIMIT_MARGIN, MAX_CONDITION, RAMP_STEP, IdentificationError, Log,
                                       differentiate, excitation_csv, excite, identify, joint_limits,
                                       least_squares, ramp_from_rest, read_base_parameters, report,
                                       single_threaded)
-from generator.loaders import load_any_model
-from generator.model import uniform_model
-from generator.options import GenerationOptions
-from generator.planar_loader import as_chain
-from generator.robots import erd_path
+from generator.model.loaders import load_any_model
+from generator.model.planar import uniform_model
+from generator.emission.options import GenerationOptions
+from generator.model.planar_loader import as_chain
+from generator.model.robots import erd_path
 
 NOISE = 0.05           # N m, standard deviation of the torque sensor noise
 STEP = 1e-3            # s, RK4 step and log sample time

@@ -1,4 +1,4 @@
-"""The output set is replaced whole or not at all (generator/output.py), and a mixed set
+"""The output set is replaced whole or not at all (generator/emission/output.py), and a mixed set
 cannot be compiled (<NAME>_GENERATION)."""
 from __future__ import annotations
 
@@ -12,13 +12,13 @@ from pathlib import Path
 
 import pytest
 
-from generator import output
-from generator.build import STRICT_FLAGS, compiler
+from generator.emission import output
+from generator.runtime.build import STRICT_FLAGS, compiler
 from generator.cli import main
-from generator.model import uniform_model
-from generator.planar_loader import as_chain
-from generator.options import GenerationOptions
-from generator.render import generate, generation_stamp
+from generator.model.planar import uniform_model
+from generator.model.planar_loader import as_chain
+from generator.emission.options import GenerationOptions
+from generator.emission.render import generate, generation_stamp
 
 # Runs the command line with a signal sent to itself at the Nth rename(2), as
 # `strace -e inject=rename:signal=SIG:when=N` would, without needing strace.

@@ -16,9 +16,9 @@ from pathlib import Path
 import pytest
 
 from generator import __version__
-from generator.build import STRICT_FLAGS, compiler
-from generator.model import uniform_model
-from generator.render import generate
+from generator.runtime.build import STRICT_FLAGS, compiler
+from generator.model.planar import uniform_model
+from generator.emission.render import generate
 from conftest import ROOT
 
 # What the wheel is built from (copied, so the build leaves nothing in the checkout).
@@ -56,8 +56,9 @@ def test_missing_extras_are_advised_for_a_checkout(tmp_path, monkeypatch):
     assert {"pin", "mujoco", "example-robot-data"} == {re.split("[<>=]", d)[0] for d in extras["reference"]}
     # and the same words for an installed copy, from robots' erd: error
     import importlib.metadata
-    from generator import extras, robots
-    from generator.model import ModelError
+    from generator import extras
+    from generator.model.planar import robots
+    from generator.model.planar import ModelError
 
     def not_installed(name):
         raise importlib.metadata.PackageNotFoundError(name)

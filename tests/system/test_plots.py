@@ -10,9 +10,9 @@ from pathlib import Path
 import matplotlib  # noqa: F401  (a test dependency: the figures are part of the suite)
 import numpy as np
 
-from generator.model import uniform_model
+from generator.model.planar import uniform_model
 from conftest import DATA, MODELS
-from generator.planar_loader import as_chain
+from generator.model.planar_loader import as_chain
 
 EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "poses": (700, 700)}
 
@@ -45,7 +45,7 @@ def test_plots_from_the_harness(tmp_path):
 
 def test_plots_from_the_stored_paper_case_csv(tmp_path):
     """The stored engine reference (with '#' comment lines) plots as the paper's Figures 2-4."""
-    from generator.plots import plot_paper_figures
+    from generator.tools.plots import plot_paper_figures
     paths = plot_paper_figures(DATA / "paper_case_pinocchio.csv", as_chain(uniform_model(7)), tmp_path)
     assert [p.name for p in paths] == [f"planar7_{f}.png" for f in EXPECTED]
     _check_figures(tmp_path, "planar7")
@@ -58,7 +58,7 @@ def test_plots_from_the_stored_paper_case_csv(tmp_path):
 
 
 def test_pose_geometry_and_instants():
-    from generator.plots import joint_positions, pose_indices
+    from generator.tools.plots import joint_positions, pose_indices
     model = as_chain(uniform_model(3))
     p = joint_positions(model, [np.pi / 2, -np.pi / 2, 0.0])
     np.testing.assert_allclose(p, [[0, 0], [0, 1], [1, 1], [2, 1]], atol=1e-15)
@@ -138,15 +138,15 @@ CHAIN_EXPECTED = {"joint_angles": (800, 500), "joint_velocities": (800, 500), "t
 
 
 def _chain_models():
-    from generator.loaders import load_any_model
+    from generator.model.loaders import load_any_model
     return {"scara_dh": load_any_model(MODELS / "scara_dh.toml"),         # DH, with a prismatic joint
             "panda": load_any_model(MODELS / "panda_overlay.toml")}        # URDF (example-robot-data)
 
 
 def test_chain_positions_are_pinocchios_frames():
     """The points the 3-D figure draws: every body frame's origin and the tip, as Pinocchio places them."""
-    from generator.engines import get_engine
-    from generator.plots import chain_positions
+    from generator.verification.engines import get_engine
+    from generator.tools.plots import chain_positions
     rng = np.random.default_rng(3)
     for model in _chain_models().values():
         engine = get_engine("pinocchio")(model)
@@ -171,8 +171,8 @@ def test_a_urdf_chain_plots_its_tip_path_in_3d(tmp_path):
     """The Panda (URDF): the three figures; the 3-D figure's path is Pinocchio's tip over the run,
     and its five arms are drawn at the instants their labels give."""
     from matplotlib.figure import Figure
-    from generator.engines import get_engine
-    from generator.plots import _tip_path, plot_paper_figures, pose_indices
+    from generator.verification.engines import get_engine
+    from generator.tools.plots import _tip_path, plot_paper_figures, pose_indices
     model = _chain_models()["panda"]
     t, q = _write_run(tmp_path / "run.csv", model.n)
     paths = plot_paper_figures(tmp_path / "run.csv", model, tmp_path / "png")

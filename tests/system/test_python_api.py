@@ -1,4 +1,4 @@
-"""The public Python API (generator.python_api): every generated function on numpy arrays,
+"""The public Python API (generator.runtime.python_api): every generated function on numpy arrays,
 single states and batches, against the reference engines; batches as one C call; status
 codes as exceptions and masks; compile from a model, a link count or a file; load."""
 from __future__ import annotations
@@ -18,19 +18,19 @@ import pytest
 import generator
 import numpy_reference as ref
 from conftest import ROOT, random_model, rel_err, with_joint_models
-from generator.base_parameters import base_parameters
-from generator.batch import render_batch
-from generator.library import describe
-from generator.chain import ChainModel
-from generator.compiled import _dataclass_from_dict
-from generator.build import STRICT_FLAGS, compiler
-from generator.engines import PinocchioArm, friction_torque
-from generator.loaders import load_any_model
-from generator.model import Link, RobotModel, load_model, uniform_model, validate
-from generator.options import GenerationOptions
-from generator.planar_loader import as_chain
-from generator.render import generate
-from generator.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.derivation.base_parameters import base_parameters
+from generator.emission.batch import render_batch
+from generator.runtime.library import describe
+from generator.model.chain import ChainModel
+from generator.runtime.compiled import _dataclass_from_dict
+from generator.runtime.build import STRICT_FLAGS, compiler
+from generator.verification.engines import PinocchioArm, friction_torque
+from generator.model.loaders import load_any_model
+from generator.model.planar import Link, RobotModel, load_model, uniform_model, validate
+from generator.emission.options import GenerationOptions
+from generator.model.planar_loader import as_chain
+from generator.emission.render import generate
+from generator.runtime.python_api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 
 K = 40
 TOL = 1e-12

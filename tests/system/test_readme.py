@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from generator import docs_tables as D
+from generator.tools import docs_tables as D
 from generator.cli import parser
 from conftest import ROOT
 
@@ -146,9 +146,9 @@ def test_compare_run_now_measures_no_more_than_the_readme_says(name, tmp_path):
     """The same comparison as docs/accuracy/ holds, run again on this checkout's code and engines
     (built at -O0, 13 s less gcc for the Panda than -O2: without -ffast-math every level performs
     the same IEEE operations, so the errors measured are the same)."""
-    from generator.compare import compare
-    from generator.loaders import load_any_model
-    from generator.model import uniform_model
+    from generator.verification.compare import compare
+    from generator.model.loaders import load_any_model
+    from generator.model.planar import uniform_model
     committed = D.load_compares()[name]
     model = uniform_model(7) if name == "planar7" else load_any_model(ROOT / "models" / "panda_overlay.toml")
     assert model.name == name
@@ -179,8 +179,8 @@ def test_the_venv_is_explained_before_the_first_command_that_needs_it():
 
 
 def test_make_robots_disk_figure_is_what_example_robot_data_takes():
-    from generator.model import ModelError
-    from generator.robots import erd_robots_dir
+    from generator.model.planar import ModelError
+    from generator.model.robots import erd_robots_dir
     try:
         share = erd_robots_dir().parent
     except ModelError:

@@ -7,7 +7,7 @@ import pytest
 import sympy as sp
 
 from generator.derivation.forward_mode import ForwardMode
-from generator.expression_graph import Tape
+from generator.derivation.tape import Tape
 
 q = sp.symbols("q0:3", real=True)
 qd = sp.symbols("qd0:3", real=True)

@@ -1,11 +1,11 @@
-"""The one decider of trigonometric identities (generator/fourier.py): its Fourier form is
+"""The one decider of trigonometric identities (generator/tools/fourier.py): its Fourier form is
 canonical, so identities are recognised and any changed coefficient is seen."""
 from __future__ import annotations
 
 import sympy as sp
 from sympy import cos, sin
 
-from generator.fourier import derivative, equal, fourier, is_zero, to_expr
+from generator.tools.fourier import derivative, equal, fourier, is_zero, to_expr
 
 
 X, Y = sp.symbols("x y", real=True)

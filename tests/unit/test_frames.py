@@ -9,9 +9,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import MODELS
-from generator.chain import ChainJoint, ChainModel, RigidBody, Transform, validate_chain
+from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform, validate_chain
 from generator.derivation.spatial.frames import axis_alignment, reduced_frames
-from generator.loaders import load_any_model
+from generator.model.loaders import load_any_model
 
 BODY = RigidBody(mass=1.0, com=(0.1, 0.0, 0.0), inertia=(0.1, 0.0, 0.0, 0.1, 0.0, 0.1))
 

@@ -1,5 +1,5 @@
 """The joint models (generator/derivation/spatial/joints.py) and the joint-type table
-(generator/joint_types.py), each against its definition, numerically:
+(generator/model/joint_types.py), each against its definition, numerically:
 
 - the transform against the rotation Rz(turn (q + offset)) and the slide slide q z of the
   table's turn and slide: to_parent, to_child(to_parent(v)) == v, symmetric_to_parent against
@@ -21,12 +21,12 @@ import pinocchio as pin
 import pytest
 import sympy as sp
 
-from generator.chain import ChainJoint, ChainModel, RigidBody, Transform
+from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
 from generator.derivation.spatial.joints import JOINT_MODELS
-from generator.engines.mujoco_engine import mjcf_chain
-from generator.engines.pinocchio_engine import build_chain_model
-from generator.expression_graph import Tape
-from generator.joint_types import JOINT_TYPES, URDF_MOVING_TYPES, joint_type
+from generator.verification.engines.mujoco_engine import mjcf_chain
+from generator.verification.engines.pinocchio_engine import build_chain_model
+from generator.derivation.tape import Tape
+from generator.model.joint_types import JOINT_TYPES, URDF_MOVING_TYPES, joint_type
 
 RNG = np.random.default_rng(22)
 Q, OFFSET = 0.7, 0.3

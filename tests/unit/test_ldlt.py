@@ -8,7 +8,7 @@ import pytest
 import sympy as sp
 
 from generator.derivation.ldlt import inverse_factored, ldlt_factor, ldlt_solve
-from generator.expression_graph import Tape
+from generator.derivation.tape import Tape
 
 
 def symmetric_symbols(n):

@@ -1,13 +1,13 @@
-"""load_any_model (generator/loaders.py): which loader a file goes to, by its kind, and the
+"""load_any_model (generator/model/loaders.py): which loader a file goes to, by its kind, and the
 refusals of the dispatcher itself, each one ModelError of one line naming the file."""
 from __future__ import annotations
 
 import pytest
 
 from conftest import MODELS
-from generator.chain import ChainModel
-from generator.loaders import load_any_model
-from generator.model import ModelError
+from generator.model.chain import ChainModel
+from generator.model.loaders import load_any_model
+from generator.model.planar import ModelError
 
 URDF = ('<?xml version="1.0"?>\n<robot name="one"><link name="base"/>'
         '<link name="l1"><inertial><origin xyz="0 0 0.1"/><mass value="1"/>'

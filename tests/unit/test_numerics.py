@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from generator.numerics import relative_error
+from generator.verification.numerics import relative_error
 
 
 def test_relative_error_definition():

@@ -8,13 +8,13 @@ from pathlib import Path
 
 import pytest
 
-from generator.chain import ChainModel, validate_chain
+from generator.model.chain import ChainModel, validate_chain
 from generator.derivation.dynamics import derivations, input_symbols
 from generator.derivation.planar_view import is_planar_arm, planar_arm, planar_view
-from generator.expression_graph import Tape
-from generator.loaders import load_any_model
-from generator.model import ModelError, uniform_model
-from generator.planar_loader import as_chain, chain_from_planar
+from generator.derivation.tape import Tape
+from generator.model.loaders import load_any_model
+from generator.model.planar import ModelError, uniform_model
+from generator.model.planar_loader import as_chain, chain_from_planar
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
 

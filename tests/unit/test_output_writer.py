@@ -1,4 +1,4 @@
-"""The output writer (generator/output.py) called directly, no compiler: a set is written
+"""The output writer (generator/emission/output.py) called directly, no compiler: a set is written
 whole, a failure before the renames leaves the directory as it was with no half-written or
 staging file, and what cannot be written is refused up front. (tests/system/test_output.py
 covers signals, SIGKILL recovery and the command line.)"""
@@ -11,7 +11,7 @@ import stat
 
 import pytest
 
-from generator import output
+from generator.emission import output
 
 OLD = {"arm.h": "old header\n", "arm.c": "old source\n"}
 NEW = {"arm.h": "new header\n", "arm.c": "new source\n", "arm.bin": b"\x00\xff binary"}

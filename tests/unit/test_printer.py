@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from generator.c_printer import CText, DynamicsCPrinter, count_operations, operation_counts
+from generator.emission.c_printer import CText, DynamicsCPrinter, count_operations, operation_counts
 from generator.derivation.arrays import ArrayElement, array_symbols, parameter_field
-from generator.expression_graph import Tape
-from generator.numeric_tape import numpy_function
+from generator.derivation.tape import Tape
+from generator.derivation.numeric_tape import numpy_function
 
 t1, t2, t3, t4 = sp.symbols("t1:5", real=True)
 q = array_symbols("q", 3)
@@ -96,7 +96,7 @@ def test_operation_counts(expr, counts):
 
 
 def test_the_numeric_tape_reads_array_elements_as_rows():
-    """generator/numeric_tape.py prints the same typed elements as rows of its input arrays,
+    """generator/derivation/numeric_tape.py prints the same typed elements as rows of its input arrays,
     also inside what it hands to sympy's NumPy printer (a Piecewise)."""
     tape = Tape()
     a = tape.define(sp.sin(q[0]) * q[1])

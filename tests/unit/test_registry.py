@@ -1,5 +1,5 @@
-"""The registry of the C API (generator/api.py) and what joins it: the derivation recipes
-(generator/derivation/recipes.py), the engine references (generator/engines/references.py),
+"""The registry of the C API (generator/emission/api.py) and what joins it: the derivation recipes
+(generator/derivation/recipes.py), the engine references (generator/verification/engines/references.py),
 the rendered header and the reference engines' shapes."""
 from __future__ import annotations
 
@@ -9,17 +9,17 @@ import re
 import numpy as np
 import pytest
 
-from generator import api
-from generator.api import BY_NAME, FUNCTIONS, ApiFunction, Body, Build, Output, Returns, functions_for
-from generator.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.emission import api
+from generator.emission.api import BY_NAME, FUNCTIONS, ApiFunction, Body, Build, Output, Returns, functions_for
+from generator.emission.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from generator.derivation.recipes import RECIPES, Recipe
-from generator.engines import PinocchioArm
-from generator.engines.references import REFERENCES, Reference, layout_of, reference_outputs
-from generator.firmware.contract import SIZE_TARGETS
-from generator.model import uniform_model
-from generator.options import GenerationOptions
-from generator.planar_loader import chain_from_planar
-from generator.render import generate
+from generator.verification.engines import PinocchioArm
+from generator.verification.engines.references import REFERENCES, Reference, layout_of, reference_outputs
+from generator.tools.firmware.contract import SIZE_TARGETS
+from generator.model.planar import uniform_model
+from generator.emission.options import GenerationOptions
+from generator.model.planar_loader import chain_from_planar
+from generator.emission.render import generate
 
 TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
 TEMPLATE = [f for f in FUNCTIONS if f.body is Body.TEMPLATE]

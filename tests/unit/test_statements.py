@@ -1,16 +1,16 @@
-"""The statement IR (generator/statements.py): each node's C, and what build_functions makes."""
+"""The statement IR (generator/emission/statements.py): each node's C, and what build_functions makes."""
 from __future__ import annotations
 
 import pytest
 import sympy as sp
 
-from generator.c_functions import build_functions
-from generator.c_printer import DynamicsCPrinter
+from generator.emission.c_functions import build_functions
+from generator.emission.c_printer import DynamicsCPrinter
 from generator.derivation.arrays import array_symbols, parameter_field
-from generator.model import uniform_model
-from generator.options import GenerationOptions
-from generator.render import environment
-from generator.statements import (NODE_TESTS, BeginColumnLoop, EndColumnLoop, Guard, KernelCall, Return,
+from generator.model.planar import uniform_model
+from generator.emission.options import GenerationOptions
+from generator.emission.render import environment
+from generator.emission.statements import (NODE_TESTS, BeginColumnLoop, EndColumnLoop, Guard, KernelCall, Return,
                                   SinCos, Store, Temporary)
 
 t1, t2 = sp.symbols("t1 t2", real=True)

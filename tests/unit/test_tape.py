@@ -1,10 +1,10 @@
-"""The tape (generator/expression_graph.py): define names each new expression once, keeps
+"""The tape (generator/derivation/tape.py): define names each new expression once, keeps
 atoms inline, and program_for gives exactly the assignments an output needs, in order."""
 from __future__ import annotations
 
 import sympy as sp
 
-from generator.expression_graph import Tape
+from generator.derivation.tape import Tape
 
 x, y, z = sp.symbols("x y z", real=True)
 

@@ -1,11 +1,11 @@
-"""A spatial chain's dynamics behind the API's one interface (see generator/api.py)."""
+"""A spatial chain's dynamics behind the API's one interface (see generator/emission/api.py)."""
 from __future__ import annotations
 
 import math
 
-from ...chain import ChainModel
-from ...model import ModelError
-from ...expression_graph import Tape
+from ...model.chain import ChainModel
+from ...model.planar import ModelError
+from ..tape import Tape
 from ..friction import friction as joint_friction
 from ..layout import SPATIAL
 from ..ldlt import ldlt_solve

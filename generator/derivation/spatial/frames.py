@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from ...chain import ChainModel
-from ...expression_graph import Tape
-from ...joint_types import JOINT_TYPES
+from ...model.chain import ChainModel
+from ..tape import Tape
+from ...model.joint_types import JOINT_TYPES
 from ..arrays import parameter_field
 from ..parameters import exact
 from .joints import JOINT_MODELS, RevoluteZ
@@ -209,7 +209,7 @@ class SpatialChain:
 
     parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), the
     standard parameters in linear form as a sequence of expressions (in the order and frames
-    of generator/standard_parameters.py: symbols for the regressor, base parameters for
+    of generator/model/standard_parameters.py: symbols for the regressor, base parameters for
     --params base), or a SpatialParameters in the aligned frames, taken as it is."""
 
     def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):

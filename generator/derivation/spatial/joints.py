@@ -14,15 +14,15 @@ with no trig at all, whatever the axis in the file. A model has
   (max over q of its H_ii).
 
 The model-level half of a joint type (names, units, engine and loader mappings) is
-generator/joint_types.py. Vectors are tuples of tape expressions; these methods only
+generator/model/joint_types.py. Vectors are tuples of tape expressions; these methods only
 combine them, naming where the comments say so.
 """
 from __future__ import annotations
 
 import sympy as sp
 
-from ...expression_graph import Tape
-from ...joint_types import JOINT_TYPES, PRISMATIC, REVOLUTE, JointType
+from ..tape import Tape
+from ...model.joint_types import JOINT_TYPES, PRISMATIC, REVOLUTE, JointType
 from ..parameters import exact
 from .vectors import ZERO, Z, add, cross, cross_motion, inertia_times, mul, scale, spatial_dot, total
 

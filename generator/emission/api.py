@@ -1,0 +1,221 @@
+"""The generated C API: one registry of its functions, C facts only.
+
+Each entry says what a function is called, what it reads and writes (state inputs, outputs
+and their shapes, scalars, arrays advanced in place, a torque callback), what it returns and
+with which status codes, in which parameter builds it exists and takes the params struct, up to
+how many joints, its header summary, and whether its body is derived on the tape
+(c_functions.py, by the recipe of generator/derivation/recipes.py of the same name) or written
+by the templates (templates/source.c.j2: the RK4 steps and <prefix>_default_params). The code
+builder, the compiled ctypes wrapper (compiled.py), the self-test (selftest.py), compare and
+the firmware contract iterate this one list (bench names its functions here); how the engines
+compute each function is generator/verification/engines/references.py's. Imports neither sympy nor jinja2 (loading a
+built library reads it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from typing import Callable
+
+# the status codes are part of the C API; defined where loading a library can import them
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from ..derivation.layout import Pose
+
+STATE_INPUTS = ("q", "qd", "qdd", "tau")
+
+# The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
+# build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
+REGRESSOR_MAX_DOF = 20
+
+
+class Returns(Enum):
+    """The C return type (the value is its name in the C and in a library's description)."""
+    VOID = "void"
+    STATUS = "int"         # one of the entry's status codes
+    REAL = "real"          # a scalar result
+
+
+class Build(Enum):
+    """The parameter modes (--params)."""
+    BAKED = "baked"
+    RUNTIME = "runtime"
+    BASE = "base"
+
+
+class Body(Enum):
+    """Where a function's C body comes from."""
+    TAPE = "derived on the tape (c_functions.py, derivation/recipes.py)"
+    TEMPLATE = "written by templates/source.c.j2"
+
+
+ALL_BUILDS = frozenset(Build)
+STRUCT_BUILDS = frozenset({Build.RUNTIME, Build.BASE})     # the builds with a <prefix>_params
+CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs checked finite
+SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
+
+
+@dataclass(frozen=True, kw_only=True)
+class Output:
+    """An output array (or "return", the scalar result), its shape row-major from what the
+    dynamics' chain has: sizes.n, sizes.layout (derivation/layout.py), sizes.standard and
+    sizes.base (the parameter sets; c_functions.Sizes)."""
+    name: str
+    shape: Callable[..., tuple[int, ...]]
+
+
+@dataclass(frozen=True, kw_only=True)
+class ApiFunction:
+    name: str                                  # without the model prefix
+    returns: Returns
+    summary: str | Callable[..., str]          # the header's sentence, or (sizes, Build) -> it
+    inputs: tuple[str, ...] = ()               # state vectors of n read, in argument order
+    outputs: tuple[Output, ...] = ()
+    scalars: tuple[str, ...] = ()              # real scalars ahead of the arrays (t, h)
+    updates: tuple[str, ...] = ()              # state vectors of n advanced in place, ahead of the inputs
+    torque_callback: bool = False              # ends in (<prefix>_torque_fn torque, void *ctx)
+    statuses: tuple[int, ...] = ()             # what a Returns.STATUS function returns
+    builds: frozenset[Build] = ALL_BUILDS      # the parameter modes that have it
+    reads_parameters: frozenset[Build] = STRUCT_BUILDS   # where it takes `const <prefix>_params *p` first
+    writes_parameters: bool = False            # takes `<prefix>_params *p` to fill
+    max_dof: int | None = None                 # generated only up to this many joints
+    body: Body = Body.TAPE
+
+    def available(self, n: int, build: Build) -> bool:
+        return build in self.builds and (self.max_dof is None or n <= self.max_dof)
+
+    def takes_parameters(self, build: Build) -> bool:
+        return self.writes_parameters or build in self.reads_parameters
+
+    def shapes(self, sizes) -> tuple[tuple[str, tuple[int, ...]], ...]:
+        """((output name, shape), ...) for this chain."""
+        return tuple((o.name, o.shape(sizes)) for o in self.outputs)
+
+    def summary_for(self, sizes, build: Build) -> str:
+        return self.summary if isinstance(self.summary, str) else self.summary(sizes, build)
+
+
+def _square(name):
+    return (Output(name=name, shape=lambda s: (s.n, s.n)),)
+
+
+def _vector(name):
+    return (Output(name=name, shape=lambda s: (s.n,)),)
+
+
+SCALAR = (Output(name="return", shape=lambda s: ()),)
+
+FRICTION_DERIVATIVE = ("friction included: b + fc/eps (1 - tanh^2(qd/eps)) where smoothed; exact "
+                       "sign(qd) Coulomb friction contributes 0, its derivative away from qd = 0, "
+                       "also taken at qd = 0")
+
+KINEMATICS_SUMMARY = {
+    Pose.PLANAR: ("Joint positions joints[2i], joints[2i+1] = (x, y) of joint i+1 (joint 1 is at the "
+                  "base origin), m; tip_pose = (x, y, angle of the last link), m and rad."),
+    Pose.FRAME: ("Joint frame origins joints[3i..3i+2] = (x, y, z) of joint i+1 in the base frame, m; "
+                 "tip_pose = the tip frame as a 3 x 4 row-major [R | p] (R its rotation, p its origin, base frame)."),
+}
+JACOBIAN_SUMMARY = {
+    Pose.PLANAR: "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd.",
+    Pose.FRAME: ("Tip Jacobian, 6 x n row-major, linear rows first, at the tip frame's origin in base-frame "
+                 "axes (Pinocchio's LOCAL_WORLD_ALIGNED): (v, omega) = J qd."),
+}
+
+
+def _regressor_summary(s, build):
+    order = ", ".join(dict.fromkeys(p.kind for p in s.standard))
+    return (f"Regressor Y(q, qd, qdd), n x {len(s.standard)} row-major: tau = Y theta "
+            f"for the standard parameters theta, per link {order} (table above), at the build's "
+            "geometry, gravity and Coulomb smoothing.")
+
+
+def _base_regressor_summary(s, build):
+    return (f"Base regressor Yb(q, qd, qdd), n x {s.base.b} row-major: tau = Yb theta_b "
+            "for the base parameters theta_b = K theta (table above): the columns of Y that are "
+            "independent at the generated geometry, gravity and Coulomb smoothing (baked and base "
+            "builds only: a runtime build's geometry may change, and with it K).")
+
+
+def _potential_energy_summary(s, build):
+    if build is Build.BASE:
+        return ("Gravitational potential energy relative to q = 0, J (the base parameters do not "
+                "determine its constant).")
+    return "Gravitational potential energy, J, zero with every centre of mass at the base."
+
+
+FUNCTIONS: tuple[ApiFunction, ...] = (
+    ApiFunction(name="mass_matrix", returns=Returns.VOID, inputs=("q",), outputs=_square("H"),
+                summary="Joint-space mass matrix H(q), symmetric positive definite, kg m^2 "
+                        "(reflected rotor inertias included)."),
+    ApiFunction(name="coriolis_matrix", returns=Returns.VOID, inputs=("q", "qd"), outputs=_square("C"),
+                summary="Christoffel-symbol Coriolis/centrifugal matrix C(q, qd): dH/dt - 2C is "
+                        "skew-symmetric."),
+    ApiFunction(name="coriolis", returns=Returns.VOID, inputs=("q", "qd"), outputs=_vector("c"),
+                summary="Coriolis/centrifugal torques c = C(q, qd) qd, N m."),
+    ApiFunction(name="gravity", returns=Returns.VOID, inputs=("q",), outputs=_vector("G"),
+                summary="Gravity torques G(q) = dV/dq, N m."),
+    ApiFunction(name="friction", returns=Returns.VOID, inputs=("qd",), outputs=_vector("F"),
+                summary="Joint friction torques F(qd) = b qd + fc sign(qd) (tanh(qd/eps) where smoothed), N m."),
+    ApiFunction(name="inverse_dynamics", returns=Returns.VOID, inputs=("q", "qd", "qdd"),
+                outputs=_vector("tau"),
+                summary="Joint torques tau = H(q) qdd + C(q, qd) qd + G(q) + F(qd), N m."),
+    ApiFunction(name="kinetic_energy", returns=Returns.REAL, inputs=("q", "qd"), outputs=SCALAR,
+                summary="Kinetic energy of links and rotors, J."),
+    ApiFunction(name="potential_energy", returns=Returns.REAL, inputs=("q",), outputs=SCALAR,
+                summary=_potential_energy_summary),
+    ApiFunction(name="forward_kinematics", returns=Returns.VOID, inputs=("q",),
+                outputs=(Output(name="joints", shape=lambda s: (s.n, s.layout.point)),
+                         Output(name="tip_pose", shape=lambda s: s.layout.pose_shape)),
+                summary=lambda s, build: KINEMATICS_SUMMARY[s.layout.pose]),
+    ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",),
+                outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.n)),),
+                summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
+    ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
+                outputs=_vector("qdd"), statuses=SOLVED,
+                summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
+    ApiFunction(name="dynamics", returns=Returns.VOID, inputs=("q", "qd"),
+                outputs=_square("H") + _vector("c") + _vector("G"),
+                summary="H(q), c = C(q, qd) qd and G(q) in one call, for a control step that needs all "
+                        "three: the arithmetic of mass_matrix, coriolis and gravity with one set of sin/cos "
+                        "and their shared intermediates computed once (the same results)."),
+    ApiFunction(name="inverse_dynamics_derivatives", returns=Returns.STATUS, inputs=("q", "qd", "qdd"),
+                outputs=_square("dtau_dq") + _square("dtau_dqd"), statuses=CHECKED,
+                summary="Derivatives of the inverse dynamics at (q, qd, qdd), n x n row-major: "
+                        "dtau_dq[i*n+j] = dtau_i/dq_j, dtau_dqd[i*n+j] = dtau_i/dqd_j (dtau/dqdd is H); "
+                        f"{FRICTION_DERIVATIVE}"),
+    ApiFunction(name="forward_dynamics_derivatives", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
+                outputs=_vector("qdd") + _square("dqdd_dq") + _square("dqdd_dqd") + _square("dqdd_dtau"),
+                statuses=SOLVED,
+                summary="Forward dynamics qdd and its derivatives, n x n row-major: dqdd_dq = "
+                        "-H^-1 dtau/dq, dqdd_dqd = -H^-1 dtau/dqd, dqdd_dtau = H^-1, all from one "
+                        f"LDL^T factorisation of H; {FRICTION_DERIVATIVE}"),
+    ApiFunction(name="regressor", returns=Returns.VOID, inputs=("q", "qd", "qdd"),
+                outputs=(Output(name="Y", shape=lambda s: (s.n, len(s.standard))),),
+                summary=_regressor_summary, reads_parameters=frozenset({Build.RUNTIME}),
+                max_dof=REGRESSOR_MAX_DOF),
+    ApiFunction(name="base_regressor", returns=Returns.VOID, inputs=("q", "qd", "qdd"),
+                outputs=(Output(name="Yb", shape=lambda s: (s.n, s.base.b)),),
+                summary=_base_regressor_summary, reads_parameters=frozenset(),
+                max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
+    # the templates' functions (their full header comments are templates/header.h.j2's)
+    ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
+                writes_parameters=True, reads_parameters=frozenset(),
+                summary="Fill *p with the parameters the code was generated with."),
+    ApiFunction(name="rk4_step", returns=Returns.STATUS, body=Body.TEMPLATE, scalars=("t", "h"),
+                updates=("q", "qd"), torque_callback=True, statuses=SOLVED,
+                summary="One classical fourth-order Runge-Kutta step of length h from time t, in place, "
+                        "the torque evaluated at each stage time."),
+    ApiFunction(name="rk4_step_linearized", returns=Returns.STATUS, body=Body.TEMPLATE, scalars=("t", "h"),
+                inputs=("q", "qd", "tau"), statuses=SOLVED,
+                outputs=_vector("q_next") + _vector("qd_next")
+                + (Output(name="A", shape=lambda s: (2 * s.n, 2 * s.n)),
+                   Output(name="B", shape=lambda s: (2 * s.n, s.n))),
+                summary="One RK4 step with tau held over it and its linearisation: (q_next, qd_next, A, B) "
+                        "with A = dx_next/dx, B = dx_next/dtau, x = (q, qd)."),
+)
+
+BY_NAME = {f.name: f for f in FUNCTIONS}
+
+
+def functions_for(n: int, build: Build, body: Body | None = None) -> list[ApiFunction]:
+    """The entries a build of n joints has (of one body source, or all), in registry order."""
+    return [f for f in FUNCTIONS if f.available(n, build) and body in (None, f.body)]

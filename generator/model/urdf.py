@@ -1,0 +1,598 @@
+"""URDF files as ChainModels.
+
+    load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None,
+              exact_geometry=False) -> ChainModel
+
+**Parsing.** The file is read by generator.model.source_file (regular file, size cap, UTF-8), then
+parsed by defusedxml (the standard library's parser made safe) with DTDs forbidden: a URDF
+needs no `<!DOCTYPE>`, and refusing it refuses every entity expansion ("billion laughs") and
+external reference before anything is expanded. The subset of URDF the dynamics uses
+(links' <inertial>, joints' type, parent, child, <origin>, <axis>, <limit>, <mimic>,
+<dynamics>) is checked on that tree (names, joint types, every number finite and within +-1e9) and read
+from it; visuals, collisions, materials and meshes are never read, so `package://` names
+stay strings and no file but the URDF is opened. (yourdfpy reads the same subset the same
+way, but imports trimesh, 0.75 s of the 2 s a 7-joint generation may take.)
+
+**The chain.** `base` (default: the root link) and `tip` (default: the only leaf below the
+base) select a path of joints. Its revolute, continuous and prismatic joints are the chain's
+moving joints, in order; its fixed joints compose into the next moving joint's origin (or
+into the tip transform after the last one). Floating and planar joints and mimic joints on
+the path are refused. Everything else is welded at q = 0:
+
+* links fixed to a moving link (fixed joints on the path, and whole side branches, whatever
+  their joints' types, including everything below the tip) are merged into its body: masses
+  add, inertias move to the common centre of mass (rotation, then the parallel-axis theorem);
+* links welded to the base, above it or beside it never move and are dropped.
+
+ChainModel.notes records each weld, one line each, e.g.
+"locked at 0 and merged into panda_hand: panda_finger_joint1, panda_finger_joint2".
+
+**Frames.** The base frame is the base link's frame; gravity is given in it (default
+(0, 0, -9.81)). ChainJoint.origin is the joint frame in the previous body's frame at q = 0
+(URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body
+i's frame is its moving link's frame; its inertia is about its centre of mass in that frame
+(`<inertial><origin>` places the CoM and rotates the tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
+A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
+
+**Snapping** (docs/spatial.md). Every rpy angle (joint origins and inertial origins) that is a
+multiple k pi/2 rounded to the decimals it is written with, at least chain.MIN_SNAP_DECIMALS
+(3) of them, is that multiple: "1.5708", "1.571", "3.14159265359" become pi/2, pi/2, pi;
+"1.57" or "2" stay as written. Each snapped angle is recorded in ChainModel.snapped (the
+banner lists them with the largest change); rotation entries within 1e-12 of 0/+-1 (what
+cos(pi/2) leaves, or an exporter's 1e-16 angles) are then set to them. exact_geometry=True
+(--exact-geometry, an overlay's exact_geometry = true) keeps the written angles.
+snapped_urdf_text(path) is the file with the snapped angles written out, for Pinocchio's
+parser (generator.verification.engines) to read the geometry the generated code has.
+
+**Friction.** A joint's `<dynamics damping friction>` is its viscous friction (N m s/rad)
+and Coulomb friction (N m, sign(qd)), as Drake, MuJoCo and Gazebo read damping; an overlay's
+viscous_friction / coulomb_friction override them.
+
+**Overlay** (`overlay=`): the motor and friction data URDF cannot carry, as parsed from an
+overlay file (generator.model.overlay): {"defaults": {key: value}, "joint": {name: {key: value}}}
+with keys rotor_inertia, gear_ratio, viscous_friction, coulomb_friction, coulomb_smoothing.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
+                    check_body, combine_bodies, serial_parents, snapped_angle, validate_chain)
+from .joint_types import URDF_MOVING_TYPES
+from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
+from .source_file import read_bytes
+
+MOVING_TYPES = tuple(URDF_MOVING_TYPES)            # the URDF type strings of the chain's joints
+URDF_JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
+JOINT_SETTINGS = ("rotor_inertia", "gear_ratio", "viscous_friction", "coulomb_friction",
+                  "coulomb_smoothing")
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+# Numeric attributes this loader reads: (element path below <robot>, attribute, count, required).
+_NUMBERS = (
+    ("joint/origin", "xyz", 3, False), ("joint/origin", "rpy", 3, False),
+    ("joint/axis", "xyz", 3, False),
+    ("joint/dynamics", "damping", 1, False), ("joint/dynamics", "friction", 1, False),
+    *(("joint/limit", key, 1, False) for key in ("lower", "upper", "effort", "velocity")),
+    ("link/inertial/origin", "xyz", 3, False), ("link/inertial/origin", "rpy", 3, False),
+    ("link/inertial/mass", "value", 1, True),
+    *(("link/inertial/inertia", key, 1, True) for key in INERTIA_KEYS),
+)
+
+
+def _fail(path, message: str) -> ModelError:
+    return ModelError(f"{path}: {message}")
+
+
+# -- reading and checking the XML -------------------------------------------------------------
+
+def _safe_tree(data: bytes, path):
+    """The XML tree, or a ModelError: no DTD (so no entities), well-formed, declared UTF-8."""
+    import defusedxml.ElementTree as safe_et
+    from defusedxml import DefusedXmlException
+    from xml.etree.ElementTree import ParseError
+
+    declared = re.match(rb"\s*<\?xml[^>]*encoding\s*=\s*[\"']([A-Za-z0-9._-]+)", data)
+    if declared and declared.group(1).lower() not in (b"utf-8", b"utf8", b"us-ascii", b"ascii"):
+        raise _fail(path, f"the XML declares encoding {declared.group(1).decode()!r}; "
+                          "save the URDF as UTF-8")
+    try:
+        root = safe_et.fromstring(data, forbid_dtd=True)
+    except DefusedXmlException:
+        raise _fail(path, "the XML has a <!DOCTYPE> (DTD) or entity declarations, which URDF does not "
+                          "use and which are refused for safety (entity expansion, external files)") from None
+    except ParseError as exc:
+        raise _fail(path, f"is not well-formed XML ({exc})") from None
+    if root.tag != "robot":
+        raise _fail(path, f"the root element is <{root.tag}>, not <robot>: this is not a URDF file")
+    return root
+
+
+def _number_list(text: str, count: int, where: str, path) -> list[float]:
+    parts = text.split()
+    try:
+        values = [parse_decimal(p) for p in parts]
+    except ValueError:
+        raise _fail(path, f"{where} = {text!r} is not {'a number' if count == 1 else f'{count} numbers'}") from None
+    if len(values) != count:
+        raise _fail(path, f"{where} = {text!r} must have {count} number{'s' * (count > 1)}")
+    for v in values:
+        if not math.isfinite(v):
+            raise _fail(path, f"{where} = {text!r} is not finite")
+    try:                  # the model files' rule; an exporter's residue below 1e-12 reads as 0
+        return [_number(v, where, residue_is_zero=True) for v in values]
+    except ModelError as exc:
+        raise _fail(path, str(exc)) from None
+
+
+def _check_elements(root, path) -> None:
+    """Every element and number the loader reads, checked with a clear message."""
+    if not root.get("name"):
+        raise _fail(path, "the <robot> element has no name attribute")
+    for tag in ("link", "joint"):
+        for k, element in enumerate(root.findall(tag), start=1):
+            if not element.get("name"):
+                raise _fail(path, f"<{tag}> number {k} has no name attribute")
+    for joint in root.findall("joint"):
+        where = f"joint '{joint.get('name')}'"
+        kind = joint.get("type")
+        if kind not in URDF_JOINT_TYPES:
+            raise _fail(path, f"{where} has unknown type {kind!r}; URDF joint types are "
+                              f"{', '.join(URDF_JOINT_TYPES)}")
+        for end in ("parent", "child"):
+            element = joint.find(end)
+            if element is None or not element.get("link"):
+                raise _fail(path, f"{where} has no <{end} link=\"...\"/>")
+    for element_path, attribute, count, required in _NUMBERS:
+        owner_tag, _, rest = element_path.partition("/")
+        for owner in root.findall(owner_tag):
+            for element in owner.findall(rest):
+                where = f"{owner_tag} '{owner.get('name')}' <{rest.rsplit('/', 1)[-1]} {attribute}>"
+                text = element.get(attribute)
+                if text is not None:
+                    _number_list(text, count, where, path)
+                elif required:
+                    raise _fail(path, f"{where} is missing")
+    for link in root.findall("link"):
+        for inertial in link.findall("inertial"):
+            for needed in ("mass", "inertia"):
+                if inertial.find(needed) is None:
+                    raise _fail(path, f"link '{link.get('name')}' has an <inertial> without <{needed}>")
+
+
+@dataclass(frozen=True)
+class _Inertial:
+    mass: float
+    inertia: tuple                   # ixx, ixy, ixz, iyy, iyz, izz about the CoM
+    origin: Transform                # the CoM frame in the link frame
+
+
+@dataclass(frozen=True)
+class _Link:
+    name: str
+    inertial: _Inertial | None
+
+
+@dataclass(frozen=True)
+class _Limit:
+    lower: float | None
+    upper: float | None
+    velocity: float | None
+    effort: float | None
+
+
+@dataclass(frozen=True)
+class _Joint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: Transform
+    axis: tuple
+    limit: _Limit | None
+    mimic: str | None                # the mimicked joint's name
+    damping: float | None            # <dynamics damping>: viscous friction, N m s/rad (N s/m)
+    friction: float | None           # <dynamics friction>: Coulomb friction, N m (N)
+
+
+def _numbers(element, attribute: str, default):
+    """An already checked attribute (see _check_elements) as floats, or the default."""
+    text = None if element is None else element.get(attribute)
+    return tuple(_number_list(text, len(text.split()), attribute, None)) if text is not None else default
+
+
+def _rpy(element, where: str, snaps: list | None) -> tuple[float, float, float]:
+    """An <origin>'s rpy angles, each written right angle snapped to k pi/2 and recorded in
+    `snaps` (None: exact geometry, the written numbers as they are)."""
+    text = None if element is None else element.get("rpy")
+    if text is None:
+        return (0.0, 0.0, 0.0)
+    return tuple(snapped_angle(part, f"{where} <origin rpy> {axis}", snaps)
+                 for part, axis in zip(text.split(), ("roll", "pitch", "yaw")))
+
+
+def _origin_of(element, where: str, snaps: list | None) -> Transform:
+    """URDF's <origin xyz rpy> (identity when absent), written right angles and rotation entries snapped."""
+    return Transform(rotation_rpy(*_rpy(element, where, snaps)), _numbers(element, "xyz", (0.0, 0.0, 0.0)))
+
+
+def _origins(root):
+    """(<origin> element or None, where) of every joint and every link's <inertial>, in file order."""
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is not None:
+            yield inertial.find("origin"), f"link '{link.get('name')}' <inertial>"
+    for joint in root.findall("joint"):
+        yield joint.find("origin"), f"joint '{joint.get('name')}'"
+
+
+def _parse(root, snaps: list | None) -> tuple[list[_Link], list[_Joint]]:
+    """The links and joints of a checked tree: only what the dynamics uses (no visuals,
+    collisions, materials or meshes are read, so none can fail or open a file)."""
+    origins = {where: _origin_of(element, where, snaps) for element, where in _origins(root)}
+    links = []
+    for link in root.findall("link"):
+        inertial = link.find("inertial")
+        if inertial is not None:
+            i = inertial.find("inertia")
+            inertial = _Inertial(_numbers(inertial.find("mass"), "value", (0.0,))[0],
+                                 tuple(_numbers(i, k, None)[0] for k in INERTIA_KEYS),
+                                 origins[f"link '{link.get('name')}' <inertial>"])
+        links.append(_Link(link.get("name"), inertial))
+    joints = []
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if limit is not None:
+            value = lambda key: _numbers(limit, key, (None,))[0]
+            limit = _Limit(value("lower"), value("upper"), value("velocity"), value("effort"))
+        mimic = joint.find("mimic")
+        dynamics = joint.find("dynamics")
+        joints.append(_Joint(joint.get("name"), joint.get("type"), joint.find("parent").get("link"),
+                             joint.find("child").get("link"), origins[f"joint '{joint.get('name')}'"],
+                             _numbers(joint.find("axis"), "xyz", (1.0, 0.0, 0.0)), limit,
+                             None if mimic is None else mimic.get("joint", ""),
+                             _numbers(dynamics, "damping", (None,))[0], _numbers(dynamics, "friction", (None,))[0]))
+    return links, joints
+
+
+# -- the kinematic tree ------------------------------------------------------------------------
+
+@dataclass
+class _Tree:
+    links: dict                      # name -> _Link
+    joints: dict                     # name -> _Joint
+    parent_joint: dict               # child link name -> Joint
+    children: dict = field(default_factory=dict)   # link name -> [Joint]
+    roots: tuple = ()
+
+
+def _tree(parsed, path) -> _Tree:
+    robot_links, robot_joints = parsed
+    links, joints = {}, {}
+    for link in robot_links:
+        if link.name in links:
+            raise _fail(path, f"link '{link.name}' is defined twice")
+        links[link.name] = link
+    parent_joint, children = {}, {name: [] for name in links}
+    for joint in robot_joints:
+        if joint.name in joints:
+            raise _fail(path, f"joint '{joint.name}' is defined twice")
+        joints[joint.name] = joint
+        for end in (joint.parent, joint.child):
+            if end not in links:
+                raise _fail(path, f"joint '{joint.name}' refers to link '{end}', which is not defined")
+        if joint.child in parent_joint:
+            raise _fail(path, f"link '{joint.child}' has two parents (joints '{parent_joint[joint.child].name}' "
+                              f"and '{joint.name}'): a URDF must be a tree")
+        parent_joint[joint.child] = joint
+        children[joint.parent].append(joint)
+    roots = tuple(name for name in links if name not in parent_joint)
+    reached, stack = set(), list(roots)
+    while stack:
+        name = stack.pop()
+        reached.add(name)
+        stack += [j.child for j in children[name]]
+    if len(reached) < len(links):
+        loop = sorted(set(links) - reached)
+        raise _fail(path, f"the joints form a loop through links {', '.join(loop)}: a URDF must be a tree")
+    if len(roots) > 1:
+        raise _fail(path, f"the links form {len(roots)} separate trees (roots {', '.join(roots)}); "
+                          "connect them with joints or remove the extra links")
+    if not roots:
+        raise _fail(path, "the file defines no link")
+    return _Tree(links, joints, parent_joint, children, roots)
+
+
+def _subtree(tree: _Tree, link: str, skip=()):
+    """The joints below `link`, depth first, not entering the joints in `skip`; a loop, not
+    recursion: a branch 1000 joints deep must not exhaust Python's stack."""
+    stack = [iter(tree.children[link])]
+    while stack:
+        joint = next(stack[-1], None)
+        if joint is None:
+            stack.pop()
+        elif joint.name not in skip:
+            yield joint
+            stack.append(iter(tree.children[joint.child]))
+
+
+def _select(tree: _Tree, base, tip, path) -> list:
+    """The joints from base to tip."""
+    base = tree.roots[0] if base is None else base
+    for role, name in (("base", base), ("tip", tip)):
+        if name is not None and name not in tree.links:
+            close = _close(name, tree.links)
+            raise _fail(path, f"the {role} link '{name}' is not defined in the file{close}")
+    if tip is None:
+        leaves = [name for name in [base, *(j.child for j in _subtree(tree, base))] if not tree.children[name]]
+        if len(leaves) != 1:
+            raise _fail(path, f"the tree below '{base}' has {len(leaves)} leaves ({', '.join(leaves)}); "
+                              "choose the tip link (--tip, TIP= for make, or tip = \"...\" in an overlay)")
+        tip = leaves[0]
+    chain, link = [], tip
+    while link != base:
+        joint = tree.parent_joint.get(link)
+        if joint is None:
+            raise _fail(path, f"the tip link '{tip}' is not below the base link '{base}'")
+        chain.append(joint)
+        link = joint.parent
+    return base, tip, chain[::-1]
+
+
+def _close(name: str, names) -> str:
+    import difflib
+    close = difflib.get_close_matches(name, sorted(names), n=1)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
+# -- bodies ------------------------------------------------------------------------------------
+
+def _link_body(link) -> RigidBody:
+    """The link's own inertial, in the link frame (massless when it has none)."""
+    inertial = link.inertial
+    if inertial is None:
+        return RigidBody(0.0)
+    return RigidBody(inertial.mass, (0.0, 0.0, 0.0), inertial.inertia).expressed_in(inertial.origin)
+
+
+class _Body:
+    """A body being assembled: links welded to it, placed in its frame. The base's (joint
+    None) only records what is welded to the world: those links never move."""
+
+    def __init__(self, joint, path):
+        self.joint, self.path = joint, path
+        self.body = RigidBody(0.0)
+        self.welded: dict[str, list[str]] = {}          # link it hangs from -> welded joints
+
+    def add(self, link, placement: Transform) -> None:
+        if self.joint is None:
+            return
+        own = _link_body(link)
+        check_body(own, f"{self.path}: link '{link.name}'", moving=False)
+        self.body = combine_bodies(self.body, own.expressed_in(placement))
+
+
+def _weld_branches(tree: _Tree, body: _Body, link: str, placement: Transform, on_path: set) -> None:
+    """Everything hanging off `link` but not on the chain, locked at q = 0, into `body`."""
+    for joint in tree.children[link]:
+        if joint.name not in on_path:
+            _weld(tree, body, joint, placement, body.welded.setdefault(link, []))
+
+
+def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) -> None:
+    """joint's child and its whole subtree, at q = 0, into `body` (`placement`: the joint's
+    parent link in the body frame); the welded joints' names are appended to `names`. Depth
+    first by a stack (as _subtree), in the order of the file."""
+    stack = [(joint, placement)]
+    while stack:
+        joint, placement = stack.pop()
+        names.append(joint.name)
+        child_placement = placement.compose(joint.origin)
+        body.add(tree.links[joint.child], child_placement)
+        stack += [(deeper, child_placement) for deeper in reversed(tree.children[joint.child])]
+
+
+def _check_path_joint(joint, tree: _Tree, path) -> None:
+    if joint.type in ("floating", "planar"):
+        raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
+                          f"supported (serial chains of {', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} "
+                          "joints only)")
+    if joint.mimic is not None:
+        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which "
+                          "is not supported (every chain joint must be an independent degree of freedom)")
+    if joint.type in MOVING_TYPES and tree.links[joint.child].inertial is None:
+        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>; give it "
+                          "one (with mass 0 if its mass is all in links fixed to it)")
+
+
+def _unit_axis(joint, path) -> tuple[float, float, float]:
+    axis = [float(a) for a in joint.axis]
+    norm = math.sqrt(sum(a * a for a in axis))
+    if norm == 0:
+        raise _fail(path, f"joint '{joint.name}' has a zero <axis>; give the direction it moves along")
+    if norm == 1:
+        return tuple(axis)
+    return tuple(a / norm for a in axis)
+
+
+def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
+    limit = joint.limit
+    bounded = joint.type != "continuous" and limit is not None
+    lower = limit.lower if bounded else None
+    upper = limit.upper if bounded else None
+    where = f"the body moved by joint '{joint.name}' ({', '.join([joint.child, *body.welded])})"
+    if not body.body.mass > 0:
+        raise _fail(path, f"{where} has mass {body.body.mass!r} kg after merging; moving bodies need a mass > 0")
+    check_body(body.body, f"{path}: {where}")
+    for attribute in ("damping", "friction"):
+        value = getattr(joint, attribute)
+        if value is not None and value < 0:
+            raise _fail(path, f"joint '{joint.name}' <dynamics {attribute}> = {value!r} is negative; "
+                              "friction coefficients are >= 0")
+    return ChainJoint(
+        name=joint.name, type=URDF_MOVING_TYPES[joint.type].name,
+        origin=origin, axis=_unit_axis(joint, path), body=body.body,
+        continuous=joint.type == "continuous", lower=lower, upper=upper,
+        velocity_limit=limit.velocity if limit is not None else None,
+        effort_limit=limit.effort if limit is not None else None,
+        viscous_friction=joint.damping or 0.0, coulomb_friction=joint.friction or 0.0)
+
+
+def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list[str]) -> tuple[str, ...]:
+    notes = []
+    with_dynamics = [b.joint.name for b in bodies if b.joint.damping or b.joint.friction]
+    if with_dynamics:
+        notes.append("<dynamics damping friction> read as viscous and Coulomb friction (an overlay's "
+                     f"values override them): {', '.join(with_dynamics)}")
+    if composed:
+        notes.append(f"fixed joints on the chain, composed: {', '.join(composed)}")
+    for body in bodies:
+        for link, names in body.welded.items():
+            notes.append(f"locked at 0 and merged into {link}: {', '.join(names)}")
+    if base_welds:
+        notes.append(f"fixed to the world with {base}, ignored: {', '.join(base_welds)}")
+    return tuple(notes)
+
+
+def _build_chain(tree: _Tree, base: str, chain: list, path):
+    """(ChainJoints, tip Transform, notes) of the selected path."""
+    on_path = {j.name for j in chain}
+    for joint in chain:
+        _check_path_joint(joint, tree, path)
+    bodies, origins, composed = [], [], []
+    placement = Transform()                 # current link in the current body's (or base) frame
+    current = None                          # the body being assembled (None: the base)
+    base_body = _Body(None, path)           # collects what is welded to the world, to note it
+    for link_before, joint in zip([base] + [j.child for j in chain], chain):
+        target = current or base_body
+        _weld_branches(tree, target, link_before, placement, on_path)
+        placement = placement.compose(joint.origin)
+        if joint.type in MOVING_TYPES:
+            origins.append(placement)
+            current = _Body(joint, path)
+            bodies.append(current)
+            placement = Transform()
+        else:
+            composed.append(joint.name)
+        if current is not None:
+            current.add(tree.links[joint.child], placement)
+    if current is None:
+        raise _fail(path, f"there is no moving joint between the base link '{base}' and the tip link "
+                          f"'{chain[-1].child if chain else base}'")
+    _weld_branches(tree, current, chain[-1].child, placement, on_path)     # all below the tip
+    base_welds = [name for names in base_body.welded.values() for name in names]
+    above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, base)]
+    joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
+    return joints, placement, _notes(bodies, base_welds + above, base, composed)
+
+
+def _below(tree: _Tree, link: str, base: str) -> bool:
+    while link != base:
+        joint = tree.parent_joint.get(link)
+        if joint is None:
+            return False
+        link = joint.parent
+    return True
+
+
+# -- overlay -----------------------------------------------------------------------------------
+
+def apply_overlay(joints: list[ChainJoint], overlay: Mapping | None, path, all_joints=()) -> list[ChainJoint]:
+    """ChainJoints with the overlay's per-joint settings ([defaults] first, then [joint.NAME])."""
+    if not overlay:
+        return joints
+    valid = set(JOINT_SETTINGS)
+    for key in overlay:
+        if key not in ("defaults", "joint"):
+            raise _fail(path, str(_unknown_key(key, {"defaults", "joint"}, "in the overlay")))
+    defaults = dict(overlay.get("defaults", {}))
+    per_joint = dict(overlay.get("joint", {}))
+    for table, where in [(defaults, "in [defaults]")] + [(v, f"in [joint.{k}]") for k, v in per_joint.items()]:
+        if not isinstance(table, Mapping):
+            raise _fail(path, f"{where.removeprefix('in ')} must be a table of settings")
+        for key in table:
+            if key not in valid:
+                raise _fail(path, str(_unknown_key(key, valid, where)))
+    names = [j.name for j in joints]
+    for name in per_joint:
+        if name not in names:
+            hint = (f"it is not a moving joint between the base and the tip ({', '.join(names)})"
+                    if name in all_joints else f"the chain's joints are {', '.join(names)}{_close(name, names)}")
+            raise _fail(path, f"the overlay sets joint '{name}', but {hint}")
+    return [dataclasses.replace(j, **{k: _as_float(v) for k, v in (defaults | dict(per_joint.get(j.name, {}))).items()})
+            for j in joints]
+
+
+def _as_float(value):
+    """TOML integers as floats (1 and 1.0 must give the same model digest); the rest as given,
+    for validate_chain to refuse with its message."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else value
+
+
+# -- entry point -------------------------------------------------------------------------------
+
+def default_name(path) -> str:
+    """The C prefix a URDF gets unless named: its file's stem as a lower-case C identifier
+    ("UR5-robot.urdf" -> "ur5_robot"); the <robot> names in the wild are not prefixes anyone
+    would pick (xArm7's "UF_ROBOT", Z1's "z1_description")."""
+    name = re.sub(r"\W", "_", Path(path).stem.strip().lower(), flags=re.ASCII) or "robot"
+    return f"r{name}" if name[0].isdigit() or name[0] == "_" else name
+
+
+def _checked_root(path, max_bytes: int):
+    """(the checked element tree, the file's bytes)."""
+    data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ModelError(f"URDF file {str(path)!r} is not UTF-8 text") from None
+    root = _safe_tree(data, path)
+    _check_elements(root, path)
+    return root, data
+
+
+def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
+    """The URDF with every written right angle of an <origin rpy> replaced by the double load_urdf
+    snaps it to (shortest repr), for a reference parser to read the same geometry; the rest
+    of the tree is unchanged (comments and formatting are not kept)."""
+    from xml.etree.ElementTree import tostring
+    path = Path(path)
+    root, _ = _checked_root(path, max_bytes)
+    for element, where in _origins(root):
+        if element is not None and element.get("rpy") is not None:
+            element.set("rpy", " ".join(repr(a) for a in _rpy(element, where, [])))
+    return tostring(root, encoding="unicode")
+
+
+def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
+              gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
+              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc.
+    `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2)."""
+    path = Path(path)
+    root, data = _checked_root(path, max_bytes)
+    snaps = None if exact_geometry else []
+    tree = _tree(_parse(root, snaps), path)
+    base, tip, chain = _select(tree, base, tip, path)
+    joints, tip_transform, notes = _build_chain(tree, base, chain, path)
+    if len(joints) > max_links:
+        raise _fail(path, f"the chain has {len(joints)} moving joints, above the limit of {max_links}; "
+                          "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
+    joints = apply_overlay(joints, overlay, path, tree.joints)
+    model = ChainModel(
+        name=name if name is not None else default_name(path),
+        joints=tuple(joints), parents=serial_parents(len(joints)),
+        bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
+        gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
+        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
+        source_sha256=hashlib.sha256(data).hexdigest())
+    try:
+        return validate_chain(model)
+    except ModelError as exc:
+        raise _fail(path, str(exc)) from None

@@ -1,0 +1,318 @@
+"""MuJoCo reference engine for a ChainModel (the planar arm's too: generator.model.planar_loader).
+
+Each model is written as an MJCF string and compiled by MuJoCo. No geoms, so nothing can
+collide, and nothing else enters the equations of motion:
+
+* ``<flag contact="disable" constraint="disable" spring="disable" damper="disable"/>``,
+  no joint limits, damping, stiffness or frictionloss, no actuators, no fluid
+  (density = viscosity = wind = 0), no gravcomp.
+* ``actuation`` stays enabled: MuJoCo only calls ``mjcb_control`` when it is.
+
+A site "tip" marks the tip frame (it has no mass and changes no dynamics).
+
+**Chain** (``mjcf_chain``): written from the ChainModel, not from the URDF through MuJoCo's
+own URDF compiler: the chain's base/tip selection, the welded side branches, the overlay's
+rotor inertia and the DH files have no URDF to compile, and the URDF's own reading is
+already checked independently by Pinocchio's parser (PinocchioArm.from_urdf). Body i sits at
+joint i's origin (``pos``, and ``quat`` from the rotation by ``mju_mat2Quat``) in body i-1,
+with a ``hinge`` (revolute) or ``slide`` (prismatic) joint at its origin along the axis,
+``armature`` = the reflected rotor inertia, and ``<inertial pos=com mass fullinertia>``.
+MuJoCo diagonalises the inertia and refuses principal moments below 1e-15 or a violated
+triangle inequality (A + B >= C, checked after its own rounding). A body whose smallest
+principal moment is below ``INERTIA_FLOOR`` (1e-13 kg m^2), or whose triangle margin
+A + B - C is below ``TRIANGLE_MARGIN`` (1e-13) times C (thin rods, point masses, the
+planar arm as a chain), gets delta = 1e-13 kg m^2 + 1e-13 C added to its two smaller
+principal moments (delta (1 - c c^T) added to its inertia, c the axis of C), to all three
+when C itself is below the floor: every entry of H then differs from the ChainModel's by at
+most delta per such body, the moment about the largest principal axis (the planar arm's
+joint axis) stays exact, and no other body is changed.
+
+Numbers are written with ``repr`` (shortest round-trip form), so the compiled model holds
+exactly the model's doubles (quaternions are MuJoCo's own conversion of the rotations).
+"""
+from __future__ import annotations
+
+import numpy as np
+import mujoco
+
+from generator.verification.engines import _step_count, _vector, friction_torque
+from generator.model.chain import ChainModel
+from generator.model.joint_types import joint_type
+from generator.model.planar_loader import as_chain
+
+INERTIA_FLOOR = 1e-13          # chain bodies: smallest principal moment MuJoCo is given, kg m^2
+TRIANGLE_MARGIN = 1e-13        # chain bodies: least (A + B - C) / C left to MuJoCo's rounding
+
+
+def _num(x: float) -> str:
+    return repr(float(x))
+
+
+def _nums(xs) -> str:
+    return " ".join(_num(x) for x in xs)
+
+
+def _header(name: str, gravity, timestep: float) -> list[str]:
+    return [
+        f'<mujoco model="{name}">',
+        '  <compiler angle="radian" inertiafromgeom="false" autolimits="true" balanceinertia="false"/>',
+        f'  <option timestep="{_num(timestep)}" integrator="RK4" '
+        f'gravity="{_nums(gravity)}" density="0" viscosity="0" wind="0 0 0">',
+        '    <flag contact="disable" constraint="disable" spring="disable" damper="disable"/>',
+        '  </option>',
+        '  <worldbody>',
+    ]
+
+
+def _footer(n: int) -> list[str]:
+    return [f"{'  ' * (k + 2)}</body>" for k in reversed(range(n))] + ["  </worldbody>", "</mujoco>", ""]
+
+
+def mujoco_inertia(body) -> np.ndarray:
+    """The 3x3 inertia MuJoCo is given for a chain body (see the module doc for the floor)."""
+    inertia = np.array(body.inertia_matrix(), dtype=np.float64)
+    (a, b, c), axes = np.linalg.eigh(inertia)
+    if a < INERTIA_FLOOR or a + b - c < TRIANGLE_MARGIN * c:
+        lift = np.eye(3) if c < INERTIA_FLOOR else np.eye(3) - np.outer(axes[:, 2], axes[:, 2])
+        inertia += (INERTIA_FLOOR + TRIANGLE_MARGIN * c) * lift
+    return inertia
+
+
+def _quat(transform) -> np.ndarray:
+    quat = np.empty(4)
+    mujoco.mju_mat2Quat(quat, np.array(transform.rotation, dtype=np.float64))
+    return quat
+
+
+def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> str:
+    """The MJCF text of a ChainModel (module doc); ``gravity`` overrides the model's."""
+    lines = _header(chain.name, chain.gravity if gravity is None else gravity, timestep)
+    indent = "    "
+    for joint in chain.joints:
+        i3 = mujoco_inertia(joint.body)
+        kind = joint_type(joint).mujoco
+        lines += [
+            f'{indent}<body name="{joint.name}" pos="{_nums(joint.origin.translation)}" '
+            f'quat="{_nums(_quat(joint.origin))}">',
+            f'{indent}  <joint name="{joint.name}" type="{kind}" axis="{_nums(joint.axis)}" pos="0 0 0" '
+            f'limited="false" damping="0" stiffness="0" armature="{_num(joint.armature)}" frictionloss="0"/>',
+            f'{indent}  <inertial pos="{_nums(joint.body.com)}" mass="{_num(joint.body.mass)}" '
+            f'fullinertia="{_nums([i3[0, 0], i3[1, 1], i3[2, 2], i3[0, 1], i3[0, 2], i3[1, 2]])}"/>',
+        ]
+        indent += "  "
+    lines.append(f'{indent}<site name="tip" pos="{_nums(chain.tip.translation)}" quat="{_nums(_quat(chain.tip))}"/>')
+    return "\n".join(lines + _footer(chain.n))
+
+
+class MujocoArm:
+    """A ChainModel's chain in MuJoCo (a RobotModel is taken as its chain, as_chain).
+
+    Attributes: ``robot``, ``n``, ``xml`` (the MJCF), ``model`` / ``data`` (with gravity) and
+    ``model_nograv`` / ``data_nograv`` (gravity zero, for the velocity-product term, so
+    C qd is not obtained by cancelling G out of ``qfrc_bias = C qd + G``).
+
+    The query methods run the pipeline stages themselves (``mj_fwdPosition``,
+    ``mj_fwdVelocity``, ``mj_fwdActuation``, ``mj_fwdAcceleration``, ``mj_fwdConstraint``)
+    rather than ``mj_forward``: that is ``mj_forward`` minus sensors and minus the global
+    ``mjcb_control`` hook, so calling them from inside a ``simulate`` torque function is safe.
+    """
+
+    def __init__(self, model):
+        self.robot = model = as_chain(model)
+        self.n = model.n
+        self.xml = mjcf_chain(model)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self.model_nograv = mujoco.MjModel.from_xml_string(mjcf_chain(model, gravity=(0.0, 0.0, 0.0)))
+        self.data_nograv = mujoco.MjData(self.model_nograv)
+        if self.model.nv != self.n or self.model.nq != self.n:
+            raise RuntimeError(f"MuJoCo compiled {self.model.nv} dofs for a {self.n}-link arm")
+        self.tip_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tip")
+
+    # -- helpers -------------------------------------------------------------------------
+
+    @staticmethod
+    def _set_state(m, d, q, qd):
+        d.qpos[:] = q
+        d.qvel[:] = qd
+        d.qacc[:] = 0.0
+        d.qfrc_applied[:] = 0.0
+        d.xfrc_applied[:] = 0.0
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+
+    # -- joint-space quantities ----------------------------------------------------------
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """H(q), dense via ``mj_fullM`` after ``mj_fwdPosition`` (which runs CRB)."""
+        q = _vector(q, self.n, "q")
+        m, d = self.model, self.data
+        d.qpos[:] = q
+        mujoco.mj_fwdPosition(m, d)
+        H = np.zeros((self.n, self.n))
+        mujoco.mj_fullM(m, d, H)
+        return H
+
+    def coriolis(self, q, qd) -> np.ndarray:
+        """C(q, qd) qd = ``qfrc_bias`` of the zero-gravity model."""
+        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
+        self._set_state(self.model_nograv, self.data_nograv, q, qd)
+        return self.data_nograv.qfrc_bias.copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q) = ``qfrc_bias`` at zero velocity."""
+        q = _vector(q, self.n, "q")
+        self._set_state(self.model, self.data, q, np.zeros(self.n))
+        return self.data.qfrc_bias.copy()
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """tau = ``qfrc_inverse`` from ``mj_inverse`` (= H qdd + qfrc_bias here)."""
+        q, qd, qdd = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
+                      _vector(qdd, self.n, "qdd"))
+        m, d = self.model, self.data
+        d.qpos[:] = q
+        d.qvel[:] = qd
+        d.qacc[:] = qdd
+        mujoco.mj_inverse(m, d)
+        return d.qfrc_inverse + friction_torque(self.robot, qd)
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """qdd with ``qfrc_applied = tau`` (no constraints, so qacc = qacc_smooth)."""
+        q, qd, tau = (_vector(q, self.n, "q"), _vector(qd, self.n, "qd"),
+                      _vector(tau, self.n, "tau"))
+        m, d = self.model, self.data
+        self._set_state(m, d, q, qd)
+        d.qfrc_applied[:] = tau - friction_torque(self.robot, qd)
+        mujoco.mj_fwdActuation(m, d)
+        mujoco.mj_fwdAcceleration(m, d)
+        mujoco.mj_fwdConstraint(m, d)
+        return d.qacc.copy()
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """The Christoffel C(q, qd), recovered from MuJoCo's velocity product alone.
+
+        c(v) = C(q, v) v = sum_jk Gamma_ijk v_j v_k is a quadratic form whose coefficients,
+        the Christoffel symbols, are symmetric in j, k; polarisation gives each one from
+        ``qfrc_bias`` (zero gravity) at v = e_j and v = e_j + e_k:
+        Gamma_.jk = (c(e_j + e_k) - c(e_j) - c(e_k)) / 2, then C_ij = sum_k Gamma_ijk qd_k."""
+        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
+        m, d, n = self.model_nograv, self.data_nograv, self.n
+        self._set_state(m, d, q, np.zeros(n))
+
+        def bias(v):
+            d.qvel[:] = v
+            mujoco.mj_fwdVelocity(m, d)
+            return d.qfrc_bias.copy()
+
+        eye = np.eye(n)
+        single = [bias(eye[j]) for j in range(n)]
+        gamma = np.empty((n, n, n))
+        for j in range(n):
+            gamma[:, j, j] = single[j]
+            for k in range(j + 1, n):
+                gamma[:, j, k] = gamma[:, k, j] = (bias(eye[j] + eye[k]) - single[j] - single[k]) / 2
+        return gamma @ qd
+
+    # -- energies and kinematics ---------------------------------------------------------
+
+    def kinetic_energy(self, q, qd) -> float:
+        """1/2 qd^T M qd with armature (``mj_energyVel``)."""
+        q, qd = _vector(q, self.n, "q"), _vector(qd, self.n, "qd")
+        self._set_state(self.model, self.data, q, qd)
+        mujoco.mj_energyVel(self.model, self.data)
+        return float(self.data.energy[1])
+
+    def potential_energy(self, q) -> float:
+        """-sum m g . p_com (``mj_energyPos``; springs are disabled)."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        mujoco.mj_energyPos(self.model, self.data)
+        return float(self.data.energy[0])
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """The tip frame's pose in the base (world) frame, 4x4 homogeneous."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        pose = np.eye(4)
+        pose[:3, :3] = self.data.site_xmat[self.tip_site].reshape(3, 3)
+        pose[:3, 3] = self.data.site_xpos[self.tip_site]
+        return pose
+
+    def joint_origins(self, q) -> np.ndarray:
+        """(n, 3): each body frame's origin (joint i's frame moved by q_i) in the base frame."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        return self.data.xpos[1:].copy()
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """(6, n): linear rows first, at the tip's origin, world axes (``mj_jacSite``)."""
+        self._set_state(self.model, self.data, _vector(q, self.n, "q"), np.zeros(self.n))
+        jacp, jacr = np.zeros((3, self.n)), np.zeros((3, self.n))
+        mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self.tip_site)
+        return np.vstack([jacp, jacr])
+
+    # -- simulation ----------------------------------------------------------------------
+
+    def simulate(self, duration, step, torque_fn, q0, qd0):
+        """MuJoCo's own RK4 (``mjINT_RK4``, ``mj_step``), ``round(duration/step)`` steps.
+
+        ``opt.timestep`` is set to ``step`` and a fresh ``MjData`` starts at ``time = 0``.
+        The torque is applied as ``qfrc_applied`` from an ``mjcb_control`` callback, which
+        ``mj_step`` reaches at every RK4 stage: once through its initial ``mj_forward``
+        (time t, state x0) and three times through ``mj_forwardSkip`` inside
+        ``mj_RungeKutta``, which sets ``d.time = t + c*h`` (c = 1/2, 1/2, 1) and
+        ``d.qpos / d.qvel`` to the stage state before each call. The callback reads
+        ``d.time``, ``d.qpos``, ``d.qvel`` and so calls ``torque_fn`` with the stage's own time
+        and state: the scheme is the classical RK4 with time-dependent torque, exactly.
+        (``mj_step1``/``mj_step2`` would not do: ``mj_step2`` falls back to Euler for RK4.)
+
+        ``mjcb_control`` is process-global: the previous callback is restored afterwards,
+        the callback ignores every MjData but this run's, and an exception raised by
+        ``torque_fn`` is re-raised here after the step it occurred in.
+
+        Returns ``(t, q, qd)``: t is ``d.time`` after each step, shape (steps+1,); q and qd
+        (steps+1, n); row 0 is the initial state.
+        """
+        steps = _step_count(duration, step)
+        n = self.n
+        q0 = _vector(q0, n, "q0")
+        qd0 = _vector(qd0, n, "qd0")
+        m = self.model
+        m.opt.timestep = float(step)
+        m.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+        d = mujoco.MjData(m)
+        d.time = 0.0
+        d.qpos[:] = q0
+        d.qvel[:] = qd0
+        address = d._address
+        errors: list[BaseException] = []
+
+        def control(cb_m, cb_d):
+            if cb_d._address != address:
+                return
+            if errors:
+                cb_d.qfrc_applied[:] = 0.0
+                return
+            try:
+                tau = torque_fn(float(cb_d.time), cb_d.qpos.copy(), cb_d.qvel.copy())
+                cb_d.qfrc_applied[:] = (_vector(tau, n, "torque_fn(t, q, qd)")
+                                        - friction_torque(self.robot, cb_d.qvel))
+            except BaseException as exc:       # re-raised outside the C call
+                errors.append(exc)
+                cb_d.qfrc_applied[:] = 0.0
+
+        ts = np.empty(steps + 1)
+        qs = np.empty((steps + 1, n))
+        vs = np.empty((steps + 1, n))
+        ts[0], qs[0], vs[0] = d.time, q0, qd0
+        previous = mujoco.get_mjcb_control()
+        mujoco.set_mjcb_control(control)
+        try:
+            for k in range(1, steps + 1):
+                mujoco.mj_step(m, d)
+                if errors:
+                    raise errors[0]
+                ts[k], qs[k], vs[k] = d.time, d.qpos, d.qvel
+        finally:
+            mujoco.set_mjcb_control(previous)
+        for w in d.warning:
+            if w.number:
+                raise RuntimeError(f"MuJoCo raised a warning during simulate: {w}")
+        return ts, qs, vs

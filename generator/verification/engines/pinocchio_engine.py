@@ -1,0 +1,329 @@
+"""Pinocchio reference engine for a ChainModel (the planar arm's too: generator.model.planar_loader).
+
+**Chain.** ``PinocchioArm(chain)`` assembles the ChainModel programmatically: one joint per
+ChainJoint at its ``origin``, ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
++z exactly, ``JointModelRevoluteUnaligned`` (``PrismaticUnaligned``) otherwise, the body's
+inertia about its CoM, and the frame "tip" at ``chain.tip``. Continuous joints are plain
+revolute joints here (q is the angle). ``PinocchioArm.from_urdf(path, chain)`` instead lets
+Pinocchio parse the URDF itself (``buildModelFromUrdf``) and locks every joint that is not one
+of the chain's moving joints at its neutral configuration (``buildReducedModel``), so the
+URDF loader's reading of the file is checked by an independent parser; only the selection
+(base, tip, joint names), gravity, rotor inertia and friction come from the ChainModel.
+Pinocchio's continuous joints (``JointModelRUBZ``...) have nq = 2: q (the angle) is
+converted to (cos q, sin q). When the base link is not the URDF's root, gravity is rotated
+into Pinocchio's world frame and kinematic results are brought back into the base frame.
+
+Gravity is ``model.gravity = Motion(linear=gravity, angular=0)`` in the base frame.
+Armature is the model's reflected rotor inertia N^2 I_m per joint (Pinocchio adds it to the
+diagonal of H in crba, aba and rnea; kinetic_energy adds it too). Joint friction
+is not modelled by the engine: callers add the model's friction torques to its results
+(friction_torque in generator.verification.engines).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from generator.verification.engines import _step_count, _vector, coulomb_law, friction_derivative, friction_torque
+from generator.model.chain import SNAP_TOLERANCE, ChainModel
+from generator.model.joint_types import joint_type
+from generator.model.planar_loader import as_chain
+from generator.model.standard_parameters import standard_parameters
+
+# Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
+# inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
+PINOCCHIO_PARAMETER = {"M": 0, "MX": 1, "MY": 2, "MZ": 3, "XX": 4, "XY": 5, "YY": 6, "XZ": 7,
+                       "YZ": 8, "ZZ": 9}
+
+# RK4 tableau, arranged exactly as MuJoCo's mj_RungeKutta uses it (engine_forward.c).
+_RK4_A = ((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
+_RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+_RK4_C = (0.5, 0.5, 1.0)
+
+
+def se3(transform) -> pin.SE3:
+    """A ChainModel Transform as a pin.SE3."""
+    return pin.SE3(np.array(transform.rotation, dtype=np.float64).reshape(3, 3),
+                   np.array(transform.translation, dtype=np.float64))
+
+
+_UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
+
+
+def joint_model(joint):
+    """Pinocchio's joint for a ChainJoint (the joint type's names): aligned when the axis is
+    a unit axis, else unaligned."""
+    kind, axis = joint_type(joint), _UNIT_AXES.get(tuple(joint.axis))
+    if axis is not None:
+        return getattr(pin, f"JointModel{kind.pinocchio_aligned}{axis}")()
+    return getattr(pin, f"JointModel{kind.pinocchio_unaligned}")(np.array(joint.axis, dtype=np.float64))
+
+
+def body_inertia(body) -> pin.Inertia:
+    return pin.Inertia(float(body.mass), np.array(body.com, dtype=np.float64),
+                       np.array(body.inertia_matrix(), dtype=np.float64))
+
+
+def build_chain_model(chain: ChainModel) -> pin.Model:
+    """A ``pin.Model`` of the ChainModel, joint by joint, with the frame "tip"."""
+    model = pin.Model()
+    model.name = chain.name
+    parent = 0
+    for joint in chain.joints:
+        parent = model.addJoint(parent, joint_model(joint), se3(joint.origin), joint.name)
+        model.appendBodyToJoint(parent, body_inertia(joint.body), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", parent, se3(chain.tip), pin.FrameType.OP_FRAME))
+    _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
+    return model
+
+
+def _set_joint_data(model: pin.Model, chain: ChainModel, gravity) -> None:
+    model.gravity = pin.Motion(gravity, np.zeros(3))
+    model.armature = np.array([float(j.armature) for j in chain.joints])
+    model.damping = np.zeros(model.nv)
+    model.friction = np.zeros(model.nv)
+
+
+def _snapped(placement: pin.SE3) -> pin.SE3:
+    """The placement with rotation entries within SNAP_TOLERANCE of 0 or +-1 set to them."""
+    r = placement.rotation.copy()
+    near = np.round(r)
+    r[np.abs(r - near) <= SNAP_TOLERANCE] = near[np.abs(r - near) <= SNAP_TOLERANCE]
+    return pin.SE3(r, placement.translation.copy())
+
+
+def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
+    """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
+    chain's moving joints locked at its neutral configuration (0; (1, 0) for continuous).
+
+    `snap` gives Pinocchio the geometry the loader made of the file: the URDF with its written
+    right angles snapped (urdf.snapped_urdf_text) when the chain was loaded with them snapped
+    (chain.snapped), and the rotation entries of the joint and frame placements rounded as the
+    loaders do (chain.SNAP_TOLERANCE), so that "1.5708" for pi/2, read literally by Pinocchio,
+    does not count as a disagreement of the parse."""
+    if snap and chain.snapped:
+        from generator.model.urdf import snapped_urdf_text
+        full = pin.buildModelFromXML(snapped_urdf_text(path))
+    else:
+        full = pin.buildModelFromUrdf(str(path))
+    if snap:
+        for i in range(1, full.njoints):
+            full.jointPlacements[i] = _snapped(full.jointPlacements[i])
+        for i in range(len(full.frames)):
+            frame = full.frames[i]
+            frame.placement = _snapped(frame.placement)
+            full.frames[i] = frame
+    keep = {j.name for j in chain.joints}
+    missing = keep - set(full.names)
+    if missing:
+        raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(missing))}")
+    lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
+    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    if [model.names[i] for i in range(1, model.njoints)] != [j.name for j in chain.joints]:
+        raise ValueError(f"Pinocchio orders the joints of {path} differently from the chain")
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    base = data.oMf[model.getFrameId(chain.base_link)].copy()
+    _set_joint_data(model, chain, base.rotation @ np.array(chain.gravity, dtype=np.float64))
+    return model, base
+
+
+class PinocchioArm:
+    """A ChainModel's chain in Pinocchio (a RobotModel is taken as its chain, as_chain).
+
+    Attributes: ``robot`` (the model), ``n``, ``model`` / ``data`` (with gravity) and
+    ``model_nograv`` / ``data_nograv`` (same bodies, zero gravity, used for the velocity
+    product term so that it is not obtained by cancelling G out of C qd + G).
+    """
+
+    def __init__(self, model, *, _pin_model=None, _base=None, _tip="tip"):
+        self.robot = model = as_chain(model)
+        self.n = model.n
+        self.model = build_chain_model(model) if _pin_model is None else _pin_model
+        self.base = pin.SE3.Identity() if _base is None else _base      # base frame in pin's world
+        self.data = self.model.createData()
+        self.model_nograv = self.model.copy()
+        self.model_nograv.gravity = pin.Motion.Zero()
+        self.data_nograv = self.model_nograv.createData()
+        self.tip_frame = self.model.getFrameId(_tip)
+        # Joints with nq = 2 (Pinocchio's continuous joints) take (cos q, sin q).
+        idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
+        two = [self.model.joints[i].nq == 2 for i in range(1, self.model.njoints)]
+        self._unit_circle = (np.flatnonzero(two), np.array(idx_q)[two]) if any(two) else None
+        self._plain = (np.flatnonzero(np.logical_not(two)), np.array(idx_q)[np.logical_not(two)])
+
+    @classmethod
+    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
+        """Pinocchio's own parse of the URDF `chain` was loaded from (see the module doc and
+        reduced_urdf_model for `snap`)."""
+        model, base = reduced_urdf_model(path, chain, snap=snap)
+        return cls(chain, _pin_model=model, _base=base, _tip=chain.tip_link)
+
+    def _q(self, q) -> np.ndarray:
+        """Pinocchio's configuration for joint angles/displacements q (n,)."""
+        q = _vector(q, self.n, "q")
+        if self._unit_circle is None:
+            return q
+        out = np.empty(self.model.nq)
+        out[self._plain[1]] = q[self._plain[0]]
+        joints, at = self._unit_circle
+        out[at], out[at + 1] = np.cos(q[joints]), np.sin(q[joints])
+        return out
+
+    # -- joint-space quantities ----------------------------------------------------------
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """H(q), (n, n), symmetric (CRBA fills only the upper triangle)."""
+        upper = np.triu(pin.crba(self.model, self.data, self._q(q)))
+        return upper + np.triu(upper, 1).T
+
+    def coriolis(self, q, qd) -> np.ndarray:
+        """C(q, qd) qd: RNEA with zero acceleration on the zero-gravity model."""
+        qd = _vector(qd, self.n, "qd")
+        return pin.rnea(self.model_nograv, self.data_nograv, self._q(q), qd, np.zeros(self.n)).copy()
+
+    def coriolis_matrix(self, q, qd) -> np.ndarray:
+        """The Christoffel C(q, qd) (dH/dt - 2C skew-symmetric): ``computeCoriolisMatrix``."""
+        qd = _vector(qd, self.n, "qd")
+        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).reshape(self.n, self.n).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """tau = H qdd + C qd + G (RNEA)."""
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        return pin.rnea(self.model, self.data, self._q(q), qd, qdd) + friction_torque(self.robot, qd)
+
+    def regressor(self, q, qd, qdd) -> np.ndarray:
+        """Y, tau = Y theta in the standard layout (generator.model.standard_parameters): Pinocchio's
+        computeJointTorqueRegressor (10 per body, body frame = joint frame, as ours) rearranged,
+        with the joint columns (armature qdd_i, viscous qd_i, Coulomb sign or tanh) added."""
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        # (one joint's regressor comes back from Pinocchio as a flat vector)
+        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd).reshape(self.n, -1)
+        joint = {"IA": qdd, "FV": qd, "FC": coulomb_law(self.robot, qd)}
+        standard = standard_parameters(self.robot)
+        Y = np.zeros((self.n, len(standard)))
+        for k, s in enumerate(standard):
+            if s.kind in joint:
+                Y[s.link, k] = joint[s.kind][s.link]
+            else:
+                Y[:, k] = bodies[:, 10 * s.link + PINOCCHIO_PARAMETER[s.kind]]
+        return Y
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """qdd = H^-1 (tau - C qd - G) (ABA)."""
+        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        return pin.aba(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd)).copy()
+
+    # -- derivatives (Carpentier and Mansard's analytic algorithms) ------------------------
+
+    def inverse_dynamics_derivatives(self, q, qd, qdd):
+        """(dtau/dq, dtau/dqd), (n, n) each: computeRNEADerivatives, plus the friction's
+        derivative on the diagonal of dtau/dqd (the armature term does not depend on q, qd)."""
+        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        pin.computeRNEADerivatives(self.model, self.data, self._q(q), qd, qdd)
+        return (self.data.dtau_dq.copy(),
+                self.data.dtau_dv + np.diag(friction_derivative(self.robot, qd)))
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """(qdd, dqdd/dq, dqdd/dqd, H^-1): computeABADerivatives at the torque left after
+        friction, whose qd-dependence adds -H^-1 dF/dqd to dqdd/dqd."""
+        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        pin.computeABADerivatives(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd))
+        Minv = np.triu(self.data.Minv) + np.triu(self.data.Minv, 1).T
+        return (self.data.ddq.copy(), self.data.ddq_dq.copy(),
+                self.data.ddq_dv - Minv * friction_derivative(self.robot, qd), Minv)
+
+    # -- energies and kinematics ---------------------------------------------------------
+
+    def kinetic_energy(self, q, qd) -> float:
+        """1/2 qd^T H qd: the bodies' 1/2 v^T I v at their spatial velocities (forward
+        kinematics), plus the rotors' 1/2 armature qd^2. (Pinocchio 4.1's computeKineticEnergy
+        leaves the armature out for JointModelRevoluteUnaligned only, so it is not used.)"""
+        qd = _vector(qd, self.n, "qd")
+        pin.forwardKinematics(self.model, self.data, self._q(q), qd)
+        bodies = sum(self.model.inertias[i].vtiv(self.data.v[i]) for i in range(1, self.model.njoints))
+        return float(bodies / 2 + self.model.armature @ qd ** 2 / 2)
+
+    def potential_energy(self, q) -> float:
+        """V = -sum m g . p_com, zero with every CoM at the base frame's origin."""
+        world = float(pin.computePotentialEnergy(self.model, self.data, self._q(q)))
+        # Pinocchio measures heights from its world origin; the base frame may sit elsewhere.
+        total_mass = sum(inertia.mass for inertia in self.model.inertias[1:])
+        return world + total_mass * float(self.model.gravity.linear @ self.base.translation)
+
+    def forward_kinematics(self, q) -> np.ndarray:
+        """The tip frame's pose in the base frame, a 4x4 homogeneous matrix."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return (self.base.actInv(self.data.oMf[self.tip_frame])).homogeneous.copy()
+
+    def joint_origins(self, q) -> np.ndarray:
+        """(n, 3): the origin of each body's frame (joint i's frame moved by q_i) in the base frame."""
+        pin.forwardKinematics(self.model, self.data, self._q(q))
+        return np.array([self.base.actInv(self.data.oMi[i]).translation for i in range(1, self.model.njoints)])
+
+    def tip_jacobian(self, q) -> np.ndarray:
+        """(6, n): linear rows first, at the tip frame's origin, axes of the base frame."""
+        pin.computeJointJacobians(self.model, self.data, self._q(q))
+        pin.updateFramePlacements(self.model, self.data)
+        # (a 6 x 1 Jacobian comes back from Pinocchio as a flat vector)
+        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.n)
+        rt = self.base.rotation.T
+        return np.vstack([rt @ J[:3], rt @ J[3:]])
+
+    # -- simulation ----------------------------------------------------------------------
+
+    def simulate(self, duration, step, torque_fn, q0, qd0):
+        """Classical RK4 on (q, qd) with ABA, ``round(duration/step)`` steps from t = 0.
+
+        ``torque_fn(t, q, qd) -> tau`` is evaluated at every stage, at the stage's time and
+        state: (t, x), (t + h/2, x1), (t + h/2, x2), (t + h, x3). The arithmetic is arranged
+        as in MuJoCo's ``mj_RungeKutta`` (stage times ``t + c*h``, increments ``x0 + h*sum``,
+        time advanced by ``t += h``) so the two engines integrate the same recurrence.
+
+        Returns ``(t, q, qd)``: t has shape (steps+1,), q and qd (steps+1, n); row 0 is the
+        initial state.
+        """
+        steps = _step_count(duration, step)
+        h = float(step)
+        n = self.n
+        q = _vector(q0, n, "q0")
+        v = _vector(qd0, n, "qd0")
+        ts = np.empty(steps + 1)
+        qs = np.empty((steps + 1, n))
+        vs = np.empty((steps + 1, n))
+        ts[0], qs[0], vs[0] = 0.0, q, v
+
+        def accel(t, qi, vi):
+            tau = _vector(torque_fn(t, qi.copy(), vi.copy()), n, "torque_fn(t, q, qd)")
+            return pin.aba(self.model, self.data, self._q(qi), vi,
+                           tau - friction_torque(self.robot, vi)).copy()
+
+        t = 0.0
+        for k in range(1, steps + 1):
+            xs_q, xs_v, fs = [q], [v], [accel(t, q, v)]
+            for i in range(3):
+                dq = np.zeros(n)
+                dv = np.zeros(n)
+                for j, a in enumerate(_RK4_A[i]):
+                    if a:
+                        dq += xs_v[j] * a
+                        dv += fs[j] * a
+                qi = q + dq * h
+                vi = v + dv * h
+                xs_q.append(qi)
+                xs_v.append(vi)
+                fs.append(accel(t + _RK4_C[i] * h, qi, vi))
+            dq = np.zeros(n)
+            dv = np.zeros(n)
+            for j, b in enumerate(_RK4_B):
+                dq += xs_v[j] * b
+                dv += fs[j] * b
+            v = v + dv * h
+            q = q + dq * h
+            t += h
+            ts[k], qs[k], vs[k] = t, q, v
+        return ts, qs, vs

@@ -1,0 +1,139 @@
+"""How the reference engines (Pinocchio, MuJoCo: generator/verification/engines) compute each tape-derived
+function of the C API (generator/emission/api.py), for the self-test (selftest.py) and compare: one
+Reference per registry name, with the magnitude kind that scales its tolerance
+(generator/verification/magnitudes.py), its short name in compare's table, and how a regressor is compared.
+The template-written functions have no entry: the RK4 step is checked against the engines'
+own simulate (the self-test's step check, compare's trajectory), the linearised step against
+finite differences of it (tests/test_derivatives.py), and default_params fills the struct
+every check of a runtime build reads.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+from functools import partial
+from typing import Callable
+
+from ...emission.api import Build
+from ...derivation.base_parameters import base_parameters
+from ...model.chain import ChainModel
+from ...derivation.layout import Layout, Pose
+from ...derivation.planar import PlanarDynamics
+from ...derivation.spatial.dynamics import SpatialDynamics
+from ...model.planar_loader import as_chain
+from . import friction_torque
+
+
+class Conditioning(Enum):
+    """How solving with H(q) shows in a function's rounding error."""
+    NONE = "not solved with H"
+    IN_MAGNITUDE = "solved with H; the magnitude kind carries ||H^-1||"
+    GROWS = "solved with H; the bound grows with cond(H)"
+
+
+class Regressed(Enum):
+    """The parameter vector a regressor is compared through (its product with it is tau)."""
+    STANDARD = "theta"
+    BASE = "theta_b"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Reference:
+    symbol: str                                # short name in compare's table
+    magnitude: str | dict[str, str]            # the magnitude kind of the outputs, or {output: kind}
+    compute: Callable | None = None            # (engine, layout, *inputs) -> {output: value}, or the
+                                               # outputs in the registry's order, or None where the
+                                               # engine has no such function; None: the engine's
+                                               # method of the function's name gives the outputs
+    regressed: Regressed | None = None         # a regressor: compared through its product with this
+    relative_in_base: bool = False             # with --params base, the value relative to q = 0
+    conditioning: Conditioning = Conditioning.NONE
+
+    def magnitude_of(self, output: str) -> str:
+        return self.magnitude[output] if isinstance(self.magnitude, dict) else self.magnitude
+
+
+def layout_of(model) -> Layout:
+    """The kinematics' layout of the dynamics generated for `model`."""
+    return (PlanarDynamics if as_chain(model).plane else SpatialDynamics).layout
+
+
+TIP_POSE = {Pose.PLANAR: lambda T, q: [T[0, 3], T[1, 3], float(sum(q))],
+            Pose.FRAME: lambda T, q: T[:3, :]}
+
+
+def _kinematics(engine, layout, q):
+    T, joints = engine.forward_kinematics(q), engine.joint_origins(q)
+    return {"joints": joints[:, :layout.point], "tip_pose": TIP_POSE[layout.pose](T, q)}
+
+
+def _jacobian(engine, layout, q):
+    return {"J": engine.tip_jacobian(q)[list(layout.engine_rows)]}
+
+
+def _friction(engine, layout, qd):
+    return {"F": friction_torque(engine.robot, qd)}   # the engines add friction to their results alike
+
+
+def _dynamics(engine, layout, q, qd):
+    return {"H": engine.mass_matrix(q), "c": engine.coriolis(q, qd), "G": engine.gravity(q)}
+
+
+def _regressor(engine, layout, q, qd, qdd):
+    return {"Y": engine.regressor(q, qd, qdd)}
+
+
+def _base_regressor(engine, layout, q, qd, qdd):
+    return {"Yb": engine.regressor(q, qd, qdd)[:, list(base_parameters(engine.robot).independent)]}
+
+
+def _derivatives(engine, layout, *inputs, method: str):
+    """The engine's analytic derivatives, in the registry's order; None where it has none."""
+    found = getattr(engine, method, None)
+    return None if found is None else found(*inputs)
+
+
+REFERENCES: dict[str, Reference] = {
+    "mass_matrix": Reference(symbol="H", magnitude="inertia"),
+    "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix"),
+    "coriolis": Reference(symbol="Cqd", magnitude="velocity"),
+    "gravity": Reference(symbol="G", magnitude="gravity"),
+    "friction": Reference(symbol="F", magnitude="friction", compute=_friction),
+    "inverse_dynamics": Reference(symbol="ID", magnitude="torque"),
+    "kinetic_energy": Reference(symbol="T", magnitude="energy"),
+    "potential_energy": Reference(symbol="V", magnitude="gravity", relative_in_base=True),
+    "forward_kinematics": Reference(symbol="FK", magnitude="length", compute=_kinematics),
+    "tip_jacobian": Reference(symbol="J", magnitude="length", compute=_jacobian),
+    "forward_dynamics": Reference(symbol="FD", magnitude="forward", conditioning=Conditioning.IN_MAGNITUDE),
+    "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
+                          compute=_dynamics),
+    "inverse_dynamics_derivatives": Reference(
+        symbol="dID", magnitude="derivative",
+        compute=partial(_derivatives, method="inverse_dynamics_derivatives")),
+    "forward_dynamics_derivatives": Reference(
+        symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
+        compute=partial(_derivatives, method="forward_dynamics_derivatives")),
+    "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
+    "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
+                                regressed=Regressed.BASE),
+}
+
+
+def reference_outputs(function, engine, layout: Layout, *inputs, build: Build = Build.BAKED) -> dict | None:
+    """What a reference engine says the registry's `function` returns at these inputs, in a
+    build with these parameters (a base build's potential energy is relative to q = 0); None
+    where the engine has no such function."""
+    reference = REFERENCES[function.name]
+
+    def compute(*values):
+        if reference.compute is None:
+            (output,) = function.outputs
+            return {output.name: getattr(engine, function.name)(*values)}
+        out = reference.compute(engine, layout, *values)
+        return out if out is None or isinstance(out, dict) else dict(zip((o.name for o in function.outputs), out))
+
+    out = compute(*inputs)
+    if out is not None and build is Build.BASE and reference.relative_in_base:
+        at_zero = compute(*(0 * x for x in inputs))
+        out = {name: v - at_zero[name] for name, v in out.items()}
+    return out

@@ -1,0 +1,60 @@
+"""Natural magnitudes of each output kind at a state: what "relative" error is relative to.
+
+An output that happens to be near zero (G of a link along gravity, C qd of a one-link arm) is
+judged against the size of the terms it is a sum of, not against itself. compare.py divides
+errors by max(|reference|, scale); the self-test bounds them by a tolerance times that.
+The kinds are the engine references' (generator/verification/engines/references.py Reference.magnitude).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model.joint_types import joint_type
+
+
+def gravity_scale(model, q=None) -> float:
+    """A bound on |G_1(q)|: |g| (in-plane for the planar arm: the rest, along its joint axes,
+    does no work) times sum_j m_j r_j, r_j a bound on body j's CoM distance from the base (the
+    offsets to it, prismatic travel |q| at the state)."""
+    reach, total = 0.0, 0.0
+    for i, j in enumerate(model.joints):
+        reach += math.hypot(*j.origin.translation) + joint_type(j).travel(None if q is None else q[i])
+        total += j.body.mass * (reach + math.hypot(*j.body.com))
+    return float(math.hypot(*model.gravity[:2 if model.plane else 3]) * total)
+
+
+def reach_scale(model, q) -> float:
+    """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
+    total = sum(math.hypot(*j.origin.translation) + joint_type(j).travel(q[i])
+                for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
+    return max(1.0, total)
+
+
+def friction_scale(model, qd) -> float:
+    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(model.joints, qd)))
+
+
+def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
+    """The per-state scale s of the relative error of each magnitude kind (module docstring)."""
+    H = np.asarray(H, dtype=float)
+    h_inf = float(np.abs(H).sum(axis=1).max())
+    qd_inf = float(np.max(np.abs(qd)))
+    q = np.zeros(len(qd)) if q is None else q
+    s_c = h_inf * qd_inf ** 2
+    s_g = gravity_scale(model, q)
+    s_f = friction_scale(model, qd)
+    return {
+        "inertia": 0.0,
+        "coriolis_matrix": h_inf * qd_inf,
+        "velocity": s_c,
+        "gravity": s_g,
+        "friction": s_f,
+        "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
+        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
+        "energy": s_c,
+        "length": reach_scale(model, q),
+        "derivative": 0.0,     # each derivative matrix against its own largest entry
+        "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
+    }
