@@ -79,7 +79,7 @@ def test_stored_data_is_what_the_engines_give_and_no_generated_code_is_loaded():
     """--check recomputes every file from Pinocchio/MuJoCo; the code under test is never imported."""
     code = (
         "import sys\n"
-        "from generator import reference_data as rd\n"
+        "from generator.verification import reference_data as rd\n"
         "problems = rd.check()\n"
         "assert not problems, problems\n"
         "banned = ['generator.runtime.compiled', 'generator.emission.render', 'generator.emission.c_functions',\n"

@@ -57,7 +57,7 @@ def test_missing_extras_are_advised_for_a_checkout(tmp_path, monkeypatch):
     # and the same words for an installed copy, from robots' erd: error
     import importlib.metadata
     from generator import extras
-    from generator.model.planar import robots
+    from generator.model import robots
     from generator.model.planar import ModelError
 
     def not_installed(name):
