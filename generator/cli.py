@@ -342,7 +342,7 @@ def _models_from_args(args) -> list:
 
 
 def _warn_about_gravity(model):
-    if model.plane and model.gravity[0] == model.gravity[1] == 0 and model.gravity[2]:
+    if any(model.gravity) and not any(model.gravity[:model.face.gravity_axes]):
         print(f"{PROG}: warning: {model.name}'s gravity {list(model.gravity)} lies along the joint axes, "
               "so it does no work: G(q) = 0 (the paper prints (0, 0, -g); in the plane of motion "
               "it is e.g. [0, -9.81, 0])", file=sys.stderr)
@@ -461,7 +461,7 @@ def _case_from_args(args, model):
 
 
 def _default_csv(build: Path, model) -> Path:
-    return build / f"{model.name}_{'paper_case' if model.plane else 'simulation'}.csv"
+    return build / f"{model.name}_{model.face.run}.csv"
 
 
 def _check_csv_size(case, n: int, max_mb: float):
@@ -491,7 +491,7 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
         raise UsageError(str(exc)) from None
     ops = sum(f.operations for f in generated.functions)
     print(f"generated {', '.join(str(p) for p in paths)} "
-          f"({model.n} {'links' if model.plane else 'joints'}, {ops} ops in all, "
+          f"({model.n} {model.face.joints_word}, {ops} ops in all, "
           f"{time.perf_counter() - start:.2f} s)", file=sys.stderr)
     return generated, paths
 
@@ -643,7 +643,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_plots(args) -> int:
-    from .tools.plots import CHAIN_FIGURES, FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
+    from .tools.plots import FIGURES, PlotError, _matplotlib, plot_paper_figures, read_csv
     model, options = _model_from_args(args), _options_from_args(args)
     case = _case_from_args(args, model)
     build = _output_dir(args.build, "--build")
@@ -665,7 +665,7 @@ def cmd_plots(args) -> int:
                 progress.phase(f"compiling the harness and running the case: {case.steps} RK4 steps")
                 run_case(compile_harness(paths, build, model.name), csv, case)
         progress.phase("drawing the figures")
-        figures = FIGURES if model.plane else CHAIN_FIGURES
+        figures = FIGURES[model.face]
         _not_inputs([png_dir / f"{model.name}_{figure}.png" for figure in figures], "a figure")
         pngs = plot_paper_figures(csv, model, png_dir, max_bytes=max_bytes)
     except PlotError as exc:

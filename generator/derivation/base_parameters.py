@@ -116,7 +116,7 @@ class BaseParameters:
 def geometry(model):
     """Everything of `model` the base parameters depend on besides its inertial parameters: two
     models with equal geometry share K (and a base-parameter build)."""
-    return (model.plane, tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
+    return (model.face, tuple((j.type, j.origin, j.axis, j.coulomb_smoothing) for j in model.joints),
             model.tip, model.gravity)
 
 

@@ -12,6 +12,7 @@ for the regressor, the base parameters for --params base.
 from __future__ import annotations
 
 from ..model.chain import ChainModel
+from ..model.faces import PLANAR, SPATIAL
 from .tape import Tape
 from .arrays import array_symbols as input_symbols  # noqa: F401  (the API's inputs q, qd, ...)
 from .parameters import numeric_parameters, runtime_parameters
@@ -40,12 +41,41 @@ def _planar(model: ChainModel, arm, tape: Tape, parameters, q, qd, qdd) -> Plana
     return PlanarDynamics(tape, p, q, qd, qdd, model)
 
 
+def _planar_face(model: ChainModel, tape: Tape, parameters, q, qd, qdd):
+    return _planar(model, planar_arm(model), tape, parameters, q, qd, qdd)
+
+
+def _spatial_face(model: ChainModel, tape: Tape, parameters, q, qd, qdd):
+    return SpatialDynamics(tape, model, q, qd, qdd, parameters)
+
+
+# The primary derivation by the model's face: its C API's layouts and parameter struct.
+PRIMARY = {PLANAR: _planar_face, SPATIAL: _spatial_face}
+
+
 def dynamics_for(model: ChainModel, tape: Tape, parameters, q, qd, qdd):
     """The primary derivation of `model`: the planar closed forms for a model given as the
     planar arm, the spatial algorithms otherwise."""
-    if model.plane:
-        return _planar(model, planar_arm(model), tape, parameters, q, qd, qdd)
-    return SpatialDynamics(tape, model, q, qd, qdd, parameters)
+    return PRIMARY[model.face](model, tape, parameters, q, qd, qdd)
+
+
+def _spatial_alternative(model: ChainModel, primary, tape: Tape, parameters, q, qd, qdd, unrolled_max_dof: int):
+    spatial = SpatialDynamics(tape, model, q, qd, qdd,
+                              "baked" if parameters == "baked" else planar_to_spatial(parameters))
+    # nor the derivatives where the planar arm has them as loops (compile time)
+    spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
+    if model.n > primary.unrolled_limit.get("derivatives", unrolled_max_dof):
+        spatial.offers -= DERIVATIVES
+    return [spatial]
+
+
+def _planar_alternative(model: ChainModel, primary, tape: Tape, parameters, q, qd, qdd, unrolled_max_dof: int):
+    arm = planar_view(model) if parameters == "baked" else None
+    return [_planar(model, arm, tape, "baked", q, qd, qdd)] if arm else []
+
+
+# The other derivation of the same robot, by the model's face.
+ALTERNATIVES = {PLANAR: _spatial_alternative, SPATIAL: _planar_alternative}
 
 
 def derivations(model: ChainModel, tape: Tape, parameters, q, qd, qdd, *, unrolled_max_dof: int) -> list:
@@ -60,13 +90,4 @@ def derivations(model: ChainModel, tape: Tape, parameters, q, qd, qdd, *, unroll
     primary = dynamics_for(model, tape, parameters, q, qd, qdd)
     if parameters == "runtime" or model.n > unrolled_max_dof:
         return [primary]
-    if model.plane:
-        spatial = SpatialDynamics(tape, model, q, qd, qdd,
-                                  "baked" if parameters == "baked" else planar_to_spatial(parameters))
-        # nor the derivatives where the planar arm has them as loops (compile time)
-        spatial.offers = SPATIAL_OFFERS_FOR_PLANAR
-        if model.n > primary.unrolled_limit.get("derivatives", unrolled_max_dof):
-            spatial.offers -= DERIVATIVES
-        return [primary, spatial]
-    arm = planar_view(model) if parameters == "baked" else None
-    return [primary] + ([_planar(model, arm, tape, "baked", q, qd, qdd)] if arm else [])
+    return [primary, *ALTERNATIVES[model.face](model, primary, tape, parameters, q, qd, qdd, unrolled_max_dof)]

@@ -16,6 +16,7 @@ from .c_functions import CFunction, build_functions
 from ..model.standard_parameters import standard_values
 from .c_printer import CText, DynamicsCPrinter
 from ..model.chain import ChainModel
+from ..model.faces import PLANAR, SPATIAL
 from ..model.joint_types import JOINT_TYPES, joint_types_of
 from ..derivation.parameters import runtime_layout as planar_layout
 from ..derivation.planar_view import planar_arm
@@ -26,6 +27,10 @@ from ..verification.paper_case import default_case
 from ..model.planar_loader import as_chain
 from .statements import NODE_TESTS
 
+
+# The runtime struct's fields, and the planar arm the header describes, by the model's face.
+RUNTIME_LAYOUTS = {PLANAR: lambda model: planar_layout(planar_arm(model)), SPATIAL: spatial_layout}
+ARMS = {PLANAR: planar_arm, SPATIAL: lambda model: None}
 
 @dataclass(frozen=True)
 class GeneratedFiles:
@@ -143,7 +148,7 @@ def parameter_layout(model, options: GenerationOptions = GenerationOptions()):
         if len(values) != basis.b:
             raise ValueError(f"the model has {basis.b} base parameters, {len(values)} values were given")
         return [("base", (basis.b,), values, "the base parameters theta_b, in the order of the table above")]
-    return planar_layout(planar_arm(model)) if model.plane else spatial_layout(model)
+    return RUNTIME_LAYOUTS[model.face](model)
 
 
 def default_params(model, options: GenerationOptions = GenerationOptions()) -> list[tuple[str, float]]:
@@ -201,7 +206,7 @@ def generate(model, options: GenerationOptions = GenerationOptions()) -> Generat
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
         params_struct=params_struct(model, prefix, options), params_checks=params_checks(model, options),
-        paper=default_case(model), kind=model.kind, arm=planar_arm(model) if model.plane else None,
+        paper=default_case(model), kind=model.kind, arm=ARMS[model.face](model),
         q_unit=q_unit(model), params_mode=options.params, options=options, basis=basis,
         standard=basis.standard if basis else (),
         base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],

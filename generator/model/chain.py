@@ -22,6 +22,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
+from .faces import PLANAR, SPATIAL, Face
 from .joint_types import JOINT_TYPES
 from .planar import MAX_MAGNITUDE, ModelError, _number, check_c_identifier
 
@@ -262,9 +263,14 @@ class ChainModel:
         return len(self.joints)
 
     @property
+    def face(self) -> Face:
+        """How the model presents itself (generator/model/faces.py): the planar arm's face for
+        a model given as the planar arm, the spatial one otherwise."""
+        return PLANAR if self.plane else SPATIAL
+
+    @property
     def kind(self) -> str:
-        """The API's face: "planar" for a model given as the planar arm, else "spatial"."""
-        return "planar" if self.plane else "spatial"
+        return self.face.name
 
     @property
     def source_text(self) -> str:

@@ -34,6 +34,8 @@ _MEANING = {
     "ZZ": ("inertia zz about the joint frame", "kg m^2"), "IA": ("armature (reflected rotor inertia)", None),
     "FV": ("viscous friction", None), "FC": ("Coulomb friction", None),
 }
+# where a face words a kind its own way (the planar arm turns about z only)
+_FACE_MEANING = {("planar", "ZZ"): "inertia about the joint axis"}
 # the joint parameters' units are the joint type's (N m s/rad for a revolute joint, N s/m prismatic)
 _JOINT_UNITS = {"IA": "armature_unit", "FV": "viscous_unit", "FC": "coulomb_unit"}
 
@@ -48,7 +50,7 @@ class StandardParameter:
 
 
 def kinds(model) -> tuple[str, ...]:
-    return PLANAR_KINDS if model.plane else SPATIAL_KINDS
+    return model.face.parameter_kinds
 
 
 def standard_parameters(model) -> list[StandardParameter]:
@@ -57,8 +59,7 @@ def standard_parameters(model) -> list[StandardParameter]:
     for i, joint in enumerate(joint_types_of(model)):
         for kind in kinds(model):
             meaning, unit = _MEANING[kind]
-            if kind == "ZZ" and model.plane:
-                meaning = "inertia about the joint axis"
+            meaning = _FACE_MEANING.get((model.face.name, kind), meaning)
             if kind in _JOINT_UNITS:
                 unit = getattr(joint, _JOINT_UNITS[kind])
             out.append(StandardParameter(f"{kind}{i + 1}", kind, i, meaning, unit))

@@ -26,12 +26,14 @@ import numpy as np
 from ..model.chain import ChainModel
 from ..derivation.planar_view import planar_arm
 from ..extras import install_advice
+from ..model.faces import PLANAR, SPATIAL
 from ..model.joint_types import REVOLUTE, joint_type, joint_types_of
 from ..emission.output import write_files
 from ..verification.paper_case import MAX_CSV_BYTES, TrajectoryFileError, read_trajectory_csv
 
-FIGURES = ("joint_angles", "joint_velocities", "poses")
-CHAIN_FIGURES = ("joint_angles", "joint_velocities", "tip_path")
+# the third figure by face: the planar arm drawn in its plane, a chain's tip path in 3-D
+SHAPE_FIGURE = {PLANAR: "poses", SPATIAL: "tip_path"}
+FIGURES = {face: ("joint_angles", "joint_velocities", shape) for face, shape in SHAPE_FIGURE.items()}
 POSE_INSTANTS = 5
 DPI = 100
 
@@ -165,10 +167,13 @@ def _poses(Figure, model, t, q):
     return fig
 
 
+SHAPE_DRAWER = {PLANAR: _poses, SPATIAL: _tip_path}
+
+
 def plot_paper_figures(csv: str | Path, model: ChainModel, out_dir: str | Path, *,
                        max_bytes: int = MAX_CSV_BYTES) -> list[Path]:
-    """Draw the three figures from ``csv`` (at most max_bytes) into ``out_dir`` (FIGURES for a
-    model given as the planar arm, CHAIN_FIGURES for any other chain); returns the PNG paths."""
+    """Draw the three figures from ``csv`` (at most max_bytes) into ``out_dir`` (FIGURES of the
+    model's face); returns the PNG paths."""
     Figure, FigureCanvasAgg = _matplotlib()
     t, q, qd = read_csv(csv, model.n, max_bytes)
     # labelled in rad, with the other joint types' units after it
@@ -181,10 +186,7 @@ def plot_paper_figures(csv: str | Path, model: ChainModel, out_dir: str | Path, 
                                          + "".join(f", {kind.name}: {kind.velocity_unit}" for kind in others),
                                          f"{model.name}: joint velocities", r"\dot q"),
     }
-    if model.plane:
-        figures["poses"] = _poses(Figure, model, t, q)
-    else:
-        figures["tip_path"] = _tip_path(Figure, model, t, q)
+    figures[SHAPE_FIGURE[model.face]] = SHAPE_DRAWER[model.face](Figure, model, t, q)
     pngs = {}
     for name in figures:
         fig = figures[name]

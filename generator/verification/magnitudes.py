@@ -22,7 +22,7 @@ def gravity_scale(model, q=None) -> float:
     for i, j in enumerate(model.joints):
         reach += math.hypot(*j.origin.translation) + joint_type(j).travel(None if q is None else q[i])
         total += j.body.mass * (reach + math.hypot(*j.body.com))
-    return float(math.hypot(*model.gravity[:2 if model.plane else 3]) * total)
+    return float(math.hypot(*model.gravity[:model.face.gravity_axes]) * total)
 
 
 def reach_scale(model, q) -> float:

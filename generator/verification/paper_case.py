@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ModelError
+from ..model.faces import PLANAR, SPATIAL
 from ..model.joint_types import joint_type
 from ..model.planar import parse_decimal
 from ..model.source_file import read_text
@@ -49,13 +50,14 @@ class PaperCase:
 PAPER = PaperCase()
 # A spatial chain's default run: released brakes, zero torque from rest under gravity.
 RELEASED_BRAKES = dataclasses.replace(PAPER, amplitude=0.0)
+DEFAULT_RUNS = {PLANAR: PAPER, SPATIAL: RELEASED_BRAKES}
 
 
 def default_case(model) -> PaperCase:
     """The run `simulate`, `compare` and the harness's defaults use for `model`: the paper's
     case for a planar arm, released brakes for a spatial chain, with the RK4 step of
     stable_step (1 ms unless the joints' friction makes that unstable)."""
-    case = PAPER if model.plane else RELEASED_BRAKES
+    case = DEFAULT_RUNS[model.face]
     step = stable_step(model)
     return case if step == case.step else dataclasses.replace(case, step=step)
 

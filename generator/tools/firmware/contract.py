@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ...emission.api import Build, functions_for
 from ...emission.options import GenerationOptions
+from ...model.faces import PLANAR, SPATIAL
 from .elf import read_object, read_stack_usage
 from .toolchain import OPT_LEVELS, compile_object
 
@@ -24,6 +25,7 @@ from .toolchain import OPT_LEVELS, compile_object
 # (about 1 KiB).
 TARGET_LINKS = 7
 SPATIAL_TARGET_FACTOR = 2
+TARGET_FACTOR = {PLANAR: 1, SPATIAL: SPATIAL_TARGET_FACTOR}
 TARGET_TEXT = 8 * 1024
 TARGET_STACK = 512
 TARGET_FUNCTIONS = ("forward_dynamics", "rk4_step")
@@ -42,7 +44,7 @@ class SizeTarget:
 
     def limits(self, model) -> tuple[int, int]:
         """(.text, stack) targets for `model` (the rule above)."""
-        kind = 1 if model.plane else SPATIAL_TARGET_FACTOR
+        kind = TARGET_FACTOR[model.face]
         scale = max(1.0, model.n / TARGET_LINKS)
         return int(self.text * kind * scale), int(self.stack * kind * scale ** self.stack_growth)
 

@@ -20,6 +20,7 @@ from ...model.chain import ChainModel
 from ...derivation.layout import Layout, Pose
 from ...derivation.planar import PlanarDynamics
 from ...derivation.spatial.dynamics import SpatialDynamics
+from ...model.faces import PLANAR, SPATIAL
 from ...model.planar_loader import as_chain
 from . import friction_torque
 
@@ -53,9 +54,12 @@ class Reference:
         return self.magnitude[output] if isinstance(self.magnitude, dict) else self.magnitude
 
 
+LAYOUTS = {PLANAR: PlanarDynamics.layout, SPATIAL: SpatialDynamics.layout}
+
+
 def layout_of(model) -> Layout:
     """The kinematics' layout of the dynamics generated for `model`."""
-    return (PlanarDynamics if as_chain(model).plane else SpatialDynamics).layout
+    return LAYOUTS[as_chain(model).face]
 
 
 TIP_POSE = {Pose.PLANAR: lambda T, q: [T[0, 3], T[1, 3], float(sum(q))],
