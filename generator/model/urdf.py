@@ -55,12 +55,14 @@ with keys rotor_inertia, gear_ratio, viscous_friction, coulomb_friction, coulomb
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import hashlib
 import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree.ElementTree import tostring
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, serial_parents, snapped_angle, validate_chain)
@@ -346,7 +348,6 @@ def _select(tree: _Tree, base, tip, path) -> list:
 
 
 def _close(name: str, names) -> str:
-    import difflib
     close = difflib.get_close_matches(name, sorted(names), n=1)
     return f"; did you mean '{close[0]}'?" if close else ""
 
@@ -561,7 +562,6 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
     """The URDF with every written right angle of an <origin rpy> replaced by the double load_urdf
     snaps it to (shortest repr), for a reference parser to read the same geometry; the rest
     of the tree is unchanged (comments and formatting are not kept)."""
-    from xml.etree.ElementTree import tostring
     path = Path(path)
     root, _ = _checked_root(path, max_bytes)
     for element, where in _origins(root):

@@ -55,6 +55,7 @@ from ..errors import ModelError
 from ..model.joint_types import joint_types_of
 from ..model.planar import MAX_MAGNITUDE, number_from_text, parse_decimal
 from ..model.source_file import read_text
+from ..model.standard_parameters import standard_values
 
 LIMIT_MARGIN = 0.01          # the trajectory stays this fraction inside every limit
 LIMIT_GRID = 1000            # samples per period on which the limits are checked
@@ -624,7 +625,6 @@ def read_base_parameters(path, model) -> tuple[float, ...]:
 
 def nominal_values(model) -> np.ndarray:
     """The model file's base parameters, K theta of its standard parameters."""
-    from ..model.standard_parameters import standard_values
     return base_parameters(model).values(standard_values(model))
 
 

@@ -39,12 +39,14 @@ from pathlib import Path
 import numpy as np
 
 from ..emission.api import STATE_INPUTS, Body, Build, Returns, functions_for
-from ..emission.c_printer import CText
+from ..emission.c_printer import CText, DynamicsCPrinter
 from .engines.references import REFERENCES, Conditioning, layout_of, reference_outputs
 from .magnitudes import natural_scales
 from ..emission.options import PARAMETER_MODES, GenerationOptions
 from .paper_case import PAPER, default_case
 from ..model.planar_loader import as_chain
+from ..emission.output import write_files
+from ..emission.render import environment, generate, stamp_context
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -171,7 +173,6 @@ class SelftestFiles:
     skipped: tuple            # functions with no reference (not checked)
 
     def write(self, out_dir: str | Path) -> list[Path]:
-        from ..emission.output import write_files
         return write_files(self.files, out_dir)
 
 
@@ -183,7 +184,6 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
 
     functions: ``generate(model, options).functions`` (generated here if None).
     """
-    from ..emission.render import environment, generate, stamp_context
 
     model = as_chain(model)
     precision = options.precision
@@ -195,7 +195,6 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
     if engine is None:
         from .engines import PinocchioArm
         engine = PinocchioArm(model)
-    from ..emission.c_printer import DynamicsCPrinter
     literal = DynamicsCPrinter(precision).literal
     tol = TOLERANCE[precision]
     extra_arguments = dict(extra_arguments or {})

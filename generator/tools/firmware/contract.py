@@ -12,6 +12,7 @@ from ...emission.options import GenerationOptions
 from ...model.faces import PLANAR, SPATIAL
 from .elf import read_object, read_stack_usage
 from .toolchain import OPT_LEVELS, compile_object
+from ...emission.render import generate
 
 # The size targets, single precision, for two pairs of the registry's functions (generator/emission/api.py):
 # the .text of the pair and the stack of its call chain (-fstack-usage), bytes. One rule for every model (docs/firmware.md):
@@ -212,7 +213,6 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOption
                 strict: bool = False) -> ModelBuild:
     """Generate the float firmware set of `model` and cross-compile it at each level.
     strict: refuse GCC's freestanding runtime (memset, ...) as well."""
-    from ...emission.render import generate
     prefix = model.name
     src = out_dir / prefix / "src"
     generated = generate(model, firmware_options(options))

@@ -11,6 +11,8 @@ from ...emission.options import GenerationOptions
 from .contract import analyse_object, firmware_options
 from .toolchain import CPU_FLAGS, FirmwareError, compile_object, cross, run, tool
 from ...paths import FIRMWARE_SOURCES
+from ...emission.render import generate
+from ...verification.selftest import generate_selftest
 
 # startup, main, linker script: firmware/, shipped as package data (generator/firmware_sources)
 FIRMWARE_DIR = FIRMWARE_SOURCES
@@ -48,8 +50,6 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
                 selftests: dict | None = None) -> Path:
     """One ELF for mps2-an386 with every model's firmware set and self-test linked in.
     `selftests` may map a prefix to ready SelftestFiles (tests use it to plant a fault)."""
-    from ...emission.render import generate
-    from ...verification.selftest import generate_selftest
     names = [m.name for m in models]
     if len(set(names)) != len(names):
         raise FirmwareError(f"two models share a prefix: {names}; give each its own --name")

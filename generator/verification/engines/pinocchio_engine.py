@@ -29,6 +29,7 @@ from generator.model.chain import SNAP_TOLERANCE, ChainModel
 from generator.model.joint_types import joint_type
 from generator.model.planar_loader import as_chain
 from generator.model.standard_parameters import standard_parameters
+from generator.model.urdf import snapped_urdf_text
 
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
 # inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
@@ -102,7 +103,6 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     loaders do (chain.SNAP_TOLERANCE), so that "1.5708" for pi/2, read literally by Pinocchio,
     does not count as a disagreement of the parse."""
     if snap and chain.snapped:
-        from generator.model.urdf import snapped_urdf_text
         full = pin.buildModelFromXML(snapped_urdf_text(path))
     else:
         full = pin.buildModelFromUrdf(str(path))
