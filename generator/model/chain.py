@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 from .faces import PLANAR, SPATIAL, Face
 from .joint_types import JOINT_TYPES
-from .planar import MAX_MAGNITUDE, ModelError, _number, check_c_identifier
+from .planar import MAX_MAGNITUDE, ModelError, _number, check_c_identifier, gravity_vector
 
 # Rotation entries this close to 0 or +-1 are snapped to them (rpy = +-pi/2 leaves 6e-17
 # where 0 is meant; an exact 0 or 1 costs nothing in the generated code). Written angles
@@ -331,10 +331,7 @@ def validate_chain(model: ChainModel) -> ChainModel:
     check_c_identifier(model.name)
     if model.n < 1:
         raise ModelError("the chain has no moving joint between its base and its tip")
-    if len(model.gravity) != 3:
-        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
-    for g in model.gravity:
-        _number(g, "every gravity component")
+    gravity_vector(model.gravity)
     if len(model.parents) != model.n or len(model.bodies) != model.n:
         raise ModelError(f"the chain has {model.n} joints, {len(model.parents)} parents and "
                          f"{len(model.bodies)} body names: give one of each per joint")

@@ -233,15 +233,20 @@ def _number(value, what: str, *, residue_is_zero: bool = False) -> float:
     return value
 
 
+def gravity_vector(value) -> tuple[float, float, float]:
+    """The one gravity rule of every model: three numbers, each by the number rule, m/s^2."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        shown = list(value) if isinstance(value, tuple) else value
+        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {shown!r}")
+    return tuple(_number(g, "every gravity component") for g in value)
+
+
 def validate(model: RobotModel) -> RobotModel:
     """Physical sanity; raises ModelError naming the offending value."""
     check_c_identifier(model.name)
     if model.n < 1:
         raise ModelError("a model needs at least one [[link]]")
-    if len(model.gravity) != 3:
-        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {list(model.gravity)!r}")
-    for g in model.gravity:
-        _number(g, "every gravity component")
+    gravity_vector(model.gravity)
     for i, link in enumerate(model.links, start=1):
         where = f"link {i}"
         if _number(link.length, f"{where} length") <= 0:
@@ -274,10 +279,7 @@ def model_from_dict(data: dict, *, source: str = "", max_links: int = MAX_LINKS)
     if "name" not in data:
         raise ModelError("missing required key 'name' (the C prefix, e.g. name = \"arm3\")")
     name = check_c_identifier(data["name"])
-    gravity = data.get("gravity", list(DEFAULT_GRAVITY))
-    if not isinstance(gravity, list) or len(gravity) != 3:
-        raise ModelError(f"gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
-    gravity = tuple(_number(g, "every gravity component") for g in gravity)
+    gravity = gravity_vector(data.get("gravity", list(DEFAULT_GRAVITY)))
     raw_links = data.get("link")
     if raw_links is None:
         raise ModelError("missing required [[link]] tables: give one per link, each with length and mass")
