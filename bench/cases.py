@@ -68,14 +68,21 @@ def write_pin_model(robot, path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+def variant_generator(model, name: str):
+    """variant -> the generated files of `model` with that forward-dynamics choice, each variant
+    under its own prefix (`name` for auto, `name_<variant>` otherwise)."""
+    def gen(variant):
+        vname = name if variant == "auto" else f"{name}_{variant}"
+        return generate(replace(model, name=vname), GenerationOptions(forward_dynamics=variant))
+    return gen
+
+
 def planar_case(n: int) -> Case:
     """The paper's uniform arm (1 m, 2 kg rods) with n links."""
     robot = uniform_model(n)
     name = f"planar{n}"
 
-    def gen(variant):
-        vname = name if variant == "auto" else f"{name}_{variant}"
-        return generate(replace(robot, name=vname), GenerationOptions(forward_dynamics=variant))
+    gen = variant_generator(robot, name)
 
     def pin(model_dir):
         path = model_dir / f"{name}.txt"
@@ -107,9 +114,7 @@ SPATIAL = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
 
 
 def chain_case(name: str, chain, label: str) -> Case:
-    def gen(variant):
-        vname = name if variant == "auto" else f"{name}_{variant}"
-        return generate(replace(chain, name=vname), GenerationOptions(forward_dynamics=variant))
+    gen = variant_generator(chain, name)
 
     def pin(model_dir):
         path = model_dir / f"{name}.txt"
