@@ -1,6 +1,11 @@
-"""Forward dynamics of a spatial chain by the articulated-body algorithm (Featherstone), O(n).
+"""Forward dynamics of a kinematic tree by the articulated-body algorithm (Featherstone), O(n).
 
-Link frames and parameters as in newton_euler.py. A spatial motion is (w, v) (v at the
+Link frames and parameters as in newton_euler.py; body i hangs on lambda(i) = parents[i]
+(-1 the fixed base, lambda(i) < i), a serial chain being lambda(i) = i - 1. Three passes:
+base to tips, each body's velocity and velocity-product acceleration c_i from its parent's
+motion; tips to base, its articulated inertia IA_i and bias force pA_i, each body folding
+IA_i - U_i U_i^T / D_i and pA_i + IA_i^a c_i + U_i u_i / D_i into its parent's (so a node
+sums every child's, in any order); base to tips, qdd_i from the parent's acceleration. A spatial motion is (w, v) (v at the
 frame's origin), a force (n, f) (n about the origin), an articulated inertia the 6 x 6
 symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as n = K w + L v, f = L^T w + M v;
 a rigid body's is K = I, L = [h x], M = m 1. The joint model (joints.py) gives S^T and S;
@@ -69,12 +74,13 @@ def articulated_body(chain: SpatialChain, qd, tau):
     """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G); pivots D_i must be > 0."""
     d, p, n, joints = chain.tape.define, chain.params, chain.n, chain.joints
 
+    parents = chain.parents
     # Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
     v_all, c_all, bodies = [], [], []
-    w_p = v_p = (0, 0, 0)
     for i in range(n):
+        w_p, v_p = v_all[parents[i]] if parents[i] >= 0 else ((0, 0, 0), (0, 0, 0))
         t = chain.offset(i)
-        v_at = tuple(v_p[k] - cross(t, w_p)[k] for k in range(3)) if i else v_p
+        v_at = tuple(v_p[k] - cross(t, w_p)[k] for k in range(3)) if parents[i] >= 0 else v_p
         w = chain.to_child(i, w_p)
         w, v = joints[i].moved((w, chain.to_child(i, chain.define(v_at))), qd[i])
         c = joints[i].bias((w, v), qd[i])
@@ -88,9 +94,8 @@ def articulated_body(chain: SpatialChain, qd, tau):
         v_all.append((w, v))
         c_all.append(c)
         bodies.append(body)
-        w_p, v_p = w, v
 
-    # Pass 2: articulated inertias and bias forces, tip to base.
+    # Pass 2: articulated inertias and bias forces, tips to base, each into its parent's.
     U, Dinv, u, pivots = [None] * n, [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
         B = bodies[i]
@@ -101,8 +106,8 @@ def articulated_body(chain: SpatialChain, qd, tau):
         pivots[i], U[i] = D, Ui
         Dinv[i] = d(1 / D)
         u[i] = d(tau[i] - joints[i].project((B.n, B.f)))
-        if i == 0:
-            break
+        if parents[i] < 0:
+            continue
         Ud = [d(x * Dinv[i]) for x in Ui]
         Ia = [[d(cols[r][s] - Ui[r] * Ud[s]) for s in range(6)] for r in range(6)]
         K = [row[:3] for row in Ia[:3]]
@@ -121,23 +126,23 @@ def articulated_body(chain: SpatialChain, qd, tau):
         TM = _mat(T, Mr)
         LT, TLt = _mat(Lr, T), _mat(T, [[Lr[c][r] for c in range(3)] for r in range(3)])
         TMT = _mat(TM, T)
-        parent = bodies[i - 1]
+        parent = bodies[parents[i]]
         parent.K = [[d(parent.K[r][c] + Kr[r][c] - LT[r][c] + TLt[r][c] - TMT[r][c]) for c in range(3)] for r in range(3)]
         parent.L = [[d(parent.L[r][c] + Lr[r][c] + TM[r][c]) for c in range(3)] for r in range(3)]
         parent.M = [[d(parent.M[r][c] + Mr[r][c]) for c in range(3)] for r in range(3)]
         parent.n = [d(parent.n[k] + n_p[k]) for k in range(3)]
         parent.f = [d(parent.f[k] + f_p[k]) for k in range(3)]
 
-    # Pass 3: accelerations, base to tip; gravity enters as the base acceleration -g.
-    qdd = []
-    aw_p, av_p = (0, 0, 0), tuple(-g for g in p.gravity)
+    # Pass 3: accelerations, base to tips; gravity enters as the base acceleration -g.
+    qdd, accelerations = [], []
     for i in range(n):
+        aw_p, av_p = accelerations[parents[i]] if parents[i] >= 0 else ((0, 0, 0), tuple(-g for g in p.gravity))
         t = chain.offset(i)
-        av_at = tuple(av_p[k] - cross(t, aw_p)[k] for k in range(3)) if i else av_p
+        av_at = tuple(av_p[k] - cross(t, aw_p)[k] for k in range(3)) if parents[i] >= 0 else av_p
         aw = tuple(x + y for x, y in zip(chain.to_child(i, aw_p), c_all[i][0]))
         av = tuple(x + y for x, y in zip(chain.to_child(i, chain.define(av_at)), c_all[i][1]))
         a = chain.define(aw + av)
         qdd_i = d((u[i] - sp.Add(*(U[i][r] * a[r] for r in range(6)))) * Dinv[i])
         qdd.append(qdd_i)
-        aw_p, av_p = joints[i].moved((a[:3], a[3:]), qdd_i)
+        accelerations.append(joints[i].moved((a[:3], a[3:]), qdd_i))
     return qdd, pivots

@@ -1,27 +1,32 @@
-"""Analytic first derivatives of the inverse dynamics of a serial chain, O(n^2).
+"""Analytic first derivatives of the inverse dynamics of a kinematic tree, O(n d).
 
 The derivative recursions of Carpentier and Mansard (RSS 2018, "Analytical derivatives of
 rigid body dynamics algorithms"), in link frames and with their composite Coriolis matrix
-B^C replaced by two quantities that cost O(1) per link to carry down the chain:
+B^C replaced by two quantities that cost O(1) per link to carry towards the base:
 
   2 B_i^C x = Ydot_i x + x x* m_i,        (2 B_i^C)^T y = Ydot_i y - y x* m_i,
 
-Ydot_i the rate of the composite inertia Y_i of bodies i.. (a zero-mass spatial inertia:
-(Jdot, P), P the composite linear momentum) and m_i = (L, P) their composite momentum.
-With S_j joint j's motion subspace, Psid_j = v_in,j x S_j and Psidd_j = a_in,j x S_j +
-v_in,j x Psid_j (v_in, a_in: the parent's spatial velocity and acceleration, gravity as
-the base acceleration -g), u_i = Y_i S_i, b_i = Ydot_i S_i - S_i x* m_i and F_i the
-composite force of the Newton-Euler backward pass:
+Ydot_i the rate of the composite inertia Y_i of the subtree rooted at body i (a zero-mass
+spatial inertia: (Jdot, P), P the composite linear momentum) and m_i = (L, P) its composite
+momentum; each is body i's own term plus its children's, carried into frame i. Body i hangs
+on lambda(i) = parents[i] (-1 the fixed base, lambda(i) < i); j supports i when j is on the
+path from the base to i (i itself included). With S_j joint j's motion subspace, Psid_j = v_in,j x S_j
+and Psidd_j = a_in,j x S_j + v_in,j x Psid_j (v_in, a_in: the parent's spatial velocity and
+acceleration, gravity as the base acceleration -g), u_i = Y_i S_i, b_i = Ydot_i S_i - S_i x* m_i
+and F_i the composite force of the Newton-Euler backward pass:
 
-  dtau_i/dq_j  = u_i . Psidd_j + b_i . Psid_j        (i >= j)
-               = S_i . (S_j x* F_j + Y_j Psidd_j + Ydot_j Psid_j + Psid_j x* m_j)   (i < j)
-  dtau_i/dqd_j = b_i . S_j + 2 u_i . Psid_j           (i >= j)
-               = S_i . (Ydot_j S_j + S_j x* m_j + 2 Y_j Psid_j)                     (i < j)
+  dtau_i/dq_j  = u_i . Psidd_j + b_i . Psid_j        (j supports i, j = i included)
+               = S_i . (S_j x* F_j + Y_j Psidd_j + Ydot_j Psid_j + Psid_j x* m_j)   (i supports j)
+  dtau_i/dqd_j = b_i . S_j + 2 u_i . Psid_j           (j supports i)
+               = S_i . (Ydot_j S_j + S_j x* m_j + 2 Y_j Psid_j)                     (i supports j)
 
-The per-link terms are O(n); each entry is a few dot products after the forces u, b (and
-the two column forces of the upper triangle) have been carried one frame down, as the
-composite-rigid-body algorithm carries Y_j S_j for H: O(n^2) in all. Spatial vectors are
-pairs of 3-tuples, (angular, linear) for motions and (moment, force) for forces.
+and exact zeros for bodies on different branches (neither supports the other: a joint does
+not move the other's subtree and its torque does not carry the other's forces). The per-link
+terms are O(n); each entry is a few dot products after the forces u, b (and the two column
+forces of the other triangle) have been carried one frame towards the base along the support
+path of j, as the composite-rigid-body algorithm carries Y_j S_j for H: O(n d) in all, d the
+tree's depth (O(n^2) for a serial chain). Spatial vectors are pairs of 3-tuples, (angular,
+linear) for motions and (moment, force) for forces.
 """
 from __future__ import annotations
 
@@ -34,13 +39,13 @@ from .vectors import ZERO, cross_motion, inertia_times, spatial_dot
 
 
 def motion_to_child(chain: SpatialChain, i, m):
-    """A motion (w, v at o_(i-1)) of frame i-1, in frame i (v moved to o_i)."""
+    """A motion (w, v at its origin) of frame lambda(i), in frame i (v moved to o_i)."""
     w, v = m
     return chain.to_child(i, w), chain.to_child(i, chain.define(add(v, cross(w, chain.offset(i)))))
 
 
 def force_to_parent(chain: SpatialChain, i, f):
-    """A force (n about o_i, f) of frame i, in frame i-1 (n about o_(i-1))."""
+    """A force (n about o_i, f) of frame i, in frame lambda(i) (n about its origin)."""
     n, force = f
     force = chain.to_parent(i, force)
     return chain.define(add(chain.to_parent(i, n), cross(chain.offset(i), force))), force
@@ -89,15 +94,15 @@ class Recursions:
     """The O(n) per-link quantities of the derivative formulas (module doc), frame by frame."""
 
     def __init__(self, chain: SpatialChain, qd, qdd):
-        d, p, n = chain.tape.define, chain.params, chain.n
+        d, p, n, parents = chain.tape.define, chain.params, chain.n, chain.parents
         self.chain, self.n = chain, n
         self.S = [j.S for j in chain.joints]
-        v_p = (ZERO, ZERO)
-        a_p = (ZERO, tuple(-g for g in p.gravity))
+        base = (ZERO, tuple(-g for g in p.gravity))
         self.psid, self.psidd, self.v, self.a = [], [], [], []
         for i in range(n):
-            v_in = motion_to_child(chain, i, v_p) if i else (ZERO, ZERO)
-            a_in = motion_to_child(chain, i, a_p)
+            root = parents[i] < 0
+            v_in = (ZERO, ZERO) if root else motion_to_child(chain, i, self.v[parents[i]])
+            a_in = motion_to_child(chain, i, base if root else self.a[parents[i]])
             S = self.S[i]
             psid = named(chain, cross_motion(v_in, S))
             psidd = named(chain, spatial_add(cross_motion(a_in, S), cross_motion(v_in, psid)))
@@ -107,8 +112,8 @@ class Recursions:
             self.psidd.append(psidd)
             self.v.append(v)
             self.a.append(a)
-            v_p, a_p = v, a
-        # bodies and composites, tip to base
+        # bodies and composites, tips to base: each subtree's own body, then its children's
+        children = [[c for c in range(n) if parents[c] == i] for i in range(n)]
         self.Y = composite_bodies(chain)
         self.F, self.m, self.Jd = [None] * n, [None] * n, [None] * n
         for i in reversed(range(n)):
@@ -120,14 +125,14 @@ class Recursions:
             hn = 2 * dot(h, nu)
             Jd = tuple(c - o + (hn if k in (0, 3, 5) else 0) for k, (c, o) in
                        enumerate(zip(_commutator(w, p.inertia[i]), _symmetric_outer(h, nu))))
-            if i + 1 < n:
-                f = spatial_add(f, force_to_parent(chain, i + 1, self.F[i + 1]))
-                mom = spatial_add(mom, force_to_parent(chain, i + 1, self.m[i + 1]))
-                P_child = chain.to_parent(i + 1, self.m[i + 1][1])
-                t = chain.offset(i + 1)
+            for c in children[i]:
+                f = spatial_add(f, force_to_parent(chain, c, self.F[c]))
+                mom = spatial_add(mom, force_to_parent(chain, c, self.m[c]))
+                P_child = chain.to_parent(c, self.m[c][1])
+                t = chain.offset(c)
                 tP = 2 * dot(t, P_child)
                 shift = [(tP if k in (0, 3, 5) else 0) - o for k, o in enumerate(_symmetric_outer(t, P_child))]
-                rotated = chain.symmetric_to_parent(i + 1, self.Jd[i + 1])
+                rotated = chain.symmetric_to_parent(c, self.Jd[c])
                 Jd = tuple(Jd[k] + rotated[k] + shift[k] for k in range(6))
             self.F[i] = named(chain, f)
             self.m[i] = named(chain, mom)
@@ -155,24 +160,27 @@ def friction_derivatives(tape, qd, friction):
 
 
 def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
-    """(dtau/dq, dtau/dqd) as n x n nested lists of tape expressions; `friction` is the
-    joint friction torques (their qd-derivative is added on the diagonal)."""
-    d, n = chain.tape.define, chain.n
+    """(dtau/dq, dtau/dqd) as n x n nested lists of tape expressions, exact zeros where neither
+    body supports the other; `friction` is the joint friction torques (their qd-derivative is
+    added on the diagonal)."""
+    d, n, parents = chain.tape.define, chain.n, chain.parents
     r = Recursions(chain, qd, qdd)
-    dq = [[None] * n for _ in range(n)]
-    dqd = [[None] * n for _ in range(n)]
+    dq = [[sp.S.Zero] * n for _ in range(n)]
+    dqd = [[sp.S.Zero] * n for _ in range(n)]
     dF = friction_derivatives(chain.tape, qd, friction)
     for k in range(n):
         u, b, wq, wqd = r.u[k], r.b[k], r.wq[k], r.wqd[k]
-        for l in reversed(range(k + 1)):
-            if l < k:
-                u, b, wq, wqd = (force_to_parent(chain, l + 1, x) for x in (u, b, wq, wqd))
+        l, below = k, None              # l runs down k's support, below: the body before it
+        while l >= 0:
+            if below is not None:
+                u, b, wq, wqd = (force_to_parent(chain, below, x) for x in (u, b, wq, wqd))
             joint, psid, psidd = chain.joints[l], r.psid[l], r.psidd[l]
             dq[k][l] = d(spatial_dot(psidd, u) + spatial_dot(psid, b))
             dqd[k][l] = d(joint.project(b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
             if l < k:
                 dq[l][k] = d(joint.project(wq))
                 dqd[l][k] = d(joint.project(wqd))
+            below, l = l, parents[l]
     return dq, dqd
 
 

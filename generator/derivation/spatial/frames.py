@@ -214,6 +214,7 @@ class SpatialChain:
 
     def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
+        self.parents = tuple(model.parents)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
         self.permutes = [all(x in (0, 1, -1) for row in E for x in row) for E in self.E]
@@ -243,6 +244,7 @@ class SpatialChain:
         chain = cls.__new__(cls)
         d, n = tape.define, params.n
         chain.tape, chain.model, chain.n, chain.q = tape, None, n, tuple(q)
+        chain.parents = tuple(range(-1, n - 1))
         chain.E = [((1, 0, 0), (0, 1, 0), (0, 0, 1))] * n
         chain.permutes = [True] * n
         chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
