@@ -1,8 +1,24 @@
 """Unrolled LDL^T factorisation of a symmetric positive definite matrix on a Tape.
 
-H = L D L^T with unit lower-triangular L; then H x = b is L y = b, x = L^-T (D^-1 y), and
+Dense (a serial chain, or no tree given): H = L D L^T with unit lower-triangular L,
+eliminated from the first index to the last; then H x = b is L y = b, x = L^-T (D^-1 y), and
 H^-1 = L^-T D^-1 L^-1. No square roots; one division per pivot. The pivots are returned so
 the caller can reject an H that is not positive definite (a pivot <= 0) before dividing.
+
+Kinematic tree (parents, lambda(i) < i, not serial): the mass matrix has H_ij = 0 unless one
+of i, j supports the other, and H = L^T D L eliminated from the last index to the first has
+no fill-in (Featherstone, "Efficient factorization of the joint-space inertia matrix for
+branched kinematic trees", IJRR 2005): L unit lower triangular with L_ij != 0 (j < i) only
+for j an ancestor of i. With W_ij = D_i L_ij,
+
+  W_ij = H_ij - sum_k L_ki W_kj,   D_i = W_ii,   L_ij = W_ij / D_i,
+
+j = i or an ancestor of i, the sums over the descendants k of i (every k on whose support
+path both i and j lie): each row costs (its depth) x (its subtree), not n^2. Then H x = b
+is L^T y = b (leaves to base), z = D^-1 y, L x = z (base to leaves), and
+H^-1 = L^-1 D^-1 L^-T, L^-1 with L's pattern. The pivots are D_i of joint i in both forms
+(pivots[i] belongs to joint i); the dense form computes them first to last, the tree form
+last to first.
 """
 from __future__ import annotations
 
@@ -11,16 +27,20 @@ from dataclasses import dataclass
 import sympy as sp
 
 from .tape import Tape
+from .tree import ancestors, is_serial, subtree
 
 
 @dataclass(frozen=True)
 class LDLT:
-    L: list          # L[i][j], j < i (unit diagonal not stored)
-    D: list          # the pivots, in the order they are needed
+    L: list          # L[i][j], j < i (unit diagonal not stored; None where L is 0 on a tree)
+    D: list          # the pivots, D[i] joint i's
     Dinv: list
+    parents: tuple | None = None     # a branched tree's: H = L^T D L; None: dense, H = L D L^T
 
 
-def ldlt_factor(tape: Tape, H) -> LDLT:
+def ldlt_factor(tape: Tape, H, parents=None) -> LDLT:
+    if parents is not None and not is_serial(parents):
+        return _tree_factor(tape, H, tuple(parents))
     d, n = tape.define, len(H)
     L = [[None] * n for _ in range(n)]
     W = [[None] * n for _ in range(n)]     # W_ij = L_ij D_j, shared by D and L updates
@@ -34,14 +54,32 @@ def ldlt_factor(tape: Tape, H) -> LDLT:
     return LDLT(L, D, Dinv)
 
 
-def ldlt_solve(tape: Tape, H, b):
-    """Return (x, pivots) with H x = b; pivots[j] = D_j, in the order they are needed."""
-    f = ldlt_factor(tape, H)
+def _tree_factor(tape: Tape, H, parents) -> LDLT:
+    d, n = tape.define, len(H)
+    L = [[None] * n for _ in range(n)]
+    W = [[None] * n for _ in range(n)]     # W_ij = D_i L_ij, j = i or an ancestor of i
+    D, Dinv = [None] * n, [None] * n
+    for i in reversed(range(n)):
+        below = subtree(parents, i)[1:]
+        for j in (i, *ancestors(parents, i)):
+            W[i][j] = d(H[i][j] - sp.Add(*(L[k][i] * W[k][j] for k in below)))
+        D[i] = W[i][i]
+        Dinv[i] = d(1 / D[i])
+        for j in ancestors(parents, i):
+            L[i][j] = d(W[i][j] * Dinv[i])
+    return LDLT(L, D, Dinv, parents)
+
+
+def ldlt_solve(tape: Tape, H, b, parents=None):
+    """Return (x, pivots) with H x = b; pivots[j] = D_j, joint j's (module doc: their order)."""
+    f = ldlt_factor(tape, H, parents)
     return solve_factored(tape, f, b), f.D
 
 
 def solve_factored(tape: Tape, f: LDLT, b):
     d, n, L = tape.define, len(b), f.L
+    if f.parents is not None:
+        return _tree_solve(tape, f, b)
     y = [None] * n
     for i in range(n):
         y[i] = d(b[i] - sp.Add(*(L[i][k] * y[k] for k in range(i))))
@@ -51,9 +89,25 @@ def solve_factored(tape: Tape, f: LDLT, b):
     return x
 
 
+def _tree_solve(tape: Tape, f: LDLT, b):
+    """L^T y = b leaves to base (y_i = b_i - sum over the children-side rows k of L_ki y_k),
+    then L x = D^-1 y base to leaves (x_i = y_i / D_i - sum over the ancestors j of L_ij x_j)."""
+    d, n, L, parents = tape.define, len(b), f.L, f.parents
+    y = [None] * n
+    for i in reversed(range(n)):
+        y[i] = d(b[i] - sp.Add(*(L[k][i] * y[k] for k in subtree(parents, i)[1:])))
+    x = [None] * n
+    for i in range(n):
+        x[i] = d(y[i] * f.Dinv[i] - sp.Add(*(L[i][j] * x[j] for j in ancestors(parents, i))))
+    return x
+
+
 def inverse_factored(tape: Tape, f: LDLT):
     """H^-1 (n x n nested, symmetric) as L^-T D^-1 L^-1: L^-1 by forward substitution, then
-    each entry of the upper triangle once, about n^3 / 3 multiply-adds in all."""
+    each entry of the upper triangle once, about n^3 / 3 multiply-adds in all (a tree's:
+    L^-1 D^-1 L^-T, _tree_inverse)."""
+    if f.parents is not None:
+        return _tree_inverse(tape, f)
     d, n, L = tape.define, len(f.D), f.L
     Li = [[None] * n for _ in range(n)]        # L^-1, unit lower triangular
     for j in range(n):
@@ -66,4 +120,26 @@ def inverse_factored(tape: Tape, f: LDLT):
         for j in range(i, n):
             Hinv[i][j] = Hinv[j][i] = d(sp.Add(*(scaled[k][i] * (1 if k == j else Li[k][j])
                                                 for k in range(j, n))))
+    return Hinv
+
+
+def _tree_inverse(tape: Tape, f: LDLT):
+    """H^-1 = M D^-1 M^T with M = L^-1 (a tree's L^-1 has L's pattern: M_ij for j an ancestor
+    of i, M_ij = -L_ij - sum over the ancestors k of i below j of L_ik M_kj), so entry (i, j)
+    sums over the common ancestors k of i and j (i and j included): dense where two bodies
+    share an ancestor (bodies on two branches share their ancestors' accelerations)."""
+    d, n, L, parents = tape.define, len(f.D), f.L, f.parents
+    M = [[None] * n for _ in range(n)]
+    support = []
+    for i in range(n):
+        up = ancestors(parents, i)
+        M[i][i] = 1
+        for a, j in enumerate(up):
+            M[i][j] = d(-L[i][j] - sp.Add(*(L[i][k] * M[k][j] for k in up[:a])))
+        support.append((i, *up))
+    Hinv = [[None] * n for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            common = [k for k in support[i] if k in support[j]]
+            Hinv[i][j] = Hinv[j][i] = d(sp.Add(*(M[i][k] * f.Dinv[k] * M[j][k] for k in common)))
     return Hinv

@@ -23,6 +23,7 @@ import sympy as sp
 
 from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
 from generator.derivation.spatial.joints import JOINT_MODELS
+from generator.derivation.spatial.frames import SpatialChain
 from generator.verification.engines.mujoco_engine import mjcf_chain
 from generator.verification.engines.pinocchio_engine import build_chain_model
 from generator.derivation.tape import Tape
@@ -188,25 +189,28 @@ def test_loader_names():
         assert joint_type(one_joint_chain(name, (0.0, 0.0, 1.0)).joints[0]) is JOINT_TYPES[name]
 
 
-def test_diagonal_bound():
-    """max_q H_ii: Pinocchio's H_ii stays below each joint's bound over random q (a prismatic
-    joint's is its H_ii, the mass it moves plus its armature), and a revolute joint above a
-    prismatic one has none (its lever is unbounded)."""
+@pytest.mark.parametrize("parents", [(-1, 0, 1), (-1, 0, 0, 2, -1)], ids=["serial", "tree"])
+def test_diagonal_bound(parents):
+    """max_q H_ii: Pinocchio's H_ii stays below each joint's bound (the chain's, over the joint's
+    subtree) over random q (a prismatic joint's is its H_ii, the mass it moves plus its
+    armature), and a revolute joint above a prismatic one has none (its lever is unbounded)."""
     def joint(name, axis, xyz, mass):
         return ChainJoint(name=f"j{mass}", type=name, origin=Transform(translation=xyz), axis=axis,
                           body=RigidBody(mass, (0.1, -0.2, 0.05), (0.01, 0.001, 0.0, 0.02, 0.0, 0.03)),
                           rotor_inertia=1e-3, gear_ratio=3.0)
     joints = (joint("prismatic", (0.0, 0.6, 0.8), (0.0, 0.0, 0.1), 1.0),
               joint("revolute", (1.0, 0.0, 0.0), (0.2, 0.0, 0.3), 2.0),
-              joint("revolute", (0.0, 0.0, 1.0), (0.0, 0.4, 0.0), 3.0))
-    chain = ChainModel(name="bounds", joints=joints)
-    bounds = [float(JOINT_MODELS[j.type].diagonal_bound(joints[i:])) for i, j in enumerate(joints)]
+              joint("revolute", (0.0, 0.0, 1.0), (0.0, 0.4, 0.0), 3.0),
+              joint("revolute", (0.0, 0.6, -0.8), (0.3, -0.1, 0.2), 4.0),
+              joint("revolute", (0.0, 1.0, 0.0), (0.1, 0.2, 0.0), 5.0))[:len(parents)]
+    chain = ChainModel(name="bounds", joints=joints, parents=parents)
+    bounds = [float(b) for b in SpatialChain(Tape(), chain, [0] * len(joints)).diagonal_bounds()]
     model = build_chain_model(chain)
     data = model.createData()
-    for q in RNG.uniform(-3, 3, size=(50, 3)):
+    for q in RNG.uniform(-3, 3, size=(50, len(joints))):
         H = pin.crba(model, data, q)                 # the model carries the armature
         assert np.all(np.diag(H) <= np.array(bounds) * (1 + 1e-12))
         assert math.isclose(H[0, 0], bounds[0])
     flipped = (joints[1], joints[0])
-    assert JOINT_MODELS["revolute"].diagonal_bound(flipped) is None
-    assert JOINT_MODELS["prismatic"].diagonal_bound(flipped[1:]) is not None
+    assert JOINT_MODELS["revolute"].diagonal_bound(flipped, (0, 0.1)) is None
+    assert JOINT_MODELS["prismatic"].diagonal_bound(flipped[1:], (0,)) is not None

@@ -5,14 +5,16 @@ c(q, qd) = C qd is quadratic in qd with Christoffel symbols symmetric in their l
 indices, so dc/dqd = 2 C and column j of C is half the tangent of the Newton-Euler c along
 qd' = e_j: an O(n) program per column, repeated n times at run time.
 
-With p(q, qd) = H(q) qd the joint-space momentum (an O(n) recursion) and P = dp/dq at
-fixed qd, the Christoffel symbols sum to
+With p(q, qd) = H(q) qd the joint-space momentum (an O(n) recursion: p_i = S_i . m_i, m_i
+the spatial momentum of body i's subtree, its own plus its children's moved into frame i)
+and P = dp/dq at fixed qd, the Christoffel symbols sum to
 
   C = (Hdot + P - P^T) / 2,   Hdot = sum_k dH/dq_k qd_k,
 
 so Hdot - 2C = P^T - P is skew-symmetric by construction. Hdot is one forward-mode
 tangent of the mass-matrix program along q' = qd, P is n tangents of the momentum program
-(derivation/forward_mode.py): O(n^2) operations in all.
+(derivation/forward_mode.py): O(n^2) operations in all. On a tree, C_ij of two bodies on
+different branches is an exact 0 for free: neither H_ij nor p_i depends on q_j there.
 """
 from __future__ import annotations
 
@@ -25,23 +27,23 @@ from .newton_euler import newton_euler
 
 
 def momentum(chain: SpatialChain, qd):
-    """p = H(q) qd: each joint's share of the momentum of the bodies beyond it."""
+    """p = H(q) qd: each joint's share of the momentum of the bodies it moves (its subtree)."""
     d, p, n = chain.tape.define, chain.params, chain.n
     velocities = link_velocities(chain, qd)
-    out = [None] * n
-    L_next = P_next = None
+    out, subtree = [None] * n, [None] * n
     for i in reversed(range(n)):
         w, v = velocities[i]
         m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
         L = add(symmetric_times(I, w), cross(h, v))        # angular momentum about o_i
         P = add(scale(m, v), cross(w, h))                   # linear momentum
-        if L_next is not None:
-            Pc = chain.to_parent(i + 1, P_next)
-            L = add(L, chain.to_parent(i + 1, L_next), cross(chain.offset(i + 1), Pc))
+        for c in chain.children(i):
+            L_c, P_c = subtree[c]
+            Pc = chain.to_parent(c, P_c)
+            L = add(L, chain.to_parent(c, L_c), cross(chain.offset(c), Pc))
             P = add(P, Pc)
         L, P = chain.define(L), chain.define(P)
         out[i] = d(chain.joints[i].project((L, P)) + p.armature[i] * qd[i])
-        L_next, P_next = L, P
+        subtree[i] = (L, P)
     return out
 
 

@@ -1,10 +1,12 @@
 """Gravity torques, potential and kinetic energy of a spatial chain, O(n).
 
 Gravity as in Newton-Euler at rest: the base acceleration -g seen in frame i is
-a_i = J^T E^T a_(i-1), and the subtree's first moment about o_i is
-hs_i = h_i + R hs_(i+1) + Ms_(i+1) p_(i+1); then G_i = S_i . (hs_i x a_i, Ms_i a_i) (the
-moment's z for a revolute joint, the force's z for a prismatic one).
-V = -g . sum m_k c_k = -Ms_0 g . p_0 + a_0 . hs_0.
+a_i = J^T E^T a_lambda(i) (a = -g at the base), and the first moment of body i's subtree
+about o_i sums over its children c (lambda(c) = i): hs_i = h_i + sum_c (R_c hs_c + Ms_c p_c);
+then G_i = S_i . (hs_i x a_i, Ms_i a_i) (the moment's z for a revolute joint, the force's z
+for a prismatic one). V = -g . sum m_k c_k = sum over the bodies r on the base
+(lambda(r) = -1) of -Ms_r g . p_r + a_r . hs_r. The velocities go base to leaves as the
+accelerations of newton_euler.py.
 """
 from __future__ import annotations
 
@@ -13,22 +15,21 @@ from .frames import SpatialChain, add, cross, dot, scale, symmetric_times
 
 def gravity_frames(chain: SpatialChain):
     """a_i = -g in frame i."""
-    a, out = tuple(-g for g in chain.params.gravity), []
+    base, out = tuple(-g for g in chain.params.gravity), []
     for i in range(chain.n):
-        a = chain.to_child(i, a)
-        out.append(a)
+        out.append(chain.to_child(i, out[chain.parents[i]] if chain.parents[i] >= 0 else base))
     return out
 
 
 def subtree_moments(chain: SpatialChain, params=None):
-    """[(Ms_i, hs_i)]: mass and first moment about o_i (frame i) of bodies i..n-1."""
+    """[(Ms_i, hs_i)]: mass and first moment about o_i (frame i) of body i's subtree."""
     d, p, n = chain.tape.define, params or chain.params, chain.n
     out = [None] * n
     for i in reversed(range(n)):
         M, h = p.mass[i], p.first_moment[i]
-        if i + 1 < n:
-            Mn, hn = out[i + 1]
-            h = chain.define(add(h, chain.to_parent(i + 1, hn), scale(Mn, chain.offset(i + 1))))
+        for c in chain.children(i):
+            Mn, hn = out[c]
+            h = chain.define(add(h, chain.to_parent(c, hn), scale(Mn, chain.offset(c))))
             M = d(M + Mn)
         out[i] = (M, h)
     return out
@@ -45,20 +46,21 @@ def gravity(chain: SpatialChain):
 
 
 def potential_energy(chain: SpatialChain):
-    M, h = subtree_moments(chain, chain.physical_params)[0]
-    g, p0 = chain.params.gravity, chain.offset(0)
-    return chain.tape.define(-M * dot(g, p0) + dot(gravity_frames(chain)[0], h))
+    moments, g = subtree_moments(chain, chain.physical_params), chain.params.gravity
+    roots = [(r, chain.offset(r)) for r in chain.children(-1)]
+    a = gravity_frames(chain)
+    return chain.tape.define(sum((-moments[r][0] * dot(g, p) + dot(a[r], moments[r][1]) for r, p in roots), 0))
 
 
 def link_velocities(chain: SpatialChain, qd):
     """Per link (w, v): angular velocity and origin velocity in its own frame."""
-    w_p = v_p = (0, 0, 0)
+    base = ((0, 0, 0), (0, 0, 0))
     out = []
     for i, joint in enumerate(chain.joints):
+        w_p, v_p = out[chain.parents[i]] if chain.parents[i] >= 0 else base
         v = chain.to_child(i, chain.define(add(v_p, cross(w_p, chain.offset(i)))))
         w, v = joint.moved((chain.to_child(i, w_p), v), qd[i])
         out.append((w, v))
-        w_p, v_p = w, v
     return out
 
 

@@ -4,11 +4,13 @@ Frames. The file's joint frame i has its axis a_i anywhere; the derivation uses 
 frame i turned by a constant rotation A_i with A_i z = a_i (a signed permutation when a_i
 is a coordinate axis, so exact), so every joint moves about or along its own z:
 
-  x_(i-1) = E_i J_i(q_i) x_i + p_i,   E_i = R_origin,i A_i (in frame i-1's aligned axes),
+  x_lambda(i) = E_i J_i(q_i) x_i + p_i,   E_i = R_origin,i A_i (in frame lambda(i)'s aligned axes),
 
+lambda(i) = parents[i] the body joint i hangs on (-1 the base; i - 1 on a serial chain),
 J_i = Rz(q_i) for a revolute joint; a prismatic one adds q_i z to the offset. A body's
-centre of mass and inertia, given in the file's frame, are turned by A_i^T, and so is the
-next joint's placement, which makes every frame's origin the file's joint origin.
+centre of mass and inertia, given in the file's frame, are turned by A_i^T, and so are the
+placements of the joints hanging on it, which makes every frame's origin the file's joint
+origin.
 
 Parameters follow Khalil and Kleinfinger's link-frame Newton-Euler: per body the mass m,
 the first moment h = m c and the inertia I about the frame origin, so no CoM transform
@@ -27,6 +29,7 @@ from ..tape import Tape
 from ...model.joint_types import JOINT_TYPES
 from ..arrays import parameter_field
 from ..parameters import exact
+from ..tree import children, subtree
 from .joints import JOINT_MODELS, RevoluteZ
 # the chain's vector algebra, for the algorithms that take it from here
 from .vectors import add, cross, dot, scale, symmetric_times  # noqa: F401
@@ -129,32 +132,34 @@ def reduced_frames(model: ChainModel):
 
     Frame i is the file's joint frame turned by F_i = A_i Rz(beta_i): A_i puts the axis on z,
     beta_i (a free turn about the axis) and the revolute joint's angle offset are chosen, base
-    to tip, so that each placement E_i = Rz(a) Rx(b) Rz(c) loses its Rz factors: Rz(c) goes
-    into joint i's angle (q_i + offset_i), Rz(a) into the previous frame's beta. Then E_i is
+    to leaves, so that each placement E_i = Rz(a) Rx(b) Rz(c) loses its Rz factors: Rz(c) goes
+    into joint i's angle (q_i + offset_i), Rz(a) into the parent frame's beta. Then E_i is
     Rx(b) alone (modified-DH form: a signed permutation for right angles, free at run time);
-    a prismatic joint, which has no angle to take Rz(c), keeps Rz(a) there instead."""
-    joints = model.joints
+    a prismatic joint, which has no angle to take Rz(c), keeps Rz(a) there instead. A frame
+    turns one way only: in a tree its first child (the lowest index) sets the parent's beta,
+    and its other children keep Rz(-beta) Rz(a) in their E. The tip is in the last body's frame."""
+    joints, parents = model.joints, model.parents
     A = [axis_alignment(j.axis) for j in joints]
     E = [None] * len(joints)
     p = [None] * len(joints)
-    previous = np.eye(3)
     for i, j in enumerate(joints):        # placements between aligned frames
+        previous = A[parents[i]] if parents[i] >= 0 else np.eye(3)
         E[i] = previous.T @ np.array(j.origin.matrix(), dtype=float) @ A[i]
         p[i] = previous.T @ np.array(j.origin.translation, dtype=float)
-        previous = A[i]
     beta = [0.0] * len(joints)
     gamma = [0.0] * len(joints)           # the turn taken out of E_i on its child side
     angle = [JOINT_TYPES[j.type].angle for j in joints]   # frame i's beta is absorbed by its joint angle
     for i in range(len(joints)):
         a, c = _zxz(E[i])
-        if i > 0 and angle[i - 1]:
-            beta[i - 1] = a
+        parent = parents[i]
+        if parent >= 0 and angle[parent] and parents.index(parent) == i:     # its first child
+            beta[parent] = a
         gamma[i] = -c
         if not angle[i]:          # no angle to take Rz(c): the frame turns instead
             beta[i] = -c
     frames = []
     for i in range(len(joints)):
-        before = beta[i - 1] if i > 0 else 0.0
+        before = beta[parents[i]] if parents[i] >= 0 else 0.0
         Ei = _rz(-before) @ E[i] @ _rz(gamma[i])
         pi = _rz(-before) @ p[i]
         offset = beta[i] - gamma[i] if angle[i] else 0.0
@@ -207,6 +212,8 @@ def congruence(M, S):
 class SpatialChain:
     """The chain's constant placements (exact), joint models and parameters on a tape.
 
+    parents[i] (a tuple, the model's) is the body joint i hangs on, -1 the base; children(i)
+    the bodies hanging on body i (on the base for -1), in increasing order.
     parameters: "baked" (the model's numbers, regrouped), "runtime" (the C struct), the
     standard parameters in linear form as a sequence of expressions (in the order and frames
     of generator/model/standard_parameters.py: symbols for the regressor, base parameters for
@@ -214,6 +221,7 @@ class SpatialChain:
 
     def __init__(self, tape: Tape, model: ChainModel, q, parameters="baked"):
         self.tape, self.model, self.n, self.q = tape, model, model.n, tuple(q)
+        self._set_parents(model.parents)
         frames, (tip_E, tip_p) = reduced_frames(model)
         self.E = [_exact_matrix(E) for E, _, _, _ in frames]
         self.permutes = [all(x in (0, 1, -1) for row in E for x in row) for E in self.E]
@@ -243,6 +251,7 @@ class SpatialChain:
         chain = cls.__new__(cls)
         d, n = tape.define, params.n
         chain.tape, chain.model, chain.n, chain.q = tape, None, n, tuple(q)
+        chain._set_parents(tuple(range(-1, n - 1)))
         chain.E = [((1, 0, 0), (0, 1, 0), (0, 0, 1))] * n
         chain.permutes = [True] * n
         chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
@@ -255,12 +264,25 @@ class SpatialChain:
             coulomb=params.coulomb, smoothing=params.smoothing)
         return chain
 
+    def _set_parents(self, parents):
+        self.parents = tuple(parents)
+        self._children = {i: children(self.parents, i) for i in range(-1, len(self.parents))}
+
+    def children(self, i):
+        """The bodies hanging on body i (on the base for i = -1), in increasing order."""
+        return self._children[i]
+
     def diagonal_bounds(self):
         """max over q of each H_ii (physical parameters, exact rationals; the joint models'
-        diagonal_bound), or None when one is unbounded (a revolute joint carrying a prismatic
-        one: its lever is unbounded)."""
-        joints = self.model.joints
-        bounds = [model.diagonal_bound(joints[i:]) for i, model in enumerate(self.joints)]
+        diagonal_bound over the joint's subtree), or None when one is unbounded (a revolute
+        joint carrying a prismatic one: its lever is unbounded)."""
+        joints, parents, bounds = self.model.joints, self.parents, []
+        for i, model in enumerate(self.joints):
+            below = subtree(parents, i)
+            reach = {i: sp.S.Zero}         # the 1-norms of the offsets on the path from joint i
+            for k in below[1:]:
+                reach[k] = reach[parents[k]] + sum(abs(exact(x)) for x in joints[k].origin.translation)
+            bounds.append(model.diagonal_bound([joints[k] for k in below], [reach[k] for k in below]))
         return None if any(b is None for b in bounds) else bounds
 
     def turn_exact(self, i):
@@ -272,14 +294,14 @@ class SpatialChain:
         return tuple(self.tape.define(x) for x in v)
 
     def to_child(self, i, v):
-        """A free vector given in frame i-1, in frame i."""
+        """A free vector given in frame parents[i] (the base frame for -1), in frame i."""
         w = transposed_matvec(self.E[i], v)
         if not self.permutes[i]:
             w = self.define(w)
         return self.define(self.joints[i].to_child(w))
 
     def to_parent(self, i, v):
-        """A free vector given in frame i, in frame i-1 (the joint's turn is named first, so
+        """A free vector given in frame i, in frame parents[i] (the joint's turn is named first, so
         that a general E multiplies names, not sums sympy would distribute it over)."""
         w = self.joints[i].to_parent(v)
         if not self.permutes[i]:
@@ -287,7 +309,7 @@ class SpatialChain:
         return self.define(matvec(self.E[i], w))
 
     def offset(self, i):
-        """Frame i's origin in frame i-1 (q-dependent for a prismatic joint)."""
+        """Frame i's origin in frame parents[i] (q-dependent for a prismatic joint)."""
         slide = self.joints[i].slide()
         if slide == (0, 0, 0):
             return self.p[i]
@@ -351,9 +373,10 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
     model's regroup): for a revolute joint, the part of the body symmetric about its axis (the
     mass at the origin, the first moment along z and the inertia yy (1 - z z^T)), since T and V
     of that part do not depend on q_i; for a prismatic joint, the whole inertia about the
-    (sliding) origin, since the body does not turn relative to its parent. Moved tip to base,
-    each body loses up to five parameters (Khalil and Gautier's regrouping, in general
-    frames); what reaches the fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
+    (sliding) origin, since the body does not turn relative to its parent. Moved leaves to
+    base (each body onto parents[j], after all its children have moved onto it), each body
+    loses up to five parameters (Khalil and Gautier's regrouping, in general frames); what
+    reaches the fixed base is dropped. V changes by a constant that way, so potential_energy keeps the
     physical parameters."""
     n = chain.n
     mass, moment, inertia = list(params.mass), [list(h) for h in params.first_moment], \
@@ -362,7 +385,8 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
         (mass[j], kept_h, kept_I), (moved_m, moved_h, moved_I) = \
             chain.joints[j].regroup(mass[j], moment[j], inertia[j])
         moment[j], inertia[j] = list(kept_h), list(kept_I)
-        if j == 0:
+        parent = chain.parents[j]
+        if parent < 0:
             continue
         E, t = chain.E[j], chain.p[j]
         hr = matvec(E, moved_h)
@@ -371,11 +395,11 @@ def regrouped(chain: SpatialChain, params: SpatialParameters) -> SpatialParamete
         th = sum(a * b for a, b in zip(t, hr))
         for k, (r, c) in enumerate(_PAIRS):
             diagonal = 1 if r == c else 0
-            inertia[j - 1][k] += (R[k] + moved_m * (tt * diagonal - t[r] * t[c])
+            inertia[parent][k] += (R[k] + moved_m * (tt * diagonal - t[r] * t[c])
                                   + 2 * th * diagonal - t[r] * hr[c] - hr[r] * t[c])
         for k in range(3):
-            moment[j - 1][k] += hr[k] + moved_m * t[k]
-        mass[j - 1] += moved_m
+            moment[parent][k] += hr[k] + moved_m * t[k]
+        mass[parent] += moved_m
     return SpatialParameters(
         mass=tuple(mass), first_moment=tuple(tuple(h) for h in moment),
         inertia=tuple(tuple(I) for I in inertia), gravity=params.gravity, armature=params.armature,

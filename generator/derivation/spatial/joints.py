@@ -11,7 +11,7 @@ with no trig at all, whatever the axis in the file. A model has
   algorithms build from it (JointModel: the projection S^T f, S x, the velocity and
   acceleration steps, Y S), generic in S;
 - its rules: regroup (what the joint cannot move rides on the parent) and diagonal_bound
-  (max over q of its H_ii).
+  (max over q of its H_ii, from the joint's subtree).
 
 The model-level half of a joint type (names, units, engine and loader mappings) is
 generator/model/joint_types.py. Vectors are tuples of tape expressions; these methods only
@@ -125,18 +125,17 @@ class RevoluteZ(JointModel):
         return (0, (hx, hy, 0), (xx - yy, xy, xz, 0, yz, zz)), (m, (0, 0, hz), (yy, 0, 0, yy, 0, 0))
 
     @staticmethod
-    def diagonal_bound(below):
-        """max over q of H_ii for the joint below[0] of ChainJoints below (exact), or None when
-        a joint beneath it has unbounded travel (its lever is unbounded): at most the sum over
-        the bodies k it moves of trace(I_c,k) + m_k r_k^2, r_k bounded by the 1-norms of the
-        offsets and the CoM."""
+    def diagonal_bound(below, reach):
+        """max over q of H_ii for the joint below[0] (exact), below the ChainJoints of its
+        subtree (the bodies it moves) and reach[k] the sum of the 1-norms of the joint offsets
+        on the path from joint i to below[k] (0 for below[0]), or None when a joint beneath it
+        has unbounded travel (its lever is unbounded): at most the sum over the bodies k it
+        moves of trace(I_c,k) + m_k r_k^2, r_k <= reach[k] + the 1-norm of the CoM."""
         if not all(JOINT_TYPES[j.type].bounded_travel for j in below[1:]):
             return None
-        bound, reach = exact(below[0].armature), sp.S.Zero
-        for k, j in enumerate(below):
-            if k:
-                reach += sum(abs(exact(x)) for x in j.origin.translation)
-            r = reach + sum(abs(exact(x)) for x in j.body.com)
+        bound = exact(below[0].armature)
+        for j, lever in zip(below, reach):
+            r = lever + sum(abs(exact(x)) for x in j.body.com)
             xx, _, _, yy, _, zz = j.body.inertia
             bound += exact(xx) + exact(yy) + exact(zz) + exact(j.body.mass) * r * r
         return bound
@@ -166,8 +165,9 @@ class PrismaticZ(JointModel):
         return (m, tuple(h), (0,) * 6), (0, ZERO, tuple(I))
 
     @staticmethod
-    def diagonal_bound(below):
-        """H_ii is the mass the joint moves (plus its armature), whatever q."""
+    def diagonal_bound(below, reach):
+        """H_ii is the mass the joint moves (the bodies below, its subtree; plus its armature),
+        whatever q."""
         return sum(exact(j.body.mass) for j in below) + exact(below[0].armature)
 
 

@@ -1,30 +1,35 @@
 """The mass matrix by the composite-rigid-body algorithm in link frames, O(n^2).
 
-Composite body i (bodies i..n-1) has mass M_i, first moment hc_i and inertia Ic_i about
-frame i's origin; moving a composite from frame i+1 into frame i (x_i = R x_(i+1) + t):
+Composite body i (body i's subtree: i and its descendants) has mass M_i, first moment hc_i
+and inertia Ic_i about frame i's origin: body i's own plus, over the children c of i
+(lambda(c) = i), each child's composite moved from frame c into frame i (x_i = R x_c + t):
 
   hc' = R hc + M t,   Ic' = R Ic R^T + M (|t|^2 1 - t t^T) + 2 (t . R hc) 1 - t (R hc)^T - (R hc) t^T
 
 Column i: the force F = Ic_i S_i (the joint model's subspace_force; revolute about z: moment
 I z, force z x hc; prismatic: moment hc x z, force M z) gives H_ii = S_i . F, then travels to
-each ancestor j as a force (f' = R f, n' = R n + t x f') with H_ji = S_j . F there.
+each ancestor j, lambda(i), lambda(lambda(i)), ..., as a force (f' = R f, n' = R n + t x f')
+with H_ji = S_j . F there. H_ij of two bodies neither of which supports the other (on
+different branches) is an exact 0, never computed (branch-induced sparsity).
 """
 from __future__ import annotations
+
+import sympy as sp
 
 from .frames import SpatialChain, add, cross, dot, scale
 
 
 def composite_bodies(chain: SpatialChain):
-    """[(M_i, hc_i, Ic_i)] in frame i, tip to base."""
+    """[(M_i, hc_i, Ic_i)] in frame i, leaves to base."""
     d, p, n = chain.tape.define, chain.params, chain.n
     out = [None] * n
-    M_next = None
     for i in reversed(range(n)):
         M, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
-        if M_next is not None:
-            t = chain.offset(i + 1)
-            hr = chain.to_parent(i + 1, hc_next)
-            Ir = chain.symmetric_to_parent(i + 1, Ic_next)
+        for child in chain.children(i):
+            M_next, hc_next, Ic_next = out[child]
+            t = chain.offset(child)
+            hr = chain.to_parent(child, hc_next)
+            Ir = chain.symmetric_to_parent(child, Ic_next)
             # written out per entry (not through a named t . hr) so that the terms that cancel
             # for a sparse t, as 2 t_x hr_x - 2 t_x hr_x on the diagonal, do so here
             th = dot(t, hr)
@@ -38,20 +43,22 @@ def composite_bodies(chain: SpatialChain):
             h = chain.define(add(h, hr, scale(M_next, t)))
             M = d(M + M_next)
         out[i] = (M, h, I)
-        M_next, hc_next, Ic_next = M, h, I
     return out
 
 
 def mass_matrix(chain: SpatialChain):
-    """n x n nested list (symmetric), reflected rotor inertias on the diagonal."""
+    """n x n nested list (symmetric), reflected rotor inertias on the diagonal; exact zeros
+    where neither body supports the other."""
     d, n = chain.tape.define, chain.n
     composite = composite_bodies(chain)
-    H = [[None] * n for _ in range(n)]
+    H = [[sp.S.Zero] * n for _ in range(n)]
     for i in range(n):
         moment, force = chain.joints[i].subspace_force(*composite[i])
         H[i][i] = d(chain.joints[i].project((moment, force)) + chain.params.armature[i])
-        for j in reversed(range(i)):
-            force = chain.to_parent(j + 1, force)
-            moment = chain.define(add(chain.to_parent(j + 1, moment), cross(chain.offset(j + 1), force)))
+        k, j = i, chain.parents[i]          # the force is in frame k, j = lambda(k) is next
+        while j >= 0:
+            force = chain.to_parent(k, force)
+            moment = chain.define(add(chain.to_parent(k, moment), cross(chain.offset(k), force)))
             H[i][j] = H[j][i] = chain.joints[j].project((moment, force))
+            k, j = j, chain.parents[j]
     return H
