@@ -113,7 +113,6 @@ class Recursions:
             self.v.append(v)
             self.a.append(a)
         # bodies and composites, tips to base: each subtree's own body, then its children's
-        children = [[c for c in range(n) if parents[c] == i] for i in range(n)]
         self.Y = composite_bodies(chain)
         self.F, self.m, self.Jd = [None] * n, [None] * n, [None] * n
         for i in reversed(range(n)):
@@ -125,7 +124,7 @@ class Recursions:
             hn = 2 * dot(h, nu)
             Jd = tuple(c - o + (hn if k in (0, 3, 5) else 0) for k, (c, o) in
                        enumerate(zip(_commutator(w, p.inertia[i]), _symmetric_outer(h, nu))))
-            for c in children[i]:
+            for c in chain.children(i):
                 f = spatial_add(f, force_to_parent(chain, c, self.F[c]))
                 mom = spatial_add(mom, force_to_parent(chain, c, self.m[c]))
                 P_child = chain.to_parent(c, self.m[c][1])
