@@ -15,6 +15,7 @@ import sympy as sp
 
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
+from .tree import is_serial
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -134,7 +135,8 @@ def _forward_dynamics_derivatives(d, ctx):
     derivatives' own expressions, which read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop
     making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
-    gcc minutes). Beyond the unrolled size the same with the articulated-body factorisation
+    gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py) and its loop walks
+    the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the same with the articulated-body factorisation
     instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
@@ -146,14 +148,17 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase(tuple(d.derivatives_loop()), "derivative_pairs", ("dqdd_dq", "dqdd_dqd")),
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
-    factors = ldlt_factor(d.tape, d.mass_matrix())
+    # a branched tree's H = L^T D L has no fill-in, and its tail loop follows the parent array
+    parents = None if is_serial(d.model.parents) else d.model.parents
+    factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)
     # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
     L = [factors.L[i][j] if j < i else None for i in range(n) for j in range(n)]
     dq, dqd = d.inverse_dynamics_derivatives()
+    tail = ("forward_dynamics_tail",) if parents is None else ("forward_dynamics_tree_tail", (parents,))
     return [Derived({}, guards=_checked_guards(factors.D, thresholds), phases=(
         Phase((("qdd", qdd), ("dqdd_dtau", L), ("Dinv", factors.Dinv))),
-        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), "forward_dynamics_tail")))]
+        Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), *tail)))]
 
 
 def _potential_energy(d, ctx):

@@ -63,12 +63,28 @@ def _tail_operations(n: int) -> int:
     return solves + inverse + hinv
 
 
+def _tree_tail_operations(n: int, parents) -> int:
+    """templates/kernels.j2 forward_dynamics_tree_tail: the two substitutions along the parent
+    array (4n operations per body and ancestor, each way, and the 2n of -D^-1), L^-1 on L's
+    pattern, H^-1 from the shared ancestors."""
+    depth = []                          # ancestors of each body (parents[i] < i)
+    for p in parents:
+        depth.append(0 if p < 0 else depth[p] + 1)
+    pairs = sum(depth)
+    solves = 8 * n * pairs + 2 * n * n
+    inverse = sum(a * (a - 1) for a in depth)     # 2 per (c, j) with c between j and i
+    hinv = pairs + sum(2 * depth[j] for i in range(n) for j in range(i, n))
+    return solves + inverse + hinv
+
+
+# (n, the kernel's arguments) -> operations
 KERNEL_OPERATIONS = {
     "mass_matrix": lambda n: 2 * n * (n - 1),           # H_ij = H_{i+1,j} + r_i . h_j
     "coriolis_matrix": lambda n: 9 * n * (n - 1) // 2,  # + r_i . hdot_j above, + w_j (r_j x h_i) below
     "forward_dynamics_tail": _tail_operations,
+    "forward_dynamics_tree_tail": _tree_tail_operations,
     # per pair: 3 forces turned and levered (8 ops each) and u turned (6), 7 + 5 for the entries
-    "derivative_pairs": lambda n: 14 * n + 42 * n * (n - 1) // 2,
+    "derivative_pairs": lambda n, *_: 14 * n + 42 * n * (n - 1) // 2,
     # 3n columns, each down (17 operations a link; identity column j from link j) and up (18)
     "articulated_solves": lambda n: 2 * n * n + 17 * (2 * n * n + n * (n + 1) // 2) + 18 * 3 * n * n,
 }
@@ -203,7 +219,7 @@ def _function(counted: _CountedTape, name: str, returns: str, args, summary, pha
         if kernel is not None:
             kernel, *kernel_args = kernel
             statements.append(KernelCall(kernel, tuple(kernel_args)))
-            ops += KERNEL_OPERATIONS[kernel](n)
+            ops += KERNEL_OPERATIONS[kernel](n, *kernel_args)
     read = {s.struct or s.array for s in used if isinstance(s, ArrayElement)}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,

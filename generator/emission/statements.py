@@ -72,9 +72,10 @@ class EndColumnLoop:
 
 @dataclass(frozen=True)
 class KernelCall:
-    """The loop `name` of templates/kernels.j2 with its arguments (C names)."""
+    """The loop `name` of templates/kernels.j2 with its arguments (C names, or a tree's
+    parent array)."""
     name: str
-    arguments: tuple[str, ...] = ()
+    arguments: tuple = ()
 
 
 # Jinja tests (render.py): `s is sin_cos`, `s is kernel_call`, ...

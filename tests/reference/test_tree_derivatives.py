@@ -12,14 +12,21 @@ against Pinocchio built from the same ChainModel (pinocchio_engine.build_chain_m
 * the forward-dynamics derivatives (-H^-1 dtau/dq, -H^-1 dtau/dqd, H^-1) against
   pin.computeABADerivatives;
 * both derivatives against central differences of our own inverse and forward dynamics.
+
+Two trees are also generated and compiled, to check the C tail that forms the forward-dynamics
+derivatives from the tree L^T D L factors (templates/kernels.j2 forward_dynamics_tree_tail)
+against pin.computeABADerivatives, and rk4_step_linearized built on it against central
+differences of the generated rk4_step.
 """
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from test_derivatives import central, rk4_step
 from test_tree_recursions import TREES as RECURSION_TREES, random_tree
 
 from generator.derivation.arrays import array_symbols
@@ -97,15 +104,6 @@ def rel(a, b) -> float:
     return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1.0))
 
 
-def central(f, x, step=FD_STEP):
-    cols = []
-    for k in range(len(x)):
-        e = np.zeros(len(x))
-        e[k] = step
-        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * step))
-    return np.array(cols).T
-
-
 def states(n, seed):
     rng = np.random.default_rng(seed)
     for _ in range(STATES):
@@ -163,10 +161,41 @@ def test_derivatives_against_central_differences(tree):
     model, ours, _ = tree
     for q, qd, qdd, tau in states(model.n, 14):
         _, dq, dqd, _ = ours.inverse_dynamics(q, qd, qdd)
-        assert rel(dq, central(lambda x: ours.inverse_dynamics(x, qd, qdd)[0], q)) <= FD_RTOL
-        assert rel(dqd, central(lambda x: ours.inverse_dynamics(q, x, qdd)[0], qd)) <= FD_RTOL
+        assert rel(dq, central(lambda x: ours.inverse_dynamics(x, qd, qdd)[0], q, FD_STEP)) <= FD_RTOL
+        assert rel(dqd, central(lambda x: ours.inverse_dynamics(q, x, qdd)[0], qd, FD_STEP)) <= FD_RTOL
         _, fq, fqd, ftau = ours.forward_dynamics_derivatives(q, qd, tau)
         aba = lambda q_, qd_, tau_: ours.forward_dynamics(q_, qd_, tau_)[0]
-        assert rel(fq, central(lambda x: aba(x, qd, tau), q)) <= FD_RTOL
-        assert rel(fqd, central(lambda x: aba(q, x, tau), qd)) <= FD_RTOL
-        assert rel(ftau, central(lambda x: aba(q, qd, x), tau)) <= FD_RTOL
+        assert rel(fq, central(lambda x: aba(x, qd, tau), q, FD_STEP)) <= FD_RTOL
+        assert rel(fqd, central(lambda x: aba(q, x, tau), qd, FD_STEP)) <= FD_RTOL
+        assert rel(ftau, central(lambda x: aba(q, qd, x), tau, FD_STEP)) <= FD_RTOL
+
+
+# -- the generated C ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["fork", "three_children_and_a_base_branch"])
+def test_generated_forward_dynamics_derivatives(compiled, name):
+    model = random_tree(TREES[name], 7)
+    arm = compiled(model)
+    source = next(p for p in map(Path, arm.sources) if p.name == f"{model.name}.c").read_text()
+    assert f"static const int parent[{model.name.upper()}_NDOF] = {{ {', '.join(map(str, model.parents))} }};" in source
+    pin_model = build_chain_model(model)
+    data = pin_model.createData()
+    for q, qd, _, tau in states(model.n, 15):
+        qdd, fq, fqd, ftau = arm.forward_dynamics_derivatives(q, qd, tau)
+        pin.computeABADerivatives(pin_model, data, q, qd, tau)
+        Minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+        for what, got, theirs in (("qdd", qdd, data.ddq), ("dqdd/dq", fq, data.ddq_dq),
+                                  ("dqdd/dqd", fqd, data.ddq_dv), ("H^-1", ftau, Minv)):
+            assert rel(got, theirs) <= RTOL, f"{model.name} {what}"
+
+
+def test_generated_rk4_linearisation(compiled):
+    model = random_tree(TREES["three_children_and_a_base_branch"], 7)
+    arm = compiled(model)
+    n, h = model.n, 0.005
+    for q, qd, _, tau in list(states(n, 16))[:2]:
+        q_next, qd_next, A, B = arm.rk4_step_linearized(0.0, h, q, qd, tau)
+        x = np.concatenate([q, qd])
+        assert rel(np.concatenate([q_next, qd_next]), rk4_step(arm, h, q, qd, tau)) <= 1e-14
+        assert rel(A, central(lambda z: rk4_step(arm, h, z[:n], z[n:], tau), x, 1e-5)) <= 1e-7
+        assert rel(B, central(lambda u: rk4_step(arm, h, q, qd, u), tau, 1e-5)) <= 1e-7
