@@ -2,18 +2,24 @@
 
 Link frames and parameters as in newton_euler.py; body i hangs on lambda(i) = parents[i]
 (-1 the fixed base, lambda(i) < i), a serial chain being lambda(i) = i - 1. Three passes:
-base to tips, each body's velocity and velocity-product acceleration c_i from its parent's
-motion; tips to base, its articulated inertia IA_i and bias force pA_i, each body folding
-IA_i - U_i U_i^T / D_i and pA_i + IA_i^a c_i + U_i u_i / D_i into its parent's (so a node
-sums every child's, in any order); base to tips, qdd_i from the parent's acceleration. A spatial motion is (w, v) (v at the
-frame's origin), a force (n, f) (n about the origin), an articulated inertia the 6 x 6
-symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as n = K w + L v, f = L^T w + M v;
-a rigid body's is K = I, L = [h x], M = m 1. The joint model (joints.py) gives S^T and S;
-with the frames' joint axis on z its motion subspace S is a unit column (w_z for a revolute
-joint, v_z for a prismatic one), so U = IA S is one column of IA and D = S^T U one entry;
-U U^T / D removes that row and column exactly when the joint has no rotor (sympy cancels
-U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia to the parent
-(x_p = R x_c + t, T = [t x], blocks first turned by R):
+
+1. base to leaves: each body's velocity from its parent's, its velocity-product
+   acceleration c_i, its rigid inertia and bias force;
+2. leaves to base: its articulated inertia IA_i and bias force pA_i (its own plus what its
+   children passed on), U_i = IA_i S_i, D_i = S_i^T U_i plus the rotor's armature,
+   u_i = tau_i - S_i^T pA_i; its parent receives Ia = IA_i - U_i U_i^T / D_i and
+   pa = pA_i + Ia c_i + U_i u_i / D_i (summed over the parent's children, in any order);
+3. base to leaves: qdd_i = (u_i - U_i^T a) / D_i, a the parent's acceleration in frame i
+   plus c_i (the base's is -g: gravity as an acceleration).
+
+A spatial motion is (w, v) (v at the frame's origin), a force (n, f) (n about the origin), an
+articulated inertia the 6 x 6 symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as
+n = K w + L v, f = L^T w + M v; a rigid body's is K = I, L = [h x], M = m 1. The joint model
+(joints.py) gives S^T and S; with the frames' joint axis on z its motion subspace S is a unit
+column (w_z for a revolute joint, v_z for a prismatic one), so U = IA S is one column of IA
+and D = S^T U one entry; U U^T / D removes that row and column exactly when the joint has no
+rotor (sympy cancels U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia
+to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
 
   K' = K - L T + T L^T - T M T,   L' = L + T M,   M' = M.
 """
