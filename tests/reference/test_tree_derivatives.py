@@ -34,6 +34,7 @@ from generator.derivation.numeric_tape import numpy_function
 from generator.derivation.recipes import PIVOT_TOLERANCE
 from generator.derivation.spatial.dynamics import SpatialDynamics
 from generator.derivation.tape import Tape
+from generator.derivation.tree import ancestors
 from generator.model.chain import ChainModel
 from generator.verification.engines.pinocchio_engine import build_chain_model
 
@@ -48,11 +49,7 @@ TREES = {"base_pair": (-1, -1), "three_on_one": (-1, 0, 1, 1, 1), **RECURSION_TR
 
 def supports(parents, j, i) -> bool:
     """Whether body j is on the path from the base to body i (i itself included)."""
-    while i >= 0:
-        if i == j:
-            return True
-        i = parents[i]
-    return False
+    return j == i or j in ancestors(parents, i)
 
 
 class TreeOnTape:
