@@ -7,8 +7,9 @@ revolute and prismatic joints about coordinate and oblique axes, general origins
 with two and three children, a branch hanging at the base, rotors. Each derivation is run
 as the numpy program of its tape (derivation/numeric_tape.py) on random states and
 compared, 1e-12 relative, with H (crba; its zero pattern is the branch sparsity), tau (rnea),
-C qd (rnea without gravity), G, T, V, qdd (aba) from the tree LDL^T, every body's frame
-(oMi) and the tip Jacobian; the Christoffel C with Hdot - 2C skew and C qd = c.
+C qd (rnea without gravity), G, T, V, qdd (aba) from the tree LDL^T, the regressor
+(computeJointTorqueRegressor), every body's frame (oMi) and the tip Jacobian; the Christoffel
+C (computeCoriolisMatrix) with Hdot - 2C skew and C qd = c.
 """
 from __future__ import annotations
 
@@ -75,13 +76,17 @@ class Derived:
             "V": [self.d.potential_energy()], "qdd": qdd, "pivots": pivots,
             "C": [x for row in self.d.coriolis_matrix() for x in row],
             "frames": [x for R, o in bodies for x in (*(e for row in R for e in row), *o)],
-            "J": self.d.tip_jacobian()}
+            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row]}
+
+        self._programs = {}
 
     def __call__(self, name, q, qd=None, qdd=None, tau=None):
         zeros = np.zeros(self.n)
         args = [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.n, 1) for a in (q, qd, qdd, tau)]
-        f = numpy_function(self.tape, ("q", "qd", "qdd", "tau"), [sp.sympify(e) for e in self.outputs[name]])
-        return f(*args)[:, 0]
+        if name not in self._programs:
+            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau"),
+                                                  [sp.sympify(e) for e in self.outputs[name]])
+        return self._programs[name](*args)[:, 0]
 
 
 @pytest.fixture(scope="module", params=sorted(TREES))
@@ -130,6 +135,7 @@ def test_dynamics_match_pinocchio(tree):
         close(derived("T", q, qd), arm.kinetic_energy(q, qd), "T")
         close(derived("V", q), arm.potential_energy(q), "V")
         close(derived("qdd", q, qd, tau=tau), arm.forward_dynamics(q, qd, tau), "qdd")
+        close(derived("Y", q, qd, qdd).reshape(n, -1), arm.regressor(q, qd, qdd), "Y")
 
 
 def test_tree_pivots_are_the_factorisation_of_h(tree):
