@@ -60,7 +60,7 @@ def random_tree(parents, seed: int) -> ChainModel:
 
 
 class Derived:
-    """The model's derivation on one tape, each output a numpy function of (q, qd, qdd, tau)."""
+    """The model's derivation on one tape, each output a numpy function of (q, qd, qdd, tau, u)."""
 
     def __init__(self, model: ChainModel):
         n, tape = model.n, Tape()
@@ -76,15 +76,16 @@ class Derived:
             "V": [self.d.potential_energy()], "qdd": qdd, "pivots": pivots,
             "C": [x for row in self.d.coriolis_matrix() for x in row],
             "frames": [x for R, o in bodies for x in (*(e for row in R for e in row), *o)],
-            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row]}
+            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row],
+            "C_column": self.d.coriolis_matrix_loop().column}      # column u of C, u = e_j
 
         self._programs = {}
 
-    def __call__(self, name, q, qd=None, qdd=None, tau=None):
+    def __call__(self, name, q, qd=None, qdd=None, tau=None, u=None):
         zeros = np.zeros(self.n)
-        args = [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.n, 1) for a in (q, qd, qdd, tau)]
+        args = [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.n, 1) for a in (q, qd, qdd, tau, u)]
         if name not in self._programs:
-            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau"),
+            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau", "u"),
                                                   [sp.sympify(e) for e in self.outputs[name]])
         return self._programs[name](*args)[:, 0]
 
@@ -168,14 +169,16 @@ def test_frames_and_tip_jacobian_match_pinocchio(tree):
 
 
 def test_christoffel_coriolis_matrix(tree):
-    """C qd = c, Hdot - 2C skew (Hdot by central differences of the tape's H), and C equals
-    Pinocchio's computeCoriolisMatrix."""
+    """C qd = c, Hdot - 2C skew (Hdot by central differences of the tape's H), C equals
+    Pinocchio's computeCoriolisMatrix, and so does the column loop's C (beyond 10 joints)."""
     model, derived, arm = tree
     n, h = model.n, 1e-6
     for q, qd, _, _ in list(states(n))[:5]:
         C = derived("C", q, qd).reshape(n, n)
         close(C @ qd, derived("c", q, qd), "C qd")
         close(C, arm.coriolis_matrix(q, qd), "C")
+        columns = np.array([derived("C_column", q, qd, u=e) for e in np.eye(n)]).T
+        close(columns, C, "C by columns")
         Hdot = (derived("H", q + h * qd) - derived("H", q - h * qd)).reshape(n, n) / (2 * h)
         N = Hdot - 2 * C
         assert np.max(np.abs(N + N.T)) <= 1e-7 * max(1.0, np.max(np.abs(C)))
