@@ -28,11 +28,13 @@ from generator.derivation.tree import ancestors
 from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
 from generator.verification.engines.pinocchio_engine import PinocchioArm
 
-# depth-first (Pinocchio's URDF order; its crba needs every subtree contiguous), parents[i] < i, -1 the base
+# (parents, seed): depth-first (Pinocchio's URDF order; its crba needs every subtree
+# contiguous), parents[i] < i, -1 the base; the seeds mix the joint types (RPR, PRRRPRRP,
+# RRRRRPRRRRRR) and coordinate with oblique axes
 TREES = {
-    "fork": (-1, 0, 0),
-    "three_children_and_a_base_branch": (-1, 0, 1, 2, 1, 1, -1, 6),
-    "twelve": (-1, 0, 1, 2, 1, 4, 0, 6, 7, 7, -1, 10),
+    "fork": ((-1, 0, 0), 10),
+    "three_children_and_a_base_branch": ((-1, 0, 1, 2, 1, 1, -1, 6), 32),
+    "twelve": ((-1, 0, 1, 2, 1, 4, 0, 6, 7, 7, -1, 10), 6),
 }
 STATES = 20
 TOLERANCE = 1e-12
@@ -78,7 +80,6 @@ class Derived:
             "frames": [x for R, o in bodies for x in (*(e for row in R for e in row), *o)],
             "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row],
             "C_column": self.d.coriolis_matrix_loop().column}      # column u of C, u = e_j
-
         self._programs = {}
 
     def __call__(self, name, q, qd=None, qdd=None, tau=None, u=None):
@@ -92,7 +93,7 @@ class Derived:
 
 @pytest.fixture(scope="module", params=sorted(TREES))
 def tree(request):
-    model = random_tree(TREES[request.param], seed=len(request.param))
+    model = random_tree(*TREES[request.param])
     return model, Derived(model), PinocchioArm(model)
 
 
