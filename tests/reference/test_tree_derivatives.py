@@ -42,9 +42,10 @@ RTOL = 1e-11
 FD_STEP = 1e-6
 FD_RTOL = 1e-6
 STATES = 4
-# depth-first parent arrays: two bodies on the base, three children on one body, and the
-# recursions' trees (a fork, 8 bodies with a base branch, 12 bodies of depth 5)
-TREES = {"base_pair": (-1, -1), "three_on_one": (-1, 0, 1, 1, 1), **RECURSION_TREES}
+# (depth-first parents, seed): two bodies on the base (revolute on an oblique axis, prismatic
+# on a coordinate one), three children on one body (RPRRP), and the recursions' trees (a
+# fork, 8 bodies with a base branch, 12 bodies of depth 5)
+TREES = {"base_pair": ((-1, -1), 10), "three_on_one": ((-1, 0, 1, 1, 1), 1), **RECURSION_TREES}
 
 
 def supports(parents, j, i) -> bool:
@@ -110,7 +111,7 @@ def states(n, seed):
 
 @pytest.fixture(scope="module", params=list(TREES))
 def tree(request):
-    model = random_tree(TREES[request.param], 7)
+    model = random_tree(*TREES[request.param])
     n = model.n
     pin_model = build_chain_model(model)
     assert [pin_model.parents[i + 1] - 1 for i in range(n)] == list(model.parents)
@@ -171,7 +172,7 @@ def test_derivatives_against_central_differences(tree):
 
 @pytest.mark.parametrize("name", ["fork", "three_children_and_a_base_branch"])
 def test_generated_forward_dynamics_derivatives(compiled, name):
-    model = random_tree(TREES[name], 7)
+    model = random_tree(*TREES[name])
     arm = compiled(model)
     source = next(p for p in map(Path, arm.sources) if p.name == f"{model.name}.c").read_text()
     assert f"static const int parent[{model.name.upper()}_NDOF] = {{ {', '.join(map(str, model.parents))} }};" in source
@@ -187,7 +188,7 @@ def test_generated_forward_dynamics_derivatives(compiled, name):
 
 
 def test_generated_rk4_linearisation(compiled):
-    model = random_tree(TREES["three_children_and_a_base_branch"], 7)
+    model = random_tree(*TREES["three_children_and_a_base_branch"])
     arm = compiled(model)
     n, h = model.n, 0.005
     for q, qd, _, tau in list(states(n, 16))[:2]:
