@@ -13,7 +13,7 @@ class Phase:
     stores: tuple                      # (array, values): an output, or a local array of the function;
                                        # a value None is not stored
     kernel: str | None = None
-    kernel_args: tuple = ()            # the loop macro's arguments (C names)
+    kernel_args: tuple = ()            # the loop macro's arguments (C names, or a tree's parents)
 
 
 @dataclass(frozen=True)

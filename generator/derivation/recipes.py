@@ -135,9 +135,9 @@ def _forward_dynamics_derivatives(d, ctx):
     derivatives' own expressions, which read qdd[i]) left in dqdd_dq and dqdd_dqd; a loop
     making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
-    gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py) and its loop walks
-    the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the same with the articulated-body factorisation
-    instead, O(n) per column."""
+    gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
+    its loop walks the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the
+    same with the articulated-body factorisation instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
         # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
