@@ -35,6 +35,7 @@ from .model.planar import (MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identi
 from .emission.options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISIONS, TRIG_MODES, GenerationOptions
 from .emission.output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
 from .model.planar_loader import as_chain
+from .model.urdf import MIMIC_POLICIES
 from .emission.render import TemplateError, generate, generation_stamp
 from .model.source_file import read_start
 from .paths import CHECKOUT
@@ -77,7 +78,7 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic")
 
 
 def _model_options(p, several: bool = False):
@@ -92,7 +93,15 @@ def _model_options(p, several: bool = False):
                        f"a URDF overlay (instead of --links); {ERD_HELP}")
     one = " (with one model only)" if several else ""
     p.add_argument("--base", help=f"URDF: the link the chain starts from (default: the root){one}")
-    p.add_argument("--tip", help=f"URDF: the link the chain ends at (default: the only leaf){one}")
+    p.add_argument("--tip", help="URDF: the link the chain ends at (default: none, the whole tree below "
+                                 f"the base; a single path is the chain it is){one}")
+    p.add_argument("--lock", metavar="NAME[=VALUE],...",
+                   help="URDF, without --tip: weld these joints at VALUE (rad or m, default 0) to the "
+                        f"body they hang on, as Pinocchio's buildReducedModel does{one}")
+    p.add_argument("--mimic", choices=MIMIC_POLICIES,
+                   help="URDF: what a <mimic> joint that is not locked is: refuse (the default: a coupled "
+                        "joint is not generated), independent (a joint of its own, as Pinocchio's parser "
+                        f"reads it with mimic=False){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -277,12 +286,15 @@ def _model_from_args(args):
         if args.model is not None:
             if args.links is not None:
                 raise UsageError("give either --links or --model, not both")
-            chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip)) if v is not None}
+            chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip), ("mimic", args.mimic),
+                                               ("lock", _locks(args.lock))) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
                                    exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
+            if args.lock is not None or args.mimic is not None:
+                raise UsageError("--lock and --mimic apply to the joints of a URDF file: give --model too")
             if args.exact_geometry:
                 raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
@@ -297,6 +309,24 @@ def _model_from_args(args):
     _note_inputs(model.source or None)
     _warn_about_gravity(model)
     return model
+
+
+def _locks(text: str | None) -> dict[str, float] | None:
+    """--lock NAME[=VALUE],... as {name: value} (0 where no value is given)."""
+    if text is None:
+        return None
+    locks = {}
+    for item in text.split(","):
+        name, _, value = (part.strip() for part in item.partition("="))
+        if not name:
+            raise UsageError(f"--lock needs NAME[=VALUE],... with a joint name in each item, got {text!r}")
+        if name in locks:
+            raise UsageError(f"--lock names joint '{name}' twice")
+        try:       # the model files' number rule (generator.model.planar._number)
+            locks[name] = number_from_text(value, f"--lock {name}") if value else 0.0
+        except ModelError as exc:
+            raise UsageError(f"{exc} (--lock NAME[=VALUE],..., VALUE in rad or m)") from None
+    return locks
 
 
 def _gravity(text: str) -> tuple[float, float, float]:

@@ -1,17 +1,18 @@
-"""Spatial serial chains: what a URDF or DH file describes, validated, nothing derived.
+"""Spatial kinematic trees: what a URDF, MJCF or DH file describes, validated, nothing derived.
 
-A fixed-base chain of moving joints, base to tip. Each joint carries the rigid body it
-moves (its child link with every body fixed to it merged in), so a ChainModel has exactly
-one body per degree of freedom. Frames follow URDF: joint i's frame sits at `origin` in
-the frame of body i-1 (the base for i = 0) at q = 0; body i's frame is joint i's frame
+A fixed-base tree of moving joints (a serial chain is the tree whose body i hangs on body
+i - 1). Each joint carries the rigid body it moves (its child link with every body fixed to it
+merged in), so a ChainModel has exactly one body per degree of freedom; `parents[i]` is the
+body joint i hangs on (Featherstone's lambda(i), -1 the base), in depth-first order (each
+body's subtree right after it). Frames follow URDF: joint i's frame sits at `origin` in
+the frame of body parents[i] (the base for -1) at q = 0; body i's frame is joint i's frame
 moved by q_i (turned about `axis` by q_i rad, or slid along it by q_i m). Every number is
 SI; the model is immutable and hashable, and its digest stamps the generated files.
 
 A ChainModel is the one model below the loading boundary: the loaders (generator.model.urdf,
-generator.model.dh, generator.model.overlay) build one, and so does generator.model.planar_loader from the
-planar arm's description (RobotModel, `--links N`), marking it `plane`: given as the planar
-arm, its C API keeps the planar layouts. The model is designed as a kinematic tree
-(Featherstone's parent array lambda); only serial chains are generated yet.
+generator.model.mjcf, generator.model.dh, generator.model.overlay) build one, and so does
+generator.model.planar_loader from the planar arm's description (RobotModel, `--links N`),
+marking it `plane`: given as the planar arm, its C API keeps the planar layouts.
 """
 from __future__ import annotations
 
@@ -145,6 +146,20 @@ def rotation_rpy(roll: float, pitch: float, yaw: float) -> tuple[float, ...]:
     return tuple(snap(v) for v in (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
                                    sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
                                    -sp, cp * sr, cp * cr))
+
+
+def joint_motion(kind, axis, q: float) -> Transform:
+    """The body frame in the joint frame of a joint of JointType `kind` at q: a turn of
+    kind.turn q rad about the unit `axis` (Rodrigues' formula) and a slide of kind.slide q m
+    along it; exactly the identity at q = 0. (Locking a joint at q welds this placement.)"""
+    angle, shift = kind.turn * q, kind.slide * q
+    x, y, z = axis
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    rotation = (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
+                y * x * v + z * s, c + y * y * v, y * z * v - x * s,
+                z * x * v - y * s, z * y * v + x * s, c + z * z * v)
+    return Transform(tuple(snap(r) for r in rotation), (x * shift + 0.0, y * shift + 0.0, z * shift + 0.0))
 
 
 @dataclass(frozen=True)
@@ -326,8 +341,22 @@ def check_body(body: RigidBody, where: str, *, moving: bool = True) -> RigidBody
     return body
 
 
+def _path_to(parents, i: int) -> set[int]:
+    """Body i and every body it hangs on (its support, Featherstone's kappa)."""
+    path = set()
+    while i != -1:
+        path.add(i)
+        i = parents[i]
+    return path
+
+
 def validate_chain(model: ChainModel) -> ChainModel:
-    """Raises ModelError naming the offending value; returns the model unchanged."""
+    """Raises ModelError naming the offending value; returns the model unchanged.
+
+    The bodies form a tree in depth-first order: parents[i] is -1 (the base) or a body before
+    i on the path from the base to body i - 1, so that every body's subtree follows it
+    contiguously (the order Pinocchio's URDF parser gives, and the one the tree recursions of
+    the derivation assume)."""
     check_c_identifier(model.name)
     if model.n < 1:
         raise ModelError("the chain has no moving joint between its base and its tip")
@@ -338,10 +367,12 @@ def validate_chain(model: ChainModel) -> ChainModel:
     for i, parent in enumerate(model.parents):
         if isinstance(parent, bool) or not isinstance(parent, int) or not -1 <= parent < i:
             raise ModelError(f"body {i}'s parent must be a body before it (-1 .. {i - 1}), got {parent!r}")
-        if parent != i - 1:
-            raise ModelError(f"body {i} ('{model.bodies[i]}') hangs on body {parent}, not on body {i - 1}: "
-                             "branched trees are not generated yet, only serial chains")
-    for j in model.joints:
+        if parent not in (-1, i - 1) and parent not in _path_to(model.parents, i - 1):
+            raise ModelError(f"body {i} ('{model.bodies[i]}') hangs on body {parent}, whose subtree body "
+                             f"{i - 1} has already left: order the bodies depth first (each body's subtree "
+                             "right after it)")
+    carriers = set(model.parents)
+    for i, j in enumerate(model.joints):
         where = f"joint '{j.name}'"
         if j.type not in JOINT_TYPES:
             raise ModelError(f"{where} has type {j.type!r}; supported moving joints: {', '.join(JOINT_TYPES)}")
@@ -350,7 +381,9 @@ def validate_chain(model: ChainModel) -> ChainModel:
             raise ModelError(f"{where} axis must be a unit vector, got {list(j.axis)!r}")
         for v in (*j.origin.rotation, *j.origin.translation):
             _finite(v, f"{where} origin")
-        check_body(j.body, f"body of {where}")
+        # an empty body that others hang on is a frame between two joints (MJCF's several joints
+        # in one body): its children carry the mass its joint moves
+        check_body(j.body, f"body of {where}", moving=not (j.body.is_empty() and i in carriers))
         # the settings a file gives as they are (overlay, DH): the model files' rule; the
         # derived values above (composed origins, merged bodies) may hold rounding residues
         for key in ("rotor_inertia", "viscous_friction", "coulomb_friction", "coulomb_smoothing"):

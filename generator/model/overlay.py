@@ -10,6 +10,9 @@ An overlay is TOML with a top-level `urdf` key::
     gravity = [0.0, 0.0, -9.81]    # m/s^2 in the base link's frame (default)
     exact_geometry = false         # true: keep the URDF's written angles (no snapping of
                                    # "1.5708" to pi/2, docs/spatial.md)
+    lock = {panda_finger_joint1 = 0.02}  # without a tip: joints welded at a value (rad or m); a
+                                   # list of names locks them at 0 (lock = ["j1", "j2"])
+    mimic = "independent"          # read <mimic> joints as joints of their own (default "refuse")
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
@@ -31,7 +34,7 @@ from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _unknown_key
 from .robots import resolve
 from .urdf import load_urdf
 
-_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "defaults", "joint"}
+_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "defaults", "joint"}
 
 
 def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
@@ -42,7 +45,7 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
     for key in data:
         if key not in _TOP_KEYS:
             raise ModelError(f"{path}: {_unknown_key(key, _TOP_KEYS, 'at the top level')}")
-    for key in ("urdf", "name", "base", "tip"):
+    for key in ("urdf", "name", "base", "tip", "mimic"):
         if key in data and not isinstance(data[key], str):
             raise ModelError(f"{path}: {key} must be a string, got {data[key]!r}")
     if not isinstance(data.get("exact_geometry", False), bool):
@@ -58,12 +61,19 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
         if not isinstance(settings, dict):
             raise ModelError(f"{path}: joint.{joint} must be a table of settings ([joint.{joint}]), "
                              f"got {settings!r}")
+    lock = data.get("lock")
+    if isinstance(lock, list) and all(isinstance(name, str) for name in lock):
+        lock = dict.fromkeys(lock, 0.0)
+    elif lock is not None and not isinstance(lock, dict):
+        raise ModelError(f"{path}: lock must be a table of joint names and values ({{j1 = 0.5}}) or a list "
+                         f"of joint names ([\"j1\"], locked at 0), got {lock!r}")
     urdf = resolve(data["urdf"], path.parent)
     overlay = {key: data[key] for key in ("defaults", "joint") if key in data}
     try:
         return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
                          name=name if name is not None else data.get("name"), gravity=gravity,
                          overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
+                         lock=lock, mimic=data.get("mimic", "refuse"),
                          max_links=max_links, max_bytes=max_bytes)
     except ModelError as exc:            # name the overlay too: the problem may be in either file
         raise ModelError(f"{path}: {exc}") from None

@@ -65,7 +65,7 @@ from pathlib import Path
 from xml.etree.ElementTree import tostring
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, serial_parents, snapped_angle, validate_chain)
+                    check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
 from .joint_types import URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
@@ -311,32 +311,33 @@ def _tree(parsed, path) -> _Tree:
     return _Tree(links, joints, parent_joint, children, roots)
 
 
-def _subtree(tree: _Tree, link: str, skip=()):
-    """The joints below `link`, depth first, not entering the joints in `skip`; a loop, not
-    recursion: a branch 1000 joints deep must not exhaust Python's stack."""
-    stack = [iter(tree.children[link])]
+def _subtree(tree: _Tree, link: str, *, by_name: bool = False):
+    """The joints below `link`, depth first, each link's children in the file's order or
+    (by_name) by joint name; a loop, not recursion: a branch 1000 joints deep must not
+    exhaust Python's stack."""
+    children = (lambda name: iter(sorted(tree.children[name], key=lambda j: j.name))) if by_name \
+        else (lambda name: iter(tree.children[name]))
+    stack = [children(link)]
     while stack:
         joint = next(stack[-1], None)
         if joint is None:
             stack.pop()
-        elif joint.name not in skip:
+        else:
             yield joint
-            stack.append(iter(tree.children[joint.child]))
+            stack.append(children(joint.child))
 
 
-def _select(tree: _Tree, base, tip, path) -> list:
+def _leaves(tree: _Tree, base: str) -> list[str]:
+    return [name for name in [base, *(j.child for j in _subtree(tree, base))] if not tree.children[name]]
+
+
+def _checked_link(tree: _Tree, role: str, name: str, path) -> None:
+    if name not in tree.links:
+        raise _fail(path, f"the {role} link '{name}' is not defined in the file{_close(name, tree.links)}")
+
+
+def _select(tree: _Tree, base: str, tip: str, path) -> list:
     """The joints from base to tip."""
-    base = tree.roots[0] if base is None else base
-    for role, name in (("base", base), ("tip", tip)):
-        if name is not None and name not in tree.links:
-            close = _close(name, tree.links)
-            raise _fail(path, f"the {role} link '{name}' is not defined in the file{close}")
-    if tip is None:
-        leaves = [name for name in [base, *(j.child for j in _subtree(tree, base))] if not tree.children[name]]
-        if len(leaves) != 1:
-            raise _fail(path, f"the tree below '{base}' has {len(leaves)} leaves ({', '.join(leaves)}); "
-                              "choose the tip link (--tip, TIP= for make, or tip = \"...\" in an overlay)")
-        tip = leaves[0]
     chain, link = [], tip
     while link != base:
         joint = tree.parent_joint.get(link)
@@ -344,7 +345,7 @@ def _select(tree: _Tree, base, tip, path) -> list:
             raise _fail(path, f"the tip link '{tip}' is not below the base link '{base}'")
         chain.append(joint)
         link = joint.parent
-    return base, tip, chain[::-1]
+    return chain[::-1]
 
 
 def _close(name: str, names) -> str:
@@ -399,17 +400,65 @@ def _weld(tree: _Tree, body: _Body, joint, placement: Transform, names: list) ->
         stack += [(deeper, child_placement) for deeper in reversed(tree.children[joint.child])]
 
 
-def _check_path_joint(joint, tree: _Tree, path) -> None:
+MIMIC_POLICIES = ("refuse", "independent")
+MIMIC_HINT = "read it as a joint of its own (--mimic independent, mimic = \"independent\" in an overlay)"
+
+
+def _check_moving_link(joint, tree: _Tree, path) -> None:
+    if tree.links[joint.child].inertial is None:
+        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>; give it "
+                          "one (with mass 0 if its mass is all in links fixed to it)")
+
+
+def _check_path_joint(joint, tree: _Tree, path, mimic: str) -> None:
     if joint.type in ("floating", "planar"):
         raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
                           f"supported (serial chains of {', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} "
                           "joints only)")
-    if joint.mimic is not None:
-        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which "
-                          "is not supported (every chain joint must be an independent degree of freedom)")
-    if joint.type in MOVING_TYPES and tree.links[joint.child].inertial is None:
-        raise _fail(path, f"link '{joint.child}', moved by joint '{joint.name}', has no <inertial>; give it "
-                          "one (with mass 0 if its mass is all in links fixed to it)")
+    if joint.mimic is not None and mimic != "independent":
+        raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which is not "
+                          f"generated (a coupled joint); {MIMIC_HINT}")
+    if joint.type in MOVING_TYPES:
+        _check_moving_link(joint, tree, path)
+
+
+def _check_tree_joint(joint, tree: _Tree, path, locked: Mapping, mimic: str) -> None:
+    """A joint of a tree loaded whole: no floating or planar joint anywhere, a mimic joint
+    locked or read as independent, a moving link with an <inertial>."""
+    if joint.type == "floating":
+        raise _fail(path, f"joint '{joint.name}' is a floating joint: floating bases are not generated yet; "
+                          f"for now load the tree below it fixed to the world (--base {joint.child})")
+    if joint.type == "planar":
+        raise _fail(path, f"joint '{joint.name}' is a planar joint, which is not supported (trees of "
+                          f"{', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} joints); load the tree "
+                          f"below it (--base {joint.child}) or make it fixed")
+    if joint.name in locked or joint.type not in MOVING_TYPES:
+        return
+    if joint.mimic is not None and mimic != "independent":
+        raise _fail(path, f"joint '{joint.name}' mimics joint '{joint.mimic}', which is not generated "
+                          f"(a coupled joint); lock it (--lock {joint.name}[=VALUE]) or {MIMIC_HINT}")
+    _check_moving_link(joint, tree, path)
+
+
+def _checked_locks(tree: _Tree, root: str, below: list, locked: Mapping, path) -> dict[str, float]:
+    """The locked joints' values, each checked: a moving joint of the file below the root."""
+    moving = [j.name for j in tree.joints.values() if j.type in MOVING_TYPES]
+    below = {j.name for j in below}
+    values = {}
+    for name, value in locked.items():
+        joint = tree.joints.get(name)
+        if joint is None:
+            raise _fail(path, f"the locked joint '{name}' is not defined in the file{_close(name, moving)}")
+        if joint.type not in MOVING_TYPES:
+            raise _fail(path, f"the locked joint '{name}' is a {joint.type} joint; only "
+                              f"{', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} joints are locked")
+        if name not in below:
+            raise _fail(path, f"the locked joint '{name}' is not below the base link '{root}'")
+        try:
+            values[name] = _number(value, f"the value of the locked joint '{name}'")
+        except ModelError as exc:
+            raise _fail(path, str(exc)) from None
+    return values
 
 
 def _unit_axis(joint, path) -> tuple[float, float, float]:
@@ -445,12 +494,21 @@ def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
         viscous_friction=joint.damping or 0.0, coulomb_friction=joint.friction or 0.0)
 
 
-def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list[str]) -> tuple[str, ...]:
+def _joint_notes(bodies: list[_Body]) -> list[str]:
+    """What the moving joints' own elements made of them: friction, mimics read as independent."""
     notes = []
     with_dynamics = [b.joint.name for b in bodies if b.joint.damping or b.joint.friction]
     if with_dynamics:
         notes.append("<dynamics damping friction> read as viscous and Coulomb friction (an overlay's "
                      f"values override them): {', '.join(with_dynamics)}")
+    mimics = [f"{b.joint.name} (mimics {b.joint.mimic})" for b in bodies if b.joint.mimic is not None]
+    if mimics:
+        notes.append(f"mimic joints read as joints of their own: {', '.join(mimics)}")
+    return notes
+
+
+def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list[str]) -> tuple[str, ...]:
+    notes = _joint_notes(bodies)
     if composed:
         notes.append(f"fixed joints on the chain, composed: {', '.join(composed)}")
     for body in bodies:
@@ -461,11 +519,11 @@ def _notes(bodies: list[_Body], base_welds: list[str], base: str, composed: list
     return tuple(notes)
 
 
-def _build_chain(tree: _Tree, base: str, chain: list, path):
+def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
     """(ChainJoints, tip Transform, notes) of the selected path."""
     on_path = {j.name for j in chain}
     for joint in chain:
-        _check_path_joint(joint, tree, path)
+        _check_path_joint(joint, tree, path, mimic)
     bodies, origins, composed = [], [], []
     placement = Transform()                 # current link in the current body's (or base) frame
     current = None                          # the body being assembled (None: the base)
@@ -500,6 +558,56 @@ def _below(tree: _Tree, link: str, base: str) -> bool:
             return False
         link = joint.parent
     return True
+
+
+def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
+    """(ChainJoints, parents, tip link, tip Transform, notes) of every moving joint below
+    `root`, in Pinocchio's order (depth first, each link's children by joint name: urdfdom
+    keeps the joints in a std::map), the locked ones welded at their values like fixed ones."""
+    below = list(_subtree(tree, root, by_name=True))
+    values = _checked_locks(tree, root, below, locked, path)
+    for joint in below:
+        _check_tree_joint(joint, tree, path, values, mimic)
+    moving = [j.name for j in below if j.type in MOVING_TYPES]
+    if not moving:
+        raise _fail(path, f"there is no moving joint below the base link '{root}'")
+    if set(moving) <= set(values):
+        raise _fail(path, f"every moving joint below the base link '{root}' is locked ({', '.join(moving)}): "
+                          "nothing would move; unlock one")
+    bodies, origins, parents = [], [], []
+    world = _Body(None, path)
+    welds: dict[int, list[str]] = {}        # body (-1 the world) -> its welded joints, for the notes
+    at = {root: (-1, Transform())}          # link -> (its body, its frame in the body's frame)
+    tip = (root, Transform())
+    for joint in below:
+        body, placement = at[joint.parent]
+        placement = placement.compose(joint.origin)
+        if joint.type in MOVING_TYPES and joint.name not in values:
+            origins.append(placement)
+            parents.append(body)
+            bodies.append(_Body(joint, path))
+            body, placement = len(bodies) - 1, Transform()
+        else:
+            text = joint.name
+            if joint.name in values:
+                kind = URDF_MOVING_TYPES[joint.type]
+                placement = placement.compose(joint_motion(kind, _unit_axis(joint, path), values[joint.name]))
+                text += f" locked at {values[joint.name]:g} {kind.position_unit}"
+            welds.setdefault(body, []).append(text)
+            (bodies[body] if body >= 0 else world).welded.setdefault(joint.parent, []).append(joint.name)
+        (bodies[body] if body >= 0 else world).add(tree.links[joint.child], placement)
+        at[joint.child] = (body, placement)
+        if body == len(bodies) - 1:
+            tip = (joint.child, placement)  # the last link of the last body: its frame is the tip
+    notes = _joint_notes(bodies)
+    for k, names in sorted(welds.items()):
+        if k >= 0:
+            notes.append(f"merged into {bodies[k].joint.child}: {', '.join(names)}")
+    above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, root)]
+    if welds.get(-1) or above:
+        notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
+    joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes)
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -572,22 +680,40 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
 
 def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
               gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
+              lock: Mapping[str, float] | None = None, mimic: str = "refuse",
               max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
-    """The serial chain from `base` to `tip` of a URDF file, validated; see the module doc.
-    `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2)."""
+    """The serial chain from `base` to `tip` of a URDF file, or without a tip the tree below
+    `base` (its moving joints but the `lock`ed ones, {name: value}), validated; see the module
+    doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
+    `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused)."""
     path = Path(path)
     root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
     tree = _tree(_parse(root, snaps), path)
-    base, tip, chain = _select(tree, base, tip, path)
-    joints, tip_transform, notes = _build_chain(tree, base, chain, path)
+    if mimic not in MIMIC_POLICIES:
+        raise _fail(path, f"mimic must be one of {', '.join(MIMIC_POLICIES)}, got {mimic!r}")
+    base = tree.roots[0] if base is None else base
+    _checked_link(tree, "base", base, path)
+    if tip is not None:
+        _checked_link(tree, "tip", tip, path)
+        if lock:
+            raise _fail(path, f"a lock applies to a tree loaded whole, and the tip link '{tip}' selects a chain "
+                              "(whose joints off it are locked at 0 already): drop the tip or the lock")
+    elif not lock and len(_leaves(tree, base)) == 1:
+        tip = _leaves(tree, base)[0]    # a single path is the chain it is, as it always was
+    whole = tip is None
+    if not whole:
+        joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
+        parents = serial_parents(len(joints))
+    else:
+        joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path)
     if len(joints) > max_links:
-        raise _fail(path, f"the chain has {len(joints)} moving joints, above the limit of {max_links}; "
+        raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the limit of {max_links}; "
                           "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
     joints = apply_overlay(joints, overlay, path, tree.joints)
     model = ChainModel(
         name=name if name is not None else default_name(path),
-        joints=tuple(joints), parents=serial_parents(len(joints)),
+        joints=tuple(joints), parents=parents,
         bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),

@@ -184,8 +184,6 @@ BAD_URDFS = [
         '<joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>'
         '<joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint>')), {}, "loop through links a, b"),
     ("several roots", lambda: urdf(links='<link name="stray"/>'), {}, "separate trees (roots base, stray)"),
-    ("several leaves", lambda: urdf(links='<link name="x"/>', joints='<joint name="jx" type="fixed"><parent link="l1"/><child link="x"/></joint>'),
-     {}, "2 leaves (l2, x); choose the tip"),
     ("no inertial", lambda: urdf().replace(f'<link name="l2">{INERTIAL.format(m="1.0", i="0.1")}</link>', '<link name="l2"/>'),
      {}, "link 'l2', moved by joint 'j2', has no <inertial>"),
     ("zero mass", lambda: urdf(l2_mass="0").replace('ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link><joint',

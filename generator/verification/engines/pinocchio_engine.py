@@ -1,7 +1,7 @@
 """Pinocchio reference engine for a ChainModel (the planar arm's too: generator.model.planar_loader).
 
 **Chain.** ``PinocchioArm(chain)`` assembles the ChainModel programmatically: one joint per
-ChainJoint at its ``origin``, ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
+ChainJoint at its ``origin`` on its parent's joint (``chain.parents``: a tree as well), ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
 +z exactly, ``JointModelRevoluteUnaligned`` (``PrismaticUnaligned``) otherwise, the body's
 inertia about its CoM, and the frame "tip" at ``chain.tip``. Continuous joints are plain
 revolute joints here (q is the angle). ``PinocchioArm.from_urdf(path, chain)`` instead lets
@@ -66,14 +66,14 @@ def body_inertia(body) -> pin.Inertia:
 
 
 def build_chain_model(chain: ChainModel) -> pin.Model:
-    """A ``pin.Model`` of the ChainModel, joint by joint, with the frame "tip"."""
+    """A ``pin.Model`` of the ChainModel, joint by joint on its parent's joint (joint id
+    parents[i] + 1, 0 the universe), with the frame "tip" on the last joint."""
     model = pin.Model()
     model.name = chain.name
-    parent = 0
-    for joint in chain.joints:
-        parent = model.addJoint(parent, joint_model(joint), se3(joint.origin), joint.name)
-        model.appendBodyToJoint(parent, body_inertia(joint.body), pin.SE3.Identity())
-    model.addFrame(pin.Frame("tip", parent, se3(chain.tip), pin.FrameType.OP_FRAME))
+    for joint, parent in zip(chain.joints, chain.parents):
+        jid = model.addJoint(parent + 1, joint_model(joint), se3(joint.origin), joint.name)
+        model.appendBodyToJoint(jid, body_inertia(joint.body), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", jid, se3(chain.tip), pin.FrameType.OP_FRAME))
     _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
     return model
 
