@@ -2,32 +2,46 @@
 
 `path` is a plain path or erd:<path inside example-robot-data's robots/> (generator.model.robots).
 
-    .urdf / .xml, or text starting with '<'    -> generator.model.urdf.load_urdf      (ChainModel)
+    XML whose root element is <mujoco>         -> generator.model.mjcf.load_mjcf      (ChainModel)
+    .urdf / .xml / .xacro, or other XML        -> generator.model.urdf.load_urdf      (ChainModel;
+                                                  a .xacro file expanded by generator.model.xacro_file)
     TOML with a top-level `urdf` key           -> generator.model.overlay             (ChainModel)
     TOML with `convention` or [[joint]] rows   -> generator.model.dh                  (ChainModel)
     any other TOML ([[link]] tables)           -> generator.model.planar_loader       (ChainModel, plane)
 
 Every file is read through generator.model.source_file (regular file, size cap, UTF-8 with an
 optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
-`exact_geometry` (URDF, overlay and DH files: no snapping of written right angles), and for
-URDF files `base`, `tip`, `gravity`.
+`exact_geometry` (URDF, overlay and DH files: no snapping of written right angles), for
+URDF files `base`, `tip`, `gravity`, `lock`, `mimic`, and for MJCF files `gravity`.
 """
 from __future__ import annotations
 
 import dataclasses
 import hashlib
+import re
 from pathlib import Path
 
 from .chain import ChainModel
 from .dh import dh_from_parsed
+from .mjcf import load_mjcf
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, parse_toml
 from .overlay import overlay_from_parsed
 from .planar_loader import load_planar
 from .robots import erd_hint, resolve
-from .source_file import read_text
+from .source_file import read_bytes, read_text
 from .urdf import load_urdf
+from .xacro_file import XACRO_SUFFIX
 
-URDF_SUFFIXES = (".urdf", ".xml")
+URDF_SUFFIXES = (".urdf", ".xml", XACRO_SUFFIX)
+# an XML file whose root element is <mujoco> (after the declaration and comments) is MJCF
+_MJCF_ROOT = re.compile(rb"\s*(<\?xml[^>]*\?>\s*)?(<!--.*?-->\s*)*<mujoco[\s>/]", re.S)
+
+
+def is_mjcf(path: Path, max_bytes: int) -> bool:
+    """The file's root element is <mujoco> (MuJoCo's MJCF), not <robot>."""
+    if path.suffix.lower() in (".urdf", XACRO_SUFFIX):
+        return False
+    return _MJCF_ROOT.match(read_bytes(path, max_bytes=max_bytes)) is not None
 
 
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
@@ -38,6 +52,13 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
     if not path.exists():
         raise ModelError(f"model file {str(path)!r} does not exist{erd_hint(path)}")
     text = None if path.suffix.lower() in URDF_SUFFIXES else read_text(path, max_bytes=max_bytes)
+    if (text is None or text.lstrip().startswith("<")) and is_mjcf(path, max_bytes):
+        mjcf_options = {k: v for k, v in urdf_options.items() if k != "gravity"}
+        if mjcf_options or exact_geometry:
+            given = sorted(mjcf_options) + ["exact_geometry"] * exact_geometry
+            raise ModelError(f"{', '.join(given)} only apply to URDF files and overlays, and {path} is an MJCF file")
+        return load_mjcf(path, name=name, gravity=urdf_options.get("gravity"), max_links=max_links,
+                         max_bytes=max_bytes)
     if text is None or text.lstrip().startswith("<"):
         return load_urdf(path, name=name, max_links=max_links, max_bytes=max_bytes,
                          exact_geometry=exact_geometry, **urdf_options)

@@ -1,7 +1,7 @@
-"""URDF files as ChainModels.
+"""URDF files (and xacro files, expanded by the xacro package) as ChainModels.
 
     load_urdf(path, base=None, tip=None, name=None, gravity=None, overlay=None,
-              exact_geometry=False) -> ChainModel
+              exact_geometry=False, lock=None, mimic="refuse") -> ChainModel
 
 **Parsing.** The file is read by generator.model.source_file (regular file, size cap, UTF-8), then
 parsed by defusedxml (the standard library's parser made safe) with DTDs forbidden: a URDF
@@ -13,11 +13,25 @@ from it; visuals, collisions, materials and meshes are never read, so `package:/
 stay strings and no file but the URDF is opened. (yourdfpy reads the same subset the same
 way, but imports trimesh, 0.75 s of the 2 s a 7-joint generation may take.)
 
-**The chain.** `base` (default: the root link) and `tip` (default: the only leaf below the
-base) select a path of joints. Its revolute, continuous and prismatic joints are the chain's
+**The tree** (no `tip`). Every revolute, continuous and prismatic joint below `base` (default:
+the root link) is a degree of freedom, but those in `lock` ({name: value}, rad or m): the
+order is Pinocchio's URDF parser's, depth first with each link's child joints by name
+(urdfdom keeps them in a std::map, so the file's order does not count), and ChainModel.parents
+is Pinocchio's `model.parents`. Fixed joints weld their child links to the body they hang on;
+a locked joint is welded the same way at its value (its motion, joint_motion, composed into
+the placement), as pin.buildReducedModel does. A floating or a planar joint anywhere, and a
+<mimic> joint not locked, are refused, the latter unless `mimic` is "independent": then it is a
+joint of its own (Pinocchio's buildModelFromUrdf(..., mimic=False) reads it so). The tip frame
+is the last link of the last body (in that order). A tree below `base` that is a single path
+(one leaf) and locks nothing is loaded as the chain below, exactly as before trees were read;
+a tree whose leaves all hang off fixed joints of one chain (UR10: ee_link, tool0, base) is that
+chain whichever way it is loaded.
+
+**The chain** (`tip` given: a serial sub-chain; no lock then). `base` and `tip` select a path
+of joints. Its revolute, continuous and prismatic joints are the chain's
 moving joints, in order; its fixed joints compose into the next moving joint's origin (or
-into the tip transform after the last one). Floating and planar joints and mimic joints on
-the path are refused. Everything else is welded at q = 0:
+into the tip transform after the last one). Floating and planar joints on the path are
+refused, and so are mimic joints unless `mimic` is "independent". Everything else is welded at q = 0:
 
 * links fixed to a moving link (fixed joints on the path, and whole side branches, whatever
   their joints' types, including everything below the tip) are merged into its body: masses
@@ -25,7 +39,9 @@ the path are refused. Everything else is welded at q = 0:
 * links welded to the base, above it or beside it never move and are dropped.
 
 ChainModel.notes records each weld, one line each, e.g.
-"locked at 0 and merged into panda_hand: panda_finger_joint1, panda_finger_joint2".
+"locked at 0 and merged into panda_hand: panda_finger_joint1, panda_finger_joint2"; a tree's
+notes name what was merged into each body ("merged into l1: j2 locked at 0.4 rad, jx"), what
+is fixed to the world, and the mimic joints read as independent.
 
 **Frames.** The base frame is the base link's frame; gravity is given in it (default
 (0, 0, -9.81)). ChainJoint.origin is the joint frame in the previous body's frame at q = 0
@@ -69,6 +85,7 @@ from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, 
 from .joint_types import URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
+from .xacro_file import expand_xacro, is_xacro
 
 MOVING_TYPES = tuple(URDF_MOVING_TYPES)            # the URDF type strings of the chain's joints
 URDF_JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
@@ -648,15 +665,21 @@ def _as_float(value):
 
 def default_name(path) -> str:
     """The C prefix a URDF gets unless named: its file's stem as a lower-case C identifier
-    ("UR5-robot.urdf" -> "ur5_robot"); the <robot> names in the wild are not prefixes anyone
-    would pick (xArm7's "UF_ROBOT", Z1's "z1_description")."""
-    name = re.sub(r"\W", "_", Path(path).stem.strip().lower(), flags=re.ASCII) or "robot"
+    ("UR5-robot.urdf" -> "ur5_robot", "arm.urdf.xacro" -> "arm"); the <robot> names in the
+    wild are not prefixes anyone would pick (xArm7's "UF_ROBOT", Z1's "z1_description")."""
+    stem = Path(path).stem
+    if is_xacro(path) and stem.lower().endswith(".urdf"):      # robot.urdf.xacro -> robot
+        stem = stem[:-len(".urdf")]
+    name = re.sub(r"\W", "_", stem.strip().lower(), flags=re.ASCII) or "robot"
     return f"r{name}" if name[0].isdigit() or name[0] == "_" else name
 
 
 def _checked_root(path, max_bytes: int):
-    """(the checked element tree, the file's bytes)."""
-    data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
+    """(the checked element tree, the file's bytes: a xacro file's expansion)."""
+    if is_xacro(path):
+        data = expand_xacro(path, max_bytes=max_bytes)
+    else:
+        data = read_bytes(path, what="URDF file", kind="URDF", max_bytes=max_bytes)
     try:
         data.decode("utf-8")
     except UnicodeDecodeError:

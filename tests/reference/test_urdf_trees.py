@@ -12,6 +12,7 @@ import pinocchio as pin
 import pytest
 
 from generator.model.chain import ChainModel, serial_parents, validate_chain
+from generator.model.loaders import load_any_model
 from generator.model.planar import ModelError
 from generator.model.robots import erd_path
 from generator.model.urdf import load_urdf
@@ -285,3 +286,33 @@ def test_cli_refusals_are_one_line_exit_2_and_write_nothing(tmp_path, options, f
     assert run.returncode == 2 and fragment in run.stderr, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1, run.stderr
     assert not out.exists()
+
+
+# -- overlays ----------------------------------------------------------------------------------
+
+def test_an_overlay_locks_by_table_or_list_and_reads_mimics(tmp_path):
+    write(tmp_path, tree_urdf('<joint name="jm" type="revolute"><parent link="l3"/><child link="f"/>'
+                              '<axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/>'
+                              '<mimic joint="j1"/></joint>', LINK_F))
+    overlay = write(tmp_path, 'urdf = "robot.urdf"\nlock = {j2 = 0.4, jm = 0}\n', "by_table.toml")
+    assert load_any_model(overlay) == load_urdf(tmp_path / "robot.urdf", lock={"j2": 0.4, "jm": 0.0})
+    listed = write(tmp_path, 'urdf = "robot.urdf"\nlock = ["j2"]\nmimic = "independent"\n', "by_list.toml")
+    model = load_any_model(listed)
+    assert [j.name for j in model.joints] == ["j1", "j3", "jm"] and "j2 locked at 0 rad" in " ".join(model.notes)
+
+
+@pytest.mark.parametrize("text,fragment", [
+    ('lock = "j2"\n', "lock must be a table of joint names and values ({j1 = 0.5}) or a list of joint names"),
+    ('lock = [1]\n', "lock must be a table of joint names and values"),
+    ('lock = {j2 = "half"}\n', "the value of the locked joint 'j2' must be a number, got 'half'"),
+    ('mimic = true\n', "mimic must be a string, got True"),
+    ('mimic = "coupled"\n', "mimic must be one of refuse, independent, got 'coupled'"),
+    ('lok = ["j2"]\n', "unknown key 'lok' at the top level; did you mean 'lock'?"),
+])
+def test_bad_overlay_locks_are_refused(tmp_path, text, fragment):
+    write(tmp_path, tree_urdf())
+    overlay = write(tmp_path, f'urdf = "robot.urdf"\n{text}', "o.toml")
+    with pytest.raises(ModelError) as info:
+        load_any_model(overlay)
+    message = str(info.value)
+    assert fragment in message and str(overlay) in message and "\n" not in message, message

@@ -70,3 +70,32 @@ def test_refusals_of_the_dispatcher(tmp_path):
     refused("is an overlay: set tip in it", write(tmp_path, "o.toml", 'urdf = "arm.urdf"\n'), tip="l1")
     refused("exact geometry applies to URDF, overlay and DH files", PLANAR, exact_geometry=True)
     assert isinstance(load_any_model(DH, exact_geometry=True), ChainModel)
+
+
+MJCF = ('<?xml version="1.0"?>\n<!-- MuJoCo -->\n<mujoco model="one"><worldbody><body name="l1">'
+        '<joint name="j1" axis="0 0 1"/><inertial pos="0 0 0.1" mass="1" diaginertia="0.1 0.1 0.1"/>'
+        '</body></worldbody></mujoco>')
+
+
+@pytest.mark.parametrize("name", ["arm.xml", "arm.txt"])
+def test_mjcf_by_its_root_element(tmp_path, name):
+    chain = load_any_model(write(tmp_path, name, MJCF))
+    assert isinstance(chain, ChainModel) and chain.joints[0].name == "j1" and chain.base_link == "world"
+
+
+def test_a_urdf_suffix_is_never_mjcf(tmp_path):
+    refused("not <robot>: this is not a URDF file", write(tmp_path, "arm.urdf", MJCF))
+
+
+def test_xacro_by_its_suffix(tmp_path):
+    chain = load_any_model(write(tmp_path, "arm.urdf.xacro", URDF.replace(
+        '<robot name="one">', '<robot name="one" xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<xacro:property name="m" value="1"/>').replace('<mass value="1"/>', '<mass value="${2 * m}"/>')))
+    assert chain.name == "arm" and chain.joints[0].body.mass == 2.0
+
+
+def test_refusals_for_mjcf_files(tmp_path):
+    path = write(tmp_path, "arm.xml", MJCF)
+    refused("base only apply to URDF files and overlays, and", path, base="l1")
+    refused("exact_geometry only apply to URDF files and overlays", path, exact_geometry=True)
+    assert load_any_model(path, gravity=(0.0, -9.81, 0.0)).gravity == (0.0, -9.81, 0.0)

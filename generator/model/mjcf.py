@@ -1,0 +1,178 @@
+"""MJCF files (MuJoCo's XML) as ChainModels, read through MuJoCo's own compiler.
+
+    load_mjcf(path, name=None, gravity=None) -> ChainModel
+
+**Reading.** The file is checked by generator.model.source_file (regular file, size cap), then
+compiled by `mujoco.MjModel.from_xml_path`, so defaults, classes, includes, `<compiler>`
+settings (angle units, euler sequences, inertia from geoms) resolve exactly as MuJoCo resolves
+them; the ChainModel is read from the compiled arrays, not from the XML. MuJoCo is the `mjcf`
+extra: without it, loading an MJCF file is one error naming the extra to install.
+
+**The tree.** MuJoCo's bodies are depth first in the file's order, and so are its joints (body
+by body, a body's joints in their order): that is the ChainModel's order, and a hinge's q or a
+slide's q is MuJoCo's qpos entry. Hinge joints are revolute (turning by q about `jnt_axis`
+through `jnt_pos`, both in the body frame), slide joints prismatic (along `jnt_axis`). A body
+with no joint is welded to its parent (merged into its body; bodies welded to the world are
+dropped); a free or a ball joint is refused for now. Several joints in one body compose in
+order, as MuJoCo composes them (each axis in the body frame as the previous joints left it):
+every joint but the last moves an empty body ("BODY_JOINT"), a frame between two joints whose
+children carry the mass (chain.validate_chain accepts an empty body only as such).
+
+**Frames.** Joint i's frame is MuJoCo's body frame (at q = 0, after the body's earlier joints)
+moved to the joint's anchor `jnt_pos`; body i's frame is the joint frame moved by q, so
+MuJoCo's body frame sits at -jnt_pos in it: the inertia (`body_ipos`, `body_iquat`,
+`body_inertia`: the principal frame and moments), the children's `body_pos`/`body_quat` and the
+tip are placed accordingly. Gravity is `opt.gravity` (world frame = base frame). The tip frame
+is the last body's (in depth-first order) MuJoCo frame. Rotation entries within 1e-12 of 0 or
++-1 are snapped, as the URDF reader snaps them.
+
+**Joint data mapped where they mean the same:** `dof_armature` is the reflected rotor inertia
+(ChainJoint.rotor_inertia, gear_ratio 1: both add to H's diagonal), `dof_damping` the viscous
+friction (tau = -damping qd), `dof_frictionloss` the Coulomb friction (MuJoCo's dry friction of
+that magnitude, solved as a constraint; the generated code applies it as sign(qd) or tanh);
+`jnt_range` of a limited joint the position limits (an unlimited hinge is continuous), a
+limited `jnt_actfrcrange` the effort limit (its largest magnitude). Joint stiffness (springs),
+tendons, actuators' own dynamics and equality constraints have no counterpart in the model:
+the notes (the header's banner) name those that the file has, and they are left out.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from ..extras import install_advice
+from .chain import (ChainJoint, ChainModel, RigidBody, Transform, check_body, combine_bodies, transform_from,
+                    validate_chain)
+from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError
+from .source_file import read_bytes
+from .urdf import default_name
+
+MOVING = {"hinge": "revolute", "slide": "prismatic"}
+
+
+def _fail(path, message: str) -> ModelError:
+    return ModelError(f"{path}: {message}")
+
+
+def _mujoco(path):
+    try:
+        import mujoco
+    except ImportError:
+        raise _fail(path, f"reading MJCF files needs MuJoCo, which is not installed; "
+                          f"{install_advice('mjcf')}") from None
+    return mujoco
+
+
+def _placement(mujoco, quat, pos) -> Transform:
+    """MuJoCo's (w-first quaternion, position) as a Transform, rotation entries snapped."""
+    rotation = np.zeros(9)
+    mujoco.mju_quat2Mat(rotation, np.asarray(quat, dtype=np.float64))
+    return transform_from(rotation.reshape(3, 3), pos)
+
+
+def _shift(offset) -> Transform:
+    return Transform(translation=tuple(float(c) for c in offset))
+
+
+class _Frame:
+    """One of the model's bodies being assembled from MuJoCo's: its joint and what it carries."""
+
+    def __init__(self, name: str, joint: int, kind: str, origin: Transform, parent: int):
+        self.name, self.joint, self.kind, self.origin, self.parent = name, joint, kind, origin, parent
+        self.body = RigidBody(0.0)
+
+
+def load_mjcf(path, *, name: str | None = None, gravity=None, max_links: int = MAX_LINKS,
+              max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+    """The fixed-base tree of an MJCF file's hinge and slide joints, validated (module doc)."""
+    path = Path(path)
+    data = read_bytes(path, what="MJCF file", kind="MJCF", max_bytes=max_bytes)
+    mujoco = _mujoco(path)
+    try:
+        m = mujoco.MjModel.from_xml_path(str(path))
+    except ValueError as exc:        # MuJoCo's compiler errors, with their element and line
+        raise _fail(path, f"MuJoCo cannot compile it: {' '.join(str(exc).split())}") from None
+    body_name = lambda b: m.body(b).name or f"body{b}"
+    joint_name = lambda j: m.joint(j).name or f"{body_name(m.jnt_bodyid[j])}_joint{j - m.body_jntadr[m.jnt_bodyid[j]]}"
+    frames: list[_Frame] = []
+    at = {0: (-1, Transform())}      # MuJoCo body -> (its frame in the model, its placement there)
+    welded, composed, tip = [], [], None
+    for b in range(1, m.nbody):
+        index, placement = at[int(m.body_parentid[b])]
+        placement = placement.compose(_placement(mujoco, m.body_quat[b], m.body_pos[b]))
+        joints = range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b]))
+        for j in joints:
+            kind = mujoco.mjtJoint(int(m.jnt_type[j])).name.removeprefix("mjJNT_").lower()
+            if kind == "free":
+                raise _fail(path, f"joint '{joint_name(j)}' of body '{body_name(b)}' is a free joint: floating "
+                                  "bases are not generated yet; for now remove it to fix the body to the world")
+            if kind not in MOVING:
+                raise _fail(path, f"joint '{joint_name(j)}' of body '{body_name(b)}' is a {kind} joint, which "
+                                  f"is not generated yet (hinge and slide joints only)")
+            last = j == joints[-1]
+            frames.append(_Frame(body_name(b) if last else f"{body_name(b)}_{joint_name(j)}", j, MOVING[kind],
+                                 placement.compose(_shift(m.jnt_pos[j])), index))
+            index, placement = len(frames) - 1, _shift(-m.jnt_pos[j])
+        if len(joints) > 1:
+            composed.append(f"{body_name(b)} ({', '.join(joint_name(j) for j in joints)})")
+        inertia = RigidBody(float(m.body_mass[b]), (0.0, 0.0, 0.0),
+                            (float(m.body_inertia[b][0]), 0.0, 0.0, float(m.body_inertia[b][1]), 0.0,
+                             float(m.body_inertia[b][2])))
+        where = placement.compose(_placement(mujoco, m.body_iquat[b], m.body_ipos[b]))
+        if index >= 0:
+            check_body(inertia, f"{path}: body '{body_name(b)}'", moving=False)
+            frames[index].body = combine_bodies(frames[index].body, inertia.expressed_in(where))
+        if not len(joints):
+            welded.append(body_name(b))
+        at[b] = (index, placement)
+        if index >= 0 and index == len(frames) - 1:
+            tip = (body_name(b), placement)      # the last body of the last frame: the tip
+    if not frames:
+        raise _fail(path, "the model has no hinge or slide joint")
+    if len(frames) > max_links:
+        raise _fail(path, f"the tree has {len(frames)} moving joints, above the limit of {max_links}; "
+                          "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
+    joints = tuple(_chain_joint(m, f, joint_name(f.joint)) for f in frames)
+    model = ChainModel(
+        name=name if name is not None else default_name(path), joints=joints,
+        parents=tuple(f.parent for f in frames), bodies=tuple(f.name for f in frames),
+        tip=tip[1], gravity=tuple(float(g) for g in (m.opt.gravity if gravity is None else gravity)),
+        base_link="world", tip_link=tip[0], notes=_notes(m, joints, welded, composed, joint_name),
+        source=str(path), source_sha256=hashlib.sha256(data).hexdigest())
+    try:
+        return validate_chain(model)
+    except ModelError as exc:
+        raise _fail(path, str(exc)) from None
+
+
+def _chain_joint(m, frame: _Frame, name: str) -> ChainJoint:
+    j = frame.joint
+    dof = int(m.jnt_dofadr[j])
+    kind, limited = frame.kind, bool(m.jnt_limited[j])
+    effort = float(np.max(np.abs(m.jnt_actfrcrange[j]))) if m.jnt_actfrclimited[j] else None
+    return ChainJoint(
+        name=name, type=kind, origin=frame.origin, axis=tuple(float(a) for a in m.jnt_axis[j]),
+        body=frame.body, continuous=kind == "revolute" and not limited,
+        lower=float(m.jnt_range[j][0]) if limited else None, upper=float(m.jnt_range[j][1]) if limited else None,
+        effort_limit=effort, rotor_inertia=float(m.dof_armature[dof]), viscous_friction=float(m.dof_damping[dof]),
+        coulomb_friction=float(m.dof_frictionloss[dof]))
+
+
+def _notes(m, joints, welded, composed, joint_name) -> tuple[str, ...]:
+    notes = []
+    mapped = [j.name for j in joints if j.rotor_inertia or j.viscous_friction or j.coulomb_friction]
+    if mapped:
+        notes.append("armature, damping, frictionloss read as rotor inertia, viscous and Coulomb friction: "
+                     + ", ".join(mapped))
+    if composed:
+        notes.append(f"several joints in one body, composed through empty frames: {', '.join(composed)}")
+    if welded:
+        notes.append(f"bodies without joints, merged into their parents (or fixed to the world): {', '.join(welded)}")
+    springs = [joint_name(j) for j in range(m.njnt) if m.jnt_stiffness[j]]
+    for what, present in (("joint stiffness (springs)", ", ".join(springs)), ("tendons", m.ntendon),
+                          ("actuators", m.nu), ("equality constraints", m.neq)):
+        if present:
+            notes.append(f"{what} left out (the model has no counterpart): {present}")
+    return tuple(notes)
