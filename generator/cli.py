@@ -86,13 +86,13 @@ def _model_options(p, several: bool = False):
         p.add_argument("--links", nargs="+", action="extend", metavar="N",
                        help="uniform arms of N links (several go into one image)")
         p.add_argument("--model", nargs="+", action="extend", metavar="FILE",
-                       help=f"model files: planar or DH TOML files, URDFs or URDF overlays; {ERD_HELP}")
+                       help=f"model files: planar or DH TOML files, URDFs (or .xacro), URDF overlays or MJCF; {ERD_HELP}")
     else:
         p.add_argument("--links", metavar="N", help="number of links of the paper's uniform arm (default 7)")
-        p.add_argument("--model", metavar="FILE", help="model file: a planar or DH TOML file, a URDF, or "
-                       f"a URDF overlay (instead of --links); {ERD_HELP}")
+        p.add_argument("--model", metavar="FILE", help="model file: a planar or DH TOML file, a URDF (or "
+                       f".xacro), a URDF overlay, or MJCF (instead of --links); {ERD_HELP}")
     one = " (with one model only)" if several else ""
-    p.add_argument("--base", help=f"URDF: the link the chain starts from (default: the root){one}")
+    p.add_argument("--base", help=f"URDF: the link the chain or tree starts from (default: the root){one}")
     p.add_argument("--tip", help="URDF: the link the chain ends at (default: none, the whole tree below "
                                  f"the base; a single path is the chain it is){one}")
     p.add_argument("--lock", metavar="NAME[=VALUE],...",

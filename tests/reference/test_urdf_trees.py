@@ -316,3 +316,17 @@ def test_bad_overlay_locks_are_refused(tmp_path, text, fragment):
         load_any_model(overlay)
     message = str(info.value)
     assert fragment in message and str(overlay) in message and "\n" not in message, message
+
+
+def test_cli_locks_and_the_banner_lists_them(tmp_path):
+    """Both fingers locked: the Panda's 7 arm joints, the locks in the header's banner."""
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "generator", "generate", "--model",
+                          "erd:panda_description/urdf/panda.urdf", "--out", str(out),
+                          "--lock", "panda_finger_joint1=0.02, panda_finger_joint2"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "(7 joints," in run.stderr
+    header = (out / "panda.h").read_text()
+    assert ("merged into panda_link7: panda_joint8, panda_hand_joint, panda_finger_joint1 locked at 0.02 m, "
+            "panda_finger_joint2 locked at 0 m, panda_hand_tcp_joint") in header
