@@ -10,13 +10,17 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 # Every install into .venv resolves to the locked versions of constraints.txt (`make lock`).
 PIP_INSTALL := $(BIN)/pip install --quiet -c constraints.txt
-# A URDF's chain and any model's gravity and C prefix: BASE=link TIP=link GRAVITY=gx,gy,gz NAME=prefix.
+# A URDF's chain or tree and any model's gravity and C prefix: BASE=link TIP=link
+# LOCK=joint[=value],... MIMIC=independent GRAVITY=gx,gy,gz NAME=prefix.
 BASE ?=
 TIP ?=
+LOCK ?=
+MIMIC ?=
 GRAVITY ?=
 NAME ?=
 MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),--base "$(BASE)") \
-              $(if $(TIP),--tip "$(TIP)") $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
+              $(if $(TIP),--tip "$(TIP)") $(if $(LOCK),--lock "$(LOCK)") $(if $(MIMIC),--mimic "$(MIMIC)") \
+              $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
 # One worker per core (a test file's tests stay on one worker, sharing its compiled models),
 # a line per test as it ends (-v), the 25 slowest tests and the duration.
@@ -43,8 +47,8 @@ all: run
 
 help:
 	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the default case"
-	@echo "                                  (MODEL: planar or DH TOML, URDF, URDF overlay, or erd:PATH, a URDF of"
-	@echo "                                  example-robot-data; with BASE= TIP= GRAVITY= NAME=)"
+	@echo "                                  (MODEL: planar or DH TOML, URDF or xacro, URDF overlay, MJCF, or erd:PATH,"
+	@echo "                                  a URDF of example-robot-data; with BASE= TIP= LOCK= MIMIC= GRAVITY= NAME=)"
 	@echo "make robots                      install example-robot-data and print where its URDFs are: the Panda of"
 	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
 	@echo "                                  TIP=tool0), the Kinova and others"

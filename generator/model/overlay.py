@@ -6,7 +6,7 @@ An overlay is TOML with a top-level `urdf` key::
                                                      # or a path relative to this file
     name = "panda"                 # C prefix (default: the URDF file's name, made a lower-case identifier)
     base = "panda_link0"           # base link (default: the URDF's root link)
-    tip = "panda_hand"             # tip link (default: the only leaf below the base)
+    tip = "panda_hand"             # tip link: a serial chain (default: none, the whole tree below the base)
     gravity = [0.0, 0.0, -9.81]    # m/s^2 in the base link's frame (default)
     exact_geometry = false         # true: keep the URDF's written angles (no snapping of
                                    # "1.5708" to pi/2, docs/spatial.md)
@@ -22,7 +22,7 @@ An overlay is TOML with a top-level `urdf` key::
     viscous_friction = 0.5         # also coulomb_friction, coulomb_smoothing (as in the planar TOML);
                                    # they override the URDF's <dynamics damping friction>
 
-Unknown keys and joints that are not moving joints of the selected chain are refused with
+Unknown keys and joints that are not moving joints of the selected chain or tree are refused with
 a did-you-mean hint; every message names the overlay (and the URDF, when it is about it).
 """
 from __future__ import annotations

@@ -427,11 +427,18 @@ def _check_moving_link(joint, tree: _Tree, path) -> None:
                           "one (with mass 0 if its mass is all in links fixed to it)")
 
 
+def _refuse_floating_or_planar(joint, path) -> None:
+    if joint.type == "floating":
+        raise _fail(path, f"joint '{joint.name}' is a floating joint: floating bases are not generated yet; "
+                          f"for now load the tree below it fixed to the world (--base {joint.child})")
+    if joint.type == "planar":
+        raise _fail(path, f"joint '{joint.name}' is a planar joint, which is not supported (trees of "
+                          f"{', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} joints); load the tree "
+                          f"below it (--base {joint.child}) or make it fixed")
+
+
 def _check_path_joint(joint, tree: _Tree, path, mimic: str) -> None:
-    if joint.type in ("floating", "planar"):
-        raise _fail(path, f"joint '{joint.name}' is a {joint.type} joint on the chain, which is not "
-                          f"supported (serial chains of {', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} "
-                          "joints only)")
+    _refuse_floating_or_planar(joint, path)
     if joint.mimic is not None and mimic != "independent":
         raise _fail(path, f"joint '{joint.name}' on the chain mimics joint '{joint.mimic}', which is not "
                           f"generated (a coupled joint); {MIMIC_HINT}")
@@ -442,13 +449,7 @@ def _check_path_joint(joint, tree: _Tree, path, mimic: str) -> None:
 def _check_tree_joint(joint, tree: _Tree, path, locked: Mapping, mimic: str) -> None:
     """A joint of a tree loaded whole: no floating or planar joint anywhere, a mimic joint
     locked or read as independent, a moving link with an <inertial>."""
-    if joint.type == "floating":
-        raise _fail(path, f"joint '{joint.name}' is a floating joint: floating bases are not generated yet; "
-                          f"for now load the tree below it fixed to the world (--base {joint.child})")
-    if joint.type == "planar":
-        raise _fail(path, f"joint '{joint.name}' is a planar joint, which is not supported (trees of "
-                          f"{', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} joints); load the tree "
-                          f"below it (--base {joint.child}) or make it fixed")
+    _refuse_floating_or_planar(joint, path)
     if joint.name in locked or joint.type not in MOVING_TYPES:
         return
     if joint.mimic is not None and mimic != "independent":
@@ -722,8 +723,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         if lock:
             raise _fail(path, f"a lock applies to a tree loaded whole, and the tip link '{tip}' selects a chain "
                               "(whose joints off it are locked at 0 already): drop the tip or the lock")
-    elif not lock and len(_leaves(tree, base)) == 1:
-        tip = _leaves(tree, base)[0]    # a single path is the chain it is, as it always was
+    elif not lock and len(leaves := _leaves(tree, base)) == 1:
+        tip = leaves[0]                 # a single path is the chain it is, as it always was
     whole = tip is None
     if not whole:
         joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
@@ -731,7 +732,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     else:
         joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path)
     if len(joints) > max_links:
-        raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the limit of {max_links}; "
+        raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
+                          f"limit of {max_links}; "
                           "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
     joints = apply_overlay(joints, overlay, path, tree.joints)
     model = ChainModel(

@@ -210,8 +210,9 @@ BAD_URDFS = [
     ("not a number", lambda: urdf(axis="0 one 0"), {}, "is not 3 numbers"),
     ("wrong count", lambda: urdf(axis="0 1"), {}, "must have 3 numbers"),
     ("unknown type", lambda: urdf(j2_type="hinge"), {}, "joint 'j2' has unknown type 'hinge'"),
-    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint on the chain"),
-    ("planar", lambda: urdf(j2_type="planar"), {}, "joint 'j2' is a planar joint on the chain"),
+    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint: floating bases are not "
+     "generated yet; for now load the tree below it fixed to the world (--base l2)"),
+    ("planar", lambda: urdf(j2_type="planar"), {}, "joint 'j2' is a planar joint, which is not supported"),
     ("mimic", lambda: urdf(j2_extra='<mimic joint="j1"/>'), {}, "joint 'j2' on the chain mimics joint 'j1'"),
     ("zero axis", lambda: urdf(axis="0 0 0"), {}, "joint 'j2' has a zero <axis>"),
     ("no mass element", lambda: urdf().replace('<mass value="1.0"/>', "", 1), {}, "link 'l1' has an <inertial> without <mass>"),
