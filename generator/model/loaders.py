@@ -28,20 +28,23 @@ from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, p
 from .overlay import overlay_from_parsed
 from .planar_loader import load_planar
 from .robots import erd_hint, resolve
-from .source_file import read_bytes, read_text
+from .source_file import read_start, read_text
 from .urdf import load_urdf
 from .xacro_file import XACRO_SUFFIX
 
 URDF_SUFFIXES = (".urdf", ".xml", XACRO_SUFFIX)
-# an XML file whose root element is <mujoco> (after the declaration and comments) is MJCF
-_MJCF_ROOT = re.compile(rb"\s*(<\?xml[^>]*\?>\s*)?(<!--.*?-->\s*)*<mujoco[\s>/]", re.S)
+# an XML file whose root element is <mujoco> (after the declaration and comments, looked for in
+# its first 64 KiB: licence headers are a few) is MJCF
+_MJCF_ROOT = re.compile(rb"(\xef\xbb\xbf)?\s*(<\?xml[^>]*\?>\s*)?(<!--.*?-->\s*)*<mujoco[\s>/]", re.S)
 
 
-def is_mjcf(path: Path, max_bytes: int) -> bool:
-    """The file's root element is <mujoco> (MuJoCo's MJCF), not <robot>."""
-    if path.suffix.lower() in (".urdf", XACRO_SUFFIX):
+def is_mjcf(path) -> bool:
+    """The file's root element is <mujoco> (MuJoCo's MJCF), not <robot> (a .urdf or .xacro file
+    never is; an unreadable file is not, and its reader says why)."""
+    if Path(path).suffix.lower() in (".urdf", XACRO_SUFFIX):
         return False
-    return _MJCF_ROOT.match(read_bytes(path, max_bytes=max_bytes)) is not None
+    start = read_start(path, 1 << 16)
+    return start is not None and _MJCF_ROOT.match(start) is not None
 
 
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
@@ -52,7 +55,7 @@ def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
     if not path.exists():
         raise ModelError(f"model file {str(path)!r} does not exist{erd_hint(path)}")
     text = None if path.suffix.lower() in URDF_SUFFIXES else read_text(path, max_bytes=max_bytes)
-    if (text is None or text.lstrip().startswith("<")) and is_mjcf(path, max_bytes):
+    if (text is None or text.lstrip().startswith("<")) and is_mjcf(path):
         mjcf_options = {k: v for k, v in urdf_options.items() if k != "gravity"}
         if mjcf_options or exact_geometry:
             given = sorted(mjcf_options) + ["exact_geometry"] * exact_geometry

@@ -94,6 +94,7 @@ from .engines.references import REFERENCES, Conditioning, Regressed, layout_of, 
 from ..runtime.library import load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from ..emission.options import GenerationOptions
+from ..model.loaders import is_mjcf
 from ..model.planar_loader import as_chain
 from ..emission.render import generate
 
@@ -327,13 +328,14 @@ def trajectory_tolerances(engine, n: int, precision: str, case: PaperCase = PAPE
 
 def _engines(model, names):
     """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source),
-    so that this project's URDF reading is checked too: a chain changed in Python after
-    loading must drop its source."""
+    so that this project's URDF reading is checked too (an MJCF file's model is built joint by
+    joint): a chain changed in Python after loading must drop its source."""
     from .engines import get_engine
     out = {}
     for name in names:
         engine = get_engine(name)
-        if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml"):
+        if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml") \
+                and not is_mjcf(model.source):
             out[name] = engine.from_urdf(model.source, model)
         else:
             out[name] = engine(model)
