@@ -184,8 +184,6 @@ BAD_URDFS = [
         '<joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>'
         '<joint name="ba" type="fixed"><parent link="b"/><child link="a"/></joint>')), {}, "loop through links a, b"),
     ("several roots", lambda: urdf(links='<link name="stray"/>'), {}, "separate trees (roots base, stray)"),
-    ("several leaves", lambda: urdf(links='<link name="x"/>', joints='<joint name="jx" type="fixed"><parent link="l1"/><child link="x"/></joint>'),
-     {}, "2 leaves (l2, x); choose the tip"),
     ("no inertial", lambda: urdf().replace(f'<link name="l2">{INERTIAL.format(m="1.0", i="0.1")}</link>', '<link name="l2"/>'),
      {}, "link 'l2', moved by joint 'j2', has no <inertial>"),
     ("zero mass", lambda: urdf(l2_mass="0").replace('ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link><joint',
@@ -212,8 +210,9 @@ BAD_URDFS = [
     ("not a number", lambda: urdf(axis="0 one 0"), {}, "is not 3 numbers"),
     ("wrong count", lambda: urdf(axis="0 1"), {}, "must have 3 numbers"),
     ("unknown type", lambda: urdf(j2_type="hinge"), {}, "joint 'j2' has unknown type 'hinge'"),
-    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint on the chain"),
-    ("planar", lambda: urdf(j2_type="planar"), {}, "joint 'j2' is a planar joint on the chain"),
+    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint: floating bases are not "
+     "generated yet; for now load the tree below it fixed to the world (--base l2)"),
+    ("planar", lambda: urdf(j2_type="planar"), {}, "joint 'j2' is a planar joint, which is not supported"),
     ("mimic", lambda: urdf(j2_extra='<mimic joint="j1"/>'), {}, "joint 'j2' on the chain mimics joint 'j1'"),
     ("zero axis", lambda: urdf(axis="0 0 0"), {}, "joint 'j2' has a zero <axis>"),
     ("no mass element", lambda: urdf().replace('<mass value="1.0"/>', "", 1), {}, "link 'l1' has an <inertial> without <mass>"),
