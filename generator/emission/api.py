@@ -10,6 +10,15 @@ builder, the compiled ctypes wrapper (compiled.py), the self-test (selftest.py),
 the firmware contract iterate this one list (bench names its functions here); how the engines
 compute each function is generator/verification/engines/references.py's. Imports neither sympy nor jinja2 (loading a
 built library reads it).
+
+What a model has is read from its topology, here and nowhere else: `functions_for(model, ...)`,
+`available`, `outputs_for` and `shapes` take anything with the joint count `n` and the parent
+array `parents` (a ChainModel, c_functions.Sizes, a loaded library's model). A serial chain
+ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
+gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
+body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
+are the whole-body frames' functions, issue 21). Consumers never ask which kind of model
+they have: they ask the registry what it offers.
 """
 from __future__ import annotations
 
@@ -54,6 +63,12 @@ CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs 
 SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
 
 
+def has_tip(model) -> bool:
+    """Whether `model` (n and parents) ends in one tip: a serial chain, every body hanging on
+    the one before it (a ChainModel's parents are depth-first, so one leaf means one path)."""
+    return tuple(model.parents) == tuple(range(-1, model.n - 1))
+
+
 @dataclass(frozen=True, kw_only=True)
 class Output:
     """An output array (or "return", the scalar result), its shape row-major from what the
@@ -61,6 +76,7 @@ class Output:
     sizes.base (the parameter sets; c_functions.Sizes)."""
     name: str
     shape: Callable[..., tuple[int, ...]]
+    tip: bool = False                          # of the one tip: only where the model has one (has_tip)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -78,17 +94,25 @@ class ApiFunction:
     reads_parameters: frozenset[Build] = STRUCT_BUILDS   # where it takes `const <prefix>_params *p` first
     writes_parameters: bool = False            # takes `<prefix>_params *p` to fill
     max_dof: int | None = None                 # generated only up to this many joints
+    needs_tip: bool = False                    # only where the model has one tip (has_tip)
     body: Body = Body.TAPE
 
-    def available(self, n: int, build: Build) -> bool:
-        return build in self.builds and (self.max_dof is None or n <= self.max_dof)
+    def available(self, model, build: Build) -> bool:
+        """Whether a build of `model` (n and parents) has this function."""
+        return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
+                and (has_tip(model) or not self.needs_tip))
 
     def takes_parameters(self, build: Build) -> bool:
         return self.writes_parameters or build in self.reads_parameters
 
+    def outputs_for(self, model) -> tuple[Output, ...]:
+        """The outputs this function has for `model` (n and parents), in argument order."""
+        tip = has_tip(model)
+        return tuple(o for o in self.outputs if tip or not o.tip)
+
     def shapes(self, sizes) -> tuple[tuple[str, tuple[int, ...]], ...]:
         """((output name, shape), ...) for this chain."""
-        return tuple((o.name, o.shape(sizes)) for o in self.outputs)
+        return tuple((o.name, o.shape(sizes)) for o in self.outputs_for(sizes))
 
     def summary_for(self, sizes, build: Build) -> str:
         return self.summary if isinstance(self.summary, str) else self.summary(sizes, build)
@@ -114,6 +138,9 @@ KINEMATICS_SUMMARY = {
     Pose.FRAME: ("Joint frame origins joints[3i..3i+2] = (x, y, z) of joint i+1 in the base frame, m; "
                  "tip_pose = the tip frame as a 3 x 4 row-major [R | p] (R its rotation, p its origin, base frame)."),
 }
+# a branched tree's forward_kinematics (no tip_pose: it has no one tip)
+TREE_KINEMATICS_SUMMARY = ("Joint frame origins joints[3i..3i+2] = (x, y, z) of joint i+1 (body i+1's "
+                           "frame origin) in the base frame, m; a branched tree has no one tip, so no tip_pose.")
 JACOBIAN_SUMMARY = {
     Pose.PLANAR: "Tip Jacobian, 3 x n row-major, rows d(x, y, angle)/dq: tip velocity = J qd.",
     Pose.FRAME: ("Tip Jacobian, 6 x n row-major, linear rows first, at the tip frame's origin in base-frame "
@@ -164,9 +191,9 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 summary=_potential_energy_summary),
     ApiFunction(name="forward_kinematics", returns=Returns.VOID, inputs=("q",),
                 outputs=(Output(name="joints", shape=lambda s: (s.n, s.layout.point)),
-                         Output(name="tip_pose", shape=lambda s: s.layout.pose_shape)),
-                summary=lambda s, build: KINEMATICS_SUMMARY[s.layout.pose]),
-    ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",),
+                         Output(name="tip_pose", shape=lambda s: s.layout.pose_shape, tip=True)),
+                summary=lambda s, build: KINEMATICS_SUMMARY[s.layout.pose] if has_tip(s) else TREE_KINEMATICS_SUMMARY),
+    ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",), needs_tip=True,
                 outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.n)),),
                 summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
@@ -216,6 +243,7 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
 BY_NAME = {f.name: f for f in FUNCTIONS}
 
 
-def functions_for(n: int, build: Build, body: Body | None = None) -> list[ApiFunction]:
-    """The entries a build of n joints has (of one body source, or all), in registry order."""
-    return [f for f in FUNCTIONS if f.available(n, build) and body in (None, f.body)]
+def functions_for(model, build: Build, body: Body | None = None) -> list[ApiFunction]:
+    """The entries a build of `model` (n and parents) has (of one body source, or all), in
+    registry order."""
+    return [f for f in FUNCTIONS if f.available(model, build) and body in (None, f.body)]

@@ -232,11 +232,13 @@ def _merged(parts: list) -> Derived:
 
 class Sizes:
     """What the registry's output shapes and summaries (api.Output) and the base regressor's
-    recipe read of the primary dynamics' chain: n, the kinematics' layout, the standard and the
-    base parameters (the latter a numerical factorisation, made only when a function asks)."""
+    recipe read of the primary dynamics' chain: n and the parents (its topology), the
+    kinematics' layout, the standard and the base parameters (the latter a numerical
+    factorisation, made only when a function asks)."""
 
     def __init__(self, dynamics):
         self.n, self.layout, self.model = dynamics.n, dynamics.layout, dynamics.model
+        self.parents = dynamics.model.parents
 
     @cached_property
     def standard(self):
@@ -265,7 +267,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
                   unrolled_max_dof=UNROLLED_MATRIX_MAX_LINKS, sizes=sizes,
                   potential_relative_to_zero=build is Build.BASE)
     functions, chosen = [], {}
-    apis = [(api, RECIPES[api.name]) for api in functions_for(n, build, Body.TAPE)
+    apis = [(api, RECIPES[api.name]) for api in functions_for(model, build, Body.TAPE)
             if RECIPES[api.name].offered_by(dynamics)]
     bar = progress.Task("deriving and printing the C functions", len(apis))
     for api, recipe in apis:

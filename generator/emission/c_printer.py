@@ -38,6 +38,22 @@ class CText(str):
     Piecewise spans lines)."""
 
 
+def c_string_literal(text: str) -> CText:
+    """`text` as a C99 string literal holding exactly its UTF-8 bytes: printable ASCII as itself
+    but for \\, \" and ? (\\?, so that no trigraph forms), every other byte as a three-digit
+    octal escape (which no following character can extend, unlike a hex escape)."""
+    out = []
+    for byte in text.encode("utf-8"):
+        c = chr(byte)
+        if c in '\\"?':
+            out.append("\\" + c)
+        elif " " <= c <= "~":
+            out.append(c)
+        else:
+            out.append(f"\\{byte:03o}")
+    return CText('"' + "".join(out) + '"')
+
+
 class DynamicsCPrinter(C99CodePrinter):
     """sympy's C99 printer with the conventions of the generated files.
 

@@ -10,11 +10,11 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__, progress
-from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, has_tip
 from ..derivation.base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from ..model.standard_parameters import standard_values
-from .c_printer import CText, DynamicsCPrinter
+from .c_printer import CText, DynamicsCPrinter, c_string_literal
 from ..model.chain import ChainModel
 from ..model.faces import PLANAR, SPATIAL
 from ..model.joint_types import JOINT_TYPES, joint_types_of
@@ -185,6 +185,39 @@ def params_struct(model, prefix: str, options: GenerationOptions = GenerationOpt
     return [(d.ljust(width), c) for d, c in decls]
 
 
+# A brace initializer longer than this goes on continuation lines, one item more per line
+# while it fits (a 50-joint robot's names would be one line of 1500 characters).
+INITIALIZER_WIDTH = 100
+
+
+def initializer(items) -> CText:
+    """A C brace initializer of `items` (C text), for a #define: `{ a, b }`, or continued over
+    lines with backslashes when long."""
+    text = "{ " + ", ".join(items) + " }"
+    if len(text) <= INITIALIZER_WIDTH:
+        return CText(text)
+    lines, line = [], "{"
+    for k, item in enumerate(items):
+        piece = f" {item}" + ("," if k < len(items) - 1 else "")
+        if len(line) + len(piece) > INITIALIZER_WIDTH and line.strip() not in ("", "{"):
+            lines.append(line)
+            line = "   "
+        line += piece
+    lines.append(line + " }")
+    return CText(" \\\n".join(lines))
+
+
+def topology_context(model) -> dict:
+    """What the header says of the model's joints and their tree: the name and parent
+    initializers, whether it ends in one tip, its leaf bodies, where each joint is attached."""
+    parents = model.parents
+    body = lambda i: "the base's frame" if i < 0 else f"the frame of body {i + 1} ({model.bodies[i]})"
+    return dict(joint_names_initializer=initializer([c_string_literal(j.name) for j in model.joints]),
+                parents_initializer=initializer([str(p) for p in parents]), tip=has_tip(model),
+                leaves=[model.bodies[i] for i in range(model.n) if i not in parents],
+                attached=[body(p) for p in parents])
+
+
 def generate(model, options: GenerationOptions = GenerationOptions()) -> GeneratedFiles:
     """The files of `model` (a ChainModel, or the planar arm's RobotModel: as_chain)."""
     model = as_chain(model)
@@ -206,7 +239,7 @@ def generate(model, options: GenerationOptions = GenerationOptions()) -> Generat
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
         params_struct=params_struct(model, prefix, options), params_checks=params_checks(model, options),
-        paper=default_case(model), kind=model.kind, arm=ARMS[model.face](model),
+        paper=default_case(model), kind=model.kind, arm=ARMS[model.face](model), **topology_context(model),
         q_unit=q_unit(model), params_mode=options.params, options=options, basis=basis,
         standard=basis.standard if basis else (),
         base_expressions=[basis.expression(j) for j in range(basis.b)] if basis else [],

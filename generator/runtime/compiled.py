@@ -161,6 +161,9 @@ class CompiledArm:
     from their entries: rk4_step (simulate's step), default_params (a struct build's defaults)
     and rk4_step_linearized, a method with its _status variant (one state, no batch).
 
+    joint_names and parents say which joint each index is and the tree it forms (the model's,
+    read back from the manifest and checked against the library's own description).
+
     Parameters: with params="runtime", set_parameters(model) swaps in another robot of the
     same link count without regenerating. With params="base" the functions read the base
     parameter vector theta_b (generator/derivation/base_parameters.py: the identifiable combinations,
@@ -198,7 +201,7 @@ class CompiledArm:
         for f in self.signatures:
             self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"))
         build = Build(options.params)
-        for entry in functions_for(self.n, build, Body.TEMPLATE):
+        for entry in functions_for(self.model, build, Body.TEMPLATE):
             self._bind_template(entry, build, self.lib[f"{p}_{entry.name}"])
         if options.runtime_params:
             # the C's own defaults: the model's values, or the base parameters it was given
@@ -208,6 +211,18 @@ class CompiledArm:
     def functions(self) -> tuple[str, ...]:
         """The generated functions' names, each a method of this object."""
         return tuple(f.name for f in self.signatures)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """The joints in the order of q, qd, qdd, tau and every per-joint array (the header's
+        <NAME>_JOINT_NAMES), as the model the library describes names them."""
+        return tuple(j.name for j in self.model.joints)
+
+    @property
+    def parents(self) -> tuple[int, ...]:
+        """parents[i] = lambda(i), the joint whose body joint i's body hangs on, -1 for the base
+        (the header's <NAME>_PARENTS): range(-1, n - 1) for a serial chain."""
+        return tuple(self.model.parents)
 
     def _restype(self, returns: Returns):
         return {Returns.STATUS: ctypes.c_int, Returns.REAL: self._c, Returns.VOID: None}[returns]

@@ -16,7 +16,10 @@ Python loop. forward_dynamics raises StatusError (with per-state `status`, `fail
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
-torque_fn(t, q, qd) -> tau (or zero torque for None).
+torque_fn(t, q, qd) -> tau (or zero torque for None). arm.joint_names and arm.parents give the
+joint of each index and the kinematic tree (lambda(i), -1 the base), as the header's
+<NAME>_JOINT_NAMES and <NAME>_PARENTS do; arm.functions lists what the model has (a
+branched tree has no tip_jacobian, generator/emission/api.py).
 
 params="runtime" reads the robot's parameters at run time (CompiledArm.set_parameters);
 params="base" reads its base parameters theta_b (CompiledArm.set_base_parameters, e.g.

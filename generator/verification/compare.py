@@ -436,7 +436,7 @@ def _ours(arm, f, reference, inputs, products) -> dict:
     else:
         outs = getattr(arm, f.name)(*args)
         outs = [outs] if not isinstance(outs, tuple) else list(outs)
-    return {o.name: np.asarray(value, dtype=float) for o, value in zip(f.outputs, outs)}
+    return {o.name: np.asarray(value, dtype=float) for o, value in zip(f.outputs_for(arm.model), outs)}
 
 
 def _theirs(f, reference, engine, layout, inputs, build) -> dict:
@@ -452,8 +452,9 @@ def _theirs(f, reference, engine, layout, inputs, build) -> dict:
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
     layout = layout_of(model)
-    compared = [(f, r) for f, r in COMPARED if hasattr(arm, f.name)]
-    build, products = Build(arm.options.params), _products(model, {r.regressed for _, r in compared if r.regressed})
+    build = Build(arm.options.params)
+    compared = [(f, r) for f, r in COMPARED if f.available(arm.model, build)]     # what the build has
+    products = _products(model, {r.regressed for _, r in compared if r.regressed})
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}

@@ -210,7 +210,7 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
     checks, buffer_sizes, rk4 = [], [], None
     skipped = [f.name for f in functions if f.name not in REFERENCES
                or not all(a.name in STATE_INPUTS or a.name in extra_arguments for a in f.args if a.const)]
-    for api in functions_for(model.n, build):
+    for api in functions_for(model, build):
         if api.body is Body.TEMPLATE:
             if api.torque_callback and rk4_arguments is not False:
                 rk4 = _step_check(api, model, ref, states, literal, tol, len(checks) + 1,

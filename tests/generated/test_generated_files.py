@@ -138,14 +138,23 @@ def test_float_builds_have_no_double_arithmetic(tmp_path, n, params):
 HOSTILE = "j */ int injected_backdoor(void) { return 42; } /* \u202e \u2066 \x07 \n#error x ??/ \u00e9"
 
 
+def _code(text: str) -> str:
+    """C text without its comments, string literals and character constants (scanned in order,
+    as the compiler does: a /* inside a string literal opens no comment)."""
+    return re.sub(r'/\*.*?\*/|"(?:[^"\\\n]|\\.)*"|\'(?:[^\'\\\n]|\\.)*\'', " ", text, flags=re.S)
+
+
 def _assert_inert(tmp_path, generated):
-    """The model's text stays inside comments: strict build, no injected symbol, printable ASCII."""
+    """The model's text stays inside comments and string literals: strict build, no injected
+    symbol, printable ASCII; the joint-name macro holds the names' exact bytes."""
     generated.write(tmp_path)
     prefix = generated.model.name
     for name, text in generated.files.items():
         if name.endswith((".h", ".c")):
             assert re.fullmatch(r"[ -~\n]*", text), name
-            assert "injected" not in re.sub(r"/\*.*?\*/", "", text, flags=re.S), name
+            assert "injected" not in _code(text), name
+    assert _macro_values(tmp_path, generated) == (
+        [j.name.encode() for j in generated.model.joints], list(generated.model.parents))
     obj = tmp_path / "m.o"
     subprocess.run([*compiler(), *STRICT_FLAGS, "-c", str(tmp_path / f"{prefix}.c"), "-o", str(obj)], check=True)
     nm = subprocess.run(["nm", str(obj)], capture_output=True, text=True, check=True).stdout
@@ -153,6 +162,47 @@ def _assert_inert(tmp_path, generated):
     header = generated.files[f"{prefix}.h"]
     assert "<U+202E>" in header and "injected_backdoor" in header     # still readable, as text
     return header
+
+
+MACRO_DRIVER = r"""#include <stdio.h>
+#include "{prefix}.h"
+static const char *const names[] = {PREFIX}_JOINT_NAMES;
+static const int parents[] = {PREFIX}_PARENTS;
+/* one initializer per joint, no more and no fewer */
+typedef char names_per_joint[sizeof names / sizeof names[0] == {PREFIX}_NDOF ? 1 : -1];
+typedef char parents_per_joint[sizeof parents / sizeof parents[0] == {PREFIX}_NDOF ? 1 : -1];
+int main(void)
+{{
+    int i;
+    for (i = 0; i < {PREFIX}_NDOF; ++i) printf("%d%c", parents[i], 0);
+    for (i = 0; i < {PREFIX}_NDOF; ++i) printf("%s%c", names[i], 0);
+    return 0;
+}}
+"""
+
+
+def _macro_values(tmp_path, generated) -> tuple[list[bytes], list[int]]:
+    """(the joint names' bytes, the parents) as a strict C99 program reads the header's
+    <PREFIX>_JOINT_NAMES and <PREFIX>_PARENTS (the files written in tmp_path)."""
+    prefix = generated.model.name
+    source, program = tmp_path / "macros.c", tmp_path / "macros"
+    source.write_text(MACRO_DRIVER.format(prefix=prefix, PREFIX=prefix.upper()))
+    subprocess.run([*compiler(), *STRICT_FLAGS, "-Wno-unused-local-typedefs", f"-I{tmp_path}", str(source),
+                    "-o", str(program)], check=True)
+    fields = subprocess.run([str(program)], capture_output=True, check=True).stdout.split(b"\0")[:-1]
+    n = generated.model.n
+    return fields[n:], [int(p) for p in fields[:n]]
+
+
+def test_joint_name_and_parent_macros(tmp_path):
+    """Every model's header has <PREFIX>_JOINT_NAMES and <PREFIX>_PARENTS, brace initializers in
+    velocity order: a strict C99 program reads back the names and parents (12 joints: the names
+    go on continuation lines)."""
+    generated = generate(uniform_model(12))
+    generated.write(tmp_path)
+    header = generated.files["planar12.h"]
+    assert "\\\n" in header.split("#define PLANAR12_JOINT_NAMES", 1)[1].split("#define", 1)[0]
+    assert _macro_values(tmp_path, generated) == ([f"joint{i}".encode() for i in range(1, 13)], list(range(-1, 11)))
 
 
 def _hostile_dir(tmp_path):

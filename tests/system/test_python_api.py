@@ -372,3 +372,17 @@ def test_an_edited_manifest_is_refused_not_called(base_build, tmp_path, edit):
     build_dir, _ = base_build
     with pytest.raises(generator.ManifestError, match="not built for the"):
         generator.load(_edit_manifest(build_dir, tmp_path, edit))
+
+
+def test_joint_names_and_parents_come_from_the_manifest(base_build):
+    """A loaded library names its joints and their tree as the header's macros do, from the
+    manifest (checked against the library's own description), without the model file."""
+    build_dir, arm = base_build
+    loaded = generator.load(build_dir)
+    model = as_chain(load_model(ROOT / "models" / "arm3.toml"))
+    assert loaded.joint_names == arm.joint_names == tuple(j.name for j in model.joints)
+    assert loaded.parents == arm.parents == (-1, 0, 1)
+    header = (build_dir / f"{model.name}.h").read_text()
+    macro = lambda what: re.search(rf"#define {model.name.upper()}_{what} \{{(.*?)\}}", header, re.S).group(1)
+    assert tuple(re.findall(r'"([^"]*)"', macro("JOINT_NAMES"))) == loaded.joint_names
+    assert tuple(int(p) for p in macro("PARENTS").split(",")) == loaded.parents

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -85,6 +86,8 @@ def test_a_reference_names_outputs_of_its_entry(name):
     reference, outputs = REFERENCES[name], {o.name for o in BY_NAME[name].outputs}
     if isinstance(reference.magnitude, dict):
         assert set(reference.magnitude) == outputs
+    if reference.per_output is not None:
+        assert set(reference.per_output) == outputs and reference.compute is None
     if reference.regressed is not None:
         assert len(outputs) == 1
 
@@ -94,12 +97,48 @@ def test_the_firmware_size_targets_name_registry_functions():
         assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
 
 
+def topology(parents):
+    """What the registry reads of a model: n and the parent array."""
+    return SimpleNamespace(n=len(parents), parents=tuple(parents))
+
+
+def serial(n):
+    return topology(range(-1, n - 1))
+
+
 def test_functions_for_follows_the_builds_and_limits():
-    assert [f.name for f in functions_for(7, Build.BAKED, Body.TEMPLATE)] == ["rk4_step", "rk4_step_linearized"]
-    assert "default_params" in [f.name for f in functions_for(7, Build.RUNTIME)]
-    assert "base_regressor" not in [f.name for f in functions_for(7, Build.RUNTIME)]
+    assert [f.name for f in functions_for(serial(7), Build.BAKED, Body.TEMPLATE)] == ["rk4_step", "rk4_step_linearized"]
+    assert "default_params" in [f.name for f in functions_for(serial(7), Build.RUNTIME)]
+    assert "base_regressor" not in [f.name for f in functions_for(serial(7), Build.RUNTIME)]
     over = api.REGRESSOR_MAX_DOF + 1
-    assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(over, Build.BAKED)}
+    assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(serial(over), Build.BAKED)}
+
+
+# a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
+TREES = [(-1, 0, 1, 0), (-1, -1), (-1, 0, 0)]
+
+
+@pytest.mark.parametrize("parents", TREES, ids=str)
+@pytest.mark.parametrize("build", list(Build), ids=lambda b: b.value)
+def test_a_tree_offers_everything_but_the_tip(parents, build):
+    """A branched tree has no one tip: the registry leaves out tip_jacobian and forward_kinematics'
+    tip_pose (its joint origins stay), and nothing else."""
+    tree, chain = topology(parents), serial(len(parents))
+    assert not api.has_tip(tree) and api.has_tip(chain)
+    names = lambda model: [f.name for f in functions_for(model, build)]
+    assert names(tree) == [name for name in names(chain) if name != "tip_jacobian"]
+    assert "tip_jacobian" in names(chain)
+    fk = BY_NAME["forward_kinematics"]
+    assert [o.name for o in fk.outputs_for(tree)] == ["joints"]
+    assert [o.name for o in fk.outputs_for(chain)] == ["joints", "tip_pose"]
+    for f in FUNCTIONS:         # only the tip's outputs differ
+        assert [o for o in f.outputs_for(chain) if not o.tip] == list(f.outputs_for(tree)), f.name
+        assert f.outputs_for(chain) == f.outputs
+
+
+def test_a_single_body_is_a_chain():
+    assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds]
 
 
 def _spatial(arm):
@@ -122,7 +161,7 @@ def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     generated = generate(model, GenerationOptions(params=params))
     prefix = model.name
     declared = _declared(generated.files[f"{prefix}.h"], prefix)
-    entries = functions_for(model.n, build)
+    entries = functions_for(generated.model, build)
     # every entry of the build, template-written ones included, and nothing else
     assert set(declared) == {f.name for f in entries}
     returns = {"void": Returns.VOID, "int": Returns.STATUS, f"{prefix}_real": Returns.REAL}

@@ -226,7 +226,7 @@ def build_model(model, out_dir: Path, opts=OPT_LEVELS, options: GenerationOption
         for name in report.functions:
             if not name.startswith(prefix + "_"):
                 report.problems.append(f"{name} is not under the model prefix {prefix}_")
-        for entry in functions_for(model.n, Build(options.params)):
+        for entry in functions_for(generated.model, Build(options.params)):
             if f"{prefix}_{entry.name}" not in report.functions:
                 report.problems.append(f"{prefix}_{entry.name}, a function of the C API (generator/emission/api.py), "
                                        "is not in the object")

@@ -2,7 +2,9 @@
 function of the C API (generator/emission/api.py), for the self-test (selftest.py) and compare: one
 Reference per registry name, with the magnitude kind that scales its tolerance
 (generator/verification/magnitudes.py), its short name in compare's table, and how a regressor is compared.
-The template-written functions have no entry: the RK4 step is checked against the engines'
+An engine reference gives the outputs the registry has for the engine's model
+(api.ApiFunction.outputs_for): a branched tree's forward kinematics has no tip pose, and its
+engines are not asked for one. The template-written functions have no entry: the RK4 step is checked against the engines'
 own simulate (the self-test's step check, compare's trajectory), the linearised step against
 finite differences of it (tests/test_derivatives.py), and default_params fills the struct
 every check of a runtime build reads.
@@ -46,6 +48,8 @@ class Reference:
                                                # outputs in the registry's order, or None where the
                                                # engine has no such function; None: the engine's
                                                # method of the function's name gives the outputs
+    per_output: dict[str, Callable] | None = None   # or {output: (engine, layout, *inputs) -> value},
+                                               # each output computed only where the model has it
     regressed: Regressed | None = None         # a regressor: compared through its product with this
     relative_in_base: bool = False             # with --params base, the value relative to q = 0
     conditioning: Conditioning = Conditioning.NONE
@@ -66,9 +70,8 @@ TIP_POSE = {Pose.PLANAR: lambda T, q: [T[0, 3], T[1, 3], float(sum(q))],
             Pose.FRAME: lambda T, q: T[:3, :]}
 
 
-def _kinematics(engine, layout, q):
-    T, joints = engine.forward_kinematics(q), engine.joint_origins(q)
-    return {"joints": joints[:, :layout.point], "tip_pose": TIP_POSE[layout.pose](T, q)}
+KINEMATICS = {"joints": lambda engine, layout, q: engine.joint_origins(q)[:, :layout.point],
+              "tip_pose": lambda engine, layout, q: TIP_POSE[layout.pose](engine.forward_kinematics(q), q)}
 
 
 def _jacobian(engine, layout, q):
@@ -106,7 +109,7 @@ REFERENCES: dict[str, Reference] = {
     "inverse_dynamics": Reference(symbol="ID", magnitude="torque"),
     "kinetic_energy": Reference(symbol="T", magnitude="energy"),
     "potential_energy": Reference(symbol="V", magnitude="gravity", relative_in_base=True),
-    "forward_kinematics": Reference(symbol="FK", magnitude="length", compute=_kinematics),
+    "forward_kinematics": Reference(symbol="FK", magnitude="length", per_output=KINEMATICS),
     "tip_jacobian": Reference(symbol="J", magnitude="length", compute=_jacobian),
     "forward_dynamics": Reference(symbol="FD", magnitude="forward", conditioning=Conditioning.IN_MAGNITUDE),
     "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
@@ -128,13 +131,16 @@ def reference_outputs(function, engine, layout: Layout, *inputs, build: Build = 
     build with these parameters (a base build's potential energy is relative to q = 0); None
     where the engine has no such function."""
     reference = REFERENCES[function.name]
+    outputs = [o.name for o in function.outputs_for(engine.robot)]
 
     def compute(*values):
+        if reference.per_output is not None:
+            return {name: reference.per_output[name](engine, layout, *values) for name in outputs}
         if reference.compute is None:
-            (output,) = function.outputs
-            return {output.name: getattr(engine, function.name)(*values)}
+            (output,) = outputs
+            return {output: getattr(engine, function.name)(*values)}
         out = reference.compute(engine, layout, *values)
-        return out if out is None or isinstance(out, dict) else dict(zip((o.name for o in function.outputs), out))
+        return out if out is None or isinstance(out, dict) else dict(zip(outputs, out))
 
     out = compute(*inputs)
     if out is not None and build is Build.BASE and reference.relative_in_base:
