@@ -226,3 +226,77 @@ def test_planar_arm_as_chain_matches_the_planar_formulas():
             tip = ref._kinematics(model, q)[2][-1]
             pose = engine.forward_kinematics(q)
             assert rel_err(pose[:2, 3], tip) <= 1e-14 and pose[2, 3] == 0
+
+
+# -- kinematic trees, built directly as ChainModels -------------------------------------------
+
+# (parents, seed): a trunk with two branches, a hand-like fan of three fingers of two bodies,
+# two trees on the base (a forest), a serial chain for contrast
+TREES = [((-1, 0, 1, 0), 1), ((-1, 0, 1, 0, 3, 0, 5), 2), ((-1, 0, -1, 2, 2), 3), ((-1, 0, 1), 4)]
+TREE_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.6, 0.0, 0.8), (0.0, -0.28, 0.96))
+
+
+def tree_model(parents, seed: int):
+    """A tree of random revolute and prismatic joints (aligned and oblique axes, rotated
+    origins, rotated inertias with the triangle inequality, rotors) on `parents`."""
+    from scipy.spatial.transform import Rotation
+    from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
+    rng = np.random.default_rng(seed)
+    joints = []
+    for i in range(len(parents)):
+        a, b = rng.uniform(0.01, 0.2, 2)
+        rot = Rotation.random(random_state=rng.integers(1 << 30)).as_matrix()
+        inertia = rot @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ rot.T
+        origin = Transform(tuple(Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().reshape(-1)),
+                           tuple(rng.uniform(-0.4, 0.4, 3)))
+        joints.append(ChainJoint(
+            name=f"j{i}", type="prismatic" if i % 3 == 2 else "revolute", origin=origin,
+            axis=TREE_AXES[int(rng.integers(len(TREE_AXES)))],
+            body=RigidBody(float(rng.uniform(0.2, 3)), tuple(rng.uniform(-0.2, 0.2, 3)),
+                           tuple(inertia[k] for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
+            rotor_inertia=float(rng.uniform(0, 0.01))))
+    return ChainModel(name=f"tree{seed}", joints=tuple(joints), parents=tuple(parents),
+                      bodies=tuple(f"body{i}" for i in range(len(parents))), gravity=(0.3, -0.2, -9.81))
+
+
+def supports(parents, i: int) -> set[int]:
+    """i and the bodies it hangs on, to the base."""
+    out = set()
+    while i >= 0:
+        out.add(i)
+        i = parents[i]
+    return out
+
+
+@pytest.mark.parametrize("parents,seed", TREES, ids=lambda x: str(x))
+def test_trees_mujoco_nested_bodies_agree_with_pinocchio(parents, seed):
+    """The MJCF of a tree nests each body in its parent's: MuJoCo's mj_fullM, inverse dynamics
+    (mj_inverse) and forward dynamics agree with Pinocchio's crba, rnea and aba on the same
+    ChainModel, MuJoCo's body tree is the chain's, and H has the branch-induced zeros (bodies on
+    different branches share no entry) in both."""
+    chain = tree_model(parents, seed)
+    pinocchio, mujoco_ = PinocchioArm(chain), MujocoArm(chain)
+    n = chain.n
+    assert [pinocchio.model.parents[i] - 1 for i in range(1, n + 1)] == list(parents)
+    assert list(mujoco_.model.body_parentid[1:] - 1) == list(parents)
+    unrelated = [(i, j) for i in range(n) for j in range(n)
+                 if i not in supports(parents, j) and j not in supports(parents, i)]
+    assert bool(unrelated) == (parents != tuple(range(-1, n - 1)))
+    for q, qd, qdd, tau in states(n, 20, seed):
+        H = pinocchio.mass_matrix(q)
+        assert rel_err(mujoco_.mass_matrix(q), H) <= RTOL
+        for i, j in unrelated:
+            assert H[i, j] == 0 and mujoco_.mass_matrix(q)[i, j] == 0, (i, j)
+        assert rel_err(mujoco_.inverse_dynamics(q, qd, qdd), pinocchio.inverse_dynamics(q, qd, qdd)) <= RTOL
+        assert rel_err(mujoco_.coriolis(q, qd), pinocchio.coriolis(q, qd)) <= RTOL
+        assert rel_err(mujoco_.gravity(q), pinocchio.gravity(q)) <= RTOL
+        fd_tol = max(RTOL, 10 * EPS * np.linalg.cond(H))
+        assert rel_err(mujoco_.forward_dynamics(q, qd, tau), pinocchio.forward_dynamics(q, qd, tau)) <= fd_tol
+        assert rel_err(mujoco_.joint_origins(q), pinocchio.joint_origins(q)) <= RTOL
+
+
+def test_a_tree_out_of_depth_first_order_is_refused_by_mujoco():
+    """MuJoCo numbers bodies depth-first: a tree whose indices are not (body 2 on body 0 after
+    body 1, a root) would put dof 2 before dof 1; the engine refuses it rather than permute."""
+    with pytest.raises(ValueError, match="not depth-first"):
+        MujocoArm(tree_model((-1, -1, 0), 5))

@@ -14,7 +14,8 @@ A site "tip" marks the tip frame (it has no mass and changes no dynamics).
 own URDF compiler: the chain's base/tip selection, the welded side branches, the overlay's
 rotor inertia and the DH files have no URDF to compile, and the URDF's own reading is
 already checked independently by Pinocchio's parser (PinocchioArm.from_urdf). Body i sits at
-joint i's origin (``pos``, and ``quat`` from the rotation by ``mju_mat2Quat``) in body i-1,
+joint i's origin (``pos``, and ``quat`` from the rotation by ``mju_mat2Quat``) in its parent
+body (``chain.parents[i]``: body i-1 in a serial chain, nested bodies for a tree),
 with a ``hinge`` (revolute) or ``slide`` (prismatic) joint at its origin along the axis,
 ``armature`` = the reflected rotor inertia, and ``<inertial pos=com mass fullinertia>``.
 MuJoCo diagonalises the inertia and refuses principal moments below 1e-15 or a violated
@@ -64,8 +65,7 @@ def _header(name: str, gravity, timestep: float) -> list[str]:
     ]
 
 
-def _footer(n: int) -> list[str]:
-    return [f"{'  ' * (k + 2)}</body>" for k in reversed(range(n))] + ["  </worldbody>", "</mujoco>", ""]
+FOOTER = ["  </worldbody>", "</mujoco>", ""]
 
 
 def mujoco_inertia(body) -> np.ndarray:
@@ -85,11 +85,24 @@ def _quat(transform) -> np.ndarray:
 
 
 def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> str:
-    """The MJCF text of a ChainModel (module doc); ``gravity`` overrides the model's."""
+    """The MJCF text of a ChainModel (module doc); ``gravity`` overrides the model's. Each
+    body is nested in its parent's (``chain.parents``, the world for -1), children in index
+    order: MuJoCo numbers bodies and dofs depth-first in the file's order, which is the
+    chain's (MujocoArm checks it)."""
     lines = _header(chain.name, chain.gravity if gravity is None else gravity, timestep)
-    indent = "    "
-    for joint in chain.joints:
-        i3 = mujoco_inertia(joint.body)
+    children = {i: [] for i in range(-1, chain.n)}
+    for i, parent in enumerate(chain.parents):
+        children[parent].append(i)
+    # depth-first with an explicit stack (a chain of a hundred bodies nests a hundred deep):
+    # a body index opens that body, ~index closes it
+    stack = [(i, 2) for i in reversed(children[-1])]
+    while stack:
+        i, depth = stack.pop()
+        indent = "  " * depth
+        if i < 0:
+            lines.append(f"{indent}</body>")
+            continue
+        joint, i3 = chain.joints[i], mujoco_inertia(chain.joints[i].body)
         kind = joint_type(joint).mujoco
         lines += [
             f'{indent}<body name="{joint.name}" pos="{_nums(joint.origin.translation)}" '
@@ -99,9 +112,12 @@ def mjcf_chain(chain: ChainModel, *, gravity=None, timestep: float = 1e-3) -> st
             f'{indent}  <inertial pos="{_nums(joint.body.com)}" mass="{_num(joint.body.mass)}" '
             f'fullinertia="{_nums([i3[0, 0], i3[1, 1], i3[2, 2], i3[0, 1], i3[0, 2], i3[1, 2]])}"/>',
         ]
-        indent += "  "
-    lines.append(f'{indent}<site name="tip" pos="{_nums(chain.tip.translation)}" quat="{_nums(_quat(chain.tip))}"/>')
-    return "\n".join(lines + _footer(chain.n))
+        if i == chain.n - 1:         # the tip frame, in the last body's frame
+            lines.append(f'{indent}  <site name="tip" pos="{_nums(chain.tip.translation)}" '
+                         f'quat="{_nums(_quat(chain.tip))}"/>')
+        stack.append((~i, depth))
+        stack += [(c, depth + 1) for c in reversed(children[i])]
+    return "\n".join(lines + FOOTER)
 
 
 class MujocoArm:
@@ -127,6 +143,11 @@ class MujocoArm:
         self.data_nograv = mujoco.MjData(self.model_nograv)
         if self.model.nv != self.n or self.model.nq != self.n:
             raise RuntimeError(f"MuJoCo compiled {self.model.nv} dofs for a {self.n}-link arm")
+        # dof i must be joint i, on its parent's body (body 0 is the world: body i + 1 is joint i's)
+        names = [mujoco.mj_id2name(self.model, mujoco.mjtObj.mjOBJ_JOINT, i) for i in range(self.n)]
+        if names != [j.name for j in model.joints] or list(self.model.body_parentid[1:] - 1) != list(model.parents):
+            raise ValueError(f"MuJoCo orders the bodies of {model.name} otherwise than its parents "
+                             f"{list(model.parents)} (not depth-first?)")
         self.tip_site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tip")
 
     # -- helpers -------------------------------------------------------------------------

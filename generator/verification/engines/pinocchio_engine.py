@@ -1,14 +1,16 @@
 """Pinocchio reference engine for a ChainModel (the planar arm's too: generator.model.planar_loader).
 
 **Chain.** ``PinocchioArm(chain)`` assembles the ChainModel programmatically: one joint per
-ChainJoint at its ``origin``, ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
+ChainJoint at its ``origin`` on its parent's body (``chain.parents``: a serial chain or a
+kinematic tree), ``JointModelRX/RY/RZ`` (``PX/PY/PZ``) when the axis is +x, +y or
 +z exactly, ``JointModelRevoluteUnaligned`` (``PrismaticUnaligned``) otherwise, the body's
 inertia about its CoM, and the frame "tip" at ``chain.tip``. Continuous joints are plain
 revolute joints here (q is the angle). ``PinocchioArm.from_urdf(path, chain)`` instead lets
 Pinocchio parse the URDF itself (``buildModelFromUrdf``) and locks every joint that is not one
-of the chain's moving joints at its neutral configuration (``buildReducedModel``), so the
-URDF loader's reading of the file is checked by an independent parser; only the selection
-(base, tip, joint names), gravity, rotor inertia and friction come from the ChainModel.
+of the chain's moving joints at its neutral configuration or a given value
+(``buildReducedModel``), so the URDF loader's reading of the file, its tree and its joint
+order included, is checked by an independent parser; only the selection (base, tip, joint
+names, locked values), gravity, rotor inertia and friction come from the ChainModel.
 Pinocchio's continuous joints (``JointModelRUBZ``...) have nq = 2: q (the angle) is
 converted to (cos q, sin q). When the base link is not the URDF's root, gravity is rotated
 into Pinocchio's world frame and kinematic results are brought back into the base frame.
@@ -66,14 +68,15 @@ def body_inertia(body) -> pin.Inertia:
 
 
 def build_chain_model(chain: ChainModel) -> pin.Model:
-    """A ``pin.Model`` of the ChainModel, joint by joint, with the frame "tip"."""
+    """A ``pin.Model`` of the ChainModel, joint by joint on its parent's (Pinocchio's joint ids
+    are 1..n in the order added, 0 the universe: joint i is id i + 1), with the frame "tip" on
+    the last body."""
     model = pin.Model()
     model.name = chain.name
-    parent = 0
-    for joint in chain.joints:
-        parent = model.addJoint(parent, joint_model(joint), se3(joint.origin), joint.name)
-        model.appendBodyToJoint(parent, body_inertia(joint.body), pin.SE3.Identity())
-    model.addFrame(pin.Frame("tip", parent, se3(chain.tip), pin.FrameType.OP_FRAME))
+    for joint, parent in zip(chain.joints, chain.parents):
+        added = model.addJoint(parent + 1, joint_model(joint), se3(joint.origin), joint.name)
+        model.appendBodyToJoint(added, body_inertia(joint.body), pin.SE3.Identity())
+    model.addFrame(pin.Frame("tip", added, se3(chain.tip), pin.FrameType.OP_FRAME))
     _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
     return model
 
@@ -93,9 +96,24 @@ def _snapped(placement: pin.SE3) -> pin.SE3:
     return pin.SE3(r, placement.translation.copy())
 
 
-def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
+def locked_configuration(model: pin.Model, values) -> np.ndarray:
+    """Pinocchio's configuration of `model` at its neutral one (0; (1, 0) for a continuous
+    joint) but for `values` ({joint name: q}: an angle becomes (cos q, sin q) where nq = 2)."""
+    q = pin.neutral(model)
+    for name, value in values.items():
+        joint = model.joints[model.getJointId(name)]
+        q[joint.idx_q:joint.idx_q + joint.nq] = value if joint.nq == 1 else (np.cos(value), np.sin(value))
+    return q
+
+
+def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True, locked=None):
     """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
-    chain's moving joints locked at its neutral configuration (0; (1, 0) for continuous).
+    chain's moving joints locked, at its value in `locked` ({joint name: q}, the loader's
+    --lock NAME=VALUE) or else at its neutral configuration (0; (1, 0) for continuous). A tree
+    keeps all its branches; Pinocchio reads a mimic joint as an independent joint (mimic=False),
+    as the chain does, or locks it like any other joint the chain does not move. The joints
+    must come out in the chain's order (Pinocchio's depth-first order of the file) and hang on
+    the chain's parents.
 
     `snap` gives Pinocchio the geometry the loader made of the file: the URDF with its written
     right angles snapped (urdf.snapped_urdf_text) when the chain was loaded with them snapped
@@ -118,9 +136,15 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     if missing:
         raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(missing))}")
     lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
-    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    unknown = set(locked or {}) - set(full.names)
+    if unknown:
+        raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(unknown))} to lock")
+    model = pin.buildReducedModel(full, lock, locked_configuration(full, locked or {})) if lock else full
     if [model.names[i] for i in range(1, model.njoints)] != [j.name for j in chain.joints]:
         raise ValueError(f"Pinocchio orders the joints of {path} differently from the chain")
+    if [model.parents[i] - 1 for i in range(1, model.njoints)] != list(chain.parents):
+        raise ValueError(f"Pinocchio's tree of {path} is not the chain's (parents "
+                         f"{[model.parents[i] - 1 for i in range(1, model.njoints)]}, the chain's {list(chain.parents)})")
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     base = data.oMf[model.getFrameId(chain.base_link)].copy()
@@ -145,7 +169,8 @@ class PinocchioArm:
         self.model_nograv = self.model.copy()
         self.model_nograv.gravity = pin.Motion.Zero()
         self.data_nograv = self.model_nograv.createData()
-        self.tip_frame = self.model.getFrameId(_tip)
+        # (a branched tree's URDF may name no tip: the registry asks no tip function of it)
+        self.tip_frame = self.model.getFrameId(_tip) if self.model.existFrame(_tip) else None
         # Joints with nq = 2 (Pinocchio's continuous joints) take (cos q, sin q).
         idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
         two = [self.model.joints[i].nq == 2 for i in range(1, self.model.njoints)]
@@ -153,10 +178,10 @@ class PinocchioArm:
         self._plain = (np.flatnonzero(np.logical_not(two)), np.array(idx_q)[np.logical_not(two)])
 
     @classmethod
-    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
+    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True, locked=None) -> "PinocchioArm":
         """Pinocchio's own parse of the URDF `chain` was loaded from (see the module doc and
-        reduced_urdf_model for `snap`)."""
-        model, base = reduced_urdf_model(path, chain, snap=snap)
+        reduced_urdf_model for `snap` and `locked`)."""
+        model, base = reduced_urdf_model(path, chain, snap=snap, locked=locked)
         return cls(chain, _pin_model=model, _base=base, _tip=chain.tip_link)
 
     def _q(self, q) -> np.ndarray:
@@ -255,10 +280,15 @@ class PinocchioArm:
         total_mass = sum(inertia.mass for inertia in self.model.inertias[1:])
         return world + total_mass * float(self.model.gravity.linear @ self.base.translation)
 
+    def _tip(self) -> int:
+        if self.tip_frame is None:
+            raise ValueError(f"Pinocchio's model of {self.robot.name} has no tip frame {self.robot.tip_link!r}")
+        return self.tip_frame
+
     def forward_kinematics(self, q) -> np.ndarray:
         """The tip frame's pose in the base frame, a 4x4 homogeneous matrix."""
         pin.framesForwardKinematics(self.model, self.data, self._q(q))
-        return (self.base.actInv(self.data.oMf[self.tip_frame])).homogeneous.copy()
+        return (self.base.actInv(self.data.oMf[self._tip()])).homogeneous.copy()
 
     def joint_origins(self, q) -> np.ndarray:
         """(n, 3): the origin of each body's frame (joint i's frame moved by q_i) in the base frame."""
@@ -270,7 +300,7 @@ class PinocchioArm:
         pin.computeJointJacobians(self.model, self.data, self._q(q))
         pin.updateFramePlacements(self.model, self.data)
         # (a 6 x 1 Jacobian comes back from Pinocchio as a flat vector)
-        J = pin.getFrameJacobian(self.model, self.data, self.tip_frame, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.n)
+        J = pin.getFrameJacobian(self.model, self.data, self._tip(), pin.LOCAL_WORLD_ALIGNED).reshape(6, self.n)
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
 
