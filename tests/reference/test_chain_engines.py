@@ -247,13 +247,13 @@ def tree_model(parents, seed: int):
         a, b = rng.uniform(0.01, 0.2, 2)
         rot = Rotation.random(random_state=rng.integers(1 << 30)).as_matrix()
         inertia = rot @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ rot.T
-        origin = Transform(tuple(Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().reshape(-1)),
-                           tuple(rng.uniform(-0.4, 0.4, 3)))
+        origin = Transform(tuple(map(float, Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().reshape(-1))),
+                           tuple(map(float, rng.uniform(-0.4, 0.4, 3))))
         joints.append(ChainJoint(
             name=f"j{i}", type="prismatic" if i % 3 == 2 else "revolute", origin=origin,
             axis=TREE_AXES[int(rng.integers(len(TREE_AXES)))],
-            body=RigidBody(float(rng.uniform(0.2, 3)), tuple(rng.uniform(-0.2, 0.2, 3)),
-                           tuple(inertia[k] for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
+            body=RigidBody(float(rng.uniform(0.2, 3)), tuple(map(float, rng.uniform(-0.2, 0.2, 3))),
+                           tuple(float(inertia[k]) for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
             rotor_inertia=float(rng.uniform(0, 0.01))))
     return ChainModel(name=f"tree{seed}", joints=tuple(joints), parents=tuple(parents),
                       bodies=tuple(f"body{i}" for i in range(len(parents))), gravity=(0.3, -0.2, -9.81))
