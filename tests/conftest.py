@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from generator.emission.options import GenerationOptions
+from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform, validate_chain
 from generator.runtime.library import compile_model
 from generator.model.planar import Link, RobotModel, validate
 from generator.verification.numerics import relative_error
@@ -94,3 +95,31 @@ def compiled(tmp_path_factory):
 
 # The tests' error measure: ||a - b|| / max(1, ||b||), the project's one helper.
 rel_err = relative_error
+
+
+# joint axes of tree_model: aligned and oblique
+TREE_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.6, 0.0, 0.8), (0.0, -0.28, 0.96))
+
+
+def tree_model(parents, seed: int):
+    """A validated tree of random revolute and prismatic joints (aligned and oblique axes,
+    rotated origins, rotated inertias with the triangle inequality, rotors) on `parents`
+    (depth first), built directly as a ChainModel."""
+    from scipy.spatial.transform import Rotation
+    rng = np.random.default_rng(seed)
+    joints = []
+    for i in range(len(parents)):
+        a, b = rng.uniform(0.01, 0.2, 2)
+        rot = Rotation.random(random_state=rng.integers(1 << 30)).as_matrix()
+        inertia = rot @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ rot.T
+        origin = Transform(tuple(map(float, Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().reshape(-1))),
+                           tuple(map(float, rng.uniform(-0.4, 0.4, 3))))
+        joints.append(ChainJoint(
+            name=f"j{i}", type="prismatic" if i % 3 == 2 else "revolute", origin=origin,
+            axis=TREE_AXES[int(rng.integers(len(TREE_AXES)))],
+            body=RigidBody(float(rng.uniform(0.2, 3)), tuple(map(float, rng.uniform(-0.2, 0.2, 3))),
+                           tuple(float(inertia[k]) for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
+            rotor_inertia=float(rng.uniform(0, 0.01))))
+    return validate_chain(ChainModel(name=f"tree{seed}", joints=tuple(joints), parents=tuple(parents),
+                                     bodies=tuple(f"body{i}" for i in range(len(parents))),
+                                     gravity=(0.3, -0.2, -9.81)))

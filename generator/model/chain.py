@@ -265,6 +265,9 @@ class ChainModel:
     snapped: tuple[Snap, ...] = ()             # written angles read as multiples of pi/2, for the banner
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
+    # the file's joints welded at a value ((name, q), --lock), with the source: what a reference
+    # engine parsing the file itself must lock them at (the welded bodies are in `joints` already)
+    locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
 
     def __post_init__(self):
         # (frozen: the defaults are set through object.__setattr__, once, at construction)
@@ -299,7 +302,7 @@ class ChainModel:
     def to_dict(self) -> dict:
         """The model itself: where it was read from is not part of it (nor of the digest)."""
         data = dataclasses.asdict(self) | {"source": None}
-        del data["source_sha256"]
+        del data["source_sha256"], data["locked"]
         return data
 
     def digest(self) -> str:

@@ -717,7 +717,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
-        source_sha256=hashlib.sha256(data).hexdigest())
+        source_sha256=hashlib.sha256(data).hexdigest(),
+        locked=tuple((joint, float(value)) for joint, value in (lock or {}).items()))
     try:
         return validate_chain(model)
     except ModelError as exc:

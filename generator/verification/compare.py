@@ -326,15 +326,15 @@ def trajectory_tolerances(engine, n: int, precision: str, case: PaperCase = PAPE
 
 
 def _engines(model, names):
-    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source),
-    so that this project's URDF reading is checked too: a chain changed in Python after
-    loading must drop its source."""
+    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source,
+    locking what the loader locked at the same values, model.locked), so that this project's
+    URDF reading is checked too: a chain changed in Python after loading must drop its source."""
     from .engines import get_engine
     out = {}
     for name in names:
         engine = get_engine(name)
         if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml"):
-            out[name] = engine.from_urdf(model.source, model)
+            out[name] = engine.from_urdf(model.source, model, locked=dict(model.locked))
         else:
             out[name] = engine(model)
     return out

@@ -19,7 +19,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from conftest import rel_err
+from conftest import rel_err, tree_model
 from generator.verification.engines import MujocoArm, PinocchioArm
 from generator.model.loaders import load_any_model
 from generator.model.random_chain import random_chain
@@ -68,10 +68,15 @@ def states(n: int, count: int, seed: int):
                rng.uniform(-20, 20, n))
 
 
-def assert_engines_agree(reference, others: dict, n: int, count: int, seed: int, label: str):
+# a branched tree has no one tip (generator/emission/api.py): its engines are not asked for one
+TREE_QUANTITIES = {k: v for k, v in QUANTITIES.items() if k not in ("tip pose", "J")}
+
+
+def assert_engines_agree(reference, others: dict, n: int, count: int, seed: int, label: str,
+                         quantities=QUANTITIES):
     for q, qd, qdd, tau in states(n, count, seed):
         cond = np.linalg.cond(reference.mass_matrix(q))
-        for what, f in QUANTITIES.items():
+        for what, f in quantities.items():
             expected = f(reference, q, qd, qdd, tau)
             tol = max(RTOL, 10 * EPS * cond) if what == "FD" else RTOL
             for name, engine in others.items():
@@ -233,32 +238,6 @@ def test_planar_arm_as_chain_matches_the_planar_formulas():
 # (parents, seed): a trunk with two branches, a hand-like fan of three fingers of two bodies,
 # two trees on the base (a forest), a serial chain for contrast
 TREES = [((-1, 0, 1, 0), 1), ((-1, 0, 1, 0, 3, 0, 5), 2), ((-1, 0, -1, 2, 2), 3), ((-1, 0, 1), 4)]
-TREE_AXES = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.6, 0.0, 0.8), (0.0, -0.28, 0.96))
-
-
-def tree_model(parents, seed: int):
-    """A tree of random revolute and prismatic joints (aligned and oblique axes, rotated
-    origins, rotated inertias with the triangle inequality, rotors) on `parents`."""
-    from scipy.spatial.transform import Rotation
-    from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
-    rng = np.random.default_rng(seed)
-    joints = []
-    for i in range(len(parents)):
-        a, b = rng.uniform(0.01, 0.2, 2)
-        rot = Rotation.random(random_state=rng.integers(1 << 30)).as_matrix()
-        inertia = rot @ np.diag([a, b, rng.uniform(abs(a - b), a + b)]) @ rot.T
-        origin = Transform(tuple(map(float, Rotation.random(random_state=rng.integers(1 << 30)).as_matrix().reshape(-1))),
-                           tuple(map(float, rng.uniform(-0.4, 0.4, 3))))
-        joints.append(ChainJoint(
-            name=f"j{i}", type="prismatic" if i % 3 == 2 else "revolute", origin=origin,
-            axis=TREE_AXES[int(rng.integers(len(TREE_AXES)))],
-            body=RigidBody(float(rng.uniform(0.2, 3)), tuple(map(float, rng.uniform(-0.2, 0.2, 3))),
-                           tuple(float(inertia[k]) for k in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))),
-            rotor_inertia=float(rng.uniform(0, 0.01))))
-    return ChainModel(name=f"tree{seed}", joints=tuple(joints), parents=tuple(parents),
-                      bodies=tuple(f"body{i}" for i in range(len(parents))), gravity=(0.3, -0.2, -9.81))
-
-
 def supports(parents, i: int) -> set[int]:
     """i and the bodies it hangs on, to the base."""
     out = set()
@@ -299,4 +278,32 @@ def test_a_tree_out_of_depth_first_order_is_refused_by_mujoco():
     """MuJoCo numbers bodies depth-first: a tree whose indices are not (body 2 on body 0 after
     body 1, a root) would put dof 2 before dof 1; the engine refuses it rather than permute."""
     with pytest.raises(ValueError, match="not depth-first"):
-        MujocoArm(tree_model((-1, -1, 0), 5))
+        MujocoArm(replace(tree_model((-1, 0, 0), 5), parents=(-1, -1, 0)))
+
+
+def test_the_panda_with_fingers_as_a_tree_three_engines_agree():
+    """No tip: the Panda's 9 joints, the two fingers on the hand (the mimic one read as
+    independent, as Pinocchio's parser does): Pinocchio's own parse of the file keeps the tree
+    (reduced_urdf_model checks it hangs each joint on the chain's parent) and agrees with
+    Pinocchio and MuJoCo built from the ChainModel."""
+    path = erd_path(ROBOTS["panda"][0])
+    tree = load_urdf(path, mimic="independent")
+    assert tree.n == 9 and tree.parents == (-1, 0, 1, 2, 3, 4, 5, 6, 6)
+    others = {"pin-urdf": PinocchioArm.from_urdf(path, tree), "mujoco": MujocoArm(tree)}
+    assert_engines_agree(PinocchioArm(tree), others, 9, 30, 7, "panda tree", TREE_QUANTITIES)
+
+
+def test_pinocchio_locks_the_file_as_the_loader_did():
+    """--lock panda_finger_joint1=0.03,panda_finger_joint2=0.01: Pinocchio's parse locks them at
+    model.locked and agrees; locked at 0 instead, the fingers' mass sits elsewhere and H differs."""
+    path = erd_path(ROBOTS["panda"][0])
+    lock = {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.01}
+    chain = load_urdf(path, lock=lock)
+    assert dict(chain.locked) == lock and chain.n == 7
+    reference = PinocchioArm(chain)
+    parsed = PinocchioArm.from_urdf(path, chain, locked=dict(chain.locked))
+    assert_engines_agree(reference, {"pin-urdf": parsed, "mujoco": MujocoArm(chain)}, 7, 20, 8, "panda locked")
+    q = np.full(7, 0.3)
+    assert rel_err(PinocchioArm.from_urdf(path, chain).mass_matrix(q), reference.mass_matrix(q)) > 1e-6
+    with pytest.raises(ValueError, match="no joint nope to lock"):
+        PinocchioArm.from_urdf(path, chain, locked={"nope": 0.0})

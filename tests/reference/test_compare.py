@@ -299,3 +299,31 @@ def test_cli_refuses_bad_output_paths_before_any_work(tmp_path):
         r = _cli("compare", "--links", "2", "--build", str(tmp_path / "b"), *args)
         assert r.returncode == 2 and message in r.stderr and len(r.stderr.splitlines()) == 1, r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+def test_compare_runs_on_a_tree(tmp_path):
+    """The Panda with its fingers as a 9-joint tree (the mimic finger read as independent, as
+    Pinocchio's parser reads it): every function the registry offers a tree, forward_kinematics'
+    joint origins among them and no tip_jacobian, within tolerance of Pinocchio's own parse of
+    the URDF and of MuJoCo, and the released-brakes trajectory; at -O0 (SWEEP_FLAGS)."""
+    from generator.model.robots import erd_path
+    from generator.model.urdf import load_urdf
+    model = load_urdf(erd_path("panda_description/urdf/panda.urdf"), mimic="independent")
+    assert model.n == 9 and model.parents[-2:] == (6, 6)
+    report = compare(model, states=10, build_dir=tmp_path, extra_flags=SWEEP_FLAGS)
+    assert report.ok, report.table()
+    compared = {r.label for r in report.rows}
+    assert "forward_kinematics" in compared and "tip_jacobian" not in compared
+    assert {"forward_dynamics_derivatives", "released brakes q"} <= compared
+
+
+def test_compare_locks_the_file_as_the_loader_did(tmp_path):
+    """Fingers locked at 3 cm (--lock): Pinocchio's parse of the URDF locks them at the same
+    values (model.locked), so the generated C agrees with it (at 0 its H would be off by 3e-5)."""
+    from generator.model.robots import erd_path
+    from generator.model.urdf import load_urdf
+    lock = {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03}
+    model = load_urdf(erd_path("panda_description/urdf/panda.urdf"), lock=lock)
+    assert dict(model.locked) == lock
+    report = compare(model, states=5, trajectory=False, build_dir=tmp_path, extra_flags=SWEEP_FLAGS)
+    assert report.ok, report.table()
