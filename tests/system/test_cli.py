@@ -210,6 +210,32 @@ def test_generate_selftest_runs_on_the_host(tmp_path, extra):
     assert subprocess.run([str(exe)]).returncode == 0
 
 
+@pytest.mark.parametrize("params", ["baked", "runtime"])
+def test_a_trees_selftest_runs_on_the_host(tmp_path, params):
+    """A branched tree's self-test checks every function the registry offers it against
+    Pinocchio (forward_kinematics' joint origins; no tip_jacobian, which it does not have) and
+    the RK4 step, and passes on the host."""
+    from generator.emission.api import Build, functions_for
+    from generator.emission.options import GenerationOptions
+    from generator.emission.render import generate
+    from generator.verification.engines.references import REFERENCES
+    from generator.verification.selftest import generate_selftest
+    from conftest import tree_model
+    model = tree_model((-1, 0, 1, 0), 4)
+    options = GenerationOptions(params=params)
+    generated = generate(model, options)
+    generated.write(tmp_path)
+    selftest = generate_selftest(model, options, generated.functions)
+    selftest.write(tmp_path)
+    offered = [f.name for f in functions_for(model, Build(params)) if f.name in REFERENCES]
+    assert "forward_kinematics" in offered and "tip_jacobian" not in offered
+    assert selftest.checks_per_state == len(offered) + 1 and not selftest.skipped
+    main_c = tmp_path / "main.c"
+    main_c.write_text('#include "tree4_selftest.h"\nint main(void) { return tree4_selftest(); }\n')
+    exe = compile_c([tmp_path / "tree4.c", tmp_path / "tree4_selftest.c", main_c], tmp_path / "st")
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
 # --- checks that come before any work, and failures that are one line ---
 
 def _run(*args, env=None, **kw):

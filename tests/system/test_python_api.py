@@ -386,3 +386,29 @@ def test_joint_names_and_parents_come_from_the_manifest(base_build):
     macro = lambda what: re.search(rf"#define {model.name.upper()}_{what} \{{(.*?)\}}", header, re.S).group(1)
     assert tuple(re.findall(r'"([^"]*)"', macro("JOINT_NAMES"))) == loaded.joint_names
     assert tuple(int(p) for p in macro("PARENTS").split(",")) == loaded.parents
+
+
+def test_a_tree_through_the_python_api(tmp_path):
+    """A branched tree compiled and loaded: its joints and tree, the functions the registry
+    offers it (forward_kinematics gives the joint origins alone, no tip_jacobian), equal to
+    Pinocchio's on a batch, with the exact zeros of H between branches."""
+    from conftest import tree_model
+    model = tree_model((-1, 0, 1, 0, 3), 6)
+    arm = generator.compile(model, build_dir=tmp_path / "tree")
+    loaded = generator.load(tmp_path / "tree")
+    assert loaded.joint_names == ("j0", "j1", "j2", "j3", "j4") and loaded.parents == (-1, 0, 1, 0, 3)
+    assert "tip_jacobian" not in loaded.functions and not hasattr(loaded, "tip_jacobian")
+    engine = PinocchioArm(model)
+    s = _states(5, K, seed=9)
+    joints = loaded.forward_kinematics(s["q"])
+    H = loaded.mass_matrix(s["q"])
+    assert joints.shape == (K, 5, 3) and H.shape == (K, 5, 5)
+    assert np.all(H[:, 1:3, 3:] == 0) and np.all(H[:, 3:, 1:3] == 0)      # branches j1-j2 and j3-j4
+    for k in range(K):
+        assert rel_err(joints[k], engine.joint_origins(s["q"][k])) <= TOL
+        assert rel_err(H[k], engine.mass_matrix(s["q"][k])) <= TOL
+        assert rel_err(loaded.forward_dynamics(s["q"][k], s["qd"][k], s["tau"][k]),
+                       engine.forward_dynamics(s["q"][k], s["qd"][k], s["tau"][k])) <= max(
+            TOL, 10 * np.finfo(float).eps * np.linalg.cond(H[k]))
+    assert np.array_equal(arm.inverse_dynamics(s["q"], s["qd"], s["qdd"]),
+                          loaded.inverse_dynamics(s["q"], s["qd"], s["qdd"]))

@@ -21,6 +21,7 @@ from generator.model.planar import uniform_model
 from generator.emission.options import GenerationOptions
 from generator.model.planar_loader import chain_from_planar
 from generator.emission.render import generate
+from conftest import tree_model
 
 TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
 TEMPLATE = [f for f in FUNCTIONS if f.body is Body.TEMPLATE]
@@ -154,8 +155,11 @@ def _declared(header: str, prefix: str) -> dict:
 
 @pytest.mark.parametrize("model,params", [(uniform_model(2), "baked"), (uniform_model(2), "runtime"),
                                           (uniform_model(2), "base"),
-                                          (_spatial(uniform_model(2)), "baked")],
-                         ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked"])
+                                          (_spatial(uniform_model(2)), "baked"),
+                                          (tree_model((-1, 0, 0), 1), "baked"),
+                                          (tree_model((-1, 0, 0), 1), "runtime")],
+                         ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked", "tree-baked",
+                              "tree-runtime"])
 def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     build = Build(params)
     generated = generate(model, GenerationOptions(params=params))
@@ -178,18 +182,32 @@ def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     assert all(Returns(c.returns) is BY_NAME[c.name].returns for c in generated.functions)
 
 
-@pytest.mark.parametrize("model", [uniform_model(3), _spatial(uniform_model(3))],
-                         ids=["planar", "chain"])
+@pytest.mark.parametrize("model", [uniform_model(3), _spatial(uniform_model(3)), tree_model((-1, 0, 1, 0), 2)],
+                         ids=["planar", "chain", "tree"])
 def test_the_engines_references_have_the_registry_shapes(model):
     engine = PinocchioArm(model)
     generated = generate(model, GenerationOptions())
     shapes = {c.name: {a.name: a.shape for a in c.args if not a.const} for c in generated.functions}
+    assert set(shapes) == {f.name for f in functions_for(generated.model, Build.BAKED, Body.TAPE)}
     rng = np.random.default_rng(0)
     inputs = {k: rng.uniform(-1, 1, model.n) for k in api.STATE_INPUTS}
     for f in TAPE:
         if f.name not in shapes:
             continue
         out = reference_outputs(f, engine, layout_of(model), *(inputs[k] for k in f.inputs))
-        assert set(out) == {o.name for o in f.outputs}, f.name
+        assert set(out) == {o.name for o in f.outputs_for(generated.model)} == set(shapes[f.name]) | (
+            {"return"} if f.returns is Returns.REAL else set()), f.name
         for name, value in out.items():
             assert np.shape(value) == shapes[f.name].get(name, ()), (f.name, name)
+
+
+def test_a_trees_header_declares_no_tip():
+    """The rendered header of a tree: forward_kinematics(q, joints) alone, no tip_jacobian, and
+    the topology said in the model comment and the macros."""
+    model = tree_model((-1, 0, 1, 0), 3)
+    header = generate(model, GenerationOptions()).files["tree3.h"]
+    declared = _declared(header, "tree3")
+    assert "tip_jacobian" not in declared and "tip_pose" not in declared["forward_kinematics"]
+    assert "joints[12]" in declared["forward_kinematics"]
+    assert "4-joint kinematic tree" in header and "2 leaf bodies (body2, body3)" in header
+    assert "#define TREE3_PARENTS { -1, 0, 1, 0 }" in header and "Tip frame" not in header
