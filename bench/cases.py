@@ -11,7 +11,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
-from generator.emission.api import BY_NAME
+from generator.emission.api import BY_NAME, Build, has_tip
 from generator.verification.engines.mujoco_engine import mjcf_chain
 from generator.model.loaders import load_any_model
 from generator.model.planar import uniform_model
@@ -99,7 +99,12 @@ def planar_case(n: int) -> Case:
 
 
 def write_chain_model(chain, path: Path) -> None:
-    """The chain format of bench/pinocchio_model.h (read_chain), for both Pinocchio programs."""
+    """The chain format of bench/pinocchio_model.h (read_chain), for both Pinocchio programs:
+    serial (each joint on the previous one), so a branched tree is refused rather than timed as
+    another robot."""
+    if not has_tip(chain):
+        raise SystemExit(f"bench: {chain.name} is a branched tree; bench/pinocchio_model.h reads serial "
+                         "chains only (give the chain format a parent per joint first)")
     lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "chain"]
     for j in chain.joints:
         numbers = [*j.axis, *j.origin.rotation, *j.origin.translation, j.body.mass, *j.body.com,
@@ -122,8 +127,9 @@ def chain_case(name: str, chain, label: str) -> Case:
         return [str(path)]
 
     fd = () if name.startswith("planar_urdf") else ("ldlt", "aba")
-    return Case(name, chain.n, label, gen, pin, None,
-                functions=tuple(f for f in FUNCTIONS if f not in STEPS), fd_variants=fd, planar=False)
+    # what the registry offers this chain (bench/README.md: the timed functions)
+    functions = tuple(f for f in FUNCTIONS if f not in STEPS and BY_NAME[f].available(chain, Build.BAKED))
+    return Case(name, chain.n, label, gen, pin, None, functions=functions, fd_variants=fd, planar=False)
 
 
 def spatial_cases(names) -> list[Case]:

@@ -295,7 +295,7 @@ class CompiledArm:
         c_function.restype = self._restype(entry.returns)
         c_function.argtypes = (([ctypes.c_void_p] if entry.takes_parameters(build) else [])
                                + [self._c] * len(entry.scalars)
-                               + [ctypes.c_void_p] * (len(entry.updates) + len(entry.inputs) + len(entry.outputs))
+                               + [ctypes.c_void_p] * (len(entry.updates) + len(entry.inputs) + len(entry.outputs_for(self.model)))
                                + ([TORQUE_FN[self.precision], ctypes.c_void_p] if entry.torque_callback else []))
         self._single[entry.name] = c_function
         if entry.updates or entry.torque_callback or entry.writes_parameters:

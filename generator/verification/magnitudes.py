@@ -14,22 +14,29 @@ import numpy as np
 from ..model.joint_types import joint_type
 
 
+def _reaches(model, q) -> list[float]:
+    """Per body, a bound on its frame origin's distance from the base: the offsets along its
+    path from the base (model.parents), prismatic travel |q| at the state (any q: None)."""
+    reach = []
+    for i, (j, parent) in enumerate(zip(model.joints, model.parents)):
+        reach.append((reach[parent] if parent >= 0 else 0.0) + math.hypot(*j.origin.translation)
+                     + joint_type(j).travel(None if q is None else q[i]))
+    return reach
+
+
 def gravity_scale(model, q=None) -> float:
     """A bound on |G_1(q)|: |g| (in-plane for the planar arm: the rest, along its joint axes,
     does no work) times sum_j m_j r_j, r_j a bound on body j's CoM distance from the base (the
-    offsets to it, prismatic travel |q| at the state)."""
-    reach, total = 0.0, 0.0
-    for i, j in enumerate(model.joints):
-        reach += math.hypot(*j.origin.translation) + joint_type(j).travel(None if q is None else q[i])
-        total += j.body.mass * (reach + math.hypot(*j.body.com))
+    offsets on its path, prismatic travel |q| at the state)."""
+    total = sum(j.body.mass * (r + math.hypot(*j.body.com)) for j, r in zip(model.joints, _reaches(model, q)))
     return float(math.hypot(*model.gravity[:model.face.gravity_axes]) * total)
 
 
 def reach_scale(model, q) -> float:
-    """A bound on the distance of every joint and the tip from the base, m (at least 1)."""
-    total = sum(math.hypot(*j.origin.translation) + joint_type(j).travel(q[i])
-                for i, j in enumerate(model.joints)) + math.hypot(*model.tip.translation)
-    return max(1.0, total)
+    """A bound on the distance of every joint and the tip (on the last body) from the base, m
+    (at least 1)."""
+    reach = _reaches(model, q)
+    return max(1.0, *reach, reach[-1] + math.hypot(*model.tip.translation))
 
 
 def friction_scale(model, qd) -> float:
