@@ -4,8 +4,8 @@ Reference per registry name, with the magnitude kind that scales its tolerance
 (generator/verification/magnitudes.py), its short name in compare's table, and how a regressor is compared.
 An engine reference gives the outputs the registry has for the engine's model
 (api.ApiFunction.outputs_for): a branched tree's forward kinematics has no tip pose, and its
-engines are not asked for one. The template-written functions have no entry: the RK4 step is checked against the engines'
-own simulate (the self-test's step check, compare's trajectory), the linearised step against
+engines are not asked for one. The template-written functions have no entry: the RK4 step is
+checked against the engines' own simulate (the self-test's step check, compare's trajectory), the linearised step against
 finite differences of it (tests/test_derivatives.py), and default_params fills the struct
 every check of a runtime build reads.
 """
