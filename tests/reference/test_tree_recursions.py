@@ -7,8 +7,9 @@ revolute and prismatic joints about coordinate and oblique axes, general origins
 with two and three children, a branch hanging at the base, rotors. Each derivation is run
 as the numpy program of its tape (derivation/numeric_tape.py) on random states and
 compared, 1e-12 relative, with H (crba; its zero pattern is the branch sparsity), tau (rnea),
-C qd (rnea without gravity), G, T, V, qdd (aba) from the tree LDL^T, every body's frame
-(oMi) and the tip Jacobian; the Christoffel C with Hdot - 2C skew and C qd = c.
+C qd (rnea without gravity), G, T, V, qdd (aba) from the tree LDL^T, the regressor
+(computeJointTorqueRegressor), every body's frame (oMi) and the tip Jacobian; the Christoffel
+C (computeCoriolisMatrix) with Hdot - 2C skew and C qd = c.
 """
 from __future__ import annotations
 
@@ -27,11 +28,13 @@ from generator.derivation.tree import ancestors
 from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
 from generator.verification.engines.pinocchio_engine import PinocchioArm
 
-# depth-first (Pinocchio's URDF order; its crba needs every subtree contiguous), parents[i] < i, -1 the base
+# (parents, seed): depth-first (Pinocchio's URDF order; its crba needs every subtree
+# contiguous), parents[i] < i, -1 the base; the seeds mix the joint types (RPR, PRRRPRRP,
+# RRRRRPRRRRRR) and coordinate with oblique axes
 TREES = {
-    "fork": (-1, 0, 0),
-    "three_children_and_a_base_branch": (-1, 0, 1, 2, 1, 1, -1, 6),
-    "twelve": (-1, 0, 1, 2, 1, 4, 0, 6, 7, 7, -1, 10),
+    "fork": ((-1, 0, 0), 10),
+    "three_children_and_a_base_branch": ((-1, 0, 1, 2, 1, 1, -1, 6), 32),
+    "twelve": ((-1, 0, 1, 2, 1, 4, 0, 6, 7, 7, -1, 10), 6),
 }
 STATES = 20
 TOLERANCE = 1e-12
@@ -59,7 +62,7 @@ def random_tree(parents, seed: int) -> ChainModel:
 
 
 class Derived:
-    """The model's derivation on one tape, each output a numpy function of (q, qd, qdd, tau)."""
+    """The model's derivation on one tape, each output a numpy function of (q, qd, qdd, tau, u)."""
 
     def __init__(self, model: ChainModel):
         n, tape = model.n, Tape()
@@ -75,18 +78,22 @@ class Derived:
             "V": [self.d.potential_energy()], "qdd": qdd, "pivots": pivots,
             "C": [x for row in self.d.coriolis_matrix() for x in row],
             "frames": [x for R, o in bodies for x in (*(e for row in R for e in row), *o)],
-            "J": self.d.tip_jacobian()}
+            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row],
+            "C_column": self.d.coriolis_matrix_loop().column}      # column u of C, u = e_j
+        self._programs = {}
 
-    def __call__(self, name, q, qd=None, qdd=None, tau=None):
+    def __call__(self, name, q, qd=None, qdd=None, tau=None, u=None):
         zeros = np.zeros(self.n)
-        args = [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.n, 1) for a in (q, qd, qdd, tau)]
-        f = numpy_function(self.tape, ("q", "qd", "qdd", "tau"), [sp.sympify(e) for e in self.outputs[name]])
-        return f(*args)[:, 0]
+        args = [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.n, 1) for a in (q, qd, qdd, tau, u)]
+        if name not in self._programs:
+            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau", "u"),
+                                                  [sp.sympify(e) for e in self.outputs[name]])
+        return self._programs[name](*args)[:, 0]
 
 
 @pytest.fixture(scope="module", params=sorted(TREES))
 def tree(request):
-    model = random_tree(TREES[request.param], seed=len(request.param))
+    model = random_tree(*TREES[request.param])
     return model, Derived(model), PinocchioArm(model)
 
 
@@ -130,6 +137,7 @@ def test_dynamics_match_pinocchio(tree):
         close(derived("T", q, qd), arm.kinetic_energy(q, qd), "T")
         close(derived("V", q), arm.potential_energy(q), "V")
         close(derived("qdd", q, qd, tau=tau), arm.forward_dynamics(q, qd, tau), "qdd")
+        close(derived("Y", q, qd, qdd).reshape(n, -1), arm.regressor(q, qd, qdd), "Y")
 
 
 def test_tree_pivots_are_the_factorisation_of_h(tree):
@@ -162,14 +170,16 @@ def test_frames_and_tip_jacobian_match_pinocchio(tree):
 
 
 def test_christoffel_coriolis_matrix(tree):
-    """C qd = c, Hdot - 2C skew (Hdot by central differences of the tape's H), and C equals
-    Pinocchio's computeCoriolisMatrix."""
+    """C qd = c, Hdot - 2C skew (Hdot by central differences of the tape's H), C equals
+    Pinocchio's computeCoriolisMatrix, and so does the column loop's C (beyond 10 joints)."""
     model, derived, arm = tree
     n, h = model.n, 1e-6
     for q, qd, _, _ in list(states(n))[:5]:
         C = derived("C", q, qd).reshape(n, n)
         close(C @ qd, derived("c", q, qd), "C qd")
         close(C, arm.coriolis_matrix(q, qd), "C")
+        columns = np.array([derived("C_column", q, qd, u=e) for e in np.eye(n)]).T
+        close(columns, C, "C by columns")
         Hdot = (derived("H", q + h * qd) - derived("H", q - h * qd)).reshape(n, n) / (2 * h)
         N = Hdot - 2 * C
         assert np.max(np.abs(N + N.T)) <= 1e-7 * max(1.0, np.max(np.abs(C)))
