@@ -327,16 +327,17 @@ def trajectory_tolerances(engine, n: int, precision: str, case: PaperCase = PAPE
 
 
 def _engines(model, names):
-    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source),
-    so that this project's URDF reading is checked too (an MJCF file's model is built joint by
-    joint): a chain changed in Python after loading must drop its source."""
+    """The reference engines; Pinocchio parses a URDF-sourced chain's file itself (model.source,
+    locking what the loader locked at the same values, model.locked), so that this project's
+    URDF reading is checked too (an MJCF file's model is built joint by joint): a chain changed
+    in Python after loading must drop its source."""
     from .engines import get_engine
     out = {}
     for name in names:
         engine = get_engine(name)
         if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml") \
                 and not is_mjcf(model.source):
-            out[name] = engine.from_urdf(model.source, model)
+            out[name] = engine.from_urdf(model.source, model, locked=dict(model.locked))
         else:
             out[name] = engine(model)
     return out
@@ -438,7 +439,7 @@ def _ours(arm, f, reference, inputs, products) -> dict:
     else:
         outs = getattr(arm, f.name)(*args)
         outs = [outs] if not isinstance(outs, tuple) else list(outs)
-    return {o.name: np.asarray(value, dtype=float) for o, value in zip(f.outputs, outs)}
+    return {o.name: np.asarray(value, dtype=float) for o, value in zip(f.outputs_for(arm.model), outs)}
 
 
 def _theirs(f, reference, engine, layout, inputs, build) -> dict:
@@ -454,8 +455,9 @@ def _theirs(f, reference, engine, layout, inputs, build) -> dict:
 def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_factor):
     n = model.n
     layout = layout_of(model)
-    compared = [(f, r) for f, r in COMPARED if hasattr(arm, f.name)]
-    build, products = Build(arm.options.params), _products(model, {r.regressed for _, r in compared if r.regressed})
+    build = Build(arm.options.params)
+    compared = [(f, r) for f, r in COMPARED if f.available(arm.model, build)]     # what the build has
+    products = _products(model, {r.regressed for _, r in compared if r.regressed})
     Q, QD, QDD, TAU = random_states(n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -20,6 +21,7 @@ from generator.model.planar import uniform_model
 from generator.emission.options import GenerationOptions
 from generator.model.planar_loader import chain_from_planar
 from generator.emission.render import generate
+from conftest import tree_model
 
 TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
 TEMPLATE = [f for f in FUNCTIONS if f.body is Body.TEMPLATE]
@@ -85,6 +87,8 @@ def test_a_reference_names_outputs_of_its_entry(name):
     reference, outputs = REFERENCES[name], {o.name for o in BY_NAME[name].outputs}
     if isinstance(reference.magnitude, dict):
         assert set(reference.magnitude) == outputs
+    if reference.per_output is not None:
+        assert set(reference.per_output) == outputs and reference.compute is None
     if reference.regressed is not None:
         assert len(outputs) == 1
 
@@ -94,12 +98,48 @@ def test_the_firmware_size_targets_name_registry_functions():
         assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
 
 
+def topology(parents):
+    """What the registry reads of a model: n and the parent array."""
+    return SimpleNamespace(n=len(parents), parents=tuple(parents))
+
+
+def serial(n):
+    return topology(range(-1, n - 1))
+
+
 def test_functions_for_follows_the_builds_and_limits():
-    assert [f.name for f in functions_for(7, Build.BAKED, Body.TEMPLATE)] == ["rk4_step", "rk4_step_linearized"]
-    assert "default_params" in [f.name for f in functions_for(7, Build.RUNTIME)]
-    assert "base_regressor" not in [f.name for f in functions_for(7, Build.RUNTIME)]
+    assert [f.name for f in functions_for(serial(7), Build.BAKED, Body.TEMPLATE)] == ["rk4_step", "rk4_step_linearized"]
+    assert "default_params" in [f.name for f in functions_for(serial(7), Build.RUNTIME)]
+    assert "base_regressor" not in [f.name for f in functions_for(serial(7), Build.RUNTIME)]
     over = api.REGRESSOR_MAX_DOF + 1
-    assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(over, Build.BAKED)}
+    assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(serial(over), Build.BAKED)}
+
+
+# a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
+TREES = [(-1, 0, 1, 0), (-1, -1), (-1, 0, 0)]
+
+
+@pytest.mark.parametrize("parents", TREES, ids=str)
+@pytest.mark.parametrize("build", list(Build), ids=lambda b: b.value)
+def test_a_tree_offers_everything_but_the_tip(parents, build):
+    """A branched tree has no one tip: the registry leaves out tip_jacobian and forward_kinematics'
+    tip_pose (its joint origins stay), and nothing else."""
+    tree, chain = topology(parents), serial(len(parents))
+    assert not api.has_tip(tree) and api.has_tip(chain)
+    names = lambda model: [f.name for f in functions_for(model, build)]
+    assert names(tree) == [name for name in names(chain) if name != "tip_jacobian"]
+    assert "tip_jacobian" in names(chain)
+    fk = BY_NAME["forward_kinematics"]
+    assert [o.name for o in fk.outputs_for(tree)] == ["joints"]
+    assert [o.name for o in fk.outputs_for(chain)] == ["joints", "tip_pose"]
+    for f in FUNCTIONS:         # only the tip's outputs differ
+        assert [o for o in f.outputs_for(chain) if not o.tip] == list(f.outputs_for(tree)), f.name
+        assert f.outputs_for(chain) == f.outputs
+
+
+def test_a_single_body_is_a_chain():
+    assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds]
 
 
 def _spatial(arm):
@@ -115,14 +155,17 @@ def _declared(header: str, prefix: str) -> dict:
 
 @pytest.mark.parametrize("model,params", [(uniform_model(2), "baked"), (uniform_model(2), "runtime"),
                                           (uniform_model(2), "base"),
-                                          (_spatial(uniform_model(2)), "baked")],
-                         ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked"])
+                                          (_spatial(uniform_model(2)), "baked"),
+                                          (tree_model((-1, 0, 0), 1), "baked"),
+                                          (tree_model((-1, 0, 0), 1), "runtime")],
+                         ids=["planar-baked", "planar-runtime", "planar-base", "chain-baked", "tree-baked",
+                              "tree-runtime"])
 def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     build = Build(params)
     generated = generate(model, GenerationOptions(params=params))
     prefix = model.name
     declared = _declared(generated.files[f"{prefix}.h"], prefix)
-    entries = functions_for(model.n, build)
+    entries = functions_for(generated.model, build)
     # every entry of the build, template-written ones included, and nothing else
     assert set(declared) == {f.name for f in entries}
     returns = {"void": Returns.VOID, "int": Returns.STATUS, f"{prefix}_real": Returns.REAL}
@@ -139,18 +182,32 @@ def test_the_rendered_header_declares_every_entry_of_the_build(model, params):
     assert all(Returns(c.returns) is BY_NAME[c.name].returns for c in generated.functions)
 
 
-@pytest.mark.parametrize("model", [uniform_model(3), _spatial(uniform_model(3))],
-                         ids=["planar", "chain"])
+@pytest.mark.parametrize("model", [uniform_model(3), _spatial(uniform_model(3)), tree_model((-1, 0, 1, 0), 2)],
+                         ids=["planar", "chain", "tree"])
 def test_the_engines_references_have_the_registry_shapes(model):
     engine = PinocchioArm(model)
     generated = generate(model, GenerationOptions())
     shapes = {c.name: {a.name: a.shape for a in c.args if not a.const} for c in generated.functions}
+    assert set(shapes) == {f.name for f in functions_for(generated.model, Build.BAKED, Body.TAPE)}
     rng = np.random.default_rng(0)
     inputs = {k: rng.uniform(-1, 1, model.n) for k in api.STATE_INPUTS}
     for f in TAPE:
         if f.name not in shapes:
             continue
         out = reference_outputs(f, engine, layout_of(model), *(inputs[k] for k in f.inputs))
-        assert set(out) == {o.name for o in f.outputs}, f.name
+        assert set(out) == {o.name for o in f.outputs_for(generated.model)} == set(shapes[f.name]) | (
+            {"return"} if f.returns is Returns.REAL else set()), f.name
         for name, value in out.items():
             assert np.shape(value) == shapes[f.name].get(name, ()), (f.name, name)
+
+
+def test_a_trees_header_declares_no_tip():
+    """The rendered header of a tree: forward_kinematics(q, joints) alone, no tip_jacobian, and
+    the topology said in the model comment and the macros."""
+    model = tree_model((-1, 0, 1, 0), 3)
+    header = generate(model, GenerationOptions()).files["tree3.h"]
+    declared = _declared(header, "tree3")
+    assert "tip_jacobian" not in declared and "tip_pose" not in declared["forward_kinematics"]
+    assert "joints[12]" in declared["forward_kinematics"]
+    assert "4-joint kinematic tree" in header and "2 leaf bodies (body2, body3)" in header
+    assert "#define TREE3_PARENTS { -1, 0, 1, 0 }" in header and "Tip frame" not in header
