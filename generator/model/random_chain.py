@@ -1,8 +1,10 @@
-"""Random serial chains as URDF text plus an overlay, for tests that need many robots.
+"""Random serial chains and random kinematic trees as URDF text plus an overlay, for tests
+that need many robots.
 
     chain = random_chain(n, seed)     # n = 1..60 moving joints
     chain.urdf                        # URDF text
     chain.overlay_toml("chain.urdf")  # overlay file text: base, tip, gravity, rotor, friction
+    tree = random_tree(n, seed)       # n = 2..60 moving bodies; tree.tip is None (the whole tree)
 
 Each chain mixes revolute, continuous and prismatic joints about random unit axes (some
 +-x/y/z, some oblique, some written unnormalised), with random origins whose rpy are
@@ -12,6 +14,15 @@ link hangs below it; every other seed mounts the base on a "world" link through 
 joint (locked at 0 by choosing base = "base_link"). Inertias are random rotations of random
 principal moments that satisfy the triangle inequality, with random <inertial> rpy.
 Gravity is oblique; rotor inertia, gear ratio and friction come from the overlay.
+
+A tree has the same joints, axes, origins, inertias, gravity and overlay settings, and no tip:
+every moving joint below base_link is one of its n bodies. Its topology: two branches start at
+the base; from n >= 4 the first body has two children (so a moving body branches); every
+further body hangs on a body with fewer than three children (or on the base), more often on
+the body made just before it (so that large trees are deep, not bushes). Fixed joints sit
+inside it: a spacer link (massive or not) between a body and a child joint, and massive fixed
+leaves, both merged into the body they hang on. The URDF lists the links and joints in the
+order they were made, which is not depth-first, so a loader's depth-first order is tested too.
 """
 from __future__ import annotations
 
@@ -22,16 +33,17 @@ import numpy as np
 
 
 @dataclass(frozen=True)
-class RandomChain:
+class RandomRobot:
     urdf: str
     base: str
-    tip: str
+    tip: str | None          # None: a tree, taken whole
     gravity: tuple[float, float, float]
     settings: dict           # joint name -> {overlay key: value}
 
     def overlay_toml(self, urdf_file: str, name: str = "random_chain") -> str:
         lines = [f'urdf = "{urdf_file}"', f'name = "{name}"', f'base = "{self.base}"',
-                 f'tip = "{self.tip}"', f"gravity = [{', '.join(repr(g) for g in self.gravity)}]",
+                 *([f'tip = "{self.tip}"'] if self.tip is not None else []),
+                 f"gravity = [{', '.join(repr(g) for g in self.gravity)}]",
                  "", "[defaults]", "gear_ratio = 1.0"]
         for joint, values in self.settings.items():
             lines += ["", f"[joint.{joint}]"] + [f"{k} = {v!r}" for k, v in values.items()]
@@ -98,7 +110,7 @@ class _Writer:
         self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
 
 
-def random_chain(n: int, seed: int) -> RandomChain:
+def random_chain(n: int, seed: int) -> RandomRobot:
     """A random n-joint chain (module doc), reproducible from the seed."""
     if not 1 <= n <= 60:
         raise ValueError(f"random chains have 1 to 60 moving joints, got {n}")
@@ -131,15 +143,57 @@ def random_chain(n: int, seed: int) -> RandomChain:
     w.joint("tool_joint", "fixed", previous, "tool")
     w.link("tool_tcp", massive=False)
     w.joint("tcp_joint", "fixed", "tool", "tool_tcp")
+    return _robot(w, moving, f"random{n}_{seed}", tip="tool")
+
+
+def random_tree(n: int, seed: int) -> RandomRobot:
+    """A random tree of n moving bodies (module doc), reproducible from the seed."""
+    if not 2 <= n <= 60:
+        raise ValueError(f"random trees have 2 to 60 moving bodies, got {n}")
+    rng = np.random.default_rng(seed)
+    w = _Writer(rng)
+    w.link("base_link")
+    children = {"base_link": 0}
+    moving = []
+    for k in range(1, n + 1):
+        if k <= 2:
+            parent = "base_link"
+        elif k <= 4 and n >= 4:
+            parent = "link1"
+        else:
+            open_ = [p for p, c in children.items() if c < 3]
+            weights = np.array([3.0 if p == f"link{k - 1}" else 1.0 for p in open_])
+            parent = open_[rng.choice(len(open_), p=weights / weights.sum())]
+        children[parent] += 1
+        attach = parent
+        if rng.random() < 0.3:                                  # a fixed link in between
+            w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
+            w.joint(f"spacer_joint{k}", "fixed", parent, f"spacer{k}")
+            attach = f"spacer{k}"
+        kind = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
+        w.link(f"link{k}")
+        w.joint(f"joint{k}", str(kind), attach, f"link{k}")
+        moving.append(f"joint{k}")
+        children[f"link{k}"] = 0
+        if rng.random() < 0.25:                                 # a fixed leaf, merged
+            w.link(f"leaf{k}")
+            w.joint(f"leaf_joint{k}", "fixed", f"link{k}", f"leaf{k}")
+    return _robot(w, moving, f"random_tree{n}_{seed}", tip=None)
+
+
+def _robot(w: _Writer, moving: list[str], name: str, tip: str | None) -> RandomRobot:
+    """The document `w` wrote, with an oblique gravity and random rotors and friction on
+    some of the `moving` joints."""
+    rng = w.rng
     direction = rng.normal(size=3)
     gravity = tuple(float(g) for g in 9.81 * direction / np.linalg.norm(direction))
     settings = {}
-    for name in moving:
+    for joint in moving:
         if rng.random() < 0.7:
-            settings[name] = {"rotor_inertia": float(rng.uniform(1e-5, 1e-3)),
-                              "gear_ratio": float(rng.uniform(5, 100)),
-                              "viscous_friction": float(rng.uniform(0, 2)),
-                              "coulomb_friction": float(rng.uniform(0, 3)),
-                              "coulomb_smoothing": float(rng.uniform(0.01, 0.1))}
-    urdf = f'<?xml version="1.0"?>\n<robot name="random{n}_{seed}">\n' + "\n".join(w.parts) + "\n</robot>\n"
-    return RandomChain(urdf=urdf, base="base_link", tip="tool", gravity=gravity, settings=settings)
+            settings[joint] = {"rotor_inertia": float(rng.uniform(1e-5, 1e-3)),
+                               "gear_ratio": float(rng.uniform(5, 100)),
+                               "viscous_friction": float(rng.uniform(0, 2)),
+                               "coulomb_friction": float(rng.uniform(0, 3)),
+                               "coulomb_smoothing": float(rng.uniform(0.01, 0.1))}
+    urdf = f'<?xml version="1.0"?>\n<robot name="{name}">\n' + "\n".join(w.parts) + "\n</robot>\n"
+    return RandomRobot(urdf=urdf, base="base_link", tip=tip, gravity=gravity, settings=settings)
