@@ -78,18 +78,36 @@ def random_states(n: int, count: int, seed: int):
 
 @pytest.fixture(scope="session")
 def compiled(tmp_path_factory):
-    """compiled(model, precision="double", params="baked") -> CompiledArm, built once per session."""
+    """compiled(model, precision="double", params="baked", extra_flags=(), **options) -> CompiledArm,
+    built once per session; options are further GenerationOptions fields (forward_dynamics="aba")."""
     cache = {}
 
-    def build(model, precision: str = "double", params: str = "baked", extra_flags=()):
-        key = (model, precision, params, tuple(extra_flags))
+    def build(model, precision: str = "double", params: str = "baked", extra_flags=(), **options):
+        key = (model, precision, params, tuple(extra_flags), tuple(sorted(options.items())))
         if key not in cache:
             out = tmp_path_factory.mktemp(f"{model.name}_{precision}_{params}")
-            cache[key] = compile_model(model, out, GenerationOptions(precision=precision, params=params),
+            cache[key] = compile_model(model, out, GenerationOptions(precision=precision, params=params, **options),
                                        extra_flags=extra_flags)
         return cache[key]
 
     return build
+
+
+def central(f, x, step):
+    """Central differences of f at x, one column per coordinate."""
+    x = np.asarray(x, float)
+    cols = []
+    for k in range(len(x)):
+        e = np.zeros_like(x)
+        e[k] = step
+        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * step))
+    return np.array(cols).T
+
+
+def rk4_step(arm, h, q, qd, tau):
+    """The generated rk4_step with tau held constant over the step: (q, qd) after it, stacked."""
+    _, qs, qds = arm.simulate(h, h, lambda t, q_, qd_: tau, q, qd)
+    return np.concatenate([qs[1], qds[1]])
 
 
 # The tests' error measure: ||a - b|| / max(1, ||b||), the project's one helper.

@@ -17,7 +17,7 @@ import math
 import numpy as np
 import pytest
 
-from conftest import random_model, with_joint_models
+from conftest import central, random_model, rk4_step, with_joint_models
 from generator.emission.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from generator.runtime.compiled import StatusError
 from generator.verification.engines import PinocchioArm
@@ -123,17 +123,6 @@ def test_random_chain_against_pinocchio(compiled, tmp_path):
 
 # -- finite differences of the generated functions themselves --------------------------------
 
-def central(f, x, step):
-    """Central differences of f at x, one column per coordinate."""
-    x = np.asarray(x, float)
-    cols = []
-    for k in range(len(x)):
-        e = np.zeros_like(x)
-        e[k] = step
-        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * step))
-    return np.array(cols).T
-
-
 FD_STEP = 1e-5
 FD_RTOL = 1e-7      # h^2 f''' / 6 and eps |f| / h, with room for the third derivatives
 
@@ -154,12 +143,6 @@ def test_against_finite_differences(compiled, name):
             err = rel(got, fd)
             note(f"{name} FD vs central differences", err)
             assert err <= FD_RTOL
-
-
-def rk4_step(arm, h, q, qd, tau):
-    """The generated rk4_step with tau held constant over the step."""
-    _, qs, qds = arm.simulate(h, h, lambda t, q_, qd_: tau, q, qd)
-    return np.concatenate([qs[1], qds[1]])
 
 
 @pytest.mark.parametrize("name", ["uniform2", "random5_smooth"])
