@@ -38,6 +38,7 @@ from generator.model.random_chain import random_chain, random_tree
 from generator.verification.compare import DEFAULT_FD_COND_FACTOR, EPS, compare
 
 FLAGS = ("-O0",)
+STATES = 50
 METHODS = ("ldlt", "aba")
 # what the brief of issue 20 asks every tree to offer, beyond the tip functions
 REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dynamics", "forward_dynamics",
@@ -107,17 +108,17 @@ def states(n: int, count: int, seed: int):
 
 def test_the_tree_offers_every_function(compiled, tree):
     arm = compiled(tree, extra_flags=FLAGS)
-    assert REQUIRED <= set(arm.functions)
+    assert [f for f in sorted(REQUIRED) if not hasattr(arm, f)] == []
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     arm = compiled(tree, extra_flags=FLAGS, forward_dynamics=method)
-    report = compare(tree, states=10 if tree.n > 12 else 20, seed=tree.n, arm=arm, trajectory=False)
+    report = compare(tree, states=STATES, seed=tree.n, arm=arm, trajectory=False)
     assert report.ok, "\n" + report.table()
     assert report.engines == ["pinocchio", "mujoco"]
     rows = {(r.quantity, r.engine) for r in report.rows}
-    for symbol in ("H", "C", "Cqd", "G", "ID", "FD", "HcG", "T", "V", "Y", "Yb", "dID", "dFD"):
+    for symbol in ("H", "C", "Cqd", "G", "F", "ID", "FD", "HcG", "T", "V", "Y", "Yb", "dID", "dFD"):
         assert (symbol, "pinocchio") in rows
         assert ((symbol, "mujoco") in rows) == (symbol not in DERIVATIVES)
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
