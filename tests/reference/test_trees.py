@@ -46,7 +46,9 @@ REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dy
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
 DERIVATIVES = {"dID", "dFD"}          # compared with Pinocchio only
 
-TREES = [(2, 1), (3, 2), (5, 3), (8, 4), (12, 5), (20, 6), (40, 7)]
+# seeds chosen so that some trees have a prismatic joint under a revolute one (8, 40: no
+# articulated-body forward dynamics, see offers_aba) and some not (12, 20: both methods)
+TREES = [(2, 1), (3, 2), (5, 3), (8, 4), (12, 9), (20, 13), (40, 7)]
 SLOW_TREES = {20, 40}
 ROBOTS = {
     "panda9": {"urdf": "erd:panda_description/urdf/panda.urdf", "mimic": "independent"},
@@ -111,8 +113,31 @@ def test_the_tree_offers_every_function(compiled, tree):
     assert [f for f in sorted(REQUIRED) if not hasattr(arm, f)] == []
 
 
+def offers_aba(model) -> bool:
+    """Whether the articulated-body forward dynamics is generated: its pivots are checked
+    against a bound on H_ii over q, which a prismatic joint under a revolute one (an unbounded
+    lever) does not have (SpatialDynamics.forward_dynamics_methods)."""
+    def revolute_above(i):
+        k = model.parents[i]
+        while k >= 0:
+            if model.joints[k].type != "prismatic":
+                return True
+            k = model.parents[k]
+        return False
+    return not any(j.type == "prismatic" and revolute_above(i) for i, j in enumerate(model.joints))
+
+
+def _forward_dynamics_source(arm, name: str) -> str:
+    source = next(p for p in arm.sources if p.name == f"{name}.c").read_text()
+    return re.search(rf"^int {name}_forward_dynamics\(.*?^}}", source, re.S | re.M).group(0)
+
+
 @pytest.mark.parametrize("method", METHODS)
 def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
+    if method == "aba" and not offers_aba(tree):
+        with pytest.raises(ValueError, match="--forward-dynamics aba is not available for this model"):
+            compiled(tree, extra_flags=FLAGS, forward_dynamics=method)
+        return
     arm = compiled(tree, extra_flags=FLAGS, forward_dynamics=method)
     report = compare(tree, states=STATES, seed=tree.n, arm=arm, trajectory=False)
     assert report.ok, "\n" + report.table()
@@ -124,15 +149,17 @@ def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
     for r in report.rows:
         assert r.tol_max <= (fd_bound if r.quantity in ("FD", "dFD") else 1e-12)
+    if method == "aba":        # really the other method: an option that did nothing would pass twice
+        ldlt = compiled(tree, extra_flags=FLAGS, forward_dynamics="ldlt")
+        assert _forward_dynamics_source(arm, tree.name) != _forward_dynamics_source(ldlt, tree.name)
 
 
-def test_forward_dynamics_methods_are_the_two_asked_for(compiled, tree):
-    """The two builds compared above really differ in their forward dynamics (a build option
-    that did nothing would pass the comparison twice)."""
-    ldlt, aba = (next(p for p in compiled(tree, extra_flags=FLAGS, forward_dynamics=m).sources
-                      if p.name == f"{tree.name}.c").read_text() for m in METHODS)
-    forward = rf"^int {tree.name}_forward_dynamics\(.*?^}}"
-    assert re.search(forward, ldlt, re.S | re.M).group(0) != re.search(forward, aba, re.S | re.M).group(0)
+def test_both_forward_dynamics_are_tested_on_trees(tmp_path):
+    """The cases above include branched trees with either method (and so they stay, if the seeds change)."""
+    with_aba = {case for case in ("tree12_9", "tree20_13", "solo12", "allegro")
+                if offers_aba(load_case(case, tmp_path / case))}
+    assert with_aba == {"tree12_9", "tree20_13", "solo12", "allegro"}
+    assert not offers_aba(load_case("tree8_4", tmp_path / "tree8_4"))
 
 
 def test_linearised_step_against_central_differences(compiled, tree):
