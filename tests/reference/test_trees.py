@@ -5,7 +5,8 @@ revolute, continuous and prismatic joints about general axes, spacers and fixed 
 inside, branches at the base and bodies with 2-3 children; an overlay's oblique gravity, rotors
 and friction), the Panda with its fingers as a 9-DOF tree (the mimic finger taken as an
 independent joint), the UR10 without a tip (its fixed-joint leaves make it the chain it is),
-solo12 and the right Allegro hand, each on a fixed base.
+solo12 and the right Allegro hand (whose file's inertias break the triangle inequality, which
+the loader refuses: each is replaced by the isotropic one of the same trace), each on a fixed base.
 
 * Every registry function with a reference (generator.verification.engines.references.REFERENCES,
   through compare: H, C, C qd, G, ID, FD, dynamics, energies, regressor and base regressor, dID,
@@ -35,7 +36,9 @@ from generator.emission.options import GenerationOptions
 from generator.emission.render import generate
 from generator.model.loaders import load_any_model
 from generator.model.random_chain import random_chain, random_tree
+from generator.model.robots import erd_path
 from generator.verification.compare import DEFAULT_FD_COND_FACTOR, EPS, compare
+from generator.verification.paper_case import stable_step
 
 FLAGS = ("-O0",)
 STATES = 50
@@ -54,8 +57,9 @@ ROBOTS = {
     "panda9": {"urdf": "erd:panda_description/urdf/panda.urdf", "mimic": "independent"},
     "ur10": {"urdf": "erd:ur_description/urdf/ur10_robot.urdf"},
     "solo12": {"urdf": "erd:solo_description/robots/solo12.urdf"},
-    "allegro": {"urdf": "erd:allegro_hand_description/urdf/allegro_right_hand.urdf"},
+    "allegro": {"urdf": "allegro_right_hand.urdf"},       # written by load_case, see isotropic_inertias
 }
+ALLEGRO = "allegro_hand_description/urdf/allegro_right_hand.urdf"
 DOF = {"panda9": 9, "ur10": 6, "solo12": 12, "allegro": 16}
 CASES = ([pytest.param(f"tree{n}_{seed}", marks=pytest.mark.slow) if n in SLOW_TREES else f"tree{n}_{seed}"
           for n, seed in TREES] + list(ROBOTS))
@@ -67,9 +71,21 @@ def _toml(values: dict) -> str:
     return "".join(f"{k} = {value(v)}\n" for k, v in values.items())
 
 
+def isotropic_inertias(text: str) -> str:
+    """The URDF with every <inertia> replaced by the isotropic one of the same trace (a valid
+    rigid body's whatever the original's principal moments)."""
+    def isotropic(match):
+        values = dict(re.findall(r'(i[xyz]{2})="([^"]*)"', match.group(0)))
+        mean = repr(sum(float(values[k]) for k in ("ixx", "iyy", "izz")) / 3)
+        return f'<inertia ixx="{mean}" ixy="0" ixz="0" iyy="{mean}" iyz="0" izz="{mean}"/>'
+    return re.sub(r"<inertia\b[^>]*/>", isotropic, text)
+
+
 def load_case(case: str, directory):
     """The ChainModel of a case, loaded from files written into `directory`."""
     directory.mkdir(parents=True, exist_ok=True)
+    if case == "allegro":
+        (directory / ROBOTS[case]["urdf"]).write_text(isotropic_inertias(erd_path(ALLEGRO).read_text()))
     if case in ROBOTS:
         (directory / f"{case}.toml").write_text(_toml({**ROBOTS[case], "name": case}))
         return load_any_model(directory / f"{case}.toml")
@@ -163,15 +179,19 @@ def test_both_forward_dynamics_are_tested_on_trees(tmp_path):
 
 
 def test_linearised_step_against_central_differences(compiled, tree):
+    """A and B of rk4_step_linearized against central differences of rk4_step, at torques
+    giving accelerations of 10 rad/s^2 (the Allegro hand's grams would turn 20 N m into 1e5),
+    with the step the simulation takes (stable_step: the hand's URDF damping is fast)."""
     arm = compiled(tree, extra_flags=FLAGS)
-    n, h, step = tree.n, 0.002, 1e-5
-    for q, qd, _, tau in states(n, 2, 11):
+    n, h, step = tree.n, stable_step(tree), 1e-5
+    for q, qd, qdd, _ in states(n, 2, 11):
+        tau = arm.inverse_dynamics(q, qd, qdd)
         q_next, qd_next, A, B = arm.rk4_step_linearized(0.0, h, q, qd, tau)
-        x = np.concatenate([q, qd])
-        assert np.abs(np.concatenate([q_next, qd_next]) - rk4_step(arm, h, q, qd, tau)).max() <= 1e-13 * max(1, np.abs(x).max())
+        x, stepped = np.concatenate([q, qd]), rk4_step(arm, h, q, qd, tau)
+        assert np.abs(np.concatenate([q_next, qd_next]) - stepped).max() <= 1e-13 * np.abs(stepped).max()
         for got, fd in ((A, central(lambda z: rk4_step(arm, h, z[:n], z[n:], tau), x, step)),
                         (B, central(lambda u: rk4_step(arm, h, q, qd, u), tau, step))):
-            assert np.abs(got - fd).max() <= 1e-7 * max(np.abs(fd).max(), 1.0)
+            assert np.abs(got - fd).max() <= 1e-7 * np.abs(fd).max()
 
 
 def _assignments(source: str, function: str, output: str) -> dict[int, str]:
@@ -228,10 +248,11 @@ def test_a_chain_with_fixed_leaves_generates_the_chain(tmp_path):
     for leaves in (False, True):
         path = tmp_path / f"with{int(leaves)}" / "chain.urdf"
         path.parent.mkdir()
-        path.write_text(_chain_urdf(6, 3, leaves))
+        path.write_text(_chain_urdf(4, 3, leaves))
         models.append(load_any_model(path))
     plain, leafy = models
-    assert plain.n == 6 and leafy.notes != plain.notes
-    leafy = dataclasses.replace(leafy, notes=plain.notes)
+    assert plain.n == 4 and leafy.notes != plain.notes
+    # (the notes say what was merged; the header names the file by its digest)
+    leafy = dataclasses.replace(leafy, notes=plain.notes, source_sha256=plain.source_sha256)
     assert leafy == plain
     assert generate(leafy, GenerationOptions()).files == generate(plain, GenerationOptions()).files
