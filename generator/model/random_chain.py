@@ -22,7 +22,9 @@ further body hangs on a body with fewer than three children (or on the base), mo
 the body made just before it (so that large trees are deep, not bushes). Fixed joints sit
 inside it: a spacer link (massive or not) between a body and a child joint, and massive fixed
 leaves, both merged into the body they hang on. The URDF lists the links and joints in the
-order they were made, which is not depth-first, so a loader's depth-first order is tested too.
+order they were made, which is not depth-first, and Pinocchio's parser visits a link's children
+by joint name (joint10 before joint2, spacer joints after the others): a loader that follows
+the file instead of Pinocchio's order gets these trees wrong.
 """
 from __future__ import annotations
 

@@ -9,11 +9,13 @@ solo12 and the right Allegro hand (whose file's inertias break the triangle ineq
 the loader refuses: each is replaced by the isotropic one of the same trace), each on a fixed base.
 
 * Every registry function with a reference (generator.verification.engines.references.REFERENCES,
-  through compare: H, C, C qd, G, ID, FD, dynamics, energies, regressor and base regressor, dID,
-  dFD) against Pinocchio built from the same URDF by its own parser and MuJoCo from the MJCF the
-  engine writes, to 1e-12 relative (FD and dFD within max(1e-12, 10 eps cond H)), with forward
-  dynamics generated both ways (LDL^T of H and articulated bodies). dID and dFD are
-  compared with Pinocchio alone (MuJoCo has them only by finite differences).
+  through compare: H, C, C qd, G, F, ID, FD, dynamics, energies, regressor and base regressor
+  (up to api.REGRESSOR_MAX_DOF = 20 joints, so not on the 40-body tree), dID, dFD) against
+  Pinocchio built from the same URDF by its own parser and MuJoCo from the MJCF the engine
+  writes, to 1e-12 relative (FD and dFD within max(1e-12, 10 eps cond H)); dID and dFD against
+  Pinocchio alone (MuJoCo has them only by finite differences). Forward dynamics is generated
+  both ways, LDL^T of H and articulated bodies, where the model offers both (a prismatic joint
+  under a revolute one leaves ABA's pivot check without a bound: refused in one line).
 * rk4_step_linearized against central differences of the generated rk4_step.
 * Branch sparsity: the loader's parents are Pinocchio's, and every entry (i, j) of H and of
   dID of two bodies on different branches (neither supports the other) is an exact 0 in the
@@ -32,6 +34,7 @@ import pinocchio as pin
 import pytest
 
 from conftest import central, rk4_step
+from generator.emission.api import REGRESSOR_MAX_DOF
 from generator.emission.options import GenerationOptions
 from generator.emission.render import generate
 from generator.model.loaders import load_any_model
@@ -40,7 +43,7 @@ from generator.model.robots import erd_path
 from generator.verification.compare import DEFAULT_FD_COND_FACTOR, EPS, compare
 from generator.verification.paper_case import stable_step
 
-FLAGS = ("-O0",)
+FLAGS = ("-O0",)       # with forward_dynamics="ldlt" unless a test asks for ABA: two builds per model
 STATES = 50
 METHODS = ("ldlt", "aba")
 # what the brief of issue 20 asks every tree to offer, beyond the tip functions
@@ -48,6 +51,11 @@ REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dy
             "dynamics", "kinetic_energy", "potential_energy", "regressor", "base_regressor",
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
 DERIVATIVES = {"dID", "dFD"}          # compared with Pinocchio only
+REGRESSORS = {"regressor": "Y", "base_regressor": "Yb"}      # up to REGRESSOR_MAX_DOF joints (api.py)
+
+
+def required(model) -> set[str]:
+    return REQUIRED - (set(REGRESSORS) if model.n > REGRESSOR_MAX_DOF else set())
 
 # seeds chosen so that some trees have a prismatic joint under a revolute one (8, 40: no
 # articulated-body forward dynamics, see offers_aba) and some not (12, 20: both methods)
@@ -125,8 +133,9 @@ def states(n: int, count: int, seed: int):
 
 
 def test_the_tree_offers_every_function(compiled, tree):
-    arm = compiled(tree, extra_flags=FLAGS)
-    assert [f for f in sorted(REQUIRED) if not hasattr(arm, f)] == []
+    arm = compiled(tree, extra_flags=FLAGS, forward_dynamics="ldlt")
+    assert [f for f in sorted(required(tree)) if not hasattr(arm, f)] == []
+    assert not any(hasattr(arm, f) for f in REQUIRED - required(tree))
 
 
 def offers_aba(model) -> bool:
@@ -159,7 +168,8 @@ def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     assert report.ok, "\n" + report.table()
     assert report.engines == ["pinocchio", "mujoco"]
     rows = {(r.quantity, r.engine) for r in report.rows}
-    for symbol in ("H", "C", "Cqd", "G", "F", "ID", "FD", "HcG", "T", "V", "Y", "Yb", "dID", "dFD"):
+    regressors = [REGRESSORS[f] for f in sorted(required(tree) & set(REGRESSORS))]
+    for symbol in ("H", "C", "Cqd", "G", "F", "ID", "FD", "HcG", "T", "V", "dID", "dFD", *regressors):
         assert (symbol, "pinocchio") in rows
         assert ((symbol, "mujoco") in rows) == (symbol not in DERIVATIVES)
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
@@ -182,7 +192,7 @@ def test_linearised_step_against_central_differences(compiled, tree):
     """A and B of rk4_step_linearized against central differences of rk4_step, at torques
     giving accelerations of 10 rad/s^2 (the Allegro hand's grams would turn 20 N m into 1e5),
     with the step the simulation takes (stable_step: the hand's URDF damping is fast)."""
-    arm = compiled(tree, extra_flags=FLAGS)
+    arm = compiled(tree, extra_flags=FLAGS, forward_dynamics="ldlt")
     n, h, step = tree.n, stable_step(tree), 1e-5
     for q, qd, qdd, _ in states(n, 2, 11):
         tau = arm.inverse_dynamics(q, qd, qdd)
@@ -208,7 +218,7 @@ def test_branch_sparsity_is_exact_zeros(compiled, tree):
         assert not pairs
         return
     assert pairs
-    arm, n = compiled(tree, extra_flags=FLAGS), tree.n
+    arm, n = compiled(tree, extra_flags=FLAGS, forward_dynamics="ldlt"), tree.n
     source = next(p for p in arm.sources if p.name == f"{tree.name}.c").read_text()
     flat = [i * n + j for i, j in pairs]
     for function, outputs in (("mass_matrix", ("H",)), ("inverse_dynamics_derivatives", ("dtau_dq", "dtau_dqd"))):
