@@ -263,6 +263,9 @@ class ChainModel:
     tip_link: str = "tip"
     notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
     snapped: tuple[Snap, ...] = ()             # written angles read as multiples of pi/2, for the banner
+    # the joints of the file welded at a value ((name, q), --lock), for the reference engines'
+    # own reading of the file; the notes say it in the digest
+    locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
 
@@ -299,7 +302,7 @@ class ChainModel:
     def to_dict(self) -> dict:
         """The model itself: where it was read from is not part of it (nor of the digest)."""
         data = dataclasses.asdict(self) | {"source": None}
-        del data["source_sha256"]
+        del data["source_sha256"], data["locked"]
         return data
 
     def digest(self) -> str:

@@ -579,9 +579,9 @@ def _below(tree: _Tree, link: str, base: str) -> bool:
 
 
 def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
-    """(ChainJoints, parents, tip link, tip Transform, notes) of every moving joint below
-    `root`, in Pinocchio's order (depth first, each link's children by joint name: urdfdom
-    keeps the joints in a std::map), the locked ones welded at their values like fixed ones."""
+    """(ChainJoints, parents, tip link, tip Transform, notes, locked values) of every moving
+    joint below `root`, in Pinocchio's order (depth first, each link's children by joint name:
+    urdfdom keeps the joints in a std::map), the locked ones welded at their values like fixed ones."""
     below = list(_subtree(tree, root, by_name=True))
     values = _checked_locks(tree, root, below, locked, path)
     for joint in below:
@@ -625,7 +625,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes)
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -728,9 +728,9 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     whole = tip is None
     if not whole:
         joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
-        parents = serial_parents(len(joints))
+        parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path)
+        joints, parents, tip, tip_transform, notes, locked = _build_tree(tree, base, lock or {}, mimic, path)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
                           f"limit of {max_links}; "
@@ -741,7 +741,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         joints=tuple(joints), parents=parents,
         bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
-        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
+        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()),
+        locked=tuple(sorted(locked.items())), source=str(path),
         source_sha256=hashlib.sha256(data).hexdigest())
     try:
         return validate_chain(model)

@@ -16,7 +16,7 @@ from generator.model.loaders import load_any_model
 from generator.model.planar import ModelError
 from generator.model.robots import erd_path
 from generator.model.urdf import load_urdf
-from generator.verification.engines.pinocchio_engine import build_chain_model
+from generator.verification.engines.pinocchio_engine import PinocchioArm, build_chain_model
 
 from test_urdf import INERTIAL, refused, urdf, write
 
@@ -330,3 +330,17 @@ def test_cli_locks_and_the_banner_lists_them(tmp_path):
     header = (out / "panda.h").read_text()
     assert ("merged into panda_link7: panda_joint8, panda_hand_joint, panda_finger_joint1 locked at 0.02 m, "
             "panda_finger_joint2 locked at 0 m, panda_hand_tcp_joint") in header
+
+
+def test_pinocchios_own_reading_of_a_locked_tree_is_the_models():
+    """PinocchioArm.from_urdf (compare's Pinocchio for a URDF) locks at chain.locked's values:
+    its H is the one of the model assembled joint by joint, at random states."""
+    path = erd("panda_description/urdf/panda.urdf")
+    tree = load_urdf(path, lock={"panda_joint4": -1.2, "panda_finger_joint1": 0.02}, mimic="independent")
+    assert tree.locked == (("panda_finger_joint1", 0.02), ("panda_joint4", -1.2))
+    assert tree.digest() == load_urdf(path, lock={"panda_joint4": -1.2, "panda_finger_joint1": 0.02},
+                                      mimic="independent").digest()
+    from_file, assembled = PinocchioArm.from_urdf(path, tree), PinocchioArm(tree)
+    for q, _, _ in (tuple(np.random.default_rng(s).uniform(-1, 1, (3, tree.n))) for s in range(3)):
+        h = assembled.mass_matrix(q)
+        np.testing.assert_allclose(from_file.mass_matrix(q), h, rtol=0, atol=RTOL * np.abs(h).max())

@@ -95,7 +95,8 @@ def _snapped(placement: pin.SE3) -> pin.SE3:
 
 def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
-    chain's moving joints locked at its neutral configuration (0; (1, 0) for continuous).
+    chain's moving joints locked at its value in chain.locked (--lock), else at its neutral
+    configuration (0; (1, 0) for continuous).
 
     `snap` gives Pinocchio the geometry the loader made of the file: the URDF with its written
     right angles snapped (urdf.snapped_urdf_text) when the chain was loaded with them snapped
@@ -118,7 +119,12 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     if missing:
         raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(missing))}")
     lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
-    model = pin.buildReducedModel(full, lock, pin.neutral(full)) if lock else full
+    q_ref = pin.neutral(full)
+    for name, value in chain.locked:
+        jid = full.getJointId(name)
+        q_ref[full.idx_qs[jid]:full.idx_qs[jid] + full.nqs[jid]] = \
+            (np.cos(value), np.sin(value)) if full.nqs[jid] == 2 else value
+    model = pin.buildReducedModel(full, lock, q_ref) if lock else full
     if [model.names[i] for i in range(1, model.njoints)] != [j.name for j in chain.joints]:
         raise ValueError(f"Pinocchio orders the joints of {path} differently from the chain")
     data = model.createData()
