@@ -337,7 +337,7 @@ def _engines(model, names):
         engine = get_engine(name)
         if name == "pinocchio" and Path(model.source).suffix.lower() in (".urdf", ".xml") \
                 and not is_mjcf(model.source):
-            out[name] = engine.from_urdf(model.source, model, locked=dict(model.locked))
+            out[name] = engine.from_urdf(model.source, model)
         else:
             out[name] = engine(model)
     return out

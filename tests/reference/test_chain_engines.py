@@ -14,6 +14,7 @@ Each engine is also checked against properties that do not need another engine.
 """
 from __future__ import annotations
 
+
 from dataclasses import replace
 
 import numpy as np
@@ -301,9 +302,10 @@ def test_pinocchio_locks_the_file_as_the_loader_did():
     chain = load_urdf(path, lock=lock)
     assert dict(chain.locked) == lock and chain.n == 7
     reference = PinocchioArm(chain)
-    parsed = PinocchioArm.from_urdf(path, chain, locked=dict(chain.locked))
+    parsed = PinocchioArm.from_urdf(path, chain)
     assert_engines_agree(reference, {"pin-urdf": parsed, "mujoco": MujocoArm(chain)}, 7, 20, 8, "panda locked")
     q = np.full(7, 0.3)
-    assert rel_err(PinocchioArm.from_urdf(path, chain).mass_matrix(q), reference.mass_matrix(q)) > 1e-6
+    at_zero = replace(chain, locked=tuple((name, 0.0) for name in lock))
+    assert rel_err(PinocchioArm.from_urdf(path, at_zero).mass_matrix(q), reference.mass_matrix(q)) > 1e-6
     with pytest.raises(ValueError, match="no joint nope to lock"):
-        PinocchioArm.from_urdf(path, chain, locked={"nope": 0.0})
+        PinocchioArm.from_urdf(path, replace(chain, locked=(("nope", 0.0),)))
