@@ -25,7 +25,7 @@ rounding errors are made of rather than against itself:
 
     H:      s = 0 (H is positive definite, never near zero)
     C qd:   s = |H|inf |qd|inf^2
-    G:      s = |g_xy| sum_j m_j (sum_{i<j} a_i + |com_j|)   (the largest |G_1| over all q)
+    G:      s = |g_xy| sum_j m_j (sum_{i on j's path} a_i + |com_j|)   (bounds |G_1| over all q)
     ID:     s = |H|inf |qdd|inf + s_Cqd + s_G
     FD:     s = (|tau|inf + s_Cqd + s_G) / |H|inf
 

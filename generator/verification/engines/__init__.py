@@ -4,9 +4,11 @@ Two independent rigid-body libraries model the same robot so that the generated 
 code (and each other) can be checked against them:
 
 * ``PinocchioArm`` (``generator.verification.engines.pinocchio_engine``): a ``pin.Model`` assembled
-  joint by joint (aligned or unaligned revolute/prismatic joints), or ``PinocchioArm.from_urdf(path, chain)`` from Pinocchio's own URDF
+  joint by joint on the chain's parents (a serial chain or a kinematic tree; aligned or
+  unaligned revolute/prismatic joints), or ``PinocchioArm.from_urdf(path, chain)`` from Pinocchio's own URDF
   parser; CRBA / RNEA / ABA, and a classical RK4 in Python.
-* ``MujocoArm`` (``generator.verification.engines.mujoco_engine``): an MJCF string compiled by MuJoCo;
+* ``MujocoArm`` (``generator.verification.engines.mujoco_engine``): an MJCF string compiled by MuJoCo
+  (bodies nested as the parents say);
   ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
 
 Both classes share one interface, every array numpy float64, q one angle (rad) or
@@ -25,6 +27,8 @@ displacement (m) per joint, continuous joints included::
     forward_kinematics(q) -> (4, 4)          the tip frame's pose in the base frame
     joint_origins(q) -> (n, 3)               body i's frame origin (joint i's frame moved by q_i)
     tip_jacobian(q) -> (6, n)                linear rows first, at the tip origin, base-frame axes
+                                             (the tip: the frame ChainModel.tip on the last body;
+                                             a branched tree's registry asks for neither)
     simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
 
 H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
