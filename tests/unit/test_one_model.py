@@ -73,8 +73,10 @@ def test_the_tree_is_validated_and_the_digest_covers_it():
     renamed = dataclasses.replace(chain, bodies=("a", "b", "c"))
     assert validate_chain(renamed) is renamed and renamed.digest() != chain.digest()
     assert dataclasses.replace(chain, plane=False).digest() != chain.digest()
-    with pytest.raises(ModelError, match="branched trees are not generated yet") as error:
-        validate_chain(dataclasses.replace(chain, parents=(-1, 0, 0)))
+    tree = dataclasses.replace(chain, parents=(-1, 0, 0))          # a depth-first tree: taken
+    assert validate_chain(tree) is tree and tree.digest() != chain.digest()
+    with pytest.raises(ModelError, match="order the bodies depth first") as error:
+        validate_chain(dataclasses.replace(chain, parents=(-1, -1, 0)))
     assert len(str(error.value).splitlines()) == 1
     for parents in ((-1, 1, 1), (0, 0, 1), (-1, 0)):
         with pytest.raises(ModelError):
