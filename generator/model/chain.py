@@ -238,6 +238,15 @@ class ChainJoint:
         return self.gear_ratio ** 2 * self.rotor_inertia
 
 
+def _offsets(sizes) -> tuple[int, ...]:
+    """The running sums before each size: (0, s0, s0 + s1, ...)."""
+    out, at = [], 0
+    for size in sizes:
+        out.append(at)
+        at += size
+    return tuple(out)
+
+
 def serial_parents(n: int) -> tuple[int, ...]:
     """The parent array of a serial chain: body i hangs on body i - 1, body 0 on the base (-1)."""
     return tuple(range(-1, n - 1))
@@ -278,7 +287,31 @@ class ChainModel:
 
     @property
     def n(self) -> int:
+        """The number of joints (and bodies); q has nq entries, qd, qdd and tau nv."""
         return len(self.joints)
+
+    @property
+    def nq(self) -> int:
+        return sum(JOINT_TYPES[j.type].nq for j in self.joints)
+
+    @property
+    def nv(self) -> int:
+        return sum(JOINT_TYPES[j.type].nv for j in self.joints)
+
+    @property
+    def idx_q(self) -> tuple[int, ...]:
+        """Joint i's first entry of q (Pinocchio's idx_q): q[idx_q[i]:idx_q[i] + nq_i] are its."""
+        return _offsets([JOINT_TYPES[j.type].nq for j in self.joints])
+
+    @property
+    def idx_v(self) -> tuple[int, ...]:
+        """Joint i's first entry of qd, qdd and tau (Pinocchio's idx_v)."""
+        return _offsets([JOINT_TYPES[j.type].nv for j in self.joints])
+
+    @property
+    def floating(self) -> bool:
+        """A floating base: joint 0 is a free joint on the world, carrying the root body."""
+        return bool(self.joints) and self.joints[0].type == "free"
 
     @property
     def face(self) -> Face:

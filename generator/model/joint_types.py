@@ -38,11 +38,20 @@ class JointType:
     """Per axis (x, y, z of the file's joint frame): the standard-parameter kinds of the body
     the joint cannot move relative to its parent, which regroup onto the parent (Khalil and
     Gautier; the derivation's regrouping is the joint model's `regroup`)."""
+    nq: int = 1                      # entries of q (Pinocchio's nq: a quaternion is 4)
+    nv: int = 1                      # entries of qd, qdd, tau (Pinocchio's nv)
+    neutral: tuple[int, ...] = (0,)  # q of the zero placement (Pinocchio's neutral), exact
+
+    @property
+    def axial(self) -> bool:
+        """The joint moves about or along one axis (one degree of freedom): its frame may be
+        turned about that axis (frames.py), its `axis` means something, DH rows may have it."""
+        return self.nv == 1
 
     @property
     def angle(self) -> bool:
         """q is an angle about the axis: a constant turn about it can join q (frames.py)."""
-        return self.turn != 0 and self.slide == 0
+        return self.axial and self.turn != 0 and self.slide == 0
 
     @property
     def bounded_travel(self) -> bool:
@@ -75,7 +84,27 @@ PRISMATIC = JointType(
     # the body does not turn relative to its parent: its whole inertia
     rides_on_parent=(("XX", "XY", "XZ", "YY", "YZ", "ZZ"),) * 3)
 
-JOINT_TYPES = {t.name: t for t in (REVOLUTE, PRISMATIC)}
+# Pinocchio's JointModelSpherical: q = (qx, qy, qz, qw) a unit quaternion (w last), x_parent =
+# R(q) x_child; v = the angular velocity in the child frame. Only the mass at the centre of
+# the ball rides on the parent (the rest turns with it).
+SPHERICAL = JointType(
+    name="spherical", urdf=(), turn=1.0, slide=0.0, dh_before=0,
+    position_unit="1 (quaternion)", velocity_unit="rad/s", effort_unit="N m", armature_unit="kg m^2",
+    viscous_unit="N m s/rad", mujoco="ball", pinocchio_aligned="Spherical",
+    pinocchio_unaligned="Spherical", rides_on_parent=(("M",),) * 3, nq=4, nv=3,
+    neutral=(0, 0, 0, 1))
+
+# Pinocchio's JointModelFreeFlyer: q = (x, y, z, qx, qy, qz, qw), x_parent = R(q) x_child + (x,
+# y, z); v = (linear, angular) velocity of the child frame's origin in the child frame. The
+# root of a floating model (ChainModel.floating): nothing rides on the world.
+FREE = JointType(
+    name="free", urdf=(), turn=1.0, slide=1.0, dh_before=0,
+    position_unit="m, 1 (quaternion)", velocity_unit="m/s, rad/s", effort_unit="N, N m",
+    armature_unit="kg, kg m^2", viscous_unit="N s/m, N m s/rad", mujoco="free",
+    pinocchio_aligned="FreeFlyer", pinocchio_unaligned="FreeFlyer", rides_on_parent=((),) * 3,
+    nq=7, nv=6, neutral=(0,) * 6 + (1,))
+
+JOINT_TYPES = {t.name: t for t in (REVOLUTE, PRISMATIC, SPHERICAL, FREE)}
 URDF_MOVING_TYPES = {urdf: t for t in JOINT_TYPES.values() for urdf in t.urdf}
 
 
@@ -87,3 +116,8 @@ def joint_type(joint) -> JointType:
 def joint_types_of(model) -> list[JointType]:
     """Per joint of a ChainModel."""
     return [joint_type(j) for j in model.joints]
+
+
+def neutral_configuration(model) -> tuple[int, ...]:
+    """q (nq entries) with every joint at its zero placement: 0, and identity quaternions."""
+    return tuple(x for kind in joint_types_of(model) for x in kind.neutral)

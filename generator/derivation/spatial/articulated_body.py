@@ -88,8 +88,8 @@ def articulated_body(chain: SpatialChain, qd, tau):
         t = chain.offset(i)
         v_at = tuple(v_p[k] - cross(t, w_p)[k] for k in range(3)) if parents[i] >= 0 else v_p
         w = chain.to_child(i, w_p)
-        w, v = joints[i].moved((w, chain.to_child(i, chain.define(v_at))), qd[i])
-        c = joints[i].bias((w, v), qd[i])
+        w, v = joints[i].moved((w, chain.to_child(i, chain.define(v_at))), (qd[i],))
+        c = joints[i].bias((w, v), (qd[i],))
         c = (chain.define(c[0]), chain.define(c[1]))
         m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
         K, L, M = _rigid(m, h, I)
@@ -107,11 +107,11 @@ def articulated_body(chain: SpatialChain, qd, tau):
         B = bodies[i]
         cols = [list(B.K[r]) + list(B.L[r]) for r in range(3)] + \
                [[B.L[c][r] for c in range(3)] + list(B.M[r]) for r in range(3)]
-        Ui = [d(joints[i].project((row[:3], row[3:]))) for row in cols]      # IA S (IA symmetric)
-        D = d(joints[i].project((Ui[:3], Ui[3:])) + p.armature[i])
+        Ui = [d(joints[i].project((row[:3], row[3:]))[0]) for row in cols]      # IA S (IA symmetric)
+        D = d(joints[i].project((Ui[:3], Ui[3:]))[0] + p.armature[i])
         pivots[i], U[i] = D, Ui
         Dinv[i] = d(1 / D)
-        u[i] = d(tau[i] - joints[i].project((B.n, B.f)))
+        u[i] = d(tau[i] - joints[i].project((B.n, B.f))[0])
         if parents[i] < 0:
             continue
         Ud = [d(x * Dinv[i]) for x in Ui]
@@ -150,5 +150,5 @@ def articulated_body(chain: SpatialChain, qd, tau):
         a = chain.define(aw + av)
         qdd_i = d((u[i] - sp.Add(*(U[i][r] * a[r] for r in range(6)))) * Dinv[i])
         qdd.append(qdd_i)
-        accelerations.append(joints[i].moved((a[:3], a[3:]), qdd_i))
+        accelerations.append(joints[i].moved((a[:3], a[3:]), (qdd_i,)))
     return qdd, pivots

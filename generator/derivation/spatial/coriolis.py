@@ -42,23 +42,31 @@ def momentum(chain: SpatialChain, qd):
             L = add(L, chain.to_parent(c, L_c), cross(chain.offset(c), Pc))
             P = add(P, Pc)
         L, P = chain.define(L), chain.define(P)
-        out[i] = d(chain.joints[i].project((L, P)) + p.armature[i] * qd[i])
+        out[i] = [d(x + p.armature[i] * v) for x, v in zip(chain.joints[i].project((L, P)), chain.rates(i, qd))]
         subtree[i] = (L, P)
-    return out
+    return [x for joint in out for x in joint]
+
+
+def q_tangents(chain: SpatialChain, dv) -> dict:
+    """{q symbol: its tangent} along the v-space increment dv (nv entries; the joint models'
+    q_tangent: dv itself for 1-DOF joints)."""
+    return {q: t for i, joint in enumerate(chain.joints)
+            for q, t in zip(joint.q, joint.q_tangent(chain.rates(i, dv)))}
 
 
 def coriolis_matrix(chain: SpatialChain, H, qd):
-    d, n, q = chain.tape.define, chain.n, chain.q
+    d, n = chain.tape.define, chain.nv
     forward = ForwardMode(chain.tape)
     flat = [H[i][j] for i in range(n) for j in range(n)]
-    Hdot = forward.tangents(flat, {q[k]: qd[k] for k in range(n)}, key="dt")
+    Hdot = forward.tangents(flat, q_tangents(chain, qd), key="dt")
     p = momentum(chain, qd)
-    P = [forward.tangents(p, {q[j]: 1}, key=("dq", j)) for j in range(n)]    # P[j][i] = dp_i/dq_j
+    unit = lambda j: [1 if k == j else 0 for k in range(n)]
+    P = [forward.tangents(p, q_tangents(chain, unit(j)), key=("dq", j)) for j in range(n)]    # P[j][i] = dp_i/dq_j
     return [[d((Hdot[i * n + j] + P[j][i] - P[i][j]) / 2) for j in range(n)] for i in range(n)]
 
 
 def coriolis_columns(chain: SpatialChain, qd):
-    n = chain.n
+    n = chain.nv
     u = array_symbols("u", n)
     c = newton_euler(chain, qd, [0] * n, gravity=False)
     tangent = ForwardMode(chain.tape).tangents(c, {qd[k]: u[k] for k in range(n)}, key="u")

@@ -96,7 +96,7 @@ class Recursions:
     def __init__(self, chain: SpatialChain, qd, qdd):
         d, p, n, parents = chain.tape.define, chain.params, chain.n, chain.parents
         self.chain, self.n = chain, n
-        self.S = [j.S for j in chain.joints]
+        self.S = [j.S[0] for j in chain.joints]     # (1-DOF joints: their one column)
         base = (ZERO, tuple(-g for g in p.gravity))
         self.psid, self.psidd, self.v, self.a = [], [], [], []
         for i in range(n):
@@ -175,10 +175,10 @@ def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
                 u, b, wq, wqd = (force_to_parent(chain, below, x) for x in (u, b, wq, wqd))
             joint, psid, psidd = chain.joints[l], r.psid[l], r.psidd[l]
             dq[k][l] = d(spatial_dot(psidd, u) + spatial_dot(psid, b))
-            dqd[k][l] = d(joint.project(b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
+            dqd[k][l] = d(joint.project(b)[0] + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
             if l < k:
-                dq[l][k] = d(joint.project(wq))
-                dqd[l][k] = d(joint.project(wqd))
+                dq[l][k] = d(joint.project(wq)[0])
+                dqd[l][k] = d(joint.project(wqd)[0])
             below, l = l, parents[l]
     return dq, dqd
 

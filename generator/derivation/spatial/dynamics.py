@@ -4,6 +4,7 @@ from __future__ import annotations
 import math
 
 from ...model.chain import ChainModel
+from ...model.joint_types import neutral_configuration
 from ...model.planar import ModelError
 from ..tape import Tape
 from ..friction import friction as joint_friction
@@ -40,11 +41,13 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
             raise ModelError(f"the chain has {model.n} joints; URDF and DH chains are generated up to "
                              f"{self.max_joints} (their mass matrix and derivatives are straight-line code, "
                              "O(n^2) and O(n^3) statements: 60 joints take minutes), whatever --max-links says")
-        self.tape, self.n, self.model = tape, model.n, model
+        # n: the velocity coordinates (nv; the joints' count for a chain of 1-DOF joints), the
+        # size of every joint-space vector and matrix; q has model.nq entries
+        self.tape, self.n, self.model = tape, model.nv, model
         self.q, self.qd, self.qdd = q, qd, qdd
         self.chain = SpatialChain(tape, model, q, parameters)
         self._parameters = parameters
-        self._friction = joint_friction(tape, self.chain.params, qd)
+        self._friction = joint_friction(tape, self.chain.params, qd, self.chain.dof_joints())
         self._H = None
 
     def mass_matrix(self):
@@ -79,7 +82,7 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def potential_energy_at_zero(self):
         """V at q = 0 (parameters only)."""
-        return potential_energy(SpatialChain(self.tape, self.model, [0] * self.n, self._parameters))
+        return potential_energy(SpatialChain(self.tape, self.model, neutral_configuration(self.model), self._parameters))
 
     def twin(self, theta):
         return SpatialDynamics(self.tape, self.model, self.q, self.qd, self.qdd,

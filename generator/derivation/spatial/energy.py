@@ -3,8 +3,8 @@
 Gravity as in Newton-Euler at rest: the base acceleration -g seen in frame i is
 a_i = J^T E^T a_lambda(i) (a = -g at the base), and the first moment of body i's subtree
 about o_i sums over its children c (lambda(c) = i): hs_i = h_i + sum_c (R_c hs_c + Ms_c p_c);
-then G_i = S_i . (hs_i x a_i, Ms_i a_i) (the moment's z for a revolute joint, the force's z
-for a prismatic one). V = -g . sum m_k c_k = sum over the bodies r on the base
+then G_i = S_i^T (hs_i x a_i, Ms_i a_i) (the moment's z for a revolute joint, the force's z
+for a prismatic one; nv_i entries for a joint of several). V = -g . sum m_k c_k = sum over the bodies r on the base
 (lambda(r) = -1) of -Ms_r g . p_r + a_r . hs_r. The velocities go base to leaves as the
 accelerations of newton_euler.py.
 """
@@ -41,7 +41,7 @@ def gravity(chain: SpatialChain):
     G = []
     for i, joint in enumerate(chain.joints):
         M, h = moments[i]
-        G.append(d(joint.project((cross(h, a[i]), scale(M, a[i])))))
+        G += [d(x) for x in joint.project((cross(h, a[i]), scale(M, a[i])))]
     return G
 
 
@@ -59,7 +59,7 @@ def link_velocities(chain: SpatialChain, qd):
     for i, joint in enumerate(chain.joints):
         w_p, v_p = out[chain.parents[i]] if chain.parents[i] >= 0 else base
         v = chain.to_child(i, chain.define(add(v_p, cross(w_p, chain.offset(i)))))
-        w, v = joint.moved((chain.to_child(i, w_p), v), qd[i])
+        w, v = joint.moved((chain.to_child(i, w_p), v), chain.rates(i, qd))
         out.append((w, v))
     return out
 
@@ -71,5 +71,5 @@ def kinetic_energy(chain: SpatialChain, qd):
     for i, (w, v) in enumerate(link_velocities(chain, qd)):
         m, h, I = p.mass[i], p.first_moment[i], p.inertia[i]
         terms.append(d(m * dot(v, v) + 2 * dot(v, cross(w, h)) + dot(w, symmetric_times(I, w))
-                       + p.armature[i] * qd[i] ** 2))
+                       + p.armature[i] * sum(x ** 2 for x in chain.rates(i, qd))))
     return d(sum(terms, 0) / 2)

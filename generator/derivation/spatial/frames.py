@@ -10,7 +10,12 @@ lambda(i) = parents[i] the body joint i hangs on (-1 the base; i - 1 on a serial
 J_i = Rz(q_i) for a revolute joint; a prismatic one adds q_i z to the offset. A body's
 centre of mass and inertia, given in the file's frame, are turned by A_i^T, and so are the
 placements of the joints hanging on it, which makes every frame's origin the file's joint
-origin.
+origin. A joint of several degrees of freedom (spherical, free) has no axis: A_i = 1, its
+frame is the file's (its velocity is expressed there), J_i its quaternion's turn R(q_i) and,
+for a free joint, the offset gains E_i (q_0, q_1, q_2).
+
+Coordinates: joint i owns q[idx_q[i]:idx_q[i] + nq_i] (its model's q) and the entries
+idx_v[i] .. idx_v[i] + nv_i - 1 of qd, qdd and tau (SpatialChain.rates), as Pinocchio's.
 
 Parameters follow Khalil and Kleinfinger's link-frame Newton-Euler: per body the mass m,
 the first moment h = m c and the inertia I about the frame origin, so no CoM transform
@@ -139,7 +144,8 @@ def reduced_frames(model: ChainModel):
     turns one way only: in a tree its first child (the lowest index) sets the parent's beta,
     and its other children keep Rz(-beta) Rz(a) in their E. The tip is in the last body's frame."""
     joints, parents = model.joints, model.parents
-    A = [axis_alignment(j.axis) for j in joints]
+    axial = [JOINT_TYPES[j.type].axial for j in joints]
+    A = [axis_alignment(j.axis) if axial[i] else np.eye(3) for i, j in enumerate(joints)]
     E = [None] * len(joints)
     p = [None] * len(joints)
     for i, j in enumerate(joints):        # placements between aligned frames
@@ -150,7 +156,8 @@ def reduced_frames(model: ChainModel):
     gamma = [0.0] * len(joints)           # the turn taken out of E_i on its child side
     angle = [JOINT_TYPES[j.type].angle for j in joints]   # frame i's beta is absorbed by its joint angle
     for i in range(len(joints)):
-        a, c = _zxz(E[i])
+        # (a joint without an axis keeps its placement whole: its frame cannot turn)
+        a, c = _zxz(E[i]) if axial[i] else (0.0, 0.0)
         parent = parents[i]
         if parent >= 0 and angle[parent] and parents.index(parent) == i:     # its first child
             beta[parent] = a
@@ -229,8 +236,9 @@ class SpatialChain:
         self.turn = [F for _, _, F, _ in frames]          # file body frame -> derivation frame
         self.tip_E = _exact_matrix(tip_E)
         self.tip_p = tuple(_exact_entry(x) for x in tip_p)
-        self.joints = [JOINT_MODELS[j.type](tape, qi, exact(offset)) for j, qi, (_, _, _, offset)
-                       in zip(model.joints, self.q, frames)]
+        self.idx_v, self.nv = model.idx_v, model.nv
+        self.joints = [JOINT_MODELS[j.type](tape, self.q[at:at + JOINT_TYPES[j.type].nq], exact(offset))
+                       for j, at, (_, _, _, offset) in zip(model.joints, model.idx_q, frames)]
         if parameters == "baked":
             self.physical_params = numeric_parameters(self)
             self.params = regrouped(self, self.physical_params)
@@ -251,11 +259,12 @@ class SpatialChain:
         chain = cls.__new__(cls)
         d, n = tape.define, params.n
         chain.tape, chain.model, chain.n, chain.q = tape, None, n, tuple(q)
+        chain.idx_v, chain.nv = tuple(range(n)), n
         chain._set_parents(tuple(range(-1, n - 1)))
         chain.E = [((1, 0, 0), (0, 1, 0), (0, 0, 1))] * n
         chain.permutes = [True] * n
         chain.p = [((params.length[i - 1] if i else 0), 0, 0) for i in range(n)]
-        chain.joints = [RevoluteZ(tape, qi) for qi in chain.q]
+        chain.joints = [RevoluteZ(tape, (qi,)) for qi in chain.q]
         chain.params = chain.physical_params = SpatialParameters(
             mass=tuple(params.mass),
             first_moment=tuple((d(h), d(hy), 0) for h, hy in zip(params.moment, params.moment_y)),
@@ -272,10 +281,18 @@ class SpatialChain:
         """The bodies hanging on body i (on the base for i = -1), in increasing order."""
         return self._children[i]
 
+    def rates(self, i, x):
+        """Joint i's entries (a tuple of nv_i) of x, a velocity-sized vector (qd, qdd, tau)."""
+        return tuple(x[self.idx_v[i]:self.idx_v[i] + self.joints[i].nv])
+
+    def dof_joints(self):
+        """The joint of each velocity coordinate (nv entries)."""
+        return tuple(i for i, joint in enumerate(self.joints) for _ in range(joint.nv))
+
     def diagonal_bounds(self):
-        """max over q of each H_ii (physical parameters, exact rationals; the joint models'
-        diagonal_bound over the joint's subtree), or None when one is unbounded (a revolute
-        joint carrying a prismatic one: its lever is unbounded)."""
+        """max over q of each H_ii, nv of them (physical parameters, exact rationals; the joint
+        models' diagonal_bound over the joint's subtree, one per column), or None when one is
+        unbounded (a revolute joint carrying a prismatic one: its lever is unbounded)."""
         joints, parents, bounds = self.model.joints, self.parents, []
         for i, model in enumerate(self.joints):
             below = subtree(parents, i)
@@ -283,7 +300,7 @@ class SpatialChain:
             for k in below[1:]:
                 reach[k] = reach[parents[k]] + sum(abs(exact(x)) for x in joints[k].origin.translation)
             bounds.append(model.diagonal_bound([joints[k] for k in below], [reach[k] for k in below]))
-        return None if any(b is None for b in bounds) else bounds
+        return None if any(b is None for b in bounds) else [b for joint in bounds for b in joint]
 
     def turn_exact(self, i):
         return _exact_matrix(self.turn[i])
@@ -309,12 +326,11 @@ class SpatialChain:
         return self.define(matvec(self.E[i], w))
 
     def offset(self, i):
-        """Frame i's origin in frame parents[i] (q-dependent for a prismatic joint)."""
-        slide = self.joints[i].slide()
+        """Frame i's origin in frame parents[i] (q-dependent for a sliding joint)."""
+        slide = tuple(self.joints[i].slide())
         if slide == (0, 0, 0):
             return self.p[i]
-        E = self.E[i]
-        return self.define(self.p[i][r] + E[r][2] * slide[2] for r in range(3))
+        return self.define(self.p[i][r] + lin(self.E[i][r], slide) for r in range(3))
 
     def symmetric_to_parent(self, i, S):
         """E J S J^T E^T for a symmetric tensor S = (xx, xy, xz, yy, yz, zz) of frame i, as

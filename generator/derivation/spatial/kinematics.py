@@ -6,7 +6,8 @@ frame (the file's body frame turned by SpatialChain.turn[i]). The tip is on the 
 (R_(n-1) E_tip, o_(n-1) + R_(n-1) p_tip). Jacobian column i at the tip, base axes
 (Pinocchio's LOCAL_WORLD_ALIGNED): S_i in base axes, (R_i S_v + R_i S_w x (p_tip - o_i),
 R_i S_w): with z_i = R_i e_z, (z_i x (p_tip - o_i), z_i) for a revolute joint, (z_i, 0) for a
-prismatic one; 0 for a joint that does not support the last body (another branch).
+prismatic one; 0 for a joint that does not support the last body (another branch). A joint of
+nv_i degrees of freedom gives nv_i columns, one per column of its S.
 """
 from __future__ import annotations
 
@@ -44,15 +45,15 @@ def forward_kinematics(chain: SpatialChain):
 
 
 def tip_jacobian(chain: SpatialChain):
-    """6 x n, row-major, linear rows first."""
+    """6 x nv, row-major, linear rows first."""
     d, n = chain.tape.define, chain.n
     bodies, (_, tip) = frames(chain)
     support = {n - 1, *ancestors(chain.parents, n - 1)}
     columns = []
     for i, ((R, o), joint) in enumerate(zip(bodies, chain.joints)):
         if i not in support:
-            columns.append((sp.S.Zero,) * 6)
+            columns += [(sp.S.Zero,) * 6] * joint.nv
             continue
-        linear, angular = joint.jacobian_column(R, lambda: tuple(d(tip[k] - o[k]) for k in range(3)))
-        columns.append(tuple(d(x) for x in linear) + angular)
-    return [columns[i][row] for row in range(6) for i in range(n)]
+        lever = lambda: tuple(d(tip[k] - o[k]) for k in range(3))      # (named once: the tape's)
+        columns += [tuple(d(x) for x in linear) + angular for linear, angular in joint.jacobian_column(R, lever)]
+    return [column[row] for row in range(6) for column in columns]

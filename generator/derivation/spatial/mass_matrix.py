@@ -10,7 +10,9 @@ Column i: the force F = Ic_i S_i (the joint model's subspace_force; revolute abo
 I z, force z x hc; prismatic: moment hc x z, force M z) gives H_ii = S_i . F, then travels to
 each ancestor j, lambda(i), lambda(lambda(i)), ..., as a force (f' = R f, n' = R n + t x f')
 with H_ji = S_j . F there. H_ij of two bodies neither of which supports the other (on
-different branches) is an exact 0, never computed (branch-induced sparsity).
+different branches) is an exact 0, never computed (branch-induced sparsity). A joint of nv_i
+degrees of freedom has nv_i columns of S, so nv_i such forces (its block of columns of H,
+rows and columns idx_v[i] ..., SpatialChain.rates).
 """
 from __future__ import annotations
 
@@ -47,18 +49,22 @@ def composite_bodies(chain: SpatialChain):
 
 
 def mass_matrix(chain: SpatialChain):
-    """n x n nested list (symmetric), reflected rotor inertias on the diagonal; exact zeros
+    """nv x nv nested list (symmetric), reflected rotor inertias on the diagonal; exact zeros
     where neither body supports the other."""
-    d, n = chain.tape.define, chain.n
+    d, nv, at = chain.tape.define, chain.nv, chain.idx_v
     composite = composite_bodies(chain)
-    H = [[sp.S.Zero] * n for _ in range(n)]
-    for i in range(n):
-        moment, force = chain.joints[i].subspace_force(*composite[i])
-        H[i][i] = d(chain.joints[i].project((moment, force)) + chain.params.armature[i])
-        k, j = i, chain.parents[i]          # the force is in frame k, j = lambda(k) is next
-        while j >= 0:
-            force = chain.to_parent(k, force)
-            moment = chain.define(add(chain.to_parent(k, moment), cross(chain.offset(k), force)))
-            H[i][j] = H[j][i] = chain.joints[j].project((moment, force))
-            k, j = j, chain.parents[j]
+    H = [[sp.S.Zero] * nv for _ in range(nv)]
+    for i in range(chain.n):
+        joint = chain.joints[i]
+        for a, (moment, force) in enumerate(joint.subspace_force(*composite[i])):
+            col = at[i] + a
+            for b, x in enumerate(joint.project((moment, force))[a:], a):    # the block's upper half
+                H[at[i] + b][col] = H[col][at[i] + b] = d(x + chain.params.armature[i]) if b == a else x
+            k, j = i, chain.parents[i]          # the force is in frame k, j = lambda(k) is next
+            while j >= 0:
+                force = chain.to_parent(k, force)
+                moment = chain.define(add(chain.to_parent(k, moment), cross(chain.offset(k), force)))
+                for b, x in enumerate(chain.joints[j].project((moment, force))):
+                    H[col][at[j] + b] = H[at[j] + b][col] = x
+                k, j = j, chain.parents[j]
     return H

@@ -12,9 +12,11 @@ acceleration), the forward pass goes base to leaves, each frame from its parent'
 
 and the backward pass leaves to base, summing over the children c of i (lambda(c) = i):
 f_i = F_i + sum_c E_c J_c f_c, n_i = N_i + sum_c (E_c J_c n_c + p_c x (E_c J_c f_c)),
-tau_i = S_i . (n_i, f_i) (z . n_i revolute, z . f_i prismatic), plus the rotor's armature
-qdd_i; S_i = (S_w, S_v) is joint i's motion subspace (its joint model, joints.py). A serial
-chain is lambda(i) = i - 1, its one child i + 1.
+tau_i = S_i^T (n_i, f_i) (z . n_i revolute, z . f_i prismatic), plus the rotor's armature
+qdd_i; S_i = (S_w, S_v) is joint i's motion subspace (its joint model, joints.py), qd_i, qdd_i
+and tau_i its nv_i entries (one for a 1-DOF joint; SpatialChain.rates). A serial chain is
+lambda(i) = i - 1, its one child i + 1. A floating base is joint 0 free on the world: its
+a = R^T (-g) + a_lin + omega x v_lin, gravity entering through the free joint's turn.
 """
 from __future__ import annotations
 
@@ -46,7 +48,8 @@ def link_accelerations(chain: SpatialChain, qd, qdd, gravity=True):
         t = chain.offset(i)
         a_at = a_p if U_p is None else add(a_p, _times(U_p, t))
         a = chain.to_child(i, chain.define(a_at))
-        w, wd, a = joint.accelerated(chain.to_child(i, w_p), chain.to_child(i, wd_p), a, qd[i], qdd[i])
+        w, wd, a = joint.accelerated(chain.to_child(i, w_p), chain.to_child(i, wd_p), a,
+                                     chain.rates(i, qd), chain.rates(i, qdd))
         U = _U(d, w, wd)
         out.append((w, wd, a, U))
     return out
@@ -73,9 +76,9 @@ def composite_forces(chain: SpatialChain, qd, qdd, gravity=True):
 
 
 def newton_euler(chain: SpatialChain, qd, qdd, gravity=True):
-    """tau = H qdd + C qd (+ G with gravity), rotor armature included, O(n)."""
+    """tau = H qdd + C qd (+ G with gravity), rotor armature included, O(n): nv entries."""
     d, p = chain.tape.define, chain.params
     tau = []
     for i, (nn, f) in enumerate(composite_forces(chain, qd, qdd, gravity)):
-        tau.append(d(chain.joints[i].project((nn, f)) + p.armature[i] * qdd[i]))
+        tau += [d(t + p.armature[i] * a) for t, a in zip(chain.joints[i].project((nn, f)), chain.rates(i, qdd))]
     return tau

@@ -54,8 +54,10 @@ _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
 def joint_model(joint):
     """Pinocchio's joint for a ChainJoint (the joint type's names): aligned when the axis is
-    a unit axis, else unaligned."""
+    a unit axis, else unaligned; a joint without an axis (spherical, free) by its name alone."""
     kind, axis = joint_type(joint), _UNIT_AXES.get(tuple(joint.axis))
+    if not kind.axial:
+        return getattr(pin, f"JointModel{kind.pinocchio_aligned}")()
     if axis is not None:
         return getattr(pin, f"JointModel{kind.pinocchio_aligned}{axis}")()
     return getattr(pin, f"JointModel{kind.pinocchio_unaligned}")(np.array(joint.axis, dtype=np.float64))
@@ -81,7 +83,8 @@ def build_chain_model(chain: ChainModel) -> pin.Model:
 
 def _set_joint_data(model: pin.Model, chain: ChainModel, gravity) -> None:
     model.gravity = pin.Motion(gravity, np.zeros(3))
-    model.armature = np.array([float(j.armature) for j in chain.joints])
+    model.armature = np.array([float(j.armature) for j in chain.joints
+                               for _ in range(joint_type(j).nv)])
     model.damping = np.zeros(model.nv)
     model.friction = np.zeros(model.nv)
 
