@@ -6,7 +6,8 @@ armature only with its inertia, ...), so only theta_b = K theta is identifiable,
 tau = Y_b theta_b and Y_b the independent columns of Y.
 
 Method (once at generation time, numerically): Y is evaluated on random states from the
-derivation's own program (generator.derivation.numeric_tape), stacked into W (rows = states x joints),
+derivation's own program (generator.derivation.numeric_tape; a joint's quaternion drawn in a
+box and scaled to unit length), stacked into W (rows = states x velocity coordinates),
 and its columns, scaled to unit norm, are taken one by one in a fixed order of preference,
 each kept if it is not in the span of those kept before (modified Gram-Schmidt, residual
 above INDEPENDENCE_TOLERANCE). That is a QR factorisation of W with the column order chosen
@@ -154,11 +155,12 @@ def _preference(model) -> list[int]:
 @lru_cache(maxsize=16)
 def regressor_function(model, columns: tuple[int, ...] | None = None, dtype=np.float64):
     """Y(q, qd, qdd) of `model` (only the given columns, e.g. the base ones) as a numpy
-    function in `dtype`: arrays of shape (samples, n) in, (samples, n, columns) out."""
-    n = model.n
-    q, qd, qdd = (input_symbols(s, n) for s in ("q", "qd", "qdd"))
+    function in `dtype`: arrays of shape (samples, nq), (samples, nv) in, (samples, nv,
+    columns) out."""
+    n = model.nv
+    q, qd, qdd = input_symbols("q", model.nq), input_symbols("qd", n), input_symbols("qdd", n)
     tape = Tape()
-    progress.phase(f"deriving the regressor of {model.name} ({n} joints"
+    progress.phase(f"deriving the regressor of {model.name} ({model.n} joints"
                    + (f", its {len(columns)} base columns)" if columns is not None else ")"))
     every = regressor_columns(lambda th: dynamics_for(model, tape, th, q, qd, qdd), model, tape, q, qd, qdd)
     chosen = list(range(len(every))) if columns is None else list(columns)
@@ -170,11 +172,23 @@ def regressor_function(model, columns: tuple[int, ...] | None = None, dtype=np.f
     return Y
 
 
+def random_states(model, count: int, rng) -> list:
+    """(q, qd, qdd), `count` rows each, uniform in STATE_RANGES; each quaternion (the last four
+    entries of a joint with nq = nv + 1) scaled to unit length."""
+    q, qd, qdd = (rng.uniform(-r, r, (count, size)) for r, size in
+                  zip(STATE_RANGES.values(), (model.nq, model.nv, model.nv)))
+    for j, at in zip(model.joints, model.idx_q):
+        kind = joint_type(j)
+        if kind.nq > kind.nv:
+            block = q[:, at + kind.nq - 4:at + kind.nq]
+            block /= np.linalg.norm(block, axis=1, keepdims=True)
+    return [q, qd, qdd]
+
+
 def regressor_samples(model, count: int, seed: int = SEED, dtype=np.float64):
-    """W: Y stacked over `count` random states, rows state-major, (count n) x p."""
-    rng = np.random.default_rng(seed)
-    states = [rng.uniform(-r, r, (count, model.n)) for r in STATE_RANGES.values()]
-    return regressor_function(model, None, dtype)(*states).reshape(count * model.n, -1)
+    """W: Y stacked over `count` random states, rows state-major, (count nv) x p."""
+    states = random_states(model, count, np.random.default_rng(seed))
+    return regressor_function(model, None, dtype)(*states).reshape(count * model.nv, -1)
 
 
 @lru_cache(maxsize=64)
@@ -184,7 +198,7 @@ def base_parameters(model) -> BaseParameters:
     double, the coefficients of a random 7-link arm came out 9e-14 off)."""
     standard = tuple(standard_parameters(model))
     p = len(standard)
-    samples = 20 + math.ceil(4 * p / model.n)
+    samples = 20 + math.ceil(4 * p / model.nv)
     progress.phase(f"finding the base parameters of {model.name} ({p} standard ones, {samples} random states)")
     W = regressor_samples(model, samples, dtype=np.longdouble)
     norms = np.sqrt(np.sum(W * W, axis=0))

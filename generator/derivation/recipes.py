@@ -15,7 +15,7 @@ import sympy as sp
 
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
-from .tree import is_serial
+from .tree import dof_parents, is_serial
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -149,7 +149,8 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
     # a branched tree's H = L^T D L has no fill-in, and its tail loop follows the parent array
-    parents = None if is_serial(d.model.parents) else d.model.parents
+    parents = dof_parents(d.model.parents, d.model.idx_v, d.model.nv)     # (a free joint's are serial)
+    parents = None if is_serial(parents) else parents
     factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)
     # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D

@@ -4,12 +4,28 @@ Featherstone's numbering: parents[i] = lambda(i) < i is the body joint i hangs o
 (fixed) base; a serial chain is lambda(i) = i - 1. Every body's ancestors come before it, so
 a pass in index order visits parents before children (base to leaves) and one in reverse
 order children before parents (leaves to base). The support of i is i and its ancestors.
+
+A joint of several degrees of freedom is, for the joint-space matrices (H, its LDL^T), a
+serial run of single ones: dof_parents expands the parent array to the velocity coordinates
+(Pinocchio's parents_fromRow), a chain of 1-DOF joints keeping its own.
 """
 from __future__ import annotations
 
 
 def is_serial(parents) -> bool:
     return all(p == i - 1 for i, p in enumerate(parents))
+
+
+def dof_parents(parents, idx_v, nv: int) -> tuple[int, ...]:
+    """The parent array of the velocity coordinates: joint i's first coordinate idx_v[i] hangs
+    on the last coordinate of joint parents[i] (-1 the base), each further one on the one
+    before it; nv the number of coordinates."""
+    ends = tuple(idx_v[1:]) + (nv,)
+    out = []
+    for i, (start, end) in enumerate(zip(idx_v, ends)):
+        out.append(ends[parents[i]] - 1 if parents[i] >= 0 else -1)
+        out += range(start, end - 1)
+    return tuple(out)
 
 
 def children(parents, i: int) -> tuple[int, ...]:

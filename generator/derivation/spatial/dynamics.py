@@ -122,7 +122,7 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 bias = newton_euler(self.chain, self.qd, [0] * n)
                 H = self.mass_matrix()
                 qdd, pivots = ldlt_solve(self.tape, H, [d(drive[i] - bias[i]) for i in range(n)],
-                                         self.chain.parents)
+                                         self.chain.dof_parents())
             else:
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
             out.append((qdd, pivots, self.pivot_thresholds(tolerance)))

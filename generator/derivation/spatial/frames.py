@@ -34,7 +34,7 @@ from ..tape import Tape
 from ...model.joint_types import JOINT_TYPES
 from ..arrays import parameter_field
 from ..parameters import exact
-from ..tree import children, subtree
+from ..tree import children, dof_parents, subtree
 from .joints import JOINT_MODELS, RevoluteZ
 # the chain's vector algebra, for the algorithms that take it from here
 from .vectors import add, cross, dot, scale, symmetric_times  # noqa: F401
@@ -284,6 +284,10 @@ class SpatialChain:
     def rates(self, i, x):
         """Joint i's entries (a tuple of nv_i) of x, a velocity-sized vector (qd, qdd, tau)."""
         return tuple(x[self.idx_v[i]:self.idx_v[i] + self.joints[i].nv])
+
+    def dof_parents(self):
+        """The parent array of the velocity coordinates (tree.dof_parents): H's sparsity."""
+        return dof_parents(self.parents, self.idx_v, self.nv)
 
     def dof_joints(self):
         """The joint of each velocity coordinate (nv entries)."""
