@@ -13,9 +13,10 @@ from typing import Callable
 
 import sympy as sp
 
+from ..model.joint_types import joint_type
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
-from .tree import is_serial
+from .tree import dof_parents, is_serial
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -136,9 +137,11 @@ def _forward_dynamics_derivatives(d, ctx):
     making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
-    its loop walks the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the
-    same with the articulated-body factorisation instead, O(n) per column."""
-    n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
+    its loop walks the parent array (of the entries of v, tree.dof_parents): O(n^2 d), d the
+    tree's depth. Here n is nv, the derivatives with respect to q along v-space increments.
+    Beyond the unrolled size the same with the articulated-body factorisation instead, O(n)
+    per column."""
+    tolerance = PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
         # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
         # each column of dtau/dq, dtau/dqd and the identity at O(n)
@@ -149,10 +152,13 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
     # a branched tree's H = L^T D L has no fill-in, and its tail loop follows the parent array
-    parents = None if is_serial(d.model.parents) else d.model.parents
+    # (of the entries of v: a multi-DOF joint's are a chain)
+    parents = dof_parents(d.model.parents, [joint_type(j).nv for j in d.model.joints])
+    parents = None if is_serial(parents) else parents
     factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)
     # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
+    n = len(rhs)
     L = [factors.L[i][j] if j < i else None for i in range(n) for j in range(n)]
     dq, dqd = d.inverse_dynamics_derivatives()
     tail = ("forward_dynamics_tail",) if parents is None else ("forward_dynamics_tree_tail", (parents,))

@@ -4,12 +4,28 @@ Featherstone's numbering: parents[i] = lambda(i) < i is the body joint i hangs o
 (fixed) base; a serial chain is lambda(i) = i - 1. Every body's ancestors come before it, so
 a pass in index order visits parents before children (base to leaves) and one in reverse
 order children before parents (leaves to base). The support of i is i and its ancestors.
+
+A joint with nv_i > 1 degrees of freedom (spherical, free) is, for the joint-space matrices,
+a chain of nv_i entries: dof_parents gives the parent array of the entries of v, on which
+H has the same branch-induced sparsity (H's block of two joints is dense when one supports
+the other) and its tree L^T D L no fill-in.
 """
 from __future__ import annotations
 
 
 def is_serial(parents) -> bool:
     return all(p == i - 1 for i, p in enumerate(parents))
+
+
+def dof_parents(parents, sizes) -> tuple[int, ...]:
+    """The parent array of the entries of v: joint i's sizes[i] entries in a chain, the first
+    on the last entry of joint parents[i] (-1 the base). All sizes 1: parents itself."""
+    last, out = [], []
+    for p, size in zip(parents, sizes):
+        first = len(out)
+        out += [last[p] if p >= 0 else -1] + list(range(first, first + size - 1))
+        last.append(first + size - 1)
+    return tuple(out)
 
 
 def children(parents, i: int) -> tuple[int, ...]:

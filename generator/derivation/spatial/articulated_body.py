@@ -6,20 +6,28 @@ Link frames and parameters as in newton_euler.py; body i hangs on lambda(i) = pa
 1. base to leaves: each body's velocity from its parent's, its velocity-product
    acceleration c_i, its rigid inertia and bias force;
 2. leaves to base: its articulated inertia IA_i and bias force pA_i (its own plus what its
-   children passed on), U_i = IA_i S_i, D_i = S_i^T U_i plus the rotor's armature,
-   u_i = tau_i - S_i^T pA_i; its parent receives Ia = IA_i - U_i U_i^T / D_i and
-   pa = pA_i + Ia c_i + U_i u_i / D_i (summed over the parent's children, in any order);
-3. base to leaves: qdd_i = (u_i - U_i^T a) / D_i, a the parent's acceleration in frame i
+   children passed on), U_i = IA_i S_i, D_i = S_i^T U_i plus the rotors' armature on its
+   diagonal, u_i = tau_i - S_i^T pA_i; its parent receives Ia = IA_i - U_i D_i^-1 U_i^T and
+   pa = pA_i + Ia c_i + U_i D_i^-1 u_i (summed over the parent's children, in any order);
+3. base to leaves: qdd_i = D_i^-1 (u_i - U_i^T a), a the parent's acceleration in frame i
    plus c_i (the base's is -g: gravity as an acceleration).
+
+Joint i has nv_i columns in S_i (1 for a revolute or prismatic joint, 3 for a spherical one,
+6 for a free one), qd_i, qdd_i, tau_i its nv_i entries of the v-space vectors, so U_i is
+6 x nv_i and D_i an nv_i x nv_i block: it is factorised on the tape as L D L^T (unrolled,
+no square root, ldlt.py's dense form), whose nv_i pivots are checked as the others, and
+D_i^-1 x is the two substitutions with it. For nv_i = 1 that is one division and the
+operations below are the single-column algorithm's, unchanged. The velocity-product
+acceleration c_i = v_i x S_i qd_i holds for every joint here, as S_i is constant in frame i.
 
 A spatial motion is (w, v) (v at the frame's origin), a force (n, f) (n about the origin), an
 articulated inertia the 6 x 6 symmetric [[K, L], [L^T, M]] (K, M symmetric 3 x 3), acting as
 n = K w + L v, f = L^T w + M v; a rigid body's is K = I, L = [h x], M = m 1. The joint model
-(joints.py) gives S^T and S; with the frames' joint axis on z its motion subspace S is a unit
-column (w_z for a revolute joint, v_z for a prismatic one), so U = IA S is one column of IA
-and D = S^T U one entry; U U^T / D removes that row and column exactly when the joint has no
-rotor (sympy cancels U_z U_k / U_z), so the parent inherits only the rest. Moving an inertia
-to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
+(joints.py) gives S^T and S; with the frames' joint axis on z the motion subspace of a 1-DOF
+joint is a unit column (w_z for a revolute joint, v_z for a prismatic one), so U = IA S is one
+column of IA and D = S^T U one entry; U U^T / D removes that row and column exactly when the
+joint has no rotor (sympy cancels U_z U_k / U_z), so the parent inherits only the rest. Moving
+an inertia to the parent (x_p = R x_c + t, T = [t x], blocks first turned by R):
 
   K' = K - L T + T L^T - T M T,   L' = L + T M,   M' = M.
 """
@@ -27,6 +35,7 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..ldlt import ldlt_factor, solve_factored
 from .frames import SpatialChain, cross, symmetric_entry
 
 _PAIRS = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
@@ -76,9 +85,25 @@ def _turned(chain: SpatialChain, i, A):
     return [[chain.tape.define(x) for x in row] for row in _mat(EA, Et)]
 
 
+class _Block:
+    """The L D L^T factors of a joint's nv_i x nv_i D (ldlt.py's dense form), and D^-1 x."""
+
+    def __init__(self, tape, D):
+        self.factors = ldlt_factor(tape, D)
+        self._tape = tape
+
+    def solve(self, b):
+        """D^-1 b, named: for nv_i = 1 one product with 1/D (b itself not named first)."""
+        if len(b) == 1:
+            return (self._tape.define(b[0] * self.factors.Dinv[0]),)
+        return tuple(solve_factored(self._tape, self.factors, b))
+
+
 def articulated_body(chain: SpatialChain, qd, tau):
-    """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G); pivots D_i must be > 0."""
+    """Return (qdd, pivots): qdd = H^-1 (tau - C qd - G) and the nv pivots of the D_i blocks,
+    in v order, which must be > 0."""
     d, p, n, joints = chain.tape.define, chain.params, chain.n, chain.joints
+    qd, tau = ([chain.rates(i, x) for i in range(n)] for x in (qd, tau))
 
     parents = chain.parents
     # Pass 1: velocities, velocity-product accelerations, rigid inertias and bias forces.
@@ -102,27 +127,31 @@ def articulated_body(chain: SpatialChain, qd, tau):
         bodies.append(body)
 
     # Pass 2: articulated inertias and bias forces, tips to base, each into its parent's.
-    U, Dinv, u, pivots = [None] * n, [None] * n, [None] * n, [None] * n
+    U, blocks, u, pivots = [None] * n, [None] * n, [None] * n, [None] * n
     for i in reversed(range(n)):
         B = bodies[i]
         cols = [list(B.K[r]) + list(B.L[r]) for r in range(3)] + \
                [[B.L[c][r] for c in range(3)] + list(B.M[r]) for r in range(3)]
-        Ui = [d(joints[i].project((row[:3], row[3:]))) for row in cols]      # IA S (IA symmetric)
-        D = d(joints[i].project((Ui[:3], Ui[3:])) + p.armature[i])
-        pivots[i], U[i] = D, Ui
-        Dinv[i] = d(1 / D)
-        u[i] = d(tau[i] - joints[i].project((B.n, B.f)))
+        Ui = [chain.define(joints[i].project((row[:3], row[3:]))) for row in cols]   # IA S (IA symmetric)
+        nv = len(qd[i])
+        D = [joints[i].project(tuple(tuple(Ui[r][b] for r in range(k, k + 3)) for k in (0, 3)))
+             for b in range(nv)]                                        # S^T U, column b
+        block = _Block(chain.tape, [[D[b][a] + (p.armature[i] if a == b else 0) for b in range(nv)]
+                                    for a in range(nv)])
+        pivots[i], U[i], blocks[i] = block.factors.D, Ui, block
+        u[i] = tuple(d(x - y) for x, y in zip(tau[i], joints[i].project((B.n, B.f))))
         if parents[i] < 0:
             continue
-        Ud = [d(x * Dinv[i]) for x in Ui]
-        Ia = [[d(cols[r][s] - Ui[r] * Ud[s]) for s in range(6)] for r in range(6)]
+        Ud = [block.solve(row) for row in Ui]                           # U D^-1, row by row
+        Ia = [[d(cols[r][s] - sp.Add(*(Ui[r][a] * Ud[s][a] for a in range(nv)))) for s in range(6)]
+              for r in range(6)]
         K = [row[:3] for row in Ia[:3]]
         L = [row[3:] for row in Ia[:3]]
         M = [row[3:] for row in Ia[3:]]
         cw, cv = c_all[i]
-        uD = d(u[i] * Dinv[i])
-        pa = [d(sp.Add(*(Ia[r][s] * (cw + cv)[s] for s in range(6))) + (B.n + B.f)[r] + Ui[r] * uD)
-              for r in range(6)]
+        uD = block.solve(u[i])
+        pa = [d(sp.Add(*(Ia[r][s] * (cw + cv)[s] for s in range(6))) + (B.n + B.f)[r]
+                + sp.Add(*(Ui[r][a] * uD[a] for a in range(nv)))) for r in range(6)]
         # to the parent: turn the blocks and the force, then shift by t
         t = chain.offset(i)
         T = _skew(t)
@@ -148,7 +177,8 @@ def articulated_body(chain: SpatialChain, qd, tau):
         aw = tuple(x + y for x, y in zip(chain.to_child(i, aw_p), c_all[i][0]))
         av = tuple(x + y for x, y in zip(chain.to_child(i, chain.define(av_at)), c_all[i][1]))
         a = chain.define(aw + av)
-        qdd_i = d((u[i] - sp.Add(*(U[i][r] * a[r] for r in range(6)))) * Dinv[i])
-        qdd.append(qdd_i)
+        qdd_i = blocks[i].solve([u[i][b] - sp.Add(*(U[i][r][b] * a[r] for r in range(6)))
+                                 for b in range(len(u[i]))])
+        qdd.extend(qdd_i)
         accelerations.append(joints[i].moved((a[:3], a[3:]), qdd_i))
-    return qdd, pivots
+    return qdd, [x for block in pivots for x in block]

@@ -27,6 +27,19 @@ forces of the other triangle) have been carried one frame towards the base along
 path of j, as the composite-rigid-body algorithm carries Y_j S_j for H: O(n d) in all, d the
 tree's depth (O(n^2) for a serial chain). Spatial vectors are pairs of 3-tuples, (angular,
 linear) for motions and (moment, force) for forces.
+
+Multi-DOF joints (spherical, free): S_j has nv_j columns, constant in the child frame, and
+the formulas hold column by column (rows i, r: S_i,r; columns j, c: S_j,c, Psid_j,c =
+v_in,j x S_j,c, ...), the matrices being nv x nv. The derivative with respect to q is along
+v-space increments, q (+) dv (Pinocchio's integrate, as its computeRNEADerivatives): joint j
+moves its child frame by exp(S_j dv_j) in that frame (a revolute joint's q + dq is the same),
+so the derivative of its placement is S_j itself and the entries of q (a quaternion's four)
+never appear; the increment also turns joint j's other columns (S_j,c x S_j,m), a rigid
+motion of everything beyond that cancels in every S . f, as for the joints beyond j. With
+respect to qd one term is new: the joint's own velocity v_J = S_j qd_j carries its other
+columns (the rate of S_j,m is v_j x S_j,m, v_j = v_in,j + v_J), which adds v_J x S_j,c to the
+2 Psid_j,c of both dqd formulas (u_i . (2 Psid_j,c + v_J x S_j,c), Y_j (2 Psid_j,c + v_J x
+S_j,c)); for one column v_J x S_j = qd_j S_j x S_j is an exact 0.
 """
 from __future__ import annotations
 
@@ -91,25 +104,33 @@ def _commutator(w, J):
 
 
 class Recursions:
-    """The O(n) per-link quantities of the derivative formulas (module doc), frame by frame."""
+    """The O(n) per-link quantities of the derivative formulas (module doc), frame by frame:
+    per joint, psid, psidd, u, b, wq and wqd have one entry per column of S (per entry of v)."""
 
     def __init__(self, chain: SpatialChain, qd, qdd):
         d, p, n, parents = chain.tape.define, chain.params, chain.n, chain.parents
         self.chain, self.n = chain, n
         self.S = [j.S for j in chain.joints]
+        qd, qdd = ([chain.rates(i, x) for i in range(n)] for x in (qd, qdd))
         base = (ZERO, tuple(-g for g in p.gravity))
-        self.psid, self.psidd, self.v, self.a = [], [], [], []
+        self.psid, self.psidd, self.carried, self.v, self.a = [], [], [], [], []
         for i in range(n):
             root = parents[i] < 0
             v_in = (ZERO, ZERO) if root else motion_to_child(chain, i, self.v[parents[i]])
             a_in = motion_to_child(chain, i, base if root else self.a[parents[i]])
-            S = self.S[i]
-            psid = named(chain, cross_motion(v_in, S))
-            psidd = named(chain, spatial_add(cross_motion(a_in, S), cross_motion(v_in, psid)))
-            v = named(chain, spatial_add(v_in, spatial_scale(qd[i], S)))
-            a = named(chain, spatial_add(a_in, spatial_scale(qdd[i], S), spatial_scale(qd[i], psid)))
-            self.psid.append(psid)
-            self.psidd.append(psidd)
+            psid, psidd = [], []
+            for S in self.S[i]:
+                psid.append(named(chain, cross_motion(v_in, S)))
+                psidd.append(named(chain, spatial_add(cross_motion(a_in, S), cross_motion(v_in, psid[-1]))))
+            joint = chain.joints[i]
+            v_joint = joint.motion(qd[i])
+            # S_J qd_J x S_c: the joint's rates carrying its own columns (exactly 0 for one column)
+            self.carried.append(tuple(named(chain, cross_motion(v_joint, S)) for S in self.S[i]))
+            v = named(chain, spatial_add(v_in, v_joint))
+            a = named(chain, spatial_add(a_in, joint.motion(qdd[i]),
+                                         *(spatial_scale(x, m) for x, m in zip(qd[i], psid))))
+            self.psid.append(tuple(psid))
+            self.psidd.append(tuple(psidd))
             self.v.append(v)
             self.a.append(a)
         # bodies and composites, tips to base: each subtree's own body, then its children's
@@ -138,18 +159,21 @@ class Recursions:
             self.Jd[i] = tuple(d(x) for x in Jd)
         self.u, self.b, self.wq, self.wqd = [], [], [], []
         for i in range(n):
-            S, Yd = self.S[i], (self.Jd[i], self.m[i][1])
-            u = inertia_times(self.Y[i], S)
-            YdS = inertia_rate_times(Yd, S)
-            Sm = cross_force(S, self.m[i])
-            b = named(chain, (add(YdS[0], scale(-1, Sm[0])), add(YdS[1], scale(-1, Sm[1]))))
-            wq = spatial_add(cross_force(S, self.F[i]), inertia_times(self.Y[i], self.psidd[i]),
-                             inertia_rate_times(Yd, self.psid[i]), cross_force(self.psid[i], self.m[i]))
-            wqd = spatial_add(YdS, Sm, spatial_scale(2, inertia_times(self.Y[i], self.psid[i])))
-            self.u.append(named(chain, u))
-            self.b.append(b)
-            self.wq.append(named(chain, wq))
-            self.wqd.append(named(chain, wqd))
+            Yd = (self.Jd[i], self.m[i][1])
+            columns = [[], [], [], []]
+            for S, psid, psidd, carried in zip(self.S[i], self.psid[i], self.psidd[i], self.carried[i]):
+                u = inertia_times(self.Y[i], S)
+                YdS = inertia_rate_times(Yd, S)
+                Sm = cross_force(S, self.m[i])
+                b = named(chain, (add(YdS[0], scale(-1, Sm[0])), add(YdS[1], scale(-1, Sm[1]))))
+                wq = spatial_add(cross_force(S, self.F[i]), inertia_times(self.Y[i], psidd),
+                                 inertia_rate_times(Yd, psid), cross_force(psid, self.m[i]))
+                wqd = spatial_add(YdS, Sm, spatial_scale(2, inertia_times(self.Y[i], psid)),
+                                  inertia_times(self.Y[i], carried))
+                for out, x in zip(columns, (named(chain, u), b, named(chain, wq), named(chain, wqd))):
+                    out.append(x)
+            for out, x in zip((self.u, self.b, self.wq, self.wqd), columns):
+                out.append(tuple(x))
 
 
 def friction_derivatives(tape, qd, friction):
@@ -159,26 +183,35 @@ def friction_derivatives(tape, qd, friction):
 
 
 def inverse_dynamics_derivatives(chain: SpatialChain, qd, qdd, friction):
-    """(dtau/dq, dtau/dqd) as n x n nested lists of tape expressions, exact zeros where neither
-    body supports the other; `friction` is the joint friction torques (their qd-derivative is
-    added on the diagonal)."""
+    """(dtau/dq, dtau/dqd) as nv x nv nested lists of tape expressions (q along v-space
+    increments, module doc), exact zeros where neither body supports the other; `friction` is
+    the joint friction torques (their qd-derivative is added on the diagonal)."""
     d, n, parents = chain.tape.define, chain.n, chain.parents
     r = Recursions(chain, qd, qdd)
-    dq = [[sp.S.Zero] * n for _ in range(n)]
-    dqd = [[sp.S.Zero] * n for _ in range(n)]
+    nv, start = len(qd), chain.idx_v
+    dq = [[sp.S.Zero] * nv for _ in range(nv)]
+    dqd = [[sp.S.Zero] * nv for _ in range(nv)]
     dF = friction_derivatives(chain.tape, qd, friction)
     for k in range(n):
+        # rows of joint k (u, b) and its columns (wq, wqd): one force per entry of v
         u, b, wq, wqd = r.u[k], r.b[k], r.wq[k], r.wqd[k]
         l, below = k, None              # l runs down k's support, below: the body before it
         while l >= 0:
             if below is not None:
-                u, b, wq, wqd = (force_to_parent(chain, below, x) for x in (u, b, wq, wqd))
-            joint, psid, psidd = chain.joints[l], r.psid[l], r.psidd[l]
-            dq[k][l] = d(spatial_dot(psidd, u) + spatial_dot(psid, b))
-            dqd[k][l] = d(joint.project(b) + 2 * spatial_dot(psid, u) + (dF[k] if l == k else 0))
+                u, b, wq, wqd = (tuple(force_to_parent(chain, below, x) for x in forces)
+                                 for forces in (u, b, wq, wqd))
+            joint, psid, psidd, carried = chain.joints[l], r.psid[l], r.psidd[l], r.carried[l]
+            for row, (u_r, b_r) in enumerate(zip(u, b), start[k]):
+                projected = joint.project(b_r)
+                for column, (m, mm, c, p) in enumerate(zip(psid, psidd, carried, projected), start[l]):
+                    dq[row][column] = d(spatial_dot(mm, u_r) + spatial_dot(m, b_r))
+                    dqd[row][column] = d(p + 2 * spatial_dot(m, u_r) + spatial_dot(c, u_r)
+                                         + (dF[row] if row == column else 0))
             if l < k:
-                dq[l][k] = d(joint.project(wq))
-                dqd[l][k] = d(joint.project(wqd))
+                for column, (q_c, qd_c) in enumerate(zip(wq, wqd), start[k]):
+                    for row, (x, y) in enumerate(zip(joint.project(q_c), joint.project(qd_c)), start[l]):
+                        dq[row][column] = d(x)
+                        dqd[row][column] = d(y)
             below, l = l, parents[l]
     return dq, dqd
 
@@ -203,13 +236,14 @@ def planar_pair_vectors(chain: SpatialChain, qd, qdd, friction):
     force down one frame is a turn by q_l and a lever along x."""
     d, n = chain.tape.define, chain.n
     r = Recursions(chain, qd, qdd)
+    single = lambda per_joint: [x for (x,) in per_joint]      # revolute joints: one column each
     out = []
-    for name, forces in (("u", r.u), ("b", r.b), ("wq", r.wq), ("wqd", r.wqd)):
+    for name, forces in (("u", single(r.u)), ("b", single(r.b)), ("wq", single(r.wq)), ("wqd", single(r.wqd))):
         for part, (side, k) in zip("nxy", ((0, 2), (1, 0), (1, 1))):
             if (name, part) != ("u", "n"):       # u's moment is H's entry, not needed here
                 out.append((f"{name}_{part}", [f[side][k] for f in forces]))
         _assert_zero([x for f in forces for x in (*f[0][:2], f[1][2])], name)
-    for name, motions in (("psid", r.psid), ("psidd", r.psidd)):
+    for name, motions in (("psid", single(r.psid)), ("psidd", single(r.psidd))):
         out += [(f"{name}_x", [m[1][0] for m in motions]), (f"{name}_y", [m[1][1] for m in motions])]
         _assert_zero([x for m in motions for x in (*m[0], m[1][2])], name)
     out.append(("dF", friction_derivatives(chain.tape, qd, friction)))

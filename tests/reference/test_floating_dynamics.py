@@ -1,0 +1,222 @@
+"""The articulated-body algorithm and the tangent-space derivatives of floating trees and trees
+with ball joints (multi-DOF joints), on the tape.
+
+Small trees built directly as ChainModels: a free joint on the world as joint 0 (Pinocchio's
+JointModelFreeFlyer: q = (x, y, z, qx, qy, qz, qw), v = (linear, angular) velocity of the base
+in the base frame) carrying revolute, prismatic and spherical joints (JointModelSpherical:
+q a unit quaternion, v the angular velocity in the child frame), branched at the base; and a
+fixed-base tree whose joints are all spherical but one. Each is derived once and evaluated
+through generator/derivation/numeric_tape.py on random states (random unit quaternions),
+against Pinocchio built from the same ChainModel (pinocchio_engine.build_chain_model):
+
+* forward dynamics by the articulated-body algorithm (a D block and nv_i pivots per joint)
+  and by LDL^T against pin.aba;
+* dtau/dq (along v-space increments, q (+) dv) and dtau/dqd against
+  pin.computeRNEADerivatives, exact zeros wherever neither body supports the other;
+* the forward-dynamics derivatives (-H^-1 dtau/dq, -H^-1 dtau/dqd, H^-1) against
+  pin.computeABADerivatives;
+* both derivatives against central differences of our own inverse and forward dynamics on
+  the manifold: q moved by pin.integrate(q, +-h e_k).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import central
+from scipy.spatial.transform import Rotation
+
+from generator.derivation.arrays import array_symbols
+from generator.derivation.numeric_tape import numpy_function
+from generator.derivation.recipes import PIVOT_TOLERANCE
+from generator.derivation.spatial.dynamics import SpatialDynamics
+from generator.derivation.tape import Tape
+from generator.derivation.tree import ancestors, dof_parents
+from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
+from generator.model.joint_types import JOINT_TYPES
+from generator.verification.engines.pinocchio_engine import build_chain_model
+
+RTOL = 1e-11
+FD_STEP = 1e-6
+FD_RTOL = 1e-6
+STATES = 4
+KINDS = {"F": "free", "S": "spherical", "R": "revolute", "P": "prismatic"}
+# (parents, joint kinds, seed): a floating base with a ball-jointed leg and a revolute arm;
+# a floating base carrying three branches (two at the base) with ball joints inside them;
+# a fixed-base tree of ball joints (two on the base) and one prismatic joint
+TREES = {
+    "floating_leg_and_arm": ((-1, 0, 1, 0, 3), "FSRRP", 3),
+    "floating_three_branches": ((-1, 0, 1, 0, 3, 3, 0), "FRSSRSR", 7),
+    "ball_tree": ((-1, 0, 1, -1, 3), "SSPSS", 5),
+}
+
+
+def ball_tree(parents, kinds, seed: int) -> ChainModel:
+    rng = np.random.default_rng(seed)
+    joints = []
+    for i, kind in enumerate(kinds):
+        axis = rng.standard_normal(3) if kind in "RP" else np.array([0.0, 0.0, 1.0])
+        rotation = Rotation.random(random_state=seed * 100 + i).as_matrix()
+        offset = rng.uniform(-0.4, 0.4, 3)
+        if kind == "F":                         # the free joint starts at the world's origin
+            rotation, offset = np.eye(3), np.zeros(3)
+        principal = rng.uniform(0.02, 0.05, 3)
+        turn = Rotation.random(random_state=seed * 100 + 50 + i).as_matrix()
+        I = turn @ np.diag(principal) @ turn.T
+        body = RigidBody(mass=float(rng.uniform(0.5, 3.0)), com=tuple(rng.uniform(-0.2, 0.2, 3)),
+                         inertia=(I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]))
+        rotor = kind in "RP"                    # armature on the 1-DOF joints
+        joints.append(ChainJoint(name=f"j{i}", type=KINDS[kind], body=body, axis=tuple(axis / np.linalg.norm(axis)),
+                                 origin=Transform(tuple(rotation.reshape(-1)), tuple(offset)),
+                                 rotor_inertia=float(rng.uniform(0, 1e-3)) if rotor else 0.0,
+                                 gear_ratio=float(rng.uniform(1, 10)) if rotor else 1.0))
+    g = rng.standard_normal(3)
+    return ChainModel(name=f"balls{len(parents)}", joints=tuple(joints), parents=tuple(parents),
+                      tip=Transform(tuple(np.eye(3).reshape(-1)), (0.1, -0.2, 0.3)),
+                      gravity=tuple(9.81 * g / np.linalg.norm(g)))
+
+
+class OnTape:
+    """A model's forward dynamics (both methods, ABA's pivots), H, tau and dtau/dq, dtau/dqd,
+    derived once and evaluated as numpy programs."""
+
+    def __init__(self, model: ChainModel):
+        nv = self.nv = model.nv
+        tape = Tape()
+        q = array_symbols("q", model.nq)
+        qd, qdd, tau = (array_symbols(name, nv) for name in ("qd", "qdd", "tau"))
+        dynamics = SpatialDynamics(tape, model, q, qd, qdd)
+        (aba, self.pivots, _), (ldlt, _, _) = dynamics.forward_dynamics(tau, ("aba", "ldlt"), PIVOT_TOLERANCE["double"])
+        dq, dqd = dynamics.inverse_dynamics_derivatives()
+        self.zeros = {(k, l) for k in range(nv) for l in range(nv) if dq[k][l] == 0 and dqd[k][l] == 0}
+        flat = lambda M: [x for row in M for x in row]
+        self._fd = numpy_function(tape, ("q", "qd", "tau"), list(aba) + list(ldlt) + list(self.pivots))
+        self._id = numpy_function(tape, ("q", "qd", "qdd"), dynamics.inverse_dynamics() + flat(dq) + flat(dqd)
+                                  + flat(dynamics.mass_matrix()))
+
+    @staticmethod
+    def _column(x):
+        return np.asarray(x, float).reshape(-1, 1)
+
+    def forward_dynamics(self, q, qd, tau):
+        """(qdd by the articulated-body algorithm, qdd by LDL^T, the ABA pivots)."""
+        out = self._fd(*map(self._column, (q, qd, tau)))[:, 0]
+        nv = self.nv
+        return out[:nv], out[nv:2 * nv], out[2 * nv:]
+
+    def inverse_dynamics(self, q, qd, qdd):
+        """(tau, dtau/dq, dtau/dqd, H)."""
+        n = self.nv
+        out = self._id(*map(self._column, (q, qd, qdd)))[:, 0]
+        return out[:n], out[n:n + n * n].reshape(n, n), out[n + n * n:n + 2 * n * n].reshape(n, n), \
+            out[n + 2 * n * n:].reshape(n, n)
+
+    def forward_dynamics_derivatives(self, q, qd, tau):
+        """(qdd, -H^-1 dtau/dq, -H^-1 dtau/dqd, H^-1) at qdd = the articulated-body algorithm's."""
+        qdd, _, _ = self.forward_dynamics(q, qd, tau)
+        _, dq, dqd, H = self.inverse_dynamics(q, qd, qdd)
+        Hinv = np.linalg.inv(H)
+        return qdd, -Hinv @ dq, -Hinv @ dqd, Hinv
+
+
+def rel(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1.0))
+
+
+def configuration(model: ChainModel, rng) -> np.ndarray:
+    """A random q: angles and slides, unit quaternions (x, y, z, w) and a base position."""
+    q = []
+    for joint in model.joints:
+        if joint.type == "free":
+            q += list(rng.uniform(-1, 1, 3))
+        if joint.type in ("free", "spherical"):
+            q += list(Rotation.random(random_state=rng.integers(1 << 31)).as_quat())   # scalar last
+        else:
+            q.append(rng.uniform(-np.pi, np.pi))
+    return np.array(q)
+
+
+def states(model, seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(STATES):
+        yield (configuration(model, rng), rng.uniform(-3, 3, model.nv), rng.uniform(-10, 10, model.nv),
+               rng.uniform(-20, 20, model.nv))
+
+
+def manifold_central(f, pin_model, q, step):
+    """Central differences of f along q (+) dv (pin.integrate), one column per entry of v."""
+    cols = []
+    for k in range(pin_model.nv):
+        e = np.zeros(pin_model.nv)
+        e[k] = step
+        cols.append((np.asarray(f(pin.integrate(pin_model, q, e))) - np.asarray(f(pin.integrate(pin_model, q, -e))))
+                    / (2 * step))
+    return np.array(cols).T
+
+
+def dof_supports(model, a, b) -> bool:
+    """Whether entry a of v is on the path from the base to entry b (b itself included)."""
+    parents = dof_parents(model.parents, [JOINT_TYPES[j.type].nv for j in model.joints])
+    return a == b or a in ancestors(parents, b)
+
+
+@pytest.fixture(scope="module", params=list(TREES))
+def tree(request):
+    parents, kinds, seed = TREES[request.param]
+    model = ball_tree(parents, kinds, seed)
+    pin_model = build_chain_model(model)
+    assert (pin_model.nq, pin_model.nv) == (model.nq, model.nv)
+    return model, OnTape(model), pin_model
+
+
+def test_forward_dynamics_against_pinocchio(tree):
+    model, ours, pin_model = tree
+    data = pin_model.createData()
+    for q, qd, _, tau in states(model, 11):
+        theirs = pin.aba(pin_model, data, q, qd, tau)
+        aba, ldlt, pivots = ours.forward_dynamics(q, qd, tau)
+        assert rel(aba, theirs) <= RTOL, f"{model.name} ABA"
+        assert rel(ldlt, theirs) <= RTOL, f"{model.name} LDL^T"
+        assert len(pivots) == model.nv and min(pivots) > 0
+
+
+def test_inverse_dynamics_derivatives_against_pinocchio(tree):
+    model, ours, pin_model = tree
+    data = pin_model.createData()
+    nv = model.nv
+    unrelated = {(k, l) for k in range(nv) for l in range(nv)
+                 if not dof_supports(model, k, l) and not dof_supports(model, l, k)}
+    assert unrelated <= ours.zeros
+    for q, qd, qdd, _ in states(model, 12):
+        tau, dq, dqd, _ = ours.inverse_dynamics(q, qd, qdd)
+        dq_pin, dqd_pin, _ = pin.computeRNEADerivatives(pin_model, data, q, qd, qdd)
+        assert rel(tau, pin.rnea(pin_model, data, q, qd, qdd)) <= RTOL
+        assert rel(dq, dq_pin) <= RTOL, f"{model.name} dtau/dq"
+        assert rel(dqd, dqd_pin) <= RTOL, f"{model.name} dtau/dqd"
+
+
+def test_forward_dynamics_derivatives_against_pinocchio(tree):
+    model, ours, pin_model = tree
+    data = pin_model.createData()
+    for q, qd, _, tau in states(model, 13):
+        qdd, dq, dqd, Hinv = ours.forward_dynamics_derivatives(q, qd, tau)
+        pin.computeABADerivatives(pin_model, data, q, qd, tau)
+        Minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+        for what, got, theirs in (("qdd", qdd, data.ddq), ("dqdd/dq", dq, data.ddq_dq),
+                                  ("dqdd/dqd", dqd, data.ddq_dv), ("H^-1", Hinv, Minv)):
+            assert rel(got, theirs) <= RTOL, f"{model.name} {what}"
+
+
+def test_derivatives_against_central_differences_on_the_manifold(tree):
+    model, ours, pin_model = tree
+    for q, qd, qdd, tau in states(model, 14):
+        _, dq, dqd, _ = ours.inverse_dynamics(q, qd, qdd)
+        tau_of = lambda q_, qd_: ours.inverse_dynamics(q_, qd_, qdd)[0]
+        assert rel(dq, manifold_central(lambda x: tau_of(x, qd), pin_model, q, FD_STEP)) <= FD_RTOL
+        assert rel(dqd, central(lambda x: tau_of(q, x), qd, FD_STEP)) <= FD_RTOL
+        _, fq, fqd, ftau = ours.forward_dynamics_derivatives(q, qd, tau)
+        aba = lambda q_, qd_, tau_: ours.forward_dynamics(q_, qd_, tau_)[0]
+        assert rel(fq, manifold_central(lambda x: aba(x, qd, tau), pin_model, q, FD_STEP)) <= FD_RTOL
+        assert rel(fqd, central(lambda x: aba(q, x, tau), qd, FD_STEP)) <= FD_RTOL
+        assert rel(ftau, central(lambda x: aba(q, qd, x), tau, FD_STEP)) <= FD_RTOL
