@@ -5,10 +5,9 @@ Featherstone's numbering: parents[i] = lambda(i) < i is the body joint i hangs o
 a pass in index order visits parents before children (base to leaves) and one in reverse
 order children before parents (leaves to base). The support of i is i and its ancestors.
 
-A joint with nv_i > 1 degrees of freedom (spherical, free) is, for the joint-space matrices,
-a chain of nv_i entries: dof_parents gives the parent array of the entries of v, on which
-H has the same branch-induced sparsity (H's block of two joints is dense when one supports
-the other) and its tree L^T D L no fill-in.
+A joint of several degrees of freedom is, for the joint-space matrices (H, its LDL^T), a
+serial run of single ones: dof_parents expands the parent array to the velocity coordinates
+(Pinocchio's parents_fromRow), a chain of 1-DOF joints keeping its own.
 """
 from __future__ import annotations
 
@@ -17,14 +16,15 @@ def is_serial(parents) -> bool:
     return all(p == i - 1 for i, p in enumerate(parents))
 
 
-def dof_parents(parents, sizes) -> tuple[int, ...]:
-    """The parent array of the entries of v: joint i's sizes[i] entries in a chain, the first
-    on the last entry of joint parents[i] (-1 the base). All sizes 1: parents itself."""
-    last, out = [], []
-    for p, size in zip(parents, sizes):
-        first = len(out)
-        out += [last[p] if p >= 0 else -1] + list(range(first, first + size - 1))
-        last.append(first + size - 1)
+def dof_parents(parents, idx_v, nv: int) -> tuple[int, ...]:
+    """The parent array of the velocity coordinates: joint i's first coordinate idx_v[i] hangs
+    on the last coordinate of joint parents[i] (-1 the base), each further one on the one
+    before it; nv the number of coordinates."""
+    ends = tuple(idx_v[1:]) + (nv,)
+    out = []
+    for i, (start, end) in enumerate(zip(idx_v, ends)):
+        out.append(ends[parents[i]] - 1 if parents[i] >= 0 else -1)
+        out += range(start, end - 1)
     return tuple(out)
 
 
