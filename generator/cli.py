@@ -78,7 +78,7 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base")
 
 
 def _model_options(p, several: bool = False):
@@ -102,6 +102,10 @@ def _model_options(p, several: bool = False):
                    help="URDF: what a <mimic> joint that is not locked is: refuse (the default: a coupled "
                         "joint is not generated), independent (a joint of its own, as Pinocchio's parser "
                         f"reads it with mimic=False){one}")
+    p.add_argument("--floating-base", action="store_true", default=None,
+                   help="URDF, without --tip: joint 0 is a free joint carrying the base link (a floating "
+                        "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
+                        f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -287,14 +291,16 @@ def _model_from_args(args):
             if args.links is not None:
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip), ("mimic", args.mimic),
-                                               ("lock", _locks(args.lock))) if v is not None}
+                                               ("lock", _locks(args.lock)),
+                                               ("floating_base", args.floating_base)) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
                                    exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
-            if args.lock is not None or args.mimic is not None:
-                raise UsageError("--lock and --mimic apply to the joints of a URDF file: give --model too")
+            if args.lock is not None or args.mimic is not None or args.floating_base is not None:
+                raise UsageError("--lock, --mimic and --floating-base apply to the joints of a URDF file: "
+                                 "give --model too")
             if args.exact_geometry:
                 raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)

@@ -281,6 +281,31 @@ class ChainModel:
         return len(self.joints)
 
     @property
+    def nq(self) -> int:
+        """The configuration's length (Pinocchio's nq): a quaternion joint holds 4 or 7 entries."""
+        return sum(JOINT_TYPES[j.type].nq for j in self.joints)
+
+    @property
+    def nv(self) -> int:
+        """The degrees of freedom: the length of qd, qdd, tau and the size of H (Pinocchio's nv)."""
+        return sum(JOINT_TYPES[j.type].nv for j in self.joints)
+
+    @property
+    def idx_q(self) -> tuple[int, ...]:
+        """Joint i's first entry of q (Pinocchio's idx_q)."""
+        return _offsets([JOINT_TYPES[j.type].nq for j in self.joints])
+
+    @property
+    def idx_v(self) -> tuple[int, ...]:
+        """Joint i's first entry of qd, qdd, tau (Pinocchio's idx_v)."""
+        return _offsets([JOINT_TYPES[j.type].nv for j in self.joints])
+
+    @property
+    def floating(self) -> bool:
+        """Joint 0 is a free joint on the world: a floating base."""
+        return bool(self.joints) and self.joints[0].type == "free"
+
+    @property
     def face(self) -> Face:
         """How the model presents itself (generator/model/faces.py): the planar arm's face for
         a model given as the planar arm, the spatial one otherwise."""
@@ -308,6 +333,14 @@ class ChainModel:
     def digest(self) -> str:
         text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _offsets(sizes) -> tuple[int, ...]:
+    out, at = [], 0
+    for size in sizes:
+        out.append(at)
+        at += size
+    return tuple(out)
 
 
 def _finite(value, what: str) -> float:
@@ -379,6 +412,8 @@ def validate_chain(model: ChainModel) -> ChainModel:
         where = f"joint '{j.name}'"
         if j.type not in JOINT_TYPES:
             raise ModelError(f"{where} has type {j.type!r}; supported moving joints: {', '.join(JOINT_TYPES)}")
+        if j.type == "free" and i != 0:
+            raise ModelError(f"{where} is a free joint as joint {i}: a floating base is joint 0, on the world")
         norm = math.sqrt(sum(_finite(a, f"{where} axis") ** 2 for a in j.axis))
         if abs(norm - 1) > 1e-12:
             raise ModelError(f"{where} axis must be a unit vector, got {list(j.axis)!r}")

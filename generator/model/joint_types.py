@@ -38,6 +38,8 @@ class JointType:
     """Per axis (x, y, z of the file's joint frame): the standard-parameter kinds of the body
     the joint cannot move relative to its parent, which regroup onto the parent (Khalil and
     Gautier; the derivation's regrouping is the joint model's `regroup`)."""
+    nq: int = 1                      # configuration entries (Pinocchio's nq): 4 or 7 hold a quaternion
+    nv: int = 1                      # velocity entries, degrees of freedom (Pinocchio's nv)
 
     @property
     def angle(self) -> bool:
@@ -75,7 +77,21 @@ PRISMATIC = JointType(
     # the body does not turn relative to its parent: its whole inertia
     rides_on_parent=(("XX", "XY", "XZ", "YY", "YZ", "ZZ"),) * 3)
 
-JOINT_TYPES = {t.name: t for t in (REVOLUTE, PRISMATIC)}
+# Multi-DOF joints (Pinocchio's conventions, docs/spatial.md): q holds a unit quaternion
+# (x, y, z, w: w last), v is in the child frame; no URDF type loads as either inside a tree.
+SPHERICAL = JointType(
+    name="spherical", urdf=(), turn=1.0, slide=0.0, dh_before=0,
+    position_unit="quaternion", velocity_unit="rad/s", effort_unit="N m", armature_unit="kg m^2",
+    viscous_unit="N m s/rad", mujoco="ball", pinocchio_aligned="Spherical", pinocchio_unaligned="Spherical",
+    rides_on_parent=(("M", "MX", "MY", "MZ"),) * 3, nq=4, nv=3)
+
+FREE = JointType(
+    name="free", urdf=(), turn=1.0, slide=1.0, dh_before=0,
+    position_unit="m, quaternion", velocity_unit="m/s, rad/s", effort_unit="N, N m", armature_unit="kg, kg m^2",
+    viscous_unit="N s/m, N m s/rad", mujoco="free", pinocchio_aligned="FreeFlyer", pinocchio_unaligned="FreeFlyer",
+    rides_on_parent=((),) * 3, nq=7, nv=6)
+
+JOINT_TYPES = {t.name: t for t in (REVOLUTE, PRISMATIC, SPHERICAL, FREE)}
 URDF_MOVING_TYPES = {urdf: t for t in JOINT_TYPES.values() for urdf in t.urdf}
 
 

@@ -12,7 +12,8 @@
 Every file is read through generator.model.source_file (regular file, size cap, UTF-8 with an
 optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
 `exact_geometry` (URDF, overlay and DH files: no snapping of written right angles), for
-URDF files `base`, `tip`, `gravity`, `lock`, `mimic`, and for MJCF files `gravity`.
+URDF files `base`, `tip`, `gravity`, `lock`, `mimic`, `floating_base`, and for MJCF files
+`gravity` (an MJCF free joint is a floating base already).
 """
 from __future__ import annotations
 

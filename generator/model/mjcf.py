@@ -13,7 +13,13 @@ by body, a body's joints in their order): that is the ChainModel's order, and a 
 slide's q is MuJoCo's qpos entry. Hinge joints are revolute (turning by q about `jnt_axis`
 through `jnt_pos`, both in the body frame), slide joints prismatic (along `jnt_axis`). A body
 with no joint is welded to its parent (merged into its body; bodies welded to the world are
-dropped); a free or a ball joint is refused for now. Several joints in one body compose in
+dropped). A ball joint is a spherical joint (q the quaternion of the body frame in the joint
+frame, MuJoCo's qpos w first read as (x, y, z, w); qvel, the angular velocity in the body frame,
+is v). A free joint, only as the file's first joint, is the floating base: joint 0 carries its
+body on the world, its frame the world's (q = the body's pose, MuJoCo's body_pos and body_quat
+being only qpos0); MuJoCo's qpos (x, y, z, qw, qx, qy, qz) and qvel (the linear velocity in the
+WORLD frame, the angular one in the body frame) map to q = (x, y, z, qx, qy, qz, qw) and v =
+(R^T v_world, omega) (docs/spatial.md). Several joints in one body compose in
 order, as MuJoCo composes them (each axis in the body frame as the previous joints left it):
 every joint but the last moves an empty body ("BODY_JOINT"), a frame between two joints whose
 children carry the mass (chain.validate_chain accepts an empty body only as such).
@@ -43,13 +49,15 @@ from pathlib import Path
 import numpy as np
 
 from ..extras import install_advice
+from .joint_types import JOINT_TYPES
 from .chain import (ChainJoint, ChainModel, RigidBody, Transform, check_body, combine_bodies, transform_from,
                     validate_chain)
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError
 from .source_file import read_bytes
 from .urdf import default_name
 
-MOVING = {"hinge": "revolute", "slide": "prismatic"}
+MOVING = {"hinge": "revolute", "slide": "prismatic", "ball": "spherical", "free": "free"}
+MOVING_NAME = {kind: mujoco for mujoco, kind in MOVING.items()}
 
 
 def _fail(path, message: str) -> ModelError:
@@ -105,16 +113,17 @@ def load_mjcf(path, *, name: str | None = None, gravity=None, max_links: int = M
         joints = range(int(m.body_jntadr[b]), int(m.body_jntadr[b]) + int(m.body_jntnum[b]))
         for j in joints:
             kind = mujoco.mjtJoint(int(m.jnt_type[j])).name.removeprefix("mjJNT_").lower()
-            if kind == "free":
-                raise _fail(path, f"joint '{joint_name(j)}' of body '{body_name(b)}' is a free joint: floating "
-                                  "bases are not generated yet; for now remove it to fix the body to the world")
-            if kind not in MOVING:
-                raise _fail(path, f"joint '{joint_name(j)}' of body '{body_name(b)}' is a {kind} joint, which "
-                                  f"is not generated yet (hinge and slide joints only)")
+            if kind == "free" and frames:
+                raise _fail(path, f"joint '{joint_name(j)}' of body '{body_name(b)}' is a free joint after other "
+                                  "joints: one floating base only, the file's first joint (a second free body "
+                                  "is a second robot: give it a file of its own)")
             last = j == joints[-1]
+            # a free joint's q is the body's pose in the world: its frame is the world's
+            # (body_pos and body_quat are only qpos0), its anchor the body origin
+            origin = Transform() if kind == "free" else placement.compose(_shift(m.jnt_pos[j]))
             frames.append(_Frame(body_name(b) if last else f"{body_name(b)}_{joint_name(j)}", j, MOVING[kind],
-                                 placement.compose(_shift(m.jnt_pos[j])), index))
-            index, placement = len(frames) - 1, _shift(-m.jnt_pos[j])
+                                 origin, index))
+            index, placement = len(frames) - 1, _shift(-m.jnt_pos[j]) if kind != "free" else Transform()
         if len(joints) > 1:
             composed.append(f"{body_name(b)} ({', '.join(joint_name(j) for j in joints)})")
         inertia = RigidBody(float(m.body_mass[b]), (0.0, 0.0, 0.0),
@@ -130,11 +139,11 @@ def load_mjcf(path, *, name: str | None = None, gravity=None, max_links: int = M
         if index >= 0 and index == len(frames) - 1:
             tip = (body_name(b), placement)      # the last body of the last frame: the tip
     if not frames:
-        raise _fail(path, "the model has no hinge or slide joint")
+        raise _fail(path, "the model has no joint")
     if len(frames) > max_links:
         raise _fail(path, f"the tree has {len(frames)} moving joints, above the limit of {max_links}; "
                           "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
-    joints = tuple(_chain_joint(m, f, joint_name(f.joint)) for f in frames)
+    joints = tuple(_chain_joint(m, f, joint_name(f.joint), path) for f in frames)
     model = ChainModel(
         name=name if name is not None else default_name(path), joints=joints,
         parents=tuple(f.parent for f in frames), bodies=tuple(f.name for f in frames),
@@ -147,17 +156,27 @@ def load_mjcf(path, *, name: str | None = None, gravity=None, max_links: int = M
         raise _fail(path, str(exc)) from None
 
 
-def _chain_joint(m, frame: _Frame, name: str) -> ChainJoint:
+def _chain_joint(m, frame: _Frame, name: str, path) -> ChainJoint:
     j = frame.joint
     dof = int(m.jnt_dofadr[j])
-    kind, limited = frame.kind, bool(m.jnt_limited[j])
+    kind = frame.kind
+    one = JOINT_TYPES[kind].nv == 1
+    # (a ball joint's range is a cone, and its dofs' armature, damping and friction may differ:
+    # the model's joints carry one position limit and one value of each; the loader refuses them)
+    limited = bool(m.jnt_limited[j]) and one
     effort = float(np.max(np.abs(m.jnt_actfrcrange[j]))) if m.jnt_actfrclimited[j] else None
+    for what, values in (("armature", m.dof_armature), ("damping", m.dof_damping), ("frictionloss", m.dof_frictionloss)):
+        if not one and np.any(values[dof:dof + JOINT_TYPES[kind].nv]):
+            raise _fail(path, f"joint '{name}' is a {MOVING_NAME[kind]} joint with {what}, which the model "
+                              "gives 1-DOF joints only: remove it")
     return ChainJoint(
-        name=name, type=kind, origin=frame.origin, axis=tuple(float(a) for a in m.jnt_axis[j]),
+        name=name, type=kind, origin=frame.origin,
+        axis=tuple(float(a) for a in m.jnt_axis[j]) if one else (0.0, 0.0, 1.0),
         body=frame.body, continuous=kind == "revolute" and not limited,
         lower=float(m.jnt_range[j][0]) if limited else None, upper=float(m.jnt_range[j][1]) if limited else None,
-        effort_limit=effort, rotor_inertia=float(m.dof_armature[dof]), viscous_friction=float(m.dof_damping[dof]),
-        coulomb_friction=float(m.dof_frictionloss[dof]))
+        effort_limit=effort, rotor_inertia=float(m.dof_armature[dof]) if one else 0.0,
+        viscous_friction=float(m.dof_damping[dof]) if one else 0.0,
+        coulomb_friction=float(m.dof_frictionloss[dof]) if one else 0.0)
 
 
 def _notes(m, joints, welded, composed, joint_name) -> tuple[str, ...]:

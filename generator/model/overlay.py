@@ -13,6 +13,7 @@ An overlay is TOML with a top-level `urdf` key::
     lock = {panda_finger_joint1 = 0.02}  # without a tip: joints welded at a value (rad or m); a
                                    # list of names locks them at 0 (lock = ["j1", "j2"])
     mimic = "independent"          # read <mimic> joints as joints of their own (default "refuse")
+    floating_base = true           # joint 0 a free joint carrying the base link (no tip; default false)
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
@@ -34,7 +35,8 @@ from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _unknown_key
 from .robots import resolve
 from .urdf import load_urdf
 
-_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "defaults", "joint"}
+_TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
+             "defaults", "joint"}
 
 
 def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
@@ -48,8 +50,9 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
     for key in ("urdf", "name", "base", "tip", "mimic"):
         if key in data and not isinstance(data[key], str):
             raise ModelError(f"{path}: {key} must be a string, got {data[key]!r}")
-    if not isinstance(data.get("exact_geometry", False), bool):
-        raise ModelError(f"{path}: exact_geometry must be true or false, got {data['exact_geometry']!r}")
+    for key in ("exact_geometry", "floating_base"):
+        if not isinstance(data.get(key, False), bool):
+            raise ModelError(f"{path}: {key} must be true or false, got {data[key]!r}")
     gravity = data.get("gravity")
     if gravity is not None and (not isinstance(gravity, list) or len(gravity) != 3):
         raise ModelError(f"{path}: gravity must be a list of 3 numbers [gx, gy, gz], got {gravity!r}")
@@ -73,7 +76,7 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
         return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
                          name=name if name is not None else data.get("name"), gravity=gravity,
                          overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
-                         lock=lock, mimic=data.get("mimic", "refuse"),
+                         lock=lock, mimic=data.get("mimic", "refuse"), floating_base=data.get("floating_base", False),
                          max_links=max_links, max_bytes=max_bytes)
     except ModelError as exc:            # name the overlay too: the problem may be in either file
         raise ModelError(f"{path}: {exc}") from None

@@ -19,10 +19,14 @@ order is Pinocchio's URDF parser's, depth first with each link's child joints by
 (urdfdom keeps them in a std::map, so the file's order does not count), and ChainModel.parents
 is Pinocchio's `model.parents`. Fixed joints weld their child links to the body they hang on;
 a locked joint is welded the same way at its value (its motion, joint_motion, composed into
-the placement), as pin.buildReducedModel does. A floating or a planar joint anywhere, and a
-<mimic> joint not locked, are refused, the latter unless `mimic` is "independent": then it is a
+the placement), as pin.buildReducedModel does. A floating joint inside the file, a planar
+joint anywhere, and a <mimic> joint not locked, are refused, the latter unless `mimic` is "independent": then it is a
 joint of its own (Pinocchio's buildModelFromUrdf(..., mimic=False) reads it so). The tip frame
-is the last link of the last body (in that order). A tree below `base` that is a single path
+is the last link of the last body (in that order). **Floating base** (`floating_base`,
+--floating-base, an overlay's floating_base = true): joint 0 is a free joint "root_joint" on
+the world carrying the base link and every link fixed to it, the tree hanging on it, as
+Pinocchio's buildModelFromUrdf(path, JointModelFreeFlyer()) reads the file (q = (x, y, z, qx,
+qy, qz, qw), v = (v, omega) of the base in the base frame; gravity is then in the world frame). A tree below `base` that is a single path
 (one leaf) and locks nothing is loaded as the chain below, exactly as before trees were read;
 a tree whose leaves all hang off fixed joints of one chain (UR10: ee_link, tool0, base) is that
 chain whichever way it is loaded.
@@ -82,7 +86,7 @@ from xml.etree.ElementTree import tostring
 
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
-from .joint_types import URDF_MOVING_TYPES
+from .joint_types import FREE, URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
 from .xacro_file import expand_xacro, is_xacro
@@ -429,8 +433,9 @@ def _check_moving_link(joint, tree: _Tree, path) -> None:
 
 def _refuse_floating_or_planar(joint, path) -> None:
     if joint.type == "floating":
-        raise _fail(path, f"joint '{joint.name}' is a floating joint: floating bases are not generated yet; "
-                          f"for now load the tree below it fixed to the world (--base {joint.child})")
+        raise _fail(path, f"joint '{joint.name}' is a floating joint inside the tree, which is not generated "
+                          f"(a floating base is the root link's: load the tree below it as a floating base, "
+                          f"--base {joint.child} --floating-base)")
     if joint.type == "planar":
         raise _fail(path, f"joint '{joint.name}' is a planar joint, which is not supported (trees of "
                           f"{', '.join(MOVING_TYPES[:-1])} and {MOVING_TYPES[-1]} joints); load the tree "
@@ -503,8 +508,9 @@ def _chain_joint(body: _Body, origin: Transform, joint, path) -> ChainJoint:
         if value is not None and value < 0:
             raise _fail(path, f"joint '{joint.name}' <dynamics {attribute}> = {value!r} is negative; "
                               "friction coefficients are >= 0")
+    kind = FREE if joint.type == "floating" else URDF_MOVING_TYPES[joint.type]
     return ChainJoint(
-        name=joint.name, type=URDF_MOVING_TYPES[joint.type].name,
+        name=joint.name, type=kind.name,
         origin=origin, axis=_unit_axis(joint, path), body=body.body,
         continuous=joint.type == "continuous", lower=lower, upper=upper,
         velocity_limit=limit.velocity if limit is not None else None,
@@ -578,18 +584,29 @@ def _below(tree: _Tree, link: str, base: str) -> bool:
     return True
 
 
-def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
+# The free joint a floating base adds on top of the root link (Pinocchio's name for it).
+ROOT_JOINT = "root_joint"
+
+
+def _root_joint(root: str) -> _Joint:
+    """The free joint of a floating base: the world to the root link, its frame the world's at q = 0."""
+    return _Joint(ROOT_JOINT, "floating", "world", root, Transform(), (0.0, 0.0, 1.0), None, None, None, None)
+
+
+def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, floating: bool = False):
     """(ChainJoints, parents, tip link, tip Transform, notes) of every moving joint below
     `root`, in Pinocchio's order (depth first, each link's children by joint name: urdfdom
-    keeps the joints in a std::map), the locked ones welded at their values like fixed ones."""
+    keeps the joints in a std::map), the locked ones welded at their values like fixed ones.
+    `floating`: joint 0 is a free joint carrying the root link (and every link fixed to it),
+    as Pinocchio's buildModelFromUrdf(path, JointModelFreeFlyer()) reads the file."""
     below = list(_subtree(tree, root, by_name=True))
     values = _checked_locks(tree, root, below, locked, path)
     for joint in below:
         _check_tree_joint(joint, tree, path, values, mimic)
     moving = [j.name for j in below if j.type in MOVING_TYPES]
-    if not moving:
+    if not moving and not floating:
         raise _fail(path, f"there is no moving joint below the base link '{root}'")
-    if set(moving) <= set(values):
+    if moving and set(moving) <= set(values) and not floating:
         raise _fail(path, f"every moving joint below the base link '{root}' is locked ({', '.join(moving)}): "
                           "nothing would move; unlock one")
     bodies, origins, parents = [], [], []
@@ -597,6 +614,13 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
     welds: dict[int, list[str]] = {}        # body (-1 the world) -> its welded joints, for the notes
     at = {root: (-1, Transform())}          # link -> (its body, its frame in the body's frame)
     tip = (root, Transform())
+    if floating:
+        _check_moving_link(_root_joint(root), tree, path)
+        bodies.append(_Body(_root_joint(root), path))
+        origins.append(Transform())
+        parents.append(-1)
+        bodies[0].add(tree.links[root], Transform())
+        at[root] = (0, Transform())
     for joint in below:
         body, placement = at[joint.parent]
         placement = placement.compose(joint.origin)
@@ -618,6 +642,8 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path):
         if body == len(bodies) - 1:
             tip = (joint.child, placement)  # the last link of the last body: its frame is the tip
     notes = _joint_notes(bodies)
+    if floating:
+        notes.insert(0, f"floating base: {ROOT_JOINT} (a free joint) carries {root} on the world")
     for k, names in sorted(welds.items()):
         if k >= 0:
             notes.append(f"merged into {bodies[k].joint.child}: {', '.join(names)}")
@@ -704,12 +730,13 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
 
 def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
               gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
-              lock: Mapping[str, float] | None = None, mimic: str = "refuse",
+              lock: Mapping[str, float] | None = None, mimic: str = "refuse", floating_base: bool = False,
               max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
     """The serial chain from `base` to `tip` of a URDF file, or without a tip the tree below
     `base` (its moving joints but the `lock`ed ones, {name: value}), validated; see the module
     doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
-    `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused)."""
+    `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused);
+    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip)."""
     path = Path(path)
     root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
@@ -720,17 +747,21 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     _checked_link(tree, "base", base, path)
     if tip is not None:
         _checked_link(tree, "tip", tip, path)
+        if floating_base:
+            raise _fail(path, f"a floating base carries the whole tree below the base link '{base}', and the tip "
+                              f"link '{tip}' selects a chain: drop the tip")
         if lock:
             raise _fail(path, f"a lock applies to a tree loaded whole, and the tip link '{tip}' selects a chain "
                               "(whose joints off it are locked at 0 already): drop the tip or the lock")
-    elif not lock and len(leaves := _leaves(tree, base)) == 1:
+    elif not lock and not floating_base and len(leaves := _leaves(tree, base)) == 1:
         tip = leaves[0]                 # a single path is the chain it is, as it always was
     whole = tip is None
     if not whole:
         joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
         parents = serial_parents(len(joints))
     else:
-        joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path)
+        joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path,
+                                                                  floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
                           f"limit of {max_links}; "
@@ -739,7 +770,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     model = ChainModel(
         name=name if name is not None else default_name(path),
         joints=tuple(joints), parents=parents,
-        bodies=tuple(tree.joints[j.name].child for j in joints), tip=tip_transform,
+        bodies=tuple(base if j.type == FREE.name else tree.joints[j.name].child for j in joints),
+        tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
         source_sha256=hashlib.sha256(data).hexdigest(),
