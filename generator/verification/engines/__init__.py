@@ -100,9 +100,17 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
     """
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    viscous = np.array([j.viscous_friction for j in robot.joints])
-    coulomb = np.array([j.coulomb_friction for j in robot.joints])
+    viscous = per_dof(robot, [j.viscous_friction for j in robot.joints])
+    coulomb = per_dof(robot, [j.coulomb_friction for j in robot.joints])
     return viscous * qd + coulomb * coulomb_law(robot, qd)
+
+
+def per_dof(robot, values) -> "numpy.ndarray":
+    """A value per joint as one per degree of freedom (entry of qd): a multi-DOF joint's
+    repeated over its nv entries."""
+    import numpy as np
+    from generator.model.joint_types import joint_type
+    return np.repeat(np.asarray(values, dtype=np.float64), [joint_type(j).nv for j in robot.joints])
 
 
 def coulomb_law(robot, qd) -> "numpy.ndarray":
@@ -110,7 +118,7 @@ def coulomb_law(robot, qd) -> "numpy.ndarray":
     the joint's smoothing eps > 0."""
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    eps = np.array([j.coulomb_smoothing for j in robot.joints])
+    eps = per_dof(robot, [j.coulomb_smoothing for j in robot.joints])
     return np.where(eps > 0, np.tanh(qd / np.where(eps > 0, eps, 1.0)), np.sign(qd))
 
 
@@ -120,7 +128,8 @@ def friction_derivative(robot, qd) -> "numpy.ndarray":
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
     out = np.empty_like(qd)
-    for i, joint in enumerate(robot.joints):
+    dof_joint = per_dof(robot, range(robot.n)).astype(int)      # the joint of each entry of qd
+    for i, joint in enumerate(robot.joints[k] for k in dof_joint):
         eps = joint.coulomb_smoothing
         smooth = joint.coulomb_friction / eps * (1 - np.tanh(qd[i] / eps) ** 2) if eps > 0 else 0.0
         out[i] = joint.viscous_friction + smooth
@@ -132,7 +141,7 @@ def _vector(x, n: int, what: str) -> "numpy.ndarray":
     import numpy as np
     v = np.array(x, dtype=np.float64).reshape(-1)
     if v.shape != (n,):
-        raise ValueError(f"{what} must have {n} entries (one per joint), got shape {np.shape(x)}")
+        raise ValueError(f"{what} must have {n} entries, got shape {np.shape(x)}")
     return v
 
 

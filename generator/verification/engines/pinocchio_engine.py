@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from generator.verification.engines import _step_count, _vector, coulomb_law, friction_derivative, friction_torque
+from generator.verification.engines import (_step_count, _vector, coulomb_law, friction_derivative, friction_torque,
+                                           per_dof)
 from generator.model.chain import SNAP_TOLERANCE, ChainModel
 from generator.model.joint_types import joint_type
 from generator.model.planar_loader import as_chain
@@ -54,8 +55,10 @@ _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
 def joint_model(joint):
     """Pinocchio's joint for a ChainJoint (the joint type's names): aligned when the axis is
-    a unit axis, else unaligned."""
+    a unit axis, else unaligned; a multi-DOF joint (free, spherical) has no axis."""
     kind, axis = joint_type(joint), _UNIT_AXES.get(tuple(joint.axis))
+    if kind.nv > 1:
+        return getattr(pin, f"JointModel{kind.pinocchio_aligned}")()
     if axis is not None:
         return getattr(pin, f"JointModel{kind.pinocchio_aligned}{axis}")()
     return getattr(pin, f"JointModel{kind.pinocchio_unaligned}")(np.array(joint.axis, dtype=np.float64))
@@ -81,7 +84,7 @@ def build_chain_model(chain: ChainModel) -> pin.Model:
 
 def _set_joint_data(model: pin.Model, chain: ChainModel, gravity) -> None:
     model.gravity = pin.Motion(gravity, np.zeros(3))
-    model.armature = np.array([float(j.armature) for j in chain.joints])
+    model.armature = per_dof(chain, [float(j.armature) for j in chain.joints])
     model.damping = np.zeros(model.nv)
     model.friction = np.zeros(model.nv)
 
@@ -118,10 +121,12 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True, locked=Non
     (chain.snapped), and the rotation entries of the joint and frame placements rounded as the
     loaders do (chain.SNAP_TOLERANCE), so that "1.5708" for pi/2, read literally by Pinocchio,
     does not count as a disagreement of the parse."""
+    # a floating base: Pinocchio's free flyer as the root joint ("root_joint", the loader's name too)
+    root = (pin.JointModelFreeFlyer(),) if chain.floating else ()
     if snap and chain.snapped:
-        full = pin.buildModelFromXML(snapped_urdf_text(path))
+        full = pin.buildModelFromXML(snapped_urdf_text(path), *root)
     else:
-        full = pin.buildModelFromUrdf(str(path))
+        full = pin.buildModelFromUrdf(str(path), *root)
     if snap:
         for i in range(1, full.njoints):
             full.jointPlacements[i] = _snapped(full.jointPlacements[i])
@@ -153,14 +158,15 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True, locked=Non
 class PinocchioArm:
     """A ChainModel's chain in Pinocchio (a RobotModel is taken as its chain, as_chain).
 
-    Attributes: ``robot`` (the model), ``n``, ``model`` / ``data`` (with gravity) and
+    Attributes: ``robot`` (the model), ``n`` (joints), ``nq`` and ``nv`` (the lengths of q and of
+    qd, qdd, tau: ChainModel.nq, nv), ``model`` / ``data`` (with gravity) and
     ``model_nograv`` / ``data_nograv`` (same bodies, zero gravity, used for the velocity
     product term so that it is not obtained by cancelling G out of C qd + G).
     """
 
     def __init__(self, model, *, _pin_model=None, _base=None, _tip="tip"):
         self.robot = model = as_chain(model)
-        self.n = model.n
+        self.n, self.nq, self.nv = model.n, model.nq, model.nv
         self.model = build_chain_model(model) if _pin_model is None else _pin_model
         self.base = pin.SE3.Identity() if _base is None else _base      # base frame in pin's world
         self.data = self.model.createData()
@@ -169,11 +175,18 @@ class PinocchioArm:
         self.data_nograv = self.model_nograv.createData()
         # (a branched tree's URDF may name no tip: the registry asks no tip function of it)
         self.tip_frame = self.model.getFrameId(_tip) if self.model.existFrame(_tip) else None
-        # Joints with nq = 2 (Pinocchio's continuous joints) take (cos q, sin q).
-        idx_q = [self.model.joints[i].idx_q for i in range(1, self.model.njoints)]
-        two = [self.model.joints[i].nq == 2 for i in range(1, self.model.njoints)]
-        self._unit_circle = (np.flatnonzero(two), np.array(idx_q)[two]) if any(two) else None
-        self._plain = (np.flatnonzero(np.logical_not(two)), np.array(idx_q)[np.logical_not(two)])
+        # Joints with nq = 2 (Pinocchio's continuous joints) take (cos q, sin q); every other
+        # entry of q is Pinocchio's (a quaternion joint's included: the same convention)
+        joints = [self.model.joints[i] for i in range(1, self.model.njoints)]
+        two = [j.nq == 2 for j in joints]
+        ours = [range(a, a + joint_type(j).nq) for a, j in zip(model.idx_q, model.joints)]
+        self._unit_circle = (np.array([r[0] for r, t in zip(ours, two) if t], dtype=int),
+                             np.array([j.idx_q for j, t in zip(joints, two) if t], dtype=int)) if any(two) else None
+        self._plain = (np.array([k for r, t in zip(ours, two) if not t for k in r], dtype=int),
+                       np.array([k for j, t in zip(joints, two) if not t for k in range(j.idx_q, j.idx_q + j.nq)],
+                                dtype=int))
+        self._quaternions = [(a + joint_type(j).nq - 4, a + joint_type(j).nq)
+                             for a, j in zip(model.idx_q, model.joints) if joint_type(j).nq != joint_type(j).nv]
 
     @classmethod
     def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True, locked=None) -> "PinocchioArm":
@@ -183,14 +196,28 @@ class PinocchioArm:
         return cls(chain, _pin_model=model, _base=base, _tip=chain.tip_link)
 
     def _q(self, q) -> np.ndarray:
-        """Pinocchio's configuration for joint angles/displacements q (n,)."""
-        q = _vector(q, self.n, "q")
+        """Pinocchio's configuration for joint angles/displacements q (nq,)."""
+        q = _vector(q, self.nq, "q")
         if self._unit_circle is None:
             return q
         out = np.empty(self.model.nq)
         out[self._plain[1]] = q[self._plain[0]]
         joints, at = self._unit_circle
         out[at], out[at + 1] = np.cos(q[joints]), np.sin(q[joints])
+        return out
+
+    def integrate(self, q, v) -> np.ndarray:
+        """q (+) v: ``pin.integrate`` for the quaternion joints (the SE(3) exponential of a free
+        joint, SO(3)'s of a spherical one), q + v for the 1-DOF joints (whose q is not
+        wrapped, as Pinocchio's (cos, sin) of a continuous joint would be)."""
+        q, v = _vector(q, self.nq, "q"), _vector(v, self.nv, "v")
+        out = np.empty(self.nq)
+        moved = pin.integrate(self.model, self._q(q), v)
+        out[self._plain[0]] = moved[self._plain[1]]
+        if self._unit_circle is not None:
+            joints, at = self._unit_circle
+            out[joints] = q[joints] + v[[self.model.joints[j].idx_v for j in range(1, self.model.njoints)
+                                         if self.model.joints[j].nq == 2]]
         return out
 
     # -- joint-space quantities ----------------------------------------------------------
@@ -202,13 +229,13 @@ class PinocchioArm:
 
     def coriolis(self, q, qd) -> np.ndarray:
         """C(q, qd) qd: RNEA with zero acceleration on the zero-gravity model."""
-        qd = _vector(qd, self.n, "qd")
-        return pin.rnea(self.model_nograv, self.data_nograv, self._q(q), qd, np.zeros(self.n)).copy()
+        qd = _vector(qd, self.nv, "qd")
+        return pin.rnea(self.model_nograv, self.data_nograv, self._q(q), qd, np.zeros(self.nv)).copy()
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """The Christoffel C(q, qd) (dH/dt - 2C skew-symmetric): ``computeCoriolisMatrix``."""
-        qd = _vector(qd, self.n, "qd")
-        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).reshape(self.n, self.n).copy()
+        qd = _vector(qd, self.nv, "qd")
+        return pin.computeCoriolisMatrix(self.model, self.data, self._q(q), qd).reshape(self.nv, self.nv).copy()
 
     def gravity(self, q) -> np.ndarray:
         """G(q)."""
@@ -216,29 +243,30 @@ class PinocchioArm:
 
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """tau = H qdd + C qd + G (RNEA)."""
-        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        qd, qdd = _vector(qd, self.nv, "qd"), _vector(qdd, self.nv, "qdd")
         return pin.rnea(self.model, self.data, self._q(q), qd, qdd) + friction_torque(self.robot, qd)
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Y, tau = Y theta in the standard layout (generator.model.standard_parameters): Pinocchio's
         computeJointTorqueRegressor (10 per body, body frame = joint frame, as ours) rearranged,
         with the joint columns (armature qdd_i, viscous qd_i, Coulomb sign or tanh) added."""
-        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        qd, qdd = _vector(qd, self.nv, "qd"), _vector(qdd, self.nv, "qdd")
         # (one joint's regressor comes back from Pinocchio as a flat vector)
-        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd).reshape(self.n, -1)
+        bodies = pin.computeJointTorqueRegressor(self.model, self.data, self._q(q), qd, qdd).reshape(self.nv, -1)
         joint = {"IA": qdd, "FV": qd, "FC": coulomb_law(self.robot, qd)}
         standard = standard_parameters(self.robot)
-        Y = np.zeros((self.n, len(standard)))
+        Y = np.zeros((self.nv, len(standard)))
         for k, s in enumerate(standard):
             if s.kind in joint:
-                Y[s.link, k] = joint[s.kind][s.link]
+                row = self.robot.idx_v[s.link]
+                Y[row, k] = joint[s.kind][row]
             else:
                 Y[:, k] = bodies[:, 10 * s.link + PINOCCHIO_PARAMETER[s.kind]]
         return Y
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
         """qdd = H^-1 (tau - C qd - G) (ABA)."""
-        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        qd, tau = _vector(qd, self.nv, "qd"), _vector(tau, self.nv, "tau")
         return pin.aba(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd)).copy()
 
     # -- derivatives (Carpentier and Mansard's analytic algorithms) ------------------------
@@ -246,7 +274,7 @@ class PinocchioArm:
     def inverse_dynamics_derivatives(self, q, qd, qdd):
         """(dtau/dq, dtau/dqd), (n, n) each: computeRNEADerivatives, plus the friction's
         derivative on the diagonal of dtau/dqd (the armature term does not depend on q, qd)."""
-        qd, qdd = _vector(qd, self.n, "qd"), _vector(qdd, self.n, "qdd")
+        qd, qdd = _vector(qd, self.nv, "qd"), _vector(qdd, self.nv, "qdd")
         pin.computeRNEADerivatives(self.model, self.data, self._q(q), qd, qdd)
         return (self.data.dtau_dq.copy(),
                 self.data.dtau_dv + np.diag(friction_derivative(self.robot, qd)))
@@ -254,7 +282,7 @@ class PinocchioArm:
     def forward_dynamics_derivatives(self, q, qd, tau):
         """(qdd, dqdd/dq, dqdd/dqd, H^-1): computeABADerivatives at the torque left after
         friction, whose qd-dependence adds -H^-1 dF/dqd to dqdd/dqd."""
-        qd, tau = _vector(qd, self.n, "qd"), _vector(tau, self.n, "tau")
+        qd, tau = _vector(qd, self.nv, "qd"), _vector(tau, self.nv, "tau")
         pin.computeABADerivatives(self.model, self.data, self._q(q), qd, tau - friction_torque(self.robot, qd))
         Minv = np.triu(self.data.Minv) + np.triu(self.data.Minv, 1).T
         return (self.data.ddq.copy(), self.data.ddq_dq.copy(),
@@ -266,7 +294,7 @@ class PinocchioArm:
         """1/2 qd^T H qd: the bodies' 1/2 v^T I v at their spatial velocities (forward
         kinematics), plus the rotors' 1/2 armature qd^2. (Pinocchio 4.1's computeKineticEnergy
         leaves the armature out for JointModelRevoluteUnaligned only, so it is not used.)"""
-        qd = _vector(qd, self.n, "qd")
+        qd = _vector(qd, self.nv, "qd")
         pin.forwardKinematics(self.model, self.data, self._q(q), qd)
         bodies = sum(self.model.inertias[i].vtiv(self.data.v[i]) for i in range(1, self.model.njoints))
         return float(bodies / 2 + self.model.armature @ qd ** 2 / 2)
@@ -298,7 +326,7 @@ class PinocchioArm:
         pin.computeJointJacobians(self.model, self.data, self._q(q))
         pin.updateFramePlacements(self.model, self.data)
         # (a 6 x 1 Jacobian comes back from Pinocchio as a flat vector)
-        J = pin.getFrameJacobian(self.model, self.data, self._tip(), pin.LOCAL_WORLD_ALIGNED).reshape(6, self.n)
+        J = pin.getFrameJacobian(self.model, self.data, self._tip(), pin.LOCAL_WORLD_ALIGNED).reshape(6, self.nv)
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
 
@@ -310,18 +338,21 @@ class PinocchioArm:
         ``torque_fn(t, q, qd) -> tau`` is evaluated at every stage, at the stage's time and
         state: (t, x), (t + h/2, x1), (t + h/2, x2), (t + h, x3). The arithmetic is arranged
         as in MuJoCo's ``mj_RungeKutta`` (stage times ``t + c*h``, increments ``x0 + h*sum``,
-        time advanced by ``t += h``) so the two engines integrate the same recurrence.
+        time advanced by ``t += h``) so the two engines integrate the same recurrence. With a
+        quaternion joint the configuration moves on the manifold: each stage's and the step's
+        q is q (+) h * (the weighted velocities), ``integrate``; otherwise q + h * them.
 
-        Returns ``(t, q, qd)``: t has shape (steps+1,), q and qd (steps+1, n); row 0 is the
-        initial state.
+        Returns ``(t, q, qd)``: t has shape (steps+1,), q (steps+1, nq) and qd (steps+1, nv);
+        row 0 is the initial state.
         """
         steps = _step_count(duration, step)
         h = float(step)
-        n = self.n
-        q = _vector(q0, n, "q0")
+        nq, n = self.nq, self.nv
+        q = _vector(q0, nq, "q0")
         v = _vector(qd0, n, "qd0")
+        advance = (lambda q, dq: q + dq) if nq == n else self.integrate
         ts = np.empty(steps + 1)
-        qs = np.empty((steps + 1, n))
+        qs = np.empty((steps + 1, nq))
         vs = np.empty((steps + 1, n))
         ts[0], qs[0], vs[0] = 0.0, q, v
 
@@ -340,7 +371,7 @@ class PinocchioArm:
                     if a:
                         dq += xs_v[j] * a
                         dv += fs[j] * a
-                qi = q + dq * h
+                qi = advance(q, dq * h)
                 vi = v + dv * h
                 xs_q.append(qi)
                 xs_v.append(vi)
@@ -351,7 +382,7 @@ class PinocchioArm:
                 dq += xs_v[j] * b
                 dv += fs[j] * b
             v = v + dv * h
-            q = q + dq * h
+            q = advance(q, dq * h)
             t += h
             ts[k], qs[k], vs[k] = t, q, v
         return ts, qs, vs
