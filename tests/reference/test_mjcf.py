@@ -163,18 +163,18 @@ def test_mujocos_compile_of_a_urdf_is_the_urdf_readers_model(tmp_path, robot, op
 
 
 BALL = HAND.replace('<joint name="other" class="wrist" range="-1 1"/>', '<joint name="other" type="ball"/>')
-FREE = HAND.replace('<body name="root" pos="0 0 0.1">', '<body name="root" pos="0 0 0.1"><freejoint name="float"/>')
+# a second free body after the tree's joints: a second robot
+FREE = HAND.replace('</worldbody>', '<body name="box"><freejoint name="float"/><geom size="0.1" mass="1"/></body></worldbody>')
 
 
 @pytest.mark.parametrize("text,options,fragment", [
-    (BALL, {}, "joint 'other' of body 'other' is a ball joint, which is not generated yet (hinge and slide joints only)"),
-    (FREE, {}, "joint 'float' of body 'root' is a free joint: floating bases are not generated yet; "
-               "for now remove it to fix the body to the world"),
+    (BALL, {}, "joint 'other' is a ball joint with armature, which the model gives 1-DOF joints only: remove it"),
+    (FREE, {}, "joint 'float' of body 'box' is a free joint after other joints: one floating base only"),
     (HAND.replace('range="-1 1"', 'range="-1 one"'), {}, "MuJoCo cannot compile it: "),
     (HAND, {"tip": "other"}, "tip only apply to URDF files and overlays, and"),
     (HAND, {"max_links": 3}, "the tree has 4 moving joints, above the limit of 3"),
     ('<mujoco><worldbody><body name="still"><geom size="0.1"/></body></worldbody></mujoco>', {},
-     "the model has no hinge or slide joint"),
+     "the model has no joint"),
 ])
 def test_bad_mjcf_is_refused(tmp_path, text, options, fragment):
     path = hand(tmp_path, text)

@@ -210,8 +210,9 @@ BAD_URDFS = [
     ("not a number", lambda: urdf(axis="0 one 0"), {}, "is not 3 numbers"),
     ("wrong count", lambda: urdf(axis="0 1"), {}, "must have 3 numbers"),
     ("unknown type", lambda: urdf(j2_type="hinge"), {}, "joint 'j2' has unknown type 'hinge'"),
-    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint: floating bases are not "
-     "generated yet; for now load the tree below it fixed to the world (--base l2)"),
+    ("floating", lambda: urdf(j2_type="floating"), {}, "joint 'j2' is a floating joint inside the tree, which is "
+     "not generated (a floating base is the root link's: load the tree below it as a floating base, --base l2 "
+     "--floating-base)"),
     ("planar", lambda: urdf(j2_type="planar"), {}, "joint 'j2' is a planar joint, which is not supported"),
     ("mimic", lambda: urdf(j2_extra='<mimic joint="j1"/>'), {}, "joint 'j2' on the chain mimics joint 'j1'"),
     ("zero axis", lambda: urdf(axis="0 0 0"), {}, "joint 'j2' has a zero <axis>"),

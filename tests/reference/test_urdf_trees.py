@@ -214,8 +214,13 @@ def test_a_locked_continuous_joint_turns_its_children(tmp_path):
 LINK_F = f'<link name="f">{INERTIAL.format(m="0.1", i="0.1")}</link>'
 BAD_TREES = [
     ("floating anywhere", lambda: tree_urdf('<joint name="jf" type="floating"><parent link="l3"/><child link="f"/></joint>', LINK_F),
-     {}, "joint 'jf' is a floating joint: floating bases are not generated yet; for now load the tree below it "
-         "fixed to the world (--base f)"),
+     {}, "joint 'jf' is a floating joint inside the tree, which is not generated (a floating base is the root "
+         "link's: load the tree below it as a floating base, --base f --floating-base)"),
+    ("floating anywhere, even with a floating base",
+     lambda: tree_urdf('<joint name="jf" type="floating"><parent link="l3"/><child link="f"/></joint>', LINK_F),
+     {"floating_base": True}, "joint 'jf' is a floating joint inside the tree"),
+    ("a floating base and a tip", lambda: tree_urdf(),
+     {"floating_base": True, "tip": "l3"}, "a floating base carries the whole tree below the base link"),
     ("planar anywhere", lambda: tree_urdf('<joint name="jp" type="planar"><parent link="l3"/><child link="f"/>'
                                           '<axis xyz="0 0 1"/></joint>', LINK_F),
      {}, "joint 'jp' is a planar joint, which is not supported"),
