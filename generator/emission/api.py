@@ -12,8 +12,12 @@ compute each function is generator/verification/engines/references.py's. Imports
 built library reads it).
 
 What a model has is read from its topology, here and nowhere else: `functions_for(model, ...)`,
-`available`, `outputs_for` and `shapes` take anything with the joint count `n` and the parent
-array `parents` (a ChainModel, c_functions.Sizes, a loaded library's model). A serial chain
+`available`, `outputs_for` and `shapes` take anything with the joint count `n`, the parent
+array `parents` and the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom)
+(a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
+floating base's free joint, ball joints: nq > nv) has `integrate` (q (+) v dt on the
+configuration manifold, Pinocchio's integrate), and its status-returning functions refuse a
+quaternion farther than QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial chain
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
@@ -27,10 +31,24 @@ from enum import Enum
 from typing import Callable
 
 # the status codes are part of the C API; defined where loading a library can import them
-from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_UNIT_QUATERNION, STATUS_OK
 from ..derivation.layout import Pose
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
+
+# |norm - 1| of a quaternion that the status-returning functions accept (integrate normalises
+# it), beyond which they return STATUS_NOT_UNIT_QUATERNION.
+QUATERNION_TOLERANCE = 1e-6
+
+
+def input_length(name: str, sizes) -> int:
+    """The length of a state input (or a tangent vector v): q has nq entries, the others nv."""
+    return sizes.nq if name == "q" else sizes.nv
+
+
+def has_quaternions(model) -> bool:
+    """Whether `model`'s q holds quaternions (a free or a spherical joint: nq > nv)."""
+    return model.nq != model.nv
 
 # The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
 # build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
@@ -72,7 +90,8 @@ def has_tip(model) -> bool:
 @dataclass(frozen=True, kw_only=True)
 class Output:
     """An output array (or "return", the scalar result), its shape row-major from what the
-    dynamics' chain has: sizes.n, sizes.layout (derivation/layout.py), sizes.standard and
+    dynamics' chain has: sizes.n (bodies), sizes.nq, sizes.nv (the degrees of freedom: joint-space
+    vectors and matrices), sizes.layout (derivation/layout.py), sizes.standard and
     sizes.base (the parameter sets; c_functions.Sizes)."""
     name: str
     shape: Callable[..., tuple[int, ...]]
@@ -84,7 +103,7 @@ class ApiFunction:
     name: str                                  # without the model prefix
     returns: Returns
     summary: str | Callable[..., str]          # the header's sentence, or (sizes, Build) -> it
-    inputs: tuple[str, ...] = ()               # state vectors of n read, in argument order
+    inputs: tuple[str, ...] = ()               # state vectors read (q of nq, the others of nv), in argument order
     outputs: tuple[Output, ...] = ()
     scalars: tuple[str, ...] = ()              # real scalars ahead of the arrays (t, h)
     updates: tuple[str, ...] = ()              # state vectors of n advanced in place, ahead of the inputs
@@ -95,12 +114,23 @@ class ApiFunction:
     writes_parameters: bool = False            # takes `<prefix>_params *p` to fill
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
+    needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
+    scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
     def available(self, model, build: Build) -> bool:
-        """Whether a build of `model` (n and parents) has this function."""
+        """Whether a build of `model` (n, parents, nq, nv) has this function."""
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
-                and (has_tip(model) or not self.needs_tip))
+                and (has_tip(model) or not self.needs_tip)
+                and (has_quaternions(model) or not self.needs_quaternions))
+
+    def statuses_for(self, model) -> tuple[int, ...]:
+        """What this function returns for `model`: with quaternions in q, also
+        STATUS_NOT_UNIT_QUATERNION for a status function that reads q."""
+        quaternion = (STATUS_NOT_UNIT_QUATERNION,) if (self.statuses and has_quaternions(model)
+                                                       and "q" in self.inputs + self.updates
+                                                       and STATUS_NOT_UNIT_QUATERNION not in self.statuses) else ()
+        return self.statuses + quaternion
 
     def takes_parameters(self, build: Build) -> bool:
         return self.writes_parameters or build in self.reads_parameters
@@ -119,11 +149,11 @@ class ApiFunction:
 
 
 def _square(name):
-    return (Output(name=name, shape=lambda s: (s.n, s.n)),)
+    return (Output(name=name, shape=lambda s: (s.nv, s.nv)),)
 
 
 def _vector(name):
-    return (Output(name=name, shape=lambda s: (s.n,)),)
+    return (Output(name=name, shape=lambda s: (s.nv,)),)
 
 
 SCALAR = (Output(name="return", shape=lambda s: ()),)
@@ -194,7 +224,7 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                          Output(name="tip_pose", shape=lambda s: s.layout.pose_shape, tip=True)),
                 summary=lambda s, build: KINEMATICS_SUMMARY[s.layout.pose] if has_tip(s) else TREE_KINEMATICS_SUMMARY),
     ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",), needs_tip=True,
-                outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.n)),),
+                outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.nv)),),
                 summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
@@ -216,11 +246,11 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                         "-H^-1 dtau/dq, dqdd_dqd = -H^-1 dtau/dqd, dqdd_dtau = H^-1, all from one "
                         f"LDL^T factorisation of H; {FRICTION_DERIVATIVE}"),
     ApiFunction(name="regressor", returns=Returns.VOID, inputs=("q", "qd", "qdd"),
-                outputs=(Output(name="Y", shape=lambda s: (s.n, len(s.standard))),),
+                outputs=(Output(name="Y", shape=lambda s: (s.nv, len(s.standard))),),
                 summary=_regressor_summary, reads_parameters=frozenset({Build.RUNTIME}),
                 max_dof=REGRESSOR_MAX_DOF),
     ApiFunction(name="base_regressor", returns=Returns.VOID, inputs=("q", "qd", "qdd"),
-                outputs=(Output(name="Yb", shape=lambda s: (s.n, s.base.b)),),
+                outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
     # the templates' functions (their full header comments are templates/header.h.j2's)
@@ -233,11 +263,17 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                         "the torque evaluated at each stage time."),
     ApiFunction(name="rk4_step_linearized", returns=Returns.STATUS, body=Body.TEMPLATE, scalars=("t", "h"),
                 inputs=("q", "qd", "tau"), statuses=SOLVED,
-                outputs=_vector("q_next") + _vector("qd_next")
-                + (Output(name="A", shape=lambda s: (2 * s.n, 2 * s.n)),
-                   Output(name="B", shape=lambda s: (2 * s.n, s.n))),
+                outputs=(Output(name="q_next", shape=lambda s: (s.nq,)),) + _vector("qd_next")
+                + (Output(name="A", shape=lambda s: (2 * s.nv, 2 * s.nv)),
+                   Output(name="B", shape=lambda s: (2 * s.nv, s.nv))),
                 summary="One RK4 step with tau held over it and its linearisation: (q_next, qd_next, A, B) "
                         "with A = dx_next/dx, B = dx_next/dtau, x = (q, qd)."),
+    ApiFunction(name="integrate", returns=Returns.STATUS, body=Body.TEMPLATE, inputs=("q", "v"), scalars=("dt",),
+                scalars_last=True, outputs=(Output(name="q_next", shape=lambda s: (s.nq,)),),
+                statuses=(STATUS_OK, STATUS_NOT_FINITE, STATUS_NOT_UNIT_QUATERNION), needs_quaternions=True,
+                reads_parameters=frozenset(),
+                summary="q_next = q (+) v dt on the configuration manifold (Pinocchio's integrate): the SE(3) "
+                        "exponential for a free joint, SO(3)'s for a spherical one, q + v dt for a 1-DOF joint."),
 )
 
 BY_NAME = {f.name: f for f in FUNCTIONS}

@@ -25,7 +25,7 @@ def render_batch(generated: GeneratedFiles, description: dict) -> dict[str, str]
     prefix = model.name
     filename = batch_file_name(prefix)
     text = environment(options).get_template("batch.c.j2").render(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        model=model, n=model.nv, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
         functions=generated.functions, runtime_params=options.runtime_params,
         filename=filename, what="batch loops over the dynamics functions (host-only, Python API)")
     return {filename: text + _description_c(prefix, description)}

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 STATUS_OK = 0
 STATUS_NOT_FINITE = 1
 STATUS_NOT_POSITIVE_DEFINITE = 2
+STATUS_NOT_UNIT_QUATERNION = 3     # a quaternion of q farther than 1e-6 from unit length (models with them)
 
 
 def description_symbol(prefix: str) -> str:

@@ -14,7 +14,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Body, Build, functions_for
+from .api import REGRESSOR_MAX_DOF, STATE_INPUTS, Body, Build, functions_for, input_length
 from ..derivation.ir import Derived
 from ..derivation.recipes import RECIPES, Context
 from ..derivation.base_parameters import base_parameters
@@ -248,12 +248,14 @@ def _merged(parts: list) -> Derived:
 
 class Sizes:
     """What the registry's output shapes and summaries (api.Output) and the base regressor's
-    recipe read of the primary dynamics' chain: n and the parents (its topology), the
-    kinematics' layout, the standard and the base parameters (the latter a numerical
-    factorisation, made only when a function asks)."""
+    recipe read of the primary dynamics' chain: n (bodies) and the parents (its topology), nq
+    (the length of q) and nv (of qd, qdd, tau: the size of H), the kinematics' layout, the
+    standard and the base parameters (the latter a numerical factorisation, made only when a
+    function asks)."""
 
     def __init__(self, dynamics):
-        self.n, self.layout, self.model = dynamics.n, dynamics.layout, dynamics.model
+        self.layout, self.model = dynamics.layout, dynamics.model
+        self.n, self.nq, self.nv = dynamics.model.n, dynamics.model.nq, dynamics.model.nv
         self.parents = dynamics.model.parents
 
     @cached_property
@@ -272,7 +274,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
     model = as_chain(model)
     n = model.n
     build = Build(options.params)
-    q, qd, qdd, tau = (input_symbols(s, n) for s in STATE_INPUTS)
+    q, qd, qdd, tau = (input_symbols(s, input_length(s, model)) for s in STATE_INPUTS)
     tape = Tape()
     progress.phase(f"deriving the dynamics of {model.name} ({n} joints)")
     dynamics, *alternatives = derivations(model, tape, _parameters(model, options), q, qd, qdd,
@@ -288,7 +290,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
     bar = progress.Task("deriving and printing the C functions", len(apis))
     for api, recipe in apis:
         outputs = api.shapes(sizes)
-        args = [Argument(name, n, True) for name in api.inputs]
+        args = [Argument(name, input_length(name, sizes), True) for name in api.inputs]
         args += [Argument(name, math.prod(shape), False, shape=shape)
                  for name, shape in outputs if name != "return"]
         if api.takes_parameters(build):
@@ -312,7 +314,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
                       if array not in outputs_]
             phases.append(([(None if name == "return" else (name, i), v)
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
-            candidates.append((derived, _function(counted, api.name, api.returns.value, args, summary, phases, n,
+            candidates.append((derived, _function(counted, api.name, api.returns.value, args, summary, phases, sizes.nv,
                                                   guards=derived.guards, local_arrays=arrays,
                                                   columns=derived.columns)))
         if not candidates:

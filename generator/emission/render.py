@@ -10,7 +10,8 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__, progress
-from .api import REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, has_tip
+from .api import (QUATERNION_TOLERANCE, REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE,
+                  STATUS_NOT_UNIT_QUATERNION, STATUS_OK, has_quaternions, has_tip)
 from ..derivation.base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
 from ..model.standard_parameters import standard_values
@@ -218,6 +219,28 @@ def topology_context(model) -> dict:
                 attached=[body(p) for p in parents])
 
 
+# How templates/source.c.j2's integrate moves each joint's slice of q: by the sizes of its
+# configuration and velocity (Pinocchio's Lie groups), (nq, nv) -> group.
+LIE_GROUPS = {(1, 1): "vector", (4, 3): "so3", (7, 6): "se3"}
+
+
+def configuration_context(model) -> dict:
+    """What the templates need of q's layout: n is nv (the degrees of freedom: qd, qdd, tau and
+    every joint-space array), nq the length of q, joints the number of joints; for a model with
+    quaternions, where they are (q[a..a+3], w last) and each joint's group, q offset and v
+    offset for integrate (none without: that model's files are as before)."""
+    context = dict(n=model.nv, nq=model.nq, joints=model.n, quaternions=[], lie_groups=[])
+    if has_quaternions(model):
+        kinds = joint_types_of(model)
+        groups = [LIE_GROUPS[(k.nq, k.nv)] for k in kinds]
+        context.update(
+            quaternions=[a + k.nq - 4 for a, k, g in zip(model.idx_q, kinds, groups) if g != "vector"],
+            lie_groups=list(zip(groups, model.idx_q, model.idx_v)),
+            quaternion_tolerance=QUATERNION_TOLERANCE,
+            neutral_q=[x for k in kinds for x in ([0.0] * (k.nq - 1) + [1.0] if k.nq != k.nv else [0.0])])
+    return context
+
+
 def generate(model, options: GenerationOptions = GenerationOptions()) -> GeneratedFiles:
     """The files of `model` (a ChainModel, or the planar arm's RobotModel: as_chain)."""
     model = as_chain(model)
@@ -232,10 +255,11 @@ def generate(model, options: GenerationOptions = GenerationOptions()) -> Generat
     }
     basis = base_parameters(model) if model.n <= REGRESSOR_MAX_DOF else None
     context = dict(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
-        precision=precision, real=precision, functions=functions,
+        model=model, **configuration_context(model), prefix=prefix, PREFIX=prefix.upper(),
+        **stamp_context(model, options), precision=precision, real=precision, functions=functions,
         gravity_text=", ".join(repr(g) for g in model.gravity),
-        status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE),
+        status=dict(ok=STATUS_OK, not_finite=STATUS_NOT_FINITE, not_pd=STATUS_NOT_POSITIVE_DEFINITE,
+                    not_unit_quaternion=STATUS_NOT_UNIT_QUATERNION),
         firmware_files=[files["header"][0], files["source"][0]], host_files=[files["sim"][0]],
         runtime_params=options.runtime_params, default_params=default_params(model, options), trig=options.trig,
         params_struct=params_struct(model, prefix, options), params_checks=params_checks(model, options),

@@ -27,8 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..emission.api import Body, Build, Returns, functions_for
-from ..emission.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, Argument, description_symbol
+from ..emission.api import Body, Build, Returns, functions_for, input_length
+from ..emission.c_abi import (STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_UNIT_QUATERNION, STATUS_OK,
+                              Argument, description_symbol)
 from ..model.chain import ChainModel
 from ..emission.options import GenerationOptions
 from ..model.planar_loader import as_chain
@@ -41,7 +42,7 @@ TORQUE_FN = {prec: ctypes.CFUNCTYPE(None, c, ctypes.POINTER(c), ctypes.POINTER(c
              for prec, (c, _) in _CTYPES.items()}
 
 STATUS_NAMES = {STATUS_OK: "OK", STATUS_NOT_FINITE: "NOT_FINITE",
-                STATUS_NOT_POSITIVE_DEFINITE: "NOT_POSITIVE_DEFINITE"}
+                STATUS_NOT_POSITIVE_DEFINITE: "NOT_POSITIVE_DEFINITE", STATUS_NOT_UNIT_QUATERNION: "NOT_UNIT_QUATERNION"}
 
 # The batch shim counts states in a C int.
 MAX_BATCH = 2**31 - 1
@@ -119,6 +120,9 @@ def _docstring(f: Signature, n: int) -> str:
     if f.returns is Returns.REAL:
         outputs = [("value", ())]
     shown = ", ".join(f"{name} {shape}" for name, shape in outputs)
+    lengths = sorted({a.length for a in f.args if a.const and not a.is_params})
+    if len(lengths) > 1:        # q of nq, the others of nv
+        n = " or ".join(f"{a.length} ({a.name})" for a in f.args if a.const and not a.is_params)
     text = (f"{f.name}({', '.join(inputs)}) -> {shown}\n\n{f.summary}\n\n"
             f"Each input is a vector of {n}, or a batch (..., {n}) of them (leading shapes "
             f"broadcast); a batch gives outputs of shape (...) + the shapes above, evaluated in "
@@ -172,7 +176,8 @@ class CompiledArm:
 
     def __init__(self, model: ChainModel, library: str | Path, functions,
                  options: GenerationOptions = GenerationOptions(), sources=()):
-        self.model, self.n, self.options = model, model.n, options
+        # n: the degrees of freedom (qd, qdd, tau: nv); q has nq entries
+        self.model, self.n, self.nq, self.options = model, model.nv, model.nq, options
         self.sources = tuple(sources)       # the generated files it was compiled from
         self.precision = options.precision
         self.library = Path(library)
@@ -241,7 +246,7 @@ class CompiledArm:
             """(arrays, result): result is the C return value, per state for a batch."""
             if len(values) != len(inputs):
                 raise TypeError(f"{f.name} takes {', '.join(a.name for a in inputs)}")
-            ins = [self._state_array(v, a.name) for v, a in zip(values, inputs)]
+            ins = [self._state_array(v, a.name, a.length) for v, a in zip(values, inputs)]
             batch = np.broadcast_shapes(*(x.shape[:-1] for x in ins))
             if batch == ():
                 outs = [np.zeros(a.length, dtype=self._np) for a in outputs]
@@ -250,7 +255,7 @@ class CompiledArm:
             count = math.prod(batch)
             if count > MAX_BATCH:
                 raise ValueError(f"a batch holds at most {MAX_BATCH} states, got {count}")
-            ins = [np.ascontiguousarray(np.broadcast_to(x, (*batch, self.n))) for x in ins]
+            ins = [np.ascontiguousarray(np.broadcast_to(x, (*batch, a.length))) for x, a in zip(ins, inputs)]
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
             extra = {Returns.STATUS: np.zeros(count, dtype=np.intc), Returns.REAL: np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
@@ -293,24 +298,32 @@ class CompiledArm:
         maps state inputs and scalars to outputs also becomes a method, one state at a time,
         with its _status variant."""
         c_function.restype = self._restype(entry.returns)
+        scalars = [self._c] * len(entry.scalars)
+        arrays = [ctypes.c_void_p] * (len(entry.updates) + len(entry.inputs))
         c_function.argtypes = (([ctypes.c_void_p] if entry.takes_parameters(build) else [])
-                               + [self._c] * len(entry.scalars)
-                               + [ctypes.c_void_p] * (len(entry.updates) + len(entry.inputs) + len(entry.outputs_for(self.model)))
+                               + (arrays + scalars if entry.scalars_last else scalars + arrays)
+                               + [ctypes.c_void_p] * len(entry.outputs_for(self.model))
                                + ([TORQUE_FN[self.precision], ctypes.c_void_p] if entry.torque_callback else []))
         self._single[entry.name] = c_function
         if entry.updates or entry.torque_callback or entry.writes_parameters:
             return      # simulate's step, and the struct's defaults (__init__)
-        shapes = entry.shapes(self.model)      # (the templates' outputs are sized by n alone)
-        arguments = ", ".join(entry.scalars + entry.inputs)
+        shapes = entry.shapes(self.model)      # (the templates' outputs are sized by nq and nv alone)
+        order = entry.inputs + entry.scalars if entry.scalars_last else entry.scalars + entry.inputs
+        arguments = ", ".join(order)
         shown = ", ".join(f"{name} {shape}" for name, shape in shapes)
 
         def with_status(*values):
             if len(values) != len(entry.scalars) + len(entry.inputs):
                 raise TypeError(f"{entry.name} takes {arguments}")
-            scalars, arrays = values[:len(entry.scalars)], values[len(entry.scalars):]
-            ins = [self._in(v, name) for v, name in zip(arrays, entry.inputs)]
+            if entry.scalars_last:
+                arrays, scalars = values[:len(entry.inputs)], values[len(entry.inputs):]
+            else:
+                scalars, arrays = values[:len(entry.scalars)], values[len(entry.scalars):]
+            ins = [self._in(v, name, input_length(name, self.model)) for v, name in zip(arrays, entry.inputs)]
             outs = [np.zeros(math.prod(shape), dtype=self._np) for _, shape in shapes]
-            status = c_function(*self._leading(), *scalars, *(x.ctypes.data_as(ctypes.c_void_p) for x in ins + outs))
+            pointers = [x.ctypes.data_as(ctypes.c_void_p) for x in ins]
+            leading = pointers + list(scalars) if entry.scalars_last else list(scalars) + pointers
+            status = c_function(*self._leading(), *leading, *(x.ctypes.data_as(ctypes.c_void_p) for x in outs))
             return (*(o.astype(np.float64).reshape(shape) for o, (_, shape) in zip(outs, shapes)), status)
 
         def method(*values):
@@ -321,7 +334,7 @@ class CompiledArm:
 
         method.__name__, with_status.__name__ = entry.name, f"{entry.name}_status"
         method.__doc__ = (f"{entry.name}({arguments}) -> {shown}\n\n{entry.summary}\n\n"
-                          f"Each input is a vector of {self.n}. Raises StatusError unless it returns OK.")
+                          f"Each input is a vector of {self.n} (q: of {self.nq}). Raises StatusError unless it returns OK.")
         with_status.__doc__ = (f"{entry.name}_status({arguments}) -> (*outputs, status): as {entry.name}, "
                                "but returns the status instead of raising.")
         setattr(self, entry.name, method)
@@ -337,8 +350,8 @@ class CompiledArm:
         if self._params is None:
             raise ValueError("parameters are baked into this build; generate with params='runtime'")
         model = as_chain(model)
-        if model.n != self.n:
-            raise ValueError(f"this build has {self.n} links, the model has {model.n}")
+        if model.n != self.model.n or model.nv != self.n:
+            raise ValueError(f"this build has {self.model.n} links, the model has {model.n}")
         if self.options.params == "base":
             if geometry(model) != geometry(self.model):
                 raise ValueError("a base-parameter build takes robots of the geometry it was generated for")
@@ -363,17 +376,19 @@ class CompiledArm:
     def _leading(self):
         return [ctypes.byref(self._params)] if self._params is not None else []
 
-    def _state_array(self, x, what: str = "state"):
+    def _state_array(self, x, what: str = "state", length: int | None = None):
+        length = self.n if length is None else length
         x = _real_array(x, what).astype(self._np, copy=False)
-        if x.ndim == 0 or x.shape[-1] != self.n:
-            raise ValueError(f"{what} must be a vector of {self.n} or a batch (..., {self.n}), "
+        if x.ndim == 0 or x.shape[-1] != length:
+            raise ValueError(f"{what} must be a vector of {length} or a batch (..., {length}), "
                              f"got shape {x.shape}")
         return np.ascontiguousarray(x)
 
-    def _in(self, x, what: str = "input"):
+    def _in(self, x, what: str = "input", length: int | None = None):
+        length = self.n if length is None else length
         x = np.ascontiguousarray(_real_array(x, what), dtype=self._np)
-        if x.shape != (self.n,):
-            raise ValueError(f"{what} must be a vector of {self.n}, got shape {x.shape}")
+        if x.shape != (length,):
+            raise ValueError(f"{what} must be a vector of {length}, got shape {x.shape}")
         return x
 
     def simulate(self, duration, step, torque_fn, q0, qd0):
@@ -381,18 +396,18 @@ class CompiledArm:
         the engines' simulate has the same contract.
 
         torque_fn(t, q, qd) -> tau is called at each of RK4's four stages with the stage's
-        time (a float) and state (q, qd: float64 arrays of n, copies) and returns the joint
+        time (a float) and state (q, qd: float64 arrays of nq and n, copies) and returns the joint
         torques, a sequence of n real numbers; an exception it raises is re-raised here.
         torque_fn=None is zero torque (the C's NULL torque function). Returns (t, q, qd):
-        t of shape (steps + 1,), q and qd (steps + 1, n), row 0 the initial state q0, qd0.
-        Raises StatusError if a step fails."""
+        t of shape (steps + 1,), q (steps + 1, nq) and qd (steps + 1, n), row 0 the initial
+        state q0, qd0. Raises StatusError if a step fails."""
         n, steps = self.n, int(round(duration / step))
-        q, qd = self._in(q0, "q0").copy(), self._in(qd0, "qd0").copy()
+        q, qd = self._in(q0, "q0", self.nq).copy(), self._in(qd0, "qd0").copy()
         errors = []
 
         def torque(t, qp, qdp, _ctx, taup):
             try:
-                tau = torque_fn(t, np.ctypeslib.as_array(qp, (n,)).astype(float),
+                tau = torque_fn(t, np.ctypeslib.as_array(qp, (self.nq,)).astype(float),
                                 np.ctypeslib.as_array(qdp, (n,)).astype(float))
                 np.ctypeslib.as_array(taup, (n,))[:] = self._in(tau, "torque_fn(t, q, qd)")
             except Exception as exc:     # an exception cannot cross the C frame

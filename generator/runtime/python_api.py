@@ -16,7 +16,9 @@ Python loop. forward_dynamics raises StatusError (with per-state `status`, `fail
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
-torque_fn(t, q, qd) -> tau (or zero torque for None). arm.joint_names and arm.parents give the
+torque_fn(t, q, qd) -> tau (or zero torque for None). A model with quaternions in q (a floating
+base, ball joints) takes q of arm.nq entries and qd, qdd, tau of arm.n (its degrees of freedom,
+nv), and has arm.integrate(q, v, dt) -> q (+) v dt (Pinocchio's integrate). arm.joint_names and arm.parents give the
 joint of each index and the kinematic tree (lambda(i), -1 the base), as the header's
 <NAME>_JOINT_NAMES and <NAME>_PARENTS do; arm.functions lists what the model has (a
 branched tree has no tip_jacobian, generator/emission/api.py).
