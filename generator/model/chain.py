@@ -263,11 +263,11 @@ class ChainModel:
     tip_link: str = "tip"
     notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
     snapped: tuple[Snap, ...] = ()             # written angles read as multiples of pi/2, for the banner
+    # the joints of the file welded at a value ((name, q), --lock), for the reference engines'
+    # own reading of the file; the notes say it in the digest
+    locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
-    # the file's joints welded at a value ((name, q), --lock), with the source: what a reference
-    # engine parsing the file itself must lock them at (the welded bodies are in `joints` already)
-    locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
 
     def __post_init__(self):
         # (frozen: the defaults are set through object.__setattr__, once, at construction)

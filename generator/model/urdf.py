@@ -594,9 +594,9 @@ def _root_joint(root: str) -> _Joint:
 
 
 def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, floating: bool = False):
-    """(ChainJoints, parents, tip link, tip Transform, notes) of every moving joint below
-    `root`, in Pinocchio's order (depth first, each link's children by joint name: urdfdom
-    keeps the joints in a std::map), the locked ones welded at their values like fixed ones.
+    """(ChainJoints, parents, tip link, tip Transform, notes, locked values) of every moving
+    joint below `root`, in Pinocchio's order (depth first, each link's children by joint name:
+    urdfdom keeps the joints in a std::map), the locked ones welded at their values like fixed ones.
     `floating`: joint 0 is a free joint carrying the root link (and every link fixed to it),
     as Pinocchio's buildModelFromUrdf(path, JointModelFreeFlyer()) reads the file."""
     below = list(_subtree(tree, root, by_name=True))
@@ -651,7 +651,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, float
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes)
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -758,10 +758,10 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     whole = tip is None
     if not whole:
         joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
-        parents = serial_parents(len(joints))
+        parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes = _build_tree(tree, base, lock or {}, mimic, path,
-                                                                  floating=floating_base)
+        joints, parents, tip, tip_transform, notes, locked = _build_tree(tree, base, lock or {}, mimic, path,
+                                                                          floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
                           f"limit of {max_links}; "
@@ -773,9 +773,9 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         bodies=tuple(base if j.type == FREE.name else tree.joints[j.name].child for j in joints),
         tip=tip_transform,
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
-        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()), source=str(path),
-        source_sha256=hashlib.sha256(data).hexdigest(),
-        locked=tuple((joint, float(value)) for joint, value in (lock or {}).items()))
+        base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()),
+        locked=tuple(sorted(locked.items())), source=str(path),
+        source_sha256=hashlib.sha256(data).hexdigest())
     try:
         return validate_chain(model)
     except ModelError as exc:

@@ -97,24 +97,13 @@ def _snapped(placement: pin.SE3) -> pin.SE3:
     return pin.SE3(r, placement.translation.copy())
 
 
-def locked_configuration(model: pin.Model, values) -> np.ndarray:
-    """Pinocchio's configuration of `model` at its neutral one (0; (1, 0) for a continuous
-    joint) but for `values` ({joint name: q}: an angle becomes (cos q, sin q) where nq = 2)."""
-    q = pin.neutral(model)
-    for name, value in values.items():
-        joint = model.joints[model.getJointId(name)]
-        q[joint.idx_q:joint.idx_q + joint.nq] = value if joint.nq == 1 else (np.cos(value), np.sin(value))
-    return q
-
-
-def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True, locked=None):
+def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True):
     """(model, base placement in Pinocchio's world) from the URDF itself: every joint but the
-    chain's moving joints locked, at its value in `locked` ({joint name: q}, the loader's
-    --lock NAME=VALUE) or else at its neutral configuration (0; (1, 0) for continuous). A tree
-    keeps all its branches; Pinocchio reads a mimic joint as an independent joint (mimic=False),
-    as the chain does, or locks it like any other joint the chain does not move. The joints
-    must come out in the chain's order (Pinocchio's depth-first order of the file) and hang on
-    the chain's parents.
+    chain's moving joints locked at its value in chain.locked (--lock), else at its neutral
+    configuration (0; (1, 0) for continuous). A tree keeps all its branches; Pinocchio reads a
+    mimic joint as an independent joint (mimic=False), as the chain does, or locks it like any
+    other joint the chain does not move. The joints must come out in the chain's order
+    (Pinocchio's depth-first order of the file) and hang on the chain's parents.
 
     `snap` gives Pinocchio the geometry the loader made of the file: the URDF with its written
     right angles snapped (urdf.snapped_urdf_text) when the chain was loaded with them snapped
@@ -139,10 +128,12 @@ def reduced_urdf_model(path, chain: ChainModel, *, snap: bool = True, locked=Non
     if missing:
         raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(missing))}")
     lock = [jid for jid in range(1, full.njoints) if full.names[jid] not in keep]
-    unknown = set(locked or {}) - set(full.names)
-    if unknown:
-        raise ValueError(f"Pinocchio's model of {path} has no joint {', '.join(sorted(unknown))} to lock")
-    model = pin.buildReducedModel(full, lock, locked_configuration(full, locked or {})) if lock else full
+    q_ref = pin.neutral(full)
+    for name, value in chain.locked:
+        jid = full.getJointId(name)
+        q_ref[full.idx_qs[jid]:full.idx_qs[jid] + full.nqs[jid]] = \
+            (np.cos(value), np.sin(value)) if full.nqs[jid] == 2 else value
+    model = pin.buildReducedModel(full, lock, q_ref) if lock else full
     if [model.names[i] for i in range(1, model.njoints)] != [j.name for j in chain.joints]:
         raise ValueError(f"Pinocchio orders the joints of {path} differently from the chain")
     if [model.parents[i] - 1 for i in range(1, model.njoints)] != list(chain.parents):
@@ -189,10 +180,10 @@ class PinocchioArm:
                              for a, j in zip(model.idx_q, model.joints) if joint_type(j).nq != joint_type(j).nv]
 
     @classmethod
-    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True, locked=None) -> "PinocchioArm":
+    def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
         """Pinocchio's own parse of the URDF `chain` was loaded from (see the module doc and
-        reduced_urdf_model for `snap` and `locked`)."""
-        model, base = reduced_urdf_model(path, chain, snap=snap, locked=locked)
+        reduced_urdf_model for `snap`)."""
+        model, base = reduced_urdf_model(path, chain, snap=snap)
         return cls(chain, _pin_model=model, _base=base, _tip=chain.tip_link)
 
     def _q(self, q) -> np.ndarray:
