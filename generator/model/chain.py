@@ -412,6 +412,8 @@ def validate_chain(model: ChainModel) -> ChainModel:
         where = f"joint '{j.name}'"
         if j.type not in JOINT_TYPES:
             raise ModelError(f"{where} has type {j.type!r}; supported moving joints: {', '.join(JOINT_TYPES)}")
+        if j.type == "free" and i != 0:
+            raise ModelError(f"{where} is a free joint as joint {i}: a floating base is joint 0, on the world")
         norm = math.sqrt(sum(_finite(a, f"{where} axis") ** 2 for a in j.axis))
         if abs(norm - 1) > 1e-12:
             raise ModelError(f"{where} axis must be a unit vector, got {list(j.axis)!r}")
