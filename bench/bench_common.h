@@ -57,32 +57,58 @@ static inline double bench_uniform(bench_rng *r, double lo, double hi)
     return lo + (hi - lo) * ((double)(x >> 11) * (1.0 / 9007199254740992.0));
 }
 
-/* Pools of BENCH_POOL states, row-major [k * n + i]: q in [-pi, pi], qd in [-2, 2] rad/s,
- * qdd in [-5, 5] rad/s^2, tau in [-20, 20] N m. Caller frees with free(). */
-typedef struct { int n; double *q, *qd, *qdd, *tau; } bench_states;
+/* Pools of BENCH_POOL states, row-major [k * nq + i] and [k * nv + i]: q in [-pi, pi], qd in
+ * [-2, 2] rad/s, qdd in [-5, 5] rad/s^2, tau in [-20, 20] N m. A model with quaternions in q
+ * (a free or ball joint, nq > nv) names their first entries in `quats` (bench_options.quats,
+ * e.g. "3,10"): each such block of 4 is normalised, so every engine gets the same unit
+ * quaternions. Entry i of a state is drawn in the same order whatever nq, so a model with
+ * nq = nv gets the states it always had. Caller frees with bench_free_states(). */
+typedef struct { int nq, nv, n; double *q, *qd, *qdd, *tau; } bench_states;
 
-static inline bench_states bench_make_states(int n)
+static inline bench_states bench_make_manifold_states(int nq, int nv, const char *quats)
 {
     bench_states s;
     bench_rng r;
-    int k;
+    int k, i, wide = nq > nv ? nq : nv;
     r.s = 0x9E3779B97F4A7C15ULL;
-    s.n = n;
-    s.q = (double *)malloc(sizeof(double) * BENCH_POOL * n);
-    s.qd = (double *)malloc(sizeof(double) * BENCH_POOL * n);
-    s.qdd = (double *)malloc(sizeof(double) * BENCH_POOL * n);
-    s.tau = (double *)malloc(sizeof(double) * BENCH_POOL * n);
+    s.nq = nq;
+    s.nv = s.n = nv;
+    s.q = (double *)malloc(sizeof(double) * BENCH_POOL * nq);
+    s.qd = (double *)malloc(sizeof(double) * BENCH_POOL * nv);
+    s.qdd = (double *)malloc(sizeof(double) * BENCH_POOL * nv);
+    s.tau = (double *)malloc(sizeof(double) * BENCH_POOL * nv);
     if (!s.q || !s.qd || !s.qdd || !s.tau) {
         fprintf(stderr, "bench: out of memory\n");
         exit(1);
     }
-    for (k = 0; k < BENCH_POOL * n; ++k) {
-        s.q[k] = bench_uniform(&r, -BENCH_PI, BENCH_PI);
-        s.qd[k] = bench_uniform(&r, -2.0, 2.0);
-        s.qdd[k] = bench_uniform(&r, -5.0, 5.0);
-        s.tau[k] = bench_uniform(&r, -20.0, 20.0);
+    for (k = 0; k < BENCH_POOL; ++k) {
+        for (i = 0; i < wide; ++i) {
+            if (i < nq) s.q[k * nq + i] = bench_uniform(&r, -BENCH_PI, BENCH_PI);
+            if (i < nv) {
+                s.qd[k * nv + i] = bench_uniform(&r, -2.0, 2.0);
+                s.qdd[k * nv + i] = bench_uniform(&r, -5.0, 5.0);
+                s.tau[k * nv + i] = bench_uniform(&r, -20.0, 20.0);
+            }
+        }
+        for (const char *p = quats; p && *p;) {
+            char *end;
+            long at = strtol(p, &end, 10);
+            double *x = s.q + k * nq + at, norm;
+            if (end == p || at < 0 || at + 4 > nq) {
+                fprintf(stderr, "bench: bad --quats %s for nq = %d\n", quats, nq);
+                exit(2);
+            }
+            norm = sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3]);
+            for (i = 0; i < 4; ++i) x[i] /= norm;
+            p = *end == ',' ? end + 1 : end;
+        }
     }
     return s;
+}
+
+static inline bench_states bench_make_states(int n)
+{
+    return bench_make_manifold_states(n, n, NULL);
 }
 
 static inline void bench_free_states(bench_states *s)
@@ -178,9 +204,10 @@ static inline void bench_print_vector(const char *engine, int n, const char *wha
 
 /* Command line shared by all the programs:
  *   [MODEL] [--reps R] [--target-us T] [--paper] [--fns NAME,NAME,...] [--no-values]
- *   [--clock cpu|wall]
+ *   [--clock cpu|wall] [--quats I,J,...]
  * --fns limits the timed functions to those named (default: every one the program has);
- * --paper also times the paper case; --no-values skips the agreement-check output. */
+ * --paper also times the paper case; --no-values skips the agreement-check output; --quats
+ * gives the offsets in q of the model's quaternions (bench_make_manifold_states). */
 typedef struct {
     int reps;
     double target_ns;
@@ -188,6 +215,7 @@ typedef struct {
     int values;       /* print the outputs on state 0 (the driver's agreement check) */
     const char *fns;  /* comma-separated function names to time, NULL for all */
     const char *path; /* first positional argument, if any */
+    const char *quats; /* offsets of the quaternions in q, comma-separated, NULL for none */
 } bench_options;
 
 static inline bench_options bench_parse(int argc, char **argv)
@@ -200,12 +228,14 @@ static inline bench_options bench_parse(int argc, char **argv)
     o.values = 1;
     o.fns = NULL;
     o.path = NULL;
+    o.quats = NULL;
     for (i = 1; i < argc; ++i) {
         if (!strcmp(argv[i], "--reps") && i + 1 < argc) o.reps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--target-us") && i + 1 < argc) o.target_ns = 1e3 * atof(argv[++i]);
         else if (!strcmp(argv[i], "--paper")) o.paper = 1;
         else if (!strcmp(argv[i], "--no-values")) o.values = 0;
         else if (!strcmp(argv[i], "--fns") && i + 1 < argc) o.fns = argv[++i];
+        else if (!strcmp(argv[i], "--quats") && i + 1 < argc) o.quats = argv[++i];
         else if (!strcmp(argv[i], "--clock") && i + 1 < argc) {
             const char *which = argv[++i];
             if (strcmp(which, "cpu") && strcmp(which, "wall")) {
@@ -217,7 +247,7 @@ static inline bench_options bench_parse(int argc, char **argv)
         else if (argv[i][0] != '-' && !o.path) o.path = argv[i];
         else {
             fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--fns A,B,...] "
-                    "[--no-values] [--clock cpu|wall]\n", argv[0]);
+                    "[--no-values] [--clock cpu|wall] [--quats I,J,...]\n", argv[0]);
             exit(2);
         }
     }

@@ -230,6 +230,12 @@ class Build:
     cmd: list[str]
 
 
+def nq_define(quats: str, name: str) -> list[str]:
+    """q's length for a model with quaternions in q (at `quats`: the harnesses' BENCH_NQ, nv
+    otherwise)."""
+    return [f"-DBENCH_NQ={name.upper()}_NQ"] if quats else []
+
+
 def generate_and_build(cases, flag_sets, out: Path, cc: list[str]) -> list[Build]:
     """Write every case's C (and its forward-dynamics variants, its floor) and its models for
     the reference programs, record its op counts, then compile the programs, two at a time."""
@@ -260,8 +266,8 @@ def generate_and_build(cases, flag_sets, out: Path, cc: list[str]) -> list[Build
                 exe = bin_dir / f"gen_{name}"
                 cmd = [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{vdir}",
                        f"-DBENCH_PREFIX={name}", f'-DBENCH_HEADER="{name}.h"',
-                       f"-DBENCH_NDOF={name.upper()}_NDOF", str(gen_src), str(vdir / f"{name}.c"),
-                       "-o", str(exe), "-lm"]
+                       f"-DBENCH_NDOF={name.upper()}_NDOF", *nq_define(case.quats, name), str(gen_src),
+                       str(vdir / f"{name}.c"), "-o", str(exe), "-lm"]
                 builds.append(Build(flags, case, engine, exe, cmd))
                 if variant == "auto" and case.floor:
                     fexe = bin_dir / f"floor_{name}"

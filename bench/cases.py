@@ -2,7 +2,14 @@
 
 A Case gives a model's generated C (built by generator.emission.render.generate), the Pinocchio model
 the same robot is built as, optionally a MuJoCo model, and the functions to time. The planar
-arms of --ns and the spatial robots of --robots are the cases today.
+arms of --ns and the spatial robots of --robots are the cases today: serial chains (Panda and
+UR5 to their tips, the planar arm as URDF) and kinematic trees (Solo12, TALOS full, the Panda
+with its fingers; Solo12 and TALOS on a free-flyer root with --floating-base), each written
+joint by joint for Pinocchio (write_chain_model, a parent per joint).
+
+A tree also times `nonlinear_effects`, C(q, qd) qd + G(q), against Pinocchio's
+nonLinearEffects: the generated C API gives it as two calls, `coriolis` then `gravity`
+(bench/generated_bench.c).
 """
 from __future__ import annotations
 
@@ -12,7 +19,9 @@ from pathlib import Path
 from typing import Callable
 
 from generator.emission.api import BY_NAME, Build, has_tip
+from generator.model.joint_types import joint_type
 from generator.verification.engines.mujoco_engine import mjcf_chain
+from generator.verification.engines.pinocchio_engine import joint_model
 from generator.model.loaders import load_any_model
 from generator.model.planar import uniform_model
 from generator.emission.options import GenerationOptions
@@ -29,6 +38,19 @@ FUNCTIONS = ("mass_matrix", "coriolis", "gravity", "inverse_dynamics", "forward_
 # the registry's RK4 step among them (its entry with a torque callback), which MuJoCo's mj_step times too
 STEPS = tuple(f for f in FUNCTIONS if BY_NAME[f].torque_callback)
 PIN_ENGINES = ("pinocchio", "pinocchio_so")
+# what the generated side of `nonlinear_effects` calls (bench/generated_bench.c)
+NONLINEAR_EFFECTS = ("coriolis", "gravity")
+# The serial spatial robots' targets (issue 9), and the trees' (issue 20, Solo12 and TALOS):
+# generated / the faster Pinocchio build (the worse ratio).
+SPATIAL_TARGETS = {"mass_matrix": 0.2, "coriolis": 0.2, "gravity": 0.2, "inverse_dynamics": 0.15,
+                   "forward_dynamics": 0.12}
+TREE_TARGETS = {"inverse_dynamics": 0.20, "forward_dynamics": 0.20, "mass_matrix": 0.25, "nonlinear_effects": 0.20}
+TREE_DERIVATIVE_TARGETS = {"inverse_dynamics_derivatives": 0.25, "forward_dynamics_derivatives": 0.30}
+# issue 20's limits on generating a tree with every function, end to end: (wall s, max RSS MiB)
+TREE_GENERATION_LIMITS = {name: limits for base, limits in (("solo12", (15.0, None)), ("talos", (120.0, 4096.0)))
+                          for name in (base, f"{base}_floating")}
+# and on gcc -O2 compiling TALOS's whole generated set (the derivatives' program), s
+TREE_COMPILE_LIMITS = {name: 60.0 for name in ("talos", "talos_floating")}
 
 
 @dataclass
@@ -55,11 +77,19 @@ class Case:
     pin_args: list[str] = field(default_factory=list)   # pinocchio_bench's arguments (build.py writes them)
     mj_args: list[str] | None = None                    # mujoco_bench's, if it has a MuJoCo model
     planar: bool = True                         # a row of the planar tables (keyed by n)
+    targets: dict = field(default_factory=dict)  # function -> largest generated / worse pin
+    quats: str = ""                             # offsets of q's unit quaternions (--quats; "" none)
+    generation: list[str] | None = None         # robot-codegen generate's model arguments, to time it
+    model: object = None                        # a tree's ChainModel (its derivatives' rows use it too)
 
     @property
     def key(self):
         """What its results are filed under: n for the planar arms, the name for other robots."""
         return self.n if self.planar else self.name
+
+    def state_args(self) -> list[str]:
+        """The programs' option giving where q's unit quaternions are (none without them)."""
+        return ["--quats", self.quats] if self.quats else []
 
 
 def write_pin_model(robot, path: Path) -> None:
@@ -99,23 +129,35 @@ def planar_case(n: int) -> Case:
 
 
 def write_chain_model(chain, path: Path) -> None:
-    """The chain format of bench/pinocchio_model.h (read_chain), for both Pinocchio programs:
-    serial (each joint on the previous one), so a branched tree is refused rather than timed as
-    another robot."""
-    if not has_tip(chain):
-        raise SystemExit(f"bench: {chain.name} is a branched tree; bench/pinocchio_model.h reads serial "
-                         "chains only (give the chain format a parent per joint first)")
-    lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "chain"]
-    for j in chain.joints:
+    """The tree format of bench/pinocchio_model.h (read_tree), for both Pinocchio programs: per
+    joint Pinocchio's joint model (the reference engine's choice, joint_model: RX..PZ, unaligned,
+    spherical, free flyer), the index of its parent joint (-1 the base, or the world), its
+    placement, body and armature. A serial chain is the tree whose parents are i - 1."""
+    lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "tree"]
+    for j, parent in zip(chain.joints, chain.parents):
         numbers = [*j.axis, *j.origin.rotation, *j.origin.translation, j.body.mass, *j.body.com,
                    *j.body.inertia, j.armature]
-        lines.append(("r " if j.type == "revolute" else "p ") + " ".join(repr(float(x)) for x in numbers))
+        lines.append(f"{joint_model(j).shortname()} {parent} " + " ".join(repr(float(x)) for x in numbers))
     path.write_text("\n".join(lines) + "\n")
+
+
+def quaternion_offsets(chain) -> str:
+    """Where q's unit quaternions start, comma-separated: a joint with more entries of q than
+    of v (Pinocchio's spherical joint and free flyer) ends its q in one."""
+    return ",".join(str(at + joint_type(j).nq - 4) for j, at in zip(chain.joints, chain.idx_q)
+                    if joint_type(j).nq > joint_type(j).nv)
 
 
 # Spatial robots (issue 9): example-robot-data's URDFs, the paper's arm written as URDF.
 SPATIAL = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
            "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0")}
+# Trees (issue 20): (URDF, the loader's options, legged). The legged robots float with
+# --floating-base and carry issue 20's targets (TREE_TARGETS); the Panda with its two fingers
+# (9 DOF, the second finger read as a joint of its own) is an arm. TALOS reads its grippers'
+# mimic joints as joints of their own too (44 joints; 50 DOF floating).
+TREES = {"solo12": ("solo_description/robots/solo12.urdf", {}, True),
+         "talos": ("talos_data/robots/talos_full_v2.urdf", {"mimic": "independent"}, True),
+         "panda9": ("panda_description/urdf/panda.urdf", {"mimic": "independent"}, False)}
 
 
 def chain_case(name: str, chain, label: str) -> Case:
@@ -129,21 +171,46 @@ def chain_case(name: str, chain, label: str) -> Case:
     fd = () if name.startswith("planar_urdf") else ("ldlt", "aba")
     # what the registry offers this chain (bench/README.md: the timed functions)
     functions = tuple(f for f in FUNCTIONS if f not in STEPS and BY_NAME[f].available(chain, Build.BAKED))
-    return Case(name, chain.n, label, gen, pin, None, functions=functions, fd_variants=fd, planar=False)
+    return Case(name, chain.n, label, gen, pin, None, functions=functions, fd_variants=fd, planar=False,
+                targets=SPATIAL_TARGETS)
 
 
-def spatial_cases(names) -> list[Case]:
+def tree_case(name: str, floating: bool) -> Case:
+    """A tree of TREES, on a free-flyer root when `floating` (the name then ends in _floating)."""
+    path, options, legged = TREES[name]
+    if floating:
+        name, options = f"{name}_floating", {**options, "floating_base": True}
+    chain = load_any_model(erd_path(path), name=name, **options)
+
+    def pin(model_dir):
+        file = model_dir / f"{name}.txt"
+        write_chain_model(chain, file)
+        return [str(file)]
+
+    functions = tuple(f for f in FUNCTIONS if f not in STEPS and BY_NAME[f].available(chain, Build.BAKED))
+    functions += ("nonlinear_effects",)
+    cli = ["--model", f"erd:{path}", "--name", name]
+    cli += [f"--{k.replace('_', '-')}" + ("" if v is True else f"={v}") for k, v in options.items()]
+    return Case(name, chain.n, f"{name} (example-robot-data URDF, a tree{', floating base' if floating else ''})",
+                variant_generator(chain, name), pin, None, functions=functions, planar=False,
+                targets=TREE_TARGETS if legged else {}, quats=quaternion_offsets(chain), generation=cli, model=chain)
+
+
+def spatial_cases(names, floating_base: bool = False) -> list[Case]:
+    """The --robots cases; with `floating_base` the trees that can float get a free-flyer root."""
     cases = []
     for name in names:
         if name in SPATIAL:
             path, tip = SPATIAL[name]
             cases.append(chain_case(name, load_any_model(erd_path(path), name=name, tip=tip),
                                     f"{name} (example-robot-data URDF)"))
+        elif name in TREES:
+            cases.append(tree_case(name, floating_base and TREES[name][2]))
         elif name.startswith("planar_urdf"):
             n = int(name[len("planar_urdf"):])
             cases.append(chain_case(name, planar_chain(n, name), f"the planar arm as URDF, n = {n}"))
         else:
-            raise SystemExit(f"bench: unknown robot {name!r}; known: {', '.join(SPATIAL)}, planar_urdf<N>")
+            raise SystemExit(f"bench: unknown robot {name!r}; known: {', '.join([*SPATIAL, *TREES])}, planar_urdf<N>")
     return cases
 
 

@@ -1,7 +1,10 @@
 """The derivatives' rows of `make bench`: the generated inverse/forward dynamics derivatives and
 linearised RK4 step against Pinocchio's analytic derivatives (computeRNEADerivatives,
 computeABADerivatives, and four of the latter plus the chain rule of one RK4 step in Eigen),
-header-only with the same flags, for the planar arms and Panda and UR5.
+header-only with the same flags, for the planar arms, Panda and UR5, and the trees of --robots
+(Solo12, TALOS, the Panda with its fingers; floating with --floating-base). A model with
+quaternions in q (a floating base) times the two derivatives only: the Pinocchio side's RK4
+chain rule adds q + a qd, which is not a step on its configuration manifold.
 
 timing.py calls run() after the timing rounds; this module builds its two programs
 (derivatives_generated_bench.c per model, derivatives_pinocchio_bench.cpp once), runs them
@@ -30,9 +33,9 @@ PIN_NAME = {
 }
 # the targets of the derivatives issue: generated / Pinocchio
 TARGETS = {"inverse_dynamics_derivatives": 0.2, "forward_dynamics_derivatives": 0.2}
-def cases(ns, robots):
+def cases(ns, robots, trees):
     """(label, model, its chain for Pinocchio) per benchmarked robot; robots: name -> (URDF
-    path in example-robot-data, tip link)."""
+    path in example-robot-data, tip link); trees: the tree cases' (name, ChainModel)."""
     out = []
     for n in ns:
         model = uniform_model(n)
@@ -40,11 +43,12 @@ def cases(ns, robots):
     for name, (path, tip) in robots.items():
         chain = load_any_model(erd_path(path), name=name, tip=tip)
         out.append((name, chain, chain))
+    out += [(name, chain, chain) for name, chain in trees]
     return out
 
 
-def run(ns, robots, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timing, *, CachedBuild,
-        run_checked, run_json, log, write_chain_model):
+def run(ns, robots, trees, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timing, *, CachedBuild,
+        run_checked, run_json, log, write_chain_model, quaternion_offsets, nq_define):
     """Build, time and tabulate; returns (markdown, {"records": ..., "ops": ...})."""
     gen_dir, model_dir = out / "gen_derivatives", out / "models"
     gen_dir.mkdir(parents=True, exist_ok=True)
@@ -56,9 +60,9 @@ def run(ns, robots, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timi
     if not pin.fresh():
         log("building derivatives_pinocchio_bench (Pinocchio's derivatives header-only: a few minutes)")
     pin.start()
-    builds, ops, labels, dofs = [], {}, [], {}
+    builds, ops, labels, dofs, states = [], {}, [], {}, {}
     gen_src = HERE / "derivatives_generated_bench.c"
-    for label, model, chain in cases(ns, robots):
+    for label, model, chain in cases(ns, robots, trees):
         write_chain_model(chain, model_dir / f"{label}_chain.txt")
         t0 = time.perf_counter()
         g = generate(model)
@@ -68,10 +72,13 @@ def run(ns, robots, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timi
         ops[label] = {f.name: {"ops": f.operations, **f.operation_kinds} for f in g.functions}
         log(f"generated {label} ({time.perf_counter() - t0:.2f} s)")
         exe = bin_dir / f"derivatives_gen_{label}"
+        quats = quaternion_offsets(chain)
+        # with quaternions in q: the two derivatives only (module doc), where they are in q
+        states[label] = ["--fns", ",".join(FUNCTIONS[:2]), "--quats", quats] if quats else []
         builds.append((exe, [*cc, "-std=c99", *opt, "-Wall", "-Wextra", f"-I{HERE}", f"-I{vdir}",
                              f"-DBENCH_PREFIX={name}", f'-DBENCH_HEADER="{name}.h"',
-                             f"-DBENCH_NDOF={name.upper()}_NDOF", str(gen_src), str(vdir / f"{name}.c"),
-                             "-o", str(exe), "-lm"]))
+                             f"-DBENCH_NDOF={name.upper()}_NDOF", *nq_define(quats, name), str(gen_src),
+                             str(vdir / f"{name}.c"), "-o", str(exe), "-lm"]))
         labels.append(label)
         dofs[label] = model.n
     log("compiling the generated derivatives benchmarks")
@@ -88,15 +95,18 @@ def run(ns, robots, out: Path, opt, cc, cxx, pin_flags, bin_dir: Path, cpu, timi
     records = []
     for label, (exe, _) in zip(labels, builds):
         log(f"timing the derivatives of {label}" + (f" on cpu {cpu}" if cpu is not None else ""))
-        for engine_cmd in ([str(exe), *timing], [str(pin_exe), str(model_dir / f"{label}_chain.txt"), *timing]):
+        for engine_cmd in ([str(exe), *timing, *states[label]],
+                           [str(pin_exe), str(model_dir / f"{label}_chain.txt"), *timing, *states[label]]):
             for r in run_json(engine_cmd, cpu):
                 r["case"] = label
                 records.append(r)
-    return report(labels, dofs, records, ops, compile_s), {"records": records, "ops": ops,
-                                                           "compile_s": compile_s}
+    return report(labels, dofs, records, ops, compile_s, {name for name, _ in trees}), {
+        "records": records, "ops": ops, "compile_s": compile_s}
 
 
-def report(labels, dofs, records, ops, compile_s) -> str:
+def report(labels, dofs, records, ops, compile_s, trees=frozenset()) -> str:
+    """The table; the TARGETS lines judge the models not in `trees` (the trees' own targets are
+    in the targets table, report.py)."""
     T = {(r["engine"], r["case"], r["fn"]): r["median_ns"] for r in records if r["type"] == "time"}
     V = {(r["engine"], r["case"], r["what"]): r["v"] for r in records if r["type"] == "value"}
     md = ["## Derivatives vs Pinocchio's analytic derivatives (header-only, same flags), ns/call\n",
@@ -111,7 +121,7 @@ def report(labels, dofs, records, ops, compile_s) -> str:
             g, p = T.get(("generated", label, fn)), T.get(("pinocchio", label, fn))
             r = None if g is None or not p else g / p
             row += [_ns(g), _ns(p), "–" if r is None else f"{r:.3f}"]
-            if fn in TARGETS and r is not None:
+            if fn in TARGETS and r is not None and label not in trees:
                 met[fn].append((label, r))
         rows.append(row)
     headers = ["model", "n"]

@@ -5,8 +5,10 @@
  *
  *   -DBENCH_PREFIX=planar7 -DBENCH_HEADER='"planar7.h"' -DBENCH_NDOF=PLANAR7_NDOF
  *
- * Usage: derivatives_generated_bench [--reps R] [--target-us T]. Prints JSON lines
- * (bench_common.h): the outputs on state 0 (for the agreement check), then the timings.
+ * (and -DBENCH_NQ=<PREFIX>_NQ for a model with quaternions in q, run with --quats, as
+ * generated_bench.c). Usage: derivatives_generated_bench [--reps R] [--target-us T] [--fns A,B]
+ * [--quats I,J]. Prints JSON lines (bench_common.h): the outputs on state 0 (for the agreement
+ * check), then the timings, of the functions --fns names (all three without it).
  */
 #include "bench_common.h"
 #include BENCH_HEADER
@@ -15,9 +17,13 @@
 #define BENCH_CAT(a, b) BENCH_CAT_(a, b)
 #define F(name) BENCH_CAT(BENCH_PREFIX, BENCH_CAT(_, name))
 #define N BENCH_NDOF
+#ifndef BENCH_NQ
+#define BENCH_NQ BENCH_NDOF
+#endif
+#define NQ BENCH_NQ
 
 static bench_states S;
-static double out_a[4 * N * N], out_b[2 * N * N], out_c[N * N], out_v[N], out_w[N];
+static double out_a[4 * N * N], out_b[2 * N * N], out_c[N * N], out_v[N], out_w[N], out_q[NQ];
 
 static void body_inverse_dynamics_derivatives(void *ctx, long count)
 {
@@ -25,8 +31,8 @@ static void body_inverse_dynamics_derivatives(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        acc += F(inverse_dynamics_derivatives)(S.q + s, S.qd + s, S.qdd + s, out_a, out_b);
+        long s = k & BENCH_MASK;
+        acc += F(inverse_dynamics_derivatives)(S.q + s * NQ, S.qd + s * N, S.qdd + s * N, out_a, out_b);
         acc += out_a[N * N - 1];
     }
     bench_sink = acc;
@@ -38,8 +44,8 @@ static void body_forward_dynamics_derivatives(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        acc += F(forward_dynamics_derivatives)(S.q + s, S.qd + s, S.tau + s, out_v, out_a, out_b, out_c);
+        long s = k & BENCH_MASK;
+        acc += F(forward_dynamics_derivatives)(S.q + s * NQ, S.qd + s * N, S.tau + s * N, out_v, out_a, out_b, out_c);
         acc += out_a[N * N - 1];
     }
     bench_sink = acc;
@@ -51,8 +57,9 @@ static void body_rk4_step_linearized(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        acc += F(rk4_step_linearized)(0.0, PAPER_STEP, S.q + s, S.qd + s, S.tau + s, out_v, out_w, out_a, out_b);
+        long s = k & BENCH_MASK;
+        acc += F(rk4_step_linearized)(0.0, PAPER_STEP, S.q + s * NQ, S.qd + s * N, S.tau + s * N, out_q, out_w,
+                                      out_a, out_b);
         acc += out_a[4 * N * N - 1];
     }
     bench_sink = acc;
@@ -64,43 +71,46 @@ static void concat(double *dst, const double *a, int na, const double *b, int nb
     memcpy(dst + na, b, sizeof(double) * (size_t)nb);
 }
 
-static void print_values(const char *engine)
+static void print_values(const bench_options *o, const char *engine)
 {
-    static double all[2 * N + 6 * N * N];
-    if (F(inverse_dynamics_derivatives)(S.q, S.qd, S.qdd, out_a, out_b) != 0) {
-        fprintf(stderr, "derivatives_generated_bench: inverse_dynamics_derivatives failed on state 0\n");
-        exit(1);
+    static double all[2 * NQ + 6 * N * N];
+    if (bench_wants(o, "inverse_dynamics_derivatives")) {
+        if (F(inverse_dynamics_derivatives)(S.q, S.qd, S.qdd, out_a, out_b) != 0) {
+            fprintf(stderr, "derivatives_generated_bench: inverse_dynamics_derivatives failed on state 0\n");
+            exit(1);
+        }
+        concat(all, out_a, N * N, out_b, N * N);
+        bench_print_vector(engine, N, "inverse_dynamics_derivatives", all, 2 * N * N);
     }
-    concat(all, out_a, N * N, out_b, N * N);
-    bench_print_vector(engine, N, "inverse_dynamics_derivatives", all, 2 * N * N);
-    if (F(forward_dynamics_derivatives)(S.q, S.qd, S.tau, out_v, out_a, out_b, out_c) != 0) {
-        fprintf(stderr, "derivatives_generated_bench: forward_dynamics_derivatives failed on state 0\n");
-        exit(1);
+    if (bench_wants(o, "forward_dynamics_derivatives")) {
+        if (F(forward_dynamics_derivatives)(S.q, S.qd, S.tau, out_v, out_a, out_b, out_c) != 0) {
+            fprintf(stderr, "derivatives_generated_bench: forward_dynamics_derivatives failed on state 0\n");
+            exit(1);
+        }
+        concat(all, out_v, N, out_a, N * N);
+        concat(all + N + N * N, out_b, N * N, out_c, N * N);
+        bench_print_vector(engine, N, "forward_dynamics_derivatives", all, N + 3 * N * N);
     }
-    concat(all, out_v, N, out_a, N * N);
-    concat(all + N + N * N, out_b, N * N, out_c, N * N);
-    bench_print_vector(engine, N, "forward_dynamics_derivatives", all, N + 3 * N * N);
-    if (F(rk4_step_linearized)(0.0, PAPER_STEP, S.q, S.qd, S.tau, out_v, out_w, out_a, out_b) != 0) {
-        fprintf(stderr, "derivatives_generated_bench: rk4_step_linearized failed on state 0\n");
-        exit(1);
+    if (bench_wants(o, "rk4_step_linearized")) {
+        if (F(rk4_step_linearized)(0.0, PAPER_STEP, S.q, S.qd, S.tau, out_q, out_w, out_a, out_b) != 0) {
+            fprintf(stderr, "derivatives_generated_bench: rk4_step_linearized failed on state 0\n");
+            exit(1);
+        }
+        concat(all, out_q, NQ, out_w, N);
+        concat(all + NQ + N, out_a, 4 * N * N, out_b, 2 * N * N);
+        bench_print_vector(engine, N, "rk4_step_linearized", all, NQ + N + 6 * N * N);
     }
-    concat(all, out_v, N, out_w, N);
-    concat(all + 2 * N, out_a, 4 * N * N, out_b, 2 * N * N);
-    bench_print_vector(engine, N, "rk4_step_linearized", all, 2 * N + 6 * N * N);
 }
 
 int main(int argc, char **argv)
 {
     bench_options o = bench_parse(argc, argv);
     const char *engine = "generated";
-    S = bench_make_states(N);
-    print_values(engine);
-    bench_print(engine, N, "inverse_dynamics_derivatives",
-                bench_measure(body_inverse_dynamics_derivatives, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "forward_dynamics_derivatives",
-                bench_measure(body_forward_dynamics_derivatives, NULL, o.reps, o.target_ns));
-    bench_print(engine, N, "rk4_step_linearized",
-                bench_measure(body_rk4_step_linearized, NULL, o.reps, o.target_ns));
+    S = bench_make_manifold_states(NQ, N, o.quats);
+    print_values(&o, engine);
+    BENCH_TIME(o, engine, N, "inverse_dynamics_derivatives", body_inverse_dynamics_derivatives, NULL);
+    BENCH_TIME(o, engine, N, "forward_dynamics_derivatives", body_forward_dynamics_derivatives, NULL);
+    BENCH_TIME(o, engine, N, "rk4_step_linearized", body_rk4_step_linearized, NULL);
     bench_free_states(&S);
     return 0;
 }

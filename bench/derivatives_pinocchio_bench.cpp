@@ -9,8 +9,11 @@
 //
 // MODEL is the chain file bench/run_bench.py's write_chain_model writes (planar arms through
 // chain_from_planar), read by pinocchio_model.h as pinocchio_bench.cpp reads it: the joint
-// models Pinocchio's URDF parser builds. Data is preallocated, states come
-// from bench_common.h, and each algorithm runs back to back; JSON lines on stdout.
+// models Pinocchio's URDF parser builds, trees and floating bases included. Data is
+// preallocated, states come from bench_common.h (--quats for a model with quaternions in q), and
+// each algorithm runs back to back; JSON lines on stdout, the values and timings of the
+// functions --fns names (all three without it). The RK4 chain rule adds q + a qd, so it is for
+// models without quaternions.
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -29,11 +32,6 @@ using Eigen::VectorXd;
 static const char *ENGINE = "pinocchio";
 
 template <class F> static void trampoline(void *ctx, long count) { (*static_cast<F *>(ctx))(count); }
-
-template <class F> static bench_result measure(F &f, const bench_options &o)
-{
-    return bench_measure(&trampoline<F>, &f, o.reps, o.target_ns);
-}
 
 // ABA derivatives with M^-1 made symmetric (Pinocchio fills its upper triangle).
 static void aba_derivatives(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &q,
@@ -106,11 +104,11 @@ int main(int argc, char **argv)
     }
     const pinocchio::Model model = read_model(o.path, true);
     pinocchio::Data data(model);
-    const int n = model.nv;
-    bench_states S = bench_make_states(n);
+    const int n = model.nv, nq = model.nq;
+    bench_states S = bench_make_manifold_states(nq, n, o.quats);
     std::vector<VectorXd> Q(BENCH_POOL), QD(BENCH_POOL), QDD(BENCH_POOL), TAU(BENCH_POOL);
     for (int k = 0; k < BENCH_POOL; ++k) {
-        Q[k] = Eigen::Map<VectorXd>(S.q + k * n, n);
+        Q[k] = Eigen::Map<VectorXd>(S.q + k * nq, nq);
         QD[k] = Eigen::Map<VectorXd>(S.qd + k * n, n);
         QDD[k] = Eigen::Map<VectorXd>(S.qdd + k * n, n);
         TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
@@ -119,23 +117,30 @@ int main(int argc, char **argv)
 
     {   // values on state 0, row-major like the generated outputs
         typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> RowMajor;
-        pinocchio::computeRNEADerivatives(model, data, Q[0], QD[0], QDD[0]);
-        RowMajor a = data.dtau_dq, b = data.dtau_dv;
-        std::vector<double> all(a.data(), a.data() + n * n);
-        all.insert(all.end(), b.data(), b.data() + n * n);
-        bench_print_vector(ENGINE, n, "inverse_dynamics_derivatives", all.data(), (int)all.size());
-        aba_derivatives(model, data, Q[0], QD[0], TAU[0]);
-        RowMajor c = data.ddq_dq, d = data.ddq_dv, e = data.Minv;
-        all.assign(data.ddq.data(), data.ddq.data() + n);
-        for (const RowMajor *m : {&c, &d, &e}) all.insert(all.end(), m->data(), m->data() + n * n);
-        bench_print_vector(ENGINE, n, "forward_dynamics_derivatives", all.data(), (int)all.size());
-        rk4.step(PAPER_STEP, Q[0], QD[0], TAU[0]);
-        RowMajor A = rk4.AB.leftCols(2 * n), B = rk4.AB.rightCols(n);
-        all.assign(rk4.q_next.data(), rk4.q_next.data() + n);
-        all.insert(all.end(), rk4.qd_next.data(), rk4.qd_next.data() + n);
-        all.insert(all.end(), A.data(), A.data() + 4 * n * n);
-        all.insert(all.end(), B.data(), B.data() + 2 * n * n);
-        bench_print_vector(ENGINE, n, "rk4_step_linearized", all.data(), (int)all.size());
+        std::vector<double> all;
+        if (bench_wants(&o, "inverse_dynamics_derivatives")) {
+            pinocchio::computeRNEADerivatives(model, data, Q[0], QD[0], QDD[0]);
+            RowMajor a = data.dtau_dq, b = data.dtau_dv;
+            all.assign(a.data(), a.data() + n * n);
+            all.insert(all.end(), b.data(), b.data() + n * n);
+            bench_print_vector(ENGINE, n, "inverse_dynamics_derivatives", all.data(), (int)all.size());
+        }
+        if (bench_wants(&o, "forward_dynamics_derivatives")) {
+            aba_derivatives(model, data, Q[0], QD[0], TAU[0]);
+            RowMajor c = data.ddq_dq, d = data.ddq_dv, e = data.Minv;
+            all.assign(data.ddq.data(), data.ddq.data() + n);
+            for (const RowMajor *m : {&c, &d, &e}) all.insert(all.end(), m->data(), m->data() + n * n);
+            bench_print_vector(ENGINE, n, "forward_dynamics_derivatives", all.data(), (int)all.size());
+        }
+        if (bench_wants(&o, "rk4_step_linearized")) {
+            rk4.step(PAPER_STEP, Q[0], QD[0], TAU[0]);
+            RowMajor A = rk4.AB.leftCols(2 * n), B = rk4.AB.rightCols(n);
+            all.assign(rk4.q_next.data(), rk4.q_next.data() + n);
+            all.insert(all.end(), rk4.qd_next.data(), rk4.qd_next.data() + n);
+            all.insert(all.end(), A.data(), A.data() + 4 * n * n);
+            all.insert(all.end(), B.data(), B.data() + 2 * n * n);
+            bench_print_vector(ENGINE, n, "rk4_step_linearized", all.data(), (int)all.size());
+        }
     }
 
     auto rnea_derivatives = [&](long count) {
@@ -166,9 +171,10 @@ int main(int argc, char **argv)
         bench_sink = acc;
     };
     // names match the generated function each one is compared with
-    bench_print(ENGINE, n, "inverse_dynamics_derivatives", measure(rnea_derivatives, o));
-    bench_print(ENGINE, n, "forward_dynamics_derivatives", measure(aba_derivs, o));
-    bench_print(ENGINE, n, "rk4_step_linearized", measure(rk4_linearized, o));
+    BENCH_TIME(o, ENGINE, n, "inverse_dynamics_derivatives", &trampoline<decltype(rnea_derivatives)>,
+               &rnea_derivatives);
+    BENCH_TIME(o, ENGINE, n, "forward_dynamics_derivatives", &trampoline<decltype(aba_derivs)>, &aba_derivs);
+    BENCH_TIME(o, ENGINE, n, "rk4_step_linearized", &trampoline<decltype(rk4_linearized)>, &rk4_linearized);
     bench_free_states(&S);
     return 0;
 }

@@ -4,8 +4,11 @@
  *   -DBENCH_PREFIX=planar7 -DBENCH_HEADER='"planar7.h"' -DBENCH_NDOF=PLANAR7_NDOF
  *
  * and linked with the generated planar7.c (a separate translation unit, as firmware would
- * use it: no cross-file inlining). Usage: generated_bench [--reps R] [--target-us T]
- * [--paper] [--fns mass_matrix,...] [--no-values]. Prints JSON lines (see bench_common.h).
+ * use it: no cross-file inlining); a model whose q has quaternions (a free or ball joint) also
+ * with -DBENCH_NQ=SOLO12_NQ, q's length (qd, qdd and tau have BENCH_NDOF = nv), and is run with
+ * --quats. Usage: generated_bench [--reps R] [--target-us T] [--paper] [--fns mass_matrix,...]
+ * [--no-values] [--quats I,J]. Prints JSON lines (see bench_common.h); with --fns, the values
+ * (the agreement check's) of the functions named only.
  */
 #include "bench_common.h"
 #include BENCH_HEADER
@@ -14,6 +17,10 @@
 #define BENCH_CAT(a, b) BENCH_CAT_(a, b)
 #define F(name) BENCH_CAT(BENCH_PREFIX, BENCH_CAT(_, name))
 #define N BENCH_NDOF
+#ifndef BENCH_NQ
+#define BENCH_NQ BENCH_NDOF
+#endif
+#define NQ BENCH_NQ
 #define STR_(x) #x
 #define STR(x) STR_(x)
 
@@ -25,7 +32,7 @@ static void body_mass_matrix(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        F(mass_matrix)(S.q + (k & BENCH_MASK) * N, H);
+        F(mass_matrix)(S.q + (k & BENCH_MASK) * NQ, H);
         acc += H[N - 1];
     }
     bench_sink = acc;
@@ -37,8 +44,8 @@ static void body_coriolis(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        F(coriolis)(S.q + s, S.qd + s, c);
+        long s = k & BENCH_MASK;
+        F(coriolis)(S.q + s * NQ, S.qd + s * N, c);
         acc += c[0];
     }
     bench_sink = acc;
@@ -50,7 +57,7 @@ static void body_gravity(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        F(gravity)(S.q + (k & BENCH_MASK) * N, G);
+        F(gravity)(S.q + (k & BENCH_MASK) * NQ, G);
         acc += G[0];
     }
     bench_sink = acc;
@@ -62,8 +69,8 @@ static void body_inverse_dynamics(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        F(inverse_dynamics)(S.q + s, S.qd + s, S.qdd + s, tau);
+        long s = k & BENCH_MASK;
+        F(inverse_dynamics)(S.q + s * NQ, S.qd + s * N, S.qdd + s * N, tau);
         acc += tau[0];
     }
     bench_sink = acc;
@@ -75,8 +82,8 @@ static void body_forward_dynamics(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        acc += F(forward_dynamics)(S.q + s, S.qd + s, S.tau + s, qdd);
+        long s = k & BENCH_MASK;
+        acc += F(forward_dynamics)(S.q + s * NQ, S.qd + s * N, S.tau + s * N, qdd);
         acc += qdd[N - 1];
     }
     bench_sink = acc;
@@ -88,14 +95,37 @@ static void body_dynamics(void *ctx, long count)
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
-        long s = (k & BENCH_MASK) * N;
-        F(dynamics)(S.q + s, S.qd + s, H, c, G);
+        long s = k & BENCH_MASK;
+        F(dynamics)(S.q + s * NQ, S.qd + s * N, H, c, G);
         acc += H[N - 1] + c[0] + G[0];
     }
     bench_sink = acc;
 }
 
-static void paper_torque_fn(double t, const double q[N], const double qd[N], void *ctx, double tau[N])
+/* C(q, qd) qd + G(q), Pinocchio's nonLinearEffects, as the C API gives it: two calls. */
+static void nonlinear_effects(const double *q, const double *qd, double b[N])
+{
+    double G[N];
+    int i;
+    F(coriolis)(q, qd, b);
+    F(gravity)(q, G);
+    for (i = 0; i < N; ++i) b[i] += G[i];
+}
+
+static void body_nonlinear_effects(void *ctx, long count)
+{
+    double b[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = k & BENCH_MASK;
+        nonlinear_effects(S.q + s * NQ, S.qd + s * N, b);
+        acc += b[0];
+    }
+    bench_sink = acc;
+}
+
+static void paper_torque_fn(double t, const double q[NQ], const double qd[N], void *ctx, double tau[N])
 {
     const double u = paper_torque(t);
     int i;
@@ -105,15 +135,15 @@ static void paper_torque_fn(double t, const double q[N], const double qd[N], voi
 
 static void body_rk4_step(void *ctx, long count)
 {
-    double q[N], qd[N], acc = 0.0;
+    double q[NQ], qd[N], acc = 0.0;
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
         long s = (k & BENCH_MASK);
-        memcpy(q, S.q + s * N, sizeof q);
+        memcpy(q, S.q + s * NQ, sizeof q);
         memcpy(qd, S.qd + s * N, sizeof qd);
         acc += F(rk4_step)((double)s * PAPER_STEP, PAPER_STEP, q, qd, paper_torque_fn, NULL);
-        acc += q[N - 1];
+        acc += q[NQ - 1];
     }
     bench_sink = acc;
 }
@@ -143,36 +173,53 @@ static void body_paper(void *ctx, long count)
     bench_sink = acc;
 }
 
-static void print_values(const char *engine)
+/* The outputs on state 0 of the functions --fns selects, for the driver's agreement check. */
+static void print_values(const bench_options *o, const char *engine)
 {
-    double H[N * N], v[N], q[N], qd[N], x[2 * N];
-    F(mass_matrix)(S.q, H);
-    bench_print_vector(engine, N, "mass_matrix", H, N * N);
-    F(coriolis)(S.q, S.qd, v);
-    bench_print_vector(engine, N, "coriolis", v, N);
-    F(gravity)(S.q, v);
-    bench_print_vector(engine, N, "gravity", v, N);
-    F(inverse_dynamics)(S.q, S.qd, S.qdd, v);
-    bench_print_vector(engine, N, "inverse_dynamics", v, N);
-    if (F(forward_dynamics)(S.q, S.qd, S.tau, v)) {
-        fprintf(stderr, "generated_bench: forward_dynamics failed on state 0\n");
-        exit(1);
+    double H[N * N], v[N], q[NQ], qd[N], x[NQ + N];
+    if (bench_wants(o, "mass_matrix")) {
+        F(mass_matrix)(S.q, H);
+        bench_print_vector(engine, N, "mass_matrix", H, N * N);
     }
-    bench_print_vector(engine, N, "forward_dynamics", v, N);
-    memcpy(q, S.q, sizeof q);
-    memcpy(qd, S.qd, sizeof qd);
-    F(rk4_step)(0.0, PAPER_STEP, q, qd, paper_torque_fn, NULL);
-    memcpy(x, q, sizeof q);
-    memcpy(x + N, qd, sizeof qd);
-    bench_print_vector(engine, N, "rk4_step", x, 2 * N);
+    if (bench_wants(o, "coriolis")) {
+        F(coriolis)(S.q, S.qd, v);
+        bench_print_vector(engine, N, "coriolis", v, N);
+    }
+    if (bench_wants(o, "gravity")) {
+        F(gravity)(S.q, v);
+        bench_print_vector(engine, N, "gravity", v, N);
+    }
+    if (bench_wants(o, "nonlinear_effects")) {
+        nonlinear_effects(S.q, S.qd, v);
+        bench_print_vector(engine, N, "nonlinear_effects", v, N);
+    }
+    if (bench_wants(o, "inverse_dynamics")) {
+        F(inverse_dynamics)(S.q, S.qd, S.qdd, v);
+        bench_print_vector(engine, N, "inverse_dynamics", v, N);
+    }
+    if (bench_wants(o, "forward_dynamics")) {
+        if (F(forward_dynamics)(S.q, S.qd, S.tau, v)) {
+            fprintf(stderr, "generated_bench: forward_dynamics failed on state 0\n");
+            exit(1);
+        }
+        bench_print_vector(engine, N, "forward_dynamics", v, N);
+    }
+    if (bench_wants(o, "rk4_step")) {
+        memcpy(q, S.q, sizeof q);
+        memcpy(qd, S.qd, sizeof qd);
+        F(rk4_step)(0.0, PAPER_STEP, q, qd, paper_torque_fn, NULL);
+        memcpy(x, q, sizeof q);
+        memcpy(x + NQ, qd, sizeof qd);
+        bench_print_vector(engine, N, "rk4_step", x, NQ + N);
+    }
 }
 
 int main(int argc, char **argv)
 {
     bench_options o = bench_parse(argc, argv);
     const char *engine = "generated";
-    S = bench_make_states(N);
-    if (o.values) print_values(engine);
+    S = bench_make_manifold_states(NQ, N, o.quats);
+    if (o.values) print_values(&o, engine);
     BENCH_TIME(o, engine, N, "mass_matrix", body_mass_matrix, NULL);
     BENCH_TIME(o, engine, N, "coriolis", body_coriolis, NULL);
     BENCH_TIME(o, engine, N, "gravity", body_gravity, NULL);
@@ -180,6 +227,7 @@ int main(int argc, char **argv)
     BENCH_TIME(o, engine, N, "forward_dynamics", body_forward_dynamics, NULL);
     BENCH_TIME(o, engine, N, "rk4_step", body_rk4_step, NULL);
     BENCH_TIME(o, engine, N, "dynamics", body_dynamics, NULL);
+    BENCH_TIME(o, engine, N, "nonlinear_effects", body_nonlinear_effects, NULL);
     if (o.paper) {
         double q[N], qd[N], x[2 * N];
         paper_run(q, qd);

@@ -1,5 +1,6 @@
-// pinocchio_bench.cpp: times Pinocchio's C++ RNEA, ABA, CRBA (and generalized gravity, and
-// ABA inside the same RK4 step as the generated code) on the planar arm read from MODEL.
+// pinocchio_bench.cpp: times Pinocchio's C++ RNEA, ABA, CRBA (and generalized gravity,
+// nonLinearEffects, and ABA inside the same RK4 step as the generated code) on the model read
+// from MODEL.
 //
 // Built twice from this file by bench/run_bench.py:
 //   * header-only (engine "pinocchio"): every algorithm is instantiated in this translation
@@ -8,9 +9,12 @@
 //     the arguments passed as Eigen::Ref<const VectorXd> so that the calls resolve to the
 //     precompiled instantiations in the wheel's libpinocchio_default.so (the wheel's flags).
 //
-// MODEL is a planar arm or a spatial chain in the format pinocchio_model.h reads. Data is
-// preallocated, states are pre-generated (bench_common.h), and each
-// algorithm is called back-to-back in a loop; the median over repetitions is reported.
+// MODEL is a planar arm or a spatial tree (a serial chain, a branched tree, a floating base) in
+// the format pinocchio_model.h reads. Data is preallocated, states are pre-generated
+// (bench_common.h; a model with quaternions in q is run with --quats), and each algorithm is
+// called back-to-back in a loop; the median over repetitions is reported. With --fns, the
+// values (the agreement check's) of the functions named only. The RK4 step adds q + h qd, so it
+// is for models without quaternions (the driver times it on the planar arms only).
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -102,12 +106,12 @@ int main(int argc, char **argv)
     const pinocchio::Model model = read_model(o.path, true);
     const pinocchio::Model model_nograv = read_model(o.path, false);
     pinocchio::Data data(model), data_nograv(model_nograv);
-    const int n = model.nv;
+    const int n = model.nv, nq = model.nq;
 
-    bench_states S = bench_make_states(n);
+    bench_states S = bench_make_manifold_states(nq, n, o.quats);
     std::vector<VectorXd> Q(BENCH_POOL), QD(BENCH_POOL), QDD(BENCH_POOL), TAU(BENCH_POOL);
     for (int k = 0; k < BENCH_POOL; ++k) {
-        Q[k] = Eigen::Map<VectorXd>(S.q + k * n, n);
+        Q[k] = Eigen::Map<VectorXd>(S.q + k * nq, nq);
         QD[k] = Eigen::Map<VectorXd>(S.qd + k * n, n);
         QDD[k] = Eigen::Map<VectorXd>(S.qdd + k * n, n);
         TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
@@ -116,20 +120,31 @@ int main(int argc, char **argv)
     PinRk4 rk4(model, data);
     int nn = n;
 
-    // Values on state 0, for the driver's agreement check (outside any timing).
+    // Values on state 0 of the functions --fns selects, for the driver's agreement check
+    // (outside any timing).
     if (o.values) {
-        Eigen::MatrixXd M = pinocchio::crba(model, data, ARG(Q[0]));
-        M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-        const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Mr = M;
-        bench_print_vector(ENGINE, n, "mass_matrix", Mr.data(), n * n);
-        print_vec(n, "coriolis", pinocchio::rnea(model_nograv, data_nograv, ARG(Q[0]), ARG(QD[0]), ARG(zero)));
-        print_vec(n, "gravity", pinocchio::computeGeneralizedGravity(model, data, ARG(Q[0])));
-        print_vec(n, "inverse_dynamics", pinocchio::rnea(model, data, ARG(Q[0]), ARG(QD[0]), ARG(QDD[0])));
-        print_vec(n, "forward_dynamics", pinocchio::aba(model, data, ARG(Q[0]), ARG(QD[0]), ARG(TAU[0])));
-        VectorXd q = Q[0], qd = QD[0], x(2 * n);
-        rk4.step(0.0, PAPER_STEP, q, qd, paper_torque_fn, &nn);
-        x << q, qd;
-        print_vec(n, "rk4_step", x);
+        if (bench_wants(&o, "mass_matrix")) {
+            Eigen::MatrixXd M = pinocchio::crba(model, data, ARG(Q[0]));
+            M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+            const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Mr = M;
+            bench_print_vector(ENGINE, n, "mass_matrix", Mr.data(), n * n);
+        }
+        if (bench_wants(&o, "coriolis"))
+            print_vec(n, "coriolis", pinocchio::rnea(model_nograv, data_nograv, ARG(Q[0]), ARG(QD[0]), ARG(zero)));
+        if (bench_wants(&o, "gravity"))
+            print_vec(n, "gravity", pinocchio::computeGeneralizedGravity(model, data, ARG(Q[0])));
+        if (bench_wants(&o, "nonlinear_effects"))
+            print_vec(n, "nonlinear_effects", pinocchio::nonLinearEffects(model, data, ARG(Q[0]), ARG(QD[0])));
+        if (bench_wants(&o, "inverse_dynamics"))
+            print_vec(n, "inverse_dynamics", pinocchio::rnea(model, data, ARG(Q[0]), ARG(QD[0]), ARG(QDD[0])));
+        if (bench_wants(&o, "forward_dynamics"))
+            print_vec(n, "forward_dynamics", pinocchio::aba(model, data, ARG(Q[0]), ARG(QD[0]), ARG(TAU[0])));
+        if (bench_wants(&o, "rk4_step")) {
+            VectorXd q = Q[0], qd = QD[0], x(2 * n);
+            rk4.step(0.0, PAPER_STEP, q, qd, paper_torque_fn, &nn);
+            x << q, qd;
+            print_vec(n, "rk4_step", x);
+        }
     }
 
     auto crba = [&](long count) {
@@ -170,6 +185,14 @@ int main(int argc, char **argv)
         }
         bench_sink = acc;
     };
+    auto nle = [&](long count) {
+        double acc = 0;
+        for (long k = 0; k < count; ++k) {
+            const long s = k & BENCH_MASK;
+            acc += pinocchio::nonLinearEffects(model, data, ARG(Q[s]), ARG(QD[s]))[0];
+        }
+        bench_sink = acc;
+    };
     // H, C(q, qd) qd and G as a control step gets them from Pinocchio: three calls.
     auto dynamics = [&](long count) {
         double acc = 0;
@@ -181,7 +204,7 @@ int main(int argc, char **argv)
         }
         bench_sink = acc;
     };
-    VectorXd qw(n), qdw(n);
+    VectorXd qw(nq), qdw(n);
     auto rk4_step = [&](long count) {
         double acc = 0;
         for (long k = 0; k < count; ++k) {
@@ -201,6 +224,7 @@ int main(int argc, char **argv)
     BENCH_TIME(o, ENGINE, n, "forward_dynamics", &trampoline<decltype(aba)>, &aba);
     BENCH_TIME(o, ENGINE, n, "rk4_step", &trampoline<decltype(rk4_step)>, &rk4_step);
     BENCH_TIME(o, ENGINE, n, "dynamics", &trampoline<decltype(dynamics)>, &dynamics);
+    BENCH_TIME(o, ENGINE, n, "nonlinear_effects", &trampoline<decltype(nle)>, &nle);
 
     if (o.paper) {
         auto run = [&](VectorXd &q, VectorXd &qd) {

@@ -4,13 +4,15 @@
 // MODEL is a text file: "n gx gy gz", then either n lines "length mass com inertia" of a planar
 // arm (inertia about the centre of mass, z axis; the same numbers as
 // generator/verification/engines/pinocchio_engine.py build_model(): JointModelRZ chain, Inertia(mass, lever
-// (com,0,0), diag(i/2+1e-9, i/2+1e-9, i))), or "chain" and n joints (read_chain below).
+// (com,0,0), diag(i/2+1e-9, i/2+1e-9, i))), or "tree" and n joints (read_tree below): a
+// serial chain, a branched tree, a floating base (a free flyer as joint 0).
 #ifndef BENCH_PINOCCHIO_MODEL_H
 #define BENCH_PINOCCHIO_MODEL_H
 
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "pinocchio/multibody.hpp"
 
@@ -22,45 +24,62 @@ static void bad(const char *what, int i, const char *path)
     std::exit(2);
 }
 
-// A spatial chain: per joint "r|p ax ay az  R00..R22  tx ty tz  mass cx cy cz  ixx ixy ixz iyy iyz izz
-// armature", the placement in the previous body's frame and the inertia about the CoM, as
-// Pinocchio's URDF parser builds them (RX/RY/RZ, PX/PY/PZ for a unit axis, unaligned otherwise).
-static void read_chain(FILE *f, int n, const char *path, pinocchio::Model &model)
+// Pinocchio's joint model `kind` names (its shortname(), as
+// generator/verification/engines/pinocchio_engine.py's joint_model picks it for a ChainJoint):
+// aligned (RX ... PZ) for a unit axis, unaligned otherwise, spherical and free flyer without one.
+static pinocchio::JointIndex add_joint(pinocchio::Model &model, pinocchio::JointIndex parent, const std::string &kind,
+                                       const Eigen::Vector3d &axis, const pinocchio::SE3 &placement, int i,
+                                       const char *path)
 {
-    pinocchio::JointIndex parent = 0;
+    using namespace pinocchio;
+    const std::string label = "joint" + std::to_string(i + 1);
+    if (kind == "JointModelRX") return model.addJoint(parent, JointModelRX(), placement, label);
+    if (kind == "JointModelRY") return model.addJoint(parent, JointModelRY(), placement, label);
+    if (kind == "JointModelRZ") return model.addJoint(parent, JointModelRZ(), placement, label);
+    if (kind == "JointModelPX") return model.addJoint(parent, JointModelPX(), placement, label);
+    if (kind == "JointModelPY") return model.addJoint(parent, JointModelPY(), placement, label);
+    if (kind == "JointModelPZ") return model.addJoint(parent, JointModelPZ(), placement, label);
+    if (kind == "JointModelRevoluteUnaligned")
+        return model.addJoint(parent, JointModelRevoluteUnaligned(axis), placement, label);
+    if (kind == "JointModelPrismaticUnaligned")
+        return model.addJoint(parent, JointModelPrismaticUnaligned(axis), placement, label);
+    if (kind == "JointModelSpherical") return model.addJoint(parent, JointModelSpherical(), placement, label);
+    if (kind == "JointModelFreeFlyer") return model.addJoint(parent, JointModelFreeFlyer(), placement, label);
+    bad("joint type of joint", i + 1, path);
+    return 0;
+}
+
+// A tree (a serial chain is one): per joint "KIND parent  ax ay az  R00..R22  tx ty tz  mass cx cy
+// cz  ixx ixy ixz iyy iyz izz  armature", KIND Pinocchio's joint model (add_joint), parent the
+// index of the joint it hangs on (-1: the base, or the world for a free flyer; parents come
+// first), the placement in the parent body's frame and the inertia about the CoM, as
+// Pinocchio's URDF parser builds them; the armature on each of the joint's nv entries.
+static void read_tree(FILE *f, int n, const char *path, pinocchio::Model &model)
+{
+    std::vector<double> armature;
     for (int i = 0; i < n; ++i) {
-        char type[8];
+        char kind[40];
+        int parent;
         double v[26];
-        if (std::fscanf(f, "%7s", type) != 1) bad("joint", i + 1, path);
+        if (std::fscanf(f, "%39s %d", kind, &parent) != 2 || parent < -1 || parent >= i) bad("joint", i + 1, path);
         for (double &x : v)
             if (std::fscanf(f, "%lf", &x) != 1) bad("joint", i + 1, path);
         const Eigen::Vector3d axis(v[0], v[1], v[2]);
         Eigen::Matrix3d R;
         R << v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11];
         const pinocchio::SE3 placement(R, Eigen::Vector3d(v[12], v[13], v[14]));
-        const std::string name = "joint" + std::to_string(i + 1);
-        const bool revolute = type[0] == 'r';
-        if (axis == Eigen::Vector3d::UnitX())
-            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRX(), placement, name)
-                              : model.addJoint(parent, pinocchio::JointModelPX(), placement, name);
-        else if (axis == Eigen::Vector3d::UnitY())
-            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRY(), placement, name)
-                              : model.addJoint(parent, pinocchio::JointModelPY(), placement, name);
-        else if (axis == Eigen::Vector3d::UnitZ())
-            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRZ(), placement, name)
-                              : model.addJoint(parent, pinocchio::JointModelPZ(), placement, name);
-        else
-            parent = revolute ? model.addJoint(parent, pinocchio::JointModelRevoluteUnaligned(axis), placement, name)
-                              : model.addJoint(parent, pinocchio::JointModelPrismaticUnaligned(axis), placement, name);
+        const pinocchio::JointIndex id =
+            add_joint(model, (pinocchio::JointIndex)(parent + 1), kind, axis, placement, i, path);
         Eigen::Matrix3d I;
         I << v[19], v[20], v[21], v[20], v[22], v[23], v[21], v[23], v[24];
-        model.appendBodyToJoint(parent, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
+        model.appendBodyToJoint(id, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
                                 pinocchio::SE3::Identity());
-        model.armature[i] = v[25];
+        armature.insert(armature.end(), (size_t)model.nvs[id], v[25]);
     }
+    model.armature = Eigen::Map<const Eigen::VectorXd>(armature.data(), (Eigen::Index)armature.size());
 }
 
-// MODEL: "n gx gy gz", then n planar links "length mass com inertia", or "chain" and n joints.
+// MODEL: "n gx gy gz", then n planar links "length mass com inertia", or "tree" and n joints.
 static pinocchio::Model read_model(const char *path, bool with_gravity)
 {
     FILE *f = std::fopen(path, "r");
@@ -77,9 +96,8 @@ static pinocchio::Model read_model(const char *path, bool with_gravity)
     pinocchio::Model model;
     char kind[8] = "";
     long at = std::ftell(f);
-    if (std::fscanf(f, "%7s", kind) == 1 && std::string(kind) == "chain") {
-        model.armature = Eigen::VectorXd::Zero(n);
-        read_chain(f, n, path, model);
+    if (std::fscanf(f, "%7s", kind) == 1 && std::string(kind) == "tree") {
+        read_tree(f, n, path, model);
     } else {
         std::fseek(f, at, SEEK_SET);
         pinocchio::JointIndex parent = 0;

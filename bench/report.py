@@ -18,7 +18,8 @@ from importlib.metadata import version
 from pathlib import Path
 
 from build import cpu_model, log, tool_version
-from cases import FUNCTIONS, PAPER_N, PIN_ENGINES, STEPS
+from cases import (FUNCTIONS, NONLINEAR_EFFECTS, PAPER_N, PIN_ENGINES, STEPS, TREE_COMPILE_LIMITS,
+                   TREE_DERIVATIVE_TARGETS)
 from generator.tools.docs_tables import report_blocks
 
 PIN_NAME = {
@@ -29,6 +30,7 @@ PIN_NAME = {
     "forward_dynamics": "ABA",
     "rk4_step": "ABA x4 in the same RK4",
     "dynamics": "CRBA + RNEA(q, qd, 0) + gravity, three calls",
+    "nonlinear_effects": "nonLinearEffects",
     "paper_case": "ABA + the same RK4, 1000 steps",
 }
 GEN_NAME = {
@@ -39,15 +41,12 @@ GEN_NAME = {
     "forward_dynamics": "forward dynamics",
     "rk4_step": "one RK4 step",
     "dynamics": "H, C·qd and G in one call",
+    "nonlinear_effects": "C·qd + G (coriolis + gravity, two calls)",
     "paper_case": "paper case (1000 RK4 steps)",
 }
 # Agreement between engines on the common state (relative to max(1, |value|)).
 AGREE_TOL = 1e-8
 
-
-# The spatial robots' targets (issue 9): generated / the worse Pinocchio build.
-SPATIAL_TARGETS = {"mass_matrix": 0.2, "coriolis": 0.2, "gravity": 0.2, "inverse_dynamics": 0.15,
-                   "forward_dynamics": 0.12}
 
 
 def fmt_ns(x) -> str:
@@ -309,6 +308,15 @@ def _agreement(R):
     return md
 
 
+def operation_kinds(case, fn) -> dict:
+    """{kind: count} of a timed function's generated C (nonlinear_effects: the functions it calls)."""
+    kinds = {}
+    for part in (NONLINEAR_EFFECTS if fn == "nonlinear_effects" else (fn,)):
+        for kind, count in case.ops["auto"][part].get("kinds", {}).items():
+            kinds[kind] = kinds.get(kind, 0) + count
+    return kinds
+
+
 def _spatial_tables(R, spatial, flag_sets, spatial_generation):
     """One table per spatial robot, and their generation from the URDF."""
     md = []
@@ -316,16 +324,17 @@ def _spatial_tables(R, spatial, flag_sets, spatial_generation):
     for case in spatial:
         rows = []
         for fn in case.functions:
-            kinds = case.ops["auto"][fn].get("kinds", {})
+            kinds = operation_kinds(case, fn)
             for flags in flag_sets:
                 ratio = R.ratio(flags, case.key, fn, PIN_ENGINES)
                 rows.append([fn, f"`{flags}`", fmt_spread(R.stat(flags, "generated", case.key, fn)),
                              fmt_spread(R.stat(flags, "pinocchio", case.key, fn)),
                              fmt_spread(R.stat(flags, "pinocchio_so", case.key, fn)), fmt_ratio_stat(ratio),
-                             f"≤ {SPATIAL_TARGETS[fn]:g}" if fn in SPATIAL_TARGETS else "",
+                             f"≤ {case.targets[fn]:g}" if fn in case.targets else "",
                              f"{kinds.get('mul', 0)} mul + {kinds.get('add', 0)} add" + (
                                  f" + {kinds['div']} div" if kinds.get("div") else "")])
-        md.append(f"## {case.label}: {case.n} joints, ns per call\n")
+        nv = "" if case.model is None or case.model.nv == case.n else f" ({case.model.nv} DOF)"
+        md.append(f"## {case.label}: {case.n} joints{nv}, ns per call\n")
         md.append(table(["function", "flags", "generated", "pin", "pin.so", "gen / worse pin (worst round)",
                          "target", "operations (+ sin/cos)"], rows) + "\n")
     if spatial_generation:
@@ -337,7 +346,7 @@ def _spatial_tables(R, spatial, flag_sets, spatial_generation):
     return md
 
 
-def _targets(R, flag_sets, planar_cases, floors, spatial, generation, spatial_generation):
+def _targets(R, flag_sets, planar_cases, floors, spatial, generation, spatial_generation, derivatives):
     """The targets table's rows: [target, flags, measured, limit, status]."""
     # targets
     tgt = []
@@ -380,12 +389,33 @@ def _targets(R, flag_sets, planar_cases, floors, spatial, generation, spatial_ge
                 {"median": rel, "max": rel}, 2.0, f"{rel:.2f}")
     for flags in flag_sets:
         for case in spatial:
-            for fn, limit in SPATIAL_TARGETS.items():
+            for fn, limit in case.targets.items():
                 add(f"{case.name} {fn} / Pinocchio (worse pin)", flags, R.ratio(flags, case.key, fn, PIN_ENGINES),
                     limit)
+    trees = [c.name for c in spatial if c.model is not None and c.targets]
+    for flags, data in derivatives.items():
+        # one run per flag set (derivatives.py), against the header-only build only
+        T = {(r["engine"], r["case"], r["fn"]): r["median_ns"] for r in data["records"] if r["type"] == "time"}
+        for name in trees:
+            for fn, limit in TREE_DERIVATIVE_TARGETS.items():
+                g, p = T.get(("generated", name, fn)), T.get(("pinocchio", name, fn))
+                add(f"{name} {fn} / Pinocchio (header-only pin, one run)", flags,
+                    None if g is None or not p else {"median": g / p, "max": g / p}, limit)
+        for name, limit in TREE_COMPILE_LIMITS.items():
+            t = data["compile_s"].get(f"derivatives_gen_{name}")
+            if t is not None and flags == "-O2":
+                add(f"gcc -O2, {name}'s whole generated set (2 jobs at once), s", flags,
+                    {"median": t, "max": t}, limit, f"{t:.1f}")
     for rec in spatial_generation:
+        limits = rec.get("limits", (2.0 if rec["n"] <= 7 else 10.0, None))
+        if limits is None:          # a tree without issue 20's limits (the Panda with its fingers)
+            continue
+        wall, rss = limits
         add(f"generation from URDF, {rec['robot']}, wall s", "", {"median": rec["wall_s"], "max": rec["wall_s"]},
-            2.0 if rec["n"] <= 7 else 10.0, f"{rec['wall_s']:.2f}")
+            wall, f"{rec['wall_s']:.2f}")
+        if rss is not None:
+            add(f"generation from URDF, {rec['robot']}, max RSS MiB", "",
+                {"median": rec["max_rss_mib"], "max": rec["max_rss_mib"]}, rss, f"{rec['max_rss_mib']:.0f}")
     gen_by_n = {rec["n"]: rec for rec in generation}
     for n, limit in ((7, 1.0), (30, 3.0), (100, 30.0)):
         rec = gen_by_n.get(n)
@@ -457,7 +487,8 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
     md += _cost_tables(planar_cases, m.extra_ops, m.generation, m.formulation)
     md += _agreement(R)
     md += _spatial_tables(R, spatial, flag_sets, m.spatial_generation)
-    tgt = _targets(R, flag_sets, planar_cases, floors, spatial, m.generation, m.spatial_generation)
+    tgt = _targets(R, flag_sets, planar_cases, floors, spatial, m.generation, m.spatial_generation,
+                   m.derivative_data)
     md += m.derivative_md
     md.append("## Targets\n")
     md.append("Ratios are judged on the median over the rounds of generated / the faster Pinocchio build "

@@ -7,9 +7,10 @@ What it does, in order:
 
 1. Describes the robots as **cases** (``Case``, cases.py): each gives a model, the generated C (built
    from it by ``generator.emission.render.generate``), the Pinocchio model the same robot is built
-   as, optionally a MuJoCo model, and the functions to time. The planar arms of ``--ns``
-   are the cases today; another robot (a spatial chain from a URDF, with Pinocchio built
-   from the same URDF) is one more ``Case`` with its own writers, not a new driver.
+   as, optionally a MuJoCo model, and the functions to time. The planar arms of ``--ns`` and
+   the robots of ``--robots`` (serial chains and trees from URDFs, Solo12 and TALOS on a
+   free-flyer root with ``--floating-base``) are the cases; another robot is one more ``Case``
+   with its own writers, not a new driver.
 2. Builds (build.py) the reference programs once per flag set (cached by a hash of sources and
    flags): ``pinocchio_bench`` twice (header-only with the same flags as the generated C,
    and linked to the wheel's precompiled ``libpinocchio_default.so``) and ``mujoco_bench``.
@@ -57,9 +58,13 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "build" / "bench"), help="output directory")
     ap.add_argument("--ns", default=",".join(map(str, BENCH_NS)), help="link counts to time")
-    ap.add_argument("--robots", default="panda,ur5,planar_urdf7",
-                    help="spatial robots to time: panda, ur5 (example-robot-data URDFs), planar_urdf<N> "
-                         "(the planar arm written as URDF); '' for none")
+    ap.add_argument("--robots", default="panda,ur5,planar_urdf7,solo12,talos,panda9",
+                    help="spatial robots to time: panda, ur5 (serial chains of example-robot-data URDFs), "
+                         "planar_urdf<N> (the planar arm written as URDF), solo12, talos, panda9 (trees: "
+                         "Solo12, TALOS full, the Panda with its fingers); '' for none")
+    ap.add_argument("--floating-base", action="store_true",
+                    help="time Solo12 and TALOS on a free-flyer root (Pinocchio's JointModelFreeFlyer), "
+                         "as solo12_floating and talos_floating")
     ap.add_argument("--gen-ns", default=",".join(map(str, GEN_NS)),
                     help="link counts for generation time/memory ('' to skip)")
     ap.add_argument("--rounds", type=int, default=11,
@@ -84,7 +89,8 @@ def main(argv=None) -> int:
     ns = sorted({int(x) for x in args.ns.split(",") if x.strip()} | {PAPER_N})
     gen_ns = [int(x) for x in args.gen_ns.split(",") if x.strip()]
     flag_sets = [f.strip() for f in (args.cflags or FLAG_SETS) if f.strip()] or ["-O2"]
-    cases = [planar_case(n) for n in ns] + spatial_cases([r.strip() for r in args.robots.split(",") if r.strip()])
+    cases = [planar_case(n) for n in ns] + spatial_cases([r.strip() for r in args.robots.split(",") if r.strip()],
+                                                         args.floating_base)
     if args.cpu == "none":
         cpu = None
     elif args.cpu == "auto":
@@ -105,11 +111,11 @@ def main(argv=None) -> int:
     t_timing = time.perf_counter()
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
-        time_derivatives(ns, tools, flag_sets, out, cpu, timing)
+        time_derivatives(ns, cases, tools, flag_sets, out, cpu, timing)
     bench_s = time.perf_counter() - t_timing
 
     # 4. generation time / memory (nothing else running now), op counts, reference formulation
-    generation, spatial_generation = time_generations(gen_ns, any(not c.planar for c in cases), out)
+    generation, spatial_generation = time_generations(gen_ns, cases, out)
     extra_ops = {}
     for n in sorted(set(gen_ns) - set(ns)):
         log(f"operation counts for n = {n} (generate in process)")

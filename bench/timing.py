@@ -22,8 +22,8 @@ import numpy as np
 import sympy as sp
 
 import derivatives
-from build import CachedBuild, PAPER_DEFINES, flag_options, flags_bin_dir, log, run_checked
-from cases import PIN_ENGINES, SPATIAL, STEPS, write_chain_model
+from build import CachedBuild, PAPER_DEFINES, flag_options, flags_bin_dir, log, nq_define, run_checked
+from cases import PIN_ENGINES, SPATIAL, STEPS, TREE_GENERATION_LIMITS, quaternion_offsets, write_chain_model
 from generator.derivation.paper_formulation import (
     joint_symbols, paper_mass_matrix, paper_terms, paper_terms_for_model, symbolic_link_parameters)
 from generator.model.planar import uniform_model
@@ -132,14 +132,15 @@ def timed_rounds(cases, builds, ref_exes, flag_sets, rounds: int, timing: list[s
                     if b.flags != flags or b.case is not case:
                         continue
                     if b.engine == "generated":
-                        runs.append((b.engine, [str(b.exe), *timing, *fns, *paper, *values]))
+                        runs.append((b.engine, [str(b.exe), *timing, *fns, *paper, *values, *case.state_args()]))
                     elif b.engine == "floor":
                         runs.append((b.engine, [str(b.exe), *timing, "--no-values"]))
                     else:
-                        runs.append((b.engine, [str(b.exe), *timing, "--fns", "forward_dynamics", "--no-values"]))
+                        runs.append((b.engine, [str(b.exe), *timing, "--fns", "forward_dynamics", "--no-values",
+                                                *case.state_args()]))
                 for engine in PIN_ENGINES:
                     runs.append((engine, [str(ref_exes[flags][engine]), *case.pin_args, *timing, *fns,
-                                          *paper, *values]))
+                                          *paper, *values, *case.state_args()]))
                 steps = [f for f in STEPS if f in case.functions]
                 if case.mj_args and steps:
                     runs.append(("mujoco", [str(ref_exes[flags]["mujoco"]), *case.mj_args, *timing,
@@ -152,28 +153,31 @@ def timed_rounds(cases, builds, ref_exes, flag_sets, rounds: int, timing: list[s
     return records
 
 
-def time_derivatives(ns, tools, flag_sets, out: Path, cpu, timing: list[str]) -> tuple[list[str], dict]:
-    """The derivatives' tables (markdown, one per flag set) and raw records (derivatives.py)."""
+def time_derivatives(ns, cases, tools, flag_sets, out: Path, cpu, timing: list[str]) -> tuple[list[str], dict]:
+    """The derivatives' tables (markdown, one per flag set) and raw records (derivatives.py),
+    for the planar arms of `ns`, SPATIAL's chains and the tree cases among `cases`."""
     derivative_md, derivative_data = [], {}
+    trees = [(c.name, c.model) for c in cases if c.model is not None]
     for flags in flag_sets:
         text, derivative_data[flags] = derivatives.run(
-            ns, SPATIAL, out, flag_options(flags) + PAPER_DEFINES, tools.cc, tools.cxx, tools.pin_includes(),
+            ns, SPATIAL, trees, out, flag_options(flags) + PAPER_DEFINES, tools.cc, tools.cxx, tools.pin_includes(),
             flags_bin_dir(out, flags), cpu, timing,
             CachedBuild=CachedBuild, run_checked=run_checked, run_json=run_json, log=log,
-            write_chain_model=write_chain_model)
+            write_chain_model=write_chain_model, quaternion_offsets=quaternion_offsets, nq_define=nq_define)
         derivative_md.append(text.replace("ns/call\n", f"ns/call, `{flags}`\n", 1))
     return derivative_md, derivative_data
 
 
-def time_generations(gen_ns, spatial: bool, out: Path) -> tuple[list[dict], list[dict]]:
+def time_generations(gen_ns, cases, out: Path) -> tuple[list[dict], list[dict]]:
     """`robot-codegen generate` timed as a subprocess (nothing else running now): the planar
-    arms of `gen_ns`, and with `spatial` the URDF robots and a random 30-joint chain."""
+    arms of `gen_ns`, and with spatial robots among `cases` the URDF chains, a random 30-joint
+    chain and the tree cases (every function each, as the CLI generates them)."""
     generation, spatial_generation = [], []
     with tempfile.TemporaryDirectory(prefix="gen-timing-", dir=out) as tmp:
         for n in gen_ns:
             log(f"timing robot-codegen generate --links {n}")
             generation.append(time_generation(n, Path(tmp) / f"n{n}", repeats=5 if n <= 30 else 1))
-        if spatial:
+        if any(not c.planar for c in cases):
             for name, (path, tip) in SPATIAL.items():
                 log(f"timing robot-codegen generate --model {name}'s URDF --tip {tip}")
                 spatial_generation.append(dict(time_generation(
@@ -186,4 +190,11 @@ def time_generations(gen_ns, spatial: bool, out: Path) -> tuple[list[dict], list
             spatial_generation.append(dict(time_generation(
                 30, Path(tmp) / "chain30", 1, ["--model", str(Path(tmp) / "chain30.toml")], "chain30"),
                 robot="random 30-joint chain (URDF + overlay)"))
+        for case in cases:
+            if case.generation is None:
+                continue
+            log(f"timing robot-codegen generate {' '.join(case.generation)}")
+            spatial_generation.append(dict(time_generation(
+                case.n, Path(tmp) / case.name, 3 if case.n <= 20 else 1, case.generation, case.name),
+                robot=f"{case.name} (URDF tree)", limits=TREE_GENERATION_LIMITS.get(case.name)))
     return generation, spatial_generation
