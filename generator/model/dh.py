@@ -50,6 +50,9 @@ from pathlib import Path
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform,
                     default_body_names, rotation_rpy, serial_parents, snapped_angle, validate_chain)
 from .joint_types import JOINT_TYPES, REVOLUTE
+
+# a DH row moves about or along its z axis: the joints of one degree of freedom
+DH_TYPES = {name: kind for name, kind in JOINT_TYPES.items() if kind.axial}
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, check_c_identifier, parse_toml
 from .source_file import read_text
 
@@ -113,8 +116,8 @@ def _joint(raw: dict, i: int, convention: str, previous_l: Transform, snaps: lis
     where = f"in joint {i}"
     _check_keys(raw, _JOINT_KEYS, where)
     kind = raw.get("type", REVOLUTE.name)
-    if kind not in JOINT_TYPES:
-        names = " or ".join(f'"{name}"' for name in JOINT_TYPES)
+    if kind not in DH_TYPES:
+        names = " or ".join(f'"{name}"' for name in DH_TYPES)
         raise ModelError(f"joint {i} type must be {names}, got {kind!r}")
     if "mass" not in raw:
         raise ModelError(f"missing required key 'mass' {where}")

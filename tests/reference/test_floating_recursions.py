@@ -9,7 +9,11 @@ its tape on random states (random unit quaternions, Pinocchio's w-last order) an
 1e-12 relative, with H (crba; zero where neither body supports the other), tau (rnea), C qd
 (rnea without gravity), G, T, V, qdd (aba) from the LDL^T of H over the velocity coordinates,
 the regressor (computeJointTorqueRegressor), every body's frame (oMi) and the tip Jacobian
-(LOCAL_WORLD_ALIGNED).
+(LOCAL_WORLD_ALIGNED); the base parameters against rnea, the diagonal bounds (one per
+velocity coordinate) against crba. The Coriolis matrix: C qd = c, Hdot - 2C skew (Hdot by central
+differences of Pinocchio's H along pin.integrate), the column loop's C the unrolled one, and
+Pinocchio's computeCoriolisMatrix where the model has no ball joint (below a ball joint
+Pinocchio takes another matrix with those two properties; spatial/coriolis.py).
 """
 from __future__ import annotations
 
@@ -20,6 +24,7 @@ import sympy as sp
 from scipy.spatial.transform import Rotation
 
 from generator.derivation.arrays import array_symbols
+from generator.derivation.base_parameters import base_parameters, regressor_function
 from generator.derivation.numeric_tape import numpy_function
 from generator.derivation.spatial.dynamics import SpatialDynamics
 from generator.derivation.spatial.kinematics import frames
@@ -27,7 +32,7 @@ from generator.derivation.tape import Tape
 from generator.derivation.tree import ancestors, is_serial
 from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
 from generator.model.joint_types import JOINT_TYPES
-from generator.model.standard_parameters import standard_parameters
+from generator.model.standard_parameters import standard_parameters, standard_values
 from generator.verification.engines.pinocchio_engine import PINOCCHIO_PARAMETER, build_chain_model
 
 # (parents, joint types, seed): depth first, as validate_chain wants
@@ -96,15 +101,17 @@ class Derived:
             "c": self.d.coriolis(), "G": self.d.gravity(), "T": [self.d.kinetic_energy()],
             "V": [self.d.potential_energy()], "qdd": qdd, "pivots": pivots,
             "frames": [x for R, o in bodies for x in (*(e for row in R for e in row), *o)],
-            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row]}
+            "J": self.d.tip_jacobian(), "Y": [x for row in self.d.regressor() for x in row],
+            "C": [x for row in self.d.coriolis_matrix() for x in row],
+            "C_column": self.d.coriolis_matrix_loop().column}      # column u of C, u = e_j
         self._programs = {}
 
-    def __call__(self, name, q, qd=None, qdd=None, tau=None):
+    def __call__(self, name, q, qd=None, qdd=None, tau=None, u=None):
         zeros = np.zeros(self.nv)
         args = [np.asarray(q, dtype=float).reshape(self.nq, 1)] + \
-            [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.nv, 1) for a in (qd, qdd, tau)]
+            [np.asarray(a if a is not None else zeros, dtype=float).reshape(self.nv, 1) for a in (qd, qdd, tau, u)]
         if name not in self._programs:
-            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau"),
+            self._programs[name] = numpy_function(self.tape, ("q", "qd", "qdd", "tau", "u"),
                                                   [sp.sympify(e) for e in self.outputs[name]])
         return self._programs[name](*args)[:, 0]
 
@@ -217,3 +224,48 @@ def test_frames_and_tip_jacobian_match_pinocchio(tree):
         pin.updateFramePlacements(m, d)
         J = pin.getFrameJacobian(m, d, m.getFrameId("tip"), pin.LOCAL_WORLD_ALIGNED)
         close(derived("J", q).reshape(6, model.nv), J, "J")
+
+
+def test_coriolis_matrix(tree):
+    model, derived, ref = tree
+    nv, h = model.nv, 1e-6
+    balls = any(j.type == "spherical" for j in model.joints)
+    for q, qd, _, _ in list(states(model))[:4]:
+        C = derived("C", q, qd).reshape(nv, nv)
+        close(C @ qd, derived("c", q, qd), "C qd")
+        close(np.array([derived("C_column", q, qd, u=e) for e in np.eye(nv)]).T, C, "C by columns")
+        Hdot = (ref.H(pin.integrate(ref.model, q, h * qd)) - ref.H(pin.integrate(ref.model, q, -h * qd))) / (2 * h)
+        N = Hdot - 2 * C
+        assert np.max(np.abs(N + N.T)) <= 1e-7 * max(1.0, np.max(np.abs(C)))
+        if not balls:
+            close(C, pin.computeCoriolisMatrix(ref.model, ref.data, q, qd), "C")
+
+
+def test_base_parameters(tree):
+    """tau = Y_b(q, qd, qdd) K theta is Pinocchio's rnea (the base regressor's columns, the
+    base parameters found on random states with unit quaternions), and every standard column
+    of Y is a combination of the base ones (K's rows span the torques)."""
+    model, _, ref = tree
+    bp = base_parameters(model)
+    Y, Yb = regressor_function(model), regressor_function(model, bp.independent)
+    theta = standard_values(model)
+    for q, qd, qdd, _ in list(states(model, seed=8))[:3]:
+        close(Yb(q, qd, qdd)[0] @ bp.values(theta), pin.rnea(ref.model, ref.data, q, qd, qdd), "Y_b theta_b")
+        close(Yb(q, qd, qdd)[0] @ bp.K, Y(q, qd, qdd)[0], "Y = Y_b K")
+
+
+def test_diagonal_bounds(tree):
+    """One bound per velocity coordinate, each above Pinocchio's H_rr over random q (a free
+    joint's linear ones are the whole mass, attained), or none below a slide on a turn."""
+    model, derived, ref = tree
+    bounds = derived.d.chain.diagonal_bounds()
+    if bounds is None:
+        assert any(j.type == "prismatic" for j in model.joints[1:])
+        return
+    bounds = np.array([float(b) for b in bounds])
+    assert len(bounds) == model.nv
+    for q, *_ in states(model, seed=9):
+        assert np.all(np.diag(ref.H(q)) <= bounds * (1 + 1e-12))
+    if model.floating:
+        total = sum(j.body.mass for j in model.joints)
+        assert np.allclose(bounds[:3], total) and np.allclose(np.diag(ref.H(q))[:3], total)

@@ -17,7 +17,8 @@ model has
   algorithms build from it (JointModel: the projection S^T f, S x, the velocity and
   acceleration steps, Y S), generic in S: one entry per column where a 1-DOF joint has one;
 - its increment: q_tangent, the tangent of q along a v-space increment (Pinocchio's
-  integrate to first order);
+  integrate to first order), and structure, the brackets of its velocity fields (non-zero
+  for a quaternion's angular velocities: q and v are then not alike);
 - its rules: regroup (what the joint cannot move rides on the parent) and diagonal_bound
   (max over q of its H_ii, one per column, from the joint's subtree).
 
@@ -97,6 +98,13 @@ class JointModel:
                 v = add(v, cross(w, lever()))
             columns.append((v, w))
         return tuple(columns)
+
+    def structure(self):
+        """gamma[m][r][c] = S_m . (S_r x S_c), exact numbers: the Lie brackets of the joint's
+        velocity fields, [X_r, X_c] = sum_m gamma[m][r][c] X_m (S's columns are orthonormal,
+        and a joint's motions form a group: the bracket stays in S). All zero for one column;
+        the non-holonomic terms of the Coriolis matrix (coriolis.py) come from them."""
+        return [[[spatial_dot(m, cross_motion(r, c)) for c in self.S] for r in self.S] for m in self.S]
 
     def q_tangent(self, dv):
         """The tangent of the joint's q along the v-space increment dv (q (+) dv to first order):
