@@ -136,8 +136,10 @@ def _forward_dynamics_derivatives(d, ctx):
     making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
-    its loop walks the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the
-    same with the articulated-body factorisation instead, O(n) per column."""
+    its loop walks the parent array (of the velocity coordinates, tree.dof_parents): O(n^2 d),
+    d the tree's depth. n is nv: the derivatives with respect to q are along v-space increments
+    (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
+    factorisation instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
         # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
