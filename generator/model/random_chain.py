@@ -42,9 +42,11 @@ class RandomRobot:
     gravity: tuple[float, float, float]
     settings: dict           # joint name -> {overlay key: value}
 
-    def overlay_toml(self, urdf_file: str, name: str = "random_chain") -> str:
+    def overlay_toml(self, urdf_file: str, name: str = "random_chain", floating_base: bool = False) -> str:
+        """The overlay; `floating_base` roots the tree at a free joint carrying the base link."""
         lines = [f'urdf = "{urdf_file}"', f'name = "{name}"', f'base = "{self.base}"',
                  *([f'tip = "{self.tip}"'] if self.tip is not None else []),
+                 *(["floating_base = true"] if floating_base else []),
                  f"gravity = [{', '.join(repr(g) for g in self.gravity)}]",
                  "", "[defaults]", "gear_ratio = 1.0"]
         for joint, values in self.settings.items():
@@ -158,15 +160,7 @@ def random_tree(n: int, seed: int) -> RandomRobot:
     children = {"base_link": 0}
     moving = []
     for k in range(1, n + 1):
-        if k <= 2:
-            parent = "base_link"
-        elif k <= 4 and n >= 4:
-            parent = "link1"
-        else:
-            open_ = [p for p, c in children.items() if c < 3]
-            weights = np.array([3.0 if p == f"link{k - 1}" else 1.0 for p in open_])
-            parent = open_[rng.choice(len(open_), p=weights / weights.sum())]
-        children[parent] += 1
+        parent = _tree_parent(rng, k, n, children, "base_link")
         attach = parent
         if rng.random() < 0.3:                                  # a fixed link in between
             w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
@@ -176,11 +170,26 @@ def random_tree(n: int, seed: int) -> RandomRobot:
         w.link(f"link{k}")
         w.joint(f"joint{k}", str(kind), attach, f"link{k}")
         moving.append(f"joint{k}")
-        children[f"link{k}"] = 0
         if rng.random() < 0.25:                                 # a fixed leaf, merged
             w.link(f"leaf{k}")
             w.joint(f"leaf_joint{k}", "fixed", f"link{k}", f"leaf{k}")
     return _robot(w, moving, f"random_tree{n}_{seed}", tip=None)
+
+
+def _tree_parent(rng: np.random.Generator, k: int, n: int, children: dict, root: str) -> str:
+    """The link body k of an n-body tree hangs on (the module doc's topology), counted in
+    `children` (link -> its children so far), to which body k's "link{k}" is added."""
+    if k <= 2:
+        parent = root
+    elif k <= 4 and n >= 4:
+        parent = "link1"
+    else:
+        open_ = [p for p, c in children.items() if c < 3]
+        weights = np.array([3.0 if p == f"link{k - 1}" else 1.0 for p in open_])
+        parent = open_[rng.choice(len(open_), p=weights / weights.sum())]
+    children[parent] += 1
+    children[f"link{k}"] = 0
+    return parent
 
 
 def _robot(w: _Writer, moving: list[str], name: str, tip: str | None) -> RandomRobot:
@@ -199,3 +208,95 @@ def _robot(w: _Writer, moving: list[str], name: str, tip: str | None) -> RandomR
                                "coulomb_smoothing": float(rng.uniform(0.01, 0.1))}
     urdf = f'<?xml version="1.0"?>\n<robot name="{name}">\n' + "\n".join(w.parts) + "\n</robot>\n"
     return RandomRobot(urdf=urdf, base="base_link", tip=tip, gravity=gravity, settings=settings)
+
+
+@dataclass(frozen=True)
+class RandomMJCF:
+    mjcf: str                        # MJCF text
+    gravity: tuple[float, float, float]
+    floating: bool                   # the root body has a free joint
+
+
+# MJCF <joint> attributes per kind of moving joint (a continuous joint is a hinge without range)
+_MJCF_JOINTS = {"revolute": 'type="hinge" range="-3.0 3.0"', "continuous": 'type="hinge"',
+                "prismatic": 'type="slide" range="-0.5 0.5"', "spherical": 'type="ball"'}
+# body orientations written exactly: the identity, half turns, the (x y z) cycle, a quarter turn
+_EXACT_QUATS = ((1.0, 0.0, 0.0, 0.0), (0.0, 1.0, 0.0, 0.0), (0.0, 0.0, 0.0, -1.0),
+                (0.5, 0.5, 0.5, 0.5), (0.5, -0.5, 0.5, -0.5), (math.sqrt(0.5), 0.0, math.sqrt(0.5), 0.0))
+
+
+def random_mjcf_tree(n: int, seed: int, floating: bool = True) -> RandomMJCF:
+    """A random MJCF tree of n moving bodies, reproducible from the seed, with ball joints.
+
+    random_tree's topology (branches at the root, bodies with 2-3 children, deep more than
+    bushy) below a root body "base" on a free joint (`floating`; its body pose is the free
+    joint's qpos0, not a placement) or welded to the world at its origin (not `floating`: one
+    root body at the identity, since Pinocchio's MJCF parser reads the first body of <worldbody>
+    only and takes its frame for the world's). Joints: hinges with
+    and without range (revolute, continuous), slides and balls, about random axes (some not
+    normalised, which MuJoCo normalises), hinges and balls anchored off the body origin (`pos`)
+    half the time, some with armature; body orientations random or exact (_EXACT_QUATS).
+    Bodies without a joint sit inside the tree: spacers (massive or not) between a body and a
+    child, and massive leaves. Inertias are principal moments with the triangle inequality in a
+    random principal frame (`quat`). Gravity is oblique (`<option gravity>`). Unlike the URDF
+    trees, the file lists the bodies nested, so MuJoCo's (and Pinocchio's MJCF parser's) order
+    is the order they were made.
+    """
+    if not 2 <= n <= 60:
+        raise ValueError(f"random MJCF trees have 2 to 60 moving bodies, got {n}")
+    rng = np.random.default_rng(seed)
+    w = _Writer(rng)
+    vector = lambda v: " ".join(map(_f, v))
+
+    def quat() -> str:
+        if rng.random() < 0.5:
+            return vector(_EXACT_QUATS[int(rng.integers(len(_EXACT_QUATS)))])
+        q = rng.normal(size=4)
+        return vector(q / np.linalg.norm(q))
+
+    def inertial() -> str:
+        a, b = rng.uniform(0.005, 0.3, 2)
+        c = rng.uniform(abs(a - b), a + b)
+        return (f'<inertial pos="{vector(rng.uniform(-0.2, 0.2, 3))}" quat="{quat()}" '
+                f'mass="{_f(rng.uniform(0.1, 5.0))}" diaginertia="{vector((a, b, c))}"/>')
+
+    def placement() -> str:
+        return f'pos="{vector(rng.uniform(-0.4, 0.4, 3))}" quat="{quat()}"'
+
+    root = "base"
+    children, inside = {root: 0}, {root: []}           # body -> XML of what hangs on it
+    for k in range(1, n + 1):
+        parent = _tree_parent(rng, k, n, children, root)
+        if rng.random() < 0.3:                                  # a body without joint in between
+            spacer = f"spacer{k}"
+            inside[spacer] = []
+            inside[parent].append((spacer, f'<body name="{spacer}" {placement()}>'
+                                   + (inertial() if rng.random() < 0.5 else "")))
+            parent = spacer
+        kind = str(rng.choice(list(_MJCF_JOINTS), p=[0.35, 0.15, 0.2, 0.3]))
+        joint = f'<joint name="joint{k}" {_MJCF_JOINTS[kind]}'
+        if kind != "spherical":
+            joint += f' axis{w.axis().removeprefix("<axis xyz").removesuffix("/>")}'
+        if kind != "prismatic" and rng.random() < 0.5:
+            joint += f' pos="{vector(rng.uniform(-0.1, 0.1, 3))}"'
+        if kind != "spherical" and rng.random() < 0.5:
+            joint += f' armature="{_f(rng.uniform(1e-4, 1e-2))}"'
+        inside[f"link{k}"] = []
+        inside[parent].append((f"link{k}", f'<body name="link{k}" {placement()}>{joint}/>{inertial()}'))
+        if rng.random() < 0.25:                                 # a body without joint at a leaf
+            inside[f"link{k}"].append((None, f'<body name="leaf{k}" {placement()}>{inertial()}'))
+
+    def nested(body: str, depth: int) -> str:
+        pad = "  " * depth
+        return "".join(f"{pad}{head}\n" + (nested(child, depth + 1) if child else "") + f"{pad}</body>\n"
+                       for child, head in inside[body])
+
+    direction = rng.normal(size=3)
+    gravity = tuple(float(g) for g in 9.81 * direction / np.linalg.norm(direction))
+    name = f"random_{'floating' if floating else 'fixed'}_tree{n}_{seed}"
+    pose = placement() if floating else 'pos="0 0 0"'    # (Pinocchio's parser ignores a root's placement)
+    tree = (f'    <body name="base" {pose}>\n' + ('      <freejoint name="root"/>\n' if floating else "")
+            + f"      {inertial()}\n" + nested(root, 3) + "    </body>\n")
+    mjcf = (f'<mujoco model="{name}">\n  <option gravity="{vector(gravity)}"/>\n  <worldbody>\n'
+            f"{tree}  </worldbody>\n</mujoco>\n")
+    return RandomMJCF(mjcf=mjcf, gravity=gravity, floating=floating)
