@@ -267,3 +267,9 @@ def manifold_central(f, integrate, q, nv: int, step: float) -> np.ndarray:
         e[k] = step
         cols.append((np.asarray(f(integrate(q, e))) - np.asarray(f(integrate(q, -e)))) / (2 * step))
     return np.array(cols).T
+
+
+def difference(layout: Layout, q0, q1) -> np.ndarray:
+    """The v with q1 = q0 (+) v (pin.difference)."""
+    return pin.difference(layout.model, layout.to_pinocchio(np.asarray(q0, float)),
+                          layout.to_pinocchio(np.asarray(q1, float)))

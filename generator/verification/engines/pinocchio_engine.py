@@ -55,9 +55,9 @@ _UNIT_AXES = {(1.0, 0.0, 0.0): "X", (0.0, 1.0, 0.0): "Y", (0.0, 0.0, 1.0): "Z"}
 
 def joint_model(joint):
     """Pinocchio's joint for a ChainJoint (the joint type's names): aligned when the axis is
-    a unit axis, else unaligned; a multi-DOF joint (free, spherical) has no axis."""
+    a unit axis, else unaligned; a joint without an axis (spherical, free) by its name alone."""
     kind, axis = joint_type(joint), _UNIT_AXES.get(tuple(joint.axis))
-    if kind.nv > 1:
+    if not kind.axial:
         return getattr(pin, f"JointModel{kind.pinocchio_aligned}")()
     if axis is not None:
         return getattr(pin, f"JointModel{kind.pinocchio_aligned}{axis}")()
