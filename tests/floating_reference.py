@@ -37,6 +37,13 @@ def pinocchio_model(path, gravity, floating: bool = True) -> pin.Model:
                  else pin.buildModelFromUrdf(path))
     else:
         model = pin.buildModelFromMJCF(path)
+        if model.njoints > 1 and model.joints[1].shortname() == "JointModelFreeFlyer":
+            # MuJoCo's free joint has no placement (qpos is the body's pose in the world);
+            # Pinocchio 4.1's parser leaves a translation there (its rotation is the identity),
+            # which moves the whole robot: V alone sees it
+            placement = model.jointPlacements[1]
+            assert np.abs(placement.rotation - np.eye(3)).max() <= 1e-12
+            model.jointPlacements[1] = pin.SE3.Identity()
     model.gravity = pin.Motion(np.asarray(gravity, dtype=float), np.zeros(3))
     return model
 
@@ -216,7 +223,14 @@ class PinocchioReference:
         return pin.aba(self.model, self.data, self._q(q), np.asarray(v, float), np.asarray(tau, float)).copy()
 
     def kinetic_energy(self, q, v):
-        return float(pin.computeKineticEnergy(self.model, self.data, self._q(q), np.asarray(v, float)))
+        """The bodies' kinetic energy (from their spatial velocities, forwardKinematics) and the
+        rotors' (armature). Not computeKineticEnergy: Pinocchio 4.1's adds a different rotor
+        term where a joint has nq != nv (it sums the armature over the wrong entries)."""
+        v = np.asarray(v, float)
+        pin.forwardKinematics(self.model, self.data, self._q(q), v)
+        bodies = sum(0.5 * self.data.v[i].vector @ self.model.inertias[i].matrix() @ self.data.v[i].vector
+                     for i in range(1, self.model.njoints))
+        return float(bodies + 0.5 * v @ (self.model.armature * v))
 
     def potential_energy(self, q):
         return float(pin.computePotentialEnergy(self.model, self.data, self._q(q)))
