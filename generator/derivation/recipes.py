@@ -13,7 +13,6 @@ from typing import Callable
 
 import sympy as sp
 
-from ..model.joint_types import joint_type
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
 from .tree import dof_parents, is_serial
@@ -152,8 +151,7 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
     # a branched tree's H = L^T D L has no fill-in, and its tail loop follows the parent array
-    # (of the entries of v: a multi-DOF joint's are a chain)
-    parents = dof_parents(d.model.parents, [joint_type(j).nv for j in d.model.joints])
+    parents = dof_parents(d.model.parents, d.model.idx_v, d.model.nv)     # (a free joint's are serial)
     parents = None if is_serial(parents) else parents
     factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)

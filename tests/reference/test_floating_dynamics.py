@@ -33,7 +33,6 @@ from generator.derivation.spatial.dynamics import SpatialDynamics
 from generator.derivation.tape import Tape
 from generator.derivation.tree import ancestors, dof_parents
 from generator.model.chain import ChainJoint, ChainModel, RigidBody, Transform
-from generator.model.joint_types import JOINT_TYPES
 from generator.verification.engines.pinocchio_engine import build_chain_model
 
 RTOL = 1e-11
@@ -157,7 +156,7 @@ def manifold_central(f, pin_model, q, step):
 
 def dof_supports(model, a, b) -> bool:
     """Whether entry a of v is on the path from the base to entry b (b itself included)."""
-    parents = dof_parents(model.parents, [JOINT_TYPES[j.type].nv for j in model.joints])
+    parents = dof_parents(model.parents, model.idx_v, model.nv)
     return a == b or a in ancestors(parents, b)
 
 

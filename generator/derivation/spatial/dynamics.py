@@ -10,7 +10,6 @@ from ..tape import Tape
 from ..friction import friction as joint_friction
 from ..layout import SPATIAL
 from ..ldlt import ldlt_solve
-from ..tree import dof_parents
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
@@ -124,7 +123,7 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 H = self.mass_matrix()
                 # a multi-DOF joint's entries of v are a chain in H's tree (tree.dof_parents)
                 qdd, pivots = ldlt_solve(self.tape, H, [d(drive[i] - bias[i]) for i in range(n)],
-                                         dof_parents(self.chain.parents, [j.nv for j in self.chain.joints]))
+                                         self.chain.dof_parents())
             else:
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
             out.append((qdd, pivots, self.pivot_thresholds(tolerance)))
