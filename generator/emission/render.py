@@ -18,7 +18,7 @@ from ..model.standard_parameters import standard_values
 from .c_printer import CText, DynamicsCPrinter, c_string_literal
 from ..model.chain import ChainModel
 from ..model.faces import PLANAR, SPATIAL
-from ..model.joint_types import JOINT_TYPES, joint_types_of
+from ..model.joint_types import JOINT_TYPES, joint_types_of, neutral_configuration
 from ..derivation.parameters import runtime_layout as planar_layout
 from ..derivation.planar_view import planar_arm
 from ..derivation.spatial.frames import runtime_layout as spatial_layout
@@ -237,7 +237,7 @@ def configuration_context(model) -> dict:
             quaternions=[a + k.nq - 4 for a, k, g in zip(model.idx_q, kinds, groups) if g != "vector"],
             lie_groups=list(zip(groups, model.idx_q, model.idx_v)),
             quaternion_tolerance=QUATERNION_TOLERANCE,
-            neutral_q=[x for k in kinds for x in ([0.0] * (k.nq - 1) + [1.0] if k.nq != k.nv else [0.0])])
+            neutral_q=[float(x) for x in neutral_configuration(model)])
     return context
 
 
