@@ -15,7 +15,7 @@ import sympy as sp
 
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
-from .tree import is_serial
+from .tree import dof_parents, is_serial
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -136,8 +136,10 @@ def _forward_dynamics_derivatives(d, ctx):
     making dqdd/dq = -H^-1 dtau/dq, dqdd/dqd = -H^-1 dtau/dqd and H^-1 = dqdd/dtau from the
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
-    its loop walks the parent array: O(n^2 d), d the tree's depth. Beyond the unrolled size the
-    same with the articulated-body factorisation instead, O(n) per column."""
+    its loop walks the parent array (of the velocity coordinates, tree.dof_parents): O(n^2 d),
+    d the tree's depth. n is nv: the derivatives with respect to q are along v-space increments
+    (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
+    factorisation instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
         # O(n^2) in all: qdd by the articulated-body algorithm, whose factors then solve for
@@ -149,7 +151,8 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase((), "articulated_solves")))]
     rhs, thresholds = d.forward_dynamics_rhs(ctx.tau, tolerance)
     # a branched tree's H = L^T D L has no fill-in, and its tail loop follows the parent array
-    parents = None if is_serial(d.model.parents) else d.model.parents
+    parents = dof_parents(d.model.parents, d.model.idx_v, d.model.nv)     # (a free joint's are serial)
+    parents = None if is_serial(parents) else parents
     factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)
     # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
