@@ -132,11 +132,13 @@ def write_chain_model(chain, path: Path) -> None:
     """The tree format of bench/pinocchio_model.h (read_tree), for both Pinocchio programs: per
     joint Pinocchio's joint model (the reference engine's choice, joint_model: RX..PZ, unaligned,
     spherical, free flyer), the index of its parent joint (-1 the base, or the world), its
-    placement, body and armature. A serial chain is the tree whose parents are i - 1."""
+    placement, body, armature and friction (which the generated inverse and forward dynamics
+    include, and the Pinocchio programs add around rnea and aba). A serial chain is the tree
+    whose parents are i - 1."""
     lines = [f"{chain.n} " + " ".join(repr(float(g)) for g in chain.gravity), "tree"]
     for j, parent in zip(chain.joints, chain.parents):
         numbers = [*j.axis, *j.origin.rotation, *j.origin.translation, j.body.mass, *j.body.com,
-                   *j.body.inertia, j.armature]
+                   *j.body.inertia, j.armature, j.viscous_friction, j.coulomb_friction, j.coulomb_smoothing]
         lines.append(f"{joint_model(j).shortname()} {parent} " + " ".join(repr(float(x)) for x in numbers))
     path.write_text("\n".join(lines) + "\n")
 
@@ -197,7 +199,7 @@ def tree_case(name: str, floating: bool) -> Case:
 
 
 def spatial_cases(names, floating_base: bool = False) -> list[Case]:
-    """The --robots cases; with `floating_base` the trees that can float get a free-flyer root."""
+    """The --robots cases; with `floating_base` the legged trees also on a free-flyer root."""
     cases = []
     for name in names:
         if name in SPATIAL:
@@ -205,7 +207,9 @@ def spatial_cases(names, floating_base: bool = False) -> list[Case]:
             cases.append(chain_case(name, load_any_model(erd_path(path), name=name, tip=tip),
                                     f"{name} (example-robot-data URDF)"))
         elif name in TREES:
-            cases.append(tree_case(name, floating_base and TREES[name][2]))
+            cases.append(tree_case(name, False))
+            if floating_base and TREES[name][2]:
+                cases.append(tree_case(name, True))
         elif name.startswith("planar_urdf"):
             n = int(name[len("planar_urdf"):])
             cases.append(chain_case(name, planar_chain(n, name), f"the planar arm as URDF, n = {n}"))

@@ -9,7 +9,8 @@
 //
 // MODEL is the chain file bench/run_bench.py's write_chain_model writes (planar arms through
 // chain_from_planar), read by pinocchio_model.h as pinocchio_bench.cpp reads it: the joint
-// models Pinocchio's URDF parser builds, trees and floating bases included. Data is
+// models Pinocchio's URDF parser builds, trees and floating bases included, with the model's
+// joint friction added as the generated derivatives have it (Derivatives below). Data is
 // preallocated, states come from bench_common.h (--quats for a model with quaternions in q), and
 // each algorithm runs back to back; JSON lines on stdout, the values and timings of the
 // functions --fns names (all three without it). The RK4 chain rule adds q + a qd, so it is for
@@ -33,26 +34,57 @@ static const char *ENGINE = "pinocchio";
 
 template <class F> static void trampoline(void *ctx, long count) { (*static_cast<F *>(ctx))(count); }
 
-// ABA derivatives with M^-1 made symmetric (Pinocchio fills its upper triangle).
-static void aba_derivatives(const pinocchio::Model &model, pinocchio::Data &data, const VectorXd &q,
-                            const VectorXd &v, const VectorXd &tau)
-{
-    pinocchio::computeABADerivatives(model, data, q, v, tau);
-    data.Minv.triangularView<Eigen::StrictlyLower>() = data.Minv.transpose().triangularView<Eigen::StrictlyLower>();
-}
+// Pinocchio's analytic derivatives with the model's joint friction (pinocchio_model.h's
+// Friction), as the generated derivatives have it: dtau/dv + dF/dv for the inverse dynamics;
+// qdd = aba(q, v, tau - F(v)), so dqdd/dv - M^-1 dF/dv, for the forward dynamics (M^-1 made
+// symmetric: Pinocchio fills its upper triangle). Pinocchio alone without friction.
+struct Derivatives {
+    const pinocchio::Model &model;
+    pinocchio::Data &data;
+    const Friction &friction;
+    VectorXd F, dF, tau;
+
+    Derivatives(const pinocchio::Model &m, pinocchio::Data &d, const Friction &f)
+        : model(m), data(d), friction(f), F(m.nv), dF(m.nv), tau(m.nv) {}
+
+    void inverse(const VectorXd &q, const VectorXd &v, const VectorXd &a)
+    {
+        pinocchio::computeRNEADerivatives(model, data, q, v, a);
+        if (friction.any) {
+            friction.derivative(v, dF);
+            data.dtau_dv.diagonal() += dF;
+        }
+    }
+
+    void forward(const VectorXd &q, const VectorXd &v, const VectorXd &t)
+    {
+        if (friction.any) {
+            friction.torque(v, F);
+            tau = t - F;
+            pinocchio::computeABADerivatives(model, data, q, v, tau);
+        } else {
+            pinocchio::computeABADerivatives(model, data, q, v, t);
+        }
+        data.Minv.triangularView<Eigen::StrictlyLower>() = data.Minv.transpose().triangularView<Eigen::StrictlyLower>();
+        if (friction.any) {
+            friction.derivative(v, dF);
+            data.ddq_dv.noalias() -= data.Minv * dF.asDiagonal();
+        }
+    }
+};
 
 // One RK4 step with tau held and its linearisation, the chain rule of the generated
 // <prefix>_rk4_step_linearized in Eigen: K = dk_s/d(q, qd, tau) (2n x 3n), dqd_s/dz =
 // (0, 1, 0) + a dqdd_(s-1)/dz, dqdd_s/dz = (Fq, Fqd, Ftau) + a (Fq dqd_(s-1)/dz + Fqd dqdd_(s-1)/dz).
 struct Rk4Linearized {
-    const pinocchio::Model &model;
+    Derivatives &derivatives;
     pinocchio::Data &data;
     int n;
     VectorXd stage_q, stage_qd, qdd, sum_q, sum_qd, q_next, qd_next;
     MatrixXd K, bottom, AB, F;
 
-    Rk4Linearized(const pinocchio::Model &m, pinocchio::Data &d)
-        : model(m), data(d), n(m.nv), stage_q(n), stage_qd(n), qdd(n), sum_q(n), sum_qd(n),
+    Rk4Linearized(Derivatives &d)
+        : derivatives(d), data(d.data), n(d.model.nv), stage_q(n), stage_qd(n), qdd(n), sum_q(n), sum_qd(n),
           q_next(n), qd_next(n), K(2 * n, 3 * n), bottom(n, 3 * n), AB(2 * n, 3 * n), F(n, 3 * n) {}
 
     void step(double h, const VectorXd &q, const VectorXd &qd, const VectorXd &tau)
@@ -69,7 +101,7 @@ struct Rk4Linearized {
                 stage_q = q + a * stage_qd;
                 stage_qd = qd + a * qdd;
             }
-            aba_derivatives(model, data, stage_q, stage_qd, tau);
+            derivatives.forward(stage_q, stage_qd, tau);
             qdd = data.ddq;
             sum_q = (s == 0 ? VectorXd::Zero(n) : sum_q) + weight[s] * stage_qd;
             sum_qd = (s == 0 ? VectorXd::Zero(n) : sum_qd) + weight[s] * qdd;
@@ -102,7 +134,8 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "usage: derivatives_pinocchio_bench MODEL [--reps R] [--target-us T]\n");
         return 2;
     }
-    const pinocchio::Model model = read_model(o.path, true);
+    Friction friction;
+    const pinocchio::Model model = read_model(o.path, true, &friction);
     pinocchio::Data data(model);
     const int n = model.nv, nq = model.nq;
     bench_states S = bench_make_manifold_states(nq, n, o.quats);
@@ -113,20 +146,21 @@ int main(int argc, char **argv)
         QDD[k] = Eigen::Map<VectorXd>(S.qdd + k * n, n);
         TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
     }
-    Rk4Linearized rk4(model, data);
+    Derivatives derivatives(model, data, friction);
+    Rk4Linearized rk4(derivatives);
 
     {   // values on state 0, row-major like the generated outputs
         typedef Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> RowMajor;
         std::vector<double> all;
         if (bench_wants(&o, "inverse_dynamics_derivatives")) {
-            pinocchio::computeRNEADerivatives(model, data, Q[0], QD[0], QDD[0]);
+            derivatives.inverse(Q[0], QD[0], QDD[0]);
             RowMajor a = data.dtau_dq, b = data.dtau_dv;
             all.assign(a.data(), a.data() + n * n);
             all.insert(all.end(), b.data(), b.data() + n * n);
             bench_print_vector(ENGINE, n, "inverse_dynamics_derivatives", all.data(), (int)all.size());
         }
         if (bench_wants(&o, "forward_dynamics_derivatives")) {
-            aba_derivatives(model, data, Q[0], QD[0], TAU[0]);
+            derivatives.forward(Q[0], QD[0], TAU[0]);
             RowMajor c = data.ddq_dq, d = data.ddq_dv, e = data.Minv;
             all.assign(data.ddq.data(), data.ddq.data() + n);
             for (const RowMajor *m : {&c, &d, &e}) all.insert(all.end(), m->data(), m->data() + n * n);
@@ -147,7 +181,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            pinocchio::computeRNEADerivatives(model, data, Q[s], QD[s], QDD[s]);
+            derivatives.inverse(Q[s], QD[s], QDD[s]);
             acc += data.dtau_dq(n - 1, 0);
         }
         bench_sink = acc;
@@ -156,7 +190,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            aba_derivatives(model, data, Q[s], QD[s], TAU[s]);
+            derivatives.forward(Q[s], QD[s], TAU[s]);
             acc += data.ddq_dq(n - 1, 0);
         }
         bench_sink = acc;

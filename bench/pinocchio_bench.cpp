@@ -1,6 +1,7 @@
 // pinocchio_bench.cpp: times Pinocchio's C++ RNEA, ABA, CRBA (and generalized gravity,
 // nonLinearEffects, and ABA inside the same RK4 step as the generated code) on the model read
-// from MODEL.
+// from MODEL, rnea and aba with the model's joint friction added as the generated inverse and
+// forward dynamics have it (Dynamics below).
 //
 // Built twice from this file by bench/run_bench.py:
 //   * header-only (engine "pinocchio"): every algorithm is instantiated in this translation
@@ -56,16 +57,46 @@ static void paper_torque_fn(double t, const double *q, const double *qd, void *c
     for (int i = 0; i < n; ++i) tau[i] = u;
 }
 
-// Classical RK4 arranged exactly as the generated <prefix>_rk4_step (same stage offsets,
-// weights and order of operations), with ABA as the acceleration. Work vectors preallocated.
-struct PinRk4 {
+// Pinocchio's rnea and aba with the model's joint friction (pinocchio_model.h's Friction), as
+// the generated inverse and forward dynamics have it: tau = rnea(q, v, a) + F(v), qdd =
+// aba(q, v, tau - F(v)); Pinocchio alone for a model without friction. Work vectors preallocated.
+struct Dynamics {
     const pinocchio::Model &model;
     pinocchio::Data &data;
+    const Friction &friction;
+    VectorXd F, tau;
+
+    Dynamics(const pinocchio::Model &m, pinocchio::Data &d, const Friction &f)
+        : model(m), data(d), friction(f), F(m.nv), tau(m.nv) {}
+
+    const VectorXd &inverse(const VectorXd &q, const VectorXd &v, const VectorXd &a)
+    {
+        pinocchio::rnea(model, data, ARG(q), ARG(v), ARG(a));
+        if (friction.any) {
+            friction.torque(v, F);
+            data.tau += F;
+        }
+        return data.tau;
+    }
+
+    const VectorXd &forward(const VectorXd &q, const VectorXd &v, const VectorXd &t)
+    {
+        if (!friction.any) return pinocchio::aba(model, data, ARG(q), ARG(v), ARG(t));
+        friction.torque(v, F);
+        tau = t - F;
+        return pinocchio::aba(model, data, ARG(q), ARG(v), ARG(tau));
+    }
+};
+
+// Classical RK4 arranged exactly as the generated <prefix>_rk4_step (same stage offsets,
+// weights and order of operations), with ABA (and friction) as the acceleration. Work vectors preallocated.
+struct PinRk4 {
+    Dynamics &dynamics;
     VectorXd slope_q, slope_qd, sum_q, sum_qd, stage_q, stage_qd, tau;
 
-    PinRk4(const pinocchio::Model &m, pinocchio::Data &d)
-        : model(m), data(d), slope_q(m.nv), slope_qd(m.nv), sum_q(m.nv), sum_qd(m.nv),
-          stage_q(m.nv), stage_qd(m.nv), tau(m.nv) {}
+    PinRk4(Dynamics &dyn)
+        : dynamics(dyn), slope_q(dyn.model.nv), slope_qd(dyn.model.nv), sum_q(dyn.model.nv), sum_qd(dyn.model.nv),
+          stage_q(dyn.model.nv), stage_qd(dyn.model.nv), tau(dyn.model.nv) {}
 
     void step(double t, double h, VectorXd &q, VectorXd &qd, torque_fn torque, void *ctx)
     {
@@ -81,7 +112,7 @@ struct PinRk4 {
             stage_qd = qd + a * slope_qd;
             tau.setZero();
             torque(t + offset[s] * h, stage_q.data(), stage_qd.data(), ctx, tau.data());
-            slope_qd = pinocchio::aba(model, data, ARG(stage_q), ARG(stage_qd), ARG(tau));
+            slope_qd = dynamics.forward(stage_q, stage_qd, tau);
             slope_q = stage_qd;
             sum_q += weight[s] * slope_q;
             sum_qd += weight[s] * slope_qd;
@@ -103,7 +134,8 @@ int main(int argc, char **argv)
         std::fprintf(stderr, "usage: pinocchio_bench MODEL [--reps R] [--target-us T] [--paper] [--fns A,B]\n");
         return 2;
     }
-    const pinocchio::Model model = read_model(o.path, true);
+    Friction friction;
+    const pinocchio::Model model = read_model(o.path, true, &friction);
     const pinocchio::Model model_nograv = read_model(o.path, false);
     pinocchio::Data data(model), data_nograv(model_nograv);
     const int n = model.nv, nq = model.nq;
@@ -117,7 +149,8 @@ int main(int argc, char **argv)
         TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
     }
     const VectorXd zero = VectorXd::Zero(n);
-    PinRk4 rk4(model, data);
+    Dynamics dynamics(model, data, friction);
+    PinRk4 rk4(dynamics);
     int nn = n;
 
     // Values on state 0 of the functions --fns selects, for the driver's agreement check
@@ -136,9 +169,9 @@ int main(int argc, char **argv)
         if (bench_wants(&o, "nonlinear_effects"))
             print_vec(n, "nonlinear_effects", pinocchio::nonLinearEffects(model, data, ARG(Q[0]), ARG(QD[0])));
         if (bench_wants(&o, "inverse_dynamics"))
-            print_vec(n, "inverse_dynamics", pinocchio::rnea(model, data, ARG(Q[0]), ARG(QD[0]), ARG(QDD[0])));
+            print_vec(n, "inverse_dynamics", dynamics.inverse(Q[0], QD[0], QDD[0]));
         if (bench_wants(&o, "forward_dynamics"))
-            print_vec(n, "forward_dynamics", pinocchio::aba(model, data, ARG(Q[0]), ARG(QD[0]), ARG(TAU[0])));
+            print_vec(n, "forward_dynamics", dynamics.forward(Q[0], QD[0], TAU[0]));
         if (bench_wants(&o, "rk4_step")) {
             VectorXd q = Q[0], qd = QD[0], x(2 * n);
             rk4.step(0.0, PAPER_STEP, q, qd, paper_torque_fn, &nn);
@@ -173,7 +206,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            acc += pinocchio::rnea(model, data, ARG(Q[s]), ARG(QD[s]), ARG(QDD[s]))[0];
+            acc += dynamics.inverse(Q[s], QD[s], QDD[s])[0];
         }
         bench_sink = acc;
     };
@@ -181,7 +214,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            acc += pinocchio::aba(model, data, ARG(Q[s]), ARG(QD[s]), ARG(TAU[s]))[n - 1];
+            acc += dynamics.forward(Q[s], QD[s], TAU[s])[n - 1];
         }
         bench_sink = acc;
     };

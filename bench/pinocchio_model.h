@@ -5,10 +5,14 @@
 // arm (inertia about the centre of mass, z axis; the same numbers as
 // generator/verification/engines/pinocchio_engine.py build_model(): JointModelRZ chain, Inertia(mass, lever
 // (com,0,0), diag(i/2+1e-9, i/2+1e-9, i))), or "tree" and n joints (read_tree below): a
-// serial chain, a branched tree, a floating base (a free flyer as joint 0).
+// serial chain, a branched tree, a floating base (a free flyer as joint 0). Its joint friction
+// (Friction below) is what the generated inverse and forward dynamics include and Pinocchio's
+// algorithms do not: the programs add it around rnea and aba, as the Python reference engine's
+// callers do (generator/verification/engines friction_torque).
 #ifndef BENCH_PINOCCHIO_MODEL_H
 #define BENCH_PINOCCHIO_MODEL_H
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -17,6 +21,28 @@
 #include "pinocchio/multibody.hpp"
 
 static const double UNUSED_AXIS_INERTIA = 1e-9;
+
+// Joint friction per entry of v, F(v) = b v + fc sign(v) (fc tanh(v / eps) where eps > 0), and
+// its diagonal derivative b + fc / eps (1 - tanh^2(v / eps)) (b for the exact sign). `any` is
+// false for a model without friction: the programs then call Pinocchio alone.
+struct Friction {
+    Eigen::VectorXd b, fc, eps;
+    bool any = false;
+
+    void torque(const Eigen::VectorXd &v, Eigen::VectorXd &F) const
+    {
+        for (Eigen::Index i = 0; i < v.size(); ++i)
+            F[i] = b[i] * v[i] + fc[i] * (eps[i] > 0 ? std::tanh(v[i] / eps[i]) : (double)((v[i] > 0) - (v[i] < 0)));
+    }
+
+    void derivative(const Eigen::VectorXd &v, Eigen::VectorXd &dF) const
+    {
+        for (Eigen::Index i = 0; i < v.size(); ++i) {
+            const double t = eps[i] > 0 ? std::tanh(v[i] / eps[i]) : 0.0;
+            dF[i] = b[i] + (eps[i] > 0 ? fc[i] / eps[i] * (1 - t * t) : 0.0);
+        }
+    }
+};
 
 static void bad(const char *what, int i, const char *path)
 {
@@ -50,17 +76,17 @@ static pinocchio::JointIndex add_joint(pinocchio::Model &model, pinocchio::Joint
 }
 
 // A tree (a serial chain is one): per joint "KIND parent  ax ay az  R00..R22  tx ty tz  mass cx cy
-// cz  ixx ixy ixz iyy iyz izz  armature", KIND Pinocchio's joint model (add_joint), parent the
+// cz  ixx ixy ixz iyy iyz izz  armature  viscous coulomb smoothing", KIND Pinocchio's joint model (add_joint), parent the
 // index of the joint it hangs on (-1: the base, or the world for a free flyer; parents come
 // first), the placement in the parent body's frame and the inertia about the CoM, as
-// Pinocchio's URDF parser builds them; the armature on each of the joint's nv entries.
-static void read_tree(FILE *f, int n, const char *path, pinocchio::Model &model)
+// Pinocchio's URDF parser builds them; the armature and friction on each of the joint's nv entries.
+static void read_tree(FILE *f, int n, const char *path, pinocchio::Model &model, Friction &friction)
 {
-    std::vector<double> armature;
+    std::vector<double> armature, b, fc, eps;
     for (int i = 0; i < n; ++i) {
         char kind[40];
         int parent;
-        double v[26];
+        double v[29];
         if (std::fscanf(f, "%39s %d", kind, &parent) != 2 || parent < -1 || parent >= i) bad("joint", i + 1, path);
         for (double &x : v)
             if (std::fscanf(f, "%lf", &x) != 1) bad("joint", i + 1, path);
@@ -74,13 +100,25 @@ static void read_tree(FILE *f, int n, const char *path, pinocchio::Model &model)
         I << v[19], v[20], v[21], v[20], v[22], v[23], v[21], v[23], v[24];
         model.appendBodyToJoint(id, pinocchio::Inertia(v[15], Eigen::Vector3d(v[16], v[17], v[18]), I),
                                 pinocchio::SE3::Identity());
-        armature.insert(armature.end(), (size_t)model.nvs[id], v[25]);
+        const size_t nv = (size_t)model.nvs[id];
+        armature.insert(armature.end(), nv, v[25]);
+        b.insert(b.end(), nv, v[26]);
+        fc.insert(fc.end(), nv, v[27]);
+        eps.insert(eps.end(), nv, v[28]);
+        friction.any = friction.any || v[26] != 0 || v[27] != 0;
     }
-    model.armature = Eigen::Map<const Eigen::VectorXd>(armature.data(), (Eigen::Index)armature.size());
+    const auto vec = [](const std::vector<double> &x) {
+        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(x.data(), (Eigen::Index)x.size()));
+    };
+    model.armature = vec(armature);
+    friction.b = vec(b);
+    friction.fc = vec(fc);
+    friction.eps = vec(eps);
 }
 
-// MODEL: "n gx gy gz", then n planar links "length mass com inertia", or "tree" and n joints.
-static pinocchio::Model read_model(const char *path, bool with_gravity)
+// MODEL: "n gx gy gz", then n planar links "length mass com inertia", or "tree" and n joints;
+// `friction`, if given, gets the joints' friction (none for a planar arm).
+static pinocchio::Model read_model(const char *path, bool with_gravity, Friction *friction = nullptr)
 {
     FILE *f = std::fopen(path, "r");
     if (!f) {
@@ -96,8 +134,9 @@ static pinocchio::Model read_model(const char *path, bool with_gravity)
     pinocchio::Model model;
     char kind[8] = "";
     long at = std::ftell(f);
+    Friction read;
     if (std::fscanf(f, "%7s", kind) == 1 && std::string(kind) == "tree") {
-        read_tree(f, n, path, model);
+        read_tree(f, n, path, model, read);
     } else {
         std::fseek(f, at, SEEK_SET);
         pinocchio::JointIndex parent = 0;
@@ -114,8 +153,10 @@ static pinocchio::Model read_model(const char *path, bool with_gravity)
             placement = pinocchio::SE3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(length, 0, 0));
         }
         model.armature = Eigen::VectorXd::Zero(model.nv);
+        read.b = read.fc = read.eps = Eigen::VectorXd::Zero(model.nv);
     }
     std::fclose(f);
+    if (friction) *friction = read;
     model.gravity = pinocchio::Motion(with_gravity ? Eigen::Vector3d(g[0], g[1], g[2])
                                                    : Eigen::Vector3d::Zero(),
                                       Eigen::Vector3d::Zero());

@@ -63,7 +63,7 @@ def main(argv=None) -> int:
                          "planar_urdf<N> (the planar arm written as URDF), solo12, talos, panda9 (trees: "
                          "Solo12, TALOS full, the Panda with its fingers); '' for none")
     ap.add_argument("--floating-base", action="store_true",
-                    help="time Solo12 and TALOS on a free-flyer root (Pinocchio's JointModelFreeFlyer), "
+                    help="also time Solo12 and TALOS on a free-flyer root (Pinocchio's JointModelFreeFlyer), "
                          "as solo12_floating and talos_floating")
     ap.add_argument("--gen-ns", default=",".join(map(str, GEN_NS)),
                     help="link counts for generation time/memory ('' to skip)")

@@ -3,8 +3,9 @@ included, written for bench/pinocchio_model.h is the model Pinocchio's reference
 from the same ChainModel, so the C++ benchmarks time the robot the C was generated from.
 
 The file is read back here as pinocchio_model.h's read_tree reads it (per joint: Pinocchio's
-joint model, parent index, axis, placement, mass, CoM, inertia, armature) and compared, on
-random states, with generator.verification.engines.pinocchio_engine.build_chain_model.
+joint model, parent index, axis, placement, mass, CoM, inertia, armature, friction) and
+compared, on random states, with generator.verification.engines.pinocchio_engine.build_chain_model
+and the model's own friction.
 """
 from __future__ import annotations
 
@@ -17,22 +18,24 @@ import pytest
 
 from generator.model.loaders import load_any_model
 from generator.model.robots import erd_path
+from generator.verification.engines import per_dof
 from generator.verification.engines.pinocchio_engine import build_chain_model
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 from cases import TREES, quaternion_offsets, write_chain_model  # noqa: E402
 
 
-def read_tree(path: Path) -> pin.Model:
-    """bench/pinocchio_model.h's read_tree, in Python."""
+def read_tree(path: Path) -> tuple[pin.Model, np.ndarray]:
+    """bench/pinocchio_model.h's read_tree, in Python: the model and, per entry of v, the
+    friction's (viscous, Coulomb, smoothing)."""
     lines = path.read_text().splitlines()
     n, *gravity = lines[0].split()
     assert lines[1] == "tree"
-    model, armature = pin.Model(), []
+    model, armature, friction = pin.Model(), [], []
     for i, line in enumerate(lines[2:2 + int(n)]):
         kind, parent, *numbers = line.split()
         v = [float(x) for x in numbers]
-        assert len(v) == 26 and -1 <= int(parent) < i
+        assert len(v) == 29 and -1 <= int(parent) < i
         axis = np.array(v[0:3])
         joint = getattr(pin, kind)(axis) if kind.endswith("Unaligned") else getattr(pin, kind)()
         jid = model.addJoint(int(parent) + 1, joint, pin.SE3(np.array(v[3:12]).reshape(3, 3), np.array(v[12:15])),
@@ -41,9 +44,10 @@ def read_tree(path: Path) -> pin.Model:
         inertia = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
         model.appendBodyToJoint(jid, pin.Inertia(v[15], np.array(v[16:19]), inertia), pin.SE3.Identity())
         armature += [v[25]] * model.joints[jid].nv
+        friction += [v[26:29]] * model.joints[jid].nv
     model.armature = np.array(armature)
     model.gravity = pin.Motion(np.array([float(g) for g in gravity]), np.zeros(3))
-    return model
+    return model, np.array(friction)
 
 
 @pytest.mark.parametrize("name, floating", [("panda9", False), ("solo12", True)])
@@ -51,8 +55,11 @@ def test_a_tree_written_for_pinocchio_is_the_reference_engines_model(tmp_path, n
     path, options, _ = TREES[name]
     chain = load_any_model(erd_path(path), name=name, floating_base=floating, **options)
     assert len(set(chain.parents)) < chain.n          # a branched tree: some joint has two children
+    assert any(j.viscous_friction for j in chain.joints) == (name == "panda9")   # the fingers' damping
     write_chain_model(chain, tmp_path / "model.txt")
-    written, reference = read_tree(tmp_path / "model.txt"), build_chain_model(chain)
+    (written, friction), reference = read_tree(tmp_path / "model.txt"), build_chain_model(chain)
+    np.testing.assert_array_equal(friction, np.stack([per_dof(chain, [getattr(j, k) for j in chain.joints]) for k in (
+        "viscous_friction", "coulomb_friction", "coulomb_smoothing")], axis=1))
     assert (written.nq, written.nv) == (reference.nq, reference.nv) == (chain.nq, chain.nv)
     assert list(written.parents) == list(reference.parents)
     d1, d2 = written.createData(), reference.createData()
