@@ -162,7 +162,9 @@ firmware-test: $(BIN)/.installed-test firmware-deps
 # Not a test: prints markdown tables and writes build/bench/results.{md,json} (bench/README.md).
 # By default both flag sets, -O2 and -O3 -march=native, each for the generated C and Pinocchio
 # alike, in interleaved rounds; BENCH_CFLAGS="..." times that one flag set instead.
-# BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns '' --rounds 3").
+# BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns '' --rounds 3"; the trees
+# Solo12, TALOS and the Panda with its fingers are among the default --robots, "--floating-base"
+# adds Solo12 and TALOS on a free-flyer root: issue 20's targets).
 # The `bench` extra brings the Eigen headers that Pinocchio's C++ API needs (cmeel-eigen).
 .PHONY: bench
 BENCH_CFLAGS ?=

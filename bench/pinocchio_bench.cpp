@@ -149,8 +149,8 @@ int main(int argc, char **argv)
         TAU[k] = Eigen::Map<VectorXd>(S.tau + k * n, n);
     }
     const VectorXd zero = VectorXd::Zero(n);
-    Dynamics dynamics(model, data, friction);
-    PinRk4 rk4(dynamics);
+    Dynamics dyn(model, data, friction);
+    PinRk4 rk4(dyn);
     int nn = n;
 
     // Values on state 0 of the functions --fns selects, for the driver's agreement check
@@ -169,9 +169,9 @@ int main(int argc, char **argv)
         if (bench_wants(&o, "nonlinear_effects"))
             print_vec(n, "nonlinear_effects", pinocchio::nonLinearEffects(model, data, ARG(Q[0]), ARG(QD[0])));
         if (bench_wants(&o, "inverse_dynamics"))
-            print_vec(n, "inverse_dynamics", dynamics.inverse(Q[0], QD[0], QDD[0]));
+            print_vec(n, "inverse_dynamics", dyn.inverse(Q[0], QD[0], QDD[0]));
         if (bench_wants(&o, "forward_dynamics"))
-            print_vec(n, "forward_dynamics", dynamics.forward(Q[0], QD[0], TAU[0]));
+            print_vec(n, "forward_dynamics", dyn.forward(Q[0], QD[0], TAU[0]));
         if (bench_wants(&o, "rk4_step")) {
             VectorXd q = Q[0], qd = QD[0], x(2 * n);
             rk4.step(0.0, PAPER_STEP, q, qd, paper_torque_fn, &nn);
@@ -206,7 +206,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            acc += dynamics.inverse(Q[s], QD[s], QDD[s])[0];
+            acc += dyn.inverse(Q[s], QD[s], QDD[s])[0];
         }
         bench_sink = acc;
     };
@@ -214,7 +214,7 @@ int main(int argc, char **argv)
         double acc = 0;
         for (long k = 0; k < count; ++k) {
             const long s = k & BENCH_MASK;
-            acc += dynamics.forward(Q[s], QD[s], TAU[s])[n - 1];
+            acc += dyn.forward(Q[s], QD[s], TAU[s])[n - 1];
         }
         bench_sink = acc;
     };
