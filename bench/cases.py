@@ -18,7 +18,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
-from generator.emission.api import BY_NAME, Build, has_tip
+from generator.emission.api import BY_NAME, Build
 from generator.model.joint_types import joint_type
 from generator.verification.engines.mujoco_engine import mjcf_chain
 from generator.verification.engines.pinocchio_engine import joint_model
