@@ -404,7 +404,7 @@ def _targets(R, flag_sets, planar_cases, floors, spatial, generation, spatial_ge
         for name, limit in TREE_COMPILE_LIMITS.items():
             t = data["compile_s"].get(f"derivatives_gen_{name}")
             if t is not None and flags == "-O2":
-                add(f"gcc -O2, {name}'s whole generated set (2 jobs at once), s", flags,
+                add(f"gcc -O2, {name}'s whole generated set (wall, 2 jobs at once), s", flags,
                     {"median": t, "max": t}, limit, f"{t:.1f}")
     for rec in spatial_generation:
         limits = rec.get("limits", (2.0 if rec["n"] <= 7 else 10.0, None))
