@@ -41,6 +41,7 @@ from generator.model.loaders import load_any_model
 from generator.model.random_chain import random_chain, random_tree
 from generator.model.robots import erd_path
 from generator.verification.compare import DEFAULT_FD_COND_FACTOR, EPS, compare
+from generator.verification.engines.references import REFERENCES
 from generator.verification.paper_case import stable_step
 
 FLAGS = ("-O0",)       # with forward_dynamics="ldlt" unless a test asks for ABA: two builds per model
@@ -51,11 +52,11 @@ REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dy
             "dynamics", "kinetic_energy", "potential_energy", "regressor", "base_regressor",
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
 DERIVATIVES = {"dID", "dFD"}          # compared with Pinocchio only
-REGRESSORS = {"regressor": "Y", "base_regressor": "Yb"}      # up to REGRESSOR_MAX_DOF joints (api.py)
+REGRESSORS = {"regressor", "base_regressor"}      # up to REGRESSOR_MAX_DOF joints (api.py)
 
 
 def required(model) -> set[str]:
-    return REQUIRED - (set(REGRESSORS) if model.n > REGRESSOR_MAX_DOF else set())
+    return REQUIRED - (REGRESSORS if model.n > REGRESSOR_MAX_DOF else set())
 
 # seeds chosen so that some trees have a prismatic joint under a revolute one (8, 40: no
 # articulated-body forward dynamics, see offers_aba) and some not (12, 20: both methods)
@@ -168,8 +169,10 @@ def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     assert report.ok, "\n" + report.table()
     assert report.engines == ["pinocchio", "mujoco"]
     rows = {(r.quantity, r.engine) for r in report.rows}
-    regressors = [REGRESSORS[f] for f in sorted(required(tree) & set(REGRESSORS))]
-    for symbol in ("H", "C", "Cqd", "G", "F", "ID", "FD", "HcG", "T", "V", "dID", "dFD", *regressors):
+    # every function the build has a reference for (a tree's forward_kinematics: its joint origins)
+    offered = {REFERENCES[f].symbol for f in arm.functions if f in REFERENCES}
+    assert offered >= {REFERENCES[f].symbol for f in required(tree) if f in REFERENCES} | {"FK"}
+    for symbol in offered:
         assert (symbol, "pinocchio") in rows
         assert ((symbol, "mujoco") in rows) == (symbol not in DERIVATIVES)
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
