@@ -103,14 +103,23 @@ class DynamicsCPrinter(C99CodePrinter):
         (the templates expand generator.emission.statements.SinCos and KernelCall themselves)."""
         raise TypeError(f"no C statement for {type(node).__name__}")
 
+    def value(self, expr) -> str:
+        """`expr` as the value of a variable of the real type (a statement's right-hand side);
+        the vector printer (simd.py) broadcasts the ones that read no per-state input."""
+        return self.print_expression(expr)
+
+    def broadcast(self, text: str) -> str:
+        """C `text` of the scalar real type, made a value of the printed type (here: itself)."""
+        return text
+
     @statement.register
     def _(self, node: Temporary, prefix: str) -> CText:
-        return CText(f"    const {prefix}_real {node.name} = {self.print_expression(node.value)};")
+        return CText(f"    const {prefix}_real {node.name} = {self.value(node.value)};")
 
     @statement.register
     def _(self, node: Store, prefix: str) -> CText:
         index = f"{node.index} + {node.column}" if node.column else str(node.index)
-        return CText(f"    {node.array}[{index}] = {self.print_expression(node.value)};")
+        return CText(f"    {node.array}[{index}] = {self.value(node.value)};")
 
     @statement.register
     def _(self, node: Return, prefix: str) -> CText:
@@ -132,7 +141,7 @@ class DynamicsCPrinter(C99CodePrinter):
                      f"            {prefix}_real {u}[{size}];\n"
                      f"            int k;\n"
                      f"            for (k = 0; k < {size}; ++k) {{\n"
-                     f"                {u}[k] = k == {j} ? {self.literal(1)} : {self.literal(0)};\n"
+                     f"                {u}[k] = {self.broadcast(f'k == {j} ? {self.literal(1)} : {self.literal(0)}')};\n"
                      "            }")
 
     @statement.register

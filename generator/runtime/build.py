@@ -1,6 +1,7 @@
 """Compile generated C with the host compiler (the harness layer's only contact with gcc)."""
 from __future__ import annotations
 
+import functools
 import os
 import shlex
 import subprocess
@@ -19,6 +20,21 @@ class HarnessError(RuntimeError):
 
 def compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "gcc"))
+
+
+# the widest vector the compiler's -march=native enables, by the macro it predefines
+_NATIVE_VECTORS = (("__AVX512F__", 64), ("__AVX__", 32))
+
+
+@functools.cache
+def native_vector_bytes() -> int:
+    """The bytes of the widest SIMD vector of the build machine as the host compiler sees it
+    under -march=native: 64 with AVX-512F, 32 with AVX (AVX2), else 16 (SSE2, NEON), also
+    where the compiler does not take -march=native."""
+    result = subprocess.run([*compiler(), "-march=native", "-dM", "-E", "-x", "c", os.devnull],
+                            capture_output=True, text=True)
+    macros = set(line.split()[1] for line in result.stdout.splitlines() if line.startswith("#define "))
+    return next((size for macro, size in _NATIVE_VECTORS if macro in macros), 16)
 
 
 def compile_c(sources, output: str | Path, *, shared: bool = False, optimise: str = "-O2",

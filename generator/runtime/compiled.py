@@ -3,8 +3,10 @@ compare, bench).
 
 CompiledArm has the same methods as the reference engines in generator.verification.engines, so the
 generated code and each engine can be compared call for call; every method also takes
-batches of states, evaluated by the host-only shim <name>_batch.c (generator/emission/batch.py) in
-one C call. generator.runtime.python_api is the documented front door to this module.
+batches of states, evaluated in one C call: by the host-only vector shim <name>_simd.c
+(generator/emission/simd.py, W states at a time, the same results bit for bit) where the
+library has one (its data symbol <prefix>_simd_lanes), else by the batch shim <name>_batch.c
+(generator/emission/batch.py, a loop over the scalar functions). generator.runtime.python_api is the documented front door to this module.
 
 The library describes itself: the batch shim embeds, as the data symbol
 <prefix>_python_description, the JSON of the model, the options, the parameter layout and
@@ -150,7 +152,9 @@ class CompiledArm:
     registry's, generator/emission/api.py): inputs are vectors of n, outputs come back as float64
     arrays of the registry's shapes (a tuple when there are several, a float for a scalar
     result). Inputs of shape (..., n) are a batch: the outputs get the batch's leading
-    shape, and the whole batch is one call of <prefix>_<f>_batch. Inputs must hold real
+    shape, and the whole batch is one call of <prefix>_<f>_simd, W states at a time
+    (simd_lanes = W; use_simd = False calls the scalar loop <prefix>_<f>_batch instead, and
+    a library built without the vector shim has simd_lanes 0). Inputs must hold real
     numbers (integer or floating dtypes; object, bool, complex and string arrays are a
     TypeError, not silently converted); NaN and inf are the C's to refuse (NOT_FINITE).
 
@@ -193,16 +197,34 @@ class CompiledArm:
         if options.runtime_params:
             fields = [(name, self._c * math.prod(shape)) for name, shape in self._fields]
             self._params = type(f"{p}_params", (ctypes.Structure,), {"_fields_": fields})()
-        # the C entry points each method calls, by function name (per state, and batch)
-        self._single, self._batch = {}, {}
+        # the C entry points each method calls, by function name (per state, batch and vector batch)
+        try:
+            self.simd_lanes = ctypes.c_int.in_dll(self.lib, f"{p}_simd_lanes").value
+        except ValueError:      # built without the vector shim
+            self.simd_lanes = 0
+        self._use_simd = self.simd_lanes > 0
+        self._single, self._batch, self._simd = {}, {}, {}
         for f in self.signatures:
-            self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"))
+            self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"),
+                       getattr(self.lib, f"{p}_{f.name}_simd") if self.simd_lanes else None)
         build = Build(options.params)
         for entry in functions_for(self.n, build, Body.TEMPLATE):
             self._bind_template(entry, build, self.lib[f"{p}_{entry.name}"])
         if options.runtime_params:
             # the C's own defaults: the model's values, or the base parameters it was given
             self._single["default_params"](ctypes.byref(self._params))
+
+    @property
+    def use_simd(self) -> bool:
+        """Whether batches go through the vector shim (the default where the library has one);
+        False: the scalar loop, the same results bit for bit (tests/generated/test_simd.py)."""
+        return self._use_simd
+
+    @use_simd.setter
+    def use_simd(self, value: bool):
+        if value and not self.simd_lanes:
+            raise ValueError(f"{str(self.library)!r} was built without the vector shim (lanes=0)")
+        self._use_simd = bool(value)
 
     @property
     def functions(self) -> tuple[str, ...]:
@@ -212,10 +234,13 @@ class CompiledArm:
     def _restype(self, returns: Returns):
         return {Returns.STATUS: ctypes.c_int, Returns.REAL: self._c, Returns.VOID: None}[returns]
 
-    def _bind(self, f: Signature, c_function, c_batch):
+    def _bind(self, f: Signature, c_function, c_batch, c_simd):
         c_function.restype = self._restype(f.returns)
-        c_batch.restype = ctypes.c_int if f.returns is Returns.STATUS else None
-        self._single[f.name], self._batch[f.name] = c_function, c_batch
+        self._single[f.name] = c_function
+        for table, entry in ((self._batch, c_batch), (self._simd, c_simd)):
+            if entry is not None:     # (the two take the same arguments)
+                entry.restype = ctypes.c_int if f.returns is Returns.STATUS else None
+                table[f.name] = entry
         inputs = [a for a in f.args if a.const and not a.is_params]
         outputs = [a for a in f.args if not a.const]
         reads_parameters = any(a.is_params for a in f.args)
@@ -239,7 +264,7 @@ class CompiledArm:
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
             extra = {Returns.STATUS: np.zeros(count, dtype=np.intc), Returns.REAL: np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
-            self._batch[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
+            (self._simd if self.use_simd else self._batch)[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
                                 *([ptr(result)] if result is not None else []))
             arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
             if f.returns is Returns.STATUS:

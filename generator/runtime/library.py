@@ -1,5 +1,6 @@
 """Compile generated C into a shared library for the Python API, tests, compare and bench:
-the model's C and its batch shim (generator/emission/batch.py, which embeds the library's description),
+the model's C, its batch shim (generator/emission/batch.py, which embeds the library's description)
+and its vector shim (generator/emission/simd.py, W states at a time, which the batches use),
 compiled with warnings as errors, recorded in a manifest and loaded as a CompiledArm
 (generator/runtime/compiled.py). This is the heavy path (sympy, jinja2, a compiler); loading a built
 library again is compiled.load_manifest's and needs none of them."""
@@ -10,7 +11,8 @@ import json
 from pathlib import Path
 
 from ..emission.batch import render_batch
-from .build import compile_c
+from ..emission.simd import has_simd_templates, lanes_for, render_simd
+from .build import compile_c, native_vector_bytes
 from .compiled import MODEL_KIND, CompiledArm, Signature, _json, manifest_name
 from ..emission.options import GenerationOptions
 from ..emission.output import write_files
@@ -30,26 +32,39 @@ def describe(generated) -> dict:
                   "functions": [Signature.of(f).to_dict() for f in generated.functions]})
 
 
-def compile_model(model, build_dir: str | Path,
-                  options: GenerationOptions = GenerationOptions(), extra_flags=()) -> CompiledArm:
+def default_lanes(precision: str) -> int:
+    """The vector shim's lanes on this machine: its widest vector (build.native_vector_bytes) of
+    the precision's reals, 8 doubles with AVX-512F, 4 with AVX2, 2 otherwise."""
+    return lanes_for(precision, native_vector_bytes())
+
+
+def compile_model(model, build_dir: str | Path, options: GenerationOptions = GenerationOptions(),
+                  extra_flags=(), lanes: int | None = 0) -> CompiledArm:
     """Generate `model` (a ChainModel, or the planar arm's RobotModel: as_chain), compile it
-    with warnings as errors into build_dir, and load it."""
+    with warnings as errors into build_dir, and load it. `lanes`: the vector shim's (None: this
+    machine's default_lanes; 0, the default of the tests, compare and simulate, which call a
+    state at a time: no vector shim, the batches loop over the scalar functions)."""
     build_dir = Path(build_dir)
     generated = generate(as_chain(model), options)
     paths = generated.write(build_dir)
-    return load_library(generated, paths, build_dir, extra_flags)
+    return load_library(generated, paths, build_dir, extra_flags, lanes)
 
 
-def load_library(generated, paths, build_dir: str | Path, extra_flags=()) -> CompiledArm:
-    """Compile the written files of `generated` and its batch shim into a shared library in
-    build_dir, record it in <name>_python.json (for load_manifest) and load it."""
-    name, build_dir = generated.model.name, Path(build_dir)
+def load_library(generated, paths, build_dir: str | Path, extra_flags=(), lanes: int | None = 0) -> CompiledArm:
+    """Compile the written files of `generated`, its batch shim and (lanes, as compile_model
+    takes it) its vector shim into a shared library in build_dir, record it in
+    <name>_python.json (for load_manifest) and load it."""
+    name, build_dir, options = generated.model.name, Path(build_dir), generated.options
     source = next(p for p in paths if p.name == f"{name}.c")
     description = describe(generated)
-    batch = write_files(render_batch(generated, description), source.parent)
-    library = compile_c([source, *batch], build_dir / f"lib{name}.so", shared=True,
-                        extra_flags=extra_flags)
-    manifest = {**description, "library": library.name,
+    if lanes is None:
+        lanes = default_lanes(options.precision) if has_simd_templates(options) else 0
+    shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {})}
+    library = compile_c([source, *write_files(shims, source.parent)], build_dir / f"lib{name}.so",
+                        shared=True, extra_flags=extra_flags)
+    # (the lanes are the manifest's, not the description's: the batch shim embeds that, and
+    # stays the same whatever the vector shim is; the library says its lanes itself)
+    manifest = {**description, "library": library.name, "simd_lanes": lanes,
                 "library_sha256": hashlib.sha256(library.read_bytes()).hexdigest()}
     write_files({manifest_name(name): json.dumps(manifest, indent=1) + "\n"}, build_dir)
     return CompiledArm(generated.model, library, generated.functions, generated.options, paths)

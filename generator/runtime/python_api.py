@@ -11,8 +11,10 @@
 Every function of the generated C API (generator/emission/api.py's registry) is a method of the
 returned CompiledArm, named as in C without the prefix (the RK4 step is simulate's, the
 struct's defaults are the constructor's). Inputs are vectors of n or batches
-(..., n); a batch is evaluated by one call of the host-only C loop <name>_<f>_batch, never a
-Python loop. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
+(..., n); a batch is evaluated by one C call, never a Python loop: the host-only vector shim
+<name>_<f>_simd, W states at a time on GCC/Clang vector types (W = arm.simd_lanes, chosen by
+compile's lanes=: 8 doubles on an AVX-512 machine, 4 with AVX2, 2 otherwise; bit for bit
+the scalar functions' results), or with arm.use_simd = False the scalar loop <name>_<f>_batch. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
@@ -57,7 +59,7 @@ def _model(model):
 
 
 def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,
-            **option_values) -> CompiledArm:
+            lanes: int | None = None, **option_values) -> CompiledArm:
     """Generate the C for `model` (a RobotModel or ChainModel, a link count for the paper's
     uniform arm, or a model file: TOML, DH table, URDF or overlay), compile it with the batch shim into a shared library and load it.
 
@@ -68,15 +70,17 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     the model's), trig ("inline", "libm"), forward_dynamics ("auto", "ldlt", "aba").
     build_dir keeps the generated files,
     the library and its manifest for load(); without it they go to a temporary directory
-    removed when the returned object is garbage-collected.
+    removed when the returned object is garbage-collected. lanes: the vector shim's states per
+    vector (2, 4 or 8 doubles, 4, 8 or 16 floats; None: this machine's widest vector; 0: none,
+    batches loop over the scalar functions).
     """
     from .library import compile_model      # (sympy, jinja2, a compiler: load() needs none of them)
     model = _model(model)
     options = (options or GenerationOptions()).replace(**option_values)
     if build_dir is not None:
-        return compile_model(model, build_dir, options)
+        return compile_model(model, build_dir, options, lanes=lanes)
     tmp = tempfile.TemporaryDirectory(prefix=f"{model.name}_")
-    arm = compile_model(model, tmp.name, options)
+    arm = compile_model(model, tmp.name, options, lanes=lanes)
     weakref.finalize(arm, tmp.cleanup)
     return arm
 
