@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__, progress
-from .runtime.build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
+from .runtime.build import BuildError, HarnessError, compile_harness, csv_stamp, run_case, vector_bytes
 from .tools.equations import add_equations_command
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
 from .extras import install_advice
@@ -36,6 +36,7 @@ from .emission.options import FORWARD_DYNAMICS_METHODS, PARAMETER_MODES, PRECISI
 from .emission.output import LOCK_TIMEOUT, OutputError, check_output_dir, write_files
 from .model.planar_loader import as_chain
 from .emission.render import TemplateError, generate, generation_stamp
+from .emission.simd import LANES, check_lanes, lanes_for, render_simd
 from .model.source_file import read_start
 from .paths import CHECKOUT
 
@@ -162,6 +163,11 @@ def parser() -> argparse.ArgumentParser:
                         "on the target against reference outputs computed now by Pinocchio")
     g.add_argument("--base-params", metavar="FILE", help="with --params base: the values "
                    "<name>_default_params fills in, from a robot-codegen identify output file")
+    g.add_argument("--lanes", metavar="W|auto",
+                   help="also write <name>_simd.c, host-only: every function on W states at once "
+                        "(<name>_<f>_simd, GCC/Clang vector types), W = 2, 4 or 8 doubles (4, 8 or 16 "
+                        "floats); auto: this machine's widest vector under -march=native (8 doubles "
+                        "with AVX-512F, 4 with AVX2, else 2)")
     _progress_option(g)
     g.set_defaults(run=cmd_generate)
 
@@ -473,9 +479,9 @@ def _check_csv_size(case, n: int, max_mb: float):
                          f"{max_mb:g}; shorten --duration, enlarge --step or raise --max-csv-mb")
 
 
-def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False):
-    """Derive, render and write one model's set (and its self-test); returns the
-    GeneratedFiles and the paths written."""
+def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False, lanes: int = 0):
+    """Derive, render and write one model's set (and its self-test, and with lanes its vector
+    shim); returns the GeneratedFiles and the paths written."""
     start = time.perf_counter()
     try:
         generated = generate(model, options)
@@ -484,6 +490,8 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
     files = dict(generated.files)
     if selftest:
         files.update(_selftest(model, generated).files)
+    if lanes:
+        files.update(render_simd(generated, lanes))
     _not_inputs([out_dir / name for name in files], "a generated file")
     try:
         paths = write_files(files, out_dir)
@@ -517,10 +525,24 @@ def cmd_generate(args) -> int:
             options = options.replace(base_values=read_base_parameters(args.base_params, model))
         except IdentificationError as exc:
             raise UsageError(str(exc)) from None
+    lanes = _lanes(args.lanes, options.precision)
     out = _output_dir(args.out, "--out")
     _report_snaps(model)
-    _generate(model, options, out, selftest=args.selftest)
+    _generate(model, options, out, selftest=args.selftest, lanes=lanes)
     return 0
+
+
+def _lanes(text: str | None, precision: str) -> int:
+    """generate --lanes: 0 without it (no vector shim)."""
+    if text is None:
+        return 0
+    if text == "auto":
+        return lanes_for(precision, vector_bytes())
+    try:
+        return check_lanes(precision, int(text))
+    except ValueError:
+        raise UsageError(f"--lanes must be auto or one of {', '.join(map(str, LANES[precision]))} in "
+                         f"{precision} precision, got {text!r}") from None
 
 
 def cmd_selftest(args) -> int:

@@ -22,19 +22,19 @@ def compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "gcc"))
 
 
-# the widest vector the compiler's -march=native enables, by the macro it predefines
-_NATIVE_VECTORS = (("__AVX512F__", 64), ("__AVX__", 32))
+# the widest vector the compiler targets, by the macro it predefines
+_VECTORS = (("__AVX512F__", 64), ("__AVX__", 32))
 
 
 @functools.cache
-def native_vector_bytes() -> int:
-    """The bytes of the widest SIMD vector of the build machine as the host compiler sees it
-    under -march=native: 64 with AVX-512F, 32 with AVX (AVX2), else 16 (SSE2, NEON), also
-    where the compiler does not take -march=native."""
-    result = subprocess.run([*compiler(), "-march=native", "-dM", "-E", "-x", "c", os.devnull],
+def vector_bytes(flags: tuple[str, ...] = ("-march=native",)) -> int:
+    """The bytes of the widest SIMD vector the host compiler targets with `flags` (by default
+    the build machine's, -march=native): 64 with AVX-512F, 32 with AVX (AVX2), else 16 (SSE2,
+    NEON), also where the compiler refuses the flags."""
+    result = subprocess.run([*compiler(), *flags, "-dM", "-E", "-x", "c", os.devnull],
                             capture_output=True, text=True)
     macros = set(line.split()[1] for line in result.stdout.splitlines() if line.startswith("#define "))
-    return next((size for macro, size in _NATIVE_VECTORS if macro in macros), 16)
+    return next((size for macro, size in _VECTORS if macro in macros), 16)
 
 
 def compile_c(sources, output: str | Path, *, shared: bool = False, optimise: str = "-O2",

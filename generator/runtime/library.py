@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..emission.batch import render_batch
 from ..emission.simd import has_simd_templates, lanes_for, render_simd
-from .build import compile_c, native_vector_bytes
+from .build import compile_c, vector_bytes
 from .compiled import MODEL_KIND, CompiledArm, Signature, _json, manifest_name
 from ..emission.options import GenerationOptions
 from ..emission.output import write_files
@@ -32,17 +32,21 @@ def describe(generated) -> dict:
                   "functions": [Signature.of(f).to_dict() for f in generated.functions]})
 
 
-def default_lanes(precision: str) -> int:
-    """The vector shim's lanes on this machine: its widest vector (build.native_vector_bytes) of
-    the precision's reals, 8 doubles with AVX-512F, 4 with AVX2, 2 otherwise."""
-    return lanes_for(precision, native_vector_bytes())
+def default_lanes(precision: str, extra_flags=()) -> int:
+    """The vector shim's lanes for a library built with extra_flags: the widest vector those
+    flags target (build.vector_bytes) of the precision's reals, e.g. 8 doubles with
+    -march=native on an AVX-512F machine, 4 with -mavx2, 2 without such flags. (Vectors wider
+    than the target's are split into the target's by the compiler: measured on the planar
+    7-link arm at -O2 without them, 8 doubles ran forward dynamics at 0.97x the scalar loop,
+    2 at 1.34x, and took three times as long to compile.)"""
+    return lanes_for(precision, vector_bytes(tuple(extra_flags)))
 
 
 def compile_model(model, build_dir: str | Path, options: GenerationOptions = GenerationOptions(),
                   extra_flags=(), lanes: int | None = 0) -> CompiledArm:
     """Generate `model` (a ChainModel, or the planar arm's RobotModel: as_chain), compile it
-    with warnings as errors into build_dir, and load it. `lanes`: the vector shim's (None: this
-    machine's default_lanes; 0, the default of the tests, compare and simulate, which call a
+    with warnings as errors into build_dir, and load it. `lanes`: the vector shim's (None: the
+    default_lanes of extra_flags; 0, the default of the tests, compare and simulate, which call a
     state at a time: no vector shim, the batches loop over the scalar functions)."""
     build_dir = Path(build_dir)
     generated = generate(as_chain(model), options)
@@ -58,7 +62,7 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=(), lanes:
     source = next(p for p in paths if p.name == f"{name}.c")
     description = describe(generated)
     if lanes is None:
-        lanes = default_lanes(options.precision) if has_simd_templates(options) else 0
+        lanes = default_lanes(options.precision, extra_flags) if has_simd_templates(options) else 0
     shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {})}
     library = compile_c([source, *write_files(shims, source.parent)], build_dir / f"lib{name}.so",
                         shared=True, extra_flags=extra_flags)

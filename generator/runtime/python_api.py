@@ -13,8 +13,10 @@ returned CompiledArm, named as in C without the prefix (the RK4 step is simulate
 struct's defaults are the constructor's). Inputs are vectors of n or batches
 (..., n); a batch is evaluated by one C call, never a Python loop: the host-only vector shim
 <name>_<f>_simd, W states at a time on GCC/Clang vector types (W = arm.simd_lanes, chosen by
-compile's lanes=: 8 doubles on an AVX-512 machine, 4 with AVX2, 2 otherwise; bit for bit
-the scalar functions' results), or with arm.use_simd = False the scalar loop <name>_<f>_batch. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
+compile's lanes=, by default the widest vector the build targets: 2 doubles at the default
+flags, 8 with extra_flags=("-O3", "-march=native") on an AVX-512 machine; the scalar
+functions' results bit for bit, see generator/emission/simd.py), or with
+arm.use_simd = False the scalar loop <name>_<f>_batch. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
@@ -59,7 +61,7 @@ def _model(model):
 
 
 def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,
-            lanes: int | None = None, **option_values) -> CompiledArm:
+            lanes: int | None = None, extra_flags=(), **option_values) -> CompiledArm:
     """Generate the C for `model` (a RobotModel or ChainModel, a link count for the paper's
     uniform arm, or a model file: TOML, DH table, URDF or overlay), compile it with the batch shim into a shared library and load it.
 
@@ -71,16 +73,18 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     build_dir keeps the generated files,
     the library and its manifest for load(); without it they go to a temporary directory
     removed when the returned object is garbage-collected. lanes: the vector shim's states per
-    vector (2, 4 or 8 doubles, 4, 8 or 16 floats; None: this machine's widest vector; 0: none,
-    batches loop over the scalar functions).
+    vector (2, 4 or 8 doubles, 4, 8 or 16 floats; None: the widest vector the build targets,
+    2 doubles at the default flags, 8 with extra_flags=("-O3", "-march=native") on an
+    AVX-512F machine; 0: none, batches loop over the scalar functions). extra_flags: the C
+    compiler's, after the defaults (-std=c99 -O2 and the warnings as errors).
     """
     from .library import compile_model      # (sympy, jinja2, a compiler: load() needs none of them)
     model = _model(model)
     options = (options or GenerationOptions()).replace(**option_values)
     if build_dir is not None:
-        return compile_model(model, build_dir, options, lanes=lanes)
+        return compile_model(model, build_dir, options, extra_flags, lanes=lanes)
     tmp = tempfile.TemporaryDirectory(prefix=f"{model.name}_")
-    arm = compile_model(model, tmp.name, options, lanes=lanes)
+    arm = compile_model(model, tmp.name, options, extra_flags, lanes=lanes)
     weakref.finalize(arm, tmp.cleanup)
     return arm
 
