@@ -20,9 +20,18 @@ lane, as the scalar code decides per state: a lane with an angle of a block out 
 polynomial's range takes libm's values for that block.
 
 With the scalar code's operations in the same order, each lane is bit for bit the scalar
-function's result wherever the compiler evaluates both alike: IEEE double or single
+function's result wherever the compiler evaluates both as written: IEEE double or single
 arithmetic without contraction into FMA (gcc -std=c99, the build's flags, turns it off;
-otherwise -ffp-contract=off), no -ffast-math. tests/generated/test_simd.py checks it.
+otherwise -ffp-contract=off), no -ffast-math. tests/generated/test_simd.py checks it. One
+exception, measured with gcc 12.2: where FMA is enabled (-mfma, -march=native on x86-64)
+its SLP vectoriser fuses a few a*b +- c pairs of the *scalar* code into vfmaddsub /
+vfmsubadd even under -ffp-contract=off; the vector code is unchanged by -mfma, and the two
+then agree to rounding (1e-13 relative in the test), not bit for bit.
+
+The shim needs GCC or Clang for the vector path and no flags beyond the build's (-std=c99
+-pedantic clean: the one statement expression, <vector>_LANEWISE, is __extension__). Vectors
+wider than the target's are split by the compiler into the target's: build with
+-march=native (or -mavx2, -mavx512f) for the native width (library.default_lanes).
 
 Other compilers (no __GNUC__) get the same entry points as loops over the scalar functions.
 The simd templates live in templates/simd/, outside the templates' digest (options.py globs

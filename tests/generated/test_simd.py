@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import random_model, with_joint_models
+from generator.cli import main
 from generator.emission.batch import render_batch
 from generator.emission.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
 from generator.emission.options import GenerationOptions
@@ -81,22 +82,22 @@ def assert_bitwise(vector, scalar, rtol=0.0):
 
 
 CASES = [
-    pytest.param(uniform_model(3), "double", "baked", 4, (), id="planar3-double-4"),
-    pytest.param(uniform_model(3), "float", "baked", 8, (), id="planar3-float-8"),
-    pytest.param(with_joint_models(random_model(5, seed=2), 4, True), "double", "runtime", 2, (),
-                 id="planar5-friction-runtime-2"),
-    pytest.param(with_joint_models(random_model(4, seed=3), 5, False), "double", "baked", 8,
+    pytest.param(uniform_model(3), {}, 4, (), id="planar3-double-4"),
+    pytest.param(uniform_model(3), {"precision": "float"}, 8, (), id="planar3-float-8"),
+    pytest.param(with_joint_models(random_model(5, seed=2), 4, True), {"params": "runtime", "trig": "libm"},
+                 2, (), id="planar5-friction-runtime-libm-2"),
+    pytest.param(with_joint_models(random_model(4, seed=3), 5, False), {}, 8,
                  ("-O3", "-march=native"), id="planar4-sign-8-native"),
-    pytest.param(panda(), "double", "baked", 2, (), id="panda-2"),
+    pytest.param(panda(), {}, 2, (), id="panda-2"),
 ]
 
 
-@pytest.mark.parametrize("model,precision,params,lanes,flags", CASES)
-def test_every_lane_is_the_scalar_function(tmp_path, model, precision, params, lanes, flags):
-    arm = compile_model(model, tmp_path, GenerationOptions(precision=precision, params=params),
-                        extra_flags=flags, lanes=lanes)
+@pytest.mark.parametrize("model,options,lanes,flags", CASES)
+def test_every_lane_is_the_scalar_function(tmp_path, model, options, lanes, flags):
+    options = GenerationOptions(**options)
+    arm = compile_model(model, tmp_path, options, extra_flags=flags, lanes=lanes)
     assert arm.simd_lanes == lanes and arm.use_simd
-    q, qd, qdd = states(model.n, precision)
+    q, qd, qdd = states(model.n, options.precision)
     vector, scalar = call_all(arm, q, qd, qdd, True), call_all(arm, q, qd, qdd, False)
     # with FMA (-march=native here) gcc 12 fuses some a*b +- c pairs of the scalar code into
     # vfmaddsub/vfmsubadd even under -ffp-contract=off (its SLP vectoriser's add-sub
@@ -231,3 +232,16 @@ def test_the_shim_under_sanitizers(tmp_path):
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and run.stderr == "", run.stdout + run.stderr
     assert run.stdout.strip() == "0"
+
+
+def test_generate_writes_the_shim_with_lanes(tmp_path, capsys):
+    assert main(["generate", "--links", "2", "--precision", "float", "--lanes", "2", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--lanes must be auto or one of 4, 8, 16 in float precision" in err
+    assert not (tmp_path / "planar2.h").exists()
+    assert main(["generate", "--links", "2", "--lanes", "4", "--out", str(tmp_path)]) == 0
+    shim = tmp_path / "planar2_simd.c"
+    assert "4 double lanes" in shim.read_text().splitlines()[1]
+    compile_c([tmp_path / "planar2.c", shim], tmp_path / "lib.so", shared=True)
+    assert main(["generate", "--links", "2", "--out", str(tmp_path / "plain")]) == 0
+    assert not (tmp_path / "plain" / "planar2_simd.c").exists()
