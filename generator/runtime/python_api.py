@@ -75,7 +75,8 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     removed when the returned object is garbage-collected. lanes: the vector shim's states per
     vector (2, 4 or 8 doubles, 4, 8 or 16 floats; None: the widest vector the build targets,
     2 doubles at the default flags, 8 with extra_flags=("-O3", "-march=native") on an
-    AVX-512F machine; 0: none, batches loop over the scalar functions). extra_flags: the C
+    AVX-512F machine; 0: none, batches loop over the scalar functions; the shim about doubles
+    the compile time, e.g. 5 -> 11 s for the planar 15-link arm). extra_flags: the C
     compiler's, after the defaults (-std=c99 -O2 and the warnings as errors).
     """
     from .library import compile_model      # (sympy, jinja2, a compiler: load() needs none of them)

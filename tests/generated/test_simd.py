@@ -153,6 +153,15 @@ def test_a_library_without_the_shim_loops(tmp_path):
         arm.use_simd = True
 
 
+def test_the_scalar_fallback(tmp_path):
+    """Without vector extensions (here forced by -DPLANAR2_SIMD_SCALAR) the shim's entry points
+    loop over the scalar functions: lanes 1, the same results."""
+    arm = compile_model(uniform_model(2), tmp_path, extra_flags=("-DPLANAR2_SIMD_SCALAR",), lanes=4)
+    assert arm.simd_lanes == 1
+    q, qd, qdd = states(2, "double")
+    assert_bitwise(call_all(arm, q, qd, qdd, True), call_all(arm, q, qd, qdd, False))
+
+
 def test_lanes_must_fit_the_precision():
     generated = generate(uniform_model(2))
     with pytest.raises(ValueError, match="--lanes must be one of 2, 4, 8"):
