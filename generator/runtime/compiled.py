@@ -6,7 +6,8 @@ generated code and each engine can be compared call for call; every method also 
 batches of states, evaluated in one C call: by the host-only vector shim <name>_simd.c
 (generator/emission/simd.py, W states at a time, the same results bit for bit) where the
 library has one (its data symbol <prefix>_simd_lanes), else by the batch shim <name>_batch.c
-(generator/emission/batch.py, a loop over the scalar functions). generator.runtime.python_api is the documented front door to this module.
+(generator/emission/batch.py, a loop over the scalar functions).
+generator.runtime.python_api is the documented front door to this module.
 
 The library describes itself: the batch shim embeds, as the data symbol
 <prefix>_python_description, the JSON of the model, the options, the parameter layout and
@@ -264,8 +265,9 @@ class CompiledArm:
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
             extra = {Returns.STATUS: np.zeros(count, dtype=np.intc), Returns.REAL: np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
-            (self._simd if self.use_simd else self._batch)[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
-                                *([ptr(result)] if result is not None else []))
+            c_batch = (self._simd if self.use_simd else self._batch)[f.name]
+            c_batch(*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
+                    *([ptr(result)] if result is not None else []))
             arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
             if f.returns is Returns.STATUS:
                 failed = (result != STATUS_OK).reshape(batch)

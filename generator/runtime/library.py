@@ -37,8 +37,8 @@ def default_lanes(precision: str, extra_flags=()) -> int:
     flags target (build.vector_bytes) of the precision's reals, e.g. 8 doubles with
     -march=native on an AVX-512F machine, 4 with -mavx2, 2 without such flags. (Vectors wider
     than the target's are split into the target's by the compiler: measured on the planar
-    7-link arm at -O2 without them, 8 doubles ran forward dynamics at 0.97x the scalar loop,
-    2 at 1.34x, and took three times as long to compile.)"""
+    7-link arm at -O2 without such flags, 8 doubles ran forward dynamics at 0.92x the scalar
+    loop's speed, 2 at 1.48x, and the library took 10.0 s to compile against 4.2 s.)"""
     return lanes_for(precision, vector_bytes(tuple(extra_flags)))
 
 
@@ -46,8 +46,9 @@ def compile_model(model, build_dir: str | Path, options: GenerationOptions = Gen
                   extra_flags=(), lanes: int | None = 0) -> CompiledArm:
     """Generate `model` (a ChainModel, or the planar arm's RobotModel: as_chain), compile it
     with warnings as errors into build_dir, and load it. `lanes`: the vector shim's (None: the
-    default_lanes of extra_flags; 0, the default of the tests, compare and simulate, which call a
-    state at a time: no vector shim, the batches loop over the scalar functions)."""
+    default_lanes of extra_flags; 0: no vector shim, the batches loop over the scalar
+    functions, the default here, so that the tests, compare and simulate do not pay the
+    shim's compile time; generator.compile's default is None)."""
     build_dir = Path(build_dir)
     generated = generate(as_chain(model), options)
     paths = generated.write(build_dir)
