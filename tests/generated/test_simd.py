@@ -1,5 +1,6 @@
 """The vector shim <name>_simd.c (generator/emission/simd.py): every lane of every vector
-function is the scalar function's result bit for bit, status included, on batches whose
+function is the scalar function's result bit for bit (to rounding in a build with FMA, where
+gcc fuses some of the scalar code's operations: simd.py), status included, on batches whose
 size the lane count does not divide, with NaN, infinite, huge (libm's sin/cos, overflowing
 outputs) and singular lanes beside ordinary ones; a failed lane changes no other lane and
 keeps its outputs unwritten; the shim is clean under -Wall -Wextra -Werror -pedantic (every
