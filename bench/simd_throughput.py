@@ -3,7 +3,7 @@
 <name>_<f>_batch against the vector shim <name>_<f>_simd (generator/emission/simd.py) at each
 lane count, for the planar 7-link arm or the Panda (tip panda_hand), at one flag set.
 
-    .venv/bin/python bench/simd_throughput.py --model panda --flags "-O3 -march=native" --lanes 2,4,8
+    .venv/bin/python bench/simd_throughput.py --model panda --flags="-O3 -march=native" --lanes 2,4,8
 
 Each library is built by generator.runtime.library.compile_model (lanes 0: the scalar loop
 alone); the process is pinned to one core; every round calls every function of every build
@@ -52,7 +52,7 @@ def entry(arm, name: str, lanes: int, inputs: dict, count: int):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", choices=MODELS, default="planar7")
-    ap.add_argument("--flags", default="-O2", help="compiler flags after the defaults (default -O2)")
+    ap.add_argument("--flags", default="-O2", help="compiler flags after the defaults (default -O2; --flags=\"...\")")
     ap.add_argument("--lanes", default="2,4,8", help="lane counts of the vector shim, comma-separated")
     ap.add_argument("--states", type=int, default=4096)
     ap.add_argument("--rounds", type=int, default=15)
