@@ -87,14 +87,19 @@ class GenerationOptions:
     def code_stamp(self) -> dict[str, str]:
         """What decides the code: every option, the templates by their content (the packaged
         ones too: an edited template is another generation), not by where they are."""
-        digest = hashlib.sha256()
-        for name, data in _template_bytes(self.template_dir).items():
-            digest.update(name.encode() + b"\0" + data + b"\0")
-        stamp = dict(self.stamp(), templates=digest.hexdigest()[:8])
+        stamp = dict(self.stamp(), templates=templates_digest(self.template_dir))
         values = stamp.pop("base_values")       # given base parameters: by their digest
         if values:
             stamp["base_values"] = hashlib.sha256(repr(values).encode()).hexdigest()[:8]
         return stamp
+
+
+def templates_digest(directory: Path) -> str:
+    """The templates of `directory` (its *.j2, not its subdirectories) by their content."""
+    digest = hashlib.sha256()
+    for name, data in _template_bytes(directory).items():
+        digest.update(name.encode() + b"\0" + data + b"\0")
+    return digest.hexdigest()[:8]
 
 
 def _template_bytes(directory: Path) -> dict[str, bytes]:

@@ -40,14 +40,12 @@ the serial generation's; the shim's banner records its lane count instead.
 """
 from __future__ import annotations
 
-import hashlib
-
 import sympy as sp
 from sympy.printing.precedence import PRECEDENCE
 
 from ..derivation.arrays import ArrayElement
 from .c_printer import CText, DynamicsCPrinter
-from .options import _template_bytes
+from .options import templates_digest
 from .render import GeneratedFiles, environment, params_checks, stamp_context
 from .statements import Guard, Return
 
@@ -162,14 +160,6 @@ class VectorCPrinter(DynamicsCPrinter):
             return CText(f"    not_positive_definite |= ~({pivot} > {threshold});")
         return super().statement(node, prefix)
 
-def _simd_digest(options) -> str:
-    """The simd templates' own digest (the generation stamp covers the others)."""
-    digest = hashlib.sha256()
-    for name, data in _template_bytes(options.template_dir / "simd").items():
-        digest.update(name.encode() + b"\0" + data + b"\0")
-    return digest.hexdigest()[:8]
-
-
 def render_simd(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
     """{file name: text} of the vector shim of `generated` with `lanes` lanes."""
     model, options = generated.model, generated.options
@@ -192,5 +182,5 @@ def render_simd(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
         common, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
         filename=filename, bodies=CText(bodies),
         what=f"vector batches of the dynamics functions, {lanes} {options.precision} lanes, "
-             f"simd templates {_simd_digest(options)} (host-only)")
+             f"simd templates {templates_digest(options.template_dir / 'simd')} (host-only)")
     return {filename: text}

@@ -124,7 +124,8 @@ def _docstring(f: Signature, n: int) -> str:
     text = (f"{f.name}({', '.join(inputs)}) -> {shown}\n\n{f.summary}\n\n"
             f"Each input is a vector of {n}, or a batch (..., {n}) of them (leading shapes "
             f"broadcast); a batch gives outputs of shape (...) + the shapes above, evaluated in "
-            f"one C call.")
+            f"one C call, split over `threads` POSIX threads with threads=N (the same results bit "
+            f"for bit).")
     if f.returns is Returns.STATUS:
         text += (f" Raises StatusError unless every state returns OK; {f.name}_status(...) "
                  f"returns the outputs and the status (per state for a batch) instead.")
@@ -206,10 +207,16 @@ class CompiledArm:
         except ValueError:      # built without the vector shim
             self.simd_lanes = 0
         self._use_simd = self.simd_lanes > 0
-        self._single, self._batch, self._simd = {}, {}, {}
+        # the threaded shim (threads=, rollout): absent from a build with older --templates
+        self.has_threads = hasattr(self.lib, f"{p}_rollout_batch")
+        self._single, self._batch, self._simd, self._parallel = {}, {}, {}, {}
         for f in self.signatures:
             self._bind(f, getattr(self.lib, f"{p}_{f.name}"), getattr(self.lib, f"{p}_{f.name}_batch"),
-                       getattr(self.lib, f"{p}_{f.name}_simd") if self.simd_lanes else None)
+                       getattr(self.lib, f"{p}_{f.name}_simd") if self.simd_lanes else None,
+                       getattr(self.lib, f"{p}_{f.name}_parallel") if self.has_threads else None)
+        if self.has_threads:
+            self._rollout = self.lib[f"{p}_rollout_batch"]
+            self._rollout.restype = ctypes.c_int
         build = Build(options.params)
         for entry in functions_for(self.model, build, Body.TEMPLATE):
             self._bind_template(entry, build, self.lib[f"{p}_{entry.name}"])
@@ -249,11 +256,25 @@ class CompiledArm:
     def _restype(self, returns: Returns):
         return {Returns.STATUS: ctypes.c_int, Returns.REAL: self._c, Returns.VOID: None}[returns]
 
-    def _bind(self, f: Signature, c_function, c_batch, c_simd):
+    def _threads(self, threads) -> int:
+        if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or threads < 1:
+            raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        if threads > 1 and not self.has_threads:
+            raise ValueError(f"{str(self.library)!r} was built without the threaded shim (older --templates)")
+        return int(threads)
+
+    def _batch_threads(self, threads) -> int:
+        threads = self._threads(threads)
+        if threads > 1 and self.simd_lanes and not self.use_simd:
+            raise ValueError("threaded batches run the library's vector shim: use_simd = False is for "
+                             "threads=1 (compile with lanes=0 for threaded scalar loops)")
+        return threads
+
+    def _bind(self, f: Signature, c_function, c_batch, c_simd, c_parallel):
         c_function.restype = self._restype(f.returns)
         self._single[f.name] = c_function
-        for table, entry in ((self._batch, c_batch), (self._simd, c_simd)):
-            if entry is not None:     # (the two take the same arguments)
+        for table, entry in ((self._batch, c_batch), (self._simd, c_simd), (self._parallel, c_parallel)):
+            if entry is not None:     # (the three take the same arguments, threads first in the last)
                 entry.restype = ctypes.c_int if f.returns is Returns.STATUS else None
                 table[f.name] = entry
         inputs = [a for a in f.args if a.const and not a.is_params]
@@ -262,8 +283,9 @@ class CompiledArm:
         leading = lambda: self._leading() if reads_parameters else []
         ptr = lambda x: x.ctypes.data_as(ctypes.c_void_p)
 
-        def call(*values):
+        def call(*values, threads=1):
             """(arrays, result): result is the C return value, per state for a batch."""
+            threads = self._batch_threads(threads)
             if len(values) != len(inputs):
                 raise TypeError(f"{f.name} takes {', '.join(a.name for a in inputs)}")
             ins = [self._state_array(v, a.name) for v, a in zip(values, inputs)]
@@ -279,8 +301,12 @@ class CompiledArm:
             outs = [np.zeros((count, a.length), dtype=self._np) for a in outputs]
             extra = {Returns.STATUS: np.zeros(count, dtype=np.intc), Returns.REAL: np.zeros(count, dtype=self._np)}
             result = extra.get(f.returns)
-            (self._simd if self.use_simd else self._batch)[f.name](*leading(), ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
-                                *([ptr(result)] if result is not None else []))
+            # threads > 1: the threaded shim, which runs the vector shim (or, built without one,
+            # the scalar loop) on each thread's range, the same results bit for bit
+            entry, spread = ((self._parallel[f.name], [ctypes.c_int(threads)]) if threads > 1 else
+                             ((self._simd if self.use_simd else self._batch)[f.name], []))
+            entry(*leading(), *spread, ctypes.c_int(count), *map(ptr, ins), *map(ptr, outs),
+                  *([ptr(result)] if result is not None else []))
             arrays = tuple(o.astype(np.float64).reshape(*batch, *a.shape) for o, a in zip(outs, outputs))
             if f.returns is Returns.STATUS:
                 failed = (result != STATUS_OK).reshape(batch)
@@ -291,16 +317,16 @@ class CompiledArm:
                 result = result.astype(np.float64).reshape(batch)
             return arrays, result
 
-        def method(*values):
-            arrays, result = call(*values)
+        def method(*values, threads=1):
+            arrays, result = call(*values, threads=threads)
             if f.returns is Returns.STATUS and np.any(result != STATUS_OK):
                 raise StatusError(f.name, result, arrays[0] if len(arrays) == 1 else arrays)
             if f.returns is Returns.REAL:
                 return result if np.ndim(result) else float(result)
             return arrays[0] if len(arrays) == 1 else arrays
 
-        def with_status(*values):
-            arrays, result = call(*values)
+        def with_status(*values, threads=1):
+            arrays, result = call(*values, threads=threads)
             return (*arrays, result)
 
         method.__name__, method.__doc__ = f.name, _docstring(f, self.n)
@@ -437,6 +463,66 @@ class CompiledArm:
             qds.append(qd.copy())
         t = np.arange(steps + 1) * step
         return t, np.array(qs, dtype=float), np.array(qds, dtype=float)
+
+    def rollout_status(self, q0, qd0, tau, h, threads=1, linearize=False):
+        """As rollout, but returns (q, qd[, A, B], status, completed) instead of raising:
+        status per rollout (OK, or the failed step's code) and completed, the steps each
+        rollout completed (T where OK, else the step that failed); a failed rollout's states
+        after its last completed step (and its A, B from the failed step on) are NaN."""
+        threads = self._threads(threads)
+        if not self.has_threads:
+            raise ValueError(f"{str(self.library)!r} was built without the threaded shim (older --templates)")
+        n = self.n
+        q0, qd0 = (self._state_array(x, what) for x, what in ((q0, "q0"), (qd0, "qd0")))
+        tau = _real_array(tau, "tau").astype(self._np, copy=False)
+        if tau.ndim < 2 or tau.shape[-1] != n:
+            raise ValueError(f"tau must be (T, {n}) or (K, T, {n}) torques, got shape {tau.shape}")
+        single = q0.ndim == 1 and qd0.ndim == 1 and tau.ndim == 2
+        if q0.ndim > 2 or qd0.ndim > 2 or tau.ndim > 3:
+            raise ValueError("a rollout batch is K initial states (K, n) and K torque sequences (K, T, n)")
+        k = np.broadcast_shapes(q0.shape[:-1], qd0.shape[:-1], tau.shape[:-2]) or (1,)
+        count, steps = k[0], tau.shape[-2]
+        if count * (steps + 1) > MAX_BATCH:
+            raise ValueError(f"a rollout batch holds at most {MAX_BATCH} states, got {count * (steps + 1)}")
+        if not (isinstance(h, (int, float, np.floating, np.integer)) and math.isfinite(h)):
+            raise ValueError(f"h must be a finite number, got {h!r}")
+        q0, qd0 = (np.ascontiguousarray(np.broadcast_to(x, (count, n))) for x in (q0, qd0))
+        tau = np.ascontiguousarray(np.broadcast_to(tau, (count, steps, n)))
+        states = np.full((count, steps + 1, 2 * n), np.nan, dtype=self._np)
+        A = np.full((count, steps, 2 * n, 2 * n), np.nan, dtype=self._np) if linearize else None
+        B = np.full((count, steps, 2 * n, n), np.nan, dtype=self._np) if linearize else None
+        status, completed = np.zeros(count, dtype=np.intc), np.zeros(count, dtype=np.intc)
+        ptr = lambda x: None if x is None else x.ctypes.data_as(ctypes.c_void_p)
+        self._rollout(*self._leading(), ctypes.c_int(threads), ctypes.c_int(count), ctypes.c_int(steps), self._c(h),
+                      *map(ptr, (q0, qd0, tau, states, A, B, status, completed)))
+        if linearize:
+            # (the C writes A, B of the failed step, which hold no meaning)
+            for r in np.flatnonzero(status != STATUS_OK):
+                A[r, completed[r]:] = B[r, completed[r]:] = np.nan
+        states = states.astype(np.float64)
+        outputs = (states[..., :n], states[..., n:]) + ((A.astype(np.float64), B.astype(np.float64)) if linearize else ())
+        if single:
+            return (*(o[0] for o in outputs), int(status[0]), int(completed[0]))
+        return (*outputs, status.astype(int), completed.astype(int))
+
+    def rollout(self, q0, qd0, tau, h, threads=1, linearize=False):
+        """K rollouts of T RK4 steps of length h from t = 0 (<prefix>_rollout_batch, the MuJoCo
+        `rollout` equivalent), split over `threads` POSIX threads: rollout k starts at (q0[k],
+        qd0[k]) and holds tau[k, s] over step s. q0, qd0 (K, n) or (n,), tau (K, T, n) or (T, n),
+        broadcast; with a single (n,), (n,), (T, n) the K axis is dropped. Returns q, qd
+        (K, T + 1, n) (row 0 the initial state), and with linearize=True A (K, T, 2n, 2n) and B
+        (K, T, 2n, n), each step's dx_next/dx and dx_next/dtau (x = (q, qd)).
+
+        Without linearize the steps are <prefix>_rk4_step's under the held torque (the states
+        of repeated rk4_step calls, bit for bit); with it <prefix>_rk4_step_linearized's (its
+        q_next, qd_next: the same RK4 with forward_dynamics_derivatives' accelerations, equal
+        to rounding). The results do not depend on `threads`. Raises StatusError (status and
+        NaN-filled outputs per rollout) unless every rollout completes; rollout_status returns
+        them instead, with the steps each completed."""
+        *outputs, status, completed = self.rollout_status(q0, qd0, tau, h, threads, linearize)
+        if np.any(np.asarray(status) != STATUS_OK):
+            raise StatusError("rollout_batch", status, tuple(outputs))
+        return tuple(outputs)
 
 
 def manifest_name(prefix: str) -> str:

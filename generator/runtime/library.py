@@ -1,6 +1,7 @@
 """Compile generated C into a shared library for the Python API, tests, compare and bench:
-the model's C, its batch shim (generator/emission/batch.py, which embeds the library's description)
-and its vector shim (generator/emission/simd.py, W states at a time, which the batches use),
+the model's C, its batch shim (generator/emission/batch.py, which embeds the library's description),
+its vector shim (generator/emission/simd.py, W states at a time, which the batches use) and its
+threaded shim (generator/emission/parallel.py: the batches over threads=, and the rollouts),
 compiled with warnings as errors, recorded in a manifest and loaded as a CompiledArm
 (generator/runtime/compiled.py). This is the heavy path (sympy, jinja2, a compiler); loading a built
 library again is compiled.load_manifest's and needs none of them."""
@@ -11,6 +12,7 @@ import json
 from pathlib import Path
 
 from ..emission.batch import render_batch
+from ..emission.parallel import LINK_FLAGS, has_parallel_templates, render_parallel
 from ..emission.simd import has_simd_templates, lanes_for, render_simd
 from .build import compile_c, vector_bytes
 from .compiled import MODEL_KIND, CompiledArm, Signature, _json, manifest_name
@@ -63,9 +65,10 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=(), lanes:
     description = describe(generated)
     if lanes is None:
         lanes = default_lanes(options.precision, extra_flags) if has_simd_templates(options) else 0
-    shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {})}
+    shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {}),
+             **(render_parallel(generated, lanes) if has_parallel_templates(options) else {})}
     library = compile_c([source, *write_files(shims, source.parent)], build_dir / f"lib{name}.so",
-                        shared=True, extra_flags=extra_flags)
+                        shared=True, extra_flags=(*extra_flags, *LINK_FLAGS))
     # (the lanes are the manifest's, not the description's: the batch shim embeds that, and
     # stays the same whatever the vector shim is; the library says its lanes itself)
     manifest = {**description, "library": library.name, "simd_lanes": lanes,
