@@ -6,7 +6,9 @@ generated code and each engine can be compared call for call; every method also 
 batches of states, evaluated in one C call: by the host-only vector shim <name>_simd.c
 (generator/emission/simd.py, W states at a time, the same results bit for bit) where the
 library has one (its data symbol <prefix>_simd_lanes), else by the batch shim <name>_batch.c
-(generator/emission/batch.py, a loop over the scalar functions). generator.runtime.python_api is the documented front door to this module.
+(generator/emission/batch.py, a loop over the scalar functions); with threads=N by the threaded
+shim <name>_parallel.c (generator/emission/parallel.py), which also gives rollout().
+generator.runtime.python_api is the documented front door to this module.
 
 The library describes itself: the batch shim embeds, as the data symbol
 <prefix>_python_description, the JSON of the model, the options, the parameter layout and
@@ -155,7 +157,9 @@ class CompiledArm:
     result). Inputs of shape (..., n) are a batch: the outputs get the batch's leading
     shape, and the whole batch is one call of <prefix>_<f>_simd, W states at a time
     (simd_lanes = W; use_simd = False calls the scalar loop <prefix>_<f>_batch instead, and
-    a library built without the vector shim has simd_lanes 0). Inputs must hold real
+    a library built without the vector shim has simd_lanes 0; threads=N splits the batch over N
+    POSIX threads, <prefix>_<f>_parallel, the same results bit for bit; rollout() runs many RK4
+    rollouts at once, has_threads says whether the library has that threaded shim). Inputs must hold real
     numbers (integer or floating dtypes; object, bool, complex and string arrays are a
     TypeError, not silently converted); NaN and inf are the C's to refuse (NOT_FINITE).
 

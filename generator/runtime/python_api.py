@@ -16,11 +16,15 @@ struct's defaults are the constructor's). Inputs are vectors of n or batches
 compile's lanes=, by default the widest vector the build targets: 2 doubles at the default
 flags, 8 with extra_flags=("-O3", "-march=native") on an AVX-512 machine; the scalar
 functions' results bit for bit, see generator/emission/simd.py), or with
-arm.use_simd = False the scalar loop <name>_<f>_batch. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
+arm.use_simd = False the scalar loop <name>_<f>_batch; with threads=N (every batch method's
+keyword, default 1) <name>_<f>_parallel, the batch split over N POSIX threads (the same
+results bit for bit, generator/emission/parallel.py). forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
-torque_fn(t, q, qd) -> tau (or zero torque for None). arm.joint_names and arm.parents give the
+torque_fn(t, q, qd) -> tau (or zero torque for None); rollout(q0, qd0, tau, h, threads=1,
+linearize=False) runs K rollouts of T RK4 steps at once in C (<name>_rollout_batch, threaded
+over the rollouts), each holding its torque sequence tau (K, T, n) one step at a time. arm.joint_names and arm.parents give the
 joint of each index and the kinematic tree (lambda(i), -1 the base), as the header's
 <NAME>_JOINT_NAMES and <NAME>_PARENTS do; arm.functions lists what the model has (a
 branched tree has no tip_jacobian, generator/emission/api.py).
