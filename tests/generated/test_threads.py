@@ -4,7 +4,7 @@ threads than states, on counts no thread count or lane count divides, with faili
 among ordinary ones, over the vector kernels and over the scalar loops; a rollout is repeated
 rk4_step (rk4_step_linearized) calls bit for bit and Pinocchio's RK4 to rounding; a rollout
 with a NaN torque fails alone, at its step, with its status; the shim is clean under
-ThreadSanitizer."""
+ThreadSanitizer and ASan/UBSan."""
 from __future__ import annotations
 
 import subprocess
@@ -153,7 +153,9 @@ def test_a_failing_rollout_stops_alone(tmp_path, linearize):
     assert list(raised.value.status) == list(status)
 
 
-TSAN = ("-fsanitize=thread", "-g")
+SANITIZERS = {"thread": ("-fsanitize=thread", "-g"),
+              "address,undefined": ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                                    "-fno-omit-frame-pointer", "-g")}
 
 DRIVER = """\
 #include <math.h>
@@ -194,10 +196,11 @@ int main(void)
 """
 
 
-def test_the_shim_under_thread_sanitizer(tmp_path):
+@pytest.mark.parametrize("sanitizer", SANITIZERS)
+def test_the_shim_under_sanitizers(tmp_path, sanitizer):
     """Threaded batches and rollouts (thread counts 0 to 5, a NaN state among them) in a C
-    program built with -fsanitize=thread: no report, the threaded results the one-thread
-    loop's."""
+    program built with -fsanitize=thread, and with address,undefined: no report, the
+    threaded results the one-thread loop's."""
     model = uniform_model(3)
     generated = generate(model)
     paths = generated.write(tmp_path)
@@ -206,6 +209,6 @@ def test_the_shim_under_thread_sanitizer(tmp_path):
     driver = tmp_path / "driver.c"
     driver.write_text(DRIVER.format(p=model.name, count=COUNT, n=model.n))
     source = next(p for p in paths if p.name == f"{model.name}.c")
-    exe = compile_c([source, *shims, driver], tmp_path / "driver", optimise="-O1", extra_flags=(*TSAN, *LINK_FLAGS))
+    exe = compile_c([source, *shims, driver], tmp_path / "driver", optimise="-O1", extra_flags=(*SANITIZERS[sanitizer], *LINK_FLAGS))
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
-    assert run.returncode == 0 and run.stdout == "0\n" and "ThreadSanitizer" not in run.stderr, run.stdout + run.stderr
+    assert run.returncode == 0 and run.stdout == "0\n" and "Sanitizer" not in run.stderr, run.stdout + run.stderr
