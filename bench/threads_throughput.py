@@ -3,8 +3,9 @@
 dynamics, H and the forward-dynamics derivatives of a batch, and an RK4 rollout, for the
 planar 7-link arm or the Panda (tip panda_hand). Rows: the scalar loop <name>_<f>_batch, the
 vector shim <name>_<f>_simd (generator/emission/simd.py), the threaded shim
-<name>_<f>_parallel over the vector shim (generator/emission/parallel.py) and
-<name>_rollout_batch; against Pinocchio's abaInParallel / rneaInParallel (a ModelPool,
+<name>_<f>_parallel over the vector shim (generator/emission/parallel.py), and the same three
+for <name>_rollout_batch (the scalar library's, rk4_step calls; the vector library's, W
+rollouts at a time); against Pinocchio's abaInParallel / rneaInParallel (a ModelPool,
 OpenMP) at the same thread counts and MuJoCo's `rollout` (mujoco.rollout, RK4, the torques
 as qfrc_applied) at the same thread count and step count.
 
@@ -133,7 +134,8 @@ def main(argv=None) -> int:
         for (name, t), call in pinocchio_calls(model, inputs, T).items():
             rows[name, f"Pinocchio {'aba' if name == 'forward_dynamics' else 'rnea'}InParallel, {t} thread(s)"] = (t, call, None)
         rows["rollout", "scalar rk4 loop"] = (1, *rollout_call(scalar, q0, qd0, tau, args.step, 1))
-        rows["rollout", f"{T} threads"] = (T, *rollout_call(scalar, q0, qd0, tau, args.step, T))
+        rows["rollout", f"vector W={lanes}"] = (1, *rollout_call(vector, q0, qd0, tau, args.step, 1))
+        rows["rollout", f"vector + {T} threads"] = (T, *rollout_call(vector, q0, qd0, tau, args.step, T))
         for t, call in mujoco_calls(model, q0, qd0, tau, args.step, T).items():
             rows["rollout", f"MuJoCo rollout, {t} thread(s)"] = (t, call, None)
         rates = {key: [] for key in rows}
@@ -143,11 +145,9 @@ def main(argv=None) -> int:
                 call()
                 rates[key].append(1 / (time.perf_counter() - start))
     # the threaded results are the one-thread ones bit for bit
-    for name in FUNCTIONS:
+    for name in (*FUNCTIONS, "rollout"):
         for a, b in zip(rows[name, f"vector W={lanes}"][2], rows[name, f"vector + {T} threads"][2]):
             assert np.array_equal(a, b), name
-    for a, b in zip(rows["rollout", "scalar rk4 loop"][2], rows["rollout", f"{T} threads"][2]):
-        assert np.array_equal(a, b), "rollout"
     print(f"{args.model}, flags {args.flags}, {args.states} states, rollouts {args.rollouts} x {args.steps} "
           f"steps of {args.step:g} s, median of {args.rounds} rounds (Mstates/s)\n")
     print("| function | entry | threads | per core | all cores | vs scalar loop |")

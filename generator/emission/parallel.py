@@ -11,7 +11,12 @@ same whichever range holds it. The scalar loop evaluates each state alone; the v
 evaluates each lane alone (simd.py), and the ranges split no vector group, so even the
 padding of a last short group is the one-thread call's. A rollout is a chain of
 <name>_rk4_step calls with a callback handing back the step's torque (or of
-<name>_rk4_step_linearized calls, given the step's torque), the calls a caller would make.
+<name>_rk4_step_linearized calls, given the step's torque), the calls a caller would make;
+with the vector shim, W rollouts without A and B advance together: each lane restates
+rk4_step's stage arithmetic operation for operation (templates/source.c.j2, which cannot
+call a vector kernel) and the W stage accelerations are one <name>_forward_dynamics_simd
+call, so a rollout is still the rk4_step calls' result wherever the vector shim is the scalar
+code's bit for bit (simd.py: not where FMA is enabled), and its own whatever the threads.
 
 No allocation beyond the thread handles and tasks on the stack, no global state: each call's
 arguments travel to its threads in a struct on the caller's stack, and each thread writes only

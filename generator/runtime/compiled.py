@@ -518,7 +518,8 @@ class CompiledArm:
         (K, T, 2n, n), each step's dx_next/dx and dx_next/dtau (x = (q, qd)).
 
         Without linearize the steps are <prefix>_rk4_step's under the held torque (the states
-        of repeated rk4_step calls, bit for bit); with it <prefix>_rk4_step_linearized's (its
+        of repeated rk4_step calls, bit for bit; with the vector shim W rollouts at a time,
+        bit for bit wherever its batches are); with it <prefix>_rk4_step_linearized's (its
         q_next, qd_next: the same RK4 with forward_dynamics_derivatives' accelerations, equal
         to rounding). The results do not depend on `threads`. Raises StatusError (status and
         NaN-filled outputs per rollout) unless every rollout completes; rollout_status returns
