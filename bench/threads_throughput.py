@@ -13,15 +13,20 @@ as qfrc_applied) at the same thread count and step count.
 
 Every round calls every entry once on the same --states random states (--rollouts x --steps
 for the rollouts), each through one foreign call with preallocated outputs, so no Python
-conversion is timed; the table gives the median over the rounds, per core (the rate divided
-by the threads) and on all cores, and each row's ratio to the scalar loop's. A rollout's rate
-counts simulated steps (each a state). The threaded results are checked against the one-thread
-results, bit for bit. On a shared machine the numbers of a short run are noisy.
+conversion is timed. Per core is the work over the CPU time (the median round; the calling
+thread's for one thread, the process's for several, OpenMP's waiting made passive):
+what one core does, the threads' overhead and any spinning included, and unaffected by the
+machine's other load taking the core away; all cores is the work over the wall time of the
+best round, which other load on a shared machine lowers (a thread that waits for a core
+holds up its call). A rollout's rate counts simulated steps (each a state). The threaded
+results are checked against the one-thread results, bit for bit. On a shared machine the
+numbers of a short run are noisy.
 """
 from __future__ import annotations
 
 import argparse
 import ctypes
+import os
 import statistics
 import sys
 import tempfile
@@ -31,6 +36,9 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# OpenMP's threads (Pinocchio's) sleep between parallel regions instead of spinning, which
+# would count as CPU time of the calls timed after them
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from generator.emission.options import GenerationOptions  # noqa: E402
 from generator.model.loaders import load_any_model  # noqa: E402
@@ -138,29 +146,31 @@ def main(argv=None) -> int:
         rows["rollout", f"vector + {T} threads"] = (T, *rollout_call(vector, q0, qd0, tau, args.step, T))
         for t, call in mujoco_calls(model, q0, qd0, tau, args.step, T).items():
             rows["rollout", f"MuJoCo rollout, {t} thread(s)"] = (t, call, None)
-        rates = {key: [] for key in rows}
+        wall, cpu = {key: [] for key in rows}, {key: [] for key in rows}
         for _ in range(args.rounds):
             for key, (_, call, _) in rows.items():
-                start = time.perf_counter()
+                # one thread: its own CPU time; several: the process's (every thread's)
+                clock = time.thread_time if rows[key][0] == 1 else time.process_time
+                start, start_cpu = time.perf_counter(), clock()
                 call()
-                rates[key].append(1 / (time.perf_counter() - start))
+                cpu[key].append(clock() - start_cpu)
+                wall[key].append(time.perf_counter() - start)
     # the threaded results are the one-thread ones bit for bit
     for name in (*FUNCTIONS, "rollout"):
         for a, b in zip(rows[name, f"vector W={lanes}"][2], rows[name, f"vector + {T} threads"][2]):
             assert np.array_equal(a, b), name
     print(f"{args.model}, flags {args.flags}, {args.states} states, rollouts {args.rollouts} x {args.steps} "
           f"steps of {args.step:g} s, median of {args.rounds} rounds (Mstates/s)\n")
-    print("| function | entry | threads | per core | all cores | vs scalar loop |")
+    print("| function | entry | threads | per core (CPU time) | all cores (wall, best round) | per core vs scalar loop |")
     print("| --- | --- | --- | --- | --- | --- |")
     for name in (*FUNCTIONS, "rollout"):
         work = args.states if name in FUNCTIONS else args.rollouts * args.steps
-        base = statistics.median(rates[name, "scalar loop" if name in FUNCTIONS else "scalar rk4 loop"]) * work
-        for (function, row), values in rates.items():
+        base = work / statistics.median(cpu[name, "scalar loop" if name in FUNCTIONS else "scalar rk4 loop"])
+        for (function, row), seconds in cpu.items():
             if function == name:
-                rate = statistics.median(values) * work
-                t = rows[function, row][0]
-                print(f"| {FUNCTIONS.get(name, 'RK4 rollout')} | {row} | {t} | {rate / t / 1e6:.3f} | "
-                      f"{rate / 1e6:.3f} | {rate / base:.2f}x |", flush=True)
+                per_core, best = work / statistics.median(seconds), work / min(wall[function, row])
+                print(f"| {FUNCTIONS.get(name, 'RK4 rollout')} | {row} | {rows[function, row][0]} | "
+                      f"{per_core / 1e6:.3f} | {best / 1e6:.3f} | {per_core / base:.2f}x |", flush=True)
     return 0
 
 
