@@ -124,6 +124,7 @@ def test_wheel_installs_generates_and_compiles_outside_the_checkout(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {"generator/templates/header.h.j2", "generator/templates/source.c.j2",
             "generator/templates/simd/simd.c.j2", "generator/templates/simd/simd_functions.j2",
+            "generator/templates/parallel/parallel.c.j2",
             "generator/firmware_sources/main.c", "generator/firmware_sources/mps2_an386.ld"} <= names
 
     venv = tmp_path / "venv"
