@@ -31,9 +31,9 @@ COUNT = 29          # states: no thread count (2, 3) nor lane count divides it
 CASES = [   # (model, options, lanes): over the vector kernels, and over the scalar loops
     (uniform_model(4), GenerationOptions(), 4),
     (with_joint_models(random_model(3, seed=2), 1, True), GenerationOptions(params="runtime"), 0),
-    (uniform_model(2), GenerationOptions(precision="float"), 8),
+    (uniform_model(2), GenerationOptions(precision="float", params="runtime"), 8),
 ]
-IDS = ["planar4-simd4", "rand3-runtime-scalar", "planar2-float-simd8"]
+IDS = ["planar4-simd4", "rand3-runtime-scalar", "planar2-float-runtime-simd8"]
 
 
 def bits(x):
@@ -83,7 +83,7 @@ def tau_sequences(n: int, rollouts: int, steps: int, seed: int = 1):
     return np.random.default_rng(seed).uniform(-5, 5, (rollouts, steps, n))
 
 
-@pytest.mark.parametrize("model,options,lanes", CASES[:2], ids=IDS[:2])
+@pytest.mark.parametrize("model,options,lanes", CASES, ids=IDS)
 def test_a_rollout_is_repeated_rk4_steps(tmp_path, model, options, lanes):
     """Without linearize: rk4_step under the held torque, bit for bit; with it: repeated
     rk4_step_linearized calls, bit for bit, A and B included; either way for any threads."""
@@ -109,9 +109,11 @@ def test_a_rollout_is_repeated_rk4_steps(tmp_path, model, options, lanes):
             assert np.array_equal(bits(one), bits(several)), threads
         for one, several in zip((lq, lqd, A, B), arm.rollout(q0, qd0, tau, h, threads=threads, linearize=True)):
             assert np.array_equal(bits(one), bits(several)), threads
-    # one rollout without the K axis is row 0 of the batch
+    # one rollout without the K axis is row 0 of the batch; no steps: the initial states
     single = arm.rollout(q0[0], qd0[0], tau[0], h)
     assert all(np.array_equal(bits(a), bits(b[0])) for a, b in zip(single, (q, qd)))
+    none = arm.rollout(q0, qd0, tau[:, :0], h, threads=2)
+    assert all(np.array_equal(bits(a), bits(b[:, :1])) for a, b in zip(none, (q, qd)))
 
 
 def test_a_rollout_is_pinocchios_rk4(tmp_path):
