@@ -35,7 +35,7 @@ TEST_PATHS := $(if $(strip $(TIERS)),$(addprefix tests/,$(subst $(comma), ,$(TIE
 # make check: the unit, generated and paper tiers whole, the other tiers' tests not marked slow.
 CHECK_MARKS := unit or generated or paper or not slow
 
-.PHONY: all help run generate test check unit clean robots lock docs docs-accuracy bench-docs
+.PHONY: all help run generate test check unit clean robots lock docs docs-accuracy bench-docs bench-throughput
 
 # setuptools reports every editable install with a warning (the "Editable installation."
 # banner), which pip shows even with --quiet; --config-settings editable_mode=strict or
@@ -66,6 +66,7 @@ help:
 	@echo "make firmware-test LINKS=N | MODEL=F  the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
 	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"
+	@echo "make bench-throughput            batches and rollouts: scalar, vector, threads vs Pinocchio's and MuJoCo's parallel ones"
 	@echo "make bench-docs                  adopt build/bench/results.json as docs/benchmarks.json, re-render the docs"
 	@echo "make docs                        re-render README.md's and docs/benchmarks.md's generated blocks"
 	@echo "make docs-accuracy               run compare for the paper's arm and the Panda, re-render the README's errors"
@@ -174,6 +175,16 @@ $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
 
 bench: $(BIN)/.installed-bench
 	$(BIN)/robot-codegen bench --out build/bench $(if $(strip $(BENCH_CFLAGS)),--cflags="$(BENCH_CFLAGS)") $(BENCH_ARGS)
+
+# Throughput (issue 19): states per second per core and on all cores of the batch entry points
+# (scalar loop, vector shim, threads) and the RK4 rollouts against Pinocchio's abaInParallel /
+# rneaInParallel and mujoco.rollout, planar7 and the Panda at both flag sets (bench/README.md).
+.PHONY: bench-throughput
+THROUGHPUT_ARGS ?=
+bench-throughput: $(BIN)/.installed-bench
+	for model in planar7 panda; do for flags in "-O2" "-O3 -march=native"; do \
+	    $(BIN)/python bench/threads_throughput.py --model $$model --flags="$$flags" $(THROUGHPUT_ARGS) || exit 1; \
+	done; done
 
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on
