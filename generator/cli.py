@@ -37,6 +37,7 @@ from .emission.output import LOCK_TIMEOUT, OutputError, check_output_dir, write_
 from .model.planar_loader import as_chain
 from .model.urdf import MIMIC_POLICIES
 from .emission.render import TemplateError, generate, generation_stamp
+from .emission.parallel import render_parallel
 from .emission.simd import LANES, check_lanes, lanes_for, render_simd
 from .model.source_file import read_start
 from .paths import CHECKOUT
@@ -177,6 +178,10 @@ def parser() -> argparse.ArgumentParser:
                         "(<name>_<f>_simd, GCC/Clang vector types), W = 2, 4 or 8 doubles (4, 8 or 16 "
                         "floats); auto: this machine's widest vector under -march=native (8 doubles "
                         "with AVX-512F, 4 with AVX2, else 2)")
+    g.add_argument("--threads", action="store_true",
+                   help="with --lanes, also write <name>_parallel.c, host-only: every <name>_<f>_simd "
+                        "split over a thread count the caller gives (<name>_<f>_parallel, POSIX threads: "
+                        "link with -pthread) and <name>_rollout_batch, many RK4 rollouts at once")
     _progress_option(g)
     g.set_defaults(run=cmd_generate)
 
@@ -509,9 +514,11 @@ def _check_csv_size(case, n: int, max_mb: float):
                          f"{max_mb:g}; shorten --duration, enlarge --step or raise --max-csv-mb")
 
 
-def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False, lanes: int = 0):
-    """Derive, render and write one model's set (and its self-test, and with lanes its vector
-    shim); returns the GeneratedFiles and the paths written."""
+def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False, lanes: int = 0,
+              threads: bool = False):
+    """Derive, render and write one model's set (and its self-test, with lanes its vector
+    shim, with threads too the threaded shim over it); returns the GeneratedFiles and the
+    paths written."""
     start = time.perf_counter()
     try:
         generated = generate(model, options)
@@ -522,6 +529,8 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
         files.update(_selftest(model, generated).files)
     if lanes:
         files.update(render_simd(generated, lanes))
+    if threads:
+        files.update(render_parallel(generated, lanes))
     _not_inputs([out_dir / name for name in files], "a generated file")
     try:
         paths = write_files(files, out_dir)
@@ -556,9 +565,12 @@ def cmd_generate(args) -> int:
         except IdentificationError as exc:
             raise UsageError(str(exc)) from None
     lanes = _lanes(args.lanes, options.precision)
+    if args.threads and not lanes:
+        # (without the vector shim the threads would run the batch shim, the Python API's)
+        raise UsageError("--threads needs --lanes: the threaded shim runs the vector shim's functions")
     out = _output_dir(args.out, "--out")
     _report_snaps(model)
-    _generate(model, options, out, selftest=args.selftest, lanes=lanes)
+    _generate(model, options, out, selftest=args.selftest, lanes=lanes, threads=args.threads)
     return 0
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import random_model, rk4_step, with_joint_models
+from generator.cli import main
 from generator.emission.api import STATUS_NOT_FINITE, STATUS_OK
 from generator.emission.batch import render_batch
 from generator.emission.options import GenerationOptions
@@ -214,3 +215,40 @@ def test_the_shim_under_sanitizers(tmp_path, sanitizer):
     exe = compile_c([source, *shims, driver], tmp_path / "driver", optimise="-O1", extra_flags=(*SANITIZERS[sanitizer], *LINK_FLAGS))
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0 and run.stdout == "0\n" and "Sanitizer" not in run.stderr, run.stdout + run.stderr
+
+
+def test_generate_writes_the_threaded_shim_for_c_callers(tmp_path, capsys):
+    """generate --lanes W --threads: <name>.c, <name>_simd.c and <name>_parallel.c build alone
+    into a C program (no batch shim, no Python) whose threaded forward dynamics is the scalar
+    function's; --threads without --lanes is refused in one line."""
+    assert main(["generate", "--links", "2", "--threads", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--threads needs --lanes" in err
+    assert main(["generate", "--links", "2", "--lanes", "2", "--threads", "--out", str(tmp_path)]) == 0
+    driver = tmp_path / "driver.c"
+    driver.write_text("""\
+#include <stdio.h>
+#include <string.h>
+#include "planar2.h"
+int planar2_forward_dynamics_parallel(int, int, const double *, const double *, const double *, double *, int *);
+int planar2_rollout_batch(int, int, int, double, const double *, const double *, const double *, double *,
+                          double *, double *, int *, int *);
+int main(void)
+{
+    double q[10], qd[10], tau[10], qdd[10], one[2], states[5 * 2 * 4];
+    int status[5], completed[5], k, bad = 0;
+    for (k = 0; k < 10; ++k) { q[k] = 0.3 * k; qd[k] = 0.1 * k; tau[k] = 1.0 - 0.2 * k; }
+    bad += planar2_forward_dynamics_parallel(2, 5, q, qd, tau, qdd, status) != 0;
+    for (k = 0; k < 5; ++k) {
+        bad += planar2_forward_dynamics(q + 2 * k, qd + 2 * k, tau + 2 * k, one) != PLANAR2_OK;
+        bad += memcmp(one, qdd + 2 * k, sizeof one) != 0;
+    }
+    bad += planar2_rollout_batch(3, 5, 1, 1e-3, q, qd, tau, states, NULL, NULL, status, completed) != 0;
+    printf("%d\\n", bad);
+    return bad != 0;
+}
+""")
+    sources = [tmp_path / f"planar2{suffix}.c" for suffix in ("", "_simd", "_parallel")] + [driver]
+    exe = compile_c(sources, tmp_path / "driver", extra_flags=LINK_FLAGS)
+    run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout == "0\n", run.stdout + run.stderr
