@@ -1,13 +1,17 @@
 """Spatial kinematic trees: what a URDF, MJCF or DH file describes, validated, nothing derived.
 
-A fixed-base tree of moving joints (a serial chain is the tree whose body i hangs on body
-i - 1). Each joint carries the rigid body it moves (its child link with every body fixed to it
-merged in), so a ChainModel has exactly one body per degree of freedom; `parents[i]` is the
-body joint i hangs on (Featherstone's lambda(i), -1 the base), in depth-first order (each
-body's subtree right after it). Frames follow URDF: joint i's frame sits at `origin` in
-the frame of body parents[i] (the base for -1) at q = 0; body i's frame is joint i's frame
-moved by q_i (turned about `axis` by q_i rad, or slid along it by q_i m). Every number is
-SI; the model is immutable and hashable, and its digest stamps the generated files.
+A tree of moving joints (a serial chain is the tree whose body i hangs on body i - 1), on a
+fixed base or floating (`floating`: joint 0 a free joint on the world). Each joint carries
+the rigid body it moves (its child link with every body fixed to it merged in), so a
+ChainModel has exactly one body per joint; `parents[i]` is the body joint i hangs on
+(Featherstone's lambda(i), -1 the base), in depth-first order (each body's subtree right
+after it). Frames follow URDF: joint i's frame sits at `origin` in the frame of body
+parents[i] (the base for -1) at q = 0; body i's frame is joint i's frame moved by q_i (turned
+about `axis` by q_i rad, or slid along it by q_i m; a spherical joint turns it by its unit
+quaternion, a free joint also moves its origin to its position). Joint i owns nq_i entries
+of q from idx_q[i] and nv_i of qd, qdd and tau from idx_v[i] (joint_types: 1 and 1, 4 and 3
+for a ball, 7 and 6 for a free joint; Pinocchio's layout). Every number is SI; the model is
+immutable and hashable, and its digest stamps the generated files.
 
 A ChainModel is the one model below the loading boundary: the loaders (generator.model.urdf,
 generator.model.mjcf, generator.model.dh, generator.model.overlay) build one, and so does
