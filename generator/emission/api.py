@@ -35,7 +35,7 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_U
 from ..derivation.layout import Pose
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
-
+INPUTS = STATE_INPUTS + ("v",)        # v: a velocity-space increment (integrate's), of nv
 # |norm - 1| of a quaternion that the status-returning functions accept (integrate normalises
 # it), beyond which they return STATUS_NOT_UNIT_QUATERNION.
 QUATERNION_TOLERANCE = 1e-6
@@ -103,7 +103,7 @@ class ApiFunction:
     name: str                                  # without the model prefix
     returns: Returns
     summary: str | Callable[..., str]          # the header's sentence, or (sizes, Build) -> it
-    inputs: tuple[str, ...] = ()               # state vectors read (q of nq, the others of nv), in argument order
+    inputs: tuple[str, ...] = ()               # of INPUTS, read (q of nq, the others of nv), in argument order
     outputs: tuple[Output, ...] = ()
     scalars: tuple[str, ...] = ()              # real scalars ahead of the arrays (t, h)
     updates: tuple[str, ...] = ()              # state vectors of n advanced in place, ahead of the inputs

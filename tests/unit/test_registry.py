@@ -12,7 +12,8 @@ import pytest
 
 from generator.emission import api
 from generator.emission.api import BY_NAME, FUNCTIONS, ApiFunction, Body, Build, Output, Returns, functions_for
-from generator.emission.c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.emission.c_abi import (STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_UNIT_QUATERNION,
+                                     STATUS_OK)
 from generator.derivation.recipes import RECIPES, Recipe
 from generator.verification.engines import PinocchioArm
 from generator.verification.engines.references import REFERENCES, Reference, layout_of, reference_outputs
@@ -25,7 +26,7 @@ from conftest import tree_model
 
 TAPE = [f for f in FUNCTIONS if f.body is Body.TAPE]
 TEMPLATE = [f for f in FUNCTIONS if f.body is Body.TEMPLATE]
-STATUSES = {STATUS_OK, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE}
+STATUSES = {STATUS_OK, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_UNIT_QUATERNION}
 
 
 @pytest.mark.parametrize("cls", [ApiFunction, Output, Recipe, Reference])
@@ -45,7 +46,7 @@ def test_every_entry_is_typed(f):
     assert f.reads_parameters <= f.builds - {Build.BAKED}, "a baked build has no params struct"
     assert all(isinstance(o, Output) for o in f.outputs)
     assert isinstance(f.summary, str) or callable(f.summary)
-    assert set(f.inputs) <= set(api.STATE_INPUTS) and set(f.updates) <= set(api.STATE_INPUTS)
+    assert set(f.inputs) <= set(api.INPUTS) and set(f.updates) <= set(api.STATE_INPUTS)
     # a status function says which codes it returns: OK among them, nothing outside the C API's
     assert bool(f.statuses) == (f.returns is Returns.STATUS)
     assert not f.statuses or (STATUS_OK in f.statuses and set(f.statuses) <= STATUSES)
@@ -98,9 +99,11 @@ def test_the_firmware_size_targets_name_registry_functions():
         assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
 
 
-def topology(parents):
-    """What the registry reads of a model: n and the parent array."""
-    return SimpleNamespace(n=len(parents), parents=tuple(parents))
+def topology(parents, nq=None):
+    """What the registry reads of a model: n, the parent array, nq and nv (1-DOF joints unless
+    nq says otherwise)."""
+    return SimpleNamespace(n=len(parents), parents=tuple(parents), nq=len(parents) if nq is None else nq,
+                           nv=len(parents))
 
 
 def serial(n):
@@ -113,6 +116,20 @@ def test_functions_for_follows_the_builds_and_limits():
     assert "base_regressor" not in [f.name for f in functions_for(serial(7), Build.RUNTIME)]
     over = api.REGRESSOR_MAX_DOF + 1
     assert not {"regressor", "base_regressor"} & {f.name for f in functions_for(serial(over), Build.BAKED)}
+
+
+def test_quaternions_bring_integrate_and_their_status():
+    """A model whose q holds quaternions (nq > nv) has integrate, and every status function that
+    reads q may return STATUS_NOT_UNIT_QUATERNION; a model of 1-DOF joints neither (its C is as
+    before)."""
+    floating = topology((-1, 0, 0), nq=9)       # a free joint and two hinges: nq 9, nv 8
+    floating.nv = 8
+    assert "integrate" in [f.name for f in functions_for(floating, Build.BAKED, Body.TEMPLATE)]
+    assert "integrate" not in [f.name for f in functions_for(serial(7), Build.BAKED)]
+    for f in FUNCTIONS:
+        codes = f.statuses_for(floating)
+        assert (STATUS_NOT_UNIT_QUATERNION in codes) == bool(f.statuses and "q" in f.inputs + f.updates)
+        assert STATUS_NOT_UNIT_QUATERNION not in f.statuses_for(serial(3)) or f.name == "integrate"
 
 
 # a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
@@ -139,7 +156,7 @@ def test_a_tree_offers_everything_but_the_tip(parents, build):
 
 def test_a_single_body_is_a_chain():
     assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
-        [f.name for f in FUNCTIONS if Build.BAKED in f.builds]
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions]
 
 
 def _spatial(arm):
