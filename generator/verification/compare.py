@@ -94,6 +94,7 @@ from .engines.references import REFERENCES, Conditioning, Regressed, layout_of, 
 from ..runtime.library import load_library
 from .magnitudes import friction_scale, gravity_scale, natural_scales, reach_scale  # noqa: F401 (API)
 from ..emission.options import GenerationOptions
+from ..model.joint_types import joint_type, neutral_configuration
 from ..model.loaders import is_mjcf
 from ..model.planar_loader import as_chain
 from ..emission.render import generate
@@ -132,16 +133,28 @@ ERROR_DEFINITION = (
 # states and error metric
 # --------------------------------------------------------------------------------------------
 
-def random_states(n: int, count: int, seed: int):
+def random_states(n, count: int, seed: int):
     """``count`` states (q, qd, qdd, tau) as arrays of shape (count, n), reproducible from seed.
 
     q ~ U(-pi, pi) rad, qd ~ U(-3, 3) rad/s, qdd ~ U(-10, 10) rad/s^2, tau ~ U(-50, 50) N m.
+    `n` may be a model with quaternions in q (nq > nv): q is then (count, nq), each quaternion
+    a uniformly random unit one (a normalised Gaussian 4-vector) and a free joint's position
+    U(-1, 1) m, drawn after the rest; qd, qdd and tau are (count, nv).
     """
+    model = None if isinstance(n, int) else n
+    nq, nv = (n, n) if model is None else (model.nq, model.nv)
     rng = np.random.default_rng(seed)
-    q = rng.uniform(-math.pi, math.pi, (count, n))
-    qd = rng.uniform(-3.0, 3.0, (count, n))
-    qdd = rng.uniform(-10.0, 10.0, (count, n))
-    tau = rng.uniform(-50.0, 50.0, (count, n))
+    q = rng.uniform(-math.pi, math.pi, (count, nq))
+    qd = rng.uniform(-3.0, 3.0, (count, nv))
+    qdd = rng.uniform(-10.0, 10.0, (count, nv))
+    tau = rng.uniform(-50.0, 50.0, (count, nv))
+    if model is not None and nq != nv:
+        for at, joint in zip(model.idx_q, model.joints):
+            kind = joint_type(joint)
+            if kind.nq != kind.nv:
+                quaternion = rng.normal(size=(count, 4))
+                q[:, at + kind.nq - 4:at + kind.nq] = quaternion / np.linalg.norm(quaternion, axis=1, keepdims=True)
+                q[:, at:at + kind.nq - 4] = rng.uniform(-1.0, 1.0, (count, kind.nq - 4))
     return q, qd, qdd, tau
 
 
@@ -307,20 +320,25 @@ def build_harness(model, build_dir: str | Path,
     return compile_harness(paths, build_dir, model.name, extra_flags)
 
 
-def run_harness(harness: str | Path, csv: str | Path, n: int, case: PaperCase = PAPER):
-    """Run the generated harness binary on `case`; returns (t, q, qd) read back from its CSV."""
+def run_harness(harness: str | Path, csv: str | Path, n: int, case: PaperCase = PAPER, nq: int | None = None):
+    """Run the generated harness binary on `case`; returns (t, q, qd) read back from its CSV
+    (q of nq entries where given: a model with quaternions)."""
     run_case(harness, csv, case)
-    return read_trajectory_csv(csv, n)
+    return read_trajectory_csv(csv, n, nq=nq)
 
 
 def trajectory_tolerances(engine, n: int, precision: str, case: PaperCase = PAPER) -> tuple[float, float]:
-    """(traj_tol, traj_qd_tol) for ``case``: the floors, raised to N * D (module docstring)."""
+    """(traj_tol, traj_qd_tol) for ``case``: the floors, raised to N * D (module docstring).
+    With quaternions in q (engine.nq > n) the start is the zero placement, perturbed along the
+    tangent space (engine.integrate)."""
     eps = EPS[precision]
     rng = np.random.default_rng(SENSITIVITY_SEED)
     u, v = rng.uniform(-1.0, 1.0, n), rng.uniform(-1.0, 1.0, n)
     torque, z = case.torque(n), np.zeros(n)
-    _, q, qd = engine.simulate(case.duration, case.step, torque, z, z)
-    _, q_p, qd_p = engine.simulate(case.duration, case.step, torque, eps * u, eps * v)
+    q0 = np.array(neutral_configuration(engine.robot), dtype=float)
+    _, q, qd = engine.simulate(case.duration, case.step, torque, q0, z)
+    q0_p = eps * u if len(q0) == n else engine.integrate(q0, eps * u)
+    _, q_p, qd_p = engine.simulate(case.duration, case.step, torque, q0_p, eps * v)
     steps = max(1, case.steps)
     return (max(DEFAULT_TRAJ_TOL[precision], steps * float(np.max(np.abs(q_p - q)))),
             max(DEFAULT_TRAJ_QD_TOL[precision], steps * float(np.max(np.abs(qd_p - qd)))))
@@ -383,7 +401,7 @@ def compare(model, *, states: int = 1000, seed: int = 0,
     progress.phase(f"loading the reference engines: {', '.join(engines)}")
     refs = _engines(model, engines)
     if trajectory and (traj_tol is None or traj_qd_tol is None):
-        derived = trajectory_tolerances(next(iter(refs.values())), model.n, precision, case)
+        derived = trajectory_tolerances(next(iter(refs.values())), model.nv, precision, case)
         traj_tol = derived[0] if traj_tol is None else traj_tol
         traj_qd_tol = derived[1] if traj_qd_tol is None else traj_qd_tol
     traj_tol = DEFAULT_TRAJ_TOL[precision] if traj_tol is None else float(traj_tol)
@@ -458,7 +476,7 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     build = Build(arm.options.params)
     compared = [(f, r) for f, r in COMPARED if f.available(arm.model, build)]     # what the build has
     products = _products(model, {r.regressed for _, r in compared if r.regressed})
-    Q, QD, QDD, TAU = random_states(n, count, seed)
+    Q, QD, QDD, TAU = random_states(model if model.nq != model.nv else n, count, seed)
     # per (quantity, engine): [max abs, max rel, max ratio, tol min, tol max]
     acc = {(k, e): [0.0, 0.0, 0.0, math.inf, 0.0] for k, _ in QUANTITIES for e in refs}
     agree = {}
@@ -531,13 +549,13 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
 
 
 def _compare_trajectory(report, model, harness, refs, csv_path, tol_q, tol_qd, case):
-    n = model.n
-    t_c, q_c, qd_c = run_harness(harness, csv_path, n, case)
+    n = model.nv
+    t_c, q_c, qd_c = run_harness(harness, csv_path, n, case, nq=model.nq)
     torque = case.torque(n)
-    z = np.zeros(n)
+    z, q0 = np.zeros(n), np.array(neutral_configuration(model), dtype=float)     # (the harness's start)
     sims = {}
     for name, eng in refs.items():
-        t, q, qd = eng.simulate(case.duration, case.step, torque, z, z)
+        t, q, qd = eng.simulate(case.duration, case.step, torque, q0, z)
         if t.shape != t_c.shape or np.max(np.abs(t - t_c)) > 1e-9:
             raise RuntimeError(f"{name} sampled times differ from the harness's")
         sims[name] = (q, qd)

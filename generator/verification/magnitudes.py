@@ -14,13 +14,23 @@ import numpy as np
 from ..model.joint_types import joint_type
 
 
+def _travel(kind, q) -> float:
+    """How far a joint's own q (its entries, None: any) moves the child origin: a 1-DOF joint's
+    travel, a free joint's position |(x, y, z)| (the entries before its quaternion)."""
+    if kind.nq == kind.nv:
+        return kind.travel(None if q is None else q[0])
+    return 0.0 if q is None or kind.nq == 4 else math.hypot(*q[:kind.nq - 4])
+
+
 def _reaches(model, q) -> list[float]:
     """Per body, a bound on its frame origin's distance from the base: the offsets along its
-    path from the base (model.parents), prismatic travel |q| at the state (any q: None)."""
+    path from the base (model.parents), prismatic travel |q| (a free joint's position) at the
+    state (any q: None)."""
     reach = []
-    for i, (j, parent) in enumerate(zip(model.joints, model.parents)):
+    for j, parent, at in zip(model.joints, model.parents, model.idx_q):
+        kind = joint_type(j)
         reach.append((reach[parent] if parent >= 0 else 0.0) + math.hypot(*j.origin.translation)
-                     + joint_type(j).travel(None if q is None else q[i]))
+                     + _travel(kind, None if q is None else q[at:at + kind.nq]))
     return reach
 
 
@@ -40,7 +50,8 @@ def reach_scale(model, q) -> float:
 
 
 def friction_scale(model, qd) -> float:
-    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction for j, v in zip(model.joints, qd)))
+    return float(sum(j.viscous_friction * abs(v) + j.coulomb_friction
+                     for j, at in zip(model.joints, model.idx_v) for v in qd[at:at + joint_type(j).nv]))
 
 
 def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
@@ -48,7 +59,7 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
     H = np.asarray(H, dtype=float)
     h_inf = float(np.abs(H).sum(axis=1).max())
     qd_inf = float(np.max(np.abs(qd)))
-    q = np.zeros(len(qd)) if q is None else q
+    q = np.zeros(model.nq) if q is None else q
     s_c = h_inf * qd_inf ** 2
     s_g = gravity_scale(model, q)
     s_f = friction_scale(model, qd)

@@ -114,11 +114,12 @@ _HARNESS_STAMP = re.compile(r"# \w+ generation 0x[0-9a-f]+, amplitude \S+, frequ
                             r"duration (?P<duration>[0-9.e+-]+), step (?P<step>[0-9.e+-]+)\n")
 
 
-def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_BYTES,
+def read_trajectory_csv(path, n: int | None = None, *, nq: int | None = None, max_bytes: int = MAX_CSV_BYTES,
                         limit_hint: str = "raise the limit (max_bytes=..., --max-csv-mb on the command line)"):
     """(t, q, qd) from a trajectory CSV: the harness's output (templates/sim.c.j2) and the
     stored engine runs (tests/data), columns t, q1..qn, qd1..qdn, '#' lines comments. With n
-    the header must be that of an n-link arm; at least two rows of numbers are required. The
+    the header must be that of an n-link arm (with nq too, q1..q<nq>, qd1..qdn: a model with
+    quaternions in q); at least two rows of numbers are required. The
     file is read by generator.model.source_file (a regular file of at most `max_bytes`, UTF-8)."""
     path = Path(path)
     if not path.exists() and not path.is_symlink():
@@ -133,7 +134,8 @@ def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_
     header = lines[0].strip().split(",") if lines else []
     if n is None:
         n = (len(header) - 1) // 2
-    expected = ["t"] + [f"q{i}" for i in range(1, n + 1)] + [f"qd{i}" for i in range(1, n + 1)]
+    nq = n if nq is None else nq
+    expected = ["t"] + [f"q{i}" for i in range(1, nq + 1)] + [f"qd{i}" for i in range(1, n + 1)]
     if header != expected:
         raise TrajectoryFileError(f"{path}: columns {','.join(header)} do not match a {n}-link arm "
                                   f"(expected {','.join(expected)})")
@@ -154,4 +156,4 @@ def read_trajectory_csv(path, n: int | None = None, *, max_bytes: int = MAX_CSV_
     if bad.size:
         raise TrajectoryFileError(f"{path}: row {bad[0] + 1} of {data.shape[0]} has a value that is not "
                                   "finite (NaN or infinite): the simulation diverged")
-    return data[:, 0], data[:, 1:n + 1], data[:, n + 1:]
+    return data[:, 0], data[:, 1:nq + 1], data[:, nq + 1:]

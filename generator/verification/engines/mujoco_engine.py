@@ -310,6 +310,11 @@ class MujocoArm:
         mujoco.mj_fwdConstraint(m, d)
         return self.convention.vdot(q, qd, d.qacc) if not self.convention.identity else d.qacc.copy()
 
+    @property
+    def has_coriolis_matrix(self) -> bool:
+        """Whether coriolis_matrix can give C: not with quaternions in q (see there)."""
+        return self.convention.identity
+
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """The Christoffel C(q, qd), recovered from MuJoCo's velocity product alone.
 

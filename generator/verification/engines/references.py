@@ -82,6 +82,11 @@ def _friction(engine, layout, qd):
     return {"F": friction_torque(engine.robot, qd)}   # the engines add friction to their results alike
 
 
+def _coriolis_matrix(engine, layout, q, qd):
+    """None where the engine gives no Coriolis matrix (MuJoCo with quaternions in q)."""
+    return {"C": engine.coriolis_matrix(q, qd)} if getattr(engine, "has_coriolis_matrix", True) else None
+
+
 def _dynamics(engine, layout, q, qd):
     return {"H": engine.mass_matrix(q), "c": engine.coriolis(q, qd), "G": engine.gravity(q)}
 
@@ -102,7 +107,7 @@ def _derivatives(engine, layout, *inputs, method: str):
 
 REFERENCES: dict[str, Reference] = {
     "mass_matrix": Reference(symbol="H", magnitude="inertia"),
-    "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix"),
+    "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix", compute=_coriolis_matrix),
     "coriolis": Reference(symbol="Cqd", magnitude="velocity"),
     "gravity": Reference(symbol="G", magnitude="gravity"),
     "friction": Reference(symbol="F", magnitude="friction", compute=_friction),
