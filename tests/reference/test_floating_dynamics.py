@@ -219,3 +219,47 @@ def test_derivatives_against_central_differences_on_the_manifold(tree):
         assert rel(fq, manifold_central(lambda x: aba(x, qd, tau), pin_model, q, FD_STEP)) <= FD_RTOL
         assert rel(fqd, central(lambda x: aba(q, x, tau), qd, FD_STEP)) <= FD_RTOL
         assert rel(ftau, central(lambda x: aba(q, qd, x), tau, FD_STEP)) <= FD_RTOL
+
+
+# -- the generated C ---------------------------------------------------------------------------
+
+# (the ball tree's prismatic joint under a turning one has no ABA pivot bound: LDL^T)
+@pytest.mark.parametrize("name, method", [("floating_three_branches", "aba"), ("ball_tree", "auto")])
+def test_generated_derivatives(compiled, name, method):
+    """The C of a floating tree and of a ball-jointed one: forward dynamics, dtau/dq and
+    dtau/dqd, and the forward-dynamics derivatives from the tree L^T D L over the velocity
+    coordinates (forward_dynamics_tree_tail on tree.dof_parents) against Pinocchio."""
+    model = ball_tree(*TREES[name])
+    arm = compiled(model, forward_dynamics=method)
+    pin_model = build_chain_model(model)
+    data = pin_model.createData()
+    for q, qd, qdd, tau in states(model, 15):
+        assert rel(arm.forward_dynamics(q, qd, tau), pin.aba(pin_model, data, q, qd, tau)) <= RTOL
+        dq, dqd = arm.inverse_dynamics_derivatives(q, qd, qdd)
+        dq_pin, dqd_pin, _ = pin.computeRNEADerivatives(pin_model, data, q, qd, qdd)
+        assert rel(dq, dq_pin) <= RTOL and rel(dqd, dqd_pin) <= RTOL
+        got = arm.forward_dynamics_derivatives(q, qd, tau)
+        pin.computeABADerivatives(pin_model, data, q, qd, tau)
+        Minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
+        for what, mine, theirs in zip(("qdd", "dqdd/dq", "dqdd/dqd", "H^-1"), got,
+                                      (data.ddq, data.ddq_dq, data.ddq_dv, Minv)):
+            assert rel(mine, theirs) <= RTOL, f"{model.name} {what}"
+
+
+def test_generated_rk4_linearisation_in_the_tangent_space(compiled):
+    """rk4_step_linearized of a floating tree against central differences of the generated
+    rk4_step on the manifold: A along (q (+) dq, qd + dqd), B along tau, the step's change
+    measured as (pin.difference of q_next, qd_next's difference)."""
+    model = ball_tree(*TREES["floating_leg_and_arm"])
+    arm = compiled(model)
+    pin_model = build_chain_model(model)
+    nv, h = model.nv, 0.005
+    stepped = lambda q_, qd_, tau_: [x[1] for x in arm.simulate(h, h, lambda t, a, b: tau_, q_, qd_)[1:]]
+    for q, qd, _, tau in list(states(model, 16))[:2]:
+        q_next, qd_next, A, B = arm.rk4_step_linearized(0.0, h, q, qd, tau)
+        q1, qd1 = stepped(q, qd, tau)
+        assert rel(np.concatenate([q_next, qd_next]), np.concatenate([q1, qd1])) <= 1e-14
+        tangent = lambda x: np.concatenate([pin.difference(pin_model, q1, x[0]), x[1] - qd1])
+        assert rel(A, central(lambda dx: tangent(stepped(pin.integrate(pin_model, q, dx[:nv]), qd + dx[nv:], tau)),
+                              np.zeros(2 * nv), 1e-5)) <= 1e-7
+        assert rel(B, central(lambda u: tangent(stepped(q, qd, u)), tau, 1e-5)) <= 1e-7
