@@ -72,8 +72,8 @@ def q_tangents(chain: SpatialChain, dv) -> dict:
 
 
 def brackets(chain: SpatialChain, x):
-    """[(joint i, its coordinates, gamma, B_i)] for the joints whose fields do not commute:
-    B_i[m][c] = sum_r gamma[m][r][c] x_r, x a velocity-sized vector (module doc)."""
+    """[(its velocity coordinates, gamma, B)] per joint whose fields do not commute (joints.py
+    structure): B[m][c] = sum_r gamma[m][r][c] x_r, x a velocity-sized vector (module doc)."""
     out = []
     for i, joint in enumerate(chain.joints):
         gamma = joint.structure()
@@ -99,14 +99,13 @@ def coriolis_matrix(chain: SpatialChain, H, qd):
     extra = [[0] * n for _ in range(n)]
     for rows, gamma, B in brackets(chain, qd):
         for a, j in enumerate(rows):
-            Bj = [d(B[m][a]) for m in range(len(rows))]
+            column = [d(B[m][a]) for m in range(len(rows))]          # B e_j
             for i in range(n):
-                HB = sum((H[i][k] * b for k, b in zip(rows, Bj) if b != 0 and H[i][k] != 0), 0)
-                extra[i][j] += HB
-                extra[j][i] -= HB
-            for b, k in enumerate(rows):
-                extra[j][k] += sum((g * p[m] for g, m in zip((gamma[s][a][b] for s in range(len(rows))), rows)
-                                    if g != 0), 0)
+                HB = sum((H[i][k] * x for k, x in zip(rows, column) if x != 0 and H[i][k] != 0), 0)
+                extra[i][j] += HB                                  # (H B)_ij
+                extra[j][i] -= HB                                  # (B^T H)_ji
+            for c, k in enumerate(rows):                           # Gp_jk
+                extra[j][k] += sum((gamma[m][a][c] * p[i] for m, i in enumerate(rows) if gamma[m][a][c] != 0), 0)
     return [[d((Hdot[i * n + j] + P[j][i] - P[i][j] + extra[i][j]) / 2) for j in range(n)] for i in range(n)]
 
 
