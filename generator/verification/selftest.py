@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..emission.api import STATE_INPUTS, Body, Build, Returns, functions_for
+from ..emission.api import STATE_INPUTS, Body, Build, Returns, functions_for, input_length
 from ..emission.c_printer import CText, DynamicsCPrinter
 from .engines.references import REFERENCES, Conditioning, layout_of, reference_outputs
 from .magnitudes import natural_scales
@@ -46,7 +46,8 @@ from ..emission.options import PARAMETER_MODES, GenerationOptions
 from .paper_case import PAPER, default_case
 from ..model.planar_loader import as_chain
 from ..emission.output import write_files
-from ..emission.render import environment, generate, stamp_context
+from ..emission.render import configuration_context, environment, generate, stamp_context
+from ..model.joint_types import joint_type, neutral_configuration
 
 # |got - want| <= TOLERANCE * S (S: the computation's natural scale, see _scales).
 TOLERANCE = {"float": 1e-5, "double": 1e-12}
@@ -75,26 +76,40 @@ class State:
         return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "tau": self.tau}
 
 
+def _random_configuration(model, rng, precision: str) -> np.ndarray:
+    """q uniform in [-pi, pi], each quaternion (a model with them) a random unit one drawn after
+    the rest (a normalised Gaussian 4-vector, rounded: within the 1e-6 the C accepts in float)."""
+    q = rng.uniform(-np.pi, np.pi, model.nq)
+    for at, joint in zip(model.idx_q, model.joints):
+        kind = joint_type(joint)
+        if kind.nq != kind.nv:
+            quaternion = rng.normal(size=4)
+            q[at + kind.nq - 4:at + kind.nq] = quaternion / np.linalg.norm(quaternion)
+    return _round(q, precision)
+
+
 def reference_states(model, precision: str, engine, random_states: int =
                      DEFAULT_RANDOM_STATES, seed: int = DEFAULT_SEED) -> list[State]:
-    """Rest (q = qd = 0), the default simulation's state at PAPER_STATE_TIME, random states."""
-    n = model.n
+    """Rest (q = qd = 0: the zero placement, identity quaternions), the default simulation's
+    state at PAPER_STATE_TIME, random states."""
+    n = model.nv
     case = default_case(model)
     paper = case is PAPER
     tau0 = case.torque_at(PAPER_STATE_TIME)
     rng = np.random.default_rng(seed)
+    rest = np.array(neutral_configuration(model), dtype=float)
     stage_tau = np.full(n, tau0) if paper else rng.uniform(-20, 20, n)
     states = [State(f"paper initial state q = qd = 0, tau = {tau0:g} N m" if paper else "rest q = qd = 0",
-                    np.zeros(n), np.zeros(n), _round(rng.uniform(-5, 5, n), precision),
+                    rest, np.zeros(n), _round(rng.uniform(-5, 5, n), precision),
                     _round(stage_tau, precision))]
-    _, qs, qds = engine.simulate(PAPER_STATE_TIME, case.step, case.torque(n), np.zeros(n), np.zeros(n))
+    _, qs, qds = engine.simulate(PAPER_STATE_TIME, case.step, case.torque(n), rest, np.zeros(n))
     label = "paper trajectory" if paper else "released brakes"
     states.append(State(f"{label} at t = {PAPER_STATE_TIME} s (RK4, {case.step * 1e3:g} ms)",
                         _round(qs[-1], precision), _round(qds[-1], precision),
                         _round(rng.uniform(-5, 5, n), precision), _round(stage_tau, precision)))
     for k in range(random_states):
         states.append(State(f"random state {k + 1} (seed {seed})",
-                            _round(rng.uniform(-np.pi, np.pi, n), precision),
+                            _random_configuration(model, rng, precision),
                             _round(rng.uniform(-2, 2, n), precision),
                             _round(rng.uniform(-5, 5, n), precision),
                             _round(rng.uniform(-20, 20, n), precision)))
@@ -255,11 +270,13 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
     names = {"header": f"{prefix}_selftest.h", "source": f"{prefix}_selftest.c"}
     env = environment(options)
     context = dict(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        model=model, **configuration_context(model), prefix=prefix, PREFIX=prefix.upper(),
+        **stamp_context(model, options),
         precision=precision, real=precision, checks=checks, rk4=rk4,
         states=states, skipped=skipped, buffer_sizes=buffer_sizes, tolerance=tol,
         tolerance_text=f"{tol:g}", rk4_h=RK4_STEP, header_name=names["header"],
-        inputs=[(name, [[literal(x) for x in s.inputs()[name]] for s in states]) for name in STATE_INPUTS],
+        inputs=[(name, input_length(name, model), [[literal(x) for x in s.inputs()[name]] for s in states])
+                for name in STATE_INPUTS],
         extra_definitions=CText(extra_definitions), literal=literal, runtime_params=runtime,
         checks_per_state=len(checks) + (1 if rk4 else 0),
     )
@@ -285,8 +302,8 @@ def _step_arguments(api, build: Build, literal) -> list:
 
 def _step_check(api, model, ref, states, literal, tol, number: int, args) -> Check:
     """The check of the RK4 step `api`: each state advanced in place, against the engine's step."""
-    outputs = [Output(name, model.n, f"step_{name}", f"want_{api.name}_{name}", f"bound_{api.name}_{name}")
-               for name in api.updates]
+    outputs = [Output(name, input_length(name, model), f"step_{name}", f"want_{api.name}_{name}",
+                      f"bound_{api.name}_{name}") for name in api.updates]
     for s in states:
         r = ref.rk4_step(s, RK4_STEP)
         for out in outputs:

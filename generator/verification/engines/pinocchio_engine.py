@@ -248,9 +248,9 @@ class PinocchioArm:
         standard = standard_parameters(self.robot)
         Y = np.zeros((self.nv, len(standard)))
         for k, s in enumerate(standard):
-            if s.kind in joint:
-                row = self.robot.idx_v[s.link]
-                Y[row, k] = joint[s.kind][row]
+            if s.kind in joint:      # a joint's armature and friction act on each of its dofs
+                rows = slice(self.robot.idx_v[s.link], self.robot.idx_v[s.link] + joint_type(self.robot.joints[s.link]).nv)
+                Y[rows, k] = joint[s.kind][rows]
             else:
                 Y[:, k] = bodies[:, 10 * s.link + PINOCCHIO_PARAMETER[s.kind]]
         return Y
