@@ -12,7 +12,10 @@ code (and each other) can be checked against them:
   ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
 
 Both classes share one interface, every array numpy float64, q one angle (rad) or
-displacement (m) per joint, continuous joints included::
+displacement (m) per 1-DOF joint, continuous joints included, and a spherical or free joint's
+entries in Pinocchio's conventions (q of nq entries, w-last quaternions; qd, qdd, tau of nv, a
+free joint's velocity in its own frame: MuJoCo's are mapped, mujoco_engine.Convention). Shapes
+below with n = nv::
 
     mass_matrix(q) -> (n, n)                 H(q)
     coriolis(q, qd) -> (n,)                  C(q, qd) qd   (gravity excluded)
@@ -29,7 +32,7 @@ displacement (m) per joint, continuous joints included::
     tip_jacobian(q) -> (6, n)                linear rows first, at the tip origin, base-frame axes
                                              (the tip: the frame ChainModel.tip on the last body;
                                              a branched tree's registry asks for neither)
-    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
+    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)    RK4, q on its manifold
 
 H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
 ``friction_torque`` is added to the engines' rigid-body torques. PinocchioArm also has the

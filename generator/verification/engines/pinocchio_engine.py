@@ -9,7 +9,10 @@ Pinocchio parse the URDF itself (``buildModelFromUrdf``) and locks every joint t
 of the chain's moving joints at its neutral configuration or a given value
 (``buildReducedModel``), so the URDF loader's reading of the file, its tree and its joint
 order included, is checked by an independent parser; only the selection (base, tip, joint
-names, locked values), gravity, rotor inertia and friction come from the ChainModel.
+names, locked values), gravity, rotor inertia and friction come from the ChainModel. A floating
+chain (ChainModel.floating) is parsed with a ``pin.JointModelFreeFlyer()`` root, whose joint
+"root_joint" is the loader's; its q, v and ``integrate`` are Pinocchio's own (the chain's
+conventions), and ``simulate`` moves q on the manifold.
 Pinocchio's continuous joints (``JointModelRUBZ``...) have nq = 2: q (the angle) is
 converted to (cos q, sin q). When the base link is not the URDF's root, gravity is rotated
 into Pinocchio's world frame and kinematic results are brought back into the base frame.
