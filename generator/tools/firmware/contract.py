@@ -46,7 +46,7 @@ class SizeTarget:
     def limits(self, model) -> tuple[int, int]:
         """(.text, stack) targets for `model` (the rule above)."""
         kind = TARGET_FACTOR[model.face]
-        scale = max(1.0, model.n / TARGET_LINKS)
+        scale = max(1.0, model.nv / TARGET_LINKS)      # by the degrees of freedom (a floating base's 6 too)
         return int(self.text * kind * scale), int(self.stack * kind * scale ** self.stack_growth)
 
 

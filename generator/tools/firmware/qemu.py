@@ -58,6 +58,10 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
     src.mkdir(parents=True, exist_ok=True)
     objects = []
     for model in models:
+        if model.nq != model.nv:      # firmware/main.c fills q[NDOF] with angles
+            raise FirmwareError(f"{model.name}: the self-test image's harness (firmware/main.c) drives models of "
+                                "1-DOF joints; one with quaternions in q (a floating base, ball joints) is not "
+                                "built into it yet")
         generated = generate(model, firmware_options(options))
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
