@@ -40,10 +40,12 @@ FD_STEP = 1e-6
 FD_RTOL = 1e-6
 STATES = 4
 KINDS = {"F": "free", "S": "spherical", "R": "revolute", "P": "prismatic"}
-# (parents, joint kinds, seed): a floating base with a ball-jointed leg and a revolute arm;
-# a floating base carrying three branches (two at the base) with ball joints inside them;
-# a fixed-base tree of ball joints (two on the base) and one prismatic joint
+# (parents, joint kinds, seed): a floating serial chain (its velocity coordinates serial: the
+# dense LDL^T); a floating base with a ball-jointed leg and a revolute arm; a floating base
+# carrying three branches (two at the base) with ball joints inside them; a fixed-base tree of
+# ball joints (two on the base) and one prismatic joint
 TREES = {
+    "floating_chain": ((-1, 0, 1), "FSR", 2),
     "floating_leg_and_arm": ((-1, 0, 1, 0, 3), "FSRRP", 3),
     "floating_three_branches": ((-1, 0, 1, 0, 3, 3, 0), "FRSSRSR", 7),
     "ball_tree": ((-1, 0, 1, -1, 3), "SSPSS", 5),
@@ -223,14 +225,16 @@ def test_derivatives_against_central_differences_on_the_manifold(tree):
 
 # -- the generated C ---------------------------------------------------------------------------
 
-# (the ball tree's prismatic joint under a turning one has no ABA pivot bound: LDL^T)
-@pytest.mark.parametrize("name, method", [("floating_three_branches", "aba"), ("ball_tree", "auto")])
+# the floating chain by the articulated-body algorithm and the dense tail; the trees by LDL^T
+# (a prismatic joint under a turning one has no ABA pivot bound) and the tree tail
+@pytest.mark.parametrize("name, method", [("floating_chain", "aba"), ("floating_leg_and_arm", "auto"),
+                                          ("ball_tree", "auto")])
 def test_generated_derivatives(compiled, name, method):
-    """The C of a floating tree and of a ball-jointed one: forward dynamics, dtau/dq and
-    dtau/dqd, and the forward-dynamics derivatives from the tree L^T D L over the velocity
-    coordinates (forward_dynamics_tree_tail on tree.dof_parents) against Pinocchio."""
+    """The C of floating trees and of a ball-jointed one: forward dynamics, dtau/dq and
+    dtau/dqd, and the forward-dynamics derivatives from the L D L^T of H over the velocity
+    coordinates (a tree's: forward_dynamics_tree_tail on tree.dof_parents) against Pinocchio."""
     model = ball_tree(*TREES[name])
-    arm = compiled(model, forward_dynamics=method)
+    arm = compiled(model, **({} if method == "auto" else {"forward_dynamics": method}))
     pin_model = build_chain_model(model)
     data = pin_model.createData()
     for q, qd, qdd, tau in states(model, 15):
@@ -253,9 +257,12 @@ def test_generated_rk4_linearisation_in_the_tangent_space(compiled):
     model = ball_tree(*TREES["floating_leg_and_arm"])
     arm = compiled(model)
     pin_model = build_chain_model(model)
-    nv, h = model.nv, 0.005
-    stepped = lambda q_, qd_, tau_: [x[1] for x in arm.simulate(h, h, lambda t, a, b: tau_, q_, qd_)[1:]]
-    for q, qd, _, tau in list(states(model, 16))[:2]:
+    nv = model.nv
+    # a short step (the exponential's Jacobians by their series) and a long one, unforced
+    # (closed forms: |omega h| > 1/2)
+    for (q, qd, _, tau), h, drive in zip(states(model, 16), (0.005, 0.3), (1, 0)):
+        tau = drive * tau
+        stepped = lambda q_, qd_, tau_: [x[1] for x in arm.simulate(h, h, lambda t, a, b: tau_, q_, qd_)[1:]]
         q_next, qd_next, A, B = arm.rk4_step_linearized(0.0, h, q, qd, tau)
         q1, qd1 = stepped(q, qd, tau)
         assert rel(np.concatenate([q_next, qd_next]), np.concatenate([q1, qd1])) <= 1e-14
