@@ -202,6 +202,10 @@ class PinocchioReference:
     def __init__(self, model: pin.Model):
         self.model, self.data = model, model.createData()
         self.layout = Layout(model)
+        # the same bodies without gravity: C qd on its own, not cancelled out of C qd + G
+        self.model_nograv = model.copy()
+        self.model_nograv.gravity = pin.Motion.Zero()
+        self.data_nograv = self.model_nograv.createData()
 
     def _q(self, q):
         return self.layout.to_pinocchio(np.asarray(q, float))
@@ -213,8 +217,9 @@ class PinocchioReference:
     def inverse_dynamics(self, q, v, a):
         return pin.rnea(self.model, self.data, self._q(q), np.asarray(v, float), np.asarray(a, float)).copy()
 
-    def nonlinear_effects(self, q, v):
-        return pin.nonLinearEffects(self.model, self.data, self._q(q), np.asarray(v, float)).copy()
+    def coriolis(self, q, v):
+        """C(q, v) v."""
+        return pin.nonLinearEffects(self.model_nograv, self.data_nograv, self._q(q), np.asarray(v, float)).copy()
 
     def gravity(self, q):
         return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()

@@ -4,12 +4,14 @@ root and with a free joint added to MuJoCo's compile; an MJCF by Pinocchio's MJC
 MuJoCo itself, the conventions mapped: MuJoCo's w-first quaternions, its free joint's linear
 velocity in the world frame and the omega x v of its qacc).
 
-Models: Solo12 and HyQ (URDF, --floating-base; HyQ's placeholder base_link inertia, which no
-rigid body has, made the isotropic one of its trace), a random URDF tree on a free joint
+Models: Solo12 and HyQ (URDF, --floating-base; their joints' <dynamics> removed, as Pinocchio
+has no friction; HyQ's placeholder base_link inertia, which no rigid body has, made the
+isotropic one of its trace), a random URDF tree on a free joint
 (random_tree: revolute, continuous, prismatic, spacers and fixed leaves inside), random MJCF
 trees with ball joints (random_mjcf_tree: hinges with and without range, slides, balls,
 anchors off the body origin, armature, welded bodies inside), on a free joint and on a fixed
-base; TALOS full (50 DOF) in test_talos, slow.
+base; TALOS full (50 DOF) in test_talos, slow. Forward dynamics by articulated bodies or by
+LDL^T (METHOD), each on floating bases and ball joints.
 
 * H, C qd, G, ID, FD, dynamics, T, V against Pinocchio and H, ID, FD against MuJoCo, to 1e-12
   relative (FD within max(1e-12, 10 eps cond H)), on random states (unit quaternions uniform
@@ -33,7 +35,7 @@ import pytest
 
 from conftest import rel_err
 from floating_reference import (Layout, MujocoMap, PinocchioReference, difference, manifold_central, mujoco_model,
-                                pinocchio_model, states, stripped_urdf)
+                                pinocchio_model, rk4_manifold_step, states, stripped_urdf)
 from generator.model.loaders import load_any_model
 from generator.model.random_chain import random_mjcf_tree, random_tree
 from generator.model.robots import erd_path
@@ -44,9 +46,22 @@ FLAGS = ("-O0",)
 STATES = 10
 RTOL = 1e-12
 FD_STEP, FD_RTOL = 1e-6, 1e-6
-ROBOTS = {"solo12": "solo_description/robots/solo12.urdf", "hyq": "hyq_description/robots/hyq_no_sensors.urdf"}
-CASES = ["solo12", "hyq", "urdf_tree8_4", "mjcf_tree5_3", "mjcf_fixed12_5",
+# example-robot-data's URDF and the overlay's settings: TALOS's grippers' mimic joints as joints
+# of their own (Pinocchio's default), its written right angles kept as written (Pinocchio reads them so)
+ROBOTS = {"solo12": ("solo_description/robots/solo12.urdf", ""),
+          "hyq": ("hyq_description/robots/hyq_no_sensors.urdf", ""),
+          "talos": ("talos_data/robots/talos_full_v2.urdf", 'mimic = "independent"\nexact_geometry = true\n')}
+CASES = ["solo12", "hyq", "urdf_tree8_4", "mjcf_tree5_3", "mjcf_tree7_10", "mjcf_fixed12_5",
          pytest.param("mjcf_tree20_6", marks=pytest.mark.slow)]
+# Forward dynamics by articulated bodies where the model offers it, else (a prismatic joint below
+# a joint that turns, the free one included: SpatialDynamics.forward_dynamics_methods) and on
+# HyQ by LDL^T: both methods on floating bases and on ball joints
+METHOD = {"hyq": "ldlt", "urdf_tree8_4": "ldlt", "mjcf_tree5_3": "ldlt", "mjcf_tree20_6": "ldlt", "talos": "auto"}
+
+
+def without_joint_dynamics(text: str) -> str:
+    """The URDF without <dynamics> (damping, friction): Pinocchio's rnea and aba have none."""
+    return re.sub(r"<dynamics\b[^>]*/>", "", text)
 
 
 def rigid_inertias(text: str) -> str:
@@ -80,10 +95,11 @@ class Case:
 def write_case(case: str, directory):
     """(ChainModel, Pinocchio model, MuJoCo model) of a case, from files written into `directory`."""
     if case in ROBOTS:
-        text = erd_path(ROBOTS[case]).read_text()
+        file, settings = ROBOTS[case]
         urdf, gravity, root = directory / f"{case}.urdf", (0.0, 0.0, -9.81), "base_link"
-        urdf.write_text(stripped_urdf(rigid_inertias(text)))
-        (directory / f"{case}.toml").write_text(f'urdf = "{urdf.name}"\nname = "{case}"\nfloating_base = true\n')
+        urdf.write_text(stripped_urdf(without_joint_dynamics(rigid_inertias(erd_path(file).read_text()))))
+        (directory / f"{case}.toml").write_text(f'urdf = "{urdf.name}"\nname = "{case}"\nfloating_base = true\n'
+                                                + settings)
         chain = load_any_model(directory / f"{case}.toml")
         return chain, pinocchio_model(urdf, gravity), mujoco_model(urdf, gravity, root=root)
     kind, n, seed = re.fullmatch(r"(urdf_tree|mjcf_tree|mjcf_fixed)(\d+)_(\d+)", case).groups()
@@ -102,9 +118,7 @@ def write_case(case: str, directory):
     return chain, pinocchio_model(path, spec.gravity), mujoco_model(path, spec.gravity)
 
 
-@pytest.fixture(scope="module", params=CASES)
-def case(request, tmp_path_factory, compiled):
-    name = request.param
+def build_case(name: str, tmp_path_factory, compiled) -> Case:
     chain, pin_model, mj_model = write_case(name, tmp_path_factory.mktemp(name))
     reference = PinocchioReference(pin_model)
     names = [pin_model.names[i] for i in range(1, pin_model.njoints)]
@@ -112,7 +126,12 @@ def case(request, tmp_path_factory, compiled):
     assert (chain.nq, chain.nv) == (reference.layout.nq, reference.layout.nv)
     assert chain.floating == (reference.layout.kinds[0] == "free")
     return Case(name, chain, reference, MujocoMap(mj_model, reference.layout, names),
-                compiled(chain, extra_flags=FLAGS, forward_dynamics="aba"))
+                compiled(chain, extra_flags=FLAGS, forward_dynamics=METHOD.get(name, "aba")))
+
+
+@pytest.fixture(scope="module", params=CASES)
+def case(request, tmp_path_factory, compiled):
+    return build_case(request.param, tmp_path_factory, compiled)
 
 
 def fd_bound(case, q) -> float:
@@ -127,9 +146,12 @@ def test_every_function_matches_pinocchio_and_mujoco(case):
         assert rel_err(arm.mass_matrix(q), H) <= RTOL
         assert rel_err(arm.mass_matrix(q), mj.mass_matrix(q)) <= RTOL
         assert rel_err(arm.gravity(q), G) <= RTOL
-        assert rel_err(arm.coriolis(q, v), ref.nonlinear_effects(q, v) - G) <= RTOL
-        dyn = arm.dynamics(q, v)
-        assert [rel_err(x, y) <= RTOL for x, y in zip(dyn, (H, ref.nonlinear_effects(q, v) - G, G))] == [True] * 3
+        # C qd against the size of the terms it sums, |H|_inf |qd|_inf^2 (magnitudes.py's
+        # "velocity" scale): HyQ's cancel to a tenth of it
+        c, scale = ref.coriolis(q, v), np.abs(H).sum(axis=1).max() * np.abs(v).max() ** 2
+        for got in (arm.coriolis(q, v), arm.dynamics(q, v)[1]):
+            assert np.abs(got - c).max() <= RTOL * max(1.0, np.abs(c).max(), scale)
+        assert rel_err(arm.dynamics(q, v)[0], H) <= RTOL and rel_err(arm.dynamics(q, v)[2], G) <= RTOL
         tau_id = arm.inverse_dynamics(q, v, a)
         assert rel_err(tau_id, ref.inverse_dynamics(q, v, a)) <= RTOL
         assert rel_err(tau_id, mj.inverse_dynamics(q, v, a)) <= RTOL
@@ -151,18 +173,29 @@ def _unnormalised(layout: Layout, q, factor: float):
     return out
 
 
+def integrate_error(layout: Layout, got, expected) -> float:
+    """max |got - expected| over q's entries, a continuous joint's angle modulo 2 pi (Pinocchio
+    keeps it as (cos, sin)), relative to max(1, |q|)."""
+    error = np.asarray(got, float) - expected
+    circles = [at for kind, at in zip(layout.kinds, layout.idx_q) if kind == "circle"]
+    error[circles] = (error[circles] + np.pi) % (2 * np.pi) - np.pi
+    return float(np.abs(error).max() / max(1.0, np.abs(expected).max()))
+
+
 def test_integrate_against_pinocchio(case):
     arm, layout = case.arm, case.layout
     for q, v, _, _ in states(layout, STATES, 21):
         for dt in (1e-3, 0.5):
-            assert np.abs(arm.integrate(q, v, dt) - layout.integrate(q, v * dt)).max() <= 1e-14 * max(1, np.abs(q).max())
+            (q_next,) = arm.integrate(q, v, dt)
+            assert integrate_error(layout, q_next, layout.integrate(q, v * dt)) <= 1e-14
     if layout.nq == layout.nv:
         return
     q, v, _, _ = next(states(layout, 1, 22))
-    # a quaternion within 1e-6 of unit is normalised first, in integrate and in the dynamics
+    # a quaternion within 1e-6 of unit: integrate normalises it first; the dynamics take it as
+    # it is (accepted, not normalised: its rotation is off by the quaternion's |norm - 1|)
     near = _unnormalised(layout, q, 1 + 5e-7)
-    assert np.abs(arm.integrate(near, v, 1e-3) - layout.integrate(q, v * 1e-3)).max() <= 1e-14 * max(1, np.abs(q).max())
-    assert rel_err(arm.forward_dynamics(near, v, v), case.reference.forward_dynamics(q, v, v)) <= fd_bound(case, q)
+    assert integrate_error(layout, arm.integrate(near, v, 1e-3)[0], layout.integrate(q, v * 1e-3)) <= 1e-14
+    assert rel_err(arm.forward_dynamics(near, v, v), case.reference.forward_dynamics(q, v, v)) <= 1e-5
     # one beyond it is refused with the status, not used
     far = _unnormalised(layout, q, 1 + 2e-6)
     for call in (lambda: arm.integrate(far, v, 1e-3), lambda: arm.forward_dynamics(far, v, v)):
@@ -227,3 +260,33 @@ def test_compare_agrees(case):
     """The project's own comparison (its Pinocchio and MuJoCo engines) on the same build."""
     report = compare(case.chain, states=STATES, seed=case.chain.nv, arm=case.arm, trajectory=False)
     assert report.ok, "\n" + report.table()
+
+
+@pytest.mark.slow
+def test_talos(tmp_path_factory, compiled):
+    """TALOS full, 50 DOF (its generation with every function takes minutes: one build, a few
+    functions): H, ID, FD against Pinocchio and MuJoCo, integrate, dID against Pinocchio, and
+    one second of free fall with the generated rk4_step against RK4 on Pinocchio's aba and
+    pin.integrate, to 1e-9."""
+    case = build_case("talos", tmp_path_factory, compiled)
+    arm, ref, mj, layout = case.arm, case.reference, case.mujoco, case.layout
+    assert (layout.nq, layout.nv) == (51, 50)
+    for q, v, a, tau in states(layout, 3, 61):
+        assert rel_err(arm.mass_matrix(q), ref.mass_matrix(q)) <= RTOL
+        assert rel_err(arm.mass_matrix(q), mj.mass_matrix(q)) <= RTOL
+        assert rel_err(arm.inverse_dynamics(q, v, a), ref.inverse_dynamics(q, v, a)) <= RTOL
+        assert rel_err(arm.inverse_dynamics(q, v, a), mj.inverse_dynamics(q, v, a)) <= RTOL
+        qdd = arm.forward_dynamics(q, v, tau)
+        assert rel_err(qdd, ref.forward_dynamics(q, v, tau)) <= fd_bound(case, q)
+        assert rel_err(qdd, mj.forward_dynamics(q, v, tau)) <= fd_bound(case, q)
+        assert integrate_error(layout, arm.integrate(q, v, 1e-2)[0], layout.integrate(q, v * 1e-2)) <= 1e-14
+    q, v, a, _ = next(states(layout, 1, 62))
+    for got, theirs in zip(arm.inverse_dynamics_derivatives(q, v, a), ref.inverse_dynamics_derivatives(q, v, a)):
+        assert rel_err(got, theirs) <= RTOL
+    q[:3], v = (0.0, 0.0, 1.0), v / 3             # (joint rates within a third of the states')
+    h, steps, zero = 1e-3, 1000, np.zeros(layout.nv)
+    _, qs, vs = arm.simulate(steps * h, h, lambda t, q_, v_: zero, q, v)
+    for k in range(1, steps + 1):
+        q, v = rk4_manifold_step(ref, h, q, v, zero)
+        assert np.abs(difference(layout, q, qs[k])).max() <= 1e-9
+        assert np.abs(vs[k] - v).max() <= 1e-9 * max(1.0, np.abs(v).max())
