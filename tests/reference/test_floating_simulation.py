@@ -59,10 +59,11 @@ def test_free_fall_matches_pinocchio(compiled):
         worst_q = max(worst_q, np.abs(difference(reference.layout, q, qs[k])).max())
         worst_v = max(worst_v, np.abs(vs[k] - v).max() / max(1.0, np.abs(v).max()))
     assert worst_q <= 1e-9 and worst_v <= 1e-9
-    # it fell: its linear momentum grew by M g t
+    # it fell: its linear momentum grew by M g t (to the integrator's error on the momentum,
+    # second order: test_energy_and_momentum_at_zero_gravity)
     mass = sum(reference.model.inertias[i].mass for i in range(1, reference.model.njoints))
     gained = reference.centroidal_momentum(qs[-1], vs[-1])[:3] - reference.centroidal_momentum(qs[0], vs[0])[:3]
-    assert np.abs(gained - mass * np.array([0.0, 0.0, -9.81])).max() <= 1e-9 * mass * 9.81
+    assert np.abs(gained - mass * np.array([0.0, 0.0, -9.81])).max() <= 1e-5 * mass * 9.81
 
 
 def drifts(arm, reference, h: float, q0, v0):
