@@ -24,7 +24,10 @@ returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
 torque_fn(t, q, qd) -> tau (or zero torque for None); rollout(q0, qd0, tau, h, threads=1,
 linearize=False) runs K rollouts of T RK4 steps at once in C (<name>_rollout_batch, threaded
-over the rollouts), each holding its torque sequence tau (K, T, n) one step at a time. arm.joint_names and arm.parents give the
+over the rollouts), each holding its torque sequence tau (K, T, n) one step at a time. A model
+with quaternions in q (a floating base, ball joints) takes q of arm.nq entries and qd, qdd, tau
+of arm.n (its degrees of freedom, nv), and has arm.integrate(q, v, dt) -> q (+) v dt
+(Pinocchio's integrate). arm.joint_names and arm.parents give the
 joint of each index and the kinematic tree (lambda(i), -1 the base), as the header's
 <NAME>_JOINT_NAMES and <NAME>_PARENTS do; arm.functions lists what the model has (a
 branched tree has no tip_jacobian, generator/emission/api.py).

@@ -12,7 +12,10 @@ code (and each other) can be checked against them:
   ``mj_fullM`` / ``mj_rne`` / ``mj_inverse`` / ``mj_forward``, and MuJoCo's own RK4.
 
 Both classes share one interface, every array numpy float64, q one angle (rad) or
-displacement (m) per joint, continuous joints included::
+displacement (m) per 1-DOF joint, continuous joints included, and a spherical or free joint's
+entries in Pinocchio's conventions (q of nq entries, w-last quaternions; qd, qdd, tau of nv, a
+free joint's velocity in its own frame: MuJoCo's are mapped, mujoco_engine.Convention). Shapes
+below with n = nv::
 
     mass_matrix(q) -> (n, n)                 H(q)
     coriolis(q, qd) -> (n,)                  C(q, qd) qd   (gravity excluded)
@@ -29,7 +32,7 @@ displacement (m) per joint, continuous joints included::
     tip_jacobian(q) -> (6, n)                linear rows first, at the tip origin, base-frame axes
                                              (the tip: the frame ChainModel.tip on the last body;
                                              a branched tree's registry asks for neither)
-    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)
+    simulate(duration, step, torque_fn, q0, qd0) -> (t, q, qd)    RK4, q on its manifold
 
 H includes the joints' armature (reflected rotor inertia); the friction F(qd) of
 ``friction_torque`` is added to the engines' rigid-body torques. PinocchioArm also has the
@@ -104,9 +107,17 @@ def friction_torque(robot, qd) -> "numpy.ndarray":
     """
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    viscous = np.array([j.viscous_friction for j in robot.joints])
-    coulomb = np.array([j.coulomb_friction for j in robot.joints])
+    viscous = per_dof(robot, [j.viscous_friction for j in robot.joints])
+    coulomb = per_dof(robot, [j.coulomb_friction for j in robot.joints])
     return viscous * qd + coulomb * coulomb_law(robot, qd)
+
+
+def per_dof(robot, values) -> "numpy.ndarray":
+    """A value per joint as one per degree of freedom (entry of qd): a multi-DOF joint's
+    repeated over its nv entries."""
+    import numpy as np
+    from generator.model.joint_types import joint_type
+    return np.repeat(np.asarray(values, dtype=np.float64), [joint_type(j).nv for j in robot.joints])
 
 
 def coulomb_law(robot, qd) -> "numpy.ndarray":
@@ -114,7 +125,7 @@ def coulomb_law(robot, qd) -> "numpy.ndarray":
     the joint's smoothing eps > 0."""
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
-    eps = np.array([j.coulomb_smoothing for j in robot.joints])
+    eps = per_dof(robot, [j.coulomb_smoothing for j in robot.joints])
     return np.where(eps > 0, np.tanh(qd / np.where(eps > 0, eps, 1.0)), np.sign(qd))
 
 
@@ -124,7 +135,8 @@ def friction_derivative(robot, qd) -> "numpy.ndarray":
     import numpy as np
     qd = np.asarray(qd, dtype=np.float64)
     out = np.empty_like(qd)
-    for i, joint in enumerate(robot.joints):
+    dof_joint = per_dof(robot, range(robot.n)).astype(int)      # the joint of each entry of qd
+    for i, joint in enumerate(robot.joints[k] for k in dof_joint):
         eps = joint.coulomb_smoothing
         smooth = joint.coulomb_friction / eps * (1 - np.tanh(qd[i] / eps) ** 2) if eps > 0 else 0.0
         out[i] = joint.viscous_friction + smooth
@@ -136,7 +148,7 @@ def _vector(x, n: int, what: str) -> "numpy.ndarray":
     import numpy as np
     v = np.array(x, dtype=np.float64).reshape(-1)
     if v.shape != (n,):
-        raise ValueError(f"{what} must have {n} entries (one per joint), got shape {np.shape(x)}")
+        raise ValueError(f"{what} must have {n} entries, got shape {np.shape(x)}")
     return v
 
 
