@@ -16,8 +16,9 @@ What a model has is read from its topology, here and nowhere else: `functions_fo
 array `parents` and the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom)
 (a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
 floating base's free joint, ball joints: nq > nv) has `integrate` (q (+) v dt on the
-configuration manifold, Pinocchio's integrate), and its status-returning functions refuse a
-quaternion farther than QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial chain
+configuration manifold, Pinocchio's integrate); every function normalises the quaternions of
+the q it is given, and the status-returning ones refuse a quaternion farther than
+QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial chain
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,

@@ -79,11 +79,13 @@ def test_quaternions_beyond_the_tolerance_are_refused(built, ball_tree):
         with pytest.raises(StatusError, match="NOT_UNIT_QUATERNION"):
             arm.simulate(1e-3, 1e-3, None, off, v)
         near = q.copy()
-        near[a:a + 4] *= 1 + 5e-7                 # within 1e-6: normalised
+        near[a:a + 4] *= 1 + 5e-7                 # within 1e-6: normalised, by every function
         *q_next, status = arm.integrate_status(near, v, 0.1)
         assert status == STATUS_OK
         close(q_next[0], arm.integrate(q, v, 0.1)[0], 1e-14)
         assert abs(np.linalg.norm(q_next[0][a:a + 4]) - 1) < 1e-15
+        close(arm.forward_dynamics(near, v, tau), arm.forward_dynamics(q, v, tau), 1e-13)
+        close(arm.mass_matrix(near), arm.mass_matrix(q), 1e-15)
 
 
 def test_rk4_moves_on_the_manifold_as_pinocchios(built, ball_tree):
