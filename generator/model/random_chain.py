@@ -5,6 +5,8 @@ that need many robots.
     chain.urdf                        # URDF text
     chain.overlay_toml("chain.urdf")  # overlay file text: base, tip, gravity, rotor, friction
     tree = random_tree(n, seed)       # n = 2..60 moving bodies; tree.tip is None (the whole tree)
+    tree.overlay_toml("tree.urdf", floating_base=True)   # the tree on a free joint
+    mjcf = random_mjcf_tree(n, seed, floating=True)      # MJCF text with ball joints (mjcf.mjcf)
 
 Each chain mixes revolute, continuous and prismatic joints about random unit axes (some
 +-x/y/z, some oblique, some written unnormalised), with random origins whose rpy are
@@ -25,6 +27,10 @@ leaves, both merged into the body they hang on. The URDF lists the links and joi
 order they were made, which is not depth-first, and Pinocchio's parser visits a link's children
 by joint name (joint10 before joint2, spacer joints after the others): a loader that follows
 the file instead of Pinocchio's order gets these trees wrong.
+
+An MJCF tree (random_mjcf_tree) has random_tree's topology and adds what URDF cannot say:
+ball joints, a free joint on its root body (or the root welded to the world), hinges anchored
+off the body origin; its doc says what else it mixes.
 """
 from __future__ import annotations
 
