@@ -66,7 +66,7 @@ def ball_tree(parents, kinds, seed: int) -> ChainModel:
         I = turn @ np.diag(principal) @ turn.T
         body = RigidBody(mass=float(rng.uniform(0.5, 3.0)), com=tuple(rng.uniform(-0.2, 0.2, 3)),
                          inertia=(I[0, 0], I[0, 1], I[0, 2], I[1, 1], I[1, 2], I[2, 2]))
-        rotor = kind in "RP"                    # armature on the 1-DOF joints
+        rotor = kind != "F"                     # armature on each of a joint's degrees of freedom
         joints.append(ChainJoint(name=f"j{i}", type=KINDS[kind], body=body, axis=tuple(axis / np.linalg.norm(axis)),
                                  origin=Transform(tuple(rotation.reshape(-1)), tuple(offset)),
                                  rotor_inertia=float(rng.uniform(0, 1e-3)) if rotor else 0.0,
