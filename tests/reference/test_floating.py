@@ -14,9 +14,10 @@ base; TALOS full (50 DOF) in test_talos, slow. Forward dynamics by articulated b
 LDL^T (METHOD), each on floating bases and ball joints.
 
 * H, C qd, G, ID, FD, dynamics, T, V against Pinocchio and H, ID, FD against MuJoCo, to 1e-12
-  relative (FD within max(1e-12, 10 eps cond H)), on random states (unit quaternions uniform
-  on SO(3));
-* integrate against pin.integrate, a quaternion within 1e-6 of unit normalised, beyond refused;
+  relative (FD within max(1e-12, 10 eps cond H); C qd relative to |H| |qd|^2, the size of the
+  terms it sums), on random states (unit quaternions uniform on SO(3));
+* integrate against pin.integrate; a quaternion within 1e-6 of unit is normalised by integrate
+  and taken as it is by the dynamics, one beyond refused with the status;
 * dID and dFD against pin.computeRNEADerivatives / computeABADerivatives (d/dq along v-space
   increments) and against central differences on the manifold (q (+) dv by pin.integrate);
 * rk4_step_linearized (the tangent space: A is 2nv x 2nv) against central differences of the

@@ -16,7 +16,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from floating_reference import PinocchioReference, difference, pinocchio_model, rk4_manifold_step
 from generator.model.robots import erd_path
