@@ -58,6 +58,7 @@ def test_free_fall_matches_pinocchio(compiled):
         worst_q = max(worst_q, np.abs(difference(reference.layout, q, qs[k])).max())
         worst_v = max(worst_v, np.abs(vs[k] - v).max() / max(1.0, np.abs(v).max()))
     assert worst_q <= 1e-9 and worst_v <= 1e-9
+    assert np.abs(np.linalg.norm(qs[:, 3:7], axis=1) - 1).max() <= 1e-14      # on the manifold
     # it fell: its linear momentum grew by M g t (to the integrator's error on the momentum,
     # second order: test_energy_and_momentum_at_zero_gravity)
     mass = sum(reference.model.inertias[i].mass for i in range(1, reference.model.njoints))
