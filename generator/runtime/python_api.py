@@ -11,8 +11,12 @@
 Every function of the generated C API (generator/emission/api.py's registry) is a method of the
 returned CompiledArm, named as in C without the prefix (the RK4 step is simulate's, the
 struct's defaults are the constructor's). Inputs are vectors of n or batches
-(..., n); a batch is evaluated by one call of the host-only C loop <name>_<f>_batch, never a
-Python loop. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
+(..., n); a batch is evaluated by one C call, never a Python loop: the host-only vector shim
+<name>_<f>_simd, W states at a time on GCC/Clang vector types (W = arm.simd_lanes, chosen by
+compile's lanes=, by default the widest vector the build targets: 2 doubles at the default
+flags, 8 with extra_flags=("-O3", "-march=native") on an AVX-512 machine; the scalar
+functions' results bit for bit, see generator/emission/simd.py), or with
+arm.use_simd = False the scalar loop <name>_<f>_batch. forward_dynamics raises StatusError (with per-state `status`, `failed` mask and
 NaN-filled `outputs` for a batch) unless every state succeeds; forward_dynamics_status
 returns (qdd, status) instead (every status-returning f has such an f_status).
 simulate(duration, step, torque_fn, q0, qd0) integrates with the C's RK4 step, calling
@@ -62,7 +66,7 @@ def _model(model):
 
 
 def compile(model, options: GenerationOptions | None = None, *, build_dir: str | Path | None = None,
-            **option_values) -> CompiledArm:
+            lanes: int | None = None, extra_flags=(), **option_values) -> CompiledArm:
     """Generate the C for `model` (a RobotModel or ChainModel, a link count for the paper's
     uniform arm, or a model file: TOML, DH table, URDF or overlay), compile it with the batch shim into a shared library and load it.
 
@@ -73,15 +77,20 @@ def compile(model, options: GenerationOptions | None = None, *, build_dir: str |
     the model's), trig ("inline", "libm"), forward_dynamics ("auto", "ldlt", "aba").
     build_dir keeps the generated files,
     the library and its manifest for load(); without it they go to a temporary directory
-    removed when the returned object is garbage-collected.
+    removed when the returned object is garbage-collected. lanes: the vector shim's states per
+    vector (2, 4 or 8 doubles, 4, 8 or 16 floats; None: the widest vector the build targets,
+    2 doubles at the default flags, 8 with extra_flags=("-O3", "-march=native") on an
+    AVX-512F machine; 0: none, batches loop over the scalar functions; the shim about doubles
+    the compile time, e.g. 5 -> 11 s for the planar 15-link arm). extra_flags: the C
+    compiler's, after the defaults (-std=c99 -O2 and the warnings as errors).
     """
     from .library import compile_model      # (sympy, jinja2, a compiler: load() needs none of them)
     model = _model(model)
     options = (options or GenerationOptions()).replace(**option_values)
     if build_dir is not None:
-        return compile_model(model, build_dir, options)
+        return compile_model(model, build_dir, options, extra_flags, lanes=lanes)
     tmp = tempfile.TemporaryDirectory(prefix=f"{model.name}_")
-    arm = compile_model(model, tmp.name, options)
+    arm = compile_model(model, tmp.name, options, extra_flags, lanes=lanes)
     weakref.finalize(arm, tmp.cleanup)
     return arm
 
