@@ -107,7 +107,7 @@ class ApiFunction:
     inputs: tuple[str, ...] = ()               # of INPUTS, read (q of nq, the others of nv), in argument order
     outputs: tuple[Output, ...] = ()
     scalars: tuple[str, ...] = ()              # real scalars ahead of the arrays (t, h)
-    updates: tuple[str, ...] = ()              # state vectors of n advanced in place, ahead of the inputs
+    updates: tuple[str, ...] = ()              # state vectors advanced in place (q of nq, qd of nv), ahead of the inputs
     torque_callback: bool = False              # ends in (<prefix>_torque_fn torque, void *ctx)
     statuses: tuple[int, ...] = ()             # what a Returns.STATUS function returns
     builds: frozenset[Build] = ALL_BUILDS      # the parameter modes that have it
