@@ -357,7 +357,7 @@ class CompiledArm:
             *outputs, status = with_status(*values)
             if status != STATUS_OK:
                 raise StatusError(entry.name, status)
-            return outputs[0] if len(outputs) == 1 else tuple(outputs)     # (as the tape functions')
+            return tuple(outputs)
 
         method.__name__, with_status.__name__ = entry.name, f"{entry.name}_status"
         method.__doc__ = (f"{entry.name}({arguments}) -> {shown}\n\n{entry.summary}\n\n"

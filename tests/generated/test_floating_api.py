@@ -64,7 +64,7 @@ def test_integrate_is_pins(built, ball_tree, dt):
     switch at |omega dt| = 1e-2), SO(3)'s of the ball joint, addition for the hinge and slide."""
     arm, ref = built
     for q, v, _ in states(ball_tree, 20, seed=6):
-        close(arm.integrate(q, v, dt), pin.integrate(ref.model, q, v * dt), 1e-14)
+        close(arm.integrate(q, v, dt)[0], pin.integrate(ref.model, q, v * dt), 1e-14)
 
 
 def test_quaternions_beyond_the_tolerance_are_refused(built, ball_tree):
@@ -82,7 +82,7 @@ def test_quaternions_beyond_the_tolerance_are_refused(built, ball_tree):
         near[a:a + 4] *= 1 + 5e-7                 # within 1e-6: normalised, by every function
         *q_next, status = arm.integrate_status(near, v, 0.1)
         assert status == STATUS_OK
-        close(q_next[0], arm.integrate(q, v, 0.1), 1e-14)
+        close(q_next[0], arm.integrate(q, v, 0.1)[0], 1e-14)
         assert abs(np.linalg.norm(q_next[0][a:a + 4]) - 1) < 1e-15
         close(arm.forward_dynamics(near, v, tau), arm.forward_dynamics(q, v, tau), 1e-13)
         close(arm.mass_matrix(near), arm.mass_matrix(q), 1e-15)
@@ -140,4 +140,4 @@ def test_floating_solo12_is_pinocchios(compiled):
         close(arm.mass_matrix(q), ref.mass_matrix(q))
         close(arm.inverse_dynamics(q, v, a), ref.inverse_dynamics(q, v, a))
         close(arm.forward_dynamics(q, v, a), ref.forward_dynamics(q, v, a), 1e-10)
-        close(arm.integrate(q, v, 0.3), pin.integrate(ref.model, q, 0.3 * v), 1e-14)
+        close(arm.integrate(q, v, 0.3)[0], pin.integrate(ref.model, q, 0.3 * v), 1e-14)
