@@ -80,7 +80,8 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
+                     "contacts", "contact_damping")
 
 
 def _model_options(p, several: bool = False):
@@ -108,6 +109,12 @@ def _model_options(p, several: bool = False):
                    help="URDF, without --tip: joint 0 is a free joint carrying the base link (a floating "
                         "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
                         f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
+    p.add_argument("--contacts", metavar="NAME[:3d|6d],...",
+                   help="URDF, without --tip: links held by contact_dynamics and contact_impulse (a run-time "
+                        f"mask picks the active ones), point contacts (3d, the default) or welded (6d){one}")
+    p.add_argument("--contact-damping", type=_real, metavar="KD",
+                   help="with --contacts: Baumgarte's velocity gain of the contacts, 1/s (default 0: "
+                        f"Jc qdd = -Jc-dot qd exactly){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -303,12 +310,15 @@ def _model_from_args(args):
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip), ("mimic", args.mimic),
                                                ("lock", _locks(args.lock)),
-                                               ("floating_base", args.floating_base)) if v is not None}
+                                               ("floating_base", args.floating_base), ("contacts", args.contacts),
+                                               ("contact_damping", args.contact_damping)) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
                                    exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
+            if args.contacts is not None or args.contact_damping is not None:
+                raise UsageError("--contacts and --contact-damping name frames of a URDF file: give --model too")
             if args.lock is not None or args.mimic is not None or args.floating_base is not None:
                 raise UsageError("--lock, --mimic and --floating-base apply to the joints of a URDF file: "
                                  "give --model too")

@@ -13,6 +13,7 @@ from typing import Callable
 
 import sympy as sp
 
+from .arrays import array_symbols
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
 from .tree import dof_parents, is_serial
@@ -175,6 +176,17 @@ def _base_regressor(d, ctx):
     return [Derived({"Yb": _flat(d.regressor(ctx.sizes.base.independent))})]
 
 
+def _contact(method: str, outputs: tuple[str, str], *inputs):
+    """contact_dynamics or contact_impulse: the dynamics' `method` with the mask `active` (a
+    real per contact), the pivots of H and of the contacts' Lambda checked."""
+    def derive(d, ctx):
+        active = array_symbols("active", len(d.model.contacts))
+        *values, pivots, thresholds = getattr(d, method)(*(getattr(ctx, i) for i in inputs), active,
+                                                         PIVOT_TOLERANCE[ctx.precision])
+        return [Derived(dict(zip(outputs, map(list, values))), guards=_checked_guards(pivots, thresholds))]
+    return derive
+
+
 RECIPES: dict[str, Recipe] = {
     "mass_matrix": Recipe(derive=_matrix("mass_matrix", "H", "mass_matrix")),
     "coriolis_matrix": Recipe(derive=_matrix("coriolis_matrix", "C", "coriolis_matrix")),
@@ -192,4 +204,8 @@ RECIPES: dict[str, Recipe] = {
     "forward_dynamics_derivatives": Recipe(derive=_forward_dynamics_derivatives),
     "regressor": Recipe(derive=_one("Y", "regressor", flat=True), form_free=False),
     "base_regressor": Recipe(derive=_base_regressor, form_free=False),
+    "contact_dynamics": Recipe(derive=_contact("contact_dynamics", ("qdd", "lambda"), "tau"),
+                               dynamics=(SpatialDynamics,)),
+    "contact_impulse": Recipe(derive=_contact("contact_impulse", ("v_plus", "impulse")),
+                              dynamics=(SpatialDynamics,)),
 }

@@ -36,15 +36,21 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_U
 from ..derivation.layout import Pose
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
-INPUTS = STATE_INPUTS + ("v",)        # v: a velocity-space increment (integrate's), of nv
+INPUTS = STATE_INPUTS + ("v", "active")   # v: a velocity-space increment (integrate's), of nv;
+# active: the contact mask (contact_dynamics'), a real per contact, nonzero where it holds
 # |norm - 1| of a quaternion that the status-returning functions accept (integrate normalises
 # it), beyond which they return STATUS_NOT_UNIT_QUATERNION.
 QUATERNION_TOLERANCE = 1e-6
 
 
 def input_length(name: str, sizes) -> int:
-    """The length of a state input (or a tangent vector v): q has nq entries, the others nv."""
-    return sizes.nq if name == "q" else sizes.nv
+    """The length of an input: q has nq entries, the contact mask one per contact, the others nv."""
+    return sizes.nq if name == "q" else len(sizes.contacts) if name == "active" else sizes.nv
+
+
+def contact_rows(model) -> int:
+    """The rows of the contact constraints (3 a point contact, 6 a welded one), of lambda."""
+    return sum(c.dimension for c in model.contacts)
 
 
 def has_quaternions(model) -> bool:
@@ -116,6 +122,7 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
+    needs_contacts: bool = False               # only where the model has contact frames (--contacts)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -123,7 +130,8 @@ class ApiFunction:
         """Whether a build of `model` (n, parents, nq, nv) has this function."""
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
-                and (has_quaternions(model) or not self.needs_quaternions))
+                and (has_quaternions(model) or not self.needs_quaternions)
+                and (bool(getattr(model, "contacts", ())) or not self.needs_contacts))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -254,6 +262,20 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
+    ApiFunction(name="contact_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau", "active"),
+                outputs=_vector("qdd") + (Output(name="lambda", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="Forward dynamics under the contacts (the header's contact list) where active[c] != 0: "
+                        "H qdd + h = tau + Jc^T lambda with Jc qdd + Jc-dot qd = -Kd Jc qd (Kd the "
+                        "generated contact damping, 1/s); lambda the contact forces, world axes (N, N m), "
+                        "0 for an inactive contact. A dependent active set (two coincident feet) returns "
+                        "NOT_POSITIVE_DEFINITE"),
+    ApiFunction(name="contact_impulse", returns=Returns.STATUS, inputs=("q", "qd", "active"),
+                outputs=_vector("v_plus") + (Output(name="impulse", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="The velocity v_plus after an inelastic impact of the active contacts at the velocity "
+                        "qd before it: H (v_plus - qd) = Jc^T impulse, Jc v_plus = 0 (impulse: N s, world axes, "
+                        "0 for an inactive contact)"),
     # the templates' functions (their full header comments are templates/header.h.j2's)
     ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
                 writes_parameters=True, reads_parameters=frozenset(),

@@ -10,7 +10,7 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__, progress
-from .api import (QUATERNION_TOLERANCE, REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE,
+from .api import (QUATERNION_TOLERANCE, contact_rows, REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE,
                   STATUS_NOT_UNIT_QUATERNION, STATUS_OK, has_quaternions, has_tip)
 from ..derivation.base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
@@ -216,7 +216,9 @@ def topology_context(model) -> dict:
     return dict(joint_names_initializer=initializer([c_string_literal(j.name) for j in model.joints]),
                 parents_initializer=initializer([str(p) for p in parents]), tip=has_tip(model),
                 leaves=[model.bodies[i] for i in range(model.n) if i not in parents],
-                attached=[body(p) for p in parents])
+                attached=[body(p) for p in parents], contacts=model.contacts, contact_rows=contact_rows(model),
+                contact_names_initializer=initializer([c_string_literal(c.name) for c in model.contacts]),
+                contact_dimensions_initializer=initializer([str(c.dimension) for c in model.contacts]))
 
 
 # How templates/source.c.j2's integrate moves each joint's slice of q: by the sizes of its

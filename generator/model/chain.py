@@ -262,6 +262,18 @@ def default_body_names(n: int) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class Contact:
+    """A contact frame fixed at generation (--contacts): a named frame of the file (a link
+    merged into a body, or a body itself) at `placement` in body `body`'s file frame; a point
+    contact (dimension 3: the frame origin's linear acceleration is constrained) or a welded
+    one (6: its angular acceleration too)."""
+    name: str
+    body: int
+    placement: Transform
+    dimension: int = 3
+
+
+@dataclass(frozen=True)
 class ChainModel:
     name: str
     joints: tuple[ChainJoint, ...]
@@ -281,6 +293,8 @@ class ChainModel:
     locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
+    contacts: tuple[Contact, ...] = ()         # the contact frames of contact_dynamics (--contacts)
+    contact_damping: float = 0.0               # Baumgarte's velocity gain Kd of the contacts, 1/s
 
     def __post_init__(self):
         # (frozen: the defaults are set through object.__setattr__, once, at construction)
@@ -340,6 +354,8 @@ class ChainModel:
         """The model itself: where it was read from is not part of it (nor of the digest)."""
         data = dataclasses.asdict(self) | {"source": None}
         del data["source_sha256"], data["locked"]
+        if not self.contacts:           # (a model without contacts keeps the digest it had)
+            del data["contacts"], data["contact_damping"]
         return data
 
     def digest(self) -> str:

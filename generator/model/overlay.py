@@ -14,6 +14,9 @@ An overlay is TOML with a top-level `urdf` key::
                                    # list of names locks them at 0 (lock = ["j1", "j2"])
     mimic = "independent"          # read <mimic> joints as joints of their own (default "refuse")
     floating_base = true           # joint 0 a free joint carrying the base link (no tip; default false)
+    contacts = ["FL_FOOT", "HR_FOOT:6d"]   # without a tip: contact frames (links) of contact_dynamics,
+                                   # a point (3d, default) or welded (6d); "A,B:6d" as --contacts too
+    contact_damping = 20.0         # Baumgarte's velocity gain of the contacts, 1/s (default 0)
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
@@ -36,7 +39,7 @@ from .robots import resolve
 from .urdf import load_urdf
 
 _TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
-             "defaults", "joint"}
+             "contacts", "contact_damping", "defaults", "joint"}
 
 
 def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
@@ -77,6 +80,7 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
                          name=name if name is not None else data.get("name"), gravity=gravity,
                          overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
                          lock=lock, mimic=data.get("mimic", "refuse"), floating_base=data.get("floating_base", False),
+                         contacts=data.get("contacts", ()), contact_damping=data.get("contact_damping", 0.0),
                          max_links=max_links, max_bytes=max_bytes)
     except ModelError as exc:            # name the overlay too: the problem may be in either file
         raise ModelError(f"{path}: {exc}") from None

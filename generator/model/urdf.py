@@ -84,6 +84,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
+from .contacts import contact_gain, parse_contacts, resolve_contacts
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
 from .joint_types import FREE, URDF_MOVING_TYPES
@@ -594,8 +595,9 @@ def _root_joint(root: str) -> _Joint:
 
 
 def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, floating: bool = False):
-    """(ChainJoints, parents, tip link, tip Transform, notes, locked values) of every moving
-    joint below `root`, in Pinocchio's order (depth first, each link's children by joint name:
+    """(ChainJoints, parents, tip link, tip Transform, notes, locked values, frames) of every
+    moving joint below `root` (frames: {link: (its body, -1 the world, and its frame in the
+    body's frame)}), in Pinocchio's order (depth first, each link's children by joint name:
     urdfdom keeps the joints in a std::map), the locked ones welded at their values like fixed ones.
     `floating`: joint 0 is a free joint carrying the root link (and every link fixed to it),
     as Pinocchio's buildModelFromUrdf(path, JointModelFreeFlyer()) reads the file."""
@@ -651,7 +653,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, float
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values, at
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -731,12 +733,16 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
 def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
               gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
               lock: Mapping[str, float] | None = None, mimic: str = "refuse", floating_base: bool = False,
-              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES, contacts=(),
+              contact_damping: float = 0.0) -> ChainModel:
     """The serial chain from `base` to `tip` of a URDF file, or without a tip the tree below
     `base` (its moving joints but the `lock`ed ones, {name: value}), validated; see the module
     doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
     `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused);
-    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip)."""
+    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip);
+    `contacts` "NAME[:3d|6d],..." (or a list) names links of the tree as contact frames
+    (model/contacts.py), held by contact_dynamics with Baumgarte's velocity gain
+    `contact_damping` (1/s, >= 0)."""
     path = Path(path)
     root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
@@ -760,8 +766,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
         parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes, locked = _build_tree(tree, base, lock or {}, mimic, path,
-                                                                          floating=floating_base)
+        joints, parents, tip, tip_transform, notes, locked, frames = _build_tree(
+            tree, base, lock or {}, mimic, path, floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
                           f"limit of {max_links}; "
@@ -777,6 +783,13 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         locked=tuple(sorted(locked.items())), source=str(path),
         source_sha256=hashlib.sha256(data).hexdigest())
     try:
+        if contacts:
+            if not whole:
+                raise ModelError("contacts are frames of a tree loaded whole: drop the tip")
+            model = dataclasses.replace(model, contacts=resolve_contacts(parse_contacts(contacts), frames),
+                                        contact_damping=contact_gain(contact_damping))
+        elif contact_damping:
+            raise ModelError("a contact damping applies to contacts: give them too")
         return validate_chain(model)
     except ModelError as exc:
         raise _fail(path, str(exc)) from None

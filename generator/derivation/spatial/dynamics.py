@@ -10,8 +10,10 @@ from ..tape import Tape
 from ..friction import friction as joint_friction
 from ..layout import SPATIAL
 from ..ldlt import ldlt_solve
+from ..parameters import exact
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
+from .contact import contact_dynamics, contact_impulse
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
@@ -127,6 +129,15 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
             out.append((qdd, pivots, self.pivot_thresholds(tolerance)))
         return out
+
+    def contact_dynamics(self, tau, active, tolerance):
+        """(qdd, lambda, pivots, thresholds) under the model's contacts with the mask `active`
+        (contact.py; the model's contact damping as Baumgarte's velocity gain)."""
+        return contact_dynamics(self, self.model.contacts, tau, active, exact(self.model.contact_damping), tolerance)
+
+    def contact_impulse(self, active, tolerance):
+        """(v_plus, impulse, pivots, thresholds) of an impact at the velocity qd (contact.py)."""
+        return contact_impulse(self, self.model.contacts, active, tolerance)
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""
