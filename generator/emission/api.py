@@ -82,6 +82,13 @@ CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs 
 SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
 
 
+def has_frames(model) -> bool:
+    """Whether `model` has frames selected for the whole-body frame functions (ChainModel.
+    selected_frames: a branched tree's or a floating base's leaves by default, a serial chain's
+    only with --frames, so that its generated files stay what they were)."""
+    return bool(getattr(model, "selected_frames", ()))     # (a planar RobotModel has none)
+
+
 def has_tip(model) -> bool:
     """Whether `model` (n and parents) ends in one tip: a serial chain, every body hanging on
     the one before it (a ChainModel's parents are depth-first, so one leaf means one path)."""
@@ -116,6 +123,7 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
+    needs_frames: bool = False                 # only where the model has selected frames (has_frames)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -123,7 +131,8 @@ class ApiFunction:
         """Whether a build of `model` (n, parents, nq, nv) has this function."""
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
-                and (has_quaternions(model) or not self.needs_quaternions))
+                and (has_quaternions(model) or not self.needs_quaternions)
+                and (has_frames(model) or not self.needs_frames))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -227,6 +236,23 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",), needs_tip=True,
                 outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.nv)),),
                 summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
+    ApiFunction(name="frame_placements", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="X", shape=lambda s: (len(s.selected_frames), 12)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Placements of the frames <NAME>_FRAME_NAMES in the base frame, k x 12 row-major: frame "
+                        "f's [R | p] (3 x 4 row-major, R its rotation, p its origin, m) at X[12 f]."),
+    ApiFunction(name="frame_jacobians", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="J", shape=lambda s: (len(s.selected_frames), 6, s.nv)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Jacobians of the frames <NAME>_FRAME_NAMES, k x 6 x nv row-major, linear rows first, at "
+                        "each frame's origin in base-frame axes (Pinocchio's LOCAL_WORLD_ALIGNED): "
+                        "(v, omega) of frame f = J[6 nv f ..] qd."),
+    ApiFunction(name="frame_accelerations_drift", returns=Returns.STATUS, inputs=("q", "qd"), needs_frames=True,
+                outputs=(Output(name="a", shape=lambda s: (len(s.selected_frames), 6)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Drifts Jdot qd of the frames <NAME>_FRAME_NAMES, k x 6, linear first: each frame "
+                        "origin's classical acceleration at qdd = 0, base-frame axes (Pinocchio's "
+                        "getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),

@@ -257,6 +257,8 @@ class Sizes:
         self.layout, self.model = dynamics.layout, dynamics.model
         self.n, self.nq, self.nv = dynamics.model.n, dynamics.model.nq, dynamics.model.nv
         self.parents = dynamics.model.parents
+        # the whole-body frames' names (ChainModel.selected_frames; a planar arm has none)
+        self.selected_frames = getattr(dynamics.model, "selected_frames", ())
 
     @cached_property
     def standard(self):

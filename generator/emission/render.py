@@ -210,13 +210,19 @@ def initializer(items) -> CText:
 
 def topology_context(model) -> dict:
     """What the header says of the model's joints and their tree: the name and parent
-    initializers, whether it ends in one tip, its leaf bodies, where each joint is attached."""
+    initializers, whether it ends in one tip, its leaf bodies, where each joint is attached;
+    the frames of the whole-body frame functions (name, the body they are on) and their names'
+    initializer."""
     parents = model.parents
     body = lambda i: "the base's frame" if i < 0 else f"the frame of body {i + 1} ({model.bodies[i]})"
     return dict(joint_names_initializer=initializer([c_string_literal(j.name) for j in model.joints]),
                 parents_initializer=initializer([str(p) for p in parents]), tip=has_tip(model),
                 leaves=[model.bodies[i] for i in range(model.n) if i not in parents],
-                attached=[body(p) for p in parents])
+                attached=[body(p) for p in parents],
+                frames=[(f.name, "the base" if f.body < 0 else model.bodies[f.body])
+                        for f in getattr(model, "generated_frames", ())],
+                frame_names_initializer=initializer([c_string_literal(f.name)
+                                                     for f in getattr(model, "generated_frames", ())]))
 
 
 # How templates/source.c.j2's integrate moves each joint's slice of q: by the sizes of its

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import decimal
+import difflib
 import hashlib
 import json
 import math
@@ -262,6 +263,15 @@ def default_body_names(n: int) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
+class Frame:
+    """A named frame fixed to a body: a file's link merged into it (the moving link itself at
+    the identity), an MJCF body or site; body -1 is the base (links fixed to the world)."""
+    name: str
+    body: int
+    placement: Transform = Transform()         # in the body's file frame (the base frame for -1)
+
+
+@dataclass(frozen=True)
 class ChainModel:
     name: str
     joints: tuple[ChainJoint, ...]
@@ -276,6 +286,10 @@ class ChainModel:
     tip_link: str = "tip"
     notes: tuple[str, ...] = ()                # what the loader did (locked joints, merges), for the banner
     snapped: tuple[Snap, ...] = ()             # written angles read as multiples of pi/2, for the banner
+    # every named frame of the file (its link order), and the names of those the whole-body
+    # frame functions are generated for (select_frames; none: no such functions)
+    frames: tuple[Frame, ...] = ()
+    selected_frames: tuple[str, ...] = ()
     # the joints of the file welded at a value ((name, q), --lock), for the reference engines'
     # own reading of the file; the notes say it in the digest
     locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
@@ -336,15 +350,64 @@ class ChainModel:
         name = self.source.replace("\\", "/").rsplit("/", 1)[-1]
         return f"{name} (sha256 {self.source_sha256})" if self.source_sha256 else name
 
+    @property
+    def generated_frames(self) -> tuple[Frame, ...]:
+        """The selected frames, in their selection's order."""
+        by_name = {f.name: f for f in self.frames}
+        return tuple(by_name[name] for name in self.selected_frames)
+
     def to_dict(self) -> dict:
-        """The model itself: where it was read from is not part of it (nor of the digest)."""
+        """The model itself: where it was read from is not part of it (nor of the digest); nor
+        are its frames when none is generated (the code does not depend on them: a model
+        without frame functions keeps the digest it had before frames were read)."""
         data = dataclasses.asdict(self) | {"source": None}
         del data["source_sha256"], data["locked"]
+        if not self.selected_frames:
+            del data["frames"], data["selected_frames"]
         return data
 
     def digest(self) -> str:
         text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def is_serial_chain(model: ChainModel) -> bool:
+    """A fixed-base serial chain (every body on the one before it): the model with one tip,
+    whose tip_jacobian is its frame function; it gets frame functions only when asked."""
+    return tuple(model.parents) == serial_parents(model.n) and not model.floating
+
+
+def leaf_frames(model: ChainModel, leaf_names) -> tuple[str, ...]:
+    """The default frame selection: per leaf body (no body hangs on it), in body order, the
+    frames on it named in leaf_names (the file's leaf links: solo12's FL_FOOT on its lower
+    leg), or the body's own frame if none is; () for a serial chain (its tip is tip_jacobian's)."""
+    if is_serial_chain(model):
+        return ()
+    carriers, names = set(model.parents), []
+    for i, body in enumerate(model.bodies):
+        if i in carriers:
+            continue
+        leaves = [f.name for f in model.frames if f.body == i and f.name in leaf_names]
+        names += leaves or [body]
+    return tuple(names)
+
+
+def select_frames(model: ChainModel, names) -> ChainModel:
+    """The model with the frames `names` (a sequence of frame names, in the order given)
+    selected for generation; ModelError naming an unknown or repeated one."""
+    known = [f.name for f in model.frames]
+    seen = set()
+    for name in names:
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else f" (it has {len(known)} frames)"
+            raise ModelError(f"the model has no frame '{name}'{hint}")
+        if name in seen:
+            raise ModelError(f"frame '{name}' is selected twice")
+        seen.add(name)
+    if not names:
+        raise ModelError("select at least one frame (--frames NAME,...)")
+    return dataclasses.replace(model, selected_frames=tuple(names))
 
 
 def _finite(value, what: str) -> float:
@@ -411,6 +474,14 @@ def validate_chain(model: ChainModel) -> ChainModel:
             raise ModelError(f"body {i} ('{model.bodies[i]}') hangs on body {parent}, whose subtree body "
                              f"{i - 1} has already left: order the bodies depth first (each body's subtree "
                              "right after it)")
+    names = [f.name for f in model.frames]
+    for f in model.frames:
+        if not -1 <= f.body < model.n or names.count(f.name) > 1:
+            raise ModelError(f"frame '{f.name}' must be named once and lie on a body (-1 .. {model.n - 1}), "
+                             f"got body {f.body}")
+    missing = set(model.selected_frames) - set(names)
+    if missing:
+        raise ModelError(f"the selected frames {', '.join(sorted(missing))} are not frames of the model")
     carriers = set(model.parents)
     for i, j in enumerate(model.joints):
         where = f"joint '{j.name}'"

@@ -84,8 +84,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, Frame, RigidBody, Transform, rotation_rpy,
+                    check_body, combine_bodies, joint_motion, leaf_frames, serial_parents, snapped_angle,
+                    validate_chain)
 from .joint_types import FREE, URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
@@ -392,8 +393,10 @@ class _Body:
         self.joint, self.path = joint, path
         self.body = RigidBody(0.0)
         self.welded: dict[str, list[str]] = {}          # link it hangs from -> welded joints
+        self.links: list[tuple[str, Transform]] = []    # its links and their placements: its frames
 
     def add(self, link, placement: Transform) -> None:
+        self.links.append((link.name, placement))
         if self.joint is None:
             return
         own = _link_body(link)
@@ -563,8 +566,7 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
             placement = Transform()
         else:
             composed.append(joint.name)
-        if current is not None:
-            current.add(tree.links[joint.child], placement)
+        (current or base_body).add(tree.links[joint.child], placement)     # (the base's: a frame only)
     if current is None:
         raise _fail(path, f"there is no moving joint between the base link '{base}' and the tip link "
                           f"'{chain[-1].child if chain else base}'")
@@ -572,7 +574,20 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
     base_welds = [name for names in base_body.welded.values() for name in names]
     above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, base)]
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, placement, _notes(bodies, base_welds + above, base, composed)
+    return joints, placement, _notes(bodies, base_welds + above, base, composed), _frames(tree, base, base_body, bodies)
+
+
+def _frames(tree: _Tree, base: str, world: _Body, bodies: list[_Body]) -> tuple[Frame, ...]:
+    """Every link placed on a body (on the base, -1, the base link and the links welded to it),
+    in the file's link order."""
+    placed = {base: (-1, Transform())} | {name: (-1, p) for name, p in world.links}
+    for k, body in enumerate(bodies):
+        placed.update({name: (k, p) for name, p in body.links})
+    return tuple(Frame(name, *placed[name]) for name in tree.links if name in placed)
+
+
+def _leaf_links(tree: _Tree) -> set[str]:
+    return {name for name, joints in tree.children.items() if not joints}
 
 
 def _below(tree: _Tree, link: str, base: str) -> bool:
@@ -651,7 +666,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, float
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values, _frames(tree, root, world, bodies)
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -757,10 +772,10 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         tip = leaves[0]                 # a single path is the chain it is, as it always was
     whole = tip is None
     if not whole:
-        joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
+        joints, tip_transform, notes, frames = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
         parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes, locked = _build_tree(tree, base, lock or {}, mimic, path,
+        joints, parents, tip, tip_transform, notes, locked, frames = _build_tree(tree, base, lock or {}, mimic, path,
                                                                           floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
@@ -775,7 +790,8 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()),
         locked=tuple(sorted(locked.items())), source=str(path),
-        source_sha256=hashlib.sha256(data).hexdigest())
+        source_sha256=hashlib.sha256(data).hexdigest(), frames=frames)
+    model = dataclasses.replace(model, selected_frames=leaf_frames(model, _leaf_links(tree)))
     try:
         return validate_chain(model)
     except ModelError as exc:

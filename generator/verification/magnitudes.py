@@ -73,6 +73,7 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
         "energy": s_c,
         "length": reach_scale(model, q),
+        "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
         "derivative": 0.0,     # each derivative matrix against its own largest entry
         "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
     }

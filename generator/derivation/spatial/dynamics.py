@@ -15,6 +15,7 @@ from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
+from .frame_kinematics import frame_accelerations_drift, frame_jacobians, frame_placements
 from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
 from .mass_matrix import mass_matrix
@@ -93,6 +94,15 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def tip_jacobian(self):
         return tip_jacobian(self.chain)
+
+    def frame_placements(self):
+        return frame_placements(self.chain)
+
+    def frame_jacobians(self):
+        return frame_jacobians(self.chain)
+
+    def frame_accelerations_drift(self):
+        return frame_accelerations_drift(self.chain, self.qd)
 
     @property
     def forward_dynamics_methods(self):

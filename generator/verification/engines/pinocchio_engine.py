@@ -74,13 +74,16 @@ def body_inertia(body) -> pin.Inertia:
 
 def build_chain_model(chain: ChainModel) -> pin.Model:
     """A ``pin.Model`` of the ChainModel, joint by joint on its parent's joint (joint id
-    parents[i] + 1, 0 the universe), with the frame "tip" on the last joint."""
+    parents[i] + 1, 0 the universe), with the frame "tip" on the last joint and the chain's
+    named frames (ChainModel.frames) as operational frames."""
     model = pin.Model()
     model.name = chain.name
     for joint, parent in zip(chain.joints, chain.parents):
         jid = model.addJoint(parent + 1, joint_model(joint), se3(joint.origin), joint.name)
         model.appendBodyToJoint(jid, body_inertia(joint.body), pin.SE3.Identity())
     model.addFrame(pin.Frame("tip", jid, se3(chain.tip), pin.FrameType.OP_FRAME))
+    for frame in chain.frames:          # the named frames, on their bodies' joints (0: the universe)
+        model.addFrame(pin.Frame(frame.name, frame.body + 1, se3(frame.placement), pin.FrameType.OP_FRAME))
     _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
     return model
 
@@ -323,6 +326,44 @@ class PinocchioArm:
         J = pin.getFrameJacobian(self.model, self.data, self._tip(), pin.LOCAL_WORLD_ALIGNED).reshape(6, self.nv)
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
+
+    def _frame_ids(self) -> list[int]:
+        """The ids of the model's generated frames (ChainModel.selected_frames): a URDF's own
+        parse names them as bodies (its links), build_chain_model as operational frames."""
+        ids = []
+        for name in self.robot.selected_frames:
+            kinds = [k for k in (pin.FrameType.BODY, pin.FrameType.OP_FRAME) if self.model.existFrame(name, k)]
+            if not kinds:
+                raise ValueError(f"Pinocchio's model of {self.robot.name} has no frame {name!r}")
+            ids.append(self.model.getFrameId(name, kinds[0]))
+        return ids
+
+    def frame_placements(self, q) -> np.ndarray:
+        """(k, 12): each generated frame's [R | p] in the base frame, row-major."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return np.array([self.base.actInv(self.data.oMf[f]).homogeneous[:3].reshape(-1) for f in self._frame_ids()])
+
+    def frame_jacobians(self, q) -> np.ndarray:
+        """(k, 6, nv): each generated frame's LOCAL_WORLD_ALIGNED Jacobian, base-frame axes, linear rows first."""
+        pin.computeJointJacobians(self.model, self.data, self._q(q))
+        pin.updateFramePlacements(self.model, self.data)
+        rt = self.base.rotation.T
+        out = []
+        for f in self._frame_ids():
+            J = pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.nv)
+            out.append(np.vstack([rt @ J[:3], rt @ J[3:]]))
+        return np.array(out)
+
+    def frame_accelerations_drift(self, q, qd) -> np.ndarray:
+        """(k, 6): each generated frame origin's classical acceleration at qdd = 0 (Jdot qd),
+        LOCAL_WORLD_ALIGNED in base-frame axes, linear first."""
+        qd = _vector(qd, self.nv, "qd")
+        pin.forwardKinematics(self.model, self.data, self._q(q), qd, np.zeros(self.nv))
+        pin.updateFramePlacements(self.model, self.data)
+        rt = self.base.rotation.T
+        return np.array([np.concatenate([rt @ a.linear, rt @ a.angular]) for a in
+                         (pin.getFrameClassicalAcceleration(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
+                          for f in self._frame_ids())])
 
     # -- simulation ----------------------------------------------------------------------
 

@@ -99,8 +99,9 @@ def _base_regressor(engine, layout, q, qd, qdd):
     return {"Yb": engine.regressor(q, qd, qdd)[:, list(base_parameters(engine.robot).independent)]}
 
 
-def _derivatives(engine, layout, *inputs, method: str):
-    """The engine's analytic derivatives, in the registry's order; None where it has none."""
+def _if_engine_has(engine, layout, *inputs, method: str):
+    """The engine's method's outputs (analytic derivatives, frame kinematics), in the
+    registry's order; None where it has none (MuJoCo's model has no named frames)."""
     found = getattr(engine, method, None)
     return None if found is None else found(*inputs)
 
@@ -116,15 +117,21 @@ REFERENCES: dict[str, Reference] = {
     "potential_energy": Reference(symbol="V", magnitude="gravity", relative_in_base=True),
     "forward_kinematics": Reference(symbol="FK", magnitude="length", per_output=KINEMATICS),
     "tip_jacobian": Reference(symbol="J", magnitude="length", compute=_jacobian),
+    "frame_placements": Reference(symbol="FX", magnitude="length",
+                                  compute=partial(_if_engine_has, method="frame_placements")),
+    "frame_jacobians": Reference(symbol="FJ", magnitude="length",
+                                 compute=partial(_if_engine_has, method="frame_jacobians")),
+    "frame_accelerations_drift": Reference(symbol="Fa", magnitude="acceleration",
+                                           compute=partial(_if_engine_has, method="frame_accelerations_drift")),
     "forward_dynamics": Reference(symbol="FD", magnitude="forward", conditioning=Conditioning.IN_MAGNITUDE),
     "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
                           compute=_dynamics),
     "inverse_dynamics_derivatives": Reference(
         symbol="dID", magnitude="derivative",
-        compute=partial(_derivatives, method="inverse_dynamics_derivatives")),
+        compute=partial(_if_engine_has, method="inverse_dynamics_derivatives")),
     "forward_dynamics_derivatives": Reference(
         symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
-        compute=partial(_derivatives, method="forward_dynamics_derivatives")),
+        compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
