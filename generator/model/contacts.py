@@ -1,7 +1,7 @@
 """Contact frames fixed at generation: `--contacts NAME[:3d|6d],...` (or an overlay's
-`contacts = [...]`) read against the frames a loader keeps, {link name: (body, placement in
-the body's file frame)} (every link of the file merged into a moving body, the bodies
-themselves included; links fixed to the world are not frames a contact can hold).
+`contacts = [...]`) read against the frames a loader keeps (ChainModel.frames: every link of
+the file merged into a body, the bodies themselves included; links fixed to the world are not
+frames a contact can hold).
 
 A contact is a point (3d, the default: the frame origin's linear acceleration, world axes) or
 a weld (6d: its angular acceleration too), in the order given; contact_dynamics and
@@ -11,9 +11,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from typing import Mapping
-
-from .chain import Contact, Transform
+from .chain import Contact, Frame
 from .planar import ModelError
 
 DIMENSIONS = {"3d": 3, "6d": 6}
@@ -44,17 +42,16 @@ def contact_gain(value) -> float:
     return float(value)
 
 
-def resolve_contacts(specs, frames: Mapping[str, tuple[int, Transform]]) -> tuple[Contact, ...]:
+def resolve_contacts(specs, frames: tuple[Frame, ...]) -> tuple[Contact, ...]:
     """The Contacts of `specs` ((name, dimension), ...) on `frames`; an unknown name (or one
     fixed to the world) is refused with the nearest frame's name."""
-    movable = {name: at for name, at in frames.items() if at[0] >= 0}
+    movable = {f.name: f for f in frames if f.body >= 0}
     contacts = []
     for name, dimension in specs:
         if name not in movable:
             close = difflib.get_close_matches(name, sorted(movable), n=1)
-            why = "is fixed to the world" if name in frames else "is not a frame of the model"
+            why = "is fixed to the world" if name in {f.name for f in frames} else "is not a frame of the model"
             hint = f"; did you mean '{close[0]}'?" if close else ""
             raise ModelError(f"contact '{name}' {why}{hint}")
-        body, placement = movable[name]
-        contacts.append(Contact(name=name, body=body, placement=placement, dimension=dimension))
+        contacts.append(Contact(frame=movable[name], dimension=dimension))
     return tuple(contacts)

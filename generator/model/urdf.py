@@ -85,8 +85,9 @@ from pathlib import Path
 from xml.etree.ElementTree import tostring
 
 from .contacts import contact_gain, parse_contacts, resolve_contacts
-from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, Frame, RigidBody, Transform, rotation_rpy,
+                    check_body, combine_bodies, joint_motion, leaf_frames, serial_parents, snapped_angle,
+                    validate_chain)
 from .joint_types import FREE, URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
@@ -393,8 +394,10 @@ class _Body:
         self.joint, self.path = joint, path
         self.body = RigidBody(0.0)
         self.welded: dict[str, list[str]] = {}          # link it hangs from -> welded joints
+        self.links: list[tuple[str, Transform]] = []    # its links and their placements: its frames
 
     def add(self, link, placement: Transform) -> None:
+        self.links.append((link.name, placement))
         if self.joint is None:
             return
         own = _link_body(link)
@@ -564,8 +567,7 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
             placement = Transform()
         else:
             composed.append(joint.name)
-        if current is not None:
-            current.add(tree.links[joint.child], placement)
+        (current or base_body).add(tree.links[joint.child], placement)     # (the base's: a frame only)
     if current is None:
         raise _fail(path, f"there is no moving joint between the base link '{base}' and the tip link "
                           f"'{chain[-1].child if chain else base}'")
@@ -573,7 +575,20 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
     base_welds = [name for names in base_body.welded.values() for name in names]
     above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, base)]
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, placement, _notes(bodies, base_welds + above, base, composed)
+    return joints, placement, _notes(bodies, base_welds + above, base, composed), _frames(tree, base, base_body, bodies)
+
+
+def _frames(tree: _Tree, base: str, world: _Body, bodies: list[_Body]) -> tuple[Frame, ...]:
+    """Every link placed on a body (on the base, -1, the base link and the links welded to it),
+    in the file's link order."""
+    placed = {base: (-1, Transform())} | {name: (-1, p) for name, p in world.links}
+    for k, body in enumerate(bodies):
+        placed.update({name: (k, p) for name, p in body.links})
+    return tuple(Frame(name, *placed[name]) for name in tree.links if name in placed)
+
+
+def _leaf_links(tree: _Tree) -> set[str]:
+    return {name for name, joints in tree.children.items() if not joints}
 
 
 def _below(tree: _Tree, link: str, base: str) -> bool:
@@ -595,9 +610,8 @@ def _root_joint(root: str) -> _Joint:
 
 
 def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, floating: bool = False):
-    """(ChainJoints, parents, tip link, tip Transform, notes, locked values, frames) of every
-    moving joint below `root` (frames: {link: (its body, -1 the world, and its frame in the
-    body's frame)}), in Pinocchio's order (depth first, each link's children by joint name:
+    """(ChainJoints, parents, tip link, tip Transform, notes, locked values) of every moving
+    joint below `root`, in Pinocchio's order (depth first, each link's children by joint name:
     urdfdom keeps the joints in a std::map), the locked ones welded at their values like fixed ones.
     `floating`: joint 0 is a free joint carrying the root link (and every link fixed to it),
     as Pinocchio's buildModelFromUrdf(path, JointModelFreeFlyer()) reads the file."""
@@ -653,7 +667,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, float
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values, at
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values, _frames(tree, root, world, bodies)
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -740,7 +754,7 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
     doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
     `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused);
     `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip);
-    `contacts` "NAME[:3d|6d],..." (or a list) names links of the tree as contact frames
+    `contacts` "NAME[:3d|6d],..." (or a list) names frames (links) as contact frames
     (model/contacts.py), held by contact_dynamics with Baumgarte's velocity gain
     `contact_damping` (1/s, >= 0)."""
     path = Path(path)
@@ -763,11 +777,11 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         tip = leaves[0]                 # a single path is the chain it is, as it always was
     whole = tip is None
     if not whole:
-        joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
+        joints, tip_transform, notes, frames = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
         parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes, locked, frames = _build_tree(
-            tree, base, lock or {}, mimic, path, floating=floating_base)
+        joints, parents, tip, tip_transform, notes, locked, frames = _build_tree(tree, base, lock or {}, mimic, path,
+                                                                          floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
                           f"limit of {max_links}; "
@@ -781,11 +795,10 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()),
         locked=tuple(sorted(locked.items())), source=str(path),
-        source_sha256=hashlib.sha256(data).hexdigest())
+        source_sha256=hashlib.sha256(data).hexdigest(), frames=frames)
+    model = dataclasses.replace(model, selected_frames=leaf_frames(model, _leaf_links(tree)))
     try:
         if contacts:
-            if not whole:
-                raise ModelError("contacts are frames of a tree loaded whole: drop the tip")
             model = dataclasses.replace(model, contacts=resolve_contacts(parse_contacts(contacts), frames),
                                         contact_damping=contact_gain(contact_damping))
         elif contact_damping:

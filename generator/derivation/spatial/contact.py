@@ -1,17 +1,9 @@
 """Contact-constrained forward dynamics and impacts for contact frames fixed at generation and
 an activity mask given at run time.
 
-Kinematics of the contact frames (world axes, Pinocchio's LOCAL_WORLD_ALIGNED). Base to leaves,
-with a joint's columns of S (child frame) turned to world axes, (v_J, w_J) = R_i S qd_i its
-velocity at the child origin o_i, and qdd = 0:
-
-  w_i = w_l + w_J,            o'_i = o'_l + w_l x (o_i - o_l) + v_J,
-  a_i = a_l + w_l x w_J,      o''_i = o''_l + a_l x (o_i - o_l) + w_l x (o'_i - o'_l) + w_i x v_J
-
-(S is constant in the child frame, so d/dt of R_i S is w_i x R_i S). A contact at r = R_b c from
-the origin of its body b has the velocity o'_b + w_b x r and the drift of its classical
-acceleration (J-dot v) gamma = (o''_b + a_b x r + w_b x (w_b x r), a_b); its Jacobian's column
-of each supporting joint is (v_J + w_J x (p - o_i), w_J) per unit rate, the tip Jacobian's.
+The contacts' rows: per contact its frame's Jacobian (frame_kinematics.py, LOCAL_WORLD_ALIGNED,
+rows (v, w)) and drift Jdot v (its classical acceleration at qdd = 0), the 3 linear rows of a
+point contact, all 6 of a welded one.
 
 Constrained dynamics. With the active contacts' rows Jc (3 or 6 a contact, m in all),
 H qdd + h = tau + Jc^T lambda and Jc qdd = -(gamma + Kd Jc qd) (Baumgarte's velocity term, Kd
@@ -33,77 +25,23 @@ from __future__ import annotations
 import sympy as sp
 
 from ..ldlt import ldlt_factor, solve_factored
-from ..parameters import exact
-from .kinematics import frames
-from .vectors import ZERO, add, cross, total
+from .frame_kinematics import frame_accelerations_drift, frame_jacobians
+from .vectors import total
 
 
-def _matvec(R, x):
-    return tuple(total(*(R[r][k] * x[k] for k in range(3) if R[r][k] != 0 and x[k] != 0)) for r in range(3))
-
-
-def _named(tape, v):
-    return tuple(tape.define(x) for x in v)
-
-
-def contact_kinematics(chain, contacts, qd):
-    """(Jc rows [[nv entries], ...], gamma [entries], Jc qd [entries]), per contact its 3 linear
-    rows, then for a 6d contact its 3 angular ones (module doc)."""
-    tape, d = chain.tape, chain.tape.define
-    bodies, _ = frames(chain)
-    w, v, a, acc, joint_w, joint_v = [], [], [], [], [], []
-    columns = []              # per joint, its S columns in world axes: [(linear, angular)]
-    for i, ((R, o), joint) in enumerate(zip(bodies, chain.joints)):
-        cols = joint.jacobian_column(R, lambda: ZERO)
-        columns.append(cols)
-        rates = chain.rates(i, qd)
-        wJ = _named(tape, add(*([tuple(x * r for x in c[1]) for c, r in zip(cols, rates)] or [ZERO])))
-        vJ = _named(tape, add(*([tuple(x * r for x in c[0]) for c, r in zip(cols, rates)] or [ZERO])))
-        p = chain.parents[i]
-        if p < 0:
-            wi, vi, ai = wJ, vJ, ZERO
-            acci = _named(tape, cross(wi, vJ))
-        else:
-            lever = _named(tape, tuple(o[k] - bodies[p][1][k] for k in range(3)))
-            wi = _named(tape, add(w[p], wJ))
-            vi = _named(tape, add(v[p], cross(w[p], lever), vJ))
-            ai = _named(tape, add(a[p], cross(w[p], wJ)))
-            acci = _named(tape, add(acc[p], cross(a[p], lever), cross(w[p], tuple(vi[k] - v[p][k] for k in range(3))),
-                                    cross(wi, vJ)))
-        w.append(wi), v.append(vi), a.append(ai), acc.append(acci)
-        joint_w.append(wJ), joint_v.append(vJ)
-    rows, gamma, velocity = [], [], []
-    for contact in contacts:
-        b = contact.body
-        R, o = bodies[b]
-        # the placement in the derivation's frame of body b (the file's turned: turn^T c)
-        r = _named(tape, _matvec(R, _matvec(tuple(zip(*chain.turn_exact(b))), [exact(x) for x in contact.placement.translation])))
-        point = tuple(d(o[k] + r[k]) for k in range(3))
-        support = set()
-        k = b
-        while k >= 0:
-            support.add(k)
-            k = chain.parents[k]
-        linear, angular = [], []
-        for i, ((Ri, oi), joint) in enumerate(zip(bodies, chain.joints)):
-            if i not in support:
-                linear += [ZERO] * joint.nv
-                angular += [ZERO] * joint.nv
-                continue
-            lever = _named(tape, tuple(point[k] - oi[k] for k in range(3)))
-            for lin, ang in columns[i]:
-                linear.append(_named(tape, add(lin, cross(ang, lever))))
-                angular.append(ang)
-        drift = _named(tape, add(acc[b], cross(a[b], r), cross(w[b], cross(w[b], r))))
-        speed = _named(tape, add(v[b], cross(w[b], r)))
-        rows += [[col[k] for col in linear] for k in range(3)]
-        gamma += list(drift)
-        velocity += list(speed)
-        if contact.dimension == 6:
-            rows += [[col[k] for col in angular] for k in range(3)]
-            gamma += list(a[b])
-            velocity += list(w[b])
-    return rows, gamma, velocity
+def constraint_rows(chain, contacts, qd):
+    """(Jc rows [[nv entries], ...], gamma = Jdot qd, Jc qd), per contact its frame's 3 linear
+    rows, then for a 6d contact its 3 angular ones."""
+    of = [c.frame for c in contacts]
+    nv = chain.nv
+    J = frame_jacobians(chain, of)
+    drift = frame_accelerations_drift(chain, qd, of)
+    rows, gamma = [], []
+    for c, contact in enumerate(contacts):
+        for r in range(contact.dimension):
+            rows.append(J[(6 * c + r) * nv:(6 * c + r + 1) * nv])
+            gamma.append(drift[6 * c + r])
+    return rows, gamma, [chain.tape.define(dot_row(row, qd)) for row in rows]
 
 
 def _masks(tape, contacts, active):
@@ -149,7 +87,7 @@ def contact_dynamics(dynamics, contacts, tau, active, damping, tolerance):
     drive, thresholds = dynamics.forward_dynamics_rhs(tau, tolerance)
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
     free = solve_factored(dynamics.tape, factors, drive)
-    Jc, gamma, velocity = contact_kinematics(chain, contacts, dynamics.qd)
+    Jc, gamma, velocity = constraint_rows(chain, contacts, dynamics.qd)
     Y = _columns(dynamics.tape, factors, Jc)
     rhs = [d(dot_row(row, free) + g + damping * s) for row, g, s in zip(Jc, gamma, velocity)]
     lam, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, rhs, _masks(dynamics.tape, contacts, active), tolerance)
@@ -162,7 +100,7 @@ def contact_impulse(dynamics, contacts, active, tolerance):
     dynamics' qd: v+ = v- + Y P, Lambda P = -Jc v- on the active contacts."""
     d, chain = dynamics.tape.define, dynamics.chain
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
-    Jc, _, velocity = contact_kinematics(chain, contacts, dynamics.qd)
+    Jc, _, velocity = constraint_rows(chain, contacts, dynamics.qd)
     Y = _columns(dynamics.tape, factors, Jc)
     impulse, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, velocity, _masks(dynamics.tape, contacts, active),
                                             tolerance)
