@@ -76,4 +76,5 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
         "derivative": 0.0,     # each derivative matrix against its own largest entry
         "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
+        "contact": 0.0,        # contact dynamics: each output against its own largest entry
     }

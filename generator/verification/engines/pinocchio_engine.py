@@ -365,6 +365,73 @@ class PinocchioArm:
                          (pin.getFrameClassicalAcceleration(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
                           for f in self._frame_ids())])
 
+    # -- contacts (ChainModel.contacts, a mask of them active) ---------------------------
+
+    def _contact_models(self, active):
+        """Pinocchio's RigidConstraintModels (LOCAL_WORLD_ALIGNED, CONTACT_3D or CONTACT_6D) of
+        the active contacts (active[c] != 0), Baumgarte's Kd the model's contact damping, with
+        their rows' slices of lambda."""
+        models, rows, at = [], [], 0
+        for contact, on in zip(self.robot.contacts, np.asarray(active, dtype=float)):
+            if on != 0:
+                kinds = [k for k in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+                         if self.model.existFrame(contact.name, k)]
+                frame = self.model.frames[self.model.getFrameId(contact.name, kinds[0])]
+                kind = pin.ContactType.CONTACT_3D if contact.dimension == 3 else pin.ContactType.CONTACT_6D
+                cm = pin.RigidConstraintModel(kind, self.model, frame.parentJoint, frame.placement,
+                                              pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                gains = cm.m_baumgarte_parameters
+                gains.Kd = self.robot.contact_damping
+                cm.setBaumgarteCorrectorParameters(gains)
+                models.append(cm)
+                rows.append(slice(at, at + contact.dimension))
+            at += contact.dimension
+        return models, rows, at
+
+    def _contact_vectors(self, models):
+        """Pinocchio's vectors of the constraint models and their data, initialised."""
+        vector, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+        for cm in models:
+            vector.append(cm)
+            datas.append(cm.createData())
+        pin.initConstraintDynamics(self.model, self.data, vector, datas)
+        return vector, datas
+
+    def _in_base_axes(self, rows, values, size):
+        """lambda (or impulse) of all contacts, 0 for the inactive, turned to base-frame axes."""
+        rt = self.base.rotation.T
+        out = np.zeros(size)
+        at = 0
+        for r in rows:
+            block = values[at:at + r.stop - r.start]
+            out[r] = np.concatenate([rt @ block[k:k + 3] for k in range(0, len(block), 3)])
+            at += len(block)
+        return out
+
+    def contact_dynamics(self, q, qd, tau, active):
+        """(qdd, lambda): constraintDynamics under the active contacts (aba with none), at the
+        torque left after friction; lambda per contact in base-frame axes, 0 if inactive."""
+        qd, tau = _vector(qd, self.nv, "qd"), _vector(tau, self.nv, "tau")
+        models, rows, size = self._contact_models(active)
+        drive = tau - friction_torque(self.robot, qd)
+        if not models:
+            return pin.aba(self.model, self.data, self._q(q), qd, drive).copy(), np.zeros(size)
+        models, datas = self._contact_vectors(models)
+        settings = pin.ProximalSettings(1e-14, 1e-14, 0.0, 1)
+        qdd = pin.constraintDynamics(self.model, self.data, self._q(q), qd, drive, models, datas, settings).copy()
+        return qdd, self._in_base_axes(rows, self.data.lambda_c.copy(), size)
+
+    def contact_impulse(self, q, qd, active):
+        """(v_plus, impulse): impulseDynamics (no restitution) under the active contacts."""
+        qd = _vector(qd, self.nv, "qd")
+        models, rows, size = self._contact_models(active)
+        if not models:
+            return qd.copy(), np.zeros(size)
+        models, datas = self._contact_vectors(models)
+        settings = pin.ProximalSettings(1e-14, 1e-14, 0.0, 1)
+        v_plus = pin.impulseDynamics(self.model, self.data, self._q(q), qd, models, datas, 0.0, settings).copy()
+        return v_plus, self._in_base_axes(rows, self.data.impulse_c.copy(), size)
+
     # -- simulation ----------------------------------------------------------------------
 
     def simulate(self, duration, step, torque_fn, q0, qd0):

@@ -132,6 +132,10 @@ REFERENCES: dict[str, Reference] = {
     "forward_dynamics_derivatives": Reference(
         symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
         compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
+    "contact_dynamics": Reference(symbol="CD", magnitude="contact", conditioning=Conditioning.GROWS,
+                                  compute=partial(_if_engine_has, method="contact_dynamics")),
+    "contact_impulse": Reference(symbol="CI", magnitude="contact", conditioning=Conditioning.GROWS,
+                                 compute=partial(_if_engine_has, method="contact_impulse")),
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
