@@ -173,7 +173,7 @@ def render_simd(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
     env.filters["c"] = printer.value
     env.filters["statement"] = printer.statement
     env.filters["literal"] = lambda v: printer.broadcast(printer.literal(v))
-    common = dict(model=model, n=model.n, functions=generated.functions, precision=options.precision,
+    common = dict(model=model, n=model.nv, functions=generated.functions, precision=options.precision,
                   trig=options.trig, runtime_params=options.runtime_params, lanes=lanes,
                   params_checks=params_checks(model, options), model_prefix=prefix,
                   MODEL_PREFIX=prefix.upper(), vector=vector, VECTOR=vector.upper())

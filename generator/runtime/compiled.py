@@ -491,23 +491,23 @@ class CompiledArm:
         threads = self._threads(threads)
         if not self.has_threads:
             raise ValueError(f"{str(self.library)!r} was built without the threaded shim (older --templates)")
-        n = self.n
-        q0, qd0 = (self._state_array(x, what) for x, what in ((q0, "q0"), (qd0, "qd0")))
+        n, nq = self.n, self.nq
+        q0, qd0 = self._state_array(q0, "q0", nq), self._state_array(qd0, "qd0")
         tau = _real_array(tau, "tau").astype(self._np, copy=False)
         if tau.ndim < 2 or tau.shape[-1] != n:
             raise ValueError(f"tau must be (T, {n}) or (K, T, {n}) torques, got shape {tau.shape}")
         single = q0.ndim == 1 and qd0.ndim == 1 and tau.ndim == 2
         if q0.ndim > 2 or qd0.ndim > 2 or tau.ndim > 3:
-            raise ValueError("a rollout batch is K initial states (K, n) and K torque sequences (K, T, n)")
+            raise ValueError("a rollout batch is K initial states (K, nq), (K, n) and K torque sequences (K, T, n)")
         k = np.broadcast_shapes(q0.shape[:-1], qd0.shape[:-1], tau.shape[:-2]) or (1,)
         count, steps = k[0], tau.shape[-2]
         if count * (steps + 1) > MAX_BATCH:
             raise ValueError(f"a rollout batch holds at most {MAX_BATCH} states, got {count * (steps + 1)}")
         if not (isinstance(h, (int, float, np.floating, np.integer)) and math.isfinite(h)):
             raise ValueError(f"h must be a finite number, got {h!r}")
-        q0, qd0 = (np.ascontiguousarray(np.broadcast_to(x, (count, n))) for x in (q0, qd0))
+        q0, qd0 = (np.ascontiguousarray(np.broadcast_to(x, (count, m))) for x, m in ((q0, nq), (qd0, n)))
         tau = np.ascontiguousarray(np.broadcast_to(tau, (count, steps, n)))
-        states = np.full((count, steps + 1, 2 * n), np.nan, dtype=self._np)
+        states = np.full((count, steps + 1, nq + n), np.nan, dtype=self._np)
         A = np.full((count, steps, 2 * n, 2 * n), np.nan, dtype=self._np) if linearize else None
         B = np.full((count, steps, 2 * n, n), np.nan, dtype=self._np) if linearize else None
         status, completed = np.zeros(count, dtype=np.intc), np.zeros(count, dtype=np.intc)
@@ -519,7 +519,7 @@ class CompiledArm:
             for r in np.flatnonzero(status != STATUS_OK):
                 A[r, completed[r]:] = B[r, completed[r]:] = np.nan
         states = states.astype(np.float64)
-        outputs = (states[..., :n], states[..., n:]) + ((A.astype(np.float64), B.astype(np.float64)) if linearize else ())
+        outputs = (states[..., :nq], states[..., nq:]) + ((A.astype(np.float64), B.astype(np.float64)) if linearize else ())
         if single:
             return (*(o[0] for o in outputs), int(status[0]), int(completed[0]))
         return (*outputs, status.astype(int), completed.astype(int))
@@ -527,14 +527,16 @@ class CompiledArm:
     def rollout(self, q0, qd0, tau, h, threads=1, linearize=False):
         """K rollouts of T RK4 steps of length h from t = 0 (<prefix>_rollout_batch, the MuJoCo
         `rollout` equivalent), split over `threads` POSIX threads: rollout k starts at (q0[k],
-        qd0[k]) and holds tau[k, s] over step s. q0, qd0 (K, n) or (n,), tau (K, T, n) or (T, n),
-        broadcast; with a single (n,), (n,), (T, n) the K axis is dropped. Returns q, qd
-        (K, T + 1, n) (row 0 the initial state), and with linearize=True A (K, T, 2n, 2n) and B
-        (K, T, 2n, n), each step's dx_next/dx and dx_next/dtau (x = (q, qd)).
+        qd0[k]) and holds tau[k, s] over step s. q0 (K, nq) or (nq,), qd0 (K, n) or (n,), tau
+        (K, T, n) or (T, n), broadcast; with a single (nq,), (n,), (T, n) the K axis is dropped.
+        Returns q (K, T + 1, nq) and qd (K, T + 1, n) (row 0 the initial state), and with
+        linearize=True A (K, T, 2n, 2n) and B (K, T, 2n, n), each step's dx_next/dx and
+        dx_next/dtau (x = (q, qd); with quaternions in q, in its tangent space as
+        rk4_step_linearized's).
 
         Without linearize the steps are <prefix>_rk4_step's under the held torque (the states
         of repeated rk4_step calls, bit for bit; with the vector shim W rollouts at a time,
-        bit for bit wherever its batches are); with it <prefix>_rk4_step_linearized's (its
+        bit for bit wherever its batches are, but one at a time with quaternions in q); with it <prefix>_rk4_step_linearized's (its
         q_next, qd_next: the same RK4 with forward_dynamics_derivatives' accelerations, equal
         to rounding). The results do not depend on `threads`. Raises StatusError (status and
         NaN-filled outputs per rollout) unless every rollout completes; rollout_status returns

@@ -4,7 +4,8 @@ threads than states, on counts no thread count or lane count divides, with faili
 among ordinary ones, over the vector kernels and over the scalar loops; a rollout is repeated
 rk4_step (rk4_step_linearized) calls bit for bit and Pinocchio's RK4 to rounding; a rollout
 with a NaN torque fails alone, at its step, with its status; the shim is clean under
-ThreadSanitizer and ASan/UBSan."""
+ThreadSanitizer and ASan/UBSan. A model with quaternions in q (a free and a ball joint: q of nq,
+qd and tau of nv) has the same guarantees, its rollouts' quaternions unit."""
 from __future__ import annotations
 
 import subprocess
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from conftest import random_model, rk4_step, with_joint_models
+from floating_models import BALL_TREE, random_configuration
 from generator.cli import main
 from generator.emission.api import STATUS_NOT_FINITE, STATUS_OK
 from generator.emission.batch import render_batch
@@ -21,6 +23,8 @@ from generator.emission.output import write_files
 from generator.emission.parallel import LINK_FLAGS, render_parallel
 from generator.emission.render import generate
 from generator.emission.simd import render_simd
+from generator.model.joint_types import joint_type
+from generator.model.loaders import load_any_model
 from generator.model.planar import uniform_model
 from generator.runtime.build import compile_c
 from generator.runtime.compiled import StatusError
@@ -43,20 +47,33 @@ def bits(x):
     return x.view(np.uint8) if x.dtype.kind == "f" else x
 
 
-def inputs(n: int, precision: str, seed: int = 0):
-    """{q, qd, qdd, tau} of COUNT states, with NaN, inf and overflowing states among them."""
+def inputs(model, precision: str, seed: int = 0):
+    """{q, qd, qdd, tau} of COUNT states, with NaN, inf and overflowing states among them (q of
+    nq entries, its quaternions unit, the others of n)."""
     rng = np.random.default_rng(seed)
+    n = model.nv
     q, qd, qdd = (rng.uniform(-3, 3, (COUNT, n)) for _ in range(3))
+    if model.nq != n:
+        q = np.array([random_configuration(model, rng) for _ in range(COUNT)])
     huge = 1e160 if precision == "double" else 1e20          # its square overflows
     q[1, 0], qd[10, n - 1], qd[17, 0], q[COUNT - 1, 0] = np.nan, np.inf, huge, np.nan
     return {"q": q, "qd": qd, "qdd": qdd, "tau": 10 * qdd}
 
 
-@pytest.mark.parametrize("model,options,lanes", CASES, ids=IDS)
-def test_threaded_batches_are_the_one_thread_call(tmp_path, model, options, lanes):
-    arm = compile_model(model, tmp_path, options, lanes=lanes)
-    assert arm.has_threads and arm.simd_lanes == lanes
-    values = inputs(model.n, options.precision)
+@pytest.fixture(scope="module")
+def ball_tree(tmp_path_factory):
+    """A free torso, a ball shoulder, a hinge and a slide (nq 13, nv 11) over the vector
+    kernels of 4 lanes."""
+    path = tmp_path_factory.mktemp("balltree") / "balltree.xml"
+    path.write_text(BALL_TREE)
+    model = load_any_model(path)
+    arm = compile_model(model, path.parent, lanes=4)
+    assert (arm.nq, arm.n) == (13, 11) and arm.has_threads and arm.simd_lanes == 4
+    return model, arm
+
+
+def assert_threads_are_one_thread(arm, values):
+    """Every threaded batch of `values` is the one-thread call's, bit for bit."""
     for f in arm.signatures:
         args = [values[a.name] for a in f.args if a.const and not a.is_params]
         call = getattr(arm, f"{f.name}_status", None) or getattr(arm, f.name)
@@ -69,6 +86,14 @@ def test_threaded_batches_are_the_one_thread_call(tmp_path, model, options, lane
             several = several if isinstance(several, tuple) else (several,)
             for a, b in zip(one, several):
                 assert np.array_equal(bits(a), bits(b)), (f.name, threads)
+
+
+@pytest.mark.parametrize("model,options,lanes", CASES, ids=IDS)
+def test_threaded_batches_are_the_one_thread_call(tmp_path, model, options, lanes):
+    arm = compile_model(model, tmp_path, options, lanes=lanes)
+    assert arm.has_threads and arm.simd_lanes == lanes
+    values = inputs(model, options.precision)
+    assert_threads_are_one_thread(arm, values)
     with pytest.raises(ValueError, match="threads must be a whole number >= 1"):
         arm.mass_matrix(values["q"], threads=0)
 
@@ -84,17 +109,41 @@ def tau_sequences(n: int, rollouts: int, steps: int, seed: int = 1):
     return np.random.default_rng(seed).uniform(-5, 5, (rollouts, steps, n))
 
 
+def test_threaded_batches_of_a_floating_model_are_the_one_thread_call(ball_tree):
+    model, arm = ball_tree
+    assert_threads_are_one_thread(arm, inputs(model, "double"))
+
+
 @pytest.mark.parametrize("model,options,lanes", CASES, ids=IDS)
 def test_a_rollout_is_repeated_rk4_steps(tmp_path, model, options, lanes):
-    """Without linearize: rk4_step under the held torque, bit for bit; with it: repeated
-    rk4_step_linearized calls, bit for bit, A and B included; either way for any threads."""
     arm = compile_model(model, tmp_path, options, lanes=lanes)
-    n, rollouts, steps, h = model.n, 5, 12, 2e-3
     rng = np.random.default_rng(3)
-    q0, qd0 = rng.uniform(-2, 2, (rollouts, n)), rng.uniform(-1, 1, (rollouts, n))
+    q0 = rng.uniform(-2, 2, (5, model.n))
+    assert_rollouts_are_repeated_rk4_steps(arm, q0, rng.uniform(-1, 1, (5, model.n)))
+
+
+def test_a_floating_rollout_is_repeated_rk4_steps_on_the_manifold(ball_tree):
+    """q0 of nq entries: the rollouts step through rk4_step (on the manifold), their
+    quaternions stay unit."""
+    model, arm = ball_tree
+    rng = np.random.default_rng(3)
+    q0 = np.array([random_configuration(model, rng) for _ in range(5)])
+    q, _ = assert_rollouts_are_repeated_rk4_steps(arm, q0, rng.uniform(-1, 1, (5, model.nv)))
+    kinds = [(a, joint_type(j)) for a, j in zip(model.idx_q, model.joints)]
+    quaternions = [a + k.nq - 4 for a, k in kinds if k.nq != k.nv]      # the free joint's, the ball's
+    assert len(quaternions) == 2
+    for a in quaternions:
+        assert np.abs(np.linalg.norm(q[..., a:a + 4], axis=-1) - 1).max() < 1e-14
+
+
+def assert_rollouts_are_repeated_rk4_steps(arm, q0, qd0):
+    """Without linearize: rk4_step under the held torque, bit for bit; with it: repeated
+    rk4_step_linearized calls, bit for bit, A and B included; either way for any threads.
+    Returns the rollouts' (q, qd)."""
+    nq, n, (rollouts, steps), h = arm.nq, arm.n, (len(q0), 12), 2e-3
     tau = tau_sequences(n, rollouts, steps)
     q, qd = arm.rollout(q0, qd0, tau, h)
-    assert q.shape == qd.shape == (rollouts, steps + 1, n)
+    assert q.shape == (rollouts, steps + 1, nq) and qd.shape == (rollouts, steps + 1, n)
     lq, lqd, A, B = arm.rollout(q0, qd0, tau, h, linearize=True)
     assert A.shape == (rollouts, steps, 2 * n, 2 * n) and B.shape == (rollouts, steps, 2 * n, n)
     for k in range(rollouts):
@@ -115,6 +164,7 @@ def test_a_rollout_is_repeated_rk4_steps(tmp_path, model, options, lanes):
     assert all(np.array_equal(bits(a), bits(b[0])) for a, b in zip(single, (q, qd)))
     none = arm.rollout(q0, qd0, tau[:, :0], h, threads=2)
     assert all(np.array_equal(bits(a), bits(b[:, :1])) for a, b in zip(none, (q, qd)))
+    return q, qd
 
 
 def test_a_rollout_is_pinocchios_rk4(tmp_path):
