@@ -16,7 +16,11 @@ with the vector shim, W rollouts without A and B advance together: each lane res
 rk4_step's stage arithmetic operation for operation (templates/source.c.j2, which cannot
 call a vector kernel) and the W stage accelerations are one <name>_forward_dynamics_simd
 call, so a rollout is still the rk4_step calls' result wherever the vector shim is the scalar
-code's bit for bit (simd.py: not where FMA is enabled), and its own whatever the threads.
+code's bit for bit (simd.py: not where FMA is enabled), and its own whatever the threads. That
+restatement is q + c h qd, right only where q is plain coordinates: a model with quaternions
+in q (q of nq entries, qd and tau of nv; a floating base, ball joints) steps each rollout
+through rk4_step itself, whose stages move q on its manifold (<name>_integrate), one rollout
+at a time. Its A and B are rk4_step_linearized's, in q's tangent space (2nv x 2nv, 2nv x nv).
 
 No allocation beyond the thread handles and tasks on the stack, no global state: each call's
 arguments travel to its threads in a struct on the caller's stack, and each thread writes only

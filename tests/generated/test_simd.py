@@ -3,7 +3,8 @@ function is the scalar function's result bit for bit (to rounding in a build wit
 gcc fuses some of the scalar code's operations: simd.py), status included, on batches whose
 size the lane count does not divide, with NaN, infinite, huge (libm's sin/cos, overflowing
 outputs) and singular lanes beside ordinary ones; a failed lane changes no other lane and
-keeps its outputs unwritten; the shim is clean under -Wall -Wextra -Werror -pedantic (every
+keeps its outputs unwritten; so for a model with quaternions in q (q of nq, the loops over nv);
+the shim is clean under -Wall -Wextra -Werror -pedantic (every
 build here) and under ASan/UBSan."""
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 
 from conftest import random_model, with_joint_models
+from floating_models import BALL_TREE, random_configuration
 from generator.cli import main
 from generator.emission.batch import render_batch
 from generator.emission.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
@@ -111,6 +113,35 @@ def test_every_lane_is_the_scalar_function(tmp_path, model, options, lanes, flag
     assert status[12] == STATUS_NOT_FINITE                                       # qd^2 overflows
     assert status[0] == status[6] == status[9] == STATUS_OK                      # libm's sin/cos
     assert np.sum(status == STATUS_OK) >= COUNT - 6
+
+
+def exactly_unit_configuration(model, rng):
+    """random_configuration whose quaternions' lengths, summed in C's order, are exactly 1, so
+    that the scalar functions' normalisation (q / |q|) changes no bit of them."""
+    while True:
+        q = random_configuration(model, rng)
+        if all(np.sqrt(((q[a] * q[a] + q[a + 1] * q[a + 1]) + q[a + 2] * q[a + 2]) + q[a + 3] * q[a + 3]) == 1.0
+               for a in (3, 7)):
+            return q
+
+
+def test_every_lane_of_a_floating_model_is_the_scalar_function(tmp_path):
+    """A free torso, a ball and two 1-DOF joints (nq 13, nv 11, 4 joints): the kernels' loops
+    (forward_dynamics_derivatives' solves) run over the 11 degrees of freedom, not the joints.
+    Quaternions of length exactly 1: the vector twins do not normalise q's quaternions as the
+    scalar functions do (nor refuse one off unit length), so other lengths differ in rounding."""
+    path = tmp_path / "balltree.xml"
+    path.write_text(BALL_TREE)
+    model = load_any_model(path)
+    arm = compile_model(model, tmp_path, lanes=4)
+    _, qd, qdd = states(model.nv, "double")
+    rng = np.random.default_rng(1)
+    q = np.array([exactly_unit_configuration(model, rng) for _ in range(COUNT)])
+    q[1, 0] = q[COUNT - 1, 0] = np.nan
+    vector, scalar = call_all(arm, q, qd, qdd, True), call_all(arm, q, qd, qdd, False)
+    assert_bitwise(vector, scalar)
+    status = vector["forward_dynamics_derivatives"][-1]
+    assert status[1] == status[COUNT - 1] == STATUS_NOT_FINITE and np.sum(status == STATUS_OK) >= COUNT - 6
 
 
 def test_a_failed_lane_touches_no_other(tmp_path):
