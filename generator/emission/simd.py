@@ -7,7 +7,8 @@ list (c_functions.py) printed by VectorCPrinter with the real type replaced by t
 <name>_simd_real, so every lane performs the scalar code's operations in the same order (the
 kernels of templates/kernels.j2 and the sin/cos prologue of templates/trig.j2 are rendered
 with that type too). Outside, the API's array-of-states layout of the batch shim (batch.py):
-state k's q is q[k * n ...]; each group of W states is gathered into the lanes, and the lanes
+state k's q is q[k * nq ...], its qd qd[k * n ...] (n = nv, the degrees of freedom, which
+the kernels' loops run over); each group of W states is gathered into the lanes, and the lanes
 are scattered back. A last group of fewer than W states is padded with copies of its last
 state, whose results are not stored.
 
@@ -26,7 +27,10 @@ otherwise -ffp-contract=off), no -ffast-math. tests/generated/test_simd.py check
 exception, measured with gcc 12.2: where FMA is enabled (-mfma, -march=native on x86-64)
 its SLP vectoriser fuses a few a*b +- c pairs of the *scalar* code into vfmaddsub /
 vfmsubadd even under -ffp-contract=off; the vector code is unchanged by -mfma, and the two
-then agree to rounding (1e-13 relative in the test), not bit for bit.
+then agree to rounding (1e-13 relative in the test), not bit for bit. A model with quaternions
+in q (source.c.j2's unit_configuration): the scalar functions refuse a quaternion off unit
+length and divide each by its length before the statements; the vector twins do neither yet,
+so their lanes are the scalar results only where q's quaternions have length exactly 1.
 
 The shim needs GCC or Clang for the vector path and no flags beyond the build's (-std=c99
 -pedantic clean: the one statement expression, <vector>_LANEWISE, is __extension__). Vectors
@@ -173,7 +177,7 @@ def render_simd(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
     env.filters["c"] = printer.value
     env.filters["statement"] = printer.statement
     env.filters["literal"] = lambda v: printer.broadcast(printer.literal(v))
-    common = dict(model=model, n=model.nv, functions=generated.functions, precision=options.precision,
+    common = dict(model=model, n=model.nv, nq=model.nq, functions=generated.functions, precision=options.precision,
                   trig=options.trig, runtime_params=options.runtime_params, lanes=lanes,
                   params_checks=params_checks(model, options), model_prefix=prefix,
                   MODEL_PREFIX=prefix.upper(), vector=vector, VECTOR=vector.upper())
