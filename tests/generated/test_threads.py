@@ -92,7 +92,7 @@ def assert_threads_are_one_thread(arm, values):
 def test_threaded_batches_are_the_one_thread_call(tmp_path, model, options, lanes):
     arm = compile_model(model, tmp_path, options, lanes=lanes)
     assert arm.has_threads and arm.simd_lanes == lanes
-    values = inputs(model, options.precision)
+    values = inputs(arm.model, options.precision)
     assert_threads_are_one_thread(arm, values)
     with pytest.raises(ValueError, match="threads must be a whole number >= 1"):
         arm.mass_matrix(values["q"], threads=0)
