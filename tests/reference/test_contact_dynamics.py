@@ -12,10 +12,16 @@ contacts, against Pinocchio built from the same URDF:
 * compiled: the same subsets through the C, and a rank-deficient set, a twin of FL_FOOT at the
   same place (two coincident feet), returns STATUS_NOT_POSITIVE_DEFINITE (never NaN) while
   either twin alone solves;
-* simulation: one second of Solo12 standing on its four feet, zero torque, from a perturbed
-  posture, RK4 on the manifold with the generated contact_dynamics and integrate: the feet stay
-  within 1e-6 m of where they started (Baumgarte's velocity term), and the trajectory is the same
-  RK4 run on Pinocchio's constraintDynamics and integrate to 1e-9.
+* simulation: one second of Solo12 held by its four feet, zero torque (every joint passive),
+  from a perturbed posture, RK4 on the manifold (tests/floating_reference.rk4_manifold_step)
+  with the generated contact_dynamics and integrate: the feet stay within 1e-6 m of where they
+  started, and the trajectory is the same RK4 run on Pinocchio's constraintDynamics and
+  pin.integrate to 1e-9. The posture hangs the body from the feet (the base upside down): a
+  robot standing on passive joints collapses, its joints reach 100 rad/s, and the feet drift
+  by 6e-3 m at 1 ms steps (5e-3 without the perturbation). Baumgarte's velocity term (Kd =
+  20/s, the API has no anchors for a position term) keeps the constraint's velocity error from
+  accumulating (1.8e-4 m without it at 1 ms), and what is left is the integrator's own position
+  error, second order on the manifold (2.7e-6 m at 1 ms, 1.2e-6 m at 0.5 ms): hence 0.25 ms.
 """
 from __future__ import annotations
 
@@ -222,7 +228,9 @@ class Stance:
 
 
 @pytest.mark.slow
-def test_standing_second_matches_pinocchio_and_holds_the_feet(compiled):
+def test_hanging_second_matches_pinocchio_and_holds_the_feet(compiled):
+    """Zero torque with every joint passive: the body hangs from its four feet (the base turned
+    upside down, the legs bent), from a perturbed posture; RK4 steps of 0.25 ms (module doc)."""
     chain = solo12(damping=20.0)
     arm = compiled(chain, extra_flags=FLAGS)
     engine = PinocchioArm.from_urdf(erd_path(SOLO12), chain)
@@ -230,26 +238,25 @@ def test_standing_second_matches_pinocchio_and_holds_the_feet(compiled):
     ours = Stance(lambda q, v, tau: arm.contact_dynamics(q, v, tau, four)[0], lambda q, dv: arm.integrate(q, dv, 1.0)[0])
     theirs = Stance(lambda q, v, tau: engine.contact_dynamics(q, v, tau, four)[0],
                     lambda q, dv: pin.integrate(engine.model, q, dv))
-    # standing: base 0.3 m up, legs bent (hip 0, thigh +-0.8, knee -+1.6), perturbed
     rng = np.random.default_rng(6)
     legs = np.tile([0.0, 0.8, -1.6], 4) * np.repeat([1, 1, -1, -1], 3)
-    q = np.concatenate([[0.0, 0.0, 0.3], [0.0, 0.0, 0.0, 1.0], legs])
+    q = np.concatenate([[0.0, 0.0, 0.3], [1.0, 0.0, 0.0, 0.0], legs])     # (x, y, z, w): half a turn about x
     q = pin.integrate(engine.model, q, rng.uniform(-0.05, 0.05, 18))
     v = np.zeros(18)
-    feet = lambda q: feet_positions(engine, q)
-    start = feet(q)
-    h, zero = 1e-3, np.zeros(18)
+    start = feet_positions(engine, q)
+    h, zero = 2.5e-4, np.zeros(18)
     q_ours, v_ours, q_pin, v_pin = q, v, q, v
-    worst_drift = worst_q = worst_v = 0.0
-    for _ in range(1000):
+    worst_drift = worst_q = worst_v = fastest = 0.0
+    for _ in range(4000):
         q_ours, v_ours = rk4_manifold_step(ours, h, q_ours, v_ours, zero)
         q_pin, v_pin = rk4_manifold_step(theirs, h, q_pin, v_pin, zero)
-        worst_drift = max(worst_drift, np.abs(feet(q_ours) - start).max())
+        worst_drift = max(worst_drift, np.abs(feet_positions(engine, q_ours) - start).max())
         worst_q = max(worst_q, np.abs(pin.difference(engine.model, q_pin, q_ours)).max())
         worst_v = max(worst_v, np.abs(v_ours - v_pin).max() / max(1.0, np.abs(v_pin).max()))
+        fastest = max(fastest, np.abs(v_ours).max())
     assert worst_drift < 1e-6
     assert worst_q <= 1e-9 and worst_v <= 1e-9
-    assert np.abs(pin.difference(engine.model, q, q_ours)).max() > 1e-2      # it moved
+    assert fastest > 5.0          # it swung (rad/s)
 
 
 def feet_positions(engine, q):
