@@ -496,7 +496,9 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
     bar = progress.Task(f"comparing every function on {count} random states", count)
     for s in range(count):
         bar.update(s)
-        inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s]}
+        # the contact mask (contact_dynamics'): every subset in turn, all contacts first
+        inputs = {"q": Q[s], "qd": QD[s], "qdd": QDD[s], "tau": TAU[s],
+                  "active": np.array([1.0 - (s >> c) % 2 for c in range(len(model.contacts))])}
         ours = {r.symbol: _ours(arm, f, r, inputs, products) for f, r in compared}
         ours["Cmat_qd"] = {"c": ours["C"]["C"] @ inputs["qd"]}
         theirs_all = {}
