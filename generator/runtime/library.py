@@ -11,6 +11,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..emission.api import has_quaternions
 from ..emission.batch import render_batch
 from ..emission.parallel import LINK_FLAGS, has_parallel_templates, render_parallel
 from ..emission.simd import has_simd_templates, lanes_for, render_simd
@@ -66,8 +67,11 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=(), lanes:
     description = describe(generated)
     if lanes is None:
         lanes = default_lanes(options.precision, extra_flags) if has_simd_templates(options) else 0
+    # (the threaded shim's rollouts hold q in nv entries and step it by addition: not yet for a
+    # model with quaternions, whose library is built without it)
+    threaded = has_parallel_templates(options) and not has_quaternions(generated.model)
     shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {}),
-             **(render_parallel(generated, lanes) if has_parallel_templates(options) else {})}
+             **(render_parallel(generated, lanes) if threaded else {})}
     library = compile_c([source, *write_files(shims, source.parent)], build_dir / f"lib{name}.so",
                         shared=True, extra_flags=(*extra_flags, *LINK_FLAGS))
     # (the lanes are the manifest's, not the description's: the batch shim embeds that, and
