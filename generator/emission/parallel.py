@@ -27,7 +27,7 @@ of the firmware set; its banner records its kernel and its templates' digest ins
 from __future__ import annotations
 
 from .options import templates_digest
-from .render import GeneratedFiles, environment, stamp_context
+from .render import GeneratedFiles, configuration_context, environment, stamp_context
 
 TEMPLATE = "parallel/parallel.c.j2"
 # what the library links for the shim's threads
@@ -52,7 +52,8 @@ def render_parallel(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
     filename = parallel_file_name(prefix)
     kernel = "simd" if lanes else "batch"
     text = environment(options).get_template(TEMPLATE).render(
-        model=model, n=model.n, prefix=prefix, PREFIX=prefix.upper(), **stamp_context(model, options),
+        model=model, **configuration_context(model), prefix=prefix, PREFIX=prefix.upper(),
+        **stamp_context(model, options),
         functions=generated.functions, runtime_params=options.runtime_params,
         kernel=kernel, grain=lanes or 1, filename=filename,
         what=f"threaded batches and rollouts over the {kernel} kernels, parallel templates "

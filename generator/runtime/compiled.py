@@ -491,8 +491,8 @@ class CompiledArm:
         threads = self._threads(threads)
         if not self.has_threads:
             raise ValueError(f"{str(self.library)!r} was built without the threaded shim (older --templates)")
-        n = self.n
-        q0, qd0 = (self._state_array(x, what) for x, what in ((q0, "q0"), (qd0, "qd0")))
+        n, nq = self.n, self.nq
+        q0, qd0 = self._state_array(q0, "q0", nq), self._state_array(qd0, "qd0")
         tau = _real_array(tau, "tau").astype(self._np, copy=False)
         if tau.ndim < 2 or tau.shape[-1] != n:
             raise ValueError(f"tau must be (T, {n}) or (K, T, {n}) torques, got shape {tau.shape}")
@@ -505,9 +505,9 @@ class CompiledArm:
             raise ValueError(f"a rollout batch holds at most {MAX_BATCH} states, got {count * (steps + 1)}")
         if not (isinstance(h, (int, float, np.floating, np.integer)) and math.isfinite(h)):
             raise ValueError(f"h must be a finite number, got {h!r}")
-        q0, qd0 = (np.ascontiguousarray(np.broadcast_to(x, (count, n))) for x in (q0, qd0))
+        q0, qd0 = (np.ascontiguousarray(np.broadcast_to(x, (count, size))) for x, size in ((q0, nq), (qd0, n)))
         tau = np.ascontiguousarray(np.broadcast_to(tau, (count, steps, n)))
-        states = np.full((count, steps + 1, 2 * n), np.nan, dtype=self._np)
+        states = np.full((count, steps + 1, nq + n), np.nan, dtype=self._np)
         A = np.full((count, steps, 2 * n, 2 * n), np.nan, dtype=self._np) if linearize else None
         B = np.full((count, steps, 2 * n, n), np.nan, dtype=self._np) if linearize else None
         status, completed = np.zeros(count, dtype=np.intc), np.zeros(count, dtype=np.intc)
@@ -519,7 +519,7 @@ class CompiledArm:
             for r in np.flatnonzero(status != STATUS_OK):
                 A[r, completed[r]:] = B[r, completed[r]:] = np.nan
         states = states.astype(np.float64)
-        outputs = (states[..., :n], states[..., n:]) + ((A.astype(np.float64), B.astype(np.float64)) if linearize else ())
+        outputs = (states[..., :nq], states[..., nq:]) + ((A.astype(np.float64), B.astype(np.float64)) if linearize else ())
         if single:
             return (*(o[0] for o in outputs), int(status[0]), int(completed[0]))
         return (*outputs, status.astype(int), completed.astype(int))
@@ -530,7 +530,8 @@ class CompiledArm:
         qd0[k]) and holds tau[k, s] over step s. q0, qd0 (K, n) or (n,), tau (K, T, n) or (T, n),
         broadcast; with a single (n,), (n,), (T, n) the K axis is dropped. Returns q, qd
         (K, T + 1, n) (row 0 the initial state), and with linearize=True A (K, T, 2n, 2n) and B
-        (K, T, 2n, n), each step's dx_next/dx and dx_next/dtau (x = (q, qd)).
+        (K, T, 2n, n), each step's dx_next/dx and dx_next/dtau (x = (q, qd)). With quaternions in q,
+        q0 and q are of nq entries (n = nv everywhere else; A and B in the tangent space).
 
         Without linearize the steps are <prefix>_rk4_step's under the held torque (the states
         of repeated rk4_step calls, bit for bit; with the vector shim W rollouts at a time,

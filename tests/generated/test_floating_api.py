@@ -141,3 +141,23 @@ def test_floating_solo12_is_pinocchios(compiled):
         close(arm.inverse_dynamics(q, v, a), ref.inverse_dynamics(q, v, a))
         close(arm.forward_dynamics(q, v, a), ref.forward_dynamics(q, v, a), 1e-10)
         close(arm.integrate(q, v, 0.3)[0], pin.integrate(ref.model, q, 0.3 * v), 1e-14)
+
+
+def test_rollouts_are_repeated_rk4_steps(built, ball_tree):
+    """The threaded shim's rollouts of a model with quaternions: q of nq, each step the
+    generated rk4_step (and rk4_step_linearized) on the manifold, whatever the thread count."""
+    arm, _ = built
+    q0, v0, _ = next(states(ball_tree, 1, seed=11))
+    tau = np.sin(np.arange(5 * ball_tree.nv)).reshape(5, ball_tree.nv)
+    q, v = arm.rollout(q0, v0, tau, 1e-3, threads=2)
+    assert q.shape == (6, ball_tree.nq) and v.shape == (6, ball_tree.nv)
+    q_step, v_step = q0, v0
+    for s in range(5):
+        _, qs, vs = arm.simulate(1e-3, 1e-3, lambda t, q_, v_: tau[s], q_step, v_step)
+        q_step, v_step = qs[1], vs[1]
+        np.testing.assert_array_equal(q[s + 1], q_step)
+        np.testing.assert_array_equal(v[s + 1], v_step)
+    q_lin, v_lin, A, B = arm.rollout(q0, v0, tau, 1e-3, linearize=True)
+    assert A.shape == (5, 2 * ball_tree.nv, 2 * ball_tree.nv)
+    close(q_lin, q, 1e-13)
+    close(v_lin, v, 1e-13)
