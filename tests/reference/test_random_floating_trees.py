@@ -17,7 +17,7 @@ import pytest
 
 from conftest import rel_err
 from floating_reference import Layout, MujocoMap, PinocchioReference, mujoco_model, pinocchio_model, states, stripped_urdf
-from generator.model.random_chain import random_mjcf_tree
+from generator.model.random_chain import random_mjcf_tree, random_tree
 from generator.model.robots import erd_path
 
 SIZES = [(2, 1, True), (3, 2, False), (5, 3, True), (8, 4, True), (12, 5, False), (20, 6, True), (40, 7, True)]
@@ -96,8 +96,11 @@ def test_mjcf_trees_mix_every_joint_kind_and_welded_bodies(tmp_path):
     assert kinds["circle"] + kinds["scalar"] > 30
 
 
-def test_deterministic():
+def test_deterministic_and_the_floating_overlay():
     assert random_mjcf_tree(12, 5) == random_mjcf_tree(12, 5) != random_mjcf_tree(12, 6)
+    tree = random_tree(5, 3)
+    plain, floating = tree.overlay_toml("t.urdf"), tree.overlay_toml("t.urdf", floating_base=True)
+    assert "floating_base" not in plain and floating.replace("floating_base = true\n", "") == plain
     assert random_mjcf_tree(5, 3, floating=False).mjcf.count("<freejoint") == 0
     with pytest.raises(ValueError, match="2 to 60"):
         random_mjcf_tree(1, 0)
