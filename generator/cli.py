@@ -80,7 +80,7 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base", "frames")
 
 
 def _model_options(p, several: bool = False):
@@ -108,6 +108,11 @@ def _model_options(p, several: bool = False):
                    help="URDF, without --tip: joint 0 is a free joint carrying the base link (a floating "
                         "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
                         f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
+    p.add_argument("--frames", metavar="NAME,...",
+                   help="the named frames (a URDF's links, an MJCF's bodies and sites) to generate "
+                        "frame_placements, frame_jacobians and frame_accelerations_drift for (default: "
+                        "a branched tree's or floating base's leaf links; a serial chain has none, its "
+                        f"tip is tip_jacobian's){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -303,7 +308,8 @@ def _model_from_args(args):
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip), ("mimic", args.mimic),
                                                ("lock", _locks(args.lock)),
-                                               ("floating_base", args.floating_base)) if v is not None}
+                                               ("floating_base", args.floating_base),
+                                               ("frames", _names(args.frames, "--frames"))) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
                                    exact_geometry=args.exact_geometry, **chain_options)
         else:
@@ -312,6 +318,8 @@ def _model_from_args(args):
             if args.lock is not None or args.mimic is not None or args.floating_base is not None:
                 raise UsageError("--lock, --mimic and --floating-base apply to the joints of a URDF file: "
                                  "give --model too")
+            if args.frames is not None:
+                raise UsageError("--frames names frames of a URDF or MJCF file: give --model too")
             if args.exact_geometry:
                 raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
@@ -326,6 +334,16 @@ def _model_from_args(args):
     _note_inputs(model.source or None)
     _warn_about_gravity(model)
     return model
+
+
+def _names(text: str | None, option: str) -> tuple[str, ...] | None:
+    """NAME,... as a tuple of names (None where the option is not given)."""
+    if text is None:
+        return None
+    names = tuple(name.strip() for name in text.split(","))
+    if not all(names):
+        raise UsageError(f"{option} needs NAME,... with a name in each item, got {text!r}")
+    return names
 
 
 def _locks(text: str | None) -> dict[str, float] | None:

@@ -190,6 +190,8 @@ RECIPES: dict[str, Recipe] = {
     "frame_jacobians": Recipe(derive=_one("J", "frame_jacobians"), form_free=False, dynamics=(SpatialDynamics,)),
     "frame_accelerations_drift": Recipe(derive=_one("a", "frame_accelerations_drift"), form_free=False,
                                         dynamics=(SpatialDynamics,)),
+    "center_of_mass": Recipe(derive=lambda d, ctx: [Derived(d.center_of_mass())], form_free=False,
+                             dynamics=(SpatialDynamics,)),
     "forward_dynamics": Recipe(derive=_forward_dynamics),
     "dynamics": Recipe(parts=("mass_matrix", "coriolis", "gravity")),
     "inverse_dynamics_derivatives": Recipe(derive=_inverse_dynamics_derivatives),

@@ -123,7 +123,8 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
-    needs_frames: bool = False                 # only where the model has selected frames (has_frames)
+    needs_frames: bool = False                 # only where the model has selected frames (has_frames): the
+                                               # whole-body functions (frames, centre of mass)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -253,6 +254,13 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 summary="Drifts Jdot qd of the frames <NAME>_FRAME_NAMES, k x 6, linear first: each frame "
                         "origin's classical acceleration at qdd = 0, base-frame axes (Pinocchio's "
                         "getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2."),
+    ApiFunction(name="center_of_mass", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="com", shape=lambda s: (3,)), Output(name="Jcom", shape=lambda s: (3, s.nv))),
+                statuses=CHECKED, builds=frozenset({Build.BAKED, Build.RUNTIME}),
+                reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centre of mass of the whole robot com (m, base frame) and its Jacobian Jcom, 3 x nv "
+                        "row-major: com velocity = Jcom qd (Pinocchio's centerOfMass, jacobianCenterOfMass; "
+                        "not with base parameters, which do not determine it)."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),

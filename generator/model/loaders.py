@@ -13,7 +13,9 @@ Every file is read through generator.model.source_file (regular file, size cap, 
 optional BOM). Overrides: `name` (the C prefix, for every kind), `max_links`, `max_bytes`,
 `exact_geometry` (URDF, overlay and DH files: no snapping of written right angles), for
 URDF files `base`, `tip`, `gravity`, `lock`, `mimic`, `floating_base`, and for MJCF files
-`gravity` (an MJCF free joint is a floating base already).
+`gravity` (an MJCF free joint is a floating base already); for every kind `frames`, the names
+of the frames the frame functions are generated for (ChainModel.selected_frames: by default a
+branched tree's or floating base's leaf links, none for a serial chain).
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ import hashlib
 import re
 from pathlib import Path
 
-from .chain import ChainModel
+from .chain import ChainModel, select_frames
 from .dh import dh_from_parsed
 from .mjcf import load_mjcf
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, check_c_identifier, parse_toml
@@ -49,9 +51,16 @@ def is_mjcf(path) -> bool:
 
 
 def load_any_model(path, *, name: str | None = None, max_links: int = MAX_LINKS,
-                   max_bytes: int = MAX_FILE_BYTES, exact_geometry: bool = False,
+                   max_bytes: int = MAX_FILE_BYTES, exact_geometry: bool = False, frames=None,
                    **urdf_options) -> ChainModel:
-    """The model a file describes, whichever of the four kinds it is (module doc)."""
+    """The model a file describes, whichever of the four kinds it is (module doc); `frames`
+    (names) selects the frames generated (chain.select_frames) instead of the file's default."""
+    model = _load(path, name=name, max_links=max_links, max_bytes=max_bytes, exact_geometry=exact_geometry,
+                  **urdf_options)
+    return model if frames is None else select_frames(model, frames)
+
+
+def _load(path, *, name, max_links, max_bytes, exact_geometry, **urdf_options) -> ChainModel:
     path = resolve(str(path), Path())
     if not path.exists():
         raise ModelError(f"model file {str(path)!r} does not exist{erd_hint(path)}")

@@ -28,7 +28,9 @@ children carry the mass (chain.validate_chain accepts an empty body only as such
 moved to the joint's anchor `jnt_pos`; body i's frame is the joint frame moved by q, so
 MuJoCo's body frame sits at -jnt_pos in it: the inertia (`body_ipos`, `body_iquat`,
 `body_inertia`: the principal frame and moments), the children's `body_pos`/`body_quat` and the
-tip are placed accordingly. Gravity is `opt.gravity` (world frame = base frame). The tip frame
+tip are placed accordingly. Gravity is `opt.gravity` (world frame = base frame). Named frames
+(ChainModel.frames): every MuJoCo body at its frame (the world and the bodies welded to it on
+the base), then every site; by default the childless bodies are generated (chain.leaf_frames). The tip frame
 is the last body's (in depth-first order) MuJoCo frame. Rotation entries within 1e-12 of 0 or
 +-1 are snapped, as the URDF reader snaps them.
 
@@ -43,6 +45,7 @@ the notes (the header's banner) name those that the file has, and they are left 
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from pathlib import Path
 
@@ -50,8 +53,8 @@ import numpy as np
 
 from ..extras import install_advice
 from .joint_types import JOINT_TYPES
-from .chain import (ChainJoint, ChainModel, RigidBody, Transform, check_body, combine_bodies, transform_from,
-                    validate_chain)
+from .chain import (ChainJoint, ChainModel, Frame, RigidBody, Transform, check_body, combine_bodies, leaf_frames,
+                    transform_from, validate_chain)
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError
 from .source_file import read_bytes
 from .urdf import default_name
@@ -144,16 +147,34 @@ def load_mjcf(path, *, name: str | None = None, gravity=None, max_links: int = M
         raise _fail(path, f"the tree has {len(frames)} moving joints, above the limit of {max_links}; "
                           "raise the limit explicitly (max_links=..., --max-links) if you really mean it")
     joints = tuple(_chain_joint(m, f, joint_name(f.joint), path) for f in frames)
+    named = _named_frames(mujoco, m, at, body_name)
     model = ChainModel(
         name=name if name is not None else default_name(path), joints=joints,
         parents=tuple(f.parent for f in frames), bodies=tuple(f.name for f in frames),
         tip=tip[1], gravity=tuple(float(g) for g in (m.opt.gravity if gravity is None else gravity)),
         base_link="world", tip_link=tip[0], notes=_notes(m, joints, welded, composed, joint_name),
-        source=str(path), source_sha256=hashlib.sha256(data).hexdigest())
+        source=str(path), source_sha256=hashlib.sha256(data).hexdigest(), frames=named)
+    leaves = {body_name(b) for b in range(m.nbody) if b not in set(int(p) for p in m.body_parentid[1:])}
+    model = dataclasses.replace(model, selected_frames=leaf_frames(model, leaves))
     try:
         return validate_chain(model)
     except ModelError as exc:
         raise _fail(path, str(exc)) from None
+
+
+def _named_frames(mujoco, m, at, body_name) -> tuple[Frame, ...]:
+    """Every MuJoCo body (the world and the bodies welded to it on the base, -1) at its frame in
+    the model body carrying it, then every site at its placement on its body (named
+    <name>_site where a body has its name)."""
+    frames = [Frame(body_name(b), *at[b]) for b in range(m.nbody)]
+    taken = {f.name for f in frames}
+    for k in range(m.nsite):
+        b = int(m.site_bodyid[k])
+        index, placement = at[b]
+        name = m.site(k).name or f"site{k}"
+        frames.append(Frame(f"{name}_site" if name in taken else name, index,
+                            placement.compose(_placement(mujoco, m.site_quat[k], m.site_pos[k]))))
+    return tuple(frames)
 
 
 def _chain_joint(m, frame: _Frame, name: str, path) -> ChainJoint:

@@ -14,6 +14,8 @@ An overlay is TOML with a top-level `urdf` key::
                                    # list of names locks them at 0 (lock = ["j1", "j2"])
     mimic = "independent"          # read <mimic> joints as joints of their own (default "refuse")
     floating_base = true           # joint 0 a free joint carrying the base link (no tip; default false)
+    frames = ["FL_FOOT", "FR_FOOT"]  # the links the frame functions are generated for (default: a
+                                   # tree's or floating base's leaf links; a serial chain: none)
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
@@ -30,13 +32,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .chain import ChainModel
+from .chain import ChainModel, select_frames
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _unknown_key
 from .robots import resolve
 from .urdf import load_urdf
 
 _TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
-             "defaults", "joint"}
+             "frames", "defaults", "joint"}
 
 
 def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
@@ -70,13 +72,17 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
     elif lock is not None and not isinstance(lock, dict):
         raise ModelError(f"{path}: lock must be a table of joint names and values ({{j1 = 0.5}}) or a list "
                          f"of joint names ([\"j1\"], locked at 0), got {lock!r}")
+    frames = data.get("frames")
+    if frames is not None and not (isinstance(frames, list) and all(isinstance(f, str) for f in frames)):
+        raise ModelError(f"{path}: frames must be a list of frame (link) names, got {frames!r}")
     urdf = resolve(data["urdf"], path.parent)
     overlay = {key: data[key] for key in ("defaults", "joint") if key in data}
     try:
-        return load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
-                         name=name if name is not None else data.get("name"), gravity=gravity,
-                         overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
-                         lock=lock, mimic=data.get("mimic", "refuse"), floating_base=data.get("floating_base", False),
-                         max_links=max_links, max_bytes=max_bytes)
+        model = load_urdf(urdf, base=data.get("base"), tip=data.get("tip"),
+                          name=name if name is not None else data.get("name"), gravity=gravity,
+                          overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
+                          lock=lock, mimic=data.get("mimic", "refuse"), floating_base=data.get("floating_base", False),
+                          max_links=max_links, max_bytes=max_bytes)
+        return model if frames is None else select_frames(model, frames)
     except ModelError as exc:            # name the overlay too: the problem may be in either file
         raise ModelError(f"{path}: {exc}") from None

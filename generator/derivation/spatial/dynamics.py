@@ -15,6 +15,7 @@ from .articulated_body import articulated_body
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
+from .center_of_mass import center_of_mass
 from .frame_kinematics import frame_accelerations_drift, frame_jacobians, frame_placements
 from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
@@ -103,6 +104,9 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def frame_accelerations_drift(self):
         return frame_accelerations_drift(self.chain, self.qd)
+
+    def center_of_mass(self):
+        return center_of_mass(self.chain)
 
     @property
     def forward_dynamics_methods(self):

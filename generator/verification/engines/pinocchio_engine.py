@@ -365,6 +365,13 @@ class PinocchioArm:
                          (pin.getFrameClassicalAcceleration(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
                           for f in self._frame_ids())])
 
+    def center_of_mass(self, q):
+        """(com (3,), Jcom (3, nv)): the whole robot's centre of mass and its Jacobian, base frame."""
+        qp = self._q(q)
+        com = pin.centerOfMass(self.model, self.data, qp)
+        Jcom = pin.jacobianCenterOfMass(self.model, self.data, qp)
+        return self.base.actInv(com), self.base.rotation.T @ Jcom
+
     # -- simulation ----------------------------------------------------------------------
 
     def simulate(self, duration, step, torque_fn, q0, qd0):

@@ -123,6 +123,8 @@ REFERENCES: dict[str, Reference] = {
                                  compute=partial(_if_engine_has, method="frame_jacobians")),
     "frame_accelerations_drift": Reference(symbol="Fa", magnitude="acceleration",
                                            compute=partial(_if_engine_has, method="frame_accelerations_drift")),
+    "center_of_mass": Reference(symbol="CoM", magnitude="length",
+                                compute=partial(_if_engine_has, method="center_of_mass")),
     "forward_dynamics": Reference(symbol="FD", magnitude="forward", conditioning=Conditioning.IN_MAGNITUDE),
     "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
                           compute=_dynamics),
