@@ -257,6 +257,13 @@ class CompiledArm:
         return tuple(j.name for j in self.model.joints)
 
     @property
+    def frame_names(self) -> tuple[str, ...]:
+        """The frames of frame_placements, frame_jacobians and frame_accelerations_drift, in the
+        order of their outputs' first axis (the header's <NAME>_FRAME_NAMES); () where the
+        model has none (a serial chain without --frames)."""
+        return tuple(self.model.selected_frames)
+
+    @property
     def parents(self) -> tuple[int, ...]:
         """parents[i] = lambda(i), the joint whose body joint i's body hangs on, -1 for the base
         (the header's <NAME>_PARENTS): range(-1, n - 1) for a serial chain."""

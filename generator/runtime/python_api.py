@@ -29,7 +29,10 @@ with quaternions in q (a floating base, ball joints) takes q of arm.nq entries a
 of arm.n (its degrees of freedom, nv), and has arm.integrate(q, v, dt) -> q (+) v dt
 (Pinocchio's integrate). arm.joint_names and arm.parents give the
 joint of each index and the kinematic tree (lambda(i), -1 the base), as the header's
-<NAME>_JOINT_NAMES and <NAME>_PARENTS do; arm.functions lists what the model has (a
+<NAME>_JOINT_NAMES and <NAME>_PARENTS do, and arm.frame_names the frames of
+frame_placements (k, 12), frame_jacobians (k, 6, n) and frame_accelerations_drift (k, 6)
+(<NAME>_FRAME_NAMES; with center_of_mass, a tree's or floating base's functions, a serial
+chain's with --frames / load_any_model(frames=...)); arm.functions lists what the model has (a
 branched tree has no tip_jacobian, generator/emission/api.py).
 
 params="runtime" reads the robot's parameters at run time (CompiledArm.set_parameters);
