@@ -109,10 +109,10 @@ def _model_options(p, several: bool = False):
                         "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
                         f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
     p.add_argument("--frames", metavar="NAME,...",
-                   help="the named frames (a URDF's links, an MJCF's bodies and sites) to generate "
-                        "frame_placements, frame_jacobians and frame_accelerations_drift for (default: "
-                        "a branched tree's or floating base's leaf links; a serial chain has none, its "
-                        f"tip is tip_jacobian's){one}")
+                   help="the named frames (a URDF's links, an MJCF's bodies and sites) of "
+                        "frame_placements, frame_jacobians and frame_accelerations_drift, which with "
+                        "center_of_mass a serial chain has only with this option (default: a branched "
+                        f"tree's or floating base's leaf links){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
