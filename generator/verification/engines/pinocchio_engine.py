@@ -432,6 +432,13 @@ class PinocchioArm:
         v_plus = pin.impulseDynamics(self.model, self.data, self._q(q), qd, models, datas, 0.0, settings).copy()
         return v_plus, self._in_base_axes(rows, self.data.impulse_c.copy(), size)
 
+    def center_of_mass(self, q):
+        """(com (3,), Jcom (3, nv)): the whole robot's centre of mass and its Jacobian, base frame."""
+        qp = self._q(q)
+        com = pin.centerOfMass(self.model, self.data, qp)
+        Jcom = pin.jacobianCenterOfMass(self.model, self.data, qp)
+        return self.base.actInv(com), self.base.rotation.T @ Jcom
+
     # -- simulation ----------------------------------------------------------------------
 
     def simulate(self, duration, step, torque_fn, q0, qd0):
