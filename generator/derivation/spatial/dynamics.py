@@ -12,6 +12,7 @@ from ..layout import SPATIAL
 from ..ldlt import ldlt_solve
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
+from .centroidal import centroidal_momentum_drift, centroidal_momentum_matrix
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
@@ -93,6 +94,12 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def tip_jacobian(self):
         return tip_jacobian(self.chain)
+
+    def centroidal_momentum_matrix(self):
+        return centroidal_momentum_matrix(self.chain)
+
+    def centroidal_momentum_drift(self):
+        return centroidal_momentum_drift(self.chain, self.qd)
 
     @property
     def forward_dynamics_methods(self):

@@ -21,9 +21,9 @@ import sympy as sp
 from .frames import SpatialChain, add, cross, dot, scale
 
 
-def composite_bodies(chain: SpatialChain):
-    """[(M_i, hc_i, Ic_i)] in frame i, leaves to base."""
-    d, p, n = chain.tape.define, chain.params, chain.n
+def composite_bodies(chain: SpatialChain, params=None):
+    """[(M_i, hc_i, Ic_i)] in frame i, leaves to base (of params, else the chain's)."""
+    d, p, n = chain.tape.define, params or chain.params, chain.n
     out = [None] * n
     for i in reversed(range(n)):
         M, h, I = p.mass[i], p.first_moment[i], p.inertia[i]

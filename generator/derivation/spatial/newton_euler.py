@@ -55,9 +55,10 @@ def link_accelerations(chain: SpatialChain, qd, qdd, gravity=True):
     return out
 
 
-def composite_forces(chain: SpatialChain, qd, qdd, gravity=True):
-    """Per link (n_i, f_i): the wrench body i's subtree needs, about o_i in frame i (backward pass)."""
-    p, n = chain.params, chain.n
+def composite_forces(chain: SpatialChain, qd, qdd, gravity=True, params=None):
+    """Per link (n_i, f_i): the wrench body i's subtree needs, about o_i in frame i (backward
+    pass; of params, else the chain's)."""
+    p, n = params or chain.params, chain.n
     motion = link_accelerations(chain, qd, qdd, gravity)
     out = [None] * n
     for i in reversed(range(n)):
