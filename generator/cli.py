@@ -80,7 +80,8 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
+                     "centroidal")
 
 
 def _model_options(p, several: bool = False):
@@ -108,6 +109,9 @@ def _model_options(p, several: bool = False):
                    help="URDF, without --tip: joint 0 is a free joint carrying the base link (a floating "
                         "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
                         f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
+    p.add_argument("--centroidal", action="store_true", default=None,
+                   help="a spatial model on a fixed base: generate the centroidal momentum matrix and its "
+                        f"drift too (a floating base has them always){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -320,6 +324,11 @@ def _model_from_args(args):
             model = replace(model, name=check_c_identifier(args.name))
         if args.gravity is not None:
             model = replace(model, gravity=_gravity(args.gravity))
+        if args.centroidal:
+            if model.plane:
+                raise UsageError("--centroidal needs a spatial model (URDF, MJCF, DH): the planar arm has "
+                                 "no centroidal functions")
+            model = replace(model, centroidal=True)
         model = validate_chain(model)
     except ModelError as exc:
         raise UsageError(str(exc)) from None

@@ -192,4 +192,8 @@ RECIPES: dict[str, Recipe] = {
     "forward_dynamics_derivatives": Recipe(derive=_forward_dynamics_derivatives),
     "regressor": Recipe(derive=_one("Y", "regressor", flat=True), form_free=False),
     "base_regressor": Recipe(derive=_base_regressor, form_free=False),
+    "centroidal_momentum_matrix": Recipe(derive=_one("A", "centroidal_momentum_matrix"), form_free=False,
+                                         dynamics=(SpatialDynamics,)),
+    "centroidal_momentum_drift": Recipe(derive=_one("dh", "centroidal_momentum_drift"), form_free=False,
+                                        dynamics=(SpatialDynamics,)),
 }

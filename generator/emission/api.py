@@ -13,8 +13,8 @@ built library reads it).
 
 What a model has is read from its topology, here and nowhere else: `functions_for(model, ...)`,
 `available`, `outputs_for` and `shapes` take anything with the joint count `n`, the parent
-array `parents` and the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom)
-(a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
+array `parents`, the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom),
+`floating` and `centroidal` (a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
 floating base's free joint, ball joints: nq > nv) has `integrate` (q (+) v dt on the
 configuration manifold, Pinocchio's integrate); every function normalises the quaternions of
 the q it is given, and the status-returning ones refuse a quaternion farther than
@@ -22,8 +22,10 @@ QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial cha
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
-are the whole-body frames' functions, issue 21). Consumers never ask which kind of model
-they have: they ask the registry what it offers.
+are the whole-body frames' functions, issue 21). A floating base (or a spatial model given
+--centroidal: ChainModel.centroidal) has the centroidal momentum matrix and its drift
+(has_centroidal). Consumers never ask which kind of model they have: they ask the registry
+what it offers.
 """
 from __future__ import annotations
 
@@ -50,6 +52,10 @@ def input_length(name: str, sizes) -> int:
 def has_quaternions(model) -> bool:
     """Whether `model`'s q holds quaternions (a free or a spherical joint: nq > nv)."""
     return model.nq != model.nv
+
+def has_centroidal(model) -> bool:
+    """Whether `model` has the centroidal functions: a floating base, or asked for (--centroidal)."""
+    return model.floating or model.centroidal
 
 # The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
 # build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
@@ -78,6 +84,8 @@ class Body(Enum):
 
 ALL_BUILDS = frozenset(Build)
 STRUCT_BUILDS = frozenset({Build.RUNTIME, Build.BASE})     # the builds with a <prefix>_params
+# the builds with the centroidal functions: the base parameters do not determine the momentum
+CENTROIDAL_BUILDS = frozenset({Build.BAKED, Build.RUNTIME})
 CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs checked finite
 SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
 
@@ -116,6 +124,7 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
+    needs_centroidal: bool = False             # only where the model has them (has_centroidal)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -123,7 +132,8 @@ class ApiFunction:
         """Whether a build of `model` (n, parents, nq, nv) has this function."""
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
-                and (has_quaternions(model) or not self.needs_quaternions))
+                and (has_quaternions(model) or not self.needs_quaternions)
+                and (not self.needs_centroidal or has_centroidal(model)))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -254,6 +264,17 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
+    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
+                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_centroidal=True,
+                builds=CENTROIDAL_BUILDS, reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
+                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
+                        "angular (kg m^2/s) rows."),
+    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
+                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_centroidal=True,
+                builds=CENTROIDAL_BUILDS, reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
+                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     # the templates' functions (their full header comments are templates/header.h.j2's)
     ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
                 writes_parameters=True, reads_parameters=frozenset(),

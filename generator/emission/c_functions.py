@@ -249,7 +249,8 @@ def _merged(parts: list) -> Derived:
 class Sizes:
     """What the registry's output shapes and summaries (api.Output) and the base regressor's
     recipe read of the primary dynamics' chain: n (bodies) and the parents (its topology), nq
-    (the length of q) and nv (of qd, qdd, tau: the size of H), the kinematics' layout, the
+    (the length of q) and nv (of qd, qdd, tau: the size of H), floating and centroidal (which
+    have the centroidal functions), the kinematics' layout, the
     standard and the base parameters (the latter a numerical factorisation, made only when a
     function asks)."""
 
@@ -257,6 +258,7 @@ class Sizes:
         self.layout, self.model = dynamics.layout, dynamics.model
         self.n, self.nq, self.nv = dynamics.model.n, dynamics.model.nq, dynamics.model.nv
         self.parents = dynamics.model.parents
+        self.floating, self.centroidal = dynamics.model.floating, dynamics.model.centroidal
 
     @cached_property
     def standard(self):

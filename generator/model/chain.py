@@ -281,6 +281,8 @@ class ChainModel:
     locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
+    # the centroidal functions asked for on a fixed base (--centroidal; a floating base has them)
+    centroidal: bool = False
 
     def __post_init__(self):
         # (frozen: the defaults are set through object.__setattr__, once, at construction)
@@ -340,6 +342,8 @@ class ChainModel:
         """The model itself: where it was read from is not part of it (nor of the digest)."""
         data = dataclasses.asdict(self) | {"source": None}
         del data["source_sha256"], data["locked"]
+        if not self.centroidal:         # (absent where not asked for: the digests that came before it)
+            del data["centroidal"]
         return data
 
     def digest(self) -> str:

@@ -99,11 +99,11 @@ def test_the_firmware_size_targets_name_registry_functions():
         assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
 
 
-def topology(parents, nq=None):
+def topology(parents, nq=None, floating=False, centroidal=False):
     """What the registry reads of a model: n, the parent array, nq and nv (1-DOF joints unless
-    nq says otherwise)."""
+    nq says otherwise), whether it floats and whether it was given --centroidal."""
     return SimpleNamespace(n=len(parents), parents=tuple(parents), nq=len(parents) if nq is None else nq,
-                           nv=len(parents))
+                           nv=len(parents), floating=floating, centroidal=centroidal)
 
 
 def serial(n):
@@ -132,6 +132,18 @@ def test_quaternions_bring_integrate_and_their_status():
         assert STATUS_NOT_UNIT_QUATERNION not in f.statuses_for(serial(3)) or f.name == "integrate"
 
 
+@pytest.mark.parametrize("build", list(Build), ids=lambda b: b.value)
+def test_a_floating_base_or_centroidal_brings_the_centroidal_functions(build):
+    """A floating base has the centroidal functions, so has a fixed base given --centroidal (not
+    in a base-parameter build: the base parameters do not determine the momentum); other models not."""
+    centroidal = {"centroidal_momentum_matrix", "centroidal_momentum_drift"}
+    names = lambda model: {f.name for f in functions_for(model, build)}
+    expected = centroidal if build is not Build.BASE else set()
+    assert names(topology((-1, 0, 0), nq=9, floating=True)) & centroidal == expected
+    assert names(topology((-1, 0, 0), centroidal=True)) & centroidal == expected
+    assert not names(topology((-1, 0, 0))) & centroidal and not names(serial(7)) & centroidal
+
+
 # a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
 TREES = [(-1, 0, 1, 0), (-1, -1), (-1, 0, 0)]
 
@@ -156,7 +168,7 @@ def test_a_tree_offers_everything_but_the_tip(parents, build):
 
 def test_a_single_body_is_a_chain():
     assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
-        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions]
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions and not f.needs_centroidal]
 
 
 def _spatial(arm):

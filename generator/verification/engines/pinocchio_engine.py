@@ -324,6 +324,22 @@ class PinocchioArm:
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
 
+    def _base_axes(self, rows) -> np.ndarray:
+        """A centroidal quantity (linear rows, angular rows) of Pinocchio's world in base-frame
+        axes (about the centre of mass: no lever changes)."""
+        rt = self.base.rotation.T
+        return np.concatenate([rt @ rows[:3], rt @ rows[3:]])
+
+    def centroidal_momentum_matrix(self, q) -> np.ndarray:
+        """A_G (6, nv), linear rows first, about the centre of mass: ``ccrba``."""
+        return self._base_axes(pin.ccrba(self.model, self.data, self._q(q), np.zeros(self.nv)).copy())
+
+    def centroidal_momentum_drift(self, q, qd) -> np.ndarray:
+        """dA_G/dt qd (6,): ``computeCentroidalMomentumTimeVariation`` at qdd = 0 (data.dhg)."""
+        qd = _vector(qd, self.nv, "qd")
+        pin.computeCentroidalMomentumTimeVariation(self.model, self.data, self._q(q), qd, np.zeros(self.nv))
+        return self._base_axes(self.data.dhg.vector.copy())
+
     # -- simulation ----------------------------------------------------------------------
 
     def simulate(self, duration, step, torque_fn, q0, qd0):

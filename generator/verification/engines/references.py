@@ -100,7 +100,8 @@ def _base_regressor(engine, layout, q, qd, qdd):
 
 
 def _derivatives(engine, layout, *inputs, method: str):
-    """The engine's analytic derivatives, in the registry's order; None where it has none."""
+    """The engine's analytic derivatives (or centroidal quantities), in the registry's order;
+    None where it has none (MuJoCo gives no centroidal momentum matrix)."""
     found = getattr(engine, method, None)
     return None if found is None else found(*inputs)
 
@@ -128,6 +129,11 @@ REFERENCES: dict[str, Reference] = {
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
+    # Pinocchio's ccrba and computeCentroidalMomentumTimeVariation (pinocchio_engine.py)
+    "centroidal_momentum_matrix": Reference(
+        symbol="AG", magnitude="inertia", compute=partial(_derivatives, method="centroidal_momentum_matrix")),
+    "centroidal_momentum_drift": Reference(
+        symbol="dAGv", magnitude="velocity", compute=partial(_derivatives, method="centroidal_momentum_drift")),
 }
 
 
