@@ -88,6 +88,7 @@ BAD_INPUTS = [
     ("tiny --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-13"], "is below 1e-12"),
     ("--gravity 1_000", lambda t: ["--links", "2", "--gravity", "0,-1_000,0"], "'-1_000' is not a number"),
     ("--gravity Arabic-Indic", lambda t: ["--links", "2", "--gravity", "0,-\u0669,0"], "is not a number"),
+    ("--centroidal planar", lambda t: ["--links", "2", "--centroidal"], "--centroidal needs a spatial model"),
 ]
 
 
@@ -230,6 +231,41 @@ def test_a_trees_selftest_runs_on_the_host(tmp_path, params):
     offered = [f.name for f in functions_for(model, Build(params)) if f.name in REFERENCES]
     assert "forward_kinematics" in offered and "tip_jacobian" not in offered
     assert selftest.checks_per_state == len(offered) + 1 and not selftest.skipped
+    main_c = tmp_path / "main.c"
+    main_c.write_text('#include "tree4_selftest.h"\nint main(void) { return tree4_selftest(); }\n')
+    exe = compile_c([tmp_path / "tree4.c", tmp_path / "tree4_selftest.c", main_c], tmp_path / "st")
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+def test_centroidal_adds_the_centroidal_functions_to_a_fixed_base(tmp_path):
+    """generate --centroidal: a fixed-base URDF tree's header gains the centroidal momentum
+    matrix and its drift (status functions of q, and of q and qd); without it, neither."""
+    from generator.model.random_chain import random_tree
+    urdf = tmp_path / "tree.urdf"
+    urdf.write_text(random_tree(4, 3).urdf)
+    for flag, out in (([], tmp_path / "plain"), (["--centroidal"], tmp_path / "centroidal")):
+        assert main(["generate", "--model", str(urdf), "--name", "tree", "--out", str(out), *flag]) == 0
+    header = (tmp_path / "centroidal" / "tree.h").read_text()
+    assert re.search(r"int tree_centroidal_momentum_matrix\(const tree_real q\[\d+\], tree_real A\[\d+\]\);", header)
+    assert re.search(r"int tree_centroidal_momentum_drift\(const tree_real q\[\d+\], const tree_real qd\[\d+\], "
+                     r"tree_real dh\[6\]\);", header)
+    assert "centroidal" not in (tmp_path / "plain" / "tree.h").read_text()
+
+
+def test_a_centroidal_selftest_runs_on_the_host(tmp_path):
+    """The self-test checks a fixed-base tree's centroidal functions against Pinocchio too."""
+    import dataclasses
+    from generator.emission.options import GenerationOptions
+    from generator.emission.render import generate
+    from generator.verification.selftest import generate_selftest
+    from conftest import tree_model
+    model = dataclasses.replace(tree_model((-1, 0, 1, 0), 4), centroidal=True)
+    generated = generate(model, GenerationOptions())
+    generated.write(tmp_path)
+    assert {"centroidal_momentum_matrix", "centroidal_momentum_drift"} <= {f.name for f in generated.functions}
+    selftest = generate_selftest(model, GenerationOptions(), generated.functions)
+    selftest.write(tmp_path)
+    assert not selftest.skipped
     main_c = tmp_path / "main.c"
     main_c.write_text('#include "tree4_selftest.h"\nint main(void) { return tree4_selftest(); }\n')
     exe = compile_c([tmp_path / "tree4.c", tmp_path / "tree4_selftest.c", main_c], tmp_path / "st")

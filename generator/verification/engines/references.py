@@ -100,11 +100,15 @@ def _base_regressor(engine, layout, q, qd, qdd):
 
 
 def _derivatives(engine, layout, *inputs, method: str):
-    """The engine's analytic derivatives (or centroidal quantities), in the registry's order;
-    None where it has none (MuJoCo gives no centroidal momentum matrix)."""
+    """The engine's analytic derivatives, in the registry's order; None where it has none."""
     found = getattr(engine, method, None)
     return None if found is None else found(*inputs)
 
+
+def _centroidal(engine, layout, *inputs, method: str, output: str):
+    """{output: the engine's centroidal quantity}; None where it has none (MuJoCo)."""
+    found = getattr(engine, method, None)
+    return None if found is None else {output: found(*inputs)}
 
 REFERENCES: dict[str, Reference] = {
     "mass_matrix": Reference(symbol="H", magnitude="inertia"),
@@ -130,10 +134,10 @@ REFERENCES: dict[str, Reference] = {
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
     # Pinocchio's ccrba and computeCentroidalMomentumTimeVariation (pinocchio_engine.py)
-    "centroidal_momentum_matrix": Reference(
-        symbol="AG", magnitude="inertia", compute=partial(_derivatives, method="centroidal_momentum_matrix")),
-    "centroidal_momentum_drift": Reference(
-        symbol="dAGv", magnitude="velocity", compute=partial(_derivatives, method="centroidal_momentum_drift")),
+    "centroidal_momentum_matrix": Reference(symbol="AG", magnitude="inertia", compute=partial(
+        _centroidal, method="centroidal_momentum_matrix", output="A")),
+    "centroidal_momentum_drift": Reference(symbol="dAGv", magnitude="velocity", compute=partial(
+        _centroidal, method="centroidal_momentum_drift", output="dh")),
 }
 
 
