@@ -13,8 +13,8 @@ built library reads it).
 
 What a model has is read from its topology, here and nowhere else: `functions_for(model, ...)`,
 `available`, `outputs_for` and `shapes` take anything with the joint count `n`, the parent
-array `parents`, the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom),
-`floating` and `centroidal` (a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
+array `parents` and the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom)
+(a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
 floating base's free joint, ball joints: nq > nv) has `integrate` (q (+) v dt on the
 configuration manifold, Pinocchio's integrate); every function normalises the quaternions of
 the q it is given, and the status-returning ones refuse a quaternion farther than
@@ -22,10 +22,9 @@ QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial cha
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
-are the whole-body frames' functions, issue 21). A floating base (or a spatial model given
---centroidal: ChainModel.centroidal) has the centroidal momentum matrix and its drift
-(has_centroidal). Consumers never ask which kind of model they have: they ask the registry
-what it offers.
+are the whole-body frames' functions, issue 21). The models with those (has_frames) also have
+the centre of mass and the centroidal momentum matrix and its drift. Consumers never ask which
+kind of model they have: they ask the registry what it offers.
 """
 from __future__ import annotations
 
@@ -52,10 +51,6 @@ def input_length(name: str, sizes) -> int:
 def has_quaternions(model) -> bool:
     """Whether `model`'s q holds quaternions (a free or a spherical joint: nq > nv)."""
     return model.nq != model.nv
-
-def has_centroidal(model) -> bool:
-    """Whether `model` has the centroidal functions: a floating base, or asked for (--centroidal)."""
-    return model.floating or model.centroidal
 
 # The regressors read the geometry, gravity and Coulomb smoothing the build reads (a runtime
 # build's struct, else the model's) and are unrolled, n x p entries: up to this many joints.
@@ -84,10 +79,15 @@ class Body(Enum):
 
 ALL_BUILDS = frozenset(Build)
 STRUCT_BUILDS = frozenset({Build.RUNTIME, Build.BASE})     # the builds with a <prefix>_params
-# the builds with the centroidal functions: the base parameters do not determine the momentum
-CENTROIDAL_BUILDS = frozenset({Build.BAKED, Build.RUNTIME})
 CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs checked finite
 SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
+
+
+def has_frames(model) -> bool:
+    """Whether `model` has frames selected for the whole-body frame functions (ChainModel.
+    selected_frames: a branched tree's or a floating base's leaves by default, a serial chain's
+    only with --frames, so that its generated files stay what they were)."""
+    return bool(getattr(model, "selected_frames", ()))     # (a planar RobotModel has none)
 
 
 def has_tip(model) -> bool:
@@ -124,7 +124,8 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
-    needs_centroidal: bool = False             # only where the model has them (has_centroidal)
+    needs_frames: bool = False                 # only where the model has selected frames (has_frames): the
+                                               # whole-body functions (frames, centre of mass)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -133,7 +134,7 @@ class ApiFunction:
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
                 and (has_quaternions(model) or not self.needs_quaternions)
-                and (not self.needs_centroidal or has_centroidal(model)))
+                and (has_frames(model) or not self.needs_frames))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -237,6 +238,41 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",), needs_tip=True,
                 outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.nv)),),
                 summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
+    ApiFunction(name="frame_placements", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="X", shape=lambda s: (len(s.selected_frames), 12)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Placements of the frames <NAME>_FRAME_NAMES in the base frame, k x 12 row-major: frame "
+                        "f's [R | p] (3 x 4 row-major, R its rotation, p its origin, m) at X[12 f]."),
+    ApiFunction(name="frame_jacobians", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="J", shape=lambda s: (len(s.selected_frames), 6, s.nv)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Jacobians of the frames <NAME>_FRAME_NAMES, k x 6 x nv row-major, linear rows first, at "
+                        "each frame's origin in base-frame axes (Pinocchio's LOCAL_WORLD_ALIGNED): "
+                        "(v, omega) of frame f = J[6 nv f ..] qd."),
+    ApiFunction(name="frame_accelerations_drift", returns=Returns.STATUS, inputs=("q", "qd"), needs_frames=True,
+                outputs=(Output(name="a", shape=lambda s: (len(s.selected_frames), 6)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Drifts Jdot qd of the frames <NAME>_FRAME_NAMES, k x 6, linear first: each frame "
+                        "origin's classical acceleration at qdd = 0, base-frame axes (Pinocchio's "
+                        "getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2."),
+    ApiFunction(name="center_of_mass", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="com", shape=lambda s: (3,)), Output(name="Jcom", shape=lambda s: (3, s.nv))),
+                statuses=CHECKED, builds=frozenset({Build.BAKED, Build.RUNTIME}),
+                reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centre of mass of the whole robot com (m, base frame) and its Jacobian Jcom, 3 x nv "
+                        "row-major: com velocity = Jcom qd (Pinocchio's centerOfMass, jacobianCenterOfMass; "
+                        "not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
+                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
+                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
+                        "angular (kg m^2/s) rows (not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
+                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
+                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
@@ -264,17 +300,6 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
-    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
-                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_centroidal=True,
-                builds=CENTROIDAL_BUILDS, reads_parameters=frozenset({Build.RUNTIME}),
-                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
-                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
-                        "angular (kg m^2/s) rows."),
-    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
-                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_centroidal=True,
-                builds=CENTROIDAL_BUILDS, reads_parameters=frozenset({Build.RUNTIME}),
-                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
-                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     # the templates' functions (their full header comments are templates/header.h.j2's)
     ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
                 writes_parameters=True, reads_parameters=frozenset(),

@@ -4,13 +4,11 @@ relative on random states: A_G against ccrba, A_G v against its data.hg (the mom
 centre of mass), the drift against dccrba(q, v) v and computeCentroidalMomentumTimeVariation's
 data.dhg at a = 0, and against central differences of A_G(q(t)) v along q(t) = q (+) v t (v
 held: d/dt (A_G v) = A_G-dot v). Models: Solo12 and a random URDF tree on a free joint, a random
-MJCF tree with ball joints on a fixed base given --centroidal (ChainModel.centroidal), TALOS
-full (slow, a few states; the build test_floating's TALOS test shares within a session). A
-fixed base without --centroidal has no centroidal functions, nor does a base-parameter build.
+MJCF tree with ball joints on a fixed base (the functions come with the whole-body frames: a
+tree's or a floating base's by default), TALOS full (slow, a few states; the build
+test_floating's TALOS test shares within a session). A base-parameter build has none.
 """
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pinocchio as pin
@@ -27,11 +25,11 @@ STEP, STEP_RTOL = 1e-5, 1e-8
 CENTROIDAL = {"centroidal_momentum_matrix", "centroidal_momentum_drift"}
 
 
-def fixed_centroidal(name, tmp_path_factory, compiled):
-    """A fixed-base case given --centroidal: (chain, Pinocchio reference, compiled arm)."""
+def fixed_tree(name, tmp_path_factory, compiled):
+    """A fixed-base tree case (its leaves are its frames by default): (chain, Pinocchio
+    reference, compiled arm)."""
     chain, pin_model, _ = write_case(name, tmp_path_factory.mktemp(name))
-    assert not chain.floating and not CENTROIDAL & {f.name for f in functions_for(chain, Build.BAKED)}
-    chain = dataclasses.replace(chain, centroidal=True)
+    assert not chain.floating and chain.selected_frames
     assert not CENTROIDAL & {f.name for f in functions_for(chain, Build.BASE)}
     return chain, PinocchioReference(pin_model), compiled(chain, extra_flags=FLAGS, forward_dynamics="ldlt")
 
@@ -39,7 +37,7 @@ def fixed_centroidal(name, tmp_path_factory, compiled):
 @pytest.fixture(scope="module", params=["solo12", "urdf_tree8_4", "mjcf_fixed12_5"])
 def built(request, tmp_path_factory, compiled):
     if request.param.startswith("mjcf_fixed"):
-        return fixed_centroidal(request.param, tmp_path_factory, compiled)
+        return fixed_tree(request.param, tmp_path_factory, compiled)
     case = build_case(request.param, tmp_path_factory, compiled)
     return case.chain, case.reference, case.arm
 

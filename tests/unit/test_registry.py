@@ -99,11 +99,11 @@ def test_the_firmware_size_targets_name_registry_functions():
         assert target.entry in target.functions and set(target.functions) <= set(BY_NAME)
 
 
-def topology(parents, nq=None, floating=False, centroidal=False):
+def topology(parents, nq=None):
     """What the registry reads of a model: n, the parent array, nq and nv (1-DOF joints unless
-    nq says otherwise), whether it floats and whether it was given --centroidal."""
+    nq says otherwise)."""
     return SimpleNamespace(n=len(parents), parents=tuple(parents), nq=len(parents) if nq is None else nq,
-                           nv=len(parents), floating=floating, centroidal=centroidal)
+                           nv=len(parents))
 
 
 def serial(n):
@@ -133,15 +133,16 @@ def test_quaternions_bring_integrate_and_their_status():
 
 
 @pytest.mark.parametrize("build", list(Build), ids=lambda b: b.value)
-def test_a_floating_base_or_centroidal_brings_the_centroidal_functions(build):
-    """A floating base has the centroidal functions, so has a fixed base given --centroidal (not
-    in a base-parameter build: the base parameters do not determine the momentum); other models not."""
+def test_the_centroidal_functions_come_with_the_whole_body_frames(build):
+    """A model with selected frames (a floating base's or a tree's by default, a serial chain's
+    with --frames: has_frames) has the centroidal functions, but not in a base-parameter build
+    (the base parameters do not determine the momentum); a serial chain without frames has none."""
     centroidal = {"centroidal_momentum_matrix", "centroidal_momentum_drift"}
     names = lambda model: {f.name for f in functions_for(model, build)}
-    expected = centroidal if build is not Build.BASE else set()
-    assert names(topology((-1, 0, 0), nq=9, floating=True)) & centroidal == expected
-    assert names(topology((-1, 0, 0), centroidal=True)) & centroidal == expected
-    assert not names(topology((-1, 0, 0))) & centroidal and not names(serial(7)) & centroidal
+    tree = topology((-1, 0, 0))
+    tree.selected_frames = ("a", "b")
+    assert names(tree) & centroidal == (set() if build is Build.BASE else centroidal)
+    assert not names(serial(7)) & centroidal
 
 
 # a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
@@ -168,7 +169,7 @@ def test_a_tree_offers_everything_but_the_tip(parents, build):
 
 def test_a_single_body_is_a_chain():
     assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
-        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions and not f.needs_centroidal]
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions and not f.needs_frames]
 
 
 def _spatial(arm):

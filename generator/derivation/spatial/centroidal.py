@@ -11,8 +11,7 @@ the joint torques see, not the whole momentum):
   body, so that column's momentum is the force Y_i S_ik = (n, f) (the joint model's
   subspace_force). Moved to the centre of mass with world axes (R_i, o_i body i's frame from
   forward kinematics): A_G column = (R_i f, R_i n + (o_i - c) x R_i f).
-- The centre of mass from the roots' composites (lambda(r) = -1): c = sum_r (M_r o_r +
-  R_r hc_r) / sum_r M_r.
+- The centre of mass c is center_of_mass.py's.
 - The drift: with qdd = 0 and no gravity, Newton-Euler's backward pass gives for each root
   the wrench its subtree needs (newton_euler.composite_forces): the rate of change of that
   subtree's momentum about o_r, a force system. The rate of h_G is the whole tree's
@@ -22,6 +21,7 @@ the joint torques see, not the whole momentum):
 """
 from __future__ import annotations
 
+from .center_of_mass import center_of_mass
 from .frames import SpatialChain, add, cross, scale
 from .kinematics import frames
 from .mass_matrix import composite_bodies
@@ -43,20 +43,11 @@ def _at_centre(chain: SpatialChain, pose, wrench, c):
     return f, chain.define(add(_rotated(R, wrench[0]), cross(lever, f)))
 
 
-def centre_of_mass(chain: SpatialChain, poses, composite):
-    """c in world axes from the roots' composite bodies (mass, first moment in frame r)."""
-    d = chain.tape.define
-    roots = chain.children(-1)
-    mass = d(sum((composite[r][0] for r in roots), 0))
-    moment = add(*(add(scale(composite[r][0], poses[r][1]), _rotated(poses[r][0], composite[r][1])) for r in roots))
-    return tuple(d(x / mass) for x in moment)
-
-
 def centroidal_momentum_matrix(chain: SpatialChain):
     """A_G, 6 x nv row-major (linear rows first)."""
     poses, _ = frames(chain)
     composite = composite_bodies(chain, chain.physical_params)
-    c = centre_of_mass(chain, poses, composite)
+    c = center_of_mass(chain)["com"]
     columns = []
     for i, joint in enumerate(chain.joints):
         for moment, force in joint.subspace_force(*composite[i]):
@@ -69,8 +60,7 @@ def centroidal_momentum_drift(chain: SpatialChain, qd):
     """A_G-dot v (6: linear then angular) at the velocities qd."""
     d = chain.tape.define
     poses, _ = frames(chain)
-    params = chain.physical_params
-    c = centre_of_mass(chain, poses, composite_bodies(chain, params))
-    wrenches = composite_forces(chain, qd, [0] * chain.nv, gravity=False, params=params)
+    c = center_of_mass(chain)["com"]
+    wrenches = composite_forces(chain, qd, [0] * chain.nv, gravity=False, params=chain.physical_params)
     at_c = [_at_centre(chain, poses[r], wrenches[r], c) for r in chain.children(-1)]
     return [d(x) for x in add(*(f for f, _ in at_c)) + add(*(n for _, n in at_c))]

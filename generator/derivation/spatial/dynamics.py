@@ -16,6 +16,8 @@ from .centroidal import centroidal_momentum_drift, centroidal_momentum_matrix
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
+from .center_of_mass import center_of_mass
+from .frame_kinematics import frame_accelerations_drift, frame_jacobians, frame_placements
 from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
 from .mass_matrix import mass_matrix
@@ -100,6 +102,18 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def centroidal_momentum_drift(self):
         return centroidal_momentum_drift(self.chain, self.qd)
+
+    def frame_placements(self):
+        return frame_placements(self.chain)
+
+    def frame_jacobians(self):
+        return frame_jacobians(self.chain)
+
+    def frame_accelerations_drift(self):
+        return frame_accelerations_drift(self.chain, self.qd)
+
+    def center_of_mass(self):
+        return center_of_mass(self.chain)
 
     @property
     def forward_dynamics_methods(self):
