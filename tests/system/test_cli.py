@@ -251,24 +251,26 @@ def test_a_trees_header_has_the_centroidal_functions(tmp_path):
     assert "centroidal" not in (tmp_path / "planar" / "planar2.h").read_text()
 
 
-def test_a_centroidal_selftest_runs_on_the_host(tmp_path):
-    """The self-test checks a fixed-base tree's centroidal functions against Pinocchio too."""
+def test_a_trees_whole_body_selftest_runs_on_the_host(tmp_path):
+    """A fixed-base URDF tree's self-test checks its whole-body functions (frames, centre of mass,
+    centroidal momentum matrix and drift) against Pinocchio too, and passes on the host."""
     from generator.emission.options import GenerationOptions
     from generator.emission.render import generate
-    import dataclasses
-    from generator.model.chain import Frame
+    from generator.model.loaders import load_any_model
+    from generator.model.random_chain import random_tree
     from generator.verification.selftest import generate_selftest
-    from conftest import tree_model
-    model = dataclasses.replace(tree_model((-1, 0, 1, 0), 4), frames=(Frame("tip", 2),), selected_frames=("tip",))
+    (tmp_path / "tree.urdf").write_text(random_tree(4, 3).urdf)
+    model = load_any_model(tmp_path / "tree.urdf", name="tree")
     generated = generate(model, GenerationOptions())
     generated.write(tmp_path)
-    assert {"centroidal_momentum_matrix", "centroidal_momentum_drift"} <= {f.name for f in generated.functions}
+    assert {"frame_placements", "centroidal_momentum_matrix", "centroidal_momentum_drift"} <= \
+        {f.name for f in generated.functions}
     selftest = generate_selftest(model, GenerationOptions(), generated.functions)
     selftest.write(tmp_path)
     assert not selftest.skipped
     main_c = tmp_path / "main.c"
-    main_c.write_text('#include "tree4_selftest.h"\nint main(void) { return tree4_selftest(); }\n')
-    exe = compile_c([tmp_path / "tree4.c", tmp_path / "tree4_selftest.c", main_c], tmp_path / "st")
+    main_c.write_text('#include "tree_selftest.h"\nint main(void) { return tree_selftest(); }\n')
+    exe = compile_c([tmp_path / "tree.c", tmp_path / "tree_selftest.c", main_c], tmp_path / "st")
     assert subprocess.run([str(exe)]).returncode == 0
 
 

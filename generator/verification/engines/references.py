@@ -164,7 +164,9 @@ def reference_outputs(function, engine, layout: Layout, *inputs, build: Build = 
             (output,) = outputs
             return {output: getattr(engine, function.name)(*values)}
         out = reference.compute(engine, layout, *values)
-        return out if out is None or isinstance(out, dict) else dict(zip(outputs, out))
+        if out is None or isinstance(out, dict):
+            return out
+        return dict(zip(outputs, out)) if len(outputs) > 1 else {outputs[0]: out}     # (one output: its array)
 
     out = compute(*inputs)
     if out is not None and build is Build.BASE and reference.relative_in_base:
