@@ -6,7 +6,8 @@ data.dhg at a = 0, and against central differences of A_G(q(t)) v along q(t) = q
 held: d/dt (A_G v) = A_G-dot v). Models: Solo12 and a random URDF tree on a free joint, a random
 MJCF tree with ball joints on a fixed base (the functions come with the whole-body frames: a
 tree's or a floating base's by default), TALOS full (slow, a few states; the build
-test_floating's TALOS test shares within a session). A base-parameter build has none.
+test_floating's TALOS test shares within a session); a --params runtime build of the random
+tree (the struct's parameters). A base-parameter build has none.
 """
 from __future__ import annotations
 
@@ -70,3 +71,10 @@ def test_centroidal_momentum_matches_pinocchio(built):
 def test_talos(tmp_path_factory, compiled):
     case = build_case("talos", tmp_path_factory, compiled)
     check(case.arm, case.reference, 2, 63)
+
+
+def test_a_runtime_build_reads_the_struct(tmp_path_factory, compiled):
+    """--params runtime: the momentum of the struct's parameters (the model's by default)."""
+    chain, pin_model, _ = write_case("urdf_tree8_4", tmp_path_factory.mktemp("runtime"))
+    arm = compiled(chain, params="runtime", extra_flags=FLAGS, forward_dynamics="ldlt")
+    check(arm, PinocchioReference(pin_model), 3, 5)
