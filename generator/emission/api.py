@@ -22,8 +22,9 @@ QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial cha
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
-are the whole-body frames' functions, issue 21). Consumers never ask which kind of model
-they have: they ask the registry what it offers.
+are the whole-body frames' functions, issue 21). The models with those (has_frames) also have
+the centre of mass and the centroidal momentum matrix and its drift. Consumers never ask which
+kind of model they have: they ask the registry what it offers.
 """
 from __future__ import annotations
 
@@ -269,6 +270,17 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 summary="Centre of mass of the whole robot com (m, base frame) and its Jacobian Jcom, 3 x nv "
                         "row-major: com velocity = Jcom qd (Pinocchio's centerOfMass, jacobianCenterOfMass; "
                         "not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
+                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
+                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
+                        "angular (kg m^2/s) rows (not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
+                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
+                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),

@@ -132,6 +132,19 @@ def test_quaternions_bring_integrate_and_their_status():
         assert STATUS_NOT_UNIT_QUATERNION not in f.statuses_for(serial(3)) or f.name == "integrate"
 
 
+@pytest.mark.parametrize("build", list(Build), ids=lambda b: b.value)
+def test_the_centroidal_functions_come_with_the_whole_body_frames(build):
+    """A model with selected frames (a floating base's or a tree's by default, a serial chain's
+    with --frames: has_frames) has the centroidal functions, but not in a base-parameter build
+    (the base parameters do not determine the momentum); a serial chain without frames has none."""
+    centroidal = {"centroidal_momentum_matrix", "centroidal_momentum_drift"}
+    names = lambda model: {f.name for f in functions_for(model, build)}
+    tree = topology((-1, 0, 0))
+    tree.selected_frames = ("a", "b")
+    assert names(tree) & centroidal == (set() if build is Build.BASE else centroidal)
+    assert not names(serial(7)) & centroidal
+
+
 # a trunk with two branches, depth-first: 0 <- 1 <- 2 and 0 <- 3; a forest of two roots
 TREES = [(-1, 0, 1, 0), (-1, -1), (-1, 0, 0)]
 

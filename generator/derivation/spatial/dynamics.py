@@ -13,6 +13,7 @@ from ..ldlt import ldlt_solve
 from ..parameters import exact
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
+from .centroidal import centroidal_momentum_drift, centroidal_momentum_matrix
 from .contact import contact_dynamics, contact_impulse
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
@@ -97,6 +98,12 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def tip_jacobian(self):
         return tip_jacobian(self.chain)
+
+    def centroidal_momentum_matrix(self):
+        return centroidal_momentum_matrix(self.chain)
+
+    def centroidal_momentum_drift(self):
+        return centroidal_momentum_drift(self.chain, self.qd)
 
     def frame_placements(self):
         return frame_placements(self.chain)
