@@ -169,7 +169,8 @@ def test_a_tree_offers_everything_but_the_tip(parents, build):
 
 def test_a_single_body_is_a_chain():
     assert api.has_tip(serial(1)) and [f.name for f in functions_for(serial(1), Build.BAKED)] == \
-        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions and not f.needs_frames]
+        [f.name for f in FUNCTIONS if Build.BAKED in f.builds and not f.needs_quaternions and not f.needs_frames
+         and not f.needs_contacts]
 
 
 def _spatial(arm):
