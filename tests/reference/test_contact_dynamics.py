@@ -262,3 +262,14 @@ def test_hanging_second_matches_pinocchio_and_holds_the_feet(compiled):
 def feet_positions(engine, q):
     pin.framesForwardKinematics(engine.model, engine.data, q)
     return np.array([engine.data.oMf[engine.model.getFrameId(f)].translation for f in FEET])
+
+
+def test_overlay_contacts(tmp_path):
+    """An overlay's contacts = [...] and contact_damping are --contacts' and --contact-damping's."""
+    from generator.model.loaders import load_any_model
+    overlay = tmp_path / "solo.toml"
+    overlay.write_text(f'urdf = "erd:{SOLO12}"\nfloating_base = true\n'
+                       'contacts = ["FL_FOOT", "HR_FOOT:6d"]\ncontact_damping = 5\n')
+    model = load_any_model(overlay)
+    assert [(c.name, c.dimension, c.frame.body) for c in model.contacts] == [("FL_FOOT", 3, 3), ("HR_FOOT", 6, 12)]
+    assert model.contact_damping == 5.0 and model.contacts == solo12("FL_FOOT,HR_FOOT:6d").contacts

@@ -35,6 +35,7 @@ def bytes_file(tmp_path, data):
 
 
 # (case, argv builder, fragment the message must contain)
+SOLO12_FLOATING = ("--model", "erd:solo_description/robots/solo12.urdf", "--floating-base")
 BAD_INPUTS = [
     ("LINKS=0", lambda t: ["--links", "0"], "at least 1"),
     ("LINKS=-1", lambda t: ["--links", "-1"], "at least 1"),
@@ -88,6 +89,13 @@ BAD_INPUTS = [
     ("tiny --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-13"], "is below 1e-12"),
     ("--gravity 1_000", lambda t: ["--links", "2", "--gravity", "0,-1_000,0"], "'-1_000' is not a number"),
     ("--gravity Arabic-Indic", lambda t: ["--links", "2", "--gravity", "0,-\u0669,0"], "is not a number"),
+    ("unknown contact", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT,HR_FOTO"],
+     "contact 'HR_FOTO' is not a frame of the model; did you mean 'HR_FOOT'?"),
+    ("contact kind", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT:2d"], "its kind is 3d or 6d"),
+    ("contact twice", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT,FL_FOOT"], "is given twice"),
+    ("negative contact damping", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT", "--contact-damping", "-1"],
+     "contact damping is a number >= 0"),
+    ("contacts without a model", lambda t: ["--links", "2", "--contacts", "FL_FOOT"], "give --model too"),
 ]
 
 
