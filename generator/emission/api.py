@@ -23,7 +23,9 @@ ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jac
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
 are the whole-body frames' functions, issue 21). The models with those (has_frames) also have
-the centre of mass and the centroidal momentum matrix and its drift. Consumers never ask which
+the centre of mass and the centroidal momentum matrix and its drift. A model with contact
+frames (ChainModel.contacts, --contacts) has contact_dynamics and contact_impulse, whose input
+`active` (the contact mask) has one real per contact. Consumers never ask which
 kind of model they have: they ask the registry what it offers.
 """
 from __future__ import annotations
