@@ -17,7 +17,7 @@ from .arrays import ArrayElement
 from .tape import Tape
 
 _NAMESPACE = {name: getattr(np, name) for name in
-              ("sin", "cos", "tanh", "sign", "abs", "sqrt", "select", "greater", "less", "equal", "nan")}
+              ("sin", "cos", "tanh", "sign", "abs", "sqrt", "select", "greater", "less", "nan")}
 
 
 def _row(e: ArrayElement) -> str:

@@ -12,6 +12,8 @@ contacts, against Pinocchio built from the same URDF:
 * compiled: the same subsets through the C, and a rank-deficient set, a twin of FL_FOOT at the
   same place (two coincident feet), returns STATUS_NOT_POSITIVE_DEFINITE (never NaN) while
   either twin alone solves;
+* a fixed-base Solo12 batch, each state with its own mask, through the vector and threaded
+  shims: the scalar function's results and statuses bit for bit;
 * simulation: one second of Solo12 held by its four feet, zero torque (every joint passive),
   from a perturbed posture, RK4 on the manifold (tests/floating_reference.rk4_manifold_step)
   with the generated contact_dynamics and integrate: the feet stay within 1e-6 m of where they
@@ -273,3 +275,28 @@ def test_overlay_contacts(tmp_path):
     model = load_any_model(overlay)
     assert [(c.name, c.dimension, c.frame.body) for c in model.contacts] == [("FL_FOOT", 3, 3), ("HR_FOOT", 6, 12)]
     assert model.contact_damping == 5.0 and model.contacts == solo12("FL_FOOT,HR_FOOT:6d").contacts
+
+
+def test_fixed_base_batches_vector_and_threaded_shims(tmp_path):
+    """Solo12 on a fixed base, its feet (and FL_FOOT's twin) as contacts: the batch of states
+    with their own masks through the vector shim (2 lanes) and two threads is the scalar
+    function's, bit for bit, a singular lane's status among ordinary ones; the scalar results
+    are Pinocchio's."""
+    from generator.runtime.library import compile_model
+    fixed = load_urdf(erd_path(SOLO12), name="solo12", contacts=",".join(FEET))
+    arm = compile_model(with_twin(fixed), tmp_path, extra_flags=FLAGS, lanes=2)
+    engine = PinocchioArm.from_urdf(erd_path(SOLO12), fixed)
+    rng = np.random.default_rng(3)
+    Q, V, T = (rng.uniform(-2, 2, (5, 12)) for _ in range(3))
+    masks = np.array([[1, 1, 0, 1, 0], [1, 0, 0, 0, 1], [0, 0, 0, 0, 0], [1, 1, 1, 1, 0], [0, 1, 0, 1, 1.0]])
+    arm.use_simd = False
+    scalar = arm.contact_dynamics_status(Q, V, T, masks)
+    arm.use_simd = True
+    for threads in (1, 2):
+        batch = arm.contact_dynamics_status(Q, V, T, masks, threads=threads)
+        assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(batch, scalar))
+    qdd, lam, status = scalar
+    assert list(status) == [STATUS_OK, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK, STATUS_OK, STATUS_OK]
+    for k in (0, 2, 3):
+        want_qdd, want_lam = engine.contact_dynamics(Q[k], V[k], T[k], masks[k, :4])
+        assert close(qdd[k], want_qdd) and close(lam[k, :12], want_lam)

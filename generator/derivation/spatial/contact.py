@@ -48,8 +48,9 @@ def _masks(tape, contacts, active):
     """Per row, 1 where its contact is active (active[c] != 0), else 0."""
     out = []
     for contact, flag in zip(contacts, active):
-        m = tape.define(sp.Piecewise((sp.S.Zero, sp.Eq(flag, 0)), (sp.S.One, True)))
-        out += [m] * contact.dimension
+        # sign(a)^2: 1 for any a != 0, 0 for a = 0 (arithmetic, so the vector shim takes it lane-wise)
+        sign = tape.define(sp.sign(flag))
+        out += [tape.define(sign * sign)] * contact.dimension
     return out
 
 
