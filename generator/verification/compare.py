@@ -520,7 +520,10 @@ def _compare_states(report, model, arm, refs, count, seed, precision, rtol, fd_f
                     continue
                 # what goes through H^-1 loses precision with cond(H) in any solver
                 solved = r.conditioning is not Conditioning.NONE
-                tol = fd_tolerance(rtol, cond, precision, fd_factor) if solved else rtol
+                # the contact solves go through Lambda = Jc H^-1 Jc^T too: its conditioning multiplies
+                amplified = (cond * eng.contact_conditioning(inputs["q"], inputs["active"])
+                             if r.conditioning is Conditioning.CONSTRAINED else cond)
+                tol = fd_tolerance(rtol, amplified, precision, fd_factor) if solved else rtol
                 record(r.symbol, name, ours[r.symbol], theirs[r.symbol],
                        lambda output, r=r: scales[r.magnitude_of(output)], tol)
             record("Cmat_qd", name, ours["Cmat_qd"], theirs["Cmat_qd"], lambda output: scales["velocity"], rtol)

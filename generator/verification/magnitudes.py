@@ -76,5 +76,6 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
         "derivative": 0.0,     # each derivative matrix against its own largest entry
         "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
-        "contact": 0.0,        # contact dynamics: each output against its own largest entry
+        "speed": qd_inf,       # a velocity (contact_impulse's v_plus: 0 when the contacts stop every joint)
+        "contact": 0.0,        # contact forces and impulses: each against its own largest entry
     }

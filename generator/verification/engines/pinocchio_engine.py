@@ -424,6 +424,20 @@ class PinocchioArm:
             at += len(block)
         return out
 
+    def contact_conditioning(self, q, active) -> float:
+        """cond_2(Lambda) of the active contacts' Lambda = Jc H^-1 Jc^T (1 with none): what the
+        contact solve adds to solving with H."""
+        models, rows, _ = self._contact_models(active)
+        if not models:
+            return 1.0
+        models, datas = self._contact_vectors(models)
+        q = self._q(q)
+        H = pin.crba(self.model, self.data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        pin.computeJointJacobians(self.model, self.data, q)
+        J = np.vstack([pin.getConstraintJacobian(self.model, self.data, cm, cd) for cm, cd in zip(models, datas)])
+        return float(np.linalg.cond(J @ np.linalg.solve(H, J.T)))
+
     def contact_dynamics(self, q, qd, tau, active):
         """(qdd, lambda): constraintDynamics under the active contacts (aba with none), at the
         torque left after friction; lambda per contact in base-frame axes, 0 if inactive."""

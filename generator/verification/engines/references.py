@@ -32,6 +32,7 @@ class Conditioning(Enum):
     NONE = "not solved with H"
     IN_MAGNITUDE = "solved with H; the magnitude kind carries ||H^-1||"
     GROWS = "solved with H; the bound grows with cond(H)"
+    CONSTRAINED = "solved with H and the contacts' Lambda = Jc H^-1 Jc^T; the bound grows with cond(H) cond(Lambda)"
 
 
 class Regressed(Enum):
@@ -139,9 +140,11 @@ REFERENCES: dict[str, Reference] = {
     "forward_dynamics_derivatives": Reference(
         symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
         compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
-    "contact_dynamics": Reference(symbol="CD", magnitude="contact", conditioning=Conditioning.GROWS,
+    "contact_dynamics": Reference(symbol="CD", magnitude={"qdd": "forward", "lambda": "contact"},
+                                  conditioning=Conditioning.CONSTRAINED,
                                   compute=partial(_if_engine_has, method="contact_dynamics")),
-    "contact_impulse": Reference(symbol="CI", magnitude="contact", conditioning=Conditioning.GROWS,
+    "contact_impulse": Reference(symbol="CI", magnitude={"v_plus": "speed", "impulse": "contact"},
+                                 conditioning=Conditioning.CONSTRAINED,
                                  compute=partial(_if_engine_has, method="contact_impulse")),
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
