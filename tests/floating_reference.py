@@ -289,6 +289,11 @@ def manifold_central(f, integrate, q, nv: int, step: float) -> np.ndarray:
 
 
 def difference(layout: Layout, q0, q1) -> np.ndarray:
-    """The v with q1 = q0 (+) v (pin.difference)."""
-    return pin.difference(layout.model, layout.to_pinocchio(np.asarray(q0, float)),
-                          layout.to_pinocchio(np.asarray(q1, float)))
+    """The v with q1 = q0 (+) v: pin.difference, but a continuous joint's angle difference taken
+    from the angles (modulo 2 pi), not from their (cos, sin), where Pinocchio loses it below 1e-12."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    out = pin.difference(layout.model, layout.to_pinocchio(q0), layout.to_pinocchio(q1))
+    for i, (kind, at) in enumerate(zip(layout.kinds, layout.idx_q)):
+        if kind == "circle":
+            out[layout.model.joints[i + 1].idx_v] = (q1[at] - q0[at] + np.pi) % (2 * np.pi) - np.pi
+    return out

@@ -6,7 +6,7 @@ velocity in the world frame and the omega x v of its qacc).
 
 Models: Solo12 and HyQ (URDF, --floating-base; their joints' <dynamics> removed, as Pinocchio
 has no friction; HyQ's placeholder base_link inertia, which no rigid body has, made the
-isotropic one of its trace), a random URDF tree on a free joint
+isotropic one of its trace), random URDF trees of 8 and 40 (slow) bodies on a free joint
 (random_tree: revolute, continuous, prismatic, spacers and fixed leaves inside), random MJCF
 trees with ball joints (random_mjcf_tree: hinges with and without range, slides, balls,
 anchors off the body origin, armature, welded bodies inside), on a free joint and on a fixed
@@ -53,11 +53,12 @@ ROBOTS = {"solo12": ("solo_description/robots/solo12.urdf", ""),
           "hyq": ("hyq_description/robots/hyq_no_sensors.urdf", ""),
           "talos": ("talos_data/robots/talos_full_v2.urdf", 'mimic = "independent"\nexact_geometry = true\n')}
 CASES = ["solo12", "hyq", "urdf_tree8_4", "mjcf_tree5_3", "mjcf_tree7_10", "mjcf_fixed12_5",
-         pytest.param("mjcf_tree20_6", marks=pytest.mark.slow)]
+         pytest.param("mjcf_tree20_6", marks=pytest.mark.slow), pytest.param("urdf_tree40_7", marks=pytest.mark.slow)]
 # Forward dynamics by articulated bodies where the model offers it, else (a prismatic joint below
 # a joint that turns, the free one included: SpatialDynamics.forward_dynamics_methods) and on
 # HyQ by LDL^T: both methods on floating bases and on ball joints
-METHOD = {"hyq": "ldlt", "urdf_tree8_4": "ldlt", "mjcf_tree5_3": "ldlt", "mjcf_tree20_6": "ldlt", "talos": "auto"}
+METHOD = {"hyq": "ldlt", "urdf_tree8_4": "ldlt", "mjcf_tree5_3": "ldlt", "mjcf_tree20_6": "ldlt", "urdf_tree40_7": "ldlt",
+          "talos": "auto"}
 
 
 def without_joint_dynamics(text: str) -> str:
