@@ -11,6 +11,7 @@ import hashlib
 import json
 from pathlib import Path
 
+from ..emission.api import has_quaternions
 from ..emission.batch import render_batch
 from ..emission.parallel import LINK_FLAGS, has_parallel_templates, render_parallel
 from ..emission.simd import has_simd_templates, lanes_for, render_simd
