@@ -358,9 +358,10 @@ def _finite(value, what: str) -> float:
     return value
 
 
-def check_body(body: RigidBody, where: str, *, moving: bool = True) -> RigidBody:
-    """Physical validity: positive mass (moving bodies), inertia positive semi-definite about
-    the CoM with the triangle inequality on its principal moments."""
+def check_body(body: RigidBody, where: str, *, moving: bool = True, rigid: bool = True) -> RigidBody:
+    """Physical validity: positive mass (moving bodies), finite numbers and, when `rigid`, an
+    inertia positive semi-definite about the CoM with the triangle inequality on its principal
+    moments (rigid=False for a part merged into a body, which is checked whole)."""
     mass = _finite(body.mass, f"{where} mass")
     if mass < 0 or (moving and mass == 0):
         raise ModelError(f"{where} mass must be > 0 kg, got {body.mass!r}")
@@ -368,6 +369,8 @@ def check_body(body: RigidBody, where: str, *, moving: bool = True) -> RigidBody
         _finite(c, f"{where} centre of mass [{k}]")
     for k, v in enumerate(body.inertia):
         _finite(v, f"{where} inertia [{k}]")
+    if not rigid:
+        return body
     import numpy as np
     eig = np.linalg.eigvalsh(np.array(body.inertia_matrix(), dtype=float))
     scale = max(1e-300, float(np.max(np.abs(eig))))

@@ -397,7 +397,9 @@ class _Body:
         if self.joint is None:
             return
         own = _link_body(link)
-        check_body(own, f"{self.path}: link '{link.name}'", moving=False)
+        # a link alone may be a placeholder, as HyQ's base_link (1e-6 kg, an inertia no rigid
+        # body has) fixed to its trunk: the merged body is what must be rigid (_chain_joint)
+        check_body(own, f"{self.path}: link '{link.name}'", moving=False, rigid=False)
         self.body = combine_bodies(self.body, own.expressed_in(placement))
 
 

@@ -108,7 +108,7 @@ def test_children_go_in_pinocchio_order_by_joint_name_not_file_order(tmp_path):
 
 
 def _sane_inertias(text: str) -> str:
-    """The file with every <inertia> a valid one: allegro's and hyq's break the triangle
+    """The file with every <inertia> a valid one: allegro's fingers break the triangle
     inequality, which the loader refuses; the joint order does not depend on them."""
     return re.sub(r"<inertia\b[^>]*/>", '<inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>', text)
 
@@ -122,7 +122,7 @@ ROBOTS = [
     robot("ur_description/urdf/ur10_robot.urdf", {}, 6),
     robot("solo_description/robots/solo12.urdf", {}, 12),
     robot("allegro_hand_description/urdf/allegro_right_hand.urdf", {}, 16, sanitise=True),
-    robot("hyq_description/robots/hyq_no_sensors.urdf", {}, 12, sanitise=True),
+    robot("hyq_description/robots/hyq_no_sensors.urdf", {}, 12),   # its placeholder links merge into rigid bodies
     robot("baxter_description/urdf/baxter.urdf", {"mimic": "independent"}, 19),
     robot("talos_data/robots/talos_full_v2.urdf", {"mimic": "independent"}, 44),
 ]

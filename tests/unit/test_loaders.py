@@ -99,3 +99,26 @@ def test_refusals_for_mjcf_files(tmp_path):
     refused("base only apply to URDF files and overlays, and", path, base="l1")
     refused("exact_geometry only apply to URDF files and overlays", path, exact_geometry=True)
     assert load_any_model(path, gravity=(0.0, -9.81, 0.0)).gravity == (0.0, -9.81, 0.0)
+
+
+def test_a_placeholder_link_merged_into_a_rigid_body_is_accepted(tmp_path):
+    """HyQ's base_link (1e-6 kg, every inertia entry 1e-6: no rigid body has it) is fixed to
+    its trunk: the merged body is what the dynamics carries and what must be rigid; the same
+    placeholder moving alone is refused."""
+    from generator.model.planar import ModelError
+    from generator.model.urdf import load_urdf
+    placeholder = '<inertial><mass value="1e-6"/><inertia ixx="1e-6" ixy="1e-6" ixz="1e-6" iyy="1e-6" iyz="1e-6" izz="1e-6"/></inertial>'
+    solid = '<inertial><mass value="2"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>'
+    def urdf(fixed_to_arm):
+        tail = (f'<link name="pad">{placeholder}</link><joint name="weld" type="fixed"><parent link="arm"/>'
+                '<child link="pad"/></joint>') if fixed_to_arm else ""
+        arm = solid if fixed_to_arm else placeholder
+        return (f'<robot name="r"><link name="base"/><link name="arm">{arm}</link>'
+                '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+                f'<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>{tail}</robot>')
+    good, bad = tmp_path / "good.urdf", tmp_path / "bad.urdf"
+    good.write_text(urdf(True))
+    bad.write_text(urdf(False))
+    assert load_urdf(good).n == 1
+    with pytest.raises(ModelError, match="triangle inequality"):
+        load_urdf(bad)
