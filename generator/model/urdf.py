@@ -52,7 +52,12 @@ is fixed to the world, and the mimic joints read as independent.
 (URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body
 i's frame is its moving link's frame; its inertia is about its centre of mass in that frame
 (`<inertial><origin>` places the CoM and rotates the tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
-A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
+A continuous joint is revolute with continuous=True and q its angle (not cos/sin). Every link
+placed on a body (a moving link at the identity, the links merged into it at their placements
+in its frame; the base link and the links welded to it on the base, body -1) is a named frame
+(ChainModel.frames, in the file's link order); a tree or floating base selects by default the
+leaf links (no child joint) of its leaf bodies (or a leaf body's own link), a serial chain
+none (chain.leaf_frames).
 
 **Snapping** (docs/spatial.md). Every rpy angle (joint origins and inertial origins) that is a
 multiple k pi/2 rounded to the decimals it is written with, at least chain.MIN_SNAP_DECIMALS

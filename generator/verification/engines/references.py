@@ -103,7 +103,10 @@ def _if_engine_has(engine, layout, *inputs, method: str):
     """The engine's method's outputs (analytic derivatives, frame kinematics), in the
     registry's order; None where it has none (MuJoCo's model has no named frames)."""
     found = getattr(engine, method, None)
-    return None if found is None else found(*inputs)
+    if found is None:
+        return None
+    out = found(*inputs)
+    return out if isinstance(out, tuple) else (out,)      # (one output: one array, not its rows)
 
 
 REFERENCES: dict[str, Reference] = {
