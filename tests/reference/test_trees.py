@@ -51,7 +51,11 @@ METHODS = ("ldlt", "aba")
 REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dynamics", "forward_dynamics",
             "dynamics", "kinetic_energy", "potential_energy", "regressor", "base_regressor",
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
-DERIVATIVES = {"dID", "dFD"}          # compared with Pinocchio only
+DERIVATIVES = {"dID", "dFD"}
+# compared with Pinocchio only: the derivatives, and the named frames and centre of mass (MuJoCo's
+# model of the chain has no named frames; tests/reference/test_frame_kinematics.py checks an
+# MJCF's bodies and sites against MuJoCo's)
+PINOCCHIO_ONLY = DERIVATIVES | {"FX", "FJ", "Fa", "CoM"}
 REGRESSORS = {"regressor", "base_regressor"}      # up to REGRESSOR_MAX_DOF joints (api.py)
 
 
@@ -174,7 +178,7 @@ def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     assert offered >= {REFERENCES[f].symbol for f in required(tree) if f in REFERENCES} | {"FK"}
     for symbol in offered:
         assert (symbol, "pinocchio") in rows
-        assert ((symbol, "mujoco") in rows) == (symbol not in DERIVATIVES)
+        assert ((symbol, "mujoco") in rows) == (symbol not in PINOCCHIO_ONLY)
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
     for r in report.rows:
         assert r.tol_max <= (fd_bound if r.quantity in ("FD", "dFD") else 1e-12)
@@ -256,7 +260,7 @@ def _chain_urdf(n: int, seed: int, leaves: bool) -> str:
 def test_a_chain_with_fixed_leaves_generates_the_chain(tmp_path):
     """The tree loader takes a URDF whose moving joints form a chain as that chain: with
     massless fixed leaves hanging off its links it is the same model (but for the loader's
-    notes of what it merged) and generates the same C."""
+    notes of what it merged, and the leaves' frames) and generates the same C."""
     models = []
     for leaves in (False, True):
         path = tmp_path / f"with{int(leaves)}" / "chain.urdf"
@@ -266,6 +270,6 @@ def test_a_chain_with_fixed_leaves_generates_the_chain(tmp_path):
     plain, leafy = models
     assert plain.n == 4 and leafy.notes != plain.notes
     # (the notes say what was merged; the header names the file by its digest)
-    leafy = dataclasses.replace(leafy, notes=plain.notes, source_sha256=plain.source_sha256)
+    leafy = dataclasses.replace(leafy, notes=plain.notes, source_sha256=plain.source_sha256, frames=plain.frames)
     assert leafy == plain
     assert generate(leafy, GenerationOptions()).files == generate(plain, GenerationOptions()).files
