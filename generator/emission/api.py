@@ -22,8 +22,9 @@ QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial cha
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
-are the whole-body frames' functions, issue 21). Consumers never ask which kind of model
-they have: they ask the registry what it offers.
+are the whole-body frames' functions, issue 21). The models with those (has_frames) also have
+the centre of mass and the centroidal momentum matrix and its drift. Consumers never ask which
+kind of model they have: they ask the registry what it offers.
 """
 from __future__ import annotations
 
@@ -36,15 +37,21 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_U
 from ..derivation.layout import Pose
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
-INPUTS = STATE_INPUTS + ("v",)        # v: a velocity-space increment (integrate's), of nv
+INPUTS = STATE_INPUTS + ("v", "active")   # v: a velocity-space increment (integrate's), of nv;
+# active: the contact mask (contact_dynamics'), a real per contact, nonzero where it holds
 # |norm - 1| of a quaternion that the status-returning functions accept (integrate normalises
 # it), beyond which they return STATUS_NOT_UNIT_QUATERNION.
 QUATERNION_TOLERANCE = 1e-6
 
 
 def input_length(name: str, sizes) -> int:
-    """The length of a state input (or a tangent vector v): q has nq entries, the others nv."""
-    return sizes.nq if name == "q" else sizes.nv
+    """The length of an input: q has nq entries, the contact mask one per contact, the others nv."""
+    return sizes.nq if name == "q" else len(sizes.contacts) if name == "active" else sizes.nv
+
+
+def contact_rows(model) -> int:
+    """The rows of the contact constraints (3 a point contact, 6 a welded one), of lambda."""
+    return sum(c.dimension for c in model.contacts)
 
 
 def has_quaternions(model) -> bool:
@@ -125,6 +132,7 @@ class ApiFunction:
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
     needs_frames: bool = False                 # only where the model has selected frames (has_frames): the
                                                # whole-body functions (frames, centre of mass)
+    needs_contacts: bool = False               # only where the model has contact frames (--contacts)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -133,7 +141,8 @@ class ApiFunction:
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
                 and (has_quaternions(model) or not self.needs_quaternions)
-                and (has_frames(model) or not self.needs_frames))
+                and (has_frames(model) or not self.needs_frames)
+                and (bool(getattr(model, "contacts", ())) or not self.needs_contacts))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -261,6 +270,17 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 summary="Centre of mass of the whole robot com (m, base frame) and its Jacobian Jcom, 3 x nv "
                         "row-major: com velocity = Jcom qd (Pinocchio's centerOfMass, jacobianCenterOfMass; "
                         "not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
+                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
+                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
+                        "angular (kg m^2/s) rows (not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
+                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
+                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
@@ -288,6 +308,20 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
+    ApiFunction(name="contact_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau", "active"),
+                outputs=_vector("qdd") + (Output(name="lambda", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="Forward dynamics under the contacts (the header's contact list) where active[c] != 0: "
+                        "H qdd + h = tau + Jc^T lambda with Jc qdd + Jc-dot qd = -Kd Jc qd (Kd the "
+                        "generated contact damping, 1/s); lambda the contact forces, world axes (N, N m), "
+                        "0 for an inactive contact. A dependent active set (two coincident feet) returns "
+                        "NOT_POSITIVE_DEFINITE"),
+    ApiFunction(name="contact_impulse", returns=Returns.STATUS, inputs=("q", "qd", "active"),
+                outputs=_vector("v_plus") + (Output(name="impulse", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="The velocity v_plus after an inelastic impact of the active contacts at the velocity "
+                        "qd before it: H (v_plus - qd) = Jc^T impulse, Jc v_plus = 0 (impulse: N s, world axes, "
+                        "0 for an inactive contact)"),
     # the templates' functions (their full header comments are templates/header.h.j2's)
     ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
                 writes_parameters=True, reads_parameters=frozenset(),

@@ -272,6 +272,19 @@ class Frame:
 
 
 @dataclass(frozen=True)
+class Contact:
+    """A contact fixed at generation (--contacts) on one of the model's frames: a point contact
+    (dimension 3: the frame origin's linear acceleration is constrained) or a welded one (6:
+    its angular acceleration too)."""
+    frame: Frame
+    dimension: int = 3
+
+    @property
+    def name(self) -> str:
+        return self.frame.name
+
+
+@dataclass(frozen=True)
 class ChainModel:
     name: str
     joints: tuple[ChainJoint, ...]
@@ -295,6 +308,8 @@ class ChainModel:
     locked: tuple[tuple[str, float], ...] = field(default=(), compare=False)
     source: str = field(default="", compare=False)          # the file's path: messages, the reference engines
     source_sha256: str = field(default="", compare=False)   # its contents' digest, for the banner
+    contacts: tuple[Contact, ...] = ()         # the contact frames of contact_dynamics (--contacts)
+    contact_damping: float = 0.0               # Baumgarte's velocity gain Kd of the contacts, 1/s
 
     def __post_init__(self):
         # (frozen: the defaults are set through object.__setattr__, once, at construction)
@@ -364,6 +379,8 @@ class ChainModel:
         del data["source_sha256"], data["locked"]
         if not self.selected_frames:
             del data["frames"], data["selected_frames"]
+        if not self.contacts:           # (a model without contacts keeps the digest it had)
+            del data["contacts"], data["contact_damping"]
         return data
 
     def digest(self) -> str:

@@ -16,6 +16,9 @@ An overlay is TOML with a top-level `urdf` key::
     floating_base = true           # joint 0 a free joint carrying the base link (no tip; default false)
     frames = ["FL_FOOT", "FR_FOOT"]  # the links the frame functions are generated for (default: a
                                    # tree's or floating base's leaf links; a serial chain: none)
+    contacts = ["FL_FOOT", "HR_FOOT:6d"]   # contact frames (links) of contact_dynamics,
+                                   # a point (3d, default) or welded (6d); "A,B:6d" as --contacts too
+    contact_damping = 20.0         # Baumgarte's velocity gain of the contacts, 1/s (default 0)
 
     [defaults]                     # every chain joint, unless its own table says otherwise
     gear_ratio = 100.0
@@ -38,7 +41,7 @@ from .robots import resolve
 from .urdf import load_urdf
 
 _TOP_KEYS = {"urdf", "name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base",
-             "frames", "defaults", "joint"}
+             "frames", "contacts", "contact_damping", "defaults", "joint"}
 
 
 def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geometry: bool = False,
@@ -82,6 +85,7 @@ def overlay_from_parsed(data: dict, path, *, name: str | None = None, exact_geom
                           name=name if name is not None else data.get("name"), gravity=gravity,
                           overlay=overlay, exact_geometry=exact_geometry or data.get("exact_geometry", False),
                           lock=lock, mimic=data.get("mimic", "refuse"), floating_base=data.get("floating_base", False),
+                          contacts=data.get("contacts", ()), contact_damping=data.get("contact_damping", 0.0),
                           max_links=max_links, max_bytes=max_bytes)
         return model if frames is None else select_frames(model, frames)
     except ModelError as exc:            # name the overlay too: the problem may be in either file

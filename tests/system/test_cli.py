@@ -35,6 +35,7 @@ def bytes_file(tmp_path, data):
 
 
 # (case, argv builder, fragment the message must contain)
+SOLO12_FLOATING = ("--model", "erd:solo_description/robots/solo12.urdf", "--floating-base")
 BAD_INPUTS = [
     ("LINKS=0", lambda t: ["--links", "0"], "at least 1"),
     ("LINKS=-1", lambda t: ["--links", "-1"], "at least 1"),
@@ -88,6 +89,13 @@ BAD_INPUTS = [
     ("tiny --gravity", lambda t: ["--links", "2", "--gravity", "0,-9.81,1e-13"], "is below 1e-12"),
     ("--gravity 1_000", lambda t: ["--links", "2", "--gravity", "0,-1_000,0"], "'-1_000' is not a number"),
     ("--gravity Arabic-Indic", lambda t: ["--links", "2", "--gravity", "0,-\u0669,0"], "is not a number"),
+    ("unknown contact", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT,HR_FOTO"],
+     "contact 'HR_FOTO' is not a frame of the model; did you mean 'HR_FOOT'?"),
+    ("contact kind", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT:2d"], "its kind is 3d or 6d"),
+    ("contact twice", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT,FL_FOOT"], "is given twice"),
+    ("negative contact damping", lambda t: [*SOLO12_FLOATING, "--contacts", "FL_FOOT", "--contact-damping", "-1"],
+     "contact damping is a number >= 0"),
+    ("contacts without a model", lambda t: ["--links", "2", "--contacts", "FL_FOOT"], "give --model too"),
 ]
 
 
@@ -233,6 +241,44 @@ def test_a_trees_selftest_runs_on_the_host(tmp_path, params):
     main_c = tmp_path / "main.c"
     main_c.write_text('#include "tree4_selftest.h"\nint main(void) { return tree4_selftest(); }\n')
     exe = compile_c([tmp_path / "tree4.c", tmp_path / "tree4_selftest.c", main_c], tmp_path / "st")
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+def test_a_trees_header_has_the_centroidal_functions(tmp_path):
+    """A fixed-base URDF tree (whose leaves are its frames by default) has the centroidal momentum
+    matrix and its drift, status functions of q, and of q and qd; the planar arm has neither."""
+    from generator.model.random_chain import random_tree
+    urdf = tmp_path / "tree.urdf"
+    urdf.write_text(random_tree(4, 3).urdf)
+    assert main(["generate", "--model", str(urdf), "--name", "tree", "--out", str(tmp_path / "tree")]) == 0
+    assert main(["generate", "--links", "2", "--out", str(tmp_path / "planar")]) == 0
+    header = (tmp_path / "tree" / "tree.h").read_text()
+    assert re.search(r"int tree_centroidal_momentum_matrix\(const tree_real q\[\d+\], tree_real A\[\d+\]\);", header)
+    assert re.search(r"int tree_centroidal_momentum_drift\(const tree_real q\[\d+\], const tree_real qd\[\d+\], "
+                     r"tree_real dh\[6\]\);", header)
+    assert "centroidal" not in (tmp_path / "planar" / "planar2.h").read_text()
+
+
+def test_a_trees_whole_body_selftest_runs_on_the_host(tmp_path):
+    """A fixed-base URDF tree's self-test checks its whole-body functions (frames, centre of mass,
+    centroidal momentum matrix and drift) against Pinocchio too, and passes on the host."""
+    from generator.emission.options import GenerationOptions
+    from generator.emission.render import generate
+    from generator.model.loaders import load_any_model
+    from generator.model.random_chain import random_tree
+    from generator.verification.selftest import generate_selftest
+    (tmp_path / "tree.urdf").write_text(random_tree(4, 3).urdf)
+    model = load_any_model(tmp_path / "tree.urdf", name="tree")
+    generated = generate(model, GenerationOptions())
+    generated.write(tmp_path)
+    assert {"frame_placements", "centroidal_momentum_matrix", "centroidal_momentum_drift"} <= \
+        {f.name for f in generated.functions}
+    selftest = generate_selftest(model, GenerationOptions(), generated.functions)
+    selftest.write(tmp_path)
+    assert not selftest.skipped
+    main_c = tmp_path / "main.c"
+    main_c.write_text('#include "tree_selftest.h"\nint main(void) { return tree_selftest(); }\n')
+    exe = compile_c([tmp_path / "tree.c", tmp_path / "tree_selftest.c", main_c], tmp_path / "st")
     assert subprocess.run([str(exe)]).returncode == 0
 
 

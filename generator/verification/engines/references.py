@@ -109,6 +109,11 @@ def _if_engine_has(engine, layout, *inputs, method: str):
     return out if isinstance(out, tuple) else (out,)      # (one output: one array, not its rows)
 
 
+def _centroidal(engine, layout, *inputs, method: str, output: str):
+    """{output: the engine's centroidal quantity}; None where it has none (MuJoCo)."""
+    found = getattr(engine, method, None)
+    return None if found is None else {output: found(*inputs)}
+
 REFERENCES: dict[str, Reference] = {
     "mass_matrix": Reference(symbol="H", magnitude="inertia"),
     "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix", compute=_coriolis_matrix),
@@ -137,9 +142,18 @@ REFERENCES: dict[str, Reference] = {
     "forward_dynamics_derivatives": Reference(
         symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
         compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
+    "contact_dynamics": Reference(symbol="CD", magnitude="contact", conditioning=Conditioning.GROWS,
+                                  compute=partial(_if_engine_has, method="contact_dynamics")),
+    "contact_impulse": Reference(symbol="CI", magnitude="contact", conditioning=Conditioning.GROWS,
+                                 compute=partial(_if_engine_has, method="contact_impulse")),
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
+    # Pinocchio's ccrba and computeCentroidalMomentumTimeVariation (pinocchio_engine.py)
+    "centroidal_momentum_matrix": Reference(symbol="AG", magnitude="inertia", compute=partial(
+        _centroidal, method="centroidal_momentum_matrix", output="A")),
+    "centroidal_momentum_drift": Reference(symbol="dAGv", magnitude="velocity", compute=partial(
+        _centroidal, method="centroidal_momentum_drift", output="dh")),
 }
 
 
@@ -157,7 +171,9 @@ def reference_outputs(function, engine, layout: Layout, *inputs, build: Build = 
             (output,) = outputs
             return {output: getattr(engine, function.name)(*values)}
         out = reference.compute(engine, layout, *values)
-        return out if out is None or isinstance(out, dict) else dict(zip(outputs, out))
+        if out is None or isinstance(out, dict):
+            return out
+        return dict(zip(outputs, out)) if len(outputs) > 1 else {outputs[0]: out}     # (one output: its array)
 
     out = compute(*inputs)
     if out is not None and build is Build.BASE and reference.relative_in_base:
