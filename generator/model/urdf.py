@@ -89,6 +89,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
+from .contacts import contact_gain, parse_contacts, resolve_contacts
 from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, Frame, RigidBody, Transform, rotation_rpy,
                     check_body, combine_bodies, joint_motion, leaf_frames, serial_parents, snapped_angle,
                     validate_chain)
@@ -751,12 +752,16 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
 def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
               gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
               lock: Mapping[str, float] | None = None, mimic: str = "refuse", floating_base: bool = False,
-              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES, contacts=(),
+              contact_damping: float = 0.0) -> ChainModel:
     """The serial chain from `base` to `tip` of a URDF file, or without a tip the tree below
     `base` (its moving joints but the `lock`ed ones, {name: value}), validated; see the module
     doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
     `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused);
-    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip)."""
+    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip);
+    `contacts` "NAME[:3d|6d],..." (or a list) names frames (links) as contact frames
+    (model/contacts.py), held by contact_dynamics with Baumgarte's velocity gain
+    `contact_damping` (1/s, >= 0)."""
     path = Path(path)
     root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
@@ -798,6 +803,11 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         source_sha256=hashlib.sha256(data).hexdigest(), frames=frames)
     model = dataclasses.replace(model, selected_frames=leaf_frames(model, _leaf_links(tree)))
     try:
+        if contacts:
+            model = dataclasses.replace(model, contacts=resolve_contacts(parse_contacts(contacts), frames),
+                                        contact_damping=contact_gain(contact_damping))
+        elif contact_damping:
+            raise ModelError("a contact damping applies to contacts: give them too")
         return validate_chain(model)
     except ModelError as exc:
         raise _fail(path, str(exc)) from None

@@ -45,12 +45,13 @@ def _on_body(chain: SpatialChain, frame):
     return (tuple(tuple(_exact_entry(x) for x in row) for row in R), tuple(_exact_entry(x) for x in t))
 
 
-def frame_poses(chain: SpatialChain, bodies=None):
-    """[(R_f rows, p_f)] of the model's generated frames, base frame; `bodies`: frames()' poses."""
+def frame_poses(chain: SpatialChain, bodies=None, of=None):
+    """[(R_f rows, p_f)] of the model's generated frames (or of the Frames `of`), base frame;
+    `bodies`: frames()' poses."""
     d = chain.tape.define
     bodies = frames(chain)[0] if bodies is None else bodies
     out = []
-    for frame in chain.model.generated_frames:
+    for frame in chain.model.generated_frames if of is None else of:
         R, o = bodies[frame.body] if frame.body >= 0 else _BASE
         E, t = _on_body(chain, frame)
         p = tuple(d(o[r] + sum((R[r][k] * t[k] for k in range(3)), 0)) for r in range(3))
@@ -63,12 +64,13 @@ def frame_placements(chain: SpatialChain):
     return [v for R, p in frame_poses(chain) for r in range(3) for v in (*R[r], p[r])]
 
 
-def frame_jacobians(chain: SpatialChain):
-    """k x 6 x nv, row-major per frame, linear rows first."""
+def frame_jacobians(chain: SpatialChain, of=None):
+    """k x 6 x nv, row-major per frame, linear rows first (the generated frames, or `of`)."""
     d = chain.tape.define
     bodies = frames(chain)[0]
     out = []
-    for frame, (_, p) in zip(chain.model.generated_frames, frame_poses(chain, bodies)):
+    of = chain.model.generated_frames if of is None else of
+    for frame, (_, p) in zip(of, frame_poses(chain, bodies, of)):
         support = {frame.body, *ancestors(chain.parents, frame.body)} if frame.body >= 0 else set()
         columns = []
         for i, ((R, o), joint) in enumerate(zip(bodies, chain.joints)):
@@ -103,13 +105,15 @@ def _body_accelerations(chain: SpatialChain, bodies, qd):
     return out
 
 
-def frame_accelerations_drift(chain: SpatialChain, qd):
-    """k x 6: each frame origin's classical acceleration at qdd = 0 (Jdot v), linear first."""
+def frame_accelerations_drift(chain: SpatialChain, qd, of=None):
+    """k x 6: each frame origin's classical acceleration at qdd = 0 (Jdot v), linear first (the
+    generated frames, or `of`)."""
     d = lambda v: tuple(chain.tape.define(x) for x in v)
     bodies = frames(chain)[0]
     moving = _body_accelerations(chain, bodies, qd)
     out = []
-    for frame, (_, p) in zip(chain.model.generated_frames, frame_poses(chain, bodies)):
+    of = chain.model.generated_frames if of is None else of
+    for frame, (_, p) in zip(of, frame_poses(chain, bodies, of)):
         if frame.body < 0:
             out += [sp.S.Zero] * 6
             continue
