@@ -52,10 +52,10 @@ REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dy
             "dynamics", "kinetic_energy", "potential_energy", "regressor", "base_regressor",
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
 DERIVATIVES = {"dID", "dFD"}
-# compared with Pinocchio only: the derivatives, and the named frames and centre of mass (MuJoCo's
-# model of the chain has no named frames; tests/reference/test_frame_kinematics.py checks an
-# MJCF's bodies and sites against MuJoCo's)
-PINOCCHIO_ONLY = DERIVATIVES | {"FX", "FJ", "Fa", "CoM"}
+# compared with Pinocchio only: the derivatives, the named frames, centre of mass and centroidal
+# momentum (MuJoCo's model of the chain has no named frames; tests/reference/test_frame_kinematics.py
+# checks an MJCF's bodies and sites against MuJoCo's)
+PINOCCHIO_ONLY = DERIVATIVES | {"FX", "FJ", "Fa", "CoM", "AG", "dAGv"}
 REGRESSORS = {"regressor", "base_regressor"}      # up to REGRESSOR_MAX_DOF joints (api.py)
 
 
