@@ -52,7 +52,12 @@ is fixed to the world, and the mimic joints read as independent.
 (URDF's `<origin xyz rpy>`, R = Rz(yaw) Ry(pitch) Rx(roll)); the axis is normalised. Body
 i's frame is its moving link's frame; its inertia is about its centre of mass in that frame
 (`<inertial><origin>` places the CoM and rotates the tensor: I = R I_urdf R^T). The tip transform is the tip link's frame in the last body's frame.
-A continuous joint is revolute with continuous=True and q its angle (not cos/sin).
+A continuous joint is revolute with continuous=True and q its angle (not cos/sin). Every link
+placed on a body (a moving link at the identity, the links merged into it at their placements
+in its frame; the base link and the links welded to it on the base, body -1) is a named frame
+(ChainModel.frames, in the file's link order); a tree or floating base selects by default the
+leaf links (no child joint) of its leaf bodies (or a leaf body's own link), a serial chain
+none (chain.leaf_frames).
 
 **Snapping** (docs/spatial.md). Every rpy angle (joint origins and inertial origins) that is a
 multiple k pi/2 rounded to the decimals it is written with, at least chain.MIN_SNAP_DECIMALS
@@ -84,8 +89,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree.ElementTree import tostring
 
-from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, RigidBody, Transform, rotation_rpy,
-                    check_body, combine_bodies, joint_motion, serial_parents, snapped_angle, validate_chain)
+from .contacts import contact_gain, parse_contacts, resolve_contacts
+from .chain import (ChainJoint, ChainModel, DEFAULT_SPATIAL_GRAVITY, Frame, RigidBody, Transform, rotation_rpy,
+                    check_body, combine_bodies, joint_motion, leaf_frames, serial_parents, snapped_angle,
+                    validate_chain)
 from .joint_types import FREE, URDF_MOVING_TYPES
 from .planar import MAX_FILE_BYTES, MAX_LINKS, ModelError, _number, _unknown_key, parse_decimal
 from .source_file import read_bytes
@@ -392,8 +399,10 @@ class _Body:
         self.joint, self.path = joint, path
         self.body = RigidBody(0.0)
         self.welded: dict[str, list[str]] = {}          # link it hangs from -> welded joints
+        self.links: list[tuple[str, Transform]] = []    # its links and their placements: its frames
 
     def add(self, link, placement: Transform) -> None:
+        self.links.append((link.name, placement))
         if self.joint is None:
             return
         own = _link_body(link)
@@ -565,8 +574,7 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
             placement = Transform()
         else:
             composed.append(joint.name)
-        if current is not None:
-            current.add(tree.links[joint.child], placement)
+        (current or base_body).add(tree.links[joint.child], placement)     # (the base's: a frame only)
     if current is None:
         raise _fail(path, f"there is no moving joint between the base link '{base}' and the tip link "
                           f"'{chain[-1].child if chain else base}'")
@@ -574,7 +582,20 @@ def _build_chain(tree: _Tree, base: str, chain: list, path, mimic: str):
     base_welds = [name for names in base_body.welded.values() for name in names]
     above = [j.name for j in tree.joints.values() if not _below(tree, j.parent, base)]
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, placement, _notes(bodies, base_welds + above, base, composed)
+    return joints, placement, _notes(bodies, base_welds + above, base, composed), _frames(tree, base, base_body, bodies)
+
+
+def _frames(tree: _Tree, base: str, world: _Body, bodies: list[_Body]) -> tuple[Frame, ...]:
+    """Every link placed on a body (on the base, -1, the base link and the links welded to it),
+    in the file's link order."""
+    placed = {base: (-1, Transform())} | {name: (-1, p) for name, p in world.links}
+    for k, body in enumerate(bodies):
+        placed.update({name: (k, p) for name, p in body.links})
+    return tuple(Frame(name, *placed[name]) for name in tree.links if name in placed)
+
+
+def _leaf_links(tree: _Tree) -> set[str]:
+    return {name for name, joints in tree.children.items() if not joints}
 
 
 def _below(tree: _Tree, link: str, base: str) -> bool:
@@ -653,7 +674,7 @@ def _build_tree(tree: _Tree, root: str, locked: Mapping, mimic: str, path, float
     if welds.get(-1) or above:
         notes.append(f"fixed to the world with {root}, ignored: {', '.join(welds.get(-1, []) + above)}")
     joints = [_chain_joint(b, o, b.joint, path) for b, o in zip(bodies, origins)]
-    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values
+    return joints, tuple(parents), tip[0], tip[1], tuple(notes), values, _frames(tree, root, world, bodies)
 
 
 # -- overlay -----------------------------------------------------------------------------------
@@ -733,12 +754,16 @@ def snapped_urdf_text(path, max_bytes: int = MAX_FILE_BYTES) -> str:
 def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: str | None = None,
               gravity=None, overlay: Mapping | None = None, exact_geometry: bool = False,
               lock: Mapping[str, float] | None = None, mimic: str = "refuse", floating_base: bool = False,
-              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES) -> ChainModel:
+              max_links: int = MAX_LINKS, max_bytes: int = MAX_FILE_BYTES, contacts=(),
+              contact_damping: float = 0.0) -> ChainModel:
     """The serial chain from `base` to `tip` of a URDF file, or without a tip the tree below
     `base` (its moving joints but the `lock`ed ones, {name: value}), validated; see the module
     doc. `exact_geometry` keeps every written angle as it is (no snapping to multiples of pi/2);
     `mimic` "independent" reads mimic joints as joints of their own ("refuse": refused);
-    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip)."""
+    `floating_base` makes joint 0 a free joint carrying the base link (a tree, no tip);
+    `contacts` "NAME[:3d|6d],..." (or a list) names frames (links) as contact frames
+    (model/contacts.py), held by contact_dynamics with Baumgarte's velocity gain
+    `contact_damping` (1/s, >= 0)."""
     path = Path(path)
     root, data = _checked_root(path, max_bytes)
     snaps = None if exact_geometry else []
@@ -759,10 +784,10 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         tip = leaves[0]                 # a single path is the chain it is, as it always was
     whole = tip is None
     if not whole:
-        joints, tip_transform, notes = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
+        joints, tip_transform, notes, frames = _build_chain(tree, base, _select(tree, base, tip, path), path, mimic)
         parents, locked = serial_parents(len(joints)), {}
     else:
-        joints, parents, tip, tip_transform, notes, locked = _build_tree(tree, base, lock or {}, mimic, path,
+        joints, parents, tip, tip_transform, notes, locked, frames = _build_tree(tree, base, lock or {}, mimic, path,
                                                                           floating=floating_base)
     if len(joints) > max_links:
         raise _fail(path, f"the {'tree' if whole else 'chain'} has {len(joints)} moving joints, above the "
@@ -777,8 +802,14 @@ def load_urdf(path, *, base: str | None = None, tip: str | None = None, name: st
         gravity=DEFAULT_SPATIAL_GRAVITY if gravity is None else tuple(_as_float(g) for g in gravity),
         base_link=base, tip_link=tip, notes=notes, snapped=tuple(snaps or ()),
         locked=tuple(sorted(locked.items())), source=str(path),
-        source_sha256=hashlib.sha256(data).hexdigest())
+        source_sha256=hashlib.sha256(data).hexdigest(), frames=frames)
+    model = dataclasses.replace(model, selected_frames=leaf_frames(model, _leaf_links(tree)))
     try:
+        if contacts:
+            model = dataclasses.replace(model, contacts=resolve_contacts(parse_contacts(contacts), frames),
+                                        contact_damping=contact_gain(contact_damping))
+        elif contact_damping:
+            raise ModelError("a contact damping applies to contacts: give them too")
         return validate_chain(model)
     except ModelError as exc:
         raise _fail(path, str(exc)) from None
