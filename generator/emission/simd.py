@@ -27,10 +27,15 @@ otherwise -ffp-contract=off), no -ffast-math. tests/generated/test_simd.py check
 exception, measured with gcc 12.2: where FMA is enabled (-mfma, -march=native on x86-64)
 its SLP vectoriser fuses a few a*b +- c pairs of the *scalar* code into vfmaddsub /
 vfmsubadd even under -ffp-contract=off; the vector code is unchanged by -mfma, and the two
-then agree to rounding (1e-13 relative in the test), not bit for bit. A model with quaternions
-in q (source.c.j2's unit_configuration): the scalar functions refuse a quaternion off unit
-length and divide each by its length before the statements; the vector twins do neither yet,
-so their lanes are the scalar results only where q's quaternions have length exactly 1.
+then agree to rounding (1e-13 relative in the test), not bit for bit.
+
+A model with quaternions in q (q of nq entries, the rest of nv): as source.c.j2's functions,
+a status twin checks q's nq entries finite, then each quaternion's length
+|sqrt(x x + y y + z z + w w) - 1| <= the tolerance (a lane mask, NOT_UNIT_QUATERNION after
+NOT_FINITE and before NOT_POSITIVE_DEFINITE), and every twin reading q reads a copy with each
+quaternion divided by that length: the scalar unit_quaternions and unit_configuration
+restated on the vector type (simd.c.j2), the same operations in the same order, so a lane's
+normalised q is the scalar one bit for bit.
 
 The shim needs GCC or Clang for the vector path and no flags beyond the build's (-std=c99
 -pedantic clean: the one statement expression, <vector>_LANEWISE, is __extension__). Vectors
@@ -50,7 +55,7 @@ from sympy.printing.precedence import PRECEDENCE
 from ..derivation.arrays import ArrayElement
 from .c_printer import CText, DynamicsCPrinter
 from .options import templates_digest
-from .render import GeneratedFiles, environment, params_checks, stamp_context
+from .render import GeneratedFiles, configuration_context, environment, params_checks, stamp_context
 from .statements import Guard, Return
 
 # Lanes a vector may have, by precision: 16, 32 or 64 bytes (SSE2/NEON, AVX2, AVX-512).
@@ -177,7 +182,7 @@ def render_simd(generated: GeneratedFiles, lanes: int) -> dict[str, str]:
     env.filters["c"] = printer.value
     env.filters["statement"] = printer.statement
     env.filters["literal"] = lambda v: printer.broadcast(printer.literal(v))
-    common = dict(model=model, n=model.nv, nq=model.nq, functions=generated.functions, precision=options.precision,
+    common = dict(model=model, **configuration_context(model), functions=generated.functions, precision=options.precision,
                   trig=options.trig, runtime_params=options.runtime_params, lanes=lanes,
                   params_checks=params_checks(model, options), model_prefix=prefix,
                   MODEL_PREFIX=prefix.upper(), vector=vector, VECTOR=vector.upper())

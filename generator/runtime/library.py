@@ -11,7 +11,6 @@ import hashlib
 import json
 from pathlib import Path
 
-from ..emission.api import has_quaternions
 from ..emission.batch import render_batch
 from ..emission.parallel import LINK_FLAGS, has_parallel_templates, render_parallel
 from ..emission.simd import has_simd_templates, lanes_for, render_simd
@@ -67,10 +66,6 @@ def load_library(generated, paths, build_dir: str | Path, extra_flags=(), lanes:
     description = describe(generated)
     if lanes is None:
         lanes = default_lanes(options.precision, extra_flags) if has_simd_templates(options) else 0
-    if has_quaternions(generated.model):
-        # the vector shim neither normalises nor checks quaternions (templates/simd/): such a
-        # model's batches loop over the scalar functions
-        lanes = 0
     shims = {**render_batch(generated, description), **(render_simd(generated, lanes) if lanes else {}),
              **(render_parallel(generated, lanes) if has_parallel_templates(options) else {})}
     library = compile_c([source, *write_files(shims, source.parent)], build_dir / f"lib{name}.so",

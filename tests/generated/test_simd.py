@@ -3,7 +3,9 @@ function is the scalar function's result bit for bit (to rounding in a build wit
 gcc fuses some of the scalar code's operations: simd.py), status included, on batches whose
 size the lane count does not divide, with NaN, infinite, huge (libm's sin/cos, overflowing
 outputs) and singular lanes beside ordinary ones; a failed lane changes no other lane and
-keeps its outputs unwritten; so for a model with quaternions in q (q of nq, the loops over nv);
+keeps its outputs unwritten; so for a model with quaternions in q (q of nq, the loops over nv),
+whose quaternions off unit length the vector twins normalise, or refuse beyond the tolerance,
+lane by lane as the scalar functions do;
 the shim is clean under -Wall -Wextra -Werror -pedantic (every
 build here) and under ASan/UBSan."""
 from __future__ import annotations
@@ -18,7 +20,8 @@ from conftest import random_model, with_joint_models
 from floating_models import BALL_TREE, random_configuration
 from generator.cli import main
 from generator.emission.batch import render_batch
-from generator.emission.api import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_OK
+from generator.emission.api import (STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_UNIT_QUATERNION, STATUS_OK,
+                                    Returns)
 from generator.emission.options import GenerationOptions
 from generator.emission.output import write_files
 from generator.emission.render import generate
@@ -115,33 +118,47 @@ def test_every_lane_is_the_scalar_function(tmp_path, model, options, lanes, flag
     assert np.sum(status == STATUS_OK) >= COUNT - 6
 
 
-def exactly_unit_configuration(model, rng):
-    """random_configuration whose quaternions' lengths, summed in C's order, are exactly 1, so
-    that the scalar functions' normalisation (q / |q|) changes no bit of them."""
-    while True:
-        q = random_configuration(model, rng)
-        if all(np.sqrt(((q[a] * q[a] + q[a + 1] * q[a + 1]) + q[a + 2] * q[a + 2]) + q[a + 3] * q[a + 3]) == 1.0
-               for a in (3, 7)):
-            return q
-
-
 def test_every_lane_of_a_floating_model_is_the_scalar_function(tmp_path):
     """A free torso, a ball and two 1-DOF joints (nq 13, nv 11, 4 joints): the kernels' loops
     (forward_dynamics_derivatives' solves) run over the 11 degrees of freedom, not the joints.
-    Quaternions of length exactly 1: the vector twins do not normalise q's quaternions as the
-    scalar functions do (nor refuse one off unit length), so other lengths differ in rounding."""
+    q's quaternions are random ones off unit length: most within the 1e-6 tolerance (which the
+    vector twins normalise as the scalar functions do, bit for bit), some beyond it (their
+    lanes NOT_UNIT_QUATERNION, as the scalar functions', the other lanes untouched), one with
+    a NaN too (NOT_FINITE first)."""
     path = tmp_path / "balltree.xml"
     path.write_text(BALL_TREE)
     model = load_any_model(path)
+    assert (model.nq, model.nv) == (13, 11)
     arm = compile_model(model, tmp_path, lanes=4)
+    assert arm.simd_lanes == 4
     _, qd, qdd = states(model.nv, "double")
     rng = np.random.default_rng(1)
-    q = np.array([exactly_unit_configuration(model, rng) for _ in range(COUNT)])
+    q = np.array([random_configuration(model, rng) for _ in range(COUNT)])
+    quaternions = (slice(3, 7), slice(7, 11))       # the free joint's (x, y, z, w), the ball's
+    for quaternion in quaternions:                  # lengths within the tolerance of 1
+        q[:, quaternion] *= 1.0 + rng.uniform(-0.9e-6, 0.9e-6, (COUNT, 1))
+    beyond = {2: (0, 1 + 3e-6), 7: (1, 1 - 5e-6), 20: (0, 0.5), 21: (1, 2.0), COUNT - 2: (1, 1 + 2e-6)}
+    for state, (k, scale) in beyond.items():
+        q[state, quaternions[k]] *= scale
+    q[1, quaternions[0]] *= 2.0                     # off unit and NaN: NOT_FINITE
     q[1, 0] = q[COUNT - 1, 0] = np.nan
     vector, scalar = call_all(arm, q, qd, qdd, True), call_all(arm, q, qd, qdd, False)
-    assert_bitwise(vector, scalar)
+    assert_bitwise(vector, scalar)                  # (statuses included)
+    # the tolerance's own two sides, by numpy's lengths
+    lengths = np.stack([np.linalg.norm(q[:, quaternion], axis=1) for quaternion in quaternions], axis=1)
+    off = np.isfinite(q).all(axis=1) & (np.abs(lengths - 1.0) > 1e-6).any(axis=1)
+    assert sorted(np.flatnonzero(off)) == sorted(beyond)
+    reading_q = [f for f in arm.signatures if f.returns is Returns.STATUS and "q" in [a.name for a in f.args]]
+    assert reading_q
+    for f in reading_q:
+        status = vector[f.name][-1]
+        assert np.all(status[off] == STATUS_NOT_UNIT_QUATERNION), f.name
+        assert status[1] == status[COUNT - 1] == STATUS_NOT_FINITE, f.name
     status = vector["forward_dynamics_derivatives"][-1]
-    assert status[1] == status[COUNT - 1] == STATUS_NOT_FINITE and np.sum(status == STATUS_OK) >= COUNT - 6
+    assert np.sum(status == STATUS_OK) >= COUNT - 6 - len(beyond)
+    # the unit ones' results are the scalar functions' on the normalised q: only normalisation
+    # makes these lanes' bits equal (q itself is off unit by up to 1e-6)
+    assert not np.any(np.abs(lengths[~off & np.isfinite(lengths).all(axis=1)] - 1.0) == 0.0)
 
 
 def test_a_failed_lane_touches_no_other(tmp_path):
