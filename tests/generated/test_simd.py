@@ -124,7 +124,8 @@ def test_every_lane_of_a_floating_model_is_the_scalar_function(tmp_path):
     q's quaternions are random ones off unit length: most within the 1e-6 tolerance (which the
     vector twins normalise as the scalar functions do, bit for bit), some beyond it (their
     lanes NOT_UNIT_QUATERNION, as the scalar functions', the other lanes untouched), one with
-    a NaN too (NOT_FINITE first)."""
+    a NaN too (NOT_FINITE first); an infinite q entry past the nv first (NOT_FINITE: q's nq
+    entries are checked)."""
     path = tmp_path / "balltree.xml"
     path.write_text(BALL_TREE)
     model = load_any_model(path)
@@ -142,6 +143,7 @@ def test_every_lane_of_a_floating_model_is_the_scalar_function(tmp_path):
         q[state, quaternions[k]] *= scale
     q[1, quaternions[0]] *= 2.0                     # off unit and NaN: NOT_FINITE
     q[1, 0] = q[COUNT - 1, 0] = np.nan
+    q[23, model.nq - 1] = np.inf                    # past q's first nv entries: checked too
     vector, scalar = call_all(arm, q, qd, qdd, True), call_all(arm, q, qd, qdd, False)
     assert_bitwise(vector, scalar)                  # (statuses included)
     # the tolerance's own two sides, by numpy's lengths
@@ -153,9 +155,9 @@ def test_every_lane_of_a_floating_model_is_the_scalar_function(tmp_path):
     for f in reading_q:
         status = vector[f.name][-1]
         assert np.all(status[off] == STATUS_NOT_UNIT_QUATERNION), f.name
-        assert status[1] == status[COUNT - 1] == STATUS_NOT_FINITE, f.name
+        assert status[1] == status[23] == status[COUNT - 1] == STATUS_NOT_FINITE, f.name
     status = vector["forward_dynamics_derivatives"][-1]
-    assert np.sum(status == STATUS_OK) >= COUNT - 6 - len(beyond)
+    assert np.sum(status == STATUS_OK) >= COUNT - 7 - len(beyond)
     # the unit ones' results are the scalar functions' on the normalised q: only normalisation
     # makes these lanes' bits equal (q itself is off unit by up to 1e-6)
     assert not np.any(np.abs(lengths[~off & np.isfinite(lengths).all(axis=1)] - 1.0) == 0.0)
