@@ -264,16 +264,41 @@ RK4_A = ((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
 RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
+def bracket(x, y) -> np.ndarray:
+    """[x, y] of so(3) (3-vectors: x cross y) or se(3) ((v, omega) 6-vectors:
+    (omega_x cross v_y - omega_y cross v_x, omega_x cross omega_y))."""
+    if len(x) == 3:
+        return np.cross(x, y)
+    return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
+
+
+def dexp_inverse(layout: Layout, theta, v) -> np.ndarray:
+    """dexp^-1_theta(v) to fourth order, v + [theta, v]/2 + [theta, [theta, v]]/12, on each free
+    or spherical joint's slice of v (q (+) u moves q by its own frame, so the sign is +), v on
+    the rest: the slope of theta in q (+) theta whose velocity is v."""
+    out = np.array(v, float)
+    for i, kind in enumerate(layout.kinds):
+        if kind in ("free", "ball"):
+            at = layout.model.joints[i + 1].idx_v
+            sl = slice(at, at + (6 if kind == "free" else 3))
+            b = bracket(theta[sl], v[sl])
+            out[sl] = v[sl] + b / 2 + bracket(theta[sl], b) / 12
+    return out
+
+
 def rk4_manifold_step(reference: PinocchioReference, h, q, v, tau):
-    """One RK4 step on the manifold: stage k at q (+) h sum_l A_kl v_l (pin.integrate),
-    v + h sum_l A_kl a_l, a = pin.aba; the step is q (+) h sum B_k v_k, v + h sum B_k a_k."""
-    vs, accs = [v], [reference.forward_dynamics(q, v, tau)]
+    """One step of Runge-Kutta-Munthe-Kaas RK4 (RKMK4, MuJoCo's tableau): stage k at
+    q (+) theta_k, theta_k = h sum_l A_kl k_l (pin.integrate), k_l = dexp^-1_(theta_l)(v_l)
+    (dexp_inverse), v_k = v + h sum_l A_kl a_l, a = pin.aba; the step is q (+) h sum B_k k_k,
+    v + h sum B_k a_k. The generated rk4_step's scheme (templates/source.c.j2)."""
+    layout = reference.layout
+    ks, accs = [np.array(v, float)], [reference.forward_dynamics(q, v, tau)]
     for row in RK4_A:
-        dq = h * sum(c * vk for c, vk in zip(row, vs))
+        theta = h * sum(c * kk for c, kk in zip(row, ks))
         vk = v + h * sum(c * ak for c, ak in zip(row, accs))
-        vs.append(vk)
-        accs.append(reference.forward_dynamics(reference.integrate(q, dq), vk, tau))
-    return (reference.integrate(q, h * sum(b * vk for b, vk in zip(RK4_B, vs))),
+        ks.append(dexp_inverse(layout, theta, vk))
+        accs.append(reference.forward_dynamics(reference.integrate(q, theta), vk, tau))
+    return (reference.integrate(q, h * sum(b * kk for b, kk in zip(RK4_B, ks))),
             v + h * sum(b * ak for b, ak in zip(RK4_B, accs)))
 
 

@@ -7,11 +7,10 @@
 * At zero gravity the kinetic energy and the momentum about the centre of mass (linear and
   angular, world axes: pin.computeCentroidalMomentum) are constants of the motion; over one
   second their drift in the generated simulation shrinks with the step at the integrator's
-  order, measured from two step sizes: 4 for the energy, and 2 for the momentum. The
-  momentum's (like the trajectory's) is second order because the stages move q by
-  q (+) h sum a_kl v_l, the velocities added in the tangent space at q without the dexp^-1
-  correction of Runge-Kutta-Munthe-Kaas methods, which the base's rotation needs beyond
-  second order ([Omega, v] terms of order h^3 per step); the kinetic energy is fourth order.
+  order, 4 for both, measured from two step sizes. The momentum's is fourth order because the
+  stages are Runge-Kutta-Munthe-Kaas ones: q's slope on the base's slice is
+  dexp^-1_theta(v) (v + [theta, v]/2 + [theta, [theta, v]]/12), not v, which would leave
+  [omega, v] terms of order h^3 per step and a second-order momentum.
 """
 from __future__ import annotations
 
@@ -59,8 +58,8 @@ def test_free_fall_matches_pinocchio(compiled):
         worst_v = max(worst_v, np.abs(vs[k] - v).max() / max(1.0, np.abs(v).max()))
     assert worst_q <= 1e-9 and worst_v <= 1e-9
     assert np.abs(np.linalg.norm(qs[:, 3:7], axis=1) - 1).max() <= 1e-14      # on the manifold
-    # it fell: its linear momentum grew by M g t (to the integrator's error on the momentum,
-    # second order: test_energy_and_momentum_at_zero_gravity)
+    # it fell: its linear momentum grew by M g t (to the integrator's error on the momentum:
+    # test_energy_and_momentum_at_zero_gravity)
     mass = sum(reference.model.inertias[i].mass for i in range(1, reference.model.njoints))
     gained = reference.centroidal_momentum(qs[-1], vs[-1])[:3] - reference.centroidal_momentum(qs[0], vs[0])[:3]
     assert np.abs(gained - mass * np.array([0.0, 0.0, -9.81])).max() <= 1e-5 * mass * 9.81
@@ -80,7 +79,7 @@ def test_energy_and_momentum_at_zero_gravity(compiled):
     arm = compiled(chain, extra_flags=FLAGS, forward_dynamics="aba")
     q, v = start(reference, 2)
     coarse, fine = drifts(arm, reference, 4e-3, q, v), drifts(arm, reference, 2e-3, q, v)
-    assert coarse[0] <= 1e-7 and coarse[1] <= 1e-4                  # conserved ...
+    assert coarse[0] <= 1e-7 and coarse[1] <= 1e-8                  # conserved ...
     energy_order, momentum_order = np.log2(np.divide(coarse, fine))
     assert 3.5 <= energy_order <= 4.5                                  # ... to the integrator's order
-    assert 1.8 <= momentum_order <= 2.3
+    assert 3.5 <= momentum_order <= 4.5
