@@ -19,7 +19,7 @@ call, so a rollout is still the rk4_step calls' result wherever the vector shim 
 code's bit for bit (simd.py: not where FMA is enabled), and its own whatever the threads. That
 restatement is q + c h qd, right only where q is plain coordinates: a model with quaternions
 in q (q of nq entries, qd and tau of nv; a floating base, ball joints) steps each rollout
-through rk4_step itself, whose stages move q on its manifold (<name>_integrate), one rollout
+through rk4_step itself, whose stages move q on its manifold (RKMK4, <name>_integrate), one rollout
 at a time. Its A and B are rk4_step_linearized's, in q's tangent space (2nv x 2nv, 2nv x nv).
 
 No allocation beyond the thread handles and tasks on the stack, no global state: each call's

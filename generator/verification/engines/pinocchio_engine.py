@@ -36,6 +36,14 @@ from generator.model.planar_loader import as_chain
 from generator.model.standard_parameters import standard_parameters
 from generator.model.urdf import snapped_urdf_text
 
+def _bracket(x, y) -> np.ndarray:
+    """The Lie bracket [x, y] of so(3) (3-vectors: x cross y) or se(3) ((v, omega):
+    (omega_x cross v_y - omega_y cross v_x, omega_x cross omega_y))."""
+    if len(x) == 3:
+        return np.cross(x, y)
+    return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
+
+
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
 # inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
 PINOCCHIO_PARAMETER = {"M": 0, "MX": 1, "MY": 2, "MZ": 3, "XX": 4, "XY": 5, "YY": 6, "XZ": 7,
@@ -181,6 +189,10 @@ class PinocchioArm:
                                 dtype=int))
         self._quaternions = [(a + joint_type(j).nq - 4, a + joint_type(j).nq)
                              for a, j in zip(model.idx_q, model.joints) if joint_type(j).nq != joint_type(j).nv]
+        # the v slices of the free (se(3)) and spherical (so(3)) joints, where simulate's RKMK4
+        # corrects q's slope
+        self._lie_slices = [slice(b, b + joint_type(j).nv)
+                            for b, j in zip(model.idx_v, model.joints) if joint_type(j).nq != joint_type(j).nv]
 
     @classmethod
     def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
@@ -198,6 +210,19 @@ class PinocchioArm:
         out[self._plain[1]] = q[self._plain[0]]
         joints, at = self._unit_circle
         out[at], out[at + 1] = np.cos(q[joints]), np.sin(q[joints])
+        return out
+
+    def _slope(self, theta, v) -> np.ndarray:
+        """q's RKMK4 slope at q (+) theta moving with velocity v: v + [theta, v]/2 +
+        [theta, [theta, v]]/12 (dexp^-1_theta(v) to fourth order; + as q (+) u = q exp(u) moves
+        q in its own frame) on each free or spherical joint's slice, v elsewhere (v itself
+        without such joints)."""
+        if not self._lie_slices:
+            return v
+        out = np.array(v, dtype=float)
+        for s in self._lie_slices:
+            b = _bracket(theta[s], v[s])
+            out[s] = v[s] + b / 2 + _bracket(theta[s], b) / 12
         return out
 
     def integrate(self, q, v) -> np.ndarray:
@@ -333,8 +358,11 @@ class PinocchioArm:
         state: (t, x), (t + h/2, x1), (t + h/2, x2), (t + h, x3). The arithmetic is arranged
         as in MuJoCo's ``mj_RungeKutta`` (stage times ``t + c*h``, increments ``x0 + h*sum``,
         time advanced by ``t += h``) so the two engines integrate the same recurrence. With a
-        quaternion joint the configuration moves on the manifold: each stage's and the step's
-        q is q (+) h * (the weighted velocities), ``integrate``; otherwise q + h * them.
+        quaternion joint the configuration moves on the manifold by Runge-Kutta-Munthe-Kaas
+        (RKMK4, the generated rk4_step's scheme): each stage's and the step's q is
+        q (+) h * (the weighted slopes), ``integrate``, a stage's slope dexp^-1_theta of its
+        velocity at its theta = h * (the weighted earlier slopes), to fourth order
+        (``_slope``); otherwise q + h * the weighted velocities.
 
         Returns ``(t, q, qd)``: t has shape (steps+1,), q (steps+1, nq) and qd (steps+1, nv);
         row 0 is the initial state.
@@ -357,23 +385,23 @@ class PinocchioArm:
 
         t = 0.0
         for k in range(1, steps + 1):
-            xs_q, xs_v, fs = [q], [v], [accel(t, q, v)]
+            xs_q, xs_k, fs = [q], [v], [accel(t, q, v)]
             for i in range(3):
                 dq = np.zeros(n)
                 dv = np.zeros(n)
                 for j, a in enumerate(_RK4_A[i]):
                     if a:
-                        dq += xs_v[j] * a
+                        dq += xs_k[j] * a
                         dv += fs[j] * a
                 qi = advance(q, dq * h)
                 vi = v + dv * h
                 xs_q.append(qi)
-                xs_v.append(vi)
+                xs_k.append(self._slope(dq * h, vi))
                 fs.append(accel(t + _RK4_C[i] * h, qi, vi))
             dq = np.zeros(n)
             dv = np.zeros(n)
             for j, b in enumerate(_RK4_B):
-                dq += xs_v[j] * b
+                dq += xs_k[j] * b
                 dv += fs[j] * b
             v = v + dv * h
             q = advance(q, dq * h)
