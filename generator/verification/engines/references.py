@@ -101,16 +101,15 @@ def _base_regressor(engine, layout, q, qd, qdd):
 
 
 def _if_engine_has(engine, layout, *inputs, method: str):
-    """The engine's method's outputs (analytic derivatives, frame kinematics), in the
-    registry's order; None where it has none (MuJoCo's model has no named frames)."""
+    """The engine's method's outputs (analytic derivatives, frame kinematics, centroidal
+    momentum), in the registry's order; None where it has none (MuJoCo's model has no named
+    frames nor centroidal momentum matrix)."""
     found = getattr(engine, method, None)
-    return None if found is None else found(*inputs)
+    if found is None:
+        return None
+    out = found(*inputs)
+    return out if isinstance(out, tuple) else (out,)      # (one output: one array, not its rows)
 
-
-def _centroidal(engine, layout, *inputs, method: str, output: str):
-    """{output: the engine's centroidal quantity}; None where it has none (MuJoCo)."""
-    found = getattr(engine, method, None)
-    return None if found is None else {output: found(*inputs)}
 
 REFERENCES: dict[str, Reference] = {
     "mass_matrix": Reference(symbol="H", magnitude="inertia"),
@@ -151,9 +150,9 @@ REFERENCES: dict[str, Reference] = {
                                 regressed=Regressed.BASE),
     # Pinocchio's ccrba and computeCentroidalMomentumTimeVariation (pinocchio_engine.py)
     "centroidal_momentum_matrix": Reference(symbol="AG", magnitude="inertia", compute=partial(
-        _centroidal, method="centroidal_momentum_matrix", output="A")),
+        _if_engine_has, method="centroidal_momentum_matrix")),
     "centroidal_momentum_drift": Reference(symbol="dAGv", magnitude="velocity", compute=partial(
-        _centroidal, method="centroidal_momentum_drift", output="dh")),
+        _if_engine_has, method="centroidal_momentum_drift")),
 }
 
 
@@ -171,9 +170,7 @@ def reference_outputs(function, engine, layout: Layout, *inputs, build: Build = 
             (output,) = outputs
             return {output: getattr(engine, function.name)(*values)}
         out = reference.compute(engine, layout, *values)
-        if out is None or isinstance(out, dict):
-            return out
-        return dict(zip(outputs, out)) if len(outputs) > 1 else {outputs[0]: out}     # (one output: its array)
+        return out if out is None or isinstance(out, dict) else dict(zip(outputs, out))
 
     out = compute(*inputs)
     if out is not None and build is Build.BASE and reference.relative_in_base:
