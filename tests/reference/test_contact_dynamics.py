@@ -18,12 +18,12 @@ contacts, against Pinocchio built from the same URDF:
   from a perturbed posture, RK4 on the manifold (tests/floating_reference.rk4_manifold_step)
   with the generated contact_dynamics and integrate: the feet stay within 1e-6 m of where they
   started, and the trajectory is the same RK4 run on Pinocchio's constraintDynamics and
-  pin.integrate to 1e-9. The posture hangs the body from the feet (the base upside down): a
-  robot standing on passive joints collapses, its joints reach 100 rad/s, and the feet drift
-  by 6e-3 m at 1 ms steps (5e-3 without the perturbation). Baumgarte's velocity term (Kd =
-  20/s, the API has no anchors for a position term) keeps the constraint's velocity error from
-  accumulating (1.8e-4 m without it at 1 ms), and what is left is the integrator's own position
-  error, second order on the manifold (2.7e-6 m at 1 ms, 1.2e-6 m at 0.5 ms): hence 0.25 ms.
+  pin.integrate to 1e-9 (RKMK4, the generated rk4_step's scheme). The posture hangs the body
+  from the feet (the base upside down): a robot standing on passive joints collapses, its
+  joints reach 160 rad/s, and the feet drift by 6e-3 m at 1 ms steps. Hanging, Baumgarte's
+  velocity term (Kd = 20/s; the API has no anchors for a position term) keeps the constraint's
+  velocity error from accumulating (2.1e-4 m without it at 1 ms, 1.4e-5 m with it), and what is
+  left shrinks at the integrator's fourth order (9.0e-7 m at 0.5 ms): hence 0.25 ms.
 """
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from floating_reference import rk4_manifold_step
+from floating_reference import Layout, rk4_manifold_step
 from generator.derivation.arrays import array_symbols
 from generator.derivation.numeric_tape import numpy_function
 from generator.derivation.recipes import PIVOT_TOLERANCE
@@ -223,10 +223,10 @@ def test_compiled_masks_and_rank_deficient_status(compiled):
 
 
 class Stance:
-    """forward_dynamics and integrate for rk4_manifold_step: the four feet held."""
+    """forward_dynamics, integrate and the layout for rk4_manifold_step: the four feet held."""
 
-    def __init__(self, dynamics, integrate):
-        self.forward_dynamics, self.integrate = dynamics, integrate
+    def __init__(self, dynamics, integrate, layout):
+        self.forward_dynamics, self.integrate, self.layout = dynamics, integrate, layout
 
 
 @pytest.mark.slow
@@ -237,9 +237,11 @@ def test_hanging_second_matches_pinocchio_and_holds_the_feet(compiled):
     arm = compiled(chain, extra_flags=FLAGS)
     engine = PinocchioArm.from_urdf(erd_path(SOLO12), chain)
     four = np.ones(4)
-    ours = Stance(lambda q, v, tau: arm.contact_dynamics(q, v, tau, four)[0], lambda q, dv: arm.integrate(q, dv, 1.0)[0])
+    layout = Layout(engine.model)
+    ours = Stance(lambda q, v, tau: arm.contact_dynamics(q, v, tau, four)[0], lambda q, dv: arm.integrate(q, dv, 1.0)[0],
+                  layout)
     theirs = Stance(lambda q, v, tau: engine.contact_dynamics(q, v, tau, four)[0],
-                    lambda q, dv: pin.integrate(engine.model, q, dv))
+                    lambda q, dv: pin.integrate(engine.model, q, dv), layout)
     rng = np.random.default_rng(6)
     legs = np.tile([0.0, 0.8, -1.6], 4) * np.repeat([1, 1, -1, -1], 3)
     q = np.concatenate([[0.0, 0.0, 0.3], [1.0, 0.0, 0.0, 0.0], legs])     # (x, y, z, w): half a turn about x
