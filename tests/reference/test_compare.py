@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from conftest import random_model
-from generator.verification.compare import (DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report, build,
-                               build_harness, compare, errors, fd_tolerance, gravity_scale,
+from generator.emission.api import Build
+from generator.verification.compare import (COMPARED, DEFAULT_FD_COND_FACTOR, EPS, ERROR_DEFINITION, QUANTITIES, Report,
+                               build, build_harness, compare, errors, fd_tolerance, gravity_scale,
                                Row, natural_scales, random_states, read_trajectory_csv)
 from generator.model.planar import Link, RobotModel, model_from_dict, uniform_model
 from generator.model.planar_loader import as_chain
@@ -223,8 +224,13 @@ def test_cli_prints_table_writes_json_and_passes(tmp_path):
     data = json.loads(out.read_text())
     assert data["ok"] is True and data["n"] == 3 and data["states"] == 60
     rows = {(row["quantity"], row["engine"]) for row in data["rows"]}
+    arm = as_chain(uniform_model(3))       # what the planar arm has (no frames, no contacts)
+    offered = {r.symbol for f, r in COMPARED if f.available(arm, Build.BAKED)} | {"Cmat_qd"}
     for key, _ in QUANTITIES:
-        assert (key, "pinocchio") in rows and ((key, "mujoco") in rows) == (key not in ("dID", "dFD"))
+        if key in offered:
+            assert (key, "pinocchio") in rows and ((key, "mujoco") in rows) == (key not in ("dID", "dFD"))
+        else:
+            assert (key, "pinocchio") not in rows
     assert ("traj_q", "mujoco") in rows and ("traj_qd", "pinocchio") in rows
     assert all(row["ok"] for row in data["rows"])
     assert data["versions"]["pinocchio"] and data["versions"]["mujoco"]
