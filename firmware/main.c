@@ -6,8 +6,11 @@
  * one line per model through semihosting and exits with the number of failing models.
  *
  * fw_models.h, written by `robot-codegen firmware test`, includes each model's
- * <prefix>.h and <prefix>_selftest.h and defines FW_MODELS(X) as X(prefix, PREFIX) ...
+ * <prefix>.h and <prefix>_selftest.h, defines FW_MODELS(X) as X(prefix, PREFIX) ... and each
+ * model's q layout: PREFIX_FW_NQ entries, its quaternions (normalised here) from the indices
+ * of PREFIX_FW_QUATERNIONS.
  * This harness is not generated code: unlike the firmware set it may keep static state. */
+#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -50,7 +53,8 @@ static void report(const char *key, long value)
 }
 
 #define DEFINE_MODEL(p, P)                                                                      \
-    static p##_real p##_q[P##_NDOF], p##_qd[P##_NDOF], p##_tau[P##_NDOF], p##_qdd[P##_NDOF];    \
+    static p##_real p##_q[P##_FW_NQ], p##_qd[P##_NDOF], p##_tau[P##_NDOF], p##_qdd[P##_NDOF];   \
+    static const int p##_quaternions[] = { P##_FW_QUATERNIONS };                                \
     static p##_real p##_worst;                                                                  \
     static void p##_torque(p##_real t, const p##_real q[P##_NDOF], const p##_real qd[P##_NDOF], \
                            void *ctx, p##_real tau[P##_NDOF])                                   \
@@ -63,9 +67,21 @@ static void report(const char *key, long value)
     }                                                                                           \
     static void p##_state(p##_real angle_scale)                                                 \
     {                                                                                           \
-        int i;                                                                                  \
-        for (i = 0; i < P##_NDOF; ++i) {                                                        \
+        int i, j;                                                                               \
+        for (i = 0; i < P##_FW_NQ; ++i) {                                                       \
             p##_q[i] = (p##_real)0.25 * (p##_real)(i + 1) * angle_scale;                        \
+        }                                                                                       \
+        for (j = 0; p##_quaternions[j] >= 0; ++j) { /* the entry points refuse others */        \
+            p##_real *quaternion = p##_q + p##_quaternions[j], norm = (p##_real)0;              \
+            for (i = 0; i < 4; ++i) {                                                           \
+                norm += quaternion[i] * quaternion[i];                                          \
+            }                                                                                   \
+            norm = sqrtf(norm);                                                                 \
+            for (i = 0; i < 4; ++i) {                                                           \
+                quaternion[i] /= norm;                                                          \
+            }                                                                                   \
+        }                                                                                       \
+        for (i = 0; i < P##_NDOF; ++i) {                                                        \
             p##_qd[i] = (p##_real)0.5 - (p##_real)0.1 * (p##_real)i;                            \
             p##_tau[i] = (p##_real)20;                                                          \
         }                                                                                       \

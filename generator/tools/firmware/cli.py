@@ -21,7 +21,8 @@ function. It fails when an object
   forward_dynamics stack <= 512 B, rk4_step_linearized + forward_dynamics_derivatives .text
   <= 24 KiB and its stack chain <= 3 KiB, for a planar arm of up to 7 joints; twice that for
   a spatial chain; above 7 joints scaled with n / 7 ((n / 7)^2 for the linearised step's
-  stack), as contract.SIZE_TARGETS says. Every model's lines say met or NOT MET;
+  stack), as contract.SIZE_TARGETS says; a pair's .text includes every other function its
+  entry calls (a model with quaternions: integrate and its helpers). Every model's lines say met or NOT MET;
   ``--no-targets`` prints them without failing.
 
 ``test`` also generates each model's <prefix>_selftest.c (generator.verification.selftest, references by

@@ -37,7 +37,7 @@ DERIVATIVE_FUNCTIONS = ("forward_dynamics_derivatives", "rk4_step_linearized")
 
 @dataclass(frozen=True)
 class SizeTarget:
-    functions: tuple[str, str]      # whose .text is summed
+    functions: tuple[str, str]      # whose .text is summed, with every other function the entry calls
     entry: str                      # the call chain whose stack is counted
     text: int                       # the 7-joint planar arm's targets, bytes
     stack: int
@@ -94,6 +94,17 @@ class ObjectReport:
     functions: dict[str, FunctionInfo]
     undefined: list[str]
     problems: list[str]
+
+    def reach(self, name: str) -> list[str]:
+        """`name` and every function of this object it calls, directly or not, in call order
+        (a floating model's rk4_step also calls integrate and its static helpers)."""
+        found, todo = [], [name]
+        while todo:
+            f = todo.pop(0)
+            if f not in found:
+                found.append(f)
+                todo += sorted(c for c in self.functions[f].calls if c in self.functions)
+        return found
 
     def chain(self, name: str, _seen=()) -> int:
         """Worst static stack of a call into `name`: its frame plus its deepest callee in
@@ -185,17 +196,32 @@ class ModelBuild:
     def function(self, opt: str, short: str) -> FunctionInfo:
         return self.reports[opt].functions[f"{self.model.name}_{short}"]
 
+    def target_code(self, opt: str, target: SizeTarget) -> list[FunctionInfo]:
+        """What the target's .text counts: its pair and every other function the entry reaches
+        (integrate and its helpers for a model with quaternions; none for a chain of 1-DOF joints)."""
+        report, prefix = self.reports[opt], self.model.name + "_"
+        pair = [prefix + f for f in target.functions]
+        return [report.functions[f] for f in pair + [f for f in report.reach(prefix + target.entry) if f not in pair]]
+
+    def target_label(self, target: SizeTarget) -> str:
+        """The pair's names, and the other functions the entry reaches at any level."""
+        prefix = self.model.name + "_"
+        callees = {f.name.removeprefix(prefix) for opt in self.reports for f in self.target_code(opt, target)}
+        others = sorted(callees - set(target.functions))
+        return " + ".join(target.functions) + (f" (+ {', '.join(others)})" if others else "")
+
     def size_checks(self) -> list[tuple[str, bool]]:
-        """(line, met) per level and target: each pair's .text and stack chain against its targets."""
+        """(line, met) per level and target: the .text of each pair with what its entry calls,
+        and its stack chain, against its targets."""
         checks = []
         verdict = lambda value, limit: "met" if value <= limit else "NOT MET"
         for opt, report in self.reports.items():
             for target in SIZE_TARGETS:
                 text_limit, stack_limit = target.limits(self.model)
-                text = sum(self.function(opt, f).text for f in target.functions)
+                text = sum(f.text for f in self.target_code(opt, target))
                 chain = report.chain(f"{self.model.name}_{target.entry}")
                 met = text <= text_limit and chain <= stack_limit
-                checks.append((f"{self.model.name} -{opt}: {' + '.join(target.functions)} .text {text} B "
+                checks.append((f"{self.model.name} -{opt}: {self.target_label(target)} .text {text} B "
                                f"(target <= {text_limit}: {verdict(text, text_limit)}), stack chain {chain} B "
                                f"(target <= {stack_limit}: {verdict(chain, stack_limit)})", met))
         return checks
@@ -249,9 +275,9 @@ def format_table(build: ModelBuild) -> str:
                     + [str(i.stack) for i in infos])
     pair = [build.reports[o] for o in opts]
     for target in SIZE_TARGETS:
-        rows.append([" + ".join(target.functions)]
-                    + [str(sum(r.functions[prefix + f].text for f in target.functions)) for r in pair]
-                    + [str(sum(pair[0].functions[prefix + f].rodata for f in target.functions)), "0"]
+        rows.append([build.target_label(target)]
+                    + [str(sum(f.text for f in build.target_code(o, target))) for o in opts]
+                    + [str(sum(f.rodata for f in build.target_code(opts[0], target))), "0"]
                     + [f"{r.chain(prefix + target.entry)} (chain)" for r in pair])
     rows.append(["all functions"] + [str(sum(f.text for f in r.functions.values())) for r in pair]
                 + [str(sum(f.rodata for f in pair[0].functions.values())), "0"]

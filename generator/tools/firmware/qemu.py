@@ -12,6 +12,7 @@ from .contract import analyse_object, firmware_options
 from .toolchain import CPU_FLAGS, FirmwareError, compile_object, cross, run, tool
 from ...paths import FIRMWARE_SOURCES
 from ...emission.render import generate
+from ...model.joint_types import joint_types_of
 from ...verification.selftest import generate_selftest
 
 # startup, main, linker script: firmware/, shipped as package data (generator/firmware_sources)
@@ -58,10 +59,6 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
     src.mkdir(parents=True, exist_ok=True)
     objects = []
     for model in models:
-        if model.nq != model.nv:      # firmware/main.c fills q[NDOF] with angles
-            raise FirmwareError(f"{model.name}: the self-test image's harness (firmware/main.c) drives models of "
-                                "1-DOF joints; one with quaternions in q (a floating base, ball joints) is not "
-                                "built into it yet")
         generated = generate(model, firmware_options(options))
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
@@ -75,9 +72,13 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
             if report.problems:
                 raise FirmwareError(f"{name}: " + "; ".join(report.problems))
             objects.append(obj)
-    header = ["/* Written by generator.tools.firmware: the models linked into this image. */"]
+    header = ["/* Written by generator.tools.firmware: the models linked into this image, with the",
+              " * harness's q layout of each: its length and where its quaternions start (-1 ends). */"]
     for model in models:
-        header += [f'#include "{model.name}.h"', f'#include "{model.name}_selftest.h"']
+        header += [f'#include "{model.name}.h"', f'#include "{model.name}_selftest.h"',
+                   f"#define {model.name.upper()}_FW_NQ {model.nq}",
+                   f"#define {model.name.upper()}_FW_QUATERNIONS "
+                   + ", ".join(map(str, [*quaternion_starts(model), -1]))]
     header += ["#define FW_MODELS(X) " + " ".join(f"X({m.name}, {m.name.upper()})" for m in models),
                f'#define FW_TARGET "{QEMU_MACHINE} (Cortex-M4F), -{opt}"', ""]
     (src / "fw_models.h").write_text("\n".join(header))
@@ -91,6 +92,11 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
           "-Wl,--gc-sections", f"-Wl,-Map={elf.with_suffix('.map')}", *objects,
           "-lm", "-lc", "-lnosys", "-o", elf], "linking the self-test image")
     return elf
+
+
+def quaternion_starts(model) -> list[int]:
+    """The index in q of each joint's quaternion (the last 4 of a joint with nq > nv)."""
+    return [at + kind.nq - 4 for at, kind in zip(model.idx_q, joint_types_of(model)) if kind.nq != kind.nv]
 
 
 def run_qemu(elf: Path, timeout: float = QEMU_TIMEOUT) -> QemuRun:
