@@ -63,6 +63,9 @@ def test_planar7_float_firmware_set_meets_contract_and_targets(tmp_path):
             "planar7_rk4_step": 32, "planar7_rk4_step_linearized": 32}
         pair = sum(build.function(opt, f).text for f in fw.TARGET_FUNCTIONS)
         assert pair <= fw.TARGET_TEXT, (opt, pair)
+        # a chain of 1-DOF joints: each target's .text is its pair's alone (no integrate)
+        for target in fw.SIZE_TARGETS:
+            assert [f.name for f in build.target_code(opt, target)] == [f"planar7_{f}" for f in target.functions]
         assert report.chain("planar7_rk4_step") == (build.function(opt, "rk4_step").stack
                                                     + build.function(opt, "forward_dynamics").stack)
         # the linearised step: within its .text target; its stack is its own frame (the 9 n^2
@@ -377,3 +380,53 @@ def test_panda_selftest_passes_on_qemu_mps2_an386(tmp_path):
     assert r["selftest"] == 0 and r["checks"] == 4 * (len(generate(_panda()).functions) + 1)
     assert r["worst_of_tolerance_ppm"] < 100_000, r                       # < 10 % of the bound
     assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] <= 1024, r
+
+
+# -- quaternions in q: a floating base with a ball joint ---------------------------------------
+
+TINY_FLOATING = """<mujoco model="tiny">
+  <worldbody>
+    <body name="trunk">
+      <freejoint name="root"/>
+      <inertial pos="0.01 0 0" mass="2" diaginertia="0.02 0.03 0.04"/>
+      <body name="shoulder" pos="0.1 0.05 0">
+        <joint name="ball" type="ball"/>
+        <inertial pos="0 0 -0.1" mass="0.5" diaginertia="0.004 0.005 0.002"/>
+        <body name="forearm" pos="0 0 -0.2">
+          <joint name="elbow" type="hinge" axis="0 1 0"/>
+          <inertial pos="0 0 -0.1" mass="0.3" diaginertia="0.003 0.003 0.001"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_floating_model_with_a_ball_joint_builds_and_passes_on_qemu(tmp_path):
+    """q of nq = 12 (two quaternions), v of nv = 10: the set meets the contract, the RK4 step's
+    .text counts integrate (it moves q on the manifold), and the image's harness, which gives the
+    entry points unit quaternions, and the self-test pass on target."""
+    arm()
+    need("qemu-system-arm")
+    from generator.model.loaders import load_any_model
+    path = tmp_path / "tiny.xml"
+    path.write_text(TINY_FLOATING)
+    model = load_any_model(path, name="tiny")
+    assert (model.nq, model.nv) == (12, 10)
+    build = fw.build_model(model, tmp_path, ("O2",))
+    report = build.reports["O2"]
+    assert report.problems == [], report.problems
+    code = [f.name for f in build.target_code("O2", fw.SIZE_TARGETS[0])]
+    assert code[:2] == ["tiny_forward_dynamics", "tiny_rk4_step"] and "tiny_integrate" in code
+    assert set(code) == set(report.reach("tiny_rk4_step")) | {"tiny_forward_dynamics"}
+    assert report.chain("tiny_rk4_step") >= build.function("O2", "rk4_step").stack + build.function(
+        "O2", "forward_dynamics").stack
+    assert build.target_problems() == []
+    run = fw.run_qemu(fw.build_image([model], tmp_path, "O2"))
+    assert run.passed, run.output
+    r = run.results["tiny"]
+    assert r["selftest"] == 0 and r["fd_status"] == 0 and r["rk4_status"] == 0, r
+    assert r["checks"] == 4 * (len(generate(model).functions) + 1), r
+    assert r["worst_of_tolerance_ppm"] < 100_000, r                       # < 10 % of the bound
+    assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, r

@@ -203,12 +203,17 @@ class ModelBuild:
         pair = [prefix + f for f in target.functions]
         return [report.functions[f] for f in pair + [f for f in report.reach(prefix + target.entry) if f not in pair]]
 
-    def target_label(self, target: SizeTarget) -> str:
-        """The pair's names, and the other functions the entry reaches at any level."""
+    def target_callees(self, target: SizeTarget) -> list[str]:
+        """The functions other than the pair that the entry reaches at any level."""
         prefix = self.model.name + "_"
         callees = {f.name.removeprefix(prefix) for opt in self.reports for f in self.target_code(opt, target)}
-        others = sorted(callees - set(target.functions))
-        return " + ".join(target.functions) + (f" (+ {', '.join(others)})" if others else "")
+        return sorted(callees - set(target.functions))
+
+    def target_label(self, target: SizeTarget, names: bool = True) -> str:
+        """The pair, and the other functions its entry calls (by name, or how many)."""
+        others = self.target_callees(target)
+        listed = ", ".join(others) if names else f"{len(others)} more it calls"
+        return " + ".join(target.functions) + (f" (+ {listed})" if others else "")
 
     def size_checks(self) -> list[tuple[str, bool]]:
         """(line, met) per level and target: the .text of each pair with what its entry calls,
@@ -275,7 +280,7 @@ def format_table(build: ModelBuild) -> str:
                     + [str(i.stack) for i in infos])
     pair = [build.reports[o] for o in opts]
     for target in SIZE_TARGETS:
-        rows.append([build.target_label(target)]
+        rows.append([build.target_label(target, names=False)]
                     + [str(sum(f.text for f in build.target_code(o, target))) for o in opts]
                     + [str(sum(f.rodata for f in build.target_code(opts[0], target))), "0"]
                     + [f"{r.chain(prefix + target.entry)} (chain)" for r in pair])

@@ -57,9 +57,13 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
     src = out_dir / "image" / "src"
     objs_dir = out_dir / "image" / opt
     src.mkdir(parents=True, exist_ok=True)
-    objects = []
+    objects, layouts = [], []
     for model in models:
         generated = generate(model, firmware_options(options))
+        chain = generated.model           # a planar arm's chain: its nq and joints
+        layouts += [f"#define {model.name.upper()}_FW_NQ {chain.nq}",
+                    f"#define {model.name.upper()}_FW_QUATERNIONS "
+                    + ", ".join(map(str, [*quaternion_starts(chain), -1]))]
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
         selftest = (selftests or {}).get(model.name) or generate_selftest(
@@ -75,10 +79,8 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
     header = ["/* Written by generator.tools.firmware: the models linked into this image, with the",
               " * harness's q layout of each: its length and where its quaternions start (-1 ends). */"]
     for model in models:
-        header += [f'#include "{model.name}.h"', f'#include "{model.name}_selftest.h"',
-                   f"#define {model.name.upper()}_FW_NQ {model.nq}",
-                   f"#define {model.name.upper()}_FW_QUATERNIONS "
-                   + ", ".join(map(str, [*quaternion_starts(model), -1]))]
+        header += [f'#include "{model.name}.h"', f'#include "{model.name}_selftest.h"']
+    header += layouts
     header += ["#define FW_MODELS(X) " + " ".join(f"X({m.name}, {m.name.upper()})" for m in models),
                f'#define FW_TARGET "{QEMU_MACHINE} (Cortex-M4F), -{opt}"', ""]
     (src / "fw_models.h").write_text("\n".join(header))
