@@ -1,14 +1,14 @@
 /* Self-test image for QEMU's mps2-an386 (Cortex-M4F): runs <prefix>_selftest() of every
  * model linked in, measures the stack each generated entry point uses (the free stack is
  * painted and the high-water mark read back, so libm and the callback are included; each is
- * run at ordinary angles and at |q| ~ 1e3 rad, where libm's sinf/cosf take their slow, deeper
- * argument reduction: both figures are printed), prints
+ * run at ordinary angles and at |q| ~ 1e3 rad (lengths stay ordinary), where libm's sinf/cosf
+ * take their slow, deeper argument reduction: both figures are printed), prints
  * one line per model through semihosting and exits with the number of failing models.
  *
  * fw_models.h, written by `robot-codegen firmware test`, includes each model's
  * <prefix>.h and <prefix>_selftest.h, defines FW_MODELS(X) as X(prefix, PREFIX) ... and each
  * model's q layout: PREFIX_FW_NQ entries, its quaternions (normalised here) from the indices
- * of PREFIX_FW_QUATERNIONS.
+ * of PREFIX_FW_QUATERNIONS, and PREFIX_FW_ANGLES (1 for an angle: only those are made large).
  * This harness is not generated code: unlike the firmware set it may keep static state. */
 #include <math.h>
 #include <stddef.h>
@@ -55,6 +55,7 @@ static void report(const char *key, long value)
 #define DEFINE_MODEL(p, P)                                                                      \
     static p##_real p##_q[P##_FW_NQ], p##_qd[P##_NDOF], p##_tau[P##_NDOF], p##_qdd[P##_NDOF];   \
     static const int p##_quaternions[] = { P##_FW_QUATERNIONS };                                \
+    static const unsigned char p##_angles[P##_FW_NQ] = { P##_FW_ANGLES };                       \
     static p##_real p##_worst;                                                                  \
     static void p##_torque(p##_real t, const p##_real q[P##_NDOF], const p##_real qd[P##_NDOF], \
                            void *ctx, p##_real tau[P##_NDOF])                                   \
@@ -69,7 +70,7 @@ static void report(const char *key, long value)
     {                                                                                           \
         int i, j;                                                                               \
         for (i = 0; i < P##_FW_NQ; ++i) {                                                       \
-            p##_q[i] = (p##_real)0.25 * (p##_real)(i + 1) * angle_scale;                        \
+            p##_q[i] = (p##_real)0.25 * (p##_real)(i + 1) * (p##_angles[i] ? angle_scale : 1);  \
         }                                                                                       \
         for (j = 0; p##_quaternions[j] >= 0; ++j) { /* the entry points refuse others */        \
             p##_real *quaternion = p##_q + p##_quaternions[j], norm = (p##_real)0;              \

@@ -496,6 +496,16 @@ def test_firmware_takes_name_base_tip_gravity_for_one_model(capsys):
     assert "set it in each model file" not in err
 
 
+def test_make_floating_passes_the_floating_base():
+    """FLOATING=1 as LOCK= and MIMIC= are passed (MODEL_ARGS: every model target, firmware's too)."""
+    from generator.cli import parser
+    solo = "erd:solo_description/robots/solo12.urdf"
+    argv = _make_command(f"MODEL={solo}", "FLOATING=1", "MIMIC=independent", target="firmware")
+    args = parser().parse_args(argv)
+    assert args.floating_base and args.mimic == "independent", argv
+    assert "--floating-base" not in _make_command(f"MODEL={solo}", target="firmware")
+
+
 def test_make_help_names_what_exists():
     r = subprocess.run(["make", "-s", "-C", str(ROOT), "help"], capture_output=True, text=True)
     import re

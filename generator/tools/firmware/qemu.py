@@ -63,7 +63,8 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
         chain = generated.model           # a planar arm's chain: its nq and joints
         layouts += [f"#define {model.name.upper()}_FW_NQ {chain.nq}",
                     f"#define {model.name.upper()}_FW_QUATERNIONS "
-                    + ", ".join(map(str, [*quaternion_starts(chain), -1]))]
+                    + ", ".join(map(str, [*quaternion_starts(chain), -1])),
+                    f"#define {model.name.upper()}_FW_ANGLES " + ", ".join(map(str, angle_entries(chain)))]
         generated.write(src)
         (src / f"{model.name}_sim.c").unlink(missing_ok=True)
         selftest = (selftests or {}).get(model.name) or generate_selftest(
@@ -77,7 +78,8 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
                 raise FirmwareError(f"{name}: " + "; ".join(report.problems))
             objects.append(obj)
     header = ["/* Written by generator.tools.firmware: the models linked into this image, with the",
-              " * harness's q layout of each: its length and where its quaternions start (-1 ends). */"]
+              " * harness's q layout of each: its length, where its quaternions start (-1 ends) and which",
+              " * entries are angles. */"]
     for model in models:
         header += [f'#include "{model.name}.h"', f'#include "{model.name}_selftest.h"']
     header += layouts
@@ -99,6 +101,14 @@ def build_image(models, out_dir: Path, opt: str = "O2", options: GenerationOptio
 def quaternion_starts(model) -> list[int]:
     """The index in q of each joint's quaternion (the last 4 of a joint with nq > nv)."""
     return [at + kind.nq - 4 for at, kind in zip(model.idx_q, joint_types_of(model)) if kind.nq != kind.nv]
+
+
+def angle_entries(model) -> list[int]:
+    """Per entry of q: 1 for a 1-DOF joint's angle (the harness scales those up to reach libm's
+    slow argument reduction), 0 for a length or a quaternion's component (kept ordinary, or H
+    of a body slid kilometres away is singular in float)."""
+    return [int(kind.nq == 1 and kind.position_unit == "rad") for kind in joint_types_of(model)
+            for _ in range(kind.nq)]
 
 
 def run_qemu(elf: Path, timeout: float = QEMU_TIMEOUT) -> QemuRun:
