@@ -272,12 +272,14 @@ def format_table(build: ModelBuild) -> str:
     head = ["function"] + [f".text -{o}" for o in opts] + [".rodata", ".data+.bss"] + \
            [f"stack -{o}" for o in opts]
     rows = []
-    names = list(build.reports[opts[0]].functions)
+    # every level's functions: GCC inlines a static helper at one level and not at another ("-")
+    names = list(dict.fromkeys(name for o in opts for name in build.reports[o].functions))
     for name in names:
-        infos = [build.reports[o].functions[name] for o in opts]
-        rows.append([name.removeprefix(prefix)] + [str(i.text) for i in infos]
-                    + [str(infos[0].rodata), str(infos[0].data + infos[0].bss)]
-                    + [str(i.stack) for i in infos])
+        infos = [build.reports[o].functions.get(name) for o in opts]
+        first = next(i for i in infos if i is not None)
+        rows.append([name.removeprefix(prefix)] + [str(i.text) if i else "-" for i in infos]
+                    + [str(first.rodata), str(first.data + first.bss)]
+                    + [str(i.stack) if i else "-" for i in infos])
     pair = [build.reports[o] for o in opts]
     for target in SIZE_TARGETS:
         rows.append([build.target_label(target, names=False)]
