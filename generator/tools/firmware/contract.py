@@ -37,7 +37,7 @@ DERIVATIVE_FUNCTIONS = ("forward_dynamics_derivatives", "rk4_step_linearized")
 
 @dataclass(frozen=True)
 class SizeTarget:
-    functions: tuple[str, str]      # whose .text is summed
+    functions: tuple[str, str]      # whose .text is summed, with every other function the entry calls
     entry: str                      # the call chain whose stack is counted
     text: int                       # the 7-joint planar arm's targets, bytes
     stack: int
@@ -94,6 +94,17 @@ class ObjectReport:
     functions: dict[str, FunctionInfo]
     undefined: list[str]
     problems: list[str]
+
+    def reach(self, name: str) -> list[str]:
+        """`name` and every function of this object it calls, directly or not, in call order
+        (a floating model's rk4_step also calls integrate and its static helpers)."""
+        found, todo = [], [name]
+        while todo:
+            f = todo.pop(0)
+            if f not in found:
+                found.append(f)
+                todo += sorted(c for c in self.functions[f].calls if c in self.functions)
+        return found
 
     def chain(self, name: str, _seen=()) -> int:
         """Worst static stack of a call into `name`: its frame plus its deepest callee in
@@ -185,17 +196,37 @@ class ModelBuild:
     def function(self, opt: str, short: str) -> FunctionInfo:
         return self.reports[opt].functions[f"{self.model.name}_{short}"]
 
+    def target_code(self, opt: str, target: SizeTarget) -> list[FunctionInfo]:
+        """What the target's .text counts: its pair and every other function the entry reaches
+        (integrate and its helpers for a model with quaternions; none for a chain of 1-DOF joints)."""
+        report, prefix = self.reports[opt], self.model.name + "_"
+        pair = [prefix + f for f in target.functions]
+        return [report.functions[f] for f in pair + [f for f in report.reach(prefix + target.entry) if f not in pair]]
+
+    def target_callees(self, target: SizeTarget) -> list[str]:
+        """The functions other than the pair that the entry reaches at any level."""
+        prefix = self.model.name + "_"
+        callees = {f.name.removeprefix(prefix) for opt in self.reports for f in self.target_code(opt, target)}
+        return sorted(callees - set(target.functions))
+
+    def target_label(self, target: SizeTarget, names: bool = True) -> str:
+        """The pair, and the other functions its entry calls (by name, or how many)."""
+        others = self.target_callees(target)
+        listed = ", ".join(others) if names else f"{len(others)} more it calls"
+        return " + ".join(target.functions) + (f" (+ {listed})" if others else "")
+
     def size_checks(self) -> list[tuple[str, bool]]:
-        """(line, met) per level and target: each pair's .text and stack chain against its targets."""
+        """(line, met) per level and target: the .text of each pair with what its entry calls,
+        and its stack chain, against its targets."""
         checks = []
         verdict = lambda value, limit: "met" if value <= limit else "NOT MET"
         for opt, report in self.reports.items():
             for target in SIZE_TARGETS:
                 text_limit, stack_limit = target.limits(self.model)
-                text = sum(self.function(opt, f).text for f in target.functions)
+                text = sum(f.text for f in self.target_code(opt, target))
                 chain = report.chain(f"{self.model.name}_{target.entry}")
                 met = text <= text_limit and chain <= stack_limit
-                checks.append((f"{self.model.name} -{opt}: {' + '.join(target.functions)} .text {text} B "
+                checks.append((f"{self.model.name} -{opt}: {self.target_label(target)} .text {text} B "
                                f"(target <= {text_limit}: {verdict(text, text_limit)}), stack chain {chain} B "
                                f"(target <= {stack_limit}: {verdict(chain, stack_limit)})", met))
         return checks
@@ -241,17 +272,19 @@ def format_table(build: ModelBuild) -> str:
     head = ["function"] + [f".text -{o}" for o in opts] + [".rodata", ".data+.bss"] + \
            [f"stack -{o}" for o in opts]
     rows = []
-    names = list(build.reports[opts[0]].functions)
+    # every level's functions: GCC inlines a static helper at one level and not at another ("-")
+    names = list(dict.fromkeys(name for o in opts for name in build.reports[o].functions))
     for name in names:
-        infos = [build.reports[o].functions[name] for o in opts]
-        rows.append([name.removeprefix(prefix)] + [str(i.text) for i in infos]
-                    + [str(infos[0].rodata), str(infos[0].data + infos[0].bss)]
-                    + [str(i.stack) for i in infos])
+        infos = [build.reports[o].functions.get(name) for o in opts]
+        first = next(i for i in infos if i is not None)
+        rows.append([name.removeprefix(prefix)] + [str(i.text) if i else "-" for i in infos]
+                    + [str(first.rodata), str(first.data + first.bss)]
+                    + [str(i.stack) if i else "-" for i in infos])
     pair = [build.reports[o] for o in opts]
     for target in SIZE_TARGETS:
-        rows.append([" + ".join(target.functions)]
-                    + [str(sum(r.functions[prefix + f].text for f in target.functions)) for r in pair]
-                    + [str(sum(pair[0].functions[prefix + f].rodata for f in target.functions)), "0"]
+        rows.append([build.target_label(target, names=False)]
+                    + [str(sum(f.text for f in build.target_code(o, target))) for o in opts]
+                    + [str(sum(f.rodata for f in build.target_code(opts[0], target))), "0"]
                     + [f"{r.chain(prefix + target.entry)} (chain)" for r in pair])
     rows.append(["all functions"] + [str(sum(f.text for f in r.functions.values())) for r in pair]
                 + [str(sum(f.rodata for f in pair[0].functions.values())), "0"]
