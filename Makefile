@@ -11,16 +11,18 @@ BIN := $(VENV)/bin
 # Every install into .venv resolves to the locked versions of constraints.txt (`make lock`).
 PIP_INSTALL := $(BIN)/pip install --quiet -c constraints.txt
 # A URDF's chain or tree and any model's gravity and C prefix: BASE=link TIP=link
-# LOCK=joint[=value],... MIMIC=independent GRAVITY=gx,gy,gz NAME=prefix.
+# LOCK=joint[=value],... MIMIC=independent FLOATING=1 (--floating-base: a free joint carries
+# the base link) GRAVITY=gx,gy,gz NAME=prefix.
 BASE ?=
 TIP ?=
 LOCK ?=
 MIMIC ?=
+FLOATING ?=
 GRAVITY ?=
 NAME ?=
 MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),--base "$(BASE)") \
               $(if $(TIP),--tip "$(TIP)") $(if $(LOCK),--lock "$(LOCK)") $(if $(MIMIC),--mimic "$(MIMIC)") \
-              $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
+              $(if $(FLOATING),--floating-base) $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
 # One worker per core (a test file's tests stay on one worker, sharing its compiled models),
 # a line per test as it ends (-v), the 25 slowest tests and the duration.
@@ -35,7 +37,7 @@ TEST_PATHS := $(if $(strip $(TIERS)),$(addprefix tests/,$(subst $(comma), ,$(TIE
 # make check: the unit, generated and paper tiers whole, the other tiers' tests not marked slow.
 CHECK_MARKS := unit or generated or paper or not slow
 
-.PHONY: all help run generate test check unit clean robots lock docs docs-accuracy bench-docs
+.PHONY: all help run generate test check unit clean robots lock docs docs-accuracy bench-docs bench-throughput
 
 # setuptools reports every editable install with a warning (the "Editable installation."
 # banner), which pip shows even with --quiet; --config-settings editable_mode=strict or
@@ -48,7 +50,8 @@ all: run
 help:
 	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the default case"
 	@echo "                                  (MODEL: planar or DH TOML, URDF or xacro, URDF overlay, MJCF, or erd:PATH,"
-	@echo "                                  a URDF of example-robot-data; with BASE= TIP= LOCK= MIMIC= GRAVITY= NAME=)"
+	@echo "                                  a URDF of example-robot-data; with BASE= TIP= LOCK= MIMIC= FLOATING=1"
+	@echo "                                  GRAVITY= NAME=)"
 	@echo "make robots                      install example-robot-data and print where its URDFs are: the Panda of"
 	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
 	@echo "                                  TIP=tool0), the Kinova and others"
@@ -62,10 +65,11 @@ help:
 	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png (a URDF or DH"
 	@echo "                                  model: joint angles, velocities and the tip's path in 3-D)"
 	@echo "make firmware LINKS=N | MODEL=F  cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
-	@echo "                                  (a URDF with BASE= TIP= GRAVITY= NAME= as for make run)"
+	@echo "                                  (a URDF with BASE= TIP= LOCK= MIMIC= FLOATING=1 GRAVITY= NAME= as for make run)"
 	@echo "make firmware-test LINKS=N | MODEL=F  the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
 	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"
+	@echo "make bench-throughput            batches and rollouts: scalar, vector, threads vs Pinocchio's and MuJoCo's parallel ones"
 	@echo "make bench-docs                  adopt build/bench/results.json as docs/benchmarks.json, re-render the docs"
 	@echo "make docs                        re-render README.md's and docs/benchmarks.md's generated blocks"
 	@echo "make docs-accuracy               run compare for the paper's arm and the Panda, re-render the README's errors"
@@ -176,6 +180,16 @@ $(BIN)/.installed-bench: $(BIN)/.installed-test pyproject.toml
 
 bench: $(BIN)/.installed-bench
 	$(BIN)/robot-codegen bench --out build/bench $(if $(strip $(BENCH_CFLAGS)),--cflags="$(BENCH_CFLAGS)") $(BENCH_ARGS)
+
+# Throughput (issue 19): states per second per core and on all cores of the batch entry points
+# (scalar loop, vector shim, threads) and the RK4 rollouts against Pinocchio's abaInParallel /
+# rneaInParallel and mujoco.rollout, planar7 and the Panda at both flag sets (bench/README.md).
+.PHONY: bench-throughput
+THROUGHPUT_ARGS ?=
+bench-throughput: $(BIN)/.installed-bench
+	for model in planar7 panda; do for flags in "-O2" "-O3 -march=native"; do \
+	    $(BIN)/python bench/threads_throughput.py --model $$model --flags="$$flags" $(THROUGHPUT_ARGS) || exit 1; \
+	done; done
 
 # --- Compare, reference data and the paper's figures (issue 3) ---
 # `make compare LINKS=7` (or MODEL=...): the generated C against Pinocchio and MuJoCo on

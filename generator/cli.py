@@ -23,7 +23,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from . import __version__, progress
-from .runtime.build import BuildError, HarnessError, compile_harness, csv_stamp, run_case
+from .runtime.build import BuildError, HarnessError, compile_harness, csv_stamp, run_case, vector_bytes
 from .tools.equations import add_equations_command
 from .errors import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE, PROG, UsageError
 from .extras import install_advice
@@ -37,6 +37,8 @@ from .emission.output import LOCK_TIMEOUT, OutputError, check_output_dir, write_
 from .model.planar_loader import as_chain
 from .model.urdf import MIMIC_POLICIES
 from .emission.render import TemplateError, generate, generation_stamp
+from .emission.parallel import render_parallel
+from .emission.simd import LANES, check_lanes, lanes_for, render_simd
 from .model.source_file import read_start
 from .paths import CHECKOUT
 
@@ -78,7 +80,8 @@ def _not_applicable(p, option: str, why: str):
 # second run waits for the first before refusing.
 LOCK_NOTE = f"; a run writing into it is waited for up to {LOCK_TIMEOUT:g} s, then refused"
 ERD_HELP = "erd:PATH names a file of example-robot-data (make robots), e.g. erd:ur_description/urdf/ur5_robot.urdf"
-PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base")
+PER_MODEL_OPTIONS = ("name", "base", "tip", "gravity", "exact_geometry", "lock", "mimic", "floating_base", "frames",
+                     "contacts", "contact_damping")
 
 
 def _model_options(p, several: bool = False):
@@ -106,6 +109,17 @@ def _model_options(p, several: bool = False):
                    help="URDF, without --tip: joint 0 is a free joint carrying the base link (a floating "
                         "base: q = (x, y, z, qx, qy, qz, qw), v = (v, omega) in the base frame, Pinocchio's "
                         f"JointModelFreeFlyer); an MJCF free joint is one already{one}")
+    p.add_argument("--frames", metavar="NAME,...",
+                   help="the named frames (a URDF's links, an MJCF's bodies and sites) of "
+                        "frame_placements, frame_jacobians and frame_accelerations_drift, which with "
+                        "center_of_mass a serial chain has only with this option (default: a branched "
+                        f"tree's or floating base's leaf links){one}")
+    p.add_argument("--contacts", metavar="NAME[:3d|6d],...",
+                   help="URDF, without --tip: links held by contact_dynamics and contact_impulse (a run-time "
+                        f"mask picks the active ones), point contacts (3d, the default) or welded (6d){one}")
+    p.add_argument("--contact-damping", type=_real, metavar="KD",
+                   help="with --contacts: Baumgarte's velocity gain of the contacts, 1/s (default 0: "
+                        f"Jc qdd = -Jc-dot qd exactly){one}")
     p.add_argument("--gravity", help="gx,gy,gz in m/s^2, base frame (default: the model's; "
                                      f"(0, 0, -9.81) for URDF and DH models){one}")
     p.add_argument("--name", help="C prefix (default: planar<N>; a TOML model's name; a URDF's "
@@ -175,6 +189,15 @@ def parser() -> argparse.ArgumentParser:
                         "on the target against reference outputs computed now by Pinocchio")
     g.add_argument("--base-params", metavar="FILE", help="with --params base: the values "
                    "<name>_default_params fills in, from a robot-codegen identify output file")
+    g.add_argument("--lanes", metavar="W|auto",
+                   help="also write <name>_simd.c, host-only: every function on W states at once "
+                        "(<name>_<f>_simd, GCC/Clang vector types), W = 2, 4 or 8 doubles (4, 8 or 16 "
+                        "floats); auto: this machine's widest vector under -march=native (8 doubles "
+                        "with AVX-512F, 4 with AVX2, else 2)")
+    g.add_argument("--threads", action="store_true",
+                   help="with --lanes, also write <name>_parallel.c, host-only: every <name>_<f>_simd "
+                        "split over a thread count the caller gives (<name>_<f>_parallel, POSIX threads: "
+                        "link with -pthread) and <name>_rollout_batch, many RK4 rollouts at once")
     _progress_option(g)
     g.set_defaults(run=cmd_generate)
 
@@ -292,15 +315,21 @@ def _model_from_args(args):
                 raise UsageError("give either --links or --model, not both")
             chain_options = {k: v for k, v in (("base", args.base), ("tip", args.tip), ("mimic", args.mimic),
                                                ("lock", _locks(args.lock)),
-                                               ("floating_base", args.floating_base)) if v is not None}
+                                               ("floating_base", args.floating_base),
+                                               ("frames", _names(args.frames, "--frames")), ("contacts", args.contacts),
+                                               ("contact_damping", args.contact_damping)) if v is not None}
             model = load_any_model(args.model, max_links=max_links, max_bytes=args.max_file_bytes,
                                    exact_geometry=args.exact_geometry, **chain_options)
         else:
             if args.base is not None or args.tip is not None:
                 raise UsageError("--base and --tip select a chain in a URDF file: give --model too")
+            if args.contacts is not None or args.contact_damping is not None:
+                raise UsageError("--contacts and --contact-damping name frames of a URDF file: give --model too")
             if args.lock is not None or args.mimic is not None or args.floating_base is not None:
                 raise UsageError("--lock, --mimic and --floating-base apply to the joints of a URDF file: "
                                  "give --model too")
+            if args.frames is not None:
+                raise UsageError("--frames names frames of a URDF or MJCF file: give --model too")
             if args.exact_geometry:
                 raise UsageError("--exact-geometry keeps the angles of a URDF, overlay or DH file: give --model too")
             n = parse_link_count(args.links if args.links is not None else "7", max_links)
@@ -315,6 +344,16 @@ def _model_from_args(args):
     _note_inputs(model.source or None)
     _warn_about_gravity(model)
     return model
+
+
+def _names(text: str | None, option: str) -> tuple[str, ...] | None:
+    """NAME,... as a tuple of names (None where the option is not given)."""
+    if text is None:
+        return None
+    names = tuple(name.strip() for name in text.split(","))
+    if not all(names):
+        raise UsageError(f"{option} needs NAME,... with a name in each item, got {text!r}")
+    return names
 
 
 def _locks(text: str | None) -> dict[str, float] | None:
@@ -509,9 +548,11 @@ def _check_csv_size(case, n: int, max_mb: float):
                          f"{max_mb:g}; shorten --duration, enlarge --step or raise --max-csv-mb")
 
 
-def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False):
-    """Derive, render and write one model's set (and its self-test); returns the
-    GeneratedFiles and the paths written."""
+def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool = False, lanes: int = 0,
+              threads: bool = False):
+    """Derive, render and write one model's set (and its self-test, with lanes its vector
+    shim, with threads too the threaded shim over it); returns the GeneratedFiles and the
+    paths written."""
     start = time.perf_counter()
     try:
         generated = generate(model, options)
@@ -520,6 +561,10 @@ def _generate(model, options: GenerationOptions, out_dir: Path, selftest: bool =
     files = dict(generated.files)
     if selftest:
         files.update(_selftest(model, generated).files)
+    if lanes:
+        files.update(render_simd(generated, lanes))
+    if threads:
+        files.update(render_parallel(generated, lanes))
     _not_inputs([out_dir / name for name in files], "a generated file")
     try:
         paths = write_files(files, out_dir)
@@ -553,10 +598,27 @@ def cmd_generate(args) -> int:
             options = options.replace(base_values=read_base_parameters(args.base_params, model))
         except IdentificationError as exc:
             raise UsageError(str(exc)) from None
+    lanes = _lanes(args.lanes, options.precision)
+    if args.threads and not lanes:
+        # (without the vector shim the threads would run the batch shim, the Python API's)
+        raise UsageError("--threads needs --lanes: the threaded shim runs the vector shim's functions")
     out = _output_dir(args.out, "--out")
     _report_snaps(model)
-    _generate(model, options, out, selftest=args.selftest)
+    _generate(model, options, out, selftest=args.selftest, lanes=lanes, threads=args.threads)
     return 0
+
+
+def _lanes(text: str | None, precision: str) -> int:
+    """generate --lanes: 0 without it (no vector shim)."""
+    if text is None:
+        return 0
+    if text == "auto":
+        return lanes_for(precision, vector_bytes())
+    try:
+        return check_lanes(precision, int(text))
+    except ValueError:
+        raise UsageError(f"--lanes must be auto or one of {', '.join(map(str, LANES[precision]))} in "
+                         f"{precision} precision, got {text!r}") from None
 
 
 def cmd_selftest(args) -> int:

@@ -202,6 +202,10 @@ class PinocchioReference:
     def __init__(self, model: pin.Model):
         self.model, self.data = model, model.createData()
         self.layout = Layout(model)
+        # the same bodies without gravity: C qd on its own, not cancelled out of C qd + G
+        self.model_nograv = model.copy()
+        self.model_nograv.gravity = pin.Motion.Zero()
+        self.data_nograv = self.model_nograv.createData()
 
     def _q(self, q):
         return self.layout.to_pinocchio(np.asarray(q, float))
@@ -213,8 +217,9 @@ class PinocchioReference:
     def inverse_dynamics(self, q, v, a):
         return pin.rnea(self.model, self.data, self._q(q), np.asarray(v, float), np.asarray(a, float)).copy()
 
-    def nonlinear_effects(self, q, v):
-        return pin.nonLinearEffects(self.model, self.data, self._q(q), np.asarray(v, float)).copy()
+    def coriolis(self, q, v):
+        """C(q, v) v."""
+        return pin.nonLinearEffects(self.model_nograv, self.data_nograv, self._q(q), np.asarray(v, float)).copy()
 
     def gravity(self, q):
         return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
@@ -259,16 +264,41 @@ RK4_A = ((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
 RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
+def bracket(x, y) -> np.ndarray:
+    """[x, y] of so(3) (3-vectors: x cross y) or se(3) ((v, omega) 6-vectors:
+    (omega_x cross v_y - omega_y cross v_x, omega_x cross omega_y))."""
+    if len(x) == 3:
+        return np.cross(x, y)
+    return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
+
+
+def dexp_inverse(layout: Layout, theta, v) -> np.ndarray:
+    """dexp^-1_theta(v) to fourth order, v + [theta, v]/2 + [theta, [theta, v]]/12, on each free
+    or spherical joint's slice of v (q (+) u moves q by its own frame, so the sign is +), v on
+    the rest: the slope of theta in q (+) theta whose velocity is v."""
+    out = np.array(v, float)
+    for i, kind in enumerate(layout.kinds):
+        if kind in ("free", "ball"):
+            at = layout.model.joints[i + 1].idx_v
+            sl = slice(at, at + (6 if kind == "free" else 3))
+            b = bracket(theta[sl], v[sl])
+            out[sl] = v[sl] + b / 2 + bracket(theta[sl], b) / 12
+    return out
+
+
 def rk4_manifold_step(reference: PinocchioReference, h, q, v, tau):
-    """One RK4 step on the manifold: stage k at q (+) h sum_l A_kl v_l (pin.integrate),
-    v + h sum_l A_kl a_l, a = pin.aba; the step is q (+) h sum B_k v_k, v + h sum B_k a_k."""
-    vs, accs = [v], [reference.forward_dynamics(q, v, tau)]
+    """One step of Runge-Kutta-Munthe-Kaas RK4 (RKMK4, MuJoCo's tableau): stage k at
+    q (+) theta_k, theta_k = h sum_l A_kl k_l (pin.integrate), k_l = dexp^-1_(theta_l)(v_l)
+    (dexp_inverse), v_k = v + h sum_l A_kl a_l, a = pin.aba; the step is q (+) h sum B_k k_k,
+    v + h sum B_k a_k. The generated rk4_step's scheme (templates/source.c.j2)."""
+    layout = reference.layout
+    ks, accs = [np.array(v, float)], [reference.forward_dynamics(q, v, tau)]
     for row in RK4_A:
-        dq = h * sum(c * vk for c, vk in zip(row, vs))
+        theta = h * sum(c * kk for c, kk in zip(row, ks))
         vk = v + h * sum(c * ak for c, ak in zip(row, accs))
-        vs.append(vk)
-        accs.append(reference.forward_dynamics(reference.integrate(q, dq), vk, tau))
-    return (reference.integrate(q, h * sum(b * vk for b, vk in zip(RK4_B, vs))),
+        ks.append(dexp_inverse(layout, theta, vk))
+        accs.append(reference.forward_dynamics(reference.integrate(q, theta), vk, tau))
+    return (reference.integrate(q, h * sum(b * kk for b, kk in zip(RK4_B, ks))),
             v + h * sum(b * ak for b, ak in zip(RK4_B, accs)))
 
 
@@ -284,6 +314,11 @@ def manifold_central(f, integrate, q, nv: int, step: float) -> np.ndarray:
 
 
 def difference(layout: Layout, q0, q1) -> np.ndarray:
-    """The v with q1 = q0 (+) v (pin.difference)."""
-    return pin.difference(layout.model, layout.to_pinocchio(np.asarray(q0, float)),
-                          layout.to_pinocchio(np.asarray(q1, float)))
+    """The v with q1 = q0 (+) v: pin.difference, but a continuous joint's angle difference taken
+    from the angles (modulo 2 pi), not from their (cos, sin), where Pinocchio loses it below 1e-12."""
+    q0, q1 = np.asarray(q0, float), np.asarray(q1, float)
+    out = pin.difference(layout.model, layout.to_pinocchio(q0), layout.to_pinocchio(q1))
+    for i, (kind, at) in enumerate(zip(layout.kinds, layout.idx_q)):
+        if kind == "circle":
+            out[layout.model.joints[i + 1].idx_v] = (q1[at] - q0[at] + np.pi) % (2 * np.pi) - np.pi
+    return out

@@ -16,13 +16,17 @@ What a model has is read from its topology, here and nowhere else: `functions_fo
 array `parents` and the sizes `nq` (of q) and `nv` (of qd, qdd, tau, the degrees of freedom)
 (a ChainModel, c_functions.Sizes, a loaded library's model). A model with quaternion joints (a
 floating base's free joint, ball joints: nq > nv) has `integrate` (q (+) v dt on the
-configuration manifold, Pinocchio's integrate), and its status-returning functions refuse a
-quaternion farther than QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial chain
+configuration manifold, Pinocchio's integrate); every function normalises the quaternions of
+the q it is given, and the status-returning ones refuse a quaternion farther than
+QUATERNION_TOLERANCE from unit length (STATUS_NOT_UNIT_QUATERNION). A serial chain
 ends in one tip, whose pose (forward_kinematics' tip_pose) and Jacobian (tip_jacobian) the API
 gives. A branched tree has a leaf per branch and no one tip: its forward_kinematics gives the
 body frame origins alone and it has no tip_jacobian (the frames of any body, leaves included,
-are the whole-body frames' functions, issue 21). Consumers never ask which kind of model
-they have: they ask the registry what it offers.
+are the whole-body frames' functions, issue 21). The models with those (has_frames) also have
+the centre of mass and the centroidal momentum matrix and its drift. A model with contact
+frames (ChainModel.contacts, --contacts) has contact_dynamics and contact_impulse, whose input
+`active` (the contact mask) has one real per contact. Consumers never ask which
+kind of model they have: they ask the registry what it offers.
 """
 from __future__ import annotations
 
@@ -35,15 +39,21 @@ from .c_abi import STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE, STATUS_NOT_U
 from ..derivation.layout import Pose
 
 STATE_INPUTS = ("q", "qd", "qdd", "tau")
-
+INPUTS = STATE_INPUTS + ("v", "active")   # v: a velocity-space increment (integrate's), of nv;
+# active: the contact mask (contact_dynamics'), a real per contact, nonzero where it holds
 # |norm - 1| of a quaternion that the status-returning functions accept (integrate normalises
 # it), beyond which they return STATUS_NOT_UNIT_QUATERNION.
 QUATERNION_TOLERANCE = 1e-6
 
 
 def input_length(name: str, sizes) -> int:
-    """The length of a state input (or a tangent vector v): q has nq entries, the others nv."""
-    return sizes.nq if name == "q" else sizes.nv
+    """The length of an input: q has nq entries, the contact mask one per contact, the others nv."""
+    return sizes.nq if name == "q" else len(sizes.contacts) if name == "active" else sizes.nv
+
+
+def contact_rows(model) -> int:
+    """The rows of the contact constraints (3 a point contact, 6 a welded one), of lambda."""
+    return sum(c.dimension for c in model.contacts)
 
 
 def has_quaternions(model) -> bool:
@@ -81,6 +91,13 @@ CHECKED = (STATUS_OK, STATUS_NOT_FINITE)                   # inputs and outputs 
 SOLVED = CHECKED + (STATUS_NOT_POSITIVE_DEFINITE,)         # and pivots of H checked
 
 
+def has_frames(model) -> bool:
+    """Whether `model` has frames selected for the whole-body frame functions (ChainModel.
+    selected_frames: a branched tree's or a floating base's leaves by default, a serial chain's
+    only with --frames, so that its generated files stay what they were)."""
+    return bool(getattr(model, "selected_frames", ()))     # (a planar RobotModel has none)
+
+
 def has_tip(model) -> bool:
     """Whether `model` (n and parents) ends in one tip: a serial chain, every body hanging on
     the one before it (a ChainModel's parents are depth-first, so one leaf means one path)."""
@@ -103,10 +120,10 @@ class ApiFunction:
     name: str                                  # without the model prefix
     returns: Returns
     summary: str | Callable[..., str]          # the header's sentence, or (sizes, Build) -> it
-    inputs: tuple[str, ...] = ()               # state vectors read (q of nq, the others of nv), in argument order
+    inputs: tuple[str, ...] = ()               # of INPUTS, read (q of nq, the others of nv), in argument order
     outputs: tuple[Output, ...] = ()
     scalars: tuple[str, ...] = ()              # real scalars ahead of the arrays (t, h)
-    updates: tuple[str, ...] = ()              # state vectors of n advanced in place, ahead of the inputs
+    updates: tuple[str, ...] = ()              # state vectors advanced in place (q of nq, qd of nv), ahead of the inputs
     torque_callback: bool = False              # ends in (<prefix>_torque_fn torque, void *ctx)
     statuses: tuple[int, ...] = ()             # what a Returns.STATUS function returns
     builds: frozenset[Build] = ALL_BUILDS      # the parameter modes that have it
@@ -115,6 +132,9 @@ class ApiFunction:
     max_dof: int | None = None                 # generated only up to this many joints
     needs_tip: bool = False                    # only where the model has one tip (has_tip)
     needs_quaternions: bool = False            # only where q holds quaternions (has_quaternions)
+    needs_frames: bool = False                 # only where the model has selected frames (has_frames): the
+                                               # whole-body functions (frames, centre of mass)
+    needs_contacts: bool = False               # only where the model has contact frames (--contacts)
     scalars_last: bool = False                 # the scalars after the inputs (integrate(q, v, dt, q_next))
     body: Body = Body.TAPE
 
@@ -122,7 +142,9 @@ class ApiFunction:
         """Whether a build of `model` (n, parents, nq, nv) has this function."""
         return (build in self.builds and (self.max_dof is None or model.n <= self.max_dof)
                 and (has_tip(model) or not self.needs_tip)
-                and (has_quaternions(model) or not self.needs_quaternions))
+                and (has_quaternions(model) or not self.needs_quaternions)
+                and (has_frames(model) or not self.needs_frames)
+                and (bool(getattr(model, "contacts", ())) or not self.needs_contacts))
 
     def statuses_for(self, model) -> tuple[int, ...]:
         """What this function returns for `model`: with quaternions in q, also
@@ -226,6 +248,41 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
     ApiFunction(name="tip_jacobian", returns=Returns.VOID, inputs=("q",), needs_tip=True,
                 outputs=(Output(name="J", shape=lambda s: (s.layout.jacobian_rows, s.nv)),),
                 summary=lambda s, build: JACOBIAN_SUMMARY[s.layout.pose]),
+    ApiFunction(name="frame_placements", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="X", shape=lambda s: (len(s.selected_frames), 12)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Placements of the frames <NAME>_FRAME_NAMES in the base frame, k x 12 row-major: frame "
+                        "f's [R | p] (3 x 4 row-major, R its rotation, p its origin, m) at X[12 f]."),
+    ApiFunction(name="frame_jacobians", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="J", shape=lambda s: (len(s.selected_frames), 6, s.nv)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Jacobians of the frames <NAME>_FRAME_NAMES, k x 6 x nv row-major, linear rows first, at "
+                        "each frame's origin in base-frame axes (Pinocchio's LOCAL_WORLD_ALIGNED): "
+                        "(v, omega) of frame f = J[6 nv f ..] qd."),
+    ApiFunction(name="frame_accelerations_drift", returns=Returns.STATUS, inputs=("q", "qd"), needs_frames=True,
+                outputs=(Output(name="a", shape=lambda s: (len(s.selected_frames), 6)),), statuses=CHECKED,
+                reads_parameters=frozenset(),
+                summary="Drifts Jdot qd of the frames <NAME>_FRAME_NAMES, k x 6, linear first: each frame "
+                        "origin's classical acceleration at qdd = 0, base-frame axes (Pinocchio's "
+                        "getFrameClassicalAcceleration, LOCAL_WORLD_ALIGNED), m/s^2 and rad/s^2."),
+    ApiFunction(name="center_of_mass", returns=Returns.STATUS, inputs=("q",), needs_frames=True,
+                outputs=(Output(name="com", shape=lambda s: (3,)), Output(name="Jcom", shape=lambda s: (3, s.nv))),
+                statuses=CHECKED, builds=frozenset({Build.BAKED, Build.RUNTIME}),
+                reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centre of mass of the whole robot com (m, base frame) and its Jacobian Jcom, 3 x nv "
+                        "row-major: com velocity = Jcom qd (Pinocchio's centerOfMass, jacobianCenterOfMass; "
+                        "not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_matrix", returns=Returns.STATUS, inputs=("q",), statuses=CHECKED,
+                outputs=(Output(name="A", shape=lambda s: (6, s.nv)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum matrix A_G(q), 6 x nv row-major (Pinocchio's ccrba): h_G = A_G qd is "
+                        "the momentum about the centre of mass in base-frame axes, linear (kg m/s) then "
+                        "angular (kg m^2/s) rows (not with base parameters, which do not determine it)."),
+    ApiFunction(name="centroidal_momentum_drift", returns=Returns.STATUS, inputs=("q", "qd"), statuses=CHECKED,
+                outputs=(Output(name="dh", shape=lambda s: (6,)),), needs_frames=True,
+                builds=frozenset({Build.BAKED, Build.RUNTIME}), reads_parameters=frozenset({Build.RUNTIME}),
+                summary="Centroidal momentum drift dA_G/dt qd (6: linear, angular; N and N m), the rate of "
+                        "h_G at qdd = 0: dh_G/dt = A_G qdd + dh (Pinocchio's dccrba(q, qd) qd)."),
     ApiFunction(name="forward_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau"),
                 outputs=_vector("qdd"), statuses=SOLVED,
                 summary="Joint accelerations qdd = H(q)^-1 (tau - C(q, qd) qd - G(q) - F(qd)), rad/s^2"),
@@ -253,6 +310,20 @@ FUNCTIONS: tuple[ApiFunction, ...] = (
                 outputs=(Output(name="Yb", shape=lambda s: (s.nv, s.base.b)),),
                 summary=_base_regressor_summary, reads_parameters=frozenset(),
                 max_dof=REGRESSOR_MAX_DOF, builds=frozenset({Build.BAKED, Build.BASE})),
+    ApiFunction(name="contact_dynamics", returns=Returns.STATUS, inputs=("q", "qd", "tau", "active"),
+                outputs=_vector("qdd") + (Output(name="lambda", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="Forward dynamics under the contacts (the header's contact list) where active[c] != 0: "
+                        "H qdd + h = tau + Jc^T lambda with Jc qdd + Jc-dot qd = -Kd Jc qd (Kd the "
+                        "generated contact damping, 1/s); lambda the contact forces, world axes (N, N m), "
+                        "0 for an inactive contact. A dependent active set (two coincident feet) returns "
+                        "NOT_POSITIVE_DEFINITE"),
+    ApiFunction(name="contact_impulse", returns=Returns.STATUS, inputs=("q", "qd", "active"),
+                outputs=_vector("v_plus") + (Output(name="impulse", shape=lambda s: (contact_rows(s),)),),
+                statuses=SOLVED, needs_contacts=True,
+                summary="The velocity v_plus after an inelastic impact of the active contacts at the velocity "
+                        "qd before it: H (v_plus - qd) = Jc^T impulse, Jc v_plus = 0 (impulse: N s, world axes, "
+                        "0 for an inactive contact)"),
     # the templates' functions (their full header comments are templates/header.h.j2's)
     ApiFunction(name="default_params", returns=Returns.VOID, body=Body.TEMPLATE, builds=STRUCT_BUILDS,
                 writes_parameters=True, reads_parameters=frozenset(),

@@ -10,7 +10,7 @@ from pathlib import Path
 import jinja2
 
 from .. import __version__, progress
-from .api import (QUATERNION_TOLERANCE, REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE,
+from .api import (QUATERNION_TOLERANCE, contact_rows, REGRESSOR_MAX_DOF, STATUS_NOT_FINITE, STATUS_NOT_POSITIVE_DEFINITE,
                   STATUS_NOT_UNIT_QUATERNION, STATUS_OK, has_quaternions, has_tip)
 from ..derivation.base_parameters import base_parameters, standard_csv
 from .c_functions import CFunction, build_functions
@@ -210,13 +210,22 @@ def initializer(items) -> CText:
 
 def topology_context(model) -> dict:
     """What the header says of the model's joints and their tree: the name and parent
-    initializers, whether it ends in one tip, its leaf bodies, where each joint is attached."""
+    initializers, whether it ends in one tip, its leaf bodies, where each joint is attached;
+    the frames of the whole-body frame functions (name, the body they are on) and their names'
+    initializer."""
     parents = model.parents
     body = lambda i: "the base's frame" if i < 0 else f"the frame of body {i + 1} ({model.bodies[i]})"
     return dict(joint_names_initializer=initializer([c_string_literal(j.name) for j in model.joints]),
                 parents_initializer=initializer([str(p) for p in parents]), tip=has_tip(model),
                 leaves=[model.bodies[i] for i in range(model.n) if i not in parents],
-                attached=[body(p) for p in parents])
+                attached=[body(p) for p in parents],
+                frames=[(f.name, "the base" if f.body < 0 else model.bodies[f.body])
+                        for f in getattr(model, "generated_frames", ())],
+                frame_names_initializer=initializer([c_string_literal(f.name)
+                                                     for f in getattr(model, "generated_frames", ())]),
+                contacts=model.contacts, contact_rows=contact_rows(model),
+                contact_names_initializer=initializer([c_string_literal(c.name) for c in model.contacts]),
+                contact_dimensions_initializer=initializer([str(c.dimension) for c in model.contacts]))
 
 
 # How templates/source.c.j2's integrate moves each joint's slice of q: by the sizes of its

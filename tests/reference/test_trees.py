@@ -41,6 +41,7 @@ from generator.model.loaders import load_any_model
 from generator.model.random_chain import random_chain, random_tree
 from generator.model.robots import erd_path
 from generator.verification.compare import DEFAULT_FD_COND_FACTOR, EPS, compare
+from generator.verification.engines.references import REFERENCES
 from generator.verification.paper_case import stable_step
 
 FLAGS = ("-O0",)       # with forward_dynamics="ldlt" unless a test asks for ABA: two builds per model
@@ -50,12 +51,16 @@ METHODS = ("ldlt", "aba")
 REQUIRED = {"mass_matrix", "coriolis", "coriolis_matrix", "gravity", "inverse_dynamics", "forward_dynamics",
             "dynamics", "kinetic_energy", "potential_energy", "regressor", "base_regressor",
             "inverse_dynamics_derivatives", "forward_dynamics_derivatives", "rk4_step_linearized"}
-DERIVATIVES = {"dID", "dFD"}          # compared with Pinocchio only
-REGRESSORS = {"regressor": "Y", "base_regressor": "Yb"}      # up to REGRESSOR_MAX_DOF joints (api.py)
+DERIVATIVES = {"dID", "dFD"}
+# compared with Pinocchio only: the derivatives, the named frames, centre of mass and centroidal
+# momentum (MuJoCo's model of the chain has no named frames; tests/reference/test_frame_kinematics.py
+# checks an MJCF's bodies and sites against MuJoCo's)
+PINOCCHIO_ONLY = DERIVATIVES | {"FX", "FJ", "Fa", "CoM", "AG", "dAGv"}
+REGRESSORS = {"regressor", "base_regressor"}      # up to REGRESSOR_MAX_DOF joints (api.py)
 
 
 def required(model) -> set[str]:
-    return REQUIRED - (set(REGRESSORS) if model.n > REGRESSOR_MAX_DOF else set())
+    return REQUIRED - (REGRESSORS if model.n > REGRESSOR_MAX_DOF else set())
 
 # seeds chosen so that some trees have a prismatic joint under a revolute one (8, 40: no
 # articulated-body forward dynamics, see offers_aba) and some not (12, 20: both methods)
@@ -168,10 +173,12 @@ def test_every_function_matches_pinocchio_and_mujoco(compiled, tree, method):
     assert report.ok, "\n" + report.table()
     assert report.engines == ["pinocchio", "mujoco"]
     rows = {(r.quantity, r.engine) for r in report.rows}
-    regressors = [REGRESSORS[f] for f in sorted(required(tree) & set(REGRESSORS))]
-    for symbol in ("H", "C", "Cqd", "G", "F", "ID", "FD", "HcG", "T", "V", "dID", "dFD", *regressors):
+    # every function the build has a reference for (a tree's forward_kinematics: its joint origins)
+    offered = {REFERENCES[f].symbol for f in arm.functions if f in REFERENCES}
+    assert offered >= {REFERENCES[f].symbol for f in required(tree) if f in REFERENCES} | {"FK"}
+    for symbol in offered:
         assert (symbol, "pinocchio") in rows
-        assert ((symbol, "mujoco") in rows) == (symbol not in DERIVATIVES)
+        assert ((symbol, "mujoco") in rows) == (symbol not in PINOCCHIO_ONLY)
     fd_bound = max(1e-12, DEFAULT_FD_COND_FACTOR * EPS["double"] * report.max_cond_H) * (1 + 1e-12)
     for r in report.rows:
         assert r.tol_max <= (fd_bound if r.quantity in ("FD", "dFD") else 1e-12)
@@ -253,7 +260,7 @@ def _chain_urdf(n: int, seed: int, leaves: bool) -> str:
 def test_a_chain_with_fixed_leaves_generates_the_chain(tmp_path):
     """The tree loader takes a URDF whose moving joints form a chain as that chain: with
     massless fixed leaves hanging off its links it is the same model (but for the loader's
-    notes of what it merged) and generates the same C."""
+    notes of what it merged, and the leaves' frames) and generates the same C."""
     models = []
     for leaves in (False, True):
         path = tmp_path / f"with{int(leaves)}" / "chain.urdf"
@@ -263,6 +270,6 @@ def test_a_chain_with_fixed_leaves_generates_the_chain(tmp_path):
     plain, leafy = models
     assert plain.n == 4 and leafy.notes != plain.notes
     # (the notes say what was merged; the header names the file by its digest)
-    leafy = dataclasses.replace(leafy, notes=plain.notes, source_sha256=plain.source_sha256)
+    leafy = dataclasses.replace(leafy, notes=plain.notes, source_sha256=plain.source_sha256, frames=plain.frames)
     assert leafy == plain
     assert generate(leafy, GenerationOptions()).files == generate(plain, GenerationOptions()).files

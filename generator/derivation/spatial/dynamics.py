@@ -10,11 +10,16 @@ from ..tape import Tape
 from ..friction import friction as joint_friction
 from ..layout import SPATIAL
 from ..ldlt import ldlt_solve
+from ..parameters import exact
 from ..regressor import LinearInParameters
 from .articulated_body import articulated_body
+from .centroidal import centroidal_momentum_drift, centroidal_momentum_matrix
+from .contact import contact_dynamics, contact_impulse
 from .coriolis import coriolis_columns, coriolis_matrix
 from .derivatives import ChainDerivatives
 from .energy import gravity, kinetic_energy, potential_energy
+from .center_of_mass import center_of_mass
+from .frame_kinematics import frame_accelerations_drift, frame_jacobians, frame_placements
 from .frames import SpatialChain, linear_parameters
 from .kinematics import forward_kinematics, tip_jacobian
 from .mass_matrix import mass_matrix
@@ -94,6 +99,24 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
     def tip_jacobian(self):
         return tip_jacobian(self.chain)
 
+    def centroidal_momentum_matrix(self):
+        return centroidal_momentum_matrix(self.chain)
+
+    def centroidal_momentum_drift(self):
+        return centroidal_momentum_drift(self.chain, self.qd)
+
+    def frame_placements(self):
+        return frame_placements(self.chain)
+
+    def frame_jacobians(self):
+        return frame_jacobians(self.chain)
+
+    def frame_accelerations_drift(self):
+        return frame_accelerations_drift(self.chain, self.qd)
+
+    def center_of_mass(self):
+        return center_of_mass(self.chain)
+
     @property
     def forward_dynamics_methods(self):
         # the articulated-body pivots are checked against a parameter-only bound on H_ii, which
@@ -127,6 +150,15 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
                 qdd, pivots = articulated_body(self.chain, self.qd, drive)
             out.append((qdd, pivots, self.pivot_thresholds(tolerance)))
         return out
+
+    def contact_dynamics(self, tau, active, tolerance):
+        """(qdd, lambda, pivots, thresholds) under the model's contacts with the mask `active`
+        (contact.py; the model's contact damping as Baumgarte's velocity gain)."""
+        return contact_dynamics(self, self.model.contacts, tau, active, exact(self.model.contact_damping), tolerance)
+
+    def contact_impulse(self, active, tolerance):
+        """(v_plus, impulse, pivots, thresholds) of an impact at the velocity qd (contact.py)."""
+        return contact_impulse(self, self.model.contacts, active, tolerance)
 
     def forward_dynamics_rhs(self, tau, tolerance):
         """(tau - C qd - G - F, thresholds of the LDL^T pivots of H as in forward_dynamics)."""

@@ -9,7 +9,10 @@ Pinocchio parse the URDF itself (``buildModelFromUrdf``) and locks every joint t
 of the chain's moving joints at its neutral configuration or a given value
 (``buildReducedModel``), so the URDF loader's reading of the file, its tree and its joint
 order included, is checked by an independent parser; only the selection (base, tip, joint
-names, locked values), gravity, rotor inertia and friction come from the ChainModel.
+names, locked values), gravity, rotor inertia and friction come from the ChainModel. A floating
+chain (ChainModel.floating) is parsed with a ``pin.JointModelFreeFlyer()`` root, whose joint
+"root_joint" is the loader's; its q, v and ``integrate`` are Pinocchio's own (the chain's
+conventions), and ``simulate`` moves q on the manifold.
 Pinocchio's continuous joints (``JointModelRUBZ``...) have nq = 2: q (the angle) is
 converted to (cos q, sin q). When the base link is not the URDF's root, gravity is rotated
 into Pinocchio's world frame and kinematic results are brought back into the base frame.
@@ -32,6 +35,14 @@ from generator.model.joint_types import joint_type
 from generator.model.planar_loader import as_chain
 from generator.model.standard_parameters import standard_parameters
 from generator.model.urdf import snapped_urdf_text
+
+def _bracket(x, y) -> np.ndarray:
+    """The Lie bracket [x, y] of so(3) (3-vectors: x cross y) or se(3) ((v, omega):
+    (omega_x cross v_y - omega_y cross v_x, omega_x cross omega_y))."""
+    if len(x) == 3:
+        return np.cross(x, y)
+    return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
+
 
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
 # inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
@@ -71,13 +82,16 @@ def body_inertia(body) -> pin.Inertia:
 
 def build_chain_model(chain: ChainModel) -> pin.Model:
     """A ``pin.Model`` of the ChainModel, joint by joint on its parent's joint (joint id
-    parents[i] + 1, 0 the universe), with the frame "tip" on the last joint."""
+    parents[i] + 1, 0 the universe), with the frame "tip" on the last joint and the chain's
+    named frames (ChainModel.frames) as operational frames."""
     model = pin.Model()
     model.name = chain.name
     for joint, parent in zip(chain.joints, chain.parents):
         jid = model.addJoint(parent + 1, joint_model(joint), se3(joint.origin), joint.name)
         model.appendBodyToJoint(jid, body_inertia(joint.body), pin.SE3.Identity())
     model.addFrame(pin.Frame("tip", jid, se3(chain.tip), pin.FrameType.OP_FRAME))
+    for frame in chain.frames:          # the named frames, on their bodies' joints (0: the universe)
+        model.addFrame(pin.Frame(frame.name, frame.body + 1, se3(frame.placement), pin.FrameType.OP_FRAME))
     _set_joint_data(model, chain, np.array(chain.gravity, dtype=np.float64))
     return model
 
@@ -178,6 +192,10 @@ class PinocchioArm:
                                 dtype=int))
         self._quaternions = [(a + joint_type(j).nq - 4, a + joint_type(j).nq)
                              for a, j in zip(model.idx_q, model.joints) if joint_type(j).nq != joint_type(j).nv]
+        # the v slices of the free (se(3)) and spherical (so(3)) joints, where simulate's RKMK4
+        # corrects q's slope
+        self._lie_slices = [slice(b, b + joint_type(j).nv)
+                            for b, j in zip(model.idx_v, model.joints) if joint_type(j).nq != joint_type(j).nv]
 
     @classmethod
     def from_urdf(cls, path, chain: ChainModel, *, snap: bool = True) -> "PinocchioArm":
@@ -195,6 +213,19 @@ class PinocchioArm:
         out[self._plain[1]] = q[self._plain[0]]
         joints, at = self._unit_circle
         out[at], out[at + 1] = np.cos(q[joints]), np.sin(q[joints])
+        return out
+
+    def _slope(self, theta, v) -> np.ndarray:
+        """q's RKMK4 slope at q (+) theta moving with velocity v: v + [theta, v]/2 +
+        [theta, [theta, v]]/12 (dexp^-1_theta(v) to fourth order; + as q (+) u = q exp(u) moves
+        q in its own frame) on each free or spherical joint's slice, v elsewhere (v itself
+        without such joints)."""
+        if not self._lie_slices:
+            return v
+        out = np.array(v, dtype=float)
+        for s in self._lie_slices:
+            b = _bracket(theta[s], v[s])
+            out[s] = v[s] + b / 2 + _bracket(theta[s], b) / 12
         return out
 
     def integrate(self, q, v) -> np.ndarray:
@@ -248,9 +279,9 @@ class PinocchioArm:
         standard = standard_parameters(self.robot)
         Y = np.zeros((self.nv, len(standard)))
         for k, s in enumerate(standard):
-            if s.kind in joint:
-                row = self.robot.idx_v[s.link]
-                Y[row, k] = joint[s.kind][row]
+            if s.kind in joint:      # a joint's armature and friction act on each of its dofs
+                rows = slice(self.robot.idx_v[s.link], self.robot.idx_v[s.link] + joint_type(self.robot.joints[s.link]).nv)
+                Y[rows, k] = joint[s.kind][rows]
             else:
                 Y[:, k] = bodies[:, 10 * s.link + PINOCCHIO_PARAMETER[s.kind]]
         return Y
@@ -321,6 +352,148 @@ class PinocchioArm:
         rt = self.base.rotation.T
         return np.vstack([rt @ J[:3], rt @ J[3:]])
 
+    def _base_axes(self, rows) -> np.ndarray:
+        """A centroidal quantity (linear rows, angular rows) of Pinocchio's world in base-frame
+        axes (about the centre of mass: no lever changes)."""
+        rt = self.base.rotation.T
+        return np.concatenate([rt @ rows[:3], rt @ rows[3:]])
+
+    def centroidal_momentum_matrix(self, q) -> np.ndarray:
+        """A_G (6, nv), linear rows first, about the centre of mass: ``ccrba``."""
+        return self._base_axes(pin.ccrba(self.model, self.data, self._q(q), np.zeros(self.nv)).copy())
+
+    def centroidal_momentum_drift(self, q, qd) -> np.ndarray:
+        """dA_G/dt qd (6,): ``computeCentroidalMomentumTimeVariation`` at qdd = 0 (data.dhg)."""
+        qd = _vector(qd, self.nv, "qd")
+        pin.computeCentroidalMomentumTimeVariation(self.model, self.data, self._q(q), qd, np.zeros(self.nv))
+        return self._base_axes(self.data.dhg.vector.copy())
+
+    def _frame_ids(self) -> list[int]:
+        """The ids of the model's generated frames (ChainModel.selected_frames): a URDF's own
+        parse names them as bodies (its links), build_chain_model as operational frames."""
+        ids = []
+        for name in self.robot.selected_frames:
+            kinds = [k for k in (pin.FrameType.BODY, pin.FrameType.OP_FRAME) if self.model.existFrame(name, k)]
+            if not kinds:
+                raise ValueError(f"Pinocchio's model of {self.robot.name} has no frame {name!r}")
+            ids.append(self.model.getFrameId(name, kinds[0]))
+        return ids
+
+    def frame_placements(self, q) -> np.ndarray:
+        """(k, 12): each generated frame's [R | p] in the base frame, row-major."""
+        pin.framesForwardKinematics(self.model, self.data, self._q(q))
+        return np.array([self.base.actInv(self.data.oMf[f]).homogeneous[:3].reshape(-1) for f in self._frame_ids()])
+
+    def frame_jacobians(self, q) -> np.ndarray:
+        """(k, 6, nv): each generated frame's LOCAL_WORLD_ALIGNED Jacobian, base-frame axes, linear rows first."""
+        pin.computeJointJacobians(self.model, self.data, self._q(q))
+        pin.updateFramePlacements(self.model, self.data)
+        rt = self.base.rotation.T
+        out = []
+        for f in self._frame_ids():
+            J = pin.getFrameJacobian(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED).reshape(6, self.nv)
+            out.append(np.vstack([rt @ J[:3], rt @ J[3:]]))
+        return np.array(out)
+
+    def frame_accelerations_drift(self, q, qd) -> np.ndarray:
+        """(k, 6): each generated frame origin's classical acceleration at qdd = 0 (Jdot qd),
+        LOCAL_WORLD_ALIGNED in base-frame axes, linear first."""
+        qd = _vector(qd, self.nv, "qd")
+        pin.forwardKinematics(self.model, self.data, self._q(q), qd, np.zeros(self.nv))
+        pin.updateFramePlacements(self.model, self.data)
+        rt = self.base.rotation.T
+        return np.array([np.concatenate([rt @ a.linear, rt @ a.angular]) for a in
+                         (pin.getFrameClassicalAcceleration(self.model, self.data, f, pin.LOCAL_WORLD_ALIGNED)
+                          for f in self._frame_ids())])
+
+    # -- contacts (ChainModel.contacts, a mask of them active) ---------------------------
+
+    def _contact_models(self, active):
+        """Pinocchio's RigidConstraintModels (LOCAL_WORLD_ALIGNED, CONTACT_3D or CONTACT_6D) of
+        the active contacts (active[c] != 0), Baumgarte's Kd the model's contact damping, with
+        their rows' slices of lambda."""
+        models, rows, at = [], [], 0
+        for contact, on in zip(self.robot.contacts, np.asarray(active, dtype=float)):
+            if on != 0:
+                kinds = [k for k in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
+                         if self.model.existFrame(contact.name, k)]
+                frame = self.model.frames[self.model.getFrameId(contact.name, kinds[0])]
+                kind = pin.ContactType.CONTACT_3D if contact.dimension == 3 else pin.ContactType.CONTACT_6D
+                cm = pin.RigidConstraintModel(kind, self.model, frame.parentJoint, frame.placement,
+                                              pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                gains = cm.m_baumgarte_parameters
+                gains.Kd = self.robot.contact_damping
+                cm.setBaumgarteCorrectorParameters(gains)
+                models.append(cm)
+                rows.append(slice(at, at + contact.dimension))
+            at += contact.dimension
+        return models, rows, at
+
+    def _contact_vectors(self, models):
+        """Pinocchio's vectors of the constraint models and their data, initialised."""
+        vector, datas = pin.StdVec_RigidConstraintModel(), pin.StdVec_RigidConstraintData()
+        for cm in models:
+            vector.append(cm)
+            datas.append(cm.createData())
+        pin.initConstraintDynamics(self.model, self.data, vector, datas)
+        return vector, datas
+
+    def _in_base_axes(self, rows, values, size):
+        """lambda (or impulse) of all contacts, 0 for the inactive, turned to base-frame axes."""
+        rt = self.base.rotation.T
+        out = np.zeros(size)
+        at = 0
+        for r in rows:
+            block = values[at:at + r.stop - r.start]
+            out[r] = np.concatenate([rt @ block[k:k + 3] for k in range(0, len(block), 3)])
+            at += len(block)
+        return out
+
+    def contact_conditioning(self, q, active) -> float:
+        """cond_2(Lambda) of the active contacts' Lambda = Jc H^-1 Jc^T (1 with none): what the
+        contact solve adds to solving with H."""
+        models, rows, _ = self._contact_models(active)
+        if not models:
+            return 1.0
+        models, datas = self._contact_vectors(models)
+        q = self._q(q)
+        H = pin.crba(self.model, self.data, q)
+        H = np.triu(H) + np.triu(H, 1).T
+        pin.computeJointJacobians(self.model, self.data, q)
+        J = np.vstack([pin.getConstraintJacobian(self.model, self.data, cm, cd) for cm, cd in zip(models, datas)])
+        return float(np.linalg.cond(J @ np.linalg.solve(H, J.T)))
+
+    def contact_dynamics(self, q, qd, tau, active):
+        """(qdd, lambda): constraintDynamics under the active contacts (aba with none), at the
+        torque left after friction; lambda per contact in base-frame axes, 0 if inactive."""
+        qd, tau = _vector(qd, self.nv, "qd"), _vector(tau, self.nv, "tau")
+        models, rows, size = self._contact_models(active)
+        drive = tau - friction_torque(self.robot, qd)
+        if not models:
+            return pin.aba(self.model, self.data, self._q(q), qd, drive).copy(), np.zeros(size)
+        models, datas = self._contact_vectors(models)
+        settings = pin.ProximalSettings(1e-14, 1e-14, 0.0, 1)
+        qdd = pin.constraintDynamics(self.model, self.data, self._q(q), qd, drive, models, datas, settings).copy()
+        return qdd, self._in_base_axes(rows, self.data.lambda_c.copy(), size)
+
+    def contact_impulse(self, q, qd, active):
+        """(v_plus, impulse): impulseDynamics (no restitution) under the active contacts."""
+        qd = _vector(qd, self.nv, "qd")
+        models, rows, size = self._contact_models(active)
+        if not models:
+            return qd.copy(), np.zeros(size)
+        models, datas = self._contact_vectors(models)
+        settings = pin.ProximalSettings(1e-14, 1e-14, 0.0, 1)
+        v_plus = pin.impulseDynamics(self.model, self.data, self._q(q), qd, models, datas, 0.0, settings).copy()
+        return v_plus, self._in_base_axes(rows, self.data.impulse_c.copy(), size)
+
+    def center_of_mass(self, q):
+        """(com (3,), Jcom (3, nv)): the whole robot's centre of mass and its Jacobian, base frame."""
+        qp = self._q(q)
+        com = pin.centerOfMass(self.model, self.data, qp)
+        Jcom = pin.jacobianCenterOfMass(self.model, self.data, qp)
+        return self.base.actInv(com), self.base.rotation.T @ Jcom
+
     # -- simulation ----------------------------------------------------------------------
 
     def simulate(self, duration, step, torque_fn, q0, qd0):
@@ -330,8 +503,11 @@ class PinocchioArm:
         state: (t, x), (t + h/2, x1), (t + h/2, x2), (t + h, x3). The arithmetic is arranged
         as in MuJoCo's ``mj_RungeKutta`` (stage times ``t + c*h``, increments ``x0 + h*sum``,
         time advanced by ``t += h``) so the two engines integrate the same recurrence. With a
-        quaternion joint the configuration moves on the manifold: each stage's and the step's
-        q is q (+) h * (the weighted velocities), ``integrate``; otherwise q + h * them.
+        quaternion joint the configuration moves on the manifold by Runge-Kutta-Munthe-Kaas
+        (RKMK4, the generated rk4_step's scheme): each stage's and the step's q is
+        q (+) h * (the weighted slopes), ``integrate``, a stage's slope dexp^-1_theta of its
+        velocity at its theta = h * (the weighted earlier slopes), to fourth order
+        (``_slope``); otherwise q + h * the weighted velocities.
 
         Returns ``(t, q, qd)``: t has shape (steps+1,), q (steps+1, nq) and qd (steps+1, nv);
         row 0 is the initial state.
@@ -354,23 +530,23 @@ class PinocchioArm:
 
         t = 0.0
         for k in range(1, steps + 1):
-            xs_q, xs_v, fs = [q], [v], [accel(t, q, v)]
+            xs_q, xs_k, fs = [q], [v], [accel(t, q, v)]
             for i in range(3):
                 dq = np.zeros(n)
                 dv = np.zeros(n)
                 for j, a in enumerate(_RK4_A[i]):
                     if a:
-                        dq += xs_v[j] * a
+                        dq += xs_k[j] * a
                         dv += fs[j] * a
                 qi = advance(q, dq * h)
                 vi = v + dv * h
                 xs_q.append(qi)
-                xs_v.append(vi)
+                xs_k.append(self._slope(dq * h, vi))
                 fs.append(accel(t + _RK4_C[i] * h, qi, vi))
             dq = np.zeros(n)
             dv = np.zeros(n)
             for j, b in enumerate(_RK4_B):
-                dq += xs_v[j] * b
+                dq += xs_k[j] * b
                 dv += fs[j] * b
             v = v + dv * h
             q = advance(q, dq * h)

@@ -32,6 +32,7 @@ class Conditioning(Enum):
     NONE = "not solved with H"
     IN_MAGNITUDE = "solved with H; the magnitude kind carries ||H^-1||"
     GROWS = "solved with H; the bound grows with cond(H)"
+    CONSTRAINED = "solved with H and the contacts' Lambda = Jc H^-1 Jc^T; the bound grows with cond(H) cond(Lambda)"
 
 
 class Regressed(Enum):
@@ -82,6 +83,11 @@ def _friction(engine, layout, qd):
     return {"F": friction_torque(engine.robot, qd)}   # the engines add friction to their results alike
 
 
+def _coriolis_matrix(engine, layout, q, qd):
+    """None where the engine gives no Coriolis matrix (MuJoCo with quaternions in q)."""
+    return {"C": engine.coriolis_matrix(q, qd)} if getattr(engine, "has_coriolis_matrix", True) else None
+
+
 def _dynamics(engine, layout, q, qd):
     return {"H": engine.mass_matrix(q), "c": engine.coriolis(q, qd), "G": engine.gravity(q)}
 
@@ -94,15 +100,20 @@ def _base_regressor(engine, layout, q, qd, qdd):
     return {"Yb": engine.regressor(q, qd, qdd)[:, list(base_parameters(engine.robot).independent)]}
 
 
-def _derivatives(engine, layout, *inputs, method: str):
-    """The engine's analytic derivatives, in the registry's order; None where it has none."""
+def _if_engine_has(engine, layout, *inputs, method: str):
+    """The engine's method's outputs (analytic derivatives, frame kinematics, centroidal
+    momentum), in the registry's order; None where it has none (MuJoCo's model has no named
+    frames nor centroidal momentum matrix)."""
     found = getattr(engine, method, None)
-    return None if found is None else found(*inputs)
+    if found is None:
+        return None
+    out = found(*inputs)
+    return out if isinstance(out, tuple) else (out,)      # (one output: one array, not its rows)
 
 
 REFERENCES: dict[str, Reference] = {
     "mass_matrix": Reference(symbol="H", magnitude="inertia"),
-    "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix"),
+    "coriolis_matrix": Reference(symbol="C", magnitude="coriolis_matrix", compute=_coriolis_matrix),
     "coriolis": Reference(symbol="Cqd", magnitude="velocity"),
     "gravity": Reference(symbol="G", magnitude="gravity"),
     "friction": Reference(symbol="F", magnitude="friction", compute=_friction),
@@ -111,18 +122,37 @@ REFERENCES: dict[str, Reference] = {
     "potential_energy": Reference(symbol="V", magnitude="gravity", relative_in_base=True),
     "forward_kinematics": Reference(symbol="FK", magnitude="length", per_output=KINEMATICS),
     "tip_jacobian": Reference(symbol="J", magnitude="length", compute=_jacobian),
+    "frame_placements": Reference(symbol="FX", magnitude="length",
+                                  compute=partial(_if_engine_has, method="frame_placements")),
+    "frame_jacobians": Reference(symbol="FJ", magnitude="length",
+                                 compute=partial(_if_engine_has, method="frame_jacobians")),
+    "frame_accelerations_drift": Reference(symbol="Fa", magnitude="acceleration",
+                                           compute=partial(_if_engine_has, method="frame_accelerations_drift")),
+    "center_of_mass": Reference(symbol="CoM", magnitude="length",
+                                compute=partial(_if_engine_has, method="center_of_mass")),
     "forward_dynamics": Reference(symbol="FD", magnitude="forward", conditioning=Conditioning.IN_MAGNITUDE),
     "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
                           compute=_dynamics),
     "inverse_dynamics_derivatives": Reference(
         symbol="dID", magnitude="derivative",
-        compute=partial(_derivatives, method="inverse_dynamics_derivatives")),
+        compute=partial(_if_engine_has, method="inverse_dynamics_derivatives")),
     "forward_dynamics_derivatives": Reference(
         symbol="dFD", magnitude="forward_derivative", conditioning=Conditioning.GROWS,
-        compute=partial(_derivatives, method="forward_dynamics_derivatives")),
+        compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
+    "contact_dynamics": Reference(symbol="CD", magnitude={"qdd": "forward", "lambda": "contact"},
+                                  conditioning=Conditioning.CONSTRAINED,
+                                  compute=partial(_if_engine_has, method="contact_dynamics")),
+    "contact_impulse": Reference(symbol="CI", magnitude={"v_plus": "speed", "impulse": "contact"},
+                                 conditioning=Conditioning.CONSTRAINED,
+                                 compute=partial(_if_engine_has, method="contact_impulse")),
     "regressor": Reference(symbol="Y", magnitude="torque", compute=_regressor, regressed=Regressed.STANDARD),
     "base_regressor": Reference(symbol="Yb", magnitude="torque", compute=_base_regressor,
                                 regressed=Regressed.BASE),
+    # Pinocchio's ccrba and computeCentroidalMomentumTimeVariation (pinocchio_engine.py)
+    "centroidal_momentum_matrix": Reference(symbol="AG", magnitude="inertia", compute=partial(
+        _if_engine_has, method="centroidal_momentum_matrix")),
+    "centroidal_momentum_drift": Reference(symbol="dAGv", magnitude="velocity", compute=partial(
+        _if_engine_has, method="centroidal_momentum_drift")),
 }
 
 
