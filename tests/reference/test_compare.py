@@ -77,10 +77,13 @@ def test_generated_c_matches_both_engines(compiled, model):
                      trajectory=False)
     _record(report)
     assert report.engines == ["pinocchio", "mujoco"]
-    # every quantity against both engines but the derivatives, which MuJoCo has only by
-    # finite differences: those against Pinocchio's analytic ones
+    # every quantity the model offers (a serial arm: no frames, centroidal or contacts) against
+    # both engines but the derivatives, which MuJoCo has only by finite differences: those
+    # against Pinocchio's analytic ones
+    offered = {r.symbol for f, r in COMPARED if f.available(as_chain(model), Build.BAKED)} | {"Cmat_qd"}
     assert {(r.quantity, r.engine) for r in report.rows} == {
-        (k, e) for k, _ in QUANTITIES for e in ("pinocchio", "mujoco") if e == "pinocchio" or k not in ("dID", "dFD")}
+        (k, e) for k, _ in QUANTITIES for e in ("pinocchio", "mujoco")
+        if k in offered and (e == "pinocchio" or k not in ("dID", "dFD"))}
     assert report.ok, "\n" + report.table()
     # forward dynamics (and its derivatives) are the only rows whose tolerance may exceed rtol,
     # and only by cond(H)
