@@ -120,6 +120,21 @@ class _Writer:
         self.parts.append(f'<joint name="{name}" type="{kind}">{body}</joint>')
 
 
+def _moving_link(w: "_Writer", rng: np.random.Generator, k: int, parent: str, moving: list) -> str:
+    """link{k} on a revolute, continuous or prismatic joint{k} hanging from `parent`, sometimes
+    through a fixed spacer link in between; the joint's name is appended to `moving`. Returns
+    link{k}."""
+    if rng.random() < 0.3:                                      # a fixed link in between
+        w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
+        w.joint(f"spacer_joint{k}", "fixed", parent, f"spacer{k}")
+        parent = f"spacer{k}"
+    kind = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
+    w.link(f"link{k}")
+    w.joint(f"joint{k}", str(kind), parent, f"link{k}")
+    moving.append(f"joint{k}")
+    return f"link{k}"
+
+
 def random_chain(n: int, seed: int) -> RandomRobot:
     """A random n-joint chain (module doc), reproducible from the seed."""
     if not 1 <= n <= 60:
@@ -132,15 +147,7 @@ def random_chain(n: int, seed: int) -> RandomRobot:
         w.joint("mount", "revolute", "world", "base_link")
     previous, moving, side = "base_link", [], 0
     for k in range(1, n + 1):
-        if rng.random() < 0.3:                                  # a fixed link in between
-            w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
-            w.joint(f"spacer_joint{k}", "fixed", previous, f"spacer{k}")
-            previous = f"spacer{k}"
-        kind = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
-        w.link(f"link{k}")
-        w.joint(f"joint{k}", str(kind), previous, f"link{k}")
-        moving.append(f"joint{k}")
-        previous = f"link{k}"
+        previous = _moving_link(w, rng, k, previous, moving)
         if rng.random() < 0.3:                                  # a side branch, locked
             side += 1
             w.link(f"side{side}", massive=True)
@@ -166,16 +173,7 @@ def random_tree(n: int, seed: int) -> RandomRobot:
     children = {"base_link": 0}
     moving = []
     for k in range(1, n + 1):
-        parent = _tree_parent(rng, k, n, children, "base_link")
-        attach = parent
-        if rng.random() < 0.3:                                  # a fixed link in between
-            w.link(f"spacer{k}", massive=bool(rng.random() < 0.5))
-            w.joint(f"spacer_joint{k}", "fixed", parent, f"spacer{k}")
-            attach = f"spacer{k}"
-        kind = rng.choice(["revolute", "continuous", "prismatic"], p=[0.5, 0.25, 0.25])
-        w.link(f"link{k}")
-        w.joint(f"joint{k}", str(kind), attach, f"link{k}")
-        moving.append(f"joint{k}")
+        _moving_link(w, rng, k, _tree_parent(rng, k, n, children, "base_link"), moving)
         if rng.random() < 0.25:                                 # a fixed leaf, merged
             w.link(f"leaf{k}")
             w.joint(f"leaf_joint{k}", "fixed", f"link{k}", f"leaf{k}")
