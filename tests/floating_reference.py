@@ -20,6 +20,8 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from generator.verification.engines.pinocchio_engine import dexp_inverse as engine_dexp_inverse
+
 
 def stripped_urdf(text: str) -> str:
     """A URDF MuJoCo compiles without meshes, keeping every link (as tests/reference/test_mjcf.py)."""
@@ -264,26 +266,15 @@ RK4_A = ((0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
 RK4_B = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
 
 
-def bracket(x, y) -> np.ndarray:
-    """[x, y] of so(3) (3-vectors: x cross y) or se(3) ((v, omega) 6-vectors:
-    (omega_x cross v_y - omega_y cross v_x, omega_x cross omega_y))."""
-    if len(x) == 3:
-        return np.cross(x, y)
-    return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
-
-
 def dexp_inverse(layout: Layout, theta, v) -> np.ndarray:
-    """dexp^-1_theta(v) to fourth order, v + [theta, v]/2 + [theta, [theta, v]]/12, on each free
-    or spherical joint's slice of v (q (+) u moves q by its own frame, so the sign is +), v on
-    the rest: the slope of theta in q (+) theta whose velocity is v."""
-    out = np.array(v, float)
+    """The engine's RKMK4 slope (pinocchio_engine.dexp_inverse) on the free and spherical
+    joints' slices of this Pinocchio model."""
+    slices = []
     for i, kind in enumerate(layout.kinds):
         if kind in ("free", "ball"):
             at = layout.model.joints[i + 1].idx_v
-            sl = slice(at, at + (6 if kind == "free" else 3))
-            b = bracket(theta[sl], v[sl])
-            out[sl] = v[sl] + b / 2 + bracket(theta[sl], b) / 12
-    return out
+            slices.append(slice(at, at + (6 if kind == "free" else 3)))
+    return engine_dexp_inverse(slices, theta, v)
 
 
 def rk4_manifold_step(reference: PinocchioReference, h, q, v, tau):

@@ -44,6 +44,18 @@ def _bracket(x, y) -> np.ndarray:
     return np.concatenate([np.cross(x[3:], y[:3]) - np.cross(y[3:], x[:3]), np.cross(x[3:], y[3:])])
 
 
+def dexp_inverse(slices, theta, v) -> np.ndarray:
+    """dexp^-1_theta(v) to fourth order, v + [theta, v]/2 + [theta, [theta, v]]/12, on each
+    free or spherical joint's slice of v (`slices`), v itself elsewhere: RKMK4's slope."""
+    if not slices:
+        return v
+    out = np.array(v, dtype=float)
+    for s in slices:
+        b = _bracket(theta[s], v[s])
+        out[s] = v[s] + b / 2 + _bracket(theta[s], b) / 12
+    return out
+
+
 # Pinocchio's 10 dynamic parameters per body (Inertia.toDynamicParameters): m, m c and the
 # inertia about the body frame's origin in the order xx, xy, yy, xz, yz, zz.
 PINOCCHIO_PARAMETER = {"M": 0, "MX": 1, "MY": 2, "MZ": 3, "XX": 4, "XY": 5, "YY": 6, "XZ": 7,
@@ -220,13 +232,7 @@ class PinocchioArm:
         [theta, [theta, v]]/12 (dexp^-1_theta(v) to fourth order; + as q (+) u = q exp(u) moves
         q in its own frame) on each free or spherical joint's slice, v elsewhere (v itself
         without such joints)."""
-        if not self._lie_slices:
-            return v
-        out = np.array(v, dtype=float)
-        for s in self._lie_slices:
-            b = _bracket(theta[s], v[s])
-            out[s] = v[s] + b / 2 + _bracket(theta[s], b) / 12
-        return out
+        return dexp_inverse(self._lie_slices, theta, v)
 
     def integrate(self, q, v) -> np.ndarray:
         """q (+) v: ``pin.integrate`` for the quaternion joints (the SE(3) exponential of a free
