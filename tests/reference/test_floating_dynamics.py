@@ -25,6 +25,7 @@ import pinocchio as pin
 import pytest
 from conftest import central
 from scipy.spatial.transform import Rotation
+from test_tree_derivatives import rel
 
 from generator.derivation.arrays import array_symbols
 from generator.derivation.numeric_tape import numpy_function
@@ -118,11 +119,6 @@ class OnTape:
         _, dq, dqd, H = self.inverse_dynamics(q, qd, qdd)
         Hinv = np.linalg.inv(H)
         return qdd, -Hinv @ dq, -Hinv @ dqd, Hinv
-
-
-def rel(a, b) -> float:
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1.0))
 
 
 def configuration(model: ChainModel, rng) -> np.ndarray:

@@ -22,6 +22,7 @@ import pinocchio as pin
 import pytest
 import sympy as sp
 from scipy.spatial.transform import Rotation
+from test_tree_recursions import close
 
 from generator.derivation.arrays import array_symbols
 from generator.derivation.base_parameters import base_parameters, regressor_function
@@ -42,7 +43,6 @@ TREES = {
     "balls_on_a_fixed_base": ((-1, 0, 1, 0), ("spherical", "revolute", "spherical", "prismatic"), 11),
 }
 STATES = 10
-TOLERANCE = 1e-12
 
 
 def random_body(rng, seed):
@@ -147,11 +147,6 @@ class Reference:
 def tree(request):
     model = random_tree(*TREES[request.param])
     return model, Derived(model), Reference(model)
-
-
-def close(ours, theirs, what):
-    scale = max(1.0, float(np.max(np.abs(theirs))))
-    assert np.max(np.abs(ours - theirs)) <= TOLERANCE * scale, (what, np.max(np.abs(ours - theirs)) / scale)
 
 
 def states(model, seed=3):
