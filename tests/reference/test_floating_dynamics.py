@@ -25,6 +25,7 @@ import pinocchio as pin
 import pytest
 from conftest import central
 from scipy.spatial.transform import Rotation
+from test_floating_recursions import configuration
 from test_tree_derivatives import rel
 
 from generator.derivation.arrays import array_symbols
@@ -121,17 +122,6 @@ class OnTape:
         return qdd, -Hinv @ dq, -Hinv @ dqd, Hinv
 
 
-def configuration(model: ChainModel, rng) -> np.ndarray:
-    """A random q: angles and slides, unit quaternions (x, y, z, w) and a base position."""
-    q = []
-    for joint in model.joints:
-        if joint.type == "free":
-            q += list(rng.uniform(-1, 1, 3))
-        if joint.type in ("free", "spherical"):
-            q += list(Rotation.random(random_state=rng.integers(1 << 31)).as_quat())   # scalar last
-        else:
-            q.append(rng.uniform(-np.pi, np.pi))
-    return np.array(q)
 
 
 def states(model, seed):
