@@ -9,7 +9,9 @@ joint by joint for Pinocchio (write_chain_model, a parent per joint).
 
 A tree also times `nonlinear_effects`, C(q, qd) qd + G(q), against Pinocchio's
 nonLinearEffects: the generated C API gives it as two calls, `coriolis` then `gravity`
-(bench/generated_bench.c).
+(bench/generated_bench.c), or as one, `inverse_dynamics` at qdd = 0
+(`nonlinear_effects_one_call`, the joints' friction included), timed against the same
+nonLinearEffects (REFERENCE_FUNCTION).
 """
 from __future__ import annotations
 
@@ -40,6 +42,8 @@ STEPS = tuple(f for f in FUNCTIONS if BY_NAME[f].torque_callback)
 PIN_ENGINES = ("pinocchio", "pinocchio_so")
 # what the generated side of `nonlinear_effects` calls (bench/generated_bench.c)
 NONLINEAR_EFFECTS = ("coriolis", "gravity")
+# a generated row timed against another name's reference (its own name otherwise)
+REFERENCE_FUNCTION = {"nonlinear_effects_one_call": "nonlinear_effects"}
 # The serial spatial robots' targets (issue 9), and the trees' (issue 20, Solo12 and TALOS):
 # generated / the faster Pinocchio build (the worse ratio).
 SPATIAL_TARGETS = {"mass_matrix": 0.2, "coriolis": 0.2, "gravity": 0.2, "inverse_dynamics": 0.15,
@@ -190,11 +194,14 @@ def tree_case(name: str, floating: bool) -> Case:
         return [str(file)]
 
     functions = tuple(f for f in FUNCTIONS if f not in STEPS and BY_NAME[f].available(chain, Build.BAKED))
-    functions += ("nonlinear_effects",)
+    functions += ("nonlinear_effects", "nonlinear_effects_one_call")
     cli = ["--model", f"erd:{path}", "--name", name]
     cli += [f"--{k.replace('_', '-')}" + ("" if v is True else f"={v}") for k, v in options.items()]
+    # the trees with issue 20's targets also time both forward-dynamics shapes, which auto picks
+    # between (the Panda's fingers are prismatic under revolute joints: no ABA, spatial/dynamics.py)
+    fd = ("ldlt", "aba") if legged else ()
     return Case(name, chain.n, f"{name} (example-robot-data URDF, a tree{', floating base' if floating else ''})",
-                variant_generator(chain, name), pin, None, functions=functions, planar=False,
+                variant_generator(chain, name), pin, None, functions=functions, fd_variants=fd, planar=False,
                 targets=TREE_TARGETS if legged else {}, quats=quaternion_offsets(chain), generation=cli, model=chain)
 
 

@@ -125,6 +125,22 @@ static void body_nonlinear_effects(void *ctx, long count)
     bench_sink = acc;
 }
 
+/* The API's one call for it: inverse_dynamics at qdd = 0, C(q, qd) qd + G(q) + F(qd) (the
+ * joints' friction, which nonLinearEffects leaves out, included). */
+static void body_nonlinear_effects_one_call(void *ctx, long count)
+{
+    static const double zero[N];
+    double b[N], acc = 0.0;
+    long k;
+    (void)ctx;
+    for (k = 0; k < count; ++k) {
+        long s = k & BENCH_MASK;
+        F(inverse_dynamics)(S.q + s * NQ, S.qd + s * N, zero, b);
+        acc += b[0];
+    }
+    bench_sink = acc;
+}
+
 static void paper_torque_fn(double t, const double q[NQ], const double qd[N], void *ctx, double tau[N])
 {
     const double u = paper_torque(t);
@@ -228,6 +244,7 @@ int main(int argc, char **argv)
     BENCH_TIME(o, engine, N, "rk4_step", body_rk4_step, NULL);
     BENCH_TIME(o, engine, N, "dynamics", body_dynamics, NULL);
     BENCH_TIME(o, engine, N, "nonlinear_effects", body_nonlinear_effects, NULL);
+    BENCH_TIME(o, engine, N, "nonlinear_effects_one_call", body_nonlinear_effects_one_call, NULL);
     if (o.paper) {
         double q[N], qd[N], x[2 * N];
         paper_run(q, qd);

@@ -18,8 +18,8 @@ from importlib.metadata import version
 from pathlib import Path
 
 from build import cpu_model, log, tool_version
-from cases import (FUNCTIONS, NONLINEAR_EFFECTS, PAPER_N, PIN_ENGINES, STEPS, TREE_COMPILE_LIMITS,
-                   TREE_DERIVATIVE_TARGETS)
+from cases import (FUNCTIONS, NONLINEAR_EFFECTS, PAPER_N, PIN_ENGINES, REFERENCE_FUNCTION, STEPS,
+                   TREE_COMPILE_LIMITS, TREE_DERIVATIVE_TARGETS)
 from generator.tools.docs_tables import report_blocks
 
 PIN_NAME = {
@@ -31,6 +31,7 @@ PIN_NAME = {
     "rk4_step": "ABA x4 in the same RK4",
     "dynamics": "CRBA + RNEA(q, qd, 0) + gravity, three calls",
     "nonlinear_effects": "nonLinearEffects",
+    "nonlinear_effects_one_call": "nonLinearEffects",
     "paper_case": "ABA + the same RK4, 1000 steps",
 }
 GEN_NAME = {
@@ -42,6 +43,7 @@ GEN_NAME = {
     "rk4_step": "one RK4 step",
     "dynamics": "H, C·qd and G in one call",
     "nonlinear_effects": "C·qd + G (coriolis + gravity, two calls)",
+    "nonlinear_effects_one_call": "C·qd + G + F in one call (inverse_dynamics at qdd = 0)",
     "paper_case": "paper case (1000 RK4 steps)",
 }
 # Agreement between engines on the common state (relative to max(1, |value|)).
@@ -111,8 +113,9 @@ class Results:
         gen = self.times.get((flags, engine, n, fn))
         if not gen:
             return None
-        others = [self.times.get((flags, e, n, fn)) for e in (against if isinstance(against, tuple)
-                                                               else (against,))]
+        reference = REFERENCE_FUNCTION.get(fn, fn)
+        others = [self.times.get((flags, e, n, reference)) for e in (against if isinstance(against, tuple)
+                                                                      else (against,))]
         if not all(others):
             return None
         per_round = [gen[r] / min(o[r] for o in others) for r in gen if all(r in o for o in others)]
@@ -124,6 +127,28 @@ def fmt_ratio_stat(s) -> str:
     if s is None:
         return "–"
     return f"{s['median']:.3f} (≤ {s['max']:.3f})"
+
+
+def _fd_shapes_table(R, cases, flag_sets, first: str) -> str:
+    """Both forward-dynamics shapes of every case that times them (Case.fd_variants), side by
+    side with their op counts and the shape auto picks; `first` heads the case column (its n
+    for the planar arms, its name for the spatial robots)."""
+    rows = []
+    for case in cases:
+        if not case.fd_variants:
+            continue
+        for flags in flag_sets:
+            l = R.med(flags, "generated_ldlt", case.key, "forward_dynamics")
+            a = R.med(flags, "generated_aba", case.key, "forward_dynamics")
+            faster = "–" if l is None or a is None else ("ldlt" if l < a else "aba")
+            rows.append([case.n if case.planar else case.name, f"`{flags}`",
+                         fmt_spread(R.stat(flags, "generated_ldlt", case.key, "forward_dynamics")),
+                         fmt_spread(R.stat(flags, "generated_aba", case.key, "forward_dynamics")),
+                         fmt_ratio(None if l is None or a is None else l / a),
+                         case.ops["ldlt"]["forward_dynamics"]["ops"], case.ops["aba"]["forward_dynamics"]["ops"],
+                         case.fd_shape, faster])
+    return table([first, "flags", "ldlt", "aba", "ldlt/aba", "ldlt ops", "aba ops", "auto picks",
+                  "faster (measured)"], rows)
 
 
 def _planar_tables(R, planar_cases, flag_sets):
@@ -168,23 +193,8 @@ def _planar_tables(R, planar_cases, flag_sets):
         md.append(f"## {GEN_NAME[fn]} (`{fn}`) vs Pinocchio {PIN_NAME[fn]}, ns/call\n")
         md.append(table(headers, rows) + "\n")
 
-    # forward-dynamics shapes
-    rows = []
-    for case in planar_cases:
-        if not case.fd_variants:
-            continue
-        for flags in flag_sets:
-            l = R.med(flags, "generated_ldlt", case.n, "forward_dynamics")
-            a = R.med(flags, "generated_aba", case.n, "forward_dynamics")
-            faster = "–" if l is None or a is None else ("ldlt" if l < a else "aba")
-            rows.append([case.n, f"`{flags}`", fmt_spread(R.stat(flags, "generated_ldlt", case.n, "forward_dynamics")),
-                         fmt_spread(R.stat(flags, "generated_aba", case.n, "forward_dynamics")),
-                         fmt_ratio(None if l is None or a is None else l / a),
-                         case.ops["ldlt"]["forward_dynamics"]["ops"], case.ops["aba"]["forward_dynamics"]["ops"],
-                         case.fd_shape, faster])
     md.append("## Forward dynamics: both generated shapes, ns/call\n")
-    md.append(table(["n", "flags", "ldlt", "aba", "ldlt/aba", "ldlt ops", "aba ops", "auto picks",
-                     "faster (measured)"], rows) + "\n")
+    md.append(_fd_shapes_table(R, planar_cases, flag_sets, "n") + "\n")
 
     # the shared entry point against the three calls it replaces
     rows = []
@@ -311,7 +321,8 @@ def _agreement(R):
 def operation_kinds(case, fn) -> dict:
     """{kind: count} of a timed function's generated C (nonlinear_effects: the functions it calls)."""
     kinds = {}
-    for part in (NONLINEAR_EFFECTS if fn == "nonlinear_effects" else (fn,)):
+    parts = {"nonlinear_effects": NONLINEAR_EFFECTS, "nonlinear_effects_one_call": ("inverse_dynamics",)}
+    for part in parts.get(fn, (fn,)):
         for kind, count in case.ops["auto"][part].get("kinds", {}).items():
             kinds[kind] = kinds.get(kind, 0) + count
     return kinds
@@ -337,6 +348,9 @@ def _spatial_tables(R, spatial, flag_sets, spatial_generation):
         md.append(f"## {case.label}: {case.n} joints{nv}, ns per call\n")
         md.append(table(["function", "flags", "generated", "pin", "pin.so", "gen / worse pin (worst round)",
                          "target", "operations (+ sin/cos)"], rows) + "\n")
+    if any(case.fd_variants for case in spatial):
+        md.append("## Forward dynamics of the spatial robots and trees: both generated shapes, ns/call\n")
+        md.append(_fd_shapes_table(R, spatial, flag_sets, "robot") + "\n")
     if spatial_generation:
         rows = [[rec["robot"], f"{rec['wall_s']:.2f}", f"{rec['wall_min_s']:.2f}", f"{rec['max_rss_mib']:.0f}",
                  rec["repeats"]] for rec in spatial_generation]

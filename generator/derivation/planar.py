@@ -38,6 +38,11 @@ class PlanarDynamics(LinearInParameters, ChainDerivatives):
     unrolled_limit: dict = {"derivatives": 12}
     auto_ldlt_max_dof = 12
 
+    @property
+    def dof_parents(self):
+        """H's sparsity: a serial chain's parent array."""
+        return tuple(range(-1, self.n - 1))
+
     def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd, model=None):
         self.tape, self.n, self.model = tape, parameters.n, model
         self.q, self.qd, self.qdd = q, qd, qdd

@@ -16,7 +16,7 @@ import sympy as sp
 from .arrays import array_symbols
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
-from .tree import dof_parents, is_serial
+from .tree import dof_parents, factor_fill, is_serial
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -99,10 +99,18 @@ def _checked_guards(pivots, thresholds):
     return tuple(guards)
 
 
+def _ldlt_within_auto(d) -> bool:
+    """Whether auto derives the LDL^T at all: while its factorisation (tree.factor_fill, with the
+    tree's sparsity) costs no more than that of a serial chain of d.auto_ldlt_max_dof joints. A
+    tree of short branches keeps it well beyond that many joints (TALOS fixed, 44: 1008 against
+    1330 multiply-adds for 20), a floating base's deep one does not (TALOS floating: 3395)."""
+    return factor_fill(d.dof_parents) <= factor_fill(tuple(range(-1, d.auto_ldlt_max_dof - 1)))
+
+
 def _forward_dynamics(d, ctx):
     if ctx.forward_dynamics != "auto":
         methods = [m for m in d.forward_dynamics_methods if m == ctx.forward_dynamics]
-    elif d.n <= d.auto_ldlt_max_dof or "aba" not in d.forward_dynamics_methods:
+    elif _ldlt_within_auto(d) or "aba" not in d.forward_dynamics_methods:
         methods = list(d.forward_dynamics_methods)
     else:
         methods = ["aba"]

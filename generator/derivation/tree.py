@@ -28,6 +28,14 @@ def dof_parents(parents, idx_v, nv: int) -> tuple[int, ...]:
     return tuple(out)
 
 
+def factor_fill(parents) -> int:
+    """The multiply-adds of the LDL^T of a matrix with the sparsity of this tree (ldlt.py): one
+    per joint k and pair (i, j) of k's ancestors with j supporting i, sum a_k (a_k + 1) / 2 for
+    a_k ancestors of k; (n - 1) n (n + 1) / 6 for a serial chain of n, far less for a tree of
+    short branches (its cost follows the depth, not n^3)."""
+    return sum(a * (a + 1) // 2 for a in (len(ancestors(parents, k)) for k in range(len(parents))))
+
+
 def children(parents, i: int) -> tuple[int, ...]:
     """The bodies hanging on body i (on the base for i = -1), in increasing order."""
     return tuple(k for k, p in enumerate(parents) if p == i)

@@ -9,6 +9,8 @@ import sympy as sp
 
 from generator.derivation.ldlt import inverse_factored, ldlt_factor, ldlt_solve
 from generator.derivation.tape import Tape
+from generator.derivation.tree import factor_fill
+from generator.emission.c_printer import operation_counts
 
 
 def symmetric_symbols(n):
@@ -163,3 +165,21 @@ def test_serial_parents_give_the_dense_factorisation():
     ldlt_solve(b, Hs, sp.symbols(f"b0:{n}"))
     assert [(s.target, s.value) for s in a._assignments] == [(s.target, s.value) for s in b._assignments]
     assert ldlt_factor(a, Hs, (-1, 0, 1, 2)).parents is None
+
+
+@pytest.mark.parametrize("parents", [(-1, 0, 1, 2, 3), *TREE_PARENTS,
+                                     (-1, 0, 1, 2, 3, 4, 5, 6, 7, 5, 9, 10, 5, 12, 13, 5, 15, 16)])
+def test_factor_fill_is_the_factorisations_multiply_adds(parents):
+    """tree.factor_fill, which auto's choice of forward dynamics reads, counts the additions of
+    the factorisation on the tape (one per multiply-add L_ki W_kj), dense for a serial chain
+    ((n - 1) n (n + 1) / 6) and the tree form otherwise (the last: a floating base's six
+    coordinates carrying four three-joint legs, Solo12's velocity tree)."""
+    n = len(parents)
+    H = [[sp.Symbol(f"h{min(i, j)}_{max(i, j)}", real=True) for j in range(n)] for i in range(n)]
+    tape = Tape()
+    f = ldlt_factor(tape, H, parents)
+    adds = sum(operation_counts(a.value).get("add", 0)
+               for a in tape.program_for([x for row in f.L for x in row if x is not None] + list(f.D)))
+    assert factor_fill(parents) == adds
+    if parents == tuple(range(-1, n - 1)):
+        assert adds == (n - 1) * n * (n + 1) // 6

@@ -37,7 +37,8 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
     # arm's only, so a chain has no loop form of these and is refused beyond max_joints.
     unrolled_limit = {"coriolis_matrix": 10, "mass_matrix": math.inf, "derivatives": math.inf}
     max_joints = 200
-    # beyond this the O(n^3) LDL^T is not even derived: the O(n) algorithm wins by far
+    # beyond the LDL^T's cost at this many serial joints (a tree's is far less: recipes.py,
+    # _ldlt_within_auto) it is not even derived: the O(n) algorithm wins by far
     auto_ldlt_max_dof = 20
 
     def __init__(self, tape: Tape, model: ChainModel, q, qd, qdd, parameters="baked"):
@@ -116,6 +117,11 @@ class SpatialDynamics(LinearInParameters, ChainDerivatives):
 
     def center_of_mass(self):
         return center_of_mass(self.chain)
+
+    @property
+    def dof_parents(self):
+        """H's sparsity, the parent array of the velocity coordinates (tree.dof_parents)."""
+        return self.chain.dof_parents()
 
     @property
     def forward_dynamics_methods(self):
