@@ -335,12 +335,12 @@ def _spatial_tables(R, spatial, flag_sets, spatial_generation):
     for case in spatial:
         rows = []
         for fn in case.functions:
-            kinds = operation_kinds(case, fn)
+            kinds, reference = operation_kinds(case, fn), REFERENCE_FUNCTION.get(fn, fn)
             for flags in flag_sets:
                 ratio = R.ratio(flags, case.key, fn, PIN_ENGINES)
                 rows.append([fn, f"`{flags}`", fmt_spread(R.stat(flags, "generated", case.key, fn)),
-                             fmt_spread(R.stat(flags, "pinocchio", case.key, fn)),
-                             fmt_spread(R.stat(flags, "pinocchio_so", case.key, fn)), fmt_ratio_stat(ratio),
+                             fmt_spread(R.stat(flags, "pinocchio", case.key, reference)),
+                             fmt_spread(R.stat(flags, "pinocchio_so", case.key, reference)), fmt_ratio_stat(ratio),
                              f"≤ {case.targets[fn]:g}" if fn in case.targets else "",
                              f"{kinds.get('mul', 0)} mul + {kinds.get('add', 0)} add" + (
                                  f" + {kinds['div']} div" if kinds.get("div") else "")])
