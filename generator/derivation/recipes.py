@@ -28,6 +28,10 @@ PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**2
 # both flag sets): the unrolled LDL^T's short dependency chains run ~20 % faster per operation
 # than the articulated-body recursion's long ones (n = 7: 512 ops in 131 ns against 509 in 153).
 FORWARD_DYNAMICS_SPEED = {"ldlt": 0.8, "aba": 1.0}
+# A branched tree's: its L^T D L has no such edge (bench/run_bench.py --robots solo12
+# --floating-base, -O2 and -O3 -march=native, ns per operation of the tree LDL^T / of the
+# articulated-body algorithm: Solo12 1.08, 1.04; floating 0.97, 1.00), so its operations decide.
+TREE_FORWARD_DYNAMICS_SPEED = {"ldlt": 1.0, "aba": 1.0}
 
 FORWARD_DYNAMICS_NOTES = {
     "ldlt": "by an unrolled LDL^T solve of H",
@@ -116,11 +120,12 @@ def _forward_dynamics(d, ctx):
         methods = ["aba"]
     if not methods:
         return []
+    speed = FORWARD_DYNAMICS_SPEED if is_serial(d.dof_parents) else TREE_FORWARD_DYNAMICS_SPEED
     variants = []
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
         variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
-                                speed=FORWARD_DYNAMICS_SPEED[method],
+                                speed=speed[method],
                                 guards=_checked_guards(pivots, thresholds)))
     return variants
 
