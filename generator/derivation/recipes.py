@@ -107,7 +107,9 @@ def _ldlt_within_auto(d) -> bool:
     """Whether auto derives the LDL^T at all: while its factorisation (tree.factor_fill, with the
     tree's sparsity) costs no more than that of a serial chain of d.auto_ldlt_max_dof joints. A
     tree of short branches keeps it well beyond that many joints (TALOS fixed, 44: 1008 against
-    1330 multiply-adds for 20), a floating base's deep one does not (TALOS floating: 3395)."""
+    1330 multiply-adds for 20; its LDL^T, 12644 operations against ABA's 12752, measured 0.95x
+    ABA's time at -O2 and 0.91x at -O3 -march=native), a floating base's deep one does not
+    (TALOS floating: 3395)."""
     return factor_fill(d.dof_parents) <= factor_fill(tuple(range(-1, d.auto_ldlt_max_dof - 1)))
 
 
