@@ -12,17 +12,19 @@ BIN := $(VENV)/bin
 PIP_INSTALL := $(BIN)/pip install --quiet -c constraints.txt
 # A URDF's chain or tree and any model's gravity and C prefix: BASE=link TIP=link
 # LOCK=joint[=value],... MIMIC=independent FLOATING=1 (--floating-base: a free joint carries
-# the base link) GRAVITY=gx,gy,gz NAME=prefix.
+# the base link) CONTACTS=link[:3d|6d],... (--contacts: contact_dynamics and contact_impulse)
+# GRAVITY=gx,gy,gz NAME=prefix.
 BASE ?=
 TIP ?=
 LOCK ?=
 MIMIC ?=
 FLOATING ?=
+CONTACTS ?=
 GRAVITY ?=
 NAME ?=
 MODEL_ARGS := $(if $(MODEL),--model "$(MODEL)",--links "$(LINKS)") $(if $(BASE),--base "$(BASE)") \
               $(if $(TIP),--tip "$(TIP)") $(if $(LOCK),--lock "$(LOCK)") $(if $(MIMIC),--mimic "$(MIMIC)") \
-              $(if $(FLOATING),--floating-base) $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
+              $(if $(FLOATING),--floating-base) $(if $(CONTACTS),--contacts "$(CONTACTS)") $(if $(GRAVITY),--gravity "$(GRAVITY)") $(if $(NAME),--name "$(NAME)")
 CASE_ARGS := $(if $(AMPLITUDE),--amplitude "$(AMPLITUDE)") $(if $(FREQUENCY),--frequency "$(FREQUENCY)")
 # One worker per core (a test file's tests stay on one worker, sharing its compiled models),
 # a line per test as it ends (-v), the 25 slowest tests and the duration.
@@ -51,7 +53,7 @@ help:
 	@echo "make [run] LINKS=N | MODEL=FILE   generate generated_c/<name>.{h,c}, build the harness, run the default case"
 	@echo "                                  (MODEL: planar or DH TOML, URDF or xacro, URDF overlay, MJCF, or erd:PATH,"
 	@echo "                                  a URDF of example-robot-data; with BASE= TIP= LOCK= MIMIC= FLOATING=1"
-	@echo "                                  GRAVITY= NAME=)"
+	@echo "                                  CONTACTS= GRAVITY= NAME=)"
 	@echo "make robots                      install example-robot-data and print where its URDFs are: the Panda of"
 	@echo "                                  models/panda_overlay.toml, the UR5 (MODEL=erd:ur_description/urdf/ur5_robot.urdf"
 	@echo "                                  TIP=tool0), the Kinova and others"
@@ -65,7 +67,8 @@ help:
 	@echo "make plots LINKS=N | MODEL=F     the paper's Figures 2-4 as build/<name>_*.png (a URDF or DH"
 	@echo "                                  model: joint angles, velocities and the tip's path in 3-D)"
 	@echo "make firmware LINKS=N | MODEL=F  cross-build the float set for Cortex-M4F: sizes, stack, contract checks"
-	@echo "                                  (a URDF with BASE= TIP= LOCK= MIMIC= FLOATING=1 GRAVITY= NAME= as for make run)"
+	@echo "                                  (a URDF with BASE= TIP= LOCK= MIMIC= FLOATING=1 CONTACTS= GRAVITY= NAME="
+	@echo "                                  as for make run)"
 	@echo "make firmware-test LINKS=N | MODEL=F  the on-target self-test on QEMU (mps2-an386)"
 	@echo "make firmware-deps               install arm-none-eabi-gcc, newlib, QEMU and clang with apt"
 	@echo "make bench                       time the generated C against Pinocchio and MuJoCo (BENCH_CFLAGS, BENCH_ARGS)"

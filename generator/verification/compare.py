@@ -44,7 +44,11 @@ model, n = 1, 2, 3, 5, 7, 10, 15, 20, uniform and random arms: the C's forward d
 from Pinocchio by at most 0.13 eps cond(H) and from MuJoCo by at most 0.5 eps cond(H) (MuJoCo
 passes 1e-12 up to n = 10 and reaches 5e-12 at n = 20, cond(H) ~ 4e5), so the factor 10 leaves
 a margin of ~20 over the worst engine while still failing a solver that loses precision
-faster than the conditioning explains.
+faster than the conditioning explains. The contact functions (contact_dynamics, contact_impulse)
+solve with H and then with the active contacts' Lambda = Jc H^-1 Jc^T (Pinocchio's Delassus
+matrix), so cond_2(H) cond_2(Lambda) takes cond_2(H)'s place. Measured on a fixed-base Solo12
+with its four feet, 8 seeds x 64 states, each state with its own mask (cond(Lambda) up to 4e11
+near a straight knee): the C differs from Pinocchio by at most 0.28 eps cond(H) cond(Lambda).
 
 Trajectory: max over all samples and joints of |q_C(t) - q_ref(t)| <= ``traj_tol`` and
 |qd_C(t) - qd_ref(t)| <= ``traj_qd_tol``. The torque is a function of time evaluated at

@@ -14,6 +14,11 @@ contacts, against Pinocchio built from the same URDF:
   either twin alone solves;
 * a fixed-base Solo12 batch, each state with its own mask, through the vector and threaded
   shims: the scalar function's results and statuses bit for bit;
+* compare's tolerance of the contact rows, max(rtol, 10 eps cond(H) cond(Lambda)): the engine's
+  cond(Lambda) is that of Pinocchio's Delassus matrix (computeDelassusMatrix) for every mask,
+  fixed and floating, and compare on a random fixed-base Solo12 passes its contact rows (four
+  states, one with cond(Lambda) = 5e6, which a Lambda taken at the wrong contact points put at
+  250 and failed 19-fold);
 * simulation: one second of Solo12 held by its four feet, zero torque (every joint passive),
   from a perturbed posture, RK4 on the manifold (tests/floating_reference.rk4_manifold_step)
   with the generated contact_dynamics and integrate: the feet stay within 1e-6 m of where they
@@ -266,6 +271,34 @@ def test_hanging_second_matches_pinocchio_and_holds_the_feet(compiled):
 def feet_positions(engine, q):
     pin.framesForwardKinematics(engine.model, engine.data, q)
     return np.array([engine.data.oMf[engine.model.getFrameId(f)].translation for f in FEET])
+
+
+def test_contact_conditioning_is_pinocchios_delassus_matrix():
+    """cond_2 of Lambda = Jc H^-1 Jc^T, which scales compare's contact tolerance, against the
+    condition of Pinocchio's own Delassus matrix of the same active contacts, for every mask."""
+    fixed = load_urdf(erd_path(SOLO12), name="solo12", contacts=",".join(FEET))
+    for chain, q in ((fixed, np.random.default_rng(7).uniform(-np.pi, np.pi, 12)),
+                     (solo12(), None)):
+        engine = PinocchioArm.from_urdf(erd_path(SOLO12), chain)
+        q = states(engine, 1, 7)[0][0] if q is None else q
+        for mask in MASKS[1:]:
+            models, datas = engine._contact_vectors(engine._contact_models(mask)[0])
+            delassus = pin.computeDelassusMatrix(engine.model, engine.data, engine._q(q), models, datas, 0.0)
+            assert engine.contact_conditioning(q, mask) == pytest.approx(np.linalg.cond(delassus), rel=1e-6)
+        assert engine.contact_conditioning(q, MASKS[0]) == 1.0
+
+
+def test_compare_contact_rows_on_a_fixed_base(compiled):
+    """compare's contact rows on a random fixed-base Solo12 (its states 0..3 of seed 0, each with
+    its own mask: cond(Lambda) up to 5e6) within max(1e-12, 10 eps cond(H) cond(Lambda))."""
+    from generator.verification.compare import compare
+    fixed = load_urdf(erd_path(SOLO12), name="solo12", contacts=",".join(FEET))
+    report = compare(fixed, states=4, seed=0, arm=compiled(fixed, extra_flags=FLAGS), trajectory=False,
+                     engines=("pinocchio",))
+    for quantity in ("CD", "CI"):
+        row = report.row(quantity, "pinocchio")
+        assert row.ok, (row, report.table())
+        assert row.tol_max > 1e-9       # a state whose contact system is ill-conditioned was met
 
 
 def test_overlay_contacts(tmp_path):

@@ -414,26 +414,35 @@ class PinocchioArm:
 
     # -- contacts (ChainModel.contacts, a mask of them active) ---------------------------
 
-    def _contact_models(self, active):
-        """Pinocchio's RigidConstraintModels (LOCAL_WORLD_ALIGNED, CONTACT_3D or CONTACT_6D) of
-        the active contacts (active[c] != 0), Baumgarte's Kd the model's contact damping, with
-        their rows' slices of lambda."""
-        models, rows, at = [], [], 0
+    def _contact_frames(self, active):
+        """(contact, its frame of Pinocchio's model) of each active contact (active[c] != 0), and
+        per contact its rows' slice of lambda (active or not)."""
+        frames, rows, at = [], [], 0
         for contact, on in zip(self.robot.contacts, np.asarray(active, dtype=float)):
             if on != 0:
                 kinds = [k for k in (pin.FrameType.BODY, pin.FrameType.OP_FRAME)
                          if self.model.existFrame(contact.name, k)]
-                frame = self.model.frames[self.model.getFrameId(contact.name, kinds[0])]
-                kind = pin.ContactType.CONTACT_3D if contact.dimension == 3 else pin.ContactType.CONTACT_6D
-                cm = pin.RigidConstraintModel(kind, self.model, frame.parentJoint, frame.placement,
-                                              pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-                gains = cm.m_baumgarte_parameters
-                gains.Kd = self.robot.contact_damping
-                cm.setBaumgarteCorrectorParameters(gains)
-                models.append(cm)
+                frames.append((contact, self.model.getFrameId(contact.name, kinds[0])))
                 rows.append(slice(at, at + contact.dimension))
             at += contact.dimension
-        return models, rows, at
+        return frames, rows, at
+
+    def _contact_models(self, active):
+        """Pinocchio's RigidConstraintModels (LOCAL_WORLD_ALIGNED, CONTACT_3D or CONTACT_6D) of
+        the active contacts (active[c] != 0), Baumgarte's Kd the model's contact damping, with
+        their rows' slices of lambda."""
+        frames, rows, size = self._contact_frames(active)
+        models = []
+        for contact, fid in frames:
+            frame = self.model.frames[fid]
+            kind = pin.ContactType.CONTACT_3D if contact.dimension == 3 else pin.ContactType.CONTACT_6D
+            cm = pin.RigidConstraintModel(kind, self.model, frame.parentJoint, frame.placement,
+                                          pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+            gains = cm.m_baumgarte_parameters
+            gains.Kd = self.robot.contact_damping
+            cm.setBaumgarteCorrectorParameters(gains)
+            models.append(cm)
+        return models, rows, size
 
     def _contact_vectors(self, models):
         """Pinocchio's vectors of the constraint models and their data, initialised."""
@@ -457,16 +466,20 @@ class PinocchioArm:
 
     def contact_conditioning(self, q, active) -> float:
         """cond_2(Lambda) of the active contacts' Lambda = Jc H^-1 Jc^T (1 with none): what the
-        contact solve adds to solving with H."""
-        models, rows, _ = self._contact_models(active)
-        if not models:
+        contact solve adds to solving with H. Jc: each active frame's LOCAL_WORLD_ALIGNED
+        Jacobian, its linear rows (a point contact) or all six (welded); not
+        getConstraintJacobian, which reads the contact placement (oMc1) that constraintDynamics
+        fills in: on fresh constraint data that is the identity, not the foot's placement."""
+        frames, _, _ = self._contact_frames(active)
+        if not frames:
             return 1.0
-        models, datas = self._contact_vectors(models)
         q = self._q(q)
         H = pin.crba(self.model, self.data, q)
         H = np.triu(H) + np.triu(H, 1).T
         pin.computeJointJacobians(self.model, self.data, q)
-        J = np.vstack([pin.getConstraintJacobian(self.model, self.data, cm, cd) for cm, cd in zip(models, datas)])
+        pin.updateFramePlacements(self.model, self.data)
+        J = np.vstack([pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)[:contact.dimension]
+                       for contact, fid in frames])
         return float(np.linalg.cond(J @ np.linalg.solve(H, J.T)))
 
     def contact_dynamics(self, q, qd, tau, active):
