@@ -11,7 +11,11 @@ reentrant. It needs the reference engines (the ``test`` extra) only when it is g
 Reference states (``reference_states``): rest (q = qd = 0; for the planar arm with the
 paper's tau = 20 N m), the default simulation's state at t = 0.25 s (the paper's case for the
 planar arm, released brakes for a spatial chain; RK4 at the default case's step, 1 ms unless
-friction needs less, by Pinocchio), and random states from a fixed seed. Pinocchio's model is
+friction needs less, by Pinocchio), and random states from a fixed seed. A model with contacts
+(--contacts) gives each state its mask, the input of contact_dynamics and contact_impulse: all
+contacts held at rest, state i > 0 lets contact (i - 1) mod k go (a foot in swing), and any
+contact that makes the set ill-posed (cond_2(Lambda) above 1e4: a fixed-base leg held straight
+at rest) let go too. Pinocchio's model is
 built from the loaded model, so a URDF's snapped right angles (docs/spatial.md) are its geometry too. Every input is first rounded to the target precision, so the reference is
 computed for exactly the numbers the C code sees. The references come from the API
 registry (generator/emission/api.py) and its engine references (generator/verification/engines/references.py), so
@@ -22,7 +26,9 @@ Tolerance: each output is checked element-wise as |got - want| <= TOLERANCE[prec
 where S is the larger of the reference's own magnitude and the state's natural magnitude of
 the function's kind (generator/verification/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
 gravity torque, the chain's reach, ...), independent of cancellation; for qdd it is
-||H^-1||_2 times the torques that enter it (see ``_Reference``). Measured errors stay far
+||H^-1||_2 times the torques that enter it (see ``_Reference``); what is solved with H
+otherwise carries cond_2(H) too (the forward dynamics derivatives), and a contact solve
+cond_2(H) cond_2(Lambda), Lambda = Jc H^-1 Jc^T of the active contacts (compare's rule). Measured errors stay far
 below the bound in both precisions (tests/system/test_firmware.py).
 
 Runtime parameters (--params runtime): the params argument of every call (and of the RK4
@@ -33,7 +39,7 @@ arguments can be given as ``extra_arguments`` (argument name -> C expression) wi
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,6 +63,8 @@ DEFAULT_RANDOM_STATES = 2
 DEFAULT_SEED = 2021
 PAPER_STATE_TIME = 0.25           # s: a quarter period, where the paper's torque peaks
 _SCALE_FLOOR = 1e-12
+# The contact sets checked are well posed: cond_2(Lambda) at most this (reference_states).
+CONTACT_CONDITION_LIMIT = 1e4
 
 
 def _round(x, precision: str) -> np.ndarray:
@@ -71,9 +79,16 @@ class State:
     qd: np.ndarray
     qdd: np.ndarray
     tau: np.ndarray
+    active: np.ndarray | None = None      # the contact mask, for a model with contacts
 
     def inputs(self) -> dict:
-        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "tau": self.tau}
+        return {"q": self.q, "qd": self.qd, "qdd": self.qdd, "tau": self.tau,
+                **({} if self.active is None else {"active": self.active})}
+
+
+def state_inputs(model) -> tuple[str, ...]:
+    """The inputs a state gives: q, qd, qdd, tau, and a model with contacts its mask."""
+    return STATE_INPUTS + (("active",) if getattr(model, "contacts", ()) else ())
 
 
 def _random_configuration(model, rng, precision: str) -> np.ndarray:
@@ -113,7 +128,26 @@ def reference_states(model, precision: str, engine, random_states: int =
                             _round(rng.uniform(-2, 2, n), precision),
                             _round(rng.uniform(-5, 5, n), precision),
                             _round(rng.uniform(-20, 20, n), precision)))
+    contacts = len(getattr(model, "contacts", ()))
+    if contacts:     # every contact held at rest; state i > 0 lets contact (i - 1) mod k go (a foot in swing)
+        states = [replace(s, active=_well_posed(engine, s.q, np.array(
+            [float(i == 0 or c != (i - 1) % contacts) for c in range(contacts)]))) for i, s in enumerate(states)]
     return states
+
+
+def _well_posed(engine, q, active) -> np.ndarray:
+    """`active` less the contacts that make it ill-posed at q: while cond_2(Lambda) of the active
+    set exceeds CONTACT_CONDITION_LIMIT (a leg held straight: Lambda singular), the contact whose
+    release lowers it most is let go."""
+    active = active.copy()
+    while engine.contact_conditioning(q, active) > CONTACT_CONDITION_LIMIT:
+        released = []
+        for c in np.flatnonzero(active):
+            trial = active.copy()
+            trial[c] = 0.0
+            released.append((engine.contact_conditioning(q, trial), c))
+        active[min(released)[1]] = 0.0
+    return active
 
 
 # -- reference values -------------------------------------------------------------------
@@ -143,9 +177,12 @@ class _Reference:
         values = reference_outputs(api, self.engine, self.layout, *(s.inputs()[k] for k in api.inputs),
                                    build=self.build)
         natural = self.scales(s)
-        # what comes through H^-1 carries rounding amplified by its conditioning
+        # what comes through H^-1 carries rounding amplified by its conditioning, a contact
+        # solve's by that of Lambda = Jc H^-1 Jc^T too
         grow = (float(np.linalg.cond(self.engine.mass_matrix(s.q)))
-                if reference.conditioning is Conditioning.GROWS else 1.0)
+                if reference.conditioning in (Conditioning.GROWS, Conditioning.CONSTRAINED) else 1.0)
+        if reference.conditioning is Conditioning.CONSTRAINED:
+            grow *= self.engine.contact_conditioning(s.q, s.active)
         return {name: (np.asarray(v, dtype=float),
                        max(natural[reference.magnitude_of(name)],
                            grow * float(np.max(np.abs(v))) if np.size(v) else 0.0))
@@ -223,8 +260,9 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
 
     generated = {f.name: f for f in functions}
     checks, buffer_sizes, rk4 = [], [], None
+    given = state_inputs(model)
     skipped = [f.name for f in functions if f.name not in REFERENCES
-               or not all(a.name in STATE_INPUTS or a.name in extra_arguments for a in f.args if a.const)]
+               or not all(a.name in given or a.name in extra_arguments for a in f.args if a.const)]
     for api in functions_for(model, build):
         if api.body is Body.TEMPLATE:
             if api.torque_callback and rk4_arguments is not False:
@@ -276,7 +314,7 @@ def generate_selftest(model, options: GenerationOptions = GenerationOptions(),
         states=states, skipped=skipped, buffer_sizes=buffer_sizes, tolerance=tol,
         tolerance_text=f"{tol:g}", rk4_h=RK4_STEP, header_name=names["header"],
         inputs=[(name, input_length(name, model), [[literal(x) for x in s.inputs()[name]] for s in states])
-                for name in STATE_INPUTS],
+                for name in given],
         extra_definitions=CText(extra_definitions), literal=literal, runtime_params=runtime,
         checks_per_state=len(checks) + (1 if rk4 else 0),
     )

@@ -430,3 +430,35 @@ def test_floating_model_with_a_ball_joint_builds_and_passes_on_qemu(tmp_path):
     assert r["checks"] == 4 * (len(generate(model).functions) + 1), r
     assert r["worst_of_tolerance_ppm"] < 100_000, r                       # < 10 % of the bound
     assert 0 < r["stack_forward_dynamics"] <= r["stack_rk4_step"] < 4096, r
+
+
+def test_contact_solves_are_reported_and_checked_on_qemu(tmp_path):
+    """A tree of two 3-joint legs with a point contact at each foot: the build reports
+    contact_dynamics' and contact_impulse's .text (with what each calls) and stack chain, with no
+    target, and the image's self-test, which checks both against Pinocchio at masks of its
+    states, passes on target."""
+    arm()
+    need("qemu-system-arm")
+    import dataclasses
+    from conftest import tree_model
+    from generator.model.chain import Contact, Frame, Transform
+    legs = tree_model((-1, 0, 1, -1, 3, 4), seed=5)
+    feet = tuple(Frame(f"foot{k}", body, Transform(translation=(0.0, 0.0, -0.2))) for k, body in enumerate((2, 5)))
+    model = dataclasses.replace(legs, name="legs", frames=legs.frames + feet,
+                                contacts=tuple(Contact(frame=f) for f in feet))
+    build = fw.build_model(model, tmp_path, ("O2",))
+    report = build.reports["O2"]
+    assert report.problems == [] and build.target_problems() == [], report.problems
+    assert [r.entry for r in build.reported()] == ["contact_dynamics", "contact_impulse"]
+    for line, r in zip(build.reported_lines(), build.reported()):
+        text = sum(f.text for f in build.target_code("O2", r))
+        assert text >= build.function("O2", r.entry).text > 0
+        assert line.endswith(f".text {text} B, stack chain {report.chain('legs_' + r.entry)} B "
+                             "(reported, no target)"), line
+    assert "contact_dynamics" in fw.format_table(build)
+    run = fw.run_qemu(fw.build_image([model], tmp_path, "O2"))
+    assert run.passed, run.output
+    r = run.results["legs"]
+    # every function, the contact solves included, and the RK4 step, at 4 states
+    assert r["selftest"] == 0 and r["checks"] == 4 * (len(generate(model).functions) + 1), r
+    assert r["worst_of_tolerance_ppm"] < 100_000, r

@@ -23,7 +23,9 @@ function. It fails when an object
   a spatial chain; above 7 joints scaled with n / 7 ((n / 7)^2 for the linearised step's
   stack), as contract.SIZE_TARGETS says; a pair's .text includes every other function its
   entry calls (a model with quaternions: integrate and its helpers). Every model's lines say met or NOT MET;
-  ``--no-targets`` prints them without failing.
+  ``--no-targets`` prints them without failing. A model with contacts (--contacts) also gets a
+  line per level for contact_dynamics and contact_impulse (.text with what each calls, and the
+  stack chain), reported with no target.
 
 ``test`` also generates each model's <prefix>_selftest.c (generator.verification.selftest, references by
 Pinocchio), links every model given into one image for QEMU's mps2-an386 (Cortex-M4 with
@@ -64,7 +66,7 @@ def cmd_build(models, out: Path, opts, options: GenerationOptions, strict: bool,
                     print(f"  note: {f.name} calls {', '.join(runtime)}: GCC turned a loop into "
                           "a call of its freestanding runtime (allowed; --strict refuses it)")
         checks = build.size_checks()
-        print("\n".join(line for line, _ in checks))
+        print("\n".join([line for line, _ in checks] + build.reported_lines()))
         (failures if targets else unmet).extend(line for line, met in checks if not met)
         print()
     if failures:

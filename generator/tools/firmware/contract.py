@@ -37,11 +37,11 @@ DERIVATIVE_FUNCTIONS = ("forward_dynamics_derivatives", "rk4_step_linearized")
 
 @dataclass(frozen=True)
 class SizeTarget:
-    functions: tuple[str, str]      # whose .text is summed, with every other function the entry calls
+    functions: tuple[str, ...]      # whose .text is summed, with every other function the entry calls
     entry: str                      # the call chain whose stack is counted
-    text: int                       # the 7-joint planar arm's targets, bytes
-    stack: int
-    stack_growth: int               # the stack target grows with (n / 7) ** stack_growth
+    text: int | None                # the 7-joint planar arm's targets, bytes (None: reported only)
+    stack: int | None
+    stack_growth: int = 1           # the stack target grows with (n / 7) ** stack_growth
 
     def limits(self, model) -> tuple[int, int]:
         """(.text, stack) targets for `model` (the rule above)."""
@@ -53,6 +53,9 @@ class SizeTarget:
 SIZE_TARGETS = (SizeTarget(TARGET_FUNCTIONS, "rk4_step", TARGET_TEXT, TARGET_STACK, 1),
                 SizeTarget(DERIVATIVE_FUNCTIONS, "rk4_step_linearized", DERIVATIVE_TARGET_TEXT,
                            DERIVATIVE_TARGET_STACK, 2))
+# Sizes reported with no target (the whole-body control issue asks for them): the contact solves
+# of a model with contacts (--contacts), each with what it calls.
+REPORTED = tuple(SizeTarget((f,), f, None, None) for f in ("contact_dynamics", "contact_impulse"))
 
 # What an object of the firmware set may leave undefined: libm's single-precision functions.
 LIBM_FLOAT = frozenset("""
@@ -231,6 +234,18 @@ class ModelBuild:
                                f"(target <= {stack_limit}: {verdict(chain, stack_limit)})", met))
         return checks
 
+    def reported(self) -> list[SizeTarget]:
+        """The REPORTED entries this model's object has (a model with contacts: both)."""
+        return [r for r in REPORTED if all(f"{self.model.name}_{r.entry}" in report.functions
+                                           for report in self.reports.values())]
+
+    def reported_lines(self) -> list[str]:
+        """Per level and reported entry: its .text with what it calls, and its stack chain."""
+        return [f"{self.model.name} -{opt}: {self.target_label(r)} .text "
+                f"{sum(f.text for f in self.target_code(opt, r))} B, stack chain "
+                f"{report.chain(f'{self.model.name}_{r.entry}')} B (reported, no target)"
+                for opt, report in self.reports.items() for r in self.reported()]
+
     def target_problems(self) -> list[str]:
         return [line for line, met in self.size_checks() if not met]
 
@@ -281,7 +296,7 @@ def format_table(build: ModelBuild) -> str:
                     + [str(first.rodata), str(first.data + first.bss)]
                     + [str(i.stack) if i else "-" for i in infos])
     pair = [build.reports[o] for o in opts]
-    for target in SIZE_TARGETS:
+    for target in (*SIZE_TARGETS, *build.reported()):
         rows.append([build.target_label(target, names=False)]
                     + [str(sum(f.text for f in build.target_code(o, target))) for o in opts]
                     + [str(sum(f.rodata for f in build.target_code(opts[0], target))), "0"]
