@@ -543,13 +543,16 @@ def test_firmware_takes_name_base_tip_gravity_for_one_model(capsys):
 
 
 def test_make_floating_passes_the_floating_base():
-    """FLOATING=1 as LOCK= and MIMIC= are passed (MODEL_ARGS: every model target, firmware's too)."""
+    """FLOATING=1 and CONTACTS= as LOCK= and MIMIC= are passed (MODEL_ARGS: every model target,
+    firmware's too: make firmware reports the contact solves' sizes)."""
     from generator.cli import parser
     solo = "erd:solo_description/robots/solo12.urdf"
-    argv = _make_command(f"MODEL={solo}", "FLOATING=1", "MIMIC=independent", target="firmware")
+    argv = _make_command(f"MODEL={solo}", "FLOATING=1", "MIMIC=independent", "CONTACTS=FL_FOOT,HR_FOOT:6d",
+                         target="firmware")
     args = parser().parse_args(argv)
-    assert args.floating_base and args.mimic == "independent", argv
-    assert "--floating-base" not in _make_command(f"MODEL={solo}", target="firmware")
+    assert args.floating_base and args.mimic == "independent" and args.contacts == "FL_FOOT,HR_FOOT:6d", argv
+    plain = _make_command(f"MODEL={solo}", target="firmware")
+    assert "--floating-base" not in plain and "--contacts" not in plain
 
 
 def test_make_help_names_what_exists():
