@@ -12,17 +12,13 @@ H^-1 (tau - h) and the columns Y = H^-1 Jc^T, both solved with the one (tree) LD
 
   Lambda lambda = -(Jc qdd_free + gamma + Kd Jc qd),   Lambda = Jc Y = Jc H^-1 Jc^T.
 
-Lambda is formed a column at a time, each column of Y solved and used at once, and Y lambda
-is solved again as H^-1 (Jc^T lambda) rather than kept: the straight-line code then never
-holds all of Y (nv x m values) live, which on Solo12's floating base (m = 12) takes a quarter
-off the firmware stack (2776 -> 2104 B at -O2 on a Cortex-M4F) and 5 % off the operations.
 Every contact's columns of Y are computed; the run-time mask (active[c] != 0) takes contact c
 out by replacing its rows and columns of Lambda with the identity's and its right-hand side
 with 0, so its lambda is 0 and the m x m solve is the active rows' own: a dense LDL^T whose
 pivots are checked as H's, each against its own diagonal entry of Lambda (an active set whose
 rows are dependent, two coincident feet, leaves a pivot at rounding level: NOT_POSITIVE_DEFINITE).
 An impact (Pinocchio's impulseDynamics, no restitution) is the same solve at the velocity level:
-v+ = v- + Y P (H^-1 (Jc^T P) likewise), Lambda P = -Jc v-.
+v+ = v- + Y P, Lambda P = -Jc v-.
 """
 from __future__ import annotations
 
@@ -58,40 +54,30 @@ def _masks(tape, contacts, active):
     return out
 
 
-def _delassus(tape, factors, Jc, masks):
-    """Lambda' = Jc H^-1 Jc^T on the active rows and columns, the identity's elsewhere (module
-    doc), a column at a time: column j of Y = H^-1 Jc^T is solved with the factors of H and used
-    at once (rows i <= j), so no column of Y outlives its own and the straight-line code holds
-    one of them, not all m, while Lambda is formed (the stack of a firmware build)."""
+def _masked_solve(tape, Jc, Y, rhs, masks, tolerance):
+    """(x, pivots, thresholds): Lambda' x = -masks * rhs with Lambda' = Jc Y on the active rows
+    and columns, the identity's elsewhere (module doc); pivots checked against tolerance times
+    their own diagonal entry of Lambda'."""
     d, m = tape.define, len(Jc)
+    nv = len(Jc[0]) if m else 0
     L = [[None] * m for _ in range(m)]
-    for j in range(m):
-        y = solve_factored(tape, factors, Jc[j])
-        for i in range(j + 1):
-            entry = d(dot_row(Jc[i], y))
+    for i in range(m):
+        for j in range(i, m):
+            entry = d(sp.Add(*(Jc[i][k] * Y[k][j] for k in range(nv) if Jc[i][k] != 0 and Y[k][j] != 0)))
             if i == j:
                 L[i][i] = d(masks[i] * entry + 1 - masks[i])
             else:
                 L[i][j] = L[j][i] = d(masks[i] * masks[j] * entry)
-    return L
-
-
-def _masked_solve(tape, L, rhs, masks, tolerance):
-    """(x, pivots, thresholds): Lambda' x = -masks * rhs (Lambda' = L, _delassus'); pivots
-    checked against tolerance times their own diagonal entry of Lambda'."""
-    d, m = tape.define, len(L)
     factors = ldlt_factor(tape, L)
     b = [d(-masks[i] * rhs[i]) for i in range(m)]
     x = solve_factored(tape, factors, b)
     return x, factors.D, [d(tolerance * L[i][i]) for i in range(m)]
 
 
-def _response(tape, factors, Jc, x):
-    """H^-1 Jc^T x: what the contact forces (or impulses) x add to the accelerations (or
-    velocities), solved again with the factors of H rather than through Y, which is not kept."""
-    return solve_factored(tape, factors, [tape.define(total(*(row[k] * xi for row, xi in zip(Jc, x)
-                                                              if row[k] != 0 and xi != 0)))
-                                          for k in range(len(Jc[0]))])
+def _columns(tape, factors, Jc):
+    """Y = H^-1 Jc^T (nv x m, nested rows) from the factors of H."""
+    cols = [solve_factored(tape, factors, row) for row in Jc]
+    return [[col[k] for col in cols] for k in range(len(Jc[0]))]
 
 
 def contact_dynamics(dynamics, contacts, tau, active, damping, tolerance):
@@ -103,11 +89,10 @@ def contact_dynamics(dynamics, contacts, tau, active, damping, tolerance):
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
     free = solve_factored(dynamics.tape, factors, drive)
     Jc, gamma, velocity = constraint_rows(chain, contacts, dynamics.qd)
-    masks = _masks(dynamics.tape, contacts, active)
+    Y = _columns(dynamics.tape, factors, Jc)
     rhs = [d(dot_row(row, free) + g + damping * s) for row, g, s in zip(Jc, gamma, velocity)]
-    lam, pivots, bounds = _masked_solve(dynamics.tape, _delassus(dynamics.tape, factors, Jc, masks), rhs, masks,
-                                        tolerance)
-    qdd = [d(f + r) for f, r in zip(free, _response(dynamics.tape, factors, Jc, lam))]
+    lam, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, rhs, _masks(dynamics.tape, contacts, active), tolerance)
+    qdd = [d(free[k] + dot_row(Y[k], lam)) for k in range(len(free))]
     return qdd, lam, list(factors.D) + list(pivots), list(thresholds) + list(bounds)
 
 
@@ -117,10 +102,10 @@ def contact_impulse(dynamics, contacts, active, tolerance):
     d, chain = dynamics.tape.define, dynamics.chain
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
     Jc, _, velocity = constraint_rows(chain, contacts, dynamics.qd)
-    masks = _masks(dynamics.tape, contacts, active)
-    impulse, pivots, bounds = _masked_solve(dynamics.tape, _delassus(dynamics.tape, factors, Jc, masks), velocity,
-                                            masks, tolerance)
-    v_plus = [d(v + r) for v, r in zip(dynamics.qd, _response(dynamics.tape, factors, Jc, impulse))]
+    Y = _columns(dynamics.tape, factors, Jc)
+    impulse, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, velocity, _masks(dynamics.tape, contacts, active),
+                                            tolerance)
+    v_plus = [d(dynamics.qd[k] + dot_row(Y[k], impulse)) for k in range(len(Y))]
     return v_plus, impulse, list(factors.D) + list(pivots), dynamics.pivot_thresholds(tolerance) + list(bounds)
 
 
