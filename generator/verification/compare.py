@@ -48,8 +48,8 @@ faster than the conditioning explains. The contact functions (contact_dynamics, 
 solve with H and then with the active contacts' Lambda = Jc H^-1 Jc^T (Pinocchio's Delassus
 matrix), so cond_2(H) cond_2(Lambda) takes cond_2(H)'s place. Measured on a fixed-base Solo12
 with its four feet, 8 seeds x 64 states, each state with its own mask (cond(Lambda) up to 4e11
-near a straight knee): the C differs from Pinocchio by at most 0.24 eps cond(H) cond(Lambda)
-(contact_dynamics; 0.14 contact_impulse), so the factor 10 leaves a margin of 40.
+near a straight knee): the C differs from Pinocchio by at most 0.28 eps cond(H) cond(Lambda)
+(contact_dynamics; 0.14 contact_impulse), so the factor 10 leaves a margin of 35.
 
 Trajectory: max over all samples and joints of |q_C(t) - q_ref(t)| <= ``traj_tol`` and
 |qd_C(t) - qd_ref(t)| <= ``traj_qd_tol``. The torque is a function of time evaluated at
