@@ -42,7 +42,8 @@ def panda():
 def states(n: int, precision: str, seed: int = 0):
     """(q, qd, qdd) of COUNT states, ordinary ones with special lanes among them: NaN and inf
     inputs (NOT_FINITE), angles past the inline sin/cos's range (libm's then), a velocity
-    whose square overflows (finite inputs, NOT_FINITE outputs), and huge but finite torques."""
+    whose square overflows (finite inputs, NOT_FINITE outputs), huge but finite torques, and
+    angles of -0 and at the quadrants' edges (the vector sin/cos's signs and zeros, simd.c.j2)."""
     rng = np.random.default_rng(seed)
     q, qd, qdd = (rng.uniform(-3, 3, (COUNT, n)) for _ in range(3))
     huge = 1e160 if precision == "double" else 1e20
@@ -53,6 +54,8 @@ def states(n: int, precision: str, seed: int = 0):
     qd[12, 0] = huge
     qdd[15, :] = huge
     q[COUNT - 1, 0] = np.nan                                 # in the padded last group
+    q[18, :] = -0.0                                          # sin(-0) = +0 in the scalar kernel
+    q[19, :] = np.resize(np.pi / 2 * np.array([1, 2, 3, 4, -1, -2, -3]), n)   # every quadrant's edge
     return q, qd, qdd
 
 
