@@ -13,7 +13,7 @@ import os
 import platform
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import version
 from pathlib import Path
 
@@ -455,6 +455,10 @@ class Measured:
     derivative_data: dict       # their raw records
     bench_s: float              # the timings' wall time
     started: float              # time.perf_counter() at the start of the run
+    # the throughput step (threads_throughput.bench_step): its tables, results and targets' rows
+    throughput_md: list = field(default_factory=list)
+    throughput_data: list = field(default_factory=list)
+    throughput_targets: list = field(default_factory=list)
 
 
 def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
@@ -490,9 +494,13 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
     tgt = _targets(R, flag_sets, planar_cases, floors, spatial, m.generation, m.spatial_generation,
                    m.derivative_data)
     md += m.derivative_md
+    md += m.throughput_md
+    tgt += m.throughput_targets
     md.append("## Targets\n")
     md.append("Ratios are judged on the median over the rounds of generated / the faster Pinocchio build "
-              "(the worse ratio), at every flag set; \"every round\" means the worst round met it too.\n")
+              "(the worse ratio), at every flag set; \"every round\" means the worst round met it too."
+              + (" The throughput rows (≥) are rates' ratios of the throughput table." if m.throughput_targets else "")
+              + "\n")
     md.append(table(["target", "flags", "measured", "limit", "status"], tgt) + "\n")
     md.append(f"Benchmark timings took {m.bench_s:.0f} s; total run {time.perf_counter() - m.started:.0f} s.\n")
 
@@ -505,6 +513,7 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
         "ops": {c.n: c.ops for c in cases} | {n: {"auto": o} for n, o in m.extra_ops.items()},
         "fd_auto_shape": {c.n: c.fd_shape for c in cases}, "generation": m.generation,
         "reference_formulation": m.formulation, "targets": tgt, "derivatives": m.derivative_data,
+        "throughput": m.throughput_data,
     }, indent=1))
     print(text)
     log(f"wrote {out / 'results.md'} and {out / 'results.json'}")

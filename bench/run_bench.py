@@ -21,6 +21,11 @@ What it does, in order:
    lands on all of them. Each program reports, per function, the median over ``--reps``
    repetitions of ~``--target-us`` of back-to-back calls; the tables give the median of
    those per-round medians and their spread (half the range over the rounds).
+   Then (unless ``--no-throughput``) the throughput table: threads_throughput.py once per
+   model (planar7, the Panda) and flag set, unpinned, its threads on every core: states per
+   second of the scalar loop, the vector shim at 4 and 8 lanes (the flags' width), the
+   vector shim over ``--throughput-threads`` threads, Pinocchio's abaInParallel /
+   rneaInParallel and mujoco.rollout at that thread count, and issue 19's targets.
 4. Times ``robot-codegen generate --links N`` as a subprocess for ``--gen-ns`` (wall time
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
@@ -50,6 +55,7 @@ from cases import BENCH_NS, GEN_NS, PAPER_N, operation_counts, planar_case, spat
 from generator.model.planar import uniform_model  # noqa: E402
 from generator.emission.render import generate  # noqa: E402
 from report import Measured, environment, write_report  # noqa: E402
+import threads_throughput  # noqa: E402
 from timing import (time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
                     timed_rounds)
 
@@ -82,6 +88,12 @@ def main(argv=None) -> int:
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     ap.add_argument("--no-derivatives", action="store_true",
                     help="skip the derivatives' rows (bench/derivatives.py)")
+    ap.add_argument("--no-throughput", action="store_true",
+                    help="skip the throughput table (bench/threads_throughput.py: batches, vectors, threads, rollouts)")
+    ap.add_argument("--throughput-threads", type=int, default=os.cpu_count(),
+                    help="the throughput table's thread count, for the generated C, Pinocchio and MuJoCo alike "
+                         "(default: the cores)")
+    ap.add_argument("--throughput-rounds", type=int, default=11, help="the throughput table's rounds")
     args = ap.parse_args(argv)
 
 
@@ -112,6 +124,9 @@ def main(argv=None) -> int:
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
         time_derivatives(ns, cases, tools, flag_sets, out, cpu, timing)
+    # 3c. throughput on every core (threads_throughput.py, a process per model and flag set)
+    throughput = ([], [], []) if args.no_throughput else \
+        threads_throughput.bench_step(flag_sets, out, args.throughput_threads, args.throughput_rounds, log)
     bench_s = time.perf_counter() - t_timing
 
     # 4. generation time / memory (nothing else running now), op counts, reference formulation
@@ -125,7 +140,8 @@ def main(argv=None) -> int:
     # 5. report
     env = environment(args, cpu, flag_sets, tools, load_start)
     write_report(out, args, env, cases, records, ns, Measured(
-        generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started))
+        generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started,
+        *throughput))
     return 0
 
 
