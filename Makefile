@@ -168,7 +168,8 @@ firmware-test: $(BIN)/.installed-test firmware-deps
 # alike, in interleaved rounds; BENCH_CFLAGS="..." times that one flag set instead.
 # BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns '' --rounds 3"; the trees
 # Solo12, TALOS and the Panda with its fingers are among the default --robots, "--floating-base"
-# adds Solo12 and TALOS on a free-flyer root: issue 20's targets).
+# adds Solo12 and TALOS on a free-flyer root: issue 20's targets). Its last timing step is the
+# throughput table of bench-throughput (issue 19; BENCH_ARGS="--no-throughput" skips it).
 # The `bench` extra brings the Eigen headers that Pinocchio's C++ API needs (cmeel-eigen).
 .PHONY: bench
 BENCH_CFLAGS ?=
@@ -183,7 +184,8 @@ bench: $(BIN)/.installed-bench
 
 # Throughput (issue 19): states per second per core and on all cores of the batch entry points
 # (scalar loop, vector shim, threads) and the RK4 rollouts against Pinocchio's abaInParallel /
-# rneaInParallel and mujoco.rollout, planar7 and the Panda at both flag sets (bench/README.md).
+# rneaInParallel and mujoco.rollout, planar7 and the Panda at both flag sets (bench/README.md),
+# printed only (`make bench` puts the same rows into its report).
 .PHONY: bench-throughput
 THROUGHPUT_ARGS ?=
 bench-throughput: $(BIN)/.installed-bench
