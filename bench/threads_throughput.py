@@ -250,10 +250,10 @@ def bench_step(flag_sets, out: Path, threads: int, rounds: int, log=print):
     first = results[0]
     md = ["## Throughput: many states at once (issue 19)\n",
           f"States per second (millions) of a batch of {first['states']} random states through one foreign call "
-          f"(bench/threads_throughput.py): the scalar loop <name>_<f>_batch, the vector shim <name>_<f>_simd at "
-          f"W double lanes, the vector shim over {threads} threads (<name>_<f>_parallel), against Pinocchio's "
+          f"(bench/threads_throughput.py): the scalar loop `<name>_<f>_batch`, the vector shim `<name>_<f>_simd` at "
+          f"W double lanes, the vector shim over {threads} threads (`<name>_<f>_parallel`), against Pinocchio's "
           f"abaInParallel / rneaInParallel (a ModelPool, OpenMP) at the same thread counts; the RK4 rollout is "
-          f"{first['rollouts']} rollouts x {first['steps']} steps of {first['step']:g} s (<name>_rollout_batch) "
+          f"{first['rollouts']} rollouts x {first['steps']} steps of {first['step']:g} s (`<name>_rollout_batch`) "
           f"against mujoco.rollout at the same thread count and step count, a rate counting simulated steps. "
           f"Per core: the work over the CPU time of the median of {first['rounds']} rounds (a thread's for one, "
           "the process's for several); all cores: over the wall time of the best round, which the machine's "
