@@ -20,7 +20,7 @@ code returns for it. A failed lane's outputs are not written. The inline sin/cos
 lane, as the scalar code decides per state: a lane with an angle of a block out of the
 polynomial's range takes libm's values for that block.
 
-Three places compute the scalar code's values by other, cheaper operations, exactly: the
+Three places reach the scalar code's results by other, cheaper operations, exactly: the
 finiteness checks sum x - x over a lane's inputs (outputs), +0 while all are finite and NaN
 from the first that is not, one comparison at the end instead of a mask per value; the
 inline sin/cos takes its quadrant k mod 4 from the two low bits of the rounded k + shift
@@ -29,7 +29,7 @@ the scalar products with even_part, odd_part in {-1, +0, 1} give, + 0 turning -0
 there (simd.c.j2); and a whole group of W states is gathered (scattered) as one vector
 constructor per value, the group's states being contiguous. Measured on the planar 7-link
 arm at -O3 -march=native (gcc 12.2, AMD EPYC with AVX-512, 8 lanes): forward dynamics from
-19.7 to 17.2 ns a state, the scalar loop's 88.
+19.7 to 17.0 ns a state (the status by mask algebra too), the scalar loop's 87.6: 5.1x.
 
 With the scalar code's operations in the same order, each lane is bit for bit the scalar
 function's result wherever the compiler evaluates both as written: IEEE double or single
