@@ -125,7 +125,7 @@ def main(argv=None) -> int:
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
         time_derivatives(ns, cases, tools, flag_sets, out, cpu, timing)
     # 3c. throughput on every core (threads_throughput.py, a process per model and flag set)
-    throughput = ([], [], []) if args.no_throughput else \
+    throughput_md, throughput_data, throughput_targets = ([], [], []) if args.no_throughput else \
         threads_throughput.bench_step(flag_sets, out, args.throughput_threads, args.throughput_rounds, log)
     bench_s = time.perf_counter() - t_timing
 
@@ -141,7 +141,7 @@ def main(argv=None) -> int:
     env = environment(args, cpu, flag_sets, tools, load_start)
     write_report(out, args, env, cases, records, ns, Measured(
         generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started,
-        *throughput))
+        throughput_md=throughput_md, throughput_data=throughput_data, throughput_targets=throughput_targets))
     return 0
 
 
