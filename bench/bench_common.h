@@ -7,7 +7,16 @@
  * of BENCH_POOL pre-generated random states. bench_measure() first doubles `count` until one
  * body run takes at least `target_ns` (and runs the body once more as warm-up), then times
  * `reps` body runs and reports the median, min and quartiles of (run time / count) in ns per
- * call. Results are printed as one JSON object per line on stdout.
+ * call. That is the hot loop (`--calls hot`): the function's code and data stay in L1/L2 from
+ * one call to the next. `--calls cold` (what a user's call costs, bench/README.md: a control
+ * loop does other work between two calls) times each call alone instead: BENCH_EVICT_KIB of
+ * other memory is written first (outside the timed region: the L1 and L2 hold other data,
+ * the function's code and data come from L3), then one call (the body with count 1, state 0)
+ * between lfences and rdtsc (the bench clock off x86; either way the wall time of one call,
+ * whose median over many discards the calls another process interrupted), the empty region's
+ * median subtracted;
+ * reps x BENCH_COLD_CALLS such calls, the median and quartiles over them. Results are printed
+ * as one JSON object per line on stdout.
  */
 #ifndef BENCH_COMMON_H
 #define BENCH_COMMON_H
@@ -44,6 +53,26 @@ static inline double bench_now_ns(void)
     clock_gettime(bench_wall_clock ? CLOCK_MONOTONIC : CLOCK_THREAD_CPUTIME_ID, &ts);
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
+
+/* --calls cold: each call timed alone after BENCH_EVICT_KIB written elsewhere (above). */
+static int bench_cold_calls = 0;
+#define BENCH_EVICT_KIB 1024
+#define BENCH_COLD_CALLS 8
+
+#if defined(__x86_64__) || defined(__i386__)
+#include <x86intrin.h>
+static inline double bench_ticks(void)
+{
+    unsigned aux;
+    double t;
+    _mm_lfence();
+    t = (double)__rdtscp(&aux);
+    _mm_lfence();
+    return t;
+}
+#else
+static inline double bench_ticks(void) { return bench_now_ns(); }
+#endif
 
 /* xorshift64*: the same seed gives the same states in every program. */
 typedef struct { uint64_t s; } bench_rng;
@@ -142,14 +171,63 @@ static inline double bench_quantile(const double *sorted, int m, double p)
     return sorted[lo] + (pos - lo) * (sorted[hi] - sorted[lo]);
 }
 
+static inline bench_result bench_summary(double *v, int m, long count, int reps)
+{
+    bench_result res;
+    qsort(v, (size_t)m, sizeof(double), bench_cmp_double);
+    res.median = bench_quantile(v, m, 0.5);
+    res.p25 = bench_quantile(v, m, 0.25);
+    res.p75 = bench_quantile(v, m, 0.75);
+    res.min = v[0];
+    res.count = count;
+    res.reps = reps;
+    return res;
+}
+
+/* --calls cold (the header's comment): ns per call, each call alone after the eviction. */
+static inline bench_result bench_measure_cold(bench_body body, void *ctx, int reps)
+{
+    static double per_call[BENCH_MAX_REPS * BENCH_COLD_CALLS];
+    static volatile unsigned char evict[BENCH_EVICT_KIB * 1024];
+    const int m = reps * BENCH_COLD_CALLS;
+    struct timespec ts;
+    double t0, c0, per_ns, empty;
+    int k;
+    /* ticks per ns over 10 ms of the wall clock (both count while another process runs) */
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    t0 = (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+    c0 = bench_ticks();
+    do {
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        per_ns = (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec - t0;
+    } while (per_ns < 1e7);
+    per_ns = (bench_ticks() - c0) / per_ns;
+    for (k = 0; k < m; ++k) {
+        double a = bench_ticks();
+        per_call[k] = bench_ticks() - a;
+    }
+    qsort(per_call, (size_t)m, sizeof(double), bench_cmp_double);
+    empty = per_call[m / 2];
+    body(ctx, 1);   /* first-touch of the function's data (page faults are not a call's cost) */
+    for (k = 0; k < m; ++k) {
+        size_t i;
+        double a;
+        for (i = 0; i < sizeof evict; i += 64) evict[i] += 1;
+        a = bench_ticks();
+        body(ctx, 1);
+        per_call[k] = (bench_ticks() - a - empty) / per_ns;
+    }
+    return bench_summary(per_call, m, 1, reps);
+}
+
 static inline bench_result bench_measure(bench_body body, void *ctx, int reps, double target_ns)
 {
     static double per_call[BENCH_MAX_REPS];
-    bench_result res;
     long count = 1;
     int r;
     if (reps > BENCH_MAX_REPS) reps = BENCH_MAX_REPS;
     if (reps < 1) reps = 1;
+    if (bench_cold_calls) return bench_measure_cold(body, ctx, reps);
     double best = 1e300;
     for (;;) {   /* calibrate: grow count to ~1/8 of the target, then size it from the fastest of 3 runs */
         double t0 = bench_now_ns();
@@ -171,22 +249,16 @@ static inline bench_result bench_measure(bench_body body, void *ctx, int reps, d
         body(ctx, count);
         per_call[r] = (bench_now_ns() - t0) / (double)count;
     }
-    qsort(per_call, (size_t)reps, sizeof(double), bench_cmp_double);
-    res.median = bench_quantile(per_call, reps, 0.5);
-    res.p25 = bench_quantile(per_call, reps, 0.25);
-    res.p75 = bench_quantile(per_call, reps, 0.75);
-    res.min = per_call[0];
-    res.count = count;
-    res.reps = reps;
-    return res;
+    return bench_summary(per_call, reps, count, reps);
 }
 
 static inline void bench_print(const char *engine, int n, const char *fn, bench_result r)
 {
     printf("{\"type\": \"time\", \"engine\": \"%s\", \"n\": %d, \"fn\": \"%s\", "
            "\"median_ns\": %.3f, \"min_ns\": %.3f, \"p25_ns\": %.3f, \"p75_ns\": %.3f, "
-           "\"calls_per_rep\": %ld, \"reps\": %d, \"clock\": \"%s\"}\n",
-           engine, n, fn, r.median, r.min, r.p25, r.p75, r.count, r.reps, bench_wall_clock ? "wall" : "cpu");
+           "\"calls_per_rep\": %ld, \"reps\": %d, \"clock\": \"%s\", \"calls\": \"%s\"}\n",
+           engine, n, fn, r.median, r.min, r.p25, r.p75, r.count, r.reps, bench_wall_clock ? "wall" : "cpu",
+           bench_cold_calls ? "cold" : "hot");
     fflush(stdout);
 }
 
@@ -204,9 +276,10 @@ static inline void bench_print_vector(const char *engine, int n, const char *wha
 
 /* Command line shared by all the programs:
  *   [MODEL] [--reps R] [--target-us T] [--paper] [--fns NAME,NAME,...] [--no-values]
- *   [--clock cpu|wall] [--quats I,J,...]
+ *   [--clock cpu|wall] [--calls hot|cold] [--quats I,J,...]
  * --fns limits the timed functions to those named (default: every one the program has);
- * --paper also times the paper case; --no-values skips the agreement-check output; --quats
+ * --paper also times the paper case; --no-values skips the agreement-check output; --calls
+ * cold times each call alone with cold caches (bench_measure_cold); --quats
  * gives the offsets in q of the model's quaternions (bench_make_manifold_states). */
 typedef struct {
     int reps;
@@ -244,10 +317,18 @@ static inline bench_options bench_parse(int argc, char **argv)
             }
             bench_wall_clock = !strcmp(which, "wall");
         }
+        else if (!strcmp(argv[i], "--calls") && i + 1 < argc) {
+            const char *which = argv[++i];
+            if (strcmp(which, "hot") && strcmp(which, "cold")) {
+                fprintf(stderr, "%s: --calls is hot or cold, not %s\n", argv[0], which);
+                exit(2);
+            }
+            bench_cold_calls = !strcmp(which, "cold");
+        }
         else if (argv[i][0] != '-' && !o.path) o.path = argv[i];
         else {
             fprintf(stderr, "usage: %s [MODEL] [--reps R] [--target-us T] [--paper] [--fns A,B,...] "
-                    "[--no-values] [--clock cpu|wall] [--quats I,J,...]\n", argv[0]);
+                    "[--no-values] [--clock cpu|wall] [--calls hot|cold] [--quats I,J,...]\n", argv[0]);
             exit(2);
         }
     }

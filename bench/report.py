@@ -439,6 +439,7 @@ def environment(args, cpu, flag_sets, tools, load_start) -> dict:
         "flag_sets": flag_sets, "python": platform.python_version(),
         "pinocchio": _version("pin"), "mujoco": _version("mujoco"), "eigen": str(tools.eigen),
         "rounds": args.rounds, "reps": args.reps, "target_us": args.target_us, "clock": args.clock,
+        "calls": args.calls,
         "loadavg_start": load_start, "loadavg_end": os.getloadavg(), "cores": os.cpu_count(),
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
     }
@@ -471,11 +472,19 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
         f"{', '.join(f'`{f}`' for f in flag_sets)}. Pinocchio {env['pinocchio']}, MuJoCo {env['mujoco']}. "
         f"Load average (1 min) at start / end: {load_start[0]:.2f} / {env['loadavg_end'][0]:.2f} on "
         f"{os.cpu_count()} cores. {args.rounds} interleaved rounds (every flag set, robot and engine once "
-        f"a round); in each, a function's time is the median over {args.reps} repetitions of "
-        f"~{args.target_us:.0f} µs of back-to-back calls on 256 pre-generated random states (q in "
-        "[-π, π]), ns per call, "
-        + ("by the timing thread's CPU time (time the scheduler gives to other processes is not "
-           "counted)" if args.clock == "cpu" else "by the wall clock")
+        # 8 = bench_common.h's BENCH_COLD_CALLS per repetition
+        + (f"a round); in each, a function's time is the median over {args.reps} × 8 calls, each "
+           "timed alone (rdtsc between lfences, the TSC calibrated against the clock) after 1 MiB "
+           "of other memory was written, so its code and data come from L3 as in a control loop "
+           "that does other work between calls (a user's call; `--calls hot` times the hot loop "
+           "instead), on one pre-generated random state (q in [-π, π]), ns per call"
+           if args.calls == "cold" else
+           f"a round); in each, a function's time is the median over {args.reps} repetitions of "
+           f"~{args.target_us:.0f} µs of back-to-back calls (a hot loop: code and data warm in L1/L2, "
+           "a throughput-style number; the default `--calls cold` times a user's call) on 256 "
+           "pre-generated random states (q in [-π, π]), ns per call, "
+           + ("by the timing thread's CPU time (time the scheduler gives to other processes is not "
+              "counted)" if args.clock == "cpu" else "by the wall clock"))
         + ". Tables give the **median over the rounds ± half their range**. "
         "`pin` = Pinocchio compiled header-only in the benchmark with the same flags; `pin.so` = "
         "Pinocchio's precompiled instantiations in the wheel's libpinocchio_default.so (its own "
@@ -502,8 +511,9 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
         "environment": env, "ns": ns, "records": records,
         # the tables above as data: what `make bench-docs` renders README.md and docs/ from
         "report": report_blocks(text),
-        "ops": {c.n: c.ops for c in cases} | {n: {"auto": o} for n, o in m.extra_ops.items()},
-        "fd_auto_shape": {c.n: c.fd_shape for c in cases}, "generation": m.generation,
+        # keyed by model name: the Panda and planar7 both have 7 joints
+        "ops": {c.name: c.ops for c in cases} | {f"planar{n}": {"auto": o} for n, o in m.extra_ops.items()},
+        "fd_auto_shape": {c.name: c.fd_shape for c in cases}, "generation": m.generation,
         "reference_formulation": m.formulation, "targets": tgt, "derivatives": m.derivative_data,
     }, indent=1))
     print(text)

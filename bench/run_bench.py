@@ -78,6 +78,10 @@ def main(argv=None) -> int:
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="time by the timing thread's CPU time (default: what the scheduler gives other "
                          "processes on a shared machine is not counted) or by the wall clock")
+    ap.add_argument("--calls", choices=("cold", "hot"), default="cold",
+                    help="cold (default): what a user's call costs, each call timed alone after 1 MiB of "
+                         "other memory is written (bench_common.h); hot: back-to-back calls on 256 states, "
+                         "code and data warm in L1/L2 (a throughput-style number)")
     ap.add_argument("--no-formulation", action="store_true",
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     ap.add_argument("--no-derivatives", action="store_true",
@@ -107,7 +111,7 @@ def main(argv=None) -> int:
     ref_exes = {flags: {e: b.wait() for e, b in bs.items()} for flags, bs in refs.items()}
 
     # 3. timings: interleaved rounds, pinned; 3b. the derivatives (derivatives.py: its own programs)
-    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us), "--clock", args.clock]
+    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us), "--clock", args.clock, "--calls", args.calls]
     t_timing = time.perf_counter()
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
