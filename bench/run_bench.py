@@ -18,9 +18,11 @@ What it does, in order:
    every case and flag set is written and compiled (a separate translation unit, no LTO).
 3. Times (timing.py) everything in ``--rounds`` interleaved rounds: every round runs every flag set,
    every case and every engine once, pinned to one core, so a slow phase of the machine
-   lands on all of them. Each program reports, per function, the median over ``--reps``
-   repetitions of ~``--target-us`` of back-to-back calls; the tables give the median of
-   those per-round medians and their spread (half the range over the rounds).
+   lands on all of them. Each program reports, per function, the median over ``--reps`` x 8
+   calls each timed alone with cold caches (``--calls cold``, a user's call, bench_common.h),
+   or over ``--reps`` repetitions of ~``--target-us`` of back-to-back calls (``--calls hot``,
+   throughput-style); the tables give the median of those per-round medians and their spread
+   (half the range over the rounds).
 4. Times ``robot-codegen generate --links N`` as a subprocess for ``--gen-ns`` (wall time
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and

@@ -43,7 +43,7 @@ CONFIGS = (
 SAME_TU = ("bench: independent calls, block timer, pool", "user: chain, per-call timer, walk")
 
 
-def build(model: str, flag_sets, out: Path, tools: Toolchain) -> tuple[Path, dict]:
+def build(model: str, flag_sets, out: Path, tools: Toolchain, engines) -> tuple[Path, dict]:
     """The model file and {flags: {engine: exe}}."""
     path, tip = SPATIAL[model]
     gen_dir = out / "gen"
@@ -82,6 +82,8 @@ def build(model: str, flag_sets, out: Path, tools: Toolchain) -> tuple[Path, dic
         pending.append((flags, builds))
     for flags, builds in pending:   # one at a time: a header-only build takes minutes and GiBs
         for engine, b in builds.items():
+            if engine.split("_same_tu")[0] not in engines:
+                continue
             if not b.fresh():
                 log(f"building {b.output.name} for {flags}")
             b.start()
@@ -103,6 +105,7 @@ def main(argv=None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--cflags", action="append", default=None, help="flag sets (repeatable; default both)")
     ap.add_argument("--fns", default=",".join(FNS))
+    ap.add_argument("--engines", default="generated,pinocchio,pinocchio_so")
     ap.add_argument("--cpu", default="1", help="core to pin to, or 'none'")
     ap.add_argument("--out", default=str(ROOT / "build" / "user_call"))
     args = ap.parse_args(argv)
@@ -111,16 +114,17 @@ def main(argv=None) -> int:
     cpu = None if args.cpu == "none" else int(args.cpu)
     out = Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    model_file, exes = build(args.model, flag_sets, out, Toolchain.find())
+    engines = args.engines.split(",")
+    model_file, exes = build(args.model, flag_sets, out, Toolchain.find(), engines)
     records = []
     for rnd in range(args.rounds):
         log(f"round {rnd + 1}/{args.rounds}")
         for flags in flag_sets:
             for fn in fns:
                 for label, opts in CONFIGS:
-                    engines = ["generated", "pinocchio", "pinocchio_so"]
-                    engines += ["generated_same_tu"] if label in SAME_TU else []
-                    for engine in engines:
+                    runs = [e for e in ("generated", "pinocchio", "pinocchio_so") if e in engines]
+                    runs += ["generated_same_tu"] if label in SAME_TU and "generated" in engines else []
+                    for engine in runs:
                         model = [] if engine.startswith("generated") else [str(model_file)]
                         r = run([str(exes[flags][engine]), *model, "--fn", fn, *opts], cpu)
                         records.append(dict(r, engine=engine, flags=flags, config=label, round=rnd))
@@ -145,9 +149,9 @@ def table(records, flag_sets, fns) -> str:
             for label, _ in CONFIGS:
                 g, s, p, so = (med(flags, fn, label, e) for e in
                                ("generated", "generated_same_tu", "pinocchio", "pinocchio_so"))
-                ratio = statistics.median(a / min(b, c) for a, b, c in zip(g, p, so))
+                ratio = f"{statistics.median(a / min(b, c) for a, b, c in zip(g, p, so)):.3f}" if p and so else ""
                 cell = lambda v: f"{statistics.median(v):,.0f}" if v else ""  # noqa: E731
-                lines.append(f"| {fn} | {label} | {cell(g)} | {cell(s)} | {cell(p)} | {cell(so)} | {ratio:.3f} |")
+                lines.append(f"| {fn} | {label} | {cell(g)} | {cell(s)} | {cell(p)} | {cell(so)} | {ratio} |")
     return "\n".join(lines)
 
 

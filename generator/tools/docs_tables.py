@@ -221,10 +221,11 @@ def _ops(kinds: str) -> str:
 def measured_on(env: dict) -> str:
     start, end = env["loadavg_start"][0], env["loadavg_end"][0]
     source = f" ({env['source']})" if env.get("source") else ""
-    calls = {"cold": "each call timed alone with cold caches, a user's call",
-             "hot": "back-to-back calls with warm caches, a throughput-style number"}[env.get("calls", "hot")]
-    return (f"one `make bench` run on {env['date']}: {env['cpu']}, {env['cores']} cores, timings "
-            f"({calls}) pinned to one core, load average (1 min) {start:.2f} at its start and {end:.2f} at its "
+    # a run before --calls (issue 19) timed the hot loop and says nothing
+    calls = {"cold": " (each call alone with cold caches: a user's call)",
+             "hot": " (back-to-back calls, warm caches: throughput-style)"}.get(env.get("calls"), "")
+    return (f"one `make bench` run on {env['date']}: {env['cpu']}, {env['cores']} cores, timings"
+            f"{calls} pinned to one core, load average (1 min) {start:.2f} at its start and {end:.2f} at its "
             f"end; {env['cc']}, Pinocchio {env['pinocchio']}, MuJoCo {env['mujoco']}{source}")
 
 
