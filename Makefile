@@ -165,7 +165,9 @@ firmware-test: $(BIN)/.installed-test firmware-deps
 # --- Benchmark (issue 6): generated C vs Pinocchio's C++ RNEA/ABA/CRBA and MuJoCo's C RK4 ---
 # Not a test: prints markdown tables and writes build/bench/results.{md,json} (bench/README.md).
 # By default both flag sets, -O2 and -O3 -march=native, each for the generated C and Pinocchio
-# alike, in interleaved rounds; BENCH_CFLAGS="..." times that one flag set instead.
+# alike, in interleaved rounds; BENCH_CFLAGS="..." times that one flag set instead. It times a
+# user's call (each call alone with cold caches, bench/README.md); BENCH_ARGS="--calls hot" the
+# back-to-back loop (throughput-style).
 # BENCH_ARGS are passed to bench/run_bench.py (e.g. "--ns 7,30 --gen-ns '' --rounds 3"; the trees
 # Solo12, TALOS and the Panda with its fingers are among the default --robots, "--floating-base"
 # adds Solo12 and TALOS on a free-flyer root: issue 20's targets).
