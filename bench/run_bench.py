@@ -18,9 +18,11 @@ What it does, in order:
    every case and flag set is written and compiled (a separate translation unit, no LTO).
 3. Times (timing.py) everything in ``--rounds`` interleaved rounds: every round runs every flag set,
    every case and every engine once, pinned to one core, so a slow phase of the machine
-   lands on all of them. Each program reports, per function, the median over ``--reps``
-   repetitions of ~``--target-us`` of back-to-back calls; the tables give the median of
-   those per-round medians and their spread (half the range over the rounds).
+   lands on all of them. Each program reports, per function, the median over ``--reps`` x 8
+   calls each timed alone with cold caches (``--calls cold``, a user's call, bench_common.h),
+   or over ``--reps`` repetitions of ~``--target-us`` of back-to-back calls (``--calls hot``,
+   throughput-style); the tables give the median of those per-round medians and their spread
+   (half the range over the rounds).
    Then (unless ``--no-throughput``) the throughput table: threads_throughput.py once per
    model (planar7, the Panda) and flag set, unpinned, its threads on every core: states per
    second of the scalar loop, the vector shim at 4 and 8 lanes (the flags' width), the
@@ -84,6 +86,10 @@ def main(argv=None) -> int:
     ap.add_argument("--clock", choices=("cpu", "wall"), default="cpu",
                     help="time by the timing thread's CPU time (default: what the scheduler gives other "
                          "processes on a shared machine is not counted) or by the wall clock")
+    ap.add_argument("--calls", choices=("cold", "hot"), default="cold",
+                    help="cold (default): what a user's call costs, each call timed alone after 1 MiB of "
+                         "other memory is written (bench_common.h); hot: back-to-back calls on 256 states, "
+                         "code and data warm in L1/L2 (a throughput-style number)")
     ap.add_argument("--no-formulation", action="store_true",
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     ap.add_argument("--no-derivatives", action="store_true",
@@ -119,7 +125,7 @@ def main(argv=None) -> int:
     ref_exes = {flags: {e: b.wait() for e, b in bs.items()} for flags, bs in refs.items()}
 
     # 3. timings: interleaved rounds, pinned; 3b. the derivatives (derivatives.py: its own programs)
-    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us), "--clock", args.clock]
+    timing = ["--reps", str(args.reps), "--target-us", str(args.target_us), "--clock", args.clock, "--calls", args.calls]
     t_timing = time.perf_counter()
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
