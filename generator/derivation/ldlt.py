@@ -77,28 +77,37 @@ def ldlt_solve(tape: Tape, H, b, parents=None):
 
 
 def solve_factored(tape: Tape, f: LDLT, b):
+    return finish_solve(tape, f, half_solve(tape, f, b))
+
+
+def half_solve(tape: Tape, f: LDLT, b):
+    """The first half of H x = b: y = L^-1 b (dense) or L^-T b (a tree, leaves to base: y_i =
+    b_i - sum over the rows k below i of L_ki y_k). Either way H^-1 = G^T D^-1 G with G the
+    half solve, so x^T H^-1 z = y^T D^-1 y' of the two halves; on a tree y keeps b's support
+    when b is nonzero on a body's ancestors only (a frame's Jacobian row): only they are below
+    a nonzero entry."""
     d, n, L = tape.define, len(b), f.L
-    if f.parents is not None:
-        return _tree_solve(tape, f, b)
     y = [None] * n
+    if f.parents is not None:
+        for i in reversed(range(n)):
+            y[i] = d(b[i] - sp.Add(*(L[k][i] * y[k] for k in subtree(f.parents, i)[1:])))
+        return y
     for i in range(n):
         y[i] = d(b[i] - sp.Add(*(L[i][k] * y[k] for k in range(i))))
+    return y
+
+
+def finish_solve(tape: Tape, f: LDLT, y):
+    """x = G^T D^-1 y from a half solve's y (dense: L^T x = D^-1 y, last to first; a tree:
+    L x = D^-1 y base to leaves, x_i = y_i / D_i - sum over the ancestors j of L_ij x_j)."""
+    d, n, L = tape.define, len(y), f.L
     x = [None] * n
+    if f.parents is not None:
+        for i in range(n):
+            x[i] = d(y[i] * f.Dinv[i] - sp.Add(*(L[i][j] * x[j] for j in ancestors(f.parents, i))))
+        return x
     for i in reversed(range(n)):
         x[i] = d(y[i] * f.Dinv[i] - sp.Add(*(L[k][i] * x[k] for k in range(i + 1, n))))
-    return x
-
-
-def _tree_solve(tape: Tape, f: LDLT, b):
-    """L^T y = b leaves to base (y_i = b_i - sum over the children-side rows k of L_ki y_k),
-    then L x = D^-1 y base to leaves (x_i = y_i / D_i - sum over the ancestors j of L_ij x_j)."""
-    d, n, L, parents = tape.define, len(b), f.L, f.parents
-    y = [None] * n
-    for i in reversed(range(n)):
-        y[i] = d(b[i] - sp.Add(*(L[k][i] * y[k] for k in subtree(parents, i)[1:])))
-    x = [None] * n
-    for i in range(n):
-        x[i] = d(y[i] * f.Dinv[i] - sp.Add(*(L[i][j] * x[j] for j in ancestors(parents, i))))
     return x
 
 

@@ -7,24 +7,31 @@ point contact, all 6 of a welded one.
 
 Constrained dynamics. With the active contacts' rows Jc (3 or 6 a contact, m in all),
 H qdd + h = tau + Jc^T lambda and Jc qdd = -(gamma + Kd Jc qd) (Baumgarte's velocity term, Kd
-the model's contact damping, 1/s; 0: none): qdd = qdd_free + Y lambda with qdd_free =
-H^-1 (tau - h) and the columns Y = H^-1 Jc^T, both solved with the one (tree) LDL^T of H; then
+the model's contact damping, 1/s; 0: none): qdd = qdd_free + H^-1 Jc^T lambda with qdd_free =
+H^-1 (tau - h), solved with the one (tree) LDL^T of H; then
 
-  Lambda lambda = -(Jc qdd_free + gamma + Kd Jc qd),   Lambda = Jc Y = Jc H^-1 Jc^T.
+  Lambda lambda = -(Jc qdd_free + gamma + Kd Jc qd),   Lambda = Jc H^-1 Jc^T = Z^T D^-1 Z.
 
-Every contact's columns of Y are computed; the run-time mask (active[c] != 0) takes contact c
+Z = G Jc^T is the half solve of ldlt.py (H^-1 = G^T D^-1 G: G = L^-T on a tree, L^-1 dense),
+one column per row of Jc. On a tree a contact's rows are nonzero on its frame's ancestors only,
+and so is its column of Z (the leaves-to-base substitution reaches only those): Lambda's entry
+for two contacts sums over their common ancestors (a quadruped's feet: the base's 6), not nv,
+and H^-1 Jc^T lambda is G^T D^-1 (Z lambda), one finishing substitution, not m columns of
+H^-1 Jc^T (Pinocchio's constraint Cholesky uses the same tree sparsity).
+
+Every contact's columns of Z are computed; the run-time mask (active[c] != 0) takes contact c
 out by replacing its rows and columns of Lambda with the identity's and its right-hand side
 with 0, so its lambda is 0 and the m x m solve is the active rows' own: a dense LDL^T whose
 pivots are checked as H's, each against its own diagonal entry of Lambda (an active set whose
 rows are dependent, two coincident feet, leaves a pivot at rounding level: NOT_POSITIVE_DEFINITE).
 An impact (Pinocchio's impulseDynamics, no restitution) is the same solve at the velocity level:
-v+ = v- + Y P, Lambda P = -Jc v-.
+v+ = v- + H^-1 Jc^T P, Lambda P = -Jc v-.
 """
 from __future__ import annotations
 
 import sympy as sp
 
-from ..ldlt import ldlt_factor, solve_factored
+from ..ldlt import finish_solve, half_solve, ldlt_factor, solve_factored
 from .frame_kinematics import frame_accelerations_drift, frame_jacobians
 from .vectors import total
 
@@ -54,30 +61,42 @@ def _masks(tape, contacts, active):
     return out
 
 
-def _masked_solve(tape, Jc, Y, rhs, masks, tolerance):
-    """(x, pivots, thresholds): Lambda' x = -masks * rhs with Lambda' = Jc Y on the active rows
+def _masked_solve(tape, Lam, rhs, masks, tolerance):
+    """(x, pivots, thresholds): Lambda' x = -masks * rhs with Lambda' = Lam on the active rows
     and columns, the identity's elsewhere (module doc); pivots checked against tolerance times
     their own diagonal entry of Lambda'."""
-    d, m = tape.define, len(Jc)
-    nv = len(Jc[0]) if m else 0
+    d, m = tape.define, len(Lam)
     L = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i, m):
-            entry = d(sp.Add(*(Jc[i][k] * Y[k][j] for k in range(nv) if Jc[i][k] != 0 and Y[k][j] != 0)))
             if i == j:
-                L[i][i] = d(masks[i] * entry + 1 - masks[i])
+                L[i][i] = d(masks[i] * Lam[i][i] + 1 - masks[i])
             else:
-                L[i][j] = L[j][i] = d(masks[i] * masks[j] * entry)
+                L[i][j] = L[j][i] = d(masks[i] * masks[j] * Lam[i][j])
     factors = ldlt_factor(tape, L)
     b = [d(-masks[i] * rhs[i]) for i in range(m)]
     x = solve_factored(tape, factors, b)
     return x, factors.D, [d(tolerance * L[i][i]) for i in range(m)]
 
 
-def _columns(tape, factors, Jc):
-    """Y = H^-1 Jc^T (nv x m, nested rows) from the factors of H."""
-    cols = [solve_factored(tape, factors, row) for row in Jc]
-    return [[col[k] for col in cols] for k in range(len(Jc[0]))]
+def _half_columns(tape, factors, Jc):
+    """Z = G Jc^T (per row of Jc its half solve, module doc) and Lambda = Z^T D^-1 Z (m x m
+    nested, symmetric), each entry over the rows where both columns are nonzero."""
+    Z = [half_solve(tape, factors, row) for row in Jc]
+    scaled = [[tape.define(z * dinv) if z != 0 else 0 for z, dinv in zip(col, factors.Dinv)] for col in Z]
+    m = len(Z)
+    Lam = [[None] * m for _ in range(m)]
+    for i in range(m):
+        for j in range(i, m):
+            Lam[i][j] = Lam[j][i] = tape.define(dot_row(Z[i], scaled[j]))
+    return Z, Lam
+
+
+def _correction(tape, factors, Z, x):
+    """H^-1 Jc^T x = G^T D^-1 (Z x)."""
+    return finish_solve(tape, factors, [tape.define(total(*(col[k] * xi for col, xi in zip(Z, x) if col[k] != 0
+                                                            and xi != 0)))
+                                        for k in range(len(factors.D))])
 
 
 def contact_dynamics(dynamics, contacts, tau, active, damping, tolerance):
@@ -89,23 +108,23 @@ def contact_dynamics(dynamics, contacts, tau, active, damping, tolerance):
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
     free = solve_factored(dynamics.tape, factors, drive)
     Jc, gamma, velocity = constraint_rows(chain, contacts, dynamics.qd)
-    Y = _columns(dynamics.tape, factors, Jc)
+    Z, Lam = _half_columns(dynamics.tape, factors, Jc)
     rhs = [d(dot_row(row, free) + g + damping * s) for row, g, s in zip(Jc, gamma, velocity)]
-    lam, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, rhs, _masks(dynamics.tape, contacts, active), tolerance)
-    qdd = [d(free[k] + dot_row(Y[k], lam)) for k in range(len(free))]
+    lam, pivots, bounds = _masked_solve(dynamics.tape, Lam, rhs, _masks(dynamics.tape, contacts, active), tolerance)
+    qdd = [d(f + c) for f, c in zip(free, _correction(dynamics.tape, factors, Z, lam))]
     return qdd, lam, list(factors.D) + list(pivots), list(thresholds) + list(bounds)
 
 
 def contact_impulse(dynamics, contacts, active, tolerance):
     """(v_plus, impulse, pivots, thresholds) for the velocity before the impact in the
-    dynamics' qd: v+ = v- + Y P, Lambda P = -Jc v- on the active contacts."""
+    dynamics' qd: v+ = v- + H^-1 Jc^T P, Lambda P = -Jc v- on the active contacts."""
     d, chain = dynamics.tape.define, dynamics.chain
     factors = ldlt_factor(dynamics.tape, dynamics.mass_matrix(), chain.dof_parents())
     Jc, _, velocity = constraint_rows(chain, contacts, dynamics.qd)
-    Y = _columns(dynamics.tape, factors, Jc)
-    impulse, pivots, bounds = _masked_solve(dynamics.tape, Jc, Y, velocity, _masks(dynamics.tape, contacts, active),
+    Z, Lam = _half_columns(dynamics.tape, factors, Jc)
+    impulse, pivots, bounds = _masked_solve(dynamics.tape, Lam, velocity, _masks(dynamics.tape, contacts, active),
                                             tolerance)
-    v_plus = [d(dynamics.qd[k] + dot_row(Y[k], impulse)) for k in range(len(Y))]
+    v_plus = [d(v + c) for v, c in zip(dynamics.qd, _correction(dynamics.tape, factors, Z, impulse))]
     return v_plus, impulse, list(factors.D) + list(pivots), dynamics.pivot_thresholds(tolerance) + list(bounds)
 
 
