@@ -13,7 +13,7 @@ import os
 import platform
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib.metadata import version
 from pathlib import Path
 
@@ -455,6 +455,9 @@ class Measured:
     derivative_data: dict       # their raw records
     bench_s: float              # the timings' wall time
     started: float              # time.perf_counter() at the start of the run
+    wholebody_md: str = ""      # the whole-body tables (wholebody.py)
+    wholebody_targets: list = field(default_factory=list)   # their rows of the targets table
+    wholebody_data: dict = field(default_factory=dict)      # their raw records and op counts
 
 
 def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
@@ -490,6 +493,9 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
     tgt = _targets(R, flag_sets, planar_cases, floors, spatial, m.generation, m.spatial_generation,
                    m.derivative_data)
     md += m.derivative_md
+    if m.wholebody_md:
+        md.append(m.wholebody_md)
+    tgt += m.wholebody_targets
     md.append("## Targets\n")
     md.append("Ratios are judged on the median over the rounds of generated / the faster Pinocchio build "
               "(the worse ratio), at every flag set; \"every round\" means the worst round met it too.\n")
@@ -505,6 +511,7 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
         "ops": {c.n: c.ops for c in cases} | {n: {"auto": o} for n, o in m.extra_ops.items()},
         "fd_auto_shape": {c.n: c.fd_shape for c in cases}, "generation": m.generation,
         "reference_formulation": m.formulation, "targets": tgt, "derivatives": m.derivative_data,
+        "wholebody": m.wholebody_data,
     }, indent=1))
     print(text)
     log(f"wrote {out / 'results.md'} and {out / 'results.json'}")

@@ -25,6 +25,8 @@ What it does, in order:
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
    times the paper's reference formulation (symbolic 7-link H_53 and n = 4, numeric n = 15).
+   Before that, the whole-body rows (wholebody.py: frames, centre of mass, A_G, contact
+   dynamics of Solo12 and TALOS floating, their own programs and rounds; ``--no-wholebody``).
 5. Prints (report.py) markdown tables and writes ``results.md`` and ``results.json`` under ``--out``; the
    JSON's ``report`` holds the same tables as data, which ``make bench-docs`` makes
    docs/benchmarks.json and renders into README.md and docs/benchmarks.md.
@@ -50,7 +52,8 @@ from cases import BENCH_NS, GEN_NS, PAPER_N, operation_counts, planar_case, spat
 from generator.model.planar import uniform_model  # noqa: E402
 from generator.emission.render import generate  # noqa: E402
 from report import Measured, environment, write_report  # noqa: E402
-from timing import (time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
+from wholebody import ROBOTS as WHOLEBODY_ROBOTS, run as time_wholebody  # noqa: E402
+from timing import (run_json, time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
                     timed_rounds)
 
 
@@ -82,6 +85,9 @@ def main(argv=None) -> int:
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     ap.add_argument("--no-derivatives", action="store_true",
                     help="skip the derivatives' rows (bench/derivatives.py)")
+    ap.add_argument("--no-wholebody", action="store_true",
+                    help="skip the whole-body rows (bench/wholebody.py: Solo12 and TALOS of --robots, floating, "
+                         "with their contacts)")
     args = ap.parse_args(argv)
 
 
@@ -112,6 +118,9 @@ def main(argv=None) -> int:
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
         time_derivatives(ns, cases, tools, flag_sets, out, cpu, timing)
+    robots = [r.strip() for r in args.robots.split(",") if r.strip() in WHOLEBODY_ROBOTS]
+    wholebody = ("", [], {}) if args.no_wholebody or not robots else \
+        time_wholebody(robots, flag_sets, out, tools, args.rounds, timing, cpu, run_json)
     bench_s = time.perf_counter() - t_timing
 
     # 4. generation time / memory (nothing else running now), op counts, reference formulation
@@ -125,7 +134,8 @@ def main(argv=None) -> int:
     # 5. report
     env = environment(args, cpu, flag_sets, tools, load_start)
     write_report(out, args, env, cases, records, ns, Measured(
-        generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started))
+        generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started,
+        *wholebody))
     return 0
 
 
