@@ -347,8 +347,10 @@ def main(argv=None) -> int:
     load = os.getloadavg()[0]
     md, targets, data = run(names, flag_sets, out, tools, args.rounds,
                             ["--reps", str(args.reps), "--target-us", str(args.target_us)], cpu, run_json)
-    text = md + "\n" + _table(["target", "flags", "measured", "limit", "status"], targets) + "\n"
-    text += f"\nLoad average (1 min) at start / end: {load:.2f} / {os.getloadavg()[0]:.2f}.\n"
+    text = "\n".join([md, "## Whole-body targets\n", _table(["target", "flags", "measured", "limit", "status"],
+                                                                targets) + "\n",
+                      f"Load average (1 min) at start / end: {load:.2f} / {os.getloadavg()[0]:.2f}; "
+                      f"{args.rounds} rounds of {args.reps} repetitions of ~{args.target_us:g} µs.\n"])
     (out / "wholebody.md").write_text(text)
     (out / "wholebody.json").write_text(json.dumps({"targets": targets, **data}, indent=1))
     print(text)

@@ -209,6 +209,42 @@ SPATIAL_ROWS = (("mass_matrix", "mass matrix vs CRBA"), ("coriolis", "C·qd vs R
                 ("forward_dynamics", "forward dynamics vs ABA"), ("dynamics", "`dynamics` vs three calls"))
 
 
+# issue 21's whole-body rows (bench/wholebody.py): the functions with targets, per robot
+WHOLEBODY_ROBOTS = (("solo12_floating", "Solo12"), ("talos_floating", "TALOS"))
+WHOLEBODY_ROWS = (("frame_jacobians", "frame Jacobians vs computeJointJacobians + getFrameJacobian", "0.25"),
+                  ("centroidal_momentum_matrix", "A_G vs ccrba", "0.25"),
+                  ("contact_dynamics", "contact dynamics, all active, vs constraintDynamics / KKT", "0.25"),
+                  ("contact_dynamics, changing mask", "the same, a changing mask", "1.1 (vs all active)"))
+
+
+# a report whose whole-body rows come from a run of their own says so in a paragraph starting so
+WHOLEBODY_SOURCE = "The whole-body rows come from a run of their own"
+
+
+def wholebody_section(B: "Bench", report: list[dict]) -> str:
+    """The whole-body table: generated ns and ratio (median) per robot and flag set, and where
+    they were measured if not in the run of the rest."""
+    headers, rows = ["", "target"], []
+    for _, label in WHOLEBODY_ROBOTS:
+        for flags in FLAGS:
+            headers += [f"{label} `{flags}`", "ratio"]
+    for fn, readme, limit in WHOLEBODY_ROWS:
+        row = [readme, f"≤ {limit}"]
+        for robot, _ in WHOLEBODY_ROBOTS:
+            for flags in FLAGS:
+                k = {"function": fn, "flags": f"`{flags}`"}
+                ratio = "mask / all active" if fn.endswith("mask") else "gen / faster pin"
+                row += [B.cell(f"Whole body: {robot},", "generated", **k).split(" ")[0],
+                        _median(B.cell(f"Whole body: {robot},", ratio, **k))]
+        rows.append(row)
+    note = next((b["text"] for b in report if b.get("text", "").startswith(WHOLEBODY_SOURCE)), None)
+    return ("\nThe whole-body functions of issue 21 on Solo12 (four point feet) and TALOS full (two welded "
+            "soles), both floating (ns per call; ratio to the faster Pinocchio build, and for the "
+            "contact dynamics to the faster of its constraintDynamics and KKT forwardDynamics, median "
+            "over the rounds; every row and the other whole-body functions in docs/benchmarks.md"
+            + ")" + (f". {note}" if note else ".") + "\n\n" + _table(headers, rows))
+
+
 def _median(ratio: str) -> str:
     return ratio.split(" ")[0]
 
@@ -305,6 +341,7 @@ def speed_section(data: dict) -> str:
         f"30-joint chain {urdf_s['random 30-joint chain (URDF + overlay)']} s. The derivatives, against "
         "Pinocchio's analytic ones at -O2 (ns; the -O3 rows in docs/benchmarks.md): Panda "
         f"{derivs('panda')}; planar n = 7 {derivs('planar7')}.\n")
+    out.append(wholebody_section(B, data["report"]))
     return "".join(out)
 
 

@@ -72,3 +72,35 @@ def test_a_tree_written_for_pinocchio_is_the_reference_engines_model(tmp_path, n
         np.testing.assert_allclose(pin.crba(written, d1, q), pin.crba(reference, d2, q), rtol=0, atol=1e-12)
         np.testing.assert_allclose(pin.rnea(written, d1, q, v, a), pin.rnea(reference, d2, q, v, a),
                                    rtol=0, atol=1e-11)
+
+
+def test_the_whole_body_frames_file_places_the_frames_and_contacts_as_pinocchio_on_the_urdf(tmp_path):
+    """bench/wholebody.py's frames file (write_frames, read as wholebody_pinocchio_bench.cpp's
+    read_frames reads it) on the tree file puts Solo12's generated frames and its contact feet
+    where Pinocchio built from the URDF puts them (framesForwardKinematics, random states)."""
+    from generator.verification.engines.pinocchio_engine import PinocchioArm
+    from wholebody import ROBOTS, load, write_frames
+    chain = load("solo12")
+    write_chain_model(chain, tmp_path / "model.txt")
+    write_frames(chain, tmp_path / "frames.txt")
+    model, _ = read_tree(tmp_path / "model.txt")
+    lines = (tmp_path / "frames.txt").read_text().splitlines()
+    k, c = (int(x) for x in lines[0].split())
+    assert (k, c) == (len(chain.generated_frames), 4) and [x.dimension for x in chain.contacts] == [3] * 4
+    ids = []
+    for i, line in enumerate(lines[1:1 + k + c]):
+        joint, *numbers = line.split()
+        v = [float(x) for x in (numbers if i < k else numbers[1:])]
+        ids.append(model.addFrame(pin.Frame(f"f{i}", int(joint), pin.SE3(np.array(v[:9]).reshape(3, 3),
+                                                                               np.array(v[9:])), pin.FrameType.OP_FRAME)))
+    engine = PinocchioArm.from_urdf(erd_path(ROBOTS["solo12"][0]), chain)
+    data = model.createData()
+    names = [f.name for f in chain.generated_frames]
+    assert names == [x.name for x in chain.contacts]          # the four feet, as frames and as contacts
+    for _ in range(3):
+        q = pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+        pin.framesForwardKinematics(model, data, q)
+        X = np.array([np.hstack([data.oMf[f].rotation, data.oMf[f].translation[:, None]]).ravel() for f in ids])
+        expected = engine.frame_placements(q).reshape(k, 12)
+        np.testing.assert_allclose(X[:k], expected, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(X[k:], expected, rtol=0, atol=1e-12)
