@@ -257,9 +257,9 @@ def agreement(T: Times, names) -> dict:
     for (flags, engine, case, what), v in T.v.items():
         if engine == "generated":
             continue
-        g = T.v.get((flags, "generated", case, what.replace("_kkt", "")))
+        g = T.v.get((flags, "generated", case, "contact_dynamics" if what.startswith("contact_dynamics") else what))
         if g is not None:
-            g, v = np.asarray(g), np.asarray(v)
+            g, v = np.asarray(g)[:len(v)], np.asarray(v)     # contact_dynamics_qdd: qdd only
             d = float(np.max(np.abs(g - v) / np.maximum(1.0, np.maximum(np.abs(g), np.abs(v)))))
             worst[(case, what)] = max(worst.get((case, what), 0.0), d)
     return worst

@@ -21,7 +21,8 @@
 // R00..R22 tx ty tz" (the frame's parent joint id and placement in that joint's frame), then C
 // lines "joint dimension R00..R22 tx ty tz". Values on state 0 in the generated C's layouts
 // (frame_placements k x [R | p] row-major, frame_jacobians k x 6 x nv linear rows first,
-// center_of_mass com then Jcom, contact_dynamics qdd then lambda).
+// center_of_mass com then Jcom, contact_dynamics_kkt qdd then lambda, contact_dynamics_qdd
+// constraintDynamics' qdd).
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -231,13 +232,14 @@ int main(int argc, char **argv)
             bench_print_vector(ENGINE, n, "centroidal_momentum_drift", dh.data(), 6);
         }
         if (bench_wants(&o, "contact_dynamics")) {
-            for (const auto &[what, qdd] : {std::pair<const char *, VectorXd>("contact_dynamics", constrained(0)),
-                                            std::pair<const char *, VectorXd>("contact_dynamics_kkt", kkt(0))}) {
-                out.resize(n + rows);
-                out.head(n) = qdd;
-                out.tail(rows) = std::string(what) == "contact_dynamics" ? data.lambda_c : kkt_data.lambda_c;
-                bench_print_vector(ENGINE, n, what, out.data(), (int)out.size());
-            }
+            // constraintDynamics' qdd only: its lambda of a 6d contact is not in the generated
+            // (and the KKT's) convention; the KKT's qdd and lambda both
+            out = constrained(0);
+            bench_print_vector(ENGINE, n, "contact_dynamics_qdd", out.data(), n);
+            out.resize(n + rows);
+            out.head(n) = kkt(0);
+            out.tail(rows) = kkt_data.lambda_c;
+            bench_print_vector(ENGINE, n, "contact_dynamics_kkt", out.data(), (int)out.size());
         }
     }
 
