@@ -300,7 +300,16 @@ def report(records, names, robots, flag_sets) -> tuple[str, list]:
             targets.append(_target(f"{chain.name} contact_dynamics, changing mask / all active", flags,
                                    T.ratio(flags, name, MASK, ("generated",), "contact_dynamics"), MASK_TARGET))
     worst = agreement(T, names)
-    md.append("Agreement on state 0 (max relative difference to the generated C, every flag set and build): "
+    # Pinocchio's CONTACT_6D holds the frame's spatial acceleration, the generated weld (and the
+    # KKT solve) its classical one: the same problem only where the frame is at rest, not on
+    # random states, so a robot with welds is checked against the KKT solve only
+    welded = {c for c in names if any(x.dimension == 6 for x in robots[c][0].contacts)}
+    worst = {k: d for k, d in worst.items() if not (k[0] in welded and k[1] == "contact_dynamics_qdd")}
+    md.append("Agreement on state 0 (max relative difference to the generated C, every flag set and build; "
+              "contact_dynamics_qdd: constraintDynamics' qdd, contact_dynamics_kkt: the KKT solve's qdd and "
+              "lambda; with welded contacts against the KKT solve only, as Pinocchio's CONTACT_6D holds the "
+              "frame's spatial acceleration, not its classical one, which differ where the frame moves, as on "
+              "random states: the same arithmetic timed, another problem solved): "
               + ", ".join(f"{robots[c][0].name} {w} {d:.1e}" + ("" if d <= AGREE_TOL else " **MISMATCH**")
                           for (c, w), d in sorted(worst.items())) + "\n")
     return "\n".join(md), targets
