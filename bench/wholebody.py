@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import os
 import statistics
 import sys
 import time
@@ -342,9 +343,8 @@ def main(argv=None) -> int:
     ap.add_argument("--reps", type=int, default=31)
     ap.add_argument("--target-us", type=float, default=300.0)
     ap.add_argument("--cpu", default="auto")
-    ap.add_argument("--build-only", action="store_true")
+    ap.add_argument("--build-only", action="store_true", help="build (and cache) the programs, time nothing")
     args = ap.parse_args(argv)
-    import os
     names = [r.strip() for r in args.robots.split(",") if r.strip()]
     flag_sets = args.cflags or list(FLAG_SETS)
     out = Path(args.out).resolve()
