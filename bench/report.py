@@ -470,6 +470,9 @@ class Measured:
     derivative_data: dict       # their raw records
     bench_s: float              # the timings' wall time
     started: float              # time.perf_counter() at the start of the run
+    wholebody_md: str = ""      # the whole-body tables (wholebody.py)
+    wholebody_targets: list = field(default_factory=list)   # their rows of the targets table
+    wholebody_data: dict = field(default_factory=dict)      # their raw records and op counts
     # the throughput step (threads_throughput.bench_step): its tables, results and targets' rows
     throughput_md: list = field(default_factory=list)
     throughput_data: list = field(default_factory=list)
@@ -517,6 +520,9 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
     tgt = _targets(R, flag_sets, planar_cases, floors, spatial, m.generation, m.spatial_generation,
                    m.derivative_data)
     md += m.derivative_md
+    if m.wholebody_md:
+        md.append(m.wholebody_md)
+    tgt += m.wholebody_targets
     md += m.throughput_md
     tgt += m.throughput_targets
     md.append("## Targets\n")
@@ -537,6 +543,7 @@ def write_report(out: Path, args, env, cases, records, ns, m: Measured) -> None:
         "ops": {c.name: c.ops for c in cases} | {f"planar{n}": {"auto": o} for n, o in m.extra_ops.items()},
         "fd_auto_shape": {c.name: c.fd_shape for c in cases}, "generation": m.generation,
         "reference_formulation": m.formulation, "targets": tgt, "derivatives": m.derivative_data,
+        "wholebody": m.wholebody_data,
         "throughput": m.throughput_data,
     }, indent=1))
     print(text)

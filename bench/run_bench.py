@@ -32,6 +32,8 @@ What it does, in order:
    end to end, max RSS of that child from ``os.wait4``), takes op / trig counts from
    ``generate(...).functions`` (``CFunction.operations``, never from the header text), and
    times the paper's reference formulation (symbolic 7-link H_53 and n = 4, numeric n = 15).
+   Before that, the whole-body rows (wholebody.py: frames, centre of mass, A_G, contact
+   dynamics of Solo12 and TALOS floating, their own programs and rounds; ``--no-wholebody``).
 5. Prints (report.py) markdown tables and writes ``results.md`` and ``results.json`` under ``--out``; the
    JSON's ``report`` holds the same tables as data, which ``make bench-docs`` makes
    docs/benchmarks.json and renders into README.md and docs/benchmarks.md.
@@ -58,7 +60,8 @@ from generator.model.planar import uniform_model  # noqa: E402
 from generator.emission.render import generate  # noqa: E402
 from report import Measured, environment, write_report  # noqa: E402
 import threads_throughput  # noqa: E402
-from timing import (time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
+from wholebody import ROBOTS as WHOLEBODY_ROBOTS, run as time_wholebody  # noqa: E402
+from timing import (run_json, time_derivatives, time_generations, time_reference_formulation,  # noqa: E402
                     timed_rounds)
 
 
@@ -94,6 +97,9 @@ def main(argv=None) -> int:
                     help="skip timing the paper's reference formulation (symbolic H_53 and n = 4, numeric n = 15)")
     ap.add_argument("--no-derivatives", action="store_true",
                     help="skip the derivatives' rows (bench/derivatives.py)")
+    ap.add_argument("--no-wholebody", action="store_true",
+                    help="skip the whole-body rows (bench/wholebody.py: Solo12 and TALOS of --robots, floating, "
+                         "with their contacts)")
     ap.add_argument("--no-throughput", action="store_true",
                     help="skip the throughput table (bench/threads_throughput.py: batches, vectors, threads, rollouts)")
     ap.add_argument("--throughput-threads", type=int, default=os.cpu_count(),
@@ -130,6 +136,9 @@ def main(argv=None) -> int:
     records = timed_rounds(cases, builds, ref_exes, flag_sets, args.rounds, timing, cpu)
     derivative_md, derivative_data = ([], {}) if args.no_derivatives else \
         time_derivatives(ns, cases, tools, flag_sets, out, cpu, timing)
+    robots = [r.strip() for r in args.robots.split(",") if r.strip() in WHOLEBODY_ROBOTS]
+    wholebody = ("", [], {}) if args.no_wholebody or not robots else \
+        time_wholebody(robots, flag_sets, out, tools, args.rounds, timing, cpu, run_json)
     # 3c. throughput on every core (threads_throughput.py, a process per model and flag set)
     throughput_md, throughput_data, throughput_targets = ([], [], []) if args.no_throughput else \
         threads_throughput.bench_step(flag_sets, out, args.throughput_threads, args.throughput_rounds, log)
@@ -147,7 +156,8 @@ def main(argv=None) -> int:
     env = environment(args, cpu, flag_sets, tools, load_start)
     write_report(out, args, env, cases, records, ns, Measured(
         generation, spatial_generation, extra_ops, formulation, derivative_md, derivative_data, bench_s, started,
-        throughput_md=throughput_md, throughput_data=throughput_data, throughput_targets=throughput_targets))
+        *wholebody, throughput_md=throughput_md, throughput_data=throughput_data,
+        throughput_targets=throughput_targets))
     return 0
 
 
