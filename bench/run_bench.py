@@ -108,7 +108,6 @@ def main(argv=None) -> int:
     ap.add_argument("--throughput-rounds", type=int, default=11, help="the throughput table's rounds")
     args = ap.parse_args(argv)
 
-
     out = Path(args.out).resolve()
     ns = sorted({int(x) for x in args.ns.split(",") if x.strip()} | {PAPER_N})
     gen_ns = [int(x) for x in args.gen_ns.split(",") if x.strip()]
