@@ -25,6 +25,9 @@ from ..derivation.dynamics import derivations, input_symbols
 from ..model.planar_loader import as_chain
 from ..derivation.tape import Tape
 from .options import GenerationOptions
+from .schedule import latency_order
+from ..model.chain import is_serial_chain
+from ..model.faces import SPATIAL
 from ..model.standard_parameters import standard_parameters
 from .statements import (BeginColumnLoop, EndColumnLoop, Guard, KernelCall, Return, SinCos, Store,
                          Temporary)
@@ -53,6 +56,17 @@ class CFunction:
 # come from a loop over O(n) per-link vectors: the same recurrences and arithmetic, but
 # gcc -O2 needs seconds instead of minutes (n = 100 unrolled: 350 s and 3 GB) for them.
 UNROLLED_MATRIX_MAX_LINKS = 20
+
+# The functions whose statements are latency-scheduled (schedule.py) on a fixed-base serial
+# spatial chain: the single-call dynamics, measured on the Panda and the UR5. A planar arm's
+# output stays in tape order (byte for byte its long-standing code), as do trees' and the
+# derivatives' (not measured under this order yet).
+LATENCY_SCHEDULED = frozenset({"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "inverse_dynamics",
+                               "forward_dynamics", "dynamics"})
+
+
+def latency_scheduled(model, name: str) -> bool:
+    return name in LATENCY_SCHEDULED and model.face is SPATIAL and is_serial_chain(model)
 
 
 def _tail_operations(n: int) -> int:
@@ -121,6 +135,7 @@ class _CountedTape:
     def __init__(self, tape: Tape, inline_trig: bool):
         self.tape, self.inline_trig = tape, inline_trig
         self._cache: dict = {}
+        self.latencies: dict = {}      # schedule.latency_order's, by target
 
     def assignment(self, a):
         """(operations, trig calls, free symbols, operations by kind) of assignment `a`."""
@@ -145,14 +160,15 @@ def _split_by_seeds(program, seeds):
 
 
 def _function(counted: _CountedTape, name: str, returns: str, args, summary, phases, n: int,
-              guards=(), local_arrays=(), columns=None) -> CFunction:
+              guards=(), local_arrays=(), columns=None, scheduled=False) -> CFunction:
     """The statements of `phases` [(stores [((array, index), or None to return it, expr)],
     kernel (name, *arguments) or None)]:
     per phase the assignments its stores need that no earlier phase computed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
     is computed; `columns` (a derivation.ir.ColumnLoop) adds a loop over the columns of one n x n
-    output to the last phase, before its stores."""
+    output to the last phase, before its stores. `scheduled`: each phase's assignments in
+    schedule.latency_order, not tape order."""
     emitted, blocks = set(), []
     for index, (stores, kernel) in enumerate(phases):
         looped = columns is not None and index == len(phases) - 1
@@ -162,6 +178,8 @@ def _function(counted: _CountedTape, name: str, returns: str, args, summary, pha
         body = []
         if looped:
             program, body = _split_by_seeds(program, columns.seeds)
+        if scheduled:
+            program = latency_order(program, counted.assignment, counted.latencies)
         emitted.update(a.target for a in program + body)
         blocks.append((program, body if looped else None, stores, kernel))
     whole = [a for program, _, _, _ in blocks for a in program]
@@ -319,7 +337,8 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
             candidates.append((derived, _function(counted, api.name, api.returns.value, args, summary, phases, sizes.nv,
                                                   guards=derived.guards, local_arrays=arrays,
-                                                  columns=derived.columns)))
+                                                  columns=derived.columns,
+                                                  scheduled=latency_scheduled(model, api.name))))
         if not candidates:
             raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
                              f"this model; use auto or ldlt")

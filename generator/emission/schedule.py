@@ -1,0 +1,98 @@
+"""The order of a function's straight-line statements: latency-aware list scheduling.
+
+The tape lists intermediates in the order the derivation first asked for them, so a function
+that reuses another's work (forward dynamics: the mass matrix, then the bias forces, then the
+LDL^T) runs its longest dependency chain, seven dependent divisions and the substitutions,
+last, with nothing left to overlap it: an out-of-order core only looks a few hundred
+instructions ahead. Reordered so that the chains that are long start early and the short
+work fills the gaps, the same operations run 10-30 % faster (the Panda's forward dynamics
+188 -> 153 ns at -O2, 181 -> 128 ns at -O3 -march=native; docs/benchmarks.md).
+
+The schedule simulates a machine that issues ISSUE_WIDTH operations a cycle: each statement
+takes ops / ISSUE_WIDTH cycles to issue and its value is ready `latency` cycles after (the
+depth of its expression, counted as the C printer evaluates it: LATENCY per operation, a
+division or a call dearer); among the statements whose operands are ready at the current
+cycle it takes the one with the longest remaining path to any output (its height), ties in
+tape order. Nothing else changes: the same statements, operations and values (IEEE
+arithmetic does not depend on the order of independent statements), so the outputs are
+bitwise those of tape order. sin/cos of an input angle stay first, where the prologue
+computes them as one block (templates/trig.j2).
+"""
+from __future__ import annotations
+
+import heapq
+
+import sympy as sp
+
+ISSUE_WIDTH = 4
+LATENCY = {"add": 3, "mul": 3, "div": 13, "call": 40}
+
+
+def expression_latency(e) -> float:
+    """Cycles from e's operands to its value: a sum or product of k terms is a chain of k - 1
+    operations after its slowest term (the printer folds from the left)."""
+    if e.is_Atom or not e.args:
+        return 0
+    if e.is_Pow:
+        exp = e.exp
+        steps = int(exp) - 1 if exp.is_Integer and exp > 1 else 1
+        kind = "mul" if exp.is_Integer and exp > 1 else "div" if exp == -1 else "call"
+        return expression_latency(e.base) + steps * LATENCY[kind]
+    if e.is_Add or e.is_Mul:
+        step = LATENCY["add" if e.is_Add else "mul"]
+        terms = sorted((expression_latency(a) for a in e.args if not (e.is_Mul and a == -1)), reverse=True)
+        latency = terms[0]
+        for term in terms[1:]:
+            latency = max(latency, term) + step
+        return latency
+    return LATENCY["call"] + max(expression_latency(a) for a in e.args)
+
+
+def latency_order(program, facts, latencies: dict) -> list:
+    """`program` (tape Assignments in dependency order) reordered by the list schedule above;
+    facts(a) is (a's operation count, .., the symbols it reads, ..), `latencies` a cache by
+    target shared by the functions that print the same assignments."""
+    n = len(program)
+    at = {a.target: k for k, a in enumerate(program)}
+    users = [[] for _ in range(n)]
+    missing = [0] * n
+    for k, a in enumerate(program):
+        for s in facts(a)[2]:
+            if s in at:
+                users[at[s]].append(k)
+                missing[k] += 1
+    latency = []
+    for a in program:
+        if a.target not in latencies:
+            latencies[a.target] = max(expression_latency(a.value), 1)
+        latency.append(latencies[a.target])
+    height = [0.0] * n
+    for k in reversed(range(n)):
+        height[k] = latency[k] + max((height[u] for u in users[k]), default=0)
+    first = [k for k, a in enumerate(program) if isinstance(a.value, (sp.sin, sp.cos)) and not missing[k]]
+    order, start = list(first), [0.0] * n
+    waiting = [(0.0, k) for k in range(n) if not missing[k] and k not in set(first)]
+    heapq.heapify(waiting)
+    ready, cycle = [], 0.0
+
+    def issued(k, at_cycle):
+        for u in users[k]:
+            start[u] = max(start[u], at_cycle + latency[k])
+            missing[u] -= 1
+            if not missing[u]:
+                heapq.heappush(waiting, (start[u], u))
+
+    for k in first:
+        issued(k, 0.0)
+    while waiting or ready:
+        while waiting and waiting[0][0] <= cycle:
+            k = heapq.heappop(waiting)[1]
+            heapq.heappush(ready, (-height[k], k))
+        if not ready:
+            cycle = waiting[0][0]
+            continue
+        k = heapq.heappop(ready)[1]
+        order.append(k)
+        issued(k, cycle)
+        cycle += max(facts(program[k])[0], 1) / ISSUE_WIDTH
+    return [program[k] for k in order]
