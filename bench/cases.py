@@ -150,9 +150,13 @@ def quaternion_offsets(chain) -> str:
                     if joint_type(j).nq > joint_type(j).nv)
 
 
-# Spatial robots (issue 9): example-robot-data's URDFs, the paper's arm written as URDF.
+# Spatial robots (issue 9): example-robot-data's URDFs, the paper's arm written as URDF; xArm7
+# and SO-101 write their joints' angles to 4-6 digits (1.5708, 3.14159: snapped to k pi/2, and
+# SO-101's wrist also turns by 0.0486795 rad, which stays), issue 19's third kind of arm.
 SPATIAL = {"panda": ("panda_description/urdf/panda.urdf", "panda_hand"),
-           "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0")}
+           "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
+           "xarm7": ("xarm_description/urdf/xarm7.urdf", None),
+           "so101": ("so_arm_description/urdf/so101.urdf", None)}
 # Trees (issue 20): (URDF, the loader's options, legged). The legged robots float with
 # --floating-base and carry issue 20's targets (TREE_TARGETS); the Panda with its two fingers
 # (9 DOF, the second finger read as a joint of its own) is an arm. TALOS reads its grippers'

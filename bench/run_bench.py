@@ -58,8 +58,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(ROOT / "build" / "bench"), help="output directory")
     ap.add_argument("--ns", default=",".join(map(str, BENCH_NS)), help="link counts to time")
-    ap.add_argument("--robots", default="panda,ur5,planar_urdf7,solo12,talos,panda9",
-                    help="spatial robots to time: panda, ur5 (serial chains of example-robot-data URDFs), "
+    ap.add_argument("--robots", default="panda,ur5,xarm7,so101,planar_urdf7,solo12,talos,panda9",
+                    help="spatial robots to time: panda, ur5, xarm7, so101 (serial chains of example-robot-data URDFs), "
                          "planar_urdf<N> (the planar arm written as URDF), solo12, talos, panda9 (trees: "
                          "Solo12, TALOS full, the Panda with its fingers); '' for none")
     ap.add_argument("--floating-base", action="store_true",
