@@ -179,10 +179,10 @@ def time_generations(gen_ns, cases, out: Path) -> tuple[list[dict], list[dict]]:
             generation.append(time_generation(n, Path(tmp) / f"n{n}", repeats=5 if n <= 30 else 1))
         if any(not c.planar for c in cases):
             for name, (path, tip) in SPATIAL.items():
-                log(f"timing robot-codegen generate --model {name}'s URDF --tip {tip}")
+                log(f"timing robot-codegen generate --model {name}'s URDF" + (f" --tip {tip}" if tip else ""))
                 spatial_generation.append(dict(time_generation(
-                    7, Path(tmp) / name, 5, ["--model", str(erd_path(path)), "--name", name, "--tip", tip],
-                    name), robot=f"{name} (URDF)"))
+                    7, Path(tmp) / name, 5, ["--model", str(erd_path(path)), "--name", name,
+                                             *(["--tip", tip] if tip else [])], name), robot=f"{name} (URDF)"))
             chain = random_chain(30, 5)
             (Path(tmp) / "chain30.urdf").write_text(chain.urdf)
             (Path(tmp) / "chain30.toml").write_text(chain.overlay_toml("chain30.urdf", name="chain30"))
