@@ -16,7 +16,11 @@ takes ops / ISSUE_WIDTH cycles to issue and its value is ready `latency` cycles 
 depth of its expression, counted as the C printer evaluates it: LATENCY per operation, a
 division or a call dearer); among the statements whose operands are ready at the current
 cycle it takes the one with the longest remaining path to any output (its height), ties in
-tape order. Nothing else changes: the same statements, operations and values (IEEE
+tape order; but while LIVE_LIMIT values are live (computed, with readers still to come) it
+takes the one that frees the most of them, then by height, since gcc spills the excess (at
+-march=native on the EPYC into general registers, vmovq each way): without the limit the
+SO-101's inverse dynamics ran 103 ns at -O3 -march=native against 90 in tape order, with it
+78, the other functions within 4 %. Nothing else changes: the same statements, operations and values (IEEE
 arithmetic does not depend on the order of independent statements), so the outputs are
 bitwise those of tape order. sin/cos of an input angle stay first, where the prologue
 computes them as one block (templates/trig.j2).
@@ -28,6 +32,7 @@ import heapq
 import sympy as sp
 
 ISSUE_WIDTH = 4
+LIVE_LIMIT = 24      # of the 32 vector registers of AVX-512 (16 without it: gcc spills sooner)
 LATENCY = {"add": 3, "mul": 3, "div": 13, "call": 40}
 
 
@@ -59,11 +64,11 @@ def latency_order(program, facts, latencies: dict) -> list:
     at = {a.target: k for k, a in enumerate(program)}
     users = [[] for _ in range(n)]
     missing = [0] * n
-    for k, a in enumerate(program):
-        for s in facts(a)[2]:
-            if s in at:
-                users[at[s]].append(k)
-                missing[k] += 1
+    reads = [[at[s] for s in facts(a)[2] if s in at] for a in program]
+    for k, operands in enumerate(reads):
+        for d in operands:
+            users[d].append(k)
+        missing[k] = len(operands)
     latency = []
     for a in program:
         if a.target not in latencies:
@@ -77,6 +82,11 @@ def latency_order(program, facts, latencies: dict) -> list:
     waiting = [(0.0, k) for k in range(n) if not missing[k] and k not in set(first)]
     heapq.heapify(waiting)
     ready, cycle = [], 0.0
+    pending = [len(u) for u in users]      # readers not yet scheduled, per statement
+    live = 0
+
+    def relief(k):                         # live values k frees, less the one it defines
+        return sum(1 for d in reads[k] if pending[d] == 1) - (1 if users[k] else 0)
 
     def issued(k, at_cycle):
         for u in users[k]:
@@ -94,8 +104,18 @@ def latency_order(program, facts, latencies: dict) -> list:
         if not ready:
             cycle = waiting[0][0]
             continue
-        k = heapq.heappop(ready)[1]
+        if live >= LIVE_LIMIT:
+            entry = max(ready, key=lambda e: (relief(e[1]), -e[0], -e[1]))
+            ready.remove(entry)
+            heapq.heapify(ready)
+            k = entry[1]
+        else:
+            k = heapq.heappop(ready)[1]
         order.append(k)
+        for d in reads[k]:
+            pending[d] -= 1
+            live -= pending[d] == 0
+        live += bool(users[k])
         issued(k, cycle)
         cycle += max(facts(program[k])[0], 1) / ISSUE_WIDTH
     return [program[k] for k in order]
