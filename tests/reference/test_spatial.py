@@ -33,6 +33,7 @@ ROBOTS = {
     "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0"),
     "kinova": ("kinova_description/robots/kinova.urdf", "j2s6s200_end_effector"),
     "xarm7": ("xarm_description/urdf/xarm7.urdf", None),     # rpy="1.5708 ...", <dynamics damping friction>
+    "so101": ("so_arm_description/urdf/so101.urdf", None),   # rpy="1.5708 0.0486795 3.14159": snapped and not
 }
 STATES = 1000
 # The sweeps' builds (library and harness) are -O0: gcc -O2 spends ~15 s of CPU on a dense
