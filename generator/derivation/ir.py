@@ -25,6 +25,7 @@ class Derived:
     phases: tuple = ()                 # Phases before `values` are stored (loops for large outputs)
     columns: "ColumnLoop | None" = None  # outputs computed one column at a time in a C loop
     speed: float = 1.0                 # measured time per operation relative to other variants
+    scheduled: bool = True             # may be printed latency-scheduled (emission/schedule.py)
 
 
 @dataclass(frozen=True)

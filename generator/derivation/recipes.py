@@ -29,6 +29,11 @@ PIVOT_TOLERANCE = {"double": sp.Rational(1, 2**40), "float": sp.Rational(1, 2**2
 # than the articulated-body recursion's long ones (n = 7: 512 ops in 131 ns against 509 in 153).
 FORWARD_DYNAMICS_SPEED = {"ldlt": 0.8, "aba": 1.0}
 
+# The shapes printed latency-scheduled on a serial chain: the articulated-body recursion ran
+# slower scheduled than in tape order (the Panda's 207 -> 204 ns at -O2 but 182 -> 198 ns at -O3
+# -march=native, the xArm7's 313 ns at -O2), the LDL^T faster (188 -> 149, 182 -> 129 ns).
+SCHEDULED_SHAPES = frozenset({"ldlt"})
+
 FORWARD_DYNAMICS_NOTES = {
     "ldlt": "by an unrolled LDL^T solve of H",
     "aba": "by the unrolled articulated-body algorithm, O(n)",
@@ -112,7 +117,7 @@ def _forward_dynamics(d, ctx):
     for method, (qdd, pivots, thresholds) in zip(
             methods, d.forward_dynamics(ctx.tau, methods, PIVOT_TOLERANCE[ctx.precision])):
         variants.append(Derived({"qdd": list(qdd)}, note=FORWARD_DYNAMICS_NOTES[method],
-                                speed=FORWARD_DYNAMICS_SPEED[method],
+                                speed=FORWARD_DYNAMICS_SPEED[method], scheduled=method in SCHEDULED_SHAPES,
                                 guards=_checked_guards(pivots, thresholds)))
     return variants
 

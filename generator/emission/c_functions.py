@@ -338,7 +338,7 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
             candidates.append((derived, _function(counted, api.name, api.returns.value, args, summary, phases, sizes.nv,
                                                   guards=derived.guards, local_arrays=arrays,
                                                   columns=derived.columns,
-                                                  scheduled=latency_scheduled(model, api.name))))
+                                                  scheduled=derived.scheduled and latency_scheduled(model, api.name))))
         if not candidates:
             raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
                              f"this model; use auto or ldlt")
