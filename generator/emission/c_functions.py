@@ -60,7 +60,8 @@ UNROLLED_MATRIX_MAX_LINKS = 20
 # The functions whose statements are latency-scheduled (schedule.py) on a fixed-base serial
 # spatial chain: the single-call dynamics, measured on the Panda and the UR5. A planar arm's
 # output stays in tape order (byte for byte its long-standing code), as do trees' and the
-# derivatives' (not measured under this order yet).
+# derivatives' (not measured under this order yet); of forward dynamics only the shapes of
+# recipes.SCHEDULED_SHAPES (Derived.scheduled).
 LATENCY_SCHEDULED = frozenset({"mass_matrix", "coriolis_matrix", "coriolis", "gravity", "inverse_dynamics",
                                "forward_dynamics", "dynamics"})
 
