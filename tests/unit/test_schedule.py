@@ -12,6 +12,7 @@ from generator.derivation.ldlt import ldlt_solve
 from generator.derivation.tape import Tape
 from generator.emission.c_functions import LATENCY_SCHEDULED
 from generator.emission.c_printer import count_operations
+from generator.emission.options import GenerationOptions
 from generator.emission.render import generate
 from generator.emission.schedule import expression_latency, latency_order
 from generator.emission.statements import Temporary
@@ -86,10 +87,13 @@ def in_tape_order(f) -> bool:
 
 
 def test_serial_spatial_chains_are_scheduled_and_the_planar_arm_is_not():
-    """The scheduled functions of a URDF chain leave tape order; the planar arm's (--links N,
-    whose code is kept byte for byte) do not."""
-    ur5 = {f.name: f for f in generate(load_any_model(erd_path("ur_description/urdf/ur5_robot.urdf"),
-                                                      name="ur5", tip="tool0")).functions}
+    """The scheduled functions of a URDF chain leave tape order, but for the articulated-body
+    forward dynamics (recipes.SCHEDULED_SHAPES); the planar arm's (--links N, whose code is
+    kept byte for byte) do not."""
+    model = load_any_model(erd_path("ur_description/urdf/ur5_robot.urdf"), name="ur5", tip="tool0")
+    ur5 = {f.name: f for f in generate(model).functions}
     assert not any(in_tape_order(ur5[name]) for name in ("mass_matrix", "inverse_dynamics", "forward_dynamics"))
+    aba = {f.name: f for f in generate(model, GenerationOptions(forward_dynamics="aba")).functions}
+    assert in_tape_order(aba["forward_dynamics"]) and "articulated-body" in aba["forward_dynamics"].summary
     planar = {f.name: f for f in generate(uniform_model(3)).functions}
     assert all(in_tape_order(planar[name]) for name in LATENCY_SCHEDULED if name in planar)
