@@ -6,9 +6,9 @@ LDL^T) runs its longest dependency chain, seven dependent divisions and the subs
 last, with nothing left to overlap it: an out-of-order core only looks a few hundred
 instructions ahead. Reordered so that the chains that are long start early and the short
 work fills the gaps, the same operations run up to a third faster: measured on an AMD EPYC
-(bench/generated_bench.c, 2026-12-24), the Panda's forward dynamics 189 -> 154 ns at -O2 and
-182 -> 129 ns at -O3 -march=native, the UR5's 105 -> 90 and 114 -> 75 ns, inverse dynamics
-4-23 % and H up to 12 % faster (the UR5's H at -O2 2 % slower), C qd and G unchanged (their
+(bench/run_bench.py, 2026-12-24), the Panda's forward dynamics 188 -> 149 ns at -O2 and
+182 -> 129 ns at -O3 -march=native, the UR5's 105 -> 90 and 114 -> 77 ns, inverse dynamics
+3-25 % and H up to 13 % faster (the UR5's H at -O2 2 % slower), C qd and G unchanged (their
 chains are short already).
 
 The schedule simulates a machine that issues ISSUE_WIDTH operations a cycle: each statement
