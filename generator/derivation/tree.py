@@ -43,6 +43,20 @@ def ancestors(parents, i: int) -> tuple[int, ...]:
     return tuple(out)
 
 
+def spans(parents) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(top, end): top[i] the root of the tree body i is in (i itself for a root: its
+    farthest ancestor), end[i] one past i's last descendant (i + 1 for a leaf). The support
+    and subtree of i lie in top[i] .. end[i] - 1, and every body sharing an ancestor with i in
+    top[i] .. end[top[i]] - 1, in any numbering with parents[i] < i."""
+    top, end = [], list(range(1, len(parents) + 1))
+    for i, p in enumerate(parents):
+        top.append(i if p < 0 else top[p])
+    for i in reversed(range(len(parents))):
+        if parents[i] >= 0:
+            end[parents[i]] = max(end[parents[i]], end[i])
+    return tuple(top), tuple(end)
+
+
 def subtree(parents, i: int) -> tuple[int, ...]:
     """Body i and its descendants, in increasing order (i first)."""
     inside = {i}

@@ -63,17 +63,24 @@ def _tail_operations(n: int) -> int:
     return solves + inverse + hinv
 
 
-def _tree_tail_operations(n: int, parents) -> int:
+# templates/loops.j2 each: rows written out in full up to this many coordinates, loops beyond
+WRITTEN_OUT_MAX = 12
+
+
+def _tree_tail_operations(n: int, parents, top, end) -> int:
     """templates/kernels.j2 forward_dynamics_tree_tail: the two substitutions along the parent
-    array (4n operations per body and ancestor, each way, and the 2n of -D^-1), L^-1 on L's
-    pattern, H^-1 from the shared ancestors."""
+    array (4 operations per column, body and ancestor, each way, and the 2 of -D^-1, on the
+    columns the row can reach: top[k] .. end[k] - 1 leaves to base, the subtree of top[k] base
+    to leaves, all n where loops.j2 writes the rows out), L^-1 on L's pattern, H^-1 from the
+    shared ancestors."""
     depth = []                          # ancestors of each body (parents[i] < i)
     for p in parents:
         depth.append(0 if p < 0 else depth[p] + 1)
-    pairs = sum(depth)
-    solves = 8 * n * pairs + 2 * n * n
+    up = [n if n <= WRITTEN_OUT_MAX else end[k] - top[k] for k in range(n)]
+    down = [n if n <= WRITTEN_OUT_MAX else end[top[k]] - top[k] for k in range(n)]
+    solves = sum(4 * depth[k] * (up[k] + down[k]) + 2 * down[k] for k in range(n))
     inverse = sum(a * (a - 1) for a in depth)     # 2 per (c, j) with c between j and i
-    hinv = pairs + sum(2 * depth[j] for i in range(n) for j in range(i, n))
+    hinv = sum(depth) + sum(2 * depth[j] for i in range(n) for j in range(i, end[top[i]]))
     return solves + inverse + hinv
 
 
@@ -145,14 +152,15 @@ def _split_by_seeds(program, seeds):
 
 
 def _function(counted: _CountedTape, name: str, returns: str, args, summary, phases, n: int,
-              guards=(), local_arrays=(), columns=None) -> CFunction:
+              guards=(), local_arrays=(), columns=None, callees=None) -> CFunction:
     """The statements of `phases` [(stores [((array, index), or None to return it, expr)],
     kernel (name, *arguments) or None)]:
     per phase the assignments its stores need that no earlier phase computed, the stores, then
     its templates/kernels.j2 loop (which may fill arrays a later phase's expressions read).
     `guards` are (pivot, threshold) pairs of the first phase, each checked as soon as its pivot
     is computed; `columns` (a derivation.ir.ColumnLoop) adds a loop over the columns of one n x n
-    output to the last phase, before its stores."""
+    output to the last phase, before its stores. The kernel call_function calls a function of
+    `callees` (those built so far, by name), whose operations and sin/cos it counts."""
     emitted, blocks = set(), []
     for index, (stores, kernel) in enumerate(phases):
         looped = columns is not None and index == len(phases) - 1
@@ -219,7 +227,11 @@ def _function(counted: _CountedTape, name: str, returns: str, args, summary, pha
         if kernel is not None:
             kernel, *kernel_args = kernel
             statements.append(KernelCall(kernel, tuple(kernel_args)))
-            ops += KERNEL_OPERATIONS[kernel](n, *kernel_args)
+            if kernel == "call_function":
+                ops += callees[kernel_args[0]].operations
+                trig += callees[kernel_args[0]].trig_calls
+            else:
+                ops += KERNEL_OPERATIONS[kernel](n, *kernel_args)
     read = {s.struct or s.array for s in used if isinstance(s, ArrayElement)}
     unused = tuple(a.name for a in args if a.const and a.name not in read)
     return CFunction(name, returns, tuple(args), summary, tuple(statements), unused, ops, trig,
@@ -319,7 +331,8 @@ def build_functions(model, options: GenerationOptions = GenerationOptions()) -> 
                             for name, _ in outputs for i, v in enumerate(derived.values.get(name, ()))], None))
             candidates.append((derived, _function(counted, api.name, api.returns.value, args, summary, phases, sizes.nv,
                                                   guards=derived.guards, local_arrays=arrays,
-                                                  columns=derived.columns)))
+                                                  columns=derived.columns,
+                                                  callees={f.name: f for f in functions})))
         if not candidates:
             raise ValueError(f"--forward-dynamics {options.forward_dynamics} is not available for "
                              f"this model; use auto or ldlt")
