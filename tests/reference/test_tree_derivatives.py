@@ -170,9 +170,16 @@ def test_derivatives_against_central_differences(tree):
 
 # -- the generated C ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("name", ["fork", "three_children_and_a_base_branch"])
+# beyond the 12 coordinates loops.j2 writes out, the tail's loops run over the columns a row
+# reaches only (tree.spans): 16 bodies on three base branches (a leg, a leg, a torso with two arms)
+WIDE = {"three_branches": ((-1, 0, 1, 2, -1, 4, 5, -1, 7, 8, 9, 10, 8, 12, 13, 14), 3)}
+
+
+@pytest.mark.parametrize("name", ["fork", "three_children_and_a_base_branch",
+                                  pytest.param("three_branches", marks=pytest.mark.slow)])
 def test_generated_forward_dynamics_derivatives(compiled, name):
-    model = random_tree(*TREES[name])
+    """The C of dFD (its dtau by a call of inverse_dynamics_derivatives, then the tree tail)."""
+    model = random_tree(*{**TREES, **WIDE}[name])
     arm = compiled(model)
     source = next(p for p in map(Path, arm.sources) if p.name == f"{model.name}.c").read_text()
     assert f"static const int parent[{model.name.upper()}_NDOF] = {{ {', '.join(map(str, model.parents))} }};" in source
