@@ -138,7 +138,8 @@ def _forward_dynamics_derivatives(d, ctx):
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
     its loop walks the parent array (of the velocity coordinates, tree.dof_parents): O(n^2 d),
-    d the tree's depth. n is nv: the derivatives with respect to q are along v-space increments
+    d the tree's depth, on the columns each row can reach (tree.spans); its dtau/dq and
+    dtau/dqd come from a call of inverse_dynamics_derivatives at qdd. n is nv: the derivatives with respect to q are along v-space increments
     (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
     factorisation instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
