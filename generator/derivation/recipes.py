@@ -167,9 +167,9 @@ def _forward_dynamics_derivatives(d, ctx):
     # A tree's dtau/dq and dtau/dqd come from a call of inverse_dynamics_derivatives at qdd
     # rather than a second unrolled copy of its code, whose kinematics the call repeats: gcc
     # -O2 compiled TALOS's (44 DOF) in 35.9 s and 1.16 GB with the copy, 3.4 s and 0.20 GB
-    # without; Solo12 ran it in 1.36 us instead of 1.51 (fixed), 6.18 instead of 5.95
-    # (floating: the repeated kinematics outweigh the tail's column ranges there; -O2, 3
-    # interleaved rounds on a loaded machine, spread < 2 %).
+    # without; with the tail's column ranges Solo12 ran it in 1.36 us instead of 1.51
+    # (fixed), 6.18 instead of 5.95 (floating, where every row reaches every column; -O2,
+    # 3 interleaved rounds on a loaded machine, spread < 2 %).
     return [Derived({}, guards=guards, phases=(
         Phase(first, "call_function", ("inverse_dynamics_derivatives", ("q", "qd", "qdd", "dqdd_dq", "dqdd_dqd"))),
         Phase((), "forward_dynamics_tree_tail", (parents, *spans(parents)))))]
