@@ -16,7 +16,7 @@ import sympy as sp
 from .arrays import array_symbols
 from .ir import ColumnLoop, Derived, Phase
 from .ldlt import ldlt_factor, solve_factored
-from .tree import dof_parents, is_serial, spans
+from .tree import blocks, dof_parents, is_serial, subtree_ends
 from .planar import PlanarDynamics
 from .spatial.dynamics import SpatialDynamics
 
@@ -138,7 +138,7 @@ def _forward_dynamics_derivatives(d, ctx):
     same factors (O(n^3) with a small constant: loops, as that much straight-line code takes
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
     its loop walks the parent array (of the velocity coordinates, tree.dof_parents): O(n^2 d),
-    d the tree's depth, on the columns each row can reach (tree.spans); its dtau/dq and
+    d the tree's depth, each block of trees on its own columns (tree.blocks); its dtau/dq and
     dtau/dqd come from a call of inverse_dynamics_derivatives at qdd. n is nv: the derivatives with respect to q are along v-space increments
     (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
     factorisation instead, O(n) per column."""
@@ -158,7 +158,8 @@ def _forward_dynamics_derivatives(d, ctx):
     factors = ldlt_factor(d.tape, d.mass_matrix(), parents)
     qdd = solve_factored(d.tape, factors, rhs)
     # the tail loop reads L below the diagonal of dqdd_dtau (where it leaves H^-1) and 1/D
-    L = [factors.L[i][j] if j < i else None for i in range(n) for j in range(n)]
+    # (a tree's 0 where j is not an ancestor of i: its tail reads whole columns of a subtree)
+    L = [(0 if factors.L[i][j] is None else factors.L[i][j]) if j < i else None for i in range(n) for j in range(n)]
     guards, first = _checked_guards(factors.D, thresholds), (("qdd", qdd), ("dqdd_dtau", L), ("Dinv", factors.Dinv))
     if parents is None:
         dq, dqd = d.inverse_dynamics_derivatives()
@@ -166,13 +167,13 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase(first), Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), "forward_dynamics_tail")))]
     # A tree's dtau/dq and dtau/dqd come from a call of inverse_dynamics_derivatives at qdd
     # rather than a second unrolled copy of its code, whose kinematics the call repeats: gcc
-    # -O2 compiled TALOS's (44 DOF) in 35.9 s and 1.16 GB with the copy, 3.4 s and 0.20 GB
-    # without; with the tail's column ranges Solo12 ran it in 1.36 us instead of 1.51
-    # (fixed), 6.18 instead of 5.95 (floating, where every row reaches every column; -O2,
-    # 3 interleaved rounds on a loaded machine, spread < 2 %).
+    # -O2 compiled TALOS's (44 DOF) in 35.9 s and 1.16 GB with the copy, 3.2 s and 0.20 GB
+    # without. With the tail by blocks (kernels.j2) it ran in (us, before -> after, -O2 | -O3
+    # -march=native): Solo12 1.51 -> 1.26 | 1.02 -> 1.10, Solo12 floating 5.83 -> 5.31 |
+    # 3.61 -> 3.66, TALOS 25.8 -> 21.2 (-O2); 3 interleaved rounds, loaded machine, spread < 2 %.
     return [Derived({}, guards=guards, phases=(
         Phase(first, "call_function", ("inverse_dynamics_derivatives", ("q", "qd", "qdd", "dqdd_dq", "dqdd_dqd"))),
-        Phase((), "forward_dynamics_tree_tail", (parents, *spans(parents)))))]
+        Phase((), "forward_dynamics_tree_tail", (parents, subtree_ends(parents), blocks(parents)))))]
 
 
 def _potential_energy(d, ctx):

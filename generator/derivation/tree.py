@@ -43,18 +43,27 @@ def ancestors(parents, i: int) -> tuple[int, ...]:
     return tuple(out)
 
 
-def spans(parents) -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """(top, end): top[i] the root of the tree body i is in (i itself for a root: its
-    farthest ancestor), end[i] one past i's last descendant (i + 1 for a leaf). The support
-    and subtree of i lie in top[i] .. end[i] - 1, and every body sharing an ancestor with i in
-    top[i] .. end[top[i]] - 1, in any numbering with parents[i] < i."""
-    top, end = [], list(range(1, len(parents) + 1))
-    for i, p in enumerate(parents):
-        top.append(i if p < 0 else top[p])
+def subtree_ends(parents) -> tuple[int, ...]:
+    """end[i]: one past body i's last descendant (i + 1 for a leaf); i's subtree lies in
+    i .. end[i] - 1 (is all of it in a depth-first numbering)."""
+    end = list(range(1, len(parents) + 1))
     for i in reversed(range(len(parents))):
         if parents[i] >= 0:
             end[parents[i]] = max(end[parents[i]], end[i])
-    return tuple(top), tuple(end)
+    return tuple(end)
+
+
+def blocks(parents) -> tuple[tuple[int, int], ...]:
+    """The bodies as disjoint runs (first, end) in index order, each holding whole trees of
+    the forest (one per root: its subtree; overlapping ones merged): bodies in different runs
+    share no ancestor, so the joint-space matrices' entries between them are zero."""
+    end, out = subtree_ends(parents), []
+    for i, p in enumerate(parents):
+        if p < 0 and out and i < out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], end[i]))
+        elif p < 0:
+            out.append((i, end[i]))
+    return tuple(out)
 
 
 def subtree(parents, i: int) -> tuple[int, ...]:

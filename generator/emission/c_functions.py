@@ -63,24 +63,18 @@ def _tail_operations(n: int) -> int:
     return solves + inverse + hinv
 
 
-# templates/loops.j2 each: rows written out in full up to this many coordinates, loops beyond
-WRITTEN_OUT_MAX = 12
-
-
-def _tree_tail_operations(n: int, parents, top, end) -> int:
+def _tree_tail_operations(n: int, parents, ends, blocks) -> int:
     """templates/kernels.j2 forward_dynamics_tree_tail: the two substitutions along the parent
-    array (4 operations per column, body and ancestor, each way, and the 2 of -D^-1, on the
-    columns the row can reach: top[k] .. end[k] - 1 leaves to base, the subtree of top[k] base
-    to leaves, all n where loops.j2 writes the rows out), L^-1 on L's pattern, H^-1 from the
-    shared ancestors."""
+    array (4 operations per column of its block, body and ancestor, each way, and the 2 of
+    -D^-1), L^-1 on L's pattern, H^-1 as the sum of m_c m_c^T / D_c (2 operations per entry
+    of the upper triangle of c .. end[c] - 1, and the 1 of its scale)."""
     depth = []                          # ancestors of each body (parents[i] < i)
     for p in parents:
         depth.append(0 if p < 0 else depth[p] + 1)
-    up = [n if n <= WRITTEN_OUT_MAX else end[k] - top[k] for k in range(n)]
-    down = [n if n <= WRITTEN_OUT_MAX else end[top[k]] - top[k] for k in range(n)]
-    solves = sum(4 * depth[k] * (up[k] + down[k]) + 2 * down[k] for k in range(n))
+    width = [last - first for first, last in blocks for _ in range(first, last)]
+    solves = sum(8 * depth[k] * width[k] + 2 * width[k] for k in range(n))
     inverse = sum(a * (a - 1) for a in depth)     # 2 per (c, j) with c between j and i
-    hinv = sum(depth) + sum(2 * depth[j] for i in range(n) for j in range(i, end[top[i]]))
+    hinv = sum((ends[c] - c) * (ends[c] - c + 1) + ends[c] - c for c in range(n))
     return solves + inverse + hinv
 
 

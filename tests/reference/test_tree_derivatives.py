@@ -170,8 +170,9 @@ def test_derivatives_against_central_differences(tree):
 
 # -- the generated C ---------------------------------------------------------------------------
 
-# beyond the 12 coordinates loops.j2 writes out, the tail's loops run over the columns a row
-# reaches only (tree.spans): 16 bodies on three base branches (a leg, a leg, a torso with two arms)
+# each block of trees runs its tail on its own columns (tree.blocks), here in loops (beyond
+# the 12 coordinates loops.j2 writes out): 16 bodies on three base branches (a leg, a leg, a
+# torso with two arms), depth-first as Pinocchio's derivatives need
 WIDE = {"three_branches": ((-1, 0, 1, 2, -1, 4, 5, -1, 7, 8, 9, 10, 8, 12, 13, 14), 3)}
 
 
