@@ -167,10 +167,11 @@ def _forward_dynamics_derivatives(d, ctx):
             Phase(first), Phase((("dqdd_dq", _flat(dq)), ("dqdd_dqd", _flat(dqd))), "forward_dynamics_tail")))]
     # A tree's dtau/dq and dtau/dqd come from a call of inverse_dynamics_derivatives at qdd
     # rather than a second unrolled copy of its code, whose kinematics the call repeats: gcc
-    # -O2 compiled TALOS's (44 DOF) in 35.9 s and 1.16 GB with the copy, 3.2 s and 0.20 GB
-    # without. With the tail by blocks (kernels.j2) it ran in (us, before -> after, -O2 | -O3
-    # -march=native): Solo12 1.51 -> 1.26 | 1.02 -> 1.10, Solo12 floating 5.83 -> 5.31 |
-    # 3.61 -> 3.66, TALOS 25.8 -> 21.2 (-O2); 3 interleaved rounds, loaded machine, spread < 2 %.
+    # -O2 compiled TALOS's (44 DOF) function in 35.9 s and 1.16 GB with the copy, 3.4 s and
+    # 0.22 GB with the call. With the tail by blocks (kernels.j2) it ran in (us, before ->
+    # after, -O2 | -O3 -march=native): Solo12 1.51 -> 1.26 | 1.02 -> 1.10, Solo12 floating
+    # 5.83 -> 5.31 | 3.61 -> 3.66, TALOS 25.8 -> 21.2 (-O2); 3 interleaved rounds on a
+    # loaded machine, spread < 2 %.
     return [Derived({}, guards=guards, phases=(
         Phase(first, "call_function", ("inverse_dynamics_derivatives", ("q", "qd", "qdd", "dqdd_dq", "dqdd_dqd"))),
         Phase((), "forward_dynamics_tree_tail", (parents, subtree_ends(parents), blocks(parents)))))]
