@@ -139,8 +139,8 @@ def _forward_dynamics_derivatives(d, ctx):
     gcc minutes). A branched tree's factors are the tree L^T D L (ldlt.py), without fill-in, and
     its loop walks the parent array (of the velocity coordinates, tree.dof_parents): O(n^2 d),
     d the tree's depth, each block of trees on its own columns (tree.blocks); its dtau/dq and
-    dtau/dqd come from a call of inverse_dynamics_derivatives at qdd. n is nv: the derivatives with respect to q are along v-space increments
-    (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
+    dtau/dqd come from a call of inverse_dynamics_derivatives at qdd. n is nv: the
+    derivatives with respect to q are along v-space increments (q (+) dv, Pinocchio's). Beyond the unrolled size the same with the articulated-body
     factorisation instead, O(n) per column."""
     n, tolerance = d.n, PIVOT_TOLERANCE[ctx.precision]
     if _derivatives_looped(d, ctx):
