@@ -51,6 +51,29 @@ def ancestors(parents, i: int) -> tuple[int, ...]:
     return tuple(out)
 
 
+def subtree_ends(parents) -> tuple[int, ...]:
+    """end[i]: one past body i's last descendant (i + 1 for a leaf); i's subtree lies in
+    i .. end[i] - 1 (is all of it in a depth-first numbering)."""
+    end = list(range(1, len(parents) + 1))
+    for i in reversed(range(len(parents))):
+        if parents[i] >= 0:
+            end[parents[i]] = max(end[parents[i]], end[i])
+    return tuple(end)
+
+
+def blocks(parents) -> tuple[tuple[int, int], ...]:
+    """The bodies as disjoint runs (first, end) in index order, each holding whole trees of
+    the forest (one per root: its subtree; overlapping ones merged): bodies in different runs
+    share no ancestor, so the joint-space matrices' entries between them are zero."""
+    end, out = subtree_ends(parents), []
+    for i, p in enumerate(parents):
+        if p < 0 and out and i < out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], end[i]))
+        elif p < 0:
+            out.append((i, end[i]))
+    return tuple(out)
+
+
 def subtree(parents, i: int) -> tuple[int, ...]:
     """Body i and its descendants, in increasing order (i first)."""
     inside = {i}
