@@ -1,8 +1,10 @@
 """Natural magnitudes of each output kind at a state: what "relative" error is relative to.
 
 An output that happens to be near zero (G of a link along gravity, C qd of a one-link arm) is
-judged against the size of the terms it is a sum of, not against itself. compare.py divides
-errors by max(|reference|, scale); the self-test bounds them by a tolerance times that.
+judged against the size of the terms it is a sum of, not against itself; so is a derivative block
+(dtau/dqd when qd moves joints whose motion couples to nothing: terms of size |H| |qd| summing to
+~0). compare.py divides errors by max(|reference|, scale); the self-test bounds them by a
+tolerance times that.
 The kinds are the engine references' (generator/verification/engines/references.py Reference.magnitude).
 """
 from __future__ import annotations
@@ -63,6 +65,12 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
     s_c = h_inf * qd_inf ** 2
     s_g = gravity_scale(model, q)
     s_f = friction_scale(model, qd)
+    forward = (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf
+    # the ID's derivatives: the sizes of its terms that depend on q (H qdd, C qd, G; per rad) and
+    # on qd (C qd: |H| |qd|; viscous friction counts through the block's own largest entry);
+    # through H^-1 divided by |H| as forward is (with forward's |qdd| bound for the input qdd),
+    # compare's tolerance carrying cond(H)
+    s_dq = h_inf * float(np.max(np.abs(qdd))) + s_c + s_g
     return {
         "inertia": 0.0,
         "coriolis_matrix": h_inf * qd_inf,
@@ -70,12 +78,16 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "gravity": s_g,
         "friction": s_f,
         "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
-        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
+        "forward": forward,
         "energy": s_c,
         "length": reach_scale(model, q),
         "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
-        "derivative": 0.0,     # each derivative matrix against its own largest entry
-        "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
+        "position_derivative": s_dq,                                # dtau/dq
+        "velocity_derivative": h_inf * qd_inf,                      # dtau/dqd
+        "forward_position_derivative": forward + (s_c + s_g) / h_inf,   # dqdd/dq
+        "forward_velocity_derivative": qd_inf,                      # dqdd/dqd
+        "forward_derivative": 0.0,     # H^-1 (positive definite) and FD's qdd: each against its own
+                                       # largest entry (compare: FD's cond(H) tolerance)
         "speed": qd_inf,       # a velocity (contact_impulse's v_plus: 0 when the contacts stop every joint)
         "contact": 0.0,        # contact forces and impulses: each against its own largest entry
     }

@@ -25,9 +25,10 @@ torque callback) against the engine's own step.
 Tolerance: each output is checked element-wise as |got - want| <= TOLERANCE[precision] * S,
 where S is the larger of the reference's own magnitude and the state's natural magnitude of
 the function's kind (generator/verification/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
-gravity torque, the chain's reach, ...), independent of cancellation; for qdd it is
-||H^-1||_2 times the torques that enter it (see ``_Reference``); what is solved with H
-otherwise carries cond_2(H) too (the forward dynamics derivatives), and a contact solve
+gravity torque, the chain's reach, |H| |qd| for dtau/dqd, ...), independent of cancellation; for
+qdd it is ||H^-1||_2 times the torques that enter it, for dqdd/dq and dqdd/dqd ||H^-1||_2 times
+dtau/dq's and dtau/dqd's (see ``_Reference``); what is solved with H otherwise carries
+cond_2(H) too (the forward dynamics derivatives against their own size), and a contact solve
 cond_2(H) cond_2(Lambda), Lambda = Jc H^-1 Jc^T of the active contacts (compare's rule). Measured errors stay far
 below the bound in both precisions (tests/system/test_firmware.py).
 
@@ -156,7 +157,8 @@ class _Reference:
     """Reference outputs of each registry function from the engine (its reference adapter),
     with the natural scale of each: the largest of the reference's own magnitude and the
     state's magnitude of the function's kind (generator/verification/magnitudes.py); for forward dynamics
-    ||H^-1||_2 times the torques that enter it, so that conditioning does not fail the test."""
+    and its derivatives ||H^-1||_2 times the torques (their derivatives) that enter it, so that
+    conditioning does not fail the test."""
 
     def __init__(self, model, engine, build: Build = Build.BAKED):
         self.model, self.engine, self.n, self.build = model, engine, model.n, build
@@ -166,9 +168,13 @@ class _Reference:
         H = self.engine.mass_matrix(s.q)
         out = natural_scales(self.model, H, s.qd, s.qdd, s.tau, s.q)
         qdd = self.engine.forward_dynamics(s.q, s.qd, s.tau)
-        bias = (float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"]
-                + float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd))))
-        out["forward"] = bias / float(np.linalg.eigvalsh(H)[0]) + float(np.max(np.abs(qdd)))
+        h_qdd = float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd)))
+        bias = float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"] + h_qdd
+        h_inverse = 1.0 / float(np.linalg.eigvalsh(H)[0])      # ||H^-1||_2
+        out["forward"] = bias * h_inverse + float(np.max(np.abs(qdd)))
+        # the forward dynamics derivatives -H^-1 dtau/dx: ||H^-1||_2 times dtau/dx's scale, at FD's qdd
+        out["forward_position_derivative"] = (h_qdd + out["velocity"] + out["gravity"]) * h_inverse
+        out["forward_velocity_derivative"] = out["velocity_derivative"] * h_inverse
         return out
 
     def outputs(self, api, s: State) -> dict:

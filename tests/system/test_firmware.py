@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from generator.emission.options import GenerationOptions
+from generator.model.loaders import load_any_model
 from generator.tools import firmware as fw
 from generator.runtime.build import STRICT_FLAGS
 from generator.verification.engines import PinocchioArm
@@ -23,6 +24,7 @@ from generator.model.planar import uniform_model
 from generator.emission.render import generate
 from generator.verification.selftest import TOLERANCE, generate_selftest
 from conftest import ROOT, friction_model
+from floating_models import SOLO
 
 
 FLOAT_FLAGS = [*STRICT_FLAGS, "-Wdouble-promotion", "-Wconversion"]
@@ -270,6 +272,19 @@ def test_selftest_passes_on_host_with_margin(tmp_path, precision, params):
         # RK4 step, at 4 states
         functions = generate(model, GenerationOptions(precision=precision, params=params)).functions
         assert selftest.checks_per_state == len(functions) + 1 and selftest.states == 4
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_fixed_solo12_selftest_judges_a_near_zero_derivative_on_its_physical_scale(tmp_path, precision):
+    """The fixed-base Solo12 released from rest moves (t = 0.25 s, state 1) mainly joints whose
+    motion couples to nothing: dtau/dqd peaks at 2e-6 with |H| |qd| 1e-2, and its rounding
+    (7e-18 in double) is 3 tolerances of the block's own largest entry but far inside the
+    tolerance of |H| |qd| (magnitudes.py), which the check is now judged against."""
+    need("gcc")
+    code, worst, selftest = _host_selftest(tmp_path, load_any_model(SOLO), precision)
+    assert code == 0, code
+    assert worst < 0.1, worst
+    assert selftest.skipped == ()
 
 
 @pytest.mark.parametrize("precision", ["float", "double"])
