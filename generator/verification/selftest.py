@@ -170,11 +170,11 @@ class _Reference:
         qdd = self.engine.forward_dynamics(s.q, s.qd, s.tau)
         h_qdd = float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd)))
         bias = float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"] + h_qdd
-        h_inverse = 1.0 / float(np.linalg.eigvalsh(H)[0])      # ||H^-1||_2
-        out["forward"] = bias * h_inverse + float(np.max(np.abs(qdd)))
+        smallest = float(np.linalg.eigvalsh(H)[0])      # 1 / ||H^-1||_2
+        out["forward"] = bias / smallest + float(np.max(np.abs(qdd)))
         # the forward dynamics derivatives -H^-1 dtau/dx: ||H^-1||_2 times dtau/dx's scale, at FD's qdd
-        out["forward_position_derivative"] = (h_qdd + out["velocity"] + out["gravity"]) * h_inverse
-        out["forward_velocity_derivative"] = out["velocity_derivative"] * h_inverse
+        out["forward_position_derivative"] = (h_qdd + out["velocity"] + out["gravity"]) / smallest
+        out["forward_velocity_derivative"] = out["velocity_derivative"] / smallest
         return out
 
     def outputs(self, api, s: State) -> dict:
