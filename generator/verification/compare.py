@@ -28,10 +28,8 @@ rounding errors are made of rather than against itself:
     G:      s = |g_xy| sum_j m_j (sum_{i on j's path} a_i + |com_j|)   (bounds |G_1| over all q)
     ID:     s = |H|inf |qdd|inf + s_Cqd + s_G
     FD:     s = (|tau|inf + s_Cqd + s_G) / |H|inf
-    dtau/dq:   s = |H|inf |qdd|inf + s_Cqd + s_G      (ID's terms that depend on q, per rad)
-    dtau/dqd:  s = |H|inf |qd|inf                     (those that depend on qd: C qd)
-    dqdd/dq:   s = s_FD + (s_Cqd + s_G) / |H|inf, dqdd/dqd: s = |qd|inf   (the same through H^-1)
-    H^-1 and dFD's qdd: s = 0
+    dtau/dqd:  s = |H|inf |qd|inf   (ID's terms that depend on qd: C qd), dqdd/dqd: s = |qd|inf
+    dtau/dq, dqdd/dq, H^-1, dFD's qdd:  s = 0   (see magnitudes.py)
 
 with |.|inf the infinity (max row sum) norm and H the reference engine's own H. For FD the
 scale never exceeds |qdd| unless tau - C qd - G nearly cancels (|b| <= |H| |qdd| for b = H qdd),
@@ -133,8 +131,8 @@ ERROR_DEFINITION = (
     "abs = max_i |x_i - ref_i|; rel = max_i |x_i - ref_i| / max(max_i |ref_i|, s), s the natural "
     "scale: H 0; C |H|inf |qd|inf; C*qd and T |H|inf |qd|inf^2; G and V |g| sum_j m_j r_j (r_j: reach "
     "of CoM j); F sum b|qd| + fc; ID |H|inf |qdd|inf + s_C + s_G + s_F; FD (|tau|inf + s_C + s_G + s_F)/|H|inf; "
-    "FK and J the chain's reach; dtau/dq |H|inf |qdd|inf + s_Cqd + s_G, dtau/dqd |H|inf |qd|inf, dqdd/dq "
-    "s_FD + (s_Cqd + s_G)/|H|inf, dqdd/dqd |qd|inf, dFD's qdd and H^-1 0 (dFD with FD's tolerance); max over states"
+    "FK and J the chain's reach; dtau/dqd |H|inf |qd|inf, dqdd/dqd |qd|inf, dtau/dq, dqdd/dq, dFD's qdd and "
+    "H^-1 0 (each against its largest entry; dFD with FD's tolerance); max over states"
 )
 
 

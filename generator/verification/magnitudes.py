@@ -65,29 +65,28 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
     s_c = h_inf * qd_inf ** 2
     s_g = gravity_scale(model, q)
     s_f = friction_scale(model, qd)
-    forward = (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf
-    # the ID's derivatives: the sizes of its terms that depend on q (H qdd, C qd, G; per rad) and
-    # on qd (C qd: |H| |qd|; viscous friction counts through the block's own largest entry);
-    # through H^-1 divided by |H| as forward is (with forward's |qdd| bound for the input qdd),
-    # compare's tolerance carrying cond(H)
-    s_dq = h_inf * float(np.max(np.abs(qdd))) + s_c + s_g
     return {
         "inertia": 0.0,
-        "coriolis_matrix": h_inf * qd_inf,
+        "coriolis_matrix": h_inf * qd_inf,     # C and dtau/dqd = C + (dC/dqd) qd (+ viscous friction)
         "velocity": s_c,
         "gravity": s_g,
         "friction": s_f,
         "torque": h_inf * float(np.max(np.abs(qdd))) + s_c + s_g + s_f,
-        "forward": forward,
+        "forward": (float(np.max(np.abs(tau))) + s_c + s_g + s_f) / h_inf,
         "energy": s_c,
         "length": reach_scale(model, q),
         "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
-        "position_derivative": s_dq,                                # dtau/dq
-        "velocity_derivative": h_inf * qd_inf,                      # dtau/dqd
-        "forward_position_derivative": forward + (s_c + s_g) / h_inf,   # dqdd/dq
-        "forward_velocity_derivative": qd_inf,                      # dqdd/dqd
-        "forward_derivative": 0.0,     # H^-1 (positive definite) and FD's qdd: each against its own
-                                       # largest entry (compare: FD's cond(H) tolerance)
+        # dtau/dqd is judged as C is: its terms, of size |H| |qd|, cancel to ~0 when qd moves
+        # joints that couple to nothing (viscous friction counts through the block's own largest
+        # entry); dqdd/dqd = -H^-1 dtau/dqd the same over |H| (compare's tolerance carries
+        # cond(H); the self-test's scale is ||H^-1||_2 |H| |qd|)
+        "forward_velocity_derivative": qd_inf,
+        # dtau/dq (dG/dq, dH/dq qdd at the states' qdd, d(C qd)/dq) and through H^-1 dqdd/dq,
+        # H^-1 and dFD's qdd: each against its own largest entry (the dFD ones with FD's cond(H)
+        # tolerance). dtau/dq's terms vanish together (sin q_j = 0), not by cancelling; torque's
+        # scale, the bound of its terms, would widen its check 3-200x on the planar arm and the Panda.
+        "derivative": 0.0,
+        "forward_derivative": 0.0,
         "speed": qd_inf,       # a velocity (contact_impulse's v_plus: 0 when the contacts stop every joint)
         "contact": 0.0,        # contact forces and impulses: each against its own largest entry
     }

@@ -26,8 +26,8 @@ Tolerance: each output is checked element-wise as |got - want| <= TOLERANCE[prec
 where S is the larger of the reference's own magnitude and the state's natural magnitude of
 the function's kind (generator/verification/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
 gravity torque, the chain's reach, |H| |qd| for dtau/dqd, ...), independent of cancellation; for
-qdd it is ||H^-1||_2 times the torques that enter it, for dqdd/dq and dqdd/dqd ||H^-1||_2 times
-dtau/dq's and dtau/dqd's (see ``_Reference``); what is solved with H otherwise carries
+qdd it is ||H^-1||_2 times the torques that enter it, for dqdd/dqd ||H^-1||_2 times dtau/dqd's
+(see ``_Reference``); what is solved with H otherwise carries
 cond_2(H) too (the forward dynamics derivatives against their own size), and a contact solve
 cond_2(H) cond_2(Lambda), Lambda = Jc H^-1 Jc^T of the active contacts (compare's rule). Measured errors stay far
 below the bound in both precisions (tests/system/test_firmware.py).
@@ -168,13 +168,12 @@ class _Reference:
         H = self.engine.mass_matrix(s.q)
         out = natural_scales(self.model, H, s.qd, s.qdd, s.tau, s.q)
         qdd = self.engine.forward_dynamics(s.q, s.qd, s.tau)
-        h_qdd = float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd)))
-        bias = float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"] + h_qdd
+        bias = (float(np.max(np.abs(s.tau))) + out["velocity"] + out["gravity"] + out["friction"]
+                + float(np.abs(H).sum(axis=1).max()) * float(np.max(np.abs(qdd))))
         smallest = float(np.linalg.eigvalsh(H)[0])      # 1 / ||H^-1||_2
         out["forward"] = bias / smallest + float(np.max(np.abs(qdd)))
-        # the forward dynamics derivatives -H^-1 dtau/dx: ||H^-1||_2 times dtau/dx's scale, at FD's qdd
-        out["forward_position_derivative"] = (h_qdd + out["velocity"] + out["gravity"]) / smallest
-        out["forward_velocity_derivative"] = out["velocity_derivative"] / smallest
+        # dqdd/dqd = -H^-1 dtau/dqd: ||H^-1||_2 times dtau/dqd's scale
+        out["forward_velocity_derivative"] = out["coriolis_matrix"] / smallest
         return out
 
     def outputs(self, api, s: State) -> dict:

@@ -185,13 +185,8 @@ def test_natural_scales():
     assert s["torque"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
     assert s["forward"] == pytest.approx((6.0 + 16.0 + 11.0) / 4.0)
     assert s["length"] == pytest.approx(1.5)
-    # the derivatives: dtau/dq the q-dependent terms (H qdd, C qd, G), dtau/dqd |H| |qd|, and
-    # the same through H^-1 (forward's |qdd| bound for the input qdd); H^-1 itself against its size
-    assert s["position_derivative"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
-    assert s["velocity_derivative"] == pytest.approx(4.0 * 2.0)
-    assert s["forward_position_derivative"] == pytest.approx(33.0 / 4.0 + 27.0 / 4.0)
+    # dqdd/dqd: dtau/dqd's |H| |qd| (coriolis_matrix) over |H|
     assert s["forward_velocity_derivative"] == pytest.approx(2.0)
-    assert s["forward_derivative"] == 0.0
 
 
 def test_natural_scales_of_a_chain_count_prismatic_travel():

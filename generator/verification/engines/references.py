@@ -134,10 +134,10 @@ REFERENCES: dict[str, Reference] = {
     "dynamics": Reference(symbol="HcG", magnitude={"H": "inertia", "c": "velocity", "G": "gravity"},
                           compute=_dynamics),
     "inverse_dynamics_derivatives": Reference(
-        symbol="dID", magnitude={"dtau_dq": "position_derivative", "dtau_dqd": "velocity_derivative"},
+        symbol="dID", magnitude={"dtau_dq": "derivative", "dtau_dqd": "coriolis_matrix"},
         compute=partial(_if_engine_has, method="inverse_dynamics_derivatives")),
     "forward_dynamics_derivatives": Reference(
-        symbol="dFD", magnitude={"qdd": "forward_derivative", "dqdd_dq": "forward_position_derivative",
+        symbol="dFD", magnitude={"qdd": "forward_derivative", "dqdd_dq": "forward_derivative",
                                  "dqdd_dqd": "forward_velocity_derivative", "dqdd_dtau": "forward_derivative"},
         conditioning=Conditioning.GROWS,
         compute=partial(_if_engine_has, method="forward_dynamics_derivatives")),
