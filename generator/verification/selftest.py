@@ -27,9 +27,8 @@ where S is the larger of the reference's own magnitude and the state's natural m
 the function's kind (generator/verification/magnitudes.py: |H| |qd|^2 for velocity terms, the largest
 gravity torque, the chain's reach, |H| |qd| for dtau/dqd, ...), independent of cancellation; for
 qdd it is ||H^-1||_2 times the torques that enter it, for dqdd/dqd ||H^-1||_2 times dtau/dqd's
-(see ``_Reference``); what is solved with H otherwise carries
-cond_2(H) too (the forward dynamics derivatives against their own size), and a contact solve
-cond_2(H) cond_2(Lambda), Lambda = Jc H^-1 Jc^T of the active contacts (compare's rule). Measured errors stay far
+(see ``_Reference``); what is solved with H otherwise carries cond_2(H) too (the forward
+dynamics derivatives against their own size), and a contact solve cond_2(H) cond_2(Lambda), Lambda = Jc H^-1 Jc^T of the active contacts (compare's rule). Measured errors stay far
 below the bound in both precisions (tests/system/test_firmware.py).
 
 Runtime parameters (--params runtime): the params argument of every call (and of the RK4
