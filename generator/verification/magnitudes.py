@@ -1,8 +1,10 @@
 """Natural magnitudes of each output kind at a state: what "relative" error is relative to.
 
 An output that happens to be near zero (G of a link along gravity, C qd of a one-link arm) is
-judged against the size of the terms it is a sum of, not against itself. compare.py divides
-errors by max(|reference|, scale); the self-test bounds them by a tolerance times that.
+judged against the size of the terms it is a sum of, not against itself; so is a derivative block
+(dtau/dqd when qd moves joints whose motion couples to nothing: terms of size |H| |qd| summing to
+~0). compare.py divides errors by max(|reference|, scale); the self-test bounds them by a
+tolerance times that.
 The kinds are the engine references' (generator/verification/engines/references.py Reference.magnitude).
 """
 from __future__ import annotations
@@ -65,7 +67,7 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
     s_f = friction_scale(model, qd)
     return {
         "inertia": 0.0,
-        "coriolis_matrix": h_inf * qd_inf,
+        "coriolis_matrix": h_inf * qd_inf,     # C and dtau/dqd = C + (dC/dqd) qd (+ viscous friction)
         "velocity": s_c,
         "gravity": s_g,
         "friction": s_f,
@@ -74,8 +76,17 @@ def natural_scales(model, H, qd, qdd, tau, q=None) -> dict[str, float]:
         "energy": s_c,
         "length": reach_scale(model, q),
         "acceleration": reach_scale(model, q) * qd_inf ** 2,      # a frame's Jdot qd: |w|^2 r
-        "derivative": 0.0,     # each derivative matrix against its own largest entry
-        "forward_derivative": 0.0,     # the same, through H^-1 (compare: FD's cond(H) tolerance)
+        # dtau/dqd is judged as C is: its terms, of size |H| |qd|, cancel to ~0 when qd moves
+        # joints that couple to nothing (viscous friction counts through the block's own largest
+        # entry); dqdd/dqd = -H^-1 dtau/dqd the same over |H| (compare's tolerance carries
+        # cond(H); the self-test's scale is ||H^-1||_2 |H| |qd|)
+        "forward_velocity_derivative": qd_inf,
+        # dtau/dq (dG/dq, dH/dq qdd at the states' qdd, d(C qd)/dq) and through H^-1 dqdd/dq,
+        # H^-1 and dFD's qdd: each against its own largest entry (the dFD ones with FD's cond(H)
+        # tolerance). dtau/dq's terms vanish together (sin q_j = 0), not by cancelling; torque's
+        # scale, the bound of its terms, would widen its check 3-200x on the planar arm and the Panda.
+        "derivative": 0.0,
+        "forward_derivative": 0.0,
         "speed": qd_inf,       # a velocity (contact_impulse's v_plus: 0 when the contacts stop every joint)
         "contact": 0.0,        # contact forces and impulses: each against its own largest entry
     }

@@ -185,6 +185,8 @@ def test_natural_scales():
     assert s["torque"] == pytest.approx(4.0 * 0.5 + 16.0 + 11.0)
     assert s["forward"] == pytest.approx((6.0 + 16.0 + 11.0) / 4.0)
     assert s["length"] == pytest.approx(1.5)
+    # dqdd/dqd: dtau/dqd's |H| |qd| (coriolis_matrix) over |H|
+    assert s["forward_velocity_derivative"] == pytest.approx(2.0)
 
 
 def test_natural_scales_of_a_chain_count_prismatic_travel():
