@@ -33,9 +33,13 @@ class PlanarDynamics(LinearInParameters, ChainDerivatives):
     # always wins (measured: ABA has fewer operations from n = 7 on), so auto stops there.
     offers = None            # as an alternative derivation: the functions it competes on (None: all)
     # function -> largest n still unrolled (default: the generator's). The derivatives' loop
-    # (templates/kernels.j2 derivative_pairs) takes about twice the time of straight-line code
-    # but compiles in a fraction: gcc -O2 on planar15 8 s instead of 12, planar20 11 s against 30.
-    unrolled_limit: dict = {"derivatives": 12}
+    # (templates/kernels.j2 derivative_pairs) compiles in a fraction of straight-line code's
+    # time (gcc -O2 on planar15 8 s instead of 12, planar20 11 s against 30), and from 11 links
+    # on the forward dynamics derivatives are faster with it, by the articulated-body solves,
+    # than by the unrolled LDL^T tail (bench/derivatives.py, ns at -O2 / -O3 -march=native:
+    # n = 10 looped 1136 / 1056 against unrolled 1270 / 995, n = 12 1544 / 1285 against
+    # 1930 / 1587), while the inverse dynamics derivatives stay far below their target either way.
+    unrolled_limit: dict = {"derivatives": 10}
     auto_ldlt_max_dof = 12
 
     def __init__(self, tape: Tape, parameters: Parameters, q, qd, qdd, model=None):
