@@ -65,7 +65,9 @@ def planar_models():
         "uniform1": uniform_model(1), "uniform2": uniform_model(2), "uniform7": uniform_model(7),
         "random5_smooth": with_joint_models(random_model(5, 11), 12, smoothing=True),
         "random4_coulomb": with_joint_models(random_model(4, 13), 14, smoothing=False),
-        # beyond 10 links the planar derivatives are loops over per-link vectors
+        # beyond 10 links the planar derivatives are loops over per-link vectors (an odd n: the
+        # articulated solves' last column on its own)
+        "random11": random_model(11, 41),
         "random15_smooth": with_joint_models(random_model(15, 31), 32, smoothing=True),
     }
 
