@@ -85,8 +85,10 @@ KERNEL_OPERATIONS = {
     "forward_dynamics_tree_tail": _tree_tail_operations,
     # per pair: 3 forces turned and levered (8 ops each) and u turned (6), 7 + 5 for the entries
     "derivative_pairs": lambda n, *_: 14 * n + 42 * n * (n - 1) // 2,
-    # 3n columns, each down (17 operations a link; the identity's too, zero above its link) and up (18)
-    "articulated_solves": lambda n: 2 * n * n + 17 * 3 * n * n + 18 * 3 * n * n,
+    # 3n columns, each down (17 operations a link; identity column j from the pair holding it
+    # down: links j | 1 (n - 1 at most) to 0) and up (18)
+    "articulated_solves": lambda n: (2 * n * n + 17 * (2 * n * n + sum(min(j | 1, n - 1) + 1 for j in range(n)))
+                                     + 18 * 3 * n * n),
 }
 
 
