@@ -37,8 +37,9 @@ class PlanarDynamics(LinearInParameters, ChainDerivatives):
     # time (gcc -O2 on planar15 8 s instead of 12, planar20 11 s against 30), and from 11 links
     # on the forward dynamics derivatives are faster with it, by the articulated-body solves,
     # than by the unrolled LDL^T tail (bench/derivatives.py, ns at -O2 / -O3 -march=native:
-    # n = 10 looped 1136 / 1056 against unrolled 1270 / 995, n = 12 1544 / 1285 against
-    # 1930 / 1587), while the inverse dynamics derivatives stay far below their target either way.
+    # n = 10 looped 1136 / 1056 against unrolled 1270 / 995, n = 11 1395 / 1119 against
+    # 1548 / 1293, n = 12 1531 / 1432 against 1917 / 1562), while the inverse dynamics
+    # derivatives stay well below their target either way (n = 12: 0.11x Pinocchio's looped).
     unrolled_limit: dict = {"derivatives": 10}
     auto_ldlt_max_dof = 12
 
