@@ -95,6 +95,8 @@ CASES = [
     pytest.param(with_joint_models(random_model(4, seed=3), 5, False), {}, 8,
                  ("-O3", "-march=native"), id="planar4-sign-8-native"),
     pytest.param(panda(), {}, 2, (), id="panda-2"),
+    # the looped derivatives (kernels.j2 derivative_pairs, articulated_solves with an odd n)
+    pytest.param(random_model(11, seed=4), {}, 4, (), id="planar11-looped-4"),
 ]
 
 
