@@ -10,8 +10,8 @@
  * and run with --quats. Functions (names as wholebody_pinocchio_bench.cpp's): frame_placements,
  * frame_jacobians, frame_accelerations_drift, center_of_mass, centroidal_momentum_matrix,
  * centroidal_momentum_drift, contact_dynamics (every contact active) and contact_dynamics_mask
- * (call k takes subset k mod 2^NCONTACTS: bit c of it sets active[c], so back-to-back calls cycle
- * through every subset, as stance and swing change). Prints JSON lines (bench_common.h): the
+ * (call k takes subset k mod 2^NCONTACTS: bit c of it sets active[c], so successive calls cycle
+ * through every subset, as stance and swing change, hot or cold). Prints JSON lines (bench_common.h): the
  * outputs on state 0 of the functions --fns names, then their timings.
  */
 #include "bench_common.h"
@@ -127,12 +127,14 @@ static void body_contact_dynamics(void *ctx, long count)
 
 static void body_contact_dynamics_mask(void *ctx, long count)
 {
+    /* the subset turns from call to call across bodies too: --calls cold runs one call a body */
+    static long subset = 0;
     double acc = 0.0;
     long k;
     (void)ctx;
     for (k = 0; k < count; ++k) {
         long s = k & BENCH_MASK;
-        acc += F(contact_dynamics)(S.q + s * NQ, S.qd + s * N, S.tau + s * N, masks[k % SUBSETS], out_qdd, out_lambda);
+        acc += F(contact_dynamics)(S.q + s * NQ, S.qd + s * N, S.tau + s * N, masks[subset++ % SUBSETS], out_qdd, out_lambda);
         acc += out_qdd[N - 1];
     }
     bench_sink = acc;
